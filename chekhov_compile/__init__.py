@@ -1,0 +1,1 @@
+"""Chekhov compiler: qualitative state plans (YAML) into qualitative control plans (HDF5)."""

@@ -1,0 +1,54 @@
+"""Exceptions of the Chekhov compiler: one base class, one line of docstring each."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+class CompileError(Exception):
+    """Base class of every error raised by ``chekhov_compile``."""
+
+
+@dataclass(frozen=True)
+class PlanIssue:
+    """One problem found in a plan file, with where it is.
+
+    Attributes:
+        path: dotted field path, e.g. ``activities[0].goal``.
+        message: what was expected and what was found.
+        line: 1-based line of the offending YAML node (None when unknown).
+        column: 1-based column of the offending YAML node (None when unknown).
+    """
+
+    path: str
+    message: str
+    line: int | None = None
+    column: int | None = None
+
+    def format(self, source: str) -> str:
+        """Return ``source:line:col: path: message`` (position parts omitted when unknown)."""
+        where = source
+        if self.line is not None:
+            where += f":{self.line}"
+            if self.column is not None:
+                where += f":{self.column}"
+        return f"{where}: {self.path}: {self.message}" if self.path else f"{where}: {self.message}"
+
+
+@dataclass
+class PlanError(CompileError):
+    """A plan file could not be read or is not a valid qualitative state plan."""
+
+    source: str
+    issues: list[PlanIssue] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        return "\n".join(issue.format(self.source) for issue in self.issues)
+
+
+class InconsistentPlanError(CompileError):
+    """The plan's temporal constraints contradict each other (a negative cycle)."""
+
+
+class DynamicsError(CompileError):
+    """The plant's dynamics cannot meet the plan (no feasible duration or flow tube)."""

@@ -1,0 +1,15 @@
+"""Exceptions of the Chekhov runtime: one base class, one line of docstring each."""
+
+from __future__ import annotations
+
+
+class ChekhovRunError(Exception):
+    """Base class of every error raised by ``chekhov_run``."""
+
+
+class ArtifactError(ChekhovRunError):
+    """A qualitative control plan file is missing, truncated, foreign or of another version."""
+
+
+class PlantError(ChekhovRunError):
+    """A plant (ideal or MuJoCo) was driven outside what it supports."""
