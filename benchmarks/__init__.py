@@ -1,0 +1,1 @@
+"""Benchmarks of Chekhov (not tests): run with ``make bench``."""
