@@ -1,0 +1,43 @@
+"""``make demo``: compile every plan in ``plans/`` and show what was compiled.
+
+Usage: ``python -m chekhov_compile.demo BUILD_DIR``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_file
+from chekhov_compile.exceptions import CompileError
+from chekhov_compile.inspection import describe
+from chekhov_run import load
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+
+def run_demo(build: Path, plans: Path = PLANS) -> int:
+    """Compile each plan of ``plans`` into ``build`` and print its summary; return the exit code."""
+    build.mkdir(parents=True, exist_ok=True)
+    status = 0
+    for plan in sorted(plans.glob("*.yaml")):
+        out = build / (plan.stem + ".qcp.h5")
+        started = time.perf_counter()
+        try:
+            compiled = compile_file(plan)
+            write_artifact(out, compiled)
+        except CompileError as exc:
+            print(f"{plan}: FAILED: {exc}", file=sys.stderr)
+            status = 1
+            continue
+        elapsed = time.perf_counter() - started
+        print(f"== {plan.name} -> {out}: {compiled.summary()} in {elapsed:.3f} s")
+        print(describe(load(out)))
+        print()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(run_demo(Path(sys.argv[1] if len(sys.argv) > 1 else "build")))

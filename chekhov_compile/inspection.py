@@ -1,0 +1,59 @@
+"""Human-readable summary of a compiled plan (``qsp-compile inspect``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from chekhov_run.artifact import QualitativeControlPlan
+
+MAX_EDGES_SHOWN = 40
+
+
+def format_seconds(value: float) -> str:
+    """Format a time bound [s] compactly: ``1.2``, ``-0.5``, ``inf``, ``-inf``."""
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return f"{value:.6g}"
+
+
+def format_window(lo: float, hi: float) -> str:
+    """Format a window [s] as ``[lo, hi] s``."""
+    return f"[{format_seconds(lo)}, {format_seconds(hi)}] s"
+
+
+def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
+    """Return the summary printed by ``qsp-compile inspect``.
+
+    Args:
+        qcp: the loaded plan.
+        all_edges: list every dispatchable edge instead of the first
+            :data:`MAX_EDGES_SHOWN`.
+    """
+    n = len(qcp.events)
+    lines = [
+        f"plan {qcp.plan_name!r} (format {qcp.format_version}, sha256 {qcp.plan_sha256[:12]})",
+        f"control period: {format_seconds(qcp.control_period)} s",
+        f"events: {n} (window of each relative to {qcp.events[0]!r})",
+    ]
+    width = max(len(name) for name in qcp.events)
+    start = qcp.events[0]
+    for index, name in enumerate(qcp.events):
+        lo, hi = qcp.window(start, name)
+        rigid = ""
+        leader = int(qcp.leaders[index])
+        if leader != index:
+            rigid = f"  rigid: {qcp.events[leader]} {qcp.offsets[index]:+.6g} s"
+        lines.append(f"  {name:<{width}}  {format_window(lo, hi)}{rigid}")
+    m = len(qcp.dispatchable_edges)
+    finite = int(np.isfinite(qcp.distance).sum()) - n
+    lines.append(
+        f"dispatchable edges: {m} kept of {finite} finite bounds in the minimal network"
+    )
+    shown = qcp.dispatchable_edges if all_edges else qcp.dispatchable_edges[:MAX_EDGES_SHOWN]
+    for a, b, w in shown:
+        lines.append(f"  t({b}) - t({a}) <= {format_seconds(w)} s")
+    if len(shown) < m:
+        lines.append(f"  ... {m - len(shown)} more (--all lists them)")
+    return "\n".join(lines)
