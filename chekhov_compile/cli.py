@@ -73,7 +73,7 @@ def inspect_command(
     ] = False,
 ) -> None:
     """Print a human summary of a compiled plan: events, windows, edges kept."""
-    from chekhov_compile.inspection import describe
+    from chekhov_run.summary import describe
     from chekhov_run import load
 
     try:

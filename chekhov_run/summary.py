@@ -1,4 +1,4 @@
-"""Human-readable summary of a compiled plan (``qsp-compile inspect``)."""
+"""Human-readable summary of a compiled plan (`qsp-compile inspect`, `qcp-run info`)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,137 @@
+from __future__ import annotations
+
+import hashlib
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from chekhov_compile.artifact_writer import ArtifactWriteError, write_artifact
+from chekhov_compile.compiler import compile_file
+from chekhov_run import ArtifactError, layout, load
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+
+@pytest.fixture
+def sway_artifact(tmp_path: Path) -> Path:
+    return write_artifact(tmp_path / "sway.qcp.h5", compile_file(PLANS / "sway.yaml"))
+
+
+def test_sway_round_trip_matches_hand_computed_windows(sway_artifact: Path) -> None:
+    qcp = load(sway_artifact)
+    assert qcp.events == ["start", "shifted", "finish"]
+    assert qcp.plan_name == "sway"
+    assert qcp.control_period == pytest.approx(0.01)
+    assert qcp.window("start", "shifted") == pytest.approx((0.5, 1.2))
+    assert qcp.window("start", "finish") == pytest.approx((1.5, 3.0))
+    # shifted -> finish is implied: [1.5 - 1.2, 3.0 - 0.5]
+    assert qcp.window("shifted", "finish") == pytest.approx((0.3, 2.5))
+    assert qcp.distance.shape == (3, 3)
+    assert np.all(np.diag(qcp.distance) == 0.0)
+    text = (PLANS / "sway.yaml").read_text()
+    assert qcp.plan_text == text
+    assert qcp.plan_sha256 == hashlib.sha256(text.encode()).hexdigest()
+    assert all(isinstance(w, float) for _, _, w in qcp.dispatchable_edges)
+
+
+def test_compiling_twice_gives_identical_datasets(tmp_path: Path) -> None:
+    a = write_artifact(tmp_path / "a.qcp.h5", compile_file(PLANS / "sway.yaml"))
+    b = write_artifact(tmp_path / "b.qcp.h5", compile_file(PLANS / "sway.yaml"))
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_reader_does_not_import_the_compiler_or_pydantic(sway_artifact: Path) -> None:
+    import subprocess
+
+    code = (
+        "import sys, chekhov_run; chekhov_run.load(sys.argv[1]); "
+        "bad = [m for m in sys.modules if m.startswith(('pydantic', 'chekhov_compile'))]; "
+        "assert not bad, bad"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code, str(sway_artifact)], capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+
+
+def test_missing_file_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(ArtifactError, match=r"nope\.qcp\.h5: no such file"):
+        load(tmp_path / "nope.qcp.h5")
+
+
+def test_truncated_file_is_a_clear_error(sway_artifact: Path, tmp_path: Path) -> None:
+    data = sway_artifact.read_bytes()
+    cut = tmp_path / "cut.qcp.h5"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ArtifactError) as info:
+        load(cut)
+    message = str(info.value)
+    assert "cut.qcp.h5" in message
+    assert "truncated or foreign" in message or "damaged" in message
+
+
+def test_foreign_hdf5_file_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "foreign.h5"
+    with h5py.File(path, "w") as f:
+        f["x"] = np.arange(3)
+    with pytest.raises(ArtifactError) as info:
+        load(path)
+    assert str(info.value) == (
+        f"{path}: not a Chekhov qualitative control plan "
+        "(attribute 'format' is None, expected 'chekhov-qcp')"
+    )
+
+
+def test_text_file_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "plan.yaml"
+    path.write_text("name: not hdf5\n")
+    with pytest.raises(ArtifactError, match="not a readable HDF5 file"):
+        load(path)
+
+
+@pytest.mark.parametrize(
+    ("delta", "expected"),
+    [(1, "is newer than this reader supports"), (-1, "is older than this reader supports")],
+)
+def test_other_format_versions_are_refused(
+    sway_artifact: Path, delta: int, expected: str
+) -> None:
+    with h5py.File(sway_artifact, "a") as f:
+        f.attrs[layout.ATTR_FORMAT_VERSION] = layout.FORMAT_VERSION + delta
+    with pytest.raises(ArtifactError, match=expected):
+        load(sway_artifact)
+
+
+def test_tampered_source_fails_the_hash(sway_artifact: Path) -> None:
+    with h5py.File(sway_artifact, "a") as f:
+        del f[layout.PLAN_SOURCE]
+        f.create_dataset(layout.PLAN_SOURCE, data="name: other\n", dtype=h5py.string_dtype())
+    with pytest.raises(ArtifactError, match="does not match its sha256"):
+        load(sway_artifact)
+
+
+def test_failed_write_leaves_the_existing_file_untouched(
+    sway_artifact: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    before = sway_artifact.read_bytes()
+    compiled = compile_file(PLANS / "sway.yaml")
+
+    def explode(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    import chekhov_compile.artifact_writer as writer
+
+    monkeypatch.setattr(writer, "_fill", explode)
+    with pytest.raises(KeyboardInterrupt):
+        write_artifact(sway_artifact, compiled)
+    assert sway_artifact.read_bytes() == before
+    assert sorted(p.name for p in sway_artifact.parent.iterdir()) == [sway_artifact.name]
+
+
+def test_missing_output_folder_is_a_clear_error(tmp_path: Path) -> None:
+    compiled = compile_file(PLANS / "sway.yaml")
+    with pytest.raises(ArtifactWriteError, match="does not exist"):
+        write_artifact(tmp_path / "no" / "such" / "out.qcp.h5", compiled)
