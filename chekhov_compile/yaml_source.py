@@ -1,0 +1,218 @@
+"""Safe YAML loading that remembers the line and column of every node."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from chekhov_compile.exceptions import PlanIssue
+
+#: Field path of a node: mapping keys (str) and sequence indices (int), from the root.
+Loc = tuple[str | int, ...]
+
+#: Most YAML nodes one document may expand to (aliases counted each time they are used),
+#: so that an alias bomb ("billion laughs") becomes a clear error, not an exhausted memory.
+MAX_NODES = 5_000_000
+
+# PyYAML follows YAML 1.1, where `1e-9` (no dot) is a string. Users write it as a number,
+# so resolve floats the YAML 1.2 way; this matters for `control_period: 1e-4`.
+_FLOAT_RE = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader with YAML 1.2 floats; everything else is PyYAML's safe behaviour."""
+
+
+# Replace (not add to) the float resolver: resolvers are tried in order, and the
+# inherited one would win for the forms both accept anyway.
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:float"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
+
+
+@dataclass
+class YamlSource:
+    """A YAML document turned into plain Python data, with where each node was written.
+
+    Attributes:
+        data: the document as dicts, lists and scalars (None for an empty document).
+        positions: 1-based (line, column) per field path. A mapping entry is located at
+            its key (where the field name is written), a sequence item at the item.
+        issues: non-fatal problems found while loading (duplicate keys).
+    """
+
+    data: Any
+    positions: dict[Loc, tuple[int, int]] = field(default_factory=dict)
+    issues: list[PlanIssue] = field(default_factory=list)
+
+    def position(self, loc: Loc) -> tuple[int, int] | None:
+        """Return (line, column) of the node at ``loc``, or of its nearest located ancestor."""
+        for end in range(len(loc), -1, -1):
+            found = self.positions.get(loc[:end])
+            if found is not None:
+                return found
+        return None
+
+
+class YamlLoadError(Exception):
+    """The text is not a YAML document we can read; carries the issue to report."""
+
+    def __init__(self, issue: PlanIssue) -> None:
+        super().__init__(issue.message)
+        self.issue = issue
+
+
+def format_loc(loc: Loc) -> str:
+    """Return a field path as users read it: ``activities[0].goal.vertices[2]``."""
+    text = ""
+    for part in loc:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else part
+    return text
+
+
+def _mark(node: yaml.Node) -> tuple[int, int]:
+    return node.start_mark.line + 1, node.start_mark.column + 1
+
+
+def load_yaml(text: str) -> YamlSource:
+    """Parse one YAML document safely, recording the position of every node.
+
+    Only the safe YAML tags are accepted (no Python objects). Duplicate mapping keys are
+    reported as issues (the first value is kept), merge keys (``<<``) and anchors work.
+
+    Args:
+        text: the YAML source.
+
+    Returns:
+        The data, the positions of its nodes and the non-fatal issues.
+
+    Raises:
+        YamlLoadError: on a syntax error, an unsupported tag, several documents, a
+            recursive alias or a document expanding to more than ``MAX_NODES`` nodes.
+    """
+    loader = _Loader(text)
+    try:
+        root = loader.get_single_node()
+        if root is None:
+            return YamlSource(data=None)
+        builder = _Builder(loader)
+        builder.positions[()] = _mark(root)
+        data = builder.build(root, ())
+        return YamlSource(data=data, positions=builder.positions, issues=builder.issues)
+    except yaml.MarkedYAMLError as exc:
+        raise YamlLoadError(_syntax_issue(exc)) from exc
+    except yaml.YAMLError as exc:
+        raise YamlLoadError(PlanIssue("", f"invalid YAML: {exc}")) from exc
+    except RecursionError as exc:
+        raise YamlLoadError(PlanIssue("", "invalid YAML: nesting too deep")) from exc
+    finally:
+        loader.dispose()
+
+
+def _syntax_issue(exc: yaml.MarkedYAMLError) -> PlanIssue:
+    problem = exc.problem or "cannot parse"
+    message = f"invalid YAML: {problem}"
+    if exc.context:
+        where = "" if exc.context_mark is None else f" at line {exc.context_mark.line + 1}"
+        if exc.context.startswith("while "):
+            message += f" ({exc.context}{where})"
+        else:  # e.g. "expected a single document in the stream", then the problem
+            message = f"invalid YAML: {exc.context}{where}, {problem}"
+    mark = exc.problem_mark or exc.context_mark
+    if mark is None:
+        return PlanIssue("", message)
+    return PlanIssue("", message, mark.line + 1, mark.column + 1)
+
+
+class _Builder:
+    """Turns composed YAML nodes into Python data while recording positions."""
+
+    def __init__(self, loader: _Loader) -> None:
+        self.loader = loader
+        self.positions: dict[Loc, tuple[int, int]] = {}
+        self.issues: list[PlanIssue] = []
+        self.count = 0
+        self.active: set[int] = set()  # ids of the collections being built: alias cycles
+
+    def build(self, node: yaml.Node, loc: Loc) -> Any:
+        self.count += 1
+        if self.count > MAX_NODES:
+            raise YamlLoadError(
+                PlanIssue(
+                    "",
+                    f"the document expands to more than {MAX_NODES} YAML nodes (MAX_NODES); "
+                    "check the aliases",
+                )
+            )
+        if isinstance(node, yaml.ScalarNode):
+            return self.loader.construct_object(node, deep=True)
+        if id(node) in self.active:
+            raise YamlLoadError(PlanIssue(format_loc(loc), "recursive YAML alias", *_mark(node)))
+        self.active.add(id(node))
+        try:
+            if isinstance(node, yaml.SequenceNode):
+                return self._sequence(node, loc)
+            if isinstance(node, yaml.MappingNode):
+                return self._mapping(node, loc)
+        finally:
+            self.active.discard(id(node))
+        raise YamlLoadError(PlanIssue(format_loc(loc), "unsupported YAML node", *_mark(node)))
+
+    def _sequence(self, node: yaml.SequenceNode, loc: Loc) -> list[Any]:
+        if node.tag not in ("tag:yaml.org,2002:seq",):
+            # Safe tags such as !!set or !!omap: let PyYAML build them, pydantic rejects.
+            return self.loader.construct_object(node, deep=True)
+        items = []
+        for index, child in enumerate(node.value):
+            self.positions[(*loc, index)] = _mark(child)
+            items.append(self.build(child, (*loc, index)))
+        return items
+
+    def _mapping(self, node: yaml.MappingNode, loc: Loc) -> Any:
+        if node.tag != "tag:yaml.org,2002:map":
+            return self.loader.construct_object(node, deep=True)
+        # Resolves `<<` merge keys in place, the way SafeLoader does. Merged entries come
+        # first; an explicit key of this mapping overrides a merged one (YAML merge rules).
+        explicit = {id(key) for key, _ in node.value}
+        self.loader.flatten_mapping(node)
+        result: dict[Any, Any] = {}
+        first_seen: dict[Any, tuple[tuple[int, int], bool]] = {}
+        for key_node, value_node in node.value:
+            key = self.build(key_node, loc)
+            try:
+                hash(key)
+            except TypeError:
+                raise YamlLoadError(
+                    PlanIssue(format_loc(loc), "a mapping key must be a scalar", *_mark(key_node))
+                ) from None
+            where = _mark(key_node)
+            is_explicit = id(key_node) in explicit
+            if key in first_seen and first_seen[key][1] and is_explicit:
+                line = first_seen[key][0][0]
+                self.issues.append(
+                    PlanIssue(
+                        format_loc((*loc, key)),
+                        f"duplicate key '{key}' (first given at line {line})",
+                        *where,
+                    )
+                )
+                continue
+            first_seen[key] = (where, is_explicit)
+            self.positions[(*loc, key)] = where
+            result[key] = self.build(value_node, (*loc, key))
+        return result
