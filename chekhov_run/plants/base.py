@@ -1,0 +1,182 @@
+"""The channel interface every plant offers the dispatcher: SISO channels, events, pushes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+#: Which feet carry the robot: both, only the left one, or only the right one.
+Support = Literal["double", "left", "right"]
+SUPPORTS: tuple[Support, ...] = ("double", "left", "right")
+
+#: What a plant can observe and report.
+EventKind = Literal["touchdown", "liftoff", "support", "zmp_saturated", "zmp_released", "qp_fallback"]
+
+
+@dataclass(frozen=True)
+class ChannelState:
+    """The state ``x = (y, y')`` of one SISO channel.
+
+    Attributes:
+        y: position [m].
+        yd: velocity [m/s].
+    """
+
+    y: float
+    yd: float
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains of the SISO law ``y'' = kp (y_set − y) + kd (yd_set − y')``.
+
+    Any sign is allowed: the linear inverted pendulum is ``kp = −g/z``, ``kd = 0``.
+
+    Attributes:
+        kp: proportional gain [1/s²].
+        kd: derivative gain [1/s].
+    """
+
+    kp: float
+    kd: float
+
+
+@dataclass(frozen=True)
+class ObservedEvent:
+    """Something the plant observed, with the simulated time it happened.
+
+    Attributes:
+        kind: ``touchdown`` / ``liftoff`` (a foot's contacts appeared / vanished),
+            ``support`` (the support mode in force changed), ``zmp_saturated`` /
+            ``zmp_released`` (the ZMP limit started / stopped binding a CM channel),
+            ``qp_fallback`` (the whole-body QP failed and the last torques were held).
+        time: simulated time [s].
+        subject: the foot (``left``/``right``), support mode, or channel concerned.
+        detail: a short human-readable explanation, with units.
+    """
+
+    kind: EventKind
+    time: float
+    subject: str = ""
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class Push:
+    """An external force applied to the robot for a while.
+
+    Attributes:
+        force: force in the world frame [N], shape (3,).
+        point: application point in the world frame at the push start [m], shape (3,);
+            the point moves with the body it is attached to.
+        duration: how long the force acts [s].
+        body: name of the body pushed (the biped's pelvis by default).
+        start: simulated start time [s]; ``None`` means now.
+    """
+
+    force: np.ndarray
+    point: np.ndarray
+    duration: float
+    body: str = "pelvis"
+    start: float | None = None
+
+    @classmethod
+    def of(
+        cls,
+        force: npt.ArrayLike,
+        point: npt.ArrayLike,
+        duration: float,
+        body: str = "pelvis",
+        start: float | None = None,
+    ) -> Push:
+        """Build a push, copying the arrays.
+
+        Args:
+            force: world force [N], shape (3,).
+            point: world application point [m], shape (3,).
+            duration: [s], > 0.
+            body: name of the body pushed.
+            start: start time [s], or ``None`` for now.
+
+        Returns:
+            The push.
+        """
+        f = np.array(force, dtype=float).reshape(3)
+        p = np.array(point, dtype=float).reshape(3)
+        return cls(force=f, point=p, duration=float(duration), body=body, start=start)
+
+
+@dataclass
+class ChannelCommand:
+    """The setpoints and gains currently applied to one channel (mutable, plant-owned).
+
+    Attributes:
+        y_set: position setpoint [m].
+        yd_set: velocity setpoint [m/s].
+        gains: the SISO gains.
+    """
+
+    y_set: float
+    yd_set: float
+    gains: Gains = field(default_factory=lambda: Gains(0.0, 0.0))
+
+    def acceleration(self, state: ChannelState) -> float:
+        """Evaluate the law ``y'' = kp (y_set − y) + kd (yd_set − y')`` [m/s²].
+
+        Args:
+            state: the channel state.
+
+        Returns:
+            The commanded acceleration [m/s²].
+        """
+        return self.gains.kp * (self.y_set - state.y) + self.gains.kd * (self.yd_set - state.yd)
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """What the dispatcher drives: a set of decoupled SISO channels advancing in time.
+
+    Both the ideal plant (exact integration of the SISO laws) and the MuJoCo biped offer
+    this interface, so the dispatcher cannot tell which one it drives.
+    """
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        ...
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Names of the channels, e.g. ``cm_x``, ``cm_y``, ``left_foot_z``."""
+        ...
+
+    def state(self, channel: str) -> ChannelState:
+        """Return the measured state ``(y [m], y' [m/s])`` of a channel."""
+        ...
+
+    def set_setpoints(self, channel: str, y_set: float, yd_set: float = 0.0) -> None:
+        """Set a channel's position [m] and velocity [m/s] setpoints."""
+        ...
+
+    def set_gains(self, channel: str, kp: float, kd: float) -> None:
+        """Set a channel's gains kp [1/s²] and kd [1/s] (any sign)."""
+        ...
+
+    def set_support(self, support: Support) -> None:
+        """Command the support mode (``double``, ``left`` or ``right``)."""
+        ...
+
+    def advance(self, duration: float) -> list[ObservedEvent]:
+        """Advance the simulated time by ``duration`` [s]; return the events observed."""
+        ...
+
+    def push(self, push: Push) -> None:
+        """Schedule an external push."""
+        ...
+
+    def zmp(self) -> np.ndarray:
+        """Return the measured centre of pressure (ZMP on flat ground) [m], shape (2,)."""
+        ...

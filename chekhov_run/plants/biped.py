@@ -1,0 +1,527 @@
+"""The MuJoCo biped as an abstracted plant: decoupled SISO channels over a whole-body QP.
+
+Channels (world frame, x forward, y left, z up):
+
+- ``cm_x``, ``cm_y``: the centre of mass. The law ``c̈ = kp (y_set − c) + kd (yd_set − ċ)``
+  is realized through the ground reaction force. Its implied ZMP
+  ``p = c − c̈ z_c / g`` must lie in the base of support (shrunk by a margin); when it
+  does not, ``p`` is projected onto the support polygon and ``c̈ = (c − p) g / z_c``
+  instead — the ZMP limit binds, and the plant reports it. With the linear inverted
+  pendulum gains (``kp = −g/z_c``, ``kd = 0``) the setpoint ``y_set`` *is* the ZMP, so
+  "y_set inside the support" is exactly the physical limit.
+- ``left_foot_x|y|z``, ``right_foot_x|y|z``: the sole centre of a swinging foot, same law.
+  While a foot is in stance its channels read its (still) position and ignore setpoints
+  until it swings; at each touchdown its setpoints are reset to where it landed.
+
+Support modes are switched on command: ``double → left|right`` takes effect at once (the
+other foot's forces leave the QP and it is lifted by its channels); ``left|right →
+double`` takes effect when MuJoCo's contacts confirm the swing foot is down. Touchdown and
+lift-off are reported from the contacts with their times.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from chekhov_run.exceptions import PlantError
+from chekhov_run.plants.base import (
+    SUPPORTS,
+    ChannelCommand,
+    ChannelState,
+    Gains,
+    ObservedEvent,
+    Push,
+    Support,
+)
+from chekhov_run.plants.biped_model import (
+    FEET,
+    BipedIndex,
+    Measurement,
+    Sensor,
+    load_model,
+    measured_cop,
+)
+from chekhov_run.plants.support import convex_hull, project_to_polygon, shrink_polygon
+from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, WholeBodyController
+
+CM_CHANNELS = ("cm_x", "cm_y")
+FOOT_CHANNELS = tuple(f"{foot}_foot_{axis}" for foot in FEET for axis in "xyz")
+CHANNELS: tuple[str, ...] = CM_CHANNELS + FOOT_CHANNELS
+
+
+@dataclass(frozen=True)
+class BipedConfig:
+    """Settings of the biped plant.
+
+    Attributes:
+        control_period: period of the whole-body QP [s]; torques are held in between.
+        wbc: controller settings (QP backend, friction, weights).
+        zmp_margin: inward margin of the support polygon the ZMP is kept in [m].
+        cm_gains: default CM gains (a stable PD so that the robot stands without a
+            dispatcher; a plan sets the LIPM gains ``kp = −g/z``, ``kd = 0`` when it wants).
+        foot_gains: default swing-foot gains.
+        touchdown_corners: corners that must touch the floor to confirm a touchdown.
+        debounce: how long a contact change must persist before it is reported [s].
+        init_noise: standard deviation of a random initial joint offset [rad].
+        seed: seed of that noise.
+    """
+
+    control_period: float = 0.001
+    wbc: WbcConfig = field(default_factory=WbcConfig)
+    zmp_margin: float = 0.01
+    cm_gains: Gains = Gains(16.0, 8.0)
+    foot_gains: Gains = Gains(150.0, 25.0)
+    touchdown_corners: int = 3
+    debounce: float = 0.004
+    init_noise: float = 0.0
+    seed: int = 0
+
+
+@dataclass
+class TickTimes:
+    """Accumulated wall-clock costs of the simulation loop [s].
+
+    Attributes:
+        physics: ``mj_step1`` + ``mj_step2``.
+        build: building the QPs.
+        solve: solving them.
+        rest: everything else (measurements, SISO laws, ZMP limit, events).
+        steps: physics steps taken.
+        ticks: control ticks taken.
+    """
+
+    physics: float = 0.0
+    build: float = 0.0
+    solve: float = 0.0
+    rest: float = 0.0
+    steps: int = 0
+    ticks: int = 0
+
+
+class BipedPlant:
+    """A torque-controlled MuJoCo biped driven through SISO channels.
+
+    Implements :class:`chekhov_run.plants.base.Plant`.
+
+    Args:
+        config: plant settings.
+
+    Attributes:
+        model: the MuJoCo model.
+        data: the MuJoCo data.
+        controller: the whole-body QP controller.
+        times: accumulated costs of the loop.
+        max_abs_torque_ratio: largest ``|τ_i| / τ_max,i`` applied so far.
+        non_foot_contacts: physics steps with a contact other than a sole corner on the floor.
+        saturated_ticks: control ticks on which the ZMP limit bound, per CM channel.
+    """
+
+    def __init__(self, config: BipedConfig | None = None) -> None:
+        self.config = config or BipedConfig()
+        self.model = load_model()
+        self.data = mujoco.MjData(self.model)
+        self.index = BipedIndex.from_model(self.model)
+        self.sensor = Sensor(self.model, self.index)
+        self.controller = WholeBodyController(self.model, self.index, self.config.wbc)
+        steps = self.config.control_period / self.model.opt.timestep
+        self._steps_per_tick = max(1, round(steps))
+        if abs(steps - self._steps_per_tick) > 1e-6:
+            raise PlantError(
+                f"control_period must be a multiple of the physics step "
+                f"{self.model.opt.timestep} [s]; got {self.config.control_period} [s]"
+            )
+        self.reset()
+
+    # -- set-up -------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Put the robot in the standing keyframe, at rest, in double support."""
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
+        if self.config.init_noise > 0.0:
+            rng = np.random.default_rng(self.config.seed)
+            d.qpos[7:] += rng.normal(0.0, self.config.init_noise, m.nq - 7)
+        mujoco.mj_forward(m, d)
+        self._support: Support = "double"
+        self._commanded: Support = "double"
+        self._events: list[ObservedEvent] = []
+        self._pushes: list[tuple[Push, float, np.ndarray]] = []
+        self.times = TickTimes()
+        self.max_abs_torque_ratio = 0.0
+        self.non_foot_contacts = 0
+        self.saturated_ticks = dict.fromkeys(CM_CHANNELS, 0)
+        self._saturated = dict.fromkeys(CM_CHANNELS, False)
+        self._step_count = 0
+        self._polygon_key: tuple[tuple[str, ...], int] | None = None
+        self._polygon_cache = np.zeros((0, 2))
+        self.last_solution: WbcSolution | None = None
+        self.last_zmp_demand = np.zeros(2)
+        self.last_zmp_command = np.zeros(2)
+        self.last_cm_acc = np.zeros(2)
+        meas = self.sensor.measure(d)
+        self._meas: Measurement | None = meas
+        self._meas_time = d.time
+        self.cm_height = float(meas.com[2])
+        self._cmd: dict[str, ChannelCommand] = {}
+        for i, ch in enumerate(CM_CHANNELS):
+            self._cmd[ch] = ChannelCommand(float(meas.com[i]), 0.0, self.config.cm_gains)
+        for foot in FEET:
+            self._reset_foot_setpoints(foot, meas)
+        contact = {f: meas.corners_down[f] > 0 for f in FEET}
+        self._contact = contact
+        self._pending = dict.fromkeys(FEET, 0)  # steps a contact change has persisted
+        self._pending_since = dict.fromkeys(FEET, 0.0)
+
+    def _reset_foot_setpoints(self, foot: str, meas: Measurement) -> None:
+        for i, axis in enumerate("xyz"):
+            self._cmd[f"{foot}_foot_{axis}"] = ChannelCommand(
+                float(meas.sole_pos[foot][i]), 0.0, self.config.foot_gains
+            )
+
+    # -- the channel interface ---------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Names of the channels."""
+        return CHANNELS
+
+    @property
+    def support(self) -> Support:
+        """The support mode in force (may lag the commanded one until touchdown)."""
+        return self._support
+
+    @property
+    def fallbacks(self) -> int:
+        """Control ticks on which the QP failed and the last torques were held."""
+        return self.controller.fallbacks
+
+    def _check(self, channel: str) -> None:
+        if channel not in self._cmd:
+            raise PlantError(f"unknown channel {channel!r}; available: {', '.join(CHANNELS)}")
+
+    def _measurement(self) -> Measurement:
+        """Current measurement, recomputing the kinematics after a step when needed."""
+        if self._meas is None or self._meas_time != self.data.time:
+            m, d = self.model, self.data
+            # After mj_step2 the kinematics are those of the step's start: refresh them.
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_comVel(m, d)
+            self._meas = self.sensor.measure(d)
+            self._meas_time = d.time
+        return self._meas
+
+    @staticmethod
+    def _state_of(channel: str, meas: Measurement) -> ChannelState:
+        if channel.startswith("cm_"):
+            i = "xy".index(channel[-1])
+            return ChannelState(float(meas.com[i]), float(meas.com_vel[i]))
+        foot, _, axis = channel.split("_")
+        i = "xyz".index(axis)
+        return ChannelState(float(meas.sole_pos[foot][i]), float(meas.sole_vel[foot][i]))
+
+    def state(self, channel: str) -> ChannelState:
+        """Measured state of a channel.
+
+        Args:
+            channel: one of :attr:`channels`.
+
+        Returns:
+            ``(y [m], y' [m/s])``.
+
+        Raises:
+            PlantError: for an unknown channel.
+        """
+        self._check(channel)
+        return self._state_of(channel, self._measurement())
+
+    def command(self, channel: str) -> ChannelCommand:
+        """The setpoints and gains in force on a channel (a copy).
+
+        Args:
+            channel: one of :attr:`channels`.
+
+        Returns:
+            The command.
+        """
+        self._check(channel)
+        c = self._cmd[channel]
+        return ChannelCommand(c.y_set, c.yd_set, c.gains)
+
+    def set_setpoints(self, channel: str, y_set: float, yd_set: float = 0.0) -> None:
+        """Set a channel's setpoints.
+
+        Args:
+            channel: one of :attr:`channels`.
+            y_set: position setpoint [m] (for the CM in LIPM form: the ZMP).
+            yd_set: velocity setpoint [m/s].
+
+        Raises:
+            PlantError: for an unknown channel or a non-finite setpoint.
+        """
+        self._check(channel)
+        if not (np.isfinite(y_set) and np.isfinite(yd_set)):
+            raise PlantError(f"setpoints of {channel} must be finite; got {y_set}, {yd_set}")
+        self._cmd[channel].y_set = float(y_set)
+        self._cmd[channel].yd_set = float(yd_set)
+
+    def set_gains(self, channel: str, kp: float, kd: float) -> None:
+        """Set a channel's gains (any sign; LIPM: ``kp = −g/z``, ``kd = 0``).
+
+        Args:
+            channel: one of :attr:`channels`.
+            kp: [1/s²].
+            kd: [1/s].
+
+        Raises:
+            PlantError: for an unknown channel or non-finite gains.
+        """
+        self._check(channel)
+        if not (np.isfinite(kp) and np.isfinite(kd)):
+            raise PlantError(f"gains of {channel} must be finite; got kp={kp}, kd={kd}")
+        self._cmd[channel].gains = Gains(float(kp), float(kd))
+
+    def lipm_kp(self) -> float:
+        """The LIPM proportional gain ``−g / z_c`` at the standing CM height [1/s²]."""
+        return -GRAVITY / self.cm_height
+
+    def set_support(self, support: Support) -> None:
+        """Command a support mode.
+
+        Args:
+            support: ``double``, ``left`` (stand on the left foot, swing the right one) or
+                ``right``.
+
+        Raises:
+            PlantError: for an unknown mode, or a switch between single supports that does
+                not pass through double support.
+        """
+        if support not in SUPPORTS:
+            raise PlantError(f"unknown support {support!r}; available: {', '.join(SUPPORTS)}")
+        if support == self._commanded:
+            return
+        if support != "double" and self._support != "double":
+            raise PlantError(
+                f"cannot switch from {self._support} support to {support} support directly; "
+                "command double support and wait for the touchdown first"
+            )
+        self._commanded = support
+        if support != "double":
+            self._set_support(support)
+
+    def _set_support(self, support: Support) -> None:
+        self._support = support
+        self._events.append(ObservedEvent("support", self.time, support, f"{support} support"))
+
+    def push(self, push: Push) -> None:
+        """Schedule an external force on a body.
+
+        Args:
+            push: force, application point, duration, body and start time.
+
+        Raises:
+            PlantError: for an unknown body or a non-positive duration.
+        """
+        try:
+            body = self.model.body(push.body).id
+        except KeyError as exc:
+            raise PlantError(f"unknown body {push.body!r} to push") from exc
+        if not push.duration > 0.0:
+            raise PlantError(f"a push lasts > 0 [s]; got {push.duration} [s]")
+        start = self.time if push.start is None else float(push.start)
+        # Attach the point to the body so it moves with it.
+        rot = self.data.xmat[body].reshape(3, 3)
+        local = rot.T @ (push.point - self.data.xpos[body])
+        self._pushes.append((push, start, local))
+
+    def zmp(self) -> np.ndarray:
+        """Measured centre of pressure of the floor contacts (the ZMP) [m], shape (2,)."""
+        return measured_cop(self.model, self.data, self.index.floor_geom)
+
+    def support_polygon(self, margin: float = 0.0) -> np.ndarray:
+        """Base of support of the feet in the current support mode [m], shape (k, 2).
+
+        Args:
+            margin: inward margin [m].
+
+        Returns:
+            Counter-clockwise polygon from the stance feet's corner points.
+        """
+        self._measurement()
+        return self._polygon(self._stance(), margin)
+
+    def _stance(self) -> tuple[str, ...]:
+        return FEET if self._support == "double" else (self._support,)
+
+    def _polygon(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
+        sites = [s for f in stance for s in self.index.corner_sites[f]]
+        return shrink_polygon(convex_hull(self.data.site_xpos[sites, :2]), margin)
+
+    def _control_polygon(self, stance: tuple[str, ...]) -> np.ndarray:
+        """The ZMP polygon, cached: stance feet are still, so refresh it only every 10 ticks."""
+        key = (stance, self.times.ticks // 10)
+        if self._polygon_key != key:
+            self._polygon_key = key
+            self._polygon_cache = self._polygon(stance, self.config.zmp_margin)
+        return self._polygon_cache
+
+    @property
+    def fallen(self) -> bool:
+        """Whether the pelvis dropped below 0.5 [m] or a non-foot part touched the floor."""
+        return bool(self.data.qpos[2] < 0.5 or self.non_foot_contacts > 0)
+
+    def advance(self, duration: float) -> list[ObservedEvent]:
+        """Simulate ``duration`` [s] (rounded to whole physics steps).
+
+        Args:
+            duration: [s], ≥ 0.
+
+        Returns:
+            The events observed meanwhile, in time order.
+
+        Raises:
+            PlantError: for a negative or non-finite duration.
+        """
+        if not (np.isfinite(duration) and duration >= 0.0):
+            raise PlantError(f"advance needs a finite duration >= 0 [s]; got {duration}")
+        n = round(duration / self.model.opt.timestep)
+        for _ in range(n):
+            self._step()
+        events, self._events = self._events, []
+        return events
+
+    # -- the loop ------------------------------------------------------------------------
+
+    def _step(self) -> None:
+        m, d = self.model, self.data
+        t0 = time.perf_counter()
+        mujoco.mj_step1(m, d)
+        t1 = time.perf_counter()
+        down, other = self.sensor.contacts(d)
+        if other:
+            self.non_foot_contacts += 1
+        self._observe_contacts(down)
+        if self._step_count % self._steps_per_tick == 0:
+            self._control()
+        self._apply_pushes()
+        t2 = time.perf_counter()
+        mujoco.mj_step2(m, d)
+        t3 = time.perf_counter()
+        self._step_count += 1
+        tt = self.times
+        tt.physics += (t1 - t0) + (t3 - t2)
+        tt.rest += t2 - t1
+        tt.steps += 1
+
+    def _observe_contacts(self, down: dict[str, int]) -> None:
+        """Report debounced touchdowns and lift-offs; confirm a commanded double support."""
+        steps = max(1, round(self.config.debounce / self.model.opt.timestep))
+        for foot in FEET:
+            touching = down[foot] > 0
+            if touching == self._contact[foot]:
+                self._pending[foot] = 0
+                continue
+            if self._pending[foot] == 0:
+                self._pending_since[foot] = self.time
+            self._pending[foot] += 1
+            if self._pending[foot] >= steps:
+                self._contact[foot] = touching
+                self._pending[foot] = 0
+                kind = "touchdown" if touching else "liftoff"
+                self._events.append(
+                    ObservedEvent(kind, self._pending_since[foot], foot, f"{foot} foot {kind}")
+                )
+        if self._commanded == "double" and self._support != "double":
+            swing = "right" if self._support == "left" else "left"
+            if down[swing] >= self.config.touchdown_corners:
+                self._set_support("double")
+                meas = self.sensor.measure(self.data)
+                self._reset_foot_setpoints(swing, meas)
+
+    def _apply_pushes(self) -> None:
+        d = self.data
+        d.xfrc_applied[:] = 0.0
+        if not self._pushes:
+            return
+        now = self.time
+        keep: list[tuple[Push, float, np.ndarray]] = []
+        for push, start, local in self._pushes:
+            if now >= start + push.duration:
+                continue
+            keep.append((push, start, local))
+            if now < start:
+                continue
+            body = self.model.body(push.body).id
+            point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
+            d.xfrc_applied[body, :3] += push.force
+            d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], push.force)
+        self._pushes = keep
+
+    def _control(self) -> None:
+        """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
+        d = self.data
+        meas = self.sensor.measure(d)
+        self._meas, self._meas_time = meas, d.time
+        stance = self._stance()
+        cm_acc = np.empty(2)
+        for i, ch in enumerate(CM_CHANNELS):
+            cm_acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+        z_c = float(meas.com[2])
+        demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
+        polygon = self._control_polygon(stance)
+        limited = project_to_polygon(demand, polygon)
+        if not np.array_equal(limited, demand):
+            cm_acc = (meas.com[:2] - limited) * GRAVITY / z_c
+        for i, ch in enumerate(CM_CHANNELS):
+            bound = abs(limited[i] - demand[i]) > 1e-9
+            if bound:
+                self.saturated_ticks[ch] += 1
+            if bound != self._saturated[ch]:
+                self._saturated[ch] = bound
+                kind = "zmp_saturated" if bound else "zmp_released"
+                self._events.append(
+                    ObservedEvent(
+                        kind, self.time, ch,
+                        f"ZMP demanded {demand[i]:+.3f} [m], limited to {limited[i]:+.3f} [m]",
+                    )
+                )
+        self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
+        swing_acc: dict[str, np.ndarray] = {}
+        for foot in FEET:
+            if foot in stance:
+                continue
+            acc = np.empty(3)
+            for i, axis in enumerate("xyz"):
+                ch = f"{foot}_foot_{axis}"
+                acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+            swing_acc[foot] = acc
+        command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
+        before = self.controller.fallbacks
+        problem = self.controller.build(d, command, meas.com, meas.com_vel)
+        t0 = time.perf_counter()
+        sol = self.controller.solve(problem)
+        solve_time = time.perf_counter() - t0
+        if self.controller.fallbacks > before and (
+            self.last_solution is None or self.last_solution.found
+        ):
+            self._events.append(
+                ObservedEvent("qp_fallback", self.time, "wbc", f"holding last torques: {sol.status}")
+            )
+        self.last_solution = sol
+        d.ctrl[:] = sol.tau
+        ratio = float(np.max(np.abs(sol.tau) / self.index.tau_max))
+        self.max_abs_torque_ratio = max(self.max_abs_torque_ratio, ratio)
+        tt = self.times
+        tt.build += problem.build_time
+        tt.solve += solve_time
+        tt.rest -= problem.build_time + solve_time  # counted apart, not in "rest"
+        tt.ticks += 1

@@ -1,0 +1,453 @@
+"""Whole-body QP controller: task accelerations in, joint torques out (feedback linearization).
+
+Each control tick solves, over ``x = (q̈, f)`` with q̈ the joint accelerations (nv) and f
+the world-frame forces at the sole corners of the stance feet (3 per corner),
+
+    minimize    Σ_k w_k ‖A_k x − b_k‖² + ε_q ‖q̈‖² + ε_f ‖f‖²
+    subject to  M_b q̈ + h_b = J_c,bᵀ f                 (floating-base rows, 6)
+                J_s q̈ + J̇_s q̇ = −k_v J_s q̇            (stance soles do not move, 6 per foot)
+                |f_x|, |f_y| ≤ μ f_z,  f_z ≥ 0          (friction pyramids; CoP in the support)
+                −τ_max ≤ M_a q̈ + h_a − J_c,aᵀ f ≤ τ_max  (torque limits)
+
+with the tasks: CM horizontal acceleration through the total contact force
+``m c̈ = Σ f + m g`` (this is where the SISO laws enter), CM height, pelvis orientation,
+swing-sole position and orientation, centroidal angular-momentum damping
+``L̇ = Σ (p_i − c) × f_i = −k_L L``, and posture. The torques are the actuated rows
+``τ = M_a q̈ + h_a − J_c,aᵀ f``. A failed QP never raises: the controller holds the last
+torques, counts the failure and says why.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+import qpsolvers
+
+from chekhov_run.plants.biped_model import FEET, BipedIndex
+
+GRAVITY = 9.81  # [m/s²]
+
+
+@dataclass(frozen=True)
+class WbcWeights:
+    """Cost weights of the tasks (dimensionless; tasks are in [m/s²] or [rad/s²]).
+
+    Attributes:
+        cm_xy: CM horizontal acceleration (the SISO channels).
+        cm_z: CM vertical acceleration (height regulation).
+        pelvis: pelvis angular acceleration (keep upright).
+        swing_pos: swing-sole linear acceleration (the swing channels).
+        swing_rot: swing-sole angular acceleration (keep flat).
+        angmom: centroidal angular-momentum rate [N·m] (damping).
+        posture: actuated joint accelerations towards the standing pose.
+        qdd_reg: regularization of q̈.
+        force_reg: regularization of the corner forces [N⁻² scale].
+    """
+
+    cm_xy: float = 100.0
+    cm_z: float = 100.0
+    pelvis: float = 30.0
+    swing_pos: float = 50.0
+    swing_rot: float = 20.0
+    angmom: float = 0.02
+    posture: float = 0.2
+    qdd_reg: float = 1e-4
+    force_reg: float = 1e-6
+
+
+@dataclass(frozen=True)
+class WbcGains:
+    """PD gains of the internal tasks (the SISO channels bring their own).
+
+    Attributes:
+        cm_z: (kp [1/s²], kd [1/s]) of the CM height.
+        pelvis: (kp, kd) of the pelvis orientation.
+        foot_rot: (kp, kd) of the swing-sole orientation.
+        posture: (kp, kd) of the joints towards the standing pose.
+        angmom: damping rate of the centroidal angular momentum [1/s].
+        stance_vel: velocity feedback keeping stance soles still [1/s].
+    """
+
+    cm_z: tuple[float, float] = (100.0, 20.0)
+    pelvis: tuple[float, float] = (200.0, 28.0)
+    foot_rot: tuple[float, float] = (200.0, 28.0)
+    posture: tuple[float, float] = (40.0, 12.0)
+    angmom: float = 5.0
+    stance_vel: float = 20.0
+
+
+@dataclass(frozen=True)
+class WbcConfig:
+    """Controller configuration.
+
+    Attributes:
+        solver: qpsolvers backend name (``daqp``, ``quadprog``, ``clarabel``, ...).
+        mu: friction coefficient used in the pyramids (below the model's 1.0, for margin).
+        torque_margin: fraction of the model's torque limit the QP may use.
+        weights: task weights.
+        gains: internal task gains.
+    """
+
+    solver: str = "daqp"
+    mu: float = 0.7
+    torque_margin: float = 0.95
+    weights: WbcWeights = field(default_factory=WbcWeights)
+    gains: WbcGains = field(default_factory=WbcGains)
+
+
+@dataclass(frozen=True)
+class WbcCommand:
+    """What the plant asks of the controller this tick.
+
+    Attributes:
+        stance: feet whose corners may push on the ground (1 or 2 of ``left``, ``right``).
+        cm_acc: desired CM horizontal acceleration (x, y) [m/s²], shape (2,).
+        cm_height: desired CM height [m].
+        swing_acc: desired sole linear acceleration per swing foot [m/s²], shape (3,).
+    """
+
+    stance: tuple[str, ...]
+    cm_acc: np.ndarray
+    cm_height: float
+    swing_acc: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class WbcProblem:
+    """One tick's QP in qpsolvers form, with what turns its solution into torques.
+
+    Attributes:
+        P: cost matrix, shape (nx, nx).
+        q: cost vector, shape (nx,).
+        G: inequality matrix, shape (n_ineq, nx).
+        h: inequality bound, shape (n_ineq,).
+        A: equality matrix, shape (n_eq, nx).
+        b: equality vector, shape (n_eq,).
+        tau_map: torques are ``tau_map @ x + tau_offset``, shape (nu, nx).
+        tau_offset: shape (nu,).
+        nv: number of joint-acceleration variables.
+        stance: feet in contact in this problem.
+        build_time: time spent building [s].
+    """
+
+    P: np.ndarray
+    q: np.ndarray
+    G: np.ndarray
+    h: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    tau_map: np.ndarray
+    tau_offset: np.ndarray
+    nv: int
+    stance: tuple[str, ...]
+    build_time: float
+
+    @property
+    def n_variables(self) -> int:
+        """Number of QP variables (``nv + 3 × corners in contact``)."""
+        return int(self.P.shape[0])
+
+
+@dataclass(frozen=True)
+class WbcSolution:
+    """Result of one control tick.
+
+    Attributes:
+        found: whether the QP was solved (``False`` means the fallback torques are held).
+        tau: torques to apply, in actuator order [N·m], shape (nu,).
+        qdd: planned joint accelerations, shape (nv,) (zeros on fallback).
+        forces: planned corner forces [N], shape (n_corners, 3) (empty on fallback).
+        status: ``ok`` or the reason of the fallback.
+        build_time: [s].
+        solve_time: [s].
+    """
+
+    found: bool
+    tau: np.ndarray
+    qdd: np.ndarray
+    forces: np.ndarray
+    status: str
+    build_time: float
+    solve_time: float
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix ``[v]×`` with ``[v]× w = v × w``, shape (3, 3)."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
+    """Rotation vector of an orientation relative to the world frame [rad], shape (3,).
+
+    For ``quat = (cos θ/2, sin θ/2 · n)`` this is ``θ n`` (with θ ∈ [0, π]).
+
+    Args:
+        quat: unit quaternion (w, x, y, z).
+
+    Returns:
+        The rotation vector.
+    """
+    qv = np.asarray(quat, dtype=float)
+    w, v = qv[0], qv[1:]
+    if w < 0.0:  # same rotation, shorter way round
+        w, v = -w, -v
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        return 2.0 * v
+    return (2.0 * np.arctan2(s, w) / s) * v
+
+
+class WholeBodyController:
+    """Builds and solves the whole-body QP each tick; holds the last torques on failure.
+
+    Args:
+        model: the biped model.
+        index: its named parts.
+        config: solver, friction and task settings.
+
+    Attributes:
+        fallbacks: number of ticks on which the QP failed and the last torques were held.
+        last_status: the status of the last tick.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, index: BipedIndex, config: WbcConfig | None = None
+    ) -> None:
+        self.model = model
+        self.index = index
+        self.config = config or WbcConfig()
+        nv = model.nv
+        self._M = np.zeros((nv, nv))  # (nv, nv)
+        self._jp = np.zeros((3, nv))  # (3, nv)
+        self._jr = np.zeros((3, nv))  # (3, nv)
+        self._jdp = np.zeros((3, nv))  # (3, nv)
+        self._jdr = np.zeros((3, nv))  # (3, nv)
+        self._angmom = np.zeros((3, nv))  # (3, nv)
+        self._act = index.actuated_dofs  # (nu,)
+        self._tau_limit = self.config.torque_margin * index.tau_max  # (nu,)
+        self.last_tau = np.zeros(model.nu)  # (nu,)
+        self.fallbacks = 0
+        self.last_status = "ok"
+        self._forced_failures = 0
+        mu = self.config.mu
+        # Per corner (fx, fy, fz): fx − μfz ≤ 0, −fx − μfz ≤ 0, fy − μfz ≤ 0, −fy − μfz ≤ 0,
+        # −fz ≤ 0. On flat ground the world frame is the contact frame, so this is constant.
+        self._pyramid = np.array(
+            [[1.0, 0.0, -mu], [-1.0, 0.0, -mu], [0.0, 1.0, -mu], [0.0, -1.0, -mu], [0.0, 0.0, -1.0]]
+        )  # (5, 3)
+
+    def force_failures(self, n: int) -> None:
+        """Make the next ``n`` solves fail, to exercise the fallback path.
+
+        Args:
+            n: number of ticks to fail.
+        """
+        self._forced_failures = int(n)
+
+    def _sole_jacobians(self, data: mujoco.MjData, foot: str) -> tuple[np.ndarray, np.ndarray]:
+        """6-D Jacobian of a sole centre and ``J̇ q̇``, shapes (6, nv), (6,)."""
+        m, idx = self.model, self.index
+        site = idx.sole_site[foot]
+        mujoco.mj_jacSite(m, data, self._jp, self._jr, site)
+        mujoco.mj_jacDot(
+            m, data, self._jdp, self._jdr, data.site_xpos[site], idx.foot_body[foot]
+        )
+        jac = np.vstack((self._jp, self._jr))  # (6, nv)
+        bias = np.concatenate((self._jdp @ data.qvel, self._jdr @ data.qvel))  # (6,)
+        return jac, bias
+
+    def build(self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray,
+              com_vel: np.ndarray) -> WbcProblem:
+        """Build this tick's QP from data whose kinematics and velocities are current.
+
+        Args:
+            data: MuJoCo data after ``mj_step1``.
+            command: task targets.
+            com: CM position [m], shape (3,).
+            com_vel: CM velocity [m/s], shape (3,).
+
+        Returns:
+            The problem.
+        """
+        t0 = time.perf_counter()
+        m, idx, cfg = self.model, self.index, self.config
+        w, g = cfg.weights, cfg.gains
+        nv = m.nv
+        qvel = data.qvel
+        stance = command.stance
+        swing = tuple(f for f in FEET if f not in stance)
+        sites = [s for f in stance for s in idx.corner_sites[f]]
+        nc = len(sites)
+        nx = nv + 3 * nc
+        mass = idx.mass
+
+        mujoco.mj_fullM(m, data, self._M)
+        M = self._M
+        hvec = data.qfrc_bias - data.qfrc_passive  # (nv,)
+
+        jc = np.empty((3 * nc, nv))  # (3nc, nv)
+        points = np.empty((nc, 3))  # (nc, 3)
+        for k, site in enumerate(sites):
+            mujoco.mj_jacSite(m, data, self._jp, None, site)
+            jc[3 * k : 3 * k + 3] = self._jp
+            points[k] = data.site_xpos[site]
+
+        # Equalities: floating-base rows and still stance soles.
+        n_eq = 6 + 6 * len(stance)
+        A = np.zeros((n_eq, nx))  # (n_eq, nx)
+        b = np.zeros(n_eq)
+        A[:6, :nv] = M[:6]
+        A[:6, nv:] = -jc[:, :6].T
+        b[:6] = -hvec[:6]
+        for k, foot in enumerate(stance):
+            jac, bias = self._sole_jacobians(data, foot)
+            rows = slice(6 + 6 * k, 12 + 6 * k)
+            A[rows, :nv] = jac
+            b[rows] = -bias - g.stance_vel * (jac @ qvel)
+
+        # Inequalities: friction pyramids, then torque limits.
+        nu = len(self._act)
+        tau_map = np.zeros((nu, nx))  # (nu, nx)
+        tau_map[:, :nv] = M[self._act]
+        tau_map[:, nv:] = -jc[:, self._act].T
+        tau_offset = hvec[self._act]  # (nu,)
+        n_fric = 5 * nc
+        G = np.zeros((n_fric + 2 * nu, nx))  # (n_ineq, nx)
+        hh = np.zeros(n_fric + 2 * nu)
+        for k in range(nc):
+            G[5 * k : 5 * k + 5, nv + 3 * k : nv + 3 * k + 3] = self._pyramid
+        G[n_fric : n_fric + nu] = tau_map
+        G[n_fric + nu :] = -tau_map
+        hh[n_fric : n_fric + nu] = self._tau_limit - tau_offset
+        hh[n_fric + nu :] = self._tau_limit + tau_offset
+
+        # Costs, stacked as rows of sqrt(w) (A_k x − b_k).
+        rows_a: list[np.ndarray] = []
+        rows_b: list[np.ndarray] = []
+
+        def task(weight: float, a: np.ndarray, target: np.ndarray) -> None:
+            s = np.sqrt(weight)
+            rows_a.append(s * a)
+            rows_b.append(s * target)
+
+        sum_f = np.zeros((3, nx))  # (3, nx): Σ f over corners
+        for k in range(nc):
+            sum_f[:, nv + 3 * k : nv + 3 * k + 3] = np.eye(3)
+        # m c̈ = Σ f + m g  ⇒  Σ f / m = c̈ − g.
+        task(w.cm_xy, sum_f[:2] / mass, np.asarray(command.cm_acc, dtype=float))
+        zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
+        task(w.cm_z, sum_f[2:3] / mass, np.array([zdd + GRAVITY]))
+
+        # Pelvis: the free joint's angular dofs are in the body frame, so the world angular
+        # acceleration is R q̈[3:6] exactly (no J̇ q̇ term).
+        root = idx.root_body
+        rot = data.xmat[root].reshape(3, 3)
+        omega = rot @ qvel[3:6]
+        alpha = -g.pelvis[0] * rotation_error(data.xquat[root]) - g.pelvis[1] * omega
+        a_pel = np.zeros((3, nx))
+        a_pel[:, 3:6] = rot
+        task(w.pelvis, a_pel, alpha)
+
+        for foot in swing:
+            jac, bias = self._sole_jacobians(data, foot)
+            a_sw = np.zeros((6, nx))
+            a_sw[:, :nv] = jac
+            acc = np.asarray(command.swing_acc.get(foot, np.zeros(3)), dtype=float)
+            omega_f = jac[3:] @ qvel
+            alpha_f = (
+                -g.foot_rot[0] * rotation_error(data.xquat[idx.foot_body[foot]])
+                - g.foot_rot[1] * omega_f
+            )
+            task(w.swing_pos, a_sw[:3], acc - bias[:3])
+            task(w.swing_rot, a_sw[3:], alpha_f - bias[3:])
+
+        # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i, asked to be −k_L L.
+        mujoco.mj_angmomMat(m, data, self._angmom, root)
+        ang = self._angmom @ qvel  # (3,)
+        a_l = np.zeros((3, nx))
+        for k in range(nc):
+            a_l[:, nv + 3 * k : nv + 3 * k + 3] = _skew(points[k] - com)
+        task(w.angmom, a_l, -g.angmom * ang)
+
+        a_post = np.zeros((nu, nx))
+        a_post[np.arange(nu), self._act] = 1.0
+        q_err = idx.nominal_qpos[7:] - data.qpos[7:]  # hinge joints: qpos and dofs align
+        post = g.posture[0] * q_err[self._act - 6] - g.posture[1] * qvel[self._act]
+        task(w.posture, a_post, post)
+
+        a_all = np.vstack(rows_a)  # (n_rows, nx)
+        b_all = np.concatenate(rows_b)  # (n_rows,)
+        P = a_all.T @ a_all
+        P[np.arange(nv), np.arange(nv)] += w.qdd_reg
+        P[np.arange(nv, nx), np.arange(nv, nx)] += w.force_reg
+        q = -a_all.T @ b_all
+        return WbcProblem(
+            P=P, q=q, G=G, h=hh, A=A, b=b, tau_map=tau_map, tau_offset=tau_offset,
+            nv=nv, stance=stance, build_time=time.perf_counter() - t0,
+        )
+
+    def solve(self, problem: WbcProblem) -> WbcSolution:
+        """Solve a built problem; on failure hold the last torques and count it.
+
+        Args:
+            problem: from :meth:`build`.
+
+        Returns:
+            The solution (``found`` is ``False`` on the fallback path).
+        """
+        t0 = time.perf_counter()
+        reason = ""
+        x: np.ndarray | None = None
+        if self._forced_failures > 0:
+            self._forced_failures -= 1
+            reason = "forced failure (test hook)"
+        else:
+            try:
+                qp = qpsolvers.Problem(problem.P, problem.q, problem.G, problem.h,
+                                       problem.A, problem.b)
+                sol = qpsolvers.solve_problem(qp, solver=self.config.solver)
+                if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
+                    x = sol.x
+                else:
+                    reason = f"{self.config.solver} found no solution"
+            # Any backend error (bad status, numerical trouble) must not stop the robot:
+            # the fallback below is the defined behaviour, and the reason is reported.
+            except Exception as exc:  # noqa: BLE001
+                reason = f"{self.config.solver} raised {type(exc).__name__}: {exc}"
+        solve_time = time.perf_counter() - t0
+        if x is None:
+            self.fallbacks += 1
+            self.last_status = reason
+            return WbcSolution(
+                found=False, tau=self.last_tau.copy(), qdd=np.zeros(problem.nv),
+                forces=np.zeros((0, 3)), status=reason, build_time=problem.build_time,
+                solve_time=solve_time,
+            )
+        tau = problem.tau_map @ x + problem.tau_offset
+        tau = np.clip(tau, -self.index.tau_max, self.index.tau_max)
+        self.last_tau = tau
+        self.last_status = "ok"
+        return WbcSolution(
+            found=True, tau=tau.copy(), qdd=x[: problem.nv].copy(),
+            forces=x[problem.nv :].reshape(-1, 3).copy(), status="ok",
+            build_time=problem.build_time, solve_time=solve_time,
+        )
+
+    def step(self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray,
+             com_vel: np.ndarray) -> WbcSolution:
+        """Build and solve one tick.
+
+        Args:
+            data: MuJoCo data after ``mj_step1``.
+            command: task targets.
+            com: CM position [m], shape (3,).
+            com_vel: CM velocity [m/s], shape (3,).
+
+        Returns:
+            The solution; its torques are what to write to ``data.ctrl``.
+        """
+        return self.solve(self.build(data, command, com, com_vel))
