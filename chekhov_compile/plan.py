@@ -222,6 +222,15 @@ class PolygonRegion(_Model):
         return region.model_copy(update={"vertices": hull})
 
 
+def _check_bound_direction(cls: type, bound: float, info: ValidationInfo) -> float:
+    """Reject the infinity that makes a bound unsatisfiable (min = .inf, max = -.inf)."""
+    if info.field_name == "min" and bound == math.inf:
+        raise PydanticCustomError("chekhov_bounds", "min cannot be .inf (use -.inf for no bound)")
+    if info.field_name == "max" and bound == -math.inf:
+        raise PydanticCustomError("chekhov_bounds", "max cannot be -.inf (use .inf for no bound)")
+    return bound
+
+
 def _region_tag(data: Any) -> str | None:
     if isinstance(data, Mapping):
         return "polygon" if "vertices" in data else "box"
@@ -267,6 +276,8 @@ class PathConstraint(_Model):
         json_schema_extra=_no_default,
     )
 
+    _bound_direction = field_validator("min", "max")(_check_bound_direction)
+
     @model_validator(mode="after")
     def _meaningful(self) -> PathConstraint:
         if not any((self.y, self.ydot, self.y_set, self.yd_set)):
@@ -274,7 +285,11 @@ class PathConstraint(_Model):
                 "chekhov_path_zero",
                 "a path constraint needs a non-zero coefficient (y, ydot, y_set or yd_set)",
             )
-        _check_bounds(self.min, self.max, "a path constraint", default_min=None)
+        if not (math.isfinite(self.min) or math.isfinite(self.max)):
+            raise PydanticCustomError(
+                "chekhov_bounds", "a path constraint needs a finite min or max"
+            )
+        _check_order(self.min, self.max, defaulted_min=False)
         return self
 
     @property
@@ -367,18 +382,23 @@ class Constraint(_Model):
             )
         return to
 
+    _bound_direction = field_validator("min", "max")(_check_bound_direction)
+
+    @field_validator("min", "max")
+    @classmethod
+    def _bound_size(cls, bound: float, info: ValidationInfo) -> float:
+        if math.isfinite(bound) and abs(bound) > MAX_BOUND:
+            raise PydanticCustomError(
+                "chekhov_bound_size",
+                "{field} {bound} [s] is beyond ±{limit} [s] (MAX_BOUND); use .inf or -.inf "
+                "for no bound",
+                {"field": info.field_name, "bound": _show(bound), "limit": f"{MAX_BOUND:.0f}"},
+            )
+        return bound
+
     @model_validator(mode="after")
-    def _valid(self) -> Constraint:
-        default_min = None if "min" in self.model_fields_set else self.min
-        _check_bounds(self.min, self.max, "a constraint", default_min=default_min)
-        for bound in (self.min, self.max):
-            if math.isfinite(bound) and abs(bound) > MAX_BOUND:
-                raise PydanticCustomError(
-                    "chekhov_bound_size",
-                    "bound {bound} [s] is beyond ±{limit:g} [s] (MAX_BOUND); use .inf or "
-                    "-.inf for no bound",
-                    {"bound": _show(bound), "limit": MAX_BOUND},
-                )
+    def _ordered(self) -> Constraint:
+        _check_order(self.min, self.max, defaulted_min="min" not in self.model_fields_set)
         return self
 
 
@@ -581,17 +601,9 @@ def _convex_vertices(vertices: list[tuple[float, float]]) -> list[tuple[float, f
     return hull
 
 
-def _check_bounds(lo: float, hi: float, what: str, default_min: float | None) -> None:
-    if lo == math.inf:
-        raise PydanticCustomError("chekhov_bounds", "min cannot be .inf in {what}", {"what": what})
-    if hi == -math.inf:
-        raise PydanticCustomError("chekhov_bounds", "max cannot be -.inf in {what}", {"what": what})
-    if not (math.isfinite(lo) or math.isfinite(hi)):
-        raise PydanticCustomError(
-            "chekhov_bounds", "{what} needs a finite min or max", {"what": what}
-        )
+def _check_order(lo: float, hi: float, defaulted_min: bool) -> None:
     if lo > hi:
-        if default_min is not None:
+        if defaulted_min:
             raise PydanticCustomError(
                 "chekhov_bounds",
                 "min (default {lo}) is greater than max {hi}; give min explicitly",
@@ -651,7 +663,9 @@ def reference_problems(data: Any) -> list[tuple[Loc, str]]:
 
     events: dict[str, int] | None = None
     raw_events = data.get("events")
-    if isinstance(raw_events, list) and len(raw_events) <= MAX_EVENTS:
+    # An empty or oversized list is reported as such; checking names against it would
+    # only repeat that once per reference.
+    if isinstance(raw_events, list) and 0 < len(raw_events) <= MAX_EVENTS:
         events = {}
         for index, name in enumerate(raw_events):
             if not isinstance(name, str):
@@ -1004,11 +1018,11 @@ def _field_names(model: type[BaseModel]) -> list[str]:
 
 
 _LIMIT_NAMES = {
-    "events": ("events", "MAX_EVENTS"),
+    "events": ("event(s)", "MAX_EVENTS"),
     "systems": ("systems", "MAX_SYSTEMS"),
     "activities": ("activities", "MAX_ACTIVITIES"),
     "constraints": ("constraints", "MAX_CONSTRAINTS"),
-    "vertices": ("vertices", "MAX_VERTICES"),
+    "vertices": ("vertices", "MAX_VERTICES"),  # the only lists with a minimum: events, these
     "path_constraints": ("path constraints", "MAX_PATH_CONSTRAINTS"),
 }
 
@@ -1068,7 +1082,7 @@ def _length_message(loc: Loc, ctx: Mapping[str, Any], short: bool) -> str:
     if isinstance(loc[-1] if loc else None, str) and field_name in _LIMIT_NAMES:
         what, constant = _LIMIT_NAMES[field_name]
         if short:
-            return f"needs at least {ctx.get('min_length')} {what}, got {actual}"
+            return f"expected at least {ctx.get('min_length')} {what}, got {actual}"
         return f"{actual} {what} exceed the limit of {ctx.get('max_length')} ({constant})"
     # A pair: an interval [lo, hi] or a vertex [y, ydot].
     return f"expected a pair of numbers, got {actual} items"
