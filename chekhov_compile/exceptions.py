@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from chekhov_compile.temporal import TemporalConstraint
 
 
 class CompileError(Exception):
@@ -52,3 +56,26 @@ class InconsistentPlanError(CompileError):
 
 class DynamicsError(CompileError):
     """The plant's dynamics cannot meet the plan (no feasible duration or flow tube)."""
+
+
+class NegativeCycleError(InconsistentPlanError):
+    """The plan's temporal constraints form a negative cycle, kept in ``cycle``.
+
+    Attributes:
+        cycle: the constraints forming the cycle, in cycle order, each with the bound it
+            contributes (``"upper"``: its ``hi``, ``"lower"``: its ``lo``).
+        excess_ticks: by how much the bounds contradict each other [ticks].
+        excess_seconds: the same [s].
+    """
+
+    def __init__(
+        self,
+        message: str,
+        cycle: list[tuple[TemporalConstraint, str]],
+        excess_ticks: int,
+        excess_seconds: float,
+    ) -> None:
+        super().__init__(message)
+        self.cycle = cycle
+        self.excess_ticks = excess_ticks
+        self.excess_seconds = excess_seconds
