@@ -1,0 +1,606 @@
+"""Flow-tube cross sections: exact polygons, the paper's LP baseline, path constraints, shifts."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from chekhov_compile import polygon
+from chekhov_run.siso import transition
+
+__all__ = [
+    "CrossSections",
+    "LpSlicer",
+    "PathConstraints",
+    "compute_cross_sections",
+    "lp_cross_sections",
+    "path_cross_sections",
+    "sections_from_polygons",
+    "shift_sections",
+]
+
+# Relative tolerance (of the goal's extent) under which the input segment counts as a
+# point and an edge of the goal as parallel to it. Dropping a vertex that sticks out by
+# less than this keeps the section an inner approximation.
+_REL_TOL = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class CrossSections:
+    """Cross sections of one flow tube at remaining durations ``d_0 < d_1 < ...``.
+
+    V-form: polygon ``k`` is ``vertices[offsets[k]:offsets[k + 1]]``, counter-clockwise,
+    starting at its lowest ``y`` (then lowest ``y'``): the ragged layout of the artifact.
+    H-form: ``x0`` is in section ``k`` iff ``normals[k] @ x0 <= h[k]`` row by row. Rows are
+    unit vectors, so ``h[k] - normals[k] @ x0`` is the distance to each edge line; padding
+    rows repeat a real row, and an empty section has the single row ``0 . x0 <= -1``.
+
+    Attributes:
+        durations: remaining durations ``d`` [s], shape ``(n,)``.
+        vertices: all polygons' vertices [m, m/s], shape ``(m, 2)``.
+        offsets: start of each polygon in ``vertices``, shape ``(n + 1,)``, int64.
+        normals: unit normals of the H-form in ``x0``, shape ``(n, r, 2)``.
+        h: offsets of the H-form [m-ish: distance units], shape ``(n, r)``.
+    """
+
+    durations: np.ndarray  # (n,) [s]
+    vertices: np.ndarray  # (m, 2)
+    offsets: np.ndarray  # (n + 1,)
+    normals: np.ndarray  # (n, r, 2)
+    h: np.ndarray  # (n, r)
+
+    def __len__(self) -> int:
+        return len(self.durations)
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Number of vertices of each section, shape ``(n,)``."""
+        return np.diff(self.offsets)
+
+    def polygon(self, k: int) -> np.ndarray:
+        """Return the vertices of section ``k`` (a view), shape ``(m_k, 2)``."""
+        return self.vertices[self.offsets[k] : self.offsets[k + 1]]
+
+    def polygons(self) -> list[np.ndarray]:
+        """Return every section's vertices, in duration order."""
+        return [self.polygon(k) for k in range(len(self))]
+
+    def margins(self, x0: npt.ArrayLike) -> np.ndarray:
+        """Return ``min_j (h_j - n_j . x0)`` per section: > 0 inside, < 0 outside.
+
+        Args:
+            x0: a state ``(y, y')`` [m, m/s], shape ``(2,)``.
+
+        Returns:
+            Shape ``(n,)``; inside a section this is the distance to its boundary.
+        """
+        x = np.asarray(x0, dtype=float)
+        return np.min(self.h - self.normals @ x, axis=1)
+
+    def contains(self, x0: npt.ArrayLike, tol: float = 0.0) -> np.ndarray:
+        """Return which sections contain ``x0`` (within distance ``tol``), shape ``(n,)``."""
+        return self.margins(x0) >= -tol
+
+
+def _check_goal(goal: npt.ArrayLike) -> np.ndarray:
+    g = np.asarray(goal, dtype=float)
+    if g.ndim != 2 or g.shape[1] != 2 or len(g) < 3:
+        raise ValueError(f"a goal is a polygon of shape (m >= 3, 2), got {g.shape}")
+    if not polygon.is_convex(g):
+        raise ValueError("the goal must be a convex polygon in counter-clockwise order")
+    return g
+
+
+def _check_v(v_limits: tuple[float, float]) -> tuple[float, float]:
+    v_lo, v_hi = float(v_limits[0]), float(v_limits[1])
+    if not (math.isfinite(v_lo) and math.isfinite(v_hi) and v_lo <= v_hi):
+        raise ValueError(f"the input interval must be finite with lo <= hi, got {v_limits}")
+    return v_lo, v_hi
+
+
+def _ragged(points: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pack the masked rows of ``points`` ``(n, k, 2)`` into canonical CCW ragged form."""
+    n, k = mask.shape
+    counts = mask.sum(axis=1)  # (n,)
+    y = np.where(mask, points[..., 0], np.inf)
+    cand = mask & (y == y.min(axis=1, keepdims=True))
+    start = np.argmin(np.where(cand, points[..., 1], np.inf), axis=1)  # (n,)
+    # Valid slots first, in order; the start's rank among them; then rotate.
+    compact = np.argsort(~mask, axis=1, kind="stable")  # (n, k)
+    rank = np.cumsum(mask, axis=1)[np.arange(n), start] - 1  # (n,)
+    j = np.arange(k)[None, :]
+    safe = np.maximum(counts, 1)[:, None]
+    idx = compact[np.arange(n)[:, None], (rank[:, None] + j) % safe]  # (n, k)
+    ordered = points[np.arange(n)[:, None], idx]  # (n, k, 2)
+    keep = j < counts[:, None]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    return ordered[keep], offsets
+
+
+def compute_cross_sections(
+    kp: float,
+    kd: float,
+    goal: npt.ArrayLike,
+    v_limits: tuple[float, float],
+    durations: npt.ArrayLike,
+) -> CrossSections:
+    """Return the exact cross sections of the flow tube into ``goal``, all durations at once.
+
+    ``CS(d) = {x0 : exists v in [v_lo, v_hi], Phi(d) x0 + gamma(d) v in G}
+    = Phi(d)^-1 (G + (-gamma(d) [v_lo, v_hi]))``. The Minkowski sum of the convex
+    polygon ``G`` with the segment ``[p, p + s]``, ``p = -gamma v_lo``,
+    ``s = -gamma (v_hi - v_lo)``, keeps the vertices on the back chain of ``G`` (edges
+    whose outward normal has ``n . s < 0``) and translates the front chain by ``s``; the two
+    vertices extreme along ``s``'s normal appear twice, which inserts the edges ``+-s``. So
+    it has at most ``|G| + 2`` vertices, and ``det Phi = e^{-kd d} > 0`` keeps them CCW.
+    The H-form is ``N Phi(d) x0 <= h_G(N) + max_v(-N gamma(d) v)`` over ``G``'s edge
+    normals and ``+-gamma(d)`` turned by 90 degrees (support ``h_G``), normalised.
+
+    ``gamma(0) = 0`` gives ``CS(0) = G``; ``v_lo = v_hi`` gives a translate of ``G``
+    mapped back; neither creates repeated vertices. ``O(n |G|)`` numpy work.
+
+    Args:
+        kp: position gain [1/s^2].
+        kd: velocity gain [1/s].
+        goal: goal polygon ``G``, convex, CCW, shape ``(m, 2)`` [m, m/s].
+        v_limits: ``(v_lo, v_hi)`` of ``v = kp y_set + kd yd_set`` [m/s^2], finite.
+        durations: remaining durations ``d`` [s], shape ``(n,)``.
+
+    Returns:
+        The sections, ``|G| + 2`` H-rows each.
+
+    Raises:
+        ValueError: if the goal is not a convex CCW polygon or the inputs are unbounded.
+    """
+    g = _check_goal(goal)  # (m, 2)
+    v_lo, v_hi = _check_v(v_limits)
+    d = np.atleast_1d(np.asarray(durations, dtype=float)).ravel()  # (n,)
+    phi, gamma = transition(kp, kd, d)  # (n, 2, 2), (n, 2)
+    n, m = len(d), len(g)
+
+    # V-form: the Minkowski sum G + [p, p + s], then Phi^-1.
+    p = -gamma * v_lo  # (n, 2)
+    s = -gamma * (v_hi - v_lo)  # (n, 2)
+    s_norm = np.hypot(s[:, 0], s[:, 1])  # (n,)
+    extent = float(np.max(np.ptp(g, axis=0)))
+    point = s_norm <= _REL_TOL * extent  # (n,) the segment is a point
+    nrm = np.stack([-s[:, 1], s[:, 0]], axis=1)  # (n, 2) s turned by +90 degrees
+    z = nrm @ g.T  # (n, m) height of each vertex across s
+    e = np.roll(g, -1, axis=0) - g  # (m, 2) edge i from vertex i to i + 1
+    dz = np.roll(z, -1, axis=1) - z  # (n, m) = nrm . e_i
+    tol_e = _REL_TOL * s_norm[:, None] * np.hypot(e[:, 0], e[:, 1])[None, :]
+    front_e = (dz > tol_e) & ~point[:, None]  # (n, m) outward normal . s > 0
+    back_e = (dz < -tol_e) | point[:, None]
+    front_v = front_e | np.roll(front_e, 1, axis=1)  # (n, m) touches a front edge
+    back_v = back_e | np.roll(back_e, 1, axis=1)
+    bottom = np.roll(back_e, 1, axis=1) & front_e  # the chains meet: g_i, then g_i + s
+    g_b = np.broadcast_to(g, (n, m, 2))
+    g_s = g_b + s[:, None, :]
+    first = np.where((front_v & ~bottom)[..., None], g_s, g_b)
+    second = np.where(bottom[..., None], g_s, g_b)
+    pts = np.stack([first, second], axis=2).reshape(n, 2 * m, 2) + p[:, None, :]
+    mask = np.stack([front_v | back_v, front_v & back_v], axis=2).reshape(n, 2 * m)
+    # Phi^-1 = adj(Phi) / det Phi with the exact det Phi = e^{-kd d} (no cancellation).
+    inv_det = np.exp(kd * d)  # (n,)
+    adj = np.empty_like(phi)
+    adj[:, 0, 0], adj[:, 1, 1] = phi[:, 1, 1], phi[:, 0, 0]
+    adj[:, 0, 1], adj[:, 1, 0] = -phi[:, 0, 1], -phi[:, 1, 0]
+    pts = np.einsum("nij,nkj->nki", adj * inv_det[:, None, None], pts)
+    vertices, offsets = _ragged(pts, mask)
+
+    # H-form in the goal's frame, then pulled back through Phi.
+    gn, gh = polygon.halfplanes(g)  # (m, 2), (m,)
+    ng = gn @ gamma.T  # (m, n) = n_i . gamma
+    h_goal = gh[:, None] + np.maximum(-ng * v_lo, -ng * v_hi)  # (m, n)
+    gam_norm = np.hypot(gamma[:, 0], gamma[:, 1])  # (n,)
+    zero = gam_norm == 0.0
+    perp = np.stack([-gamma[:, 1], gamma[:, 0]], axis=1) / np.where(zero, 1.0, gam_norm)[:, None]
+    proj = perp @ g.T  # (n, m)
+    rows = np.empty((n, m + 2, 2))
+    rows[:, :m] = gn[None]
+    rows[:, m] = perp
+    rows[:, m + 1] = -perp
+    h = np.empty((n, m + 2))
+    h[:, :m] = h_goal.T
+    h[:, m] = proj.max(axis=1)
+    h[:, m + 1] = -proj.min(axis=1)
+    # gamma = 0 (d = 0): the two extra rows are undefined; repeat the first goal row.
+    rows[zero, m:] = gn[0]
+    h[zero, m:] = h_goal[0, zero][:, None]
+    normals = np.einsum("nrj,nji->nri", rows, phi)  # (n, r, 2) = N Phi
+    scale = np.linalg.norm(normals, axis=2)  # (n, r)
+    return CrossSections(
+        durations=d.copy(),
+        vertices=vertices,
+        offsets=offsets,
+        normals=normals / scale[..., None],
+        h=h / scale,
+    )
+
+
+def sections_from_polygons(
+    durations: npt.ArrayLike, polygons: Sequence[np.ndarray]
+) -> CrossSections:
+    """Return a ``CrossSections`` built from given convex CCW polygons (H-form from edges).
+
+    Args:
+        durations: remaining durations [s], shape ``(n,)``.
+        polygons: one convex CCW polygon per duration, shape ``(m_k, 2)``; an empty
+            polygon (shape ``(0, 2)``) is an empty section.
+
+    Returns:
+        The sections, canonically ordered, H-rows padded by repeating the first row.
+    """
+    d = np.atleast_1d(np.asarray(durations, dtype=float)).ravel()
+    if len(polygons) != len(d):
+        raise ValueError(f"{len(d)} durations but {len(polygons)} polygons")
+    polys = [polygon.canonical_order(np.asarray(p, dtype=float).reshape(-1, 2)) for p in polygons]
+    r = max([len(p) for p in polys] + [1])
+    normals = np.zeros((len(d), r, 2))
+    h = np.full((len(d), r), -1.0)
+    for k, poly in enumerate(polys):
+        if len(poly) >= 3:
+            nk, hk = polygon.halfplanes(poly)
+            normals[k, : len(poly)], h[k, : len(poly)] = nk, hk
+            normals[k, len(poly) :], h[k, len(poly) :] = nk[0], hk[0]
+    counts = np.array([len(p) for p in polys], dtype=np.int64)
+    offsets = np.zeros(len(d) + 1, dtype=np.int64)
+    np.cumsum(counts, out=offsets[1:])
+    vertices = np.concatenate(polys + [np.zeros((0, 2))], axis=0)
+    return CrossSections(
+        durations=d.copy(), vertices=vertices, offsets=offsets, normals=normals, h=h
+    )
+
+
+def shift_sections(
+    sections: CrossSections, phi: npt.ArrayLike, delta: npt.ArrayLike
+) -> CrossSections:
+    """Return the sections of the goal translated by ``delta``: ``CS(d) + Phi(d)^-1 delta``.
+
+    For a linear system, ``x(d) in G + delta`` iff ``x0 - Phi^-1 delta`` reaches ``G``; the
+    paper's incremental shifting of flow tubes is exact here. The canonical vertex order
+    survives a translation.
+
+    Args:
+        sections: the sections for goal ``G``.
+        phi: ``Phi(d)`` for the same durations, shape ``(n, 2, 2)``.
+        delta: translation of the goal [m, m/s], shape ``(2,)``.
+
+    Returns:
+        The sections for goal ``G + delta``.
+    """
+    f = np.asarray(phi, dtype=float).reshape(-1, 2, 2)  # (n, 2, 2)
+    dl = np.asarray(delta, dtype=float).reshape(2)
+    shift = np.linalg.solve(f, np.broadcast_to(dl, (len(f), 2))[..., None])[..., 0]  # (n, 2)
+    counts = sections.counts
+    empty = np.all(sections.normals == 0.0, axis=2)  # (n, r) the rows "0 <= -1"
+    h = sections.h + np.where(empty, 0.0, np.einsum("nrj,nj->nr", sections.normals, shift))
+    return CrossSections(
+        durations=sections.durations.copy(),
+        vertices=sections.vertices + np.repeat(shift, counts, axis=0),
+        offsets=sections.offsets.copy(),
+        normals=sections.normals.copy(),
+        h=h,
+    )
+
+
+class LpSlicer:
+    """The paper's inner approximation of a cross section by LP slicing (the baseline).
+
+    Variables ``z = (y0, y0', v)``; constraints ``N_G (Phi x0 + gamma v) <= h_G``,
+    ``v_lo <= v <= v_hi`` and, for a slice, ``y0 = c``. Two LPs give ``min/max y0``; at
+    ``n_slices`` regular positions between them (ends included) two LPs give
+    ``min/max y0'``; the polygon is the hull of those points. One clarabel solver is built
+    once and only its data are updated (presolve off, structural zeros kept), so an LP costs
+    a few tens of microseconds. Interior-point solutions are feasible to ~1e-8 only.
+
+    Attributes:
+        n_solves: LPs solved so far.
+    """
+
+    def __init__(self, goal: npt.ArrayLike, v_limits: tuple[float, float]) -> None:
+        """Build the solver for one goal polygon and input interval.
+
+        Args:
+            goal: goal polygon ``G``, convex, CCW, shape ``(m, 2)`` [m, m/s].
+            v_limits: ``(v_lo, v_hi)`` [m/s^2], finite.
+        """
+        # Imported here: only the baseline needs clarabel and scipy.sparse.
+        import clarabel
+        from scipy import sparse
+
+        g = _check_goal(goal)
+        self._gn, self._gh = polygon.halfplanes(g)  # (m, 2), (m,)
+        v_lo, v_hi = _check_v(v_limits)
+        m = len(g)
+        self._m = m
+        rows = 1 + m + 2  # slice equality, goal rows, v bounds
+        dense = np.zeros((rows, 3))
+        dense[0, 0] = 1.0
+        dense[1 : 1 + m, :] = 1.0  # placeholder values, same sparsity as every update
+        dense[1 + m, 2], dense[2 + m, 2] = 1.0, -1.0
+        a = sparse.csc_matrix(np.ones((rows, 3)))  # fully dense pattern, zeros kept
+        a.data[:] = dense.T.ravel()
+        self._a_data = a.data.copy()
+        self._b = np.zeros(rows)
+        self._b[1 : 1 + m] = self._gh
+        self._b[1 + m], self._b[2 + m] = v_hi, -v_lo
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.presolve_enable = False
+        settings.input_sparse_dropzeros = False
+        self._solver = clarabel.DefaultSolver(
+            sparse.csc_matrix((3, 3)),
+            np.zeros(3),
+            a,
+            self._b.copy(),
+            [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(m + 2)],
+            settings,
+        )
+        self._ok = {clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved}
+        self.n_solves = 0
+
+    def _solve(self, q: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        self._solver.update(q=q, b=b)
+        sol = self._solver.solve()
+        self.n_solves += 1
+        return np.asarray(sol.x) if sol.status in self._ok else None
+
+    def section(self, phi: npt.ArrayLike, gamma: npt.ArrayLike, n_slices: int = 8) -> np.ndarray:
+        """Return the LP inner approximation of one cross section.
+
+        Args:
+            phi: ``Phi(d)``, shape ``(2, 2)``.
+            gamma: ``gamma(d)``, shape ``(2,)``.
+            n_slices: number of ``y0`` positions (``>= 2``, both ends included).
+
+        Returns:
+            CCW polygon, shape ``(k, 2)``; ``EMPTY`` if the LPs failed.
+        """
+        if n_slices < 2:
+            raise ValueError(f"n_slices must be >= 2, got {n_slices}")
+        f = np.asarray(phi, dtype=float).reshape(2, 2)
+        gam = np.asarray(gamma, dtype=float).reshape(2)
+        m = self._m
+        a = self._a_data.reshape(3, -1).copy()  # (3 columns, rows) column-major data
+        a[:2, 1 : 1 + m] = (self._gn @ f).T
+        a[2, 1 : 1 + m] = self._gn @ gam
+        b = self._b.copy()
+        points: list[np.ndarray] = []
+        # min/max y0: the slice row is switched off (0 = 0).
+        a[0, 0] = 0.0
+        self._solver.update(A=a.ravel())
+        lo = self._solve(np.array([1.0, 0.0, 0.0]), b)
+        hi = self._solve(np.array([-1.0, 0.0, 0.0]), b)
+        if lo is None or hi is None:
+            return polygon.EMPTY.copy()
+        points += [lo[:2], hi[:2]]
+        a[0, 0] = 1.0
+        self._solver.update(A=a.ravel())
+        for c in np.linspace(lo[0], hi[0], n_slices):
+            b[0] = c
+            for sign in (1.0, -1.0):
+                x = self._solve(np.array([0.0, sign, 0.0]), b)
+                if x is not None:
+                    points.append(x[:2])
+        return polygon.convex_hull(np.array(points))
+
+
+def lp_cross_sections(
+    kp: float,
+    kd: float,
+    goal: npt.ArrayLike,
+    v_limits: tuple[float, float],
+    durations: npt.ArrayLike,
+    n_slices: int = 8,
+) -> CrossSections:
+    """Return the paper's LP inner approximations of the cross sections (baseline mode).
+
+    Args:
+        kp: position gain [1/s^2].
+        kd: velocity gain [1/s].
+        goal: goal polygon, convex, CCW, shape ``(m, 2)`` [m, m/s].
+        v_limits: ``(v_lo, v_hi)`` [m/s^2].
+        durations: remaining durations [s], shape ``(n,)``.
+        n_slices: ``y0`` positions per section (ends included).
+
+    Returns:
+        The sections; each polygon lies inside the exact one (up to the LP tolerance).
+    """
+    d = np.atleast_1d(np.asarray(durations, dtype=float)).ravel()
+    phi, gamma = transition(kp, kd, d)
+    slicer = LpSlicer(goal, v_limits)
+    polys = [slicer.section(phi[k], gamma[k], n_slices) for k in range(len(d))]
+    return sections_from_polygons(d, polys)
+
+
+@dataclass(frozen=True, eq=False)
+class PathConstraints:
+    """Rows ``lo <= a1 y + a2 y' + a3 y_set + a4 yd_set <= hi`` held at every control step.
+
+    Attributes:
+        rows: coefficients ``(a1, a2, a3, a4)``, shape ``(r, 4)``.
+        lo: lower bounds, shape ``(r,)`` (``-inf`` for none).
+        hi: upper bounds, shape ``(r,)`` (``+inf`` for none).
+    """
+
+    rows: np.ndarray  # (r, 4)
+    lo: np.ndarray  # (r,)
+    hi: np.ndarray  # (r,)
+
+    @classmethod
+    def build(cls, rows: npt.ArrayLike, lo: npt.ArrayLike, hi: npt.ArrayLike) -> PathConstraints:
+        """Return validated copies of the rows and bounds.
+
+        Args:
+            rows: shape ``(r, 4)``.
+            lo: shape ``(r,)``.
+            hi: shape ``(r,)``.
+
+        Returns:
+            The constraints.
+
+        Raises:
+            ValueError: on mismatched shapes or ``lo > hi``.
+        """
+        a = np.array(rows, dtype=float).reshape(-1, 4)
+        lo_a = np.array(lo, dtype=float).reshape(-1)
+        hi_a = np.array(hi, dtype=float).reshape(-1)
+        if not len(a) == len(lo_a) == len(hi_a):
+            raise ValueError(f"{len(a)} rows, {len(lo_a)} lower and {len(hi_a)} upper bounds")
+        if np.any(lo_a > hi_a):
+            raise ValueError("path constraints need lo <= hi on every row")
+        return cls(rows=a, lo=lo_a, hi=hi_a)
+
+
+def _project_polytope(
+    m: np.ndarray, f: np.ndarray, scale: np.ndarray, centre: np.ndarray
+) -> np.ndarray:
+    """Return the projection onto the first two coordinates of ``{z : M z <= f}``.
+
+    Vertex enumeration by qhull (dual convex hull about a Chebyshev centre from an LP),
+    then the planar hull of the projected vertices: exact up to rounding. The variables are
+    first scaled to ``z = centre + scale * w`` for conditioning.
+    """
+    from scipy.optimize import linprog
+    from scipy.spatial import HalfspaceIntersection, QhullError
+
+    ms = m * scale[None, :]
+    fs = f - m @ centre
+    norms = np.linalg.norm(ms, axis=1)
+    keep = norms > 0.0
+    if np.any(fs[~keep] < 0.0):
+        return polygon.EMPTY.copy()
+    ms, fs, norms = ms[keep] / norms[keep, None], fs[keep] / norms[keep], np.ones(keep.sum())
+    dim = ms.shape[1]
+    cost = np.zeros(dim + 1)
+    cost[-1] = -1.0
+    res = linprog(
+        cost,
+        A_ub=np.hstack([ms, norms[:, None]]),
+        b_ub=fs,
+        bounds=[(None, None)] * dim + [(0.0, 10.0)],
+        method="highs",
+    )
+    if res.status != 0 or res.x[-1] <= 1e-10:
+        return polygon.EMPTY.copy()  # empty, or no interior
+    try:
+        hs = HalfspaceIntersection(np.hstack([ms, -fs[:, None]]), res.x[:dim])
+    except QhullError:  # pragma: no cover - qhull failing on a full-dimensional polytope
+        return polygon.EMPTY.copy()
+    w = hs.intersections[:, :2]
+    return polygon.convex_hull(centre[:2] + scale[:2] * w)
+
+
+def path_cross_sections(
+    kp: float,
+    kd: float,
+    goal: npt.ArrayLike,
+    y_set_limits: tuple[float, float],
+    yd_set_limits: tuple[float, float],
+    path: PathConstraints,
+    control_period: float,
+    n_steps: int,
+) -> CrossSections:
+    """Return exact cross sections under path constraints, for ``d = k Delta, k = 0..n_steps``.
+
+    With the input ``u = (y_set, yd_set)`` held constant in its box, ``x(k Delta) =
+    Phi_k x0 + gamma_k (kp y_set + kd yd_set)``. Section ``K`` is the projection onto
+    ``x0`` of the polytope in ``(x0, u)``: goal rows at step ``K``, every path row at steps
+    ``0..K``, the box on ``u``. A path row involves ``u`` itself, not only ``v``, so ``u``
+    stays two-dimensional; setpoints whose limits are equal are substituted, and setpoints
+    that appear nowhere (zero gain, zero path coefficients) dropped, leaving a polytope in
+    ``R^2``, ``R^3`` or ``R^4``. Its vertices are enumerated exactly (qhull's dual hull,
+    about a Chebyshev centre found by an LP) and projected; the planar hull of the
+    projections is the section. Redundant rows vanish in the hull. Cost per section: one
+    LP and one hull over ``R = 2 r (K + 1) + |G| + 4`` rows, ``O(R log R)`` in practice,
+    so ``O(r n_steps^2)`` for the tube. Without path rows this equals
+    ``compute_cross_sections`` (tested).
+
+    Args:
+        kp: position gain [1/s^2].
+        kd: velocity gain [1/s].
+        goal: goal polygon, convex, CCW, shape ``(m, 2)`` [m, m/s].
+        y_set_limits: ``(lo, hi)`` of ``y_set`` [m], finite.
+        yd_set_limits: ``(lo, hi)`` of ``yd_set`` [m/s], finite.
+        path: the path constraints.
+        control_period: ``Delta`` [s].
+        n_steps: last step ``K`` (sections for ``K = 0..n_steps``).
+
+    Returns:
+        The sections (an empty polygon where no state works).
+    """
+    g = _check_goal(goal)
+    boxes = np.array([y_set_limits, yd_set_limits], dtype=float)  # (2, 2)
+    if not np.all(np.isfinite(boxes)) or np.any(boxes[:, 0] > boxes[:, 1]):
+        raise ValueError(f"setpoint limits must be finite with lo <= hi, got {boxes.tolist()}")
+    gn, gh = polygon.halfplanes(g)
+    steps = np.arange(n_steps + 1)
+    d = steps * float(control_period)
+    phi, gamma = transition(kp, kd, d)  # (K + 1, 2, 2), (K + 1, 2)
+    b = np.array([kp, kd])
+    a_x, a_u = path.rows[:, :2], path.rows[:, 2:]  # (r, 2), (r, 2)
+    used = (b != 0.0) | np.any(a_u != 0.0, axis=0)
+    free = used & (boxes[:, 0] < boxes[:, 1])  # (2,)
+    fixed_u = np.where(free, 0.0, boxes[:, 0])  # value of substituted / unused setpoints
+    fixed_u[~used] = 0.0
+    free_idx = np.flatnonzero(free)
+    exact = compute_cross_sections(
+        kp,
+        kd,
+        g,
+        (
+            float(np.sum(np.minimum(b * boxes[:, 0], b * boxes[:, 1]))),
+            float(np.sum(np.maximum(b * boxes[:, 0], b * boxes[:, 1]))),
+        ),
+        d,
+    )
+    # Path rows at every step: coefficient on x0 is a Phi_k, on u it is (a . gamma_k) b + c.
+    px = np.einsum("rj,kji->kri", a_x, phi)  # (K + 1, r, 2)
+    pu = np.einsum("rj,kj->kr", a_x, gamma)[..., None] * b + a_u[None]  # (K + 1, r, 2)
+    finite_hi, finite_lo = np.isfinite(path.hi), np.isfinite(path.lo)
+    polys: list[np.ndarray] = []
+    for k in range(n_steps + 1):
+        # Goal at step K: N (Phi_K x0 + gamma_K b . u) <= h.
+        gx = gn @ phi[k]  # (m, 2)
+        gu = (gn @ gamma[k])[:, None] * b[None, :]  # (m, 2)
+        blocks_x = [
+            gx,
+            px[: k + 1, finite_hi].reshape(-1, 2),
+            -px[: k + 1, finite_lo].reshape(-1, 2),
+        ]
+        blocks_u = [
+            gu,
+            pu[: k + 1, finite_hi].reshape(-1, 2),
+            -pu[: k + 1, finite_lo].reshape(-1, 2),
+        ]
+        rhs = [
+            gh,
+            np.tile(path.hi[finite_hi], k + 1),
+            np.tile(-path.lo[finite_lo], k + 1),
+        ]
+        mx = np.concatenate(blocks_x)
+        mu = np.concatenate(blocks_u)
+        f = np.concatenate(rhs) - mu @ fixed_u
+        # Box rows on the free setpoints.
+        nf = len(free_idx)
+        box_rows = np.zeros((2 * nf, 2 + nf))
+        box_rhs = np.zeros(2 * nf)
+        for i, j in enumerate(free_idx):
+            box_rows[2 * i, 2 + i], box_rhs[2 * i] = 1.0, boxes[j, 1]
+            box_rows[2 * i + 1, 2 + i], box_rhs[2 * i + 1] = -1.0, -boxes[j, 0]
+        mm = np.vstack([np.hstack([mx, mu[:, free_idx]]), box_rows])
+        ff = np.concatenate([f, box_rhs])
+        ex = exact.polygon(k)
+        lo_x, hi_x = ex.min(axis=0), ex.max(axis=0)
+        centre = np.concatenate([(lo_x + hi_x) / 2, boxes[free_idx].mean(axis=1)])
+        scale = np.concatenate(
+            [np.maximum((hi_x - lo_x) / 2, 1e-12), np.ptp(boxes[free_idx], axis=1) / 2]
+        )
+        polys.append(_project_polytope(mm, ff, scale, centre))
+    return sections_from_polygons(d, polys)

@@ -1,0 +1,376 @@
+"""Convex polygons in the (y, y') phase plane: halfplanes, clipping, area, membership."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "EMPTY",
+    "area",
+    "box",
+    "canonical_order",
+    "clip_convex",
+    "contains",
+    "convex_hull",
+    "halfplane_intersection",
+    "halfplanes",
+    "is_ccw",
+    "is_convex",
+    "signed_area",
+    "simplify",
+]
+
+#: The empty polygon, shape (0, 2).
+EMPTY = np.zeros((0, 2))
+EMPTY.setflags(write=False)
+
+# Relative tolerance (times the coordinates' scale) under which two vertices are one and
+# three vertices are collinear: a few hundred ulps, far below any physical resolution.
+_REL_TOL = 1e-12
+
+
+def _as_vertices(vertices: npt.ArrayLike) -> np.ndarray:
+    v = np.asarray(vertices, dtype=float)
+    if v.ndim != 2 or v.shape[1] != 2:
+        raise ValueError(f"expected vertices of shape (m, 2), got {v.shape}")
+    return v
+
+
+def _scale(*arrays: np.ndarray) -> float:
+    """Return 1 + the largest absolute coordinate (the unit of the tolerances)."""
+    big = max((float(np.max(np.abs(a))) for a in arrays if a.size), default=0.0)
+    return 1.0 + big
+
+
+def signed_area(vertices: npt.ArrayLike) -> float:
+    """Return the signed area ``1/2 sum x_i y_{i+1} - x_{i+1} y_i`` (> 0 for CCW).
+
+    Args:
+        vertices: polygon vertices in order, shape ``(m, 2)`` [m, m/s].
+
+    Returns:
+        The signed area [m^2/s]; 0 for fewer than three vertices.
+    """
+    v = _as_vertices(vertices)
+    if len(v) < 3:
+        return 0.0
+    # Shoelace about the first vertex: less cancellation far from the origin.
+    d = v - v[0]
+    x, y = d[:, 0], d[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def area(vertices: npt.ArrayLike) -> float:
+    """Return the (unsigned) area of a simple polygon [m^2/s].
+
+    Args:
+        vertices: polygon vertices in order, shape ``(m, 2)``.
+
+    Returns:
+        ``|signed_area(vertices)|``.
+    """
+    return abs(signed_area(vertices))
+
+
+def is_ccw(vertices: npt.ArrayLike) -> bool:
+    """Return whether the vertices run counter-clockwise (positive signed area).
+
+    Args:
+        vertices: polygon vertices in order, shape ``(m, 2)``.
+
+    Returns:
+        True if the signed area is positive.
+    """
+    return signed_area(vertices) > 0.0
+
+
+def is_convex(vertices: npt.ArrayLike, tol: float = _REL_TOL) -> bool:
+    """Return whether the vertices form a convex polygon in counter-clockwise order.
+
+    Every turn ``cross(e_i, e_{i+1})`` must be non-negative (within ``tol`` times the edge
+    lengths) and the edge directions must turn once around (total turning ``2 pi``), which
+    rules out star-shaped windings.
+
+    Args:
+        vertices: polygon vertices in order, shape ``(m, 2)``, ``m >= 3``.
+        tol: relative tolerance of the turn test.
+
+    Returns:
+        True for a convex CCW polygon with positive area.
+    """
+    v = _as_vertices(vertices)
+    if len(v) < 3 or signed_area(v) <= 0.0:
+        return False
+    e = np.roll(v, -1, axis=0) - v  # (m, 2) edges
+    e_next = np.roll(e, -1, axis=0)
+    cross = e[:, 0] * e_next[:, 1] - e[:, 1] * e_next[:, 0]
+    dot = np.einsum("ij,ij->i", e, e_next)
+    lengths = np.linalg.norm(e, axis=1) * np.linalg.norm(e_next, axis=1)
+    if np.any(cross < -tol * lengths):
+        return False
+    turning = float(np.sum(np.arctan2(cross, dot)))
+    return abs(turning - 2.0 * math.pi) < 1e-6
+
+
+def canonical_order(vertices: npt.ArrayLike) -> np.ndarray:
+    """Return the cyclic rotation that starts at the lowest ``y``, then the lowest ``y'``.
+
+    Args:
+        vertices: polygon vertices in order, shape ``(m, 2)``.
+
+    Returns:
+        A new array of shape ``(m, 2)``, same cyclic order.
+    """
+    v = _as_vertices(vertices)
+    if len(v) == 0:
+        return v.copy()
+    start = int(np.lexsort((v[:, 1], v[:, 0]))[0])
+    return np.roll(v, -start, axis=0)
+
+
+def simplify(vertices: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
+    """Drop repeated and collinear vertices of a convex polygon; keep the cyclic order.
+
+    Args:
+        vertices: convex polygon vertices in CCW order, shape ``(m, 2)``.
+        tol: relative tolerance (times ``1 + max |coordinate|``) on distances.
+
+    Returns:
+        The vertices that are corners, canonically ordered, shape ``(k, 2)``; ``EMPTY``
+        when fewer than three corners remain (no interior).
+    """
+    v = _as_vertices(vertices)
+    eps = tol * _scale(v)
+    pts = [tuple(p) for p in v]
+    changed = True
+    while changed and len(pts) >= 3:
+        changed = False
+        out: list[tuple[float, float]] = []
+        n = len(pts)
+        for i in range(n):
+            px, py = pts[i - 1] if not out else out[-1]
+            x, y = pts[i]
+            nx, ny = pts[(i + 1) % n]
+            ax, ay = x - px, y - py
+            bx, by = nx - x, ny - y
+            la, lb = math.hypot(ax, ay), math.hypot(bx, by)
+            # Distance of the vertex from the chord of its neighbours: zero for repeats and
+            # for points on a straight edge.
+            cx, cy = nx - px, ny - py
+            lc = math.hypot(cx, cy)
+            # A corner lies strictly right of the chord (CCW); repeats, spikes and points
+            # on a straight edge do not.
+            if la <= eps or lb <= eps or lc <= eps or (cx * (y - py) - cy * (x - px)) / lc > -eps:
+                changed = True
+                continue
+            out.append((x, y))
+        pts = out
+    if len(pts) < 3:
+        return EMPTY.copy()
+    return canonical_order(np.array(pts))
+
+
+def convex_hull(points: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
+    """Return the convex hull of points, CCW and canonically ordered (Andrew's chain).
+
+    Args:
+        points: points, shape ``(k, 2)``.
+        tol: relative tolerance for dropping collinear points.
+
+    Returns:
+        Hull vertices, shape ``(m, 2)``; ``EMPTY`` if the hull has no interior.
+    """
+    p = _as_vertices(points)
+    if len(p) < 3:
+        return EMPTY.copy()
+    p = p[np.lexsort((p[:, 1], p[:, 0]))]
+    pts = [tuple(q) for q in p]
+
+    def chain(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        out: list[tuple[float, float]] = []
+        for x, y in seq:
+            while len(out) >= 2:
+                (ax, ay), (bx, by) = out[-2], out[-1]
+                if (bx - ax) * (y - ay) - (by - ay) * (x - ax) <= 0.0:
+                    out.pop()
+                else:
+                    break
+            out.append((x, y))
+        return out
+
+    lower = chain(pts)
+    upper = chain(pts[::-1])
+    hull = np.array(lower[:-1] + upper[:-1])
+    return simplify(hull, tol)
+
+
+def halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Return the H-form ``N x <= h`` of a convex CCW polygon, with unit outward normals.
+
+    Edge ``i`` runs from vertex ``i`` to ``i + 1``; its outward normal is the edge turned
+    by -90 degrees, so ``N x - h`` is the signed distance to each edge's line.
+
+    Args:
+        vertices: convex polygon, CCW, shape ``(m, 2)``.
+
+    Returns:
+        ``(normals, offsets)`` of shapes ``(m, 2)`` and ``(m,)``.
+    """
+    v = _as_vertices(vertices)
+    e = np.roll(v, -1, axis=0) - v  # (m, 2)
+    normals = np.stack([e[:, 1], -e[:, 0]], axis=1)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.einsum("ij,ij->i", normals, v)  # (m,)
+    return normals, offsets
+
+
+def contains(vertices: npt.ArrayLike, points: npt.ArrayLike, tol: float = 0.0) -> np.ndarray:
+    """Return which points lie in the convex CCW polygon, within distance ``tol``.
+
+    Args:
+        vertices: convex polygon, CCW, shape ``(m, 2)``.
+        points: query points, shape ``(k, 2)`` or ``(2,)``.
+        tol: absolute tolerance [same units as the coordinates]; positive accepts points
+            up to ``tol`` outside each edge line.
+
+    Returns:
+        Boolean array of shape ``(k,)`` (all False for an empty polygon).
+    """
+    v = _as_vertices(vertices)
+    q = np.atleast_2d(np.asarray(points, dtype=float))  # (k, 2)
+    if len(v) < 3:
+        return np.zeros(len(q), dtype=bool)
+    normals, offsets = halfplanes(v)
+    return np.all(q @ normals.T - offsets <= tol, axis=1)
+
+
+def _clip(
+    poly: list[tuple[float, float]], nx: float, ny: float, c: float, eps: float
+) -> list[tuple[float, float]]:
+    """Clip a convex polygon by ``nx x + ny y <= c`` (Sutherland-Hodgman, unit normal)."""
+    n = len(poly)
+    if n == 0:
+        return poly
+    vals = [nx * x + ny * y - c for x, y in poly]
+    if max(vals) <= eps:
+        return poly
+    out: list[tuple[float, float]] = []
+    for i in range(n):
+        j = (i + 1) % n
+        vi, vj = vals[i], vals[j]
+        if vi <= eps:
+            out.append(poly[i])
+        # A strict crossing: points within eps of the line count as on it, so that no
+        # near-duplicate intersection point is created next to them.
+        if (vi < -eps and vj > eps) or (vi > eps and vj < -eps):
+            (xi, yi), (xj, yj) = poly[i], poly[j]
+            s = vi / (vi - vj)
+            out.append((xi + s * (xj - xi), yi + s * (yj - yi)))
+    return out
+
+
+def clip_convex(a: npt.ArrayLike, b: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
+    """Return the intersection of two convex CCW polygons, ``O(|a| |b|)``.
+
+    Args:
+        a: first polygon, CCW, shape ``(m, 2)``.
+        b: second polygon, CCW, shape ``(k, 2)``.
+        tol: relative tolerance for points on an edge and for simplification.
+
+    Returns:
+        The intersection, CCW and canonically ordered, shape ``(l, 2)``; ``EMPTY`` when it
+        has no interior.
+    """
+    va, vb = _as_vertices(a), _as_vertices(b)
+    if len(va) < 3 or len(vb) < 3:
+        return EMPTY.copy()
+    eps = tol * _scale(va, vb)
+    normals, offsets = halfplanes(vb)
+    poly = [tuple(p) for p in va]
+    for (nx, ny), c in zip(normals.tolist(), offsets.tolist(), strict=True):
+        poly = _clip(poly, nx, ny, c, eps)
+        if len(poly) < 3:
+            return EMPTY.copy()
+    return simplify(np.array(poly), tol)
+
+
+def halfplane_intersection(
+    normals: npt.ArrayLike, offsets: npt.ArrayLike, tol: float = _REL_TOL
+) -> np.ndarray:
+    """Return the polygon ``{x : N x <= h}``, CCW and canonically ordered.
+
+    Rows with a zero normal are kept as the constant test ``0 <= h`` (a negative ``h``
+    makes the set empty). The rows are normalised, then a box is clipped twice: first a
+    huge box, to find the extent, then a box slightly larger than that extent, so the
+    result's rounding error is relative to its own size. ``O(r k)`` for ``r`` rows and
+    ``k`` vertices.
+
+    Args:
+        normals: ``N``, shape ``(r, 2)``.
+        offsets: ``h``, shape ``(r,)``.
+        tol: relative tolerance for points on an edge and for simplification.
+
+    Returns:
+        Vertices, shape ``(m, 2)``; ``EMPTY`` when the set has no interior.
+
+    Raises:
+        ValueError: if the set is unbounded.
+    """
+    n = np.asarray(normals, dtype=float).reshape(-1, 2)
+    h = np.asarray(offsets, dtype=float).ravel()
+    if len(h) != len(n):
+        raise ValueError(f"{len(n)} normals but {len(h)} offsets")
+    norms = np.linalg.norm(n, axis=1)
+    zero = norms == 0.0
+    if np.any(h[zero] < 0.0):
+        return EMPTY.copy()
+    n, h, norms = n[~zero], h[~zero], norms[~zero]
+    n = n / norms[:, None]
+    h = h / norms
+    rows = list(zip(n[:, 0].tolist(), n[:, 1].tolist(), h.tolist(), strict=True))
+
+    def clip_box(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
+        poly = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
+        eps = tol * _scale(lo, hi)
+        for nx, ny, c in rows:
+            poly = _clip(poly, nx, ny, c, eps)
+            if len(poly) < 3:
+                return []
+        return poly
+
+    big = 1e6 * (1.0 + (float(np.max(np.abs(h))) if len(h) else 0.0))
+    first = clip_box(np.array([-big, -big]), np.array([big, big]))
+    if not first:
+        return EMPTY.copy()
+    p = np.array(first)
+    if np.any(np.abs(p) >= 0.5 * big):
+        raise ValueError("the halfplanes do not bound a polygon (unbounded intersection)")
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    pad = 0.01 * (hi - lo) + 1e-9 * _scale(p)
+    second = clip_box(lo - pad, hi + pad)
+    if not second:
+        return EMPTY.copy()
+    return simplify(np.array(second), tol)
+
+
+def box(y_limits: tuple[float, float], yd_limits: tuple[float, float]) -> np.ndarray:
+    """Return the box ``[y_lo, y_hi] x [yd_lo, yd_hi]`` as a CCW polygon.
+
+    Args:
+        y_limits: ``(lo, hi)`` of the position [m].
+        yd_limits: ``(lo, hi)`` of the velocity [m/s].
+
+    Returns:
+        Vertices, shape ``(4, 2)``, starting at the lower-left corner.
+
+    Raises:
+        ValueError: if a range is empty or not finite.
+    """
+    a, b = float(y_limits[0]), float(y_limits[1])
+    c, d = float(yd_limits[0]), float(yd_limits[1])
+    if not (math.isfinite(a + b + c + d) and a < b and c < d):
+        raise ValueError(f"a box needs finite lo < hi, got y {y_limits}, y' {yd_limits}")
+    return np.array([[a, c], [b, c], [b, d], [a, d]])
