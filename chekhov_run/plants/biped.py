@@ -74,7 +74,7 @@ class BipedConfig:
     wbc: WbcConfig = field(default_factory=WbcConfig)
     zmp_margin: float = 0.01
     cm_gains: Gains = Gains(16.0, 8.0)
-    foot_gains: Gains = Gains(150.0, 25.0)
+    foot_gains: Gains = Gains(400.0, 40.0)
     touchdown_corners: int = 3
     debounce: float = 0.004
     init_noise: float = 0.0
@@ -406,12 +406,13 @@ class BipedPlant:
         t0 = time.perf_counter()
         mujoco.mj_step1(m, d)
         t1 = time.perf_counter()
-        down, other = self.sensor.contacts(d)
+        contacts = self.sensor.contacts(d)
+        down, other = contacts
         if other:
             self.non_foot_contacts += 1
         self._observe_contacts(down)
         if self._step_count % self._steps_per_tick == 0:
-            self._control()
+            self._control(contacts)
         self._apply_pushes()
         t2 = time.perf_counter()
         mujoco.mj_step2(m, d)
@@ -466,10 +467,10 @@ class BipedPlant:
             d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], push.force)
         self._pushes = keep
 
-    def _control(self) -> None:
+    def _control(self, contacts: tuple[dict[str, int], int]) -> None:
         """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
         d = self.data
-        meas = self.sensor.measure(d)
+        meas = self.sensor.measure(d, contacts)
         self._meas, self._meas_time = meas, d.time
         stance = self._stance()
         cm_acc = np.empty(2)

@@ -136,6 +136,6 @@
   </actuator>
 
   <keyframe>
-    <key name="stand" qpos="0 0 0.8851 1 0 0 0  0 0 -0.25 0.5 -0.25 0  0 0 -0.25 0.5 -0.25 0"/>
+    <key name="stand" qpos="0 0 0.8614 1 0 0 0  0 0 -0.35 0.7 -0.35 0  0 0 -0.35 0.7 -0.35 0"/>
   </keyframe>
 </mujoco>

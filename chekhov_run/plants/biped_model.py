@@ -133,11 +133,12 @@ class Sensor:
         self.model = model
         self.index = index
         self._jac = np.zeros((3, model.nv))  # (3, nv)
-        corner_of: dict[int, str] = {}
-        for foot in FEET:
-            for g in index.corner_geoms[foot]:
-                corner_of[g] = foot
-        self._corner_of = corner_of
+        # geom id -> 0 (left corner), 1 (right corner), 2 (anything else); the floor is 3.
+        lookup = np.full(model.ngeom, 2, dtype=int)
+        for k, foot in enumerate(FEET):
+            lookup[list(index.corner_geoms[foot])] = k
+        lookup[index.floor_geom] = 3
+        self._lookup = lookup
 
     def contacts(self, data: mujoco.MjData) -> tuple[dict[str, int], int]:
         """Count corner-on-floor contacts per foot and every other contact.
@@ -148,24 +149,20 @@ class Sensor:
         Returns:
             (corners down per foot, number of other contacts).
         """
-        down = dict.fromkeys(FEET, 0)
-        other = 0
-        floor = self.index.floor_geom
-        for i in range(data.ncon):
-            g1, g2 = data.contact.geom[i]
-            if g1 == floor and g2 in self._corner_of:
-                down[self._corner_of[g2]] += 1
-            elif g2 == floor and g1 in self._corner_of:
-                down[self._corner_of[g1]] += 1
-            else:
-                other += 1
-        return down, other
+        kinds = np.sort(self._lookup[data.contact.geom[: data.ncon]], axis=1)  # (ncon, 2)
+        on_floor = kinds[:, 1] == 3
+        left = int(np.count_nonzero(on_floor & (kinds[:, 0] == 0)))
+        right = int(np.count_nonzero(on_floor & (kinds[:, 0] == 1)))
+        return {"left": left, "right": right}, int(data.ncon) - left - right
 
-    def measure(self, data: mujoco.MjData) -> Measurement:
+    def measure(
+        self, data: mujoco.MjData, contacts: tuple[dict[str, int], int] | None = None
+    ) -> Measurement:
         """Measure CM and sole states from data with current kinematics and ``cvel``.
 
         Args:
             data: MuJoCo data after ``mj_step1`` (or kinematics + ``mj_comVel``).
+            contacts: the result of :meth:`contacts` when already computed.
 
         Returns:
             The measurement.
@@ -180,7 +177,7 @@ class Sensor:
             mujoco.mj_jacSite(m, data, jac, None, site)
             sole_pos[foot] = data.site_xpos[site].copy()
             sole_vel[foot] = jac @ data.qvel
-        down, other = self.contacts(data)
+        down, other = self.contacts(data) if contacts is None else contacts
         return Measurement(
             com=data.subtree_com[idx.root_body].copy(),
             com_vel=com_vel,

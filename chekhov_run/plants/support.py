@@ -96,10 +96,10 @@ def project_to_polygon(point: npt.ArrayLike, vertices: npt.ArrayLike) -> np.ndar
     if len(v) == 1:
         return v[0].copy()
     a = v
-    b = np.roll(v, -1, axis=0)
+    b = np.concatenate((v[1:], v[:1]))
     e = b - a  # (k, 2)
     cross = e[:, 0] * (p[1] - a[:, 1]) - e[:, 1] * (p[0] - a[:, 0])
-    if len(v) >= 3 and np.all(cross >= 0.0):
+    if len(v) >= 3 and bool((cross >= 0.0).all()):
         return p.copy()
     length2 = np.einsum("ij,ij->i", e, e)
     length2[length2 == 0.0] = 1.0

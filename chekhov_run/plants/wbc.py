@@ -6,7 +6,7 @@ the world-frame forces at the sole corners of the stance feet (3 per corner),
     minimize    Σ_k w_k ‖A_k x − b_k‖² + ε_q ‖q̈‖² + ε_f ‖f‖²
     subject to  M_b q̈ + h_b = J_c,bᵀ f                 (floating-base rows, 6)
                 J_s q̈ + J̇_s q̇ = −k_v J_s q̇            (stance soles do not move, 6 per foot)
-                |f_x|, |f_y| ≤ μ f_z,  f_z ≥ 0          (friction pyramids; CoP in the support)
+                |f_x|, |f_y| ≤ μ f_z,  f_z ≥ f_min      (friction pyramids; CoP in the support)
                 −τ_max ≤ M_a q̈ + h_a − J_c,aᵀ f ≤ τ_max  (torque limits)
 
 with the tasks: CM horizontal acceleration through the total contact force
@@ -52,9 +52,9 @@ class WbcWeights:
     cm_z: float = 100.0
     pelvis: float = 30.0
     swing_pos: float = 50.0
-    swing_rot: float = 20.0
+    swing_rot: float = 50.0
     angmom: float = 0.02
-    posture: float = 0.2
+    posture: float = 0.005
     qdd_reg: float = 1e-4
     force_reg: float = 1e-6
 
@@ -74,7 +74,7 @@ class WbcGains:
 
     cm_z: tuple[float, float] = (100.0, 20.0)
     pelvis: tuple[float, float] = (200.0, 28.0)
-    foot_rot: tuple[float, float] = (200.0, 28.0)
+    foot_rot: tuple[float, float] = (400.0, 40.0)
     posture: tuple[float, float] = (40.0, 12.0)
     angmom: float = 5.0
     stance_vel: float = 20.0
@@ -87,6 +87,8 @@ class WbcConfig:
     Attributes:
         solver: qpsolvers backend name (``daqp``, ``quadprog``, ``clarabel``, ...).
         mu: friction coefficient used in the pyramids (below the model's 1.0, for margin).
+        fz_min: least normal force per stance corner [N]; keeps a stance foot loaded so
+            that a CoP on the far edge does not unload (and lift) it.
         torque_margin: fraction of the model's torque limit the QP may use.
         weights: task weights.
         gains: internal task gains.
@@ -94,6 +96,7 @@ class WbcConfig:
 
     solver: str = "daqp"
     mu: float = 0.7
+    fz_min: float = 5.0
     torque_margin: float = 0.95
     weights: WbcWeights = field(default_factory=WbcWeights)
     gains: WbcGains = field(default_factory=WbcGains)
@@ -175,9 +178,18 @@ class WbcSolution:
     solve_time: float
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix ``[v]×`` with ``[v]× w = v × w``, shape (3, 3)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+@dataclass(frozen=True)
+class _Template:
+    """QP parts fixed by the support mode: variable layout, pyramids, constant cost rows."""
+
+    sites: tuple[int, ...]
+    swing: tuple[str, ...]
+    nc: int
+    nx: int
+    G: np.ndarray  # (5 nc + 2 nu, nx), friction rows filled
+    h: np.ndarray  # (5 nc + 2 nu,), friction rows filled
+    cost_rows: np.ndarray  # (n_rows, nx), constant entries filled
+    reg: np.ndarray  # (nx, nx)
 
 
 def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
@@ -233,6 +245,7 @@ class WholeBodyController:
         self.fallbacks = 0
         self.last_status = "ok"
         self._forced_failures = 0
+        self._templates: dict[tuple[str, ...], _Template] = {}
         mu = self.config.mu
         # Per corner (fx, fy, fz): fx − μfz ≤ 0, −fx − μfz ≤ 0, fy − μfz ≤ 0, −fy − μfz ≤ 0,
         # −fz ≤ 0. On flat ground the world frame is the contact frame, so this is constant.
@@ -279,10 +292,9 @@ class WholeBodyController:
         nv = m.nv
         qvel = data.qvel
         stance = command.stance
-        swing = tuple(f for f in FEET if f not in stance)
-        sites = [s for f in stance for s in idx.corner_sites[f]]
-        nc = len(sites)
-        nx = nv + 3 * nc
+        tpl = self._template(stance)
+        nc, nx, nu = tpl.nc, tpl.nx, len(self._act)
+        act = self._act
         mass = idx.mass
 
         mujoco.mj_fullM(m, data, self._M)
@@ -290,16 +302,13 @@ class WholeBodyController:
         hvec = data.qfrc_bias - data.qfrc_passive  # (nv,)
 
         jc = np.empty((3 * nc, nv))  # (3nc, nv)
-        points = np.empty((nc, 3))  # (nc, 3)
-        for k, site in enumerate(sites):
-            mujoco.mj_jacSite(m, data, self._jp, None, site)
-            jc[3 * k : 3 * k + 3] = self._jp
-            points[k] = data.site_xpos[site]
+        for k, site in enumerate(tpl.sites):
+            mujoco.mj_jacSite(m, data, jc[3 * k : 3 * k + 3], None, site)
+        points = data.site_xpos[list(tpl.sites)]  # (nc, 3)
 
         # Equalities: floating-base rows and still stance soles.
-        n_eq = 6 + 6 * len(stance)
-        A = np.zeros((n_eq, nx))  # (n_eq, nx)
-        b = np.zeros(n_eq)
+        A = np.zeros((6 + 6 * len(stance), nx))  # (n_eq, nx)
+        b = np.empty(A.shape[0])
         A[:6, :nv] = M[:6]
         A[:6, nv:] = -jc[:, :6].T
         b[:6] = -hvec[:6]
@@ -309,86 +318,101 @@ class WholeBodyController:
             A[rows, :nv] = jac
             b[rows] = -bias - g.stance_vel * (jac @ qvel)
 
-        # Inequalities: friction pyramids, then torque limits.
-        nu = len(self._act)
-        tau_map = np.zeros((nu, nx))  # (nu, nx)
-        tau_map[:, :nv] = M[self._act]
-        tau_map[:, nv:] = -jc[:, self._act].T
-        tau_offset = hvec[self._act]  # (nu,)
+        # Inequalities: friction pyramids (constant, from the template), then torque limits.
+        tau_map = np.empty((nu, nx))  # (nu, nx)
+        tau_map[:, :nv] = M[act]
+        tau_map[:, nv:] = -jc[:, act].T
+        tau_offset = hvec[act]  # (nu,)
         n_fric = 5 * nc
-        G = np.zeros((n_fric + 2 * nu, nx))  # (n_ineq, nx)
-        hh = np.zeros(n_fric + 2 * nu)
-        for k in range(nc):
-            G[5 * k : 5 * k + 5, nv + 3 * k : nv + 3 * k + 3] = self._pyramid
+        G = tpl.G.copy()  # (n_ineq, nx)
         G[n_fric : n_fric + nu] = tau_map
         G[n_fric + nu :] = -tau_map
+        hh = tpl.h.copy()  # friction rows: 0, or −fz_min on the normal-force rows
         hh[n_fric : n_fric + nu] = self._tau_limit - tau_offset
         hh[n_fric + nu :] = self._tau_limit + tau_offset
 
-        # Costs, stacked as rows of sqrt(w) (A_k x − b_k).
-        rows_a: list[np.ndarray] = []
-        rows_b: list[np.ndarray] = []
-
-        def task(weight: float, a: np.ndarray, target: np.ndarray) -> None:
-            s = np.sqrt(weight)
-            rows_a.append(s * a)
-            rows_b.append(s * target)
-
-        sum_f = np.zeros((3, nx))  # (3, nx): Σ f over corners
-        for k in range(nc):
-            sum_f[:, nv + 3 * k : nv + 3 * k + 3] = np.eye(3)
-        # m c̈ = Σ f + m g  ⇒  Σ f / m = c̈ − g.
-        task(w.cm_xy, sum_f[:2] / mass, np.asarray(command.cm_acc, dtype=float))
+        # Costs, stacked as rows of sqrt(w) (A_k x − b_k); the row layout is in the template.
+        rows = tpl.cost_rows.copy()  # (n_rows, nx)
+        target = np.empty(rows.shape[0])
+        r = 0
+        # m c̈ = Σ f + m g  ⇒  Σ f / m = c̈ − g: the SISO channels enter here.
+        target[0:2] = np.sqrt(w.cm_xy) * np.asarray(command.cm_acc, dtype=float)
         zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
-        task(w.cm_z, sum_f[2:3] / mass, np.array([zdd + GRAVITY]))
-
+        target[2] = np.sqrt(w.cm_z) * (zdd + GRAVITY)
+        r = 3
         # Pelvis: the free joint's angular dofs are in the body frame, so the world angular
         # acceleration is R q̈[3:6] exactly (no J̇ q̇ term).
         root = idx.root_body
         rot = data.xmat[root].reshape(3, 3)
         omega = rot @ qvel[3:6]
         alpha = -g.pelvis[0] * rotation_error(data.xquat[root]) - g.pelvis[1] * omega
-        a_pel = np.zeros((3, nx))
-        a_pel[:, 3:6] = rot
-        task(w.pelvis, a_pel, alpha)
-
-        for foot in swing:
+        rows[r : r + 3, 3:6] = np.sqrt(w.pelvis) * rot
+        target[r : r + 3] = np.sqrt(w.pelvis) * alpha
+        r += 3
+        for foot in tpl.swing:
             jac, bias = self._sole_jacobians(data, foot)
-            a_sw = np.zeros((6, nx))
-            a_sw[:, :nv] = jac
             acc = np.asarray(command.swing_acc.get(foot, np.zeros(3)), dtype=float)
             omega_f = jac[3:] @ qvel
             alpha_f = (
                 -g.foot_rot[0] * rotation_error(data.xquat[idx.foot_body[foot]])
                 - g.foot_rot[1] * omega_f
             )
-            task(w.swing_pos, a_sw[:3], acc - bias[:3])
-            task(w.swing_rot, a_sw[3:], alpha_f - bias[3:])
-
+            sp, sr = np.sqrt(w.swing_pos), np.sqrt(w.swing_rot)
+            rows[r : r + 3, :nv] = sp * jac[:3]
+            target[r : r + 3] = sp * (acc - bias[:3])
+            rows[r + 3 : r + 6, :nv] = sr * jac[3:]
+            target[r + 3 : r + 6] = sr * (alpha_f - bias[3:])
+            r += 6
         # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i, asked to be −k_L L.
         mujoco.mj_angmomMat(m, data, self._angmom, root)
         ang = self._angmom @ qvel  # (3,)
-        a_l = np.zeros((3, nx))
-        for k in range(nc):
-            a_l[:, nv + 3 * k : nv + 3 * k + 3] = _skew(points[k] - com)
-        task(w.angmom, a_l, -g.angmom * ang)
-
-        a_post = np.zeros((nu, nx))
-        a_post[np.arange(nu), self._act] = 1.0
+        arm = points - com  # (nc, 3)
+        sl = np.sqrt(w.angmom)
+        # [arm]× f = (arm_y f_z − arm_z f_y, arm_z f_x − arm_x f_z, arm_x f_y − arm_y f_x)
+        blk = rows[r : r + 3, nv:].reshape(3, nc, 3)  # view: (row, corner, component)
+        blk[0, :, 1], blk[0, :, 2] = -sl * arm[:, 2], sl * arm[:, 1]
+        blk[1, :, 0], blk[1, :, 2] = sl * arm[:, 2], -sl * arm[:, 0]
+        blk[2, :, 0], blk[2, :, 1] = -sl * arm[:, 1], sl * arm[:, 0]
+        target[r : r + 3] = -sl * g.angmom * ang
+        r += 3
         q_err = idx.nominal_qpos[7:] - data.qpos[7:]  # hinge joints: qpos and dofs align
-        post = g.posture[0] * q_err[self._act - 6] - g.posture[1] * qvel[self._act]
-        task(w.posture, a_post, post)
+        post = g.posture[0] * q_err[act - 6] - g.posture[1] * qvel[act]
+        target[r : r + nu] = np.sqrt(w.posture) * post
 
-        a_all = np.vstack(rows_a)  # (n_rows, nx)
-        b_all = np.concatenate(rows_b)  # (n_rows,)
-        P = a_all.T @ a_all
-        P[np.arange(nv), np.arange(nv)] += w.qdd_reg
-        P[np.arange(nv, nx), np.arange(nv, nx)] += w.force_reg
-        q = -a_all.T @ b_all
+        P = rows.T @ rows + tpl.reg
+        q = -rows.T @ target
         return WbcProblem(
             P=P, q=q, G=G, h=hh, A=A, b=b, tau_map=tau_map, tau_offset=tau_offset,
             nv=nv, stance=stance, build_time=time.perf_counter() - t0,
         )
+
+    def _template(self, stance: tuple[str, ...]) -> _Template:
+        """The parts of the QP that depend only on which feet are in stance (cached)."""
+        tpl = self._templates.get(stance)
+        if tpl is not None:
+            return tpl
+        idx, w = self.index, self.config.weights
+        nv, nu = self.model.nv, len(self._act)
+        swing = tuple(f for f in FEET if f not in stance)
+        sites = tuple(s for f in stance for s in idx.corner_sites[f])
+        nc = len(sites)
+        nx = nv + 3 * nc
+        G = np.zeros((5 * nc + 2 * nu, nx))
+        for k in range(nc):
+            G[5 * k : 5 * k + 5, nv + 3 * k : nv + 3 * k + 3] = self._pyramid
+        n_rows = 3 + 3 + 6 * len(swing) + 3 + nu
+        rows = np.zeros((n_rows, nx))
+        sum_f = np.tile(np.eye(3), nc) / idx.mass  # (3, 3nc): Σ f / m
+        rows[0:2, nv:] = np.sqrt(w.cm_xy) * sum_f[:2]
+        rows[2, nv:] = np.sqrt(w.cm_z) * sum_f[2]
+        r_post = n_rows - nu
+        rows[r_post + np.arange(nu), self._act] = np.sqrt(w.posture)
+        h = np.zeros(5 * nc + 2 * nu)
+        h[4 : 5 * nc : 5] = -self.config.fz_min  # −fz ≤ −fz_min
+        reg = np.diag(np.concatenate((np.full(nv, w.qdd_reg), np.full(3 * nc, w.force_reg))))
+        tpl = _Template(sites=sites, swing=swing, nc=nc, nx=nx, G=G, h=h, cost_rows=rows, reg=reg)
+        self._templates[stance] = tpl
+        return tpl
 
     def solve(self, problem: WbcProblem) -> WbcSolution:
         """Solve a built problem; on failure hold the last torques and count it.

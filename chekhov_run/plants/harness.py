@@ -1,0 +1,160 @@
+"""Measure how closely a plant follows the SISO law, channel by channel.
+
+The harness drives channels with known setpoints and gains through the
+:class:`~chekhov_run.plants.base.Plant` interface only (so it measures the ideal plant
+and the biped alike) and compares, per channel:
+
+- the measured acceleration ``y''`` (central difference of the measured ``y'``) with the
+  law evaluated at the measured state, ``kp (y_set − y) + kd (yd_set − y')``;
+- the measured position with the law's open-loop prediction from the initial state,
+  integrated exactly with the applied (piecewise-constant) setpoints:
+  ``x_{k+1} = Φ(Δ) x_k + γ(Δ) v_k``, ``v = kp·y_set + kd·yd_set``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from chekhov_run.plants.base import ChannelState, Plant
+
+#: A setpoint schedule: ``(t [s], state) -> (y_set [m], yd_set [m/s])``.
+Schedule = Callable[[float, ChannelState], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class ChannelDrive:
+    """How to drive one channel during a measurement.
+
+    Attributes:
+        kp: [1/s²].
+        kd: [1/s].
+        y_set: constant position setpoint [m], or a schedule giving both setpoints.
+        yd_set: constant velocity setpoint [m/s] (ignored with a schedule).
+    """
+
+    kp: float
+    kd: float
+    y_set: float | Schedule
+    yd_set: float = 0.0
+
+    def setpoints(self, t: float, state: ChannelState) -> tuple[float, float]:
+        """The setpoints to apply at time ``t`` [s] in ``state``."""
+        if callable(self.y_set):
+            return self.y_set(t, state)
+        return float(self.y_set), float(self.yd_set)
+
+
+@dataclass(frozen=True)
+class TrackingReport:
+    """How one channel followed its law.
+
+    Attributes:
+        channel: the channel name.
+        rms_acc_error: RMS of measured − law acceleration [m/s²].
+        rms_pos_error: RMS of measured − predicted position [m].
+        max_pos_error: largest |measured − predicted position| [m].
+        final_error: measured − predicted position at the end [m].
+        time: sample times [s], shape (n,).
+        y: measured positions [m], shape (n,).
+        y_pred: predicted positions [m], shape (n,).
+        acc: measured accelerations [m/s²], shape (n,) (NaN at both ends).
+        acc_law: law accelerations at the measured state [m/s²], shape (n,).
+    """
+
+    channel: str
+    rms_acc_error: float
+    rms_pos_error: float
+    max_pos_error: float
+    final_error: float
+    time: np.ndarray
+    y: np.ndarray
+    y_pred: np.ndarray
+    acc: np.ndarray
+    acc_law: np.ndarray
+
+
+def transition(kp: float, kd: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact discretization of ``y'' = −kp y − kd y' + v`` over ``dt`` [s].
+
+    Uses Van Loan's augmented exponential, valid for any gains (also kp = 0).
+
+    Args:
+        kp: [1/s²].
+        kd: [1/s].
+        dt: [s].
+
+    Returns:
+        ``Φ`` shape (2, 2) and ``γ`` shape (2,) with ``x(dt) = Φ x(0) + γ v``.
+    """
+    aug = np.zeros((3, 3))
+    aug[0, 1] = 1.0
+    aug[1, 0], aug[1, 1], aug[1, 2] = -kp, -kd, 1.0
+    e = scipy.linalg.expm(aug * dt)
+    return e[:2, :2], e[:2, 2]
+
+
+def measure_tracking(
+    plant: Plant, drives: Mapping[str, ChannelDrive], duration: float, period: float = 0.001
+) -> dict[str, TrackingReport]:
+    """Drive channels for ``duration`` [s] and compare them with their laws.
+
+    Args:
+        plant: any plant.
+        drives: the gains and setpoints per channel.
+        duration: [s].
+        period: sampling (and setpoint update) period [s].
+
+    Returns:
+        One report per driven channel.
+    """
+    n = max(2, round(duration / period))
+    names = list(drives)
+    y = np.empty((len(names), n + 1))
+    yd = np.empty((len(names), n + 1))
+    ys = np.empty((len(names), n + 1))
+    yds = np.empty((len(names), n + 1))
+    times = np.empty(n + 1)
+    for name in names:
+        plant.set_gains(name, drives[name].kp, drives[name].kd)
+    for k in range(n + 1):
+        times[k] = plant.time
+        for i, name in enumerate(names):
+            st = plant.state(name)
+            y[i, k], yd[i, k] = st.y, st.yd
+            ys[i, k], yds[i, k] = drives[name].setpoints(times[k], st)
+            plant.set_setpoints(name, ys[i, k], yds[i, k])
+        if k < n:
+            plant.advance(period)
+    reports: dict[str, TrackingReport] = {}
+    for i, name in enumerate(names):
+        drv = drives[name]
+        phi, gamma = transition(drv.kp, drv.kd, period)
+        x = np.array([y[i, 0], yd[i, 0]])
+        pred = np.empty(n + 1)
+        pred[0] = x[0]
+        for k in range(n):
+            v = drv.kp * ys[i, k] + drv.kd * yds[i, k]
+            x = phi @ x + gamma * v
+            pred[k + 1] = x[0]
+        acc = np.full(n + 1, np.nan)
+        acc[1:-1] = (yd[i, 2:] - yd[i, :-2]) / (times[2:] - times[:-2])
+        law = drv.kp * (ys[i] - y[i]) + drv.kd * (yds[i] - yd[i])
+        err = y[i] - pred
+        acc_err = (acc - law)[1:-1]
+        reports[name] = TrackingReport(
+            channel=name,
+            rms_acc_error=float(np.sqrt(np.mean(acc_err**2))),
+            rms_pos_error=float(np.sqrt(np.mean(err**2))),
+            max_pos_error=float(np.max(np.abs(err))),
+            final_error=float(err[-1]),
+            time=times.copy(),
+            y=y[i].copy(),
+            y_pred=pred,
+            acc=acc,
+            acc_law=law,
+        )
+    return reports
