@@ -19,7 +19,6 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
-    ModelWrapValidatorHandler,
     Strict,
     Tag,
     ValidationError,
@@ -211,15 +210,16 @@ class PolygonRegion(_Model):
             )
         return data
 
-    @model_validator(mode="wrap")
-    @classmethod
-    def _convex_ccw(cls, data: Any, handler: ModelWrapValidatorHandler[PolygonRegion]) -> Any:
+    @model_validator(mode="after")
+    def _convex_ccw(self) -> PolygonRegion:
         # A model-level check, so that errors point at the region (`goal`), not its list.
-        region = handler(data)
-        hull = _convex_vertices(region.vertices)
-        if hull == region.vertices:
-            return region
-        return region.model_copy(update={"vertices": hull})
+        hull = _convex_vertices(self.vertices)
+        if hull != self.vertices:
+            # Still inside validation: nothing has seen (or hashed) the model yet, so
+            # replacing the field bypasses `frozen` harmlessly; pydantic does not support
+            # returning a new instance from a model validator called through __init__.
+            object.__setattr__(self, "vertices", hull)
+        return self
 
 
 def _check_bound_direction(cls: type, bound: float, info: ValidationInfo) -> float:
@@ -361,16 +361,6 @@ class Constraint(_Model):
         json_schema_extra=_no_default,
     )
 
-    @model_validator(mode="before")
-    @classmethod
-    def _one_bound_given(cls, data: Any) -> Any:
-        if isinstance(data, Mapping) and "min" not in data and "max" not in data:
-            raise PydanticCustomError(
-                "chekhov_no_bounds",
-                "a constraint needs min or max [s] (min defaults to 0, max to .inf)",
-            )
-        return data
-
     @field_validator("to")
     @classmethod
     def _two_events(cls, to: str, info: ValidationInfo) -> str:
@@ -398,6 +388,12 @@ class Constraint(_Model):
 
     @model_validator(mode="after")
     def _ordered(self) -> Constraint:
+        # After field validation, so that a misspelt `mx` is reported as such.
+        if not {"min", "max"} & self.model_fields_set:
+            raise PydanticCustomError(
+                "chekhov_no_bounds",
+                "a constraint needs min or max [s] (min defaults to 0, max to .inf)",
+            )
         _check_order(self.min, self.max, defaulted_min="min" not in self.model_fields_set)
         return self
 

@@ -1,0 +1,2 @@
+- name: a list is not a plan
+- events: [start]
