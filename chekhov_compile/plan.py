@@ -347,8 +347,9 @@ class Constraint(_Model):
         json_schema_extra={"anyOf": [{"required": ["min"]}, {"required": ["max"]}]}
     )
 
-    from_: Name = Field(alias="from", description="Earlier event of the difference.")
-    to: Name = Field(description="Later event of the difference.")
+    # Field names avoid the keyword `from`; YAML (and the schema) use the aliases.
+    from_event: Name = Field(alias="from", description="Earlier event of the difference.")
+    to_event: Name = Field(alias="to", description="Later event of the difference.")
     min: ExtendedFloat = Field(
         default=0.0,
         description="Least t(to) − t(from) [s]; may be -.inf. Default 0 (`to` not before "
@@ -361,10 +362,10 @@ class Constraint(_Model):
         json_schema_extra=_no_default,
     )
 
-    @field_validator("to")
+    @field_validator("to_event")
     @classmethod
     def _two_events(cls, to: str, info: ValidationInfo) -> str:
-        if to == info.data.get("from_"):
+        if to == info.data.get("from_event"):
             raise PydanticCustomError(
                 "chekhov_self_constraint",
                 "to is the from event '{event}'; a constraint needs two different events",

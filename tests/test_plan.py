@@ -104,7 +104,7 @@ def test_contract_plan_fields() -> None:
     assert isinstance(first.goal, PolygonRegion)
     assert isinstance(second.goal, BoxRegion)
     assert first.init is not None and second.init is None
-    assert plan.constraints[1].from_ == "start"
+    assert plan.constraints[1].from_event == "start"
     assert (plan.constraints[1].min, plan.constraints[1].max) == (1.5, 3.0)
 
 
@@ -663,6 +663,17 @@ def test_alias_bomb_is_a_clear_error() -> None:
 def test_python_construction_checks_references_too() -> None:
     with pytest.raises(ValidationError, match=r"constraints\[0\]\.to: unknown event 'c'"):
         Plan(name="x", events=["a", "b"], constraints=[{"from": "a", "to": "c", "max": 1.0}])
+
+
+def test_constraint_fields_by_name_or_alias() -> None:
+    by_alias = Plan(name="x", events=["a", "b"], constraints=[{"from": "a", "to": "b", "max": 1}])
+    by_name = Plan(
+        name="x", events=["a", "b"], constraints=[{"from_event": "a", "to_event": "b", "max": 1}]
+    )
+    assert by_alias == by_name
+    assert by_alias.constraints[0].to_event == "b"
+    with pytest.raises(ValidationError, match="to is the from event 'a'"):
+        Plan(name="x", events=["a", "b"], constraints=[{"from": "a", "to": "a", "max": 1}])
 
 
 def test_models_are_frozen() -> None:
