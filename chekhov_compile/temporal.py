@@ -532,73 +532,165 @@ def _undominated(
     """Return the pairs ``(a, b)`` of the APSP edges ``a -> b`` that no ``c`` dominates.
 
     ``dist`` (k, k) is the APSP among rigid-component leaders, so every cycle is strictly
-    positive and the shortest paths from any vertex form a DAG; ``esrc, edst, ew`` are
-    the edges of the contracted distance graph whose APSP it is.
+    positive; ``esrc, edst, ew`` are the edges of the contracted distance graph whose APSP
+    it is. A vertex ``c`` has ``D[a, c] + D[c, b] = D[a, b]`` iff it lies on a shortest
+    a-to-b path of that sparse graph, so dominance follows the edges of shortest paths:
 
-    Any ``c`` with ``D[a, c] + D[c, b] = D[a, b]`` lies on a shortest path from a to b in
-    that sparse graph, and conversely. Two cheap sweeps over the sparse edges test the
-    witnesses next to the ends, which settle almost every pair:
+    - upper: let ``GU[s, b]`` say that some ``c != b`` on a shortest s-to-b path, ``c = s``
+      included, has ``D[c, b] >= 0``. Then ``a -> b`` is upper-dominated iff a first edge
+      ``a -> s`` of a shortest path (``w + D[s, b] = D[a, b]``), ``s != b``, has
+      ``GU[s, b]``; and ``GU[a, b] = (D[a, b] >= 0) or upper_dominated[a, b]``.
+    - lower, mirrored on last edges: ``GL[a, p]``: some ``c != a`` on a shortest a-to-p path,
+      ``c = p`` included, has ``D[a, c] < 0``. ``a -> b`` is lower-dominated iff a last
+      edge ``p -> b`` (``D[a, p] + w = D[a, b]``), ``p != a``, has ``GL[a, p]``;
+      ``GL[a, b] = (D[a, b] < 0) or lower_dominated[a, b]``.
 
-    - first edge ``a -> s`` of a shortest path (``w + D[s, b] = D[a, b]``, so
-      ``D[a, s] = w``): ``s`` dominates if ``D[s, b] >= 0`` (upper) or ``w < 0`` (lower);
-    - last edge ``p -> b`` (``D[a, p] + w = D[a, b]``, so ``D[p, b] = w``): ``p``
-      dominates if ``w >= 0`` (upper) or ``D[a, p] < 0`` (lower).
-
-    The few pairs left (the kept edges and pairs dominated only by an inner vertex of
-    every shortest path) get the exact test against every ``c``, vectorized in blocks.
-    Cost: O(m k) for the sweeps plus O(r k) for r pairs left, instead of O(k^3).
+    One dense sweep over the sparse edges, vectorized over the other end, applies the sign
+    parts of ``GU`` and ``GL`` (and seeds each recursion with the other rule's witness
+    next to the ends: ``c = s`` for lower, ``c = p`` for upper). The rest propagates as
+    waves: an entry of ``GU`` (``GL``) that flips to True is pushed back along the edges
+    into its source (out of its destination), once. Cost O(m k) for the sweep plus
+    O(deg) per flip, instead of the O(k^3) triangle test; exact.
     """
     k = dist.shape[0]
-    dominated = np.zeros((k, k), dtype=bool)
     if k == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     block = _block_rows(k)
+    upper_dom = np.zeros((k, k), dtype=bool)
+    lower_dom = np.zeros((k, k), dtype=bool)
 
-    # Sweep 1: first edges, grouped by source a; rows are contiguous in memory.
-    order = np.argsort(esrc, kind="stable")
-    a_s, s_s, w_s = esrc[order], edst[order], ew[order]
-    for e0, e1 in _group_blocks(a_s, block):
-        a, s, w = a_s[e0:e1], s_s[e0:e1], w_s[e0:e1]
+    by_src = np.argsort(esrc, kind="stable")  # first edges a -> s, grouped by a
+    for e0, e1 in _group_blocks(esrc[by_src], block):
+        a, s, w = esrc[by_src[e0:e1]], edst[by_src[e0:e1]], ew[by_src[e0:e1]]
         row_s = dist[s, :]  # (e, k): D[s, b]
-        row_a = dist[a, :]  # (e, k): D[a, b], its sign picks the rule
-        tight = (row_s + w[:, None]) == row_a
-        witness = np.where(row_a >= 0, row_s >= 0, (w < 0)[:, None])
-        hit = tight & witness
-        hit[np.arange(len(s)), s] = False  # c = s must differ from b
-        _or_rows_by_group(dominated, a, hit)
-
-    # Sweep 2: last edges, grouped by destination b; columns of D.
-    order = np.argsort(edst, kind="stable")
-    p_s, b_s, w_s = esrc[order], edst[order], ew[order]
-    for e0, e1 in _group_blocks(b_s, block):
-        p, b, w = p_s[e0:e1], b_s[e0:e1], w_s[e0:e1]
+        row_a = dist[a, :]  # (e, k): D[a, b]
+        tight = ((row_s + w[:, None]) == row_a) & (row_a < math.inf)
+        tight[np.arange(len(a)), s] = False  # c = s must differ from b
+        _or_rows_by_group(upper_dom, a, tight & (row_s >= 0))
+        _or_rows_by_group(lower_dom, a, tight & (w < 0)[:, None])  # c = s, D[a, s] = w < 0
+    by_dst = np.argsort(edst, kind="stable")  # last edges p -> b, grouped by b
+    for e0, e1 in _group_blocks(edst[by_dst], block):
+        p, b, w = esrc[by_dst[e0:e1]], edst[by_dst[e0:e1]], ew[by_dst[e0:e1]]
         col_p = dist[:, p]  # (k, e): D[a, p]
-        col_b = dist[:, b]  # (k, e): D[a, b], its sign picks the rule
-        tight = (col_p + w[None, :]) == col_b
-        witness = np.where(col_b >= 0, (w >= 0)[None, :], col_p < 0)
-        hit = tight & witness
-        hit[p, np.arange(len(p))] = False  # c = p must differ from a
-        _or_cols_by_group(dominated, b, hit)
+        col_b = dist[:, b]  # (k, e): D[a, b]
+        tight = ((col_p + w[None, :]) == col_b) & (col_b < math.inf)
+        tight[p, np.arange(len(p))] = False  # c = p must differ from a
+        _or_cols_by_group(lower_dom, b, tight & (col_p < 0))
+        _or_cols_by_group(upper_dom, b, tight & (w >= 0)[None, :])  # c = p, D[p, b] = w >= 0
 
-    # Candidates left: finite off-diagonal APSP entries not yet shown dominated.
-    left = ~dominated & np.isfinite(dist)
-    np.fill_diagonal(left, False)
-    del dominated
-    pa, pb = np.nonzero(left)
-    del left
-    survives = np.ones(len(pa), dtype=bool)
-    for r0 in range(0, len(pa), block):
-        a, b = pa[r0 : r0 + block], pb[r0 : r0 + block]
-        rows = np.arange(len(a))
-        d_ac = dist[a, :]  # (r, k)
-        d_cb = dist[:, b].T  # (r, k)
-        d_ab = dist[a, b]  # (r,)
-        hit = (d_ac + d_cb) == d_ab[:, None]
-        hit &= np.where((d_ab >= 0)[:, None], d_cb >= 0, d_ac < 0)
-        hit[rows, a] = False
-        hit[rows, b] = False
-        survives[r0 : r0 + block] = ~hit.any(axis=1)
-    return pa[survives], pb[survives]
+    # Flipped entries so far: GU True where D < 0, GL True where D >= 0.
+    negative = dist < 0
+    u_rows, u_cols = np.nonzero(upper_dom & negative)
+    l_rows, l_cols = np.nonzero(lower_dom & ~negative)
+    flip_u: tuple[np.ndarray, np.ndarray] = (u_rows, u_cols)
+    flip_l: tuple[np.ndarray, np.ndarray] = (l_rows, l_cols)
+    del negative
+    limit = max(k * k // _BLOCK_FRACTION, _MIN_BLOCK)
+    into = _adjacency(edst, esrc, ew, k)  # in-edges of s: (a, w) for a -> s
+    out_of = _adjacency(esrc, edst, ew, k)  # out-edges of p: (b, w) for p -> b
+    while len(flip_u[0]):
+        flip_u = _push_upper(dist, upper_dom, flip_u, into, limit)
+    while len(flip_l[0]):
+        flip_l = _push_lower(dist, lower_dom, flip_l, out_of, limit)
+
+    candidate = np.isfinite(dist)
+    candidate &= ~np.where(dist >= 0, upper_dom, lower_dom)
+    del upper_dom, lower_dom
+    np.fill_diagonal(candidate, False)
+    pa, pb = np.nonzero(candidate)
+    return pa, pb
+
+
+_Adjacency = tuple[np.ndarray, np.ndarray, np.ndarray]  # CSR: indptr, neighbour, weight
+
+
+def _adjacency(key: np.ndarray, other: np.ndarray, weight: np.ndarray, k: int) -> _Adjacency:
+    """Return the edges grouped by ``key`` as CSR arrays ``(indptr, other, weight)``."""
+    order = np.argsort(key, kind="stable")
+    indptr = np.zeros(k + 1, dtype=np.int64)
+    np.cumsum(np.bincount(key, minlength=k), out=indptr[1:])
+    return indptr, other[order], weight[order]
+
+
+def _expand(
+    nodes: np.ndarray, adjacency: _Adjacency, limit: int
+) -> list[tuple[slice, np.ndarray, np.ndarray, np.ndarray]]:
+    """Expand each node into its CSR neighbours, in chunks of about ``limit`` items.
+
+    Returns:
+        Per chunk: the slice of ``nodes`` it covers, and for every neighbour the position
+        of its node within the chunk, the neighbour and the edge weight.
+    """
+    indptr, other, weight = adjacency
+    counts = indptr[nodes + 1] - indptr[nodes]
+    ends = np.cumsum(counts)
+    chunks = []
+    i0 = 0
+    while i0 < len(nodes):
+        base = ends[i0 - 1] if i0 else 0
+        i1 = max(i0 + 1, int(np.searchsorted(ends, base + limit, side="right")))
+        c = counts[i0:i1]
+        owner = np.repeat(np.arange(i1 - i0), c)
+        idx = np.repeat(indptr[nodes[i0:i1]] - (np.cumsum(c) - c), c) + np.arange(c.sum())
+        chunks.append((slice(i0, i1), owner, other[idx], weight[idx]))
+        i0 = i1
+    return chunks
+
+
+def _push_upper(
+    dist: np.ndarray,
+    upper_dom: np.ndarray,
+    flipped: tuple[np.ndarray, np.ndarray],
+    into: _Adjacency,
+    limit: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Push flipped ``GU[s, b]`` into every first edge ``a -> s``; return the new flips."""
+    fs, fb = flipped
+    new_a: list[np.ndarray] = []
+    new_b: list[np.ndarray] = []
+    for part, owner, a, w in _expand(fs, into, limit):
+        s, b = fs[part][owner], fb[part][owner]
+        d_ab = dist[a, b]
+        ok = (w + dist[s, b] == d_ab) & (a != b) & ~upper_dom[a, b]
+        a, b, d_ab = a[ok], b[ok], d_ab[ok]
+        upper_dom[a, b] = True
+        # GU[a, b] flips only where D[a, b] < 0 (it was True already elsewhere).
+        new_a.append(a[d_ab < 0])
+        new_b.append(b[d_ab < 0])
+    return _unique_pairs(new_a, new_b, dist.shape[0])
+
+
+def _push_lower(
+    dist: np.ndarray,
+    lower_dom: np.ndarray,
+    flipped: tuple[np.ndarray, np.ndarray],
+    out_of: _Adjacency,
+    limit: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Push flipped ``GL[a, p]`` into every last edge ``p -> b``; return the new flips."""
+    fa, fp = flipped
+    new_a: list[np.ndarray] = []
+    new_b: list[np.ndarray] = []
+    for part, owner, b, w in _expand(fp, out_of, limit):
+        a, p = fa[part][owner], fp[part][owner]
+        d_ab = dist[a, b]
+        ok = (dist[a, p] + w == d_ab) & (a != b) & ~lower_dom[a, b]
+        a, b, d_ab = a[ok], b[ok], d_ab[ok]
+        lower_dom[a, b] = True
+        # GL[a, b] flips only where D[a, b] >= 0 (it was True already elsewhere).
+        new_a.append(a[d_ab >= 0])
+        new_b.append(b[d_ab >= 0])
+    return _unique_pairs(new_a, new_b, dist.shape[0])
+
+
+def _unique_pairs(
+    a: list[np.ndarray], b: list[np.ndarray], k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Concatenate pair lists and drop duplicates (sorted by ``a * k + b``)."""
+    if not a:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    key = np.unique(np.concatenate(a) * k + np.concatenate(b))
+    return key // k, key % k
 
 
 def _block_rows(k: int) -> int:
@@ -619,13 +711,37 @@ def _group_blocks(keys: npt.NDArray[np.int64], block: int) -> list[tuple[int, in
     return list(zip(cuts[:-1], cuts[1:], strict=False))
 
 
-def _or_rows_by_group(out: np.ndarray, keys: np.ndarray, hit: np.ndarray) -> None:
-    """``out[key] |= OR of the rows of hit with that key`` (keys sorted)."""
+def _or_rows_by_group(
+    out: np.ndarray, keys: np.ndarray, hit: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``out[key] |= OR of the rows of hit with that key`` (keys sorted).
+
+    Returns:
+        ``(k,)`` bool each: the rows and the columns of ``out`` that gained a True.
+    """
     starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    out[keys[starts], :] |= np.logical_or.reduceat(hit, starts, axis=0)
+    targets = keys[starts]
+    merged = np.logical_or.reduceat(hit, starts, axis=0)
+    gained = merged & ~out[targets, :]
+    out[targets, :] |= merged
+    rows = np.zeros(out.shape[0], dtype=bool)
+    rows[targets] = gained.any(axis=1)
+    return rows, gained.any(axis=0)
 
 
-def _or_cols_by_group(out: np.ndarray, keys: np.ndarray, hit: np.ndarray) -> None:
-    """``out[:, key] |= OR of the columns of hit with that key`` (keys sorted)."""
+def _or_cols_by_group(
+    out: np.ndarray, keys: np.ndarray, hit: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``out[:, key] |= OR of the columns of hit with that key`` (keys sorted).
+
+    Returns:
+        ``(k,)`` bool each: the rows and the columns of ``out`` that gained a True.
+    """
     starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    out[:, keys[starts]] |= np.logical_or.reduceat(hit, starts, axis=1)
+    targets = keys[starts]
+    merged = np.logical_or.reduceat(hit, starts, axis=1)
+    gained = merged & ~out[:, targets]
+    out[:, targets] |= merged
+    cols = np.zeros(out.shape[1], dtype=bool)
+    cols[targets] = gained.any(axis=0)
+    return gained.any(axis=1), cols
