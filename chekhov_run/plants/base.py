@@ -13,7 +13,9 @@ Support = Literal["double", "left", "right"]
 SUPPORTS: tuple[Support, ...] = ("double", "left", "right")
 
 #: What a plant can observe and report.
-EventKind = Literal["touchdown", "liftoff", "support", "zmp_saturated", "zmp_released", "qp_fallback"]
+EventKind = Literal[
+    "touchdown", "liftoff", "support", "zmp_saturated", "zmp_released", "qp_fallback"
+]
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from chekhov_run.plants.base import (
     SUPPORTS,
     ChannelCommand,
     ChannelState,
+    EventKind,
     Gains,
     ObservedEvent,
     Push,
@@ -115,7 +116,8 @@ class BipedPlant:
         data: the MuJoCo data.
         controller: the whole-body QP controller.
         times: accumulated costs of the loop.
-        max_abs_torque_ratio: largest ``|τ_i| / τ_max,i`` applied so far.
+        max_abs_torque_ratio: largest ``|τ_i| / τ_max,i`` the QP asked for so far (before
+            the safety clip to the limits).
         non_foot_contacts: physics steps with a contact other than a sole corner on the floor.
         saturated_ticks: control ticks on which the ZMP limit bound, per CM channel.
     """
@@ -437,7 +439,7 @@ class BipedPlant:
             if self._pending[foot] >= steps:
                 self._contact[foot] = touching
                 self._pending[foot] = 0
-                kind = "touchdown" if touching else "liftoff"
+                kind: EventKind = "touchdown" if touching else "liftoff"
                 self._events.append(
                     ObservedEvent(kind, self._pending_since[foot], foot, f"{foot} foot {kind}")
                 )
@@ -483,15 +485,18 @@ class BipedPlant:
         if not np.array_equal(limited, demand):
             cm_acc = (meas.com[:2] - limited) * GRAVITY / z_c
         for i, ch in enumerate(CM_CHANNELS):
-            bound = abs(limited[i] - demand[i]) > 1e-9
+            # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
+            bound = abs(limited[i] - demand[i]) > 1e-4
             if bound:
                 self.saturated_ticks[ch] += 1
             if bound != self._saturated[ch]:
                 self._saturated[ch] = bound
-                kind = "zmp_saturated" if bound else "zmp_released"
+                sat: EventKind = "zmp_saturated" if bound else "zmp_released"
                 self._events.append(
                     ObservedEvent(
-                        kind, self.time, ch,
+                        sat,
+                        self.time,
+                        ch,
                         f"ZMP demanded {demand[i]:+.3f} [m], limited to {limited[i]:+.3f} [m]",
                     )
                 )
@@ -515,12 +520,13 @@ class BipedPlant:
             self.last_solution is None or self.last_solution.found
         ):
             self._events.append(
-                ObservedEvent("qp_fallback", self.time, "wbc", f"holding last torques: {sol.status}")
+                ObservedEvent(
+                    "qp_fallback", self.time, "wbc", f"holding last torques: {sol.status}"
+                )
             )
         self.last_solution = sol
         d.ctrl[:] = sol.tau
-        ratio = float(np.max(np.abs(sol.tau) / self.index.tau_max))
-        self.max_abs_torque_ratio = max(self.max_abs_torque_ratio, ratio)
+        self.max_abs_torque_ratio = max(self.max_abs_torque_ratio, sol.torque_ratio)
         tt = self.times
         tt.build += problem.build_time
         tt.solve += solve_time

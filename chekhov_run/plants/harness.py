@@ -8,7 +8,11 @@ and the biped alike) and compares, per channel:
   law evaluated at the measured state, ``kp (y_set − y) + kd (yd_set − y')``;
 - the measured position with the law's open-loop prediction from the initial state,
   integrated exactly with the applied (piecewise-constant) setpoints:
-  ``x_{k+1} = Φ(Δ) x_k + γ(Δ) v_k``, ``v = kp·y_set + kd·yd_set``.
+  ``x_{k+1} = Φ(Δ) x_k + γ(Δ) v_k``, ``v = kp·y_set + kd·yd_set``;
+- the measured position with the prediction over a short horizon H from the measured
+  state H earlier. For an unstable law (the inverted pendulum) the open-loop error grows
+  like ``e^{ωt}`` from any tiny acceleration error; the horizon error is what a
+  dispatcher re-planning every tick actually meets.
 """
 
 from __future__ import annotations
@@ -57,6 +61,8 @@ class TrackingReport:
         rms_acc_error: RMS of measured − law acceleration [m/s²].
         rms_pos_error: RMS of measured − predicted position [m].
         max_pos_error: largest |measured − predicted position| [m].
+        rms_horizon_error: RMS of measured − position predicted ``horizon`` earlier [m].
+        horizon: that prediction horizon [s].
         final_error: measured − predicted position at the end [m].
         time: sample times [s], shape (n,).
         y: measured positions [m], shape (n,).
@@ -69,6 +75,8 @@ class TrackingReport:
     rms_acc_error: float
     rms_pos_error: float
     max_pos_error: float
+    rms_horizon_error: float
+    horizon: float
     final_error: float
     time: np.ndarray
     y: np.ndarray
@@ -98,7 +106,11 @@ def transition(kp: float, kd: float, dt: float) -> tuple[np.ndarray, np.ndarray]
 
 
 def measure_tracking(
-    plant: Plant, drives: Mapping[str, ChannelDrive], duration: float, period: float = 0.001
+    plant: Plant,
+    drives: Mapping[str, ChannelDrive],
+    duration: float,
+    period: float = 0.001,
+    horizon: float = 0.1,
 ) -> dict[str, TrackingReport]:
     """Drive channels for ``duration`` [s] and compare them with their laws.
 
@@ -107,6 +119,7 @@ def measure_tracking(
         drives: the gains and setpoints per channel.
         duration: [s].
         period: sampling (and setpoint update) period [s].
+        horizon: horizon of the short-range prediction error [s].
 
     Returns:
         One report per driven channel.
@@ -140,6 +153,12 @@ def measure_tracking(
             v = drv.kp * ys[i, k] + drv.kd * yds[i, k]
             x = phi @ x + gamma * v
             pred[k + 1] = x[0]
+        v_all = drv.kp * ys[i] + drv.kd * yds[i]  # (n + 1,)
+        h = max(1, min(n, round(horizon / period)))
+        xs = np.stack((y[i, : n + 1 - h], yd[i, : n + 1 - h]), axis=1)  # starts, (n+1−h, 2)
+        for j in range(h):
+            xs = xs @ phi.T + np.outer(v_all[j : n + 1 - h + j], gamma)
+        horizon_err = y[i, h:] - xs[:, 0]
         acc = np.full(n + 1, np.nan)
         acc[1:-1] = (yd[i, 2:] - yd[i, :-2]) / (times[2:] - times[:-2])
         law = drv.kp * (ys[i] - y[i]) + drv.kd * (yds[i] - yd[i])
@@ -150,6 +169,8 @@ def measure_tracking(
             rms_acc_error=float(np.sqrt(np.mean(acc_err**2))),
             rms_pos_error=float(np.sqrt(np.mean(err**2))),
             max_pos_error=float(np.max(np.abs(err))),
+            rms_horizon_error=float(np.sqrt(np.mean(horizon_err**2))),
+            horizon=h * period,
             final_error=float(err[-1]),
             time=times.copy(),
             y=y[i].copy(),

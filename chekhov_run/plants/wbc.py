@@ -165,6 +165,7 @@ class WbcSolution:
         qdd: planned joint accelerations, shape (nv,) (zeros on fallback).
         forces: planned corner forces [N], shape (n_corners, 3) (empty on fallback).
         status: ``ok`` or the reason of the fallback.
+        torque_ratio: largest ``|τ_i| / τ_max,i`` of the QP's torques before clipping.
         build_time: [s].
         solve_time: [s].
     """
@@ -174,6 +175,7 @@ class WbcSolution:
     qdd: np.ndarray
     forces: np.ndarray
     status: str
+    torque_ratio: float
     build_time: float
     solve_time: float
 
@@ -266,15 +268,14 @@ class WholeBodyController:
         m, idx = self.model, self.index
         site = idx.sole_site[foot]
         mujoco.mj_jacSite(m, data, self._jp, self._jr, site)
-        mujoco.mj_jacDot(
-            m, data, self._jdp, self._jdr, data.site_xpos[site], idx.foot_body[foot]
-        )
+        mujoco.mj_jacDot(m, data, self._jdp, self._jdr, data.site_xpos[site], idx.foot_body[foot])
         jac = np.vstack((self._jp, self._jr))  # (6, nv)
         bias = np.concatenate((self._jdp @ data.qvel, self._jdr @ data.qvel))  # (6,)
         return jac, bias
 
-    def build(self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray,
-              com_vel: np.ndarray) -> WbcProblem:
+    def build(
+        self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray, com_vel: np.ndarray
+    ) -> WbcProblem:
         """Build this tick's QP from data whose kinematics and velocities are current.
 
         Args:
@@ -295,7 +296,6 @@ class WholeBodyController:
         tpl = self._template(stance)
         nc, nx, nu = tpl.nc, tpl.nx, len(self._act)
         act = self._act
-        mass = idx.mass
 
         mujoco.mj_fullM(m, data, self._M)
         M = self._M
@@ -314,9 +314,9 @@ class WholeBodyController:
         b[:6] = -hvec[:6]
         for k, foot in enumerate(stance):
             jac, bias = self._sole_jacobians(data, foot)
-            rows = slice(6 + 6 * k, 12 + 6 * k)
-            A[rows, :nv] = jac
-            b[rows] = -bias - g.stance_vel * (jac @ qvel)
+            eq = slice(6 + 6 * k, 12 + 6 * k)
+            A[eq, :nv] = jac
+            b[eq] = -bias - g.stance_vel * (jac @ qvel)
 
         # Inequalities: friction pyramids (constant, from the template), then torque limits.
         tau_map = np.empty((nu, nx))  # (nu, nx)
@@ -382,8 +382,17 @@ class WholeBodyController:
         P = rows.T @ rows + tpl.reg
         q = -rows.T @ target
         return WbcProblem(
-            P=P, q=q, G=G, h=hh, A=A, b=b, tau_map=tau_map, tau_offset=tau_offset,
-            nv=nv, stance=stance, build_time=time.perf_counter() - t0,
+            P=P,
+            q=q,
+            G=G,
+            h=hh,
+            A=A,
+            b=b,
+            tau_map=tau_map,
+            tau_offset=tau_offset,
+            nv=nv,
+            stance=stance,
+            build_time=time.perf_counter() - t0,
         )
 
     def _template(self, stance: tuple[str, ...]) -> _Template:
@@ -431,8 +440,9 @@ class WholeBodyController:
             reason = "forced failure (test hook)"
         else:
             try:
-                qp = qpsolvers.Problem(problem.P, problem.q, problem.G, problem.h,
-                                       problem.A, problem.b)
+                qp = qpsolvers.Problem(
+                    problem.P, problem.q, problem.G, problem.h, problem.A, problem.b
+                )
                 sol = qpsolvers.solve_problem(qp, solver=self.config.solver)
                 if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
                     x = sol.x
@@ -447,22 +457,35 @@ class WholeBodyController:
             self.fallbacks += 1
             self.last_status = reason
             return WbcSolution(
-                found=False, tau=self.last_tau.copy(), qdd=np.zeros(problem.nv),
-                forces=np.zeros((0, 3)), status=reason, build_time=problem.build_time,
+                found=False,
+                tau=self.last_tau.copy(),
+                qdd=np.zeros(problem.nv),
+                forces=np.zeros((0, 3)),
+                status=reason,
+                torque_ratio=float(np.max(np.abs(self.last_tau) / self.index.tau_max)),
+                build_time=problem.build_time,
                 solve_time=solve_time,
             )
         tau = problem.tau_map @ x + problem.tau_offset
+        ratio = float(np.max(np.abs(tau) / self.index.tau_max))
+        # The QP keeps |τ| ≤ margin·τ_max; clipping only guards against solver tolerance.
         tau = np.clip(tau, -self.index.tau_max, self.index.tau_max)
         self.last_tau = tau
         self.last_status = "ok"
         return WbcSolution(
-            found=True, tau=tau.copy(), qdd=x[: problem.nv].copy(),
-            forces=x[problem.nv :].reshape(-1, 3).copy(), status="ok",
-            build_time=problem.build_time, solve_time=solve_time,
+            found=True,
+            tau=tau.copy(),
+            qdd=x[: problem.nv].copy(),
+            forces=x[problem.nv :].reshape(-1, 3).copy(),
+            status="ok",
+            torque_ratio=ratio,
+            build_time=problem.build_time,
+            solve_time=solve_time,
         )
 
-    def step(self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray,
-             com_vel: np.ndarray) -> WbcSolution:
+    def step(
+        self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray, com_vel: np.ndarray
+    ) -> WbcSolution:
         """Build and solve one tick.
 
         Args:

@@ -1,0 +1,188 @@
+"""End-to-end tests of the MuJoCo biped plant: real physics, seeded, faster than real time."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from chekhov_run.exceptions import PlantError
+from chekhov_run.plants import Plant, Push, scenarios
+from chekhov_run.plants.biped import CHANNELS, BipedConfig, BipedPlant
+from chekhov_run.plants.harness import ChannelDrive, measure_tracking
+from chekhov_run.plants.wbc import rotation_error
+
+
+@pytest.fixture
+def plant() -> BipedPlant:
+    return BipedPlant()
+
+
+def test_biped_is_a_plant(plant: BipedPlant) -> None:
+    assert isinstance(plant, Plant)
+    assert plant.channels == CHANNELS
+    assert plant.support == "double"
+
+
+def test_stands_ten_seconds_from_the_keyframe(plant: BipedPlant) -> None:
+    z0 = float(plant.data.qpos[2])
+    cm0 = np.array([plant.state("cm_x").y, plant.state("cm_y").y])
+    wall = time.perf_counter()
+    events = plant.advance(10.0)
+    wall = time.perf_counter() - wall
+    assert plant.time == pytest.approx(10.0)
+    assert abs(plant.data.qpos[2] - z0) < 0.005, "pelvis height drifted"
+    assert plant.non_foot_contacts == 0
+    assert not plant.fallen
+    cm = np.array([plant.state("cm_x").y, plant.state("cm_y").y])
+    assert np.linalg.norm(cm - cm0) < 0.002
+    assert np.linalg.norm(rotation_error(plant.data.qpos[3:7])) < 0.01
+    assert plant.fallbacks == 0
+    assert [e.kind for e in events] == []
+    assert wall < 10.0, f"slower than real time: {wall:.1f} [s] wall for 10 [s] simulated"
+
+
+def test_cm_sways_ten_cm_over_one_foot_following_the_pd_law(plant: BipedPlant) -> None:
+    reports = scenarios.sway(plant, "left", 2.5)
+    cm_y, cm_x = reports["cm_y"], reports["cm_x"]
+    assert cm_y.y[-1] - cm_y.y[0] == pytest.approx(0.1, abs=0.002)
+    # Stated bound: position within 2 [mm] of the law's open-loop prediction (aim: 1 cm).
+    assert cm_y.max_pos_error < 0.002
+    assert cm_x.max_pos_error < 0.001
+    assert cm_y.rms_acc_error < 0.02  # [m/s²], against a peak demand of 1.2 [m/s²]
+    assert plant.saturated_ticks == {"cm_x": 0, "cm_y": 0}
+    zmp = plant.zmp()
+    assert zmp[1] == pytest.approx(cm_y.y[-1], abs=0.003), "at rest the ZMP is under the CM"
+
+
+def test_lipm_form_follows_the_inverted_pendulum_law(plant: BipedPlant) -> None:
+    """kp = −g/z, kd = 0, y_set = ZMP chosen each tick by a stabilizing feedback."""
+    kp = plant.lipm_kp()
+    omega2 = -kp
+    y0 = plant.state("cm_y").y
+    target = y0 + 0.05
+
+    def zmp_feedback(t: float, s: object) -> tuple[float, float]:
+        y, yd = s.y, s.yd  # type: ignore[attr-defined]
+        return y + (9.0 * (y - target) + 6.0 * yd) / omega2, 0.0
+
+    reports = measure_tracking(plant, {"cm_y": ChannelDrive(kp, 0.0, zmp_feedback)}, 1.0)
+    rep = reports["cm_y"]
+    assert rep.rms_acc_error < 0.02
+    # Open loop the pendulum amplifies any error by e^{ωt} (~35 over 1 [s]); over the
+    # 0.1 [s] a re-planning dispatcher looks ahead, the law holds to a fraction of a mm.
+    assert rep.max_pos_error < 0.01
+    assert rep.rms_horizon_error < 0.0005
+    # Closed loop: y'' = −9 (y − target) − 6 y', critically damped at ω = 3 [rad/s].
+    assert rep.y[-1] - y0 == pytest.approx(0.05 * (1.0 - 4.0 * np.exp(-3.0)), abs=0.002)
+
+
+def test_one_full_step_respects_torque_limits(plant: BipedPlant) -> None:
+    result = scenarios.step(plant, "right", length=0.2)
+    kinds = [(e.kind, e.subject) for e in result.events]
+    assert ("liftoff", "right") in kinds
+    assert ("touchdown", "right") in kinds
+    assert kinds.count(("touchdown", "right")) == 1, "the landing bounced"
+    assert result.touchdown_time > result.liftoff_time > 0.0
+    assert result.step_length == pytest.approx(0.2, abs=0.01)
+    assert plant.support == "double"
+    assert result.cm_error < 0.015, "the CM did not end over the landed foot"
+    assert result.max_torque_ratio <= 1.0
+    assert not result.fallen
+    assert plant.fallbacks == 0
+
+
+def test_acceleration_beyond_the_zmp_limit_saturates_the_cop_at_the_foot_edge(
+    plant: BipedPlant,
+) -> None:
+    # 4 [m/s²] demanded at once: an implied ZMP 30 cm right of the CM, 17 cm off the feet.
+    plant.set_gains("cm_y", 80.0, 18.0)
+    plant.set_setpoints("cm_y", 0.05)
+    cop_y = []
+    events = []
+    for _ in range(150):
+        events += plant.advance(0.002)
+        cop_y.append(plant.zmp()[1])
+    # Accelerating the CM left pushes the CoP right, onto the right foot's outer edge.
+    edge = plant.support_polygon()[:, 1].min()  # (−0.14 [m])
+    assert min(cop_y) == pytest.approx(edge + plant.config.zmp_margin, abs=0.01)
+    assert min(cop_y) > edge
+    saturated = [e for e in events if e.kind == "zmp_saturated" and e.subject == "cm_y"]
+    assert saturated and saturated[0].time < 0.002
+    assert saturated[0].detail == "ZMP demanded -0.300 [m], limited to -0.130 [m]"
+    assert not any(e.subject == "cm_x" for e in events), "only the demanding channel binds"
+    released = [e for e in events if e.kind == "zmp_released" and e.subject == "cm_y"]
+    assert released and 0.05 < released[0].time < 0.1
+    assert plant.saturated_ticks["cm_y"] > 50
+    assert np.linalg.norm(rotation_error(plant.data.qpos[3:7])) < 0.01, "pelvis tipped"
+    plant.advance(1.0)
+    assert plant.state("cm_y").y == pytest.approx(0.05, abs=0.002)
+    assert not plant.fallen
+
+
+def test_qp_failure_holds_the_last_torques_and_the_run_goes_on(plant: BipedPlant) -> None:
+    plant.advance(0.1)
+    held = plant.data.ctrl.copy()
+    plant.controller.force_failures(30)
+    events = plant.advance(0.005)
+    assert np.array_equal(plant.data.ctrl, held)
+    events += plant.advance(1.0)
+    assert plant.fallbacks == 30
+    fallback = [e for e in events if e.kind == "qp_fallback"]
+    assert len(fallback) == 1
+    assert fallback[0].detail == "holding last torques: forced failure (test hook)"
+    assert plant.controller.last_status == "ok"
+    assert not plant.fallen
+
+
+def test_a_sideways_push_is_absorbed(plant: BipedPlant) -> None:
+    pelvis = plant.data.xpos[plant.model.body("pelvis").id].copy()
+    plant.push(Push.of([0.0, 60.0, 0.0], pelvis, 0.1))
+    plant.advance(0.3)
+    moved = plant.state("cm_y").y
+    assert moved > 0.005
+    plant.advance(2.0)
+    assert abs(plant.state("cm_y").y) < 0.005
+    assert not plant.fallen
+
+
+def test_slower_control_rate_holds_torques_between_ticks() -> None:
+    plant = BipedPlant(BipedConfig(control_period=0.004))
+    plant.advance(1.0)
+    assert plant.times.ticks == 250
+    assert plant.times.steps == 1000
+    assert not plant.fallen
+
+
+def test_unknown_channel_is_named_with_the_alternatives(plant: BipedPlant) -> None:
+    with pytest.raises(PlantError) as info:
+        plant.state("cm_z")
+    assert str(info.value) == (
+        "unknown channel 'cm_z'; available: cm_x, cm_y, left_foot_x, left_foot_y, "
+        "left_foot_z, right_foot_x, right_foot_y, right_foot_z"
+    )
+
+
+def test_single_to_single_support_must_pass_through_double(plant: BipedPlant) -> None:
+    plant.set_support("left")
+    with pytest.raises(PlantError) as info:
+        plant.set_support("right")
+    assert str(info.value) == (
+        "cannot switch from left support to right support directly; "
+        "command double support and wait for the touchdown first"
+    )
+
+
+def test_bad_control_period_is_refused() -> None:
+    with pytest.raises(PlantError) as info:
+        BipedPlant(BipedConfig(control_period=0.0015))
+    assert str(info.value) == (
+        "control_period must be a multiple of the physics step 0.001 [s]; got 0.0015 [s]"
+    )
+
+
+def test_stored_setpoints_do_not_alias(plant: BipedPlant) -> None:
+    command = plant.command("cm_x")
+    command.y_set = 5.0
+    assert plant.command("cm_x").y_set != 5.0
