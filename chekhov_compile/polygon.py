@@ -144,30 +144,28 @@ def simplify(vertices: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
     """
     v = _as_vertices(vertices)
     eps = tol * _scale(v)
-    pts = [tuple(p) for p in v]
+    pts: list[tuple[float, float]] = []
+    for x, y in v.tolist():
+        if not pts or math.hypot(x - pts[-1][0], y - pts[-1][1]) > eps:
+            pts.append((x, y))
+    while len(pts) > 1 and math.hypot(pts[0][0] - pts[-1][0], pts[0][1] - pts[-1][1]) <= eps:
+        pts.pop()
     changed = True
     while changed and len(pts) >= 3:
         changed = False
-        out: list[tuple[float, float]] = []
-        n = len(pts)
-        for i in range(n):
-            px, py = pts[i - 1] if not out else out[-1]
-            x, y = pts[i]
-            nx, ny = pts[(i + 1) % n]
-            ax, ay = x - px, y - py
-            bx, by = nx - x, ny - y
-            la, lb = math.hypot(ax, ay), math.hypot(bx, by)
-            # Distance of the vertex from the chord of its neighbours: zero for repeats and
-            # for points on a straight edge.
+        i = 0
+        while len(pts) >= 3 and i < len(pts):
+            (px, py), (x, y), (nx, ny) = pts[i - 1], pts[i], pts[(i + 1) % len(pts)]
             cx, cy = nx - px, ny - py
             lc = math.hypot(cx, cy)
-            # A corner lies strictly right of the chord (CCW); repeats, spikes and points
-            # on a straight edge do not.
-            if la <= eps or lb <= eps or lc <= eps or (cx * (y - py) - cy * (x - px)) / lc > -eps:
+            # A corner lies strictly right of the chord of its neighbours (CCW); spikes and
+            # points on a straight edge do not. After a removal, re-test the previous one.
+            if lc <= eps or (cx * (y - py) - cy * (x - px)) / lc > -eps:
+                del pts[i]
+                i = max(i - 1, 0)
                 changed = True
-                continue
-            out.append((x, y))
-        pts = out
+            else:
+                i += 1
     if len(pts) < 3:
         return EMPTY.copy()
     return canonical_order(np.array(pts))
