@@ -79,3 +79,41 @@ class NegativeCycleError(InconsistentPlanError):
         self.cycle = cycle
         self.excess_ticks = excess_ticks
         self.excess_seconds = excess_seconds
+
+
+class UncontrollableActivityError(DynamicsError):
+    """No duration in an activity's window brings its start region into its goal.
+
+    Attributes:
+        activity: the activity's name.
+        requested: the duration window the plan allows, ``(lo, hi)`` [s].
+        allowed: the durations the dynamics allow, ``(first, last)`` [s], or None.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        activity: str,
+        requested: tuple[float, float],
+        allowed: tuple[float, float] | None,
+    ) -> None:
+        super().__init__(message)
+        self.activity = activity
+        self.requested = requested
+        self.allowed = allowed
+
+
+class FanOutError(DynamicsError):
+    """A chain of activities needs more flow-tube cross sections than the fan-out budget.
+
+    Attributes:
+        activity: the activity whose tubes would exceed the budget.
+        needed: cross sections the chain would need up to that activity.
+        budget: the budget (``controllability.MAX_FANOUT_SECTIONS`` by default).
+    """
+
+    def __init__(self, message: str, activity: str, needed: int, budget: int) -> None:
+        super().__init__(message)
+        self.activity = activity
+        self.needed = needed
+        self.budget = budget
