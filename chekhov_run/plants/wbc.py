@@ -26,10 +26,12 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 import qpsolvers
+import scipy.sparse
 
 from chekhov_run.plants.biped_model import FEET, BipedIndex
 
 GRAVITY = 9.81  # [m/s²]
+_SPARSE_SOLVERS = frozenset({"clarabel", "osqp", "scs", "ecos", "piqp", "proxqp"})
 
 
 @dataclass(frozen=True)
@@ -440,9 +442,21 @@ class WholeBodyController:
             reason = "forced failure (test hook)"
         else:
             try:
-                qp = qpsolvers.Problem(
-                    problem.P, problem.q, problem.G, problem.h, problem.A, problem.b
-                )
+                if self.config.solver in _SPARSE_SOLVERS:
+                    # These backends take CSC matrices; converting here avoids qpsolvers'
+                    # conversion warning on every tick.
+                    qp = qpsolvers.Problem(
+                        scipy.sparse.csc_matrix(problem.P),
+                        problem.q,
+                        scipy.sparse.csc_matrix(problem.G),
+                        problem.h,
+                        scipy.sparse.csc_matrix(problem.A),
+                        problem.b,
+                    )
+                else:
+                    qp = qpsolvers.Problem(
+                        problem.P, problem.q, problem.G, problem.h, problem.A, problem.b
+                    )
                 sol = qpsolvers.solve_problem(qp, solver=self.config.solver)
                 if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
                     x = sol.x

@@ -1,0 +1,54 @@
+"""Tests of the base-of-support geometry: hull, inward margin, ZMP projection."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from chekhov_run.plants.support import convex_hull, project_to_polygon, shrink_polygon
+
+
+def test_hull_of_two_feet_is_counter_clockwise_and_drops_inner_points() -> None:
+    feet = [
+        [0.13, 0.14],
+        [0.13, 0.06],
+        [-0.07, 0.06],
+        [-0.07, 0.14],
+        [0.33, -0.06],
+        [0.33, -0.14],
+        [0.13, -0.14],
+        [0.13, -0.06],
+    ]
+    hull = convex_hull(feet)
+    assert len(hull) == 6
+    x, y = hull[:, 0], hull[:, 1]
+    assert 0.5 * (np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y)) > 0.0
+
+
+def test_shrinking_a_square_moves_every_edge_inward() -> None:
+    square = convex_hull([[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert shrink_polygon(square, 0.1) == pytest.approx(
+        np.array([[0.1, 0.1], [0.9, 0.1], [0.9, 0.9], [0.1, 0.9]])
+    )
+    assert shrink_polygon(square, 0.7) == pytest.approx(np.full((4, 2), 0.5))
+
+
+def test_projection_keeps_inside_points_and_clips_outside_ones() -> None:
+    square = convex_hull([[0, 0], [1, 0], [1, 1], [0, 1]])
+    assert project_to_polygon([0.3, 0.5], square) == pytest.approx([0.3, 0.5])
+    assert project_to_polygon([2.0, 0.5], square) == pytest.approx([1.0, 0.5])
+    assert project_to_polygon([2.0, 2.0], square) == pytest.approx([1.0, 1.0])
+
+
+def test_projection_is_the_closest_boundary_point_on_random_polygons() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        hull = convex_hull(rng.normal(size=(8, 2)))
+        p = rng.normal(scale=3.0, size=2)
+        q = project_to_polygon(p, hull)
+        # Dense sampling of the boundary: nothing closer than the projection.
+        s = np.linspace(0.0, 1.0, 200)[:, None]
+        a, b = hull, np.roll(hull, -1, axis=0)
+        boundary = np.concatenate([a[i] + s * (b[i] - a[i]) for i in range(len(hull))])
+        best = np.min(np.linalg.norm(boundary - p, axis=1))
+        assert np.linalg.norm(q - p) <= best + 1e-9
