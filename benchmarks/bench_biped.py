@@ -1,0 +1,84 @@
+"""Biped benchmark: per-tick cost breakdown and real-time factor of the stepping scenario."""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import qpsolvers
+
+from chekhov_run.plants import scenarios
+from chekhov_run.plants.biped import BipedConfig, BipedPlant
+from chekhov_run.plants.wbc import WbcConfig
+
+#: (backend, control period [s]) pairs; the targets of the issue are daqp at 1 kHz
+#: (real-time factor >= 2) and clarabel at 250 Hz (>= 1).
+RUNS = [
+    ("daqp", 0.001),
+    ("quadprog", 0.001),
+    ("clarabel", 0.001),
+    ("daqp", 0.004),
+    ("clarabel", 0.004),
+]
+
+
+def bare_step_cost(n: int = 3000) -> float:
+    """Cost of one ``mj_step`` of the standing biped with zero torques [s] (the floor)."""
+    plant = BipedPlant()
+    m, d = plant.model, plant.data
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(m, d)
+    return (time.perf_counter() - t0) / n
+
+
+def run(solver: str, period: float) -> dict[str, float]:
+    """Run the stepping scenario once; return per-tick costs [µs] and the real-time factor."""
+    plant = BipedPlant(BipedConfig(control_period=period, wbc=WbcConfig(solver=solver)))
+    t0 = time.perf_counter()
+    result = scenarios.step(plant)
+    wall = time.perf_counter() - t0
+    tt = plant.times
+    steps, ticks = tt.steps, max(tt.ticks, 1)
+    return {
+        "physics_per_step": tt.physics / steps * 1e6,
+        "build_per_tick": tt.build / ticks * 1e6,
+        "solve_per_tick": tt.solve / ticks * 1e6,
+        "rest_per_step": tt.rest / steps * 1e6,
+        "controller_per_step": (tt.build + tt.solve + tt.rest) / steps * 1e6,
+        "rtf": plant.time / wall,
+        "fallbacks": float(plant.fallbacks),
+        "ok": float(not result.fallen and plant.support == "double"),
+        "cm_error_mm": result.cm_error * 1e3,
+    }
+
+
+def main() -> None:
+    available = set(qpsolvers.available_solvers)
+    floor = bare_step_cost() * 1e6
+    print(f"bare mj_step (zero torques): {floor:.1f} [µs]")
+    print(
+        f"{'backend':>9} {'rate':>7} | {'mj_step':>8} {'build':>8} {'solve':>8} {'rest':>7}"
+        f" | {'ctrl/mj_step':>12} {'RTF':>5} {'fallbacks':>9} {'step ok':>7}"
+    )
+    for solver, period in RUNS:
+        if solver not in available:
+            print(f"{solver:>9} not installed (pip install 'qpsolvers[{solver}]')")
+            continue
+        r = run(solver, period)
+        ratio = r["controller_per_step"] / r["physics_per_step"]
+        print(
+            f"{solver:>9} {1.0 / period:5.0f}Hz | {r['physics_per_step']:6.1f}µs"
+            f" {r['build_per_tick']:6.1f}µs {r['solve_per_tick']:6.1f}µs"
+            f" {r['rest_per_step']:5.1f}µs | {ratio:12.1f} {r['rtf']:5.2f}"
+            f" {int(r['fallbacks']):9d} {'yes' if r['ok'] else 'NO':>7}"
+        )
+    print(
+        "mj_step: physics per 1 ms step; build/solve: per control tick; rest: per step"
+        " (measurement, SISO laws, ZMP limit, events); ctrl/mj_step: controller cost per"
+        " step over physics per step; RTF: simulated seconds per wall second (whole loop)."
+    )
+
+
+if __name__ == "__main__":
+    main()
