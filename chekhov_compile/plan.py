@@ -56,6 +56,7 @@ __all__ = [
     "load_plan",
     "parse_plan",
     "path_constraint_rows",
+    "reference_problems",
     "region_vertices",
     "setpoint_bounds",
 ]
@@ -771,11 +772,13 @@ def reference_problems(data: Any) -> list[tuple[Loc, str]]:
         if index in seen or index not in successor:
             continue
         chain = [index]
+        members = {index}
         current = index
-        while current in successor and successor[current] not in chain:
+        while current in successor and successor[current] not in members:
             current = successor[current]
             chain.append(current)
-        seen.update(chain)
+            members.add(current)
+        seen |= members
         if current in successor and successor[current] == index:
             names = [str(by_index[i].get("name")) for i in [*chain, index]]
             problems.append(

@@ -33,13 +33,24 @@ class _Loader(yaml.SafeLoader):
     """SafeLoader with YAML 1.2 floats; everything else is PyYAML's safe behaviour."""
 
 
-# Replace (not add to) the float resolver: resolvers are tried in order, and the
-# inherited one would win for the forms both accept anyway.
-_Loader.yaml_implicit_resolvers = {
-    first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:float"]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
+# libyaml parses ~20x faster (a plan at the size limits: seconds instead of a minute);
+# its error messages differ, so the pure-Python parser re-reads a file that fails.
+_FastLoader: type[yaml.SafeLoader] = _Loader
+if getattr(yaml, "__with_libyaml__", False):
+
+    class _CLoader(yaml.CSafeLoader):
+        """CSafeLoader with YAML 1.2 floats."""
+
+    _FastLoader = _CLoader  # type: ignore[assignment]
+
+for _cls in (_Loader, _FastLoader):  # the same class twice is harmless: idempotent
+    # Replace (not add to) the float resolver: resolvers are tried in order, and the
+    # inherited one would win for the forms both accept anyway.
+    _cls.yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:float"]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+    }
+    _cls.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
 
 
 @dataclass
@@ -105,9 +116,16 @@ def load_yaml(text: str) -> YamlSource:
         YamlLoadError: on a syntax error, an unsupported tag, several documents, a
             recursive alias or a document expanding to more than ``MAX_NODES`` nodes.
     """
-    loader = _Loader(text)
+    loader: yaml.SafeLoader = _FastLoader(text)
     try:
-        root = loader.get_single_node()
+        try:
+            root = loader.get_single_node()
+        except yaml.YAMLError:
+            if _FastLoader is _Loader:
+                raise
+            loader.dispose()
+            loader = _Loader(text)  # same result, with PyYAML's own error messages
+            root = loader.get_single_node()
         if root is None:
             return YamlSource(data=None)
         builder = _Builder(loader)
@@ -142,7 +160,7 @@ def _syntax_issue(exc: yaml.MarkedYAMLError) -> PlanIssue:
 class _Builder:
     """Turns composed YAML nodes into Python data while recording positions."""
 
-    def __init__(self, loader: _Loader) -> None:
+    def __init__(self, loader: yaml.SafeLoader) -> None:
         self.loader = loader
         self.positions: dict[Loc, tuple[int, int]] = {}
         self.issues: list[PlanIssue] = []
@@ -160,6 +178,8 @@ class _Builder:
                 )
             )
         if isinstance(node, yaml.ScalarNode):
+            if node.tag == "tag:yaml.org,2002:str":
+                return node.value  # the common case, without PyYAML's per-node bookkeeping
             return self.loader.construct_object(node, deep=True)
         if id(node) in self.active:
             raise YamlLoadError(PlanIssue(format_loc(loc), "recursive YAML alias", *_mark(node)))
