@@ -15,7 +15,7 @@ def format_seconds(value: float) -> str:
     """Format a time bound [s] compactly: ``1.2``, ``-0.5``, ``inf``, ``-inf``."""
     if math.isinf(value):
         return "inf" if value > 0 else "-inf"
-    return f"{value:.6g}"
+    return f"{value + 0.0:.6g}"  # + 0.0 turns -0.0 into 0.0
 
 
 def format_window(lo: float, hi: float) -> str:

@@ -96,9 +96,7 @@ def test_text_file_is_refused(tmp_path: Path) -> None:
     ("delta", "expected"),
     [(1, "is newer than this reader supports"), (-1, "is older than this reader supports")],
 )
-def test_other_format_versions_are_refused(
-    sway_artifact: Path, delta: int, expected: str
-) -> None:
+def test_other_format_versions_are_refused(sway_artifact: Path, delta: int, expected: str) -> None:
     with h5py.File(sway_artifact, "a") as f:
         f.attrs[layout.ATTR_FORMAT_VERSION] = layout.FORMAT_VERSION + delta
     with pytest.raises(ArtifactError, match=expected):

@@ -1,0 +1,89 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from chekhov_compile.cli import app, default_output, main
+from chekhov_run import load
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+runner = CliRunner()
+
+INCONSISTENT = """\
+name: impossible
+control_period: 0.01
+events: [a, b, c]
+constraints:
+  - {from: a, to: b, min: 1.0, max: 2.0}
+  - {from: b, to: c, min: 1.0, max: 2.0}
+  - {from: a, to: c, min: 0.0, max: 1.5}
+"""
+
+
+def test_compile_then_inspect(tmp_path: Path) -> None:
+    out = tmp_path / "sway.qcp.h5"
+    result = runner.invoke(app, ["compile", str(PLANS / "sway.yaml"), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert f"-> {out}: 3 events" in result.output
+    assert load(out).events == ["start", "shifted", "finish"]
+
+    result = runner.invoke(app, ["inspect", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "plan 'sway'" in result.output
+    assert "finish   [1.5, 3] s" in result.output
+    assert "dispatchable edges:" in result.output
+
+
+def test_plan_argument_alone_means_compile(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "sway.qcp.h5"
+    with pytest.raises(SystemExit) as info:
+        main([str(PLANS / "sway.yaml"), "-o", str(out)])
+    assert info.value.code == 0
+    assert out.is_file()
+
+
+def test_default_output_sits_beside_the_plan() -> None:
+    assert default_output(Path("plans/sway.yaml")) == Path("plans/sway.qcp.h5")
+    assert default_output(Path("walk.yml")) == Path("walk.qcp.h5")
+
+
+def test_invalid_plan_exits_1_with_location_and_no_traceback(tmp_path: Path) -> None:
+    plan = tmp_path / "bad.yaml"
+    plan.write_text(
+        "name: bad\ncontrol_period: 0.01\nevents: [a, b]\nconstraints:\n"
+        "  - {from: a, to: zz, min: 0, max: 1}\n"
+    )
+    out = tmp_path / "bad.qcp.h5"
+    result = runner.invoke(app, ["compile", str(plan), "-o", str(out)])
+    assert result.exit_code == 1
+    assert result.output.startswith(f"{plan}:5:")
+    assert "constraints[0].to" in result.output
+    assert "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_inconsistent_plan_names_the_cycle(tmp_path: Path) -> None:
+    plan = tmp_path / "impossible.yaml"
+    plan.write_text(INCONSISTENT)
+    out = tmp_path / "impossible.qcp.h5"
+    out.write_bytes(b"previous content")
+    result = runner.invoke(app, ["compile", str(plan), "-o", str(out)])
+    assert result.exit_code == 1
+    for label in ("constraints[0]", "constraints[1]", "constraints[2]"):
+        assert label in result.output
+    assert "contradict by 0.5 s" in result.output
+    assert "Traceback" not in result.output
+    assert out.read_bytes() == b"previous content"
+
+
+def test_inspect_of_a_foreign_file_is_one_line(tmp_path: Path) -> None:
+    path = tmp_path / "x.qcp.h5"
+    path.write_text("not hdf5")
+    result = runner.invoke(app, ["inspect", str(path)])
+    assert result.exit_code == 1
+    assert len(result.output.strip().splitlines()) == 1
+    assert "not a readable HDF5 file" in result.output
