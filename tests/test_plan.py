@@ -251,6 +251,23 @@ def test_shuffled_convex_polygons_are_accepted_counter_clockwise(
     assert _ccw_and_canonical(vertices)
 
 
+@settings(derandomize=True, max_examples=100, deadline=None)
+@given(convex_polygons(), st.data())
+def test_repeated_and_edge_points_are_dropped(
+    points: list[tuple[float, float]], data: st.DataObject
+) -> None:
+    k = len(points)
+    extra = []
+    for i in data.draw(st.lists(st.integers(0, k - 1), max_size=4)):
+        a, b = np.asarray(points[i]), np.asarray(points[(i + 1) % k])
+        extra.append(tuple(a + 0.25 * (b - a)))  # on an edge
+        extra.append(points[i])  # repeated
+    given_points = data.draw(st.permutations(points + extra))
+    vertices = region_vertices(PolygonRegion(vertices=given_points))
+    assert sorted(map(tuple, vertices)) == sorted(points)
+    assert _ccw_and_canonical(vertices)
+
+
 @settings(derandomize=True, max_examples=150, deadline=None)
 @given(convex_polygons().filter(lambda p: len(p) >= 4), st.data())
 def test_a_vertex_pushed_inward_is_rejected(
@@ -658,6 +675,17 @@ def test_alias_bomb_is_a_clear_error() -> None:
         "sway.yaml: the document expands to more than 5000000 YAML nodes (MAX_NODES); "
         "check the aliases"
     )
+
+
+def test_libyaml_and_python_parsers_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    from chekhov_compile import yaml_source
+
+    fast = [load_plan(path) for path in PLANS]
+    monkeypatch.setattr(yaml_source, "_FastLoader", yaml_source._Loader)
+    slow = [load_plan(path) for path in PLANS]
+    for a, b in zip(fast, slow, strict=True):
+        assert a.plan == b.plan
+        assert a._yaml.positions == b._yaml.positions
 
 
 def test_python_construction_checks_references_too() -> None:
