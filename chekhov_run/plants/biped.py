@@ -22,6 +22,7 @@ lift-off are reported from the contacts with their times.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -129,6 +130,8 @@ class BipedPlant:
         self.index = BipedIndex.from_model(self.model)
         self.sensor = Sensor(self.model, self.index)
         self.controller = WholeBodyController(self.model, self.index, self.config.wbc)
+        #: Called with the plant after every physics step (recorders, viewers); keep cheap.
+        self.observers: list[Callable[[BipedPlant], None]] = []
         steps = self.config.control_period / self.model.opt.timestep
         self._steps_per_tick = max(1, round(steps))
         if abs(steps - self._steps_per_tick) > 1e-6:
@@ -209,6 +212,10 @@ class BipedPlant:
     def _check(self, channel: str) -> None:
         if channel not in self._cmd:
             raise PlantError(f"unknown channel {channel!r}; available: {', '.join(CHANNELS)}")
+
+    def refresh(self) -> None:
+        """Bring the kinematics in ``data`` up to the current time (for rendering)."""
+        self._measurement()
 
     def _measurement(self) -> Measurement:
         """Current measurement, recomputing the kinematics after a step when needed."""
@@ -420,6 +427,8 @@ class BipedPlant:
         mujoco.mj_step2(m, d)
         t3 = time.perf_counter()
         self._step_count += 1
+        for observer in self.observers:
+            observer(self)
         tt = self.times
         tt.physics += (t1 - t0) + (t3 - t2)
         tt.rest += t2 - t1

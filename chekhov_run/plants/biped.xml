@@ -31,13 +31,15 @@
     <texture name="grid" type="2d" builtin="checker" rgb1="0.85 0.85 0.85" rgb2="0.7 0.7 0.7"
              width="256" height="256"/>
     <material name="grid" texture="grid" texrepeat="8 8" reflectance="0"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.65 0.75 0.9" rgb2="0.25 0.3 0.4"
+             width="256" height="256"/>
   </asset>
 
   <worldbody>
     <light name="sun" pos="0 0 4" dir="0 0 -1" directional="true" castshadow="false"/>
     <geom name="floor" type="plane" size="20 20 0.1" material="grid" contype="1" conaffinity="1"/>
-    <camera name="side" pos="0.3 -3.0 0.9" xyaxes="1 0 0 0 0.2 1" mode="trackcom"/>
-    <camera name="front" pos="3.0 0 0.9" xyaxes="0 1 0 -0.2 0 1" mode="trackcom"/>
+    <camera name="side" pos="0.1 -2.4 0.7" xyaxes="1 0 0 0 0 1" mode="trackcom"/>
+    <camera name="front" pos="2.4 0 0.7" xyaxes="0 1 0 0 0 1" mode="trackcom"/>
 
     <body name="pelvis" pos="0 0 0.90">
       <freejoint name="root"/>
