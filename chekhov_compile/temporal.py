@@ -125,9 +125,10 @@ class TemporalNetwork:
         event_names: the events, in index order.
         distance_ticks: ``(n, n)`` float64 holding exact integers [ticks];
             ``D[i, j]`` is the tightest upper bound on ``t_j - t_i`` (``+inf``: unbounded).
-        leaders: ``(n,)`` int64, the rigid-component leader of each event (the lowest
-            index of its component; a leader is its own leader).
-        offsets_ticks: ``(n,)`` int64, ``t_i - t_leader(i)`` [ticks], fixed.
+        leaders: ``(n,)`` int64, the rigid-component leader of each event: the earliest
+            member of its component, the lowest index among simultaneous ones (a leader
+            is its own leader; an event in no rigid component leads itself).
+        offsets_ticks: ``(n,)`` int64, ``t_i - t_leader(i) >= 0`` [ticks], fixed.
         dispatchable_edges: the minimal dispatchable graph as ``(i, j, weight)`` meaning
             ``t_j - t_i <= weight`` [ticks], sorted: the undominated edges between
             leaders, plus for every non-leader member ``m`` of leader ``l`` the rigid pair
@@ -479,18 +480,30 @@ def _raise_cycle(
 def _rigid_components(dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return each event's rigid-component leader and its offset ``t_i - t_leader`` [ticks].
 
-    Without negative cycles, ``i ~ j  <=>  D[i, j] + D[j, i] = 0`` is an equivalence, so
-    the leader of ``i`` is the first ``j`` in its row with a zero sum (``j = i`` at the
-    latest, since ``D[i, i] = 0``). Rows are processed in blocks to bound the memory.
+    Without negative cycles, ``i ~ j  <=>  D[i, j] + D[j, i] = 0`` is an equivalence; the
+    first ``j`` of row ``i`` with a zero sum (``j = i`` at the latest, ``D[i, i] = 0``)
+    names ``i``'s component. The leader is the component's earliest member, the lowest
+    index among simultaneous ones: every other member then happens at or after it, so a
+    dispatcher can fire the members once the leader (which carries all the component's
+    constraints to the rest of the plan) has happened. Rows go in blocks to bound memory.
     """
     n = dist.shape[0]
-    leaders = np.empty(n, dtype=np.int64)
+    first = np.empty(n, dtype=np.int64)
     block = _block_rows(n)
     for r0 in range(0, n, block):
         r1 = min(n, r0 + block)
         rigid = (dist[r0:r1, :] + dist[:, r0:r1].T) == 0  # (block, n)
-        leaders[r0:r1] = np.argmax(rigid, axis=1)
-    offsets = dist[leaders, np.arange(n)].astype(np.int64)  # t_i - t_L = D[L, i]
+        first[r0:r1] = np.argmax(rigid, axis=1)
+    index = np.arange(n)
+    after_first = dist[first, index].astype(np.int64)  # t_i - t_first = D[first, i]
+    # Sort by (component, time, index): each component's head is its leader.
+    order = np.lexsort((index, after_first, first))
+    head = np.ones(n, dtype=bool)
+    head[1:] = first[order][1:] != first[order][:-1]
+    leader_of_first = np.empty(n, dtype=np.int64)
+    leader_of_first[first[order][head]] = order[head]
+    leaders = leader_of_first[first]
+    offsets = after_first - after_first[leaders]  # t_i - t_leader >= 0
     return leaders, offsets
 
 

@@ -7,7 +7,9 @@ own edges of the dispatchable graph are propagated (Muscettola et al. 1998):
 - ``lb[y] = max(lb[y], t - w(y -> x))`` for every edge ``y -> x``.
 
 An event is enabled once every event it must follow has happened: a negative edge
-``i -> j`` (``t_j - t_i <= w < 0``) means ``i`` comes strictly after ``j``. On a minimal
+``i -> j`` (``t_j - t_i <= w < 0``) means ``i`` comes strictly after ``j``. Members of a
+rigid component happen at or after its leader (its earliest member); a member
+simultaneous with the leader (0 edges both ways) follows the lower index, the leader. On a minimal
 dispatchable graph, executing enabled events inside their windows, in time order, never
 violates a constraint of the plan.
 """
@@ -73,12 +75,20 @@ class EventWindows:
         self._out: list[list[tuple[int, float]]] = [[] for _ in range(n_events)]
         self._in: list[list[tuple[int, float]]] = [[] for _ in range(n_events)]
         waits: list[set[int]] = [set() for _ in range(n_events)]
+        zero: set[tuple[int, int]] = set()
         for i, j, w in edges:
             if not (0 <= i < n_events and 0 <= j < n_events) or i == j:
                 raise ValueError(f"edge ({i}, {j}, {w}) must join two of events 0..{n_events - 1}")
             self._out[i].append((j, float(w)))
             self._in[j].append((i, float(w)))
             if w < 0:
+                waits[i].add(j)
+            elif w == 0:
+                zero.add((i, j))
+        # Simultaneous members of a rigid component (0 edges both ways): the higher index
+        # waits for the lower, its leader, which carries the component's constraints.
+        for i, j in zero:
+            if j < i and (j, i) in zero:
                 waits[i].add(j)
         self._waits_for = [sorted(s) for s in waits]
         self._followers: list[list[int]] = [[] for _ in range(n_events)]

@@ -129,12 +129,13 @@ def min_plus_square(dist: np.ndarray) -> np.ndarray:
 
 
 def rigid_leaders(dist: np.ndarray) -> np.ndarray:
-    """Return each event's leader: the lowest ``j`` with ``D[i, j] + D[j, i] == 0``."""
-    n = dist.shape[0]
-    leaders = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        leaders[i] = min(j for j in range(n) if dist[i, j] + dist[j, i] == 0)
-    return leaders
+    """Return each event's leader: its rigid component's earliest member, lowest index first.
+
+    Rigid: ``D[i, j] + D[j, i] == 0``; earliest: the smallest ``t_j - t_i = D[i, j]``
+    (``argmin`` returns the first, lowest-index, of equal minima).
+    """
+    rigid = (dist + dist.T) == 0
+    return np.argmin(np.where(rigid, dist, INF), axis=1)
 
 
 def triangle_filter(dist: np.ndarray) -> set[tuple[int, int]]:
@@ -192,7 +193,7 @@ def naive_compile(n: int, constraints: list[TemporalConstraint]) -> list[tuple[i
         (int(i), int(j), float(weights[i, j])) for i, j in zip(rows, cols, strict=True)
     )
     dist = nx.floyd_warshall_numpy(graph, nodelist=range(n))
-    leaders = _fast_leaders(dist)
+    leaders = rigid_leaders(dist)
     lead = np.flatnonzero(leaders == np.arange(n))
     sub = dist[np.ix_(lead, lead)]
     edges = [(int(lead[a]), int(lead[b]), int(sub[a, b])) for a, b in triangle_filter(sub)]
@@ -200,8 +201,3 @@ def naive_compile(n: int, constraints: list[TemporalConstraint]) -> list[tuple[i
         off = int(dist[leaders[m], m])
         edges += [(int(leaders[m]), int(m), off), (int(m), int(leaders[m]), -off)]
     return sorted(edges)
-
-
-def _fast_leaders(dist: np.ndarray) -> np.ndarray:
-    """Rigid leaders by one vectorized pass (the naive baseline's contraction step)."""
-    return np.argmax((dist + dist.T) == 0, axis=1)

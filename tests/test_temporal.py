@@ -147,21 +147,27 @@ def test_chain_middle_edge_dominated_by_a_tighter_detour() -> None:
     assert {(1, 4), (4, 1), (4, 2), (2, 4)} <= pairs
 
 
-def test_rigid_pair_is_contracted_onto_its_lowest_index() -> None:
+def test_rigid_pair_is_contracted_onto_its_earliest_member() -> None:
     net = compile_network(
         ["a", "b", "c"],
         [c(2, 1, 1.0, 1.0, "cb rigid"), c(0, 2, 0.0, 2.0, "ac")],
     )
-    # t_b = t_c + 1: leader of {b, c} is b (index 1), offset of c is -1 s.
-    assert net.leaders.tolist() == [0, 1, 1]
-    assert net.offsets_ticks.tolist() == [0, 0, -1 * S]
+    # t_b = t_c + 1: c comes first, so c leads {b, c} and b is 1 s after it.
+    assert net.leaders.tolist() == [0, 2, 2]
+    assert net.offsets_ticks.tolist() == [0, 1 * S, 0]
     assert net.window_seconds(0, 1) == (1.0, 3.0)
     assert net.dispatchable_edges == [
-        (0, 1, 3 * S),
-        (1, 0, -1 * S),
+        (0, 2, 2 * S),
         (1, 2, -1 * S),
+        (2, 0, 0),
         (2, 1, 1 * S),
     ]
+
+
+def test_simultaneous_rigid_members_are_led_by_the_lowest_index() -> None:
+    net = compile_network(["a", "b", "c"], [c(2, 1, 0, 0, "same"), c(0, 1, 1, 2, "ab")])
+    assert net.leaders.tolist() == [0, 1, 1]
+    assert net.offsets_ticks.tolist() == [0, 0, 0]
 
 
 def test_zero_duration_rigid_constraint_is_an_edge() -> None:
@@ -326,11 +332,13 @@ def check_network(n: int, constraints: list[TemporalConstraint], hidden: np.ndar
     assert (d[:, None, :] <= d[:, :, None] + d[None, :, :]).all()  # D[i,k] <= D[i,j] + D[j,k]
     ticks = np.round(hidden * S)
     assert (ticks[None, :] - ticks[:, None] <= d).all()
-    # Rigid components: leader is the lowest index, offsets are exact differences.
+    # Rigid components: the leader is the earliest member (lowest index among equals),
+    # offsets are exact differences.
     for i in range(n):
         leader = int(net.leaders[i])
-        assert leader <= i and d[i, leader] + d[leader, i] == 0
+        assert d[i, leader] + d[leader, i] == 0
         assert net.offsets_ticks[i] == d[leader, i] == ticks[i] - ticks[leader]
+        assert net.offsets_ticks[i] > 0 or leader <= i
     # The dispatchable graph keeps the same APSP and equals the naive triangle filter.
     edges = net.dispatchable_edges
     assert edges == sorted(edges) and len(set((i, j) for i, j, _ in edges)) == len(edges)
