@@ -1,0 +1,403 @@
+"""Temporal controllability (Theorem 1) and flow tubes for chains of activities (fan-out)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from chekhov_compile import polygon
+from chekhov_compile.cross_sections import CrossSections, compute_cross_sections
+from chekhov_compile.exceptions import FanOutError, UncontrollableActivityError
+
+__all__ = [
+    "MAX_FANOUT_SECTIONS",
+    "ChainActivity",
+    "ChainTubes",
+    "DurationWindow",
+    "Tube",
+    "chain_tubes",
+    "check_controllable",
+    "controllable_durations",
+    "controllable_sequences",
+    "duration_window",
+    "uncontrollable_message",
+]
+
+#: Most cross sections (summed over every tube of a chain) the fan-out may compute: about
+#: 2e6 x (6 vertices x 2 + 8 H-rows x 3) doubles ~ 0.6 GB in memory and ~20 s of numpy.
+MAX_FANOUT_SECTIONS = 2_000_000
+
+# Relative tolerance (times 1 + the largest coordinate) of the containment test: a start
+# region that is exactly a cross section, up to rounding, counts as inside it.
+_REL_TOL = 1e-9
+
+
+def controllable_durations(
+    init_vertices: npt.ArrayLike, sections: CrossSections, tol: float = _REL_TOL
+) -> np.ndarray:
+    """Return which remaining durations are controllable from a start region (Theorem 1).
+
+    A convex start region ``r`` can finish in the goal after ``d`` iff ``r`` is a subset of
+    ``CS(d)``, iff every vertex of ``r`` satisfies ``CS(d)``'s H-form (both convex).
+
+    Args:
+        init_vertices: the start region's vertices (or a single state), shape ``(k, 2)``.
+        sections: the tube's cross sections.
+        tol: relative tolerance, times ``1 + max |coordinate|``, on the edge distances.
+
+    Returns:
+        Boolean mask over ``sections.durations``, shape ``(n,)``.
+    """
+    r = np.atleast_2d(np.asarray(init_vertices, dtype=float))  # (k, 2)
+    eps = tol * (1.0 + float(np.max(np.abs(r))))
+    slack = np.einsum("nrj,kj->nrk", sections.normals, r) - sections.h[..., None]  # (n, r, k)
+    return np.all(slack <= eps, axis=(1, 2))
+
+
+class DurationWindow(NamedTuple):
+    """The controllable durations of an activity as a window, with its gaps.
+
+    Attributes:
+        first: shortest controllable duration [s], None if there is none.
+        last: longest controllable duration [s], None if there is none.
+        contiguous: whether every grid duration between ``first`` and ``last`` is
+            controllable.
+        gaps: maximal runs of uncontrollable grid durations inside the window, each as
+            ``(lo, hi)`` [s] of the first and last missing duration.
+    """
+
+    first: float | None
+    last: float | None
+    contiguous: bool
+    gaps: tuple[tuple[float, float], ...]
+
+
+def duration_window(durations: npt.ArrayLike, mask: npt.ArrayLike) -> DurationWindow:
+    """Return the window spanned by the controllable durations and the gaps inside it.
+
+    Args:
+        durations: grid of durations [s], increasing, shape ``(n,)``.
+        mask: which are controllable, shape ``(n,)``.
+
+    Returns:
+        The window; ``first = last = None`` and ``contiguous = False`` when none is.
+    """
+    d = np.asarray(durations, dtype=float).ravel()
+    ok = np.asarray(mask, dtype=bool).ravel()
+    if len(d) != len(ok):
+        raise ValueError(f"{len(d)} durations but a mask of {len(ok)}")
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return DurationWindow(None, None, False, ())
+    lo, hi = int(idx[0]), int(idx[-1])
+    inner = ~ok[lo : hi + 1]
+    gaps: list[tuple[float, float]] = []
+    if np.any(inner):
+        # Run boundaries of the missing durations: +1 where a run starts, -1 after it ends.
+        edges = np.diff(np.concatenate([[0], inner.astype(np.int8), [0]]))
+        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        gaps = [(float(d[lo + a]), float(d[lo + b])) for a, b in zip(starts, ends, strict=True)]
+    return DurationWindow(float(d[lo]), float(d[hi]), not gaps, tuple(gaps))
+
+
+def _seconds(x: float) -> str:
+    """Return ``x`` rounded to 6 significant digits, written as a float (``3.0``, ``1.03``)."""
+    return repr(float(f"{x:.6g}"))
+
+
+def _interval(lo: float, hi: float) -> str:
+    return f"[{_seconds(lo)}, {_seconds(hi)}] s"
+
+
+def uncontrollable_message(
+    activity: str, requested: tuple[float, float], window: DurationWindow, horizon: float
+) -> str:
+    """Return the one-line explanation that no requested duration is controllable.
+
+    Example: ``activity shift_back: no duration in [0.3, 0.5] s reaches the goal from its
+    init region; the dynamics allow [1.03, 3] s``.
+
+    Args:
+        activity: the activity's name.
+        requested: the duration window the plan allows ``(lo, hi)`` [s].
+        window: the controllable window over the whole computed horizon.
+        horizon: the longest duration examined [s].
+
+    Returns:
+        The message.
+    """
+    head = (
+        f"activity {activity}: no duration in {_interval(*requested)} reaches the goal "
+        "from its init region; "
+    )
+    if window.first is None or window.last is None:
+        return head + f"the dynamics allow no duration up to {_seconds(horizon)} s"
+    text = head + f"the dynamics allow {_interval(window.first, window.last)}"
+    if window.gaps:
+        text += " except " + ", ".join(_interval(a, b) for a, b in window.gaps)
+    return text
+
+
+def check_controllable(
+    activity: str,
+    init_vertices: npt.ArrayLike,
+    sections: CrossSections,
+    requested: tuple[float, float],
+) -> tuple[np.ndarray, DurationWindow]:
+    """Return the controllable durations inside the requested window, or raise.
+
+    ``sections`` should reach beyond the requested window (up to a horizon), so that the
+    error can say which durations the dynamics do allow.
+
+    Args:
+        activity: the activity's name (for the message).
+        init_vertices: the start region's vertices, shape ``(k, 2)``.
+        sections: cross sections over a grid of durations.
+        requested: the plan's duration window ``(lo, hi)`` [s].
+
+    Returns:
+        ``(mask, window)``: the mask over ``sections.durations`` restricted to the requested
+        window, and that window of controllable durations (with gaps, if any).
+
+    Raises:
+        UncontrollableActivityError: if no duration of the requested window is controllable.
+    """
+    d = sections.durations
+    full = controllable_durations(init_vertices, sections)
+    # Half a grid step of slack: the window's bounds are on the grid up to rounding.
+    step = float(np.min(np.diff(d))) if len(d) > 1 else 0.0
+    inside = (d >= requested[0] - 0.5 * step) & (d <= requested[1] + 0.5 * step)
+    mask = full & inside
+    if not np.any(mask):
+        window = duration_window(d, full)
+        allowed = (
+            None if window.first is None or window.last is None else (window.first, window.last)
+        )
+        horizon = float(d[-1]) if len(d) else 0.0
+        raise UncontrollableActivityError(
+            uncontrollable_message(activity, requested, window, horizon),
+            activity=activity,
+            requested=(float(requested[0]), float(requested[1])),
+            allowed=allowed,
+        )
+    return mask, duration_window(d, mask)
+
+
+@dataclass(frozen=True, eq=False)
+class ChainActivity:
+    """One activity of a chain on one SISO system, as plain numbers.
+
+    Attributes:
+        name: the activity's name (for messages).
+        goal: its goal polygon, convex, CCW, shape ``(m, 2)`` [m, m/s].
+        kp: position gain [1/s^2].
+        kd: velocity gain [1/s].
+        v_limits: ``(v_lo, v_hi)`` of ``v = kp y_set + kd yd_set`` [m/s^2].
+        durations: remaining durations of its sections ``0, Delta, ...`` [s], ``(n,)``.
+        admissible: which of ``durations`` may be its total duration (its window from the
+            temporal network), shape ``(n,)``.
+        explicit_goal: the goal was given by the plan as a sufficient region: the
+            predecessor's goal is not intersected with this activity's sections (that ends
+            the fan-out); this activity's goal must instead lie inside a section of its
+            successor (Theorem 1).
+    """
+
+    name: str
+    goal: np.ndarray
+    kp: float
+    kd: float
+    v_limits: tuple[float, float]
+    durations: np.ndarray
+    admissible: np.ndarray
+    explicit_goal: bool = False
+
+
+@dataclass(frozen=True, eq=False)
+class Tube:
+    """One flow tube of an activity, for one goal.
+
+    Attributes:
+        goal: the goal it was computed for, shape ``(m, 2)``: the activity's own goal, or
+            that goal clipped to a cross section of the successor.
+        sections: its cross sections over the activity's ``durations``.
+        successors: the ``(successor tube index, successor duration index)`` pairs this
+            goal serves: ending in ``goal`` at that moment lets the successor finish in its
+            own tube after that duration. Empty for the chain's last activity.
+    """
+
+    goal: np.ndarray
+    sections: CrossSections
+    successors: tuple[tuple[int, int], ...] = field(default=())
+
+
+@dataclass(frozen=True, eq=False)
+class ChainTubes:
+    """Every tube of one activity of a chain (the fan-out index is in ``Tube.successors``).
+
+    Attributes:
+        activity: the activity's name.
+        tubes: its tubes.
+    """
+
+    activity: str
+    tubes: tuple[Tube, ...]
+
+    @property
+    def n_sections(self) -> int:
+        """Total number of cross sections over the tubes."""
+        return sum(len(t.sections) for t in self.tubes)
+
+
+def chain_tubes(
+    activities: Sequence[ChainActivity], budget: int = MAX_FANOUT_SECTIONS
+) -> list[ChainTubes]:
+    """Return the flow tubes of a chain of activities, last to first (fan-out).
+
+    The last activity has one tube, into its goal. Going backwards, for each tube ``T`` of
+    the successor ``S`` and each admissible duration ``d2`` of ``S``, the predecessor's
+    goal is ``G_P`` clipped to ``CS_{S,T}(d2)`` (empty intersections drop that ``d2``);
+    the predecessor's tube is computed once per distinct goal. An ``explicit_goal`` keeps
+    ``G_P`` whole: its single tube serves the ``(T, d2)`` whose section contains ``G_P``.
+
+    Args:
+        activities: the chain in execution order (each is the predecessor of the next).
+        budget: most cross sections to compute over all tubes.
+
+    Returns:
+        One ``ChainTubes`` per activity, in execution order.
+
+    Raises:
+        FanOutError: if the chain needs more than ``budget`` cross sections.
+        UncontrollableActivityError: if some activity's goal meets no admissible section of
+            its successor.
+    """
+    if not activities:
+        return []
+    used = 0
+    result: list[ChainTubes] = []
+    succ: ChainActivity | None = None
+    succ_tubes: ChainTubes | None = None
+    for act in reversed(activities):
+        goals: list[np.ndarray] = []
+        serves: list[list[tuple[int, int]]] = []
+        if succ is None or succ_tubes is None:
+            goals, serves = [polygon.canonical_order(act.goal)], [[]]
+        elif act.explicit_goal:
+            pairs = [
+                (t, int(j))
+                for t, tube in enumerate(succ_tubes.tubes)
+                for j in np.flatnonzero(
+                    controllable_durations(act.goal, tube.sections) & succ.admissible
+                )
+            ]
+            if not pairs:
+                raise UncontrollableActivityError(
+                    f"activity {succ.name}: no admissible duration reaches its goal from the "
+                    f"explicit goal region of {act.name}; enlarge the durations of "
+                    f"{succ.name} or shrink that goal region",
+                    activity=succ.name,
+                    requested=_admissible_range(succ),
+                    allowed=None,
+                )
+            goals, serves = [polygon.canonical_order(act.goal)], [pairs]
+        else:
+            index: dict[bytes, int] = {}
+            for t, tube in enumerate(succ_tubes.tubes):
+                for j in np.flatnonzero(succ.admissible):
+                    clipped = polygon.clip_convex(act.goal, tube.sections.polygon(int(j)))
+                    if len(clipped) < 3:
+                        continue
+                    key = clipped.tobytes()
+                    if key not in index:
+                        index[key] = len(goals)
+                        goals.append(clipped)
+                        serves.append([])
+                    serves[index[key]].append((t, int(j)))
+            if not goals:
+                raise UncontrollableActivityError(
+                    f"activity {act.name}: its goal region meets no cross section of "
+                    f"{succ.name} for any admissible duration in "
+                    f"{_interval(*_admissible_range(succ))}; widen the goal region of "
+                    f"{act.name} or the durations of {succ.name}",
+                    activity=act.name,
+                    requested=_admissible_range(succ),
+                    allowed=None,
+                )
+        needed = used + len(goals) * len(act.durations)
+        if needed > budget:
+            raise FanOutError(
+                f"activity {act.name}: the fan-out needs {needed} cross sections "
+                f"({len(goals)} goals x {len(act.durations)} durations here), over the "
+                f"budget of {budget}; give {act.name} an explicit goal region (it ends the "
+                f"fan-out), or tighten the duration bounds of "
+                f"{succ.name if succ is not None else act.name} or of {act.name}",
+                activity=act.name,
+                needed=needed,
+                budget=budget,
+            )
+        used = needed
+        tubes = tuple(
+            Tube(
+                goal=goal,
+                sections=compute_cross_sections(act.kp, act.kd, goal, act.v_limits, act.durations),
+                successors=tuple(pairs),
+            )
+            for goal, pairs in zip(goals, serves, strict=True)
+        )
+        succ_tubes = ChainTubes(activity=act.name, tubes=tubes)
+        succ = act
+        result.append(succ_tubes)
+    return result[::-1]
+
+
+def _admissible_range(act: ChainActivity) -> tuple[float, float]:
+    d = np.asarray(act.durations)[np.asarray(act.admissible, dtype=bool)]
+    return (float(d[0]), float(d[-1])) if len(d) else (float("nan"), float("nan"))
+
+
+def controllable_sequences(
+    init_vertices: npt.ArrayLike,
+    activities: Sequence[ChainActivity],
+    chain: Sequence[ChainTubes],
+) -> np.ndarray:
+    """Return every controllable combination of durations of a chain from a start region.
+
+    Theorem 1 on the first activity's tubes (admissible durations only), then the fan-out
+    index back to the last activity: row ``(i_1, ..., i_L)`` means that starting anywhere
+    in the region, activity ``l`` can take ``durations[i_l]`` for every ``l``.
+
+    Args:
+        init_vertices: the first activity's start region, shape ``(k, 2)``.
+        activities: the chain, as given to ``chain_tubes``.
+        chain: the result of ``chain_tubes``.
+
+    Returns:
+        Duration indices, shape ``(c, L)``, sorted lexicographically.
+    """
+    n_act = len(chain)
+    rows: list[tuple[int, ...]] = []
+
+    def paths(level: int, tube: int) -> list[tuple[int, ...]]:
+        # Successor duration choices reachable from a tube of activity ``level``.
+        t = chain[level].tubes[tube]
+        if level == n_act - 1:
+            return [()]
+        out: list[tuple[int, ...]] = []
+        for succ_tube, j in t.successors:
+            out.extend((j, *rest) for rest in paths(level + 1, succ_tube))
+        return out
+
+    first = activities[0]
+    for i, tube in enumerate(chain[0].tubes):
+        mask = controllable_durations(init_vertices, tube.sections) & first.admissible
+        if not np.any(mask):
+            continue
+        tails = paths(0, i)
+        rows.extend((int(j), *tail) for j in np.flatnonzero(mask) for tail in tails)
+    if not rows:
+        return np.zeros((0, n_act), dtype=np.int64)
+    return np.unique(np.array(rows, dtype=np.int64), axis=0)
