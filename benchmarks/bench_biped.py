@@ -9,6 +9,12 @@ import qpsolvers
 
 from chekhov_run.plants import scenarios
 from chekhov_run.plants.biped import BipedConfig, BipedPlant
+from chekhov_run.plants.harness import (
+    ChannelDrive,
+    TrackingReport,
+    measure_tracking,
+    measure_zmp_limit,
+)
 from chekhov_run.plants.wbc import WbcConfig
 
 #: (backend, control period [s]) pairs; the targets of the issue are daqp at 1 kHz
@@ -53,7 +59,58 @@ def run(solver: str, period: float) -> dict[str, float]:
     }
 
 
+def tracking() -> list[tuple[str, TrackingReport]]:
+    """Follow the SISO laws channel by channel: CM (PD and LIPM form), then the swing foot."""
+    out: list[tuple[str, TrackingReport]] = []
+    plant = BipedPlant()
+    for rep in scenarios.sway(plant, "left", 2.0).values():
+        out.append(("sway 10 cm, PD 12/7", rep))
+    plant = BipedPlant()  # from standing: the ZMP the feedback asks stays in the support
+    kp = plant.lipm_kp()
+    target = plant.state("cm_y").y + 0.05
+
+    def zmp_feedback(t: float, s: object) -> tuple[float, float]:
+        y, yd = s.y, s.yd  # type: ignore[attr-defined]
+        return y + (9.0 * (y - target) + 6.0 * yd) / -kp, 0.0
+
+    lipm = measure_tracking(plant, {"cm_y": ChannelDrive(kp, 0.0, zmp_feedback)}, 1.0)
+    out.append(("LIPM 5 cm, ZMP fdbk", lipm["cm_y"]))
+    plant = BipedPlant()
+    scenarios.sway(plant, "left", 1.5)
+    plant.set_support("left")
+    home = {c: plant.state(c).y for c in ("right_foot_x", "right_foot_y", "right_foot_z")}
+    lift = {c: ChannelDrive(400.0, 40.0, y) for c, y in home.items()}
+    lift["right_foot_z"] = ChannelDrive(400.0, 40.0, home["right_foot_z"] + 0.05)
+    for rep in measure_tracking(plant, lift, 0.35).values():
+        out.append(("swing: lift 5 cm", rep))
+    move = dict(lift, right_foot_x=ChannelDrive(400.0, 40.0, home["right_foot_x"] + 0.2))
+    for rep in measure_tracking(plant, move, 0.45).values():
+        out.append(("swing: 20 cm forward", rep))
+    return out
+
+
 def main() -> None:
+    print("tracking of the SISO laws (1 kHz, daqp):")
+    print(
+        f"{'scenario':>22} {'channel':>13} | {'acc RMS':>12} {'pos RMS':>9} {'pos max':>9}"
+        f" {'0.1 s-ahead RMS':>15}"
+    )
+    for label, rep in tracking():
+        print(
+            f"{label:>22} {rep.channel:>13} | {rep.rms_acc_error:8.4f}m/s² "
+            f"{rep.rms_pos_error * 1e3:6.3f}mm {rep.max_pos_error * 1e3:6.3f}mm"
+            f" {rep.rms_horizon_error * 1e3:13.4f}mm"
+        )
+    print("ZMP limit in LIPM form (y_set = ZMP), offsets from the standing CM:")
+    for channel in ("cm_y", "cm_x"):
+        for direction in (1, -1):
+            z = measure_zmp_limit(BipedPlant, channel, direction)
+            print(
+                f"  {channel} {'+' if direction > 0 else '-'}: free up to"
+                f" {z.largest_free * 1e3:.1f} mm, binds from {z.first_bound * 1e3:.1f} mm;"
+                f" measured CoP {z.cop_at_free * 1e3:.1f} mm / {z.cop_at_bound * 1e3:.1f} mm"
+            )
+    print()
     available = set(qpsolvers.available_solvers)
     floor = bare_step_cost() * 1e6
     print(f"bare mj_step (zero torques): {floor:.1f} [µs]")

@@ -179,3 +179,81 @@ def measure_tracking(
             acc_law=law,
         )
     return reports
+
+
+@dataclass(frozen=True)
+class ZmpLimitReport:
+    """Where the ZMP limit starts to bind a CM channel in LIPM form (``y_set`` = ZMP).
+
+    Offsets are ``y_set − y(0)`` from a standing start, in the direction searched.
+
+    Attributes:
+        channel: ``cm_x`` or ``cm_y``.
+        direction: +1 or −1.
+        largest_free: the largest offset tracked without the limit binding [m].
+        first_bound: the smallest offset at which the plant reported the limit [m].
+        cop_at_free: measured CoP offset at ``largest_free`` (should equal it) [m].
+        cop_at_bound: measured CoP offset at ``first_bound`` (stays at the edge) [m].
+    """
+
+    channel: str
+    direction: int
+    largest_free: float
+    first_bound: float
+    cop_at_free: float
+    cop_at_bound: float
+
+
+def measure_zmp_limit(
+    make_plant: Callable[[], Plant],
+    channel: str,
+    direction: int,
+    resolution: float = 0.002,
+    max_offset: float = 0.4,
+    hold: float = 0.02,
+) -> ZmpLimitReport:
+    """Bisect the LIPM setpoint offset at which the plant reports ``zmp_saturated``.
+
+    Each trial starts a fresh plant at rest, sets ``kp = −g/z`` (read from the plant's
+    ``lipm_kp()`` when it has one, else ``−9.81/0.77``), ``kd = 0`` and
+    ``y_set = y(0) + direction·offset``, runs ``hold`` [s] and records whether the limit
+    bound and the mean measured CoP.
+
+    Args:
+        make_plant: builds a fresh plant in double support at rest.
+        channel: ``cm_x`` or ``cm_y``.
+        direction: +1 or −1.
+        resolution: bisection stops when the bracket is this narrow [m].
+        max_offset: upper end of the search [m] (must bind).
+        hold: duration of each trial [s].
+
+    Returns:
+        The bracket and the CoP measured at its ends.
+    """
+    axis = "xy".index(channel[-1])
+
+    def trial(offset: float) -> tuple[bool, float]:
+        plant = make_plant()
+        lipm = getattr(plant, "lipm_kp", None)
+        kp = float(lipm()) if callable(lipm) else -9.81 / 0.77
+        y0 = plant.state(channel).y
+        plant.set_gains(channel, kp, 0.0)
+        plant.set_setpoints(channel, y0 + direction * offset)
+        bound = False
+        cops = []
+        for _ in range(max(1, round(hold / 0.002))):
+            events = plant.advance(0.002)
+            bound |= any(e.kind == "zmp_saturated" and e.subject == channel for e in events)
+            cops.append(float(plant.zmp()[axis]))
+        return bound, direction * (float(np.mean(cops)) - y0)
+
+    lo, hi = 0.0, max_offset
+    cop_lo, cop_hi = trial(lo)[1], trial(hi)[1]
+    while hi - lo > resolution:
+        mid = 0.5 * (lo + hi)
+        bound, cop = trial(mid)
+        if bound:
+            hi, cop_hi = mid, cop
+        else:
+            lo, cop_lo = mid, cop
+    return ZmpLimitReport(channel, direction, lo, hi, cop_lo, cop_hi)
