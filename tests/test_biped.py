@@ -10,7 +10,7 @@ import pytest
 from chekhov_run.exceptions import PlantError
 from chekhov_run.plants import Plant, Push, scenarios
 from chekhov_run.plants.biped import CHANNELS, BipedConfig, BipedPlant
-from chekhov_run.plants.harness import ChannelDrive, measure_tracking
+from chekhov_run.plants.harness import ChannelDrive, measure_tracking, measure_zmp_limit
 from chekhov_run.plants.wbc import rotation_error
 
 
@@ -186,3 +186,44 @@ def test_stored_setpoints_do_not_alias(plant: BipedPlant) -> None:
     command = plant.command("cm_x")
     command.y_set = 5.0
     assert plant.command("cm_x").y_set != 5.0
+
+
+def test_zmp_limit_binds_at_the_support_edge_less_the_margin() -> None:
+    plant = BipedPlant()
+    edge = plant.support_polygon()[:, 1].max()  # outer edge of the left foot, 0.14 [m]
+    report = measure_zmp_limit(BipedPlant, "cm_y", +1, resolution=0.002)
+    limit = edge - plant.config.zmp_margin - plant.state("cm_y").y
+    assert report.largest_free <= limit < report.first_bound
+    assert report.first_bound - report.largest_free <= 0.002
+    # In LIPM form y_set is the ZMP: the measured CoP sits where it was asked.
+    assert report.cop_at_free == pytest.approx(report.largest_free, abs=0.01)
+
+
+def test_swing_foot_follows_its_law_in_single_support(plant: BipedPlant) -> None:
+    scenarios.sway(plant, "left", 1.5)
+    plant.set_support("left")
+    z0 = plant.state("right_foot_z").y
+    reports = measure_tracking(plant, {"right_foot_z": ChannelDrive(400.0, 40.0, z0 + 0.05)}, 0.35)
+    rep = reports["right_foot_z"]
+    assert rep.y[-1] - z0 == pytest.approx(0.05, abs=0.001)
+    assert rep.max_pos_error < 0.001
+    assert plant.support == "left"
+
+
+def test_same_seed_same_run_and_the_noisy_start_still_stands() -> None:
+    config = BipedConfig(init_noise=0.02, seed=3)
+    a, b = BipedPlant(config), BipedPlant(config)
+    assert not np.array_equal(a.data.qpos, BipedPlant().data.qpos)
+    a.advance(1.0)
+    b.advance(1.0)
+    assert np.array_equal(a.data.qpos, b.data.qpos)
+    assert not a.fallen
+
+
+def test_push_needs_a_known_body_and_a_positive_duration(plant: BipedPlant) -> None:
+    with pytest.raises(PlantError) as info:
+        plant.push(Push.of([1, 0, 0], [0, 0, 1], 0.1, body="head"))
+    assert str(info.value) == "unknown body 'head' to push"
+    with pytest.raises(PlantError) as info:
+        plant.push(Push.of([1, 0, 0], [0, 0, 1], 0.0))
+    assert str(info.value) == "a push lasts > 0 [s]; got 0.0 [s]"
