@@ -171,14 +171,16 @@ def compute_cross_sections(
     point = s_norm <= _REL_TOL * extent  # (n,) the segment is a point
     nrm = np.stack([-s[:, 1], s[:, 0]], axis=1)  # (n, 2) s turned by +90 degrees
     z = nrm @ g.T  # (n, m) height of each vertex across s
-    e = np.roll(g, -1, axis=0) - g  # (m, 2) edge i from vertex i to i + 1
-    dz = np.roll(z, -1, axis=1) - z  # (n, m) = nrm . e_i
+    nxt = np.arange(1, m + 1) % m  # index of the next vertex (cheaper than np.roll)
+    prv = np.arange(-1, m - 1) % m
+    e = g[nxt] - g  # (m, 2) edge i from vertex i to i + 1
+    dz = z[:, nxt] - z  # (n, m) = nrm . e_i
     tol_e = _REL_TOL * s_norm[:, None] * np.hypot(e[:, 0], e[:, 1])[None, :]
     front_e = (dz > tol_e) & ~point[:, None]  # (n, m) outward normal . s > 0
     back_e = (dz < -tol_e) | point[:, None]
-    front_v = front_e | np.roll(front_e, 1, axis=1)  # (n, m) touches a front edge
-    back_v = back_e | np.roll(back_e, 1, axis=1)
-    bottom = np.roll(back_e, 1, axis=1) & front_e  # the chains meet: g_i, then g_i + s
+    front_v = front_e | front_e[:, prv]  # (n, m) touches a front edge
+    back_v = back_e | back_e[:, prv]
+    bottom = back_e[:, prv] & front_e  # the chains meet: g_i, then g_i + s
     g_b = np.broadcast_to(g, (n, m, 2))
     g_s = g_b + s[:, None, :]
     first = np.where((front_v & ~bottom)[..., None], g_s, g_b)
@@ -190,7 +192,7 @@ def compute_cross_sections(
     adj = np.empty_like(phi)
     adj[:, 0, 0], adj[:, 1, 1] = phi[:, 1, 1], phi[:, 0, 0]
     adj[:, 0, 1], adj[:, 1, 0] = -phi[:, 0, 1], -phi[:, 1, 0]
-    pts = np.einsum("nij,nkj->nki", adj * inv_det[:, None, None], pts)
+    pts = pts @ (adj * inv_det[:, None, None]).transpose(0, 2, 1)  # (n, 2m, 2)
     vertices, offsets = _ragged(pts, mask)
 
     # H-form in the goal's frame, then pulled back through Phi.
@@ -212,7 +214,7 @@ def compute_cross_sections(
     # gamma = 0 (d = 0): the two extra rows are undefined; repeat the first goal row.
     rows[zero, m:] = gn[0]
     h[zero, m:] = h_goal[0, zero][:, None]
-    normals = np.einsum("nrj,nji->nri", rows, phi)  # (n, r, 2) = N Phi
+    normals = rows @ phi  # (n, r, 2) = N Phi
     scale = np.linalg.norm(normals, axis=2)  # (n, r)
     return CrossSections(
         durations=d.copy(),

@@ -104,14 +104,17 @@ def is_convex(vertices: npt.ArrayLike, tol: float = _REL_TOL) -> bool:
     v = _as_vertices(vertices)
     if len(v) < 3 or signed_area(v) <= 0.0:
         return False
-    e = np.roll(v, -1, axis=0) - v  # (m, 2) edges
-    e_next = np.roll(e, -1, axis=0)
-    cross = e[:, 0] * e_next[:, 1] - e[:, 1] * e_next[:, 0]
-    dot = np.einsum("ij,ij->i", e, e_next)
-    lengths = np.linalg.norm(e, axis=1) * np.linalg.norm(e_next, axis=1)
-    if np.any(cross < -tol * lengths):
-        return False
-    turning = float(np.sum(np.arctan2(cross, dot)))
+    # Plain Python: goals have a handful of vertices, where numpy's call overhead dominates.
+    pts = v.tolist()
+    m = len(pts)
+    edges = [(pts[(i + 1) % m][0] - pts[i][0], pts[(i + 1) % m][1] - pts[i][1]) for i in range(m)]
+    turning = 0.0
+    for i in range(m):
+        (ax, ay), (bx, by) = edges[i], edges[(i + 1) % m]
+        cross = ax * by - ay * bx
+        if cross < -tol * math.hypot(ax, ay) * math.hypot(bx, by):
+            return False
+        turning += math.atan2(cross, ax * bx + ay * by)
     return abs(turning - 2.0 * math.pi) < 1e-6
 
 

@@ -16,17 +16,30 @@ __all__ = [
 
 # Taylor series are used inside the "small" region |mu t| <= 1, |delta^2 t^2| <= 1, where
 # every scaled eigenvalue a = (mu + delta) t, b = (mu - delta) t has modulus <= 2. There the
-# closed forms cancel (e.g. 1 - cosh) and the series converge fast: 30 terms of
-# h_n(a, b) / (n + 2)! bound the truncation by 31 * 2**30 / 32! < 1e-24 (relative to 1/2).
-_SERIES_TERMS = 30
-_INV_FACT = np.array([1.0 / math.factorial(k) for k in range(2 * _SERIES_TERMS + 3)])
+# closed forms cancel (e.g. 1 - cosh) and the series converge fast: at most ~26 terms of
+# h_n(a, b) / (n + 2)!, fewer for small arguments (the count adapts to the largest one).
+_INV_FACT = [1.0 / math.factorial(k) for k in range(64)]
+
+
+def _n_terms(rho: float, power: int, shift: int) -> int:
+    """Return the first ``N`` with ``(N + 1) rho^(power N) / (power N + shift)! < 1e-18``."""
+    n = 0
+    while power * n + shift < len(_INV_FACT) - 1:
+        if (n + 1) * rho ** (power * n) * _INV_FACT[power * n + shift] < 1e-18:
+            break
+        n += 1
+    return n
 
 
 def _cs_series(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return C(q) = sum q^n/(2n)!, S(q) = sum q^n/(2n+1)! (Horner, |q| <= 1)."""
     c = np.zeros_like(q)
     s = np.zeros_like(q)
-    for n in range(_SERIES_TERMS // 2, -1, -1):
+    if not q.size:
+        return c, s
+    # C >= cos 1 and S >= sin 1 on |q| <= 1: an absolute tail below 1e-18 is relative.
+    top = _n_terms(math.sqrt(float(np.max(np.abs(q)))), 2, 0)
+    for n in range(top, -1, -1):
         c = c * q + _INV_FACT[2 * n]
         s = s * q + _INV_FACT[2 * n + 1]
     return c, s
@@ -111,7 +124,10 @@ def transition(kp: float, kd: float, durations: npt.ArrayLike) -> tuple[np.ndarr
         h_prev = np.zeros_like(ms)
         h_cur = np.ones_like(ms)
         acc = h_cur * _INV_FACT[2]
-        for n in range(1, _SERIES_TERMS):
+        # |h_n| <= (n + 1) rho^n with rho = max(|a|, |b|) <= 2, and exp[0, a, b] >= e^-2 / 2
+        # here, so stopping when the bound on the next term is below 1e-18 is exact to ulps.
+        rho = float(np.max(np.abs(m[small]) + np.sqrt(np.abs(q[small])))) if ms.size else 0.0
+        for n in range(1, _n_terms(rho, 1, 2) + 1):
             h_prev, h_cur = h_cur, ms * h_cur - ps * h_prev
             acc = acc + h_cur * _INV_FACT[n + 2]
         g[small] = acc
