@@ -56,6 +56,7 @@ _EXACT_LIMIT = 2**53
 # _MIN_BLOCK), so the peak memory stays a small multiple of the n x n APSP matrix.
 _BLOCK_FRACTION = 8
 _MIN_BLOCK = 1 << 14
+_WAVE_FRACTION = 32  # the waves' index arrays are many: smaller chunks
 
 UPPER = "upper"
 LOWER = "lower"
@@ -591,20 +592,19 @@ def _undominated(
         _or_cols_by_group(lower_dom, b, tight & (col_p < 0))
         _or_cols_by_group(upper_dom, b, tight & (w >= 0)[None, :])  # c = p, D[p, b] = w >= 0
 
-    # Flipped entries so far: GU True where D < 0, GL True where D >= 0.
+    # Flipped entries so far: GU True where D < 0, GL True where D >= 0. Frontiers are
+    # boolean matrices (they dedupe for free); pairs are drawn from them in row blocks.
     negative = dist < 0
-    u_rows, u_cols = np.nonzero(upper_dom & negative)
-    l_rows, l_cols = np.nonzero(lower_dom & ~negative)
-    flip_u: tuple[np.ndarray, np.ndarray] = (u_rows, u_cols)
-    flip_l: tuple[np.ndarray, np.ndarray] = (l_rows, l_cols)
+    frontier_u = upper_dom & negative
+    frontier_l = lower_dom & ~negative
     del negative
-    limit = max(k * k // _BLOCK_FRACTION, _MIN_BLOCK)
+    limit = max(k * k // _WAVE_FRACTION, _MIN_BLOCK)  # neighbours expanded per chunk
     into = _adjacency(edst, esrc, ew, k)  # in-edges of s: (a, w) for a -> s
     out_of = _adjacency(esrc, edst, ew, k)  # out-edges of p: (b, w) for p -> b
-    while len(flip_u[0]):
-        flip_u = _push_upper(dist, upper_dom, flip_u, into, limit)
-    while len(flip_l[0]):
-        flip_l = _push_lower(dist, lower_dom, flip_l, out_of, limit)
+    while frontier_u.any():
+        frontier_u = _wave(dist, upper_dom, frontier_u, into, limit, upper=True)
+    while frontier_l.any():
+        frontier_l = _wave(dist, lower_dom, frontier_l, out_of, limit, upper=False)
 
     candidate = np.isfinite(dist)
     candidate &= ~np.where(dist >= 0, upper_dom, lower_dom)
@@ -650,60 +650,48 @@ def _expand(
     return chunks
 
 
-def _push_upper(
+def _wave(
     dist: np.ndarray,
-    upper_dom: np.ndarray,
-    flipped: tuple[np.ndarray, np.ndarray],
-    into: _Adjacency,
+    dominated: np.ndarray,
+    frontier: np.ndarray,
+    adjacency: _Adjacency,
     limit: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Push flipped ``GU[s, b]`` into every first edge ``a -> s``; return the new flips."""
-    fs, fb = flipped
-    new_a: list[np.ndarray] = []
-    new_b: list[np.ndarray] = []
-    for part, owner, a, w in _expand(fs, into, limit):
-        s, b = fs[part][owner], fb[part][owner]
-        d_ab = dist[a, b]
-        ok = (w + dist[s, b] == d_ab) & (a != b) & ~upper_dom[a, b]
-        a, b, d_ab = a[ok], b[ok], d_ab[ok]
-        upper_dom[a, b] = True
-        # GU[a, b] flips only where D[a, b] < 0 (it was True already elsewhere).
-        new_a.append(a[d_ab < 0])
-        new_b.append(b[d_ab < 0])
-    return _unique_pairs(new_a, new_b, dist.shape[0])
+    *,
+    upper: bool,
+) -> np.ndarray:
+    """Push every flipped entry of ``frontier`` one edge further; return the next frontier.
 
-
-def _push_lower(
-    dist: np.ndarray,
-    lower_dom: np.ndarray,
-    flipped: tuple[np.ndarray, np.ndarray],
-    out_of: _Adjacency,
-    limit: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Push flipped ``GL[a, p]`` into every last edge ``p -> b``; return the new flips."""
-    fa, fp = flipped
-    new_a: list[np.ndarray] = []
-    new_b: list[np.ndarray] = []
-    for part, owner, b, w in _expand(fp, out_of, limit):
-        a, p = fa[part][owner], fp[part][owner]
-        d_ab = dist[a, b]
-        ok = (dist[a, p] + w == d_ab) & (a != b) & ~lower_dom[a, b]
-        a, b, d_ab = a[ok], b[ok], d_ab[ok]
-        lower_dom[a, b] = True
-        # GL[a, b] flips only where D[a, b] >= 0 (it was True already elsewhere).
-        new_a.append(a[d_ab >= 0])
-        new_b.append(b[d_ab >= 0])
-    return _unique_pairs(new_a, new_b, dist.shape[0])
-
-
-def _unique_pairs(
-    a: list[np.ndarray], b: list[np.ndarray], k: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Concatenate pair lists and drop duplicates (sorted by ``a * k + b``)."""
-    if not a:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    key = np.unique(np.concatenate(a) * k + np.concatenate(b))
-    return key // k, key % k
+    Upper: a flipped ``GU[s, b]`` reaches every first edge ``a -> s`` (``adjacency`` =
+    in-edges) with ``w + D[s, b] = D[a, b]``: ``a -> b`` is upper-dominated, and
+    ``GU[a, b]`` flips where ``D[a, b] < 0``. Lower: a flipped ``GL[a, p]`` reaches every
+    last edge ``p -> b`` (out-edges) with ``D[a, p] + w = D[a, b]``: ``a -> b`` is
+    lower-dominated, and ``GL[a, b]`` flips where ``D[a, b] >= 0``.
+    """
+    k = dist.shape[0]
+    following = np.zeros_like(frontier)
+    rows = max(1, limit // k)
+    for r0 in range(0, k, rows):
+        fi, fj = np.nonzero(frontier[r0 : r0 + rows])
+        fi += r0
+        # Upper pushes from s = fi (pair (s, b) = (fi, fj)); lower from p = fj.
+        nodes = fi if upper else fj
+        for part, owner, other, w in _expand(nodes, adjacency, limit):
+            i, j = fi[part][owner], fj[part][owner]
+            if upper:
+                a, b = other, j
+                tight = w + dist[i, j] == dist[a, b]
+            else:
+                a, b = i, other
+                tight = dist[i, j] + w == dist[a, b]
+            ok = tight & (a != b)
+            a, b = a[ok], b[ok]
+            ok = ~dominated[a, b]
+            a, b = a[ok], b[ok]
+            dominated[a, b] = True
+            d_ab = dist[a, b]
+            flips = d_ab < 0 if upper else d_ab >= 0
+            following[a[flips], b[flips]] = True
+    return following
 
 
 def _block_rows(k: int) -> int:
