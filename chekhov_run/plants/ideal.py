@@ -1,0 +1,137 @@
+"""The ideal plant: SISO channels integrated exactly, the reference behind the interface.
+
+Each channel follows ``y'' = kp (y_set − y) + kd (yd_set − y')`` with no model error:
+over an ``advance(d)`` with setpoints held, ``x(d) = Φ(d) x0 + γ(d) v``,
+``v = kp·y_set + kd·yd_set`` (:func:`chekhov_run.siso.transition`). Disturbances are
+state jumps (:meth:`IdealPlant.jump`, or a push's impulse ``Δy' = F·duration/m`` on the
+CM channels). No MuJoCo, no physics limit: ``zmp()`` reports the LIPM ZMP the CM
+channels imply, ``y − y'' z_c / g``, without clipping it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from chekhov_run.exceptions import PlantError
+from chekhov_run.plants.base import (
+    SUPPORTS,
+    ChannelCommand,
+    ChannelState,
+    Gains,
+    ObservedEvent,
+    Push,
+    Support,
+)
+from chekhov_run.siso import transition
+
+GRAVITY = 9.81  # [m/s²]
+
+
+class IdealPlant:
+    """Exact SISO channels behind the :class:`~chekhov_run.plants.base.Plant` interface.
+
+    Args:
+        initial: initial state per channel, ``(y [m], y' [m/s])``.
+        gains: gains per channel (default: kp = kd = 0, a free double integrator).
+        mass: mass a push's impulse acts on [kg].
+        cm_height: CM height for the implied ZMP [m].
+    """
+
+    def __init__(
+        self,
+        initial: Mapping[str, tuple[float, float]],
+        gains: Mapping[str, Gains] | None = None,
+        mass: float = 40.0,
+        cm_height: float = 0.735,
+    ) -> None:
+        gains = gains or {}
+        self._x = {ch: np.array(x, dtype=float).reshape(2) for ch, x in initial.items()}
+        self._cmd = {
+            ch: ChannelCommand(float(x[0]), 0.0, gains.get(ch, Gains(0.0, 0.0)))
+            for ch, x in initial.items()
+        }
+        self.mass, self.cm_height = float(mass), float(cm_height)
+        self._time = 0.0
+        self._support: Support = "double"
+        self._events: list[ObservedEvent] = []
+        self._pushes: list[Push] = []
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self._time
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Names of the channels, in the order given."""
+        return tuple(self._x)
+
+    def _check(self, channel: str) -> None:
+        if channel not in self._x:
+            raise PlantError(f"unknown channel {channel!r}; available: {', '.join(self.channels)}")
+
+    def state(self, channel: str) -> ChannelState:
+        """Exact state ``(y [m], y' [m/s])`` of a channel."""
+        self._check(channel)
+        y, yd = self._x[channel]
+        return ChannelState(float(y), float(yd))
+
+    def set_setpoints(self, channel: str, y_set: float, yd_set: float = 0.0) -> None:
+        """Set a channel's setpoints [m], [m/s]."""
+        self._check(channel)
+        self._cmd[channel].y_set, self._cmd[channel].yd_set = float(y_set), float(yd_set)
+
+    def set_gains(self, channel: str, kp: float, kd: float) -> None:
+        """Set a channel's gains kp [1/s²], kd [1/s] (any sign)."""
+        self._check(channel)
+        self._cmd[channel].gains = Gains(float(kp), float(kd))
+
+    def set_support(self, support: Support) -> None:
+        """Record the support mode (the ideal plant has no feet); reported as an event."""
+        if support not in SUPPORTS:
+            raise PlantError(f"unknown support {support!r}; available: {', '.join(SUPPORTS)}")
+        if support != self._support:
+            self._support = support
+            self._events.append(ObservedEvent("support", self._time, support, support))
+
+    def jump(self, channel: str, dy: float = 0.0, dyd: float = 0.0) -> None:
+        """Disturb a channel by a state jump.
+
+        Args:
+            channel: the channel.
+            dy: position jump [m].
+            dyd: velocity jump [m/s].
+        """
+        self._check(channel)
+        self._x[channel] += (dy, dyd)
+
+    def push(self, push: Push) -> None:
+        """Apply a push now as the impulse ``Δy' = F·duration/m`` on ``cm_x`` / ``cm_y``."""
+        for i, ch in enumerate(("cm_x", "cm_y")):
+            if ch in self._x:
+                self._x[ch][1] += push.force[i] * push.duration / self.mass
+
+    def advance(self, duration: float) -> list[ObservedEvent]:
+        """Advance exactly by ``duration`` [s] with the setpoints held."""
+        if not (np.isfinite(duration) and duration >= 0.0):
+            raise PlantError(f"advance needs a finite duration >= 0 [s]; got {duration}")
+        if duration > 0.0:
+            for ch, x in self._x.items():
+                cmd = self._cmd[ch]
+                phi, gamma = transition(cmd.gains.kp, cmd.gains.kd, duration)
+                v = cmd.gains.kp * cmd.y_set + cmd.gains.kd * cmd.yd_set
+                self._x[ch] = phi[0] @ x + gamma[0] * v
+            self._time += float(duration)
+        events, self._events = self._events, []
+        return events
+
+    def zmp(self) -> np.ndarray:
+        """LIPM ZMP implied by the CM channels, ``y − y'' z_c / g`` [m], shape (2,)."""
+        out = np.full(2, np.nan)
+        for i, ch in enumerate(("cm_x", "cm_y")):
+            if ch in self._x:
+                acc = self._cmd[ch].acceleration(self.state(ch))
+                out[i] = self._x[ch][0] - acc * self.cm_height / GRAVITY
+        return out
