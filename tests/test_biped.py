@@ -93,6 +93,17 @@ def test_one_full_step_respects_torque_limits(plant: BipedPlant) -> None:
     assert plant.fallbacks == 0
 
 
+def test_a_fast_descent_lands_without_bouncing(plant: BipedPlant) -> None:
+    # ω = 30 [rad/s]: the sole arrives at ~0.4 [m/s]; the landing damping takes over at
+    # first contact, so exactly one touchdown is observed and confirmed.
+    result = scenarios.step(plant, "right", landing_gains=(900.0, 60.0), settle=0.5)
+    kinds = [(e.kind, e.subject) for e in result.events]
+    assert kinds.count(("touchdown", "right")) == 1
+    assert kinds.count(("liftoff", "right")) == 1
+    assert plant.support == "double"
+    assert not result.fallen
+
+
 def test_acceleration_beyond_the_zmp_limit_saturates_the_cop_at_the_foot_edge(
     plant: BipedPlant,
 ) -> None:

@@ -67,6 +67,8 @@ class BipedConfig:
             dispatcher; a plan sets the LIPM gains ``kp = −g/z``, ``kd = 0`` when it wants).
         foot_gains: default swing-foot gains.
         touchdown_corners: corners that must touch the floor to confirm a touchdown.
+        landing: (damping [1/s], downward press [m/s²]) of a swing sole that touches the
+            floor after double support was commanded, until the touchdown is confirmed.
         debounce: how long a contact change must persist before it is reported [s].
         init_noise: standard deviation of a random initial joint offset [rad].
         seed: seed of that noise.
@@ -78,6 +80,7 @@ class BipedConfig:
     cm_gains: Gains = Gains(16.0, 8.0)
     foot_gains: Gains = Gains(400.0, 40.0)
     touchdown_corners: int = 3
+    landing: tuple[float, float] = (30.0, 1.0)
     debounce: float = 0.004
     init_noise: float = 0.0
     seed: int = 0
@@ -515,9 +518,17 @@ class BipedPlant:
             if foot in stance:
                 continue
             acc = np.empty(3)
-            for i, axis in enumerate("xyz"):
-                ch = f"{foot}_foot_{axis}"
-                acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+            if self._commanded == "double" and meas.corners_down[foot] > 0:
+                # Landing: the foot touches but is not confirmed yet. Stop following the
+                # channels (which may still push it into the ground and bounce it): damp
+                # the sole's velocity and press down lightly until the corners settle.
+                land = self.config.landing
+                acc[:] = -land[0] * meas.sole_vel[foot]
+                acc[2] -= land[1]
+            else:
+                for i, axis in enumerate("xyz"):
+                    ch = f"{foot}_foot_{axis}"
+                    acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
             swing_acc[foot] = acc
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
         before = self.controller.fallbacks

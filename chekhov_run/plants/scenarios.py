@@ -72,6 +72,7 @@ def step(
     length: float = 0.2,
     height: float = 0.05,
     settle: float = 2.0,
+    landing_gains: tuple[float, float] = LANDING_GAINS,
 ) -> StepResult:
     """One full step: sway onto the stance foot, lift, move forward, land, shift the CM.
 
@@ -81,6 +82,7 @@ def step(
         length: forward step [m].
         height: sole clearance [m].
         settle: time given to the final CM shift [s].
+        landing_gains: (kp [1/s²], kd [1/s]) of the swing foot's descent.
 
     Returns:
         The step's result.
@@ -98,7 +100,7 @@ def step(
     events += plant.advance(0.35)
     plant.set_setpoints(f"{swing}_foot_x", x0 + length)
     events += plant.advance(0.45)
-    plant.set_gains(f"{swing}_foot_z", *LANDING_GAINS)
+    plant.set_gains(f"{swing}_foot_z", *landing_gains)
     plant.set_setpoints(f"{swing}_foot_z", -0.005)
     plant.set_support("double")
     for _ in range(150):
