@@ -94,7 +94,7 @@ def test_one_full_step_respects_torque_limits(plant: BipedPlant) -> None:
 
 
 def test_a_fast_descent_lands_without_bouncing(plant: BipedPlant) -> None:
-    # ω = 30 [rad/s]: the sole arrives at ~0.4 [m/s]; the landing damping takes over at
+    # A stiff descent (ω = 30 [rad/s]) would bounce; the landing damping takes over at
     # first contact, so exactly one touchdown is observed and confirmed.
     result = scenarios.step(plant, "right", landing_gains=(900.0, 60.0), settle=0.5)
     kinds = [(e.kind, e.subject) for e in result.events]
