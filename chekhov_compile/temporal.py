@@ -582,15 +582,26 @@ def _undominated(
         tight[np.arange(len(a)), s] = False  # c = s must differ from b
         _or_rows_by_group(upper_dom, a, tight & (row_s >= 0))
         _or_rows_by_group(lower_dom, a, tight & (w < 0)[:, None])  # c = s, D[a, s] = w < 0
-    by_dst = np.argsort(edst, kind="stable")  # last edges p -> b, grouped by b
-    for e0, e1 in _group_blocks(edst[by_dst], block):
-        p, b, w = esrc[by_dst[e0:e1]], edst[by_dst[e0:e1]], ew[by_dst[e0:e1]]
-        col_p = dist[:, p]  # (k, e): D[a, p]
-        col_b = dist[:, b]  # (k, e): D[a, b]
+    # Last edges p -> b, grouped by b. The test runs down columns of D, so it goes by
+    # blocks of rows a (contiguous) against all edges at once: column gathers within a
+    # block of rows stay in cache.
+    by_dst = np.argsort(edst, kind="stable")
+    p, b, w = esrc[by_dst], edst[by_dst], ew[by_dst]
+    starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]]) if len(b) else b
+    targets = b[starts]
+    seed = (w >= 0)[None, :]  # c = p is an upper witness when D[p, b] = w >= 0
+    rows = max(1, max(k * k // _BLOCK_FRACTION, _MIN_BLOCK) // max(len(p), 1))
+    edge_index = np.arange(len(p))
+    for r0 in range(0, k if len(p) else 0, rows):
+        r1 = min(k, r0 + rows)
+        band = dist[r0:r1]  # (r, k) view
+        col_p = band[:, p]  # (r, m): D[a, p]
+        col_b = band[:, b]  # (r, m): D[a, b]
         tight = ((col_p + w[None, :]) == col_b) & (col_b < math.inf)
-        tight[p, np.arange(len(p))] = False  # c = p must differ from a
-        _or_cols_by_group(lower_dom, b, tight & (col_p < 0))
-        _or_cols_by_group(upper_dom, b, tight & (w >= 0)[None, :])  # c = p, D[p, b] = w >= 0
+        own = (p >= r0) & (p < r1)
+        tight[p[own] - r0, edge_index[own]] = False  # c = p must differ from a
+        lower_dom[r0:r1, targets] |= np.logical_or.reduceat(tight & (col_p < 0), starts, axis=1)
+        upper_dom[r0:r1, targets] |= np.logical_or.reduceat(tight & seed, starts, axis=1)
 
     # Flipped entries so far: GU True where D < 0, GL True where D >= 0. Frontiers are
     # boolean matrices (they dedupe for free); pairs are drawn from them in row blocks.
@@ -601,10 +612,12 @@ def _undominated(
     limit = max(k * k // _WAVE_FRACTION, _MIN_BLOCK)  # neighbours expanded per chunk
     into = _adjacency(edst, esrc, ew, k)  # in-edges of s: (a, w) for a -> s
     out_of = _adjacency(esrc, edst, ew, k)  # out-edges of p: (b, w) for p -> b
-    while frontier_u.any():
-        frontier_u = _wave(dist, upper_dom, frontier_u, into, limit, upper=True)
-    while frontier_l.any():
-        frontier_l = _wave(dist, lower_dom, frontier_l, out_of, limit, upper=False)
+    rows_u: np.ndarray = np.asarray(frontier_u.any(axis=1))
+    while rows_u.any():
+        frontier_u, rows_u = _wave(dist, upper_dom, frontier_u, rows_u, into, limit, upper=True)
+    rows_l: np.ndarray = np.asarray(frontier_l.any(axis=1))
+    while rows_l.any():
+        frontier_l, rows_l = _wave(dist, lower_dom, frontier_l, rows_l, out_of, limit, upper=False)
 
     candidate = np.isfinite(dist)
     candidate &= ~np.where(dist >= 0, upper_dom, lower_dom)
@@ -654,12 +667,16 @@ def _wave(
     dist: np.ndarray,
     dominated: np.ndarray,
     frontier: np.ndarray,
+    frontier_rows: np.ndarray,
     adjacency: _Adjacency,
     limit: int,
     *,
     upper: bool,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Push every flipped entry of ``frontier`` one edge further; return the next frontier.
+
+    ``frontier_rows`` marks the rows of ``frontier`` holding a True (late waves are
+    sparse: only those rows are scanned). Returns the next frontier and its rows.
 
     Upper: a flipped ``GU[s, b]`` reaches every first edge ``a -> s`` (``adjacency`` =
     in-edges) with ``w + D[s, b] = D[a, b]``: ``a -> b`` is upper-dominated, and
@@ -669,10 +686,13 @@ def _wave(
     """
     k = dist.shape[0]
     following = np.zeros_like(frontier)
+    following_rows = np.zeros(k, dtype=bool)
+    active = np.flatnonzero(frontier_rows)
     rows = max(1, limit // k)
-    for r0 in range(0, k, rows):
-        fi, fj = np.nonzero(frontier[r0 : r0 + rows])
-        fi += r0
+    for r0 in range(0, len(active), rows):
+        block = active[r0 : r0 + rows]
+        fi, fj = np.nonzero(frontier[block])
+        fi = block[fi]
         # Upper pushes from s = fi (pair (s, b) = (fi, fj)); lower from p = fj.
         nodes = fi if upper else fj
         for part, owner, other, w in _expand(nodes, adjacency, limit):
@@ -691,7 +711,8 @@ def _wave(
             d_ab = dist[a, b]
             flips = d_ab < 0 if upper else d_ab >= 0
             following[a[flips], b[flips]] = True
-    return following
+            following_rows[a[flips]] = True
+    return following, following_rows
 
 
 def _block_rows(k: int) -> int:
@@ -728,21 +749,3 @@ def _or_rows_by_group(
     rows = np.zeros(out.shape[0], dtype=bool)
     rows[targets] = gained.any(axis=1)
     return rows, gained.any(axis=0)
-
-
-def _or_cols_by_group(
-    out: np.ndarray, keys: np.ndarray, hit: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """``out[:, key] |= OR of the columns of hit with that key`` (keys sorted).
-
-    Returns:
-        ``(k,)`` bool each: the rows and the columns of ``out`` that gained a True.
-    """
-    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    targets = keys[starts]
-    merged = np.logical_or.reduceat(hit, starts, axis=1)
-    gained = merged & ~out[:, targets]
-    out[:, targets] |= merged
-    cols = np.zeros(out.shape[1], dtype=bool)
-    cols[targets] = gained.any(axis=0)
-    return gained.any(axis=1), cols
