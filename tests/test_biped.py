@@ -117,14 +117,18 @@ def test_acceleration_beyond_the_zmp_limit_saturates_the_cop_at_the_foot_edge(
         cop_y.append(plant.zmp()[1])
     # Accelerating the CM left pushes the CoP right, onto the right foot's outer edge.
     edge = plant.support_polygon()[:, 1].min()  # (−0.14 [m])
-    assert min(cop_y) == pytest.approx(edge + plant.config.zmp_margin, abs=0.01)
-    assert min(cop_y) > edge
+    limit = edge + plant.config.zmp_margin  # (−0.125 [m])
     saturated = [e for e in events if e.kind == "zmp_saturated" and e.subject == "cm_y"]
-    assert saturated and saturated[0].time < 0.002
-    assert saturated[0].detail == "ZMP demanded -0.300 [m], limited to -0.130 [m]"
-    assert not any(e.subject == "cm_x" for e in events), "only the demanding channel binds"
     released = [e for e in events if e.kind == "zmp_released" and e.subject == "cm_y"]
+    assert saturated and saturated[0].time < 0.002
+    assert saturated[0].detail == "ZMP demanded -0.300 [m], limited to -0.125 [m]"
     assert released and 0.05 < released[0].time < 0.1
+    while_bound = np.array(cop_y[: round(released[0].time / 0.002) - 1])
+    # The measured CoP sits on the limit while it binds (contact transients aside) and
+    # never leaves the support.
+    assert np.median(while_bound) == pytest.approx(limit, abs=0.002)
+    assert min(cop_y) > edge
+    assert not any(e.subject == "cm_x" for e in events), "only the demanding channel binds"
     assert plant.saturated_ticks["cm_y"] > 50
     assert np.linalg.norm(rotation_error(plant.data.qpos[3:7])) < 0.01, "pelvis tipped"
     plant.advance(1.0)
@@ -204,7 +208,7 @@ def test_zmp_limit_binds_at_the_support_edge_less_the_margin() -> None:
     edge = plant.support_polygon()[:, 1].max()  # outer edge of the left foot, 0.14 [m]
     report = measure_zmp_limit(BipedPlant, "cm_y", +1, resolution=0.002)
     limit = edge - plant.config.zmp_margin - plant.state("cm_y").y
-    assert report.largest_free <= limit < report.first_bound
+    assert report.largest_free <= limit + 1e-9 < report.first_bound
     assert report.first_bound - report.largest_free <= 0.002
     # In LIPM form y_set is the ZMP: the measured CoP sits where it was asked.
     assert report.cop_at_free == pytest.approx(report.largest_free, abs=0.01)

@@ -76,7 +76,7 @@ class BipedConfig:
 
     control_period: float = 0.001
     wbc: WbcConfig = field(default_factory=WbcConfig)
-    zmp_margin: float = 0.01
+    zmp_margin: float = 0.015
     cm_gains: Gains = Gains(16.0, 8.0)
     foot_gains: Gains = Gains(400.0, 40.0)
     touchdown_corners: int = 3
