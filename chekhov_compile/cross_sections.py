@@ -188,11 +188,7 @@ def compute_cross_sections(
     pts = np.stack([first, second], axis=2).reshape(n, 2 * m, 2) + p[:, None, :]
     mask = np.stack([front_v | back_v, front_v & back_v], axis=2).reshape(n, 2 * m)
     # Phi^-1 = adj(Phi) / det Phi with the exact det Phi = e^{-kd d} (no cancellation).
-    inv_det = np.exp(kd * d)  # (n,)
-    adj = np.empty_like(phi)
-    adj[:, 0, 0], adj[:, 1, 1] = phi[:, 1, 1], phi[:, 0, 0]
-    adj[:, 0, 1], adj[:, 1, 0] = -phi[:, 0, 1], -phi[:, 1, 0]
-    pts = pts @ (adj * inv_det[:, None, None]).transpose(0, 2, 1)  # (n, 2m, 2)
+    pts = pts @ _inverse(phi, d, kd).transpose(0, 2, 1)  # (n, 2m, 2)
     vertices, offsets = _ragged(pts, mask)
 
     # H-form in the goal's frame, then pulled back through Phi.
@@ -259,26 +255,43 @@ def sections_from_polygons(
     )
 
 
+def _inverse(phi: np.ndarray, durations: np.ndarray, kd: float | None) -> np.ndarray:
+    """Return ``Phi^-1 = adj(Phi) / det Phi``, with the exact ``det = e^{-kd d}`` if known."""
+    adj = np.empty_like(phi)
+    adj[:, 0, 0], adj[:, 1, 1] = phi[:, 1, 1], phi[:, 0, 0]
+    adj[:, 0, 1], adj[:, 1, 0] = -phi[:, 0, 1], -phi[:, 1, 0]
+    if kd is None:
+        det = phi[:, 0, 0] * phi[:, 1, 1] - phi[:, 0, 1] * phi[:, 1, 0]
+        return adj / det[:, None, None]
+    return adj * np.exp(kd * durations)[:, None, None]
+
+
 def shift_sections(
-    sections: CrossSections, phi: npt.ArrayLike, delta: npt.ArrayLike
+    sections: CrossSections,
+    phi: npt.ArrayLike,
+    delta: npt.ArrayLike,
+    kd: float | None = None,
 ) -> CrossSections:
     """Return the sections of the goal translated by ``delta``: ``CS(d) + Phi(d)^-1 delta``.
 
     For a linear system, ``x(d) in G + delta`` iff ``x0 - Phi^-1 delta`` reaches ``G``; the
     paper's incremental shifting of flow tubes is exact here. The canonical vertex order
-    survives a translation.
+    survives a translation (up to a rounding tie in the lowest ``y``).
 
     Args:
         sections: the sections for goal ``G``.
         phi: ``Phi(d)`` for the same durations, shape ``(n, 2, 2)``.
         delta: translation of the goal [m, m/s], shape ``(2,)``.
+        kd: the velocity gain [1/s], if known: then ``det Phi = e^{-kd d}`` is exact and
+            ``Phi^-1`` is accurate elementwise; otherwise the error grows with the
+            condition number of ``Phi``.
 
     Returns:
         The sections for goal ``G + delta``.
     """
     f = np.asarray(phi, dtype=float).reshape(-1, 2, 2)  # (n, 2, 2)
     dl = np.asarray(delta, dtype=float).reshape(2)
-    shift = np.linalg.solve(f, np.broadcast_to(dl, (len(f), 2))[..., None])[..., 0]  # (n, 2)
+    shift = _inverse(f, sections.durations, kd) @ dl  # (n, 2)
     counts = sections.counts
     empty = np.all(sections.normals == 0.0, axis=2)  # (n, r) the rows "0 <= -1"
     h = sections.h + np.where(empty, 0.0, np.einsum("nrj,nj->nr", sections.normals, shift))

@@ -333,9 +333,8 @@ def halfplane_intersection(
     h = h / norms
     rows = list(zip(n[:, 0].tolist(), n[:, 1].tolist(), h.tolist(), strict=True))
 
-    def clip_box(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
+    def clip_box(lo: np.ndarray, hi: np.ndarray, eps: float) -> list[tuple[float, float]]:
         poly = [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
-        eps = tol * _scale(lo, hi)
         for nx, ny, c in rows:
             poly = _clip(poly, nx, ny, c, eps)
             if len(poly) < 3:
@@ -343,7 +342,9 @@ def halfplane_intersection(
         return poly
 
     big = 1e6 * (1.0 + (float(np.max(np.abs(h))) if len(h) else 0.0))
-    first = clip_box(np.array([-big, -big]), np.array([big, big]))
+    # No tolerance in the first pass: a tolerance relative to the huge box could swallow a
+    # thin polygon, and this pass only measures the extent.
+    first = clip_box(np.array([-big, -big]), np.array([big, big]), 0.0)
     if not first:
         return EMPTY.copy()
     p = np.array(first)
@@ -351,7 +352,7 @@ def halfplane_intersection(
         raise ValueError("the halfplanes do not bound a polygon (unbounded intersection)")
     lo, hi = p.min(axis=0), p.max(axis=0)
     pad = 0.01 * (hi - lo) + 1e-9 * _scale(p)
-    second = clip_box(lo - pad, hi + pad)
+    second = clip_box(lo - pad, hi + pad, tol * _scale(lo, hi))
     if not second:
         return EMPTY.copy()
     return simplify(np.array(second), tol)

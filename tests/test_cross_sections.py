@@ -13,7 +13,7 @@ from chekhov_compile import cross_sections as cs
 from chekhov_compile import polygon
 from chekhov_run import siso
 
-SETTINGS = settings(derandomize=True, max_examples=40, deadline=None)
+SETTINGS = settings(derandomize=True, max_examples=150, deadline=None)
 DURATIONS = np.array([0.0, 0.01, 0.1, 0.35, 0.7, 1.0])  # [s]
 
 
@@ -116,12 +116,25 @@ def test_shifting_the_goal_equals_recomputation(
     kp, kd = system
     sec = cs.compute_cross_sections(kp, kd, goal, v_lim, DURATIONS)
     phi, _ = siso.transition(kp, kd, DURATIONS)
-    shifted = cs.shift_sections(sec, phi, delta)
+    shifted = cs.shift_sections(sec, phi, delta, kd=kd)
     direct = cs.compute_cross_sections(kp, kd, goal + np.array(delta), v_lim, DURATIONS)
     scale = 1.0 + np.max(np.abs(direct.vertices))
     np.testing.assert_array_equal(shifted.offsets, direct.offsets)
-    np.testing.assert_allclose(shifted.vertices, direct.vertices, rtol=0, atol=1e-11 * scale)
+    for k in range(len(DURATIONS)):
+        assert_same_polygon(shifted.polygon(k), direct.polygon(k), 1e-11 * scale)
     np.testing.assert_allclose(shifted.h, direct.h, rtol=0, atol=1e-11 * scale)
+    # Without kd, det Phi is computed: the error grows with the condition number of Phi.
+    loose = cs.shift_sections(sec, phi, delta)
+    cond = np.linalg.cond(phi)  # (n,)
+    for k in range(len(DURATIONS)):
+        assert_same_polygon(loose.polygon(k), direct.polygon(k), 1e-13 * cond[k] * scale)
+
+
+def assert_same_polygon(a: np.ndarray, b: np.ndarray, atol: float) -> None:
+    """Assert equal cyclic vertex sequences (a tie in the lowest y may rotate the start)."""
+    assert a.shape == b.shape
+    errors = [np.max(np.abs(np.roll(a, r, axis=0) - b)) for r in range(len(a))]
+    assert min(errors) <= atol, (a, b)
 
 
 @pytest.mark.parametrize("system", SYSTEMS[:6], ids=[s.name for s in SYSTEMS[:6]])

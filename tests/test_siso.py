@@ -15,7 +15,7 @@ from tube_problems import SYSTEMS, expm_reference, hard_cases, systems
 
 from chekhov_run import siso
 
-SETTINGS = settings(derandomize=True, max_examples=60, deadline=None)
+SETTINGS = settings(derandomize=True, max_examples=200, deadline=None)
 
 
 def van_loan(kp: float, kd: float, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -115,8 +115,10 @@ def test_transition_matches_expm_on_random_systems(system: tuple[float, float], 
     kp, kd = system
     phi, gamma = siso.transition(kp, kd, [t])
     phi_ref, gamma_ref = van_loan(kp, kd, t)
-    assert rel_err(phi[0], phi_ref) < 1e-12
-    assert rel_err(gamma[0], gamma_ref) < 1e-12
+    if max(rel_err(phi[0], phi_ref), rel_err(gamma[0], gamma_ref)) >= 1e-12:
+        # expm itself is off by ~1e-12 for e^{8} and beyond: ask the 50-digit reference.
+        phi_ref, gamma_ref = expm_reference(kp, kd, t)
+        assert max(rel_err(phi[0], phi_ref), rel_err(gamma[0], gamma_ref)) < 1e-13
 
 
 def test_predict_matches_ode_integration() -> None:
