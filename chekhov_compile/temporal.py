@@ -55,7 +55,7 @@ _EXACT_LIMIT = 2**53
 # Working arrays are cut into blocks of about k * k / _BLOCK_FRACTION elements (at least
 # _MIN_BLOCK), so the peak memory stays a small multiple of the n x n APSP matrix.
 _BLOCK_FRACTION = 8
-_MIN_BLOCK = 1 << 10
+_MIN_BLOCK = 1 << 14
 _WAVE_FRACTION = 32  # the waves' index arrays are many: smaller chunks
 
 UPPER = "upper"
