@@ -385,3 +385,48 @@ def test_compile_is_deterministic_and_independent_of_constraint_order() -> None:
     assert np.array_equal(first.distance_ticks, again.distance_ticks)
     assert np.array_equal(first.leaders, again.leaders)
     assert first.dispatchable_edges == again.dispatchable_edges
+
+
+@pytest.mark.parametrize(
+    ("rigid_fraction", "one_sided_fraction", "chain_fraction"),
+    [(1.0, 0.0, 0.5), (0.0, 1.0, 0.3), (0.0, 0.0, 1.0), (0.5, 0.5, 0.9), (0.0, 0.3, 0.0)],
+)
+def test_extreme_network_shapes_match_the_oracles(
+    rigid_fraction: float, one_sided_fraction: float, chain_fraction: float
+) -> None:
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        _, constraints, hidden = random_consistent_network(
+            rng,
+            50,
+            4.0,
+            rigid_fraction=rigid_fraction,
+            one_sided_fraction=one_sided_fraction,
+            chain_fraction=chain_fraction,
+        )
+        check_network(50, constraints, hidden)
+
+
+def test_walking_plan_shape_matches_the_oracles() -> None:
+    # A sequence of steps, each [0.7, 1.0] s, with a shift inside each step, a deadline
+    # on every pair of steps and one on the whole walk: deep chains of tight paths.
+    names = ["start"]
+    constraints = []
+    for k in range(20):
+        begin = len(names) - 1
+        names += [f"shift{k}", f"land{k}"]
+        shift, land = begin + 1, begin + 2
+        constraints += [
+            c(begin, shift, 0.2, 0.5, f"step{k} shift"),
+            c(shift, land, 0.3, 0.6, f"step{k} swing"),
+            c(begin, land, 0.7, 1.0, f"step{k} duration"),
+        ]
+        if k >= 1:
+            constraints.append(c(begin - 2, land, 1.4, 2.0, f"steps{k - 1}-{k}"))
+    constraints.append(c(0, len(names) - 1, 0.0, 18.0, "whole walk"))
+    n = len(names)
+    net = compile_network(names, constraints)
+    d = net.distance_ticks
+    assert np.array_equal(d, floyd_warshall_reference(distance_matrix(n, constraints)))
+    assert np.array_equal(floyd_warshall_reference(edges_matrix(n, net.dispatchable_edges)), d)
+    assert net.dispatchable_edges == reference_dispatchable_edges(d)
