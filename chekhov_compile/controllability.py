@@ -10,7 +10,12 @@ import numpy as np
 import numpy.typing as npt
 
 from chekhov_compile import polygon
-from chekhov_compile.cross_sections import CrossSections, compute_cross_sections
+from chekhov_compile.cross_sections import (
+    CrossSections,
+    PathConstraints,
+    compute_cross_sections,
+    path_cross_sections,
+)
 from chekhov_compile.exceptions import FanOutError, UncontrollableActivityError
 
 __all__ = [
@@ -19,6 +24,7 @@ __all__ = [
     "ChainTubes",
     "DurationWindow",
     "Tube",
+    "activity_sections",
     "chain_tubes",
     "check_controllable",
     "controllable_durations",
@@ -204,6 +210,12 @@ class ChainActivity:
             predecessor's goal is not intersected with this activity's sections (that ends
             the fan-out); this activity's goal must instead lie inside a section of its
             successor (Theorem 1).
+        y_set_limits: ``(lo, hi)`` of ``y_set`` [m]; needed with ``path`` only.
+        yd_set_limits: ``(lo, hi)`` of ``yd_set`` [m/s]; needed with ``path`` only.
+        path: path constraints held at every control step, or None; then the sections
+            come from ``path_cross_sections`` and ``durations`` must be ``k Delta``,
+            ``k = 0..K``.
+        control_period: ``Delta`` [s]; needed with ``path`` only.
     """
 
     name: str
@@ -214,6 +226,47 @@ class ChainActivity:
     durations: np.ndarray
     admissible: np.ndarray
     explicit_goal: bool = False
+    y_set_limits: tuple[float, float] | None = None
+    yd_set_limits: tuple[float, float] | None = None
+    path: PathConstraints | None = None
+    control_period: float | None = None
+
+
+def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
+    """Return the cross sections of ``act`` into ``goal`` over ``act.durations``.
+
+    Exact sections (``compute_cross_sections``) without path constraints; with them,
+    ``path_cross_sections`` on the grid ``k Delta``, ``k = 0..K``.
+
+    Args:
+        act: the activity.
+        goal: the goal polygon, convex, CCW, shape ``(m, 2)``.
+
+    Returns:
+        The sections.
+
+    Raises:
+        ValueError: if path constraints come without setpoint limits or control period,
+            or the durations are not the grid ``0, Delta, ..., K Delta``.
+    """
+    if act.path is None or len(act.path.rows) == 0:
+        return compute_cross_sections(act.kp, act.kd, goal, act.v_limits, act.durations)
+    if act.y_set_limits is None or act.yd_set_limits is None or act.control_period is None:
+        raise ValueError(
+            f"activity {act.name}: path constraints need y_set_limits, yd_set_limits and "
+            "control_period"
+        )
+    d = np.asarray(act.durations, dtype=float)
+    dt = float(act.control_period)
+    n_steps = len(d) - 1
+    if not np.allclose(d, np.arange(n_steps + 1) * dt, rtol=0.0, atol=1e-9):
+        raise ValueError(
+            f"activity {act.name}: with path constraints the durations must be 0, "
+            f"{dt:g}, ..., {n_steps * dt:g} s"
+        )
+    return path_cross_sections(
+        act.kp, act.kd, goal, act.y_set_limits, act.yd_set_limits, act.path, dt, n_steps
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,6 +315,8 @@ def chain_tubes(
     goal is ``G_P`` clipped to ``CS_{S,T}(d2)`` (empty intersections drop that ``d2``);
     the predecessor's tube is computed once per distinct goal. An ``explicit_goal`` keeps
     ``G_P`` whole: its single tube serves the ``(T, d2)`` whose section contains ``G_P``.
+    Activities with path constraints get exact path-constrained sections (slower: one
+    vertex enumeration per section, ``O(r K^2)`` per tube).
 
     Args:
         activities: the chain in execution order (each is the predecessor of the next).
@@ -343,7 +398,7 @@ def chain_tubes(
         tubes = tuple(
             Tube(
                 goal=goal,
-                sections=compute_cross_sections(act.kp, act.kd, goal, act.v_limits, act.durations),
+                sections=activity_sections(act, goal),
                 successors=tuple(pairs),
             )
             for goal, pairs in zip(goals, serves, strict=True)

@@ -246,3 +246,48 @@ def test_fan_out_over_budget_names_the_activity_and_the_fix() -> None:
         "bounds of step_2 or of step_1"
     )
     assert info.value.activity == "step_1" and info.value.needed == 16 + 16 * n_goals
+
+
+def test_chain_uses_path_constrained_sections_when_given() -> None:
+    acts = two_step_chain()
+    path = cs.PathConstraints.build([[0.0, 1.0, 0.0, 0.0]], [-0.25], [0.25])  # |y'| <= 0.25
+    last = ct.ChainActivity(
+        **{
+            **acts[1].__dict__,
+            "path": path,
+            "y_set_limits": (0.0, 0.25),
+            "yd_set_limits": (0.0, 0.0),
+            "control_period": 0.1,
+        }
+    )
+    chain = ct.chain_tubes([acts[0], last])
+    expected = cs.path_cross_sections(KP, KD, last.goal, (0.0, 0.25), (0.0, 0.0), path, 0.1, 15)
+    got = chain[1].tubes[0].sections
+    np.testing.assert_array_equal(got.offsets, expected.offsets)
+    np.testing.assert_allclose(got.vertices, expected.vertices, atol=1e-12)
+    free = ct.chain_tubes(acts)[1].tubes[0].sections
+    for k in range(len(got)):
+        if len(got.polygon(k)):
+            assert polygon.area(got.polygon(k)) <= polygon.area(free.polygon(k)) * (1 + 1e-9)
+
+
+def test_path_constraints_need_limits_and_a_control_grid() -> None:
+    acts = two_step_chain()
+    path = cs.PathConstraints.build([[0.0, 1.0, 0.0, 0.0]], [-0.25], [0.25])
+    bare = ct.ChainActivity(**{**acts[1].__dict__, "path": path})
+    with pytest.raises(ValueError, match=r"^activity step_2: path constraints need y_set_limits"):
+        ct.activity_sections(bare, bare.goal)
+    off_grid = ct.ChainActivity(
+        **{
+            **bare.__dict__,
+            "y_set_limits": (0.0, 0.25),
+            "yd_set_limits": (0.0, 0.0),
+            "control_period": 0.05,
+        }
+    )
+    with pytest.raises(
+        ValueError,
+        match=r"^activity step_2: with path constraints the durations must be 0, 0.05, "
+        r"\.\.\., 0.75 s$",
+    ):
+        ct.activity_sections(off_grid, off_grid.goal)
