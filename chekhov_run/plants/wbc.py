@@ -19,6 +19,7 @@ torques, counts the failure and says why.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -211,7 +212,7 @@ def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
     w, v = qv[0], qv[1:]
     if w < 0.0:  # same rotation, shorter way round
         w, v = -w, -v
-    s = float(np.linalg.norm(v))
+    s = math.sqrt(float(v @ v))
     if s < 1e-12:
         return 2.0 * v
     return (2.0 * np.arctan2(s, w) / s) * v
@@ -238,10 +239,6 @@ class WholeBodyController:
         self.config = config or WbcConfig()
         nv = model.nv
         self._M = np.zeros((nv, nv))  # (nv, nv)
-        self._jp = np.zeros((3, nv))  # (3, nv)
-        self._jr = np.zeros((3, nv))  # (3, nv)
-        self._jdp = np.zeros((3, nv))  # (3, nv)
-        self._jdr = np.zeros((3, nv))  # (3, nv)
         self._angmom = np.zeros((3, nv))  # (3, nv)
         self._act = index.actuated_dofs  # (nu,)
         self._tau_limit = self.config.torque_margin * index.tau_max  # (nu,)
@@ -269,11 +266,11 @@ class WholeBodyController:
         """6-D Jacobian of a sole centre and ``J̇ q̇``, shapes (6, nv), (6,)."""
         m, idx = self.model, self.index
         site = idx.sole_site[foot]
-        mujoco.mj_jacSite(m, data, self._jp, self._jr, site)
-        mujoco.mj_jacDot(m, data, self._jdp, self._jdr, data.site_xpos[site], idx.foot_body[foot])
-        jac = np.vstack((self._jp, self._jr))  # (6, nv)
-        bias = np.concatenate((self._jdp @ data.qvel, self._jdr @ data.qvel))  # (6,)
-        return jac, bias
+        jac = np.empty((6, m.nv))  # (6, nv): rows of a C-contiguous array are contiguous
+        jdot = np.empty((6, m.nv))  # (6, nv)
+        mujoco.mj_jacSite(m, data, jac[:3], jac[3:], site)
+        mujoco.mj_jacDot(m, data, jdot[:3], jdot[3:], data.site_xpos[site], idx.foot_body[foot])
+        return jac, jdot @ data.qvel
 
     def build(
         self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray, com_vel: np.ndarray
