@@ -87,3 +87,20 @@ def test_render_without_gl_says_how_to_fix_it(tmp_path: Path) -> None:
         "error: no OpenGL backend renders offscreen (tried MUJOCO_GL=egl and osmesa); "
         "run tools/install-gl.sh to install libegl1/libosmesa6"
     )
+
+
+def test_viewer_without_a_display_says_so() -> None:
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    done = subprocess.run(
+        [sys.executable, "-m", "chekhov_run.plants.render", "--viewer"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 1
+    assert done.stderr.strip() == (
+        "error: the interactive viewer needs a display (DISPLAY is unset); "
+        "drop --viewer to render frames offscreen"
+    )

@@ -249,6 +249,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--viewer", action="store_true", help="interactive (needs a display)")
     args = parser.parse_args(argv)
     if args.viewer:
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            print(
+                "error: the interactive viewer needs a display (DISPLAY is unset); "
+                "drop --viewer to render frames offscreen",
+                file=sys.stderr,
+            )
+            return 1
         _viewer(args.scenario, args.duration)
         return 0
     try:
