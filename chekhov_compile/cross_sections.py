@@ -155,7 +155,8 @@ def compute_cross_sections(
         The sections, ``|G| + 2`` H-rows each.
 
     Raises:
-        ValueError: if the goal is not a convex CCW polygon or the inputs are unbounded.
+        ValueError: if the goal is not a convex CCW polygon, the inputs are unbounded, or
+            a section overflows floating point (e.g. ``kd d`` beyond ~700).
     """
     g = _check_goal(goal)  # (m, 2)
     v_lo, v_hi = _check_v(v_limits)
@@ -188,8 +189,15 @@ def compute_cross_sections(
     pts = np.stack([first, second], axis=2).reshape(n, 2 * m, 2) + p[:, None, :]
     mask = np.stack([front_v | back_v, front_v & back_v], axis=2).reshape(n, 2 * m)
     # Phi^-1 = adj(Phi) / det Phi with the exact det Phi = e^{-kd d} (no cancellation).
-    pts = pts @ _inverse(phi, d, kd).transpose(0, 2, 1)  # (n, 2m, 2)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+        pts = pts @ _inverse(phi, d, kd).transpose(0, 2, 1)  # (n, 2m, 2)
     vertices, offsets = _ragged(pts, mask)
+    if not np.all(np.isfinite(vertices)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(pts), axis=(1, 2)))[0])
+        raise ValueError(
+            f"cross sections overflow from d = {d[bad]:g} s (e^(A d) beyond floating point); "
+            "shorten the horizon"
+        )
 
     # H-form in the goal's frame, then pulled back through Phi.
     gn, gh = polygon.halfplanes(g)  # (m, 2), (m,)

@@ -263,3 +263,12 @@ def test_sections_from_polygons_round_trip() -> None:
     sec = cs.sections_from_polygons([0.0, 0.1, 0.2], polys)
     assert list(sec.counts) == [4, 0, 6]
     np.testing.assert_array_equal(sec.contains([0.0, 0.0]), [True, False, False])
+
+
+def test_overflowing_sections_name_the_duration() -> None:
+    with pytest.raises(
+        ValueError,
+        match=r"^cross sections overflow from d = 100 s \(e\^\(A d\) beyond floating point\); "
+        r"shorten the horizon$",
+    ):
+        cs.compute_cross_sections(25.0, 10.0, GOALS["box"], (0.0, 1.0), [1.0, 100.0])
