@@ -7,7 +7,7 @@ import time
 import mujoco
 import qpsolvers
 
-from chekhov_run.plants import scenarios
+from chekhov_run.plants import ChannelState, scenarios
 from chekhov_run.plants.biped import BipedConfig, BipedPlant
 from chekhov_run.plants.harness import (
     ChannelDrive,
@@ -69,8 +69,8 @@ def tracking() -> list[tuple[str, TrackingReport]]:
     kp = plant.lipm_kp()
     target = plant.state("cm_y").y + 0.05
 
-    def zmp_feedback(t: float, s: object) -> tuple[float, float]:
-        y, yd = s.y, s.yd  # type: ignore[attr-defined]
+    def zmp_feedback(t: float, s: ChannelState) -> tuple[float, float]:
+        y, yd = s.y, s.yd
         return y + (9.0 * (y - target) + 6.0 * yd) / -kp, 0.0
 
     lipm = measure_tracking(plant, {"cm_y": ChannelDrive(kp, 0.0, zmp_feedback)}, 1.0)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants import Plant, Push, scenarios
+from chekhov_run.plants import ChannelState, Plant, Push, scenarios
 from chekhov_run.plants.biped import CHANNELS, BipedConfig, BipedPlant
 from chekhov_run.plants.harness import ChannelDrive, measure_tracking, measure_zmp_limit
 from chekhov_run.plants.wbc import rotation_error
@@ -63,8 +63,8 @@ def test_lipm_form_follows_the_inverted_pendulum_law(plant: BipedPlant) -> None:
     y0 = plant.state("cm_y").y
     target = y0 + 0.05
 
-    def zmp_feedback(t: float, s: object) -> tuple[float, float]:
-        y, yd = s.y, s.yd  # type: ignore[attr-defined]
+    def zmp_feedback(t: float, s: ChannelState) -> tuple[float, float]:
+        y, yd = s.y, s.yd
         return y + (9.0 * (y - target) + 6.0 * yd) / omega2, 0.0
 
     reports = measure_tracking(plant, {"cm_y": ChannelDrive(kp, 0.0, zmp_feedback)}, 1.0)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.base import ObservedEvent
+from chekhov_run.plants.base import ObservedEvent, Support
 from chekhov_run.plants.biped import BipedPlant
 from chekhov_run.plants.harness import ChannelDrive, TrackingReport, measure_tracking
 
@@ -90,12 +90,12 @@ def step(
     Raises:
         PlantError: when the swing foot does not touch down within 1.5 [s].
     """
-    stance = "left" if swing == "right" else "right"
+    stance: Support = "left" if swing == "right" else "right"
     events: list[ObservedEvent] = []
     report = sway(plant, stance, 1.5)
     events += plant.advance(0.0)
     x0 = plant.state(f"{swing}_foot_x").y
-    plant.set_support(stance)  # type: ignore[arg-type]  # "left" or "right"
+    plant.set_support(stance)
     plant.set_setpoints(f"{swing}_foot_z", height)
     events += plant.advance(0.35)
     plant.set_setpoints(f"{swing}_foot_x", x0 + length)
