@@ -123,3 +123,29 @@ def test_rotation_error_is_angle_times_axis() -> None:
     assert rotation_error(quat) == pytest.approx(angle * axis)
     assert rotation_error(-quat) == pytest.approx(angle * axis)
     assert rotation_error([1.0, 0.0, 0.0, 0.0]) == pytest.approx(np.zeros(3))
+
+
+def test_joint_limit_rows_appear_only_near_a_limit(standing) -> None:
+    model, data, index = standing
+    wbc = WholeBodyController(model, index)
+    sensor = Sensor(model, index)
+    knee = model.joint("l_knee")
+    data.qpos[knee.qposadr[0]] = 0.05  # 0.05 [rad] from the straight-knee limit
+    mujoco.mj_forward(model, data)
+    meas = sensor.measure(data)
+    command = _command(("left", "right"), (0.0, 0.0), meas.com[2])
+    problem = wbc.build(data, command, meas.com, meas.com_vel)
+    assert problem.G.shape == (65, 42)
+    row = problem.G[-1]
+    assert row[knee.dofadr[0]] == -1.0 and np.count_nonzero(row) == 1
+    # −q̈ ≤ −2 (q_min + margin − q − q̇ T) / T² = −2 (0 + 0.02 − 0.05) / 0.1² = 6.
+    assert problem.h[-1] == pytest.approx(6.0)
+    # Rushing at the limit (q̇ = −5 [rad/s]) would ask for 94 [rad/s²]: capped at 50.
+    data.qvel[knee.dofadr[0]] = -5.0
+    mujoco.mj_forward(model, data)
+    meas = sensor.measure(data)
+    problem = wbc.build(data, command, meas.com, meas.com_vel)
+    assert problem.h[-1] == pytest.approx(-50.0)
+    sol = wbc.solve(problem)
+    assert sol.found, sol.status
+    assert sol.qdd[knee.dofadr[0]] >= 50.0 - 1e-6

@@ -8,6 +8,7 @@ the world-frame forces at the sole corners of the stance feet (3 per corner),
                 J_s q̈ + J̇_s q̇ = −k_v J_s q̇            (stance soles do not move, 6 per foot)
                 |f_x|, |f_y| ≤ μ f_z,  f_z ≥ f_min      (friction pyramids; CoP in the support)
                 −τ_max ≤ M_a q̈ + h_a − J_c,aᵀ f ≤ τ_max  (torque limits)
+                q + q̇ T + q̈ T²/2 inside the joint range   (only for joints near a limit)
 
 with the tasks: CM horizontal acceleration through the total contact force
 ``m c̈ = Σ f + m g`` (this is where the SISO laws enter), CM height, pelvis orientation,
@@ -93,6 +94,12 @@ class WbcConfig:
         fz_min: least normal force per stance corner [N]; keeps a stance foot loaded so
             that a CoP on the far edge does not unload (and lift) it.
         torque_margin: fraction of the model's torque limit the QP may use.
+        joint_horizon: look-ahead T of the joint-limit rows [s].
+        joint_zone: a joint gets a limit row when ``q + q̇ T`` comes this close to a
+            limit [rad]; far from its limits it adds nothing to the QP.
+        joint_margin: the row keeps ``q + q̇ T + q̈ T²/2`` this far inside the limit [rad].
+        joint_acc_cap: the row never asks for more than this deceleration [rad/s²], so
+            that a joint already past its margin cannot make the QP infeasible.
         weights: task weights.
         gains: internal task gains.
     """
@@ -101,6 +108,10 @@ class WbcConfig:
     mu: float = 0.7
     fz_min: float = 5.0
     torque_margin: float = 0.95
+    joint_horizon: float = 0.1
+    joint_zone: float = 0.15
+    joint_margin: float = 0.02
+    joint_acc_cap: float = 50.0
     weights: WbcWeights = field(default_factory=WbcWeights)
     gains: WbcGains = field(default_factory=WbcGains)
 
@@ -242,6 +253,10 @@ class WholeBodyController:
         self._angmom = np.zeros((3, nv))  # (3, nv)
         self._act = index.actuated_dofs  # (nu,)
         self._tau_limit = self.config.torque_margin * index.tau_max  # (nu,)
+        joints = model.dof_jntid[self._act]
+        self._q_lo = model.jnt_range[joints, 0].copy()  # (nu,) [rad]
+        self._q_hi = model.jnt_range[joints, 1].copy()  # (nu,) [rad]
+        self._q_adr = model.jnt_qposadr[joints].copy()  # (nu,)
         self.last_tau = np.zeros(model.nu)  # (nu,)
         self.fallbacks = 0
         self.last_status = "ok"
@@ -329,6 +344,7 @@ class WholeBodyController:
         hh = tpl.h.copy()  # friction rows: 0, or −fz_min on the normal-force rows
         hh[n_fric : n_fric + nu] = self._tau_limit - tau_offset
         hh[n_fric + nu :] = self._tau_limit + tau_offset
+        G, hh = self._joint_limit_rows(data, G, hh, nx)
 
         # Costs, stacked as rows of sqrt(w) (A_k x − b_k); the row layout is in the template.
         rows = tpl.cost_rows.copy()  # (n_rows, nx)
@@ -393,6 +409,34 @@ class WholeBodyController:
             stance=stance,
             build_time=time.perf_counter() - t0,
         )
+
+    def _joint_limit_rows(
+        self, data: mujoco.MjData, G: np.ndarray, h: np.ndarray, nx: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Append ``q + q̇ T + q̈ T²/2 ≤ q_max − margin`` (and the lower twin) near limits.
+
+        Solved for q̈: ``q̈ ≤ 2 (q_max − margin − q − q̇ T) / T²``, the bound capped at
+        ``−joint_acc_cap`` so that it never asks for the impossible.
+        """
+        cfg = self.config
+        T = cfg.joint_horizon
+        q = data.qpos[self._q_adr]
+        pred = q + data.qvel[self._act] * T  # (nu,)
+        upper = np.flatnonzero(pred > self._q_hi - cfg.joint_zone)
+        lower = np.flatnonzero(pred < self._q_lo + cfg.joint_zone)
+        if upper.size == 0 and lower.size == 0:
+            return G, h
+        rows = np.zeros((upper.size + lower.size, nx))
+        bound = np.empty(upper.size + lower.size)
+        rows[np.arange(upper.size), self._act[upper]] = 1.0
+        bound[: upper.size] = np.maximum(
+            2.0 * (self._q_hi[upper] - cfg.joint_margin - pred[upper]) / T**2, -cfg.joint_acc_cap
+        )
+        rows[upper.size + np.arange(lower.size), self._act[lower]] = -1.0
+        bound[upper.size :] = np.maximum(
+            -2.0 * (self._q_lo[lower] + cfg.joint_margin - pred[lower]) / T**2, -cfg.joint_acc_cap
+        )
+        return np.vstack((G, rows)), np.concatenate((h, bound))
 
     def _template(self, stance: tuple[str, ...]) -> _Template:
         """The parts of the QP that depend only on which feet are in stance (cached)."""
