@@ -38,7 +38,7 @@ check-artifacts: $(STAMP)
 	@set -e; for plan in $(PLANS); do \
 	  out=$(BUILD)/$$(basename $$plan .yaml).qcp.h5; \
 	  $(BIN)/qsp-compile $$plan -o $$out; \
-	  $(BIN)/qsp-compile inspect $$out >/dev/null; \
+	  $(BIN)/qsp-compile check $$out; \
 	done
 
 clean:

@@ -20,6 +20,7 @@ from chekhov_run import layout
 
 if TYPE_CHECKING:
     from chekhov_compile.compiler import CompiledPlan
+    from chekhov_compile.tubes import ActivityTubes
 
 COMPILER_NAME = "chekhov qsp-compile 0.1.0"
 
@@ -84,17 +85,69 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     _text_dataset(f, layout.EVENTS, list(network.event_names))
     compress = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
     distance = np.asarray(network.distance_seconds, dtype=np.float64)  # (n, n) [s]
-    f.create_dataset(
-        layout.DISTANCE, data=distance, **(compress if distance.size > 1024 else {})
-    )
+    f.create_dataset(layout.DISTANCE, data=distance, **(compress if distance.size > 1024 else {}))
     f.create_dataset(layout.LEADERS, data=np.asarray(network.leaders, dtype=np.int64))
     tps = compiled.ticks_per_second
-    f.create_dataset(
-        layout.OFFSETS, data=np.asarray(network.offsets_ticks, dtype=np.float64) / tps
-    )
+    f.create_dataset(layout.OFFSETS, data=np.asarray(network.offsets_ticks, dtype=np.float64) / tps)
     edges = network.dispatchable_edges
     f.create_dataset(layout.EDGES_FROM, data=np.array([e[0] for e in edges], dtype=np.int64))
     f.create_dataset(layout.EDGES_TO, data=np.array([e[1] for e in edges], dtype=np.int64))
     ticks = np.array([e[2] for e in edges], dtype=np.int64)
     f.create_dataset(layout.EDGES_WEIGHT_TICKS, data=ticks)
     f.create_dataset(layout.EDGES_WEIGHT, data=ticks.astype(np.float64) / tps)
+    for i, result in enumerate(compiled.activities):
+        _write_activity(f.create_group(f"{layout.ACTIVITIES}/{i:04d}"), result, compiled)
+
+
+def _window(value: tuple[float | None, float | None]) -> np.ndarray:
+    lo, hi = value
+    return np.array([np.nan if lo is None else lo, np.nan if hi is None else hi])
+
+
+def _write_activity(g: h5py.Group, result: ActivityTubes, compiled: CompiledPlan) -> None:
+    """Write one activity's attributes, windows and tubes (layout: ``chekhov_run.layout``)."""
+    activity = result.activity
+    a = g.attrs
+    a[layout.ACT_NAME] = activity.name
+    a[layout.ACT_SYSTEM] = activity.system
+    a[layout.ACT_START] = activity.start
+    a[layout.ACT_FINISH] = activity.finish
+    a[layout.ACT_PREDECESSOR] = result.predecessor or ""
+    a[layout.ACT_SUCCESSOR] = activity.next or ""
+    a[layout.ACT_KP] = result.kp
+    a[layout.ACT_KD] = result.kd
+    a[layout.ACT_Y_SET_LIMITS] = np.array(result.y_set_limits)
+    a[layout.ACT_YD_SET_LIMITS] = np.array(result.yd_set_limits)
+    a[layout.ACT_V_LIMITS] = np.array(result.v_limits)
+    a[layout.ACT_PLAN_WINDOW] = np.array(result.plan_window)
+    a[layout.ACT_DYNAMICS_WINDOW] = _window((result.dynamics.first, result.dynamics.last))
+    a[layout.ACT_KEPT_WINDOW] = np.array(result.kept)
+    a[layout.ACT_CONTROLLABLE_WINDOW] = np.array(
+        compiled.network.window_seconds(result.start_index, result.finish_index)
+    )
+    a[layout.ACT_NOTE] = result.note or ""
+    g.create_dataset(layout.ACT_GOAL, data=result.goal)
+    if result.init is not None:
+        g.create_dataset(layout.ACT_INIT, data=result.init)
+    g.create_dataset(layout.ACT_DURATIONS, data=result.durations)
+    g.create_dataset(layout.ACT_ALLOWED, data=result.allowed.astype(np.uint8))
+
+    tubes = result.tubes.tubes
+    goal_offsets = np.zeros(len(tubes) + 1, dtype=np.int64)
+    np.cumsum([len(t.goal) for t in tubes], out=goal_offsets[1:])
+    g.create_dataset(layout.TUBE_GOAL_VERTICES, data=np.concatenate([t.goal for t in tubes]))
+    g.create_dataset(layout.TUBE_GOAL_OFFSETS, data=goal_offsets)
+    vertices = np.concatenate([t.sections.vertices for t in tubes]).reshape(-1, 2)
+    offsets = [np.zeros(1, dtype=np.int64)]
+    base = 0
+    for t in tubes:
+        offsets.append(np.asarray(t.sections.offsets[1:], dtype=np.int64) + base)
+        base += int(t.sections.offsets[-1])
+    compress = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
+    big = compress if len(vertices) > 1024 else {}
+    g.create_dataset(layout.TUBE_SECTION_VERTICES, data=vertices, **big)
+    g.create_dataset(layout.TUBE_SECTION_OFFSETS, data=np.concatenate(offsets), **big)
+    serves = np.array(
+        [(i, s, j) for i, t in enumerate(tubes) for s, j in t.successors], dtype=np.int64
+    ).reshape(-1, 3)
+    g.create_dataset(layout.TUBE_SERVES, data=serves)

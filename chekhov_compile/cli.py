@@ -73,14 +73,33 @@ def inspect_command(
     ] = False,
 ) -> None:
     """Print a human summary of a compiled plan: events, windows, edges kept."""
-    from chekhov_run.summary import describe
     from chekhov_run import load
+    from chekhov_run.summary import describe
 
     try:
         qcp = load(artifact)
     except ChekhovRunError as exc:
         raise _fail(str(exc)) from None
     typer.echo(describe(qcp, all_edges=all_edges))
+
+
+@app.command("check")
+def check_command(
+    artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
+    samples: Annotated[
+        int, typer.Option(help="Soundness simulations (random states in random sections).")
+    ] = 200,
+    seed: Annotated[int, typer.Option(help="Seed of the soundness sample.")] = 0,
+    solver: Annotated[str, typer.Option(help="qpsolvers backend of the setpoint QP.")] = "daqp",
+) -> None:
+    """Check a compiled plan: format, source hash, polygons, chains and a soundness sample."""
+    from chekhov_compile.check import check_artifact
+
+    try:
+        report = check_artifact(artifact, samples=samples, seed=seed, solver=solver)
+    except (CompileError, ChekhovRunError) as exc:
+        raise _fail(str(exc)) from None
+    typer.echo(report.summary())
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -12,6 +12,7 @@ from chekhov_compile.temporal import (
     TemporalNetwork,
     compile_network,
 )
+from chekhov_compile.tubes import ActivityTubes, compile_tubes
 
 
 @dataclass(frozen=True)
@@ -23,7 +24,10 @@ class CompiledPlan:
         control_period: dispatcher tick Δ [s].
         plan_text: the source YAML text.
         ticks_per_second: resolution of the temporal arithmetic [1/s].
-        network: the compiled temporal network (APSP, rigid components, dispatchable graph).
+        network: the compiled temporal network (APSP, rigid components, dispatchable
+            graph), with the dynamics' duration constraints included.
+        plan_network: the network of the plan's own constraints alone.
+        activities: every activity's flow tubes and windows, in plan order.
     """
 
     plan_name: str
@@ -31,12 +35,18 @@ class CompiledPlan:
     plan_text: str
     ticks_per_second: int
     network: TemporalNetwork
+    plan_network: TemporalNetwork
+    activities: list[ActivityTubes]
 
     def summary(self) -> str:
-        """Return a one-line summary: events and dispatchable edges."""
+        """Return a one-line summary: events, dispatchable edges, activities, sections."""
         n = len(self.network.event_names)
         m = len(self.network.dispatchable_edges)
-        return f"{n} events, {m} dispatchable edges"
+        text = f"{n} events, {m} dispatchable edges"
+        if self.activities:
+            sections = sum(r.tubes.n_sections for r in self.activities)
+            text += f", {len(self.activities)} activities, {sections} cross sections"
+        return text
 
 
 def plan_constraints(document: PlanDocument) -> list[TemporalConstraint]:
@@ -54,6 +64,17 @@ def plan_constraints(document: PlanDocument) -> list[TemporalConstraint]:
                 label=f"constraints[{k}] ({c.from_event} -> {c.to_event})",
             )
         )
+    # An activity takes time: its finish does not come before its start.
+    for k, a in enumerate(plan.activities):
+        constraints.append(
+            TemporalConstraint(
+                from_event=index[a.start],
+                to_event=index[a.finish],
+                lo=0.0,
+                hi=float("inf"),
+                label=f"activities[{k}] ({a.name}: {a.start} -> {a.finish})",
+            )
+        )
     return constraints
 
 
@@ -61,16 +82,21 @@ def compile_document(document: PlanDocument) -> CompiledPlan:
     """Compile a validated plan document.
 
     Raises:
-        InconsistentPlanError: the plan's timing contradicts itself.
+        InconsistentPlanError: the plan's timing contradicts itself (or the dynamics').
+        DynamicsError: the plant's dynamics cannot meet the plan.
     """
     plan = document.plan
-    network = compile_network(list(plan.events), plan_constraints(document))
+    constraints = plan_constraints(document)
+    plan_network = compile_network(list(plan.events), constraints)
+    activities, network = compile_tubes(plan, constraints, plan_network)
     return CompiledPlan(
         plan_name=plan.name,
         control_period=float(plan.control_period),
         plan_text=document.text,
         ticks_per_second=TICKS_PER_SECOND,
         network=network,
+        plan_network=plan_network,
+        activities=activities,
     )
 
 

@@ -12,8 +12,8 @@ from pathlib import Path
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import CompileError
-from chekhov_run.summary import describe
 from chekhov_run import load
+from chekhov_run.summary import describe
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 

@@ -8,6 +8,8 @@ file, so the returned object is plain numpy and Python.
 from __future__ import annotations
 
 import hashlib
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +39,7 @@ class QualitativeControlPlan:
         offsets: (n,) [s] t_i − t_leader(i).
         dispatchable_edges: the minimal dispatchable graph as ``(from, to, weight)``:
             t_to − t_from ≤ weight [s].
+        activities: the activities by name, in plan order.
     """
 
     path: Path
@@ -51,6 +54,7 @@ class QualitativeControlPlan:
     leaders: np.ndarray
     offsets: np.ndarray
     dispatchable_edges: list[tuple[str, str, float]]
+    activities: Mapping[str, ActivityPlan]
 
     def event_index(self, name: str) -> int:
         """Return the index of event ``name``.
@@ -73,6 +77,152 @@ class QualitativeControlPlan:
         """
         i, j = self.event_index(from_event), self.event_index(to_event)
         return float(-self.distance[j, i]), float(self.distance[i, j])
+
+
+@dataclass(frozen=True, eq=False)
+class ActivityPlan:
+    """One activity of a compiled plan: its flow tubes and duration windows.
+
+    Cross section ``k`` of tube ``t`` is the set of states from which the tube's goal can be
+    reached in exactly ``k`` control periods with admissible constant setpoints; tube 0 is
+    the only tube unless the activity fans out over its successor's durations.
+
+    Attributes:
+        name: the activity's name.
+        system: the SISO system it drives.
+        start: its start event.
+        finish: its finish event.
+        predecessor: the activity before it on the same system, or None.
+        successor: the activity after it on the same system, or None.
+        kp: position gain [1/s²].
+        kd: velocity gain [1/s].
+        y_set_limits: (lo, hi) of the position setpoint.
+        yd_set_limits: (lo, hi) of the velocity setpoint.
+        v_limits: (lo, hi) of v = kp·y_set + kd·yd_set.
+        control_period: Δ [s].
+        plan_window: (lo, hi) [s] of t(finish) − t(start) from the plan's own constraints.
+        dynamics_window: (lo, hi) [s] spanned by the durations the dynamics allow
+            (NaN when none is known).
+        kept_window: (lo, hi) [s] the interval added to the temporal network.
+        controllable_window: (lo, hi) [s] of t(finish) − t(start) once the dynamics'
+            constraints are added and the whole network is propagated again.
+        note: what the compiler did when the allowed durations were not one interval.
+        goal: (k, 2) the plan's goal region, counter-clockwise.
+        init: (k, 2) the start region the controllability used, or None.
+        durations: (K + 1,) [s] remaining durations k·Δ of the cross sections.
+        allowed: (K + 1,) bool, the total durations the dynamics allow.
+        tube_goals: per tube, its goal polygon (k, 2).
+        serves: (p, 3) rows (tube, successor tube, successor step): ending in that tube's
+            goal lets the successor's tube finish after successor step·Δ.
+    """
+
+    name: str
+    system: str
+    start: str
+    finish: str
+    predecessor: str | None
+    successor: str | None
+    kp: float
+    kd: float
+    y_set_limits: tuple[float, float]
+    yd_set_limits: tuple[float, float]
+    v_limits: tuple[float, float]
+    control_period: float
+    plan_window: tuple[float, float]
+    dynamics_window: tuple[float, float]
+    kept_window: tuple[float, float]
+    controllable_window: tuple[float, float]
+    note: str | None
+    goal: np.ndarray
+    init: np.ndarray | None
+    durations: np.ndarray
+    allowed: np.ndarray
+    tube_goals: list[np.ndarray]
+    serves: np.ndarray
+    _section_vertices: np.ndarray
+    _section_offsets: np.ndarray
+
+    @property
+    def n_tubes(self) -> int:
+        """Number of flow tubes (fan-out goals)."""
+        return len(self.tube_goals)
+
+    @property
+    def n_steps(self) -> int:
+        """K: the longest remaining duration is K·Δ."""
+        return len(self.durations) - 1
+
+    def step(self, remaining: float) -> int:
+        """Return k such that ``remaining`` = k·Δ.
+
+        Raises:
+            ValueError: ``remaining`` is not a multiple of Δ (to 1 µs) or outside [0, K·Δ].
+        """
+        k = int(round(remaining / self.control_period))
+        if abs(k * self.control_period - remaining) > 1e-6 or not 0 <= k <= self.n_steps:
+            raise ValueError(
+                f"activity {self.name}: remaining time {remaining:g} s is not a multiple of "
+                f"the control period {self.control_period:g} s in [0, "
+                f"{self.n_steps * self.control_period:g}] s"
+            )
+        return k
+
+    def tube_for(self, successor_duration: float | None = None) -> int:
+        """Return the tube that serves the successor's duration ``successor_duration`` [s].
+
+        Raises:
+            ValueError: the activity fans out and no duration is given, or the duration
+                is served by no tube (or by several, from different successor tubes).
+        """
+        if self.n_tubes == 1:
+            return 0
+        if successor_duration is None:
+            raise ValueError(
+                f"activity {self.name} has {self.n_tubes} tubes, one per duration of its "
+                f"successor {self.successor}; give successor_duration"
+            )
+        j = int(round(successor_duration / self.control_period))
+        rows = self.serves[self.serves[:, 2] == j] if self.serves.size else self.serves
+        tubes = sorted(set(rows[:, 0].tolist())) if len(rows) else []
+        if abs(j * self.control_period - successor_duration) > 1e-6 or not tubes:
+            served = sorted(set(self.serves[:, 2].tolist()))
+            lo, hi = served[0] * self.control_period, served[-1] * self.control_period
+            raise ValueError(
+                f"activity {self.name}: no tube serves the successor duration "
+                f"{successor_duration:g} s; the successor {self.successor} may take "
+                f"durations in [{lo:g}, {hi:g}] s (multiples of {self.control_period:g} s)"
+            )
+        if len(tubes) > 1:
+            raise ValueError(
+                f"activity {self.name}: successor duration {successor_duration:g} s is "
+                f"served by tubes {tubes}, one per tube of {self.successor}; choose one"
+            )
+        return int(tubes[0])
+
+    def section(self, tube: int, step: int) -> np.ndarray:
+        """Return the cross section of ``tube`` at ``step`` control periods left, (k, 2)."""
+        index = tube * (self.n_steps + 1) + step
+        return self._section_vertices[
+            self._section_offsets[index] : self._section_offsets[index + 1]
+        ].copy()
+
+    def cross_section(
+        self, remaining: float, successor_duration: float | None = None
+    ) -> np.ndarray:
+        """Return the cross section for ``remaining`` seconds left, counter-clockwise (k, 2).
+
+        Args:
+            remaining: time left to the finish [s], a multiple of the control period.
+            successor_duration: the successor's duration [s], when the activity fans out.
+
+        Returns:
+            The polygon's vertices (empty (0, 2) when no state can make it).
+        """
+        return self.section(self.tube_for(successor_duration), self.step(remaining))
+
+    def tube_goal(self, successor_duration: float | None = None) -> np.ndarray:
+        """Return the goal polygon of the tube serving ``successor_duration`` (k, 2)."""
+        return self.tube_goals[self.tube_for(successor_duration)].copy()
 
 
 def load(path: str | Path) -> QualitativeControlPlan:
@@ -155,6 +305,12 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         (events[i], events[j], float(w))
         for i, j, w in zip(edges_from.tolist(), edges_to.tolist(), edges_weight, strict=True)
     ]
+    activities: dict[str, ActivityPlan] = {}
+    if layout.ACTIVITIES in f:
+        group = f[layout.ACTIVITIES]
+        for key in sorted(group):
+            activity = _read_activity(path, group[key], control_period, set(events))
+            activities[activity.name] = activity
     return QualitativeControlPlan(
         path=path,
         format_version=version,
@@ -168,4 +324,81 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         leaders=leaders,
         offsets=offsets,
         dispatchable_edges=edges,
+        activities=activities,
     )
+
+
+def _pair(value: object) -> tuple[float, float]:
+    array = np.asarray(value, dtype=np.float64).reshape(2)
+    return float(array[0]), float(array[1])
+
+
+def _text(value: object) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def _ragged(vertices: np.ndarray, offsets: np.ndarray) -> list[np.ndarray]:
+    return [vertices[offsets[i] : offsets[i + 1]].copy() for i in range(len(offsets) - 1)]
+
+
+def _read_activity(
+    path: Path, g: h5py.Group, control_period: float, events: set[str]
+) -> ActivityPlan:
+    try:
+        a = g.attrs
+        name = _text(a[layout.ACT_NAME])
+        durations = np.array(g[layout.ACT_DURATIONS], dtype=np.float64)
+        goal_vertices = np.array(g[layout.TUBE_GOAL_VERTICES], dtype=np.float64)
+        goal_offsets = np.array(g[layout.TUBE_GOAL_OFFSETS], dtype=np.int64)
+        section_vertices = np.array(g[layout.TUBE_SECTION_VERTICES], dtype=np.float64)
+        section_offsets = np.array(g[layout.TUBE_SECTION_OFFSETS], dtype=np.int64)
+        serves = np.array(g[layout.TUBE_SERVES], dtype=np.int64).reshape(-1, 3)
+        predecessor = _text(a[layout.ACT_PREDECESSOR]) or None
+        successor = _text(a[layout.ACT_SUCCESSOR]) or None
+        note = _text(a[layout.ACT_NOTE]) or None
+        activity = ActivityPlan(
+            name=name,
+            system=_text(a[layout.ACT_SYSTEM]),
+            start=_text(a[layout.ACT_START]),
+            finish=_text(a[layout.ACT_FINISH]),
+            predecessor=predecessor,
+            successor=successor,
+            kp=float(a[layout.ACT_KP]),
+            kd=float(a[layout.ACT_KD]),
+            y_set_limits=_pair(a[layout.ACT_Y_SET_LIMITS]),
+            yd_set_limits=_pair(a[layout.ACT_YD_SET_LIMITS]),
+            v_limits=_pair(a[layout.ACT_V_LIMITS]),
+            control_period=control_period,
+            plan_window=_pair(a[layout.ACT_PLAN_WINDOW]),
+            dynamics_window=_pair(a[layout.ACT_DYNAMICS_WINDOW]),
+            kept_window=_pair(a[layout.ACT_KEPT_WINDOW]),
+            controllable_window=_pair(a[layout.ACT_CONTROLLABLE_WINDOW]),
+            note=note,
+            goal=np.array(g[layout.ACT_GOAL], dtype=np.float64),
+            init=np.array(g[layout.ACT_INIT], dtype=np.float64) if layout.ACT_INIT in g else None,
+            durations=durations,
+            allowed=np.array(g[layout.ACT_ALLOWED], dtype=bool),
+            tube_goals=_ragged(goal_vertices, goal_offsets),
+            serves=serves,
+            _section_vertices=section_vertices,
+            _section_offsets=section_offsets,
+        )
+    except (KeyError, OSError, ValueError, TypeError) as exc:
+        raise ArtifactError(f"{path}: damaged plan file: activity group {g.name}: {exc}") from exc
+    n_tubes = len(goal_offsets) - 1
+    expected = n_tubes * len(durations) + 1
+    if (
+        n_tubes < 1
+        or len(section_offsets) != expected
+        or section_offsets[-1] != len(section_vertices)
+        or goal_offsets[-1] != len(goal_vertices)
+        or np.any(np.diff(section_offsets) < 0)
+        or np.any(np.diff(goal_offsets) < 0)
+        or activity.start not in events
+        or activity.finish not in events
+        or not math.isclose(durations[-1], activity.n_steps * control_period, abs_tol=1e-9)
+    ):
+        raise ArtifactError(
+            f"{path}: damaged plan file: activity {name!r} has inconsistent tube arrays"
+        )
+    return activity

@@ -7,7 +7,7 @@ place the code spells it. Bump :data:`FORMAT_VERSION` on any change a reader wou
 from __future__ import annotations
 
 FORMAT = "chekhov-qcp"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 # Root attributes.
 ATTR_FORMAT = "format"
@@ -30,3 +30,32 @@ EDGES_FROM = "temporal/edges/from"  # (m,) event index
 EDGES_TO = "temporal/edges/to"  # (m,) event index
 EDGES_WEIGHT = "temporal/edges/weight"  # (m,) [s]: t_to - t_from <= weight
 EDGES_WEIGHT_TICKS = "temporal/edges/weight_ticks"  # (m,) the same, exact integer ticks
+
+# Activities: one group each, ``activities/0000``, ``activities/0001``, … in plan order (the
+# name is an attribute, so any activity name is safe).
+ACTIVITIES = "activities"
+ACT_NAME = "name"
+ACT_SYSTEM = "system"
+ACT_START = "start"  # event name
+ACT_FINISH = "finish"  # event name
+ACT_PREDECESSOR = "predecessor"  # activity name, "" for none
+ACT_SUCCESSOR = "successor"  # activity name, "" for none
+ACT_KP = "kp"  # [1/s²]
+ACT_KD = "kd"  # [1/s]
+ACT_Y_SET_LIMITS = "y_set_limits"  # (2,)
+ACT_YD_SET_LIMITS = "yd_set_limits"  # (2,)
+ACT_V_LIMITS = "v_limits"  # (2,) of v = kp y_set + kd yd_set
+ACT_PLAN_WINDOW = "plan_window"  # (2,) [s] finish - start from the plan's constraints
+ACT_DYNAMICS_WINDOW = "dynamics_window"  # (2,) [s] span of the allowed durations
+ACT_KEPT_WINDOW = "kept_window"  # (2,) [s] the interval added to the network
+ACT_CONTROLLABLE_WINDOW = "controllable_window"  # (2,) [s] after propagating again
+ACT_NOTE = "note"  # what was done with non-contiguous durations, "" for nothing
+ACT_GOAL = "goal"  # (k, 2) the plan's goal region, CCW
+ACT_INIT = "init"  # (k, 2) the start region Theorem 1 used (absent when none)
+ACT_DURATIONS = "durations"  # (K + 1,) [s] remaining durations k Δ
+ACT_ALLOWED = "allowed"  # (K + 1,) uint8: the dynamics allow this total duration
+TUBE_GOAL_VERTICES = "tubes/goal_vertices"  # (g, 2) every tube's goal, CCW, ragged
+TUBE_GOAL_OFFSETS = "tubes/goal_offsets"  # (T + 1,)
+TUBE_SECTION_VERTICES = "tubes/section_vertices"  # (m, 2) every cross section, CCW
+TUBE_SECTION_OFFSETS = "tubes/section_offsets"  # (T (K + 1) + 1,): tube t, step k at t(K+1)+k
+TUBE_SERVES = "tubes/serves"  # (p, 3) int64 rows (tube, successor tube, successor step)

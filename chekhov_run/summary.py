@@ -13,6 +13,8 @@ MAX_EDGES_SHOWN = 40
 
 def format_seconds(value: float) -> str:
     """Format a time bound [s] compactly: ``1.2``, ``-0.5``, ``inf``, ``-inf``."""
+    if math.isnan(value):
+        return "none"
     if math.isinf(value):
         return "inf" if value > 0 else "-inf"
     return f"{value + 0.0:.6g}"  # + 0.0 turns -0.0 into 0.0
@@ -48,12 +50,28 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
         lines.append(f"  {name:<{width}}  {format_window(lo, hi)}{rigid}")
     m = len(qcp.dispatchable_edges)
     finite = int(np.isfinite(qcp.distance).sum()) - n
-    lines.append(
-        f"dispatchable edges: {m} kept of {finite} finite bounds in the minimal network"
-    )
+    lines.append(f"dispatchable edges: {m} kept of {finite} finite bounds in the minimal network")
     shown = qcp.dispatchable_edges if all_edges else qcp.dispatchable_edges[:MAX_EDGES_SHOWN]
     for a, b, w in shown:
         lines.append(f"  t({b}) - t({a}) <= {format_seconds(w)} s")
     if len(shown) < m:
         lines.append(f"  ... {m - len(shown)} more (--all lists them)")
+    if qcp.activities:
+        lines.append(
+            f"activities: {len(qcp.activities)} (durations t(finish) - t(start): the plan's "
+            "window, what the dynamics allow, the window after propagating both)"
+        )
+        width = max(len(name) for name in qcp.activities)
+        for name, act in qcp.activities.items():
+            sections = act.n_tubes * (act.n_steps + 1)
+            chain = f" -> {act.successor}" if act.successor else ""
+            lines.append(
+                f"  {name:<{width}}  {act.system}: {act.start} -> {act.finish}{chain}; "
+                f"plan {format_window(*act.plan_window)}, dynamics "
+                f"{format_window(*act.dynamics_window)}, controllable "
+                f"{format_window(*act.controllable_window)}; {act.n_tubes} tube(s), "
+                f"{sections} cross sections"
+            )
+            if act.note:
+                lines.append(f"  {'':<{width}}  note: {act.note}")
     return "\n".join(lines)

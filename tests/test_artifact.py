@@ -25,16 +25,35 @@ def test_sway_round_trip_matches_hand_computed_windows(sway_artifact: Path) -> N
     assert qcp.events == ["start", "shifted", "finish"]
     assert qcp.plan_name == "sway"
     assert qcp.control_period == pytest.approx(0.01)
-    assert qcp.window("start", "shifted") == pytest.approx((0.5, 1.2))
-    assert qcp.window("start", "finish") == pytest.approx((1.5, 3.0))
-    # shifted -> finish is implied: [1.5 - 1.2, 3.0 - 0.5]
-    assert qcp.window("shifted", "finish") == pytest.approx((0.3, 2.5))
+    # The plan allows start -> shifted in [0.5, 1.2] s; from its init region the CM cannot
+    # reach the goal in under 0.7 s, and shift_back needs at least 0.88 s.
+    assert qcp.window("start", "shifted") == pytest.approx((0.7, 1.2))
+    assert qcp.window("shifted", "finish") == pytest.approx((0.88, 2.3))
+    assert qcp.window("start", "finish") == pytest.approx((1.58, 3.0))
     assert qcp.distance.shape == (3, 3)
     assert np.all(np.diag(qcp.distance) == 0.0)
     text = (PLANS / "sway.yaml").read_text()
     assert qcp.plan_text == text
     assert qcp.plan_sha256 == hashlib.sha256(text.encode()).hexdigest()
     assert all(isinstance(w, float) for _, _, w in qcp.dispatchable_edges)
+
+    left, back = qcp.activities["shift_left"], qcp.activities["shift_back"]
+    assert left.plan_window == pytest.approx((0.5, 1.2))
+    assert back.plan_window == pytest.approx((0.3, 2.5))
+    assert left.controllable_window == pytest.approx((0.7, 1.2))
+    assert back.controllable_window == pytest.approx((0.88, 2.3))
+    assert left.successor == "shift_back" and back.predecessor == "shift_left"
+    assert left.n_steps == 120 and back.n_steps == 230
+    # The goal of shift_back, 0 s before its finish, is its own goal.
+    np.testing.assert_allclose(back.cross_section(0.0), back.goal)
+    # shift_left fans out over shift_back's durations; each tube's goal lies in the goal box.
+    assert left.n_tubes > 1
+    section = left.cross_section(0.5, successor_duration=1.0)
+    assert section.shape[1] == 2 and len(section) >= 3
+    with pytest.raises(ValueError, match="give successor_duration"):
+        left.cross_section(0.5)
+    with pytest.raises(ValueError, match="not a multiple of the control period"):
+        back.cross_section(0.005)
 
 
 def test_compiling_twice_gives_identical_datasets(tmp_path: Path) -> None:

@@ -1,0 +1,248 @@
+"""``qsp-compile check``: verify a compiled plan the way CI and users do.
+
+The checks, in order: the file loads (format, version, source sha256 — see
+:func:`chekhov_run.load`); every polygon (goals, tube goals, cross sections) is convex and
+counter-clockwise; every chained goal lies inside its successor's cross section for the
+successor duration it serves (or inside the successor's explicit init region); every
+start region lies inside the cross sections of the durations the dynamics allow; and a
+soundness sample: random states inside random cross sections, forward-simulated with the
+dispatcher's setpoint QP (re-solved every control period, setpoints held over the
+period, the exact transition Φ(Δ), γ(Δ)), must end in the tube's goal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from chekhov_compile import polygon
+from chekhov_compile.exceptions import CompileError
+from chekhov_run import load
+from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint, polygon_halfplanes
+from chekhov_run.siso import transition
+
+DEFAULT_SAMPLES = 200
+CONTAINMENT_TOL = 1e-7  # relative (times 1 + the largest coordinate) slack on containment
+GOAL_TOL = 1e-6  # relative slack on "ends in the goal" after simulation
+QP_TOL = 1e-9  # relative slack of the setpoint QP's goal rows
+
+
+class ArtifactCheckError(CompileError):
+    """A compiled plan failed one of the artifact checks."""
+
+
+@dataclass
+class CheckReport:
+    """What ``check_artifact`` verified.
+
+    Attributes:
+        path: the artifact.
+        polygons: number of polygons checked for convexity and orientation.
+        chain_links: number of (tube goal, successor section) containments checked.
+        init_checks: number of (start region, section) containments checked.
+        samples: number of forward simulations that ended in the goal.
+        failures: one line per failed check (empty when the artifact passed).
+    """
+
+    path: Path
+    polygons: int = 0
+    chain_links: int = 0
+    init_checks: int = 0
+    samples: int = 0
+    failures: list[str] = field(default_factory=list)
+
+    def summary(self) -> str:
+        """Return a one-line summary of the checks."""
+        return (
+            f"{self.path}: ok: {self.polygons} polygons convex and counter-clockwise, "
+            f"{self.chain_links} chained goals inside their successor's sections, "
+            f"{self.init_checks} start-region containments, {self.samples} simulated "
+            "states reached their goal"
+        )
+
+
+def _inside(vertices: np.ndarray, region: np.ndarray) -> bool:
+    """Whether every vertex lies in the convex CCW ``region`` (relative tolerance)."""
+    if len(region) < 3:
+        return False
+    normals, offsets, _ = polygon_halfplanes(region)
+    scale = 1.0 + float(np.max(np.abs(np.concatenate([vertices, region]))))
+    return bool(np.all(vertices @ normals.T - offsets <= CONTAINMENT_TOL * scale))
+
+
+def _check_polygons(a: ActivityPlan, report: CheckReport) -> None:
+    named = [("goal", a.goal)] + [(f"tube {t} goal", g) for t, g in enumerate(a.tube_goals)]
+    if a.init is not None:
+        named.append(("init region", a.init))
+    for label, vertices in named:
+        report.polygons += 1
+        if len(vertices) < 3 or not polygon.is_convex(vertices) or not polygon.is_ccw(vertices):
+            report.failures.append(f"activity {a.name}: {label} is not a convex CCW polygon")
+    for t in range(a.n_tubes):
+        for k in range(a.n_steps + 1):
+            vertices = a.section(t, k)
+            if len(vertices) == 0:
+                continue
+            report.polygons += 1
+            if len(vertices) < 3 or not polygon.is_convex(vertices) or not polygon.is_ccw(vertices):
+                report.failures.append(
+                    f"activity {a.name}: tube {t} cross section at {a.durations[k]:g} s "
+                    "is not a convex CCW polygon"
+                )
+
+
+def _check_links(qcp: QualitativeControlPlan, a: ActivityPlan, report: CheckReport) -> None:
+    if a.successor is None:
+        return
+    successor = qcp.activities[a.successor]
+    if len(a.serves) == 0:
+        # The chain was cut: the successor's explicit init region is the hand-over.
+        if successor.init is None:
+            report.failures.append(
+                f"activity {a.name}: serves no successor tube and {successor.name} has no "
+                "init region"
+            )
+            return
+        for t, goal in enumerate(a.tube_goals):
+            report.chain_links += 1
+            if not _inside(goal, successor.init):
+                report.failures.append(
+                    f"activity {a.name}: tube {t} goal is not inside the init region of "
+                    f"{successor.name}"
+                )
+        return
+    for t, s, j in a.serves.tolist():
+        report.chain_links += 1
+        if not _inside(a.tube_goals[t], successor.section(s, j)):
+            report.failures.append(
+                f"activity {a.name}: tube {t} goal is not inside {successor.name}'s tube "
+                f"{s} cross section at {successor.durations[j]:g} s"
+            )
+
+
+def _check_init(a: ActivityPlan, report: CheckReport) -> None:
+    if a.init is None:
+        return
+    for k in np.flatnonzero(a.allowed):
+        report.init_checks += 1
+        if not any(_inside(a.init, a.section(t, int(k))) for t in range(a.n_tubes)):
+            report.failures.append(
+                f"activity {a.name}: its init region is not inside any cross section at "
+                f"{a.durations[k]:g} s, a duration the dynamics are said to allow"
+            )
+
+
+def simulate_to_goal(
+    a: ActivityPlan, tube: int, x0: np.ndarray, steps: int, solver: str = DEFAULT_SOLVER
+) -> tuple[bool, np.ndarray, str]:
+    """Drive ``x0`` for ``steps`` control periods with the setpoint QP; did it reach the goal?
+
+    Each period the QP of :func:`chekhov_run.setpoint.choose_setpoint` picks constant
+    setpoints for the remaining time; they are held for one period Δ and the state moves
+    exactly: ``x ← Φ(Δ) x + γ(Δ) (kp·y_set + kd·yd_set)``.
+
+    Returns:
+        ``(reached, final_state, reason)``; ``reason`` says why when not reached.
+    """
+    goal = a.tube_goals[tube]
+    normals, offsets, centre = polygon_halfplanes(goal)
+    phi, gamma = transition(a.kp, a.kd, np.array([a.control_period]))
+    x = np.asarray(x0, dtype=np.float64).copy()
+    scale = 1.0 + float(np.max(np.abs(goal)))
+    for k in range(steps, 0, -1):
+        choice = choose_setpoint(
+            a.kp,
+            a.kd,
+            x,
+            k * a.control_period,
+            normals,
+            offsets,
+            centre,
+            a.y_set_limits,
+            a.yd_set_limits,
+            solver=solver,
+            # Rounding in Φ x grows with |x|: far-out states in wide sections need slack.
+            tolerance=QP_TOL * (scale + float(np.max(np.abs(x)))),
+        )
+        if choice is None:
+            return False, x, f"the setpoint QP found no admissible setpoint with {k} steps left"
+        v = a.kp * choice.y_set + a.kd * choice.yd_set
+        x = phi[0] @ x + gamma[0] * v
+    reached = bool(np.all(normals @ x - offsets <= GOAL_TOL * scale))
+    return reached, x, "" if reached else "the final state is outside the goal"
+
+
+def _sample(
+    a: ActivityPlan, rng: np.random.Generator, report: CheckReport, count: int, solver: str
+) -> None:
+    candidates = [
+        (t, k)
+        for t in range(a.n_tubes)
+        for k in range(1, a.n_steps + 1)
+        if len(a.section(t, k)) >= 3
+    ]
+    if not candidates:
+        return
+    for _ in range(count):
+        t, k = candidates[int(rng.integers(len(candidates)))]
+        section = a.section(t, k)
+        weights = rng.dirichlet(np.ones(len(section)))
+        x0 = weights @ section
+        reached, final, reason = simulate_to_goal(a, t, x0, k, solver)
+        if reached:
+            report.samples += 1
+        else:
+            report.failures.append(
+                f"activity {a.name}: tube {t}: the state {x0.tolist()} inside the cross "
+                f"section at {a.durations[k]:g} s did not reach the goal ({reason}; "
+                f"ended at {final.tolist()})"
+            )
+
+
+def check_artifact(
+    path: str | Path, samples: int = DEFAULT_SAMPLES, seed: int = 0, solver: str = DEFAULT_SOLVER
+) -> CheckReport:
+    """Run every check on the artifact at ``path``.
+
+    Args:
+        path: the ``.qcp.h5`` file.
+        samples: number of soundness simulations, spread over the activities.
+        seed: seed of the sampling.
+        solver: qpsolvers backend of the setpoint QP.
+
+    Returns:
+        The report of a passing artifact.
+
+    Raises:
+        ArtifactError: the file does not load (missing, foreign, other version, damaged).
+        ArtifactCheckError: some check failed; the message lists every failure.
+    """
+    qcp = load(path)
+    report = CheckReport(path=Path(path))
+    rng = np.random.default_rng(seed)
+    activities = list(qcp.activities.values())
+    per_activity = (
+        [
+            samples // len(activities) + (1 if i < samples % len(activities) else 0)
+            for i in range(len(activities))
+        ]
+        if activities
+        else []
+    )
+    for a, count in zip(activities, per_activity, strict=True):
+        _check_polygons(a, report)
+        _check_links(qcp, a, report)
+        _check_init(a, report)
+        _sample(a, rng, report, count, solver)
+    if report.failures:
+        shown = report.failures[:20]
+        more = len(report.failures) - len(shown)
+        raise ArtifactCheckError(
+            f"{path}: {len(report.failures)} check(s) failed:\n  "
+            + "\n  ".join(shown)
+            + (f"\n  ... and {more} more" if more else "")
+        )
+    return report
