@@ -203,15 +203,19 @@ def test_stored_setpoints_do_not_alias(plant: BipedPlant) -> None:
     assert plant.command("cm_x").y_set != 5.0
 
 
-def test_zmp_limit_binds_at_the_support_edge_less_the_margin() -> None:
+def test_zmp_limit_binds_when_the_cop_reaches_the_support_edge() -> None:
     plant = BipedPlant()
     edge = plant.support_polygon()[:, 1].max()  # outer edge of the left foot, 0.14 [m]
     report = measure_zmp_limit(BipedPlant, "cm_y", +1, resolution=0.002)
-    limit = edge - plant.config.zmp_margin - plant.state("cm_y").y
-    assert report.largest_free <= limit + 1e-9 < report.first_bound
     assert report.first_bound - report.largest_free <= 0.002
-    # In LIPM form y_set is the ZMP: the measured CoP sits where it was asked.
-    assert report.cop_at_free == pytest.approx(report.largest_free, abs=0.01)
+    # It binds no later than the LIPM test (ZMP projected into the support less the
+    # margin) and, in fact, earlier: the legs' angular momentum moves the CoP ahead of
+    # the LIPM ZMP, and it is the CoP that reaches the edge.
+    assert report.first_bound <= edge - plant.config.zmp_margin - plant.state("cm_y").y
+    assert edge - 0.02 < report.cop_at_free < edge
+    # The least corner force (5 [N] on the six other corners) keeps the CoP 1.4 [cm] in.
+    assert report.cop_at_bound == pytest.approx(edge - 0.014, abs=0.003)
+    assert report.largest_free > 0.09
 
 
 def test_swing_foot_follows_its_law_in_single_support(plant: BipedPlant) -> None:

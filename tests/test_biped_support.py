@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chekhov_run.plants.support import convex_hull, project_to_polygon, shrink_polygon
+from chekhov_run.plants.support import (
+    convex_hull,
+    halfplanes,
+    project_to_polygon,
+    shrink_polygon,
+)
 
 
 def test_hull_of_two_feet_is_counter_clockwise_and_drops_inner_points() -> None:
@@ -52,3 +57,9 @@ def test_projection_is_the_closest_boundary_point_on_random_polygons() -> None:
         boundary = np.concatenate([a[i] + s * (b[i] - a[i]) for i in range(len(hull))])
         best = np.min(np.linalg.norm(boundary - p, axis=1))
         assert np.linalg.norm(q - p) <= best + 1e-9
+
+
+def test_halfplanes_give_the_distance_to_the_boundary() -> None:
+    square = convex_hull([[0, 0], [1, 0], [1, 1], [0, 1]])
+    normals, offsets = halfplanes(square)
+    assert np.min(offsets - normals @ np.array([0.3, 0.5])) == pytest.approx(0.3)

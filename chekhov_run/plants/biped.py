@@ -47,7 +47,12 @@ from chekhov_run.plants.biped_model import (
     load_model,
     measured_cop,
 )
-from chekhov_run.plants.support import convex_hull, project_to_polygon, shrink_polygon
+from chekhov_run.plants.support import (
+    convex_hull,
+    halfplanes,
+    project_to_polygon,
+    shrink_polygon,
+)
 from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, WholeBodyController
 
 CM_CHANNELS = ("cm_x", "cm_y")
@@ -124,6 +129,8 @@ class BipedPlant:
             the safety clip to the limits).
         non_foot_contacts: physics steps with a contact other than a sole corner on the floor.
         saturated_ticks: control ticks on which the ZMP limit bound, per CM channel.
+        shortfall_ticks: control ticks on which the QP delivered less CM acceleration than
+            asked with its CoP inside the support (another task or limit won), per channel.
     """
 
     def __init__(self, config: BipedConfig | None = None) -> None:
@@ -162,10 +169,18 @@ class BipedPlant:
         self.max_abs_torque_ratio = 0.0
         self.non_foot_contacts = 0
         self.saturated_ticks = dict.fromkeys(CM_CHANNELS, 0)
+        self.shortfall_ticks = dict.fromkeys(CM_CHANNELS, 0)
         self._saturated = dict.fromkeys(CM_CHANNELS, False)
         self._step_count = 0
         self._polygon_key: tuple[tuple[str, ...], int] | None = None
         self._polygon_cache = np.zeros((0, 2))
+        self._hull_key: tuple[tuple[str, ...], int] | None = None
+        self._hull: tuple[np.ndarray, int, np.ndarray, np.ndarray] = (
+            np.zeros(2),
+            0,
+            np.zeros((0, 2)),
+            np.zeros(0),
+        )
         self.last_solution: WbcSolution | None = None
         self.last_zmp_demand = np.zeros(2)
         self.last_zmp_command = np.zeros(2)
@@ -481,6 +496,78 @@ class BipedPlant:
             d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], push.force)
         self._pushes = keep
 
+    def _report_saturation(
+        self, demand: np.ndarray, limited: np.ndarray, cm_acc: np.ndarray, sol: WbcSolution
+    ) -> None:
+        """Flag each CM channel the ZMP limit binds, and report the changes as events.
+
+        It binds when the implied LIPM ZMP had to be projected into the support, or when
+        the QP delivered less CM acceleration than asked (``Σf/m`` short by more than
+        3 % + 0.02 [m/s²]) *and* its CoP is on the edge of what the corner forces can
+        reach: the legs' own angular momentum moves the CoP ahead of the LIPM ZMP, so the
+        physical edge can be reached before the LIPM test says so. A shortfall with the
+        CoP inside (another task or limit wins, e.g. a leg at full reach) is counted in
+        :attr:`shortfall_ticks`, not reported as a ZMP limit.
+        """
+        short = np.zeros(2, dtype=bool)
+        delivered = cm_acc
+        at_edge = False
+        if sol.found:
+            delivered = sol.forces.sum(axis=0)[:2] / self.index.mass  # (2,) [m/s²]
+            short = np.abs(delivered - cm_acc) > 0.03 * np.abs(cm_acc) + 0.02
+            if short.any():
+                at_edge = self._cop_at_edge(sol.forces)
+        for i, ch in enumerate(CM_CHANNELS):
+            # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
+            projected = abs(limited[i] - demand[i]) > 1e-4
+            if short[i] and not at_edge:
+                self.shortfall_ticks[ch] += 1
+            bound = projected or bool(short[i] and at_edge)
+            if bound:
+                self.saturated_ticks[ch] += 1
+            if bound == self._saturated[ch]:
+                continue
+            self._saturated[ch] = bound
+            if not bound:
+                detail = f"ZMP {limited[i]:+.3f} [m] within the support again"
+            elif projected:
+                detail = f"ZMP demanded {demand[i]:+.3f} [m], limited to {limited[i]:+.3f} [m]"
+            else:
+                detail = (
+                    f"CM acceleration {cm_acc[i]:+.3f} [m/s²] asked, {delivered[i]:+.3f} "
+                    "delivered: the CoP is at the support edge"
+                )
+            kind: EventKind = "zmp_saturated" if bound else "zmp_released"
+            self._events.append(ObservedEvent(kind, self.time, ch, detail))
+
+    def _cop_at_edge(self, forces: np.ndarray, tolerance: float = 0.003) -> bool:
+        """Whether the QP's CoP is within ``tolerance`` [m] of the edge it can reach.
+
+        With ``f_z,i ≥ f_min`` on n corners carrying W in total, the reachable CoP set is
+        ``(f_min/W) Σ p_i + (1 − n f_min/W) hull(p)``: the support hull scaled about
+        a point, not the hull itself.
+        """
+        stance = self._stance()
+        key = (stance, self.times.ticks // 10)
+        if self._hull_key != key:  # stance feet are still: refresh every 10 ticks
+            sites = [s for f in stance for s in self.index.corner_sites[f]]
+            pts = self.data.site_xpos[sites, :2]  # (n, 2)
+            self._hull_key = key
+            self._hull = (pts.sum(axis=0), len(pts), *halfplanes(convex_hull(pts)))
+        corner_sum, n, normals, offsets = self._hull
+        fz = forces[:, 2]  # (n,)
+        total = float(fz.sum())
+        if total <= 0.0 or len(fz) != n:
+            return True
+        sites = [s for f in stance for s in self.index.corner_sites[f]]
+        cop = fz @ self.data.site_xpos[sites, :2] / total
+        f_min = self.controller.config.fz_min
+        # Edges of c0 + s·hull: N x ≤ N c0 + s c, with c0 = (f_min/W) Σ p_i.
+        c0 = (f_min / total) * corner_sum
+        scale = 1.0 - n * f_min / total
+        slack = normals @ c0 + scale * offsets - normals @ cop  # (k,) distance to each edge
+        return bool(slack.min() < tolerance)
+
     def _control(self, contacts: tuple[dict[str, int], int]) -> None:
         """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
         d = self.data
@@ -496,22 +583,6 @@ class BipedPlant:
         limited = project_to_polygon(demand, polygon)
         if not np.array_equal(limited, demand):
             cm_acc = (meas.com[:2] - limited) * GRAVITY / z_c
-        for i, ch in enumerate(CM_CHANNELS):
-            # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
-            bound = abs(limited[i] - demand[i]) > 1e-4
-            if bound:
-                self.saturated_ticks[ch] += 1
-            if bound != self._saturated[ch]:
-                self._saturated[ch] = bound
-                sat: EventKind = "zmp_saturated" if bound else "zmp_released"
-                self._events.append(
-                    ObservedEvent(
-                        sat,
-                        self.time,
-                        ch,
-                        f"ZMP demanded {demand[i]:+.3f} [m], limited to {limited[i]:+.3f} [m]",
-                    )
-                )
         self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
         swing_acc: dict[str, np.ndarray] = {}
         for foot in FEET:
@@ -545,6 +616,7 @@ class BipedPlant:
                 )
             )
         self.last_solution = sol
+        self._report_saturation(demand, limited, cm_acc, sol)
         d.ctrl[:] = sol.tau
         self.max_abs_torque_ratio = max(self.max_abs_torque_ratio, sol.torque_ratio)
         tt = self.times

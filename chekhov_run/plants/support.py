@@ -73,6 +73,23 @@ def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
     return out
 
 
+def halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """H-form ``N p ≤ c`` of a convex counter-clockwise polygon with unit outward normals.
+
+    Args:
+        vertices: shape (k, 2) [m], k ≥ 3.
+
+    Returns:
+        ``N`` shape (k, 2) and ``c`` shape (k,) [m]; for an inside point,
+        ``min(c − N p)`` is its distance to the boundary.
+    """
+    v = np.asarray(vertices, dtype=float)
+    edges = np.roll(v, -1, axis=0) - v  # (k, 2)
+    normals = np.stack((edges[:, 1], -edges[:, 0]), axis=1)  # (k, 2)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return normals, np.einsum("ij,ij->i", normals, v)
+
+
 def _area(v: np.ndarray) -> float:
     """Signed area of a polygon (positive when counter-clockwise) [m²]."""
     x, y = v[:, 0], v[:, 1]
