@@ -231,8 +231,11 @@ def _head_failure(
         sections = compute_cross_sections(head.kp, head.kd, tube.goal, head.v_limits, longer)
         mask |= controllable_durations(init, sections)
     window = duration_window(longer, mask)
+    message = uncontrollable_message(head.name, requested, window, float(longer[-1]))
+    if window.last is not None and window.last >= longer[-1]:
+        message += f" (and maybe longer: durations were examined up to {longer[-1]:g} s)"
     return UncontrollableActivityError(
-        uncontrollable_message(head.name, requested, window, float(longer[-1])),
+        message,
         activity=head.name,
         requested=requested,
         allowed=None if window.first is None else (window.first, window.last),  # type: ignore[arg-type]

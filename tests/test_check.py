@@ -1,0 +1,85 @@
+"""``qsp-compile check`` passes sound artifacts and names what is wrong in damaged ones."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.check import ArtifactCheckError, check_artifact
+from chekhov_compile.cli import app
+from chekhov_compile.compiler import compile_file
+from chekhov_run import layout
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+
+@pytest.fixture(scope="module")
+def sway(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("check") / "sway.qcp.h5"
+    return write_artifact(out, compile_file(PLANS / "sway.yaml"))
+
+
+def _copy(src: Path, tmp_path: Path) -> Path:
+    dst = tmp_path / src.name
+    dst.write_bytes(src.read_bytes())
+    return dst
+
+
+def test_sway_passes_every_check(sway: Path) -> None:
+    report = check_artifact(sway, samples=60)
+    assert report.samples == 60
+    assert report.chain_links > 0 and report.init_checks > 0 and report.polygons > 2000
+
+
+def test_cli_check_exits_0_and_summarises(sway: Path) -> None:
+    result = CliRunner().invoke(app, ["check", str(sway), "--samples", "20"])
+    assert result.exit_code == 0, result.output
+    assert "ok:" in result.output and "20 simulated states reached their goal" in result.output
+
+
+def test_a_flipped_section_is_reported(sway: Path, tmp_path: Path) -> None:
+    path = _copy(sway, tmp_path)
+    with h5py.File(path, "a") as f:
+        group = f[f"{layout.ACTIVITIES}/0001"]  # shift_back: one tube
+        offsets = group[layout.TUBE_SECTION_OFFSETS][:]
+        vertices = group[layout.TUBE_SECTION_VERTICES][:]
+        k = 50
+        a, b = offsets[k], offsets[k + 1]
+        vertices[a:b] = vertices[a:b][::-1]  # clockwise now
+        group[layout.TUBE_SECTION_VERTICES][...] = vertices
+    with pytest.raises(ArtifactCheckError) as info:
+        check_artifact(path, samples=0)
+    assert "activity shift_back: tube 0 cross section at 0.5 s is not a convex CCW polygon" in str(
+        info.value
+    )
+
+
+def test_an_enlarged_section_fails_the_soundness_sample(sway: Path, tmp_path: Path) -> None:
+    path = _copy(sway, tmp_path)
+    with h5py.File(path, "a") as f:
+        group = f[f"{layout.ACTIVITIES}/0001"]
+        vertices = group[layout.TUBE_SECTION_VERTICES][:]
+        centre = vertices.mean(axis=0)
+        group[layout.TUBE_SECTION_VERTICES][...] = centre + 3.0 * (vertices - centre)
+    with pytest.raises(ArtifactCheckError) as info:
+        check_artifact(path, samples=40)
+    message = str(info.value)
+    assert "activity shift_back: tube 0: the state" in message
+    assert "did not reach the goal" in message
+
+
+def test_a_chained_goal_outside_the_successor_is_reported(sway: Path, tmp_path: Path) -> None:
+    path = _copy(sway, tmp_path)
+    with h5py.File(path, "a") as f:
+        group = f[f"{layout.ACTIVITIES}/0000"]  # shift_left: fans out
+        goals = group[layout.TUBE_GOAL_VERTICES][:]
+        group[layout.TUBE_GOAL_VERTICES][...] = goals + np.array([0.0, 0.5])
+    result = CliRunner().invoke(app, ["check", str(path), "--samples", "0"])
+    assert result.exit_code == 1
+    assert "goal is not inside shift_back's tube 0 cross section" in result.output
+    assert "Traceback" not in result.output

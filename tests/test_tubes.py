@@ -1,0 +1,115 @@
+"""The compile pipeline's flow tubes and controllability, end to end on small plans."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chekhov_compile.compiler import compile_document
+from chekhov_compile.exceptions import NegativeCycleError, UncontrollableActivityError
+from chekhov_compile.plan import parse_plan
+from chekhov_compile.tubes import UnboundedActivityError
+from chekhov_run.siso import predict
+
+ONE = """\
+name: one
+control_period: 0.01
+events: [start, shifted]
+systems:
+  cm_y: {kp: 20.0, kd: 9.0}
+activities:
+  - name: shift_left
+    system: cm_y
+    start: start
+    finish: shifted
+    setpoint_limits: {y: [-0.12, 0.12], ydot: [0.0, 0.0]}
+    init: {y: [-0.005, 0.005], ydot: [-0.01, 0.01]}
+    goal: {y: [0.06, 0.09], ydot: [-0.05, 0.05]}
+constraints:
+  - {from: start, to: shifted, WINDOW}
+"""
+
+
+def compile_text(text: str):  # type: ignore[no-untyped-def]
+    return compile_document(parse_plan(text, "test.yaml"))
+
+
+def test_too_short_a_window_names_what_the_dynamics_allow() -> None:
+    with pytest.raises(UncontrollableActivityError) as info:
+        compile_text(ONE.replace("WINDOW", "min: 0.3, max: 0.5"))
+    assert str(info.value) == (
+        "activity shift_left: no duration in [0.3, 0.5] s reaches the goal from its init "
+        "region; the dynamics allow [0.7, 2.0] s (and maybe longer: durations were "
+        "examined up to 2 s)"
+    )
+
+
+def test_an_activity_without_latest_finish_asks_for_a_bound() -> None:
+    with pytest.raises(UnboundedActivityError) as info:
+        compile_text(ONE.replace("WINDOW", "min: 0.3"))
+    assert str(info.value) == (
+        "activity shift_left: its finish has no finite latest time after its start; bound "
+        "it with a constraint such as {from: start, to: shifted, max: 2.0}"
+    )
+
+
+def test_dynamics_tighten_the_window_and_every_kept_duration_is_controllable() -> None:
+    compiled = compile_text(ONE.replace("WINDOW", "min: 0.3, max: 1.5"))
+    (result,) = compiled.activities
+    assert result.plan_window == pytest.approx((0.3, 1.5))
+    assert result.kept == pytest.approx((0.7, 1.5))
+    assert compiled.network.window_seconds(0, 1) == pytest.approx((0.7, 1.5))
+    assert result.note is None
+    # Brute force: from every corner of the init region, for a kept duration, some
+    # constant admissible input lands in the goal; for 0.69 s none does.
+    init = result.init
+    assert init is not None
+    v = np.linspace(*result.v_limits, 2001)
+    for duration, expected in ((0.7, True), (1.1, True), (1.5, True), (0.69, False)):
+        reached_all = True
+        for corner in init:
+            ends = predict(result.kp, result.kd, corner, v, np.full(len(v), duration))
+            inside = (ends[:, 0] >= 0.06) & (ends[:, 0] <= 0.09) & (np.abs(ends[:, 1]) <= 0.05)
+            reached_all &= bool(inside.any())
+        assert reached_all == expected, duration
+
+
+def test_sections_cover_every_control_step_up_to_the_latest_finish() -> None:
+    compiled = compile_text(ONE.replace("WINDOW", "min: 0.3, max: 1.5"))
+    (result,) = compiled.activities
+    np.testing.assert_allclose(result.durations, np.arange(151) * 0.01, atol=1e-12)
+    assert len(result.tubes.tubes[0].sections) == 151
+
+
+def test_dynamics_that_contradict_other_constraints_are_a_named_cycle() -> None:
+    # Each activity needs at least 0.7 s, one after the other, but the plan gives 1.2 s.
+    second = ONE.split("activities:\n")[1].split("constraints:")[0]
+    second = second.replace("shift_left", "shift_again").replace("start: start", "start: s2")
+    second = second.replace("finish: shifted", "finish: later")
+    text = (
+        ONE.replace("events: [start, shifted]", "events: [start, shifted, s2, later]")
+        .replace("constraints:\n", second + "constraints:\n")
+        .replace("WINDOW", "max: 1.2")
+        + "  - {from: shifted, to: s2, min: 0.0, max: 0.0}\n"
+        + "  - {from: start, to: later, max: 1.2}\n"
+    )
+    with pytest.raises(NegativeCycleError) as info:
+        compile_text(text)
+    message = str(info.value)
+    assert "activity shift_left (start -> shifted, dynamics)" in message
+    assert "activity shift_again (s2 -> later, dynamics)" in message
+    assert "constraints[2] (start -> later)" in message
+    assert "contradict by 0.2 s" in message
+
+
+def test_the_sway_plan_fans_out_over_the_successor_durations() -> None:
+    path = Path(__file__).resolve().parent.parent / "plans" / "sway.yaml"
+    compiled = compile_document(parse_plan(path.read_text(), str(path)))
+    left, back = compiled.activities
+    assert len(back.tubes.tubes) == 1
+    assert len(left.tubes.tubes) > 1
+    served = {j for tube in left.tubes.tubes for _, j in tube.successors}
+    # Every duration the dynamics allow shift_back is served by some tube of shift_left.
+    assert set(np.flatnonzero(back.allowed)) <= served
