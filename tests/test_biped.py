@@ -246,3 +246,23 @@ def test_push_needs_a_known_body_and_a_positive_duration(plant: BipedPlant) -> N
     with pytest.raises(PlantError) as info:
         plant.push(Push.of([1, 0, 0], [0, 0, 1], 0.0))
     assert str(info.value) == "a push lasts > 0 [s]; got 0.0 [s]"
+
+
+def test_cop_at_the_edge_before_the_lipm_limit_is_reported(plant: BipedPlant) -> None:
+    # 12 [cm]: inside the LIPM limit (12.5 [cm]), but the legs' angular momentum puts the
+    # CoP ahead of the LIPM ZMP, on the edge: the QP falls short and the plant says why.
+    plant.set_gains("cm_y", plant.lipm_kp(), 0.0)
+    plant.set_setpoints("cm_y", plant.state("cm_y").y + 0.12)
+    events = plant.advance(0.01)
+    saturated = [e for e in events if e.kind == "zmp_saturated" and e.subject == "cm_y"]
+    assert saturated
+    assert saturated[0].detail.endswith("delivered: the CoP is at the support edge")
+    assert plant.shortfall_ticks == {"cm_x": 0, "cm_y": 0}
+
+
+def test_step_target_out_of_reach_is_a_shortfall_not_a_zmp_limit(plant: BipedPlant) -> None:
+    result = scenarios.step(plant, "right", settle=1.0)
+    late = [e for e in result.events if e.kind == "zmp_saturated" and e.time > 3.3]
+    assert late == []
+    # The stretched rear leg cannot carry the CM the last few mm at the standing height.
+    assert plant.shortfall_ticks["cm_x"] > 20
