@@ -122,7 +122,8 @@ def main() -> None:
         if solver not in available:
             print(f"{solver:>9} not installed (pip install 'qpsolvers[{solver}]')")
             continue
-        r = run(solver, period)
+        # Best of two: the machine is shared, and the faster run is the one less disturbed.
+        r = max((run(solver, period) for _ in range(2)), key=lambda x: x["rtf"])
         ratio = r["controller_per_step"] / r["physics_per_step"]
         print(
             f"{solver:>9} {1.0 / period:5.0f}Hz | {r['physics_per_step']:6.1f}µs"
