@@ -80,6 +80,7 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     f.attrs[layout.ATTR_TICKS_PER_SECOND] = int(compiled.ticks_per_second)
     f.attrs[layout.ATTR_PLAN_SHA256] = hashlib.sha256(compiled.plan_text.encode()).hexdigest()
     f.attrs[layout.ATTR_COMPILER] = COMPILER_NAME
+    f.attrs[layout.ATTR_TUBE_METHOD] = compiled.method
 
     _text_dataset(f, layout.PLAN_SOURCE, compiled.plan_text)
     _text_dataset(f, layout.EVENTS, list(network.event_names))

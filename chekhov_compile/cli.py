@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from chekhov_compile.exceptions import CompileError
 from chekhov_run.exceptions import ChekhovRunError
+
+if TYPE_CHECKING:
+    from chekhov_compile.tubes import ProgressCallback
 
 app = typer.Typer(
     name="qsp-compile",
@@ -40,6 +45,36 @@ def default_output(plan: Path) -> Path:
     return plan.with_name(name + ".qcp.h5")
 
 
+@contextlib.contextmanager
+def _progress_bar(enabled: bool) -> Iterator[ProgressCallback | None]:
+    """Yield a progress callback drawing a rich bar on a terminal's stderr (else None)."""
+    if not enabled or not sys.stderr.isatty():
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    with Progress(
+        "[progress.description]{task.description}",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    ) as bar:
+        task = bar.add_task("flow tubes", total=None)
+
+        def update(round_number: int, done: int, total: int) -> None:
+            bar.update(
+                task,
+                completed=done,
+                total=total,
+                description=f"flow tubes, round {round_number + 1}",
+            )
+
+        yield update
+
+
 @app.command("compile")
 def compile_command(
     plan: Annotated[Path, typer.Argument(help="The plan, a YAML file.")],
@@ -47,16 +82,27 @@ def compile_command(
         Path | None,
         typer.Option("--output", "-o", help="The artifact to write [default: PLAN.qcp.h5]."),
     ] = None,
+    method: Annotated[
+        str,
+        typer.Option(
+            help="Cross sections: 'exact' polygons, or 'lp', the paper's LP slicing "
+            "(an inner approximation, kept as a baseline)."
+        ),
+    ] = "exact",
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")] = False,
 ) -> None:
     """Compile PLAN into a qualitative control plan (one HDF5 file, written atomically)."""
     from chekhov_compile.artifact_writer import write_artifact
     from chekhov_compile.compiler import compile_file
+    from chekhov_compile.tubes import METHODS
 
+    if method not in METHODS:
+        raise _fail(f"--method must be one of {', '.join(METHODS)}, not {method!r}")
     out = output if output is not None else default_output(plan)
     started = time.perf_counter()
     try:
-        compiled = compile_file(plan)
+        with _progress_bar(enabled=not quiet) as progress:
+            compiled = compile_file(plan, method=method, progress=progress)
         write_artifact(out, compiled)
     except CompileError as exc:
         raise _fail(str(exc)) from None

@@ -12,7 +12,7 @@ from chekhov_compile.temporal import (
     TemporalNetwork,
     compile_network,
 )
-from chekhov_compile.tubes import ActivityTubes, compile_tubes
+from chekhov_compile.tubes import ActivityTubes, ProgressCallback, compile_tubes
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,7 @@ class CompiledPlan:
             graph), with the dynamics' duration constraints included.
         plan_network: the network of the plan's own constraints alone.
         activities: every activity's flow tubes and windows, in plan order.
+        method: how the cross sections were computed: ``"exact"`` or ``"lp"``.
     """
 
     plan_name: str
@@ -37,6 +38,7 @@ class CompiledPlan:
     network: TemporalNetwork
     plan_network: TemporalNetwork
     activities: list[ActivityTubes]
+    method: str = "exact"
 
     def summary(self) -> str:
         """Return a one-line summary: events, dispatchable edges, activities, sections."""
@@ -45,7 +47,7 @@ class CompiledPlan:
         text = f"{n} events, {m} dispatchable edges"
         if self.activities:
             sections = sum(r.tubes.n_sections for r in self.activities)
-            text += f", {len(self.activities)} activities, {sections} cross sections"
+            text += f", {len(self.activities)} activities, {sections} {self.method} cross sections"
         return text
 
 
@@ -78,8 +80,15 @@ def plan_constraints(document: PlanDocument) -> list[TemporalConstraint]:
     return constraints
 
 
-def compile_document(document: PlanDocument) -> CompiledPlan:
+def compile_document(
+    document: PlanDocument, *, method: str = "exact", progress: ProgressCallback | None = None
+) -> CompiledPlan:
     """Compile a validated plan document.
+
+    Args:
+        document: the loaded plan.
+        method: ``"exact"`` cross sections (default) or ``"lp"`` (the paper's baseline).
+        progress: called with (round, chains done, chains in all) during the tube work.
 
     Raises:
         InconsistentPlanError: the plan's timing contradicts itself (or the dynamics').
@@ -88,7 +97,9 @@ def compile_document(document: PlanDocument) -> CompiledPlan:
     plan = document.plan
     constraints = plan_constraints(document)
     plan_network = compile_network(list(plan.events), constraints)
-    activities, network = compile_tubes(plan, constraints, plan_network)
+    activities, network = compile_tubes(
+        plan, constraints, plan_network, method=method, progress=progress
+    )
     return CompiledPlan(
         plan_name=plan.name,
         control_period=float(plan.control_period),
@@ -97,14 +108,17 @@ def compile_document(document: PlanDocument) -> CompiledPlan:
         network=network,
         plan_network=plan_network,
         activities=activities,
+        method=method,
     )
 
 
-def compile_file(path: str | Path) -> CompiledPlan:
-    """Load, validate and compile the plan at ``path``.
+def compile_file(
+    path: str | Path, *, method: str = "exact", progress: ProgressCallback | None = None
+) -> CompiledPlan:
+    """Load, validate and compile the plan at ``path`` (see :func:`compile_document`).
 
     Raises:
         PlanError: the file is not a valid plan (the message gives file:line:col).
         InconsistentPlanError: the plan's timing contradicts itself.
     """
-    return compile_document(load_plan(path))
+    return compile_document(load_plan(path), method=method, progress=progress)

@@ -14,6 +14,7 @@ from chekhov_compile.cross_sections import (
     CrossSections,
     PathConstraints,
     compute_cross_sections,
+    lp_cross_sections,
     path_cross_sections,
 )
 from chekhov_compile.exceptions import FanOutError, UncontrollableActivityError
@@ -216,6 +217,10 @@ class ChainActivity:
             come from ``path_cross_sections`` and ``durations`` must be ``k Delta``,
             ``k = 0..K``.
         control_period: ``Delta`` [s]; needed with ``path`` only.
+        method: ``"exact"`` (the default: exact polygons) or ``"lp"``, the paper's LP
+            slicing (an inner approximation; a baseline to compare against). Activities
+            with path constraints always use their exact projection.
+        lp_slices: number of y0 slices of the LP method.
     """
 
     name: str
@@ -230,6 +235,8 @@ class ChainActivity:
     yd_set_limits: tuple[float, float] | None = None
     path: PathConstraints | None = None
     control_period: float | None = None
+    method: str = "exact"
+    lp_slices: int = 8
 
 
 def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
@@ -250,6 +257,10 @@ def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
             or the durations are not the grid ``0, Delta, ..., K Delta``.
     """
     if act.path is None or len(act.path.rows) == 0:
+        if act.method == "lp":
+            return lp_cross_sections(
+                act.kp, act.kd, goal, act.v_limits, act.durations, n_slices=act.lp_slices
+            )
         return compute_cross_sections(act.kp, act.kd, goal, act.v_limits, act.durations)
     if act.y_set_limits is None or act.yd_set_limits is None or act.control_period is None:
         raise ValueError(

@@ -23,7 +23,8 @@ durations it left out in the activity's ``note``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +60,10 @@ from chekhov_run.siso import input_interval
 
 MAX_STEPS_PER_ACTIVITY = 100_000  # most control steps one activity's tube may span
 MAX_CONTROLLABILITY_ROUNDS = 10  # network ↔ dynamics fixpoint iterations
+METHODS = ("exact", "lp")  # cross-section methods: exact polygons, or the paper's LP slicing
+
+#: Called after each chain of each round with (round, chains done, chains in all).
+ProgressCallback = Callable[[int, int, int], None]
 
 
 class UnboundedActivityError(DynamicsError):
@@ -177,7 +182,7 @@ def _grid(
 
 
 def _chain_activity(
-    plan: Plan, activity: Activity, grid: _Grid, goal: np.ndarray, explicit: bool
+    plan: Plan, activity: Activity, grid: _Grid, goal: np.ndarray, explicit: bool, method: str
 ) -> ChainActivity:
     system = plan.systems[activity.system]
     lower, upper = setpoint_bounds(activity)
@@ -198,6 +203,7 @@ def _chain_activity(
         yd_set_limits=(float(lower[1]), float(upper[1])),
         path=path,
         control_period=float(plan.control_period),
+        method=method,
     )
 
 
@@ -248,12 +254,17 @@ def _round(
     plan_network: TemporalNetwork,
     index: dict[str, int],
     period_ticks: int,
+    method: str,
+    progress: Callable[[int, int], None] | None,
 ) -> dict[str, tuple[ActivityTubes, _Grid]]:
     """Compute every chain's tubes and allowed durations in the current network."""
     out: dict[str, tuple[ActivityTubes, _Grid]] = {}
     by_name = {a.name: a for a in plan.activities}
     predecessor_of = {a.next: a.name for a in plan.activities if a.next is not None}
-    for chain in _chains(plan):
+    chains = _chains(plan)
+    for done, chain in enumerate(chains):
+        if progress is not None:
+            progress(done, len(chains))
         grids = [_grid(a, network, index, period_ticks) for a in chain]
         acts = []
         for position, (activity, grid) in enumerate(zip(chain, grids, strict=True)):
@@ -271,7 +282,7 @@ def _round(
                         requested=(float("nan"), float("nan")),
                         allowed=None,
                     )
-            acts.append(_chain_activity(plan, activity, grid, goal, explicit))
+            acts.append(_chain_activity(plan, activity, grid, goal, explicit, method))
         tubes = chain_tubes(acts)
         init = None if chain[0].init is None else region_vertices(chain[0].init)
         allowed = _allowed(acts, tubes, init)
@@ -329,6 +340,8 @@ def _round(
                 ),
                 grid,
             )
+    if progress is not None:
+        progress(len(chains), len(chains))
     return out
 
 
@@ -392,6 +405,9 @@ def compile_tubes(
     plan: Plan,
     plan_constraints: Sequence[TemporalConstraint],
     network: TemporalNetwork,
+    *,
+    method: str = "exact",
+    progress: ProgressCallback | None = None,
 ) -> tuple[list[ActivityTubes], TemporalNetwork]:
     """Compute every activity's tubes and the network with the dynamics' constraints added.
 
@@ -399,6 +415,9 @@ def compile_tubes(
         plan: the validated plan.
         plan_constraints: the plan's own temporal constraints (as compiled).
         network: the network compiled from ``plan_constraints`` alone.
+        method: ``"exact"`` cross sections, or ``"lp"``: the paper's LP slicing (an inner
+            approximation, a baseline to compare against).
+        progress: called with (round, chains done, chains in all) as the work advances.
 
     Returns:
         The per-activity results in plan order, and the final network.
@@ -409,6 +428,8 @@ def compile_tubes(
         FanOutError: a chain's fan-out exceeds its budget.
         NegativeCycleError: the dynamics' durations contradict the plan's timing.
     """
+    if method not in METHODS:
+        raise ValueError(f"unknown cross-section method {method!r}; choose one of {METHODS}")
     if not plan.activities:
         return [], network
     period_ticks = seconds_to_ticks(float(plan.control_period))
@@ -421,8 +442,9 @@ def compile_tubes(
     index = {name: i for i, name in enumerate(plan.events)}
     current = network
     previous_windows: dict[str, tuple[int, int]] | None = None
-    for _ in range(MAX_CONTROLLABILITY_ROUNDS):
-        found = _round(plan, current, network, index, period)
+    for round_number in range(MAX_CONTROLLABILITY_ROUNDS):
+        report = None if progress is None else functools.partial(progress, round_number)
+        found = _round(plan, current, network, index, period, method, report)
         results = [found[a.name][0] for a in plan.activities]
         current = compile_network(
             list(plan.events), [*plan_constraints, *dynamics_constraints(results)]

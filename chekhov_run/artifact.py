@@ -40,6 +40,8 @@ class QualitativeControlPlan:
         dispatchable_edges: the minimal dispatchable graph as ``(from, to, weight)``:
             t_to − t_from ≤ weight [s].
         activities: the activities by name, in plan order.
+        tube_method: how the cross sections were computed: "exact" polygons, or "lp",
+            the paper's LP slicing (an inner approximation).
     """
 
     path: Path
@@ -55,6 +57,7 @@ class QualitativeControlPlan:
     offsets: np.ndarray
     dispatchable_edges: list[tuple[str, str, float]]
     activities: Mapping[str, ActivityPlan]
+    tube_method: str = "exact"
 
     def event_index(self, name: str) -> int:
         """Return the index of event ``name``.
@@ -325,6 +328,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         offsets=offsets,
         dispatchable_edges=edges,
         activities=activities,
+        tube_method=_text(f.attrs.get(layout.ATTR_TUBE_METHOD, "exact")),
     )
 
 

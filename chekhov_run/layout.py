@@ -17,6 +17,7 @@ ATTR_CONTROL_PERIOD = "control_period"  # [s]
 ATTR_TICKS_PER_SECOND = "ticks_per_second"  # temporal arithmetic resolution [1/s]
 ATTR_PLAN_SHA256 = "plan_sha256"
 ATTR_COMPILER = "compiler"
+ATTR_TUBE_METHOD = "tube_method"  # "exact" or "lp" (the paper's inner approximation)
 
 # The source plan.
 PLAN_SOURCE = "plan/source"  # the YAML text, exactly as read

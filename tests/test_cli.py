@@ -88,3 +88,11 @@ def test_inspect_of_a_foreign_file_is_one_line(tmp_path: Path) -> None:
     assert result.exit_code == 1
     assert len(result.output.strip().splitlines()) == 1
     assert "not a readable HDF5 file" in result.output
+
+
+def test_unknown_method_is_refused(tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["compile", str(PLANS / "sway.yaml"), "--method", "fast", "-o", str(tmp_path / "x")]
+    )
+    assert result.exit_code == 1
+    assert result.output.strip() == "--method must be one of exact, lp, not 'fast'"

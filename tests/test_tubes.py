@@ -113,3 +113,16 @@ def test_the_sway_plan_fans_out_over_the_successor_durations() -> None:
     served = {j for tube in left.tubes.tubes for _, j in tube.successors}
     # Every duration the dynamics allow shift_back is served by some tube of shift_left.
     assert set(np.flatnonzero(back.allowed)) <= served
+
+
+def test_lp_baseline_sections_lie_inside_the_exact_ones() -> None:
+    path = Path(__file__).resolve().parent.parent / "plans" / "one-activity.yaml"
+    document = parse_plan(path.read_text(), str(path))
+    exact = compile_document(document).activities[0].tubes.tubes[0].sections
+    lp = compile_document(document, method="lp").activities[0].tubes.tubes[0].sections
+    assert len(exact) == len(lp)
+    for k in range(1, len(lp), 7):
+        vertices = lp.polygon(k)
+        assert len(vertices) >= 3
+        margins = np.min(exact.h[k][None, :] - vertices @ exact.normals[k].T, axis=1)
+        assert np.all(margins >= -1e-7 * (1 + np.abs(vertices).max())), k
