@@ -7,12 +7,15 @@ STAMP := $(VENV)/.installed
 PLANS := $(wildcard plans/*.yaml)
 BUILD := build
 
-.PHONY: test demo lint bench schemas check-artifacts clean
+.PHONY: test demo lint bench schemas check-artifacts gl clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@# Offscreen rendering (pictures of the biped) needs EGL or OSMesa; the script installs
+	@# the Debian packages when neither works. Without them only the rendering is skipped.
+	@sh tools/install-gl.sh $(BIN)/python || echo "warning: no OpenGL backend; rendering tests will be skipped"
 	@touch $(STAMP)
 
 test: $(STAMP)
@@ -40,6 +43,9 @@ check-artifacts: $(STAMP)
 	  $(BIN)/qsp-compile $$plan -o $$out; \
 	  $(BIN)/qsp-compile check $$out; \
 	done
+
+gl: $(STAMP)
+	sh tools/install-gl.sh $(BIN)/python
 
 clean:
 	rm -rf $(BUILD) .pytest_cache .mypy_cache .ruff_cache
