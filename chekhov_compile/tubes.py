@@ -23,6 +23,7 @@ durations it left out in the activity's ``note``.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -207,18 +208,16 @@ def _chain_activity(
     )
 
 
+def _true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Return the maximal runs of True in ``mask`` as (first, last) indices, in order."""
+    edges = np.diff(np.concatenate([[0], np.asarray(mask, dtype=np.int8), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [(int(a), int(b)) for a, b in zip(starts, ends, strict=True)]
+
+
 def _longest_run(mask: np.ndarray) -> tuple[int, int]:
-    """Return (first, last) indices of the longest run of True in ``mask`` (earliest on ties)."""
-    best = (-1, -2)
-    start = None
-    for i, ok in enumerate(np.append(mask, False)):
-        if ok and start is None:
-            start = i
-        elif not ok and start is not None:
-            if i - 1 - start > best[1] - best[0]:
-                best = (start, i - 1)
-            start = None
-    return best
+    """Return (first, last) of the longest run of True in ``mask`` (the earliest on ties)."""
+    return max(_true_runs(mask), key=lambda run: (run[1] - run[0], -run[0]))
 
 
 def _head_failure(
@@ -306,7 +305,9 @@ def _round(
             note = None
             if not window.contiguous:
                 left_out = [
-                    (float(a), float(b)) for a, b in _runs(grid.durations, mask, (first, last))
+                    (float(grid.durations[a]), float(grid.durations[b]))
+                    for a, b in _true_runs(mask)
+                    if (a, b) != (first, last)
                 ]
                 note = (
                     "the dynamics allow durations that are not one interval; kept the "
@@ -343,22 +344,6 @@ def _round(
     if progress is not None:
         progress(len(chains), len(chains))
     return out
-
-
-def _runs(
-    durations: np.ndarray, mask: np.ndarray, kept: tuple[int, int]
-) -> list[tuple[float, float]]:
-    """Return the runs of allowed durations outside the kept run, as (first, last) [s]."""
-    runs = []
-    start = None
-    for i, ok in enumerate(np.append(mask, False)):
-        if ok and start is None:
-            start = i
-        elif not ok and start is not None:
-            if (start, i - 1) != kept:
-                runs.append((float(durations[start]), float(durations[i - 1])))
-            start = None
-    return runs
 
 
 def _allowed(
@@ -442,10 +427,13 @@ def compile_tubes(
     index = {name: i for i, name in enumerate(plan.events)}
     current = network
     previous_windows: dict[str, tuple[int, int]] | None = None
+    first_round: dict[str, ActivityTubes] | None = None
     for round_number in range(MAX_CONTROLLABILITY_ROUNDS):
         report = None if progress is None else functools.partial(progress, round_number)
         found = _round(plan, current, network, index, period, method, report)
         results = [found[a.name][0] for a in plan.activities]
+        if first_round is None:
+            first_round = {r.name: r for r in results}
         current = compile_network(
             list(plan.events), [*plan_constraints, *dynamics_constraints(results)]
         )
@@ -457,5 +445,13 @@ def compile_tubes(
             break
         previous_windows = windows  # type: ignore[assignment]
     # The last round's tubes were computed in the network before the last compile; when
-    # the loop converged, that network's windows equal the final ones.
+    # the loop converged, that network's windows equal the final ones. What the dynamics
+    # allow, and what was left out, is what the first round saw inside the plan's window.
+    assert first_round is not None
+    results = [
+        dataclasses.replace(
+            r, dynamics=first_round[r.name].dynamics, note=first_round[r.name].note or r.note
+        )
+        for r in results
+    ]
     return results, current

@@ -126,3 +126,35 @@ def test_lp_baseline_sections_lie_inside_the_exact_ones() -> None:
         assert len(vertices) >= 3
         margins = np.min(exact.h[k][None, :] - vertices @ exact.normals[k].T, axis=1)
         assert np.all(margins >= -1e-7 * (1 + np.abs(vertices).max())), k
+
+
+RINGING = """\
+name: ringing
+control_period: 0.01
+events: [start, done]
+systems:
+  spring: {kp: 100.0, kd: 0.5}
+activities:
+  - name: settle
+    system: spring
+    start: start
+    finish: done
+    setpoint_limits: {y: [0.049, 0.051], ydot: [0.0, 0.0]}
+    init: {y: [-0.001, 0.001], ydot: [-0.001, 0.001]}
+    goal: {y: [0.0, 0.1], ydot: [-0.05, 0.05]}
+constraints:
+  - {from: start, to: done, min: 0.2, max: 1.0}
+"""
+
+
+def test_durations_in_several_runs_keep_the_longest_and_say_so() -> None:
+    # A lightly damped spring passes its turning points (small velocity) near 0.31, 0.63
+    # and 0.94 s: the goal is reachable only around those times.
+    (result,) = compile_text(RINGING).activities
+    assert result.kept == pytest.approx((0.62, 0.64))
+    assert result.dynamics.first == pytest.approx(0.31)
+    assert result.dynamics.last == pytest.approx(0.95)
+    assert result.note == (
+        "the dynamics allow durations that are not one interval; kept the longest run "
+        "[0.62, 0.64] s, left out [0.31, 0.32] s, [0.94, 0.95] s"
+    )
