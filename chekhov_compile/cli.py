@@ -148,6 +148,38 @@ def check_command(
     typer.echo(report.summary())
 
 
+@app.command("plot")
+def plot_command(
+    artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
+    activity: Annotated[str, typer.Option("--activity", "-a", help="The activity to draw.")],
+    output: Annotated[
+        Path, typer.Option("--output", "-o", help="The image to write (.png, .svg, .pdf).")
+    ],
+    view: Annotated[
+        str, typer.Option(help="'phase': sections in the (y, y') plane; '3d': over time.")
+    ] = "phase",
+    initial: Annotated[
+        bool,
+        typer.Option(
+            "--initial", help="Draw the initial cross sections per successor duration instead."
+        ),
+    ] = False,
+) -> None:
+    """Draw an activity's flow tube (the paper's Figs. 10 and 11)."""
+    from chekhov_compile.plot import plot_initial_sections, plot_tube
+    from chekhov_run import load
+
+    try:
+        qcp = load(artifact)
+        if initial:
+            written = plot_initial_sections(qcp, activity, output)
+        else:
+            written = plot_tube(qcp, activity, output, view=view)
+    except (ChekhovRunError, ValueError, OSError) as exc:
+        raise _fail(f"{artifact}: {exc}" if isinstance(exc, ValueError) else str(exc)) from None
+    typer.echo(f"{written}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: ``qsp-compile PLAN ...`` is short for ``qsp-compile compile PLAN ...``."""
     args = list(sys.argv[1:] if argv is None else argv)

@@ -96,3 +96,17 @@ def test_unknown_method_is_refused(tmp_path: Path) -> None:
     )
     assert result.exit_code == 1
     assert result.output.strip() == "--method must be one of exact, lp, not 'fast'"
+
+
+def test_plot_writes_an_image_and_names_a_missing_activity(tmp_path: Path) -> None:
+    art = tmp_path / "sway.qcp.h5"
+    assert runner.invoke(app, ["compile", str(PLANS / "sway.yaml"), "-o", str(art)]).exit_code == 0
+    png = tmp_path / "tube.png"
+    result = runner.invoke(app, ["plot", str(art), "--activity", "shift_back", "-o", str(png)])
+    assert result.exit_code == 0, result.output
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    result = runner.invoke(app, ["plot", str(art), "-a", "nope", "-o", str(png)])
+    assert result.exit_code == 1
+    assert result.output.strip() == (
+        f"{art}: no activity 'nope' in plan 'sway'; activities are: shift_left, shift_back"
+    )
