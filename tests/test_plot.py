@@ -1,0 +1,202 @@
+"""``qsp-compile plot``: flow tube figures are written at the requested size and not blank."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_file
+from chekhov_compile.plot import plot_initial_sections, plot_tube, render_examples
+from chekhov_run import load
+from chekhov_run.artifact import QualitativeControlPlan
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+
+@pytest.fixture(scope="module")
+def sway(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
+    out = tmp_path_factory.mktemp("plot") / "sway.qcp.h5"
+    return load(write_artifact(out, compile_file(PLANS / "sway.yaml")))
+
+
+@pytest.fixture(scope="module")
+def one(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
+    out = tmp_path_factory.mktemp("plot") / "one.qcp.h5"
+    return load(write_artifact(out, compile_file(PLANS / "one-activity.yaml")))
+
+
+def _assert_picture(path: Path, shape: tuple[int, int]) -> None:
+    """The PNG has ``shape`` (rows, columns) of pixels and many distinct colours."""
+    assert path.is_file() and path.stat().st_size > 0
+    image = matplotlib.image.imread(path)  # (rows, columns, 3 or 4), floats in [0, 1]
+    assert image.shape[:2] == shape
+    colours = np.unique((image[..., :3] * 255).round().astype(np.uint8).reshape(-1, 3), axis=0)
+    # Sections coloured by time, goal, start region, text: far more than a blank canvas.
+    assert len(colours) > 50
+
+
+@pytest.mark.parametrize("view", ["phase", "3d"])
+@pytest.mark.parametrize("activity", ["shift_left", "shift_back"])
+def test_each_view_writes_a_png_of_the_requested_size(
+    sway: QualitativeControlPlan, tmp_path: Path, view: str, activity: str
+) -> None:
+    out = plot_tube(sway, activity, tmp_path / "tube.png", view=view, figsize=(6.0, 4.0), dpi=50)
+    assert out == tmp_path / "tube.png"
+    _assert_picture(out, (200, 300))
+
+
+def test_the_default_size_is_800_by_600(sway: QualitativeControlPlan, tmp_path: Path) -> None:
+    _assert_picture(plot_tube(sway, "shift_left", tmp_path / "tube.png"), (600, 800))
+
+
+@pytest.mark.parametrize(("plan", "activity"), [("sway", "shift_left"), ("sway", "shift_back")])
+def test_initial_sections_of_a_fan_out_and_of_one_tube(
+    request: pytest.FixtureRequest, tmp_path: Path, plan: str, activity: str
+) -> None:
+    qcp = request.getfixturevalue(plan)
+    out = plot_initial_sections(qcp, activity, tmp_path / "initial.png", dpi=40)
+    _assert_picture(out, (220, 480))  # default 12 x 5.5 in
+
+
+def test_a_plan_with_one_activity_draws_every_figure(
+    one: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    _assert_picture(plot_tube(one, "reach", tmp_path / "p.png", dpi=40), (240, 320))
+    _assert_picture(plot_tube(one, "reach", tmp_path / "3.png", view="3d", dpi=40), (240, 320))
+    _assert_picture(plot_initial_sections(one, "reach", tmp_path / "i.png", dpi=40), (220, 480))
+
+
+def test_the_tube_can_be_chosen_by_index_or_successor_duration(
+    sway: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    first = plot_tube(sway, "shift_left", tmp_path / "t0.png", tube=0, dpi=40)
+    served = plot_tube(sway, "shift_left", tmp_path / "d.png", successor_duration=0.88, dpi=40)
+    # Tube 0 serves the successor's 0.88 s: the same figure, pixel for pixel.
+    assert np.array_equal(matplotlib.image.imread(first), matplotlib.image.imread(served))
+    other = plot_tube(sway, "shift_left", tmp_path / "t8.png", tube=8, dpi=40)
+    assert not np.array_equal(matplotlib.image.imread(first), matplotlib.image.imread(other))
+
+
+@pytest.mark.parametrize(("suffix", "magic"), [(".svg", b"<?xml"), (".pdf", b"%PDF")])
+def test_the_suffix_picks_the_format(
+    sway: QualitativeControlPlan, tmp_path: Path, suffix: str, magic: bytes
+) -> None:
+    tube = plot_tube(sway, "shift_back", tmp_path / f"tube{suffix}")
+    initial = plot_initial_sections(sway, "shift_left", tmp_path / f"initial{suffix}")
+    assert tube.read_bytes().startswith(magic)
+    assert initial.read_bytes().startswith(magic)
+
+
+def test_the_output_folder_is_created(sway: QualitativeControlPlan, tmp_path: Path) -> None:
+    out = plot_tube(sway, "shift_back", tmp_path / "a" / "b" / "tube.png", dpi=30)
+    assert out.is_file()
+
+
+def test_an_unknown_activity_lists_the_activities(
+    sway: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    message = "no activity 'walk' in plan 'sway'; activities are: shift_left, shift_back"
+    with pytest.raises(ValueError) as info:
+        plot_tube(sway, "walk", tmp_path / "x.png")
+    assert str(info.value) == message
+    with pytest.raises(ValueError) as info:
+        plot_initial_sections(sway, "walk", tmp_path / "x.png")
+    assert str(info.value) == message
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_a_bad_view_names_the_views(sway: QualitativeControlPlan, tmp_path: Path) -> None:
+    with pytest.raises(ValueError) as info:
+        plot_tube(sway, "shift_left", tmp_path / "x.png", view="side")
+    assert str(info.value) == "unknown view 'side'; expected one of: phase, 3d"
+
+
+def test_a_bad_suffix_names_the_formats(sway: QualitativeControlPlan, tmp_path: Path) -> None:
+    out = tmp_path / "x.jpeg"
+    with pytest.raises(ValueError) as info:
+        plot_tube(sway, "shift_left", out)
+    assert (
+        str(info.value)
+        == f"cannot write '{out}': the file name must end in one of .png, .svg, .pdf"
+    )
+
+
+def test_a_tube_out_of_range_says_how_many_there_are(
+    sway: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    with pytest.raises(ValueError) as info:
+        plot_tube(sway, "shift_left", tmp_path / "x.png", tube=16)
+    assert str(info.value) == "activity shift_left has 16 tube(s), numbered 0 to 15; got tube 16"
+
+
+def test_tube_and_successor_duration_together_are_refused(
+    sway: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    with pytest.raises(ValueError) as info:
+        plot_tube(sway, "shift_left", tmp_path / "x.png", tube=1, successor_duration=0.9)
+    assert str(info.value) == (
+        "activity shift_left: give tube or successor_duration, not both "
+        "(tube=1, successor_duration=0.9 s)"
+    )
+
+
+def test_an_unserved_successor_duration_gives_the_served_range(
+    sway: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    with pytest.raises(ValueError) as info:
+        plot_tube(sway, "shift_left", tmp_path / "x.png", successor_duration=0.5)
+    assert str(info.value) == (
+        "activity shift_left: no tube serves the successor duration 0.5 s; the successor "
+        "shift_back may take durations in [0.88, 2.3] s (multiples of 0.01 s)"
+    )
+
+
+def _emptied(qcp: QualitativeControlPlan, name: str) -> QualitativeControlPlan:
+    """Return ``qcp`` with every cross section of activity ``name`` empty."""
+    a = qcp.activities[name]
+    empty = dataclasses.replace(
+        a,
+        _section_vertices=np.zeros((0, 2)),
+        _section_offsets=np.zeros_like(a._section_offsets),
+    )
+    return dataclasses.replace(qcp, activities={**qcp.activities, name: empty})
+
+
+def test_an_empty_tube_is_refused(sway: QualitativeControlPlan, tmp_path: Path) -> None:
+    qcp = _emptied(sway, "shift_back")
+    for view in ("phase", "3d"):
+        with pytest.raises(ValueError) as info:
+            plot_tube(qcp, "shift_back", tmp_path / "x.png", view=view)
+        assert str(info.value) == (
+            "activity shift_back: tube 0 is empty (no cross section has 3 or more vertices "
+            "at any remaining time up to 2.3 s); nothing to draw"
+        )
+    with pytest.raises(ValueError) as info:
+        plot_initial_sections(qcp, "shift_back", tmp_path / "x.png")
+    assert str(info.value) == (
+        "activity shift_back: every start-of-activity cross section is empty; nothing to draw"
+    )
+
+
+def test_drawing_needs_no_display(sway: QualitativeControlPlan, tmp_path: Path) -> None:
+    import matplotlib
+
+    plot_tube(sway, "shift_back", tmp_path / "x.png", dpi=30)
+    assert matplotlib.get_backend().lower() == "agg"
+
+
+def test_render_examples_writes_small_pictures(tmp_path: Path) -> None:
+    written = render_examples(tmp_path)
+    assert [p.name for p in written] == [
+        "sway-shift_left-phase.png",
+        "sway-shift_left-initial.png",
+        "sway-shift_back-3d.png",
+    ]
+    for path in written:
+        assert 0 < path.stat().st_size <= 300_000
+        _assert_picture(path, matplotlib.image.imread(path).shape[:2])
