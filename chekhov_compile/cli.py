@@ -7,7 +7,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -27,6 +27,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts carry units in brackets, e.g. [m]: print them as-is
 )
 
 
@@ -178,6 +179,105 @@ def plot_command(
     except (ChekhovRunError, ValueError, OSError) as exc:
         raise _fail(f"{artifact}: {exc}" if isinstance(exc, ValueError) else str(exc)) from None
     typer.echo(f"{written}")
+
+
+def _gait_help() -> str:
+    """Return the help of ``qsp-compile gait``: one line per GaitParameters field."""
+    import dataclasses
+
+    from chekhov_compile.gait import GaitParameters
+
+    doc = GaitParameters.__doc__ or ""
+    described = {}
+    for line in doc.splitlines():
+        name, _, text = line.strip().partition(": ")
+        if text:
+            described[name] = text
+    lines = [
+        "Write a walking plan (the paper's Fig. 5 structure) as YAML.\n\n"
+        "Every gait parameter is an option, e.g. qsp-compile gait --steps 10 "
+        "--step-length 0.2 -o plans/walk-10-steps.yaml. The parameters:\n"
+    ]
+    for f in dataclasses.fields(GaitParameters):
+        lines.append(
+            f"--{f.name.replace('_', '-')} (default {f.default}): {described.get(f.name, '')}"
+        )
+    return "\n\n".join(lines)
+
+
+def parse_gait_options(args: list[str]) -> dict[str, Any]:
+    """Turn ``--field-name VALUE`` pairs into GaitParameters keyword arguments.
+
+    Raises:
+        ValueError: an unknown option, a missing value, or a value of the wrong type.
+    """
+    import dataclasses
+
+    from chekhov_compile.gait import GaitParameters
+
+    types = {f.name: f.type for f in dataclasses.fields(GaitParameters)}
+    options: dict[str, Any] = {}
+    rest = list(args)
+    while rest:
+        word = rest.pop(0)
+        key, has_value, value = word.partition("=")
+        field_name = key.removeprefix("--").replace("-", "_")
+        if not key.startswith("--") or field_name not in types:
+            known = ", ".join("--" + n.replace("_", "-") for n in types)
+            raise ValueError(f"unknown gait option {key!r}; the options are: {known}")
+        if not has_value:
+            if not rest:
+                raise ValueError(f"gait option {key} needs a value")
+            value = rest.pop(0)
+        kind = types[field_name]
+        is_int = kind in (int, "int")
+        try:
+            options[field_name] = int(value) if is_int else float(value)
+        except ValueError:
+            expected = "an integer" if is_int else "a number"
+            raise ValueError(f"gait option {key} must be {expected}, not {value!r}") from None
+    return options
+
+
+@app.command(
+    "gait",
+    help=_gait_help(),
+    context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
+)
+def gait_command(
+    ctx: typer.Context,
+    output: Annotated[Path, typer.Option("--output", "-o", help="The plan file to write.")],
+    name: Annotated[
+        str | None, typer.Option(help="The plan's name [default: the output's stem].")
+    ] = None,
+) -> None:
+    """Write a walking plan generated from gait parameters."""
+    from chekhov_compile.gait import GaitParameters, generate_gait
+
+    plan_name = name if name is not None else output.name.split(".")[0]
+    try:
+        text = generate_gait(GaitParameters(**parse_gait_options(list(ctx.args))), plan_name)
+        _write_text_atomically(output, text)
+    except (ValueError, OSError) as exc:
+        raise _fail(f"qsp-compile gait: {exc}") from None
+    typer.echo(f"wrote {output}")
+
+
+def _write_text_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder."""
+    import os
+    import tempfile
+
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def main(argv: list[str] | None = None) -> None:

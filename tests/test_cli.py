@@ -110,3 +110,31 @@ def test_plot_writes_an_image_and_names_a_missing_activity(tmp_path: Path) -> No
     assert result.output.strip() == (
         f"{art}: no activity 'nope' in plan 'sway'; activities are: shift_left, shift_back"
     )
+
+
+def test_gait_writes_the_generator_output(tmp_path: Path) -> None:
+    from chekhov_compile.gait import GaitParameters, generate_gait
+
+    out = tmp_path / "walk.yaml"
+    result = runner.invoke(
+        app, ["gait", "--steps", "3", "--step-length=0.15", "--name", "walk", "-o", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    expected = generate_gait(GaitParameters(steps=3, step_length=0.15), "walk")
+    assert out.read_text() == expected
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--steps", "two"], "qsp-compile gait: gait option --steps must be an integer, not 'two'"),
+        (["--steps"], "qsp-compile gait: gait option --steps needs a value"),
+        (["--stride", "1"], "qsp-compile gait: unknown gait option '--stride'; the options are: "),
+    ],
+)
+def test_bad_gait_options_are_named(tmp_path: Path, args: list[str], message: str) -> None:
+    out = tmp_path / "walk.yaml"
+    result = runner.invoke(app, ["gait", *args, "-o", str(out)])
+    assert result.exit_code == 1
+    assert result.output.startswith(message)
+    assert not out.exists()
