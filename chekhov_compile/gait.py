@@ -1,0 +1,602 @@
+"""Gait generator: a walking plan (QSP) for the biped after Fig. 5 of the paper.
+
+The walk is a sequence of qualitative states: an initial double support that shifts the
+centre of mass (CM) from rest, then per step ``k`` a single support (the swing foot in
+the air, from ``lift_off_k`` to ``touchdown_k``) and a double support (both feet down,
+from ``touchdown_k`` to ``lift_off_{k+1}``, or to ``stop`` after the last step, where the
+CM comes to rest between the feet). The right foot swings first, as in the paper.
+
+Systems (the plant's channel names):
+
+- ``cm_y`` (lateral) and ``cm_x`` (forward): the linear inverted pendulum (LIPM) in the
+  plan's SISO form, ``kp = −ω²`` with ``ω² = g/z``, ``kd = 0``, ``yd_set = 0``, so that
+  ``y_set`` *is* the zero-moment point (ZMP) and its limits are the base of support: the
+  stance foot's ZMP box in single support, the span of both feet in double support.
+- ``left_foot_x``/``right_foot_x`` and ``left_foot_z``/``right_foot_z``: the swing
+  foot's sole centre, a stable PD: forward from its old footprint to the new one, and up
+  to the swing height (``lift_k``, until ``apex_k``) then down to the ground (``lower_k``).
+
+The goal regions follow the LIPM's own coordinates. With the ZMP ``p`` held, the
+capture point ``ξ = y + y'/ω`` diverges from it, ``ξ' = ω (ξ − p)``, while ``η = y − y'/ω``
+converges to it. A nominal walk is planned on ξ (backwards from the final rest point, the
+usual divergent-component recursion, with the ZMP at the stance foot in single support
+and between the feet in double support) and η is integrated forwards from rest. The
+handover region at each lift-off, explicit ``init`` of the single support and goal of the
+double support before it, is the parallelogram ``|y − y_nom| ≤ cm_position_tolerance``,
+``|ξ − ξ_nom| ≤ capture_point_tolerance`` around that nominal: position and velocity are
+coordinated the way an unstable pendulum needs. The goal of each single support is
+looser and physical: the CM between the feet with its capture point inside the
+double-support base, i.e. capturable; the single support and the double support after
+it form one chain, so the compiler refines that goal by the fan-out over the double
+support's durations. Explicit init regions at every lift-off cut the chains there, which
+keeps the fan-out to one step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+
+__all__ = ["GaitParameters", "generate_gait", "gait_command"]
+
+GRAVITY = 9.81  # [m/s²]
+
+
+@dataclass(frozen=True)
+class GaitParameters:
+    """Parameters of a straight walk; the defaults fit our biped (0.8 m legs).
+
+    Every field is a CLI option of ``qsp-compile gait`` (underscores become dashes).
+
+    Attributes:
+        steps: number of steps (each lands one foot); at least 1.
+        step_length: forward distance between successive footprints [m].
+        step_width: lateral distance between the two feet's sole centres [m].
+        cm_height: height of the CM above the ground [m]; ω² = g / cm_height [1/s²].
+        foot_length: length of the sole's contact rectangle [m].
+        foot_width: width of the sole's contact rectangle [m].
+        zmp_margin: distance kept between the ZMP and the sole's edge [m].
+        single_support_min: shortest single support (swing) [s].
+        single_support_max: longest single support (swing) [s].
+        double_support_min: shortest double support between two steps [s].
+        double_support_max: longest double support between two steps [s].
+        step_duration_min: shortest time between the same event (lift-off, touchdown)
+            of two successive steps [s].
+        step_duration_max: longest time between the same event of two successive
+            steps [s].
+        initial_double_support_min: shortest weight shift before the first lift-off [s].
+        initial_double_support_max: longest weight shift before the first lift-off [s].
+        final_double_support_min: shortest time from the last touchdown to rest [s].
+        final_double_support_max: longest time from the last touchdown to rest [s].
+        swing_height: height the swing foot is lifted to [m].
+        swing_phase_min: shortest lift and shortest descent of the swing foot [s].
+        foot_kp: position gain of the swing-foot channels [1/s²].
+        foot_kd: velocity gain of the swing-foot channels [1/s].
+        control_period: dispatcher tick [s].
+        cm_position_tolerance: half-width in CM position of the lift-off regions [m].
+        capture_point_tolerance: half-width in capture point of the lift-off regions [m].
+        rest_position_tolerance: half-width in CM position of the start and stop [m].
+        rest_velocity_tolerance: half-width in CM velocity of the start and stop [m/s].
+        foot_position_tolerance: half-width in position of the swing-foot goals [m].
+        foot_velocity_tolerance: half-width in velocity of the swing-foot goals [m/s].
+    """
+
+    steps: int = 4
+    step_length: float = 0.2  # [m]
+    step_width: float = 0.2  # [m]
+    cm_height: float = 0.735  # [m]
+    foot_length: float = 0.2  # [m]
+    foot_width: float = 0.08  # [m]
+    zmp_margin: float = 0.015  # [m]
+    single_support_min: float = 0.45  # [s]
+    single_support_max: float = 0.8  # [s]
+    double_support_min: float = 0.1  # [s]
+    double_support_max: float = 0.3  # [s]
+    step_duration_min: float = 0.7  # [s]
+    step_duration_max: float = 1.1  # [s]
+    initial_double_support_min: float = 0.4  # [s]
+    initial_double_support_max: float = 1.0  # [s]
+    final_double_support_min: float = 0.5  # [s]
+    final_double_support_max: float = 1.5  # [s]
+    swing_height: float = 0.05  # [m]
+    swing_phase_min: float = 0.2  # [s]
+    foot_kp: float = 400.0  # [1/s²]
+    foot_kd: float = 40.0  # [1/s]
+    control_period: float = 0.01  # [s]
+    cm_position_tolerance: float = 0.01  # [m]
+    capture_point_tolerance: float = 0.01  # [m]
+    rest_position_tolerance: float = 0.01  # [m]
+    rest_velocity_tolerance: float = 0.02  # [m/s]
+    foot_position_tolerance: float = 0.01  # [m]
+    foot_velocity_tolerance: float = 0.1  # [m/s]
+
+    def __post_init__(self) -> None:
+        """Validate the parameters.
+
+        Raises:
+            ValueError: a parameter is out of range; the message names it and its range.
+        """
+        _validate(self)
+
+    @property
+    def omega(self) -> float:
+        """Natural frequency of the pendulum ω = sqrt(g / cm_height) [1/s]."""
+        return math.sqrt(GRAVITY / self.cm_height)
+
+
+def _validate(p: GaitParameters) -> None:
+    """Raise ``ValueError`` for the first parameter that makes no sense."""
+    if isinstance(p.steps, bool) or not isinstance(p.steps, int):
+        raise ValueError(f"steps must be a whole number, got {p.steps!r}")
+    if p.steps < 1:
+        raise ValueError(f"steps must be at least 1, got {p.steps}")
+    for f in fields(p):
+        value = getattr(p, f.name)
+        if f.name != "steps" and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise ValueError(f"{f.name} must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ValueError(f"{f.name} must be finite, got {value}")
+    positive = [f.name for f in fields(p) if f.name not in ("steps", "zmp_margin")]
+    for name in positive:
+        if getattr(p, name) <= 0:
+            raise ValueError(f"{name} must be positive, got {getattr(p, name)}")
+    if p.zmp_margin < 0:
+        raise ValueError(f"zmp_margin must be zero or positive, got {p.zmp_margin}")
+    if 2 * p.zmp_margin >= min(p.foot_length, p.foot_width):
+        raise ValueError(
+            f"zmp_margin {p.zmp_margin} m leaves no ZMP box on a {p.foot_length} x "
+            f"{p.foot_width} m sole; it must be less than half the sole's width"
+        )
+    if p.step_width <= p.foot_width:
+        raise ValueError(
+            f"step_width {p.step_width} m must exceed foot_width {p.foot_width} m (the feet "
+            "would overlap)"
+        )
+    for phase in (
+        "single_support",
+        "double_support",
+        "step_duration",
+        "initial_double_support",
+        "final_double_support",
+    ):
+        _check_bounds(p, phase)
+    shortest_step = p.single_support_min + p.double_support_min
+    longest_step = p.single_support_max + p.double_support_max
+    if p.step_duration_min > longest_step or p.step_duration_max < shortest_step:
+        raise ValueError(
+            f"step_duration [{p.step_duration_min}, {p.step_duration_max}] s does not meet "
+            f"single + double support [{shortest_step:g}, {longest_step:g}] s"
+        )
+    if 2 * p.swing_phase_min > p.single_support_min:
+        raise ValueError(
+            f"swing_phase_min {p.swing_phase_min} s: a lift and a descent take at least "
+            f"{2 * p.swing_phase_min:g} s, longer than single_support_min "
+            f"{p.single_support_min} s"
+        )
+    if p.capture_point_tolerance > p.foot_width / 2 - p.zmp_margin:
+        # A wider capture-point spread than the ZMP can move laterally is not
+        # controllable in single support (the pendulum only amplifies it).
+        raise ValueError(
+            f"capture_point_tolerance {p.capture_point_tolerance} m exceeds the lateral "
+            f"ZMP range {p.foot_width / 2 - p.zmp_margin:g} m of one foot"
+        )
+    shortest = min(
+        p.single_support_min,
+        p.double_support_min,
+        p.initial_double_support_min,
+        p.final_double_support_min,
+        p.swing_phase_min,
+    )
+    if p.control_period > shortest:
+        raise ValueError(
+            f"control_period {p.control_period} s is longer than the shortest phase {shortest:g} s"
+        )
+
+
+def _check_bounds(p: GaitParameters, phase: str) -> None:
+    lo, hi = getattr(p, f"{phase}_min"), getattr(p, f"{phase}_max")
+    if lo > hi:
+        raise ValueError(f"{phase}_min {lo} s is greater than {phase}_max {hi} s")
+
+
+# ---------------------------------------------------------------------------------------
+# The nominal walk
+
+
+@dataclass(frozen=True)
+class _Phase:
+    """One qualitative state of the nominal walk, on one axis."""
+
+    zmp: float  # [m] nominal ZMP, held over the phase
+    duration: float  # [s] nominal duration
+    zmp_box: tuple[float, float]  # [m] setpoint limits (base of support on this axis)
+
+
+@dataclass(frozen=True)
+class _Footprints:
+    """Where the feet are: sole centres per step, and which foot swings."""
+
+    x: list[float]  # x[k]: forward position [m] of the foot that lands at step k (x[0] = 0)
+    y_left: float  # [m]
+    y_right: float  # [m]
+
+    @staticmethod
+    def swing(k: int) -> str:
+        """Return which foot swings at step ``k`` (1-based): the right one first."""
+        return "right" if k % 2 == 1 else "left"
+
+    def lateral(self, foot: str) -> float:
+        """Return the lateral position [m] of ``foot``."""
+        return self.y_left if foot == "left" else self.y_right
+
+    def previous_x(self, k: int) -> float:
+        """Return where the foot swinging at step ``k`` stood before [m]."""
+        return self.x[k - 2] if k >= 2 else 0.0
+
+
+def _footprints(p: GaitParameters) -> _Footprints:
+    return _Footprints(
+        x=[k * p.step_length for k in range(p.steps + 1)],
+        y_left=p.step_width / 2,
+        y_right=-p.step_width / 2,
+    )
+
+
+def _phases(p: GaitParameters, axis: str) -> list[_Phase]:
+    """Return the single- and double-support phases after the initial one, on ``axis``.
+
+    Order: SS_1, DS_1, SS_2, DS_2, …, SS_N, DS_N (the final double support).
+    """
+    feet = _footprints(p)
+    half_x = p.foot_length / 2 - p.zmp_margin  # [m] ZMP reach from the sole centre
+    half_y = p.foot_width / 2 - p.zmp_margin  # [m]
+    t_ss = (p.single_support_min + p.single_support_max) / 2
+    t_ds = (p.double_support_min + p.double_support_max) / 2
+    t_final = (p.final_double_support_min + p.final_double_support_max) / 2
+    out: list[_Phase] = []
+    for k in range(1, p.steps + 1):
+        stance = "left" if feet.swing(k) == "right" else "right"
+        if axis == "x":
+            s = feet.x[k - 1]  # the stance foot landed at step k - 1 (or stood at 0)
+            out.append(_Phase(s, t_ss, (s - half_x, s + half_x)))
+            lo, hi = feet.x[k - 1], feet.x[k]
+            out.append(
+                _Phase((lo + hi) / 2, t_final if k == p.steps else t_ds, (lo - half_x, hi + half_x))
+            )
+        else:
+            s = feet.lateral(stance)
+            out.append(_Phase(s, t_ss, (s - half_y, s + half_y)))
+            out.append(
+                _Phase(
+                    0.0,
+                    t_final if k == p.steps else t_ds,
+                    (feet.y_right - half_y, feet.y_left + half_y),
+                )
+            )
+    return out
+
+
+@dataclass(frozen=True)
+class _Nominal:
+    """The nominal CM state at every phase boundary, in LIPM coordinates, on one axis."""
+
+    xi: list[float]  # [m] capture point at the start of each phase (after the initial one)
+    eta: list[float]  # [m] convergent component at the same instants
+    initial_zmp: float  # [m] ZMP of the initial double support
+
+
+def _nominal(p: GaitParameters, axis: str, phases: Sequence[_Phase]) -> _Nominal:
+    """Plan the capture point backwards from rest and the CM forwards from rest.
+
+    Raises:
+        ValueError: the initial double support cannot launch the nominal walk with a ZMP
+            inside the feet.
+    """
+    w = p.omega
+    # The walk ends at rest over the final ZMP: the capture point sits on it.
+    xi_end = phases[-1].zmp
+    xi = [0.0] * len(phases)
+    xi[-1] = xi_end  # ξ' = 0 in the final double support
+    for i in range(len(phases) - 2, -1, -1):
+        ph = phases[i]
+        xi[i] = ph.zmp + (xi[i + 1] - ph.zmp) * math.exp(-w * ph.duration)
+    # Initial double support from rest at the origin (ξ = η = 0): one held ZMP p0 takes
+    # ξ to xi[0] in the nominal time, ξ(T) = p0 (1 − e^{ωT}).
+    t0 = (p.initial_double_support_min + p.initial_double_support_max) / 2
+    p0 = xi[0] / (1.0 - math.exp(w * t0))
+    half = (p.foot_length if axis == "x" else p.foot_width) / 2 - p.zmp_margin
+    lo, hi = (-half, half) if axis == "x" else (-p.step_width / 2 - half, p.step_width / 2 + half)
+    if not lo <= p0 <= hi:
+        raise ValueError(
+            f"the initial double support cannot start this walk: its nominal "
+            f"{t0:g} s needs a ZMP at {p0:.3f} m on axis {axis}, outside the feet "
+            f"[{lo:g}, {hi:g}] m; raise initial_double_support_min/max"
+        )
+    eta = [0.0] * len(phases)
+    eta[0] = p0 + (0.0 - p0) * math.exp(-w * t0)
+    for i in range(1, len(phases)):
+        ph = phases[i - 1]
+        eta[i] = ph.zmp + (eta[i - 1] - ph.zmp) * math.exp(-w * ph.duration)
+    return _Nominal(xi=xi, eta=eta, initial_zmp=p0)
+
+
+# ---------------------------------------------------------------------------------------
+# YAML text
+
+
+def _num(x: float) -> str:
+    """Return ``x`` rounded to 0.1 mm (or ms) precision, as a short YAML float."""
+    r = round(float(x), 5)
+    if r == 0:
+        r = 0.0  # no "-0.0"
+    text = repr(r)
+    return text
+
+
+def _pair(a: float, b: float) -> str:
+    return f"[{_num(a)}, {_num(b)}]"
+
+
+def _box(y: tuple[float, float], ydot: tuple[float, float]) -> str:
+    return f"{{y: {_pair(*y)}, ydot: {_pair(*ydot)}}}"
+
+
+def _capture_region(y: float, xi: float, dy: float, dxi: float, omega: float) -> str:
+    """Return the parallelogram |y' − y| ≤ dy, |ξ' − ξ| ≤ dxi as a YAML polygon.
+
+    In (y, y') coordinates, y' = ω (ξ − y): the sides of constant ξ have slope −ω.
+    """
+    corners = []
+    for s, t in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        yy = y + s * dy
+        corners.append(f"[{_num(yy)}, {_num(omega * (xi + t * dxi - yy))}]")
+    return "{vertices: [" + ", ".join(corners) + "]}"
+
+
+def _capturable_region(
+    y_range: tuple[float, float], xi_range: tuple[float, float], omega: float
+) -> str:
+    """Return {y in y_range, ξ in xi_range} as a YAML polygon (a parallelogram)."""
+    (y0, y1), (x0, x1) = y_range, xi_range
+    corners = [(y0, x0), (y1, x0), (y1, x1), (y0, x1)]
+    return (
+        "{vertices: ["
+        + ", ".join(f"[{_num(y)}, {_num(omega * (x - y))}]" for y, x in corners)
+        + "]}"
+    )
+
+
+def gait_command(params: GaitParameters, name: str) -> str:
+    """Return the ``qsp-compile gait`` command line that generates this plan.
+
+    Only the parameters that differ from their defaults are given.
+
+    Args:
+        params: the gait parameters.
+        name: the plan's name.
+
+    Returns:
+        The command, e.g. ``qsp-compile gait --steps 10 --name walk -o plans/walk.yaml``.
+    """
+    default = GaitParameters()
+    options = []
+    for f in fields(params):
+        value = getattr(params, f.name)
+        if value != getattr(default, f.name):
+            options.append(f"--{f.name.replace('_', '-')} {value:g}")
+    return " ".join(["qsp-compile gait", *options, f"--name {name}", f"-o plans/{name}.yaml"])
+
+
+def generate_gait(params: GaitParameters, name: str) -> str:
+    """Return the YAML text of a straight walk (deterministic).
+
+    Args:
+        params: the gait parameters (validated on construction).
+        name: the plan's name (letters, digits, ``_``, ``-``, ``.``).
+
+    Returns:
+        The plan, with a header comment saying how it was generated.
+
+    Raises:
+        ValueError: the initial double support is too short to launch the walk.
+    """
+    p = params
+    w = p.omega
+    feet = _footprints(p)
+    phases = {axis: _phases(p, axis) for axis in ("x", "y")}
+    nominal = {axis: _nominal(p, axis, phases[axis]) for axis in ("x", "y")}
+    n = p.steps
+
+    def lift_off(k: int) -> str:
+        return f"lift_off_{k}"
+
+    def touchdown(k: int) -> str:
+        return f"touchdown_{k}"
+
+    events = ["start"]
+    for k in range(1, n + 1):
+        events += [lift_off(k), f"apex_{k}", touchdown(k)]
+    events.append("stop")
+
+    lines = [
+        f"# Generated by chekhov_compile.gait ({n}-step walk); do not edit, regenerate with:",
+        f"#   {gait_command(p, name)}",
+        "# Per step k: double support -> lift_off_k -> single support (swing foot up to",
+        "# apex_k, then down) -> touchdown_k -> double support. CM systems in LIPM form",
+        "# (y_set is the ZMP); lift-off regions bound position and capture point y + y'/ω.",
+        f"name: {name}",
+        f"description: Straight walk of {n} step{'s' if n > 1 else ''} of "
+        f"{_num(p.step_length)} m, right foot first (generated by chekhov_compile.gait).",
+        f"control_period: {_num(p.control_period)}  # [s]",
+        "events: [" + ", ".join(events) + "]",
+        f"systems:  # ω² = g/z = {_num(w * w)} 1/s² at z = {_num(p.cm_height)} m",
+        f"  cm_x: {{kp: {_num(-w * w)}, kd: 0.0}}  # forward CM, LIPM: y_set is the ZMP",
+        f"  cm_y: {{kp: {_num(-w * w)}, kd: 0.0}}  # lateral CM, LIPM",
+        f"  left_foot_x: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}  # swing sole, forward",
+        f"  left_foot_z: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}  # swing sole, height",
+        f"  right_foot_x: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}",
+        f"  right_foot_z: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}",
+        "activities:",
+    ]
+    rest = (-p.rest_position_tolerance, p.rest_position_tolerance)
+    rest_v = (-p.rest_velocity_tolerance, p.rest_velocity_tolerance)
+    zero = (0.0, 0.0)
+
+    def region_at(axis: str, i: int) -> str:
+        # The handover region at the start of phase i (a lift-off): nominal ± tolerances.
+        xi, eta = nominal[axis].xi[i], nominal[axis].eta[i]
+        return _capture_region(
+            (xi + eta) / 2, xi, p.cm_position_tolerance, p.capture_point_tolerance, w
+        )
+
+    def cm_activity(
+        axis: str,
+        act: str,
+        start: str,
+        finish: str,
+        zmp_box: tuple[float, float],
+        goal: str,
+        init: str | None,
+        next_act: str | None,
+    ) -> list[str]:
+        out = [
+            f"  - name: {act}",
+            f"    system: cm_{axis}",
+            f"    start: {start}",
+            f"    finish: {finish}",
+            f"    setpoint_limits: {_box(zmp_box, zero)}",
+        ]
+        if init is not None:
+            out.append(f"    init: {init}")
+        out.append(f"    goal: {goal}")
+        if next_act is not None:
+            out.append(f"    next: {next_act}")
+        return out
+
+    # Initial double support: from rest over the origin to the first lift-off region.
+    lines.append("  # Initial double support: shift the CM from rest towards the left foot.")
+    half_x = p.foot_length / 2 - p.zmp_margin
+    half_y = p.foot_width / 2 - p.zmp_margin
+    initial_box = {
+        "x": (-half_x, half_x),
+        "y": (feet.y_right - half_y, feet.y_left + half_y),
+    }
+    for axis in ("y", "x"):
+        lines += cm_activity(
+            axis,
+            f"shift_cm_{axis}",
+            "start",
+            lift_off(1),
+            initial_box[axis],
+            region_at(axis, 0),
+            _box(rest, rest_v),
+            None,
+        )
+
+    for k in range(1, n + 1):
+        swing = feet.swing(k)
+        stance = "left" if swing == "right" else "right"
+        ss, ds = 2 * (k - 1), 2 * (k - 1) + 1  # phase indices
+        last = k == n
+        ds_end = "stop" if last else lift_off(k + 1)
+        lines.append(
+            f"  # Step {k}: {swing} foot swings from x = {_num(feet.previous_x(k))} to "
+            f"{_num(feet.x[k])} m; {stance} foot in stance."
+        )
+        for axis in ("y", "x"):
+            ss_phase, ds_phase = phases[axis][ss], phases[axis][ds]
+            lo_foot, hi_foot = (
+                (feet.x[k - 1], feet.x[k]) if axis == "x" else (feet.y_right, feet.y_left)
+            )
+            # Touchdown: the CM between the feet and its capture point inside the double
+            # support's base: capturable by the feet now on the ground.
+            capturable = _capturable_region((lo_foot, hi_foot), ds_phase.zmp_box, w)
+            if last:
+                mid = ds_phase.zmp
+                ds_goal = _box((mid + rest[0], mid + rest[1]), rest_v)
+            else:
+                ds_goal = region_at(axis, ds + 1)
+            lines += cm_activity(
+                axis,
+                f"single_{k}_cm_{axis}",
+                lift_off(k),
+                touchdown(k),
+                ss_phase.zmp_box,
+                capturable,
+                region_at(axis, ss),
+                f"double_{k}_cm_{axis}",
+            )
+            lines += cm_activity(
+                axis,
+                f"double_{k}_cm_{axis}",
+                touchdown(k),
+                ds_end,
+                ds_phase.zmp_box,
+                ds_goal,
+                None,
+                None,
+            )
+        # The swing foot: forward to the new footprint, up to the apex and back down.
+        x0, x1 = feet.previous_x(k), feet.x[k]
+        tp, tv = p.foot_position_tolerance, p.foot_velocity_tolerance
+        h = p.swing_height
+        lines += [
+            f"  - name: swing_{k}_x",
+            f"    system: {swing}_foot_x",
+            f"    start: {lift_off(k)}",
+            f"    finish: {touchdown(k)}",
+            f"    setpoint_limits: {_box((x0, x1), zero)}",
+            f"    init: {_box((x0 - tp, x0 + tp), (-tv, tv))}",
+            f"    goal: {_box((x1 - tp, x1 + tp), (-tv, tv))}",
+            f"  - name: lift_{k}",
+            f"    system: {swing}_foot_z",
+            f"    start: {lift_off(k)}",
+            f"    finish: apex_{k}",
+            f"    setpoint_limits: {_box((0.0, h + tp), zero)}",
+            f"    init: {_box((-tp / 2, tp / 2), (-tv, tv))}",
+            f"    goal: {_box((h - tp, h + tp), (-tv, tv))}",
+            f"    next: lower_{k}",
+            f"  - name: lower_{k}",
+            f"    system: {swing}_foot_z",
+            f"    start: apex_{k}",
+            f"    finish: {touchdown(k)}",
+            f"    setpoint_limits: {_box((0.0, h + tp), zero)}",
+            f"    goal: {_box((-tp / 2, tp / 2), (-tv, tv))}",
+        ]
+
+    longest_swing_phase = p.single_support_max - p.swing_phase_min
+    lines.append("constraints:")
+    lines.append(
+        f"  - {{from: start, to: {lift_off(1)}, min: {_num(p.initial_double_support_min)}, "
+        f"max: {_num(p.initial_double_support_max)}}}  # initial double support"
+    )
+    for k in range(1, n + 1):
+        lines += [
+            f"  - {{from: {lift_off(k)}, to: {touchdown(k)}, min: {_num(p.single_support_min)}, "
+            f"max: {_num(p.single_support_max)}}}  # single support {k}",
+            f"  - {{from: {lift_off(k)}, to: apex_{k}, min: {_num(p.swing_phase_min)}, "
+            f"max: {_num(longest_swing_phase)}}}",
+            f"  - {{from: apex_{k}, to: {touchdown(k)}, min: {_num(p.swing_phase_min)}, "
+            f"max: {_num(longest_swing_phase)}}}",
+        ]
+        if k < n:
+            lines += [
+                f"  - {{from: {touchdown(k)}, to: {lift_off(k + 1)}, "
+                f"min: {_num(p.double_support_min)}, max: {_num(p.double_support_max)}}}"
+                f"  # double support {k}",
+                # The cadence. It also stands for what the compiler's one interval per
+                # activity cannot say: a short swing needs a longer double support after
+                # it (the lateral pendulum must cross over), see docs/walking.md.
+                f"  - {{from: {lift_off(k)}, to: {lift_off(k + 1)}, "
+                f"min: {_num(p.step_duration_min)}, max: {_num(p.step_duration_max)}}}"
+                f"  # step {k}",
+                f"  - {{from: {touchdown(k)}, to: {touchdown(k + 1)}, "
+                f"min: {_num(p.step_duration_min)}, max: {_num(p.step_duration_max)}}}",
+            ]
+        else:
+            lines.append(
+                f"  - {{from: {touchdown(k)}, to: stop, min: {_num(p.final_double_support_min)}, "
+                f"max: {_num(p.final_double_support_max)}}}  # final double support"
+            )
+    return "\n".join(lines) + "\n"
