@@ -17,7 +17,7 @@ zoom on the start region, where Theorem 1's containment is decided.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
@@ -475,12 +475,89 @@ def _initial_items(a: ActivityPlan) -> tuple[list[tuple[int, int, float]], str, 
     return items, f"duration of {a.name} [s]", caption
 
 
+def _controllable_steps(a: ActivityPlan, tube: int, region: np.ndarray) -> list[int]:
+    """Return the steps whose section of ``tube`` contains ``region`` (Theorem 1)."""
+    return [
+        k
+        for k in range(a.n_steps + 1)
+        if len(a.section(tube, k)) >= 3 and _contains(a.section(tube, k), region)
+    ]
+
+
+def _runs(steps: Sequence[int]) -> list[tuple[int, int]]:
+    """Return the maximal runs (first, last) of consecutive integers in sorted ``steps``."""
+    runs: list[tuple[int, int]] = []
+    for k in steps:
+        if runs and k == runs[-1][1] + 1:
+            runs[-1] = (runs[-1][0], k)
+        else:
+            runs.append((k, k))
+    return runs
+
+
+def _draw_durations(
+    ax: Axes,
+    a: ActivityPlan,
+    region: np.ndarray,
+    region_label: str,
+    colour_of: Callable[[int, int], tuple[float, float, float, float]],
+    marked: float | None,
+) -> None:
+    """Draw, per tube, the total durations whose start section contains ``region``."""
+    half = 0.5 * a.control_period
+    for t in range(a.n_tubes):
+        steps = _controllable_steps(a, t, region)
+        ax.broken_barh(
+            [(a.durations[k] - half, a.control_period) for k in steps],
+            (t - 0.4, 0.8),
+            facecolors=[colour_of(t, k) for k in steps],
+        )
+    # The compiler's own result on top, to compare with the rows: it is the union over
+    # the tubes, and for a chained start region it already accounts for the fan-out.
+    ax.broken_barh(
+        [
+            (a.durations[first] - half, (last - first + 1) * a.control_period)
+            for first, last in _runs(np.flatnonzero(a.allowed).tolist())
+        ],
+        (a.n_tubes - 0.2, 0.4),
+        facecolors="black",
+        label="allowed by the dynamics",
+    )
+    lo, hi = a.plan_window
+    if math.isfinite(lo) and math.isfinite(hi):
+        ax.axvspan(lo, hi, color="0.85", zorder=0, label=f"plan window [{lo:g}, {hi:g}] s")
+    if marked is not None:
+        ax.axvline(marked, color="black", linestyle=":", label=f"drawn at {marked:g} s")
+    ax.set_xlim(0.0, float(a.durations[-1]) + a.control_period)
+    ax.set_ylim(-0.6, a.n_tubes + 0.6 + 0.1 * a.n_tubes)  # room for the legend
+    ax.set_xlabel(f"duration of {a.name} [s]")
+    if a.n_tubes > 1:
+        # One row per tube, labelled by the successor durations it serves.
+        ticks = _every_nth(list(range(a.n_tubes)), 16)
+        labels = []
+        for t in ticks:
+            served = _served(a, t)
+            if not served:
+                labels.append("none")
+            elif len(served) == 1:
+                labels.append(f"{served[0]:g}")
+            else:
+                labels.append(f"{served[0]:g}–{served[-1]:g}")
+        ax.set_yticks([*ticks, a.n_tubes], [*labels, "allowed"], fontsize="small")
+        ax.set_ylabel(f"tube, by the duration of {a.successor} it serves [s]")
+    else:
+        ax.set_yticks([0, 1], ["its tube", "allowed"])
+    ax.set_title(f"durations that start in the {region_label}", fontsize="medium")
+    ax.grid(True, axis="x", linewidth=0.3, alpha=0.5)
+    ax.legend(loc="upper left", fontsize="small")
+
+
 def plot_initial_sections(
     qcp: QualitativeControlPlan,
     activity: str,
     out: Path,
     *,
-    figsize: tuple[float, float] = (12.0, 5.5),
+    figsize: tuple[float, float] = (16.0, 5.5),
     dpi: int = _DEFAULT_DPI,
 ) -> Path:
     """Draw the cross sections an activity may start in (like the paper's Fig. 11).
@@ -489,9 +566,10 @@ def plot_initial_sections(
     allowed duration, coloured by the successor duration it serves; for an activity with
     one tube, its sections at the allowed total durations, coloured by that duration.
     Solid outlines contain the start region (Theorem 1: the duration is controllable from
-    there), dashed ones do not. The left panel shows the sections whole, the right one
+    there), dashed ones do not. The left panel shows the sections whole, the middle one
     zooms on the start region (the init region, else the predecessor's goal, else the
-    goal).
+    goal), the right one shows, per tube, every total duration whose start section
+    contains the start region.
 
     Args:
         qcp: the compiled plan (:func:`chekhov_run.load`).
@@ -530,7 +608,7 @@ def plot_initial_sections(
 
     fig = plt.figure(figsize=figsize, dpi=dpi, layout="constrained")
     try:
-        overview, zoom = fig.subplots(1, 2)
+        overview, zoom, durations = fig.subplots(1, 3, width_ratios=[1.0, 1.0, 1.1])
         cmap = plt.get_cmap(_CMAP)
         values = np.array([c for _, _, c in items], dtype=float)
         finite = values[np.isfinite(values)]
@@ -589,7 +667,24 @@ def plot_initial_sections(
             Line2D([], [], color="black", linestyle="--", label="section misses it"),
         ]
         zoom.legend(handles=handles, loc="best", fontsize="small")
-        fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=[overview, zoom], label=colour_label)
+        if a.n_tubes > 1:
+            tube_value = {t: c for t, _, c in items}
+
+            def colour_of(t: int, k: int) -> tuple[float, float, float, float]:
+                c = tube_value.get(t, math.nan)
+                return cmap(norm(c)) if math.isfinite(c) else (0.5, 0.5, 0.5, 1.0)
+
+            marked: float | None = float(a.durations[items[0][1]])
+        else:
+
+            def colour_of(t: int, k: int) -> tuple[float, float, float, float]:
+                return cmap(norm(float(a.durations[k])))
+
+            marked = None
+        _draw_durations(durations, a, region, region_label, colour_of, marked)
+        fig.colorbar(
+            ScalarMappable(norm=norm, cmap=cmap), ax=[overview, zoom, durations], label=colour_label
+        )
         fig.suptitle(
             f"{qcp.plan_name}: {a.name} on {a.system} — {caption}\n"
             f"{n_inside} of {len(items)} contain the {region_label}",

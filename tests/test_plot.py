@@ -60,7 +60,7 @@ def test_initial_sections_of_a_fan_out_and_of_one_tube(
 ) -> None:
     qcp = request.getfixturevalue(plan)
     out = plot_initial_sections(qcp, activity, tmp_path / "initial.png", dpi=40)
-    _assert_picture(out, (220, 480))  # default 12 x 5.5 in
+    _assert_picture(out, (220, 640))  # default 16 x 5.5 in
 
 
 def test_a_plan_with_one_activity_draws_every_figure(
@@ -68,7 +68,7 @@ def test_a_plan_with_one_activity_draws_every_figure(
 ) -> None:
     _assert_picture(plot_tube(one, "reach", tmp_path / "p.png", dpi=40), (240, 320))
     _assert_picture(plot_tube(one, "reach", tmp_path / "3.png", view="3d", dpi=40), (240, 320))
-    _assert_picture(plot_initial_sections(one, "reach", tmp_path / "i.png", dpi=40), (220, 480))
+    _assert_picture(plot_initial_sections(one, "reach", tmp_path / "i.png", dpi=40), (220, 640))
 
 
 def test_the_tube_can_be_chosen_by_index_or_successor_duration(
