@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -317,7 +317,9 @@ class ChainTubes:
 
 
 def chain_tubes(
-    activities: Sequence[ChainActivity], budget: int = MAX_FANOUT_SECTIONS
+    activities: Sequence[ChainActivity],
+    budget: int = MAX_FANOUT_SECTIONS,
+    sections: Callable[[ChainActivity, np.ndarray], CrossSections] | None = None,
 ) -> list[ChainTubes]:
     """Return the flow tubes of a chain of activities, last to first (fan-out).
 
@@ -332,6 +334,8 @@ def chain_tubes(
     Args:
         activities: the chain in execution order (each is the predecessor of the next).
         budget: most cross sections to compute over all tubes.
+        sections: computes a tube's sections, ``activity_sections`` by default (the
+            compiler passes a cache that reuses translated tubes).
 
     Returns:
         One ``ChainTubes`` per activity, in execution order.
@@ -406,10 +410,11 @@ def chain_tubes(
                 budget=budget,
             )
         used = needed
+        compute = activity_sections if sections is None else sections
         tubes = tuple(
             Tube(
                 goal=goal,
-                sections=activity_sections(act, goal),
+                sections=compute(act, goal),
                 successors=tuple(pairs),
             )
             for goal, pairs in zip(goals, serves, strict=True)

@@ -50,6 +50,7 @@ from chekhov_compile.plan import (
     region_vertices,
     setpoint_bounds,
 )
+from chekhov_compile.section_cache import SectionCache
 from chekhov_compile.temporal import (
     TICKS_PER_SECOND,
     TemporalConstraint,
@@ -255,6 +256,7 @@ def _round(
     period_ticks: int,
     method: str,
     progress: Callable[[int, int], None] | None,
+    cache: SectionCache,
 ) -> dict[str, tuple[ActivityTubes, _Grid]]:
     """Compute every chain's tubes and allowed durations in the current network."""
     out: dict[str, tuple[ActivityTubes, _Grid]] = {}
@@ -282,7 +284,7 @@ def _round(
                         allowed=None,
                     )
             acts.append(_chain_activity(plan, activity, grid, goal, explicit, method))
-        tubes = chain_tubes(acts)
+        tubes = chain_tubes(acts, sections=cache.sections)
         init = None if chain[0].init is None else region_vertices(chain[0].init)
         allowed = _allowed(acts, tubes, init)
         for position, (activity, grid) in enumerate(zip(chain, grids, strict=True)):
@@ -428,9 +430,10 @@ def compile_tubes(
     current = network
     previous_windows: dict[str, tuple[int, int]] | None = None
     first_round: dict[str, ActivityTubes] | None = None
+    cache = SectionCache()  # tubes shared by translation, within and across rounds
     for round_number in range(MAX_CONTROLLABILITY_ROUNDS):
         report = None if progress is None else functools.partial(progress, round_number)
-        found = _round(plan, current, network, index, period, method, report)
+        found = _round(plan, current, network, index, period, method, report, cache)
         results = [found[a.name][0] for a in plan.activities]
         if first_round is None:
             first_round = {r.name: r for r in results}
