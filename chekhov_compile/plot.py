@@ -10,8 +10,9 @@ activity starts from.
 The sections of a stable system grow exponentially with the remaining time (Φ(d)⁻¹ expands
 like e^{|λ| d}), so no linear view shows a whole tube. The phase and 3-D views therefore
 draw the remaining times from 0 up to where a section is ``_ZOOM`` times the goal/start
-extent, and say so in the title; the initial-sections figure pairs an overview with a
-zoom on the start region, where Theorem 1's containment is decided.
+extent, and say so in the title. The initial-sections figure pairs an overview with a
+zoom on the start region, where Theorem 1's containment is decided, and a chart of the
+total durations whose start section contains the start region, per tube.
 """
 
 from __future__ import annotations
@@ -197,9 +198,11 @@ def _view_steps(a: ActivityPlan, tube: int, reference: Sequence[np.ndarray]) -> 
             f"vertices at any remaining time up to {a.durations[-1]:g} s); nothing to draw"
         )
     limit = _ZOOM * _span(*_extent(reference))  # (2,)
-    shown = [k for k in steps if np.all(np.ptp(a.section(tube, k), axis=0) <= limit)] or steps[:1]
-    last = max(shown[-1], steps[min(1, len(steps) - 1)])
-    return [k for k in steps if k <= last]
+    # Stop at the first section too large: beyond it the view would be set by the sections
+    # the eye cannot compare any more, even if a later one shrinks again (underdamped).
+    too_large = [k for k in steps if np.any(np.ptp(a.section(tube, k), axis=0) > limit)]
+    keep = max(2, steps.index(too_large[0])) if too_large else len(steps)
+    return steps[:keep]
 
 
 def _range_caption(a: ActivityPlan, steps: Sequence[int]) -> str:
@@ -445,11 +448,7 @@ def _initial_items(a: ActivityPlan) -> tuple[list[tuple[int, int, float]], str, 
     allowed = np.flatnonzero(a.allowed).tolist()
     if not allowed:
         lo, hi = a.plan_window
-        allowed = [
-            k
-            for k in range(a.n_steps + 1)
-            if lo - 1e-9 <= a.durations[k] <= hi + 1e-9 or math.isinf(hi)
-        ]
+        allowed = [k for k in range(a.n_steps + 1) if lo - 1e-9 <= a.durations[k] <= hi + 1e-9]
         which = f"no duration is allowed by the dynamics; plan window {_fmt_window(a.plan_window)}"
     else:
         which = f"allowed durations {_fmt_window(a.controllable_window)}"
@@ -666,7 +665,7 @@ def plot_initial_sections(
             Line2D([], [], color="black", linestyle="-", label="section contains it"),
             Line2D([], [], color="black", linestyle="--", label="section misses it"),
         ]
-        zoom.legend(handles=handles, loc="best", fontsize="small")
+        fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize="small")
         if a.n_tubes > 1:
             tube_value = {t: c for t, _, c in items}
 
