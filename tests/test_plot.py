@@ -11,7 +11,12 @@ import pytest
 
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
-from chekhov_compile.plot import plot_initial_sections, plot_tube, render_examples
+from chekhov_compile.plot import (
+    _controllable_steps,
+    plot_initial_sections,
+    plot_tube,
+    render_examples,
+)
 from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
 
@@ -200,3 +205,23 @@ def test_render_examples_writes_small_pictures(tmp_path: Path) -> None:
     for path in written:
         assert 0 < path.stat().st_size <= 300_000
         _assert_picture(path, matplotlib.image.imread(path).shape[:2])
+
+
+@pytest.mark.parametrize(("plan", "activity"), [("sway", "shift_left"), ("one", "reach")])
+def test_the_durations_panel_agrees_with_the_compiler(
+    request: pytest.FixtureRequest, plan: str, activity: str
+) -> None:
+    # The panel's rows (Theorem 1 per tube) together are the durations the compiler allowed.
+    a = request.getfixturevalue(plan).activities[activity]
+    assert a.init is not None
+    union = set().union(*(_controllable_steps(a, t, a.init) for t in range(a.n_tubes)))
+    assert sorted(union) == np.flatnonzero(a.allowed).tolist()
+
+
+def test_the_default_tube_serves_the_median_successor_duration(
+    sway: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    # shift_left's tube 15 serves shift_back's 1.03 to 2.3 s: most of the 143 served durations.
+    default = plot_tube(sway, "shift_left", tmp_path / "default.png", dpi=40)
+    last = plot_tube(sway, "shift_left", tmp_path / "t15.png", tube=15, dpi=40)
+    assert np.array_equal(matplotlib.image.imread(default), matplotlib.image.imread(last))
