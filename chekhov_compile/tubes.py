@@ -35,13 +35,14 @@ from chekhov_compile.controllability import (
     ChainActivity,
     ChainTubes,
     DurationWindow,
+    activity_sections,
     chain_tubes,
     controllable_durations,
     controllable_sequences,
     duration_window,
     uncontrollable_message,
 )
-from chekhov_compile.cross_sections import PathConstraints, compute_cross_sections
+from chekhov_compile.cross_sections import PathConstraints
 from chekhov_compile.exceptions import DynamicsError, UncontrollableActivityError
 from chekhov_compile.plan import (
     Activity,
@@ -232,14 +233,30 @@ def _head_failure(
     period = float(head.durations[1] - head.durations[0]) if len(head.durations) > 1 else 0.01
     horizon = max(2.0 * float(head.durations[-1]) + 1.0, float(head.durations[-1]))
     longer = np.arange(int(round(horizon / period)) + 1) * period
+    extended = dataclasses.replace(
+        head, durations=longer, admissible=np.ones(len(longer), dtype=bool)
+    )
     mask = np.zeros(len(longer), dtype=bool)
     for tube in tubes[0].tubes:
-        sections = compute_cross_sections(head.kp, head.kd, tube.goal, head.v_limits, longer)
-        mask |= controllable_durations(init, sections)
+        mask |= controllable_durations(init, activity_sections(extended, tube.goal))
     window = duration_window(longer, mask)
-    message = uncontrollable_message(head.name, requested, window, float(longer[-1]))
-    if window.last is not None and window.last >= longer[-1]:
-        message += f" (and maybe longer: durations were examined up to {longer[-1]:g} s)"
+    in_window = mask & (longer >= requested[0] - period / 2) & (longer <= requested[1] + period / 2)
+    if np.any(in_window) and len(chain) > 1:
+        # The head alone could make it: its successors' windows are what fails.
+        own = duration_window(longer, in_window)
+        message = (
+            f"activity {head.name}: from its init region it can reach its goal in "
+            f"[{own.first:g}, {own.last:g}] s, but from none of those goal states can "
+            f"{chain[1].name} then finish in its window "
+            f"[{chain[1].durations[chain[1].admissible][0]:g}, "
+            f"{chain[1].durations[chain[1].admissible][-1]:g}] s; widen the goal of "
+            f"{head.name}, the duration bounds of {chain[1].name}, or give "
+            f"{chain[1].name} an explicit init region"
+        )
+    else:
+        message = uncontrollable_message(head.name, requested, window, float(longer[-1]))
+        if window.last is not None and window.last >= longer[-1]:
+            message += f" (and maybe longer: durations were examined up to {longer[-1]:g} s)"
     return UncontrollableActivityError(
         message,
         activity=head.name,

@@ -203,7 +203,16 @@ class ActivityPlan:
         return int(tubes[0])
 
     def section(self, tube: int, step: int) -> np.ndarray:
-        """Return the cross section of ``tube`` at ``step`` control periods left, (k, 2)."""
+        """Return the cross section of ``tube`` at ``step`` control periods left, (k, 2).
+
+        Raises:
+            IndexError: ``tube`` or ``step`` is out of range.
+        """
+        if not 0 <= tube < self.n_tubes or not 0 <= step <= self.n_steps:
+            raise IndexError(
+                f"activity {self.name}: no section for tube {tube}, step {step}; it has "
+                f"{self.n_tubes} tube(s) and steps 0..{self.n_steps}"
+            )
         index = tube * (self.n_steps + 1) + step
         return self._section_vertices[
             self._section_offsets[index] : self._section_offsets[index + 1]

@@ -152,3 +152,11 @@ def test_missing_output_folder_is_a_clear_error(tmp_path: Path) -> None:
     compiled = compile_file(PLANS / "sway.yaml")
     with pytest.raises(ArtifactWriteError, match="does not exist"):
         write_artifact(tmp_path / "no" / "such" / "out.qcp.h5", compiled)
+
+
+def test_section_indices_out_of_range_are_refused(sway_artifact: Path) -> None:
+    left = load(sway_artifact).activities["shift_left"]
+    with pytest.raises(IndexError, match=r"no section for tube 0, step 150; it has 16 tube"):
+        left.section(0, 150)
+    with pytest.raises(IndexError, match="no section for tube 16, step 0"):
+        left.section(16, 0)
