@@ -1,6 +1,7 @@
-"""``make demo``: compile every plan in ``plans/`` and show what was compiled.
+"""``make demo``: compile every plan in ``plans/``, check it, and show what was compiled.
 
-Usage: ``python -m chekhov_compile.demo BUILD_DIR``.
+Usage: ``python -m chekhov_compile.demo BUILD_DIR``. Writes ``BUILD_DIR/*.qcp.h5`` and,
+for the sway plan, pictures of its flow tubes.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import time
 from pathlib import Path
 
 from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.check import check_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import CompileError
 from chekhov_run import load
@@ -35,7 +37,23 @@ def run_demo(build: Path, plans: Path = PLANS) -> int:
         elapsed = time.perf_counter() - started
         print(f"== {plan.name} -> {out}: {compiled.summary()} in {elapsed:.3f} s")
         print(describe(load(out)))
+        try:
+            print(check_artifact(out, samples=50).summary())
+        except CompileError as exc:
+            print(f"{out}: CHECK FAILED: {exc}", file=sys.stderr)
+            status = 1
         print()
+    sway = build / "sway.qcp.h5"
+    if sway.is_file():
+        from chekhov_compile.plot import plot_initial_sections, plot_tube
+
+        qcp = load(sway)
+        pictures = [
+            plot_tube(qcp, "shift_left", build / "sway-shift_left-phase.png"),
+            plot_tube(qcp, "shift_back", build / "sway-shift_back-3d.png", view="3d"),
+            plot_initial_sections(qcp, "shift_left", build / "sway-shift_left-initial.png"),
+        ]
+        print("flow tube pictures: " + ", ".join(str(p) for p in pictures))
     return status
 
 
