@@ -56,6 +56,8 @@ class CheckReport:
 
     def summary(self) -> str:
         """Return a one-line summary of the checks."""
+        if self.polygons == 0:
+            return f"{self.path}: ok: format, version and source hash (no activities)"
         return (
             f"{self.path}: ok: {self.polygons} polygons convex and counter-clockwise, "
             f"{self.chain_links} chained goals inside their successor's sections, "
