@@ -10,12 +10,14 @@ import numpy as np
 import pytest
 
 from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.check import check_artifact
+from chekhov_compile.check import check_artifact, simulate_to_goal
 from chekhov_compile.compiler import CompiledPlan, compile_document, compile_file
 from chekhov_compile.controllability import controllable_durations
 from chekhov_compile.gait import GaitParameters, gait_command, generate_gait
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load
+from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.setpoint import polygon_halfplanes
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 
@@ -215,3 +217,88 @@ def test_too_short_initial_shift_is_refused() -> None:
         r"initial_double_support_min/max",
         str(info.value),
     ), str(info.value)
+
+
+def _inside(x: np.ndarray, region: np.ndarray) -> bool:
+    normals, offsets, _ = polygon_halfplanes(region)
+    return bool(np.all(normals @ x - offsets <= 1e-6))
+
+
+def _walk(qcp: QualitativeControlPlan, steps: int, schedule: dict[str, float]) -> list[str]:
+    """Drive both CM channels through every activity of the walk on the exact pendulum.
+
+    Each activity takes its scheduled duration. When the setpoint QP cannot reach the goal
+    in that time (the handover state sits on the boundary of the section, see
+    docs/walking.md), the activity is re-timed the way the dispatcher does (DESIGN §6):
+    to the nearest duration of its controllable window that reaches the goal.
+
+    Returns:
+        One line per re-timing.
+    """
+    retimed = []
+    for axis in ("y", "x"):
+        chain = [f"shift_cm_{axis}"]
+        for k in range(1, steps + 1):
+            chain += [f"single_{k}_cm_{axis}", f"double_{k}_cm_{axis}"]
+        x = np.zeros(2)  # at rest over the origin: inside the start region
+        for position, name in enumerate(chain):
+            a = qcp.activities[name]
+            if a.init is not None:
+                assert _inside(x, a.init), f"{name}: start state {x} outside its init region"
+            phase = name.split("_cm")[0]
+            tube = 0
+            if a.n_tubes > 1:
+                tube = a.tube_for(schedule[chain[position + 1].split("_cm")[0]])
+            lo, hi = (a.step(t) for t in a.controllable_window)
+            wanted = a.step(schedule[phase])
+            for k in sorted(range(lo, hi + 1), key=lambda k: (abs(k - wanted), k)):
+                reached, end, reason = simulate_to_goal(a, tube, x, k)
+                if reached:
+                    break
+            assert reached, f"{name}: no duration of its window reaches the goal ({reason})"
+            if k != wanted:
+                retimed.append(
+                    f"{name}: {wanted * a.control_period:g} -> {k * a.control_period:g} s"
+                )
+            x = end
+            assert _inside(x, a.goal), f"{name}: ended at {x}, outside its goal"
+    return retimed
+
+
+@pytest.mark.parametrize(
+    ("single", "double"),
+    [(0.6, 0.2), (0.45, 0.25), (0.5, 0.2), (0.8, 0.3), (0.8, 0.1)],
+    ids=["nominal", "shortest-swing", "quickest-step", "slowest-step", "long-swing-short-ds"],
+)
+def test_ten_step_walk_runs_on_the_exact_pendulum(
+    single: float, double: float, compiled: dict[str, tuple[CompiledPlan, Path]]
+) -> None:
+    steps = WALKS["walk-10-steps"].steps
+    qcp = load(compiled["walk-10-steps"][1])
+    schedule = {"shift": 0.7}
+    for k in range(1, steps + 1):
+        schedule[f"single_{k}"] = single
+        schedule[f"double_{k}"] = double if k < steps else 1.0
+    retimed = _walk(qcp, steps, schedule)
+    # Only the final double support, the longest and so the most sensitive to a handover
+    # on the edge of its section, may need re-timing.
+    assert all(line.startswith(f"double_{steps}_cm_") for line in retimed), retimed
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the setpoint QP may end a state ~1e-9 outside its tube goal (its goal rows allow "
+    "that slack and its cost pulls to the boundary); when that goal's edge is the "
+    "successor's section, the unstable successor is infeasible at the scheduled duration "
+    "(docs/walking.md, problems found)",
+)
+def test_final_rest_at_its_scheduled_duration(
+    compiled: dict[str, tuple[CompiledPlan, Path]],
+) -> None:
+    qcp = load(compiled["walk-10-steps"][1])
+    single, rest = qcp.activities["single_10_cm_y"], qcp.activities["double_10_cm_y"]
+    assert single.init is not None
+    reached, x, _ = simulate_to_goal(single, single.tube_for(1.0), single.init[0], 60)
+    assert reached
+    reached, _, reason = simulate_to_goal(rest, 0, x, rest.step(1.0))
+    assert reached, reason
