@@ -625,5 +625,57 @@ def path_cross_sections(
         scale = np.concatenate(
             [np.maximum((hi_x - lo_x) / 2, 1e-12), np.ptp(boxes[free_idx], axis=1) / 2]
         )
-        polys.append(_project_polytope(mm, ff, scale, centre))
+        if nf == 1:
+            polys.append(_eliminate_scalar(mm, ff, ex))
+        else:
+            polys.append(_project_polytope(mm, ff, scale, centre))
     return sections_from_polygons(d, polys)
+
+
+def _eliminate_scalar(m: np.ndarray, f: np.ndarray, outer: np.ndarray) -> np.ndarray:
+    """Project ``{(x, u) : M (x, u) <= f}`` (one scalar ``u``) onto ``x`` by Fourier–Motzkin.
+
+    A row ``a.x + b u <= f`` with ``b > 0`` bounds ``u`` from above by ``(f - a.x) / b``, one
+    with ``b < 0`` from below. Some ``u`` exists iff every lower bound is at most every upper
+    bound, so the projection is the rows with ``b = 0`` and, for each pair (p above, n
+    below), ``(a_p / b_p - a_n / b_n) . x <= f_p / b_p - f_n / b_n``. Many of those rows are
+    redundant: the polygon starts as ``outer`` (a convex polygon known to contain the
+    projection) and is clipped by the most violated row until no row is violated, each
+    step a vectorised test of all rows against the current vertices.
+
+    Args:
+        m: ``(R, 3)`` rows in ``(x0, x0', u)``.
+        f: ``(R,)`` right-hand sides.
+        outer: a convex CCW polygon containing the projection, ``(k, 2)``.
+
+    Returns:
+        The projection, CCW and canonically ordered (``EMPTY`` when it has no interior).
+    """
+    if len(outer) < 3:
+        return polygon.EMPTY.copy()
+    b = m[:, 2]
+    scale = np.abs(m).max(axis=1) + 1e-300
+    zero = np.abs(b) <= 1e-14 * scale
+    above, below = (b > 0) & ~zero, (b < 0) & ~zero
+    ap, fp = m[above, :2] / b[above, None], f[above] / b[above]  # u <= fp - ap . x
+    an, fn = m[below, :2] / b[below, None], f[below] / b[below]  # u >= fn - an . x
+    normals = np.concatenate(
+        [m[zero, :2], (ap[:, None, :] - an[None, :, :]).reshape(-1, 2)]
+    )  # (z + |P||N|, 2)
+    offsets = np.concatenate([f[zero], (fp[:, None] - fn[None, :]).ravel()])
+    length = np.linalg.norm(normals, axis=1)
+    flat = length == 0.0
+    if np.any(offsets[flat] < 0.0):
+        return polygon.EMPTY.copy()
+    normals, offsets = normals[~flat] / length[~flat, None], offsets[~flat] / length[~flat]
+    poly = np.asarray(outer, dtype=float)
+    tol = _REL_TOL * (1.0 + float(np.max(np.abs(poly))))
+    while len(poly) >= 3:
+        violation = np.max(poly @ normals.T, axis=0) - offsets  # (rows,)
+        worst = int(np.argmax(violation))
+        if violation[worst] <= tol:
+            break
+        poly = polygon.clip_halfplane(poly, normals[worst], offsets[worst], tol)
+    if len(poly) < 3:
+        return polygon.EMPTY.copy()
+    return polygon.canonical_order(polygon.simplify(poly))

@@ -273,6 +273,26 @@ def _clip(
     return out
 
 
+def clip_halfplane(
+    vertices: npt.ArrayLike, normal: npt.ArrayLike, offset: float, eps: float = 0.0
+) -> np.ndarray:
+    """Return the convex polygon ``vertices`` cut by ``normal . x <= offset`` (unit normal).
+
+    Args:
+        vertices: convex CCW polygon, shape ``(k, 2)``.
+        normal: unit normal, shape ``(2,)``.
+        offset: the halfplane's offset.
+        eps: points within ``eps`` of the line count as on it.
+
+    Returns:
+        The clipped polygon, CCW, shape ``(m, 2)`` (``m < 3``: nothing is left).
+    """
+    n = np.asarray(normal, dtype=float)
+    poly = [(float(x), float(y)) for x, y in np.asarray(vertices, dtype=float)]
+    out = _clip(poly, float(n[0]), float(n[1]), float(offset), eps)
+    return np.array(out, dtype=float).reshape(-1, 2)
+
+
 def clip_convex(a: npt.ArrayLike, b: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
     """Return the intersection of two convex CCW polygons, ``O(|a| |b|)``.
 

@@ -272,3 +272,24 @@ def test_overflowing_sections_name_the_duration() -> None:
         r"shorten the horizon$",
     ):
         cs.compute_cross_sections(25.0, 10.0, GOALS["box"], (0.0, 1.0), [1.0, 100.0])
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(st.integers(min_value=0, max_value=2**31 - 1))
+def test_fourier_motzkin_equals_vertex_enumeration(seed: int) -> None:
+    from chekhov_compile import polygon
+    from chekhov_compile.cross_sections import _eliminate_scalar, _project_polytope
+
+    rng = np.random.default_rng(seed)
+    # A random bounded polytope in (x, y', u): random rows around the origin, a box on u.
+    rows = rng.normal(size=(int(rng.integers(4, 12)), 3))
+    rhs = rng.uniform(0.5, 1.5, size=len(rows))
+    box = np.array([[0, 0, 1.0], [0, 0, -1.0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
+    m = np.vstack([rows, box])
+    f = np.concatenate([rhs, [1.0, 1.0, 3.0, 3.0, 3.0, 3.0]])
+    outer = polygon.box((-3.0, 3.0), (-3.0, 3.0))
+    fm = _eliminate_scalar(m, f, outer)
+    qh = _project_polytope(m, f, np.ones(3), np.zeros(3))
+    assert len(fm) >= 3 and len(qh) >= 3  # the origin is strictly inside
+    assert polygon.area(fm) == pytest.approx(polygon.area(qh), rel=1e-9)
+    assert np.all(polygon.contains(qh, fm, tol=1e-9)) and np.all(polygon.contains(fm, qh, tol=1e-9))
