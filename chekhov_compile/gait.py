@@ -38,6 +38,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
+from pydantic import TypeAdapter, ValidationError
+
+from chekhov_compile.plan import Name
+
 __all__ = ["GaitParameters", "generate_gait", "gait_command"]
 
 GRAVITY = 9.81  # [m/s²]
@@ -324,12 +328,9 @@ def _nominal(p: GaitParameters, axis: str, phases: Sequence[_Phase]) -> _Nominal
 
 
 def _num(x: float) -> str:
-    """Return ``x`` rounded to 0.1 mm (or ms) precision, as a short YAML float."""
+    """Return ``x`` rounded to 5 decimals (10 µm, 10 µs), as a short YAML float."""
     r = round(float(x), 5)
-    if r == 0:
-        r = 0.0  # no "-0.0"
-    text = repr(r)
-    return text
+    return repr(r if r != 0 else 0.0)  # no "-0.0"
 
 
 def _pair(a: float, b: float) -> str:
@@ -341,9 +342,10 @@ def _box(y: tuple[float, float], ydot: tuple[float, float]) -> str:
 
 
 def _capture_region(y: float, xi: float, dy: float, dxi: float, omega: float) -> str:
-    """Return the parallelogram |y' − y| ≤ dy, |ξ' − ξ| ≤ dxi as a YAML polygon.
+    """Return the states (u, u') with |u − y| ≤ dy, |u + u'/ω − ξ| ≤ dxi as a YAML polygon.
 
-    In (y, y') coordinates, y' = ω (ξ − y): the sides of constant ξ have slope −ω.
+    A parallelogram: in the phase plane u' = ω (capture point − u), so the sides of
+    constant capture point have slope −ω.
     """
     corners = []
     for s, t in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
@@ -397,8 +399,16 @@ def generate_gait(params: GaitParameters, name: str) -> str:
         The plan, with a header comment saying how it was generated.
 
     Raises:
-        ValueError: the initial double support is too short to launch the walk.
+        ValueError: ``name`` is not a valid plan name, or the initial double support is
+            too short to launch the walk.
     """
+    try:
+        TypeAdapter(Name).validate_python(name)
+    except ValidationError:
+        raise ValueError(
+            f"invalid plan name {name!r}: use letters, digits, '_', '-' or '.', starting "
+            "with a letter or '_', at most 64 characters"
+        ) from None
     p = params
     w = p.omega
     feet = _footprints(p)

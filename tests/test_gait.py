@@ -207,6 +207,15 @@ def test_bad_parameters_raise_a_clear_error(options: dict[str, float], message: 
     assert str(info.value) == message
 
 
+def test_bad_plan_name_is_refused() -> None:
+    with pytest.raises(ValueError) as info:
+        generate_gait(GaitParameters(), "my walk")
+    assert str(info.value) == (
+        "invalid plan name 'my walk': use letters, digits, '_', '-' or '.', starting with a "
+        "letter or '_', at most 64 characters"
+    )
+
+
 def test_too_short_initial_shift_is_refused() -> None:
     params = GaitParameters(initial_double_support_min=0.02, initial_double_support_max=0.04)
     with pytest.raises(ValueError) as info:
