@@ -80,7 +80,8 @@ def test_clip_convex_is_the_intersection(a: np.ndarray, b: np.ndarray, seed: int
     assert polygon.contains(c, samples[both], 1e-12).all() if len(c) else not both.any()
     if len(c):
         assert polygon.is_convex(c)
-        assert polygon.contains(a, c, 1e-12).all() and polygon.contains(b, c, 1e-12).all()
+        # clip_convex keeps points within tol * scale (1e-12 relative) of an edge line.
+        assert polygon.contains(a, c, 1e-11).all() and polygon.contains(b, c, 1e-11).all()
         inside_c = polygon.contains(c, samples, -1e-9)
         assert (
             polygon.contains(a, samples[inside_c], 1e-12)
