@@ -151,6 +151,26 @@ def test_generated_walks_compile_for_other_parameters() -> None:
         assert len(plan.activities) == 7 * params.steps + 2  # 4 CM, 3 swing-foot per step
 
 
+def test_command_options_give_back_the_parameters() -> None:
+    params = GaitParameters(steps=7, step_length=0.25, control_period=0.005, swing_height=0.04)
+    words = gait_command(params, "w").split()
+    assert words[:2] == ["qsp-compile", "gait"] and words[-4:] == [
+        "--name",
+        "w",
+        "-o",
+        "plans/w.yaml",
+    ]
+    options = dict(zip(words[2:-4:2], words[3:-4:2], strict=True))
+    types = {f.name: f.type for f in dataclasses.fields(GaitParameters)}
+    parsed = {
+        key[2:].replace("-", "_"): (int if types[key[2:].replace("-", "_")] == "int" else float)(
+            value
+        )
+        for key, value in options.items()
+    }
+    assert GaitParameters(**parsed) == params  # type: ignore[arg-type]
+
+
 def test_parameters_are_cli_friendly_and_documented() -> None:
     doc = GaitParameters.__doc__ or ""
     for field in dataclasses.fields(GaitParameters):
