@@ -38,7 +38,6 @@ from chekhov_compile.controllability import (
     activity_sections,
     chain_tubes,
     controllable_durations,
-    controllable_sequences,
     duration_window,
     uncontrollable_message,
 )
@@ -185,7 +184,7 @@ def _grid(
 
 
 def _chain_activity(
-    plan: Plan, activity: Activity, grid: _Grid, goal: np.ndarray, explicit: bool, method: str
+    plan: Plan, activity: Activity, grid: _Grid, goal: np.ndarray, method: str
 ) -> ChainActivity:
     system = plan.systems[activity.system]
     lower, upper = setpoint_bounds(activity)
@@ -201,7 +200,6 @@ def _chain_activity(
         v_limits=input_interval(system.kp, system.kd, (lower[0], upper[0]), (lower[1], upper[1])),
         durations=grid.durations,
         admissible=grid.admissible,
-        explicit_goal=explicit,
         y_set_limits=(float(lower[0]), float(upper[0])),
         yd_set_limits=(float(lower[1]), float(upper[1])),
         path=path,
@@ -287,7 +285,6 @@ def _round(
         acts = []
         for position, (activity, grid) in enumerate(zip(chain, grids, strict=True)):
             goal = region_vertices(activity.goal)
-            explicit = False
             if position == len(chain) - 1 and activity.next is not None:
                 # The chain was cut here: the successor's init region is explicit.
                 cut_init = region_vertices(by_name[activity.next].init)  # type: ignore[arg-type]
@@ -300,7 +297,7 @@ def _round(
                         requested=(float("nan"), float("nan")),
                         allowed=None,
                     )
-            acts.append(_chain_activity(plan, activity, grid, goal, explicit, method))
+            acts.append(_chain_activity(plan, activity, grid, goal, method))
         tubes = chain_tubes(acts, sections=cache.sections)
         init = None if chain[0].init is None else region_vertices(chain[0].init)
         allowed = _allowed(acts, tubes, init)
@@ -371,9 +368,23 @@ def _allowed(
     """Return, per activity of a chain, the durations some controllable sequence uses."""
     masks = [np.zeros(len(a.durations), dtype=bool) for a in acts]
     if init is not None:
-        combos = controllable_sequences(init, acts, tubes)  # (c, L) duration indices
-        for position, mask in enumerate(masks):
-            mask[combos[:, position]] = True
+        # The projections of every controllable sequence of durations onto each activity,
+        # level by level (enumerating the sequences themselves grows exponentially with
+        # the chain's length). Every tube serves some successor tube, so every tube
+        # reached can be completed to the chain's end.
+        reached: set[int] = set()
+        for t, tube in enumerate(tubes[0].tubes):
+            ok = controllable_durations(init, tube.sections) & acts[0].admissible
+            if np.any(ok):
+                masks[0] |= ok
+                reached.add(t)
+        for position in range(1, len(acts)):
+            following: set[int] = set()
+            for t in reached:
+                for s, j in tubes[position - 1].tubes[t].successors:
+                    masks[position][j] = True
+                    following.add(s)
+            reached = following
         return masks
     # No start region is known for the head: every admissible duration with a non-empty
     # section of some tube may be used, and successors may use what their predecessors'

@@ -158,3 +158,40 @@ def test_durations_in_several_runs_keep_the_longest_and_say_so() -> None:
         "the dynamics allow durations that are not one interval; kept the longest run "
         "[0.62, 0.64] s, left out [0.31, 0.32] s, [0.94, 0.95] s"
     )
+
+
+def zigzag(n: int) -> str:
+    """A chain of ``n`` sways left and right on one system, one init region at its head."""
+    events = ", ".join(f"e{i}" for i in range(n + 1))
+    lines = [
+        "name: zigzag",
+        "control_period: 0.01",
+        f"events: [{events}]",
+        "systems:",
+        "  cm_y: {kp: 20.0, kd: 9.0}",
+        "activities:",
+    ]
+    for i in range(n):
+        y = 0.07 if i % 2 == 0 else -0.07
+        lines += [
+            f"  - name: a{i}",
+            "    system: cm_y",
+            f"    start: e{i}",
+            f"    finish: e{i + 1}",
+            "    setpoint_limits: {y: [-0.12, 0.12], ydot: [0.0, 0.0]}",
+            f"    goal: {{y: [{y - 0.015:.3f}, {y + 0.015:.3f}], ydot: [-0.05, 0.05]}}",
+        ]
+        if i == 0:
+            lines.append("    init: {y: [-0.005, 0.005], ydot: [-0.01, 0.01]}")
+        if i < n - 1:
+            lines.append(f"    next: a{i + 1}")
+    lines.append("constraints:")
+    lines += [f"  - {{from: e{i}, to: e{i + 1}, min: 0.6, max: 1.2}}" for i in range(n)]
+    return "\n".join(lines) + "\n"
+
+
+def test_a_long_chain_without_init_regions_fans_out_level_by_level() -> None:
+    results = compile_text(zigzag(6)).activities
+    assert [r.kept for r in results] == [(0.68, 1.2)] + [(0.84, 1.2)] * 5
+    tubes = [len(r.tubes.tubes) for r in results]
+    assert tubes[-1] == 1 and tubes == sorted(tubes, reverse=True)
