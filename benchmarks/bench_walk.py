@@ -1,10 +1,11 @@
 """The ten-step walk: full compile time, sections per second and artifact size.
 
 The plan is the generator's output for ten steps at a 10 ms control period (the same
-text as ``plans/walk-10-steps.yaml`` when the defaults are used). Compile times are
-medians of several runs; the artifact is written once and its size reported. The exact
-method's cross sections are also timed per section, and the paper's LP slicing on the
-two-step walk for the ratio (measured in the same run).
+text as ``plans/walk-10-steps.yaml``). Compile times are medians of several runs; the
+artifact is written once and its size reported. The paper's LP slicing is compiled on the
+sway plan for the ratio (measured in the same run), and tried on the two-step walk: its
+inner approximation of the swing foot's long, thin sections misses the init region, so it
+cannot show the walk controllable where the exact sections do.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_document
+from chekhov_compile.exceptions import CompileError
 from chekhov_compile.gait import GaitParameters, generate_gait
 from chekhov_compile.plan import parse_plan
 
@@ -36,8 +38,15 @@ def _median_compile(text: str, method: str, repeats: int) -> tuple[float, object
 def main() -> None:
     """Print the walk's compile time, section rate and artifact size."""
     rows = []
-    for steps, method, repeats in ((10, "exact", REPEATS), (2, "exact", REPEATS), (2, "lp", 1)):
-        text = generate_gait(GaitParameters(steps=steps), f"walk-{steps}-steps")
+    sway = (Path(__file__).resolve().parent.parent / "plans" / "sway.yaml").read_text()
+    walk = {n: generate_gait(GaitParameters(steps=n), f"walk-{n}-steps") for n in (2, 10)}
+    cases = (
+        ("walk-10", walk[10], "exact", REPEATS),
+        ("walk-2", walk[2], "exact", REPEATS),
+        ("sway", sway, "exact", REPEATS),
+        ("sway", sway, "lp", 1),
+    )
+    for label, text, method, repeats in cases:
         seconds, compiled = _median_compile(text, method, repeats)
         sections = sum(r.tubes.n_sections for r in compiled.activities)  # type: ignore[attr-defined]
         with tempfile.TemporaryDirectory() as folder:
@@ -45,22 +54,26 @@ def main() -> None:
             path = write_artifact(Path(folder) / "walk.qcp.h5", compiled)  # type: ignore[arg-type]
             write_s = time.perf_counter() - t0
             size = path.stat().st_size
-        rows.append((steps, method, seconds, sections, write_s, size))
+        rows.append((label, method, seconds, sections, write_s, size))
     print(
-        f"{'steps':>5} {'method':>6} {'compile [s]':>12} {'sections':>9} "
+        f"{'plan':>8} {'method':>6} {'compile [s]':>12} {'sections':>9} "
         f"{'sections/s':>11} {'write [s]':>10} {'artifact [MB]':>14}"
     )
-    for steps, method, seconds, sections, write_s, size in rows:
+    for label, method, seconds, sections, write_s, size in rows:
         print(
-            f"{steps:>5} {method:>6} {seconds:>12.3f} {sections:>9} "
+            f"{label:>8} {method:>6} {seconds:>12.3f} {sections:>9} "
             f"{sections / seconds:>11.3g} {write_s:>10.3f} {size / 1e6:>14.2f}"
         )
-    exact2 = next(r for r in rows if r[0] == 2 and r[1] == "exact")
-    lp2 = next(r for r in rows if r[0] == 2 and r[1] == "lp")
+    exact, lp = rows[2], rows[3]
     print(
-        f"two-step walk, LP slicing / exact compile time: {lp2[2] / exact2[2]:.1f}x "
-        f"(targets: ten steps <= 2 s, artifact <= 20 MB)"
+        f"sway, LP slicing / exact compile time: {lp[2] / exact[2]:.1f}x "
+        "(targets: ten steps <= 2 s, artifact <= 20 MB)"
     )
+    try:
+        _median_compile(walk[2], "lp", 1)
+        print("two-step walk with LP slicing: compiles")
+    except CompileError as exc:
+        print(f"two-step walk with LP slicing: does not compile: {exc}")
 
 
 if __name__ == "__main__":
