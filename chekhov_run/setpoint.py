@@ -29,6 +29,7 @@ from chekhov_run.siso import transition
 
 DEFAULT_SOLVER = "daqp"
 REGULARIZATION = 1e-6  # ε, relative to the prediction term's scale
+GOAL_MARGIN = 1e-7  # [m, m/s] the prediction is kept this far inside the goal when it can be
 # daqp's default primal tolerance (1e-6) lets the prediction leave the goal by ~1e-6,
 # which a flow tube's thin corners do not forgive; ask it for a feasible point.
 SOLVER_OPTIONS: dict[str, dict[str, Any]] = {"daqp": {"primal_tol": 1e-12}}
@@ -64,6 +65,7 @@ def choose_setpoint(
     *,
     solver: str = DEFAULT_SOLVER,
     tolerance: float = 1e-9,
+    margin: float = GOAL_MARGIN,
 ) -> SetpointChoice | None:
     """Solve the setpoint QP; return None when no admissible setpoint reaches the goal.
 
@@ -79,6 +81,7 @@ def choose_setpoint(
         yd_set_limits: (lo, hi) bounds on yd_set.
         solver: a qpsolvers backend name (daqp, quadprog, clarabel, ...).
         tolerance: slack allowed on the goal rows (absolute, in the rows' units).
+        margin: how far inside the goal the prediction is kept when it can be (absolute).
 
     Returns:
         The setpoints and the prediction, or None if the QP is infeasible.
@@ -103,7 +106,6 @@ def choose_setpoint(
     jac = np.outer(g, b)  # (2, 2): d prediction / d u
     p_fixed = p0 + jac @ u - jac[:, free] @ u[free]  # prediction without the free part
     rows = normals @ jac[:, free]  # (k, f)
-    rhs = offsets - normals @ p_fixed + tolerance  # (k,)
     started = time.perf_counter()
     if free:
         jf = jac[:, free]  # (2, f)
@@ -111,16 +113,25 @@ def choose_setpoint(
         eps = REGULARIZATION * scale
         hessian = 2.0 * (jf.T @ jf + eps * np.eye(len(free)))
         linear = 2.0 * (jf.T @ (p_fixed - centre) - eps * mid[free])
-        solution = qpsolvers.solve_qp(
-            hessian,
-            linear,
-            G=rows,
-            h=rhs,
-            lb=lo[free],
-            ub=hi[free],
-            solver=solver,
-            **SOLVER_OPTIONS.get(solver, {}),
-        )
+        base = offsets - normals @ p_fixed  # (k,)
+        # Aim ``margin`` inside the goal first: where the centre is out of reach the
+        # optimum sits on the goal's boundary, and rounding would leave it just outside
+        # (a successor's section starts exactly there). Only if that is infeasible, accept
+        # the boundary itself, up to ``tolerance``.
+        solution = None
+        for rhs in (base - margin, base + tolerance):
+            solution = qpsolvers.solve_qp(
+                hessian,
+                linear,
+                G=rows,
+                h=rhs,
+                lb=lo[free],
+                ub=hi[free],
+                solver=solver,
+                **SOLVER_OPTIONS.get(solver, {}),
+            )
+            if solution is not None:
+                break
         if solution is None:
             return None
         u[free] = np.clip(solution, lo[free], hi[free])

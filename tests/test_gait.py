@@ -314,16 +314,11 @@ def test_ten_step_walk_runs_on_the_exact_pendulum(
     assert all(line.startswith(f"double_{steps}_cm_") for line in retimed), retimed
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the setpoint QP may end a state ~1e-9 outside its tube goal (its goal rows allow "
-    "that slack and its cost pulls to the boundary); when that goal's edge is the "
-    "successor's section, the unstable successor is infeasible at the scheduled duration "
-    "(docs/walking.md, problems found)",
-)
 def test_final_rest_at_its_scheduled_duration(
     compiled: dict[str, tuple[CompiledPlan, Path]],
 ) -> None:
+    # The setpoint QP aims a little inside its goal: a handover that ended ~1e-9 outside
+    # (on the boundary the QP's cost pulls to) left the unstable rest infeasible here.
     qcp = load(compiled["walk-10-steps"][1])
     single, rest = qcp.activities["single_10_cm_y"], qcp.activities["double_10_cm_y"]
     assert single.init is not None
