@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from chekhov_run.artifact import load
+from chekhov_run.artifact import QualitativeControlPlan, load
+from chekhov_run.dispatcher import (
+    Dispatcher,
+    DispatchError,
+    StateJump,
+    initial_states,
+    jump_schedule,
+)
 from chekhov_run.exceptions import ChekhovRunError
+from chekhov_run.plants.base import Plant
+from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.summary import describe
 
 app = typer.Typer(
@@ -17,7 +27,24 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts carry units in brackets, e.g. [m]: print them as-is
 )
+
+EXIT_ABORTED = 2
+
+
+class PlantKind(StrEnum):
+    """The plants ``qcp-run run`` can drive."""
+
+    ideal = "ideal"
+    biped = "biped"
+
+
+class ResolveRule(StrEnum):
+    """When the dispatcher solves the setpoint QP again."""
+
+    on_exit = "on_exit"
+    every_tick = "every_tick"
 
 
 @app.command("info")
@@ -31,6 +58,109 @@ def info_command(
         typer.echo(str(exc), err=True)
         raise typer.Exit(1) from None
     typer.echo(describe(qcp))
+
+
+def build_plant(
+    kind: str, qcp: QualitativeControlPlan, seed: int | None
+) -> tuple[Plant, dict[str, float]]:
+    """Return the plant and the plant position of each system's plan origin [m].
+
+    The ideal plant has one channel per plan system, started inside the init regions
+    (their centres, or a seeded draw). The biped starts standing; CM channels are
+    measured from the midpoint of the standing soles, foot channels from that foot's
+    standing position (the walking plans' convention, ``docs/walking.md``).
+
+    Raises:
+        DispatchError: an unknown plant kind.
+    """
+    if kind == PlantKind.ideal.value:
+        from chekhov_run.plants.ideal import IdealPlant
+
+        return IdealPlant(initial_states(qcp, seed)), {}
+    if kind == PlantKind.biped.value:
+        # MuJoCo is imported only when the biped is asked for.
+        from chekhov_run.plants.biped import BipedConfig, BipedPlant
+
+        config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
+        plant = BipedPlant(config)
+        return plant, biped_origin(plant)
+    raise DispatchError(f"unknown plant {kind!r}; available: ideal, biped")
+
+
+def biped_origin(plant: Plant) -> dict[str, float]:
+    """Return the plan origin of every biped channel in the world frame [m].
+
+    ``cm_x``/``cm_y``: the midpoint of the two soles; ``<foot>_foot_<axis>``: that sole's
+    own position, so that a plan sees 0 for a foot where it stands.
+    """
+    origin = {}
+    for channel in plant.channels:
+        if channel.startswith("cm_"):
+            axis = channel[-1]
+            left = plant.state(f"left_foot_{axis}").y
+            right = plant.state(f"right_foot_{axis}").y
+            origin[channel] = 0.5 * (left + right)
+        else:
+            origin[channel] = plant.state(channel).y
+    return origin
+
+
+@app.command("run")
+def run_command(
+    artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
+    plant: Annotated[
+        PlantKind, typer.Option(help="The plant: exact SISO channels, or the MuJoCo biped.")
+    ] = PlantKind.ideal,
+    log: Annotated[
+        Path | None, typer.Option(help="Write the per-tick trace and the report (HDF5).")
+    ] = None,
+    report: Annotated[Path | None, typer.Option(help="Write the report (JSON).")] = None,
+    seed: Annotated[
+        int | None,
+        typer.Option(help="Draw the ideal plant's start states in the init regions (seeded)."),
+    ] = None,
+    push: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Disturb the ideal plant: SYSTEM:TIME:DY:DYD, a state jump of DY [m] and "
+            "DYD [m/s] at TIME [s] (repeatable)."
+        ),
+    ] = None,
+    resolve: Annotated[
+        ResolveRule,
+        typer.Option(help="Solve the setpoint QP when the prediction leaves the goal, or always."),
+    ] = ResolveRule.on_exit,
+) -> None:
+    """Dispatch ARTIFACT on a plant; exit 0 on success, 2 on an abort, 1 on bad input."""
+    try:
+        jumps = [StateJump.parse(text) for text in push or []]
+        qcp = load(artifact)
+        if jumps and plant is not PlantKind.ideal:
+            raise DispatchError("--push jumps states, which only the ideal plant offers")
+        unknown = sorted({j.system for j in jumps} - {a.system for a in qcp.activities.values()})
+        if unknown:
+            systems = sorted({a.system for a in qcp.activities.values()})
+            raise DispatchError(
+                f"--push names {', '.join(unknown)}, not a system of the plan; its systems: "
+                + ", ".join(systems)
+            )
+        the_plant, origin = build_plant(plant.value, qcp, seed)
+        dispatcher = Dispatcher(qcp, the_plant, origin=origin, resolve=resolve.value)
+    except (ChekhovRunError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
+    result = dispatcher.run(before_tick=jump_schedule(jumps))
+    try:
+        if log is not None:
+            write_log(log, result, dispatcher.trace())
+        if report is not None:
+            write_report(report, result)
+    except OSError as exc:
+        typer.echo(f"error: cannot write the run log: {exc}", err=True)
+        raise typer.Exit(1) from None
+    typer.echo(summarize(result))
+    if not result.succeeded:
+        raise typer.Exit(EXIT_ABORTED)
 
 
 def main() -> None:

@@ -53,6 +53,9 @@ __all__ = [
     "Retiming",
     "RunReport",
     "RunTrace",
+    "StateJump",
+    "initial_states",
+    "jump_schedule",
     "support_for",
 ]
 
@@ -189,6 +192,7 @@ class RunReport:
         observed: what the plant reported (kind, time [s], subject, detail).
         origin: the plant position of each system's plan origin [m].
         resolve: the QP rule, ``on_exit`` or ``every_tick``.
+        disturbances: the state jumps applied, with the time they were applied.
     """
 
     plan_name: str
@@ -210,6 +214,7 @@ class RunReport:
     observed: tuple[ObservedEvent, ...] = ()
     origin: Mapping[str, float] = field(default_factory=dict)
     resolve: str = "on_exit"
+    disturbances: tuple[StateJump, ...] = ()
 
     @property
     def succeeded(self) -> bool:
@@ -283,6 +288,104 @@ class RunTrace:
     active: np.ndarray
     activities: tuple[str, ...]
     tick_time: np.ndarray
+
+
+@dataclass(frozen=True)
+class StateJump:
+    """A disturbance: a jump of one system's state at a given time (ideal plant).
+
+    Attributes:
+        system: the plan system (mapped to its plant channel).
+        time: when [s]; applied at the first tick at or after it, before measuring.
+        dy: position jump [m].
+        dyd: velocity jump [m/s].
+    """
+
+    system: str
+    time: float
+    dy: float
+    dyd: float
+
+    @classmethod
+    def parse(cls, text: str) -> StateJump:
+        """Parse ``SYSTEM:TIME:DY:DYD`` (e.g. ``cm_y:0.4:0:0.3``).
+
+        Raises:
+            ValueError: not four fields, or a field is not a finite number.
+        """
+        parts = text.split(":")
+        if len(parts) != 4:
+            raise ValueError(
+                f"push {text!r}: expected SYSTEM:TIME:DY:DYD (time [s], jumps [m], [m/s]), "
+                "e.g. cm_y:0.4:0:0.3"
+            )
+        try:
+            t, dy, dyd = (float(v) for v in parts[1:])
+        except ValueError:
+            raise ValueError(
+                f"push {text!r}: TIME, DY and DYD must be numbers (SYSTEM:TIME:DY:DYD)"
+            ) from None
+        if not all(math.isfinite(v) for v in (t, dy, dyd)) or t < 0:
+            raise ValueError(f"push {text!r}: TIME must be >= 0 and every field finite")
+        return cls(parts[0], t, dy, dyd)
+
+
+def jump_schedule(jumps: Sequence[StateJump]) -> Callable[[Dispatcher], None]:
+    """Return a ``before_tick`` hook that applies each jump once, at its tick.
+
+    Args:
+        jumps: the disturbances.
+
+    Returns:
+        The hook for :meth:`Dispatcher.run`.
+    """
+    pending = sorted(jumps, key=lambda j: j.time)
+
+    def hook(d: Dispatcher) -> None:
+        while pending and pending[0].time <= d.now + 1e-9:
+            j = pending.pop(0)
+            d.disturb(j.system, j.dy, j.dyd)
+
+    return hook
+
+
+def initial_states(
+    qcp: QualitativeControlPlan, seed: int | None = None
+) -> dict[str, tuple[float, float]]:
+    """Return a start state per system inside its first activity's init region.
+
+    The centre (vertex mean) of the region, or with ``seed`` a point drawn uniformly in
+    it (seeded rejection sampling in its bounding box). A system whose first activity has
+    no init region starts at rest at 0.
+
+    Args:
+        qcp: the plan.
+        seed: seed of the draw; None for the centres.
+
+    Returns:
+        ``(y [m], y' [m/s])`` per system.
+    """
+    rng = np.random.default_rng(seed) if seed is not None else None
+    first: dict[str, ActivityPlan] = {}
+    for a in qcp.activities.values():
+        if a.predecessor is None and a.system not in first:
+            first[a.system] = a
+    out: dict[str, tuple[float, float]] = {}
+    for system, a in first.items():
+        if a.init is None or len(a.init) < 3:
+            out[system] = (0.0, 0.0)
+            continue
+        point = a.init.mean(axis=0)
+        if rng is not None:
+            normals, offsets = _halfplanes(a.init)
+            lo, hi = a.init.min(axis=0), a.init.max(axis=0)
+            for _ in range(1000):
+                candidate = rng.uniform(lo, hi)
+                if normals is not None and np.all(normals @ candidate <= offsets):
+                    point = candidate
+                    break
+        out[system] = (float(point[0]), float(point[1]))
+    return out
 
 
 def support_for(active_systems: Sequence[str]) -> Support:
@@ -482,6 +585,7 @@ class Dispatcher:
         self.observed: list[ObservedEvent] = []
         self.qp_times: list[float] = []
         self.tick_times: list[float] = []
+        self.disturbances: list[StateJump] = []
         self.plant_time = 0.0
         self.setpoints = {s: (math.nan, math.nan) for s in systems}  # plan coordinates
         self.driver: dict[str, str | None] = {s: None for s in systems}
@@ -500,6 +604,24 @@ class Dispatcher:
         """Return the measured state (y, y') of ``system`` in plan coordinates, (2,)."""
         s = self.plant.state(self.channel[system])
         return np.array([s.y - self.origin[system], s.yd])
+
+    def disturb(self, system: str, dy: float = 0.0, dyd: float = 0.0) -> None:
+        """Jump a system's state now (the plant must offer ``jump``, as the ideal one does).
+
+        Raises:
+            DispatchError: unknown system, or the plant cannot jump states.
+        """
+        if system not in self.channel:
+            raise DispatchError(
+                f"cannot disturb {system!r}: the plan's systems are {', '.join(self.systems)}"
+            )
+        jump = getattr(self.plant, "jump", None)
+        if jump is None:
+            raise DispatchError(
+                f"the {type(self.plant).__name__} cannot jump states; use the ideal plant"
+            )
+        jump(self.channel[system], dy, dyd)
+        self.disturbances.append(StateJump(system, self.now, float(dy), float(dyd)))
 
     # -- the loop -------------------------------------------------------------------------
 
@@ -731,20 +853,21 @@ class Dispatcher:
                 if own >= -self.tolerance:
                     culprit = min(members, key=lambda m: float(best[m][choice]))
                     detail = (
-                        f"each alone could, not together; {culprit} has margin "
-                        f"{best[culprit][choice] * 1e3:.3g} mm at the best time "
-                        f"{ticks[choice] * self.dt:g} s"
+                        f"each alone could, not together: at the best time "
+                        f"{ticks[choice] * self.dt:g} s {culprit} has margin "
+                        f"{best[culprit][choice] * 1e3:.3g} mm"
                     )
                 else:
-                    detail = f"{culprit}'s best margin is {own * 1e3:.3g} mm"
+                    detail = f"best margin of {culprit}: {own * 1e3:.3g} mm"
+                states_of = "the state of" if len(members) == 1 else "the states of"
                 return self._fail(
                     finish,
                     [culprit],
                     states,
                     own,
                     f"no finish time of {finish} in [{ticks[0] * self.dt:g}, "
-                    f"{ticks[-1] * self.dt:g}] s has cross sections containing the states "
-                    f"of {', '.join(members)}: {detail}",
+                    f"{ticks[-1] * self.dt:g}] s has cross sections containing {states_of} "
+                    f"{', '.join(members)} ({detail})",
                 )
         target = int(ticks[choice])
         for m in members:
@@ -1043,6 +1166,7 @@ class Dispatcher:
             observed=tuple(self.observed),
             origin=dict(self.origin),
             resolve=self.resolve,
+            disturbances=tuple(self.disturbances),
         )
 
 

@@ -1,0 +1,169 @@
+"""Run logs of the dispatcher: the per-tick trace to HDF5, the report to JSON, a summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from chekhov_run.dispatcher import RunReport, RunTrace
+from chekhov_run.summary import format_seconds, format_window
+
+__all__ = ["LOG_FORMAT", "LOG_FORMAT_VERSION", "read_log", "summarize", "write_log", "write_report"]
+
+LOG_FORMAT = "chekhov-run-log"
+LOG_FORMAT_VERSION = 1
+
+
+def _atomic(path: Path, write: Any) -> None:
+    """Write through a temporary file in the same folder, then rename (no half files)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_report(path: str | Path, report: RunReport) -> None:
+    """Write the report as JSON (NaN and inf as null).
+
+    Args:
+        path: the ``.json`` file.
+        report: the run's report.
+    """
+    text = json.dumps(report.to_dict(), indent=2) + "\n"
+    _atomic(Path(path), lambda tmp: tmp.write_text(text))
+
+
+def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
+    """Write the per-tick trace and the report to HDF5.
+
+    Layout: attributes ``format`` (``chekhov-run-log``), ``format_version``, ``plan_name``,
+    ``status``, ``plant``, ``control_period`` [s] and ``report`` (the JSON report);
+    datasets ``time`` (n,) [s], ``y``, ``yd``, ``y_set``, ``yd_set`` (n, m) in plan
+    coordinates [m], [m/s], ``active`` (n, m) (index into ``activities``, −1: none),
+    ``tick_time`` (n,) [s], ``systems`` (m,), ``activities``, ``origin`` (m,) [m]; group
+    ``events`` with ``name``, ``time``, ``lb``, ``ub`` [s], ``forced``.
+
+    Args:
+        path: the ``.h5`` file.
+        report: the run's report.
+        trace: the run's trace.
+    """
+    text = json.dumps(report.to_dict())
+
+    def write(tmp: Path) -> None:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = LOG_FORMAT
+            f.attrs["format_version"] = LOG_FORMAT_VERSION
+            f.attrs["plan_name"] = report.plan_name
+            f.attrs["status"] = report.status
+            f.attrs["plant"] = report.plant
+            f.attrs["control_period"] = report.control_period
+            f.attrs["report"] = text
+            strings = h5py.string_dtype()
+            f.create_dataset("time", data=trace.time)
+            for name in ("y", "yd", "y_set", "yd_set", "active"):
+                f.create_dataset(name, data=getattr(trace, name), compression="gzip")
+            f.create_dataset("tick_time", data=trace.tick_time)
+            f.create_dataset("systems", data=list(trace.systems), dtype=strings)
+            f.create_dataset("activities", data=list(trace.activities), dtype=strings)
+            f.create_dataset(
+                "origin", data=np.array([report.origin.get(s, 0.0) for s in trace.systems])
+            )
+            g = f.create_group("events")
+            g.create_dataset("name", data=[e.name for e in report.events], dtype=strings)
+            g.create_dataset("time", data=np.array([e.time for e in report.events]))
+            g.create_dataset("lb", data=np.array([e.window[0] for e in report.events]))
+            g.create_dataset("ub", data=np.array([e.window[1] for e in report.events]))
+            g.create_dataset("forced", data=np.array([e.forced for e in report.events]))
+
+    _atomic(Path(path), write)
+
+
+def read_log(path: str | Path) -> tuple[dict[str, Any], RunTrace]:
+    """Read a run log written by :func:`write_log`.
+
+    Args:
+        path: the ``.h5`` file.
+
+    Returns:
+        The JSON report as a dict, and the trace.
+    """
+    with h5py.File(path, "r") as f:
+        report = json.loads(str(f.attrs["report"]))
+        trace = RunTrace(
+            time=np.array(f["time"]),
+            systems=tuple(f["systems"].asstr()[:]),
+            y=np.array(f["y"]),
+            yd=np.array(f["yd"]),
+            y_set=np.array(f["y_set"]),
+            yd_set=np.array(f["yd_set"]),
+            active=np.array(f["active"]),
+            activities=tuple(f["activities"].asstr()[:]),
+            tick_time=np.array(f["tick_time"]),
+        )
+    return report, trace
+
+
+def summarize(report: RunReport) -> str:
+    """Return a one-screen summary: outcome, event times against their windows, costs."""
+    lines = [
+        f"plan {report.plan_name!r} on the {report.plant}: {report.status.upper()} at "
+        f"t = {report.time:.3f} s ({report.ticks} ticks of {report.control_period * 1e3:g} ms)",
+    ]
+    if report.abort is not None:
+        ab = report.abort
+        where = f"activity {ab.activity}" if ab.activity else f"event {ab.event}"
+        state = ""
+        if not math.isnan(ab.state[0]):
+            state = f", state (y, y') = ({ab.state[0]:+.4f} m, {ab.state[1]:+.4f} m/s)"
+        lines.append(f"abort at {ab.time:.3f} s, {where}{state}: {ab.message}")
+    lines.append("events (time, window when it fired, window in the compiled plan):")
+    width = max((len(e.name) for e in report.events), default=5)
+    for e in report.events:
+        mark = "  FORCED" if e.forced else ""
+        lines.append(
+            f"  {e.name:<{width}}  {format_seconds(e.time):>6} s  in {format_window(*e.window)}"
+            f"  (plan {format_window(*e.static_window)}){mark}"
+        )
+    ran = [a for a in report.activities if not math.isnan(a.start_time)]
+    if ran:
+        lines.append("activities (duration: chosen at start -> actual; tube; QPs):")
+        width = max(len(a.name) for a in ran)
+        for a in ran:
+            actual = "running" if math.isnan(a.duration) else f"{a.duration:.2f} s"
+            retimed = f", {a.retimings} re-timing(s)" if a.retimings else ""
+            lines.append(
+                f"  {a.name:<{width}}  {a.initial_duration:.2f} s -> {actual}; tube "
+                f"{a.initial_tube}->{a.tube}; {a.qp_solves} QP(s){retimed}"
+            )
+    for r in report.retimings:
+        lines.append(
+            f"re-timed {r.event} at {r.time:.2f} s: {r.old:.2f} -> {r.new:.2f} s "
+            f"({r.cause}: {r.reason}, margin {r.margin * 1e3:.3g} mm)"
+        )
+    qp_mean = report.qp_time_total / report.qp_solves if report.qp_solves else 0.0
+    lines.append(
+        f"dispatcher: {report.tick_time_mean * 1e6:.0f} us/tick mean, "
+        f"{report.tick_time_max * 1e3:.2f} ms max; {report.qp_solves} QP solves, "
+        f"{qp_mean * 1e6:.0f} us mean; {len(report.retimings)} re-timing(s)"
+    )
+    if report.plant_time_total > 0:
+        simulated = report.ticks * report.control_period
+        wall = report.plant_time_total + report.tick_time_mean * report.ticks
+        lines.append(
+            f"plant: {report.plant_time_total:.2f} s wall for {simulated:.2f} s simulated; "
+            f"real-time factor {simulated / wall:.2f} (dispatcher included)"
+        )
+    return "\n".join(lines)
