@@ -126,6 +126,9 @@ def _write_activity(g: h5py.Group, result: ActivityTubes, compiled: CompiledPlan
     a[layout.ACT_CONTROLLABLE_WINDOW] = np.array(
         compiled.network.window_seconds(result.start_index, result.finish_index)
     )
+    a[layout.ACT_JOINT_WINDOW] = (
+        np.array([np.nan, np.nan]) if result.joint is None else np.array(result.joint[2:])
+    )
     a[layout.ACT_NOTE] = result.note or ""
     g.create_dataset(layout.ACT_GOAL, data=result.goal)
     if result.init is not None:

@@ -43,6 +43,8 @@ class CheckReport:
         polygons: number of polygons checked for convexity and orientation.
         chain_links: number of (tube goal, successor section) containments checked.
         init_checks: number of (start region, section) containments checked.
+        joint_pairs: number of (duration, successor duration) pairs the network allows
+            that were checked to be controllable together from the start region.
         samples: number of forward simulations that ended in the goal.
         failures: one line per failed check (empty when the artifact passed).
     """
@@ -51,6 +53,7 @@ class CheckReport:
     polygons: int = 0
     chain_links: int = 0
     init_checks: int = 0
+    joint_pairs: int = 0
     samples: int = 0
     failures: list[str] = field(default_factory=list)
 
@@ -61,7 +64,8 @@ class CheckReport:
         return (
             f"{self.path}: ok: {self.polygons} polygons convex and counter-clockwise, "
             f"{self.chain_links} chained goals inside their successor's sections, "
-            f"{self.init_checks} start-region containments, {self.samples} simulated "
+            f"{self.init_checks} start-region containments, {self.joint_pairs} pairs of "
+            f"chained durations controllable together, {self.samples} simulated "
             "states reached their goal"
         )
 
@@ -135,6 +139,40 @@ def _check_init(a: ActivityPlan, report: CheckReport) -> None:
                 f"activity {a.name}: its init region is not inside any cross section at "
                 f"{a.durations[k]:g} s, a duration the dynamics are said to allow"
             )
+
+
+def _steps_in(a: ActivityPlan, window: tuple[float, float]) -> list[int]:
+    """Return the steps k (k·Δ a duration of ``a``) inside ``window`` [s] (1 µs slack)."""
+    lo, hi = window
+    return [k for k in range(a.n_steps + 1) if lo - 1e-6 <= a.durations[k] <= hi + 1e-6]
+
+
+def _check_pairs(qcp: QualitativeControlPlan, a: ActivityPlan, report: CheckReport) -> None:
+    """Every pair of durations the network allows a head and its successor is controllable.
+
+    From the head's start region r, durations (d1, d2) work together iff some tube t has
+    r ⊆ CS_t(d1) and serves the successor's duration d2 (Theorem 1 along the chain).
+    """
+    if a.init is None or a.successor is None or len(a.serves) == 0:
+        return
+    successor = qcp.activities[a.successor]
+    first = _steps_in(a, qcp.window(a.start, a.finish))
+    second = _steps_in(successor, qcp.window(successor.start, successor.finish))
+    lo, hi = qcp.window(a.start, successor.finish)
+    period = a.control_period
+    usable = {t: {k for k in first if _inside(a.init, a.section(t, k))} for t in range(a.n_tubes)}
+    served = {t: set(a.serves[a.serves[:, 0] == t][:, 2].tolist()) for t in range(a.n_tubes)}
+    for k1 in first:
+        for k2 in second:
+            if not lo - 1e-6 <= (k1 + k2) * period <= hi + 1e-6:
+                continue
+            report.joint_pairs += 1
+            if not any(k1 in usable[t] and k2 in served[t] for t in range(a.n_tubes)):
+                report.failures.append(
+                    f"activity {a.name}: the network allows {k1 * period:g} s followed by "
+                    f"{k2 * period:g} s of {successor.name}, which is not controllable "
+                    "together from its init region"
+                )
 
 
 def simulate_to_goal(
@@ -238,6 +276,7 @@ def check_artifact(
         _check_polygons(a, report)
         _check_links(qcp, a, report)
         _check_init(a, report)
+        _check_pairs(qcp, a, report)
         _sample(a, rng, report, count, solver)
     if report.failures:
         shown = report.failures[:20]

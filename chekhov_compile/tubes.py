@@ -97,6 +97,9 @@ class ActivityTubes:
         kept: (lo, hi) [s] the interval added to the temporal network.
         tubes: the activity's flow tubes (one per fan-out goal).
         note: what was done when the allowed durations were not one interval.
+        joint: when not every pair of durations in this activity's and its successor's
+            kept windows is controllable together: ``(successor, finish_index, lo, hi)``,
+            the bounds [s] on t(successor's finish) − t(this start) added to the network.
     """
 
     activity: Activity
@@ -117,6 +120,7 @@ class ActivityTubes:
     kept: tuple[float, float]
     tubes: ChainTubes
     note: str | None
+    joint: tuple[str, int, float, float] | None = None
 
     @property
     def name(self) -> str:
@@ -300,7 +304,38 @@ def _round(
             acts.append(_chain_activity(plan, activity, grid, goal, method))
         tubes = chain_tubes(acts, sections=cache.sections)
         init = None if chain[0].init is None else region_vertices(chain[0].init)
-        allowed = _allowed(acts, tubes, init)
+        allowed, pairs = _levels(acts, tubes, init)
+        kept_steps = [_longest_run(mask) if np.any(mask) else (-1, -1) for mask in allowed]
+        joints: list[tuple[str, int, float, float] | None] = [None] * len(chain)
+        couplings: list[list[str]] = [[] for _ in chain]  # neighbours that cut a window
+        for position, pair in enumerate(pairs):
+            if pair is None or min(kept_steps[position] + kept_steps[position + 1]) < 0:
+                continue
+            successor = chain[position + 1]
+            try:
+                fit_first, fit_second, sum_steps = _fit_pair(
+                    pair, kept_steps[position], kept_steps[position + 1]
+                )
+            except ValueError:
+                raise UncontrollableActivityError(
+                    f"activity {chain[position].name}: with {successor.name} after it, no "
+                    "pair of their durations is controllable from the chain's start region",
+                    activity=chain[position].name,
+                    requested=(float("nan"), float("nan")),
+                    allowed=None,
+                ) from None
+            for at, fitted in ((position, fit_first), (position + 1, fit_second)):
+                if fitted != kept_steps[at]:
+                    couplings[at].append(chain[2 * position + 1 - at].name)
+                    kept_steps[at] = fitted
+            if sum_steps is not None:
+                step = period_ticks / TICKS_PER_SECOND
+                joints[position] = (
+                    successor.name,
+                    index[successor.finish],
+                    sum_steps[0] * step,
+                    sum_steps[1] * step,
+                )
         for position, (activity, grid) in enumerate(zip(chain, grids, strict=True)):
             if init is not None and position == 0 and not np.any(allowed[0]):
                 raise _head_failure(acts, tubes, init)
@@ -316,10 +351,16 @@ def _round(
                     ),
                     allowed=None,
                 )
-            first, last = _longest_run(mask)
+            first, last = kept_steps[position]
             window = duration_window(grid.durations, mask)
             note = None
-            if not window.contiguous:
+            if couplings[position]:
+                note = (
+                    f"kept [{grid.durations[first]:g}, {grid.durations[last]:g}] s so that "
+                    "every duration left is controllable together with any duration left "
+                    "to " + ", ".join(couplings[position])
+                )
+            elif not window.contiguous:
                 left_out = [
                     (float(grid.durations[a]), float(grid.durations[b]))
                     for a, b in _true_runs(mask)
@@ -354,6 +395,7 @@ def _round(
                     kept=(float(grid.durations[first]), float(grid.durations[last])),
                     tubes=tubes[position],
                     note=note,
+                    joint=joints[position],
                 ),
                 grid,
             )
@@ -362,49 +404,134 @@ def _round(
     return out
 
 
-def _allowed(
+def _levels(
     acts: Sequence[ChainActivity], tubes: Sequence[ChainTubes], init: np.ndarray | None
-) -> list[np.ndarray]:
-    """Return, per activity of a chain, the durations some controllable sequence uses."""
+) -> tuple[list[np.ndarray], list[np.ndarray | None]]:
+    """Return the durations each activity of a chain may take, and which adjacent pairs.
+
+    A sequence of durations (d_1, …, d_L) is controllable from the head's start region r
+    iff some path of tubes t_1 → … → t_L has r ⊆ CS_{t_1}(d_1) and (t_{l+1}, d_{l+1})
+    among the pairs t_l serves. Walking the chain level by level (enumerating sequences
+    would grow exponentially with its length) gives, per activity, the durations some
+    controllable sequence uses and, per adjacent pair, the pairs (d_l, d_{l+1}) some
+    controllable sequence uses. Every tube serves some successor tube, so every path
+    reached can be completed to the chain's end.
+
+    Returns:
+        ``(masks, pairs)``: ``masks[l]`` (n_l,) bool; ``pairs[l]`` (n_l, n_{l+1}) bool for
+        ``l < L − 1``, or None when the head's start region is unknown.
+    """
     masks = [np.zeros(len(a.durations), dtype=bool) for a in acts]
-    if init is not None:
-        # The projections of every controllable sequence of durations onto each activity,
-        # level by level (enumerating the sequences themselves grows exponentially with
-        # the chain's length). Every tube serves some successor tube, so every tube
-        # reached can be completed to the chain's end.
-        reached: set[int] = set()
-        for t, tube in enumerate(tubes[0].tubes):
-            ok = controllable_durations(init, tube.sections) & acts[0].admissible
-            if np.any(ok):
-                masks[0] |= ok
-                reached.add(t)
+    pairs: list[np.ndarray | None] = [None] * (len(acts) - 1)
+    if init is None:
+        # No start region is known for the head: every admissible duration with a
+        # non-empty section of some tube may be used, and successors may use what their
+        # predecessors' tubes serve.
+        for tube in tubes[0].tubes:
+            masks[0] |= (tube.sections.counts >= 3) & acts[0].admissible
         for position in range(1, len(acts)):
-            following: set[int] = set()
-            for t in reached:
-                for s, j in tubes[position - 1].tubes[t].successors:
+            for tube in tubes[position - 1].tubes:
+                for _, j in tube.successors:
                     masks[position][j] = True
-                    following.add(s)
-            reached = following
-        return masks
-    # No start region is known for the head: every admissible duration with a non-empty
-    # section of some tube may be used, and successors may use what their predecessors'
-    # tubes serve.
-    head = acts[0]
-    for tube in tubes[0].tubes:
-        masks[0] |= (tube.sections.counts >= 3) & head.admissible
-    for position in range(1, len(acts)):
-        for tube in tubes[position - 1].tubes:
-            for _, j in tube.successors:
-                masks[position][j] = True
-        masks[position] &= acts[position].admissible
-    return masks
+            masks[position] &= acts[position].admissible
+        return masks, pairs
+    # durations[t]: the durations with which tube t of the current level can be used.
+    durations: dict[int, np.ndarray] = {}
+    for t, tube in enumerate(tubes[0].tubes):
+        ok = controllable_durations(init, tube.sections) & acts[0].admissible
+        if np.any(ok):
+            durations[t] = ok
+    for position in range(len(acts)):
+        for ok in durations.values():
+            masks[position] |= ok
+        if position == len(acts) - 1:
+            break
+        n_next = len(acts[position + 1].durations)
+        pair = np.zeros((len(acts[position].durations), n_next), dtype=bool)
+        following: dict[int, np.ndarray] = {}
+        for t, ok in durations.items():
+            served = np.zeros(n_next, dtype=bool)
+            for s, j in tubes[position].tubes[t].successors:
+                served[j] = True
+                following.setdefault(s, np.zeros(n_next, dtype=bool))[j] = True
+            pair |= np.outer(ok, served)
+        pairs[position] = pair
+        durations = following
+    return masks, pairs
+
+
+def _best_sum_run(box: np.ndarray) -> tuple[int, tuple[int, int] | None]:
+    """Return (pairs kept, sum bounds) of the best sum window inside ``box`` (steps from 0).
+
+    Every sum that some uncontrollable pair of ``box`` has is excluded; of the runs of sums
+    left, the one holding the most pairs is kept. ``None`` bounds: every pair is fine.
+    """
+    if box.all():
+        return box.size, None
+    i, j = np.indices(box.shape)
+    sums = (i + j).ravel()
+    count = np.bincount(sums, minlength=box.shape[0] + box.shape[1] - 1)
+    bad = np.bincount(sums, weights=~box.ravel(), minlength=len(count)) > 0
+    runs = _true_runs(~bad)
+    if not runs:
+        return 0, None
+    lo, hi = max(runs, key=lambda run: (int(count[run[0] : run[1] + 1].sum()), -run[0]))
+    return int(count[lo : hi + 1].sum()), (lo, hi)
+
+
+def _fit_pair(
+    pair: np.ndarray, first: tuple[int, int], second: tuple[int, int]
+) -> tuple[tuple[int, int], tuple[int, int], tuple[int, int] | None]:
+    """Fit temporal constraints inside the pairs of durations that are controllable together.
+
+    A temporal network can bound each duration and their sum (a constraint from the first
+    activity's start to the second's finish). Candidates: the kept windows with one of
+    their four bounds moved inward, each with the best bound on the sum; the candidate
+    that keeps the most pairs wins (fewer constraints, then earlier bounds, on ties).
+    Every pair it keeps is controllable together: the choice is sound.
+
+    Args:
+        pair: (n_1, n_2) which pairs of steps are controllable together.
+        first: kept window (first, last) of the first activity, in steps.
+        second: kept window of the second activity, in steps.
+
+    Returns:
+        The two windows (steps) and the sum bounds (steps) or None.
+
+    Raises:
+        ValueError: no pair is controllable.
+    """
+    (a0, b0), (a1, b1) = first, second
+    candidates = [(a0, b0, a1, b1)]
+    candidates += [(x, b0, a1, b1) for x in range(a0 + 1, b0 + 1)]
+    candidates += [(a0, x, a1, b1) for x in range(a0, b0)]
+    candidates += [(a0, b0, x, b1) for x in range(a1 + 1, b1 + 1)]
+    candidates += [(a0, b0, a1, x) for x in range(a1, b1)]
+    best: tuple[tuple[int, int, int], tuple[int, int, int, int], tuple[int, int] | None] | None
+    best = None
+    for lo0, hi0, lo1, hi1 in candidates:
+        kept, sums = _best_sum_run(pair[lo0 : hi0 + 1, lo1 : hi1 + 1])
+        if kept == 0:
+            continue
+        rank = (kept, int(sums is None), -(lo0 + lo1))
+        if best is None or rank > best[0]:
+            shifted = None if sums is None else (sums[0] + lo0 + lo1, sums[1] + lo0 + lo1)
+            best = (rank, (lo0, hi0, lo1, hi1), shifted)
+    if best is None:
+        raise ValueError("no pair of durations is controllable together")
+    lo0, hi0, lo1, hi1 = best[1]
+    return (lo0, hi0), (lo1, hi1), best[2]
 
 
 def dynamics_constraints(
     results: Sequence[ActivityTubes],
 ) -> list[TemporalConstraint]:
-    """Return the temporal constraints the dynamics add: one per activity."""
-    return [
+    """Return the temporal constraints the dynamics add.
+
+    One per activity (its kept duration window), and one per pair of chained activities
+    whose durations are not all controllable together (bounds on their sum).
+    """
+    constraints = [
         TemporalConstraint(
             from_event=r.start_index,
             to_event=r.finish_index,
@@ -414,6 +541,19 @@ def dynamics_constraints(
         )
         for r in results
     ]
+    for r in results:
+        if r.joint is not None:
+            successor, finish_index, lo, hi = r.joint
+            constraints.append(
+                TemporalConstraint(
+                    from_event=r.start_index,
+                    to_event=finish_index,
+                    lo=lo,
+                    hi=hi,
+                    label=f"activities {r.name} + {successor} (dynamics together)",
+                )
+            )
+    return constraints
 
 
 def compile_tubes(
@@ -456,7 +596,7 @@ def compile_tubes(
     period = int(period_ticks)
     index = {name: i for i, name in enumerate(plan.events)}
     current = network
-    previous_windows: dict[str, tuple[int, int]] | None = None
+    previous: np.ndarray | None = None  # the last round's APSP matrix [ticks]
     first_round: dict[str, ActivityTubes] | None = None
     cache = SectionCache()  # tubes shared by translation, within and across rounds
     for round_number in range(MAX_CONTROLLABILITY_ROUNDS):
@@ -468,13 +608,9 @@ def compile_tubes(
         current = compile_network(
             list(plan.events), [*plan_constraints, *dynamics_constraints(results)]
         )
-        windows = {
-            r.name: tuple(int(x) for x in current.window_ticks(r.start_index, r.finish_index))
-            for r in results
-        }
-        if windows == previous_windows:
+        if previous is not None and np.array_equal(previous, current.distance_ticks):
             break
-        previous_windows = windows  # type: ignore[assignment]
+        previous = current.distance_ticks
     # The last round's tubes were computed in the network before the last compile; when
     # the loop converged, that network's windows equal the final ones. What the dynamics
     # allow, and what was left out, is what the first round saw inside the plan's window.

@@ -109,7 +109,10 @@ class ActivityPlan:
         kept_window: (lo, hi) [s] the interval added to the temporal network.
         controllable_window: (lo, hi) [s] of t(finish) − t(start) once the dynamics'
             constraints are added and the whole network is propagated again.
-        note: what the compiler did when the allowed durations were not one interval.
+        note: what the compiler did when the allowed durations were not one interval, or
+            cut to keep the pairs with its neighbours controllable.
+        joint_window: (lo, hi) [s] the bounds the dynamics put on t(successor's finish) −
+            t(start), this activity and its successor together (NaN: none needed).
         goal: (k, 2) the plan's goal region, counter-clockwise.
         init: (k, 2) the start region the controllability used, or None.
         durations: (K + 1,) [s] remaining durations k·Δ of the cross sections.
@@ -136,6 +139,7 @@ class ActivityPlan:
     kept_window: tuple[float, float]
     controllable_window: tuple[float, float]
     note: str | None
+    joint_window: tuple[float, float]
     goal: np.ndarray
     init: np.ndarray | None
     durations: np.ndarray
@@ -387,6 +391,7 @@ def _read_activity(
             kept_window=_pair(a[layout.ACT_KEPT_WINDOW]),
             controllable_window=_pair(a[layout.ACT_CONTROLLABLE_WINDOW]),
             note=note,
+            joint_window=_pair(a.get(layout.ACT_JOINT_WINDOW, [np.nan, np.nan])),
             goal=np.array(g[layout.ACT_GOAL], dtype=np.float64),
             init=np.array(g[layout.ACT_INIT], dtype=np.float64) if layout.ACT_INIT in g else None,
             durations=durations,

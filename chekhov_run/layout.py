@@ -50,6 +50,7 @@ ACT_PLAN_WINDOW = "plan_window"  # (2,) [s] finish - start from the plan's const
 ACT_DYNAMICS_WINDOW = "dynamics_window"  # (2,) [s] span of the allowed durations
 ACT_KEPT_WINDOW = "kept_window"  # (2,) [s] the interval added to the network
 ACT_CONTROLLABLE_WINDOW = "controllable_window"  # (2,) [s] after propagating again
+ACT_JOINT_WINDOW = "joint_window"  # (2,) [s] bounds on t(successor's finish) - t(start)
 ACT_NOTE = "note"  # what was done with non-contiguous durations, "" for nothing
 ACT_GOAL = "goal"  # (k, 2) the plan's goal region, CCW
 ACT_INIT = "init"  # (k, 2) the start region Theorem 1 used (absent when none)

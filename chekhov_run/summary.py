@@ -73,6 +73,11 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
                 f"{format_window(*act.controllable_window)}; {act.n_tubes} tube(s), "
                 f"{sections} cross sections"
             )
+            if not math.isnan(act.joint_window[0]):
+                lines.append(
+                    f"  {'':<{width}}  with {act.successor}: together "
+                    f"{format_window(*act.joint_window)}"
+                )
             if act.note:
                 lines.append(f"  {'':<{width}}  note: {act.note}")
     return "\n".join(lines)

@@ -26,10 +26,12 @@ def test_sway_round_trip_matches_hand_computed_windows(sway_artifact: Path) -> N
     assert qcp.plan_name == "sway"
     assert qcp.control_period == pytest.approx(0.01)
     # The plan allows start -> shifted in [0.5, 1.2] s; from its init region the CM cannot
-    # reach the goal in under 0.7 s, and shift_back needs at least 0.88 s.
+    # reach the goal in under 0.7 s. shift_back alone needs 0.88 s, but after a fast
+    # shift_left it needs more: the compiler keeps shift_back >= 0.9 s and the sum of
+    # both >= 1.69 s, so that every pair of durations left is controllable together.
     assert qcp.window("start", "shifted") == pytest.approx((0.7, 1.2))
-    assert qcp.window("shifted", "finish") == pytest.approx((0.88, 2.3))
-    assert qcp.window("start", "finish") == pytest.approx((1.58, 3.0))
+    assert qcp.window("shifted", "finish") == pytest.approx((0.9, 2.3))
+    assert qcp.window("start", "finish") == pytest.approx((1.69, 3.0))
     assert qcp.distance.shape == (3, 3)
     assert np.all(np.diag(qcp.distance) == 0.0)
     text = (PLANS / "sway.yaml").read_text()
@@ -41,7 +43,7 @@ def test_sway_round_trip_matches_hand_computed_windows(sway_artifact: Path) -> N
     assert left.plan_window == pytest.approx((0.5, 1.2))
     assert back.plan_window == pytest.approx((0.3, 2.5))
     assert left.controllable_window == pytest.approx((0.7, 1.2))
-    assert back.controllable_window == pytest.approx((0.88, 2.3))
+    assert back.controllable_window == pytest.approx((0.9, 2.3))
     assert left.successor == "shift_back" and back.predecessor == "shift_left"
     assert left.n_steps == 120 and back.n_steps == 230
     # The goal of shift_back, 0 s before its finish, is its own goal.
@@ -156,7 +158,7 @@ def test_missing_output_folder_is_a_clear_error(tmp_path: Path) -> None:
 
 def test_section_indices_out_of_range_are_refused(sway_artifact: Path) -> None:
     left = load(sway_artifact).activities["shift_left"]
-    with pytest.raises(IndexError, match=r"no section for tube 0, step 150; it has 16 tube"):
+    with pytest.raises(IndexError, match=r"no section for tube 0, step 150; it has 14 tube"):
         left.section(0, 150)
-    with pytest.raises(IndexError, match="no section for tube 16, step 0"):
-        left.section(16, 0)
+    with pytest.raises(IndexError, match="no section for tube 14, step 0"):
+        left.section(14, 0)

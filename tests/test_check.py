@@ -33,7 +33,7 @@ def _copy(src: Path, tmp_path: Path) -> Path:
 def test_sway_passes_every_check(sway: Path) -> None:
     report = check_artifact(sway, samples=60)
     assert report.samples == 60
-    assert report.chain_links > 0 and report.init_checks > 0 and report.polygons > 2000
+    assert report.chain_links > 0 and report.init_checks > 0 and report.polygons > 1900
 
 
 def test_cli_check_exits_0_and_summarises(sway: Path) -> None:
@@ -83,3 +83,22 @@ def test_a_chained_goal_outside_the_successor_is_reported(sway: Path, tmp_path: 
     assert result.exit_code == 1
     assert "goal is not inside shift_back's tube 0 cross section" in result.output
     assert "Traceback" not in result.output
+
+
+def test_pairs_of_durations_the_network_allows_are_checked_together(
+    sway: Path, tmp_path: Path
+) -> None:
+    # Each window on its own (shift_back >= 0.88 s) but not the pair: after a 0.7 s
+    # shift_left, shift_back needs 0.92 s. Widen the network as an unsound compiler would.
+    path = _copy(sway, tmp_path)
+    with h5py.File(path, "a") as f:
+        distance = f[layout.DISTANCE][:]
+        distance[2, 1] = -0.88  # t(finish) - t(shifted) >= 0.88 s
+        distance[2, 0] = -1.58  # t(finish) - t(start) >= 1.58 s
+        f[layout.DISTANCE][...] = distance
+    with pytest.raises(ArtifactCheckError) as info:
+        check_artifact(path, samples=0)
+    assert (
+        "activity shift_left: the network allows 0.7 s followed by 0.88 s of shift_back, "
+        "which is not controllable together from its init region" in str(info.value)
+    )

@@ -32,7 +32,7 @@ def test_compile_then_inspect(tmp_path: Path) -> None:
     result = runner.invoke(app, ["inspect", str(out)])
     assert result.exit_code == 0, result.output
     assert "plan 'sway'" in result.output
-    assert "finish   [1.58, 3] s" in result.output
+    assert "finish   [1.69, 3] s" in result.output
     assert "plan [0.5, 1.2] s, dynamics [0.7, 1.2] s, controllable [0.7, 1.2] s" in result.output
     assert "dispatchable edges:" in result.output
 

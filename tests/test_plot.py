@@ -80,8 +80,8 @@ def test_the_tube_can_be_chosen_by_index_or_successor_duration(
     sway: QualitativeControlPlan, tmp_path: Path
 ) -> None:
     first = plot_tube(sway, "shift_left", tmp_path / "t0.png", tube=0, dpi=40)
-    served = plot_tube(sway, "shift_left", tmp_path / "d.png", successor_duration=0.88, dpi=40)
-    # Tube 0 serves the successor's 0.88 s: the same figure, pixel for pixel.
+    served = plot_tube(sway, "shift_left", tmp_path / "d.png", successor_duration=0.9, dpi=40)
+    # Tube 0 serves the successor's 0.9 s: the same figure, pixel for pixel.
     assert np.array_equal(matplotlib.image.imread(first), matplotlib.image.imread(served))
     other = plot_tube(sway, "shift_left", tmp_path / "t8.png", tube=8, dpi=40)
     assert not np.array_equal(matplotlib.image.imread(first), matplotlib.image.imread(other))
@@ -135,8 +135,8 @@ def test_a_tube_out_of_range_says_how_many_there_are(
     sway: QualitativeControlPlan, tmp_path: Path
 ) -> None:
     with pytest.raises(ValueError) as info:
-        plot_tube(sway, "shift_left", tmp_path / "x.png", tube=16)
-    assert str(info.value) == "activity shift_left has 16 tube(s), numbered 0 to 15; got tube 16"
+        plot_tube(sway, "shift_left", tmp_path / "x.png", tube=14)
+    assert str(info.value) == "activity shift_left has 14 tube(s), numbered 0 to 13; got tube 14"
 
 
 def test_tube_and_successor_duration_together_are_refused(
@@ -157,7 +157,7 @@ def test_an_unserved_successor_duration_gives_the_served_range(
         plot_tube(sway, "shift_left", tmp_path / "x.png", successor_duration=0.5)
     assert str(info.value) == (
         "activity shift_left: no tube serves the successor duration 0.5 s; the successor "
-        "shift_back may take durations in [0.88, 2.3] s (multiples of 0.01 s)"
+        "shift_back may take durations in [0.9, 2.3] s (multiples of 0.01 s)"
     )
 
 
@@ -221,7 +221,7 @@ def test_the_durations_panel_agrees_with_the_compiler(
 def test_the_default_tube_serves_the_median_successor_duration(
     sway: QualitativeControlPlan, tmp_path: Path
 ) -> None:
-    # shift_left's tube 15 serves shift_back's 1.03 to 2.3 s: most of the 143 served durations.
+    # shift_left's tube 13 serves shift_back's 1.03 to 2.3 s: most of the 141 served durations.
     default = plot_tube(sway, "shift_left", tmp_path / "default.png", dpi=40)
-    last = plot_tube(sway, "shift_left", tmp_path / "t15.png", tube=15, dpi=40)
+    last = plot_tube(sway, "shift_left", tmp_path / "t13.png", tube=13, dpi=40)
     assert np.array_equal(matplotlib.image.imread(default), matplotlib.image.imread(last))

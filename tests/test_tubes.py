@@ -192,6 +192,11 @@ def zigzag(n: int) -> str:
 
 def test_a_long_chain_without_init_regions_fans_out_level_by_level() -> None:
     results = compile_text(zigzag(6)).activities
-    assert [r.kept for r in results] == [(0.68, 1.2)] + [(0.84, 1.2)] * 5
+    # Each sway alone allows [0.84, 1.2] s after the first; together with its neighbours,
+    # [0.85, 1.2] s with bounds on each pair's sum keeps every pair controllable.
+    assert [r.kept for r in results] == [(0.68, 1.2)] + [(0.85, 1.2)] * 5
+    assert [r.joint[2:] if r.joint else None for r in results] == (
+        [(1.6, 2.4)] + [(1.76, 2.4)] * 4 + [None]
+    )
     tubes = [len(r.tubes.tubes) for r in results]
     assert tubes[-1] == 1 and tubes == sorted(tubes, reverse=True)
