@@ -1,0 +1,285 @@
+"""The dispatcher on the ideal plant: events in their windows, re-solves, re-timing, aborts."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_file
+from chekhov_run import load
+from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.dispatcher import (
+    Dispatcher,
+    DispatchError,
+    RunReport,
+    StateJump,
+    initial_states,
+    jump_schedule,
+    support_for,
+)
+from chekhov_run.plants.base import Support
+from chekhov_run.plants.ideal import IdealPlant
+from chekhov_run.runlog import read_log, summarize, write_log, write_report
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory: pytest.TempPathFactory) -> dict[str, QualitativeControlPlan]:
+    out = tmp_path_factory.mktemp("dispatch")
+    result = {}
+    for name in ("sway", "walk-2-steps", "timing-only", "one-activity"):
+        path = write_artifact(out / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml"))
+        result[name] = load(path)
+    return result
+
+
+def dispatch(
+    qcp: QualitativeControlPlan,
+    jumps: list[StateJump] | None = None,
+    seed: int | None = None,
+    **options: object,
+) -> tuple[RunReport, Dispatcher]:
+    plant = IdealPlant(initial_states(qcp, seed) or {"none": (0.0, 0.0)})
+    dispatcher = Dispatcher(qcp, plant, **options)  # type: ignore[arg-type]
+    return dispatcher.run(before_tick=jump_schedule(jumps or [])), dispatcher
+
+
+def assert_schedule_is_consistent(qcp: QualitativeControlPlan, report: RunReport) -> None:
+    """Every fired event lies in its window, and no constraint of the network is violated."""
+    times = {e.name: e.time for e in report.events}
+    for e in report.events:
+        lb, ub = e.window
+        assert lb - 1e-9 <= e.time <= ub + 1e-9, e
+    for a, b, w in qcp.dispatchable_edges:
+        if a in times and b in times:
+            assert times[b] - times[a] <= w + 1e-9, (a, b, w, times)
+    names = list(times)
+    for a in names:
+        for b in names:
+            bound = qcp.distance[qcp.event_index(a), qcp.event_index(b)]
+            assert times[b] - times[a] <= bound + 1e-9, (a, b, bound)
+
+
+def test_sway_succeeds_with_events_in_their_windows(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["sway"]
+    report, _ = dispatch(qcp)
+    assert report.status == "succeeded", report.abort
+    assert [e.name for e in report.events] == ["start", "shifted", "finish"]
+    assert report.event_time("start") == 0.0
+    assert_schedule_is_consistent(qcp, report)
+    for e in report.events:
+        lo, hi = e.static_window
+        assert lo - 1e-9 <= e.time <= hi + 1e-9
+    assert not report.retimings and not any(e.forced for e in report.events)
+    # Each activity ends in its goal; shift_back's end state is the plan's final goal.
+    end = report.activity("shift_back").end_state
+    assert abs(end[0]) <= 0.01 and abs(end[1]) <= 0.02
+    assert report.qp_solves == 2  # one per activity: the ideal plant follows the prediction
+
+
+def test_initialisation_picks_the_largest_margin_duration(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["sway"]
+    report, d = dispatch(qcp)
+    left = report.activity("shift_left")
+    a = qcp.activities["shift_left"]
+    x0 = np.array(left.start_state)
+    # Brute force over every admissible (tube, duration) of shift_left's finish window.
+    best = -math.inf
+    for tube in range(a.n_tubes):
+        for k in range(a.step(0.7), a.step(1.2) + 1):
+            served = a.serves[a.serves[:, 0] == tube, 2] * a.control_period
+            if not np.any((k * a.control_period + served >= 1.58 - 1e-9)):
+                continue
+            margin = d._act["shift_left"].sections.margin(tube, k, x0)
+            best = max(best, margin)
+    assert left.initial_margin == pytest.approx(best, abs=1e-12)
+    assert 0.7 <= left.initial_duration <= 1.2
+
+
+def test_tolerated_disturbance_is_absorbed_by_a_new_setpoint(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["sway"]
+    report, _ = dispatch(qcp, [StateJump("cm_y", 0.3, 0.0, 1.0)])
+    assert report.status == "succeeded", report.abort
+    assert report.disturbances == (StateJump("cm_y", 0.3, 0.0, 1.0),)
+    assert report.retimings == ()
+    assert report.activity("shift_left").qp_solves == 2  # the start, then after the jump
+    assert_schedule_is_consistent(qcp, report)
+
+
+def test_disturbance_outside_the_section_is_retimed(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["sway"]
+    report, _ = dispatch(qcp, [StateJump("cm_y", 0.7, 0.0, 0.6)])
+    assert report.status == "succeeded", report.abort
+    assert len(report.retimings) == 1
+    r = report.retimings[0]
+    assert (r.event, r.cause, r.reason) == ("shifted", "shift_left", "left section")
+    assert r.time == pytest.approx(0.7)
+    assert r.old == pytest.approx(1.2) and 0.7 < r.new < 1.2
+    assert r.margin < 0  # outside the old section, by its margin
+    assert report.activity("shift_left").retimings == 1
+    assert_schedule_is_consistent(qcp, report)
+
+
+def test_too_large_disturbance_aborts_naming_the_activity(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["sway"]
+    report, d = dispatch(qcp, [StateJump("cm_y", 0.3, 0.0, -1.0)])
+    assert report.status == "aborted"
+    abort = report.abort
+    assert abort is not None
+    assert (abort.activity, abort.event, abort.time) == ("shift_left", "shifted", 0.3)
+    assert abort.margin < 0
+    assert abort.state[1] < -0.8
+    assert abort.message == (
+        "no finish time of shifted in [0.7, 1.2] s has cross sections containing the state of "
+        f"shift_left (best margin of shift_left: {abort.margin * 1e3:.3g} mm)"
+    )
+    assert [e.name for e in report.events] == ["start"]
+    assert "ABORTED" in summarize(report)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_greedy_events_never_violate_a_constraint(
+    seed: int, plans: dict[str, QualitativeControlPlan]
+) -> None:
+    qcp = plans["sway"]
+    rng = np.random.default_rng(seed)
+    jumps = [
+        StateJump("cm_y", float(t), float(dy), float(dyd))
+        for t, dy, dyd in zip(
+            rng.uniform(0.0, 2.5, 3), rng.normal(0, 0.01, 3), rng.normal(0, 0.2, 3), strict=True
+        )
+    ]
+    report, _ = dispatch(qcp, jumps, seed=seed)
+    # Aborting is allowed (a jump may be too large); breaking the schedule is not.
+    assert_schedule_is_consistent(qcp, report)
+    if report.succeeded:
+        assert len(report.events) == len(qcp.events)
+
+
+def test_two_step_walk_succeeds_with_synchronised_events(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["walk-2-steps"]
+    report, _ = dispatch(qcp, seed=3)
+    assert report.status == "succeeded", report.abort
+    assert [e.name for e in report.events] == qcp.events
+    assert_schedule_is_consistent(qcp, report)
+    # The activities finishing at one event all finish at its time.
+    for a in report.activities:
+        assert a.finish_time == pytest.approx(report.event_time(qcp.activities[a.name].finish))
+
+
+class RecordingPlant(IdealPlant):
+    """The ideal plant, remembering the support modes it was commanded."""
+
+    def __init__(self, initial: dict[str, tuple[float, float]]) -> None:
+        super().__init__(initial)
+        self.supports: list[tuple[float, Support]] = []
+
+    def set_support(self, support: Support) -> None:
+        self.supports.append((self.time, support))
+        super().set_support(support)
+
+
+def test_support_follows_the_swinging_foot(plans: dict[str, QualitativeControlPlan]) -> None:
+    qcp = plans["walk-2-steps"]
+    plant = RecordingPlant(initial_states(qcp))
+    report = Dispatcher(qcp, plant).run()
+    assert report.succeeded, report.abort
+    modes = [mode for _, mode in plant.supports]
+    assert modes == ["double", "left", "double", "right", "double"]
+    times = [t for t, _ in plant.supports]
+    assert times[1] == pytest.approx(report.event_time("lift_off_1"))
+    assert times[2] == pytest.approx(report.event_time("touchdown_1"))
+
+
+def test_support_for_names_the_stance_foot() -> None:
+    assert support_for(["cm_y", "right_foot_z"]) == "left"
+    assert support_for(["left_foot_x"]) == "right"
+    assert support_for(["cm_y"]) == "double"
+    assert support_for(["left_foot_x", "right_foot_x"]) == "double"
+
+
+def test_timing_only_plan_fires_every_event_at_its_earliest(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["timing-only"]
+    plant = IdealPlant({})
+    report = Dispatcher(qcp, plant).run()
+    assert report.succeeded
+    start = qcp.events[0]
+    for e in report.events:
+        assert e.time == pytest.approx(max(0.0, qcp.window(start, e.name)[0]))
+    assert_schedule_is_consistent(qcp, report)
+
+
+def test_every_tick_resolves_at_each_tick(plans: dict[str, QualitativeControlPlan]) -> None:
+    qcp = plans["sway"]
+    report, _ = dispatch(qcp, resolve="every_tick")
+    assert report.succeeded, report.abort
+    assert report.qp_solves == report.ticks - 1  # every tick but the last (all fired)
+
+
+def test_missing_channel_names_both_lists(plans: dict[str, QualitativeControlPlan]) -> None:
+    qcp = plans["sway"]
+    with pytest.raises(DispatchError) as info:
+        Dispatcher(qcp, IdealPlant({"cm_x": (0.0, 0.0)}))
+    assert str(info.value) == (
+        "plan 'sway' drives systems the plant lacks: cm_y (channel cm_y); plan systems: "
+        "cm_y; plant channels: cm_x"
+    )
+
+
+def test_origin_shifts_states_and_setpoints(plans: dict[str, QualitativeControlPlan]) -> None:
+    qcp = plans["sway"]
+    plant = IdealPlant({"cm_y": (0.5, 0.0)})
+    report = Dispatcher(qcp, plant, origin={"cm_y": 0.5}).run()
+    assert report.succeeded, report.abort
+    assert plant.state("cm_y").y == pytest.approx(0.5 + report.activity("shift_back").end_state[0])
+
+
+def test_state_jump_parse_errors() -> None:
+    assert StateJump.parse("cm_y:0.4:0:-0.3") == StateJump("cm_y", 0.4, 0.0, -0.3)
+    with pytest.raises(ValueError, match=r"expected SYSTEM:TIME:DY:DYD"):
+        StateJump.parse("cm_y:0.4")
+    with pytest.raises(ValueError, match=r"TIME, DY and DYD must be numbers"):
+        StateJump.parse("cm_y:soon:0:1")
+
+
+def test_log_and_report_round_trip(
+    plans: dict[str, QualitativeControlPlan], tmp_path: Path
+) -> None:
+    qcp = plans["sway"]
+    report, d = dispatch(qcp, [StateJump("cm_y", 0.7, 0.0, 0.6)])
+    write_log(tmp_path / "run.h5", report, d.trace())
+    write_report(tmp_path / "run.json", report)
+    stored, trace = read_log(tmp_path / "run.h5")
+    as_json = json.loads((tmp_path / "run.json").read_text())
+    assert stored == as_json
+    assert as_json["status"] == "succeeded"
+    assert [e["name"] for e in as_json["events"]] == ["start", "shifted", "finish"]
+    assert as_json["retimings"][0]["event"] == "shifted"
+    assert as_json["events"][0]["window"] == [None, None]  # ±inf become null
+    assert trace.systems == ("cm_y",)
+    assert len(trace.time) == report.ticks
+    assert np.allclose(np.diff(trace.time), qcp.control_period)
+    # The trace sees the jump: +0.6 m/s between two ticks at 0.7 s.
+    k = int(round(0.7 / qcp.control_period))
+    assert trace.yd[k, 0] - trace.yd[k - 1, 0] > 0.5
+    assert np.all(trace.active[: k + 1, 0] == 0)  # shift_left drives cm_y until then

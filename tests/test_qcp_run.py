@@ -1,0 +1,86 @@
+"""The ``qcp-run run`` command: exit codes, messages, log files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_file
+from chekhov_run.cli import app
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def sway(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("qcp_run")
+    return write_artifact(out / "sway.qcp.h5", compile_file(PLANS / "sway.yaml"))
+
+
+def test_run_succeeds_and_writes_log_and_report(sway: Path, tmp_path: Path) -> None:
+    log, report = tmp_path / "run.h5", tmp_path / "run.json"
+    result = runner.invoke(
+        app, ["run", str(sway), "--plant", "ideal", "--log", str(log), "--report", str(report)]
+    )
+    assert result.exit_code == 0, result.output
+    assert "plan 'sway' on the IdealPlant: SUCCEEDED" in result.output
+    assert "shifted" in result.output and "in [0.7, 1.2] s" in result.output
+    data = json.loads(report.read_text())
+    assert data["status"] == "succeeded"
+    with h5py.File(log) as f:
+        assert f.attrs["format"] == "chekhov-run-log"
+        assert f["y"].shape == (data["ticks"], 1)
+
+
+def test_retimed_push_is_reported(sway: Path) -> None:
+    result = runner.invoke(app, ["run", str(sway), "--push", "cm_y:0.7:0:0.6"])
+    assert result.exit_code == 0, result.output
+    assert "re-timed shifted at 0.70 s: 1.20 -> " in result.output
+    assert "1 re-timing(s)" in result.output
+
+
+def test_abort_exits_2_with_the_reason(sway: Path, tmp_path: Path) -> None:
+    report = tmp_path / "abort.json"
+    result = runner.invoke(
+        app, ["run", str(sway), "--push", "cm_y:0.3:0:-1", "--report", str(report)]
+    )
+    assert result.exit_code == 2, result.output
+    assert "ABORTED at t = 0.300 s" in result.output
+    assert "abort at 0.300 s, activity shift_left" in result.output
+    data = json.loads(report.read_text())
+    assert data["abort"]["activity"] == "shift_left"
+    assert "Traceback" not in result.output
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--push", "cm_y:0.3"], "error: push 'cm_y:0.3': expected SYSTEM:TIME:DY:DYD"),
+        (["--push", "cm_q:0.3:0:1"], "error: --push names cm_q, not a system of the plan"),
+        (["--push", "cm_y:0.3:0:1", "--plant", "biped"], "error: --push jumps states, which"),
+    ],
+)
+def test_bad_input_exits_1_in_one_line(sway: Path, args: list[str], message: str) -> None:
+    result = runner.invoke(app, ["run", str(sway), *args])
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith(message), result.output
+    assert len(result.output.strip().splitlines()) == 1
+    assert "Traceback" not in result.output
+
+
+def test_missing_artifact_exits_1(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["run", str(tmp_path / "nope.qcp.h5")])
+    assert result.exit_code == 1
+    assert result.output == f"error: {tmp_path / 'nope.qcp.h5'}: no such file\n"
+
+
+def test_info_is_still_a_command(sway: Path) -> None:
+    result = runner.invoke(app, ["info", str(sway)])
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith("plan 'sway'")
