@@ -97,8 +97,11 @@ def test_initialisation_picks_the_largest_margin_duration(
     best = -math.inf
     for tube in range(a.n_tubes):
         for k in range(a.step(0.7), a.step(1.2) + 1):
-            served = a.serves[a.serves[:, 0] == tube, 2] * a.control_period
-            if not np.any((k * a.control_period + served >= 1.58 - 1e-9)):
+            j = a.serves[a.serves[:, 0] == tube, 2] * a.control_period  # successor [s]
+            end = k * a.control_period + j  # t(finish)
+            lo, hi = qcp.window("shifted", "finish")
+            fits = (end >= 1.58 - 1e-9) & (end <= 3.0 + 1e-9) & (j >= lo - 1e-9) & (j <= hi + 1e-9)
+            if not np.any(fits):
                 continue
             margin = d._act["shift_left"].sections.margin(tube, k, x0)
             best = max(best, margin)
