@@ -750,7 +750,10 @@ class Dispatcher:
             r = self._act[m]
             if not r.active or r.plan_goal_margin(states[r.plan.system]) < -self.tolerance:
                 return False
-        score, tubes, _ = self._joint(members, states, np.array([self.tick]))
+        now = np.array([self.tick])
+        score, tubes, _ = self._joint(members, states, now)
+        if score[0] < -self.tolerance:
+            score, tubes, _ = self._joint(members, states, now, free=True)
         if score[0] < -self.tolerance:
             return False
         for m in members:
@@ -790,7 +793,8 @@ class Dispatcher:
             key=lambda e: -self.windows.window(self.index[e])[1],
         )
         for finish in groups:
-            if not self._schedule(finish, states, reason="init", cause=""):
+            joining = [n for n in new if self._act[n].plan.finish == finish]
+            if not self._schedule(finish, states, reason="init", cause=joining[0]):
                 return
             for name in self.finishing[finish]:
                 r = self._act[name]
@@ -842,9 +846,20 @@ class Dispatcher:
         score, tubes, best = self._joint(members, states, ticks)
         if avoid is not None:
             score[ticks == avoid] = -np.inf
+        if np.max(score) < -self.tolerance:
+            # Keeping a successor's finish target is a preference: drop it rather than fail.
+            score, tubes, best = self._joint(members, states, ticks, free=True)
+            if avoid is not None:
+                score[ticks == avoid] = -np.inf
         old = self.target.get(finish)
         if old is not None and lo <= old <= hi and score[old - lo] >= -self.tolerance:
             choice = old - lo
+        elif old is not None and np.max(score) >= -self.tolerance:
+            # Re-timing: the target nearest the old one among those with at least half
+            # the best margin, so that a small error moves the event a little, not to
+            # the far end of its window, and the new section is not left at once.
+            good = np.flatnonzero(score >= max(0.5 * float(np.max(score)), -self.tolerance))
+            choice = int(good[np.argmin(np.abs(ticks[good] - old))])
         else:
             choice = int(np.argmax(score))
             if score[choice] < -self.tolerance:
@@ -893,7 +908,12 @@ class Dispatcher:
         return True
 
     def _joint(
-        self, members: Sequence[str], states: dict[str, np.ndarray], ticks: np.ndarray
+        self,
+        members: Sequence[str],
+        states: dict[str, np.ndarray],
+        ticks: np.ndarray,
+        *,
+        free: bool = False,
     ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
         """Score each candidate finish tick for all ``members`` together.
 
@@ -901,7 +921,9 @@ class Dispatcher:
         ``CS(T − now)``. Members with a fan-out whose successors finish at the same event
         ``sf`` must agree on that event's tick ``S``: tube ``t`` counts at ``(T, S)``
         only if it serves the successor duration ``S − T`` and ``S`` lies in ``sf``'s
-        window (and within the network's bounds on ``t(sf) − t(finish)``).
+        window (and within the network's bounds on ``t(sf) − t(finish)``). When ``sf``
+        already has a target (another running activity finishes there), ``S`` is that
+        target unless ``free``: then ``sf`` may be re-timed later.
 
         Returns:
             ``score`` (n,) the smallest member margin per tick [m]; per member the tube
@@ -937,7 +959,7 @@ class Dispatcher:
                 s_hi = min(s_hi, int(math.floor(ub / self.dt + 1e-6)))
             candidates = np.arange(s_lo, s_hi + 1)
             fixed = self.target.get(sf)
-            if fixed is not None:
+            if fixed is not None and not free:
                 candidates = candidates[candidates == fixed]
             if not len(candidates):
                 for m, _ in items:
