@@ -87,11 +87,19 @@ def build_plant(
     raise DispatchError(f"unknown plant {kind!r}; available: ideal, biped")
 
 
-def biped_origin(plant: Plant) -> dict[str, float]:
+LANDING_DEPTH = 0.004  # [m] foot z origin below the standing sole: see biped_origin
+
+
+def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str, float]:
     """Return the plan origin of every biped channel in the world frame [m].
 
     ``cm_x``/``cm_y``: the midpoint of the two soles; ``<foot>_foot_<axis>``: that sole's
-    own position, so that a plan sees 0 for a foot where it stands.
+    own position, so that a plan sees 0 for a foot where it stands; except the height
+    ``<foot>_foot_z``, measured from ``landing_depth`` below the standing sole. A plan's
+    touchdown region (±5 mm about 0 in the walks) then means "within 1 mm of the floor or
+    pressed into it": a PD descent aiming at the region's centre pushes the sole onto the
+    floor instead of hovering 4 mm above it, where the region is met but no weight is
+    carried.
     """
     origin = {}
     for channel in plant.channels:
@@ -101,7 +109,8 @@ def biped_origin(plant: Plant) -> dict[str, float]:
             right = plant.state(f"right_foot_{axis}").y
             origin[channel] = 0.5 * (left + right)
         else:
-            origin[channel] = plant.state(channel).y
+            depth = landing_depth if channel.endswith("_z") else 0.0
+            origin[channel] = plant.state(channel).y - depth
     return origin
 
 
@@ -145,7 +154,13 @@ def run_command(
                 + ", ".join(systems)
             )
         the_plant, origin = build_plant(plant.value, qcp, seed)
-        dispatcher = Dispatcher(qcp, the_plant, origin=origin, resolve=resolve.value)
+        dispatcher = Dispatcher(
+            qcp,
+            the_plant,
+            origin=origin,
+            resolve=resolve.value,
+            touchdown_gate=plant is PlantKind.biped,
+        )
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None

@@ -273,6 +273,8 @@ class RunTrace:
         yd: (n, m) velocities [m/s].
         y_set: (n, m) position setpoints in force over the tick [m].
         yd_set: (n, m) velocity setpoints [m/s].
+        margin: (n, m) the state's margin in its activity's section ``CS(T − t)`` after
+            the tick's decisions [m] (NaN when no activity drives the system).
         active: (n, m) index of the activity driving each system (−1: none), into
             ``activities``.
         activities: activity names.
@@ -285,6 +287,7 @@ class RunTrace:
     yd: np.ndarray
     y_set: np.ndarray
     yd_set: np.ndarray
+    margin: np.ndarray
     active: np.ndarray
     activities: tuple[str, ...]
     tick_time: np.ndarray
@@ -518,6 +521,11 @@ class Dispatcher:
         aim_margin: the QP aims this far inside the goal [m] (less when the goal is
             thinner), so that a handover does not sit on the successor's section edge.
         set_support: command the support mode from the foot activities at each event.
+        touchdown_gate: an event that ends a foot's swing (an activity on a
+            ``<foot>_foot_*`` system finishes there and none on that foot starts) also
+            waits until the plant has observed that foot's ``touchdown`` since the swing
+            began (the biped: a sole a few mm above the floor is in its goal region but
+            does not carry weight yet). The window's end still forces the event.
 
     Raises:
         DispatchError: a plan system has no plant channel, or an option is invalid.
@@ -535,6 +543,7 @@ class Dispatcher:
         tolerance: float = 1e-7,  # [m]
         aim_margin: float = 1e-6,  # [m]
         set_support: bool = True,
+        touchdown_gate: bool = False,
     ) -> None:
         if resolve not in ("on_exit", "every_tick"):
             raise DispatchError(f"resolve must be 'on_exit' or 'every_tick'; got {resolve!r}")
@@ -545,6 +554,7 @@ class Dispatcher:
         self.tolerance = float(tolerance)
         self.aim_margin = float(aim_margin)
         self.manage_support = set_support
+        self.touchdown_gate = touchdown_gate
         self.dt = qcp.control_period  # [s]
         systems = list(dict.fromkeys(a.system for a in qcp.activities.values()))
         channels = dict(channels or {})
@@ -590,6 +600,15 @@ class Dispatcher:
         self.setpoints = {s: (math.nan, math.nan) for s in systems}  # plan coordinates
         self.driver: dict[str, str | None] = {s: None for s in systems}
         self.support: Support | None = None
+        # Swing bookkeeping for the touchdown gate: when each foot's swing began, when
+        # the plant last saw it touch down [s], and the feet whose swing each event ends.
+        self.swing_start: dict[str, float] = {}
+        self.touchdown: dict[str, float] = {}
+        self.swing_end: dict[str, list[str]] = {}
+        for e in qcp.events:
+            ending = {_foot(qcp.activities[n].system) for n in self.finishing[e]}
+            starting = {_foot(qcp.activities[n].system) for n in self.starting[e]}
+            self.swing_end[e] = sorted(f for f in ending - starting if f)
         self._trace: list[tuple[float, np.ndarray, float, np.ndarray]] = []
         self._act_index = {name: i for i, name in enumerate(qcp.activities)}
 
@@ -664,7 +683,11 @@ class Dispatcher:
                 )
                 break
             started = time.perf_counter()
-            self.observed.extend(self.plant.advance(self.dt))
+            observed = self.plant.advance(self.dt)
+            for o in observed:
+                if o.kind == "touchdown":
+                    self.touchdown[o.subject] = o.time
+            self.observed.extend(observed)
             self.plant_time += time.perf_counter() - started
             self.tick += 1
         return self.report()
@@ -746,6 +769,11 @@ class Dispatcher:
         """
         if not members:
             return True
+        if self.touchdown_gate:
+            event = self._act[members[0]].plan.finish
+            for foot in self.swing_end[event]:
+                if self.touchdown.get(foot, -math.inf) < self.swing_start.get(foot, math.inf):
+                    return False
         for m in members:
             r = self._act[m]
             if not r.active or r.plan_goal_margin(states[r.plan.system]) < -self.tolerance:
@@ -776,6 +804,11 @@ class Dispatcher:
             if self.driver[r.plan.system] == name:
                 self.driver[r.plan.system] = None
         new = self.starting[event]
+        busy = {_foot(s) for s, d in self.driver.items() if d is not None}
+        for name in new:
+            foot = _foot(self._act[name].plan.system)
+            if foot and foot not in busy:
+                self.swing_start[foot] = self.now
         for name in new:
             r = self._act[name]
             r.active, r.start_tick = True, self.tick
@@ -1124,12 +1157,21 @@ class Dispatcher:
             ],
             dtype=np.int64,
         )
-        self._trace.append((self.now, np.hstack([x, u]), elapsed, active))
+        margin = np.full((len(self.systems), 1), np.nan)
+        for i, s in enumerate(self.systems):
+            d = self.driver[s]
+            if d is None or self.status != "running":
+                continue
+            r = self._act[d]
+            left = self.target.get(r.plan.finish, -1) - self.tick
+            if 0 <= left <= r.plan.n_steps:
+                margin[i, 0] = r.sections.margin(r.tube, left, states[s])
+        self._trace.append((self.now, np.hstack([x, u, margin]), elapsed, active))
 
     def trace(self) -> RunTrace:
         """Return the per-tick trace so far."""
         n, m = len(self._trace), len(self.systems)
-        data = np.array([row[1] for row in self._trace]).reshape(n, m, 4)
+        data = np.array([row[1] for row in self._trace]).reshape(n, m, 5)
         return RunTrace(
             time=np.array([row[0] for row in self._trace]),
             systems=self.systems,
@@ -1137,6 +1179,7 @@ class Dispatcher:
             yd=data[:, :, 1],
             y_set=data[:, :, 2],
             yd_set=data[:, :, 3],
+            margin=data[:, :, 4],
             active=np.array([row[3] for row in self._trace], dtype=np.int64).reshape(n, m),
             activities=tuple(self.qcp.activities),
             tick_time=np.array([row[2] for row in self._trace]),
@@ -1190,6 +1233,14 @@ class Dispatcher:
             resolve=self.resolve,
             disturbances=tuple(self.disturbances),
         )
+
+
+def _foot(system: str) -> str:
+    """Return ``left``/``right`` for a foot system (``left_foot_z``), else ""."""
+    for prefix in FOOT_PREFIXES:
+        if system.startswith(prefix):
+            return prefix.split("_")[0]
+    return ""
 
 
 def _pair(x: np.ndarray) -> tuple[float, float]:

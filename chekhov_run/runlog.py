@@ -51,7 +51,8 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     Layout: attributes ``format`` (``chekhov-run-log``), ``format_version``, ``plan_name``,
     ``status``, ``plant``, ``control_period`` [s] and ``report`` (the JSON report);
     datasets ``time`` (n,) [s], ``y``, ``yd``, ``y_set``, ``yd_set`` (n, m) in plan
-    coordinates [m], [m/s], ``active`` (n, m) (index into ``activities``, −1: none),
+    coordinates [m], [m/s], ``margin`` (n, m) the section margin [m], ``active`` (n, m)
+    (index into ``activities``, −1: none),
     ``tick_time`` (n,) [s], ``systems`` (m,), ``activities``, ``origin`` (m,) [m]; group
     ``events`` with ``name``, ``time``, ``lb``, ``ub`` [s], ``forced``.
 
@@ -73,7 +74,7 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
             f.attrs["report"] = text
             strings = h5py.string_dtype()
             f.create_dataset("time", data=trace.time)
-            for name in ("y", "yd", "y_set", "yd_set", "active"):
+            for name in ("y", "yd", "y_set", "yd_set", "margin", "active"):
                 f.create_dataset(name, data=getattr(trace, name), compression="gzip")
             f.create_dataset("tick_time", data=trace.tick_time)
             f.create_dataset("systems", data=list(trace.systems), dtype=strings)
@@ -109,6 +110,7 @@ def read_log(path: str | Path) -> tuple[dict[str, Any], RunTrace]:
             yd=np.array(f["yd"]),
             y_set=np.array(f["y_set"]),
             yd_set=np.array(f["yd_set"]),
+            margin=np.array(f["margin"]),
             active=np.array(f["active"]),
             activities=tuple(f["activities"].asstr()[:]),
             tick_time=np.array(f["tick_time"]),

@@ -84,3 +84,18 @@ def test_info_is_still_a_command(sway: Path) -> None:
     result = runner.invoke(app, ["info", str(sway)])
     assert result.exit_code == 0, result.output
     assert result.output.startswith("plan 'sway'")
+
+
+def test_sway_runs_on_the_biped(sway: Path, tmp_path: Path) -> None:
+    report = tmp_path / "biped.json"
+    result = runner.invoke(app, ["run", str(sway), "--plant", "biped", "--report", str(report)])
+    assert result.exit_code == 0, result.output
+    assert "plan 'sway' on the BipedPlant: SUCCEEDED" in result.output
+    data = json.loads(report.read_text())
+    for event in data["events"][1:]:
+        lb, ub = event["window"]
+        assert lb - 1e-9 <= event["time"] <= ub + 1e-9
+    # The CM's lateral origin is the midpoint of the standing soles (y = 0 in the world).
+    assert data["origin"]["cm_y"] == pytest.approx(0.0, abs=1e-9)
+    end = data["activities"][1]["end_state"]
+    assert abs(end[0]) <= 0.01 and abs(end[1]) <= 0.02
