@@ -139,6 +139,13 @@ def run_command(
         ResolveRule,
         typer.Option(help="Solve the setpoint QP when the prediction leaves the goal, or always."),
     ] = ResolveRule.on_exit,
+    retime: Annotated[
+        bool,
+        typer.Option(
+            help="Re-time an event when a state leaves its section (--no-retime aborts "
+            "there, as the paper's dispatcher does)."
+        ),
+    ] = True,
 ) -> None:
     """Dispatch ARTIFACT on a plant; exit 0 on success, 2 on an abort, 1 on bad input."""
     try:
@@ -160,6 +167,7 @@ def run_command(
             origin=origin,
             resolve=resolve.value,
             touchdown_gate=plant is PlantKind.biped,
+            retime=retime,
         )
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)

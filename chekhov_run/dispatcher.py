@@ -521,6 +521,8 @@ class Dispatcher:
         aim_margin: the QP aims this far inside the goal [m] (less when the goal is
             thinner), so that a handover does not sit on the successor's section edge.
         set_support: command the support mode from the foot activities at each event.
+        retime: when a state leaves its section, look for another finish time (beyond
+            the paper); False aborts there, as the paper's dispatcher does (a baseline).
         touchdown_gate: an event that ends a foot's swing (an activity on a
             ``<foot>_foot_*`` system finishes there and none on that foot starts) also
             waits until the plant has observed that foot's ``touchdown`` since the swing
@@ -544,6 +546,7 @@ class Dispatcher:
         aim_margin: float = 1e-6,  # [m]
         set_support: bool = True,
         touchdown_gate: bool = False,
+        retime: bool = True,
     ) -> None:
         if resolve not in ("on_exit", "every_tick"):
             raise DispatchError(f"resolve must be 'on_exit' or 'every_tick'; got {resolve!r}")
@@ -555,6 +558,7 @@ class Dispatcher:
         self.aim_margin = float(aim_margin)
         self.manage_support = set_support
         self.touchdown_gate = touchdown_gate
+        self.retime = retime
         self.dt = qcp.control_period  # [s]
         systems = list(dict.fromkeys(a.system for a in qcp.activities.values()))
         channels = dict(channels or {})
@@ -1098,7 +1102,17 @@ class Dispatcher:
             x = states[r.plan.system]
             if left <= 0:
                 retime.setdefault(finish, (name, "waiting"))
-            elif r.sections.margin(r.tube, left, x) < -self.tolerance:
+            elif (margin := r.sections.margin(r.tube, left, x)) < -self.tolerance:
+                if not self.retime:
+                    self._abort(
+                        name,
+                        finish,
+                        x,
+                        margin,
+                        f"activity {name} left its flow tube: margin {margin * 1e3:.3g} mm "
+                        f"in its section with {left * self.dt:g} s left (re-timing off)",
+                    )
+                    return
                 retime.setdefault(finish, (name, "left section"))
         for finish, (cause, reason) in retime.items():
             if not self._schedule(finish, states, reason=reason, cause=cause):

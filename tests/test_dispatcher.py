@@ -286,3 +286,14 @@ def test_log_and_report_round_trip(
     k = int(round(0.7 / qcp.control_period))
     assert trace.yd[k, 0] - trace.yd[k - 1, 0] > 0.5
     assert np.all(trace.active[: k + 1, 0] == 0)  # shift_left drives cm_y until then
+
+
+def test_without_retiming_the_same_disturbance_aborts(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    report, _ = dispatch(plans["sway"], [StateJump("cm_y", 0.7, 0.0, 0.6)], retime=False)
+    assert report.status == "aborted"
+    assert report.abort is not None
+    assert report.abort.activity == "shift_left"
+    assert report.abort.message.startswith("activity shift_left left its flow tube: margin -")
+    assert report.abort.message.endswith("with 0.5 s left (re-timing off)")
