@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -38,6 +39,13 @@ class PlantKind(StrEnum):
 
     ideal = "ideal"
     biped = "biped"
+
+
+class FireRule(StrEnum):
+    """When an event whose activities are in their goals fires."""
+
+    earliest = "earliest"
+    target = "target"
 
 
 class ResolveRule(StrEnum):
@@ -139,6 +147,13 @@ def run_command(
         ResolveRule,
         typer.Option(help="Solve the setpoint QP when the prediction leaves the goal, or always."),
     ] = ResolveRule.on_exit,
+    fire: Annotated[
+        FireRule,
+        typer.Option(
+            help="Fire an event as soon as its activities are in their goals, or not before "
+            "their target time (where the QP aimed, deeper in the goal)."
+        ),
+    ] = FireRule.earliest,
     retime: Annotated[
         bool,
         typer.Option(
@@ -168,6 +183,7 @@ def run_command(
             resolve=resolve.value,
             touchdown_gate=plant is PlantKind.biped,
             retime=retime,
+            early_margin=math.inf if fire is FireRule.target else -1e-7,
         )
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)

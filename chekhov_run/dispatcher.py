@@ -521,6 +521,10 @@ class Dispatcher:
         aim_margin: the QP aims this far inside the goal [m] (less when the goal is
             thinner), so that a handover does not sit on the successor's section edge.
         set_support: command the support mode from the foot activities at each event.
+        early_margin: an event may fire before its target only when every finishing
+            state is this far inside its tube goal [m]: the default (−tolerance) is the
+            greedy rule, "as early as the goals hold"; ``math.inf`` fires at the target
+            (where the QP aimed, as deep in the goal as the setpoints allow).
         retime: when a state leaves its section, look for another finish time (beyond
             the paper); False aborts there, as the paper's dispatcher does (a baseline).
         touchdown_gate: an event that ends a foot's swing (an activity on a
@@ -547,6 +551,7 @@ class Dispatcher:
         set_support: bool = True,
         touchdown_gate: bool = False,
         retime: bool = True,
+        early_margin: float = -1e-7,  # [m]
     ) -> None:
         if resolve not in ("on_exit", "every_tick"):
             raise DispatchError(f"resolve must be 'on_exit' or 'every_tick'; got {resolve!r}")
@@ -559,6 +564,7 @@ class Dispatcher:
         self.manage_support = set_support
         self.touchdown_gate = touchdown_gate
         self.retime = retime
+        self.early_margin = float(early_margin)
         self.dt = qcp.control_period  # [s]
         systems = list(dict.fromkeys(a.system for a in qcp.activities.values()))
         channels = dict(channels or {})
@@ -783,10 +789,17 @@ class Dispatcher:
             if not r.active or r.plan_goal_margin(states[r.plan.system]) < -self.tolerance:
                 return False
         now = np.array([self.tick])
+        event = self._act[members[0]].plan.finish
+        # Before the target, an early finish needs a margin (robustness: a state that has
+        # just crossed into its goal hands its successor a state on a section's edge).
+        early = self.tick < self.target.get(event, self.tick)
+        need = self.early_margin if early else -self.tolerance
+        if early and not math.isfinite(need):
+            return False
         score, tubes, _ = self._joint(members, states, now)
-        if score[0] < -self.tolerance:
+        if score[0] < need:
             score, tubes, _ = self._joint(members, states, now, free=True)
-        if score[0] < -self.tolerance:
+        if score[0] < need:
             return False
         for m in members:
             self._act[m].tube = int(tubes[m][0])
@@ -904,11 +917,17 @@ class Dispatcher:
                 own = float(np.max(best[culprit]))
                 if own >= -self.tolerance:
                     culprit = min(members, key=lambda m: float(best[m][choice]))
-                    detail = (
-                        f"each alone could, not together: at the best time "
-                        f"{ticks[choice] * self.dt:g} s {culprit} has margin "
-                        f"{best[culprit][choice] * 1e3:.3g} mm"
-                    )
+                    if best[culprit][choice] >= -self.tolerance:
+                        detail = (
+                            "each alone could, not together: their successors would need "
+                            "different finish times"
+                        )
+                    else:
+                        detail = (
+                            f"each alone could, not together: at the best time "
+                            f"{ticks[choice] * self.dt:g} s {culprit} has margin "
+                            f"{best[culprit][choice] * 1e3:.3g} mm"
+                        )
                 else:
                     detail = f"best margin of {culprit}: {own * 1e3:.3g} mm"
                 states_of = "the state of" if len(members) == 1 else "the states of"

@@ -297,3 +297,15 @@ def test_without_retiming_the_same_disturbance_aborts(
     assert report.abort.activity == "shift_left"
     assert report.abort.message.startswith("activity shift_left left its flow tube: margin -")
     assert report.abort.message.endswith("with 0.5 s left (re-timing off)")
+
+
+def test_fire_at_target_keeps_the_chosen_durations(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["walk-2-steps"]
+    report, _ = dispatch(qcp, early_margin=math.inf)
+    assert report.succeeded, report.abort
+    assert not report.retimings
+    for a in report.activities:
+        assert a.duration == pytest.approx(a.initial_duration), a
+    assert_schedule_is_consistent(qcp, report)

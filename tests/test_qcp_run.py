@@ -99,3 +99,12 @@ def test_sway_runs_on_the_biped(sway: Path, tmp_path: Path) -> None:
     assert data["origin"]["cm_y"] == pytest.approx(0.0, abs=1e-9)
     end = data["activities"][1]["end_state"]
     assert abs(end[0]) <= 0.01 and abs(end[1]) <= 0.02
+
+
+def test_fire_target_and_no_retime_options(sway: Path) -> None:
+    result = runner.invoke(app, ["run", str(sway), "--fire", "target"])
+    assert result.exit_code == 0, result.output
+    assert "shift_left  1.20 s -> 1.20 s" in result.output
+    result = runner.invoke(app, ["run", str(sway), "--push", "cm_y:0.7:0:0.6", "--no-retime"])
+    assert result.exit_code == 2, result.output
+    assert "left its flow tube" in result.output
