@@ -421,18 +421,31 @@ class _Sections:
 
     def __init__(self, a: ActivityPlan) -> None:
         n_t, n_k = a.n_tubes, a.n_steps + 1
-        polys = [[a.section(t, k) for k in range(n_k)] for t in range(n_t)]
-        rows = max(3, max(len(p) for tube in polys for p in tube))
-        self.normals = np.zeros((n_t, n_k, rows, 2))  # padded rows: 0 · x ≤ inf
-        self.offsets = np.full((n_t, n_k, rows), np.inf)
-        for t, tube in enumerate(polys):
-            for k, poly in enumerate(tube):
-                normals, offsets = _halfplanes(poly)
-                if normals is None:
-                    self.offsets[t, k, 0] = -np.inf
-                    continue
-                self.normals[t, k, : len(offsets)] = normals
-                self.offsets[t, k, : len(offsets)] = offsets
+        # All sections at once from the reader's packed arrays (one vertex array plus
+        # offsets): calling section() 50 000 times costs seconds on the ten-step walk.
+        vertices = a._section_vertices  # (V, 2)
+        offsets = a._section_offsets  # (n_t · n_k + 1,)
+        counts = np.diff(offsets)  # (P,)
+        n_poly = len(counts)
+        rows = max(3, int(counts.max(initial=0)))
+        poly = np.repeat(np.arange(n_poly), counts)  # (V,) polygon of each vertex
+        slot = np.arange(len(vertices)) - offsets[:-1][poly]  # (V,) its index in it
+        following = np.arange(len(vertices)) + 1
+        last = offsets[1:][counts > 0] - 1
+        following[last] = offsets[:-1][counts > 0]  # close each polygon
+        edges = vertices[following] - vertices  # (V, 2)
+        length = np.linalg.norm(edges, axis=1)
+        ok = length > 1e-12  # zero-length edges say nothing
+        normals = np.zeros_like(edges)
+        normals[ok] = np.stack([edges[ok, 1], -edges[ok, 0]], axis=1) / length[ok, None]
+        h = np.where(ok, np.einsum("ij,ij->i", normals, vertices), np.inf)
+        self.normals = np.zeros((n_poly, rows, 2))  # padded rows: 0 · x ≤ inf
+        self.offsets = np.full((n_poly, rows), np.inf)
+        self.normals[poly, slot] = normals
+        self.offsets[poly, slot] = h
+        self.offsets[counts < 3, 0] = -np.inf  # empty or degenerate: contains nothing
+        self.normals = self.normals.reshape(n_t, n_k, rows, 2)
+        self.offsets = self.offsets.reshape(n_t, n_k, rows)
 
     def margins(self, x: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
         """Return (n_tubes, n) margins of ``x`` in the sections of ``steps`` (all: K + 1) [m]."""

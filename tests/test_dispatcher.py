@@ -309,3 +309,24 @@ def test_fire_at_target_keeps_the_chosen_durations(
     for a in report.activities:
         assert a.duration == pytest.approx(a.initial_duration), a
     assert_schedule_is_consistent(qcp, report)
+
+
+def test_packed_section_margins_match_each_polygon(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    from chekhov_run.dispatcher import _Sections
+    from chekhov_run.setpoint import polygon_halfplanes
+
+    rng = np.random.default_rng(7)
+    for a in plans["walk-2-steps"].activities.values():
+        sections = _Sections(a)
+        for _ in range(20):
+            tube, step = int(rng.integers(a.n_tubes)), int(rng.integers(a.n_steps + 1))
+            x = rng.normal(0.0, 0.05, 2)
+            poly = a.section(tube, step)
+            if len(poly) < 3:
+                assert sections.margin(tube, step, x) == -math.inf
+                continue
+            normals, offsets, _ = polygon_halfplanes(poly)
+            expected = float(np.min(offsets - normals @ x))
+            assert sections.margin(tube, step, x) == pytest.approx(expected, abs=1e-12)
