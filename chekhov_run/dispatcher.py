@@ -439,13 +439,13 @@ class _Sections:
         normals = np.zeros_like(edges)
         normals[ok] = np.stack([edges[ok, 1], -edges[ok, 0]], axis=1) / length[ok, None]
         h = np.where(ok, np.einsum("ij,ij->i", normals, vertices), np.inf)
-        self.normals = np.zeros((n_poly, rows, 2))  # padded rows: 0 · x ≤ inf
-        self.offsets = np.full((n_poly, rows), np.inf)
-        self.normals[poly, slot] = normals
-        self.offsets[poly, slot] = h
-        self.offsets[counts < 3, 0] = -np.inf  # empty or degenerate: contains nothing
-        self.normals = self.normals.reshape(n_t, n_k, rows, 2)
-        self.offsets = self.offsets.reshape(n_t, n_k, rows)
+        packed_n = np.zeros((n_poly, rows, 2))  # padded rows: 0 · x ≤ inf
+        packed_h = np.full((n_poly, rows), np.inf)
+        packed_n[poly, slot] = normals
+        packed_h[poly, slot] = h
+        packed_h[counts < 3, 0] = -np.inf  # empty or degenerate: contains nothing
+        self.normals: np.ndarray = packed_n.reshape(n_t, n_k, rows, 2)
+        self.offsets: np.ndarray = packed_h.reshape(n_t, n_k, rows)
 
     def margins(self, x: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
         """Return (n_tubes, n) margins of ``x`` in the sections of ``steps`` (all: K + 1) [m]."""
