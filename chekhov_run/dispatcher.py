@@ -183,7 +183,9 @@ class RunReport:
         retimings: every re-timing, in order.
         qp_solves: setpoint QPs solved.
         qp_time_total: their total solve time [s].
-        qp_time_max: the longest [s].
+        qp_time_max: the longest [s] (the first solve of a process pays the backend's
+            warm-up).
+        qp_time_median: the median [s].
         ticks: control ticks dispatched.
         tick_time_mean: mean wall time of the dispatcher's work per tick [s] (plant excluded).
         tick_time_max: the longest [s].
@@ -206,6 +208,7 @@ class RunReport:
     qp_solves: int
     qp_time_total: float
     qp_time_max: float
+    qp_time_median: float
     ticks: int
     tick_time_mean: float
     tick_time_max: float
@@ -1269,6 +1272,7 @@ class Dispatcher:
             qp_solves=len(self.qp_times),
             qp_time_total=float(sum(self.qp_times)),
             qp_time_max=float(max(self.qp_times, default=0.0)),
+            qp_time_median=float(np.median(self.qp_times)) if self.qp_times else 0.0,
             ticks=len(self.tick_times),
             tick_time_mean=float(ticks.mean()),
             tick_time_max=float(ticks.max()),

@@ -155,11 +155,10 @@ def summarize(report: RunReport) -> str:
             f"re-timed {r.event} at {r.time:.2f} s: {r.old:.2f} -> {r.new:.2f} s "
             f"({r.cause}: {r.reason}, margin {r.margin * 1e3:.3g} mm)"
         )
-    qp_mean = report.qp_time_total / report.qp_solves if report.qp_solves else 0.0
     lines.append(
         f"dispatcher: {report.tick_time_mean * 1e6:.0f} us/tick mean, "
         f"{report.tick_time_max * 1e3:.2f} ms max; {report.qp_solves} QP solves, "
-        f"{qp_mean * 1e6:.0f} us mean; {len(report.retimings)} re-timing(s)"
+        f"{report.qp_time_median * 1e6:.0f} us median; {len(report.retimings)} re-timing(s)"
     )
     if report.plant_time_total > 0:
         simulated = report.ticks * report.control_period
