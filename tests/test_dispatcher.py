@@ -330,3 +330,24 @@ def test_packed_section_margins_match_each_polygon(
             normals, offsets, _ = polygon_halfplanes(poly)
             expected = float(np.min(offsets - normals @ x))
             assert sections.margin(tube, step, x) == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_walk_with_jumps_never_violates_a_constraint(
+    seed: int, plans: dict[str, QualitativeControlPlan]
+) -> None:
+    qcp = plans["walk-2-steps"]
+    rng = np.random.default_rng(100 + seed)
+    jumps = [
+        StateJump(str(system), float(t), 0.0, float(dyd))
+        for system, t, dyd in zip(
+            rng.choice(["cm_x", "cm_y", "right_foot_z"], 4),
+            rng.uniform(0.0, 3.0, 4),
+            rng.normal(0.0, 0.05, 4),
+            strict=True,
+        )
+    ]
+    report, _ = dispatch(qcp, jumps, seed=seed)
+    assert_schedule_is_consistent(qcp, report)
+    if not report.succeeded:
+        assert report.abort is not None and report.abort.message
