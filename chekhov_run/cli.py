@@ -122,6 +122,28 @@ def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str
     return origin
 
 
+PUSH_DURATION = 0.1  # [s] of a biped push
+
+
+def schedule_biped_pushes(plant: Plant, jumps: list[StateJump]) -> None:
+    """Deliver CM velocity jumps on the biped as pelvis pushes.
+
+    A jump of ``dyd`` [m/s] on ``cm_x``/``cm_y`` at ``time`` becomes a horizontal force
+    ``m·dyd / 0.1 s`` [N] on the pelvis origin for 0.1 s from ``time``: the same impulse,
+    spread over 0.1 s (the whole-body controller reacts meanwhile, so the CM velocity
+    changes by less than ``dyd``).
+    """
+    from chekhov_run.plants.base import Push
+    from chekhov_run.plants.biped import BipedPlant
+
+    assert isinstance(plant, BipedPlant)
+    pelvis = plant.data.xpos[plant.model.body("pelvis").id].copy()
+    for j in jumps:
+        force = [0.0, 0.0, 0.0]
+        force["xy".index(j.system[-1])] = plant.index.mass * j.dyd / PUSH_DURATION
+        plant.push(Push.of(force, pelvis, PUSH_DURATION, start=j.time))
+
+
 @app.command("run")
 def run_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
@@ -139,8 +161,9 @@ def run_command(
     push: Annotated[
         list[str] | None,
         typer.Option(
-            help="Disturb the ideal plant: SYSTEM:TIME:DY:DYD, a state jump of DY [m] and "
-            "DYD [m/s] at TIME [s] (repeatable)."
+            help="Disturb: SYSTEM:TIME:DY:DYD, a state jump of DY [m] and DYD [m/s] at "
+            "TIME [s] (repeatable); on the biped only cm_x/cm_y velocity jumps, delivered as "
+            "a 0.1 s pelvis push of the same impulse."
         ),
     ] = None,
     resolve: Annotated[
@@ -166,8 +189,13 @@ def run_command(
     try:
         jumps = [StateJump.parse(text) for text in push or []]
         qcp = load(artifact)
-        if jumps and plant is not PlantKind.ideal:
-            raise DispatchError("--push jumps states, which only the ideal plant offers")
+        if plant is PlantKind.biped and any(
+            j.system not in ("cm_x", "cm_y") or j.dy != 0.0 for j in jumps
+        ):
+            raise DispatchError(
+                "--push on the biped takes only cm_x or cm_y velocity jumps "
+                "(SYSTEM:TIME:0:DYD, delivered as a pelvis push)"
+            )
         unknown = sorted({j.system for j in jumps} - {a.system for a in qcp.activities.values()})
         if unknown:
             systems = sorted({a.system for a in qcp.activities.values()})
@@ -188,6 +216,10 @@ def run_command(
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(1) from None
+    if plant is PlantKind.biped:
+        schedule_biped_pushes(the_plant, jumps)
+        dispatcher.disturbances.extend(jumps)
+        jumps = []
     result = dispatcher.run(before_tick=jump_schedule(jumps))
     try:
         if log is not None:

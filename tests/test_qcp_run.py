@@ -63,7 +63,7 @@ def test_abort_exits_2_with_the_reason(sway: Path, tmp_path: Path) -> None:
     [
         (["--push", "cm_y:0.3"], "error: push 'cm_y:0.3': expected SYSTEM:TIME:DY:DYD"),
         (["--push", "cm_q:0.3:0:1"], "error: --push names cm_q, not a system of the plan"),
-        (["--push", "cm_y:0.3:0:1", "--plant", "biped"], "error: --push jumps states, which"),
+        (["--push", "cm_y:0.3:0.1:1", "--plant", "biped"], "error: --push on the biped takes"),
     ],
 )
 def test_bad_input_exits_1_in_one_line(sway: Path, args: list[str], message: str) -> None:
@@ -86,12 +86,17 @@ def test_info_is_still_a_command(sway: Path) -> None:
     assert result.output.startswith("plan 'sway'")
 
 
-def test_sway_runs_on_the_biped(sway: Path, tmp_path: Path) -> None:
+def test_sway_runs_on_the_biped_through_a_push(sway: Path, tmp_path: Path) -> None:
     report = tmp_path / "biped.json"
-    result = runner.invoke(app, ["run", str(sway), "--plant", "biped", "--report", str(report)])
+    result = runner.invoke(
+        app,
+        ["run", str(sway), "--plant", "biped", "--report", str(report)]
+        + ["--push", "cm_y:0.3:0:0.1"],
+    )
     assert result.exit_code == 0, result.output
     assert "plan 'sway' on the BipedPlant: SUCCEEDED" in result.output
     data = json.loads(report.read_text())
+    assert data["disturbances"] == [{"system": "cm_y", "time": 0.3, "dy": 0.0, "dyd": 0.1}]
     for event in data["events"][1:]:
         lb, ub = event["window"]
         assert lb - 1e-9 <= event["time"] <= ub + 1e-9
