@@ -118,6 +118,27 @@ def read_log(path: str | Path) -> tuple[dict[str, Any], RunTrace]:
     return report, trace
 
 
+MAX_EVENTS = 12  # lines of events in the summary before eliding the middle
+MAX_ACTIVITIES = 12
+
+
+def _elide(items: list[Any], limit: int, keep: Any) -> list[Any]:
+    """Return ``items``, or its first and last few plus those ``keep`` marks.
+
+    A None stands where some were left out (a ten-step walk stays on one screen).
+    """
+    if len(items) <= limit:
+        return items
+    head, tail = limit // 2, limit // 4
+    out: list[Any] = []
+    for i, item in enumerate(items):
+        if i < head or i >= len(items) - tail or keep(item):
+            out.append(item)
+        elif out and out[-1] is not None:
+            out.append(None)
+    return out
+
+
 def summarize(report: RunReport) -> str:
     """Return a one-screen summary: outcome, event times against their windows, costs."""
     lines = [
@@ -133,7 +154,11 @@ def summarize(report: RunReport) -> str:
         lines.append(f"abort at {ab.time:.3f} s, {where}{state}: {ab.message}")
     lines.append("events (time, window when it fired, window in the compiled plan):")
     width = max((len(e.name) for e in report.events), default=5)
-    for e in report.events:
+    shown = _elide(list(report.events), MAX_EVENTS, keep=lambda e: e.forced)
+    for e in shown:
+        if e is None:
+            lines.append(f"  ... {len(report.events) - len(shown) + 1} more, none forced")
+            continue
         mark = "  FORCED" if e.forced else ""
         lines.append(
             f"  {e.name:<{width}}  {format_seconds(e.time):>6} s  in {format_window(*e.window)}"
@@ -143,7 +168,11 @@ def summarize(report: RunReport) -> str:
     if ran:
         lines.append("activities (duration: chosen at start -> actual; tube; QPs):")
         width = max(len(a.name) for a in ran)
-        for a in ran:
+        listed = _elide(ran, MAX_ACTIVITIES, keep=lambda a: bool(a.retimings))
+        for a in listed:
+            if a is None:
+                lines.append(f"  ... {len(ran) - len(listed) + 1} more, not re-timed")
+                continue
             actual = "running" if math.isnan(a.duration) else f"{a.duration:.2f} s"
             retimed = f", {a.retimings} re-timing(s)" if a.retimings else ""
             lines.append(

@@ -113,3 +113,13 @@ def test_fire_target_and_no_retime_options(sway: Path) -> None:
     result = runner.invoke(app, ["run", str(sway), "--push", "cm_y:0.7:0:0.6", "--no-retime"])
     assert result.exit_code == 2, result.output
     assert "left its flow tube" in result.output
+
+
+def test_summary_of_a_ten_step_walk_fits_a_screen(tmp_path: Path) -> None:
+    walk = write_artifact(tmp_path / "walk.qcp.h5", compile_file(PLANS / "walk-10-steps.yaml"))
+    result = runner.invoke(app, ["run", str(walk)])
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    assert len(lines) <= 30, result.output
+    assert "  ... 23 more, none forced" in lines
+    assert any(line.startswith("  stop ") for line in lines)
