@@ -74,7 +74,8 @@ def build_plant(
     """Return the plant and the plant position of each system's plan origin [m].
 
     The ideal plant has one channel per plan system, started inside the init regions
-    (their centres, or a seeded draw). The biped starts standing; CM channels are
+    (their centres, or a seeded draw). The biped starts standing (with a seed: joint
+    offsets of 2 mrad standard deviation, seeded); CM channels are
     measured from the midpoint of the standing soles, foot channels from that foot's
     standing position (the walking plans' convention, ``docs/walking.md``).
 

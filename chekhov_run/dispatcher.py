@@ -716,6 +716,9 @@ class Dispatcher:
             self.observed.extend(observed)
             self.plant_time += time.perf_counter() - started
             self.tick += 1
+            # A plant that can fall (the biped) says so; nothing is left to dispatch then.
+            if getattr(self.plant, "fallen", False):
+                self._abort("", "", None, math.nan, "the plant reports a fall")
         return self.report()
 
     def step(self) -> None:
