@@ -351,3 +351,19 @@ def test_walk_with_jumps_never_violates_a_constraint(
     assert_schedule_is_consistent(qcp, report)
     if not report.succeeded:
         assert report.abort is not None and report.abort.message
+
+
+class FallingPlant(IdealPlant):
+    """The ideal plant, falling over at 0.5 s."""
+
+    @property
+    def fallen(self) -> bool:
+        return self.time >= 0.5 - 1e-9
+
+
+def test_a_fall_aborts_the_run(plans: dict[str, QualitativeControlPlan]) -> None:
+    qcp = plans["sway"]
+    report = Dispatcher(qcp, FallingPlant(initial_states(qcp))).run()
+    assert report.status == "aborted"
+    assert report.abort is not None
+    assert (report.abort.time, report.abort.message) == (0.5, "the plant reports a fall")
