@@ -4,16 +4,19 @@ Every control period Δ, at ``t = n Δ``, the dispatcher (Hofmann & Williams, "D
 
 1. **Transition.** An event fires when the windows allow it (:class:`EventWindows`:
    every event it must follow has happened and ``t ≥ lb``) and every activity finishing
-   at it is inside its tube goal, ``N x ≤ h``; it fires as early as that holds, or at
-   ``t = ub`` regardless (forced). Its time is propagated along its dispatchable edges and
-   the activities it starts are initialised.
+   at it is inside its tube goal, ``N x ≤ h``; it fires as early as that holds (or, with
+   ``early_margin``, not before its target ``T`` unless that deep inside), or at
+   ``t = ub`` regardless (forced). Its time is propagated along its dispatchable edges,
+   the support mode follows the swinging feet, and the activities it starts are
+   initialised.
 2. **Initialisation.** The activities finishing at one event share one target time
    ``T``: the dispatcher picks ``T`` in the event's window and a tube per activity that
    maximise the smallest section margin ``min_a min_i (h_i − N_i x_a)`` of
    ``CS_a(T − t)``, the states from which the tube's goal is reachable in ``T − t``
    (Theorem 1). A tube of a fan-out serves some successor durations ``j``; it is
-   admissible only when ``T + j`` lies in the successor's finish window. Then it sets the
-   gains and solves the setpoint QP of Fig. 9 for the remaining time.
+   admissible only when ``T + j`` lies in the successor's finish window, and fan-outs
+   whose successors end at one event agree on its time. Then it sets the gains and
+   solves the setpoint QP of Fig. 9 for the remaining time.
 3. **Monitoring.** With ``r = T − t`` left, the state must lie in ``CS(r)``. If it does
    not, the dispatcher re-times the event (beyond the paper): any ``T'`` of the event's
    current window whose sections contain every finishing activity's state; if none
