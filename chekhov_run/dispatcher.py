@@ -365,7 +365,9 @@ def initial_states(
 
     The centre (vertex mean) of the region, or with ``seed`` a point drawn uniformly in
     it (seeded rejection sampling in its bounding box). A system whose first activity has
-    no init region starts at rest at 0.
+    no init region starts at rest at 0. A system whose first activity starts after the
+    plan's start is idle until then (the ideal plant integrates it freely), so it starts
+    at rest, at the region's centre position, when that is inside the region.
 
     Args:
         qcp: the plan.
@@ -385,8 +387,12 @@ def initial_states(
             out[system] = (0.0, 0.0)
             continue
         point = a.init.mean(axis=0)
-        if rng is not None:
-            normals, offsets = _halfplanes(a.init)
+        normals, offsets = _halfplanes(a.init)
+        if a.start != qcp.events[0]:
+            still = np.array([point[0], 0.0])
+            if normals is not None and np.all(normals @ still <= offsets + 1e-12):
+                point = still
+        elif rng is not None:
             lo, hi = a.init.min(axis=0), a.init.max(axis=0)
             for _ in range(1000):
                 candidate = rng.uniform(lo, hi)

@@ -367,3 +367,23 @@ def test_a_fall_aborts_the_run(plans: dict[str, QualitativeControlPlan]) -> None
     assert report.status == "aborted"
     assert report.abort is not None
     assert (report.abort.time, report.abort.message) == (0.5, "the plant reports a fall")
+
+
+@pytest.mark.parametrize("early_margin", [-1e-7, math.inf], ids=["earliest", "target"])
+@pytest.mark.parametrize("seed", range(3))
+def test_seeded_walk_starts_succeed_without_retiming(
+    seed: int, early_margin: float, plans: dict[str, QualitativeControlPlan]
+) -> None:
+    qcp = plans["walk-2-steps"]
+    report, _ = dispatch(qcp, seed=seed, early_margin=early_margin)
+    assert report.succeeded, report.abort
+    assert report.retimings == ()
+    assert_schedule_is_consistent(qcp, report)
+
+
+def test_idle_systems_start_at_rest(plans: dict[str, QualitativeControlPlan]) -> None:
+    # The left foot's first activity starts at the second lift-off: drawn at rest, it
+    # does not drift while the ideal plant integrates it with zero gains.
+    start = initial_states(plans["walk-2-steps"], seed=2)
+    assert start["left_foot_z"] == (0.0, 0.0)
+    assert start["cm_y"] != (0.0, 0.0)  # drawn inside its region
