@@ -206,6 +206,17 @@ class ActivityPlan:
             )
         return int(tubes[0])
 
+    def packed_sections(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return every cross section as read-only (vertices (m, 2), offsets (T·(K+1)+1,)).
+
+        Section ``(tube, step)`` is ``vertices[offsets[i]:offsets[i + 1]]`` with
+        ``i = tube·(K + 1) + step``: the layout of the file, for vectorised readers.
+        """
+        vertices, offsets = self._section_vertices.view(), self._section_offsets.view()
+        vertices.flags.writeable = False
+        offsets.flags.writeable = False
+        return vertices, offsets
+
     def section(self, tube: int, step: int) -> np.ndarray:
         """Return the cross section of ``tube`` at ``step`` control periods left, (k, 2).
 

@@ -41,7 +41,7 @@ import numpy as np
 import numpy.typing as npt
 
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
-from chekhov_run.exceptions import ChekhovRunError
+from chekhov_run.exceptions import DispatchError
 from chekhov_run.plants.base import ObservedEvent, Plant, Support
 from chekhov_run.schedule import EventWindows
 from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint, polygon_halfplanes
@@ -64,10 +64,6 @@ __all__ = [
 
 Resolve = Literal["on_exit", "every_tick"]
 FOOT_PREFIXES = ("left_foot_", "right_foot_")
-
-
-class DispatchError(ChekhovRunError):
-    """A plan cannot be dispatched on a plant (missing channels, bad options)."""
 
 
 @dataclass(frozen=True)
@@ -435,8 +431,7 @@ class _Sections:
         n_t, n_k = a.n_tubes, a.n_steps + 1
         # All sections at once from the reader's packed arrays (one vertex array plus
         # offsets): calling section() 50 000 times costs seconds on the ten-step walk.
-        vertices = a._section_vertices  # (V, 2)
-        offsets = a._section_offsets  # (n_t · n_k + 1,)
+        vertices, offsets = a.packed_sections()  # (V, 2), (n_t · n_k + 1,)
         counts = np.diff(offsets)  # (P,)
         n_poly = len(counts)
         rows = max(3, int(counts.max(initial=0)))

@@ -13,3 +13,11 @@ class ArtifactError(ChekhovRunError):
 
 class PlantError(ChekhovRunError):
     """A plant (ideal or MuJoCo) was driven outside what it supports."""
+
+
+class ScheduleError(ChekhovRunError):
+    """An event was executed twice, outside its window, or before an event it must follow."""
+
+
+class DispatchError(ChekhovRunError):
+    """A plan cannot be dispatched on a plant (missing channels, bad options)."""

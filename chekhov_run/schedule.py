@@ -19,15 +19,11 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
-from chekhov_run.exceptions import ChekhovRunError
+from chekhov_run.exceptions import ScheduleError
 
 __all__ = ["EventWindows", "ScheduleError"]
 
 INF = math.inf
-
-
-class ScheduleError(ChekhovRunError):
-    """An event was executed twice, outside its window, or before an event it must follow."""
 
 
 class EventWindows:
