@@ -124,6 +124,7 @@ def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str
 
 
 PUSH_DURATION = 0.1  # [s] of a biped push
+VIDEO_FPS = 25.0  # [1/s] frames per simulated second of --video
 
 
 def schedule_biped_pushes(plant: Plant, jumps: list[StateJump]) -> None:
@@ -185,9 +186,27 @@ def run_command(
             "there, as the paper's dispatcher does)."
         ),
     ] = True,
+    video: Annotated[
+        Path | None,
+        typer.Option(
+            help="Biped only: write offscreen frames (PNG) and biped.gif of the run into "
+            "this folder (needs EGL or OSMesa: make gl)."
+        ),
+    ] = None,
+    camera: Annotated[
+        str, typer.Option(help="Camera of --video: 'front' (sideways sway) or 'side' (walking).")
+    ] = "front",
 ) -> None:
     """Dispatch ARTIFACT on a plant; exit 0 on success, 2 on an abort, 1 on bad input."""
     try:
+        if video is not None and plant is not PlantKind.biped:
+            raise DispatchError("--video needs --plant biped")
+        if camera not in ("front", "side"):
+            raise DispatchError(f"--camera must be front or side, not {camera!r}")
+        if video is not None:
+            from chekhov_run.plants.render import configure_gl
+
+            configure_gl()
         jumps = [StateJump.parse(text) for text in push or []]
         qcp = load(artifact)
         if plant is PlantKind.biped and any(
@@ -221,7 +240,17 @@ def run_command(
         schedule_biped_pushes(the_plant, jumps)
         dispatcher.disturbances.extend(jumps)
         jumps = []
-    result = dispatcher.run(before_tick=jump_schedule(jumps))
+    if video is not None:
+        from chekhov_run.plants.biped import BipedPlant
+        from chekhov_run.plants.render import FrameRecorder, save_frames
+
+        assert isinstance(the_plant, BipedPlant)
+        with FrameRecorder(the_plant, fps=VIDEO_FPS, camera=camera) as recorder:
+            result = dispatcher.run(before_tick=jump_schedule(jumps))
+        _, gif = save_frames(recorder.frames, video, VIDEO_FPS)
+        typer.echo(f"video: {len(recorder.frames)} frames and {gif}")
+    else:
+        result = dispatcher.run(before_tick=jump_schedule(jumps))
     try:
         if log is not None:
             write_log(log, result, dispatcher.trace())

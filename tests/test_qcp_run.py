@@ -123,3 +123,37 @@ def test_summary_of_a_ten_step_walk_fits_a_screen(tmp_path: Path) -> None:
     assert len(lines) <= 30, result.output
     assert "  ... 23 more, none forced" in lines
     assert any(line.startswith("  stop ") for line in lines)
+
+
+@pytest.mark.render
+def test_sway_on_the_biped_with_a_video(sway: Path, tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    from chekhov_run.plants.render import find_backend
+
+    backend = find_backend()
+    if backend is None:
+        pytest.skip("no OpenGL backend (EGL or OSMesa) renders here; run `make gl`")
+    out = tmp_path / "video"
+    # MuJoCo reads MUJOCO_GL when it is imported: run in a fresh process.
+    done = subprocess.run(
+        [sys.executable, "-m", "chekhov_run", "run", str(sway), "--plant", "biped"]
+        + ["--video", str(out)],
+        env=dict(os.environ, MUJOCO_GL=backend),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "SUCCEEDED" in done.stdout
+    frames = sorted(out.glob("frame_*.png"))
+    assert len(frames) >= 40  # 1.8 s at 25 frames per second
+    assert (out / "biped.gif").stat().st_size > 10_000
+
+
+def test_video_needs_the_biped(sway: Path, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["run", str(sway), "--video", str(tmp_path / "v")])
+    assert result.exit_code == 1
+    assert result.output.strip() == "error: --video needs --plant biped"
