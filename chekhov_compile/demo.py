@@ -1,11 +1,16 @@
-"""``make demo``: compile every plan in ``plans/``, check it, and show what was compiled.
+"""``make demo``: compile every plan, check it, and dispatch plans on both plants.
 
-Usage: ``python -m chekhov_compile.demo BUILD_DIR``. Writes ``BUILD_DIR/*.qcp.h5`` and,
-for the sway plan, pictures of its flow tubes.
+Usage: ``python -m chekhov_compile.demo BUILD_DIR``. Writes ``BUILD_DIR/*.qcp.h5``,
+pictures of the sway plan's flow tubes, and runs (``qcp-run run``, each in its own
+process so that MuJoCo's GL backend can be chosen before it is imported): the ten-step
+walk on the ideal plant, the sway plan on the MuJoCo biped (with a video when offscreen
+rendering works) and the two-step walk on the biped.
 """
 
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -54,7 +59,47 @@ def run_demo(build: Path, plans: Path = PLANS) -> int:
             plot_initial_sections(qcp, "shift_left", build / "sway-shift_left-initial.png"),
         ]
         print("flow tube pictures: " + ", ".join(str(p) for p in pictures))
+        print()
+    status |= run_plans(build)
     return status
+
+
+def _qcp_run(args: list[str], env: dict[str, str] | None = None) -> int:
+    """Run ``qcp-run`` in a child process, showing its output; return its exit code."""
+    print("$ qcp-run " + " ".join(args), flush=True)
+    done = subprocess.run([sys.executable, "-m", "chekhov_run", *args], env=env, check=False)
+    print(flush=True)
+    return done.returncode
+
+
+def run_plans(build: Path) -> int:
+    """Dispatch the compiled plans on the ideal plant and the biped; return the exit code.
+
+    A clean abort (exit 2) of the biped walk is reported, not a failure of the demo: the
+    walk does not yet get past its second step on the biped (``docs/dispatcher.md``).
+    """
+    from chekhov_run.plants.render import find_backend
+
+    status = 0
+    walk10, walk2, sway = (build / f"{n}.qcp.h5" for n in ("walk-10-steps", "walk-2-steps", "sway"))
+    if walk10.is_file():
+        status |= _qcp_run(["run", str(walk10), "--plant", "ideal"]) != 0
+    if sway.is_file():
+        backend = find_backend()
+        args = ["run", str(sway), "--plant", "biped", "--log", str(build / "sway-biped.h5")]
+        env = None
+        if backend is not None:
+            args += ["--video", str(build / "sway-biped")]
+            env = dict(os.environ, MUJOCO_GL=backend)
+        else:
+            print("no offscreen OpenGL backend (make gl): running the biped without a video")
+        status |= _qcp_run(args, env) != 0
+    if walk2.is_file():
+        code = _qcp_run(["run", str(walk2), "--plant", "biped", "--fire", "target"])
+        if code == 2:
+            print("the two-step walk aborted cleanly on the biped (known: docs/dispatcher.md)")
+        status |= code not in (0, 2)
+    return int(status)
 
 
 if __name__ == "__main__":
