@@ -73,8 +73,10 @@ class GaitParameters:
         final_double_support_max: longest time from the last touchdown to rest [s].
         swing_height: height the swing foot is lifted to [m].
         swing_phase_min: shortest lift and shortest descent of the swing foot [s].
-        foot_kp: position gain of the swing-foot channels [1/s²].
-        foot_kd: velocity gain of the swing-foot channels [1/s].
+        foot_kp: position gain of the swing-foot height channels [1/s²].
+        foot_kd: velocity gain of the swing-foot height channels [1/s].
+        foot_x_kp: position gain of the swing-foot forward channels [1/s²].
+        foot_x_kd: velocity gain of the swing-foot forward channels [1/s].
         control_period: dispatcher tick [s].
         cm_position_tolerance: half-width in CM position of the lift-off regions [m].
         capture_point_tolerance: half-width in capture point of the lift-off regions [m].
@@ -82,6 +84,7 @@ class GaitParameters:
         rest_velocity_tolerance: half-width in CM velocity of the start and stop [m/s].
         foot_position_tolerance: half-width in position of the swing-foot goals [m].
         foot_velocity_tolerance: half-width in velocity of the swing-foot goals [m/s].
+        landing_velocity: the descent's goal is centred on this sinking speed [m/s].
     """
 
     steps: int = 4
@@ -105,6 +108,10 @@ class GaitParameters:
     swing_phase_min: float = 0.2  # [s]
     foot_kp: float = 400.0  # [1/s²]
     foot_kd: float = 40.0  # [1/s]
+    # The forward swing is softer than the lift: a PD step demands kp·Δx at once (0.4 m at
+    # kp = 400: 160 m/s²) and the swing leg's reaction then moves the CM (docs/walking.md).
+    foot_x_kp: float = 100.0  # [1/s²]
+    foot_x_kd: float = 20.0  # [1/s]
     control_period: float = 0.01  # [s]
     cm_position_tolerance: float = 0.01  # [m]
     capture_point_tolerance: float = 0.01  # [m]
@@ -112,6 +119,7 @@ class GaitParameters:
     rest_velocity_tolerance: float = 0.02  # [m/s]
     foot_position_tolerance: float = 0.01  # [m]
     foot_velocity_tolerance: float = 0.1  # [m/s]
+    landing_velocity: float = 0.075  # [m/s]
 
     def __post_init__(self) -> None:
         """Validate the parameters.
@@ -139,12 +147,20 @@ def _validate(p: GaitParameters) -> None:
             raise ValueError(f"{f.name} must be a number, got {value!r}")
         if not math.isfinite(value):
             raise ValueError(f"{f.name} must be finite, got {value}")
-    positive = [f.name for f in fields(p) if f.name not in ("steps", "zmp_margin")]
+    positive = [
+        f.name for f in fields(p) if f.name not in ("steps", "zmp_margin", "landing_velocity")
+    ]
     for name in positive:
         if getattr(p, name) <= 0:
             raise ValueError(f"{name} must be positive, got {getattr(p, name)}")
     if p.zmp_margin < 0:
         raise ValueError(f"zmp_margin must be zero or positive, got {p.zmp_margin}")
+    if not 0 <= p.landing_velocity < p.foot_velocity_tolerance:
+        # A landed foot is still: its velocity 0 must stay inside the descent's goal.
+        raise ValueError(
+            f"landing_velocity must be in [0, foot_velocity_tolerance "
+            f"{p.foot_velocity_tolerance}) m/s, got {p.landing_velocity}"
+        )
     if 2 * p.zmp_margin >= min(p.foot_length, p.foot_width):
         raise ValueError(
             f"zmp_margin {p.zmp_margin} m leaves no ZMP box on a {p.foot_length} x "
@@ -437,9 +453,10 @@ def generate_gait(params: GaitParameters, name: str) -> str:
         f"systems:  # ω² = g/z = {_num(w * w)} 1/s² at z = {_num(p.cm_height)} m",
         f"  cm_x: {{kp: {_num(-w * w)}, kd: 0.0}}  # forward CM, LIPM: y_set is the ZMP",
         f"  cm_y: {{kp: {_num(-w * w)}, kd: 0.0}}  # lateral CM, LIPM",
-        f"  left_foot_x: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}  # swing sole, forward",
+        f"  left_foot_x: {{kp: {_num(p.foot_x_kp)}, kd: {_num(p.foot_x_kd)}}}"
+        "  # swing sole, forward",
         f"  left_foot_z: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}  # swing sole, height",
-        f"  right_foot_x: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}",
+        f"  right_foot_x: {{kp: {_num(p.foot_x_kp)}, kd: {_num(p.foot_x_kd)}}}",
         f"  right_foot_z: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}",
         "activities:",
     ]
@@ -545,6 +562,11 @@ def generate_gait(params: GaitParameters, name: str) -> str:
         x0, x1 = feet.previous_x(k), feet.x[k]
         tp, tv = p.foot_position_tolerance, p.foot_velocity_tolerance
         h = p.swing_height
+        # The descent aims at a sinking foot, not a still one: a PD that converges
+        # settles on its setpoint, and the setpoint QP, pulling the end state to the goal's
+        # centre, would pick one that hovers a fraction of a millimetre above the floor
+        # (inside the ±tp/2 band) and never touches down.
+        sink = p.landing_velocity
         lines += [
             f"  - name: swing_{k}_x",
             f"    system: {swing}_foot_x",
@@ -566,7 +588,7 @@ def generate_gait(params: GaitParameters, name: str) -> str:
             f"    start: apex_{k}",
             f"    finish: {touchdown(k)}",
             f"    setpoint_limits: {_box((0.0, h + tp), zero)}",
-            f"    goal: {_box((-tp / 2, tp / 2), (-tv, tv))}",
+            f"    goal: {_box((-tp / 2, tp / 2), (-tv - sink, tv - sink))}",
         ]
 
     longest_swing_phase = p.single_support_max - p.swing_phase_min

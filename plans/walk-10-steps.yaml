@@ -21,9 +21,9 @@ events: [start,  # per step k: lift_off_k, apex_k, touchdown_k
 systems:  # ω² = g/z = 13.34694 1/s² at z = 0.735 m
   cm_x: {kp: -13.34694, kd: 0.0}  # forward CM, LIPM: y_set is the ZMP
   cm_y: {kp: -13.34694, kd: 0.0}  # lateral CM, LIPM
-  left_foot_x: {kp: 400.0, kd: 40.0}  # swing sole, forward
+  left_foot_x: {kp: 100.0, kd: 20.0}  # swing sole, forward
   left_foot_z: {kp: 400.0, kd: 40.0}  # swing sole, height
-  right_foot_x: {kp: 400.0, kd: 40.0}
+  right_foot_x: {kp: 100.0, kd: 20.0}
   right_foot_z: {kp: 400.0, kd: 40.0}
 activities:
   # Initial double support: shift the CM from rest towards the left foot.
@@ -90,7 +90,7 @@ activities:
     start: apex_1
     finish: touchdown_1
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 2: left foot swings from x = 0.0 to 0.4 m; right foot in stance.
   - name: single_2_cm_y
     system: cm_y
@@ -140,7 +140,7 @@ activities:
     start: apex_2
     finish: touchdown_2
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 3: right foot swings from x = 0.2 to 0.6 m; left foot in stance.
   - name: single_3_cm_y
     system: cm_y
@@ -190,7 +190,7 @@ activities:
     start: apex_3
     finish: touchdown_3
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 4: left foot swings from x = 0.4 to 0.8 m; right foot in stance.
   - name: single_4_cm_y
     system: cm_y
@@ -240,7 +240,7 @@ activities:
     start: apex_4
     finish: touchdown_4
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 5: right foot swings from x = 0.6 to 1.0 m; left foot in stance.
   - name: single_5_cm_y
     system: cm_y
@@ -290,7 +290,7 @@ activities:
     start: apex_5
     finish: touchdown_5
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 6: left foot swings from x = 0.8 to 1.2 m; right foot in stance.
   - name: single_6_cm_y
     system: cm_y
@@ -340,7 +340,7 @@ activities:
     start: apex_6
     finish: touchdown_6
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 7: right foot swings from x = 1.0 to 1.4 m; left foot in stance.
   - name: single_7_cm_y
     system: cm_y
@@ -390,7 +390,7 @@ activities:
     start: apex_7
     finish: touchdown_7
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 8: left foot swings from x = 1.2 to 1.6 m; right foot in stance.
   - name: single_8_cm_y
     system: cm_y
@@ -440,7 +440,7 @@ activities:
     start: apex_8
     finish: touchdown_8
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 9: right foot swings from x = 1.4 to 1.8 m; left foot in stance.
   - name: single_9_cm_y
     system: cm_y
@@ -490,7 +490,7 @@ activities:
     start: apex_9
     finish: touchdown_9
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 10: left foot swings from x = 1.6 to 2.0 m; right foot in stance.
   - name: single_10_cm_y
     system: cm_y
@@ -540,7 +540,7 @@ activities:
     start: apex_10
     finish: touchdown_10
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
 constraints:
   - {from: start, to: lift_off_1, min: 0.4, max: 1.0}  # initial double support
   - {from: lift_off_1, to: touchdown_1, min: 0.45, max: 0.8}  # single support 1

@@ -13,9 +13,9 @@ events: [start,  # per step k: lift_off_k, apex_k, touchdown_k
 systems:  # ω² = g/z = 13.34694 1/s² at z = 0.735 m
   cm_x: {kp: -13.34694, kd: 0.0}  # forward CM, LIPM: y_set is the ZMP
   cm_y: {kp: -13.34694, kd: 0.0}  # lateral CM, LIPM
-  left_foot_x: {kp: 400.0, kd: 40.0}  # swing sole, forward
+  left_foot_x: {kp: 100.0, kd: 20.0}  # swing sole, forward
   left_foot_z: {kp: 400.0, kd: 40.0}  # swing sole, height
-  right_foot_x: {kp: 400.0, kd: 40.0}
+  right_foot_x: {kp: 100.0, kd: 20.0}
   right_foot_z: {kp: 400.0, kd: 40.0}
 activities:
   # Initial double support: shift the CM from rest towards the left foot.
@@ -82,7 +82,7 @@ activities:
     start: apex_1
     finish: touchdown_1
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 2: left foot swings from x = 0.0 to 0.4 m; right foot in stance.
   - name: single_2_cm_y
     system: cm_y
@@ -132,7 +132,7 @@ activities:
     start: apex_2
     finish: touchdown_2
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
+    goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
 constraints:
   - {from: start, to: lift_off_1, min: 0.4, max: 1.0}  # initial double support
   - {from: lift_off_1, to: touchdown_1, min: 0.45, max: 0.8}  # single support 1

@@ -216,6 +216,14 @@ def test_parameters_are_cli_friendly_and_documented() -> None:
             "capture_point_tolerance 0.03 m exceeds the lateral ZMP range 0.025 m of one foot",
         ),
         (
+            {"landing_velocity": 0.1},
+            "landing_velocity must be in [0, foot_velocity_tolerance 0.1) m/s, got 0.1",
+        ),
+        (
+            {"landing_velocity": -0.01},
+            "landing_velocity must be in [0, foot_velocity_tolerance 0.1) m/s, got -0.01",
+        ),
+        (
             {"control_period": 0.2},
             "control_period 0.2 s is longer than the shortest phase 0.1 s",
         ),
@@ -296,7 +304,10 @@ def _walk(qcp: QualitativeControlPlan, steps: int, schedule: dict[str, float]) -
 
 @pytest.mark.parametrize(
     ("single", "double"),
-    [(0.6, 0.2), (0.45, 0.25), (0.5, 0.2), (0.8, 0.3), (0.8, 0.1)],
+    # The shortest swing is the network's: the forward swing's PD (foot_x_kp = 100) needs
+    # 0.57 s to carry a foot 0.4 m (0.49 s for the first 0.2 m), so the compiler cuts the
+    # plan's single support [0.45, 0.8] s to [0.57, 0.8] s from the second step on.
+    [(0.6, 0.2), (0.57, 0.25), (0.57, 0.13), (0.8, 0.3), (0.8, 0.1)],
     ids=["nominal", "shortest-swing", "quickest-step", "slowest-step", "long-swing-short-ds"],
 )
 def test_ten_step_walk_runs_on_the_exact_pendulum(

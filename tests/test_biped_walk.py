@@ -1,0 +1,96 @@
+"""The generated walks dispatched on the MuJoCo biped, set up as ``qcp-run run --plant biped``.
+
+Real physics (~3 s wall for the two-step walk, ~7 s for the ten-step one): the plan's
+SISO channels drive the whole-body controller through ``chekhov_run.dispatcher``, with the
+CLI's origin (``cli.biped_origin``), touchdown gate and ``--fire target`` rule.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_file
+from chekhov_run import load
+from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.cli import biped_origin
+from chekhov_run.dispatcher import Dispatcher, RunReport
+from chekhov_run.plants.biped import BipedConfig, BipedPlant
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+#: Slack on window bounds for float rounding of tick times [s].
+EPS = 1e-9
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory: pytest.TempPathFactory) -> dict[str, QualitativeControlPlan]:
+    out = tmp_path_factory.mktemp("walks")
+    return {
+        name: load(write_artifact(out / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml")))
+        for name in ("walk-2-steps", "walk-10-steps")
+    }
+
+
+def walk(qcp: QualitativeControlPlan, seed: int | None = None) -> tuple[RunReport, BipedPlant]:
+    """Dispatch a plan on the biped the way ``qcp-run run --plant biped --fire target`` does."""
+    config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
+    plant = BipedPlant(config)
+    dispatcher = Dispatcher(
+        qcp,
+        plant,
+        origin=biped_origin(plant),
+        touchdown_gate=True,
+        early_margin=math.inf,  # --fire target
+    )
+    return dispatcher.run(), plant
+
+
+def assert_walked(qcp: QualitativeControlPlan, report: RunReport, plant: BipedPlant) -> None:
+    """Success, every event once and inside its windows, none forced; a clean robot."""
+    assert report.succeeded, report.abort
+    assert sorted(e.name for e in report.events) == sorted(qcp.events)
+    for e in report.events:
+        lo, hi = e.window
+        assert lo - EPS <= e.time <= hi + EPS, f"{e.name} at {e.time} s outside {e.window}"
+        lo, hi = e.static_window
+        assert lo - EPS <= e.time <= hi + EPS, f"{e.name} at {e.time} s outside {e.static_window}"
+        assert not e.forced, f"{e.name} was forced at its window's end"
+    assert not plant.fallen
+    assert plant.non_foot_contacts == 0
+    assert plant.fallbacks == 0
+    assert plant.support == "double"
+    # Each step lands its foot once, before the plan's touchdown event (the gate).
+    steps = sum(1 for name in qcp.events if name.startswith("touchdown_"))
+    downs = [o for o in report.observed if o.kind == "touchdown" and o.time > 0.01]
+    assert [o.subject for o in downs] == [("right", "left")[k % 2] for k in range(steps)]
+    for k, o in enumerate(downs, start=1):
+        assert o.time <= report.event_time(f"touchdown_{k}") + EPS
+
+
+@pytest.mark.parametrize("seed", [None, 0], ids=["standing", "seed-0"])
+def test_two_step_walk_succeeds_on_the_biped(
+    plans: dict[str, QualitativeControlPlan], seed: int | None
+) -> None:
+    qcp = plans["walk-2-steps"]
+    report, plant = walk(qcp, seed)
+    assert_walked(qcp, report, plant)
+    origin = report.origin
+    # The feet stand on their new footprints (plan goals: ±1 cm), the CM rests between them.
+    right_x = plant.state("right_foot_x").y - origin["right_foot_x"]
+    left_x = plant.state("left_foot_x").y - origin["left_foot_x"]
+    assert right_x == pytest.approx(0.2, abs=0.01)
+    assert left_x == pytest.approx(0.4, abs=0.01)
+    cm_x = plant.state("cm_x").y - origin["cm_x"]
+    assert cm_x == pytest.approx(0.3, abs=0.01)
+    assert abs(plant.state("cm_y").y - origin["cm_y"]) < 0.01
+    assert abs(plant.state("cm_x").yd) < 0.02 and abs(plant.state("cm_y").yd) < 0.02
+
+
+def test_ten_step_walk_succeeds_on_the_biped(plans: dict[str, QualitativeControlPlan]) -> None:
+    qcp = plans["walk-10-steps"]
+    report, plant = walk(qcp)
+    assert_walked(qcp, report, plant)
+    assert plant.state("cm_x").y - report.origin["cm_x"] == pytest.approx(1.9, abs=0.01)
