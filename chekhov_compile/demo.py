@@ -2,9 +2,9 @@
 
 Usage: ``python -m chekhov_compile.demo BUILD_DIR``. Writes ``BUILD_DIR/*.qcp.h5``,
 pictures of the sway plan's flow tubes, and runs (``qcp-run run``, each in its own
-process so that MuJoCo's GL backend can be chosen before it is imported): the ten-step
-walk on the ideal plant, the sway plan on the MuJoCo biped (with a video when offscreen
-rendering works) and the two-step walk on the biped.
+process so that MuJoCo's GL backend can be chosen before it is imported): the two-step
+walk on the ideal plant, then the sway plan and the ten-step walk on the MuJoCo biped
+(with videos when offscreen rendering works).
 """
 
 from __future__ import annotations
@@ -73,32 +73,28 @@ def _qcp_run(args: list[str], env: dict[str, str] | None = None) -> int:
 
 
 def run_plans(build: Path) -> int:
-    """Dispatch the compiled plans on the ideal plant and the biped; return the exit code.
-
-    A clean abort (exit 2) of the biped walk is reported, not a failure of the demo: the
-    walk does not yet get past its second step on the biped (``docs/dispatcher.md``).
-    """
+    """Dispatch the compiled plans on the ideal plant and the biped; return the exit code."""
     from chekhov_run.plants.render import find_backend
 
     status = 0
     walk10, walk2, sway = (build / f"{n}.qcp.h5" for n in ("walk-10-steps", "walk-2-steps", "sway"))
-    if walk10.is_file():
-        status |= _qcp_run(["run", str(walk10), "--plant", "ideal"]) != 0
-    if sway.is_file():
-        backend = find_backend()
-        args = ["run", str(sway), "--plant", "biped", "--log", str(build / "sway-biped.h5")]
-        env = None
+    backend = find_backend()
+    if backend is None:
+        print("no offscreen OpenGL backend (make gl): running the biped without videos")
+    env = None if backend is None else dict(os.environ, MUJOCO_GL=backend)
+
+    def biped(art: Path, name: str, camera: str) -> list[str]:
+        args = ["run", str(art), "--plant", "biped", "--log", str(build / f"{name}.h5")]
         if backend is not None:
-            args += ["--video", str(build / "sway-biped")]
-            env = dict(os.environ, MUJOCO_GL=backend)
-        else:
-            print("no offscreen OpenGL backend (make gl): running the biped without a video")
-        status |= _qcp_run(args, env) != 0
+            args += ["--video", str(build / name), "--camera", camera]
+        return args
+
     if walk2.is_file():
-        code = _qcp_run(["run", str(walk2), "--plant", "biped", "--fire", "target"])
-        if code == 2:
-            print("the two-step walk aborted cleanly on the biped (known: docs/dispatcher.md)")
-        status |= code not in (0, 2)
+        status |= _qcp_run(["run", str(walk2), "--plant", "ideal"]) != 0
+    if sway.is_file():
+        status |= _qcp_run(biped(sway, "sway-biped", "front"), env) != 0
+    if walk10.is_file():
+        status |= _qcp_run(biped(walk10, "walk-10-steps-biped", "side"), env) != 0
     return int(status)
 
 

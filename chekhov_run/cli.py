@@ -44,6 +44,7 @@ class PlantKind(StrEnum):
 class FireRule(StrEnum):
     """When an event whose activities are in their goals fires."""
 
+    auto = "auto"  # target on the biped, earliest on the ideal plant
     earliest = "earliest"
     target = "target"
 
@@ -146,6 +147,13 @@ def schedule_biped_pushes(plant: Plant, jumps: list[StateJump]) -> None:
         plant.push(Push.of(force, pelvis, PUSH_DURATION, start=j.time))
 
 
+def _fires_at_target(fire: FireRule, plant: PlantKind) -> bool:
+    """Whether events wait for their target time (``--fire``; auto: on the biped)."""
+    if fire is FireRule.auto:
+        return plant is PlantKind.biped
+    return fire is FireRule.target
+
+
 @app.command("run")
 def run_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
@@ -175,10 +183,12 @@ def run_command(
     fire: Annotated[
         FireRule,
         typer.Option(
-            help="Fire an event as soon as its activities are in their goals, or not before "
-            "their target time (where the QP aimed, deeper in the goal)."
+            help="Fire an event as soon as its activities are in their goals (earliest), or "
+            "not before their target time, where the QP aimed, deeper in the goal (target). "
+            "auto: target on the biped (a state on its section's edge does not survive "
+            "the real plant's hand-over), earliest on the ideal plant."
         ),
-    ] = FireRule.earliest,
+    ] = FireRule.auto,
     retime: Annotated[
         bool,
         typer.Option(
@@ -231,7 +241,7 @@ def run_command(
             resolve=resolve.value,
             touchdown_gate=plant is PlantKind.biped,
             retime=retime,
-            early_margin=math.inf if fire is FireRule.target else -1e-7,
+            early_margin=math.inf if _fires_at_target(fire, plant) else -1e-7,
         )
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
