@@ -6,7 +6,8 @@ Every control period Δ, at ``t = n Δ``, the dispatcher (Hofmann & Williams, "D
    every event it must follow has happened and ``t ≥ lb``) and every activity finishing
    at it is inside its tube goal, ``N x ≤ h``; it fires as early as that holds (or, with
    ``early_margin``, not before its target ``T`` unless that deep inside), or at
-   ``t = ub`` regardless (forced). Its time is propagated along its dispatchable edges,
+   ``t = ub`` regardless (forced; but an activity then outside its goal aborts the run).
+   Its time is propagated along its dispatchable edges,
    the support mode follows the swinging feet, and the activities it starts are
    initialised.
 2. **Initialisation.** The activities finishing at one event share one target time
@@ -75,7 +76,8 @@ class EventRecord:
         time: when it fired [s].
         window: its window ``(lb, ub)`` [s] just before it fired.
         static_window: its window relative to the plan's start in the compiled network [s].
-        forced: it fired at ``ub`` although an activity finishing at it was outside its goal.
+        forced: it fired at ``ub`` before it was ready (a touchdown not yet seen, or no
+            common tube for the successors); an activity outside its goal aborts instead.
     """
 
     name: str
@@ -769,6 +771,26 @@ class Dispatcher:
                             f"{idle[0]} finishing at it never started",
                         )
                         return
+                    if forced:
+                        # The window's end forces the event, but an activity outside its
+                        # goal has failed: firing would report success for a plan whose
+                        # goal was not reached.
+                        outside = [
+                            (m, self._act[m].plan_goal_margin(states[self._act[m].plan.system]))
+                            for m in members
+                        ]
+                        outside = [(m, g) for m, g in outside if g < -self.tolerance]
+                        if outside:
+                            name, margin = min(outside, key=lambda item: item[1])
+                            self._abort(
+                                name,
+                                event,
+                                states[self._act[name].plan.system],
+                                margin,
+                                f"event {event} is due at {ub:g} s but activity {name} "
+                                f"is outside its goal (margin {margin:.3g} in (y, y'))",
+                            )
+                            return
                     self._fire(i, states, forced=forced)
                     progress = True
                     break

@@ -157,3 +157,13 @@ def test_video_needs_the_biped(sway: Path, tmp_path: Path) -> None:
     result = runner.invoke(app, ["run", str(sway), "--video", str(tmp_path / "v")])
     assert result.exit_code == 1
     assert result.output.strip() == "error: --video needs --plant biped"
+
+
+def test_a_jump_on_the_last_tick_of_a_window_aborts_instead_of_forcing(sway: Path) -> None:
+    # With target firing, `shifted` is due at 1.2 s, the end of its window; a jump on that
+    # very tick leaves shift_left outside its goal: the run must not report success.
+    result = runner.invoke(app, ["run", str(sway), "--fire", "target", "--push", "cm_y:1.2:0.05:0"])
+    assert result.exit_code == 2, result.output
+    assert "event shifted is due at 1.2 s but activity shift_left is outside its goal" in (
+        result.output
+    )
