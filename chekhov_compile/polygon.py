@@ -7,6 +7,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from chekhov_run.geometry import halfplanes
+
 __all__ = [
     "EMPTY",
     "area",
@@ -206,26 +208,6 @@ def convex_hull(points: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
     upper = chain(pts[::-1])
     hull = np.array(lower[:-1] + upper[:-1])
     return simplify(hull, tol)
-
-
-def halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Return the H-form ``N x <= h`` of a convex CCW polygon, with unit outward normals.
-
-    Edge ``i`` runs from vertex ``i`` to ``i + 1``; its outward normal is the edge turned
-    by -90 degrees, so ``N x - h`` is the signed distance to each edge's line.
-
-    Args:
-        vertices: convex polygon, CCW, shape ``(m, 2)``.
-
-    Returns:
-        ``(normals, offsets)`` of shapes ``(m, 2)`` and ``(m,)``.
-    """
-    v = _as_vertices(vertices)
-    e = np.roll(v, -1, axis=0) - v  # (m, 2)
-    normals = np.stack([e[:, 1], -e[:, 0]], axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", normals, v)  # (m,)
-    return normals, offsets
 
 
 def contains(vertices: npt.ArrayLike, points: npt.ArrayLike, tol: float = 0.0) -> np.ndarray:

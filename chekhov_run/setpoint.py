@@ -25,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 import qpsolvers
 
+from chekhov_run.geometry import halfplanes
 from chekhov_run.siso import transition
 
 DEFAULT_SOLVER = "daqp"
@@ -152,8 +153,5 @@ def polygon_halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray,
         N (k, 2) unit outward normals, h (k,) offsets, centre (2,) the vertex mean.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    edges = np.roll(v, -1, axis=0) - v  # (k, 2)
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward for CCW
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", normals, v)
+    normals, offsets = halfplanes(v)
     return normals, offsets, v.mean(axis=0)
