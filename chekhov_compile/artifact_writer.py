@@ -5,10 +5,7 @@ The layout's names live in :mod:`chekhov_run.layout`; the reader is :func:`chekh
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -17,6 +14,7 @@ import numpy as np
 
 from chekhov_compile.exceptions import CompileError
 from chekhov_run import layout
+from chekhov_run.atomic import atomic_output
 
 if TYPE_CHECKING:
     from chekhov_compile.compiler import CompiledPlan
@@ -50,20 +48,11 @@ def write_artifact(path: str | Path, compiled: CompiledPlan) -> Path:
     if not folder.is_dir():
         raise ArtifactWriteError(f"{path}: output folder {folder} does not exist")
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    except OSError as exc:
-        raise ArtifactWriteError(f"{path}: cannot write in {folder}: {exc.strerror}") from exc
-    os.close(fd)
-    try:
-        with h5py.File(tmp_name, "w") as f:
+        with atomic_output(path) as tmp, h5py.File(tmp, "w") as f:
             _fill(f, compiled)
-        with open(tmp_name, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp_name)
-        raise
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise ArtifactWriteError(f"{path}: cannot write in {folder}: {reason}") from exc
     return path
 
 

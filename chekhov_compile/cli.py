@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from chekhov_compile.exceptions import CompileError
+from chekhov_run.atomic import atomic_output
 from chekhov_run.exceptions import ChekhovRunError
 
 if TYPE_CHECKING:
@@ -257,27 +258,11 @@ def gait_command(
     plan_name = name if name is not None else output.name.split(".")[0]
     try:
         text = generate_gait(GaitParameters(**parse_gait_options(list(ctx.args))), plan_name)
-        _write_text_atomically(output, text)
+        with atomic_output(output) as tmp:
+            tmp.write_text(text, encoding="utf-8")
     except (ValueError, OSError) as exc:
         raise _fail(f"qsp-compile gait: {exc}") from None
     typer.echo(f"wrote {output}")
-
-
-def _write_text_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder."""
-    import os
-    import tempfile
-
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
 
+from chekhov_run.atomic import atomic_output
 from chekhov_run.dispatcher import RunReport, RunTrace
 from chekhov_run.summary import format_seconds, format_window
 
@@ -24,14 +23,8 @@ LOG_FORMAT_VERSION = 1
 def _atomic(path: Path, write: Any) -> None:
     """Write through a temporary file in the same folder, then rename (no half files)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp:
+        write(tmp)
 
 
 def write_report(path: str | Path, report: RunReport) -> None:
