@@ -527,20 +527,23 @@ def _run_trial(
     for magnitude in magnitudes:
         jump = timed.jump(magnitude, kind)
         for executor in executors:
-            outcome = run_executor(qcp, executor, start, [jump], schedule)
-            verdict, reason = judge(qcp, outcome)
-            out.append(
-                RunResult(
-                    timed.index,
-                    float(magnitude),
-                    executor,
-                    jump,
-                    verdict,
-                    reason,
-                    outcome.retimings,
-                )
-            )
+            out.append(_judged_run(qcp, executor, start, jump, schedule, timed.index, magnitude))
     return out
+
+
+def _judged_run(
+    qcp: QualitativeControlPlan,
+    executor: str,
+    start: Mapping[str, tuple[float, float]],
+    jump: StateJump,
+    schedule: FixedSchedule,
+    trial: int,
+    magnitude: float,
+) -> RunResult:
+    """Run one executor with one jump and judge what happened."""
+    outcome = run_executor(qcp, executor, start, [jump], schedule)
+    verdict, reason = judge(qcp, outcome)
+    return RunResult(trial, float(magnitude), executor, jump, verdict, reason, outcome.retimings)
 
 
 def _undisturbed_times(
@@ -588,19 +591,7 @@ def run_event_jumps(
             for system in systems:
                 for sign in (1.0, -1.0):
                     jump = Trial(index, 0, system, times[event], sign).jump(magnitude, kind)
-                    outcome = run_executor(qcp, executor, start, [jump], schedule)
-                    verdict, reason = judge(qcp, outcome)
-                    out.append(
-                        RunResult(
-                            index,
-                            float(magnitude),
-                            executor,
-                            jump,
-                            verdict,
-                            reason,
-                            outcome.retimings,
-                        )
-                    )
+                    out.append(_judged_run(qcp, executor, start, jump, schedule, index, magnitude))
                     index += 1
     return out
 
