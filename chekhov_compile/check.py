@@ -74,9 +74,8 @@ def _inside(vertices: np.ndarray, region: np.ndarray) -> bool:
     """Whether every vertex lies in the convex CCW ``region`` (relative tolerance)."""
     if len(region) < 3:
         return False
-    normals, offsets, _ = polygon_halfplanes(region)
     scale = 1.0 + float(np.max(np.abs(np.concatenate([vertices, region]))))
-    return bool(np.all(vertices @ normals.T - offsets <= CONTAINMENT_TOL * scale))
+    return bool(polygon.contains(region, vertices, tol=CONTAINMENT_TOL * scale).all())
 
 
 def _check_polygons(a: ActivityPlan, report: CheckReport) -> None:
