@@ -232,7 +232,8 @@ def _head_failure(
     requested_d = head.durations[head.admissible]
     requested = (float(requested_d[0]), float(requested_d[-1]))
     # Look past the plan's window so that the message can say what the dynamics allow.
-    period = float(head.durations[1] - head.durations[0]) if len(head.durations) > 1 else 0.01
+    assert head.control_period is not None  # _chain_activity always sets it
+    period = float(head.control_period)
     horizon = max(2.0 * float(head.durations[-1]) + 1.0, float(head.durations[-1]))
     longer = np.arange(int(round(horizon / period)) + 1) * period
     extended = dataclasses.replace(
