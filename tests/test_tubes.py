@@ -200,3 +200,33 @@ def test_a_long_chain_without_init_regions_fans_out_level_by_level() -> None:
     )
     tubes = [len(r.tubes.tubes) for r in results]
     assert tubes[-1] == 1 and tubes == sorted(tubes, reverse=True)
+
+
+def test_level_by_level_durations_equal_the_enumerated_sequences() -> None:
+    from chekhov_compile import tubes as t
+    from chekhov_compile.controllability import controllable_sequences
+    from chekhov_compile.plan import region_vertices
+    from chekhov_compile.temporal import compile_network
+
+    document = parse_plan(zigzag(3), "zigzag")
+    plan = document.plan
+    from chekhov_compile.compiler import plan_constraints
+
+    network = compile_network(list(plan.events), plan_constraints(document))
+    index = {name: i for i, name in enumerate(plan.events)}
+    (chain,) = t._chains(plan)
+    grids = [t._grid(a, network, index, 10_000) for a in chain]
+    acts = [
+        t._chain_activity(plan, a, g, region_vertices(a.goal), "exact")
+        for a, g in zip(chain, grids, strict=True)
+    ]
+    tubes = t.chain_tubes(acts)
+    init = region_vertices(chain[0].init)  # type: ignore[arg-type]
+    masks, pairs = t._levels(acts, tubes, init)
+    sequences = controllable_sequences(init, acts, tubes)  # (c, 3) every sequence
+    for level, mask in enumerate(masks):
+        assert set(np.flatnonzero(mask)) == set(sequences[:, level])
+    for level, pair in enumerate(pairs):
+        assert pair is not None
+        expected = {(int(i), int(j)) for i, j in sequences[:, level : level + 2]}
+        assert set(zip(*np.nonzero(pair), strict=True)) == expected
