@@ -31,6 +31,7 @@ from pydantic_core import PydanticCustomError
 
 from chekhov_compile.exceptions import PlanError, PlanIssue
 from chekhov_compile.yaml_source import Loc, YamlLoadError, YamlSource, format_loc, load_yaml
+from chekhov_run import geometry
 
 __all__ = [
     "MAX_ACTIVITIES",
@@ -542,28 +543,6 @@ def path_constraint_rows(activity: Activity) -> tuple[np.ndarray, np.ndarray, np
     return C, lo, hi
 
 
-def _cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
-def _convex_hull(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Andrew's monotone chain: strict corners, CCW, from the lowest (y, y')."""
-    unique = sorted(set(points))
-    if len(unique) < 3:
-        return unique
-    lower: list[tuple[float, float]] = []
-    for p in unique:
-        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, float]] = []
-    for p in reversed(unique):
-        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return lower[:-1] + upper[:-1]
-
-
 def _distance_to_segment(
     p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]
 ) -> float:
@@ -586,7 +565,7 @@ def _convex_vertices(vertices: list[tuple[float, float]]) -> list[tuple[float, f
     ys = [p[0] for p in points]
     vs = [p[1] for p in points]
     tol = _HULL_TOL * max(max(ys) - min(ys), max(vs) - min(vs))
-    hull = _convex_hull(points)
+    hull = [(float(y), float(v)) for y, v in geometry.convex_hull(points)]
     # Drop corners that are only rounding away from their neighbours' edge: a point
     # typed on an edge (0.1 + 0.2 ...) must not become a vertex with a 180° angle.
     removed = True

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from chekhov_run import geometry
 from chekhov_run.geometry import halfplanes
 
 __all__ = [
@@ -189,25 +190,7 @@ def convex_hull(points: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
     p = _as_vertices(points)
     if len(p) < 3:
         return EMPTY.copy()
-    p = p[np.lexsort((p[:, 1], p[:, 0]))]
-    pts = [tuple(q) for q in p]
-
-    def chain(seq: list[tuple[float, float]]) -> list[tuple[float, float]]:
-        out: list[tuple[float, float]] = []
-        for x, y in seq:
-            while len(out) >= 2:
-                (ax, ay), (bx, by) = out[-2], out[-1]
-                if (bx - ax) * (y - ay) - (by - ay) * (x - ax) <= 0.0:
-                    out.pop()
-                else:
-                    break
-            out.append((x, y))
-        return out
-
-    lower = chain(pts)
-    upper = chain(pts[::-1])
-    hull = np.array(lower[:-1] + upper[:-1])
-    return simplify(hull, tol)
+    return simplify(geometry.convex_hull(p), tol)
 
 
 def contains(vertices: npt.ArrayLike, points: npt.ArrayLike, tol: float = 0.0) -> np.ndarray:

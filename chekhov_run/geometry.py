@@ -1,22 +1,69 @@
-"""Convex-polygon H-forms shared by the runtime and the compiler."""
+"""Convex polygons shared by the runtime and the compiler: the one hull and the one H-form.
+
+A polygon is an ``(m, 2)`` array of vertices, counter-clockwise. Its H-form is
+``{x : N x ≤ h}`` with unit outward normals, so ``min(h − N x)`` is the distance of an
+inside point to the boundary (its *margin*) and is negative outside. A degenerate polygon
+(fewer than three distinct vertices) contains nothing: its H-form is the single row
+``0 · x ≤ −inf``, whose margin is −inf everywhere, so callers need no special case.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["EDGE_EPS", "convex_hull", "halfplanes", "margin"]
+
+EDGE_EPS = 1e-12  # edges shorter than this (in the coordinates' units) carry no direction
+
+
+def convex_hull(points: npt.ArrayLike) -> np.ndarray:
+    """Return the convex hull of planar points (Andrew's monotone chain), CCW.
+
+    Strict corners only (collinear points dropped), no repetition, starting from the
+    lexicographically smallest point.
+
+    Args:
+        points: shape ``(n, 2)``.
+
+    Returns:
+        Hull vertices, shape ``(k, 2)``; ``k < 3`` when the points span no area.
+    """
+    # Plain Python floats: for the handful of points of a base of support or a plan's
+    # region this is several times faster than numpy scalar arithmetic.
+    pts = sorted(set(map(tuple, np.asarray(points, dtype=np.float64).reshape(-1, 2).tolist())))
+    if len(pts) <= 2:
+        return np.array(pts, dtype=np.float64).reshape(-1, 2)
+
+    def chain(seq: list[tuple[float, ...]]) -> list[tuple[float, ...]]:
+        out: list[tuple[float, ...]] = []
+        for p in seq:
+            while len(out) >= 2:
+                (ax, ay), (bx, by) = out[-2], out[-1]
+                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0.0:
+                    break
+                out.pop()
+            out.append(p)
+        return out
+
+    lower = chain(pts)
+    upper = chain(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1], dtype=np.float64)
+
 
 def halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Return the H-form ``N x <= h`` of a convex CCW polygon, with unit outward normals.
+    """Return the H-form ``N x ≤ h`` of a convex CCW polygon, with unit outward normals.
 
     Edge ``i`` runs from vertex ``i`` to ``i + 1``; its outward normal is the edge turned
-    by -90 degrees, so ``N x - h`` is the signed distance to each edge's line.
+    by −90°, so ``N x − h`` is the signed distance to each edge's line. Zero-length edges
+    (repeated vertices) are dropped; a polygon left with fewer than three vertices gives
+    the one row ``0 · x ≤ −inf`` (contains nothing).
 
     Args:
         vertices: convex polygon, CCW, shape ``(m, 2)``.
 
     Returns:
-        ``(normals, offsets)`` of shapes ``(m, 2)`` and ``(m,)``.
+        ``(normals, offsets)`` of shapes ``(k, 2)`` and ``(k,)``, ``k ≤ m``.
 
     Raises:
         ValueError: ``vertices`` is not of shape (m, 2).
@@ -24,8 +71,27 @@ def halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     v = np.asarray(vertices, dtype=np.float64)
     if v.ndim != 2 or v.shape[1] != 2:
         raise ValueError(f"expected vertices of shape (m, 2), got {v.shape}")
-    e = np.roll(v, -1, axis=0) - v  # (m, 2)
-    normals = np.stack([e[:, 1], -e[:, 0]], axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", normals, v)  # (m,)
+    if len(v) >= 2:
+        e = np.roll(v, -1, axis=0) - v  # (m, 2)
+        length = np.hypot(e[:, 0], e[:, 1])  # (m,)
+        keep = length > EDGE_EPS
+        v, e, length = v[keep], e[keep], length[keep]
+    if len(v) < 3:
+        return np.zeros((1, 2)), np.array([-np.inf])
+    normals = np.stack([e[:, 1], -e[:, 0]], axis=1) / length[:, None]  # (k, 2)
+    offsets = np.einsum("ij,ij->i", normals, v)  # (k,)
     return normals, offsets
+
+
+def margin(normals: np.ndarray, offsets: np.ndarray, x: npt.ArrayLike) -> float:
+    """Return ``min_i (h_i − N_i · x)``: the distance of ``x`` inside the polygon (< 0 outside).
+
+    Args:
+        normals: (k, 2) unit outward normals N.
+        offsets: (k,) offsets h.
+        x: (2,) the point.
+
+    Returns:
+        The margin, in the coordinates' units (−inf for a degenerate polygon).
+    """
+    return float(np.min(offsets - normals @ np.asarray(x, dtype=np.float64)))

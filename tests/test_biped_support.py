@@ -5,12 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chekhov_run.plants.support import (
-    convex_hull,
-    halfplanes,
-    project_to_polygon,
-    shrink_polygon,
-)
+from chekhov_run.geometry import convex_hull, halfplanes
+from chekhov_run.plants.support import project_to_polygon, shrink_polygon
 
 
 def test_hull_of_two_feet_is_counter_clockwise_and_drops_inner_points() -> None:

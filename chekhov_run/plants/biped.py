@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from chekhov_run.exceptions import PlantError
+from chekhov_run.geometry import convex_hull, halfplanes
 from chekhov_run.plants.base import (
     SUPPORTS,
     ChannelCommand,
@@ -47,12 +48,7 @@ from chekhov_run.plants.biped_model import (
     load_model,
     measured_cop,
 )
-from chekhov_run.plants.support import (
-    convex_hull,
-    halfplanes,
-    project_to_polygon,
-    shrink_polygon,
-)
+from chekhov_run.plants.support import project_to_polygon, shrink_polygon
 from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, WholeBodyController
 
 CM_CHANNELS = ("cm_x", "cm_y")

@@ -1,40 +1,11 @@
-"""Base-of-support polygons: convex hull, inward margin, projection of a ZMP onto them."""
+"""Base-of-support polygons: inward margin, projection of a ZMP onto them (hulls: geometry)."""
 
 from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
 
-
-def convex_hull(points: npt.ArrayLike) -> np.ndarray:
-    """Counter-clockwise convex hull of planar points (Andrew's monotone chain).
-
-    Args:
-        points: shape (n, 2) [m].
-
-    Returns:
-        Hull vertices, counter-clockwise, without repetition, shape (k, 2).
-    """
-    # Plain Python floats: for the handful of points of a base of support this is several
-    # times faster than numpy scalar arithmetic.
-    pts = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2).tolist())))
-    if len(pts) <= 2:
-        return np.array(pts, dtype=float).reshape(-1, 2)
-
-    def cross(o: tuple[float, ...], a: tuple[float, ...], b: tuple[float, ...]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, ...]] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0.0:
-            lower.pop()
-        lower.append(p)
-    upper: list[tuple[float, ...]] = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0.0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
+from chekhov_run.geometry import halfplanes
 
 
 def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
@@ -54,10 +25,8 @@ def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
     v = np.asarray(vertices, dtype=float)
     if margin <= 0.0 or len(v) < 3:
         return v.copy()
-    edges = np.roll(v, -1, axis=0) - v  # (k, 2)
-    normals = np.stack((edges[:, 1], -edges[:, 0]), axis=1)  # outward for CCW, (k, 2)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    offsets = np.einsum("ij,ij->i", normals, v) - margin  # (k,)
+    normals, offsets = halfplanes(v)  # (k, 2), (k,) outward for CCW
+    offsets = offsets - margin
     # Vertex i lies on edges i−1 and i: solve the 2×2 systems at once by Cramer's rule.
     n1, n2 = np.roll(normals, 1, axis=0), normals
     c1, c2 = np.roll(offsets, 1), offsets
@@ -71,23 +40,6 @@ def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
     if not np.all(inside) or _area(out) <= 0.0:
         return np.repeat(centroid[None, :], len(v), axis=0)
     return out
-
-
-def halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """H-form ``N p ≤ c`` of a convex counter-clockwise polygon with unit outward normals.
-
-    Args:
-        vertices: shape (k, 2) [m], k ≥ 3.
-
-    Returns:
-        ``N`` shape (k, 2) and ``c`` shape (k,) [m]; for an inside point,
-        ``min(c − N p)`` is its distance to the boundary.
-    """
-    v = np.asarray(vertices, dtype=float)
-    edges = np.roll(v, -1, axis=0) - v  # (k, 2)
-    normals = np.stack((edges[:, 1], -edges[:, 0]), axis=1)  # (k, 2)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return normals, np.einsum("ij,ij->i", normals, v)
 
 
 def _area(v: np.ndarray) -> float:
