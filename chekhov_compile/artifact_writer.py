@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import h5py
 import numpy as np
 
-from chekhov_compile.exceptions import CompileError
+from chekhov_compile.exceptions import ArtifactWriteError
 from chekhov_run import layout
 from chekhov_run.atomic import atomic_output
 
@@ -21,10 +21,6 @@ if TYPE_CHECKING:
     from chekhov_compile.tubes import ActivityTubes
 
 COMPILER_NAME = "chekhov qsp-compile 0.1.0"
-
-
-class ArtifactWriteError(CompileError):
-    """The output file could not be written (the previous file, if any, is untouched)."""
 
 
 def write_artifact(path: str | Path, compiled: CompiledPlan) -> Path:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from chekhov_compile import polygon
-from chekhov_compile.exceptions import CompileError
+from chekhov_compile.exceptions import ArtifactCheckError
 from chekhov_run import load
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint, polygon_halfplanes
@@ -28,10 +28,6 @@ DEFAULT_SAMPLES = 200
 CONTAINMENT_TOL = 1e-7  # relative (times 1 + the largest coordinate) slack on containment
 GOAL_TOL = 1e-6  # relative slack on "ends in the goal" after simulation
 QP_TOL = 1e-9  # relative slack of the setpoint QP's goal rows
-
-
-class ArtifactCheckError(CompileError):
-    """A compiled plan failed one of the artifact checks."""
 
 
 @dataclass

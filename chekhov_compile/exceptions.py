@@ -50,6 +50,14 @@ class PlanError(CompileError):
         return "\n".join(issue.format(self.source) for issue in self.issues)
 
 
+class YamlLoadError(CompileError):
+    """The text is not a YAML document we can read; carries the issue to report."""
+
+    def __init__(self, issue: PlanIssue) -> None:
+        super().__init__(issue.message)
+        self.issue = issue
+
+
 class InconsistentPlanError(CompileError):
     """The plan's temporal constraints contradict each other (a negative cycle)."""
 
@@ -117,3 +125,15 @@ class FanOutError(DynamicsError):
         self.activity = activity
         self.needed = needed
         self.budget = budget
+
+
+class UnboundedActivityError(DynamicsError):
+    """An activity has no finite latest finish, so its flow tube has no horizon."""
+
+
+class ArtifactWriteError(CompileError):
+    """The output file could not be written (the previous file, if any, is untouched)."""
+
+
+class ArtifactCheckError(CompileError):
+    """A compiled plan failed one of the artifact checks."""

@@ -42,7 +42,11 @@ from chekhov_compile.controllability import (
     uncontrollable_message,
 )
 from chekhov_compile.cross_sections import PathConstraints
-from chekhov_compile.exceptions import DynamicsError, UncontrollableActivityError
+from chekhov_compile.exceptions import (
+    DynamicsError,
+    UnboundedActivityError,
+    UncontrollableActivityError,
+)
 from chekhov_compile.plan import (
     Activity,
     Plan,
@@ -66,10 +70,6 @@ METHODS = ("exact", "lp")  # cross-section methods: exact polygons, or the paper
 
 #: Called after each chain of each round with (round, chains done, chains in all).
 ProgressCallback = Callable[[int, int, int], None]
-
-
-class UnboundedActivityError(DynamicsError):
-    """An activity has no finite latest finish, so its flow tube has no horizon."""
 
 
 @dataclass(frozen=True, eq=False)

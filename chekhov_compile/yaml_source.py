@@ -8,7 +8,7 @@ from typing import Any
 
 import yaml
 
-from chekhov_compile.exceptions import PlanIssue
+from chekhov_compile.exceptions import PlanIssue, YamlLoadError
 
 #: Field path of a node: mapping keys (str) and sequence indices (int), from the root.
 Loc = tuple[str | int, ...]
@@ -75,14 +75,6 @@ class YamlSource:
             if found is not None:
                 return found
         return None
-
-
-class YamlLoadError(Exception):
-    """The text is not a YAML document we can read; carries the issue to report."""
-
-    def __init__(self, issue: PlanIssue) -> None:
-        super().__init__(issue.message)
-        self.issue = issue
 
 
 def format_loc(loc: Loc) -> str:

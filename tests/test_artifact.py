@@ -8,8 +8,9 @@ import h5py
 import numpy as np
 import pytest
 
-from chekhov_compile.artifact_writer import ArtifactWriteError, write_artifact
+from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
+from chekhov_compile.exceptions import ArtifactWriteError
 from chekhov_run import ArtifactError, layout, load
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"

@@ -10,9 +10,10 @@ import pytest
 from typer.testing import CliRunner
 
 from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.check import ArtifactCheckError, check_artifact
+from chekhov_compile.check import check_artifact
 from chekhov_compile.cli import app
 from chekhov_compile.compiler import compile_file
+from chekhov_compile.exceptions import ArtifactCheckError
 from chekhov_run import layout
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"

@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 
 from chekhov_compile.compiler import compile_document
-from chekhov_compile.exceptions import NegativeCycleError, UncontrollableActivityError
+from chekhov_compile.exceptions import (
+    NegativeCycleError,
+    UnboundedActivityError,
+    UncontrollableActivityError,
+)
 from chekhov_compile.plan import parse_plan
-from chekhov_compile.tubes import UnboundedActivityError
 from chekhov_run.siso import predict
 
 ONE = """\
