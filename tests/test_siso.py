@@ -28,15 +28,21 @@ def rel_err(a: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(a - ref)) / max(float(np.max(np.abs(ref))), 1e-300))
 
 
-def test_transition_matches_expm_to_1e12_on_hard_cases_up_to_2s() -> None:
+def test_transition_matches_the_50_digit_reference_to_1e12_on_hard_cases_up_to_2s() -> None:
+    # The reference is the 50-digit one: scipy's expm is itself ~1e-12 off here (2.2e-12 at
+    # kp = 1200, kd = 40, t = 2 s with scipy 1.17), more than we are (8.7e-14).
     cases = [c for c in hard_cases() if c[2] <= 2.0]
     kps, kds, ts = zip(*cases, strict=True)
-    worst = 0.0
+    worst = worst_expm = 0.0
     for kp, kd, t in cases:
         phi, gamma = siso.transition(kp, kd, [t])
-        phi_ref, gamma_ref = van_loan(kp, kd, t)
+        phi_ref, gamma_ref = expm_reference(kp, kd, t)
         worst = max(worst, rel_err(phi[0], phi_ref), rel_err(gamma[0], gamma_ref))
+        phi_expm, gamma_expm = van_loan(kp, kd, t)
+        worst_expm = max(worst_expm, rel_err(phi_expm, phi_ref), rel_err(gamma_expm, gamma_ref))
     assert worst < 1e-12, worst
+    # A sanity check of the reference, loose enough for any scipy release.
+    assert worst_expm < 1e-9, worst_expm
     assert 0.0 in kps and 0.0 in kds and 0.0 in ts
 
 
