@@ -34,7 +34,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks
 
 schemas: $(STAMP)
-	$(BIN)/python -m chekhov_compile.schema schemas/qsp.schema.json
+	$(BIN)/python -m chekhov_compile.plan.schema schemas/qsp.schema.json
 
 check-artifacts: $(STAMP)
 	@mkdir -p $(BUILD)

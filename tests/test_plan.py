@@ -678,7 +678,7 @@ def test_alias_bomb_is_a_clear_error() -> None:
 
 
 def test_libyaml_and_python_parsers_agree(monkeypatch: pytest.MonkeyPatch) -> None:
-    from chekhov_compile import yaml_source
+    from chekhov_compile.plan import yaml_source
 
     fast = [load_plan(path) for path in PLANS]
     monkeypatch.setattr(yaml_source, "_FastLoader", yaml_source._Loader)

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from chekhov_compile.schema import DIALECT, main, render_schema
+from chekhov_compile.plan.schema import DIALECT, main, render_schema
 
 SCHEMA = Path(__file__).resolve().parent.parent / "schemas" / "qsp.schema.json"
 

@@ -1,15 +1,9 @@
-"""The qualitative state plan (QSP) users write: pydantic models, loading and validation."""
+"""The pydantic models of the qualitative state plan (QSP) users write, and their arrays."""
 
 from __future__ import annotations
 
-import difflib
-import hashlib
 import math
-import types
-import typing
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Mapping
 from typing import Annotated, Any, Union
 
 import numpy as np
@@ -21,7 +15,6 @@ from pydantic import (
     Field,
     Strict,
     Tag,
-    ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
@@ -29,58 +22,24 @@ from pydantic import (
 from pydantic.json_schema import JsonDict
 from pydantic_core import PydanticCustomError
 
-from chekhov_compile.exceptions import PlanError, PlanIssue
-from chekhov_compile.yaml_source import Loc, YamlLoadError, YamlSource, format_loc, load_yaml
-from chekhov_run import geometry
-
-__all__ = [
-    "MAX_ACTIVITIES",
-    "MAX_BOUND",
-    "MAX_CONSTRAINTS",
-    "MAX_CONTROL_PERIOD",
-    "MAX_EVENTS",
-    "MAX_PATH_CONSTRAINTS",
-    "MAX_SOURCE_BYTES",
-    "MAX_SYSTEMS",
-    "MAX_VERTICES",
-    "MIN_CONTROL_PERIOD",
-    "Activity",
-    "BoxRegion",
-    "Constraint",
-    "PathConstraint",
-    "Plan",
-    "PlanDocument",
-    "PolygonRegion",
-    "Region",
-    "SetpointLimits",
-    "System",
-    "load_plan",
-    "parse_plan",
-    "path_constraint_rows",
-    "reference_problems",
-    "region_vertices",
-    "setpoint_bounds",
-]
-
-# Size limits. They keep a typo (`control_period: 1e-9`, a generated plan gone wrong)
-# from exhausting memory in the compiler, which builds per-tick cross sections and an
-# O(events²) distance matrix. Each appears in the error text that enforces it.
-MIN_CONTROL_PERIOD = 1e-4  # [s]
-MAX_CONTROL_PERIOD = 1.0  # [s]
-MAX_EVENTS = 10_000
-MAX_SYSTEMS = 1_000
-MAX_ACTIVITIES = 2_000
-MAX_CONSTRAINTS = 100_000
-MAX_VERTICES = 64  # per polygon region
-MAX_PATH_CONSTRAINTS = 64  # per activity
-MAX_BOUND = 1e6  # [s] largest finite temporal bound: keeps integer ticks far from overflow
-MAX_SOURCE_BYTES = 64 * 2**20  # largest plan file read
-MAX_NAME_LENGTH = 64
+from chekhov_compile.plan.convex import convex_vertices
+from chekhov_compile.plan.limits import (
+    MAX_ACTIVITIES,
+    MAX_BOUND,
+    MAX_CONSTRAINTS,
+    MAX_CONTROL_PERIOD,
+    MAX_EVENTS,
+    MAX_NAME_LENGTH,
+    MAX_PATH_CONSTRAINTS,
+    MAX_SYSTEMS,
+    MAX_VERTICES,
+    MIN_CONTROL_PERIOD,
+)
+from chekhov_compile.plan.references import reference_problems
+from chekhov_compile.plan.text import show
+from chekhov_compile.plan.yaml_source import format_loc
 
 _NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_.\-]*$"
-# Relative tolerance (of the polygon's extent) under which a point counts as lying on
-# the hull boundary: user-typed collinear points are accepted, a real dent is not.
-_HULL_TOL = 1e-9
 
 # ---------------------------------------------------------------------------------------
 # Scalar types
@@ -110,7 +69,7 @@ def _check_interval(value: tuple[float, float]) -> tuple[float, float]:
         raise PydanticCustomError(
             "chekhov_interval",
             "lower bound {lo} is greater than upper bound {hi}",
-            {"lo": _show(lo), "hi": _show(hi)},
+            {"lo": show(lo), "hi": show(hi)},
         )
     return value
 
@@ -126,7 +85,7 @@ def _check_open_interval(value: tuple[float, float]) -> tuple[float, float]:
             "chekhov_empty_interval",
             "empty interval [{lo}, {hi}]: a region needs lo < hi (use a thin box for a "
             "nearly exact state)",
-            {"lo": _show(lo), "hi": _show(hi)},
+            {"lo": show(lo), "hi": show(hi)},
         )
     return value
 
@@ -215,7 +174,7 @@ class PolygonRegion(_Model):
     @model_validator(mode="after")
     def _convex_ccw(self) -> PolygonRegion:
         # A model-level check, so that errors point at the region (`goal`), not its list.
-        hull = _convex_vertices(self.vertices)
+        hull = convex_vertices(self.vertices)
         if hull != self.vertices:
             # Still inside validation: nothing has seen (or hashed) the model yet, so
             # replacing the field bypasses `frozen` harmlessly; pydantic does not support
@@ -231,6 +190,21 @@ def _check_bound_direction(cls: type, bound: float, info: ValidationInfo) -> flo
     if info.field_name == "max" and bound == -math.inf:
         raise PydanticCustomError("chekhov_bounds", "max cannot be -.inf (use .inf for no bound)")
     return bound
+
+
+def _check_order(lo: float, hi: float, defaulted_min: bool) -> None:
+    if lo > hi:
+        if defaulted_min:
+            raise PydanticCustomError(
+                "chekhov_bounds",
+                "min (default {lo}) is greater than max {hi}; give min explicitly",
+                {"lo": show(lo), "hi": show(hi)},
+            )
+        raise PydanticCustomError(
+            "chekhov_bounds",
+            "min {lo} is greater than max {hi}",
+            {"lo": show(lo), "hi": show(hi)},
+        )
 
 
 def _region_tag(data: Any) -> str | None:
@@ -254,7 +228,7 @@ Region = Annotated[
     ),
 ]
 # Tags pydantic inserts in error locations of a Region; they are not written in the YAML.
-_UNION_TAGS = frozenset({"box", "polygon"})
+UNION_TAGS = frozenset({"box", "polygon"})
 
 
 class PathConstraint(_Model):
@@ -385,7 +359,7 @@ class Constraint(_Model):
                 "chekhov_bound_size",
                 "{field} {bound} [s] is beyond ±{limit} [s] (MAX_BOUND); use .inf or -.inf "
                 "for no bound",
-                {"field": info.field_name, "bound": _show(bound), "limit": f"{MAX_BOUND:.0f}"},
+                {"field": info.field_name, "bound": show(bound), "limit": f"{MAX_BOUND:.0f}"},
             )
         return bound
 
@@ -442,14 +416,14 @@ class Plan(_Model):
                 "chekhov_period",
                 "control period {value} [s] is too small: the minimum is {limit} [s] "
                 "(MIN_CONTROL_PERIOD)",
-                {"value": _show(value), "limit": _show(MIN_CONTROL_PERIOD)},
+                {"value": show(value), "limit": show(MIN_CONTROL_PERIOD)},
             )
         if value > MAX_CONTROL_PERIOD:
             raise PydanticCustomError(
                 "chekhov_period",
                 "control period {value} [s] is too large: the maximum is {limit} [s] "
                 "(MAX_CONTROL_PERIOD)",
-                {"value": _show(value), "limit": _show(MAX_CONTROL_PERIOD)},
+                {"value": show(value), "limit": show(MAX_CONTROL_PERIOD)},
             )
         return value
 
@@ -494,7 +468,7 @@ class Plan(_Model):
 
 
 # ---------------------------------------------------------------------------------------
-# Geometry helpers for the compiler
+# Arrays the compiler reads from the models
 
 
 def region_vertices(region: BoxRegion | PolygonRegion) -> np.ndarray:
@@ -541,550 +515,3 @@ def path_constraint_rows(activity: Activity) -> tuple[np.ndarray, np.ndarray, np
     lo = np.array([row.min for row in rows], dtype=np.float64)  # (m,)
     hi = np.array([row.max for row in rows], dtype=np.float64)  # (m,)
     return C, lo, hi
-
-
-def _distance_to_segment(
-    p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]
-) -> float:
-    ab = (b[0] - a[0], b[1] - a[1])
-    length2 = ab[0] ** 2 + ab[1] ** 2
-    t = 0.0 if length2 == 0 else ((p[0] - a[0]) * ab[0] + (p[1] - a[1]) * ab[1]) / length2
-    t = min(1.0, max(0.0, t))
-    return math.hypot(p[0] - a[0] - t * ab[0], p[1] - a[1] - t * ab[1])
-
-
-def _distance_to_boundary(p: tuple[float, float], hull: list[tuple[float, float]]) -> float:
-    return min(
-        _distance_to_segment(p, a, b) for a, b in zip(hull, hull[1:] + hull[:1], strict=True)
-    )
-
-
-def _convex_vertices(vertices: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Check that points are the vertices of a convex polygon; return its corners CCW."""
-    points = [(float(y), float(v)) for y, v in vertices]
-    ys = [p[0] for p in points]
-    vs = [p[1] for p in points]
-    tol = _HULL_TOL * max(max(ys) - min(ys), max(vs) - min(vs))
-    hull = [(float(y), float(v)) for y, v in geometry.convex_hull(points)]
-    # Drop corners that are only rounding away from their neighbours' edge: a point
-    # typed on an edge (0.1 + 0.2 ...) must not become a vertex with a 180° angle.
-    removed = True
-    while removed and len(hull) >= 3:
-        removed = False
-        for i in range(len(hull)):
-            if _distance_to_segment(hull[i], hull[i - 1], hull[(i + 1) % len(hull)]) <= tol:
-                del hull[i]
-                removed = True
-                break
-    if len(hull) < 3:
-        raise PydanticCustomError(
-            "chekhov_degenerate",
-            "polygon has zero area: its vertices are repeated or collinear",
-        )
-    start = hull.index(min(hull))
-    hull = hull[start:] + hull[:start]  # from the lowest y, then the lowest y'
-    corners = set(hull)
-    for index, p in enumerate(points):
-        if p not in corners and _distance_to_boundary(p, hull) > tol:
-            raise PydanticCustomError(
-                "chekhov_not_convex",
-                "polygon is not convex: vertices[{index}] {point} lies inside the others",
-                {"index": index, "point": f"[{_show(p[0])}, {_show(p[1])}]"},
-            )
-    return hull
-
-
-def _check_order(lo: float, hi: float, defaulted_min: bool) -> None:
-    if lo > hi:
-        if defaulted_min:
-            raise PydanticCustomError(
-                "chekhov_bounds",
-                "min (default {lo}) is greater than max {hi}; give min explicitly",
-                {"lo": _show(lo), "hi": _show(hi)},
-            )
-        raise PydanticCustomError(
-            "chekhov_bounds",
-            "min {lo} is greater than max {hi}",
-            {"lo": _show(lo), "hi": _show(hi)},
-        )
-
-
-# ---------------------------------------------------------------------------------------
-# Cross-reference checks
-
-
-def _list_names(names: Iterable[str], limit: int = 20) -> str:
-    names = list(names)
-    if not names:
-        return "(none)"
-    shown = ", ".join(names[:limit])
-    if len(names) > limit:
-        shown += f", ... ({len(names) - limit} more)"
-    return shown
-
-
-def _unknown(kind: str, plural: str, name: str, known: Mapping[str, Any]) -> str:
-    if not known:
-        return f"unknown {kind} '{name}'; the plan has no {plural}"
-    message = f"unknown {kind} '{name}'; {plural} are: {_list_names(known)}"
-    if len(known) > 20:
-        close = difflib.get_close_matches(name, list(known), n=1)
-        if close:
-            message = (
-                f"unknown {kind} '{name}' (did you mean '{close[0]}'?); "
-                + message.split("; ", 1)[1]
-            )
-    return message
-
-
-def reference_problems(data: Any) -> list[tuple[Loc, str]]:
-    """Check names and references of plan-shaped data; return (field path, message) pairs.
-
-    Works on raw (unvalidated) data too: malformed parts are skipped, since structural
-    validation reports them. Checks unique event and activity names, that activities and
-    constraints name known events and systems, and the successor (`next`) rules.
-
-    Args:
-        data: a mapping shaped like a plan (from YAML, or ``Plan.model_dump(by_alias=True)``).
-
-    Returns:
-        The problems found, in document order.
-    """
-    if not isinstance(data, Mapping):
-        return []
-    problems: list[tuple[Loc, str]] = []
-
-    events: dict[str, int] | None = None
-    raw_events = data.get("events")
-    # An empty or oversized list is reported as such; checking names against it would
-    # only repeat that once per reference.
-    if isinstance(raw_events, list) and 0 < len(raw_events) <= MAX_EVENTS:
-        events = {}
-        for index, name in enumerate(raw_events):
-            if not isinstance(name, str):
-                continue
-            if name in events:
-                problems.append(
-                    (("events", index), f"duplicate event '{name}' (also events[{events[name]}])")
-                )
-            else:
-                events[name] = index
-
-    raw_systems = data.get("systems", {})
-    systems = raw_systems if isinstance(raw_systems, Mapping) else None
-
-    def check_event(loc: Loc, name: Any) -> None:
-        if events is not None and isinstance(name, str) and name not in events:
-            problems.append((loc, _unknown("event", "events", name, events)))
-
-    raw_activities = data.get("activities", [])
-    records: dict[str, int] = {}  # activity name -> index of its first definition
-    activities: list[tuple[int, Mapping[str, Any]]] = []
-    if isinstance(raw_activities, list) and len(raw_activities) <= MAX_ACTIVITIES:
-        for index, activity in enumerate(raw_activities):
-            if not isinstance(activity, Mapping):
-                continue
-            activities.append((index, activity))
-            name = activity.get("name")
-            if isinstance(name, str):
-                if name in records:
-                    problems.append(
-                        (
-                            ("activities", index, "name"),
-                            f"duplicate activity '{name}' (also activities[{records[name]}])",
-                        )
-                    )
-                else:
-                    records[name] = index
-            system = activity.get("system")
-            if systems is not None and isinstance(system, str) and system not in systems:
-                problems.append(
-                    (
-                        ("activities", index, "system"),
-                        _unknown("system", "systems", system, systems),
-                    )
-                )
-            check_event(("activities", index, "start"), activity.get("start"))
-            check_event(("activities", index, "finish"), activity.get("finish"))
-
-    by_index = dict(activities)
-    predecessor: dict[str, int] = {}
-    successor: dict[int, int] = {}
-    for index, activity in activities:
-        target = activity.get("next")
-        if not isinstance(target, str):
-            continue
-        loc: Loc = ("activities", index, "next")
-        name = activity.get("name")
-        if target not in records:
-            problems.append((loc, _unknown("activity", "activities", target, records)))
-            continue
-        if target == name:
-            problems.append((loc, f"activity '{target}' cannot be its own successor"))
-            continue
-        other = by_index[records[target]]
-        # An unknown system or finish event is reported already; comparing it would only
-        # add a second message about the same typo.
-        known_systems = systems is None or (
-            other.get("system") in systems and activity.get("system") in systems
-        )
-        known_finish = events is None or activity.get("finish") in events
-        if known_systems and other.get("system") != activity.get("system"):
-            problems.append(
-                (
-                    loc,
-                    f"successor '{target}' runs on system '{other.get('system')}', but a "
-                    f"successor must run on this activity's system '{activity.get('system')}'",
-                )
-            )
-        elif known_finish and other.get("start") != activity.get("finish"):
-            problems.append(
-                (
-                    loc,
-                    f"successor '{target}' starts at event '{other.get('start')}', but a "
-                    f"successor must start at this activity's finish event "
-                    f"'{activity.get('finish')}'",
-                )
-            )
-        elif target in predecessor:
-            first = predecessor[target]
-            problems.append(
-                (
-                    loc,
-                    f"activity '{target}' already has predecessor "
-                    f"'{by_index[first].get('name')}' (activities[{first}]); an activity has "
-                    "at most one predecessor",
-                )
-            )
-        else:
-            predecessor[target] = index
-            successor[index] = records[target]
-
-    # Each activity has at most one successor and one predecessor here, so the chains
-    # are paths or simple cycles; report each cycle once, at its first activity.
-    seen: set[int] = set()
-    for index, _ in activities:
-        if index in seen or index not in successor:
-            continue
-        chain = [index]
-        members = {index}
-        current = index
-        while current in successor and successor[current] not in members:
-            current = successor[current]
-            chain.append(current)
-            members.add(current)
-        seen |= members
-        if current in successor and successor[current] == index:
-            names = [str(by_index[i].get("name")) for i in [*chain, index]]
-            problems.append(
-                (("activities", min(chain), "next"), "successor cycle: " + " -> ".join(names))
-            )
-
-    raw_constraints = data.get("constraints", [])
-    if isinstance(raw_constraints, list) and len(raw_constraints) <= MAX_CONSTRAINTS:
-        for index, constraint in enumerate(raw_constraints):
-            if isinstance(constraint, Mapping):
-                check_event(("constraints", index, "from"), constraint.get("from"))
-                check_event(("constraints", index, "to"), constraint.get("to"))
-    return problems
-
-
-# ---------------------------------------------------------------------------------------
-# Loading
-
-
-@dataclass(frozen=True)
-class PlanDocument:
-    """A validated plan with its source text and the YAML position of every field.
-
-    Attributes:
-        plan: the validated plan.
-        text: the exact source text.
-        source: the path (or name) of the source, as given.
-    """
-
-    plan: Plan
-    text: str
-    source: str
-    _yaml: YamlSource = field(repr=False, compare=False)
-
-    @property
-    def sha256(self) -> str:
-        """Hex SHA-256 of the source text encoded as UTF-8."""
-        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
-
-    def position(self, loc: tuple[str | int, ...]) -> tuple[int, int] | None:
-        """Return 1-based (line, column) of the YAML node at a field path.
-
-        Args:
-            loc: field path such as ``("activities", 0, "goal")``. A mapping entry is
-                located at its key, a sequence item at the item.
-
-        Returns:
-            The position of the node, or of its nearest ancestor written in the file;
-            None when nothing is known (an empty document).
-        """
-        return self._yaml.position(loc)
-
-
-def load_plan(path: str | Path) -> PlanDocument:
-    """Read and validate a plan file.
-
-    Args:
-        path: the YAML file.
-
-    Returns:
-        The validated plan with its text and node positions.
-
-    Raises:
-        PlanError: with every problem found, each at its ``file:line:col``: the file
-            cannot be read, is not UTF-8, is not YAML, or is not a valid plan.
-    """
-    source = str(path)
-    try:
-        with open(path, "rb") as stream:
-            raw = stream.read(MAX_SOURCE_BYTES + 1)
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise PlanError(source, [PlanIssue("", f"cannot read the plan file: {reason}")]) from exc
-    if len(raw) > MAX_SOURCE_BYTES:
-        raise PlanError(
-            source,
-            [
-                PlanIssue(
-                    "", f"the plan file is larger than {MAX_SOURCE_BYTES} bytes (MAX_SOURCE_BYTES)"
-                )
-            ],
-        )
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise PlanError(
-            source, [PlanIssue("", f"the plan file is not UTF-8 text (byte {exc.start})")]
-        ) from exc
-    return parse_plan(text, source)
-
-
-def parse_plan(text: str, source: str = "<plan>") -> PlanDocument:
-    """Validate a plan given as YAML text.
-
-    Args:
-        text: the YAML source.
-        source: name used in error messages (usually the file path).
-
-    Returns:
-        The validated plan with its text and node positions.
-
-    Raises:
-        PlanError: with every problem found, sorted by position.
-    """
-    try:
-        yaml_source = load_yaml(text)
-    except YamlLoadError as exc:
-        raise PlanError(source, [exc.issue]) from None
-    data = yaml_source.data
-    if not isinstance(data, dict):
-        found = "an empty document" if data is None else f"{_kind(data)}"
-        issue = PlanIssue(
-            "",
-            f"a plan must be a YAML mapping (name: ..., events: [...], ...); found {found}",
-            *(yaml_source.position(()) or (None, None)),
-        )
-        raise PlanError(source, [issue])
-
-    issues = list(yaml_source.issues)
-    taken: set[str] = set()
-    plan: Plan | None = None
-    try:
-        plan = Plan.model_validate(data, context={"references_checked": True})
-    except ValidationError as exc:
-        for error in exc.errors():
-            issue = _issue_from_error(error, yaml_source)
-            taken.add(issue.path)
-            issues.append(issue)
-    for loc, message in reference_problems(data):
-        path = format_loc(loc)
-        if path not in taken:
-            issues.append(PlanIssue(path, message, *(yaml_source.position(loc) or (None, None))))
-    if issues or plan is None:
-        issues.sort(key=lambda i: (i.line is None, i.line or 0, i.column or 0))
-        raise PlanError(source, issues)
-    return PlanDocument(plan=plan, text=text, source=source, _yaml=yaml_source)
-
-
-# ---------------------------------------------------------------------------------------
-# Pydantic errors rewritten for humans
-
-
-def _show(value: Any) -> str:
-    """Render a value the way it is written in YAML."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        if math.isnan(value):
-            return ".nan"
-        if math.isinf(value):
-            return ".inf" if value > 0 else "-.inf"
-        return repr(value)
-    if isinstance(value, str):
-        return f"'{value}'"
-    if value is None:
-        return "null"
-    return repr(value)
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, Mapping):
-        return "a mapping"
-    if isinstance(value, list):
-        return "a list"
-    if value is None:
-        return "null"
-    if isinstance(value, str):
-        return f"text '{value}'" if len(value) <= 40 else "text"
-    return _show(value)
-
-
-def _normalize(loc: tuple[Any, ...], yaml_source: YamlSource) -> tuple[Loc, bool]:
-    """Drop pydantic's union tags from an error location; say if it was a dict key."""
-    out: list[str | int] = []
-    is_key = False
-    for part in loc:
-        if part == "[key]":
-            is_key = True
-            continue
-        candidate = (*out, part)
-        if part in _UNION_TAGS and candidate not in yaml_source.positions:
-            continue
-        out.append(part)
-    return tuple(out), is_key
-
-
-def _model_at(loc: tuple[Any, ...]) -> type[BaseModel] | None:
-    """Return the model validated at a raw pydantic error location (tags included)."""
-    annotation: Any = Plan
-    for part in loc:
-        annotation = _step(annotation, part)
-        if annotation is None:
-            return None
-    model = _unwrap(annotation, None)
-    return model if isinstance(model, type) and issubclass(model, BaseModel) else None
-
-
-def _unwrap(annotation: Any, tag: str | None) -> Any:
-    while True:
-        origin = typing.get_origin(annotation)
-        if origin is Annotated:
-            annotation = typing.get_args(annotation)[0]
-        elif origin is Union or origin is types.UnionType:
-            members = [a for a in typing.get_args(annotation) if a is not type(None)]
-            if tag is not None:
-                for member in members:
-                    meta = getattr(member, "__metadata__", ())
-                    if any(isinstance(m, Tag) and m.tag == tag for m in meta):
-                        return member
-            if len(members) != 1:
-                return annotation
-            annotation = members[0]
-        else:
-            return annotation
-
-
-def _step(annotation: Any, part: Any) -> Any:
-    current = _unwrap(annotation, part if isinstance(part, str) else None)
-    if isinstance(part, str) and part in _UNION_TAGS and current is not _unwrap(annotation, None):
-        return current
-    if isinstance(current, type) and issubclass(current, BaseModel):
-        for name, info in current.model_fields.items():
-            if part in (name, info.alias):
-                return info.annotation
-        return None
-    origin = typing.get_origin(current)
-    args = typing.get_args(current)
-    if origin in (list, tuple) and isinstance(part, int) and args:
-        return args[0]
-    if origin is dict and args:
-        return args[1]
-    return None
-
-
-def _field_names(model: type[BaseModel]) -> list[str]:
-    return [info.alias or name for name, info in model.model_fields.items()]
-
-
-_LIMIT_NAMES = {
-    "events": ("event(s)", "MAX_EVENTS"),
-    "systems": ("systems", "MAX_SYSTEMS"),
-    "activities": ("activities", "MAX_ACTIVITIES"),
-    "constraints": ("constraints", "MAX_CONSTRAINTS"),
-    "vertices": ("vertices", "MAX_VERTICES"),  # the only lists with a minimum: events, these
-    "path_constraints": ("path constraints", "MAX_PATH_CONSTRAINTS"),
-}
-
-
-def _message(error: Any, loc: Loc, is_key: bool) -> str:
-    """Rewrite one pydantic error dict for a human, or keep its message."""
-    kind: str = error["type"]
-    value = error.get("input")
-    ctx = error.get("ctx") or {}
-    last = loc[-1] if loc else None
-    rewrites: dict[str, Callable[[], str]] = {
-        "missing": lambda: f"missing required field '{last}'",
-        "extra_forbidden": lambda: _extra_message(error, str(last)),
-        "finite_number": lambda: f"expected a finite number, got {_show(value)}",
-        "float_type": lambda: f"expected a number, got {_kind(value)}",
-        "float_parsing": lambda: f"expected a number, got {_kind(value)}",
-        "string_type": lambda: f"expected a name or text, got {_kind(value)}",
-        "string_pattern_mismatch": lambda: (
-            f"invalid name {_show(value)}: use letters, digits, '_', '-' or '.', starting "
-            f"with a letter or '_', at most {MAX_NAME_LENGTH} characters"
-        ),
-        "string_too_long": lambda: (
-            f"invalid name: longer than {MAX_NAME_LENGTH} characters (MAX_NAME_LENGTH)"
-        ),
-        "list_type": lambda: f"expected a list, got {_kind(value)}",
-        "tuple_type": lambda: f"expected a pair [lo, hi] or [y, ydot], got {_kind(value)}",
-        "dict_type": lambda: f"expected a mapping, got {_kind(value)}",
-        "model_type": lambda: f"expected a mapping, got {_kind(value)}",
-        "model_attributes_type": lambda: f"expected a mapping, got {_kind(value)}",
-        "too_short": lambda: _length_message(loc, ctx, short=True),
-        "too_long": lambda: _length_message(loc, ctx, short=False),
-    }
-    if kind in rewrites:
-        message = rewrites[kind]()
-    else:
-        message = str(error["msg"])
-        if kind == "value_error" and message.startswith("Value error, "):
-            message = message.removeprefix("Value error, ")
-    if is_key:
-        message = f"invalid key: {message}"
-    return message
-
-
-def _extra_message(error: Any, name: str) -> str:
-    model = _model_at(tuple(error["loc"])[:-1])
-    if model is None:
-        return f"unknown field '{name}'"
-    allowed = _field_names(model)
-    close = difflib.get_close_matches(name, allowed, n=1)
-    hint = f" (did you mean '{close[0]}'?)" if close else ""
-    return f"unknown field '{name}'{hint}; allowed fields are: {', '.join(allowed)}"
-
-
-def _length_message(loc: Loc, ctx: Mapping[str, Any], short: bool) -> str:
-    field_name = next((p for p in reversed(loc) if isinstance(p, str)), "")
-    actual = ctx.get("actual_length")
-    if isinstance(loc[-1] if loc else None, str) and field_name in _LIMIT_NAMES:
-        what, constant = _LIMIT_NAMES[field_name]
-        if short:
-            return f"expected at least {ctx.get('min_length')} {what}, got {actual}"
-        return f"{actual} {what} exceed the limit of {ctx.get('max_length')} ({constant})"
-    # A pair: an interval [lo, hi] or a vertex [y, ydot].
-    return f"expected a pair of numbers, got {actual} items"
-
-
-def _issue_from_error(error: Any, yaml_source: YamlSource) -> PlanIssue:
-    loc, is_key = _normalize(tuple(error["loc"]), yaml_source)
-    message = _message(error, loc, is_key)
-    line, column = yaml_source.position(loc) or (None, None)
-    return PlanIssue(format_loc(loc), message, line, column)

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from chekhov_compile.plan import Plan
+from chekhov_compile.plan.models import Plan
 
 #: JSON Schema dialect of the generated schema (what pydantic emits).
 DIALECT = "https://json-schema.org/draft/2020-12/schema"
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:
-        print("usage: python -m chekhov_compile.schema OUTPUT.json", file=sys.stderr)
+        print("usage: python -m chekhov_compile.plan.schema OUTPUT.json", file=sys.stderr)
         return 2
     write_schema(args[0])
     print(f"wrote {args[0]}")

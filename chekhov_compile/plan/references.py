@@ -1,0 +1,246 @@
+"""Cross-reference checks of a plan: unique names, known events and systems, successors.
+
+They work on raw (unvalidated) data too, so that they are reported together with the
+structural errors, each at its own position: malformed parts are skipped, since
+structural validation reports them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from chekhov_compile.plan.limits import MAX_ACTIVITIES, MAX_CONSTRAINTS, MAX_EVENTS
+from chekhov_compile.plan.text import did_you_mean, list_names
+from chekhov_compile.plan.yaml_source import Loc
+
+#: A problem found: the field path and the message.
+Problem = tuple[Loc, str]
+
+
+@dataclass(frozen=True)
+class _Names:
+    """What a plan defines, read from raw data; None where that part is unusable.
+
+    Attributes:
+        events: event name -> index of its first listing; None when ``events`` is not a
+            list, or is empty or oversized (reported as such: checking names against it
+            would only repeat that once per reference).
+        systems: the ``systems`` mapping; None when it is not a mapping.
+        activities: (index, activity) of each activity that is a mapping; none when
+            ``activities`` is not a list or is oversized.
+        records: activity name -> index of its first definition.
+    """
+
+    events: dict[str, int] | None
+    systems: Mapping[str, Any] | None
+    activities: list[tuple[int, Mapping[str, Any]]]
+    records: dict[str, int]
+
+
+def _first_indices(named: list[tuple[int, Any]]) -> dict[str, int]:
+    """Map each name (str) to the index where it first appears."""
+    first: dict[str, int] = {}
+    for index, name in named:
+        if isinstance(name, str):
+            first.setdefault(name, index)
+    return first
+
+
+def _names(data: Mapping[str, Any]) -> _Names:
+    raw_events = data.get("events")
+    events = None
+    if isinstance(raw_events, list) and 0 < len(raw_events) <= MAX_EVENTS:
+        events = _first_indices(list(enumerate(raw_events)))
+    raw_systems = data.get("systems", {})
+    raw_activities = data.get("activities", [])
+    activities: list[tuple[int, Mapping[str, Any]]] = []
+    if isinstance(raw_activities, list) and len(raw_activities) <= MAX_ACTIVITIES:
+        activities = [(i, a) for i, a in enumerate(raw_activities) if isinstance(a, Mapping)]
+    return _Names(
+        events=events,
+        systems=raw_systems if isinstance(raw_systems, Mapping) else None,
+        activities=activities,
+        records=_first_indices([(i, a.get("name")) for i, a in activities]),
+    )
+
+
+def _unknown(kind: str, plural: str, name: str, known: Mapping[str, Any]) -> str:
+    if not known:
+        return f"unknown {kind} '{name}'; the plan has no {plural}"
+    hint = did_you_mean(name, known) if len(known) > 20 else ""
+    return f"unknown {kind} '{name}'{hint}; {plural} are: {list_names(known)}"
+
+
+def _event_reference(names: _Names, loc: Loc, name: Any) -> list[Problem]:
+    """Return the problem of a reference to an unknown event, if it is one."""
+    if names.events is not None and isinstance(name, str) and name not in names.events:
+        return [(loc, _unknown("event", "events", name, names.events))]
+    return []
+
+
+def _event_problems(data: Mapping[str, Any], names: _Names) -> list[Problem]:
+    """Duplicate event names."""
+    if names.events is None:
+        return []
+    return [
+        (("events", index), f"duplicate event '{name}' (also events[{names.events[name]}])")
+        for index, name in enumerate(data["events"])
+        if isinstance(name, str) and names.events[name] != index
+    ]
+
+
+def _activity_problems(names: _Names) -> list[Problem]:
+    """Duplicate activity names, unknown systems and events, activity by activity."""
+    problems: list[Problem] = []
+    for index, activity in names.activities:
+        name = activity.get("name")
+        if isinstance(name, str) and names.records[name] != index:
+            problems.append(
+                (
+                    ("activities", index, "name"),
+                    f"duplicate activity '{name}' (also activities[{names.records[name]}])",
+                )
+            )
+        system = activity.get("system")
+        if names.systems is not None and isinstance(system, str) and system not in names.systems:
+            problems.append(
+                (
+                    ("activities", index, "system"),
+                    _unknown("system", "systems", system, names.systems),
+                )
+            )
+        problems += _event_reference(names, ("activities", index, "start"), activity.get("start"))
+        problems += _event_reference(names, ("activities", index, "finish"), activity.get("finish"))
+    return problems
+
+
+def _successor_problems(names: _Names) -> tuple[list[Problem], dict[int, int]]:
+    """Check every ``next``: a known other activity, same system, starting at the finish.
+
+    Returns:
+        The problems, and the links that passed: activity index -> successor index. Each
+        activity has at most one successor and one predecessor in them.
+    """
+    problems: list[Problem] = []
+    by_index = dict(names.activities)
+    predecessor: dict[str, int] = {}
+    successor: dict[int, int] = {}
+    for index, activity in names.activities:
+        target = activity.get("next")
+        if not isinstance(target, str):
+            continue
+        loc: Loc = ("activities", index, "next")
+        name = activity.get("name")
+        if target not in names.records:
+            problems.append((loc, _unknown("activity", "activities", target, names.records)))
+            continue
+        if target == name:
+            problems.append((loc, f"activity '{target}' cannot be its own successor"))
+            continue
+        other = by_index[names.records[target]]
+        # An unknown system or finish event is reported already; comparing it would only
+        # add a second message about the same typo.
+        known_systems = names.systems is None or (
+            other.get("system") in names.systems and activity.get("system") in names.systems
+        )
+        known_finish = names.events is None or activity.get("finish") in names.events
+        if known_systems and other.get("system") != activity.get("system"):
+            problems.append(
+                (
+                    loc,
+                    f"successor '{target}' runs on system '{other.get('system')}', but a "
+                    f"successor must run on this activity's system '{activity.get('system')}'",
+                )
+            )
+        elif known_finish and other.get("start") != activity.get("finish"):
+            problems.append(
+                (
+                    loc,
+                    f"successor '{target}' starts at event '{other.get('start')}', but a "
+                    f"successor must start at this activity's finish event "
+                    f"'{activity.get('finish')}'",
+                )
+            )
+        elif target in predecessor:
+            first = predecessor[target]
+            problems.append(
+                (
+                    loc,
+                    f"activity '{target}' already has predecessor "
+                    f"'{by_index[first].get('name')}' (activities[{first}]); an activity has "
+                    "at most one predecessor",
+                )
+            )
+        else:
+            predecessor[target] = index
+            successor[index] = names.records[target]
+    return problems, successor
+
+
+def _cycle_problems(names: _Names, successor: Mapping[int, int]) -> list[Problem]:
+    """Successor cycles, each reported once, at its first activity."""
+    # Each activity has at most one successor and one predecessor here, so the chains
+    # are paths or simple cycles.
+    by_index = dict(names.activities)
+    problems: list[Problem] = []
+    seen: set[int] = set()
+    for index, _ in names.activities:
+        if index in seen or index not in successor:
+            continue
+        chain = [index]
+        members = {index}
+        current = index
+        while current in successor and successor[current] not in members:
+            current = successor[current]
+            chain.append(current)
+            members.add(current)
+        seen |= members
+        if current in successor and successor[current] == index:
+            cycle = [str(by_index[i].get("name")) for i in [*chain, index]]
+            problems.append(
+                (("activities", min(chain), "next"), "successor cycle: " + " -> ".join(cycle))
+            )
+    return problems
+
+
+def _constraint_problems(data: Mapping[str, Any], names: _Names) -> list[Problem]:
+    """Constraints between unknown events."""
+    raw_constraints = data.get("constraints", [])
+    if not isinstance(raw_constraints, list) or len(raw_constraints) > MAX_CONSTRAINTS:
+        return []
+    problems: list[Problem] = []
+    for index, constraint in enumerate(raw_constraints):
+        if isinstance(constraint, Mapping):
+            problems += _event_reference(
+                names, ("constraints", index, "from"), constraint.get("from")
+            )
+            problems += _event_reference(names, ("constraints", index, "to"), constraint.get("to"))
+    return problems
+
+
+def reference_problems(data: Any) -> list[Problem]:
+    """Check names and references of plan-shaped data; return (field path, message) pairs.
+
+    Works on raw (unvalidated) data too: malformed parts are skipped, since structural
+    validation reports them. Checks unique event and activity names, that activities and
+    constraints name known events and systems, and the successor (`next`) rules.
+
+    Args:
+        data: a mapping shaped like a plan (from YAML, or ``Plan.model_dump(by_alias=True)``).
+
+    Returns:
+        The problems found, in document order.
+    """
+    if not isinstance(data, Mapping):
+        return []
+    names = _names(data)
+    successor_problems, successor = _successor_problems(names)
+    return [
+        *_event_problems(data, names),
+        *_activity_problems(names),
+        *successor_problems,
+        *_cycle_problems(names, successor),
+        *_constraint_problems(data, names),
+    ]
