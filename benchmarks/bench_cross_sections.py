@@ -6,8 +6,8 @@ import time
 
 import numpy as np
 
-from chekhov_compile import cross_sections as cs
-from chekhov_compile import polygon
+from chekhov_compile.flowtubes import cross_sections as cs
+from chekhov_compile.flowtubes import polygon
 from chekhov_run import siso
 
 CONTROL_PERIOD = 0.01  # [s]

@@ -18,7 +18,7 @@ from chekhov_run.atomic import atomic_output
 
 if TYPE_CHECKING:
     from chekhov_compile.compiler import CompiledPlan
-    from chekhov_compile.tubes import ActivityTubes
+    from chekhov_compile.flowtubes.tubes import ActivityTubes
 
 COMPILER_NAME = "chekhov qsp-compile 0.1.0"
 

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from chekhov_compile import polygon
 from chekhov_compile.exceptions import ArtifactCheckError
+from chekhov_compile.flowtubes import polygon
 from chekhov_run import load
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint, polygon_halfplanes

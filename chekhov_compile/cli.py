@@ -16,7 +16,7 @@ from chekhov_run.atomic import atomic_output
 from chekhov_run.exceptions import ChekhovRunError
 
 if TYPE_CHECKING:
-    from chekhov_compile.tubes import ProgressCallback
+    from chekhov_compile.flowtubes.tubes import ProgressCallback
 
 app = typer.Typer(
     name="qsp-compile",
@@ -96,7 +96,7 @@ def compile_command(
     """Compile PLAN into a qualitative control plan (one HDF5 file, written atomically)."""
     from chekhov_compile.artifact_writer import write_artifact
     from chekhov_compile.compiler import compile_file
-    from chekhov_compile.tubes import METHODS
+    from chekhov_compile.flowtubes.tubes import METHODS
 
     if method not in METHODS:
         raise _fail(f"--method must be one of {', '.join(METHODS)}, not {method!r}")

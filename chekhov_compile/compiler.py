@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from chekhov_compile.flowtubes.tubes import ActivityTubes, ProgressCallback, compile_tubes
 from chekhov_compile.plan import PlanDocument, load_plan
 from chekhov_compile.temporal import (
     TICKS_PER_SECOND,
@@ -12,7 +13,6 @@ from chekhov_compile.temporal import (
     TemporalNetwork,
     compile_network,
 )
-from chekhov_compile.tubes import ActivityTubes, ProgressCallback, compile_tubes
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from chekhov_compile import polygon
+from chekhov_compile.flowtubes import polygon
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 
 if TYPE_CHECKING:

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from tube_problems import simulate_reaches
 
-from chekhov_compile import controllability as ct
-from chekhov_compile import cross_sections as cs
-from chekhov_compile import polygon
 from chekhov_compile.exceptions import DynamicsError, FanOutError, UncontrollableActivityError
+from chekhov_compile.flowtubes import controllability as ct
+from chekhov_compile.flowtubes import cross_sections as cs
+from chekhov_compile.flowtubes import polygon
 from chekhov_run import siso
 
 KP, KD = 4.0, 4.0  # critically damped [1/s^2], [1/s]

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 from tube_problems import GOALS, SYSTEMS, goals, simulate_reaches, systems, v_limits
 
-from chekhov_compile import cross_sections as cs
-from chekhov_compile import polygon
+from chekhov_compile.flowtubes import cross_sections as cs
+from chekhov_compile.flowtubes import polygon
 from chekhov_run import siso
 
 SETTINGS = settings(derandomize=True, max_examples=150, deadline=None)
@@ -277,8 +277,8 @@ def test_overflowing_sections_name_the_duration() -> None:
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(st.integers(min_value=0, max_value=2**31 - 1))
 def test_fourier_motzkin_equals_vertex_enumeration(seed: int) -> None:
-    from chekhov_compile import polygon
-    from chekhov_compile.cross_sections import _eliminate_scalar, _project_polytope
+    from chekhov_compile.flowtubes import polygon
+    from chekhov_compile.flowtubes.cross_sections import _eliminate_scalar, _project_polytope
 
     rng = np.random.default_rng(seed)
     # A random bounded polytope in (x, y', u): random rows around the origin, a box on u.

@@ -12,7 +12,7 @@ import pytest
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.check import check_artifact, simulate_to_goal
 from chekhov_compile.compiler import CompiledPlan, compile_document, compile_file
-from chekhov_compile.controllability import controllable_durations
+from chekhov_compile.flowtubes.controllability import controllable_durations
 from chekhov_compile.gait import GaitParameters, gait_command, generate_gait
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load

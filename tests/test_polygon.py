@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from tube_problems import goals, regular_polygon
 
-from chekhov_compile import polygon
+from chekhov_compile.flowtubes import polygon
 
 SETTINGS = settings(derandomize=True, max_examples=200, deadline=None)
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from chekhov_compile import polygon
-from chekhov_compile.controllability import ChainActivity, activity_sections
-from chekhov_compile.section_cache import SectionCache
+from chekhov_compile.flowtubes import polygon
+from chekhov_compile.flowtubes.controllability import ChainActivity, activity_sections
+from chekhov_compile.flowtubes.section_cache import SectionCache
 from chekhov_run.siso import input_interval
 
 

@@ -206,8 +206,8 @@ def test_a_long_chain_without_init_regions_fans_out_level_by_level() -> None:
 
 
 def test_level_by_level_durations_equal_the_enumerated_sequences() -> None:
-    from chekhov_compile import tubes as t
-    from chekhov_compile.controllability import controllable_sequences
+    from chekhov_compile.flowtubes import tubes as t
+    from chekhov_compile.flowtubes.controllability import controllable_sequences
     from chekhov_compile.plan import region_vertices
     from chekhov_compile.temporal import compile_network
 

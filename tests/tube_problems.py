@@ -122,7 +122,7 @@ def simulate_reaches(
     forward prediction with the middle of that interval, checked against the goal edges
     with tolerance ``tol`` times the goal's scale.
     """
-    from chekhov_compile import polygon
+    from chekhov_compile.flowtubes import polygon
 
     phi, gamma = siso.transition(kp, kd, [d])
     normals, offsets = polygon.halfplanes(goal)

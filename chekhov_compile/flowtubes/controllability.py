@@ -9,15 +9,15 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_compile import polygon
-from chekhov_compile.cross_sections import (
+from chekhov_compile.exceptions import FanOutError, UncontrollableActivityError
+from chekhov_compile.flowtubes import polygon
+from chekhov_compile.flowtubes.cross_sections import (
     CrossSections,
     PathConstraints,
     compute_cross_sections,
     lp_cross_sections,
     path_cross_sections,
 )
-from chekhov_compile.exceptions import FanOutError, UncontrollableActivityError
 
 __all__ = [
     "MAX_FANOUT_SECTIONS",

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_compile.controllability import ChainActivity, activity_sections
-from chekhov_compile.cross_sections import CrossSections
+from chekhov_compile.flowtubes.controllability import ChainActivity, activity_sections
+from chekhov_compile.flowtubes.cross_sections import CrossSections
 
 _KEY_DIGITS = 12  # [m, m/s] goals and limits equal to 1e-12 share a tube
 
@@ -61,7 +61,7 @@ class SectionCache:
             goal: the goal polygon, convex, CCW, canonical order, shape ``(m, 2)``.
 
         Returns:
-            The sections, as :func:`chekhov_compile.controllability.activity_sections`
+            The sections, as :func:`chekhov_compile.flowtubes.controllability.activity_sections`
             would compute them (up to rounding in the last digits).
         """
         g = np.asarray(goal, dtype=np.float64)

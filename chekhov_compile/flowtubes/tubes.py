@@ -13,7 +13,7 @@ goal becomes its own goal ∩ that init region (one tube, no fan-out), and the s
 durations are those that are controllable from the whole init region. Along a chain
 without explicit init regions, the predecessor's goal is its goal ∩ ``CS_succ(d2)`` for
 every admissible successor duration ``d2`` (the fan-out of
-:func:`chekhov_compile.controllability.chain_tubes`).
+:func:`chekhov_compile.flowtubes.controllability.chain_tubes`).
 
 A temporal network holds one interval per activity, so when the durations the dynamics
 allow are not one interval, the compiler keeps the longest contiguous run (the earliest
@@ -30,8 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chekhov_compile import polygon
-from chekhov_compile.controllability import (
+from chekhov_compile.exceptions import (
+    DynamicsError,
+    UnboundedActivityError,
+    UncontrollableActivityError,
+)
+from chekhov_compile.flowtubes import polygon
+from chekhov_compile.flowtubes.controllability import (
     ChainActivity,
     ChainTubes,
     DurationWindow,
@@ -41,12 +46,8 @@ from chekhov_compile.controllability import (
     duration_window,
     uncontrollable_message,
 )
-from chekhov_compile.cross_sections import PathConstraints
-from chekhov_compile.exceptions import (
-    DynamicsError,
-    UnboundedActivityError,
-    UncontrollableActivityError,
-)
+from chekhov_compile.flowtubes.cross_sections import PathConstraints
+from chekhov_compile.flowtubes.section_cache import SectionCache
 from chekhov_compile.plan import (
     Activity,
     Plan,
@@ -54,7 +55,6 @@ from chekhov_compile.plan import (
     region_vertices,
     setpoint_bounds,
 )
-from chekhov_compile.section_cache import SectionCache
 from chekhov_compile.temporal import (
     TICKS_PER_SECOND,
     TemporalConstraint,

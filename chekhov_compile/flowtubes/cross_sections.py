@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_compile import polygon
+from chekhov_compile.flowtubes import polygon
 from chekhov_run.siso import transition
 
 __all__ = [
