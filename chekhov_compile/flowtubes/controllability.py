@@ -1,4 +1,13 @@
-"""Temporal controllability (Theorem 1) and flow tubes for chains of activities (fan-out)."""
+"""One chain of activities: its fan-out flow tubes and which durations they make controllable.
+
+Works on plain numbers (:class:`ChainActivity`), not on the plan: :func:`chain_tubes`
+computes a chain's tubes from its last activity back (each predecessor's goal clipped to
+the successor's sections, once per successor duration); :func:`controllable_durations`
+is Theorem 1 (a start region inside ``CS(d)``); :func:`controllable_sequences` lists the
+combinations of durations a chain can take together from a start region. The plan-wide
+loop that feeds these durations back into the temporal network is
+:mod:`chekhov_compile.flowtubes.tubes`.
+"""
 
 from __future__ import annotations
 

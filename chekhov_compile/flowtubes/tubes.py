@@ -1,4 +1,4 @@
-"""Flow tubes of a whole plan, and temporal controllability fed back into the network.
+"""The whole plan: every chain's tubes, their durations fed back into the temporal network.
 
 For every activity the compiler needs its cross sections ``CS(d)`` at every remaining
 duration ``d = 0, Δ, 2Δ, …`` up to the latest duration the temporal network allows
