@@ -1,6 +1,8 @@
 """``make demo``: compile every plan, check it, and dispatch plans on both plants.
 
-Usage: ``python -m chekhov_compile.demo BUILD_DIR``. Writes ``BUILD_DIR/*.qcp.h5``,
+Usage: ``python -m chekhov_compile.demo [BUILD_DIR] [--plans DIR]``; the plans are the
+``*.yaml`` files of ``DIR``, by default ``./plans`` (``make demo`` runs at the top of the
+repository; an installed package does not carry the plans). Writes ``BUILD_DIR/*.qcp.h5``,
 pictures of the sway plan's flow tubes, and runs (``qcp-run run``, each in its own
 process so that MuJoCo's GL backend can be chosen before it is imported): the two-step
 walk on the ideal plant, then the sway plan and the ten-step walk on the MuJoCo biped
@@ -9,6 +11,7 @@ walk on the ideal plant, then the sway plan and the ten-step walk on the MuJoCo 
 
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -22,11 +25,48 @@ from chekhov_compile.exceptions import CompileError
 from chekhov_run import load
 from chekhov_run.summary import describe
 
-PLANS = Path(__file__).resolve().parent.parent / "plans"
+#: Where the plans are when ``--plans`` is not given, relative to the current folder.
+DEFAULT_PLANS = Path("plans")
 
 
-def run_demo(build: Path, plans: Path = PLANS) -> int:
-    """Compile each plan of ``plans`` into ``build`` and print its summary; return the exit code."""
+def find_plans(plans: Path | None = None) -> Path:
+    """Return the folder of plans to run: ``plans``, else ``./plans``.
+
+    Args:
+        plans: the folder given by the user, or None for :data:`DEFAULT_PLANS`.
+
+    Returns:
+        The folder; it holds at least one ``*.yaml`` plan.
+
+    Raises:
+        FileNotFoundError: no such folder, or no plan in it; the message says what to pass.
+    """
+    folder = DEFAULT_PLANS if plans is None else plans
+    where = f"{folder}" if plans is not None else f"{folder}/ in {Path.cwd()}"
+    how = "pass --plans DIR (a folder of *.yaml plans, such as a clone's plans/)"
+    if not folder.is_dir():
+        raise FileNotFoundError(
+            f"no plans folder: {where} does not exist; run from the top of the repository or {how}"
+        )
+    if not any(folder.glob("*.yaml")):
+        raise FileNotFoundError(f"no plans: {where} holds no *.yaml file; {how}")
+    return folder
+
+
+def run_demo(build: Path, plans: Path | None = None) -> int:
+    """Compile each plan of ``plans`` into ``build`` and print its summary; return the exit code.
+
+    Args:
+        build: the output folder (created).
+        plans: the folder of ``*.yaml`` plans; None: ``./plans`` (see :func:`find_plans`).
+
+    Returns:
+        The exit code: 0 when every plan compiled, checked and ran.
+
+    Raises:
+        FileNotFoundError: no plans folder, or no plan in it.
+    """
+    plans = find_plans(plans)
     build.mkdir(parents=True, exist_ok=True)
     status = 0
     for plan in sorted(plans.glob("*.yaml")):
@@ -98,5 +138,37 @@ def run_plans(build: Path) -> int:
     return int(status)
 
 
+def main(argv: list[str] | None = None) -> int:
+    """Run the demo from the command line; a missing plans folder is a one-line error.
+
+    Args:
+        argv: the arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns:
+        The exit code: 0 on success, 1 when a step failed or no plans were found.
+    """
+    parser = argparse.ArgumentParser(
+        prog="python -m chekhov_compile.demo",
+        description="Compile and check every plan, draw the sway plan's tubes, run plans.",
+    )
+    parser.add_argument(
+        "build",
+        nargs="?",
+        type=Path,
+        default=Path("build"),
+        metavar="BUILD_DIR",
+        help="output folder [build]",
+    )
+    parser.add_argument(
+        "--plans", type=Path, default=None, metavar="DIR", help="folder of *.yaml plans [./plans]"
+    )
+    args = parser.parse_args(argv)
+    try:
+        return run_demo(args.build, args.plans)
+    except FileNotFoundError as exc:
+        print(f"demo: {exc}", file=sys.stderr)
+        return 1
+
+
 if __name__ == "__main__":
-    sys.exit(run_demo(Path(sys.argv[1] if len(sys.argv) > 1 else "build")))
+    sys.exit(main())
