@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Annotated, Any, Union
 
 import numpy as np
@@ -192,6 +192,25 @@ def _check_bound_direction(cls: type, bound: float, info: ValidationInfo) -> flo
     return bound
 
 
+def _other_event(
+    earlier: str, error_type: str, message: str
+) -> Callable[[type, str, ValidationInfo], str]:
+    """Return a field validator: the event differs from the field ``earlier``'s event.
+
+    Args:
+        earlier: the field validated before, holding the other event.
+        error_type: the pydantic error type raised.
+        message: the error text, with ``{event}`` for the repeated event.
+    """
+
+    def check(cls: type, event: str, info: ValidationInfo) -> str:
+        if event == info.data.get(earlier):
+            raise PydanticCustomError(error_type, message, {"event": event})
+        return event
+
+    return check
+
+
 def _check_order(lo: float, hi: float, defaulted_min: bool) -> None:
     if lo > hi:
         if defaulted_min:
@@ -303,16 +322,13 @@ class Activity(_Model):
         "control step.",
     )
 
-    @field_validator("finish")
-    @classmethod
-    def _has_duration(cls, finish: str, info: ValidationInfo) -> str:
-        if finish == info.data.get("start"):
-            raise PydanticCustomError(
-                "chekhov_same_events",
-                "finish is the start event '{event}'; an activity needs two different events",
-                {"event": finish},
-            )
-        return finish
+    _has_duration = field_validator("finish")(
+        _other_event(
+            "start",
+            "chekhov_same_events",
+            "finish is the start event '{event}'; an activity needs two different events",
+        )
+    )
 
 
 class Constraint(_Model):
@@ -338,16 +354,13 @@ class Constraint(_Model):
         json_schema_extra=_no_default,
     )
 
-    @field_validator("to_event")
-    @classmethod
-    def _two_events(cls, to: str, info: ValidationInfo) -> str:
-        if to == info.data.get("from_event"):
-            raise PydanticCustomError(
-                "chekhov_self_constraint",
-                "to is the from event '{event}'; a constraint needs two different events",
-                {"event": to},
-            )
-        return to
+    _two_events = field_validator("to_event")(
+        _other_event(
+            "from_event",
+            "chekhov_self_constraint",
+            "to is the from event '{event}'; a constraint needs two different events",
+        )
+    )
 
     _bound_direction = field_validator("min", "max")(_check_bound_direction)
 
