@@ -1,12 +1,14 @@
 from __future__ import annotations
 
 import hashlib
+import shutil
 import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from conftest import CompiledPlans
 
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
@@ -17,8 +19,9 @@ PLANS = Path(__file__).resolve().parent.parent / "plans"
 
 
 @pytest.fixture
-def sway_artifact(tmp_path: Path) -> Path:
-    return write_artifact(tmp_path / "sway.qcp.h5", compile_file(PLANS / "sway.yaml"))
+def sway_artifact(sway_artifact_path: Path, tmp_path: Path) -> Path:
+    """A copy of the session's sway artifact that the test may change."""
+    return Path(shutil.copy(sway_artifact_path, tmp_path / "sway.qcp.h5"))
 
 
 def test_sway_round_trip_matches_hand_computed_windows(sway_artifact: Path) -> None:
@@ -59,10 +62,9 @@ def test_sway_round_trip_matches_hand_computed_windows(sway_artifact: Path) -> N
         back.cross_section(0.005)
 
 
-def test_compiling_twice_gives_identical_datasets(tmp_path: Path) -> None:
-    a = write_artifact(tmp_path / "a.qcp.h5", compile_file(PLANS / "sway.yaml"))
-    b = write_artifact(tmp_path / "b.qcp.h5", compile_file(PLANS / "sway.yaml"))
-    assert a.read_bytes() == b.read_bytes()
+def test_compiling_twice_gives_identical_datasets(sway_artifact_path: Path, tmp_path: Path) -> None:
+    again = write_artifact(tmp_path / "again.qcp.h5", compile_file(PLANS / "sway.yaml"))
+    assert again.read_bytes() == sway_artifact_path.read_bytes()
 
 
 def test_reader_does_not_import_the_compiler_or_pydantic(sway_artifact: Path) -> None:
@@ -134,10 +136,10 @@ def test_tampered_source_fails_the_hash(sway_artifact: Path) -> None:
 
 
 def test_failed_write_leaves_the_existing_file_untouched(
-    sway_artifact: Path, monkeypatch: pytest.MonkeyPatch
+    sway_artifact: Path, compiled_plans: CompiledPlans, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     before = sway_artifact.read_bytes()
-    compiled = compile_file(PLANS / "sway.yaml")
+    compiled = compiled_plans.compiled("sway")
 
     def explode(*args: object, **kwargs: object) -> None:
         raise KeyboardInterrupt
@@ -151,8 +153,10 @@ def test_failed_write_leaves_the_existing_file_untouched(
     assert sorted(p.name for p in sway_artifact.parent.iterdir()) == [sway_artifact.name]
 
 
-def test_missing_output_folder_is_a_clear_error(tmp_path: Path) -> None:
-    compiled = compile_file(PLANS / "sway.yaml")
+def test_missing_output_folder_is_a_clear_error(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    compiled = compiled_plans.compiled("sway")
     with pytest.raises(ArtifactWriteError, match="does not exist"):
         write_artifact(tmp_path / "no" / "such" / "out.qcp.h5", compiled)
 

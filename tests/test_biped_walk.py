@@ -8,30 +8,22 @@ CLI's origin (``cli.biped_origin``), touchdown gate and ``--fire target`` rule.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
+from conftest import CompiledPlans
 
-from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.compiler import compile_file
-from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.cli import biped_origin
 from chekhov_run.dispatcher import Dispatcher, RunReport
 from chekhov_run.plants.biped import BipedConfig, BipedPlant
 
-PLANS = Path(__file__).resolve().parent.parent / "plans"
 #: Slack on window bounds for float rounding of tick times [s].
 EPS = 1e-9
 
 
 @pytest.fixture(scope="module")
-def plans(tmp_path_factory: pytest.TempPathFactory) -> dict[str, QualitativeControlPlan]:
-    out = tmp_path_factory.mktemp("walks")
-    return {
-        name: load(write_artifact(out / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml")))
-        for name in ("walk-2-steps", "walk-10-steps")
-    }
+def plans(compiled_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
+    return {name: compiled_plans.load(name) for name in ("walk-2-steps", "walk-10-steps")}
 
 
 def walk(qcp: QualitativeControlPlan, seed: int | None = None) -> tuple[RunReport, BipedPlant]:

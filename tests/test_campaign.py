@@ -3,13 +3,9 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
-from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.compiler import compile_file
-from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.campaign import (
     EXECUTORS,
@@ -25,15 +21,13 @@ from chekhov_run.campaign import (
 from chekhov_run.dispatcher import Dispatcher, StateJump, initial_states
 from chekhov_run.plants.ideal import IdealPlant
 
-PLANS = Path(__file__).resolve().parent.parent / "plans"
 BINS = (0.3, 1.0)  # [m/s]
 RUNS = 6
 
 
 @pytest.fixture(scope="module")
-def sway(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
-    out = tmp_path_factory.mktemp("campaign")
-    return load(write_artifact(out / "sway.qcp.h5", compile_file(PLANS / "sway.yaml")))
+def sway(sway_qcp: QualitativeControlPlan) -> QualitativeControlPlan:
+    return sway_qcp
 
 
 @pytest.fixture(scope="module")

@@ -9,20 +9,15 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.check import check_artifact
 from chekhov_compile.cli import app
-from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import ArtifactCheckError
 from chekhov_run import layout
 
-PLANS = Path(__file__).resolve().parent.parent / "plans"
-
 
 @pytest.fixture(scope="module")
-def sway(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("check") / "sway.qcp.h5"
-    return write_artifact(out, compile_file(PLANS / "sway.yaml"))
+def sway(sway_artifact_path: Path) -> Path:
+    return sway_artifact_path  # shared: the tests that damage it copy it first
 
 
 def _copy(src: Path, tmp_path: Path) -> Path:

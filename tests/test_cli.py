@@ -98,9 +98,10 @@ def test_unknown_method_is_refused(tmp_path: Path) -> None:
     assert result.output.strip() == "--method must be one of exact, lp, not 'fast'"
 
 
-def test_plot_writes_an_image_and_names_a_missing_activity(tmp_path: Path) -> None:
-    art = tmp_path / "sway.qcp.h5"
-    assert runner.invoke(app, ["compile", str(PLANS / "sway.yaml"), "-o", str(art)]).exit_code == 0
+def test_plot_writes_an_image_and_names_a_missing_activity(
+    sway_artifact_path: Path, tmp_path: Path
+) -> None:
+    art = sway_artifact_path
     png = tmp_path / "tube.png"
     result = runner.invoke(app, ["plot", str(art), "--activity", "shift_back", "-o", str(png)])
     assert result.exit_code == 0, result.output

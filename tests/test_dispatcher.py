@@ -8,10 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CompiledPlans
 
-from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.compiler import compile_file
-from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.dispatcher import (
     Dispatcher,
@@ -26,17 +24,11 @@ from chekhov_run.plants.base import Support
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.runlog import read_log, summarize, write_log, write_report
 
-PLANS = Path(__file__).resolve().parent.parent / "plans"
-
 
 @pytest.fixture(scope="module")
-def plans(tmp_path_factory: pytest.TempPathFactory) -> dict[str, QualitativeControlPlan]:
-    out = tmp_path_factory.mktemp("dispatch")
-    result = {}
-    for name in ("sway", "walk-2-steps", "timing-only", "one-activity"):
-        path = write_artifact(out / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml"))
-        result[name] = load(path)
-    return result
+def plans(compiled_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
+    names = ("sway", "walk-2-steps", "timing-only", "one-activity")
+    return {name: compiled_plans.load(name) for name in names}
 
 
 def dispatch(

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CompiledPlans
 
-from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.check import check_artifact, simulate_to_goal
-from chekhov_compile.compiler import CompiledPlan, compile_document, compile_file
+from chekhov_compile.compiler import CompiledPlan, compile_document
 from chekhov_compile.flowtubes.controllability import controllable_durations
 from chekhov_compile.gait import GaitParameters, gait_command, generate_gait
 from chekhov_compile.plan import parse_plan
@@ -29,13 +29,8 @@ WALKS = {
 
 
 @pytest.fixture(scope="module")
-def compiled(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[CompiledPlan, Path]]:
-    out = tmp_path_factory.mktemp("gait")
-    result = {}
-    for name in WALKS:
-        plan = compile_file(PLANS / f"{name}.yaml")
-        result[name] = (plan, write_artifact(out / f"{name}.qcp.h5", plan))
-    return result
+def compiled(compiled_plans: CompiledPlans) -> dict[str, tuple[CompiledPlan, Path]]:
+    return {name: (compiled_plans.compiled(name), compiled_plans.artifact(name)) for name in WALKS}
 
 
 @pytest.mark.parametrize("name", sorted(WALKS))

@@ -8,31 +8,25 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
+from conftest import CompiledPlans
 
-from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.compiler import compile_file
 from chekhov_compile.plot import (
     _controllable_steps,
     plot_initial_sections,
     plot_tube,
     render_examples,
 )
-from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
 
-PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+@pytest.fixture(scope="module")
+def sway(sway_qcp: QualitativeControlPlan) -> QualitativeControlPlan:
+    return sway_qcp
 
 
 @pytest.fixture(scope="module")
-def sway(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
-    out = tmp_path_factory.mktemp("plot") / "sway.qcp.h5"
-    return load(write_artifact(out, compile_file(PLANS / "sway.yaml")))
-
-
-@pytest.fixture(scope="module")
-def one(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
-    out = tmp_path_factory.mktemp("plot") / "one.qcp.h5"
-    return load(write_artifact(out, compile_file(PLANS / "one-activity.yaml")))
+def one(compiled_plans: CompiledPlans) -> QualitativeControlPlan:
+    return compiled_plans.load("one-activity")
 
 
 def _assert_picture(path: Path, shape: tuple[int, int]) -> None:

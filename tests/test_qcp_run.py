@@ -7,20 +7,17 @@ from pathlib import Path
 
 import h5py
 import pytest
+from conftest import CompiledPlans
 from typer.testing import CliRunner
 
-from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.compiler import compile_file
 from chekhov_run.cli import app
 
-PLANS = Path(__file__).resolve().parent.parent / "plans"
 runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
-def sway(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("qcp_run")
-    return write_artifact(out / "sway.qcp.h5", compile_file(PLANS / "sway.yaml"))
+def sway(sway_artifact_path: Path) -> Path:
+    return sway_artifact_path
 
 
 def test_run_succeeds_and_writes_log_and_report(sway: Path, tmp_path: Path) -> None:
@@ -115,8 +112,8 @@ def test_fire_target_and_no_retime_options(sway: Path) -> None:
     assert "left its flow tube" in result.output
 
 
-def test_summary_of_a_ten_step_walk_fits_a_screen(tmp_path: Path) -> None:
-    walk = write_artifact(tmp_path / "walk.qcp.h5", compile_file(PLANS / "walk-10-steps.yaml"))
+def test_summary_of_a_ten_step_walk_fits_a_screen(compiled_plans: CompiledPlans) -> None:
+    walk = compiled_plans.artifact("walk-10-steps")
     result = runner.invoke(app, ["run", str(walk)])
     assert result.exit_code == 0, result.output
     lines = result.output.splitlines()

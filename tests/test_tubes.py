@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CompiledPlans
 
 from chekhov_compile.compiler import compile_document
 from chekhov_compile.exceptions import (
@@ -107,10 +108,10 @@ def test_dynamics_that_contradict_other_constraints_are_a_named_cycle() -> None:
     assert "contradict by 0.2 s" in message
 
 
-def test_the_sway_plan_fans_out_over_the_successor_durations() -> None:
-    path = Path(__file__).resolve().parent.parent / "plans" / "sway.yaml"
-    compiled = compile_document(parse_plan(path.read_text(), str(path)))
-    left, back = compiled.activities
+def test_the_sway_plan_fans_out_over_the_successor_durations(
+    compiled_plans: CompiledPlans,
+) -> None:
+    left, back = compiled_plans.compiled("sway").activities
     assert len(back.tubes.tubes) == 1
     assert len(left.tubes.tubes) > 1
     served = {j for tube in left.tubes.tubes for _, j in tube.successors}
