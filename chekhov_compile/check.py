@@ -21,7 +21,8 @@ from chekhov_compile.exceptions import ArtifactCheckError
 from chekhov_compile.flowtubes import polygon
 from chekhov_run import load
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
-from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint, polygon_halfplanes
+from chekhov_run.geometry import halfplanes
+from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint
 from chekhov_run.siso import transition
 
 DEFAULT_SAMPLES = 200
@@ -183,7 +184,8 @@ def simulate_to_goal(
         ``(reached, final_state, reason)``; ``reason`` says why when not reached.
     """
     goal = a.tube_goals[tube]
-    normals, offsets, centre = polygon_halfplanes(goal)
+    normals, offsets = halfplanes(goal)
+    centre = goal.mean(axis=0)
     phi, gamma = transition(a.kp, a.kd, np.array([a.control_period]))
     x = np.asarray(x0, dtype=np.float64).copy()
     scale = 1.0 + float(np.max(np.abs(goal)))

@@ -2,25 +2,20 @@
 
 from __future__ import annotations
 
-import math
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from chekhov_run.artifact import QualitativeControlPlan, load
-from chekhov_run.dispatcher import (
-    Dispatcher,
-    DispatchError,
-    StateJump,
-    initial_states,
-    jump_schedule,
-)
-from chekhov_run.exceptions import ChekhovRunError
-from chekhov_run.plants.base import Plant
+from chekhov_run.artifact import load
+from chekhov_run.config import DispatchConfig
+from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.disturbances import StateJump, jump_schedule
+from chekhov_run.exceptions import ChekhovRunError, DispatchError
 from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.summary import describe
+from chekhov_run.wiring import build_plant, default_config, schedule_biped_pushes
 
 app = typer.Typer(
     name="qcp-run",
@@ -69,89 +64,17 @@ def info_command(
     typer.echo(describe(qcp))
 
 
-def build_plant(
-    kind: str, qcp: QualitativeControlPlan, seed: int | None
-) -> tuple[Plant, dict[str, float]]:
-    """Return the plant and the plant position of each system's plan origin [m].
-
-    The ideal plant has one channel per plan system, started inside the init regions
-    (their centres, or a seeded draw). The biped starts standing (with a seed: joint
-    offsets of 2 mrad standard deviation, seeded); CM channels are
-    measured from the midpoint of the standing soles, foot channels from that foot's
-    standing position (the walking plans' convention, ``docs/walking.md``).
-
-    Raises:
-        DispatchError: an unknown plant kind.
-    """
-    if kind == PlantKind.ideal.value:
-        from chekhov_run.plants.ideal import IdealPlant
-
-        return IdealPlant(initial_states(qcp, seed)), {}
-    if kind == PlantKind.biped.value:
-        # MuJoCo is imported only when the biped is asked for.
-        from chekhov_run.plants.biped import BipedConfig, BipedPlant
-
-        config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
-        plant = BipedPlant(config)
-        return plant, biped_origin(plant)
-    raise DispatchError(f"unknown plant {kind!r}; available: ideal, biped")
-
-
-LANDING_DEPTH = 0.004  # [m] foot z origin below the standing sole: see biped_origin
-
-
-def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str, float]:
-    """Return the plan origin of every biped channel in the world frame [m].
-
-    ``cm_x``/``cm_y``: the midpoint of the two soles; ``<foot>_foot_<axis>``: that sole's
-    own position, so that a plan sees 0 for a foot where it stands; except the height
-    ``<foot>_foot_z``, measured from ``landing_depth`` below the standing sole. A plan's
-    touchdown region (±5 mm about 0 in the walks) then means "within 1 mm of the floor or
-    pressed into it": a PD descent aiming at the region's centre pushes the sole onto the
-    floor instead of hovering 4 mm above it, where the region is met but no weight is
-    carried.
-    """
-    origin = {}
-    for channel in plant.channels:
-        if channel.startswith("cm_"):
-            axis = channel[-1]
-            left = plant.state(f"left_foot_{axis}").y
-            right = plant.state(f"right_foot_{axis}").y
-            origin[channel] = 0.5 * (left + right)
-        else:
-            depth = landing_depth if channel.endswith("_z") else 0.0
-            origin[channel] = plant.state(channel).y - depth
-    return origin
-
-
-PUSH_DURATION = 0.1  # [s] of a biped push
 VIDEO_FPS = 25.0  # [1/s] frames per simulated second of --video
 
 
-def schedule_biped_pushes(plant: Plant, jumps: list[StateJump]) -> None:
-    """Deliver CM velocity jumps on the biped as pelvis pushes.
-
-    A jump of ``dyd`` [m/s] on ``cm_x``/``cm_y`` at ``time`` becomes a horizontal force
-    ``m·dyd / 0.1 s`` [N] on the pelvis origin for 0.1 s from ``time``: the same impulse,
-    spread over 0.1 s (the whole-body controller reacts meanwhile, so the CM velocity
-    changes by less than ``dyd``).
-    """
-    from chekhov_run.plants.base import Push
-    from chekhov_run.plants.biped import BipedPlant
-
-    assert isinstance(plant, BipedPlant)
-    pelvis = plant.data.xpos[plant.model.body("pelvis").id].copy()
-    for j in jumps:
-        force = [0.0, 0.0, 0.0]
-        force["xy".index(j.system[-1])] = plant.index.mass * j.dyd / PUSH_DURATION
-        plant.push(Push.of(force, pelvis, PUSH_DURATION, start=j.time))
-
-
-def _fires_at_target(fire: FireRule, plant: PlantKind) -> bool:
-    """Whether events wait for their target time (``--fire``; auto: on the biped)."""
-    if fire is FireRule.auto:
-        return plant is PlantKind.biped
-    return fire is FireRule.target
+def dispatch_config(
+    plant: PlantKind, fire: FireRule, resolve: ResolveRule, retime: bool
+) -> DispatchConfig:
+    """Return the dispatcher options of ``qcp-run run`` (``--fire auto``: the plant's preset)."""
+    config = default_config(plant.value)
+    if fire is not FireRule.auto:
+        config = config.but(fire="greedy" if fire is FireRule.earliest else "target")
+    return config.but(resolve=resolve.value, retime=retime)
 
 
 @app.command("run")
@@ -235,13 +158,7 @@ def run_command(
             )
         the_plant, origin = build_plant(plant.value, qcp, seed)
         dispatcher = Dispatcher(
-            qcp,
-            the_plant,
-            origin=origin,
-            resolve=resolve.value,
-            touchdown_gate=plant is PlantKind.biped,
-            retime=retime,
-            early_margin=math.inf if _fires_at_target(fire, plant) else -1e-7,
+            qcp, the_plant, dispatch_config(plant, fire, resolve, retime), origin=origin
         )
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["EDGE_EPS", "convex_hull", "halfplanes", "margin"]
+__all__ = ["EDGE_EPS", "Sections", "convex_hull", "halfplanes", "margin"]
 
 EDGE_EPS = 1e-12  # edges shorter than this (in the coordinates' units) carry no direction
 
@@ -95,3 +95,53 @@ def margin(normals: np.ndarray, offsets: np.ndarray, x: npt.ArrayLike) -> float:
         The margin, in the coordinates' units (−inf for a degenerate polygon).
     """
     return float(np.min(offsets - normals @ np.asarray(x, dtype=np.float64)))
+
+
+class Sections:
+    """H-forms of a grid of polygons (an activity's sections), padded for vectorised margins.
+
+    ``margins(x)[t, k] = min_i (h[t, k, i] − N[t, k, i] · x)``; an empty or degenerate
+    section has margin −inf.
+
+    Args:
+        vertices: (V, 2) every polygon's vertices, CCW, one after the other.
+        offsets: (n_t · n_k + 1,) where each polygon starts in ``vertices``, row-major
+            over ``(tube, step)``.
+        shape: ``(n_t, n_k)``: tubes and steps (remaining ticks 0 … K).
+    """
+
+    def __init__(self, vertices: np.ndarray, offsets: np.ndarray, shape: tuple[int, int]) -> None:
+        n_t, n_k = shape
+        # All polygons at once from packed arrays (one vertex array plus offsets): one
+        # H-form per polygon costs seconds on the ten-step walk's 50 000 sections.
+        counts = np.diff(offsets)  # (P,)
+        n_poly = len(counts)
+        rows = max(3, int(counts.max(initial=0)))
+        poly = np.repeat(np.arange(n_poly), counts)  # (V,) polygon of each vertex
+        slot = np.arange(len(vertices)) - offsets[:-1][poly]  # (V,) its index in it
+        following = np.arange(len(vertices)) + 1
+        last = offsets[1:][counts > 0] - 1
+        following[last] = offsets[:-1][counts > 0]  # close each polygon
+        edges = vertices[following] - vertices  # (V, 2)
+        length = np.linalg.norm(edges, axis=1)
+        ok = length > EDGE_EPS  # zero-length edges say nothing
+        normals = np.zeros_like(edges)
+        normals[ok] = np.stack([edges[ok, 1], -edges[ok, 0]], axis=1) / length[ok, None]
+        h = np.where(ok, np.einsum("ij,ij->i", normals, vertices), np.inf)
+        packed_n = np.zeros((n_poly, rows, 2))  # padded rows: 0 · x ≤ inf
+        packed_h = np.full((n_poly, rows), np.inf)
+        packed_n[poly, slot] = normals
+        packed_h[poly, slot] = h
+        packed_h[counts < 3, 0] = -np.inf  # empty or degenerate: contains nothing
+        self.normals: np.ndarray = packed_n.reshape(n_t, n_k, rows, 2)
+        self.offsets: np.ndarray = packed_h.reshape(n_t, n_k, rows)
+
+    def margins(self, x: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
+        """Return (n_tubes, n) margins of ``x`` in the sections of ``steps`` (all: K + 1) [m]."""
+        if steps is None:
+            return np.min(self.offsets - self.normals @ x, axis=-1)
+        return np.min(self.offsets[:, steps] - self.normals[:, steps] @ x, axis=-1)
+
+    def margin(self, tube: int, step: int, x: np.ndarray) -> float:
+        """Return the margin of ``x`` in one section [m]."""
+        return float(np.min(self.offsets[tube, step] - self.normals[tube, step] @ x))

@@ -25,10 +25,21 @@ import numpy as np
 import numpy.typing as npt
 import qpsolvers
 
+from chekhov_run.config import DEFAULT_SOLVER
 from chekhov_run.geometry import halfplanes
 from chekhov_run.siso import transition
 
-DEFAULT_SOLVER = "daqp"
+__all__ = [
+    "DEFAULT_SOLVER",
+    "SetpointChoice",
+    "SetpointFailure",
+    "SetpointQP",
+    "aim_setpoint",
+    "build_setpoint_qp",
+    "choose_setpoint",
+    "solve_setpoint_qp",
+]
+
 REGULARIZATION = 1e-6  # ε, relative to the prediction term's scale
 GOAL_MARGIN = 1e-7  # [m, m/s] the prediction is kept this far inside the goal when it can be
 # daqp's default primal tolerance (1e-6) lets the prediction leave the goal by ~1e-6,
@@ -53,6 +64,146 @@ class SetpointChoice:
     solve_time: float
 
 
+@dataclass(frozen=True)
+class SetpointFailure:
+    """Why a setpoint QP gave no setpoints.
+
+    Attributes:
+        infeasible: the solver found no point (True), or its point left the goal (False).
+        message: one line, with the amount when it is known.
+    """
+
+    infeasible: bool
+    message: str
+
+
+@dataclass(frozen=True)
+class SetpointQP:
+    """The setpoint QP of one state and remaining time, over the setpoints that are free.
+
+    Attributes:
+        problem: the QP over the free setpoints (``qpsolvers.Problem``: ``P``, ``q``,
+            goal rows ``G u ≤ h``, box ``lb ≤ u ≤ ub``); None when no setpoint is free.
+        free: indices (0: y_set, 1: yd_set) of the free setpoints.
+        fixed: (2,) the setpoints, with the free ones at their box's middle.
+        jacobian: (2, 2) ``d x(d) / d u = γ bᵀ``.
+        p0: (2,) ``Φ(d) x0``: the prediction without input.
+        normals: (k, 2) the goal's outward normals N.
+        offsets: (k,) its offsets h (before any shrink).
+    """
+
+    problem: qpsolvers.Problem | None
+    free: tuple[int, ...]
+    fixed: np.ndarray
+    jacobian: np.ndarray
+    p0: np.ndarray
+    normals: np.ndarray
+    offsets: np.ndarray
+
+    def predict(self, u: np.ndarray) -> np.ndarray:
+        """Return the predicted final state ``p0 + γ bᵀ u`` for setpoints ``u``, (2,)."""
+        return self.p0 + self.jacobian @ u
+
+
+def build_setpoint_qp(
+    kp: float,
+    kd: float,
+    x0: npt.ArrayLike,
+    remaining: float,
+    goal_normals: npt.ArrayLike,
+    goal_offsets: npt.ArrayLike,
+    goal_centre: npt.ArrayLike,
+    y_set_limits: tuple[float, float],
+    yd_set_limits: tuple[float, float],
+    *,
+    shrink: float = 0.0,
+) -> SetpointQP:
+    """Build the setpoint QP; its goal rows are the goal shrunk by ``shrink``.
+
+    A setpoint with equal limits, or whose gain is zero, is not a decision: it is fixed
+    and left out of the QP (daqp was seen to fail on ``lb == ub`` rows).
+
+    Args:
+        kp: stiffness gain [1/s²].
+        kd: damping gain [1/s].
+        x0: (2,) current state (y, y').
+        remaining: time left until the activity's finish [s], ≥ 0.
+        goal_normals: (k, 2) outward normals N of the goal polygon.
+        goal_offsets: (k,) offsets h: the goal is {x : N x ≤ h}.
+        goal_centre: (2,) the point c the prediction is pulled toward.
+        y_set_limits: (lo, hi) bounds on y_set.
+        yd_set_limits: (lo, hi) bounds on yd_set.
+        shrink: the rows are ``N x(d) ≤ h − shrink`` (negative: a slack) [m].
+
+    Returns:
+        The QP, inspectable matrix by matrix.
+    """
+    x0 = np.asarray(x0, dtype=np.float64)
+    normals = np.asarray(goal_normals, dtype=np.float64)
+    offsets = np.asarray(goal_offsets, dtype=np.float64)
+    centre = np.asarray(goal_centre, dtype=np.float64)
+    phi, gamma = transition(kp, kd, np.array([remaining]))
+    p0 = phi[0] @ x0  # (2,)
+    g = gamma[0]  # (2,)
+    b = np.array([kp, kd], dtype=np.float64)
+    lo = np.array([y_set_limits[0], yd_set_limits[0]], dtype=np.float64)
+    hi = np.array([y_set_limits[1], yd_set_limits[1]], dtype=np.float64)
+    mid = 0.5 * (lo + hi)  # (2,)
+    free = [i for i in (0, 1) if hi[i] > lo[i] and b[i] != 0.0]
+    u = np.where(b != 0.0, lo, np.clip(0.0, lo, hi))  # (2,) the fixed values
+    u[free] = mid[free]
+    jac = np.outer(g, b)  # (2, 2): d prediction / d u
+    problem = None
+    if free:
+        p_fixed = p0 + jac @ u - jac[:, free] @ u[free]  # prediction without the free part
+        jf = jac[:, free]  # (2, f)
+        scale = max(float(np.sum(jf * jf)), 1e-12)
+        eps = REGULARIZATION * scale
+        problem = qpsolvers.Problem(
+            P=2.0 * (jf.T @ jf + eps * np.eye(len(free))),
+            q=2.0 * (jf.T @ (p_fixed - centre) - eps * mid[free]),
+            G=normals @ jf,  # (k, f)
+            h=offsets - normals @ p_fixed - shrink,  # (k,)
+            lb=lo[free],
+            ub=hi[free],
+        )
+    return SetpointQP(problem, tuple(free), u, jac, p0, normals, offsets)
+
+
+def solve_setpoint_qp(
+    qp: SetpointQP, *, solver: str = DEFAULT_SOLVER, tolerance: float = 1e-9
+) -> SetpointChoice | SetpointFailure:
+    """Solve a setpoint QP; return the setpoints, or why there are none.
+
+    Args:
+        qp: from :func:`build_setpoint_qp`.
+        solver: a qpsolvers backend name (daqp, quadprog, clarabel, ...).
+        tolerance: how far the prediction may leave the (unshrunk) goal's rows before the
+            solution is refused: ``10 · tolerance + 1e-9`` (absolute, in the rows' units).
+
+    Returns:
+        The choice, or the failure.
+    """
+    u = qp.fixed.copy()
+    started = time.perf_counter()
+    if qp.problem is not None:
+        solution = qpsolvers.solve_problem(qp.problem, solver, **SOLVER_OPTIONS.get(solver, {}))
+        if not solution.found or solution.x is None:
+            return SetpointFailure(
+                True, f"the {solver} solver found no setpoint keeping the prediction in the goal"
+            )
+        free = list(qp.free)
+        u[free] = np.clip(solution.x, qp.problem.lb, qp.problem.ub)
+    elapsed = time.perf_counter() - started
+    predicted = qp.predict(u)
+    excess = float(np.max(qp.normals @ predicted - qp.offsets))
+    if excess > 10 * tolerance + 1e-9:
+        return SetpointFailure(
+            False, f"the solver's setpoints leave the goal by {excess:.3g} (rows' units)"
+        )
+    return SetpointChoice(float(u[0]), float(u[1]), predicted, elapsed)
+
+
 def choose_setpoint(
     kp: float,
     kd: float,
@@ -68,7 +219,12 @@ def choose_setpoint(
     tolerance: float = 1e-9,
     margin: float = GOAL_MARGIN,
 ) -> SetpointChoice | None:
-    """Solve the setpoint QP; return None when no admissible setpoint reaches the goal.
+    """Solve the setpoint QP, ``margin`` inside the goal first, then on its boundary.
+
+    Where the centre is out of reach the optimum sits on the goal's boundary, and
+    rounding would leave it just outside (a successor's section starts exactly there):
+    so aim ``margin`` inside first; only if that is infeasible, accept the boundary
+    itself, up to ``tolerance``.
 
     Args:
         kp: stiffness gain [1/s²].
@@ -85,73 +241,78 @@ def choose_setpoint(
         margin: how far inside the goal the prediction is kept when it can be (absolute).
 
     Returns:
-        The setpoints and the prediction, or None if the QP is infeasible.
+        The setpoints and the prediction, or None if no admissible setpoint reaches the goal.
     """
-    x0 = np.asarray(x0, dtype=np.float64)
-    normals = np.asarray(goal_normals, dtype=np.float64)
-    offsets = np.asarray(goal_offsets, dtype=np.float64)
-    centre = np.asarray(goal_centre, dtype=np.float64)
-    phi, gamma = transition(kp, kd, np.array([remaining]))
-    p0 = phi[0] @ x0  # (2,)
-    g = gamma[0]  # (2,)
-    b = np.array([kp, kd], dtype=np.float64)
-    lo = np.array([y_set_limits[0], yd_set_limits[0]], dtype=np.float64)
-    hi = np.array([y_set_limits[1], yd_set_limits[1]], dtype=np.float64)
-    mid = 0.5 * (lo + hi)  # (2,)
-
-    # A setpoint with equal limits, or one whose gain is zero, is not a decision: fix it
-    # and leave it out of the QP (daqp was seen to fail on lb == ub rows).
-    free = [i for i in (0, 1) if hi[i] > lo[i] and b[i] != 0.0]
-    u = np.where(b != 0.0, lo, np.clip(0.0, lo, hi))  # (2,) the fixed values
-    u[free] = mid[free]
-    jac = np.outer(g, b)  # (2, 2): d prediction / d u
-    p_fixed = p0 + jac @ u - jac[:, free] @ u[free]  # prediction without the free part
-    rows = normals @ jac[:, free]  # (k, f)
-    started = time.perf_counter()
-    if free:
-        jf = jac[:, free]  # (2, f)
-        scale = max(float(np.sum(jf * jf)), 1e-12)
-        eps = REGULARIZATION * scale
-        hessian = 2.0 * (jf.T @ jf + eps * np.eye(len(free)))
-        linear = 2.0 * (jf.T @ (p_fixed - centre) - eps * mid[free])
-        base = offsets - normals @ p_fixed  # (k,)
-        # Aim ``margin`` inside the goal first: where the centre is out of reach the
-        # optimum sits on the goal's boundary, and rounding would leave it just outside
-        # (a successor's section starts exactly there). Only if that is infeasible, accept
-        # the boundary itself, up to ``tolerance``.
-        solution = None
-        for rhs in (base - margin, base + tolerance):
-            solution = qpsolvers.solve_qp(
-                hessian,
-                linear,
-                G=rows,
-                h=rhs,
-                lb=lo[free],
-                ub=hi[free],
-                solver=solver,
-                **SOLVER_OPTIONS.get(solver, {}),
-            )
-            if solution is not None:
-                break
-        if solution is None:
-            return None
-        u[free] = np.clip(solution, lo[free], hi[free])
-    elapsed = time.perf_counter() - started
-    predicted = p0 + jac @ u
-    if np.any(normals @ predicted - offsets > 10 * tolerance + 1e-9):
-        return None
-    return SetpointChoice(float(u[0]), float(u[1]), predicted, elapsed)
+    for shrink in (margin, -tolerance):
+        qp = build_setpoint_qp(
+            kp,
+            kd,
+            x0,
+            remaining,
+            goal_normals,
+            goal_offsets,
+            goal_centre,
+            y_set_limits,
+            yd_set_limits,
+            shrink=shrink,
+        )
+        result = solve_setpoint_qp(qp, solver=solver, tolerance=tolerance)
+        if isinstance(result, SetpointChoice):
+            return result
+        if not result.infeasible:
+            return None  # the solver's own point is off: relaxing would not help
+    return None
 
 
-def polygon_halfplanes(vertices: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return (N, h, centre) of a counter-clockwise convex polygon: {x : N x ≤ h}.
+def aim_setpoint(
+    kp: float,
+    kd: float,
+    x0: npt.ArrayLike,
+    remaining: float,
+    goal: npt.ArrayLike,
+    y_set_limits: tuple[float, float],
+    yd_set_limits: tuple[float, float],
+    *,
+    aim_margin: float,
+    solver: str = DEFAULT_SOLVER,
+) -> SetpointChoice | None:
+    """Setpoints that reach the goal polygon, aimed ``aim_margin`` inside it, then relaxed.
+
+    The aim is at most half the goal's depth (its centre's margin), so a thin goal is
+    not over-asked; if no setpoint reaches the goal shrunk by the aim, the goal itself.
+    Pulled toward the goal's centre (the vertex mean).
 
     Args:
-        vertices: (k, 2) counter-clockwise vertices.
+        kp: stiffness gain [1/s²].
+        kd: damping gain [1/s].
+        x0: (2,) current state (y, y').
+        remaining: time left [s].
+        goal: (k, 2) the goal polygon, CCW.
+        y_set_limits: (lo, hi) bounds on y_set.
+        yd_set_limits: (lo, hi) bounds on yd_set.
+        aim_margin: how far inside the goal to aim [m].
+        solver: qpsolvers backend.
 
     Returns:
-        N (k, 2) unit outward normals, h (k,) offsets, centre (2,) the vertex mean.
+        The choice, or None when no admissible setpoint reaches the goal.
     """
-    v = np.asarray(vertices, dtype=np.float64)
-    normals, offsets = halfplanes(v)
-    return normals, offsets, v.mean(axis=0)
+    vertices = np.asarray(goal, dtype=np.float64)
+    normals, offsets = halfplanes(vertices)
+    centre = np.mean(vertices, axis=0)
+    depth = float(np.min(offsets - normals @ centre))
+    for aim in (min(aim_margin, 0.5 * max(depth, 0.0)), 0.0):
+        choice = choose_setpoint(
+            kp,
+            kd,
+            x0,
+            remaining,
+            normals,
+            offsets - aim,
+            centre,
+            y_set_limits,
+            yd_set_limits,
+            solver=solver,
+        )
+        if choice is not None:
+            return choice
+    return None

@@ -2,20 +2,24 @@
 
 Real physics (~3 s wall for the two-step walk, ~7 s for the ten-step one): the plan's
 SISO channels drive the whole-body controller through ``chekhov_run.dispatcher``, with the
-CLI's origin (``cli.biped_origin``), touchdown gate and ``--fire target`` rule.
+CLI's wiring (``chekhov_run.wiring``: origin, touchdown gate, ``--fire target``).
 """
 
 from __future__ import annotations
 
+<<<<<<< tests/test_biped_walk.py
+=======
 import math
 
+>>>>>>> /tmp/tmp.HeEjRUqKEC/new
 import pytest
 from conftest import CompiledPlans
 
 from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.cli import biped_origin
-from chekhov_run.dispatcher import Dispatcher, RunReport
-from chekhov_run.plants.biped import BipedConfig, BipedPlant
+from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.plants.biped import BipedPlant
+from chekhov_run.records import RunReport
+from chekhov_run.wiring import build_plant, default_config
 
 #: Slack on window bounds for float rounding of tick times [s].
 EPS = 1e-9
@@ -27,16 +31,10 @@ def plans(compiled_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
 
 
 def walk(qcp: QualitativeControlPlan, seed: int | None = None) -> tuple[RunReport, BipedPlant]:
-    """Dispatch a plan on the biped the way ``qcp-run run --plant biped --fire target`` does."""
-    config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
-    plant = BipedPlant(config)
-    dispatcher = Dispatcher(
-        qcp,
-        plant,
-        origin=biped_origin(plant),
-        touchdown_gate=True,
-        early_margin=math.inf,  # --fire target
-    )
+    """Dispatch a plan on the biped as ``qcp-run run --plant biped`` does (``--fire auto``)."""
+    plant, origin = build_plant("biped", qcp, seed)
+    assert isinstance(plant, BipedPlant)
+    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
     return dispatcher.run(), plant
 
 

@@ -18,8 +18,11 @@ from chekhov_run.campaign import (
     run_fixed_schedule,
     trials,
 )
-from chekhov_run.dispatcher import Dispatcher, StateJump, initial_states
+from chekhov_run.config import PRESETS
+from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.disturbances import StateJump
 from chekhov_run.plants.ideal import IdealPlant
+from chekhov_run.wiring import initial_states
 
 BINS = (0.3, 1.0)  # [m/s]
 RUNS = 6
@@ -91,7 +94,7 @@ def test_large_jump_is_aborted_cleanly(sway: QualitativeControlPlan) -> None:
 
 def test_fixed_schedule_replays_the_reference(sway: QualitativeControlPlan) -> None:
     start = initial_states(sway)
-    reference = Dispatcher(sway, IdealPlant(start), early_margin=math.inf).run()
+    reference = Dispatcher(sway, IdealPlant(start), PRESETS["target"]).run()
     schedule = fixed_schedule(sway, reference)
     outcome = run_fixed_schedule(sway, start, schedule)
     assert outcome.event_times == {e.name: e.time for e in reference.events}

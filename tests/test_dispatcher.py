@@ -11,18 +11,19 @@ import pytest
 from conftest import CompiledPlans
 
 from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.dispatcher import (
-    Dispatcher,
-    DispatchError,
-    RunReport,
-    StateJump,
-    initial_states,
-    jump_schedule,
-    support_for,
-)
+from chekhov_run.config import DispatchConfig
+from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.disturbances import StateJump, jump_schedule
+from chekhov_run.exceptions import DispatchError
 from chekhov_run.plants.base import Support
 from chekhov_run.plants.ideal import IdealPlant
+from chekhov_run.plants.support import support_for
+from chekhov_run.records import RunReport
 from chekhov_run.runlog import read_log, summarize, write_log, write_report
+<<<<<<< tests/test_dispatcher.py
+from chekhov_run.wiring import initial_states
+=======
+>>>>>>> /tmp/tmp.HeEjRUqKEC/new
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +38,9 @@ def dispatch(
     seed: int | None = None,
     **options: object,
 ) -> tuple[RunReport, Dispatcher]:
+    """Dispatch on the ideal plant; ``options`` are :class:`DispatchConfig` fields."""
     plant = IdealPlant(initial_states(qcp, seed) or {"none": (0.0, 0.0)})
-    dispatcher = Dispatcher(qcp, plant, **options)  # type: ignore[arg-type]
+    dispatcher = Dispatcher(qcp, plant, DispatchConfig(**options))  # type: ignore[arg-type]
     return dispatcher.run(before_tick=jump_schedule(jumps or [])), dispatcher
 
 
@@ -295,7 +297,7 @@ def test_fire_at_target_keeps_the_chosen_durations(
     plans: dict[str, QualitativeControlPlan],
 ) -> None:
     qcp = plans["walk-2-steps"]
-    report, _ = dispatch(qcp, early_margin=math.inf)
+    report, _ = dispatch(qcp, fire="target")
     assert report.succeeded, report.abort
     assert not report.retimings
     for a in report.activities:
@@ -306,12 +308,11 @@ def test_fire_at_target_keeps_the_chosen_durations(
 def test_packed_section_margins_match_each_polygon(
     plans: dict[str, QualitativeControlPlan],
 ) -> None:
-    from chekhov_run.dispatcher import _Sections
-    from chekhov_run.setpoint import polygon_halfplanes
+    from chekhov_run.geometry import Sections, halfplanes
 
     rng = np.random.default_rng(7)
     for a in plans["walk-2-steps"].activities.values():
-        sections = _Sections(a)
+        sections = Sections(*a.packed_sections(), (a.n_tubes, a.n_steps + 1))
         for _ in range(20):
             tube, step = int(rng.integers(a.n_tubes)), int(rng.integers(a.n_steps + 1))
             x = rng.normal(0.0, 0.05, 2)
@@ -319,7 +320,7 @@ def test_packed_section_margins_match_each_polygon(
             if len(poly) < 3:
                 assert sections.margin(tube, step, x) == -math.inf
                 continue
-            normals, offsets, _ = polygon_halfplanes(poly)
+            normals, offsets = halfplanes(poly)
             expected = float(np.min(offsets - normals @ x))
             assert sections.margin(tube, step, x) == pytest.approx(expected, abs=1e-12)
 
@@ -361,13 +362,13 @@ def test_a_fall_aborts_the_run(plans: dict[str, QualitativeControlPlan]) -> None
     assert (report.abort.time, report.abort.message) == (0.5, "the plant reports a fall")
 
 
-@pytest.mark.parametrize("early_margin", [-1e-7, math.inf], ids=["earliest", "target"])
+@pytest.mark.parametrize("fire", ["greedy", "target"])
 @pytest.mark.parametrize("seed", range(3))
 def test_seeded_walk_starts_succeed_without_retiming(
-    seed: int, early_margin: float, plans: dict[str, QualitativeControlPlan]
+    seed: int, fire: str, plans: dict[str, QualitativeControlPlan]
 ) -> None:
     qcp = plans["walk-2-steps"]
-    report, _ = dispatch(qcp, seed=seed, early_margin=early_margin)
+    report, _ = dispatch(qcp, seed=seed, fire=fire)
     assert report.succeeded, report.abort
     assert report.retimings == ()
     assert_schedule_is_consistent(qcp, report)

@@ -17,7 +17,7 @@ from chekhov_compile.gait import GaitParameters, gait_command, generate_gait
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.setpoint import polygon_halfplanes
+from chekhov_run.geometry import halfplanes
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 
@@ -252,7 +252,7 @@ def test_too_short_initial_shift_is_refused() -> None:
 
 
 def _inside(x: np.ndarray, region: np.ndarray) -> bool:
-    normals, offsets, _ = polygon_halfplanes(region)
+    normals, offsets = halfplanes(region)
     return bool(np.all(normals @ x - offsets <= 1e-6))
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Literal, Protocol, runtime_checkable
 
@@ -169,6 +170,35 @@ class Plant(Protocol):
 
     def set_support(self, support: Support) -> None:
         """Command the support mode (``double``, ``left`` or ``right``)."""
+        ...
+
+    def set_activities(self, active: Collection[str], started: Collection[str]) -> None:
+        """Say, at an event, which channels a running activity drives and which just started.
+
+        A legged plant derives its support mode from it (a driven foot channel swings:
+        :class:`~chekhov_run.plants.support.SwingClock`); the ideal plant records it.
+        """
+        ...
+
+    def may_finish(self, ending: Collection[str], starting: Collection[str]) -> bool:
+        """Whether activities ending on channels ``ending`` may finish now (an event's gate).
+
+        ``starting``: channels whose activities start at the same event. The biped says
+        no while a foot whose swing ends has not touched down since the swing began.
+        """
+        ...
+
+    def jump(self, channel: str, dy: float = 0.0, dyd: float = 0.0) -> None:
+        """Jump a channel's state by ``dy`` [m] and ``dyd`` [m/s] (a disturbance).
+
+        Raises:
+            PlantError: the plant cannot (a physical plant is pushed instead).
+        """
+        ...
+
+    @property
+    def fallen(self) -> bool:
+        """Whether the plant has fallen (nothing is left to dispatch then)."""
         ...
 
     def advance(self, duration: float) -> list[ObservedEvent]:

@@ -22,7 +22,7 @@ lift-off are reported from the contacts with their times.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 
 import mujoco
@@ -48,7 +48,7 @@ from chekhov_run.plants.biped_model import (
     load_model,
     measured_cop,
 )
-from chekhov_run.plants.support import project_to_polygon, shrink_polygon
+from chekhov_run.plants.support import SwingClock, project_to_polygon, shrink_polygon
 from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, WholeBodyController
 
 CM_CHANNELS = ("cm_x", "cm_y")
@@ -159,6 +159,7 @@ class BipedPlant:
         mujoco.mj_forward(m, d)
         self._support: Support = "double"
         self._commanded: Support = "double"
+        self._clock = SwingClock()
         self._events: list[ObservedEvent] = []
         self._pushes: list[tuple[Push, float, np.ndarray]] = []
         self.times = TickTimes()
@@ -341,6 +342,27 @@ class BipedPlant:
         if support != "double":
             self._set_support(support)
 
+    def set_activities(self, active: Collection[str], started: Collection[str]) -> None:
+        """Command the support mode the driven foot channels imply; time the swings."""
+        support = self._clock.activities(active, started, self.time)
+        if support is not None:
+            self.set_support(support)
+
+    def may_finish(self, ending: Collection[str], starting: Collection[str]) -> bool:
+        """Whether each foot whose swing ends has touched down since the swing began."""
+        return self._clock.may_finish(ending, starting)
+
+    def jump(self, channel: str, dy: float = 0.0, dyd: float = 0.0) -> None:
+        """Refuse: a physical plant's state cannot jump; push it instead.
+
+        Raises:
+            PlantError: always.
+        """
+        raise PlantError(
+            f"the biped cannot jump the state of {channel!r}; push it instead "
+            "(qcp-run run --push cm_y:TIME:0:DYD delivers a pelvis push)"
+        )
+
     def _set_support(self, support: Support) -> None:
         self._support = support
         self._events.append(ObservedEvent("support", self.time, support, f"{support} support"))
@@ -463,6 +485,8 @@ class BipedPlant:
                 self._contact[foot] = touching
                 self._pending[foot] = 0
                 kind: EventKind = "touchdown" if touching else "liftoff"
+                if touching:
+                    self._clock.touched_down(foot, self._pending_since[foot])
                 self._events.append(
                     ObservedEvent(kind, self._pending_since[foot], foot, f"{foot} foot {kind}")
                 )

@@ -10,7 +10,7 @@ channels imply, ``y − y'' z_c / g``, without clipping it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from chekhov_run.plants.base import (
     Push,
     Support,
 )
+from chekhov_run.plants.support import SwingClock
 from chekhov_run.siso import transition
 
 GRAVITY = 9.81  # [m/s²]
@@ -55,6 +56,7 @@ class IdealPlant:
         self.mass, self.cm_height = float(mass), float(cm_height)
         self._time = 0.0
         self._support: Support = "double"
+        self._clock = SwingClock()
         self._events: list[ObservedEvent] = []
         self._pushes: list[Push] = []
 
@@ -95,6 +97,21 @@ class IdealPlant:
         if support != self._support:
             self._support = support
             self._events.append(ObservedEvent("support", self._time, support, support))
+
+    def set_activities(self, active: Collection[str], started: Collection[str]) -> None:
+        """Command the support mode the driven foot channels imply (recorded as an event)."""
+        support = self._clock.activities(active, started, self._time)
+        if support is not None:
+            self.set_support(support)
+
+    def may_finish(self, ending: Collection[str], starting: Collection[str]) -> bool:
+        """Always: the ideal plant has no contacts to wait for."""
+        return True
+
+    @property
+    def fallen(self) -> bool:
+        """Never: the ideal plant has nothing to fall."""
+        return False
 
     def jump(self, channel: str, dy: float = 0.0, dyd: float = 0.0) -> None:
         """Disturb a channel by a state jump.

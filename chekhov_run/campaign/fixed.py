@@ -1,0 +1,208 @@
+"""The fixed-schedule executor: every event at a time chosen before the run, no re-timing."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.campaign.judge import TOLERANCE, Outcome
+from chekhov_run.config import DEFAULT_SOLVER, PRESETS
+from chekhov_run.disturbances import StateJump, jump_schedule
+from chekhov_run.geometry import halfplanes, margin
+from chekhov_run.plants.ideal import IdealPlant
+from chekhov_run.records import RunReport
+from chekhov_run.setpoint import aim_setpoint
+from chekhov_run.siso import transition
+
+__all__ = ["FixedSchedule", "fixed_schedule", "run_fixed_schedule"]
+
+#: The fixed executor's QP aims this far inside the goal [m]: the dispatcher's own aim.
+AIM_MARGIN = PRESETS["greedy"].aim_margin
+
+
+@dataclass(frozen=True)
+class FixedSchedule:
+    """Event times and fan-out tubes fixed before a run.
+
+    Attributes:
+        ticks: the tick of each event (time / Δ).
+        tubes: per activity, the tube of the reference run at its finish.
+    """
+
+    ticks: Mapping[str, int]
+    tubes: Mapping[str, int]
+
+
+def fixed_schedule(qcp: QualitativeControlPlan, report: RunReport) -> FixedSchedule:
+    """Return the schedule of a (successful, undisturbed) dispatcher run.
+
+    Raises:
+        ValueError: the run did not fire every event.
+    """
+    if not report.succeeded:
+        raise ValueError(
+            f"the reference run of {qcp.plan_name!r} aborted: "
+            f"{report.abort.message if report.abort else '?'}"
+        )
+    dt = qcp.control_period
+    return FixedSchedule(
+        ticks={e.name: int(round(e.time / dt)) for e in report.events},
+        tubes={a.name: a.tube for a in report.activities},
+    )
+
+
+class _Fixed:
+    """Bookkeeping of one activity under the fixed executor."""
+
+    def __init__(self, a: ActivityPlan, finish: int, candidates: list[int]) -> None:
+        self.plan = a
+        self.finish = finish  # its finish tick
+        self.candidates = candidates  # tubes serving the fixed successor duration
+        self.phi, self.gamma = transition(a.kp, a.kd, a.durations)
+        self.tube = candidates[0]
+        self.v = math.nan  # kp·y_set + kd·yd_set in force; NaN: solve at the next tick
+
+    def goal(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the H-form of the goal of the tube in force (one −inf row: degenerate)."""
+        return halfplanes(self.plan.tube_goals[self.tube])
+
+
+class _Disturber:
+    """The fixed executor's side of :func:`~chekhov_run.disturbances.jump_schedule`."""
+
+    def __init__(self, plant: IdealPlant) -> None:
+        self.plant = plant
+        self.now = 0.0  # [s]
+
+    def disturb(self, system: str, dy: float = 0.0, dyd: float = 0.0) -> None:
+        """Jump a system's state now."""
+        self.plant.jump(system, dy, dyd)
+
+
+def _candidates(qcp: QualitativeControlPlan, a: ActivityPlan, schedule: FixedSchedule) -> list[int]:
+    """Tubes of ``a`` that serve its successor's fixed duration and tube."""
+    own = schedule.tubes.get(a.name, 0)
+    if a.n_tubes == 1 or a.successor is None or not a.serves.size:
+        return [own]
+    successor = qcp.activities[a.successor]
+    j = schedule.ticks[successor.finish] - schedule.ticks[a.finish]
+    rows = a.serves[(a.serves[:, 2] == j) & (a.serves[:, 1] == schedule.tubes[a.successor])]
+    tubes = sorted(set(rows[:, 0].tolist()))
+    # The reference tube serves these by construction; keep it first (ties go to it).
+    return [own] + [t for t in tubes if t != own]
+
+
+def run_fixed_schedule(
+    qcp: QualitativeControlPlan,
+    start: Mapping[str, tuple[float, float]],
+    schedule: FixedSchedule,
+    jumps: Sequence[StateJump] = (),
+    *,
+    solver: str = DEFAULT_SOLVER,
+) -> Outcome:
+    """Execute a plan on the ideal plant with every event at its fixed tick.
+
+    At an event's tick the activities finishing there stop (their end states are
+    recorded, whatever they are) and those starting there get their gains. Each running
+    activity's setpoints come from the setpoint QP (Fig. 9) for its fixed remaining time,
+    solved when the prediction with the held setpoints leaves its tube goal (the
+    dispatcher's ``on_exit`` rule), on the candidate tube (serving the successor's fixed
+    duration) whose section holds the state with the largest margin. When the QP has no
+    solution the setpoints are held and the QP is tried again at the next tick; nothing
+    else happens: no re-timing, no abort.
+
+    Args:
+        qcp: the plan.
+        start: the ideal plant's start state per system, ``(y [m], y' [m/s])``.
+        schedule: the event ticks and tubes.
+        jumps: disturbances, applied at the first tick at or after their time.
+        solver: qpsolvers backend.
+
+    Returns:
+        The outcome (never aborted).
+    """
+    plant = IdealPlant(start)
+    dt = qcp.control_period
+    disturber = _Disturber(plant)
+    apply_jumps = jump_schedule(jumps)
+    by_tick: dict[int, list[str]] = {}
+    for name in qcp.events:  # plan order at equal ticks
+        by_tick.setdefault(schedule.ticks[name], []).append(name)
+    running: dict[str, _Fixed] = {}
+    event_times: dict[str, float] = {}
+    end_states: dict[str, tuple[float, tuple[float, float]]] = {}
+    infeasible = 0
+    last = max(schedule.ticks.values())
+    for tick in range(last + 1):
+        now = round(tick * dt, 9)
+        disturber.now = now
+        apply_jumps(disturber)
+        for event in by_tick.get(tick, []):
+            event_times[event] = now
+            for name in [n for n, r in running.items() if r.plan.finish == event]:
+                s = plant.state(running.pop(name).plan.system)
+                end_states[name] = (now, (s.y, s.yd))
+            for name, a in qcp.activities.items():
+                if a.start == event:
+                    running[name] = _Fixed(
+                        a, schedule.ticks[a.finish], _candidates(qcp, a, schedule)
+                    )
+                    plant.set_gains(a.system, a.kp, a.kd)
+        if tick == last:
+            break
+        for r in running.values():
+            a = r.plan
+            s = plant.state(a.system)
+            x = np.array([s.y, s.yd])
+            left = r.finish - tick
+            if not 0 < left <= a.n_steps:
+                continue  # outside its sections: nothing the QP could aim for
+            need = not math.isfinite(r.v)
+            if not need:
+                predicted = r.phi[left] @ x + r.gamma[left] * r.v
+                need = margin(*r.goal(), predicted) < -TOLERANCE
+            if need and not _solve_fixed(r, x, left, dt, plant, solver):
+                infeasible += 1
+        plant.advance(dt)
+    return Outcome(
+        executor="fixed",
+        aborted=False,
+        abort_time=math.inf,
+        abort_message="",
+        event_times=event_times,
+        end_states=end_states,
+        infeasible_ticks=infeasible,
+    )
+
+
+def _solve_fixed(
+    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: IdealPlant, solver: str
+) -> bool:
+    """Pick the best candidate tube for ``x`` at ``left`` steps, solve its QP, set it."""
+    a = r.plan
+    if len(r.candidates) > 1:
+        margins = [margin(*halfplanes(a.section(t, left)), x) for t in r.candidates]
+        r.tube = r.candidates[int(np.argmax(margins))]
+    if np.isneginf(r.goal()[1]).any():
+        return False  # a degenerate goal: nothing to aim for
+    choice = aim_setpoint(
+        a.kp,
+        a.kd,
+        x,
+        left * dt,
+        a.tube_goals[r.tube],
+        a.y_set_limits,
+        a.yd_set_limits,
+        aim_margin=AIM_MARGIN,
+        solver=solver,
+    )
+    if choice is None:
+        r.v = math.nan  # try again next tick
+        return False
+    r.v = a.kp * choice.y_set + a.kd * choice.yd_set
+    plant.set_setpoints(a.system, choice.y_set, choice.yd_set)
+    return True

@@ -1,0 +1,78 @@
+"""The dispatcher's options in one frozen value, with the presets the CLI and campaigns use."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Literal
+
+from chekhov_run.exceptions import DispatchError
+
+__all__ = ["DEFAULT_SOLVER", "PRESETS", "DispatchConfig", "Fire", "Resolve"]
+
+#: When an event whose activities are all inside their goals fires: as soon as that holds
+#: (``greedy``), or not before its target time, where the setpoint QP aimed (``target``).
+Fire = Literal["greedy", "target"]
+#: When the setpoint QP is solved again: when the predicted end state leaves the goal (the
+#: paper's rule), or at every tick.
+Resolve = Literal["on_exit", "every_tick"]
+
+#: The qpsolvers backend of the setpoint QP (DESIGN.md §6: ~10–20 µs a solve).
+DEFAULT_SOLVER = "daqp"
+
+
+@dataclass(frozen=True)
+class DispatchConfig:
+    """How the dispatcher fires events, re-times them and solves setpoints.
+
+    Attributes:
+        fire: ``greedy`` (an event fires as soon as every finishing activity is in its
+            goal) or ``target`` (not before its target time unless forced; the handover
+            then happens where the QP aimed, as deep in the goal as the setpoints allow).
+        resolve: ``on_exit`` or ``every_tick`` (see :data:`Resolve`).
+        retime: when a state leaves its section, look for another finish time (beyond
+            the paper); False aborts there, as the paper's dispatcher does (a baseline).
+        solver: qpsolvers backend of the setpoint QP.
+        tolerance: slack of every containment test (sections, goals) [m]: float
+            rounding, not model error.
+        aim_margin: the QP aims this far inside the goal [m] (less when the goal is
+            thinner), so that a handover does not sit on the successor's section edge.
+        window_tolerance: slack of the event windows' bounds [s] (tick times are rounded).
+    """
+
+    fire: Fire = "greedy"
+    resolve: Resolve = "on_exit"
+    retime: bool = True
+    solver: str = DEFAULT_SOLVER
+    tolerance: float = 1e-7  # [m]
+    aim_margin: float = 1e-6  # [m]
+    window_tolerance: float = 1e-9  # [s]
+
+    def __post_init__(self) -> None:
+        if self.fire not in ("greedy", "target"):
+            raise DispatchError(f"fire must be 'greedy' or 'target'; got {self.fire!r}")
+        if self.resolve not in ("on_exit", "every_tick"):
+            raise DispatchError(f"resolve must be 'on_exit' or 'every_tick'; got {self.resolve!r}")
+        for name in ("tolerance", "aim_margin", "window_tolerance"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise DispatchError(f"{name} must be finite and >= 0; got {value!r}")
+
+    @property
+    def early_margin(self) -> float:
+        """How far inside its goal a state must be to fire before the target [m] (inf: never)."""
+        return -self.tolerance if self.fire == "greedy" else math.inf
+
+    def but(self, **changes: object) -> DispatchConfig:
+        """Return a copy with ``changes`` (``PRESETS["target"].but(retime=False)``)."""
+        return replace(self, **changes)  # type: ignore[arg-type]
+
+
+#: Named configurations: ``greedy`` (the ideal plant's default), ``target`` (the biped's:
+#: a state on its section's edge does not survive the real plant's handover) and
+#: ``paper`` (no re-timing: the dispatcher of Hofmann & Williams, a baseline).
+PRESETS: dict[str, DispatchConfig] = {
+    "greedy": DispatchConfig(),
+    "target": DispatchConfig(fire="target"),
+    "paper": DispatchConfig(retime=False),
+}

@@ -1,0 +1,290 @@
+"""The choice of an event's target time: score candidate finish ticks, pick one, say why not.
+
+Pure functions over numpy arrays, with no dispatcher state: the activities finishing at
+one event share one target tick ``T``; for each candidate ``T`` their states are scored
+by the smallest section margin ``min_a max_t (h − N x_a)`` over their tubes ``t`` of
+``CS_t(T − now)`` (Theorem 1: the goal is reachable in ``T − now`` iff the state is in
+the section). A tube of a fan-out serves some successor durations ``j``; it counts only
+when ``T + j`` lies in the successor's finish window, and fan-outs whose successors end
+at one event agree on its tick.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "FanOut",
+    "JointScore",
+    "Member",
+    "NoTarget",
+    "candidate_ticks",
+    "choose_target",
+    "joint_score",
+    "successor_ticks",
+]
+
+TICK_SLACK = 1e-6  # [ticks] window bounds within this of a tick count as that tick
+SPAN_SLACK = 1e-9  # [s] slack of the network's bounds on a successor's duration
+
+
+@dataclass(frozen=True)
+class FanOut:
+    """Which successor durations each tube of a fan-out serves.
+
+    Attributes:
+        serve: (n_tubes, J + 1) ``serve[t, j]``: tube ``t`` serves the successor duration
+            ``j Δ``.
+        successor_finish: the event at which the successor finishes.
+        span: the network's bounds ``(lo, hi)`` on ``t(successor_finish) − t(finish)`` [s].
+    """
+
+    serve: np.ndarray
+    successor_finish: str
+    span: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Member:
+    """One activity finishing at the event, scored at the candidate ticks.
+
+    Attributes:
+        name: the activity.
+        margins: (n_tubes, n) margin of its state in each tube's section ``CS_t(T − now)``
+            at each candidate tick ``T`` [m].
+        fanout: its fan-out, or None (its tubes then need no agreement).
+    """
+
+    name: str
+    margins: np.ndarray
+    fanout: FanOut | None = None
+
+
+@dataclass(frozen=True)
+class JointScore:
+    """The candidate ticks scored for all members together.
+
+    Attributes:
+        score: (n,) the smallest member margin per candidate tick [m].
+        tubes: per member, (n,) the tube to use at each tick.
+        best: per member, (n,) its own best margin per tick [m] (ignoring the others).
+    """
+
+    score: np.ndarray
+    tubes: dict[str, np.ndarray]
+    best: dict[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class NoTarget:
+    """Why no candidate tick works: the member to blame and what went wrong.
+
+    Attributes:
+        culprit: the activity to report.
+        margin: its best margin over the candidates [m] (negative: outside every section).
+        detail: a short explanation ("each alone could, not together: ...").
+    """
+
+    culprit: str
+    margin: float
+    detail: str
+
+
+def _first_tick(bound: float, dt: float) -> int:
+    """The first tick at or after ``bound`` [s]."""
+    return int(math.ceil(bound / dt - TICK_SLACK))
+
+
+def _last_tick(bound: float, dt: float) -> int:
+    """The last tick at or before ``bound`` [s]."""
+    return int(math.floor(bound / dt + TICK_SLACK))
+
+
+def candidate_ticks(now: int, window: tuple[float, float], horizon: int, dt: float) -> np.ndarray:
+    """Return the ticks an event may be targeted at: after ``now``, in its window.
+
+    Args:
+        now: the current tick (the event cannot fire at it any more).
+        window: the event's window ``(lb, ub)`` [s] (either may be infinite).
+        horizon: the members' fewest compiled steps: targets beyond ``now + horizon``
+            have no section.
+        dt: the control period Δ [s].
+
+    Returns:
+        (n,) the candidate ticks, ascending (empty when none).
+    """
+    lb, ub = window
+    lo = now + 1
+    if math.isfinite(lb):
+        lo = max(lo, _first_tick(lb, dt))
+    hi = now + horizon
+    if math.isfinite(ub):
+        hi = min(hi, _last_tick(ub, dt))
+    return np.arange(lo, hi + 1)
+
+
+def successor_ticks(
+    ticks: np.ndarray,
+    longest: int,
+    window: tuple[float, float],
+    dt: float,
+    fixed: int | None = None,
+) -> np.ndarray:
+    """Return the ticks a fan-out's successor finish may take, given the candidate ``ticks``.
+
+    Args:
+        ticks: (n,) candidate ticks of the event.
+        longest: the largest successor duration any member serves [ticks].
+        window: the successor finish event's window ``(lb, ub)`` [s].
+        dt: the control period Δ [s].
+        fixed: its target tick when already chosen (another running activity finishes
+            there); None lets it be re-timed.
+
+    Returns:
+        (S,) the successor finish ticks, ascending (empty when none).
+    """
+    lb, ub = window
+    lo = int(ticks[0])
+    if math.isfinite(lb):
+        lo = max(lo, _first_tick(lb, dt))
+    hi = int(ticks[-1]) + longest
+    if math.isfinite(ub):
+        hi = min(hi, _last_tick(ub, dt))
+    out = np.arange(lo, hi + 1)
+    if fixed is not None:
+        out = out[out == fixed]
+    return out
+
+
+def joint_score(
+    members: Sequence[Member],
+    ticks: np.ndarray,
+    dt: float,
+    successors: Mapping[str, np.ndarray],
+) -> JointScore:
+    """Score each candidate tick for all ``members`` together.
+
+    A member without fan-out takes its best tube at each tick. Members whose fan-outs
+    feed successors ending at the same event ``sf`` pick one tick ``S`` of
+    ``successors[sf]`` together: tube ``t`` counts at ``(T, S)`` only if it serves the
+    successor duration ``S − T`` and that lies within the network's span.
+
+    Args:
+        members: the activities finishing at the event, with their margins.
+        ticks: (n,) the candidate ticks.
+        dt: the control period Δ [s].
+        successors: per successor finish event, its candidate ticks
+            (:func:`successor_ticks`).
+
+    Returns:
+        The joint score.
+    """
+    n = len(ticks)
+    rows = np.arange(n)
+    score = np.full(n, np.inf)
+    tubes: dict[str, np.ndarray] = {}
+    best: dict[str, np.ndarray] = {}
+    groups: dict[str, list[Member]] = {}
+    for m in members:
+        if m.fanout is None:
+            tubes[m.name] = np.argmax(m.margins, axis=0)
+            best[m.name] = m.margins[tubes[m.name], rows]
+            score = np.minimum(score, best[m.name])
+        else:
+            groups.setdefault(m.fanout.successor_finish, []).append(m)
+    for sf, items in groups.items():
+        candidates = successors[sf]
+        if not len(candidates):
+            for m in items:
+                tubes[m.name] = np.zeros(n, dtype=np.int64)
+                best[m.name] = np.full(n, -np.inf)
+            score[:] = -np.inf
+            continue
+        group = np.full((n, len(candidates)), np.inf)
+        per: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for m in items:
+            assert m.fanout is not None
+            serve = m.fanout.serve
+            lo, hi = m.fanout.span
+            j = candidates[None, :] - ticks[:, None]  # (n, S) successor steps
+            span = j * dt  # [s]
+            ok = (
+                (j >= 0)
+                & (j < serve.shape[1])
+                & (span >= lo - SPAN_SLACK)
+                & (span <= hi + SPAN_SLACK)
+            )
+            mask = serve[:, np.clip(j, 0, serve.shape[1] - 1)] & ok[None]  # (tubes, n, S)
+            cube = np.where(mask, m.margins[:, :, None], -np.inf)
+            tube = np.argmax(cube, axis=0)  # (n, S)
+            value = np.take_along_axis(cube, tube[None], axis=0)[0]  # (n, S)
+            per[m.name] = (tube, value)
+            group = np.minimum(group, value)
+        pick = np.argmax(group, axis=1)  # (n,) the successor finish per tick
+        for name, (tube, value) in per.items():
+            tubes[name] = tube[rows, pick]
+            best[name] = value.max(axis=1)
+        score = np.minimum(score, group[rows, pick])
+    # In the members' order: a diagnosis blames the first of equals.
+    order = [m.name for m in members]
+    return JointScore(score, {k: tubes[k] for k in order}, {k: best[k] for k in order})
+
+
+def choose_target(
+    ticks: np.ndarray,
+    joint: JointScore,
+    old: int | None,
+    tolerance: float,
+    dt: float,
+) -> int | NoTarget:
+    """Pick the index of the target tick in ``ticks``, or say why none works.
+
+    Keeps ``old`` when every member's state lies in a section for it. Otherwise, when
+    re-timing (``old`` set), the tick nearest ``old`` among those with at least half the
+    best margin: a small error moves the event a little, not to the far end of its
+    window, and the new section is not left at once. At initialisation, the tick of the
+    largest margin.
+
+    Args:
+        ticks: (n,) candidate ticks.
+        joint: their joint score.
+        old: the current target tick, or None at initialisation.
+        tolerance: slack of the containment tests [m].
+        dt: the control period Δ [s] (for the diagnosis's times).
+
+    Returns:
+        The index into ``ticks``, or a :class:`NoTarget`.
+    """
+    score, best = joint.score, joint.best
+    lo, hi = int(ticks[0]), int(ticks[-1])
+    if old is not None and lo <= old <= hi and score[old - lo] >= -tolerance:
+        return old - lo
+    top = float(np.max(score))
+    if old is not None and top >= -tolerance:
+        good = np.flatnonzero(score >= max(0.5 * top, -tolerance))
+        return int(good[np.argmin(np.abs(ticks[good] - old))])
+    choice = int(np.argmax(score))
+    if score[choice] >= -tolerance:
+        return choice
+    names = list(best)
+    culprit = min(names, key=lambda m: float(np.max(best[m])))
+    own = float(np.max(best[culprit]))
+    if own >= -tolerance:
+        culprit = min(names, key=lambda m: float(best[m][choice]))
+        if best[culprit][choice] >= -tolerance:
+            detail = (
+                "each alone could, not together: their successors would need different finish times"
+            )
+        else:
+            detail = (
+                f"each alone could, not together: at the best time "
+                f"{ticks[choice] * dt:g} s {culprit} has margin "
+                f"{best[culprit][choice] * 1e3:.3g} mm"
+            )
+    else:
+        detail = f"best margin of {culprit}: {own * 1e3:.3g} mm"
+    return NoTarget(culprit, own, detail)

@@ -1,0 +1,166 @@
+"""Plant wiring: the plant a run asks for, its plan origin, start states, pushes, options.
+
+The CLI (``qcp-run run``), ``make demo`` (through the CLI), the campaign and the tests
+all set runs up through these functions, so a run on the biped means one thing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+
+from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.config import PRESETS, DispatchConfig
+from chekhov_run.disturbances import StateJump
+from chekhov_run.exceptions import DispatchError
+from chekhov_run.geometry import halfplanes
+from chekhov_run.plants.base import Plant
+
+__all__ = [
+    "LANDING_DEPTH",
+    "PLANTS",
+    "PUSH_DURATION",
+    "PlantKind",
+    "biped_origin",
+    "build_plant",
+    "default_config",
+    "initial_states",
+    "schedule_biped_pushes",
+]
+
+#: The plants a run can drive: exact SISO channels, or the MuJoCo biped.
+PlantKind = Literal["ideal", "biped"]
+PLANTS: tuple[PlantKind, ...] = ("ideal", "biped")
+
+
+def default_config(kind: str) -> DispatchConfig:
+    """Return the dispatcher preset of a plant: ``target`` firing on the biped, else greedy.
+
+    On the biped a state that has just crossed into its goal hands its successor a state
+    on a section's edge, which the real plant's handover does not survive.
+    """
+    return PRESETS["target"] if kind == "biped" else PRESETS["greedy"]
+
+
+def initial_states(
+    qcp: QualitativeControlPlan, seed: int | None = None
+) -> dict[str, tuple[float, float]]:
+    """Return a start state per system inside its first activity's init region.
+
+    The centre (vertex mean) of the region, or with ``seed`` a point drawn uniformly in
+    it (seeded rejection sampling in its bounding box). A system whose first activity has
+    no init region starts at rest at 0. A system whose first activity starts after the
+    plan's start is idle until then (the ideal plant integrates it freely), so it starts
+    at rest, at the region's centre position, when that is inside the region.
+
+    Args:
+        qcp: the plan.
+        seed: seed of the draw; None for the centres.
+
+    Returns:
+        ``(y [m], y' [m/s])`` per system.
+    """
+    rng = np.random.default_rng(seed) if seed is not None else None
+    first: dict[str, ActivityPlan] = {}
+    for a in qcp.activities.values():
+        if a.predecessor is None and a.system not in first:
+            first[a.system] = a
+    out: dict[str, tuple[float, float]] = {}
+    for system, a in first.items():
+        if a.init is None or len(a.init) < 3:
+            out[system] = (0.0, 0.0)
+            continue
+        point = a.init.mean(axis=0)
+        normals, offsets = halfplanes(a.init)
+        if a.start != qcp.events[0]:
+            still = np.array([point[0], 0.0])
+            if np.all(normals @ still <= offsets + 1e-12):
+                point = still
+        elif rng is not None:
+            lo, hi = a.init.min(axis=0), a.init.max(axis=0)
+            for _ in range(1000):
+                candidate = rng.uniform(lo, hi)
+                if np.all(normals @ candidate <= offsets):
+                    point = candidate
+                    break
+        out[system] = (float(point[0]), float(point[1]))
+    return out
+
+
+def build_plant(
+    kind: str, qcp: QualitativeControlPlan, seed: int | None
+) -> tuple[Plant, dict[str, float]]:
+    """Return the plant and the plant position of each system's plan origin [m].
+
+    The ideal plant has one channel per plan system, started inside the init regions
+    (their centres, or a seeded draw). The biped starts standing (with a seed: joint
+    offsets of 2 mrad standard deviation, seeded); CM channels are
+    measured from the midpoint of the standing soles, foot channels from that foot's
+    standing position (the walking plans' convention, ``docs/walking.md``).
+
+    Raises:
+        DispatchError: an unknown plant kind.
+    """
+    if kind == "ideal":
+        from chekhov_run.plants.ideal import IdealPlant
+
+        return IdealPlant(initial_states(qcp, seed)), {}
+    if kind == "biped":
+        # MuJoCo is imported only when the biped is asked for.
+        from chekhov_run.plants.biped import BipedConfig, BipedPlant
+
+        config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
+        plant = BipedPlant(config)
+        return plant, biped_origin(plant)
+    raise DispatchError(f"unknown plant {kind!r}; available: ideal, biped")
+
+
+LANDING_DEPTH = 0.004  # [m] foot z origin below the standing sole: see biped_origin
+
+
+def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str, float]:
+    """Return the plan origin of every biped channel in the world frame [m].
+
+    ``cm_x``/``cm_y``: the midpoint of the two soles; ``<foot>_foot_<axis>``: that sole's
+    own position, so that a plan sees 0 for a foot where it stands; except the height
+    ``<foot>_foot_z``, measured from ``landing_depth`` below the standing sole. A plan's
+    touchdown region (±5 mm about 0 in the walks) then means "within 1 mm of the floor or
+    pressed into it": a PD descent aiming at the region's centre pushes the sole onto the
+    floor instead of hovering 4 mm above it, where the region is met but no weight is
+    carried.
+    """
+    origin = {}
+    for channel in plant.channels:
+        if channel.startswith("cm_"):
+            axis = channel[-1]
+            left = plant.state(f"left_foot_{axis}").y
+            right = plant.state(f"right_foot_{axis}").y
+            origin[channel] = 0.5 * (left + right)
+        else:
+            depth = landing_depth if channel.endswith("_z") else 0.0
+            origin[channel] = plant.state(channel).y - depth
+    return origin
+
+
+PUSH_DURATION = 0.1  # [s] of a biped push
+
+
+def schedule_biped_pushes(plant: Plant, jumps: Sequence[StateJump]) -> None:
+    """Deliver CM velocity jumps on the biped as pelvis pushes.
+
+    A jump of ``dyd`` [m/s] on ``cm_x``/``cm_y`` at ``time`` becomes a horizontal force
+    ``m·dyd / 0.1 s`` [N] on the pelvis origin for 0.1 s from ``time``: the same impulse,
+    spread over 0.1 s (the whole-body controller reacts meanwhile, so the CM velocity
+    changes by less than ``dyd``).
+    """
+    from chekhov_run.plants.base import Push
+    from chekhov_run.plants.biped import BipedPlant
+
+    assert isinstance(plant, BipedPlant)
+    pelvis = plant.data.xpos[plant.model.body("pelvis").id].copy()
+    for j in jumps:
+        force = [0.0, 0.0, 0.0]
+        force["xy".index(j.system[-1])] = plant.index.mass * j.dyd / PUSH_DURATION
+        plant.push(Push.of(force, pelvis, PUSH_DURATION, start=j.time))
