@@ -7,11 +7,6 @@ CLI's wiring (``chekhov_run.wiring``: origin, touchdown gate, ``--fire target``)
 
 from __future__ import annotations
 
-<<<<<<< tests/test_biped_walk.py
-=======
-import math
-
->>>>>>> /tmp/tmp.HeEjRUqKEC/new
 import pytest
 from conftest import CompiledPlans
 

@@ -20,10 +20,7 @@ from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.plants.support import support_for
 from chekhov_run.records import RunReport
 from chekhov_run.runlog import read_log, summarize, write_log, write_report
-<<<<<<< tests/test_dispatcher.py
 from chekhov_run.wiring import initial_states
-=======
->>>>>>> /tmp/tmp.HeEjRUqKEC/new
 
 
 @pytest.fixture(scope="module")
