@@ -43,56 +43,17 @@ import numpy as np
 import numpy.typing as npt
 
 from chekhov_run import timing
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.config import DispatchConfig
 from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import DispatchError
-from chekhov_run.geometry import Sections, halfplanes, margin
 from chekhov_run.plants.base import ObservedEvent, Plant
-from chekhov_run.records import AbortReport, ActivityRecord, EventRecord, Retiming, RunReport
-from chekhov_run.records import RunTrace as RunTrace
+from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
+from chekhov_run.running import RunningActivity
 from chekhov_run.schedule import EventWindows
 from chekhov_run.setpoint import aim_setpoint
-from chekhov_run.siso import transition
 
 __all__ = ["Dispatcher"]
-
-
-class _Running:
-    """The dispatcher's bookkeeping for one activity (mutable)."""
-
-    def __init__(self, plan: ActivityPlan) -> None:
-        self.plan = plan
-        vertices, offsets = plan.packed_sections()
-        self.sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
-        phi, gamma = transition(plan.kp, plan.kd, plan.durations)
-        self.phi = phi  # (K + 1, 2, 2)
-        self.gamma = gamma  # (K + 1, 2)
-        self.goals = [halfplanes(g) for g in plan.tube_goals]
-        self.plan_goal = halfplanes(plan.goal)
-        # The fan-out: which successor durations each tube serves; None: no fan-out.
-        self.fanout: timing.FanOut | None = None
-        self.active = False
-        self.done = False
-        self.start_tick = -1
-        self.finish_tick = -1
-        self.tube = 0
-        self.initial_tube = 0
-        self.initial_steps = -1
-        self.initial_margin = math.nan
-        self.retimings = 0
-        self.qp_solves = 0
-        self.v = 0.0  # kp·y_set + kd·yd_set in force
-        self.start_state = (math.nan, math.nan)
-        self.end_state = (math.nan, math.nan)
-
-    def plan_goal_margin(self, x: np.ndarray) -> float:
-        """Return the margin of ``x`` in the plan's goal region [m] (−inf: degenerate)."""
-        return margin(*self.plan_goal, x)
-
-    def goal_margin(self, x: np.ndarray) -> float:
-        """Return the margin of ``x`` in the goal of the tube in force [m]."""
-        return margin(*self.goals[self.tube], x)
 
 
 class Dispatcher:
@@ -143,7 +104,7 @@ class Dispatcher:
             [(self.index[a], self.index[b], w) for a, b, w in qcp.dispatchable_edges],
             tolerance=self.config.window_tolerance,
         )
-        self._act = {name: _Running(a) for name, a in qcp.activities.items()}  # by name
+        self._act = {name: RunningActivity(a) for name, a in qcp.activities.items()}  # by name
         for r in self._act.values():
             a = r.plan
             if a.n_tubes > 1 and a.successor is not None and a.serves.size:
@@ -682,46 +643,10 @@ class Dispatcher:
 
     def trace(self) -> RunTrace:
         """Return the per-tick trace so far."""
-        n, m = len(self._trace), len(self.systems)
-        data = np.array([row[1] for row in self._trace]).reshape(n, m, 5)
-        return RunTrace(
-            time=np.array([row[0] for row in self._trace]),
-            systems=self.systems,
-            y=data[:, :, 0],
-            yd=data[:, :, 1],
-            y_set=data[:, :, 2],
-            yd_set=data[:, :, 3],
-            margin=data[:, :, 4],
-            active=np.array([row[3] for row in self._trace], dtype=np.int64).reshape(n, m),
-            activities=tuple(self.qcp.activities),
-            tick_time=np.array([row[2] for row in self._trace]),
-        )
+        return RunTrace.from_rows(self._trace, self.systems, tuple(self.qcp.activities))
 
     def report(self) -> RunReport:
         """Return the report of the run so far."""
-        records = []
-        for name, r in self._act.items():
-            start = r.start_tick * self.dt if r.start_tick >= 0 else math.nan
-            finish = r.finish_tick * self.dt if r.finish_tick >= 0 else math.nan
-            records.append(
-                ActivityRecord(
-                    name=name,
-                    system=r.plan.system,
-                    start_time=start,
-                    finish_time=finish,
-                    initial_duration=r.initial_steps * self.dt
-                    if r.initial_steps >= 0
-                    else math.nan,
-                    duration=finish - start,
-                    tube=r.tube,
-                    initial_tube=r.initial_tube,
-                    initial_margin=r.initial_margin,
-                    retimings=r.retimings,
-                    qp_solves=r.qp_solves,
-                    start_state=r.start_state,
-                    end_state=r.end_state,
-                )
-            )
         ticks = np.array(self.tick_times) if self.tick_times else np.zeros(1)
         return RunReport(
             plan_name=self.qcp.plan_name,
@@ -730,7 +655,7 @@ class Dispatcher:
             time=self.now,
             control_period=self.dt,
             events=tuple(self.fired),
-            activities=tuple(records),
+            activities=tuple(r.record(self.dt) for r in self._act.values()),
             retimings=tuple(self.retimings),
             qp_solves=len(self.qp_times),
             qp_time_total=float(sum(self.qp_times)),

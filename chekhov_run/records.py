@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -250,3 +250,33 @@ class RunTrace:
     active: np.ndarray
     activities: tuple[str, ...]
     tick_time: np.ndarray
+
+    @classmethod
+    def from_rows(
+        cls,
+        rows: Sequence[tuple[float, np.ndarray, float, np.ndarray]],
+        systems: tuple[str, ...],
+        activities: tuple[str, ...],
+    ) -> RunTrace:
+        """Build the trace from the dispatcher's per-tick rows.
+
+        Args:
+            rows: per tick ``(time [s], (m, 5) [y, y', y_set, yd_set, margin], wall time
+                [s], (m,) index of the active activity)``.
+            systems: the m systems, in column order.
+            activities: the activity names the indices refer to.
+        """
+        n, m = len(rows), len(systems)
+        data = np.array([row[1] for row in rows]).reshape(n, m, 5)
+        return cls(
+            time=np.array([row[0] for row in rows]),
+            systems=systems,
+            y=data[:, :, 0],
+            yd=data[:, :, 1],
+            y_set=data[:, :, 2],
+            yd_set=data[:, :, 3],
+            margin=data[:, :, 4],
+            active=np.array([row[3] for row in rows], dtype=np.int64).reshape(n, m),
+            activities=activities,
+            tick_time=np.array([row[2] for row in rows]),
+        )
