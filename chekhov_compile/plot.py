@@ -5,7 +5,8 @@ time k·Δ. :func:`plot_tube` draws one tube, either as sections overlaid in the
 (view ``"phase"``) or stacked along a remaining-time axis (view ``"3d"``);
 :func:`plot_initial_sections` draws the sections an activity may start in, one per
 successor duration (fan-out) or per allowed duration (one tube), next to the region the
-activity starts from.
+activity starts from. Both write a file; :func:`draw_tube` and
+:func:`draw_initial_sections` return the matplotlib ``Figure`` instead, to inspect.
 
 The sections of a stable system grow exponentially with the remaining time (Φ(d)⁻¹ expands
 like e^{|λ| d}), so no linear view shows a whole tube. The phase and 3-D views therefore
@@ -32,7 +33,15 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["SUFFIXES", "VIEWS", "plot_initial_sections", "plot_tube", "render_examples"]
+__all__ = [
+    "SUFFIXES",
+    "VIEWS",
+    "draw_initial_sections",
+    "draw_tube",
+    "plot_initial_sections",
+    "plot_tube",
+    "render_examples",
+]
 
 #: The views :func:`plot_tube` draws.
 VIEWS = ("phase", "3d")
@@ -222,6 +231,24 @@ def _stride(steps: Sequence[int]) -> int:
     return int(steps[1] - steps[0]) if len(steps) > 1 else 1
 
 
+def _figure(figsize: tuple[float, float], dpi: int) -> Figure:
+    """Return a new figure that pyplot does not track (nothing to close)."""
+    import matplotlib
+
+    # Agg before pyplot is first imported: no display is needed, and none is touched.
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=figsize, dpi=dpi, layout="constrained")
+
+
+def _save(fig: Figure, out: Path, dpi: int) -> Path:
+    """Write ``fig`` to ``out`` (its folder created if missing) and return ``out``."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=dpi)
+    return out
+
+
 def plot_tube(
     qcp: QualitativeControlPlan,
     activity: str,
@@ -262,34 +289,64 @@ def plot_tube(
     if view not in VIEWS:
         raise ValueError(f"unknown view {view!r}; expected one of: " + ", ".join(VIEWS))
     out = _check_output(out)
+    fig = draw_tube(
+        qcp,
+        activity,
+        tube=tube,
+        successor_duration=successor_duration,
+        view=view,
+        figsize=figsize,
+        dpi=dpi,
+    )
+    return _save(fig, out, dpi)
+
+
+def draw_tube(
+    qcp: QualitativeControlPlan,
+    activity: str,
+    *,
+    tube: int | None = None,
+    successor_duration: float | None = None,
+    view: str = "phase",
+    figsize: tuple[float, float] = _DEFAULT_FIGSIZE,
+    dpi: int = _DEFAULT_DPI,
+) -> Figure:
+    """Draw the cross sections of one flow tube, as :func:`plot_tube` does, in a figure.
+
+    Args:
+        qcp: the compiled plan (:func:`chekhov_run.load`).
+        activity: the activity's name.
+        tube: the tube to draw (0-based); default as in :func:`plot_tube`.
+        successor_duration: pick the tube serving this successor duration [s] instead.
+        view: ``"phase"`` or ``"3d"``.
+        figsize: (width, height) of the figure [in].
+        dpi: resolution [pixel/in].
+
+    Returns:
+        The figure: the tube's axes first, then the colour bar's.
+
+    Raises:
+        ValueError: as :func:`plot_tube`, but for the file suffix.
+    """
+    if view not in VIEWS:
+        raise ValueError(f"unknown view {view!r}; expected one of: " + ", ".join(VIEWS))
     a = _activity(qcp, activity)
     t = _choose_tube(a, tube, successor_duration)
     start = _start_region(qcp, a)
     reference = [a.goal, a.tube_goals[t]] + ([start[0]] if start else [])
     steps = _every_nth(_view_steps(a, t, reference))
 
-    import matplotlib
-
-    # Agg before pyplot is first imported: no display is needed, and none is touched.
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=figsize, dpi=dpi, layout="constrained")
-    try:
-        title = (
-            f"{qcp.plan_name}: {a.name} on {a.system} — {_tube_caption(a, t)}\n"
-            f"{_range_caption(a, steps)}"
-        )
-        if view == "phase":
-            _draw_phase(fig, a, t, steps, start)
-        else:
-            _draw_3d(fig, a, t, steps, start)
-        fig.suptitle(title, fontsize="medium")
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=dpi)
-    finally:
-        plt.close(fig)
-    return out
+    fig = _figure(figsize, dpi)
+    title = (
+        f"{qcp.plan_name}: {a.name} on {a.system} — {_tube_caption(a, t)}\n"
+        f"{_range_caption(a, steps)}"
+    )
+    if view == "phase":
+        _draw_phase(fig, a, t, steps, start)
+    else:
+        _draw_3d(fig, a, t, steps, start)
+    fig.suptitle(title, fontsize="medium")
+    return fig
 
 
 def _draw_phase(
@@ -585,6 +642,31 @@ def plot_initial_sections(
             non-empty start-of-activity section.
     """
     out = _check_output(out)
+    return _save(draw_initial_sections(qcp, activity, figsize=figsize, dpi=dpi), out, dpi)
+
+
+def draw_initial_sections(
+    qcp: QualitativeControlPlan,
+    activity: str,
+    *,
+    figsize: tuple[float, float] = (16.0, 5.5),
+    dpi: int = _DEFAULT_DPI,
+) -> Figure:
+    """Draw the cross sections an activity may start in, as :func:`plot_initial_sections`.
+
+    Args:
+        qcp: the compiled plan (:func:`chekhov_run.load`).
+        activity: the activity's name.
+        figsize: (width, height) of the figure [in].
+        dpi: resolution [pixel/in].
+
+    Returns:
+        The figure: the overview, zoom and durations axes, then the colour bar's.
+
+    Raises:
+        ValueError: unknown activity (the message lists them), or no non-empty
+            start-of-activity section.
+    """
     a = _activity(qcp, activity)
     items, colour_label, caption = _initial_items(a)
     items = [(t, k, c) for t, k, c in items if len(a.section(t, k)) >= 3]
@@ -595,9 +677,7 @@ def plot_initial_sections(
     start = _start_region(qcp, a)
     region, region_label = start if start is not None else (a.goal, "goal region")
 
-    import matplotlib
-
-    matplotlib.use("Agg")
+    fig = _figure(figsize, dpi)
     import matplotlib.pyplot as plt
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
@@ -605,95 +685,89 @@ def plot_initial_sections(
     from matplotlib.patches import Patch, Polygon
     from matplotlib.ticker import MaxNLocator
 
-    fig = plt.figure(figsize=figsize, dpi=dpi, layout="constrained")
-    try:
-        overview, zoom, durations = fig.subplots(1, 3, width_ratios=[1.0, 1.0, 1.1])
-        cmap = plt.get_cmap(_CMAP)
-        values = np.array([c for _, _, c in items], dtype=float)
-        finite = values[np.isfinite(values)]
-        lo_c, hi_c = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-        norm = Normalize(lo_c, hi_c if hi_c > lo_c else lo_c + a.control_period)
-        n_inside = 0
-        alpha = min(0.06, _FILL_ALPHA / len(items))
-        for ax in (overview, zoom):
-            # Largest (last) first, so the smaller sections stay visible on top.
-            for t, k, c in reversed(items):
-                section = a.section(t, k)
-                inside = _contains(section, region)
-                n_inside += int(inside) if ax is overview else 0
-                colour = cmap(norm(c)) if math.isfinite(c) else (0.5, 0.5, 0.5, 1.0)
-                ax.add_patch(
-                    Polygon(
-                        section,
-                        closed=True,
-                        facecolor=(*colour[:3], alpha),
-                        edgecolor=colour,
-                        linewidth=1.3,
-                        linestyle="-" if inside else "--",
-                    )
-                )
+    overview, zoom, durations = fig.subplots(1, 3, width_ratios=[1.0, 1.0, 1.1])
+    cmap = plt.get_cmap(_CMAP)
+    values = np.array([c for _, _, c in items], dtype=float)
+    finite = values[np.isfinite(values)]
+    lo_c, hi_c = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    norm = Normalize(lo_c, hi_c if hi_c > lo_c else lo_c + a.control_period)
+    n_inside = 0
+    alpha = min(0.06, _FILL_ALPHA / len(items))
+    for ax in (overview, zoom):
+        # Largest (last) first, so the smaller sections stay visible on top.
+        for t, k, c in reversed(items):
+            section = a.section(t, k)
+            inside = _contains(section, region)
+            n_inside += int(inside) if ax is overview else 0
+            colour = cmap(norm(c)) if math.isfinite(c) else (0.5, 0.5, 0.5, 1.0)
             ax.add_patch(
                 Polygon(
-                    region,
+                    section,
                     closed=True,
-                    facecolor=_START_COLOUR,
-                    edgecolor="black",
-                    linewidth=1.0,
-                    zorder=3,
+                    facecolor=(*colour[:3], alpha),
+                    edgecolor=colour,
+                    linewidth=1.3,
+                    linestyle="-" if inside else "--",
                 )
             )
-            ax.set_xlabel("y [m]")
-            ax.set_ylabel("y' [m/s]")
-            ax.grid(True, linewidth=0.3, alpha=0.5)
-            # Few ticks: the zoom's coordinates have many digits and would collide.
-            ax.xaxis.set_major_locator(MaxNLocator(5))
-        # The start region is tiny next to the sections: mark it so it can be found.
-        centre = region.mean(axis=0)
-        overview.plot(*centre, marker="x", color="black", markersize=9, zorder=4)
-        smallest = a.section(items[0][0], items[0][1])
-        lo, hi = _padded(*_extent([smallest, region]))
-        overview.set_xlim(lo[0], hi[0])
-        overview.set_ylim(lo[1], hi[1])
-        overview.set_title("overview (larger sections clipped)", fontsize="medium")
-        r_lo, r_hi = _extent([region])
-        margin = _START_ZOOM * _span(r_lo, r_hi)
-        zoom.set_xlim(r_lo[0] - margin[0], r_hi[0] + margin[0])
-        zoom.set_ylim(r_lo[1] - margin[1], r_hi[1] + margin[1])
-        zoom.set_title(f"near the {region_label}", fontsize="medium")
-        handles = [
-            Patch(facecolor=_START_COLOUR, edgecolor="black", label=region_label),
-            Line2D([], [], color="black", linestyle="-", label="section contains it"),
-            Line2D([], [], color="black", linestyle="--", label="section misses it"),
-        ]
-        fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize="small")
-        if a.n_tubes > 1:
-            tube_value = {t: c for t, _, c in items}
-
-            def colour_of(t: int, k: int) -> tuple[float, float, float, float]:
-                c = tube_value.get(t, math.nan)
-                return cmap(norm(c)) if math.isfinite(c) else (0.5, 0.5, 0.5, 1.0)
-
-            marked: float | None = float(a.durations[items[0][1]])
-        else:
-
-            def colour_of(t: int, k: int) -> tuple[float, float, float, float]:
-                return cmap(norm(float(a.durations[k])))
-
-            marked = None
-        _draw_durations(durations, a, region, region_label, colour_of, marked)
-        fig.colorbar(
-            ScalarMappable(norm=norm, cmap=cmap), ax=[overview, zoom, durations], label=colour_label
+        ax.add_patch(
+            Polygon(
+                region,
+                closed=True,
+                facecolor=_START_COLOUR,
+                edgecolor="black",
+                linewidth=1.0,
+                zorder=3,
+            )
         )
-        fig.suptitle(
-            f"{qcp.plan_name}: {a.name} on {a.system} — {caption}\n"
-            f"{n_inside} of {len(items)} contain the {region_label}",
-            fontsize="medium",
-        )
-        out.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=dpi)
-    finally:
-        plt.close(fig)
-    return out
+        ax.set_xlabel("y [m]")
+        ax.set_ylabel("y' [m/s]")
+        ax.grid(True, linewidth=0.3, alpha=0.5)
+        # Few ticks: the zoom's coordinates have many digits and would collide.
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+    # The start region is tiny next to the sections: mark it so it can be found.
+    centre = region.mean(axis=0)
+    overview.plot(*centre, marker="x", color="black", markersize=9, zorder=4)
+    smallest = a.section(items[0][0], items[0][1])
+    lo, hi = _padded(*_extent([smallest, region]))
+    overview.set_xlim(lo[0], hi[0])
+    overview.set_ylim(lo[1], hi[1])
+    overview.set_title("overview (larger sections clipped)", fontsize="medium")
+    r_lo, r_hi = _extent([region])
+    margin = _START_ZOOM * _span(r_lo, r_hi)
+    zoom.set_xlim(r_lo[0] - margin[0], r_hi[0] + margin[0])
+    zoom.set_ylim(r_lo[1] - margin[1], r_hi[1] + margin[1])
+    zoom.set_title(f"near the {region_label}", fontsize="medium")
+    handles = [
+        Patch(facecolor=_START_COLOUR, edgecolor="black", label=region_label),
+        Line2D([], [], color="black", linestyle="-", label="section contains it"),
+        Line2D([], [], color="black", linestyle="--", label="section misses it"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize="small")
+    if a.n_tubes > 1:
+        tube_value = {t: c for t, _, c in items}
+
+        def colour_of(t: int, k: int) -> tuple[float, float, float, float]:
+            c = tube_value.get(t, math.nan)
+            return cmap(norm(c)) if math.isfinite(c) else (0.5, 0.5, 0.5, 1.0)
+
+        marked: float | None = float(a.durations[items[0][1]])
+    else:
+
+        def colour_of(t: int, k: int) -> tuple[float, float, float, float]:
+            return cmap(norm(float(a.durations[k])))
+
+        marked = None
+    _draw_durations(durations, a, region, region_label, colour_of, marked)
+    fig.colorbar(
+        ScalarMappable(norm=norm, cmap=cmap), ax=[overview, zoom, durations], label=colour_label
+    )
+    fig.suptitle(
+        f"{qcp.plan_name}: {a.name} on {a.system} — {caption}\n"
+        f"{n_inside} of {len(items)} contain the {region_label}",
+        fontsize="medium",
+    )
+    return fig
 
 
 def render_examples(out_dir: Path) -> list[Path]:

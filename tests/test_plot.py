@@ -1,4 +1,4 @@
-"""``qsp-compile plot``: flow tube figures are written at the requested size and not blank."""
+"""``qsp-compile plot``: the figures draw the artifact's sections, at the requested size."""
 
 from __future__ import annotations
 
@@ -9,14 +9,19 @@ import matplotlib.image
 import numpy as np
 import pytest
 from conftest import CompiledPlans
+from matplotlib.axes import Axes
+from matplotlib.patches import Polygon
 
 from chekhov_compile.plot import (
     _controllable_steps,
+    draw_initial_sections,
+    draw_tube,
     plot_initial_sections,
     plot_tube,
     render_examples,
 )
 from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.geometry import halfplanes
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +42,97 @@ def _assert_picture(path: Path, shape: tuple[int, int]) -> None:
     colours = np.unique((image[..., :3] * 255).round().astype(np.uint8).reshape(-1, 3), axis=0)
     # Sections coloured by time, goal, start region, text: far more than a blank canvas.
     assert len(colours) > 50
+
+
+def _polygons(ax: Axes) -> list[Polygon]:
+    return [p for p in ax.patches if isinstance(p, Polygon)]
+
+
+def _vertices(patch: Polygon) -> np.ndarray:
+    return patch.get_xy()[:-1]  # matplotlib closes the ring by repeating the first vertex
+
+
+def _assert_limits_hold_tightly(ax: Axes, points: np.ndarray) -> None:
+    """The axis limits contain every drawn vertex, with at most 10 % of margin per side."""
+    for (lo, hi), coordinate in zip((ax.get_xlim(), ax.get_ylim()), points.T, strict=True):
+        span = coordinate.max() - coordinate.min()
+        assert lo <= coordinate.min() and coordinate.max() <= hi
+        assert coordinate.min() - lo <= 0.1 * span and hi - coordinate.max() <= 0.1 * span
+
+
+def _contains(section: np.ndarray, region: np.ndarray) -> bool:
+    normals, offsets = halfplanes(section)
+    return bool(np.all(region @ normals.T <= offsets + 1e-7 * (1 + np.abs(section).max())))
+
+
+def test_the_phase_view_draws_the_tubes_sections_goal_and_init_region(
+    sway: QualitativeControlPlan,
+) -> None:
+    a = sway.activities["shift_left"]
+    fig = draw_tube(sway, "shift_left", tube=13)
+    ax, colour_bar = fig.axes
+    *sections, goal, init = _polygons(ax)
+    assert (goal.get_label(), init.get_label()) == ("goal region", "init region")
+    np.testing.assert_array_equal(_vertices(goal), a.goal)
+    np.testing.assert_array_equal(_vertices(init), a.init)
+    # Every section of tube 13 from 0 to 0.17 s left (the next one spans more than 25
+    # goal/start extents), largest first, outlined in the colour of its remaining time.
+    assert "remaining times 0–0.17 s of 0–1.2 s, one every 0.01 s" in fig.get_suptitle()
+    assert len(sections) == 18
+    for k, patch in zip(range(17, -1, -1), sections, strict=True):
+        np.testing.assert_array_equal(_vertices(patch), a.section(13, k))
+    assert colour_bar.get_ylim() == pytest.approx((0.0, 0.17))
+    assert sections[0].get_edgecolor() != sections[-1].get_edgecolor()
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("y [m]", "y' [m/s]")
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["goal region", "init region"]
+    _assert_limits_hold_tightly(ax, np.vstack([_vertices(p) for p in _polygons(ax)]))
+
+
+def test_the_3d_view_stacks_the_sections_along_the_remaining_time(
+    sway: QualitativeControlPlan,
+) -> None:
+    fig = draw_tube(sway, "shift_back", view="3d")
+    ax = fig.axes[0]
+    sections, goal = ax.collections  # the start region lies beyond the drawn 0.18 s
+    assert "its flow tube" in fig.get_suptitle()
+    assert "remaining times 0–0.18 s of 0–2.3 s, one every 0.01 s" in fig.get_suptitle()
+    assert len(sections.get_facecolor()) == 19 and len(goal.get_facecolor()) == 1
+    assert ax.get_xlim() == pytest.approx((0.18, 0.0))  # remaining time runs to the goal
+    assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == (
+        "remaining time [s]",
+        "y [m]",
+        "y' [m/s]",
+    )
+
+
+def test_the_initial_sections_are_each_tubes_start_section_solid_when_they_hold_the_init(
+    sway: QualitativeControlPlan,
+) -> None:
+    a = sway.activities["shift_left"]
+    fig = draw_initial_sections(sway, "shift_left")
+    overview, zoom, durations, _ = fig.axes
+    k = 70  # 0.7 s, shift_left's shortest controllable duration
+    assert "start sections for a 0.7 s shift_left" in fig.get_suptitle()
+    assert "12 of 14 contain the init region" in fig.get_suptitle()
+    for ax in (overview, zoom):
+        *sections, init = _polygons(ax)
+        np.testing.assert_array_equal(_vertices(init), a.init)
+        assert len(sections) == a.n_tubes == 14
+        for t, patch in zip(range(13, -1, -1), sections, strict=True):
+            section = a.section(t, k)
+            np.testing.assert_array_equal(_vertices(patch), section)
+            assert patch.get_linestyle() == ("-" if _contains(section, a.init) else "--")
+        assert sum(p.get_linestyle() == "-" for p in sections) == 12
+    # The zoom shows the init region and two of its extents on every side.
+    lo, hi = a.init.min(axis=0), a.init.max(axis=0)
+    side = hi - lo
+    assert zoom.get_xlim() == pytest.approx((lo[0] - 2 * side[0], hi[0] + 2 * side[0]))
+    assert zoom.get_ylim() == pytest.approx((lo[1] - 2 * side[1], hi[1] + 2 * side[1]))
+    # The durations panel: a row per tube, and the compiler's allowed durations on top.
+    (allowed,) = [c for c in durations.collections if c.get_label() == "allowed by the dynamics"]
+    (bar,) = allowed.get_paths()
+    assert (bar.vertices[:, 0].min(), bar.vertices[:, 0].max()) == pytest.approx((0.695, 1.205))
+    assert durations.get_xlabel() == "duration of shift_left [s]"
 
 
 @pytest.mark.parametrize("view", ["phase", "3d"])
@@ -65,6 +161,16 @@ def test_initial_sections_of_a_fan_out_and_of_one_tube(
 def test_a_plan_with_one_activity_draws_every_figure(
     one: QualitativeControlPlan, tmp_path: Path
 ) -> None:
+    a = one.activities["reach"]
+    # One tube: its sections at every allowed duration 0.73 to 2 s, one in 7, all
+    # containing the init region.
+    fig = draw_initial_sections(one, "reach")
+    assert "19 of 19 contain the init region" in fig.get_suptitle()
+    *sections, init = _polygons(fig.axes[0])
+    np.testing.assert_array_equal(_vertices(init), a.init)
+    for k, patch in zip(range(73 + 18 * 7, 72, -7), sections, strict=True):
+        np.testing.assert_array_equal(_vertices(patch), a.section(0, k))
+        assert patch.get_linestyle() == "-"
     _assert_picture(plot_tube(one, "reach", tmp_path / "p.png", dpi=40), (240, 320))
     _assert_picture(plot_tube(one, "reach", tmp_path / "3.png", view="3d", dpi=40), (240, 320))
     _assert_picture(plot_initial_sections(one, "reach", tmp_path / "i.png", dpi=40), (220, 640))
