@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from protocols import assert_implements
 
 from chekhov_run.exceptions import PlantError
 from chekhov_run.plants import ChannelState, Plant, Push, scenarios
@@ -20,7 +21,7 @@ def plant() -> BipedPlant:
 
 
 def test_biped_is_a_plant(plant: BipedPlant) -> None:
-    assert isinstance(plant, Plant)
+    assert_implements(BipedPlant, Plant)
     assert plant.channels == CHANNELS
     assert plant.support == "double"
 

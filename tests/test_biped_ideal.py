@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from protocols import assert_implements
 
 from chekhov_run.plants import Gains, Plant, Push
 from chekhov_run.plants.harness import ChannelDrive, measure_tracking
@@ -15,7 +16,17 @@ def _plant() -> IdealPlant:
 
 
 def test_ideal_plant_is_a_plant() -> None:
-    assert isinstance(_plant(), Plant)
+    assert_implements(IdealPlant, Plant)
+
+
+def test_a_plant_whose_method_takes_other_parameters_is_not_a_plant() -> None:
+    class Swapped(IdealPlant):
+        def set_gains(self, channel: str, kd: float, kp: float) -> None:  # type: ignore[override]
+            super().set_gains(channel, kp, kd)
+
+    assert isinstance(Swapped({}), Plant)  # what isinstance on a Protocol cannot see
+    with pytest.raises(AssertionError, match=r"^Swapped\.set_gains\(self, channel: str, kd:"):
+        assert_implements(Swapped, Plant)
 
 
 def test_harness_finds_no_error_on_the_ideal_plant() -> None:
