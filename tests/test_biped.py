@@ -267,3 +267,18 @@ def test_step_target_out_of_reach_is_a_shortfall_not_a_zmp_limit(plant: BipedPla
     assert late == []
     # The stretched rear leg cannot carry the CM the last few mm at the standing height.
     assert plant.shortfall_ticks["cm_x"] > 20
+
+
+def test_the_biped_refuses_a_state_jump_and_says_to_push() -> None:
+    from chekhov_run.exceptions import PlantError
+    from chekhov_run.plants.biped import BipedPlant
+
+    plant = BipedPlant()
+    with pytest.raises(PlantError) as info:
+        plant.jump("cm_y", 0.0, 0.1)
+    assert str(info.value) == (
+        "the biped cannot jump the state of 'cm_y'; push it instead "
+        "(qcp-run run --push cm_y:TIME:0:DYD delivers a pelvis push)"
+    )
+    assert plant.fallen is False
+    assert plant.may_finish(["cm_y"], [])  # no swing ends: nothing to wait for

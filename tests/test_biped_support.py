@@ -59,3 +59,28 @@ def test_halfplanes_give_the_distance_to_the_boundary() -> None:
     square = convex_hull([[0, 0], [1, 0], [1, 1], [0, 1]])
     normals, offsets = halfplanes(square)
     assert np.min(offsets - normals @ np.array([0.3, 0.5])) == pytest.approx(0.3)
+
+
+def test_support_follows_the_driven_foot_channels() -> None:
+    from chekhov_run.plants.support import support_for
+
+    assert support_for(["cm_y", "right_foot_z"]) == "left"
+    assert support_for(["left_foot_x"]) == "right"
+    assert support_for(["cm_y"]) == "double"
+    assert support_for(["left_foot_x", "right_foot_x"]) == "double"
+
+
+def test_a_swing_may_end_only_after_a_touchdown_since_it_began() -> None:
+    from chekhov_run.plants.support import SwingClock
+
+    clock = SwingClock()
+    assert clock.activities(["cm_y"], ["cm_y"], 0.0) == "double"
+    assert clock.activities(["cm_y"], [], 0.5) is None  # unchanged: nothing to command
+    clock.touched_down("right", 0.2)  # before the swing: does not count
+    assert clock.activities(["cm_y", "right_foot_z"], ["right_foot_z"], 1.0) == "left"
+    assert not clock.may_finish(["right_foot_z"], [])
+    # A chained activity on the same foot does not end the swing: no gate.
+    assert clock.may_finish(["right_foot_z"], ["right_foot_x"])
+    clock.touched_down("right", 1.4)
+    assert clock.may_finish(["right_foot_z"], [])
+    assert clock.may_finish(["cm_y"], [])  # no foot ends its swing
