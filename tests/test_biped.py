@@ -26,6 +26,7 @@ def test_biped_is_a_plant(plant: BipedPlant) -> None:
     assert plant.support == "double"
 
 
+@pytest.mark.slow
 def test_stands_ten_seconds_from_the_keyframe(plant: BipedPlant) -> None:
     z0 = float(plant.data.qpos[2])
     cm0 = np.array([plant.state("cm_x").y, plant.state("cm_y").y])
@@ -44,6 +45,7 @@ def test_stands_ten_seconds_from_the_keyframe(plant: BipedPlant) -> None:
     assert wall < 10.0, f"slower than real time: {wall:.1f} [s] wall for 10 [s] simulated"
 
 
+@pytest.mark.slow
 def test_cm_sways_ten_cm_over_one_foot_following_the_pd_law(plant: BipedPlant) -> None:
     reports = scenarios.sway(plant, "left", 2.5)
     cm_y, cm_x = reports["cm_y"], reports["cm_x"]
@@ -57,6 +59,7 @@ def test_cm_sways_ten_cm_over_one_foot_following_the_pd_law(plant: BipedPlant) -
     assert zmp[1] == pytest.approx(cm_y.y[-1], abs=0.003), "at rest the ZMP is under the CM"
 
 
+@pytest.mark.slow
 def test_lipm_form_follows_the_inverted_pendulum_law(plant: BipedPlant) -> None:
     """kp = −g/z, kd = 0, y_set = ZMP chosen each tick by a stabilizing feedback."""
     kp = plant.lipm_kp()
@@ -79,6 +82,7 @@ def test_lipm_form_follows_the_inverted_pendulum_law(plant: BipedPlant) -> None:
     assert rep.y[-1] - y0 == pytest.approx(0.05 * (1.0 - 4.0 * np.exp(-3.0)), abs=0.002)
 
 
+@pytest.mark.slow
 def test_one_full_step_respects_torque_limits(plant: BipedPlant) -> None:
     result = scenarios.step(plant, "right", length=0.2)
     kinds = [(e.kind, e.subject) for e in result.events]
@@ -94,6 +98,7 @@ def test_one_full_step_respects_torque_limits(plant: BipedPlant) -> None:
     assert plant.fallbacks == 0
 
 
+@pytest.mark.slow
 def test_a_fast_descent_lands_without_bouncing(plant: BipedPlant) -> None:
     # A stiff descent (ω = 30 [rad/s]) would bounce; the landing damping takes over at
     # first contact, so exactly one touchdown is observed and confirmed.
@@ -105,6 +110,7 @@ def test_a_fast_descent_lands_without_bouncing(plant: BipedPlant) -> None:
     assert not result.fallen
 
 
+@pytest.mark.slow
 def test_acceleration_beyond_the_zmp_limit_saturates_the_cop_at_the_foot_edge(
     plant: BipedPlant,
 ) -> None:
@@ -137,6 +143,7 @@ def test_acceleration_beyond_the_zmp_limit_saturates_the_cop_at_the_foot_edge(
     assert not plant.fallen
 
 
+@pytest.mark.slow
 def test_qp_failure_holds_the_last_torques_and_the_run_goes_on(plant: BipedPlant) -> None:
     plant.advance(0.1)
     held = plant.data.ctrl.copy()
@@ -152,6 +159,7 @@ def test_qp_failure_holds_the_last_torques_and_the_run_goes_on(plant: BipedPlant
     assert not plant.fallen
 
 
+@pytest.mark.slow
 def test_a_sideways_push_is_absorbed(plant: BipedPlant) -> None:
     pelvis = plant.data.xpos[plant.model.body("pelvis").id].copy()
     plant.push(Push.of([0.0, 60.0, 0.0], pelvis, 0.1))
@@ -163,6 +171,7 @@ def test_a_sideways_push_is_absorbed(plant: BipedPlant) -> None:
     assert not plant.fallen
 
 
+@pytest.mark.slow
 def test_slower_control_rate_holds_torques_between_ticks() -> None:
     plant = BipedPlant(BipedConfig(control_period=0.004))
     plant.advance(1.0)
@@ -219,6 +228,7 @@ def test_zmp_limit_binds_when_the_cop_reaches_the_support_edge() -> None:
     assert report.largest_free > 0.09
 
 
+@pytest.mark.slow
 def test_swing_foot_follows_its_law_in_single_support(plant: BipedPlant) -> None:
     scenarios.sway(plant, "left", 1.5)
     plant.set_support("left")
@@ -230,6 +240,7 @@ def test_swing_foot_follows_its_law_in_single_support(plant: BipedPlant) -> None
     assert plant.support == "left"
 
 
+@pytest.mark.slow
 def test_same_seed_same_run_and_the_noisy_start_still_stands() -> None:
     config = BipedConfig(init_noise=0.02, seed=3)
     a, b = BipedPlant(config), BipedPlant(config)
@@ -261,6 +272,7 @@ def test_cop_at_the_edge_before_the_lipm_limit_is_reported(plant: BipedPlant) ->
     assert plant.shortfall_ticks == {"cm_x": 0, "cm_y": 0}
 
 
+@pytest.mark.slow
 def test_step_target_out_of_reach_is_a_shortfall_not_a_zmp_limit(plant: BipedPlant) -> None:
     result = scenarios.step(plant, "right", settle=1.0)
     late = [e for e in result.events if e.kind == "zmp_saturated" and e.time > 3.3]

@@ -16,6 +16,8 @@ from chekhov_run.plants.biped import BipedPlant
 from chekhov_run.records import RunReport
 from chekhov_run.wiring import build_plant, default_config
 
+pytestmark = pytest.mark.slow  # MuJoCo episodes of 3 to 10 s simulated
+
 #: Slack on window bounds for float rounding of tick times [s].
 EPS = 1e-9
 

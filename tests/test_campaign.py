@@ -38,6 +38,7 @@ def campaign(sway: QualitativeControlPlan) -> CampaignResult:
     return run_campaign(sway, BINS, RUNS, seed=7)
 
 
+@pytest.mark.slow
 def test_same_seed_same_table(sway: QualitativeControlPlan, campaign: CampaignResult) -> None:
     again = run_campaign(sway, BINS, RUNS, seed=7, workers=2)  # processes change nothing
     assert again.table() == campaign.table()
@@ -47,6 +48,7 @@ def test_same_seed_same_table(sway: QualitativeControlPlan, campaign: CampaignRe
     assert [t.start_seed for t in other] != [t.start_seed for t in trials(sway, RUNS, seed=7)]
 
 
+@pytest.mark.slow
 def test_rates_are_fractions(campaign: CampaignResult) -> None:
     assert len(campaign.results) == RUNS * len(BINS) * len(EXECUTORS)
     for executor in EXECUTORS:
@@ -58,6 +60,7 @@ def test_rates_are_fractions(campaign: CampaignResult) -> None:
             assert math.isclose(r.success + r.clean_abort + r.silent_failure, 1.0)
 
 
+@pytest.mark.slow
 def test_retiming_at_least_as_good_as_no_retiming(campaign: CampaignResult) -> None:
     for m in BINS:
         assert campaign.rates("retiming", m).success >= campaign.rates("no_retiming", m).success

@@ -26,6 +26,7 @@ def _copy(src: Path, tmp_path: Path) -> Path:
     return dst
 
 
+@pytest.mark.slow
 def test_sway_passes_every_check(sway: Path) -> None:
     report = check_artifact(sway, samples=60)
     assert report.samples == 60

@@ -135,6 +135,7 @@ def test_chain_fans_out_once_per_distinct_goal() -> None:
         assert polygon.contains(acts[0].goal, tube.goal, 1e-12).all()
 
 
+@pytest.mark.slow
 def test_chained_tubes_agree_with_two_step_simulation() -> None:
     acts = two_step_chain()
     first, second = acts

@@ -46,6 +46,7 @@ def check_exact(
         assert sec.contains(p.mean(axis=0))[k]
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(systems(), goals(), v_limits())
 def test_exact_sections_are_convex_ccw_feasible_and_tight(
@@ -210,6 +211,7 @@ def zmp_rows(kp: float, kd: float, omega2: float, lo: float, hi: float) -> cs.Pa
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "yd_set_limits", [(0.0, 0.0), (-0.3, 0.3)], ids=["fixed_yd_set", "free_yd_set"]
 )

@@ -57,6 +57,7 @@ def test_header_names_the_command() -> None:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(WALKS))
 def test_walk_compiles_and_passes_the_checks(
     name: str, compiled: dict[str, tuple[CompiledPlan, Path]]
@@ -297,6 +298,7 @@ def _walk(qcp: QualitativeControlPlan, steps: int, schedule: dict[str, float]) -
     return retimed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("single", "double"),
     # The shortest swing is the network's: the forward swing's PD (foot_x_kp = 100) needs

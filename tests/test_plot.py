@@ -145,6 +145,7 @@ def test_each_view_writes_a_png_of_the_requested_size(
     _assert_picture(out, (200, 300))
 
 
+@pytest.mark.slow
 def test_the_default_size_is_800_by_600(sway: QualitativeControlPlan, tmp_path: Path) -> None:
     _assert_picture(plot_tube(sway, "shift_left", tmp_path / "tube.png"), (600, 800))
 
@@ -158,6 +159,7 @@ def test_initial_sections_of_a_fan_out_and_of_one_tube(
     _assert_picture(out, (220, 640))  # default 16 x 5.5 in
 
 
+@pytest.mark.slow
 def test_a_plan_with_one_activity_draws_every_figure(
     one: QualitativeControlPlan, tmp_path: Path
 ) -> None:
@@ -176,6 +178,7 @@ def test_a_plan_with_one_activity_draws_every_figure(
     _assert_picture(plot_initial_sections(one, "reach", tmp_path / "i.png", dpi=40), (220, 640))
 
 
+@pytest.mark.slow
 def test_the_tube_can_be_chosen_by_index_or_successor_duration(
     sway: QualitativeControlPlan, tmp_path: Path
 ) -> None:
@@ -187,6 +190,7 @@ def test_the_tube_can_be_chosen_by_index_or_successor_duration(
     assert not np.array_equal(matplotlib.image.imread(first), matplotlib.image.imread(other))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("suffix", "magic"), [(".svg", b"<?xml"), (".pdf", b"%PDF")])
 def test_the_suffix_picks_the_format(
     sway: QualitativeControlPlan, tmp_path: Path, suffix: str, magic: bytes
@@ -295,6 +299,7 @@ def test_drawing_needs_no_display(sway: QualitativeControlPlan, tmp_path: Path) 
     assert matplotlib.get_backend().lower() == "agg"
 
 
+@pytest.mark.slow
 def test_render_examples_writes_small_pictures(tmp_path: Path) -> None:
     written = render_examples(tmp_path)
     assert [p.name for p in written] == [

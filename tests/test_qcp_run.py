@@ -83,6 +83,7 @@ def test_info_is_still_a_command(sway: Path) -> None:
     assert result.output.startswith("plan 'sway'")
 
 
+@pytest.mark.slow
 def test_sway_runs_on_the_biped_through_a_push(sway: Path, tmp_path: Path) -> None:
     report = tmp_path / "biped.json"
     result = runner.invoke(
@@ -112,6 +113,7 @@ def test_fire_target_and_no_retime_options(sway: Path) -> None:
     assert "left its flow tube" in result.output
 
 
+@pytest.mark.slow
 def test_summary_of_a_ten_step_walk_fits_a_screen(compiled_plans: CompiledPlans) -> None:
     walk = compiled_plans.artifact("walk-10-steps")
     result = runner.invoke(app, ["run", str(walk)])
@@ -122,6 +124,7 @@ def test_summary_of_a_ten_step_walk_fits_a_screen(compiled_plans: CompiledPlans)
     assert any(line.startswith("  stop ") for line in lines)
 
 
+@pytest.mark.slow
 @pytest.mark.render
 def test_sway_on_the_biped_with_a_video(sway: Path, tmp_path: Path) -> None:
     import os

@@ -26,6 +26,7 @@ def backend() -> str:
     return found
 
 
+@pytest.mark.slow
 def test_renders_a_standing_biped_to_pngs_and_a_gif(backend: str, tmp_path: Path) -> None:
     # MuJoCo reads MUJOCO_GL at import, so render in a child process with it set.
     env = dict(os.environ, MUJOCO_GL=backend)

@@ -346,6 +346,7 @@ def check_network(n: int, constraints: list[TemporalConstraint], hidden: np.ndar
     assert edges == reference_dispatchable_edges(d)
 
 
+@pytest.mark.slow
 @settings(derandomize=True, max_examples=400, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
