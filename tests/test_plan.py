@@ -666,15 +666,25 @@ def test_python_tags_are_not_executed() -> None:
     )
 
 
-def test_alias_bomb_is_a_clear_error() -> None:
+def test_alias_bomb_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    from chekhov_compile.plan import yaml_source
+
+    # Reaching the real limit takes seconds (5 million nodes): test a lowered one.
+    assert yaml_source.MAX_NODES == 5_000_000
     lines = ["a: &a [x, x, x, x, x, x, x, x, x, x]"]
-    for level in "bcdefg":
+    for level in "bc":
         previous = chr(ord(level) - 1)
         lines.append(f"{level}: &{level} [" + ", ".join([f"*{previous}"] * 10) + "]")
-    assert error_of("\n".join(lines) + "\n") == (
-        "sway.yaml: the document expands to more than 5000000 YAML nodes (MAX_NODES); "
+    bomb = "\n".join(lines) + "\n"  # 1 + 3 keys + 11 + 111 + 1111 = 1237 nodes expanded
+    monkeypatch.setattr(yaml_source, "MAX_NODES", 1_000)
+    assert error_of(bomb) == (
+        "sway.yaml: the document expands to more than 1000 YAML nodes (MAX_NODES); "
         "check the aliases"
     )
+    monkeypatch.setattr(yaml_source, "MAX_NODES", 1_237)
+    assert "YAML nodes" not in error_of(bomb)  # at the limit it loads: the plan is wrong
+    monkeypatch.setattr(yaml_source, "MAX_NODES", 1_236)
+    assert "more than 1236 YAML nodes" in error_of(bomb)
 
 
 def test_libyaml_and_python_parsers_agree(monkeypatch: pytest.MonkeyPatch) -> None:
