@@ -8,7 +8,15 @@ from typing import Literal
 
 from chekhov_run.exceptions import DispatchError
 
-__all__ = ["DEFAULT_SOLVER", "PRESETS", "DispatchConfig", "Fire", "Resolve"]
+__all__ = [
+    "CLOSED_FORM",
+    "DEFAULT_SOLVER",
+    "GOAL_MARGIN",
+    "PRESETS",
+    "DispatchConfig",
+    "Fire",
+    "Resolve",
+]
 
 #: When an event whose activities are all inside their goals fires: as soon as that holds
 #: (``greedy``), or not before its target time, where the setpoint QP aimed (``target``).
@@ -19,6 +27,11 @@ Resolve = Literal["on_exit", "every_tick"]
 
 #: The qpsolvers backend of the setpoint QP (DESIGN.md §6: ~10–20 µs a solve).
 DEFAULT_SOLVER = "daqp"
+#: The setpoint "solver" that needs none: the Fig. 9 QP solved exactly in closed form
+#: (:func:`chekhov_run.steering.paper_input`), a few µs.
+CLOSED_FORM = "closed_form"
+#: [m, m/s] the paper's setpoint keeps its prediction this far inside the goal when it can.
+GOAL_MARGIN = 1e-7
 
 
 @dataclass(frozen=True)
@@ -32,7 +45,9 @@ class DispatchConfig:
         resolve: ``on_exit`` or ``every_tick`` (see :data:`Resolve`).
         retime: when a state leaves its section, look for another finish time (beyond
             the paper); False aborts there, as the paper's dispatcher does (a baseline).
-        solver: qpsolvers backend of the setpoint QP.
+        solver: how the paper's constant setpoint is found: :data:`CLOSED_FORM` (exact,
+            no solver) or a qpsolvers backend name (``daqp``, ``quadprog``, ...) for the
+            QP of :mod:`chekhov_run.setpoint`.
         tolerance: slack of every containment test (sections, goals) [m]: float
             rounding, not model error.
         aim_margin: the QP aims this far inside the goal [m] (less when the goal is
@@ -43,7 +58,7 @@ class DispatchConfig:
     fire: Fire = "greedy"
     resolve: Resolve = "on_exit"
     retime: bool = True
-    solver: str = DEFAULT_SOLVER
+    solver: str = CLOSED_FORM
     tolerance: float = 1e-7  # [m]
     aim_margin: float = 1e-6  # [m]
     window_tolerance: float = 1e-9  # [s]

@@ -49,9 +49,9 @@ from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import DispatchError
 from chekhov_run.plants.base import ObservedEvent, Plant
 from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
-from chekhov_run.running import RunningActivity
+from chekhov_run.running import RunningActivity, paper_setpoint
 from chekhov_run.schedule import EventWindows
-from chekhov_run.setpoint import aim_setpoint
+from chekhov_run.steering import deepest_input, input_interval, split_input
 
 __all__ = ["Dispatcher"]
 
@@ -515,10 +515,17 @@ class Dispatcher:
     # -- setpoints and monitoring ---------------------------------------------------------
 
     def _solve(self, name: str, states: dict[str, np.ndarray]) -> bool:
-        """Solve the setpoint QP of ``name`` for its remaining time and set the setpoints."""
+        """Choose the paper's constant setpoint of ``name`` for its remaining time (Fig. 9).
+
+        In closed form (:func:`chekhov_run.steering.paper_input`) or, with
+        ``config.solver`` a qpsolvers backend, by the QP of :mod:`chekhov_run.setpoint`.
+        With constant sections it goes to the plant; with stepwise sections it is the
+        preference of the per-tick law (:meth:`_steer`).
+        """
         r = self._act[name]
         a = r.plan
-        remaining = (self.target[a.finish] - self.tick) * self.dt
+        x = states[a.system]
+        left = self.target[a.finish] - self.tick
         if np.isneginf(r.goals[r.tube][1]).any():
             return self._fail(
                 a.finish,
@@ -527,27 +534,44 @@ class Dispatcher:
                 -math.inf,
                 f"activity {name}: tube {r.tube} has an empty goal",
             )
-        choice = aim_setpoint(
-            a.kp,
-            a.kd,
-            states[a.system],
-            remaining,
-            a.tube_goals[r.tube],
-            a.y_set_limits,
-            a.yd_set_limits,
-            aim_margin=self.config.aim_margin,
-            solver=self.config.solver,
-        )
+        started = time.perf_counter()
         r.qp_solves += 1
+        choice = paper_setpoint(a, r.tube, x, left * self.dt, self.config)
         if choice is None:
             return False
-        self.qp_times.append(choice.solve_time)
-        r.v = a.kp * choice.y_set + a.kd * choice.yd_set
-        self.setpoints[a.system] = (choice.y_set, choice.yd_set)
-        self.plant.set_setpoints(
-            self.channel[a.system], choice.y_set + self.origin[a.system], choice.yd_set
-        )
+        v, u = choice
+        self.qp_times.append(time.perf_counter() - started)
+        r.v = v
+        if not r.stepwise:
+            self._apply(r, v, u)
         return True
+
+    def _steer(self, r: RunningActivity, x: np.ndarray, left: int) -> None:
+        """The per-tick law of stepwise sections: keep the next state in ``S_{left − 1}``.
+
+        The admissible inputs ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{left−1}}`` form an interval;
+        the paper's constant setpoint ``r.v`` when it is in it (nominal runs then behave
+        as the paper's), else the input whose next state lies deepest in the section.
+        """
+        tube, step = r.tube, left - 1
+        normals = r.sections.normals[tube, step]
+        offsets = r.sections.offsets[tube, step]
+        p = r.phi[1] @ x
+        g = r.gamma[1]
+        v = r.v
+        lo, hi = input_interval(normals, offsets, p, g, r.plan.v_limits, self.config.tolerance)
+        if not (lo <= v <= hi):  # also when v is NaN: no constant setpoint reaches the goal
+            v, _ = deepest_input(normals, offsets, p, g, r.plan.v_limits)
+        if v != r.v_applied:
+            a = r.plan
+            self._apply(r, v, split_input(v, a.kp, a.kd, a.y_set_limits, a.yd_set_limits))
+
+    def _apply(self, r: RunningActivity, v: float, u: tuple[float, float]) -> None:
+        """Send the setpoints ``u = (y_set, yd_set)`` of input ``v`` to the plant."""
+        system = r.plan.system
+        r.v_applied = v
+        self.setpoints[system] = u
+        self.plant.set_setpoints(self.channel[system], u[0] + self.origin[system], u[1])
 
     def _monitor(self, states: dict[str, np.ndarray]) -> None:
         now = self.tick
@@ -590,6 +614,13 @@ class Dispatcher:
             if need and not self._solve(name, states):
                 if self.status != "running":
                     return
+                if r.stepwise:
+                    # No constant setpoint reaches the goal, but the state is in its
+                    # section: the per-tick law still brings it home.
+                    r.v = math.nan
+                    if left >= 1:
+                        self._steer(r, x, left)
+                    continue
                 # The QP failed on the edge of the section: re-time once, then give up.
                 if not self._schedule(
                     r.plan.finish,
@@ -610,6 +641,8 @@ class Dispatcher:
                         f"{r.tube}'s goal in {left * self.dt:g} s",
                     )
                     return
+            if r.stepwise and left >= 1:
+                self._steer(r, x, left)
 
     # -- results --------------------------------------------------------------------------
 

@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 import qpsolvers
 
-from chekhov_run.config import DEFAULT_SOLVER
+from chekhov_run.config import DEFAULT_SOLVER, GOAL_MARGIN
 from chekhov_run.geometry import halfplanes
 from chekhov_run.siso import transition
 
@@ -41,7 +41,6 @@ __all__ = [
 ]
 
 REGULARIZATION = 1e-6  # ε, relative to the prediction term's scale
-GOAL_MARGIN = 1e-7  # [m, m/s] the prediction is kept this far inside the goal when it can be
 # daqp's default primal tolerance (1e-6) lets the prediction leave the goal by ~1e-6,
 # which a flow tube's thin corners do not forgive; ask it for a feasible point.
 SOLVER_OPTIONS: dict[str, dict[str, Any]] = {"daqp": {"primal_tol": 1e-12}}

@@ -10,18 +10,15 @@ import numpy as np
 
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 from chekhov_run.campaign.judge import TOLERANCE, Outcome
-from chekhov_run.config import DEFAULT_SOLVER, PRESETS
+from chekhov_run.config import PRESETS, DispatchConfig
 from chekhov_run.disturbances import StateJump, jump_schedule
 from chekhov_run.geometry import halfplanes, margin
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.records import RunReport
-from chekhov_run.setpoint import aim_setpoint
+from chekhov_run.running import paper_setpoint
 from chekhov_run.siso import transition
 
 __all__ = ["FixedSchedule", "fixed_schedule", "run_fixed_schedule"]
-
-#: The fixed executor's QP aims this far inside the goal [m]: the dispatcher's own aim.
-AIM_MARGIN = PRESETS["greedy"].aim_margin
 
 
 @dataclass(frozen=True)
@@ -102,7 +99,7 @@ def run_fixed_schedule(
     schedule: FixedSchedule,
     jumps: Sequence[StateJump] = (),
     *,
-    solver: str = DEFAULT_SOLVER,
+    config: DispatchConfig = PRESETS["greedy"],
 ) -> Outcome:
     """Execute a plan on the ideal plant with every event at its fixed tick.
 
@@ -120,7 +117,7 @@ def run_fixed_schedule(
         start: the ideal plant's start state per system, ``(y [m], y' [m/s])``.
         schedule: the event ticks and tubes.
         jumps: disturbances, applied at the first tick at or after their time.
-        solver: qpsolvers backend.
+        config: the setpoint options (``solver``, ``aim_margin``), as the dispatcher's.
 
     Returns:
         The outcome (never aborted).
@@ -165,7 +162,7 @@ def run_fixed_schedule(
             if not need:
                 predicted = r.phi[left] @ x + r.gamma[left] * r.v
                 need = margin(*r.goal(), predicted) < -TOLERANCE
-            if need and not _solve_fixed(r, x, left, dt, plant, solver):
+            if need and not _solve_fixed(r, x, left, dt, plant, config):
                 infeasible += 1
         plant.advance(dt)
     return Outcome(
@@ -180,7 +177,7 @@ def run_fixed_schedule(
 
 
 def _solve_fixed(
-    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: IdealPlant, solver: str
+    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: IdealPlant, config: DispatchConfig
 ) -> bool:
     """Pick the best candidate tube for ``x`` at ``left`` steps, solve its QP, set it."""
     a = r.plan
@@ -189,20 +186,10 @@ def _solve_fixed(
         r.tube = r.candidates[int(np.argmax(margins))]
     if np.isneginf(r.goal()[1]).any():
         return False  # a degenerate goal: nothing to aim for
-    choice = aim_setpoint(
-        a.kp,
-        a.kd,
-        x,
-        left * dt,
-        a.tube_goals[r.tube],
-        a.y_set_limits,
-        a.yd_set_limits,
-        aim_margin=AIM_MARGIN,
-        solver=solver,
-    )
+    choice = paper_setpoint(a, r.tube, x, left * dt, config)
     if choice is None:
         r.v = math.nan  # try again next tick
         return False
-    r.v = a.kp * choice.y_set + a.kd * choice.yd_set
-    plant.set_setpoints(a.system, choice.y_set, choice.yd_set)
+    r.v, (y_set, yd_set) = choice
+    plant.set_setpoints(a.system, y_set, yd_set)
     return True

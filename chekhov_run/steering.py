@@ -1,0 +1,208 @@
+"""Setpoints in closed form: the scalar input ``v`` that keeps a predicted state in a polygon.
+
+Both setpoints act on a SISO system only through ``v = kp·y_set + kd·yd_set``, and a state
+predicted ``d`` ahead is affine in it: ``x(d) = p + g v`` with ``p = Φ(d) x``,
+``g = γ(d)``. So every question the dispatcher asks of its setpoints is one-dimensional:
+
+- **Admissible inputs** (:func:`input_interval`): ``{v ∈ [v_lo, v_hi] : N (p + g v) ≤ h}``
+  is an interval — the rows with ``N_i·g > 0`` bound ``v`` from above, those with
+  ``N_i·g < 0`` from below.
+- **The deepest input** (:func:`deepest_input`): ``argmax_v min_i (h_i − N_i (p + g v))``,
+  a concave piecewise-linear maximum, attained at an end of ``V`` or where a decreasing row
+  meets an increasing one.
+- **The paper's constant setpoint** (:func:`paper_input`, Fig. 9): the prediction over the
+  whole remaining time closest to the goal's centre ``c`` subject to staying in the goal,
+  ``v* = clip(g·(c − p) / g·g, interval)`` — the setpoint QP of :mod:`chekhov_run.setpoint`
+  solved exactly, without a solver.
+- **The setpoints** (:func:`split_input`): the ``(y_set, yd_set)`` in their box with
+  ``kp·y_set + kd·yd_set = v`` nearest the box's middle (the QP's regulariser's choice).
+
+Microseconds, numpy only: the ideal-plant path needs no QP solver.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["deepest_input", "input_interval", "paper_input", "split_input"]
+
+_FLAT = 1e-14  # |N_i·g| below this (relative to |g|) does not move row i with v
+
+
+def _rows(
+    normals: np.ndarray, offsets: np.ndarray, p: np.ndarray, g: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(a, c)`` with row ``i`` of the polygon at ``p + g v`` reading ``a_i v ≤ c_i``."""
+    a = normals @ g  # (m,)
+    with np.errstate(invalid="ignore"):  # padding rows 0·x ≤ inf
+        c = offsets - normals @ p  # (m,)
+    flat = np.abs(a) <= _FLAT * (1.0 + math.hypot(float(g[0]), float(g[1])))
+    a = np.where(flat, 0.0, a)
+    return a, c
+
+
+def input_interval(
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    p: np.ndarray,
+    g: np.ndarray,
+    v_limits: tuple[float, float],
+    tol: float = 0.0,
+) -> tuple[float, float]:
+    """Return ``{v ∈ [v_lo, v_hi] : N (p + g v) ≤ h + tol}`` as ``(lo, hi)``; empty: lo > hi.
+
+    Args:
+        normals: (m, 2) unit outward normals N of the polygon.
+        offsets: (m,) its offsets h (``inf`` rows are padding; a ``−inf`` row: empty).
+        p: (2,) the predicted state with ``v = 0``.
+        g: (2,) its derivative in ``v``.
+        v_limits: ``(v_lo, v_hi)`` [the unit of ``kp·y_set``, m/s²].
+        tol: slack of every row (rounding).
+
+    Returns:
+        The interval's ends.
+    """
+    a, c = _rows(normals, offsets, p, g)
+    c = c + tol
+    lo, hi = float(v_limits[0]), float(v_limits[1])
+    zero = a == 0.0
+    if np.any(c[zero] < 0.0):
+        return math.inf, -math.inf
+    up, down = a > 0.0, a < 0.0
+    if np.any(up):
+        hi = min(hi, float(np.min(c[up] / a[up])))
+    if np.any(down):
+        lo = max(lo, float(np.max(c[down] / a[down])))
+    return lo, hi
+
+
+def deepest_input(
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    p: np.ndarray,
+    g: np.ndarray,
+    v_limits: tuple[float, float],
+) -> tuple[float, float]:
+    """Return the ``v ∈ [v_lo, v_hi]`` whose prediction lies deepest in the polygon, and its depth.
+
+    ``f(v) = min_i (c_i − a_i v)`` with ``a = N g``, ``c = h − N p`` is concave and
+    piecewise linear; its maximum over ``V`` is at ``v_lo``, ``v_hi`` or a crossing of a
+    decreasing row (``a_i > 0``) with an increasing one (``a_j < 0``): every candidate is
+    evaluated, ``O(m²)`` numbers for ``m`` rows.
+
+    Args:
+        normals: (m, 2) unit outward normals N.
+        offsets: (m,) offsets h.
+        p: (2,) the prediction with ``v = 0``.
+        g: (2,) its derivative in ``v``.
+        v_limits: ``(v_lo, v_hi)``.
+
+    Returns:
+        ``(v, depth)``: the depth is the prediction's margin in the polygon (negative: no
+        input reaches it; then ``v`` is the least bad).
+    """
+    a, c = _rows(normals, offsets, p, g)
+    finite = np.isfinite(c) | (c < 0)  # padding rows (+inf) never bind
+    a, c = a[finite], c[finite]
+    lo, hi = float(v_limits[0]), float(v_limits[1])
+    if not len(a):
+        return 0.5 * (lo + hi), math.inf
+    up, down = a > 0.0, a < 0.0
+    cross = (c[up][:, None] - c[down][None, :]) / (a[up][:, None] - a[down][None, :])
+    candidates = np.concatenate([[lo, hi], np.clip(cross.ravel(), lo, hi)])  # (C,)
+    values = np.min(c[None, :] - a[None, :] * candidates[:, None], axis=1)  # (C,)
+    best = int(np.argmax(values))
+    return float(candidates[best]), float(values[best])
+
+
+def paper_input(
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    centre: np.ndarray,
+    p: np.ndarray,
+    g: np.ndarray,
+    v_limits: tuple[float, float],
+    centre_v: float,
+    aims: tuple[float, ...] = (),
+    tol: float = 1e-9,
+) -> float | None:
+    """Return the paper's constant input (Fig. 9), or None when none keeps the goal.
+
+    ``min_v ‖p + g v − centre‖²`` subject to ``N (p + g v) ≤ h − aim`` and ``v ∈ V``: the
+    unconstrained optimum ``g·(centre − p) / g·g`` clipped to the admissible interval.
+    Tries each of ``aims`` inside the goal in turn, then accepts the goal itself up to
+    ``tol``.
+
+    Args:
+        normals: (m, 2) the goal's unit outward normals.
+        offsets: (m,) its offsets.
+        centre: (2,) the point the prediction is pulled toward.
+        p: (2,) ``Φ(d) x``: the prediction over the remaining time with ``v = 0``.
+        g: (2,) ``γ(d)``.
+        v_limits: ``(v_lo, v_hi)``.
+        centre_v: the input used when ``g = 0`` (no remaining time): ``v`` of the box's
+            middle, as the QP's regulariser picks.
+        aims: how far inside the goal to keep the prediction, in the order tried [m].
+        tol: slack accepted on the goal's boundary.
+
+    Returns:
+        ``v``, or None.
+    """
+    gg = float(g @ g)
+    wanted = float(g @ (centre - p)) / gg if gg > 0.0 else centre_v
+    for shrink in (*aims, -tol):
+        lo, hi = input_interval(normals, offsets - shrink, p, g, v_limits)
+        if lo <= hi:
+            return min(max(wanted, lo), hi)
+    return None
+
+
+def split_input(
+    v: float,
+    kp: float,
+    kd: float,
+    y_set_limits: tuple[float, float],
+    yd_set_limits: tuple[float, float],
+) -> tuple[float, float]:
+    """Return the setpoints ``(y_set, yd_set)`` of input ``v`` nearest their box's middle.
+
+    They satisfy ``kp·y_set + kd·yd_set = v`` inside the box.
+
+    A setpoint whose limits are equal or whose gain is zero is fixed (its lower limit, or
+    0 clipped into the box for a zero gain); with two free setpoints, the point of the
+    line ``bᵀu = v`` inside the box nearest the middle.
+
+    Args:
+        v: the input, inside ``[v_lo, v_hi]`` of the box.
+        kp: stiffness gain [1/s²].
+        kd: damping gain [1/s].
+        y_set_limits: (lo, hi) of ``y_set``.
+        yd_set_limits: (lo, hi) of ``yd_set``.
+
+    Returns:
+        The setpoints.
+    """
+    b = (float(kp), float(kd))
+    lo = (float(y_set_limits[0]), float(yd_set_limits[0]))
+    hi = (float(y_set_limits[1]), float(yd_set_limits[1]))
+    u = [lo[i] if b[i] != 0.0 else min(max(0.0, lo[i]), hi[i]) for i in (0, 1)]
+    free = [i for i in (0, 1) if hi[i] > lo[i] and b[i] != 0.0]
+    if len(free) == 1:
+        i, j = free[0], 1 - free[0]
+        u[i] = min(max((v - b[j] * u[j]) / b[i], lo[i]), hi[i])
+    elif len(free) == 2:
+        mid = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])]
+        bb = b[0] * b[0] + b[1] * b[1]
+        shift = (v - b[0] * mid[0] - b[1] * mid[1]) / bb
+        base = [mid[0] + b[0] * shift, mid[1] + b[1] * shift]  # nearest point of the line
+        t = (-b[1], b[0])  # along the line
+        s_lo, s_hi = -math.inf, math.inf
+        for k in (0, 1):
+            if t[k] != 0.0:
+                a1, a2 = (lo[k] - base[k]) / t[k], (hi[k] - base[k]) / t[k]
+                s_lo, s_hi = max(s_lo, min(a1, a2)), min(s_hi, max(a1, a2))
+        s = min(max(0.0, s_lo), s_hi) if s_lo <= s_hi else 0.5 * (s_lo + s_hi)
+        u = [min(max(base[k] + s * t[k], lo[k]), hi[k]) for k in (0, 1)]
+    return u[0], u[1]
