@@ -12,12 +12,15 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import h5py
 import numpy as np
 
 from chekhov_run import layout
 from chekhov_run.exceptions import ArtifactError
+
+if TYPE_CHECKING:
+    import h5py
 
 
 @dataclass(frozen=True)
@@ -268,6 +271,8 @@ def load(path: str | Path) -> QualitativeControlPlan:
     path = Path(path)
     if not path.is_file():
         raise ArtifactError(f"{path}: no such file")
+    import h5py  # here, not at import: `qcp-run --help` stays fast
+
     try:
         handle = h5py.File(path, "r")
     except OSError as exc:

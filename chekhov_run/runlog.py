@@ -7,11 +7,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 
 from chekhov_run.atomic import atomic_output
-from chekhov_run.dispatcher import RunReport, RunTrace
+from chekhov_run.records import RunReport, RunTrace
 from chekhov_run.summary import format_seconds, format_window
 
 __all__ = ["LOG_FORMAT", "LOG_FORMAT_VERSION", "read_log", "summarize", "write_log", "write_report"]
@@ -57,6 +56,8 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     text = json.dumps(report.to_dict())
 
     def write(tmp: Path) -> None:
+        import h5py  # only when a log is written: `qcp-run --help` stays fast
+
         with h5py.File(tmp, "w") as f:
             f.attrs["format"] = LOG_FORMAT
             f.attrs["format_version"] = LOG_FORMAT_VERSION
@@ -94,6 +95,8 @@ def read_log(path: str | Path) -> tuple[dict[str, Any], RunTrace]:
     Returns:
         The JSON report as a dict, and the trace.
     """
+    import h5py
+
     with h5py.File(path, "r") as f:
         report = json.loads(str(f.attrs["report"]))
         trace = RunTrace(

@@ -167,3 +167,22 @@ def test_a_jump_on_the_last_tick_of_a_window_aborts_instead_of_forcing(sway: Pat
     assert "event shifted is due at 1.2 s but activity shift_left is outside its goal" in (
         result.output
     )
+
+
+def test_the_runtime_is_lean_no_qp_solver_on_the_ideal_plant(sway: Path) -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import chekhov_run.cli; "
+        "heavy = ('h5py', 'qpsolvers', 'scipy', 'mujoco', 'pydantic', 'chekhov_compile'); "
+        "loaded = [m for m in heavy if m in sys.modules]; assert not loaded, loaded; "
+        "from chekhov_run import load; from chekhov_run.dispatcher import Dispatcher; "
+        "from chekhov_run.plants.ideal import IdealPlant; "
+        "from chekhov_run.wiring import initial_states; "
+        "qcp = load(sys.argv[1]); "
+        "assert Dispatcher(qcp, IdealPlant(initial_states(qcp))).run().succeeded; "
+        "loaded = [m for m in heavy[1:] if m in sys.modules]; assert not loaded, loaded"
+    )
+    result = subprocess.run([sys.executable, "-c", code, str(sway)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
