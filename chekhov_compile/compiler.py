@@ -29,6 +29,8 @@ class CompiledPlan:
         plan_network: the network of the plan's own constraints alone.
         activities: every activity's flow tubes and windows, in plan order.
         method: how the cross sections were computed: ``"exact"`` or ``"lp"``.
+        tube_kind: which sections: ``"stepwise"`` (viable, a setpoint re-chosen every
+            control period) or ``"constant"`` (the paper's, one constant setpoint).
     """
 
     plan_name: str
@@ -39,6 +41,7 @@ class CompiledPlan:
     plan_network: TemporalNetwork
     activities: list[ActivityTubes]
     method: str = "exact"
+    tube_kind: str = "stepwise"
 
     def summary(self) -> str:
         """Return a one-line summary: events, dispatchable edges, activities, sections."""
@@ -47,7 +50,11 @@ class CompiledPlan:
         text = f"{n} events, {m} dispatchable edges"
         if self.activities:
             sections = sum(r.tubes.n_sections for r in self.activities)
-            text += f", {len(self.activities)} activities, {sections} {self.method} cross sections"
+            kind = "" if self.tube_kind == "constant" else f"{self.tube_kind} "
+            text += (
+                f", {len(self.activities)} activities, {sections} {kind}{self.method} "
+                "cross sections"
+            )
         return text
 
 
@@ -81,13 +88,20 @@ def plan_constraints(document: PlanDocument) -> list[TemporalConstraint]:
 
 
 def compile_document(
-    document: PlanDocument, *, method: str = "exact", progress: ProgressCallback | None = None
+    document: PlanDocument,
+    *,
+    method: str = "exact",
+    tubes: str = "stepwise",
+    progress: ProgressCallback | None = None,
 ) -> CompiledPlan:
     """Compile a validated plan document.
 
     Args:
         document: the loaded plan.
-        method: ``"exact"`` cross sections (default) or ``"lp"`` (the paper's baseline).
+        method: ``"exact"`` cross sections (default) or ``"lp"`` (the paper's baseline,
+            constant sections only).
+        tubes: ``"stepwise"`` (default: viable sections, a setpoint re-chosen every
+            control period) or ``"constant"`` (the paper's sections).
         progress: called with (round, chains done, chains in all) during the tube work.
 
     Raises:
@@ -98,7 +112,7 @@ def compile_document(
     constraints = plan_constraints(document)
     plan_network = compile_network(list(plan.events), constraints)
     activities, network = compile_tubes(
-        plan, constraints, plan_network, method=method, progress=progress
+        plan, constraints, plan_network, method=method, kind=tubes, progress=progress
     )
     return CompiledPlan(
         plan_name=plan.name,
@@ -109,11 +123,16 @@ def compile_document(
         plan_network=plan_network,
         activities=activities,
         method=method,
+        tube_kind=tubes,
     )
 
 
 def compile_file(
-    path: str | Path, *, method: str = "exact", progress: ProgressCallback | None = None
+    path: str | Path,
+    *,
+    method: str = "exact",
+    tubes: str = "stepwise",
+    progress: ProgressCallback | None = None,
 ) -> CompiledPlan:
     """Load, validate and compile the plan at ``path`` (see :func:`compile_document`).
 
@@ -121,4 +140,4 @@ def compile_file(
         PlanError: the file is not a valid plan (the message gives file:line:col).
         InconsistentPlanError: the plan's timing contradicts itself.
     """
-    return compile_document(load_plan(path), method=method, progress=progress)
+    return compile_document(load_plan(path), method=method, tubes=tubes, progress=progress)

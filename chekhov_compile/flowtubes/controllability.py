@@ -27,9 +27,11 @@ from chekhov_compile.flowtubes.cross_sections import (
     lp_cross_sections,
     path_cross_sections,
 )
+from chekhov_compile.flowtubes.stepwise import stepwise_cross_sections
 
 __all__ = [
     "MAX_FANOUT_SECTIONS",
+    "TUBE_KINDS",
     "ChainActivity",
     "ChainTubes",
     "DurationWindow",
@@ -46,6 +48,11 @@ __all__ = [
 #: Most cross sections (summed over every tube of a chain) the fan-out may compute: about
 #: 2e6 x (6 vertices x 2 + 8 H-rows x 3) doubles ~ 0.6 GB in memory and ~20 s of numpy.
 MAX_FANOUT_SECTIONS = 2_000_000
+
+#: Kinds of cross sections: ``"stepwise"``, the viable sections under a setpoint re-chosen
+#: every control period (:mod:`.stepwise`), or ``"constant"``, the paper's sections under
+#: one constant setpoint.
+TUBE_KINDS = ("stepwise", "constant")
 
 # Relative tolerance (times 1 + the largest coordinate) of the containment test: a start
 # region that is exactly a cross section, up to rounding, counts as inside it.
@@ -225,11 +232,14 @@ class ChainActivity:
         path: path constraints held at every control step, or None; then the sections
             come from ``path_cross_sections`` and ``durations`` must be ``k Delta``,
             ``k = 0..K``.
-        control_period: ``Delta`` [s]; needed with ``path`` only.
+        control_period: ``Delta`` [s]; needed with ``path`` or stepwise sections.
         method: ``"exact"`` (the default: exact polygons) or ``"lp"``, the paper's LP
-            slicing (an inner approximation; a baseline to compare against). Activities
-            with path constraints always use their exact projection.
+            slicing (an inner approximation of constant sections; a baseline to compare
+            against). Activities with path constraints always use their exact projection.
         lp_slices: number of y0 slices of the LP method.
+        kind: ``"constant"`` (the default here: the paper's sections, which need no
+            control period) or ``"stepwise"`` (the viable sections ``S_k``; the compiler's
+            default, see :data:`TUBE_KINDS`).
     """
 
     name: str
@@ -246,13 +256,17 @@ class ChainActivity:
     control_period: float | None = None
     method: str = "exact"
     lp_slices: int = 8
+    kind: str = "constant"
 
 
 def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
     """Return the cross sections of ``act`` into ``goal`` over ``act.durations``.
 
-    Exact sections (``compute_cross_sections``) without path constraints; with them,
-    ``path_cross_sections`` on the grid ``k Delta``, ``k = 0..K``.
+    By ``act.kind``: ``"constant"`` gives the paper's sections, exact
+    (``compute_cross_sections``) or by LP slicing without path constraints, and
+    ``path_cross_sections`` with them; ``"stepwise"`` gives the viable sections
+    (``stepwise_cross_sections``, path constraints eliminated at every step). Path
+    constraints and stepwise sections need the grid ``k Delta``, ``k = 0..K``.
 
     Args:
         act: the activity.
@@ -262,28 +276,55 @@ def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
         The sections.
 
     Raises:
-        ValueError: if path constraints come without setpoint limits or control period,
-            or the durations are not the grid ``0, Delta, ..., K Delta``.
+        ValueError: an unknown kind, stepwise sections asked of the LP method, path
+            constraints without setpoint limits, a missing control period, or durations
+            that are not the grid ``0, Delta, ..., K Delta``.
     """
-    if act.path is None or len(act.path.rows) == 0:
+    if act.kind not in TUBE_KINDS:
+        raise ValueError(
+            f"activity {act.name}: unknown tube kind {act.kind!r}, not in {TUBE_KINDS}"
+        )
+    has_path = act.path is not None and len(act.path.rows) > 0
+    if act.kind == "constant" and not has_path:
         if act.method == "lp":
             return lp_cross_sections(
                 act.kp, act.kd, goal, act.v_limits, act.durations, n_slices=act.lp_slices
             )
         return compute_cross_sections(act.kp, act.kd, goal, act.v_limits, act.durations)
-    if act.y_set_limits is None or act.yd_set_limits is None or act.control_period is None:
+    if act.kind == "stepwise" and act.method != "exact":
+        raise ValueError(
+            f"activity {act.name}: stepwise sections are exact polygons; the LP method "
+            "computes constant sections only"
+        )
+    if act.control_period is None or (
+        has_path and (act.y_set_limits is None or act.yd_set_limits is None)
+    ):
         raise ValueError(
             f"activity {act.name}: path constraints need y_set_limits, yd_set_limits and "
-            "control_period"
+            "control_period; stepwise sections need control_period"
         )
     d = np.asarray(act.durations, dtype=float)
     dt = float(act.control_period)
     n_steps = len(d) - 1
     if not np.allclose(d, np.arange(n_steps + 1) * dt, rtol=0.0, atol=1e-9):
         raise ValueError(
-            f"activity {act.name}: with path constraints the durations must be 0, "
-            f"{dt:g}, ..., {n_steps * dt:g} s"
+            f"activity {act.name}: with path constraints or stepwise sections the durations "
+            f"must be 0, {dt:g}, ..., {n_steps * dt:g} s"
         )
+    if act.kind == "stepwise":
+        return stepwise_cross_sections(
+            act.kp,
+            act.kd,
+            goal,
+            act.v_limits,
+            dt,
+            n_steps,
+            path=act.path if has_path else None,
+            y_set_limits=act.y_set_limits,
+            yd_set_limits=act.yd_set_limits,
+        )
+    assert act.path is not None and act.y_set_limits is not None  # checked above
+    assert act.yd_set_limits is not None
     return path_cross_sections(
         act.kp, act.kd, goal, act.y_set_limits, act.yd_set_limits, act.path, dt, n_steps
     )

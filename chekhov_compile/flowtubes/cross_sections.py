@@ -20,6 +20,7 @@ __all__ = [
     "lp_cross_sections",
     "path_cross_sections",
     "sections_from_polygons",
+    "sum_with_segments",
     "shift_sections",
 ]
 
@@ -45,6 +46,8 @@ class CrossSections:
         offsets: start of each polygon in ``vertices``, shape ``(n + 1,)``, int64.
         normals: unit normals of the H-form in ``x0``, shape ``(n, r, 2)``.
         h: offsets of the H-form [m-ish: distance units], shape ``(n, r)``.
+        area_loss: the largest share of a section's area that an inward simplification
+            removed (stepwise sections, :mod:`.stepwise`); 0 for exact polygons.
     """
 
     durations: np.ndarray  # (n,) [s]
@@ -52,6 +55,7 @@ class CrossSections:
     offsets: np.ndarray  # (n + 1,)
     normals: np.ndarray  # (n, r, 2)
     h: np.ndarray  # (n, r)
+    area_loss: float = 0.0
 
     def __len__(self) -> int:
         return len(self.durations)
@@ -122,6 +126,49 @@ def _ragged(points: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return ordered[keep], offsets
 
 
+def sum_with_segments(g: np.ndarray, p: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the Minkowski sums ``G + [p_i, p_i + s_i]`` of one polygon with n segments.
+
+    The sum keeps the vertices on the back chain of ``G`` (edges whose outward normal has
+    ``n . s < 0``) and translates the front chain by ``s``; the two vertices extreme along
+    ``s``'s normal appear twice, which inserts the edges ``+-s``. A segment shorter than
+    ``1e-12`` of ``G``'s extent counts as a point, an edge nearly parallel to it as
+    parallel (its collinear end vertex is dropped).
+
+    Args:
+        g: the polygon ``G``, convex, CCW, shape ``(m, 2)``.
+        p: start of each segment, shape ``(n, 2)``.
+        s: direction and length of each segment, shape ``(n, 2)``.
+
+    Returns:
+        ``(points, mask)``: candidate vertices, shape ``(n, 2m, 2)``, and which of them are
+        vertices of each sum, shape ``(n, 2m)``; in CCW order along the second axis.
+    """
+    n, m = len(s), len(g)
+    s_norm = np.hypot(s[:, 0], s[:, 1])  # (n,)
+    extent = float(np.max(np.ptp(g, axis=0)))
+    point = s_norm <= _REL_TOL * extent  # (n,) the segment is a point
+    nrm = np.stack([-s[:, 1], s[:, 0]], axis=1)  # (n, 2) s turned by +90 degrees
+    z = nrm @ g.T  # (n, m) height of each vertex across s
+    nxt = np.arange(1, m + 1) % m  # index of the next vertex (cheaper than np.roll)
+    prv = np.arange(-1, m - 1) % m
+    e = g[nxt] - g  # (m, 2) edge i from vertex i to i + 1
+    dz = z[:, nxt] - z  # (n, m) = nrm . e_i
+    tol_e = _REL_TOL * s_norm[:, None] * np.hypot(e[:, 0], e[:, 1])[None, :]
+    front_e = (dz > tol_e) & ~point[:, None]  # (n, m) outward normal . s > 0
+    back_e = (dz < -tol_e) | point[:, None]
+    front_v = front_e | front_e[:, prv]  # (n, m) touches a front edge
+    back_v = back_e | back_e[:, prv]
+    bottom = back_e[:, prv] & front_e  # the chains meet: g_i, then g_i + s
+    g_b = np.broadcast_to(g, (n, m, 2))
+    g_s = g_b + s[:, None, :]
+    first = np.where((front_v & ~bottom)[..., None], g_s, g_b)
+    second = np.where(bottom[..., None], g_s, g_b)
+    pts = np.stack([first, second], axis=2).reshape(n, 2 * m, 2) + p[:, None, :]
+    mask = np.stack([front_v | back_v, front_v & back_v], axis=2).reshape(n, 2 * m)
+    return pts, mask
+
+
 def compute_cross_sections(
     kp: float,
     kd: float,
@@ -167,27 +214,7 @@ def compute_cross_sections(
     # V-form: the Minkowski sum G + [p, p + s], then Phi^-1.
     p = -gamma * v_lo  # (n, 2)
     s = -gamma * (v_hi - v_lo)  # (n, 2)
-    s_norm = np.hypot(s[:, 0], s[:, 1])  # (n,)
-    extent = float(np.max(np.ptp(g, axis=0)))
-    point = s_norm <= _REL_TOL * extent  # (n,) the segment is a point
-    nrm = np.stack([-s[:, 1], s[:, 0]], axis=1)  # (n, 2) s turned by +90 degrees
-    z = nrm @ g.T  # (n, m) height of each vertex across s
-    nxt = np.arange(1, m + 1) % m  # index of the next vertex (cheaper than np.roll)
-    prv = np.arange(-1, m - 1) % m
-    e = g[nxt] - g  # (m, 2) edge i from vertex i to i + 1
-    dz = z[:, nxt] - z  # (n, m) = nrm . e_i
-    tol_e = _REL_TOL * s_norm[:, None] * np.hypot(e[:, 0], e[:, 1])[None, :]
-    front_e = (dz > tol_e) & ~point[:, None]  # (n, m) outward normal . s > 0
-    back_e = (dz < -tol_e) | point[:, None]
-    front_v = front_e | front_e[:, prv]  # (n, m) touches a front edge
-    back_v = back_e | back_e[:, prv]
-    bottom = back_e[:, prv] & front_e  # the chains meet: g_i, then g_i + s
-    g_b = np.broadcast_to(g, (n, m, 2))
-    g_s = g_b + s[:, None, :]
-    first = np.where((front_v & ~bottom)[..., None], g_s, g_b)
-    second = np.where(bottom[..., None], g_s, g_b)
-    pts = np.stack([first, second], axis=2).reshape(n, 2 * m, 2) + p[:, None, :]
-    mask = np.stack([front_v | back_v, front_v & back_v], axis=2).reshape(n, 2 * m)
+    pts, mask = sum_with_segments(g, p, s)  # (n, 2m, 2), (n, 2m)
     # Phi^-1 = adj(Phi) / det Phi with the exact det Phi = e^{-kd d} (no cancellation).
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
         pts = pts @ _inverse(phi, d, kd).transpose(0, 2, 1)  # (n, 2m, 2)
@@ -309,6 +336,7 @@ def shift_sections(
         offsets=sections.offsets.copy(),
         normals=sections.normals.copy(),
         h=h,
+        area_loss=sections.area_loss,
     )
 
 

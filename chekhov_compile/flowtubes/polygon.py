@@ -24,6 +24,7 @@ __all__ = [
     "is_convex",
     "signed_area",
     "simplify",
+    "width",
 ]
 
 #: The empty polygon, shape (0, 2).
@@ -76,6 +77,27 @@ def area(vertices: npt.ArrayLike) -> float:
         ``|signed_area(vertices)|``.
     """
     return abs(signed_area(vertices))
+
+
+def width(vertices: npt.ArrayLike) -> float:
+    """Return the thinnest width of a convex CCW polygon (its smallest caliper distance).
+
+    The minimum over directions of the polygon's extent is attained across an edge: it is
+    ``min_i max_j (h_i - n_i . v_j)`` over the unit edge normals ``n_i``.
+
+    Args:
+        vertices: convex polygon, CCW, shape ``(m, 2)`` [m, m/s].
+
+    Returns:
+        The width, in the coordinates' units (0 without interior).
+    """
+    v = _as_vertices(vertices)
+    if len(v) < 3:
+        return 0.0
+    normals, offsets = halfplanes(v)
+    if not np.all(np.isfinite(offsets)):
+        return 0.0
+    return float(np.min(np.max(offsets[:, None] - normals @ v.T, axis=1)))
 
 
 def is_ccw(vertices: npt.ArrayLike) -> bool:

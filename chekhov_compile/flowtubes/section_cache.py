@@ -8,8 +8,11 @@ limits by ``δ`` moves every cross section by ``(δ, 0)``:
 
 This is the paper's "incremental shifting of flow tubes", exact here. A walk repeats the
 same step translated forward, so most of its tubes are shifts of tubes already computed.
-A cached tube also serves any shorter horizon (its first K + 1 sections). Only exact
-sections without path constraints are reused; everything else is computed afresh.
+A cached tube also serves any shorter horizon (its first K + 1 sections). The same holds
+for the stepwise (viable) sections: the recursion ``S_k = Φ(Δ)⁻¹ (S_{k−1} ⊕ (−γ V))``
+commutes with the translation, and the inward simplification depends on area ratios
+only. Only exact sections without path constraints are reused; everything else is
+computed afresh.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ def _translated(sections: CrossSections, n: int, delta: float) -> CrossSections:
         offsets=sections.offsets[: n + 1].copy(),
         normals=normals.copy(),
         h=sections.h[:n] + normals[..., 0] * delta,
+        area_loss=sections.area_loss,
     )
 
 
@@ -74,6 +78,7 @@ class SectionCache:
         delta = float(g[0, 0])
         shape = np.round(g - np.array([delta, 0.0]), _KEY_DIGITS)
         key = (
+            act.kind,
             act.kp,
             act.kd,
             round(act.y_set_limits[0] - delta, _KEY_DIGITS),

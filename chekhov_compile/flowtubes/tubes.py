@@ -37,6 +37,7 @@ from chekhov_compile.exceptions import (
 )
 from chekhov_compile.flowtubes import polygon
 from chekhov_compile.flowtubes.controllability import (
+    TUBE_KINDS,
     ChainActivity,
     ChainTubes,
     DurationWindow,
@@ -67,6 +68,7 @@ from chekhov_run.siso import input_interval
 MAX_STEPS_PER_ACTIVITY = 100_000  # most control steps one activity's tube may span
 MAX_CONTROLLABILITY_ROUNDS = 10  # network ↔ dynamics fixpoint iterations
 METHODS = ("exact", "lp")  # cross-section methods: exact polygons, or the paper's LP slicing
+__all__ = ["METHODS", "TUBE_KINDS", "ActivityTubes", "compile_tubes", "dynamics_constraints"]
 
 #: Called after each chain of each round with (round, chains done, chains in all).
 ProgressCallback = Callable[[int, int, int], None]
@@ -188,7 +190,7 @@ def _grid(
 
 
 def _chain_activity(
-    plan: Plan, activity: Activity, grid: _Grid, goal: np.ndarray, method: str
+    plan: Plan, activity: Activity, grid: _Grid, goal: np.ndarray, method: str, kind: str
 ) -> ChainActivity:
     system = plan.systems[activity.system]
     lower, upper = setpoint_bounds(activity)
@@ -209,6 +211,7 @@ def _chain_activity(
         path=path,
         control_period=float(plan.control_period),
         method=method,
+        kind=kind,
     )
 
 
@@ -275,6 +278,7 @@ def _round(
     index: dict[str, int],
     period_ticks: int,
     method: str,
+    kind: str,
     progress: Callable[[int, int], None] | None,
     cache: SectionCache,
 ) -> dict[str, tuple[ActivityTubes, _Grid]]:
@@ -302,7 +306,7 @@ def _round(
                         requested=(float("nan"), float("nan")),
                         allowed=None,
                     )
-            acts.append(_chain_activity(plan, activity, grid, goal, method))
+            acts.append(_chain_activity(plan, activity, grid, goal, method, kind))
         tubes = chain_tubes(acts, sections=cache.sections)
         init = None if chain[0].init is None else region_vertices(chain[0].init)
         allowed, pairs = _levels(acts, tubes, init)
@@ -563,6 +567,7 @@ def compile_tubes(
     network: TemporalNetwork,
     *,
     method: str = "exact",
+    kind: str = "stepwise",
     progress: ProgressCallback | None = None,
 ) -> tuple[list[ActivityTubes], TemporalNetwork]:
     """Compute every activity's tubes and the network with the dynamics' constraints added.
@@ -572,7 +577,9 @@ def compile_tubes(
         plan_constraints: the plan's own temporal constraints (as compiled).
         network: the network compiled from ``plan_constraints`` alone.
         method: ``"exact"`` cross sections, or ``"lp"``: the paper's LP slicing (an inner
-            approximation, a baseline to compare against).
+            approximation of constant sections, a baseline to compare against).
+        kind: ``"stepwise"`` (viable sections under a setpoint re-chosen every control
+            period) or ``"constant"`` (the paper's sections under one constant setpoint).
         progress: called with (round, chains done, chains in all) as the work advances.
 
     Returns:
@@ -586,6 +593,12 @@ def compile_tubes(
     """
     if method not in METHODS:
         raise ValueError(f"unknown cross-section method {method!r}; choose one of {METHODS}")
+    if kind not in TUBE_KINDS:
+        raise ValueError(f"unknown tube kind {kind!r}; choose one of {TUBE_KINDS}")
+    if kind == "stepwise" and method == "lp":
+        raise ValueError(
+            "the LP method computes constant sections only: use kind 'constant' with it"
+        )
     if not plan.activities:
         return [], network
     period_ticks = seconds_to_ticks(float(plan.control_period))
@@ -602,7 +615,7 @@ def compile_tubes(
     cache = SectionCache()  # tubes shared by translation, within and across rounds
     for round_number in range(MAX_CONTROLLABILITY_ROUNDS):
         report = None if progress is None else functools.partial(progress, round_number)
-        found = _round(plan, current, network, index, period, method, report, cache)
+        found = _round(plan, current, network, index, period, method, kind, report, cache)
         results = [found[a.name][0] for a in plan.activities]
         if first_round is None:
             first_round = {r.name: r for r in results}
