@@ -36,8 +36,9 @@ constraints:
 """
 
 
-def compile_text(text: str):  # type: ignore[no-untyped-def]
-    return compile_document(parse_plan(text, "test.yaml"))
+def compile_text(text: str, tubes: str = "constant"):  # type: ignore[no-untyped-def]
+    # The windows below are the paper's constant sections'.
+    return compile_document(parse_plan(text, "test.yaml"), tubes=tubes)
 
 
 def test_too_short_a_window_names_what_the_dynamics_allow() -> None:
@@ -122,8 +123,9 @@ def test_the_sway_plan_fans_out_over_the_successor_durations(
 def test_lp_baseline_sections_lie_inside_the_exact_ones() -> None:
     path = Path(__file__).resolve().parent.parent / "plans" / "one-activity.yaml"
     document = parse_plan(path.read_text(), str(path))
-    exact = compile_document(document).activities[0].tubes.tubes[0].sections
-    lp = compile_document(document, method="lp").activities[0].tubes.tubes[0].sections
+    exact = compile_document(document, tubes="constant").activities[0].tubes.tubes[0].sections
+    lp = compile_document(document, method="lp", tubes="constant")
+    lp = lp.activities[0].tubes.tubes[0].sections
     assert len(exact) == len(lp)
     for k in range(1, len(lp), 7):
         vertices = lp.polygon(k)
@@ -221,7 +223,7 @@ def test_level_by_level_durations_equal_the_enumerated_sequences() -> None:
     (chain,) = t._chains(plan)
     grids = [t._grid(a, network, index, 10_000) for a in chain]
     acts = [
-        t._chain_activity(plan, a, g, region_vertices(a.goal), "exact")
+        t._chain_activity(plan, a, g, region_vertices(a.goal), "exact", "constant")
         for a, g in zip(chain, grids, strict=True)
     ]
     tubes = t.chain_tubes(acts)

@@ -27,7 +27,7 @@ from chekhov_compile.flowtubes.cross_sections import (
     lp_cross_sections,
     path_cross_sections,
 )
-from chekhov_compile.flowtubes.stepwise import stepwise_cross_sections
+from chekhov_compile.flowtubes.stepwise import stepwise_batch, stepwise_cross_sections
 
 __all__ = [
     "MAX_FANOUT_SECTIONS",
@@ -37,6 +37,7 @@ __all__ = [
     "DurationWindow",
     "Tube",
     "activity_sections",
+    "activity_sections_many",
     "chain_tubes",
     "check_controllable",
     "controllable_durations",
@@ -259,6 +260,29 @@ class ChainActivity:
     kind: str = "constant"
 
 
+def _grid_steps(act: ChainActivity, has_path: bool) -> tuple[float, int]:
+    """Return ``(Delta, K)`` of an activity whose durations must be ``0, Delta, ..., K Delta``."""
+    needs = "path constraints" if has_path else "stepwise sections"
+    if act.control_period is None or (
+        has_path and (act.y_set_limits is None or act.yd_set_limits is None)
+    ):
+        raise ValueError(
+            f"activity {act.name}: path constraints need y_set_limits, yd_set_limits and "
+            "control_period"
+            if has_path
+            else f"activity {act.name}: stepwise sections need control_period"
+        )
+    d = np.asarray(act.durations, dtype=float)
+    dt = float(act.control_period)
+    n_steps = len(d) - 1
+    if not np.allclose(d, np.arange(n_steps + 1) * dt, rtol=0.0, atol=1e-9):
+        raise ValueError(
+            f"activity {act.name}: with {needs} the durations must be 0, "
+            f"{dt:g}, ..., {n_steps * dt:g} s"
+        )
+    return dt, n_steps
+
+
 def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
     """Return the cross sections of ``act`` into ``goal`` over ``act.durations``.
 
@@ -296,21 +320,7 @@ def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
             f"activity {act.name}: stepwise sections are exact polygons; the LP method "
             "computes constant sections only"
         )
-    if act.control_period is None or (
-        has_path and (act.y_set_limits is None or act.yd_set_limits is None)
-    ):
-        raise ValueError(
-            f"activity {act.name}: path constraints need y_set_limits, yd_set_limits and "
-            "control_period; stepwise sections need control_period"
-        )
-    d = np.asarray(act.durations, dtype=float)
-    dt = float(act.control_period)
-    n_steps = len(d) - 1
-    if not np.allclose(d, np.arange(n_steps + 1) * dt, rtol=0.0, atol=1e-9):
-        raise ValueError(
-            f"activity {act.name}: with path constraints or stepwise sections the durations "
-            f"must be 0, {dt:g}, ..., {n_steps * dt:g} s"
-        )
+    dt, n_steps = _grid_steps(act, has_path)
     if act.kind == "stepwise":
         return stepwise_cross_sections(
             act.kp,
@@ -328,6 +338,20 @@ def activity_sections(act: ChainActivity, goal: npt.ArrayLike) -> CrossSections:
     return path_cross_sections(
         act.kp, act.kd, goal, act.y_set_limits, act.yd_set_limits, act.path, dt, n_steps
     )
+
+
+def activity_sections_many(act: ChainActivity, goals: Sequence[np.ndarray]) -> list[CrossSections]:
+    """Return :func:`activity_sections` for several goals, stepwise ones computed together.
+
+    Stepwise sections without path constraints share every step's operations over the
+    goals (:func:`chekhov_compile.flowtubes.stepwise.stepwise_batch`); anything else is
+    computed goal by goal.
+    """
+    has_path = act.path is not None and len(act.path.rows) > 0
+    if act.kind != "stepwise" or has_path or act.method != "exact" or len(goals) < 2:
+        return [activity_sections(act, g) for g in goals]
+    dt, n_steps = _grid_steps(act, has_path)
+    return stepwise_batch(act.kp, act.kd, goals, act.v_limits, dt, n_steps)
 
 
 @dataclass(frozen=True, eq=False)
@@ -369,7 +393,7 @@ class ChainTubes:
 def chain_tubes(
     activities: Sequence[ChainActivity],
     budget: int = MAX_FANOUT_SECTIONS,
-    sections: Callable[[ChainActivity, np.ndarray], CrossSections] | None = None,
+    sections: Callable[[ChainActivity, list[np.ndarray]], list[CrossSections]] | None = None,
 ) -> list[ChainTubes]:
     """Return the flow tubes of a chain of activities, last to first (fan-out).
 
@@ -384,8 +408,9 @@ def chain_tubes(
     Args:
         activities: the chain in execution order (each is the predecessor of the next).
         budget: most cross sections to compute over all tubes.
-        sections: computes a tube's sections, ``activity_sections`` by default (the
-            compiler passes a cache that reuses translated tubes).
+        sections: computes the sections of an activity's tubes, one per goal,
+            ``activity_sections_many`` by default (the compiler passes a cache that reuses
+            translated tubes).
 
     Returns:
         One ``ChainTubes`` per activity, in execution order.
@@ -426,9 +451,19 @@ def chain_tubes(
             goals, serves = [polygon.canonical_order(act.goal)], [pairs]
         else:
             index: dict[bytes, int] = {}
+            whole = polygon.simplify(act.goal)  # what clip_convex returns for a goal inside
             for t, tube in enumerate(succ_tubes.tubes):
+                inside = _clearly_inside(act.goal, tube.sections)
                 for j in np.flatnonzero(succ.admissible):
-                    clipped = polygon.clip_convex(act.goal, tube.sections.polygon(int(j)))
+                    section = tube.sections.polygon(int(j))
+                    if inside[j]:
+                        clipped = whole
+                    elif act.kind == "stepwise":
+                        # Many-vertex sections: clipping them by the goal's few edges is
+                        # cheaper than the other way round (the same set).
+                        clipped = polygon.clip_convex(section, act.goal)
+                    else:
+                        clipped = polygon.clip_convex(act.goal, section)
                     if len(clipped) < 3:
                         continue
                     key = clipped.tobytes()
@@ -460,19 +495,28 @@ def chain_tubes(
                 budget=budget,
             )
         used = needed
-        compute = activity_sections if sections is None else sections
+        compute = activity_sections_many if sections is None else sections
+        computed = compute(act, goals)
         tubes = tuple(
-            Tube(
-                goal=goal,
-                sections=compute(act, goal),
-                successors=tuple(pairs),
-            )
-            for goal, pairs in zip(goals, serves, strict=True)
+            Tube(goal=goal, sections=sec, successors=tuple(pairs))
+            for goal, sec, pairs in zip(goals, computed, serves, strict=True)
         )
         succ_tubes = ChainTubes(activity=act.name, tubes=tubes)
         succ = act
         result.append(succ_tubes)
     return result[::-1]
+
+
+def _clearly_inside(vertices: np.ndarray, sections: CrossSections) -> np.ndarray:
+    """Return which sections hold ``vertices`` with room to spare, shape ``(n,)``.
+
+    The margin asked for (``1e-10`` relative) is far above the ``1e-12`` under which
+    :func:`polygon.clip_convex` counts a point as on an edge, so there the clip would
+    return the polygon unchanged: the test only saves the clip's work.
+    """
+    eps = 1e-10 * (1.0 + float(np.max(np.abs(vertices))))
+    slack = np.einsum("nrj,kj->nrk", sections.normals, vertices) - sections.h[..., None]
+    return np.all(slack <= -eps, axis=(1, 2)) & (sections.counts >= 3)
 
 
 def _admissible_range(act: ChainActivity) -> tuple[float, float]:

@@ -127,16 +127,19 @@ def _ragged(points: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 def sum_with_segments(g: np.ndarray, p: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return the Minkowski sums ``G + [p_i, p_i + s_i]`` of one polygon with n segments.
+    """Return the Minkowski sums ``G + [p_i, p_i + s_i]``, one polygon or one per segment.
 
     The sum keeps the vertices on the back chain of ``G`` (edges whose outward normal has
     ``n . s < 0``) and translates the front chain by ``s``; the two vertices extreme along
     ``s``'s normal appear twice, which inserts the edges ``+-s``. A segment shorter than
     ``1e-12`` of ``G``'s extent counts as a point, an edge nearly parallel to it as
-    parallel (its collinear end vertex is dropped).
+    parallel (its collinear end vertex is dropped). Repeated vertices (zero-length edges)
+    are neither front nor back, so a batch of polygons can be padded by repeating a
+    vertex.
 
     Args:
-        g: the polygon ``G``, convex, CCW, shape ``(m, 2)``.
+        g: the polygon ``G``, convex, CCW, shape ``(m, 2)``; or one polygon per segment,
+            shape ``(n, m, 2)``.
         p: start of each segment, shape ``(n, 2)``.
         s: direction and length of each segment, shape ``(n, 2)``.
 
@@ -144,23 +147,31 @@ def sum_with_segments(g: np.ndarray, p: np.ndarray, s: np.ndarray) -> tuple[np.n
         ``(points, mask)``: candidate vertices, shape ``(n, 2m, 2)``, and which of them are
         vertices of each sum, shape ``(n, 2m)``; in CCW order along the second axis.
     """
-    n, m = len(s), len(g)
+    n, m = len(s), g.shape[-2]
+    batch = g.ndim == 3
     s_norm = np.hypot(s[:, 0], s[:, 1])  # (n,)
-    extent = float(np.max(np.ptp(g, axis=0)))
-    point = s_norm <= _REL_TOL * extent  # (n,) the segment is a point
     nrm = np.stack([-s[:, 1], s[:, 0]], axis=1)  # (n, 2) s turned by +90 degrees
-    z = nrm @ g.T  # (n, m) height of each vertex across s
     nxt = np.arange(1, m + 1) % m  # index of the next vertex (cheaper than np.roll)
     prv = np.arange(-1, m - 1) % m
-    e = g[nxt] - g  # (m, 2) edge i from vertex i to i + 1
+    if batch:
+        extent = np.max(np.ptp(g, axis=1), axis=1)  # (n,)
+        z = np.einsum("nj,nmj->nm", nrm, g)  # (n, m) height of each vertex across s
+        e = g[:, nxt] - g  # (n, m, 2) edge i from vertex i to i + 1
+        e_len = np.hypot(e[..., 0], e[..., 1])  # (n, m)
+    else:
+        extent = float(np.max(np.ptp(g, axis=0)))
+        z = nrm @ g.T  # (n, m)
+        e = g[nxt] - g  # (m, 2)
+        e_len = np.hypot(e[:, 0], e[:, 1])[None, :]
+    point = s_norm <= _REL_TOL * extent  # (n,) the segment is a point
     dz = z[:, nxt] - z  # (n, m) = nrm . e_i
-    tol_e = _REL_TOL * s_norm[:, None] * np.hypot(e[:, 0], e[:, 1])[None, :]
+    tol_e = _REL_TOL * s_norm[:, None] * e_len
     front_e = (dz > tol_e) & ~point[:, None]  # (n, m) outward normal . s > 0
     back_e = (dz < -tol_e) | point[:, None]
     front_v = front_e | front_e[:, prv]  # (n, m) touches a front edge
     back_v = back_e | back_e[:, prv]
     bottom = back_e[:, prv] & front_e  # the chains meet: g_i, then g_i + s
-    g_b = np.broadcast_to(g, (n, m, 2))
+    g_b = g if batch else np.broadcast_to(g, (n, m, 2))
     g_s = g_b + s[:, None, :]
     first = np.where((front_v & ~bottom)[..., None], g_s, g_b)
     second = np.where(bottom[..., None], g_s, g_b)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_compile.flowtubes.controllability import ChainActivity, activity_sections
+from chekhov_compile.flowtubes.controllability import ChainActivity, activity_sections_many
 from chekhov_compile.flowtubes.cross_sections import CrossSections
 
 _KEY_DIGITS = 12  # [m, m/s] goals and limits equal to 1e-12 share a tube
@@ -68,11 +68,35 @@ class SectionCache:
             The sections, as :func:`chekhov_compile.flowtubes.controllability.activity_sections`
             would compute them (up to rounding in the last digits).
         """
-        g = np.asarray(goal, dtype=np.float64)
+        return self.sections_many(act, [np.asarray(goal, dtype=np.float64)])[0]
+
+    def sections_many(self, act: ChainActivity, goals: list[np.ndarray]) -> list[CrossSections]:
+        """Return :meth:`sections` for each goal; the ones not cached are computed together."""
+        out: list[CrossSections | None] = [None] * len(goals)
+        missing: list[tuple[int, tuple[object, ...] | None, float]] = []
+        for i, goal in enumerate(goals):
+            g = np.asarray(goal, dtype=np.float64)
+            key, delta = self._key(act, g)
+            found = None if key is None else self._store.get(key)
+            if found is not None and len(found[1]) >= len(act.durations):
+                self.reused += 1
+                out[i] = _translated(found[1], len(act.durations), delta - found[0])
+            else:
+                missing.append((i, key, delta))
+        if missing:
+            fresh = activity_sections_many(act, [goals[i] for i, _, _ in missing])
+            for (i, key, delta), sections in zip(missing, fresh, strict=True):
+                self.computed += 1
+                out[i] = sections
+                if key is not None:
+                    self._store[key] = (delta, sections)
+        return [s for s in out if s is not None]
+
+    def _key(self, act: ChainActivity, g: np.ndarray) -> tuple[tuple[object, ...] | None, float]:
+        """Return the cache key of a goal (None: not reusable) and its translation."""
         has_path = act.path is not None and len(act.path.rows) > 0
         if act.method != "exact" or has_path or act.y_set_limits is None or len(g) == 0:
-            self.computed += 1
-            return activity_sections(act, g)
+            return None, 0.0
         durations = np.asarray(act.durations, dtype=np.float64)
         step = float(durations[1] - durations[0]) if len(durations) > 1 else 0.0
         delta = float(g[0, 0])
@@ -87,11 +111,4 @@ class SectionCache:
             round(step, _KEY_DIGITS),
             shape.tobytes(),
         )
-        found = self._store.get(key)
-        if found is not None and len(found[1]) >= len(durations):
-            self.reused += 1
-            return _translated(found[1], len(durations), delta - found[0])
-        self.computed += 1
-        sections = activity_sections(act, g)
-        self._store[key] = (delta, sections)
-        return sections
+        return key, delta

@@ -23,6 +23,8 @@ eliminated exactly at every step.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import numpy.typing as npt
 
@@ -35,6 +37,7 @@ from chekhov_compile.flowtubes.cross_sections import (
     _eliminate_scalar,
     _inverse,
     _project_polytope,
+    _ragged,
     sections_from_polygons,
     sum_with_segments,
 )
@@ -44,6 +47,7 @@ __all__ = [
     "DEFAULT_TOLERANCE",
     "MAX_VERTICES",
     "simplify_inward",
+    "stepwise_batch",
     "stepwise_cross_sections",
 ]
 
@@ -191,6 +195,212 @@ def _project(
     return _project_polytope(m, f, scale, centre)
 
 
+def _pad(points: np.ndarray, keep: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Compact the kept rows of ``points`` (n, k, 2), padding each with its last vertex."""
+    counts = keep.sum(axis=1)  # (n,)
+    width = max(int(counts.max()), 1)
+    order = np.argsort(~keep, axis=1, kind="stable")  # kept slots first, in order
+    j = np.minimum(np.arange(width)[None, :], np.maximum(counts, 1)[:, None] - 1)
+    rows = np.arange(len(keep))[:, None]
+    return points[rows, order[rows, j]], counts
+
+
+def _areas(v: np.ndarray) -> np.ndarray:
+    """Signed areas of padded polygons (n, k, 2): repeated vertices add nothing."""
+    d = v - v[:, :1]
+    x, y = d[..., 0], d[..., 1]
+    return 0.5 * np.sum(x[:, :-1] * y[:, 1:] - x[:, 1:] * y[:, :-1], axis=1)
+
+
+def _simplify_batch(
+    v: np.ndarray, counts: np.ndarray, tol: float, max_vertices: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One round of :func:`simplify_inward` on padded polygons, then the hard cap.
+
+    Every step adds at most two vertices, and the removable ones left by this round stay
+    removable, so one round per step keeps the polygons small; the cap is enforced in full.
+
+    Returns:
+        ``(vertices, counts, area_before, area_after)``.
+    """
+    rows = np.arange(len(counts))[:, None]
+    before = after = _areas(v)  # (n,)
+    cap_only = False
+    while True:
+        k = v.shape[1]
+        j = np.arange(k)[None, :]
+        valid = j < counts[:, None]
+        prv = np.where(j == 0, counts[:, None] - 1, j - 1)
+        nxt = np.where(j + 1 >= counts[:, None], 0, j + 1)
+        ok = after > 0.0
+        q = (v - v[:, :1]) / np.sqrt(np.where(ok, after, 1.0))[:, None, None]  # unit area
+        qp = q[rows, prv]
+        c, w = q[rows, nxt] - qp, q - qp
+        cross = c[..., 0] * w[..., 1] - c[..., 1] * w[..., 0]  # < 0 at a corner
+        tri = -0.5 * cross
+        over = ok & (counts > max_vertices)
+        if cap_only:
+            candidate = valid & over[:, None]
+            room = np.where(over, counts - max_vertices, 0)
+        else:
+            dist = -cross / np.maximum(np.hypot(c[..., 0], c[..., 1]), 1e-300)
+            small = (tri <= tol) | (dist <= _COLLINEAR)
+            candidate = valid & small & (ok & (counts > 3))[:, None]
+            stuck = over & ~np.any(candidate, axis=1)
+            candidate |= valid & stuck[:, None]
+            room = np.where(stuck, counts - max_vertices, counts - 3)
+        if not np.any(candidate):
+            return v, counts, before, after
+        key = np.where(candidate, tri, np.inf)
+        rank = np.argsort(np.argsort(key, axis=1, kind="stable"), axis=1)
+        pick = (
+            candidate
+            & (~candidate[rows, prv] | (rank < rank[rows, prv]))
+            & (~candidate[rows, nxt] | (rank < rank[rows, nxt]))
+        )
+        if np.any(pick.sum(axis=1) > room):  # at most ``room``, the smallest triangles first
+            position = np.argsort(np.argsort(np.where(pick, rank, k), axis=1), axis=1)
+            pick &= position < room[:, None]
+        v, counts = _pad(v, valid & ~pick)
+        after = _areas(v)
+        cap_only = True
+        if not np.any((after > 0.0) & (counts > max_vertices)):
+            return v, counts, before, after
+
+
+def _hform(points: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the H-form of padded CCW polygons (n, k, 2): rows padded by the first row."""
+    n, k = counts.shape[0], points.shape[1]
+    j = np.arange(k)[None, :]
+    nxt = np.where(j + 1 >= counts[:, None], 0, j + 1)
+    e = points[np.arange(n)[:, None], nxt] - points
+    length = np.hypot(e[..., 0], e[..., 1])
+    good = (j < counts[:, None]) & (length > 0.0)
+    normals = np.stack([e[..., 1], -e[..., 0]], axis=2) / np.where(good, length, 1.0)[..., None]
+    h = np.einsum("nkj,nkj->nk", normals, points)
+    first = np.argmax(good, axis=1)  # (n,) the first real row
+    fill = ~good
+    normals = np.where(fill[..., None], normals[np.arange(n), first][:, None, :], normals)
+    h = np.where(fill, h[np.arange(n), first][:, None], h)
+    empty = counts < 3
+    normals[empty], h[empty] = 0.0, -1.0
+    return normals, h
+
+
+def stepwise_batch(
+    kp: float,
+    kd: float,
+    goals: Sequence[npt.ArrayLike],
+    v_limits: tuple[float, float],
+    control_period: float,
+    n_steps: int,
+    *,
+    tol: float = DEFAULT_TOLERANCE,
+    max_vertices: int = MAX_VERTICES,
+) -> list[CrossSections]:
+    """Return the viable sections of several goals of one system, computed together.
+
+    The goals share ``Φ(Δ)``, ``γ(Δ)`` and ``V``, so every step of the recursion is one
+    vectorised operation over all of them (polygons padded by repeating a vertex). Each
+    step: the Minkowski sum (:func:`.cross_sections.sum_with_segments`), the map
+    ``Φ(Δ)⁻¹``, one round of inward simplification and the vertex cap. Without path
+    constraints; see :func:`stepwise_cross_sections`.
+
+    Args:
+        kp: position gain [1/s^2].
+        kd: velocity gain [1/s].
+        goals: goal polygons, convex, CCW, shape ``(m_i, 2)`` each [m, m/s].
+        v_limits: ``(v_lo, v_hi)`` [m/s^2], finite.
+        control_period: ``Δ`` [s].
+        n_steps: last step ``K``.
+        tol: simplification tolerance (share of the area one removed vertex may cut).
+        max_vertices: most vertices a section keeps.
+
+    Returns:
+        One ``CrossSections`` per goal, for ``d = k Δ``, ``k = 0..K``.
+
+    Raises:
+        ValueError: a goal is not convex CCW, the inputs are unbounded, or a section
+            overflows floating point.
+    """
+    checked = [_check_goal(g) for g in goals]
+    if not checked:
+        return []
+    v_lo, v_hi = _check_v(v_limits)
+    dt = float(control_period)
+    phi1, gamma1 = transition(kp, kd, np.array([dt]))
+    inv = _inverse(phi1, np.array([dt]), kd)[0]  # (2, 2)
+    n = len(checked)
+    p = np.broadcast_to(-gamma1[0] * v_lo, (n, 2))
+    s = np.broadcast_to(-gamma1[0] * (v_hi - v_lo), (n, 2))
+    width = max(len(g) for g in checked)
+    keep0 = np.arange(width)[None, :] < np.array([len(g) for g in checked])[:, None]
+    raw = np.zeros((n, width, 2))
+    for i, g in enumerate(checked):
+        raw[i, : len(g)] = g
+    v, counts = _pad(raw, keep0)
+    v, counts, _, _ = _simplify_batch(v, counts, 0.0, max(max_vertices, width))
+    steps: list[tuple[np.ndarray, np.ndarray]] = [(v, counts)]
+    loss = np.zeros(n)
+    for k in range(1, n_steps + 1):
+        pts, mask = sum_with_segments(v, p, s)
+        pts = pts @ inv.T
+        if not np.all(np.isfinite(pts[mask])):
+            raise ValueError(
+                f"stepwise sections overflow from d = {k * dt:g} s (e^(A d) beyond "
+                "floating point); shorten the horizon"
+            )
+        v, counts = _pad(pts, mask)
+        v, counts, before, after = _simplify_batch(v, counts, tol, max_vertices)
+        shrunk = np.where(before > 0.0, 1.0 - after / np.where(before > 0.0, before, 1.0), 0.0)
+        loss = np.maximum(loss, shrunk)
+        steps.append((v, counts))
+    # Pack: every (goal, step) polygon canonically ordered, then the H-form.
+    big = max(int(c.max()) for _, c in steps)
+    allv = np.zeros((n, n_steps + 1, big, 2))
+    allc = np.zeros((n, n_steps + 1), dtype=np.int64)
+    for k, (vk, ck) in enumerate(steps):
+        allv[:, k, : vk.shape[1]] = vk
+        allc[:, k] = ck
+    flat_v = allv.reshape(n * (n_steps + 1), big, 2)
+    flat_c = allc.reshape(-1)
+    mask_all = np.arange(big)[None, :] < flat_c[:, None]
+    vertices, offsets = _ragged(flat_v, mask_all)
+    ordered, _ = _pad(
+        np.zeros_like(flat_v) if len(vertices) == 0 else _unpack(vertices, offsets, big),
+        mask_all,
+    )
+    normals, h = _hform(ordered, flat_c)
+    normals = normals.reshape(n, n_steps + 1, big, 2)
+    h = h.reshape(n, n_steps + 1, big)
+    d = np.arange(n_steps + 1) * dt
+    out = []
+    per = n_steps + 1
+    for i in range(n):
+        o = offsets[i * per : (i + 1) * per + 1]
+        out.append(
+            CrossSections(
+                durations=d.copy(),
+                vertices=vertices[o[0] : o[-1]].copy(),
+                offsets=o - o[0],
+                normals=normals[i],
+                h=h[i],
+                area_loss=float(max(loss[i], 0.0)),
+            )
+        )
+    return out
+
+
+def _unpack(vertices: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
+    """Return ragged polygons as a padded array (n, width, 2) (zeros beyond each count)."""
+    counts = np.diff(offsets)
+    out = np.zeros((len(counts), width, 2))
+    rows = np.repeat(np.arange(len(counts)), counts)
+    cols = np.arange(len(vertices)) - np.repeat(offsets[:-1], counts)
+    out[rows, cols] = vertices
+    return out
+
+
 def stepwise_cross_sections(
     kp: float,
     kd: float,
@@ -241,6 +451,11 @@ def stepwise_cross_sections(
         ValueError: the goal is not a convex CCW polygon, the inputs are unbounded, a
             section overflows floating point, or path constraints come without limits.
     """
+    has_path = path is not None and len(path.rows) > 0
+    if not has_path:
+        return stepwise_batch(
+            kp, kd, [goal], v_limits, control_period, n_steps, tol=tol, max_vertices=max_vertices
+        )[0]
     g = _check_goal(goal)
     v_lo, v_hi = _check_v(v_limits)
     dt = float(control_period)
@@ -249,7 +464,6 @@ def stepwise_cross_sections(
     inv = _inverse(phi1, np.array([dt]), kd)[0]  # (2, 2)
     p = (-gamma * v_lo)[None, :]  # (1, 2)
     s = (-gamma * (v_hi - v_lo))[None, :]
-    has_path = path is not None and len(path.rows) > 0
     if has_path:
         if y_set_limits is None or yd_set_limits is None:
             raise ValueError("path constraints need y_set_limits and yd_set_limits")

@@ -307,7 +307,7 @@ def _round(
                         allowed=None,
                     )
             acts.append(_chain_activity(plan, activity, grid, goal, method, kind))
-        tubes = chain_tubes(acts, sections=cache.sections)
+        tubes = chain_tubes(acts, sections=cache.sections_many)
         init = None if chain[0].init is None else region_vertices(chain[0].init)
         allowed, pairs = _levels(acts, tubes, init)
         kept_steps = [_longest_run(mask) if np.any(mask) else (-1, -1) for mask in allowed]
