@@ -51,7 +51,7 @@ from chekhov_run.plants.base import ObservedEvent, Plant
 from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
 from chekhov_run.running import RunningActivity, paper_setpoint
 from chekhov_run.schedule import EventWindows
-from chekhov_run.steering import deepest_input, input_interval, split_input
+from chekhov_run.steering import deepest_input, split_input
 
 __all__ = ["Dispatcher"]
 
@@ -385,6 +385,7 @@ class Dispatcher:
                         r.tube, self.target[finish] - self.tick, states[r.plan.system]
                     )
                     r.v = math.nan  # monitoring solves the QP this very tick
+                    r.unreachable = False
 
     # -- initialisation and re-timing -----------------------------------------------------
 
@@ -447,6 +448,7 @@ class Dispatcher:
             tube = int(joint.tubes[m][choice])
             if tube != r.tube:
                 r.v = math.nan  # a new tube goal: solve the QP again
+                r.unreachable = False
             r.tube = tube
         self.target[finish] = target
         if old is not None and old != target:
@@ -462,6 +464,7 @@ class Dispatcher:
             for m in members:
                 self._act[m].retimings += 1
                 self._act[m].v = math.nan  # new remaining time: solve again
+                self._act[m].unreachable = False
         return True
 
     def _joint(
@@ -546,22 +549,36 @@ class Dispatcher:
             self._apply(r, v, u)
         return True
 
-    def _steer(self, r: RunningActivity, x: np.ndarray, left: int) -> None:
+    def _steer(self, name: str, states: dict[str, np.ndarray], left: int) -> None:
         """The per-tick law of stepwise sections: keep the next state in ``S_{left − 1}``.
 
-        The admissible inputs ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{left−1}}`` form an interval;
-        the paper's constant setpoint ``r.v`` when it is in it (nominal runs then behave
-        as the paper's), else the input whose next state lies deepest in the section.
+        The admissible inputs ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{left−1}}`` form an interval.
+        The paper's constant setpoint when it is in it — solved again (Fig. 9, for the
+        remaining time) when the one held has left it, or at every tick with ``resolve
+        = "every_tick"`` — so that nominal runs behave as the paper's; else the input whose
+        next state lies deepest in the section. When no constant setpoint reaches the goal
+        from here, none is looked for again until the target or the tube changes.
         """
+        r = self._act[name]
+        assert r.steps is not None
+        x = states[r.plan.system]
         tube, step = r.tube, left - 1
-        normals = r.sections.normals[tube, step]
-        offsets = r.sections.offsets[tube, step]
-        p = r.phi[1] @ x
-        g = r.gamma[1]
+        lo, hi = r.steps.interval(tube, step, x, r.plan.v_limits, self.config.tolerance)
         v = r.v
-        lo, hi = input_interval(normals, offsets, p, g, r.plan.v_limits, self.config.tolerance)
-        if not (lo <= v <= hi):  # also when v is NaN: no constant setpoint reaches the goal
-            v, _ = deepest_input(normals, offsets, p, g, r.plan.v_limits)
+        stale = not (lo <= v <= hi) or self.config.resolve == "every_tick"
+        if stale and not r.unreachable:
+            if self._solve(name, states):
+                v = r.v
+            else:
+                r.unreachable = True
+        if not (lo <= v <= hi):  # also when v is NaN
+            v, _ = deepest_input(
+                r.sections.normals[tube, step],
+                r.sections.offsets[tube, step],
+                r.phi[1] @ x,
+                r.gamma[1],
+                r.plan.v_limits,
+            )
         if v != r.v_applied:
             a = r.plan
             self._apply(r, v, split_input(v, a.kp, a.kd, a.y_set_limits, a.yd_set_limits))
@@ -607,6 +624,10 @@ class Dispatcher:
             left = self.target[r.plan.finish] - now
             if left < 0:
                 continue
+            if r.stepwise:
+                if left >= 1:
+                    self._steer(name, states, left)
+                continue
             need = self.config.resolve == "every_tick" or not math.isfinite(r.v)
             if not need:
                 predicted = r.phi[left] @ x + r.gamma[left] * r.v
@@ -614,13 +635,6 @@ class Dispatcher:
             if need and not self._solve(name, states):
                 if self.status != "running":
                     return
-                if r.stepwise:
-                    # No constant setpoint reaches the goal, but the state is in its
-                    # section: the per-tick law still brings it home.
-                    r.v = math.nan
-                    if left >= 1:
-                        self._steer(r, x, left)
-                    continue
                 # The QP failed on the edge of the section: re-time once, then give up.
                 if not self._schedule(
                     r.plan.finish,
@@ -641,8 +655,6 @@ class Dispatcher:
                         f"{r.tube}'s goal in {left * self.dt:g} s",
                     )
                     return
-            if r.stepwise and left >= 1:
-                self._steer(r, x, left)
 
     # -- results --------------------------------------------------------------------------
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import weakref
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -12,9 +14,48 @@ from chekhov_run.config import CLOSED_FORM, GOAL_MARGIN, DispatchConfig
 from chekhov_run.geometry import Sections, halfplanes, margin
 from chekhov_run.records import ActivityRecord
 from chekhov_run.siso import transition
-from chekhov_run.steering import paper_input, split_input
+from chekhov_run.steering import StepRows, paper_input, split_input
 
 __all__ = ["RunningActivity", "paper_setpoint"]
+
+
+@dataclass(frozen=True, eq=False)
+class _Geometry:
+    """What the dispatcher derives from an activity's artifact data, once per loaded plan."""
+
+    sections: Sections
+    phi: np.ndarray  # (K + 1, 2, 2) Φ(kΔ)
+    gamma: np.ndarray  # (K + 1, 2) γ(kΔ)
+    goals: list[tuple[np.ndarray, np.ndarray]]  # H-form of each tube's goal
+    plan_goal: tuple[np.ndarray, np.ndarray]  # H-form of the plan's goal
+    steps: StepRows | None  # the per-tick law's rows (stepwise sections only)
+
+
+# A campaign runs one loaded plan hundreds of times: its sections' H-forms (seconds on the
+# ten-step walk) are computed once per ActivityPlan object and dropped with it.
+_CACHE: weakref.WeakKeyDictionary[ActivityPlan, _Geometry] = weakref.WeakKeyDictionary()
+
+
+def _geometry(plan: ActivityPlan) -> _Geometry:
+    cached = _CACHE.get(plan)
+    if cached is not None:
+        return cached
+    vertices, offsets = plan.packed_sections()
+    sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
+    phi, gamma = transition(plan.kp, plan.kd, plan.durations)
+    steps = None
+    if getattr(plan, "tube_kind", "constant") == "stepwise" and plan.n_steps >= 1:
+        steps = StepRows(sections.normals, sections.offsets, phi[1], gamma[1])
+    geometry = _Geometry(
+        sections,
+        phi,
+        gamma,
+        [halfplanes(g) for g in plan.tube_goals],
+        halfplanes(plan.goal),
+        steps,
+    )
+    _CACHE[plan] = geometry
+    return geometry
 
 
 class RunningActivity:
@@ -22,15 +63,15 @@ class RunningActivity:
 
     def __init__(self, plan: ActivityPlan) -> None:
         self.plan = plan
-        vertices, offsets = plan.packed_sections()
-        self.sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
-        phi, gamma = transition(plan.kp, plan.kd, plan.durations)
-        self.phi = phi  # (K + 1, 2, 2)
-        self.gamma = gamma  # (K + 1, 2)
-        self.goals = [halfplanes(g) for g in plan.tube_goals]
-        self.plan_goal = halfplanes(plan.goal)
+        geometry = _geometry(plan)
+        self.sections = geometry.sections
+        self.phi = geometry.phi  # (K + 1, 2, 2)
+        self.gamma = geometry.gamma  # (K + 1, 2)
+        self.goals = geometry.goals
+        self.plan_goal = geometry.plan_goal
         # Sections under a setpoint re-chosen every tick: the per-tick law steers them.
-        self.stepwise = getattr(plan, "tube_kind", "constant") == "stepwise"
+        self.stepwise = geometry.steps is not None
+        self.steps = geometry.steps
         # The fan-out: which successor durations each tube serves; None: no fan-out.
         self.fanout: timing.FanOut | None = None
         self.active = False
@@ -45,6 +86,7 @@ class RunningActivity:
         self.qp_solves = 0
         self.v = 0.0  # kp·y_set + kd·yd_set of the paper's constant setpoint (NaN: solve)
         self.v_applied = math.nan  # the input on the plant now (stepwise: may differ from v)
+        self.unreachable = False  # no constant setpoint reached the goal at the last try
         self.start_state = (math.nan, math.nan)
         self.end_state = (math.nan, math.nan)
 

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-__all__ = ["deepest_input", "input_interval", "paper_input", "split_input"]
+__all__ = ["StepRows", "deepest_input", "input_interval", "paper_input", "split_input"]
 
 _FLAT = 1e-14  # |N_i·g| below this (relative to |g|) does not move row i with v
 
@@ -206,3 +206,53 @@ def split_input(
         s = min(max(0.0, s_lo), s_hi) if s_lo <= s_hi else 0.5 * (s_lo + s_hi)
         u = [min(max(base[k] + s * t[k], lo[k]), hi[k]) for k in (0, 1)]
     return u[0], u[1]
+
+
+class StepRows:
+    """Every section ``S_k`` as rows on the current state and input, for the per-tick law.
+
+    The next state ``Φ(Δ) x + γ(Δ) v`` lies in ``S_k = {z : N z ≤ h}`` iff
+    ``(N Φ(Δ)) x + (N γ(Δ)) v ≤ h``: with ``M = N Φ(Δ)`` and ``a = N γ(Δ)`` fixed per
+    section, the admissible interval of ``v`` costs one 2-column product and one
+    reduction per tick. Rows with ``a_i > 0`` bound ``v`` from above by ``c_i / a_i``
+    (``c = h − M x``), rows with ``a_i < 0`` from below, rows with ``a_i = 0`` hold or
+    not whatever ``v``.
+
+    Args:
+        normals: (T, K + 1, r, 2) unit outward normals of every section (padding rows 0).
+        offsets: (T, K + 1, r) offsets (padding ``+inf``; an empty section ``−inf``).
+        phi: (2, 2) ``Φ(Δ)``.
+        gamma: (2,) ``γ(Δ)``.
+    """
+
+    def __init__(
+        self, normals: np.ndarray, offsets: np.ndarray, phi: np.ndarray, gamma: np.ndarray
+    ) -> None:
+        self.m = normals @ phi  # (T, K + 1, r, 2)
+        a = normals @ gamma  # (T, K + 1, r)
+        a = np.where(np.abs(a) <= _FLAT * (1.0 + float(np.hypot(*gamma))), 0.0, a)
+        # ±1e300 instead of ±inf, so that 0 · c stays 0 in the reductions below.
+        self.h = np.clip(offsets, -1e300, 1e300)  # (T, K + 1, r)
+        up, down, flat = a > 0.0, a < 0.0, a == 0.0
+        with np.errstate(divide="ignore"):
+            inv = np.where(a != 0.0, 1.0 / np.where(a != 0.0, a, 1.0), 0.0)
+        # Per row: c / a (bounds from above), −c / a (negated bounds from below), c (flat).
+        self.scale = np.stack([np.where(up, inv, 0.0), np.where(down, -inv, 0.0), flat * 1.0])
+        self.pad = np.stack([np.where(c, 0.0, np.inf) for c in (up, down, flat)])
+        self.scale = np.moveaxis(self.scale, 0, 2)  # (T, K + 1, 3, r)
+        self.pad = np.moveaxis(self.pad, 0, 2)  # (T, K + 1, 3, r)
+
+    def interval(
+        self,
+        tube: int,
+        step: int,
+        x: np.ndarray,
+        v_limits: tuple[float, float],
+        tol: float = 0.0,
+    ) -> tuple[float, float]:
+        """Return ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_step}`` (rows slack ``tol``); empty: lo > hi."""
+        c = self.h[tube, step] + tol - self.m[tube, step] @ x  # (r,)
+        bound_hi, neg_lo, flat = np.min(c * self.scale[tube, step] + self.pad[tube, step], axis=1)
+        if flat < 0.0:
+            return math.inf, -math.inf
+        return max(float(v_limits[0]), -float(neg_lo)), min(float(v_limits[1]), float(bound_hi))
