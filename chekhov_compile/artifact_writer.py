@@ -66,6 +66,7 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     f.attrs[layout.ATTR_PLAN_SHA256] = hashlib.sha256(compiled.plan_text.encode()).hexdigest()
     f.attrs[layout.ATTR_COMPILER] = COMPILER_NAME
     f.attrs[layout.ATTR_TUBE_METHOD] = compiled.method
+    f.attrs[layout.ATTR_TUBE_KIND] = compiled.tube_kind
 
     _text_dataset(f, layout.PLAN_SOURCE, compiled.plan_text)
     _text_dataset(f, layout.EVENTS, list(network.event_names))
@@ -115,6 +116,7 @@ def _write_activity(g: h5py.Group, result: ActivityTubes, compiled: CompiledPlan
         np.array([np.nan, np.nan]) if result.joint is None else np.array(result.joint[2:])
     )
     a[layout.ACT_NOTE] = result.note or ""
+    a[layout.ACT_AREA_LOSS] = np.array([t.sections.area_loss for t in result.tubes.tubes])
     g.create_dataset(layout.ACT_GOAL, data=result.goal)
     if result.init is not None:
         g.create_dataset(layout.ACT_INIT, data=result.init)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -45,6 +45,9 @@ class QualitativeControlPlan:
         activities: the activities by name, in plan order.
         tube_method: how the cross sections were computed: "exact" polygons, or "lp",
             the paper's LP slicing (an inner approximation).
+        tube_kind: which sections: "stepwise" (viable: the states from which setpoints
+            re-chosen every control period reach the goal) or "constant" (the paper's:
+            one constant setpoint).
     """
 
     path: Path
@@ -61,6 +64,7 @@ class QualitativeControlPlan:
     dispatchable_edges: list[tuple[str, str, float]]
     activities: Mapping[str, ActivityPlan]
     tube_method: str = "exact"
+    tube_kind: str = "stepwise"
 
     def event_index(self, name: str) -> int:
         """Return the index of event ``name``.
@@ -90,8 +94,10 @@ class ActivityPlan:
     """One activity of a compiled plan: its flow tubes and duration windows.
 
     Cross section ``k`` of tube ``t`` is the set of states from which the tube's goal can be
-    reached in exactly ``k`` control periods with admissible constant setpoints; tube 0 is
-    the only tube unless the activity fans out over its successor's durations.
+    reached in exactly ``k`` control periods: with setpoints re-chosen every period
+    (``tube_kind`` "stepwise", the viable sections) or with one constant setpoint
+    ("constant", the paper's); tube 0 is the only tube unless the activity fans out over
+    its successor's durations.
 
     Attributes:
         name: the activity's name.
@@ -123,6 +129,9 @@ class ActivityPlan:
         tube_goals: per tube, its goal polygon (k, 2).
         serves: (p, 3) rows (tube, successor tube, successor step): ending in that tube's
             goal lets the successor's tube finish after successor step·Δ.
+        tube_kind: "stepwise" or "constant", as the plan's.
+        area_loss: (T,) per tube, the largest share of a section's area the compiler's
+            inward simplification removed (0 for constant sections).
     """
 
     name: str
@@ -151,6 +160,8 @@ class ActivityPlan:
     serves: np.ndarray
     _section_vertices: np.ndarray
     _section_offsets: np.ndarray
+    tube_kind: str = "stepwise"
+    area_loss: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_tubes(self) -> int:
@@ -337,11 +348,17 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         (events[i], events[j], float(w))
         for i, j, w in zip(edges_from.tolist(), edges_to.tolist(), edges_weight, strict=True)
     ]
+    tube_kind = _text(f.attrs.get(layout.ATTR_TUBE_KIND, ""))
+    if tube_kind not in ("stepwise", "constant"):
+        raise ArtifactError(
+            f"{path}: damaged plan file: attribute {layout.ATTR_TUBE_KIND!r} is "
+            f"{tube_kind!r}, expected 'stepwise' or 'constant'"
+        )
     activities: dict[str, ActivityPlan] = {}
     if layout.ACTIVITIES in f:
         group = f[layout.ACTIVITIES]
         for key in sorted(group):
-            activity = _read_activity(path, group[key], control_period, set(events))
+            activity = _read_activity(path, group[key], control_period, set(events), tube_kind)
             activities[activity.name] = activity
     return QualitativeControlPlan(
         path=path,
@@ -358,6 +375,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         dispatchable_edges=edges,
         activities=activities,
         tube_method=_text(f.attrs.get(layout.ATTR_TUBE_METHOD, "exact")),
+        tube_kind=tube_kind,
     )
 
 
@@ -375,7 +393,7 @@ def _ragged(vertices: np.ndarray, offsets: np.ndarray) -> list[np.ndarray]:
 
 
 def _read_activity(
-    path: Path, g: h5py.Group, control_period: float, events: set[str]
+    path: Path, g: h5py.Group, control_period: float, events: set[str], tube_kind: str
 ) -> ActivityPlan:
     try:
         a = g.attrs
@@ -416,6 +434,8 @@ def _read_activity(
             serves=serves,
             _section_vertices=section_vertices,
             _section_offsets=section_offsets,
+            tube_kind=tube_kind,
+            area_loss=np.array(a[layout.ACT_AREA_LOSS], dtype=np.float64).reshape(-1),
         )
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: activity group {g.name}: {exc}") from exc
@@ -423,6 +443,7 @@ def _read_activity(
     expected = n_tubes * len(durations) + 1
     if (
         n_tubes < 1
+        or len(activity.area_loss) != n_tubes
         or len(section_offsets) != expected
         or section_offsets[-1] != len(section_vertices)
         or goal_offsets[-1] != len(goal_vertices)

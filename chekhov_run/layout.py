@@ -7,7 +7,7 @@ place the code spells it. Bump :data:`FORMAT_VERSION` on any change a reader wou
 from __future__ import annotations
 
 FORMAT = "chekhov-qcp"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 # Root attributes.
 ATTR_FORMAT = "format"
@@ -18,6 +18,7 @@ ATTR_TICKS_PER_SECOND = "ticks_per_second"  # temporal arithmetic resolution [1/
 ATTR_PLAN_SHA256 = "plan_sha256"
 ATTR_COMPILER = "compiler"
 ATTR_TUBE_METHOD = "tube_method"  # "exact" or "lp" (the paper's inner approximation)
+ATTR_TUBE_KIND = "tube_kind"  # "stepwise" (viable: setpoint re-chosen every tick) or "constant"
 
 # The source plan.
 PLAN_SOURCE = "plan/source"  # the YAML text, exactly as read
@@ -52,6 +53,7 @@ ACT_KEPT_WINDOW = "kept_window"  # (2,) [s] the interval added to the network
 ACT_CONTROLLABLE_WINDOW = "controllable_window"  # (2,) [s] after propagating again
 ACT_JOINT_WINDOW = "joint_window"  # (2,) [s] bounds on t(successor's finish) - t(start)
 ACT_NOTE = "note"  # what was done with non-contiguous durations, "" for nothing
+ACT_AREA_LOSS = "area_loss"  # (T,) largest share of a section's area simplification removed
 ACT_GOAL = "goal"  # (k, 2) the plan's goal region, CCW
 ACT_INIT = "init"  # (k, 2) the start region Theorem 1 used (absent when none)
 ACT_DURATIONS = "durations"  # (K + 1,) [s] remaining durations k Δ

@@ -21,15 +21,16 @@ class CompiledPlans:
     it first (``shutil.copy(compiled_plans.artifact(name), tmp_path)``).
     """
 
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, tubes: str = "stepwise") -> None:
         self._out = out
+        self.tubes = tubes
         self._compiled: dict[str, CompiledPlan] = {}
         self._loaded: dict[str, QualitativeControlPlan] = {}
 
     def compiled(self, name: str) -> CompiledPlan:
         """Return ``plans/<name>.yaml`` compiled (the compiler's result, before writing)."""
         if name not in self._compiled:
-            self._compiled[name] = compile_file(PLANS / f"{name}.yaml")
+            self._compiled[name] = compile_file(PLANS / f"{name}.yaml", tubes=self.tubes)
         return self._compiled[name]
 
     def artifact(self, name: str) -> Path:
@@ -49,6 +50,12 @@ class CompiledPlans:
 @pytest.fixture(scope="session")
 def compiled_plans(tmp_path_factory: pytest.TempPathFactory) -> CompiledPlans:
     return CompiledPlans(tmp_path_factory.mktemp("plans"))
+
+
+@pytest.fixture(scope="session")
+def constant_plans(tmp_path_factory: pytest.TempPathFactory) -> CompiledPlans:
+    """The shipped plans compiled with the paper's constant sections (``tubes="constant"``)."""
+    return CompiledPlans(tmp_path_factory.mktemp("constant-plans"), tubes="constant")
 
 
 @pytest.fixture(scope="session")

@@ -24,8 +24,15 @@ def sway_artifact(sway_artifact_path: Path, tmp_path: Path) -> Path:
     return Path(shutil.copy(sway_artifact_path, tmp_path / "sway.qcp.h5"))
 
 
-def test_sway_round_trip_matches_hand_computed_windows(sway_artifact: Path) -> None:
-    qcp = load(sway_artifact)
+@pytest.fixture
+def constant_sway(constant_plans: CompiledPlans, tmp_path: Path) -> Path:
+    """A copy of the sway artifact with the paper's constant sections."""
+    return Path(shutil.copy(constant_plans.artifact("sway"), tmp_path / "constant.qcp.h5"))
+
+
+def test_sway_round_trip_matches_hand_computed_windows(constant_sway: Path) -> None:
+    qcp = load(constant_sway)
+    assert qcp.tube_kind == "constant"
     assert qcp.events == ["start", "shifted", "finish"]
     assert qcp.plan_name == "sway"
     assert qcp.control_period == pytest.approx(0.01)
@@ -161,9 +168,36 @@ def test_missing_output_folder_is_a_clear_error(
         write_artifact(tmp_path / "no" / "such" / "out.qcp.h5", compiled)
 
 
-def test_section_indices_out_of_range_are_refused(sway_artifact: Path) -> None:
-    left = load(sway_artifact).activities["shift_left"]
+def test_section_indices_out_of_range_are_refused(constant_sway: Path) -> None:
+    left = load(constant_sway).activities["shift_left"]
     with pytest.raises(IndexError, match=r"no section for tube 0, step 150; it has 14 tube"):
         left.section(0, 150)
     with pytest.raises(IndexError, match="no section for tube 14, step 0"):
         left.section(14, 0)
+
+
+def test_the_artifact_records_the_tube_kind_and_the_area_loss(
+    sway_artifact: Path, constant_sway: Path
+) -> None:
+    stepwise, constant = load(sway_artifact), load(constant_sway)
+    assert stepwise.format_version == layout.FORMAT_VERSION == 3
+    assert (stepwise.tube_kind, constant.tube_kind) == ("stepwise", "constant")
+    for name, a in stepwise.activities.items():
+        c = constant.activities[name]
+        assert a.tube_kind == "stepwise" and c.tube_kind == "constant"
+        assert a.area_loss.shape == (a.n_tubes,) and np.all(a.area_loss >= 0.0)
+        assert np.all(a.area_loss < 0.01)
+        np.testing.assert_array_equal(c.area_loss, np.zeros(c.n_tubes))
+        # Viable sections hold the constant ones: the windows only grow.
+        assert a.controllable_window[0] <= c.controllable_window[0] + 1e-9
+        assert a.controllable_window[1] >= c.controllable_window[1] - 1e-9
+    # The stepwise sway: from its init region shift_left may take its whole plan window.
+    assert stepwise.window("start", "shifted") == pytest.approx((0.5, 1.2))
+
+
+def test_a_version_2_file_asks_to_recompile(sway_artifact: Path) -> None:
+    with h5py.File(sway_artifact, "r+") as f:
+        f.attrs[layout.ATTR_FORMAT_VERSION] = 2
+        del f.attrs[layout.ATTR_TUBE_KIND]
+    with pytest.raises(ArtifactError, match=r"format version 2 is older .* recompile the plan"):
+        load(sway_artifact)
