@@ -91,20 +91,34 @@ def compile_command(
             "(an inner approximation, kept as a baseline)."
         ),
     ] = "exact",
+    tubes: Annotated[
+        str,
+        typer.Option(
+            help="'stepwise': viable sections, a setpoint re-chosen every control period; "
+            "'constant': the paper's sections, one constant setpoint."
+        ),
+    ] = "stepwise",
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")] = False,
 ) -> None:
     """Compile PLAN into a qualitative control plan (one HDF5 file, written atomically)."""
     from chekhov_compile.artifact_writer import write_artifact
     from chekhov_compile.compiler import compile_file
-    from chekhov_compile.flowtubes.tubes import METHODS
+    from chekhov_compile.flowtubes.tubes import METHODS, TUBE_KINDS
 
     if method not in METHODS:
         raise _fail(f"--method must be one of {', '.join(METHODS)}, not {method!r}")
+    if tubes not in TUBE_KINDS:
+        raise _fail(f"--tubes must be one of {', '.join(TUBE_KINDS)}, not {tubes!r}")
+    if tubes == "stepwise" and method == "lp":
+        raise _fail(
+            "--method lp computes the paper's constant sections only: "
+            "use --tubes constant --method lp"
+        )
     out = output if output is not None else default_output(plan)
     started = time.perf_counter()
     try:
         with _progress_bar(enabled=not quiet) as progress:
-            compiled = compile_file(plan, method=method, progress=progress)
+            compiled = compile_file(plan, method=method, tubes=tubes, progress=progress)
         write_artifact(out, compiled)
     except CompileError as exc:
         raise _fail(str(exc)) from None

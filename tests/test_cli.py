@@ -24,7 +24,9 @@ constraints:
 
 def test_compile_then_inspect(tmp_path: Path) -> None:
     out = tmp_path / "sway.qcp.h5"
-    result = runner.invoke(app, ["compile", str(PLANS / "sway.yaml"), "-o", str(out)])
+    # The windows below are the paper's constant sections'.
+    args = ["compile", str(PLANS / "sway.yaml"), "--tubes", "constant", "-o", str(out)]
+    result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert f"-> {out}: 3 events" in result.output
     assert load(out).events == ["start", "shifted", "finish"]
@@ -96,6 +98,35 @@ def test_unknown_method_is_refused(tmp_path: Path) -> None:
     )
     assert result.exit_code == 1
     assert result.output.strip() == "--method must be one of exact, lp, not 'fast'"
+
+
+def test_the_tube_kind_is_chosen_with_one_flag(tmp_path: Path) -> None:
+    plan = str(PLANS / "one-activity.yaml")
+    for kind in ("stepwise", "constant"):
+        out = tmp_path / f"{kind}.qcp.h5"
+        args = ["compile", plan, "-o", str(out)] + ([] if kind == "stepwise" else ["--tubes", kind])
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+        assert load(out).tube_kind == kind
+    lp = runner.invoke(
+        app, ["compile", plan, "--tubes", "constant", "--method", "lp", "-o", str(tmp_path / "l")]
+    )
+    assert lp.exit_code == 0, lp.output
+
+
+def test_stepwise_tubes_with_the_lp_method_are_one_line_error(tmp_path: Path) -> None:
+    out = tmp_path / "x.qcp.h5"
+    result = runner.invoke(
+        app, ["compile", str(PLANS / "sway.yaml"), "--method", "lp", "-o", str(out)]
+    )
+    assert result.exit_code == 1
+    assert result.output.strip() == (
+        "--method lp computes the paper's constant sections only: use --tubes constant --method lp"
+    )
+    assert not out.exists()
+    bad = runner.invoke(app, ["compile", str(PLANS / "sway.yaml"), "--tubes", "viable"])
+    assert bad.exit_code == 1
+    assert bad.output.strip() == "--tubes must be one of stepwise, constant, not 'viable'"
 
 
 def test_plot_writes_an_image_and_names_a_missing_activity(
