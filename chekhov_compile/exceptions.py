@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from chekhov_compile.dc import ContingentLink
     from chekhov_compile.temporal import TemporalConstraint
 
 
@@ -80,6 +81,31 @@ class NegativeCycleError(InconsistentPlanError):
         self,
         message: str,
         cycle: list[tuple[TemporalConstraint, str]],
+        excess_ticks: int,
+        excess_seconds: float,
+    ) -> None:
+        super().__init__(message)
+        self.cycle = cycle
+        self.excess_ticks = excess_ticks
+        self.excess_seconds = excess_seconds
+
+
+class NotControllableError(CompileError):
+    """The plan is not dynamically controllable: a semi-reducible negative cycle, kept in ``cycle``.
+
+    Attributes:
+        cycle: the plan's own constraints and contingent links along the cycle, in cycle
+            order (one may occur more than once), each with the bound it contributes: a
+            requirement's ``"upper"`` (its ``hi``) or ``"lower"`` (its ``lo``), a contingent
+            link's ``"lower"`` (its shortest duration) or ``"upper"`` (its longest).
+        excess_ticks: by how much the cycle is negative [ticks].
+        excess_seconds: the same [s].
+    """
+
+    def __init__(
+        self,
+        message: str,
+        cycle: list[tuple[TemporalConstraint | ContingentLink, str]],
         excess_ticks: int,
         excess_seconds: float,
     ) -> None:
