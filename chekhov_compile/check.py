@@ -6,8 +6,15 @@ counter-clockwise; every chained goal lies inside its successor's cross section 
 successor duration it serves (or inside the successor's explicit init region); every
 start region lies inside the cross sections of the durations the dynamics allow; and a
 soundness sample: random states inside random cross sections, forward-simulated with the
-dispatcher's setpoint QP (re-solved every control period, setpoints held over the
-period, the exact transition Φ(Δ), γ(Δ)), must end in the tube's goal.
+exact transition Φ(Δ), γ(Δ) and setpoints held over each control period, must end in
+the tube's goal. The setpoints are the ones the dispatcher's law for the artifact's kind
+would pick: for constant sections the setpoint QP of the paper's Fig. 9 (re-solved every
+period); for stepwise sections the per-tick law, the admissible input interval
+``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{k−1}}`` and its deepest point
+(:func:`chekhov_run.steering.deepest_input`). Stepwise sections are also cross-checked
+against an independent reference: an LP over the setpoint sequences ``v_1..v_k``
+(``scipy.optimize.linprog``, the exact dynamics, the goal's rows at the end) must reach
+the goal from vertices pulled slightly inward and fail from vertices pushed outward.
 """
 
 from __future__ import annotations
@@ -24,11 +31,17 @@ from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 from chekhov_run.geometry import halfplanes
 from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint
 from chekhov_run.siso import transition
+from chekhov_run.steering import deepest_input
 
 DEFAULT_SAMPLES = 200
 CONTAINMENT_TOL = 1e-7  # relative (times 1 + the largest coordinate) slack on containment
 GOAL_TOL = 1e-6  # relative slack on "ends in the goal" after simulation
 QP_TOL = 1e-9  # relative slack of the setpoint QP's goal rows
+STEP_TOL = 1e-9  # relative slack of the per-tick law's margin (rounding in Φ x)
+LP_SECTIONS = 3  # stepwise sections per activity cross-checked by the LP
+LP_VERTICES = 4  # vertices per such section
+INWARD = 1e-6  # vertices pulled this share of the way to the centroid: reachable
+OUTWARD = 1e-2  # pushed this share away from it: not (beyond the simplification's cut)
 
 
 @dataclass
@@ -43,6 +56,8 @@ class CheckReport:
         joint_pairs: number of (duration, successor duration) pairs the network allows
             that were checked to be controllable together from the start region.
         samples: number of forward simulations that ended in the goal.
+        lp_vertices: stepwise section vertices cross-checked by the LP over setpoint
+            sequences (inside reachable, outside not).
         failures: one line per failed check (empty when the artifact passed).
     """
 
@@ -52,6 +67,7 @@ class CheckReport:
     init_checks: int = 0
     joint_pairs: int = 0
     samples: int = 0
+    lp_vertices: int = 0
     failures: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
@@ -64,6 +80,11 @@ class CheckReport:
             f"{self.init_checks} start-region containments, {self.joint_pairs} pairs of "
             f"chained durations controllable together, {self.samples} simulated "
             "states reached their goal"
+            + (
+                f", {self.lp_vertices} section vertices agree with an LP over setpoint sequences"
+                if self.lp_vertices
+                else ""
+            )
         )
 
 
@@ -212,6 +233,110 @@ def simulate_to_goal(
     return reached, x, "" if reached else "the final state is outside the goal"
 
 
+def simulate_stepwise(
+    a: ActivityPlan, tube: int, x0: np.ndarray, steps: int
+) -> tuple[bool, np.ndarray, str]:
+    """Drive ``x0`` for ``steps`` ticks with the stepwise law; did it reach the goal?
+
+    Each tick ``k`` (``k`` periods left) the input is the deepest point of the admissible
+    interval ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{k−1}}`` (:func:`deepest_input`), held for one
+    period: ``x ← Φ(Δ) x + γ(Δ) v``.
+
+    Returns:
+        ``(reached, final_state, reason)``; ``reason`` says why when not reached.
+    """
+    goal = a.tube_goals[tube]
+    phi, gamma = transition(a.kp, a.kd, np.array([a.control_period]))
+    x = np.asarray(x0, dtype=np.float64).copy()
+    for k in range(steps, 0, -1):
+        target = a.section(tube, k - 1)
+        normals, offsets = halfplanes(target)
+        p = phi[0] @ x
+        v, depth = deepest_input(normals, offsets, p, gamma[0], a.v_limits)
+        scale = 1.0 + float(np.max(np.abs(target))) + float(np.max(np.abs(p)))
+        if depth < -STEP_TOL * scale:
+            return (
+                False,
+                x,
+                (
+                    f"no admissible input keeps the next state in the section with {k - 1} "
+                    f"steps left (best margin {depth:.3g})"
+                ),
+            )
+        x = p + gamma[0] * v
+    normals, offsets = halfplanes(goal)
+    scale = 1.0 + float(np.max(np.abs(goal)))
+    reached = bool(np.all(normals @ x - offsets <= GOAL_TOL * scale))
+    return reached, x, "" if reached else "the final state is outside the goal"
+
+
+def sequence_margin(a: ActivityPlan, goal: np.ndarray, x0: np.ndarray, steps: int) -> float:
+    """Return the best margin in ``goal`` after ``steps`` ticks over input sequences (an LP).
+
+    Variables ``v_1..v_k`` in ``[v_lo, v_hi]`` and the margin ``s``; the final state
+    ``Φ(Δ)^k x0 + Σ_i Φ(Δ)^{k−i} γ(Δ) v_i`` must satisfy ``N x + s ≤ h`` (unit normals),
+    ``s`` maximised: ``s ≥ 0`` iff some sequence of admissible setpoints reaches the goal.
+    An independent reference for stepwise sections: no polygon is formed.
+    """
+    from scipy.optimize import linprog
+
+    phi, gamma = transition(a.kp, a.kd, np.array([a.control_period]))
+    columns = np.zeros((2, steps))  # final-state coefficient of each v_i
+    c = np.asarray(x0, dtype=np.float64)
+    g = gamma[0]
+    for i in range(steps - 1, -1, -1):  # v_i acts through Φ^{k-1-i} γ
+        columns[:, i] = g
+        g = phi[0] @ g
+    for _ in range(steps):
+        c = phi[0] @ c
+    normals, offsets = halfplanes(goal)
+    a_ub = np.hstack([normals @ columns, np.ones((len(normals), 1))])
+    cost = np.zeros(steps + 1)
+    cost[-1] = -1.0
+    res = linprog(
+        cost,
+        A_ub=a_ub,
+        b_ub=offsets - normals @ c,
+        bounds=[a.v_limits] * steps + [(None, 1.0)],
+        method="highs",
+    )
+    return float(-res.fun) if res.status == 0 else -np.inf
+
+
+def _cross_check(a: ActivityPlan, rng: np.random.Generator, report: CheckReport) -> None:
+    """LP over setpoint sequences at a few vertices of a few stepwise sections."""
+    candidates = [
+        (t, k) for t in range(a.n_tubes) for k in range(1, a.n_steps + 1) if len(a.section(t, k))
+    ]
+    if not candidates:
+        return
+    picks = rng.choice(len(candidates), size=min(LP_SECTIONS, len(candidates)), replace=False)
+    for index in picks:
+        t, k = candidates[int(index)]
+        section = a.section(t, k)
+        centre = section.mean(axis=0)
+        goal = a.tube_goals[t]
+        scale = 1.0 + float(np.max(np.abs(section)))
+        chosen = rng.choice(len(section), size=min(LP_VERTICES, len(section)), replace=False)
+        for x in section[chosen]:
+            report.lp_vertices += 1
+            inside = sequence_margin(a, goal, x + INWARD * (centre - x), k)
+            outside = sequence_margin(a, goal, x - OUTWARD * (centre - x), k)
+            where = (
+                f"activity {a.name}: tube {t} section at {a.durations[k]:g} s, vertex {x.tolist()}"
+            )
+            if inside < -QP_TOL * scale:
+                report.failures.append(
+                    f"{where}: pulled inward, no setpoint sequence reaches the goal (LP margin "
+                    f"{inside:.3g})"
+                )
+            if outside >= 0.0:
+                report.failures.append(
+                    f"{where}: pushed outward, a setpoint sequence still reaches the goal (LP "
+                    f"margin {outside:.3g}): the section is smaller than it should be"
+                )
+
+
 def _sample(
     a: ActivityPlan, rng: np.random.Generator, report: CheckReport, count: int, solver: str
 ) -> None:
@@ -228,7 +353,10 @@ def _sample(
         section = a.section(t, k)
         weights = rng.dirichlet(np.ones(len(section)))
         x0 = weights @ section
-        reached, final, reason = simulate_to_goal(a, t, x0, k, solver)
+        if a.tube_kind == "stepwise":
+            reached, final, reason = simulate_stepwise(a, t, x0, k)
+        else:
+            reached, final, reason = simulate_to_goal(a, t, x0, k, solver)
         if reached:
             report.samples += 1
         else:
@@ -275,6 +403,8 @@ def check_artifact(
         _check_init(a, report)
         _check_pairs(qcp, a, report)
         _sample(a, rng, report, count, solver)
+        if a.tube_kind == "stepwise":
+            _cross_check(a, rng, report)
     if report.failures:
         shown = report.failures[:20]
         more = len(report.failures) - len(shown)

@@ -7,6 +7,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import CompiledPlans
 from typer.testing import CliRunner
 
 from chekhov_compile.check import check_artifact
@@ -20,6 +21,11 @@ def sway(sway_artifact_path: Path) -> Path:
     return sway_artifact_path  # shared: the tests that damage it copy it first
 
 
+@pytest.fixture(scope="module")
+def constant_sway(constant_plans: CompiledPlans) -> Path:
+    return constant_plans.artifact("sway")  # the paper's sections; copied before changes
+
+
 def _copy(src: Path, tmp_path: Path) -> Path:
     dst = tmp_path / src.name
     dst.write_bytes(src.read_bytes())
@@ -27,9 +33,12 @@ def _copy(src: Path, tmp_path: Path) -> Path:
 
 
 @pytest.mark.slow
-def test_sway_passes_every_check(sway: Path) -> None:
+def test_sway_passes_every_check(sway: Path, constant_sway: Path) -> None:
     report = check_artifact(sway, samples=60)
-    assert report.samples == 60
+    assert report.samples == 60 and report.lp_vertices > 0  # the per-tick law, the LP
+    assert report.chain_links > 0 and report.init_checks > 0 and report.polygons > 1000
+    report = check_artifact(constant_sway, samples=60)
+    assert report.samples == 60 and report.lp_vertices == 0  # the setpoint QP
     assert report.chain_links > 0 and report.init_checks > 0 and report.polygons > 1900
 
 
@@ -83,11 +92,12 @@ def test_a_chained_goal_outside_the_successor_is_reported(sway: Path, tmp_path: 
 
 
 def test_pairs_of_durations_the_network_allows_are_checked_together(
-    sway: Path, tmp_path: Path
+    constant_sway: Path, tmp_path: Path
 ) -> None:
     # Each window on its own (shift_back >= 0.88 s) but not the pair: after a 0.7 s
-    # shift_left, shift_back needs 0.92 s. Widen the network as an unsound compiler would.
-    path = _copy(sway, tmp_path)
+    # shift_left, shift_back needs 0.92 s (constant sections). Widen the network as an
+    # unsound compiler would.
+    path = _copy(constant_sway, tmp_path)
     with h5py.File(path, "a") as f:
         distance = f[layout.DISTANCE][:]
         distance[2, 1] = -0.88  # t(finish) - t(shifted) >= 0.88 s

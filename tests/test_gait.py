@@ -33,6 +33,12 @@ def compiled(compiled_plans: CompiledPlans) -> dict[str, tuple[CompiledPlan, Pat
     return {name: (compiled_plans.compiled(name), compiled_plans.artifact(name)) for name in WALKS}
 
 
+@pytest.fixture(scope="module")
+def constant(constant_plans: CompiledPlans) -> dict[str, tuple[CompiledPlan, Path]]:
+    """The walks with the paper's constant sections (the setpoint QP's law drives them)."""
+    return {name: (constant_plans.compiled(name), constant_plans.artifact(name)) for name in WALKS}
+
+
 @pytest.mark.parametrize("name", sorted(WALKS))
 def test_committed_plan_is_the_generators_output(name: str) -> None:
     committed = (PLANS / f"{name}.yaml").read_text(encoding="utf-8")
@@ -308,10 +314,10 @@ def _walk(qcp: QualitativeControlPlan, steps: int, schedule: dict[str, float]) -
     ids=["nominal", "shortest-swing", "quickest-step", "slowest-step", "long-swing-short-ds"],
 )
 def test_ten_step_walk_runs_on_the_exact_pendulum(
-    single: float, double: float, compiled: dict[str, tuple[CompiledPlan, Path]]
+    single: float, double: float, constant: dict[str, tuple[CompiledPlan, Path]]
 ) -> None:
     steps = WALKS["walk-10-steps"].steps
-    qcp = load(compiled["walk-10-steps"][1])
+    qcp = load(constant["walk-10-steps"][1])
     schedule = {"shift": 0.7}
     for k in range(1, steps + 1):
         schedule[f"single_{k}"] = single
@@ -323,11 +329,11 @@ def test_ten_step_walk_runs_on_the_exact_pendulum(
 
 
 def test_final_rest_at_its_scheduled_duration(
-    compiled: dict[str, tuple[CompiledPlan, Path]],
+    constant: dict[str, tuple[CompiledPlan, Path]],
 ) -> None:
     # The setpoint QP aims a little inside its goal: a handover that ended ~1e-9 outside
     # (on the boundary the QP's cost pulls to) left the unstable rest infeasible here.
-    qcp = load(compiled["walk-10-steps"][1])
+    qcp = load(constant["walk-10-steps"][1])
     single, rest = qcp.activities["single_10_cm_y"], qcp.activities["double_10_cm_y"]
     assert single.init is not None
     reached, x, _ = simulate_to_goal(single, single.tube_for(1.0), single.init[0], 60)
