@@ -51,7 +51,6 @@ from chekhov_run.plants.base import ObservedEvent, Plant
 from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
 from chekhov_run.running import RunningActivity, paper_setpoint
 from chekhov_run.schedule import EventWindows
-from chekhov_run.steering import deepest_input, split_input
 
 __all__ = ["Dispatcher"]
 
@@ -141,7 +140,7 @@ class Dispatcher:
         self.plant_time = 0.0
         self.setpoints = {s: (math.nan, math.nan) for s in systems}  # plan coordinates
         self.driver: dict[str, str | None] = {s: None for s in systems}
-        self._trace: list[tuple[float, np.ndarray, float, np.ndarray]] = []
+        self._trace: list[tuple[float, list[float], float, list[int]]] = []
         self._act_index = {name: i for i, name in enumerate(qcp.activities)}
 
     # -- measurements ---------------------------------------------------------------------
@@ -550,38 +549,20 @@ class Dispatcher:
         return True
 
     def _steer(self, name: str, states: dict[str, np.ndarray], left: int) -> None:
-        """The per-tick law of stepwise sections: keep the next state in ``S_{left − 1}``.
-
-        The admissible inputs ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{left−1}}`` form an interval.
-        The paper's constant setpoint when it is in it — solved again (Fig. 9, for the
-        remaining time) when the one held has left it, or at every tick with ``resolve
-        = "every_tick"`` — so that nominal runs behave as the paper's; else the input whose
-        next state lies deepest in the section. When no constant setpoint reaches the goal
-        from here, none is looked for again until the target or the tube changes.
-        """
+        """Apply the per-tick law of stepwise sections (:meth:`RunningActivity.steer`)."""
         r = self._act[name]
-        assert r.steps is not None
-        x = states[r.plan.system]
-        tube, step = r.tube, left - 1
-        lo, hi = r.steps.interval(tube, step, x, r.plan.v_limits, self.config.tolerance)
-        v = r.v
-        stale = not (lo <= v <= hi) or self.config.resolve == "every_tick"
-        if stale and not r.unreachable:
-            if self._solve(name, states):
-                v = r.v
-            else:
-                r.unreachable = True
-        if not (lo <= v <= hi):  # also when v is NaN
-            v, _ = deepest_input(
-                r.sections.normals[tube, step],
-                r.sections.offsets[tube, step],
-                r.phi[1] @ x,
-                r.gamma[1],
-                r.plan.v_limits,
+        if np.isneginf(r.goals[r.tube][1]).any():
+            self._fail(
+                r.plan.finish,
+                [name],
+                states,
+                -math.inf,
+                f"activity {name}: tube {r.tube} has an empty goal",
             )
-        if v != r.v_applied:
-            a = r.plan
-            self._apply(r, v, split_input(v, a.kp, a.kd, a.y_set_limits, a.yd_set_limits))
+            return
+        choice = r.steer(states[r.plan.system], left, self.dt, self.config, self.qp_times)
+        if choice is not None:
+            self._apply(r, *choice)
 
     def _apply(self, r: RunningActivity, v: float, u: tuple[float, float]) -> None:
         """Send the setpoints ``u = (y_set, yd_set)`` of input ``v`` to the plant."""
@@ -666,25 +647,22 @@ class Dispatcher:
         self.status = "aborted"
 
     def _record(self, states: dict[str, np.ndarray], elapsed: float) -> None:
-        x = np.array([states[s] for s in self.systems]).reshape(-1, 2)  # (m, 2)
-        u = np.array([self.setpoints[s] for s in self.systems]).reshape(-1, 2)
-        active = np.array(
-            [
-                self._act_index[d] if d is not None else -1
-                for d in (self.driver[s] for s in self.systems)
-            ],
-            dtype=np.int64,
-        )
-        margin = np.full((len(self.systems), 1), np.nan)
-        for i, s in enumerate(self.systems):
-            d = self.driver[s]
-            if d is None or self.status != "running":
-                continue
-            r = self._act[d]
-            left = self.target.get(r.plan.finish, -1) - self.tick
-            if 0 <= left <= r.plan.n_steps:
-                margin[i, 0] = r.sections.margin(r.tube, left, states[s])
-        self._trace.append((self.now, np.hstack([x, u, margin]), elapsed, active))
+        # Plain floats per tick (numpy arrays are built once, by trace()): (y, y', y_set,
+        # yd_set, margin) per system, the margin in the section in force (NaN: no activity).
+        row: list[float] = []
+        active: list[int] = []
+        running = self.status == "running"
+        for s in self.systems:
+            x, u, d = states[s], self.setpoints[s], self.driver[s]
+            margin = math.nan
+            if d is not None and running:
+                r = self._act[d]
+                left = self.target.get(r.plan.finish, -1) - self.tick
+                if 0 <= left <= r.plan.n_steps:
+                    margin = r.sections.margin(r.tube, left, x)
+            row += [float(x[0]), float(x[1]), u[0], u[1], margin]
+            active.append(self._act_index[d] if d is not None else -1)
+        self._trace.append((self.now, row, elapsed, active))
 
     def trace(self) -> RunTrace:
         """Return the per-tick trace so far."""

@@ -254,15 +254,15 @@ class RunTrace:
     @classmethod
     def from_rows(
         cls,
-        rows: Sequence[tuple[float, np.ndarray, float, np.ndarray]],
+        rows: Sequence[tuple[float, Sequence[float], float, Sequence[int]]],
         systems: tuple[str, ...],
         activities: tuple[str, ...],
     ) -> RunTrace:
         """Build the trace from the dispatcher's per-tick rows.
 
         Args:
-            rows: per tick ``(time [s], (m, 5) [y, y', y_set, yd_set, margin], wall time
-                [s], (m,) index of the active activity)``.
+            rows: per tick ``(time [s], 5 m values: (y, y', y_set, yd_set, margin) per
+                system, wall time [s], m indices of the active activity)``.
             systems: the m systems, in column order.
             activities: the activity names the indices refer to.
         """

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 import weakref
 from dataclasses import dataclass
 
@@ -14,7 +15,7 @@ from chekhov_run.config import CLOSED_FORM, GOAL_MARGIN, DispatchConfig
 from chekhov_run.geometry import Sections, halfplanes, margin
 from chekhov_run.records import ActivityRecord
 from chekhov_run.siso import transition
-from chekhov_run.steering import StepRows, paper_input, split_input
+from chekhov_run.steering import StepRows, deepest_input, paper_input, split_input
 
 __all__ = ["RunningActivity", "paper_setpoint"]
 
@@ -44,7 +45,7 @@ def _geometry(plan: ActivityPlan) -> _Geometry:
     sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
     phi, gamma = transition(plan.kp, plan.kd, plan.durations)
     steps = None
-    if getattr(plan, "tube_kind", "constant") == "stepwise" and plan.n_steps >= 1:
+    if plan.tube_kind == "stepwise" and plan.n_steps >= 1:
         steps = StepRows(sections.normals, sections.offsets, phi[1], gamma[1])
     geometry = _Geometry(
         sections,
@@ -89,6 +90,61 @@ class RunningActivity:
         self.unreachable = False  # no constant setpoint reached the goal at the last try
         self.start_state = (math.nan, math.nan)
         self.end_state = (math.nan, math.nan)
+
+    def steer(
+        self,
+        x: np.ndarray,
+        left: int,
+        dt: float,
+        config: DispatchConfig,
+        solve_times: list[float],
+    ) -> tuple[float, tuple[float, float]] | None:
+        """The per-tick law of stepwise sections: keep the next state in ``S_{left − 1}``.
+
+        The admissible inputs ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{left−1}}`` form an interval.
+        The paper's constant setpoint when it is in it — solved again (Fig. 9, for the
+        ``left·Δ`` remaining) when the one held has left it, or at every tick with
+        ``resolve = "every_tick"`` — so that nominal runs behave as the paper's; else the
+        input whose next state lies deepest in the section. When no constant setpoint
+        reaches the goal from here, none is looked for again until the target or the tube
+        changes (the caller resets :attr:`v` and :attr:`unreachable`).
+
+        Args:
+            x: (2,) the state.
+            left: ticks to the target, ≥ 1.
+            dt: the control period Δ [s].
+            config: the dispatcher's options.
+            solve_times: where each solve's wall time [s] is appended.
+
+        Returns:
+            ``(v, (y_set, yd_set))`` to apply, or None when the input in force stays.
+        """
+        assert self.steps is not None
+        tube, step = self.tube, left - 1
+        lo, hi = self.steps.interval(tube, step, x, self.plan.v_limits, config.tolerance)
+        v = self.v
+        stale = not (lo <= v <= hi) or config.resolve == "every_tick"
+        if stale and not self.unreachable:
+            started = time.perf_counter()
+            self.qp_solves += 1
+            choice = paper_setpoint(self.plan, tube, x, left * dt, config)
+            solve_times.append(time.perf_counter() - started)
+            if choice is None:
+                self.unreachable = True
+            else:
+                v = self.v = choice[0]
+        if not (lo <= v <= hi):  # also when v is NaN
+            v, _ = deepest_input(
+                self.sections.normals[tube, step],
+                self.sections.offsets[tube, step],
+                self.phi[1] @ x,
+                self.gamma[1],
+                self.plan.v_limits,
+            )
+        if v == self.v_applied:
+            return None
+        a = self.plan
+        return v, split_input(v, a.kp, a.kd, a.y_set_limits, a.yd_set_limits)
 
     def plan_goal_margin(self, x: np.ndarray) -> float:
         """Return the margin of ``x`` in the plan's goal region [m] (−inf: degenerate)."""

@@ -29,6 +29,12 @@ def plans(compiled_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
     return {name: compiled_plans.load(name) for name in names}
 
 
+@pytest.fixture(scope="module")
+def paper(constant_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
+    """The plans with the paper's constant-setpoint sections (``--tubes constant``)."""
+    return {name: constant_plans.load(name) for name in ("sway", "walk-2-steps")}
+
+
 def dispatch(
     qcp: QualitativeControlPlan,
     jumps: list[StateJump] | None = None,
@@ -86,24 +92,32 @@ def test_initialisation_picks_the_largest_margin_duration(
     x0 = np.array(left.start_state)
     # Brute force over every admissible (tube, duration) of shift_left's finish window.
     best = -math.inf
+    start = qcp.events[0]
+    first_lo, first_hi = qcp.window(start, "shifted")  # the compiled windows, either tube kind
+    end_lo, end_hi = qcp.window(start, "finish")
+    lo, hi = qcp.window("shifted", "finish")
     for tube in range(a.n_tubes):
-        for k in range(a.step(0.7), a.step(1.2) + 1):
+        for k in range(a.step(round(first_lo, 6)), a.step(round(min(first_hi, 1.5), 6)) + 1):
             j = a.serves[a.serves[:, 0] == tube, 2] * a.control_period  # successor [s]
             end = k * a.control_period + j  # t(finish)
-            lo, hi = qcp.window("shifted", "finish")
-            fits = (end >= 1.58 - 1e-9) & (end <= 3.0 + 1e-9) & (j >= lo - 1e-9) & (j <= hi + 1e-9)
+            fits = (
+                (end >= end_lo - 1e-9)
+                & (end <= end_hi + 1e-9)
+                & (j >= lo - 1e-9)
+                & (j <= hi + 1e-9)
+            )
             if not np.any(fits):
                 continue
             margin = d._act["shift_left"].sections.margin(tube, k, x0)
             best = max(best, margin)
     assert left.initial_margin == pytest.approx(best, abs=1e-12)
-    assert 0.7 <= left.initial_duration <= 1.2
+    assert first_lo - 1e-9 <= left.initial_duration <= first_hi + 1e-9
 
 
 def test_tolerated_disturbance_is_absorbed_by_a_new_setpoint(
-    plans: dict[str, QualitativeControlPlan],
+    paper: dict[str, QualitativeControlPlan],
 ) -> None:
-    qcp = plans["sway"]
+    qcp = paper["sway"]
     report, _ = dispatch(qcp, [StateJump("cm_y", 0.3, 0.0, 1.0)])
     assert report.status == "succeeded", report.abort
     assert report.disturbances == (StateJump("cm_y", 0.3, 0.0, 1.0),)
@@ -113,9 +127,9 @@ def test_tolerated_disturbance_is_absorbed_by_a_new_setpoint(
 
 
 def test_disturbance_outside_the_section_is_retimed(
-    plans: dict[str, QualitativeControlPlan],
+    paper: dict[str, QualitativeControlPlan],
 ) -> None:
-    qcp = plans["sway"]
+    qcp = paper["sway"]
     report, _ = dispatch(qcp, [StateJump("cm_y", 0.7, 0.0, 0.6)])
     assert report.status == "succeeded", report.abort
     assert len(report.retimings) == 1
@@ -129,9 +143,9 @@ def test_disturbance_outside_the_section_is_retimed(
 
 
 def test_too_large_disturbance_aborts_naming_the_activity(
-    plans: dict[str, QualitativeControlPlan],
+    paper: dict[str, QualitativeControlPlan],
 ) -> None:
-    qcp = plans["sway"]
+    qcp = paper["sway"]
     report, d = dispatch(qcp, [StateJump("cm_y", 0.3, 0.0, -1.0)])
     assert report.status == "aborted"
     abort = report.abort
@@ -257,9 +271,9 @@ def test_state_jump_parse_errors() -> None:
 
 
 def test_log_and_report_round_trip(
-    plans: dict[str, QualitativeControlPlan], tmp_path: Path
+    paper: dict[str, QualitativeControlPlan], tmp_path: Path
 ) -> None:
-    qcp = plans["sway"]
+    qcp = paper["sway"]
     report, d = dispatch(qcp, [StateJump("cm_y", 0.7, 0.0, 0.6)])
     write_log(tmp_path / "run.h5", report, d.trace())
     write_report(tmp_path / "run.json", report)
@@ -280,9 +294,9 @@ def test_log_and_report_round_trip(
 
 
 def test_without_retiming_the_same_disturbance_aborts(
-    plans: dict[str, QualitativeControlPlan],
+    paper: dict[str, QualitativeControlPlan],
 ) -> None:
-    report, _ = dispatch(plans["sway"], [StateJump("cm_y", 0.7, 0.0, 0.6)], retime=False)
+    report, _ = dispatch(paper["sway"], [StateJump("cm_y", 0.7, 0.0, 0.6)], retime=False)
     assert report.status == "aborted"
     assert report.abort is not None
     assert report.abort.activity == "shift_left"

@@ -15,8 +15,7 @@ from chekhov_run.disturbances import StateJump, jump_schedule
 from chekhov_run.geometry import halfplanes, margin
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.records import RunReport
-from chekhov_run.running import paper_setpoint
-from chekhov_run.siso import transition
+from chekhov_run.running import RunningActivity, paper_setpoint
 
 __all__ = ["FixedSchedule", "fixed_schedule", "run_fixed_schedule"]
 
@@ -59,8 +58,9 @@ class _Fixed:
         self.plan = a
         self.finish = finish  # its finish tick
         self.candidates = candidates  # tubes serving the fixed successor duration
-        self.phi, self.gamma = transition(a.kp, a.kd, a.durations)
-        self.tube = candidates[0]
+        self.running = RunningActivity(a)  # its geometry, and the per-tick law
+        self.phi, self.gamma = self.running.phi, self.running.gamma
+        self.tube = self.running.tube = candidates[0]
         self.v = math.nan  # kp·y_set + kd·yd_set in force; NaN: solve at the next tick
 
     def goal(self) -> tuple[np.ndarray, np.ndarray]:
@@ -158,6 +158,10 @@ def run_fixed_schedule(
             left = r.finish - tick
             if not 0 < left <= a.n_steps:
                 continue  # outside its sections: nothing the QP could aim for
+            if r.running.stepwise:
+                if not _steer_fixed(r, x, left, dt, plant, config):
+                    infeasible += 1
+                continue
             need = not math.isfinite(r.v)
             if not need:
                 predicted = r.phi[left] @ x + r.gamma[left] * r.v
@@ -193,3 +197,27 @@ def _solve_fixed(
     r.v, (y_set, yd_set) = choice
     plant.set_setpoints(a.system, y_set, yd_set)
     return True
+
+
+def _steer_fixed(
+    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: IdealPlant, config: DispatchConfig
+) -> bool:
+    """Stepwise sections: the dispatcher's per-tick law for the fixed remaining time.
+
+    The candidate tube whose section holds ``x`` deepest, then
+    :meth:`~chekhov_run.running.RunningActivity.steer`. Returns False when ``x`` is
+    outside that section (the law then takes the least bad input: nothing is admissible).
+    """
+    run = r.running
+    if len(r.candidates) > 1:
+        margins = [run.sections.margin(t, left, x) for t in r.candidates]
+        best = r.candidates[int(np.argmax(margins))]
+        if best != run.tube:
+            run.tube, run.v, run.unreachable = best, math.nan, False
+    inside = run.sections.margin(run.tube, left, x) >= -TOLERANCE
+    choice = run.steer(x, left, dt, config, [])
+    if choice is not None:
+        v, (y_set, yd_set) = choice
+        run.v_applied = v
+        plant.set_setpoints(r.plan.system, y_set, yd_set)
+    return inside
