@@ -85,7 +85,7 @@ class RunningActivity:
         self.initial_margin = math.nan
         self.retimings = 0
         self.qp_solves = 0
-        self.v = 0.0  # kp·y_set + kd·yd_set of the paper's constant setpoint (NaN: solve)
+        self.v = math.nan  # kp·y_set + kd·yd_set of the paper's constant setpoint (NaN: solve)
         self.v_applied = math.nan  # the input on the plant now (stepwise: may differ from v)
         self.unreachable = False  # no constant setpoint reached the goal at the last try
         self.start_state = (math.nan, math.nan)

@@ -80,8 +80,9 @@ def test_undisturbed_runs_succeed(sway: QualitativeControlPlan) -> None:
 
 
 def test_large_jump_is_aborted_cleanly(sway: QualitativeControlPlan) -> None:
-    # +3 m/s at 0.3 s: far beyond sway's +1.12 m/s tolerance there (docs/dispatcher.md).
-    jump = [StateJump("cm_y", 0.3, 0.0, 3.0)]
+    # +3 m/s at 0.6 s: beyond what any setpoint sequence brings back in shifted's window
+    # (stepwise sections; the paper's constant ones tolerate +1.12 m/s at 0.3 s).
+    jump = [StateJump("cm_y", 0.6, 0.0, 3.0)]
     start = initial_states(sway)
     for executor in ("retiming", "retiming_target", "no_retiming"):
         outcome = run_executor(sway, executor, start, jump)

@@ -20,10 +20,17 @@ def sway(sway_artifact_path: Path) -> Path:
     return sway_artifact_path
 
 
-def test_run_succeeds_and_writes_log_and_report(sway: Path, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def paper_sway(constant_plans: CompiledPlans) -> Path:
+    """The sway plan with the paper's constant sections: the pushes below leave them."""
+    return constant_plans.artifact("sway")
+
+
+def test_run_succeeds_and_writes_log_and_report(paper_sway: Path, tmp_path: Path) -> None:
     log, report = tmp_path / "run.h5", tmp_path / "run.json"
     result = runner.invoke(
-        app, ["run", str(sway), "--plant", "ideal", "--log", str(log), "--report", str(report)]
+        app,
+        ["run", str(paper_sway), "--plant", "ideal", "--log", str(log), "--report", str(report)],
     )
     assert result.exit_code == 0, result.output
     assert "plan 'sway' on the IdealPlant: SUCCEEDED" in result.output
@@ -35,17 +42,17 @@ def test_run_succeeds_and_writes_log_and_report(sway: Path, tmp_path: Path) -> N
         assert f["y"].shape == (data["ticks"], 1)
 
 
-def test_retimed_push_is_reported(sway: Path) -> None:
-    result = runner.invoke(app, ["run", str(sway), "--push", "cm_y:0.7:0:0.6"])
+def test_retimed_push_is_reported(paper_sway: Path) -> None:
+    result = runner.invoke(app, ["run", str(paper_sway), "--push", "cm_y:0.7:0:0.6"])
     assert result.exit_code == 0, result.output
     assert "re-timed shifted at 0.70 s: 1.20 -> " in result.output
     assert "1 re-timing(s)" in result.output
 
 
-def test_abort_exits_2_with_the_reason(sway: Path, tmp_path: Path) -> None:
+def test_abort_exits_2_with_the_reason(paper_sway: Path, tmp_path: Path) -> None:
     report = tmp_path / "abort.json"
     result = runner.invoke(
-        app, ["run", str(sway), "--push", "cm_y:0.3:0:-1", "--report", str(report)]
+        app, ["run", str(paper_sway), "--push", "cm_y:0.3:0:-1", "--report", str(report)]
     )
     assert result.exit_code == 2, result.output
     assert "ABORTED at t = 0.300 s" in result.output
@@ -104,11 +111,11 @@ def test_sway_runs_on_the_biped_through_a_push(sway: Path, tmp_path: Path) -> No
     assert abs(end[0]) <= 0.01 and abs(end[1]) <= 0.02
 
 
-def test_fire_target_and_no_retime_options(sway: Path) -> None:
-    result = runner.invoke(app, ["run", str(sway), "--fire", "target"])
+def test_fire_target_and_no_retime_options(paper_sway: Path) -> None:
+    result = runner.invoke(app, ["run", str(paper_sway), "--fire", "target"])
     assert result.exit_code == 0, result.output
     assert "shift_left  1.20 s -> 1.20 s" in result.output
-    result = runner.invoke(app, ["run", str(sway), "--push", "cm_y:0.7:0:0.6", "--no-retime"])
+    result = runner.invoke(app, ["run", str(paper_sway), "--push", "cm_y:0.7:0:0.6", "--no-retime"])
     assert result.exit_code == 2, result.output
     assert "left its flow tube" in result.output
 

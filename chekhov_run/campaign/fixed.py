@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,10 +27,13 @@ class FixedSchedule:
     Attributes:
         ticks: the tick of each event (time / Δ).
         tubes: per activity, the tube of the reference run at its finish.
+        initial_tubes: per activity, the tube the reference run started it in (stepwise
+            sections steer in it while it holds the state, as the dispatcher does).
     """
 
     ticks: Mapping[str, int]
     tubes: Mapping[str, int]
+    initial_tubes: Mapping[str, int] = field(default_factory=dict)
 
 
 def fixed_schedule(qcp: QualitativeControlPlan, report: RunReport) -> FixedSchedule:
@@ -48,19 +51,25 @@ def fixed_schedule(qcp: QualitativeControlPlan, report: RunReport) -> FixedSched
     return FixedSchedule(
         ticks={e.name: int(round(e.time / dt)) for e in report.events},
         tubes={a.name: a.tube for a in report.activities},
+        initial_tubes={a.name: a.initial_tube for a in report.activities},
     )
 
 
 class _Fixed:
     """Bookkeeping of one activity under the fixed executor."""
 
-    def __init__(self, a: ActivityPlan, finish: int, candidates: list[int]) -> None:
+    def __init__(
+        self, a: ActivityPlan, finish: int, candidates: list[int], initial: int | None = None
+    ) -> None:
         self.plan = a
         self.finish = finish  # its finish tick
         self.candidates = candidates  # tubes serving the fixed successor duration
         self.running = RunningActivity(a)  # its geometry, and the per-tick law
         self.phi, self.gamma = self.running.phi, self.running.gamma
-        self.tube = self.running.tube = candidates[0]
+        self.tube = candidates[0]
+        # Stepwise: steer first in the tube the reference run steered in (its goal led to
+        # the reference's end), then in a candidate when the state leaves its section.
+        self.running.tube = candidates[0] if initial is None else initial
         self.v = math.nan  # kp·y_set + kd·yd_set in force; NaN: solve at the next tick
 
     def goal(self) -> tuple[np.ndarray, np.ndarray]:
@@ -146,7 +155,10 @@ def run_fixed_schedule(
             for name, a in qcp.activities.items():
                 if a.start == event:
                     running[name] = _Fixed(
-                        a, schedule.ticks[a.finish], _candidates(qcp, a, schedule)
+                        a,
+                        schedule.ticks[a.finish],
+                        _candidates(qcp, a, schedule),
+                        schedule.initial_tubes.get(name),
                     )
                     plant.set_gains(a.system, a.kp, a.kd)
         if tick == last:
@@ -204,17 +216,18 @@ def _steer_fixed(
 ) -> bool:
     """Stepwise sections: the dispatcher's per-tick law for the fixed remaining time.
 
-    The candidate tube whose section holds ``x`` deepest, then
-    :meth:`~chekhov_run.running.RunningActivity.steer`. Returns False when ``x`` is
-    outside that section (the law then takes the least bad input: nothing is admissible).
+    The tube in force while its section holds ``x`` (the reference run's, at first, as
+    the dispatcher keeps its tube), else the candidate tube whose section holds ``x``
+    deepest; then :meth:`~chekhov_run.running.RunningActivity.steer`. Returns False when
+    ``x`` is outside every candidate's section (the law then takes the least bad input).
     """
     run = r.running
-    if len(r.candidates) > 1:
+    inside = run.sections.margin(run.tube, left, x) >= -TOLERANCE
+    if not inside and len(r.candidates) > 1:
         margins = [run.sections.margin(t, left, x) for t in r.candidates]
         best = r.candidates[int(np.argmax(margins))]
-        if best != run.tube:
-            run.tube, run.v, run.unreachable = best, math.nan, False
-    inside = run.sections.margin(run.tube, left, x) >= -TOLERANCE
+        run.tube, run.v, run.unreachable = best, math.nan, False
+        inside = max(margins) >= -TOLERANCE
     choice = run.steer(x, left, dt, config, [])
     if choice is not None:
         v, (y_set, yd_set) = choice
