@@ -432,7 +432,7 @@ def small_stnus(draw: st.DrawFn) -> tuple[int, list[Requirement], list[Link]]:
     return n, requirements, links
 
 
-@settings(derandomize=True, max_examples=600, deadline=None)
+@settings(derandomize=True, max_examples=1500, deadline=None)
 @given(small_stnus())
 def test_verdict_matches_the_exhaustive_game(
     net: tuple[int, list[Requirement], list[Link]],
