@@ -24,14 +24,15 @@ from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.geometry import halfplanes
 
 
+# The figures below check the paper's constant sections' numbers (tubes, windows, extents).
 @pytest.fixture(scope="module")
-def sway(sway_qcp: QualitativeControlPlan) -> QualitativeControlPlan:
-    return sway_qcp
+def sway(constant_plans: CompiledPlans) -> QualitativeControlPlan:
+    return constant_plans.load("sway")
 
 
 @pytest.fixture(scope="module")
-def one(compiled_plans: CompiledPlans) -> QualitativeControlPlan:
-    return compiled_plans.load("one-activity")
+def one(constant_plans: CompiledPlans) -> QualitativeControlPlan:
+    return constant_plans.load("one-activity")
 
 
 def _assert_picture(path: Path, shape: tuple[int, int]) -> None:
