@@ -79,6 +79,20 @@ def test_hunsberger_2009_unordered_case_waits_until_a_plus_13() -> None:
     assert "B waits until A + 13 s unless C has happened" in net.describe()
 
 
+def test_describe_says_the_network_in_words() -> None:
+    net = check_dynamic_controllability(*hunsberger_triangle(-4, 7))
+    assert net.describe() == (
+        "dynamically controllable: 3 events (1 contingent), 1 contingent links, 3 edges, "
+        "1 waits\n"
+        "  contingent: C happens 10 to 20 s after A (A => C)\n"
+        "  wait: B waits until A + 13 s unless C has happened\n"
+        "  edge: t(B) - t(C) <= 4 s\n"
+        "  edge: t(A) - t(B) <= 0 s\n"
+        "  edge: t(C) - t(B) <= 7 s"
+    )
+    assert net.describe(max_edges=1).endswith("  ... and 2 more edges")
+
+
 def test_precede_case_without_room_names_the_cycle() -> None:
     """Fig. 1a with ``C - B in [2, 9]``: B would need ``B - A in [11, 8]``, short by 3 s."""
     with pytest.raises(NotControllableError) as info:
@@ -572,6 +586,11 @@ def test_larger_random_networks_match_the_rule_closure(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n, requirements, links = random_dc_network(rng, 40, contingent_fraction=0.15)
     assert is_dc(n, requirements, links) and closure_dc(n, requirements, links)
+    net = check_dynamic_controllability(*to_api(n, requirements, links))
+    for _ in range(10):  # the dispatchable form meets everything for random durations
+        durations = [int(rng.integers(lo, hi + 1)) * S for _, _, lo, hi in links]
+        times = dispatch_earliest(net, durations)
+        assert times is not None and satisfies(times, requirements, links)
     # Tighten one requirement at random until the verdict may flip; both must agree.
     for _ in range(5):
         k = int(rng.integers(0, len(requirements)))
