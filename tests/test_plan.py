@@ -639,7 +639,7 @@ def test_top_level_not_a_mapping() -> None:
 
 def test_empty_file() -> None:
     assert error_of("# nothing\n") == (
-        "sway.yaml: a plan must be a YAML mapping (name: ..., events: [...], ...); "
+        "sway.yaml:1:1: a plan must be a YAML mapping (name: ..., events: [...], ...); "
         "found an empty document"
     )
 

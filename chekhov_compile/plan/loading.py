@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -13,7 +13,7 @@ from chekhov_compile.plan.limits import MAX_SOURCE_BYTES
 from chekhov_compile.plan.messages import issue_from_error
 from chekhov_compile.plan.models import Plan
 from chekhov_compile.plan.references import reference_problems
-from chekhov_compile.plan.text import describe
+from chekhov_compile.plan.text import describe, one_line
 from chekhov_compile.plan.yaml_source import YamlSource, format_loc, load_yaml
 
 
@@ -49,6 +49,10 @@ class PlanDocument:
             None when nothing is known (an empty document).
         """
         return self._yaml.position(loc)
+
+
+def _one_line(issue: PlanIssue) -> PlanIssue:
+    return replace(issue, path=one_line(issue.path), message=one_line(issue.message))
 
 
 def load_plan(path: str | Path) -> PlanDocument:
@@ -105,14 +109,14 @@ def parse_plan(text: str, source: str = "<plan>") -> PlanDocument:
     try:
         yaml_source = load_yaml(text)
     except YamlLoadError as exc:
-        raise PlanError(source, [exc.issue]) from None
+        raise PlanError(source, [_one_line(exc.issue)]) from None
     data = yaml_source.data
     if not isinstance(data, dict):
         found = "an empty document" if data is None else f"{describe(data)}"
         issue = PlanIssue(
             "",
             f"a plan must be a YAML mapping (name: ..., events: [...], ...); found {found}",
-            *(yaml_source.position(()) or (None, None)),
+            *(yaml_source.position(()) or (1, 1)),  # an empty document: its start
         )
         raise PlanError(source, [issue])
 
@@ -131,6 +135,8 @@ def parse_plan(text: str, source: str = "<plan>") -> PlanDocument:
         if path not in taken:
             issues.append(PlanIssue(path, message, *(yaml_source.position(loc) or (None, None))))
     if issues or plan is None:
-        issues.sort(key=lambda i: (i.line is None, i.line or 0, i.column or 0))
+        # One line per problem, each once: a message may quote text with line breaks.
+        unique = {_one_line(issue): None for issue in issues}
+        issues = sorted(unique, key=lambda i: (i.line is None, i.line or 0, i.column or 0))
         raise PlanError(source, issues)
     return PlanDocument(plan=plan, text=text, source=source, _yaml=yaml_source)

@@ -16,14 +16,34 @@ from chekhov_compile.plan.text import describe, did_you_mean, show
 from chekhov_compile.plan.yaml_source import Loc, YamlSource, format_loc
 
 
+def _written_key(data: Any, parent: Loc, part: Any) -> Any:
+    """Return the YAML key pydantic spells ``part`` in an error (``None`` as ``'None'``)."""
+    node = data
+    for step in parent:
+        if isinstance(node, Mapping) and step in node:
+            node = node[step]
+        elif isinstance(node, list) and isinstance(step, int) and 0 <= step < len(node):
+            node = node[step]
+        else:
+            return part
+    if not isinstance(node, Mapping):
+        return part
+    for key in node:  # the same type first: a key `true` equals 1, as pydantic writes it
+        if type(key) is type(part) and key == part:
+            return key
+    return next((key for key in node if key == part or str(key) == str(part)), part)
+
+
 def _normalize(loc: tuple[Any, ...], yaml_source: YamlSource) -> tuple[Loc, bool]:
     """Drop pydantic's union tags from an error location; say if it was a dict key."""
     out: list[str | int] = []
     is_key = False
-    for part in loc:
+    for index, part in enumerate(loc):
         if part == "[key]":
             is_key = True
             continue
+        if loc[index + 1 : index + 2] == ("[key]",):
+            part = _written_key(yaml_source.data, tuple(out), part)
         candidate = (*out, part)
         if part in UNION_TAGS and candidate not in yaml_source.positions:
             continue
@@ -100,7 +120,7 @@ def _message(error: Any, loc: Loc, is_key: bool) -> str:
     ctx = error.get("ctx") or {}
     last = loc[-1] if loc else None
     rewrites: dict[str, Callable[[], str]] = {
-        "missing": lambda: f"missing required field '{last}'",
+        "missing": lambda: f"missing required field {show(last)}",
         "extra_forbidden": lambda: _extra_message(error, str(last)),
         "finite_number": lambda: f"expected a finite number, got {show(value)}",
         "float_type": lambda: f"expected a number, got {describe(value)}",
@@ -164,6 +184,14 @@ def issue_from_error(error: Any, yaml_source: YamlSource) -> PlanIssue:
         The issue: field path as written in the YAML, message, line and column.
     """
     loc, is_key = _normalize(tuple(error["loc"]), yaml_source)
-    message = _message(error, loc, is_key)
+    if error["type"] == "missing" and loc and isinstance(loc[-1], int):
+        # A pair [lo, hi] with too few items: pydantic names each missing item; the
+        # problem is the pair's (parse_plan drops the repeats).
+        loc = loc[:-1]
+        found = error.get("input")
+        count = len(found) if isinstance(found, list) else 0
+        message = f"expected a pair of numbers, got {count} item{'' if count == 1 else 's'}"
+    else:
+        message = _message(error, loc, is_key)
     line, column = yaml_source.position(loc) or (None, None)
     return PlanIssue(format_loc(loc), message, line, column)

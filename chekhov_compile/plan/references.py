@@ -66,6 +66,11 @@ def _names(data: Mapping[str, Any]) -> _Names:
     )
 
 
+def _is_name(value: Any, known: Mapping[str, Any] | None) -> bool:
+    """Whether ``value`` is a name (text) defined in ``known`` (any name when None)."""
+    return isinstance(value, str) and (known is None or value in known)
+
+
 def _unknown(kind: str, plural: str, name: str, known: Mapping[str, Any]) -> str:
     if not known:
         return f"unknown {kind} '{name}'; the plan has no {plural}"
@@ -140,12 +145,14 @@ def _successor_problems(names: _Names) -> tuple[list[Problem], dict[int, int]]:
             problems.append((loc, f"activity '{target}' cannot be its own successor"))
             continue
         other = by_index[names.records[target]]
-        # An unknown system or finish event is reported already; comparing it would only
-        # add a second message about the same typo.
-        known_systems = names.systems is None or (
-            other.get("system") in names.systems and activity.get("system") in names.systems
+        # An unknown or malformed system or event is reported already; comparing it would
+        # only add a second message about the same typo.
+        known_systems = _is_name(other.get("system"), names.systems) and _is_name(
+            activity.get("system"), names.systems
         )
-        known_finish = names.events is None or activity.get("finish") in names.events
+        known_finish = _is_name(activity.get("finish"), names.events) and isinstance(
+            other.get("start"), str
+        )
         if known_systems and other.get("system") != activity.get("system"):
             problems.append(
                 (

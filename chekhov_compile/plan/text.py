@@ -19,10 +19,17 @@ def show(value: Any) -> str:
             return ".inf" if value > 0 else "-.inf"
         return repr(value)
     if isinstance(value, str):
-        return f"'{value}'"
+        return f"'{one_line(value)}'"
     if value is None:
         return "null"
     return repr(value)
+
+
+def one_line(text: str) -> str:
+    """Return ``text`` with its line breaks and other control characters escaped."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def describe(value: Any) -> str:
@@ -34,13 +41,13 @@ def describe(value: Any) -> str:
     if value is None:
         return "null"
     if isinstance(value, str):
-        return f"text '{value}'" if len(value) <= 40 else "text"
+        return f"text {show(value)}" if len(value) <= 40 else "text"
     return show(value)
 
 
-def list_names(names: Iterable[str], limit: int = 20) -> str:
+def list_names(names: Iterable[Any], limit: int = 20) -> str:
     """Return names joined by commas, the first ``limit`` of them, or ``(none)``."""
-    names = list(names)
+    names = [n if isinstance(n, str) else show(n) for n in names]  # YAML keys may be any scalar
     if not names:
         return "(none)"
     shown = ", ".join(names[:limit])
@@ -49,7 +56,8 @@ def list_names(names: Iterable[str], limit: int = 20) -> str:
     return shown
 
 
-def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+def did_you_mean(name: str, candidates: Iterable[Any]) -> str:
     """Return `` (did you mean 'x'?)`` for the closest candidate, or "" when none is close."""
-    close = difflib.get_close_matches(name, list(candidates), n=1)
+    texts = [c for c in candidates if isinstance(c, str)]  # YAML keys may be any scalar
+    close = difflib.get_close_matches(name, texts, n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""

@@ -9,6 +9,7 @@ from typing import Any
 import yaml
 
 from chekhov_compile.exceptions import PlanIssue, YamlLoadError
+from chekhov_compile.plan.text import show
 
 #: Field path of a node: mapping keys (str) and sequence indices (int), from the root.
 Loc = tuple[str | int, ...]
@@ -16,6 +17,8 @@ Loc = tuple[str | int, ...]
 #: Most YAML nodes one document may expand to (aliases counted each time they are used),
 #: so that an alias bomb ("billion laughs") becomes a clear error, not an exhausted memory.
 MAX_NODES = 5_000_000
+#: Deepest nesting of collections (a plan needs 6: ``activities[0].goal.vertices[0][0]``).
+MAX_DEPTH = 100
 
 # PyYAML follows YAML 1.1, where `1e-9` (no dot) is a string. Users write it as a number,
 # so resolve floats the YAML 1.2 way; this matters for `control_period: 1e-4`.
@@ -77,14 +80,25 @@ class YamlSource:
         return None
 
 
+#: Mapping keys written bare in a field path; any other key is quoted: ``systems['a b']``.
+_BARE_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
+
+
 def format_loc(loc: Loc) -> str:
-    """Return a field path as users read it: ``activities[0].goal.vertices[2]``."""
+    """Return a field path as users read it: ``activities[0].goal.vertices[2]``.
+
+    A key that is not a plain name (empty, with spaces or control characters, or not
+    text at all) is written quoted in brackets, ``systems['']``, so the path stays one
+    line and says where it ends.
+    """
     text = ""
     for part in loc:
-        if isinstance(part, int):
+        if isinstance(part, int) and not isinstance(part, bool):
             text += f"[{part}]"
-        else:
+        elif isinstance(part, str) and _BARE_KEY.match(part):
             text += f".{part}" if text else part
+        else:
+            text += f"[{show(part)}]"
     return text
 
 
@@ -112,12 +126,16 @@ def load_yaml(text: str) -> YamlSource:
     try:
         try:
             root = loader.get_single_node()
-        except yaml.YAMLError:
+        except yaml.YAMLError as fast_error:
             if _FastLoader is _Loader:
                 raise
             loader.dispose()
             loader = _Loader(text)  # same result, with PyYAML's own error messages
-            root = loader.get_single_node()
+            try:
+                root = loader.get_single_node()
+            except RecursionError:
+                # libyaml stops at 1000 nesting levels and says where; PyYAML recurses.
+                raise fast_error from None
         if root is None:
             return YamlSource(data=None)
         builder = _Builder(loader)
@@ -126,12 +144,23 @@ def load_yaml(text: str) -> YamlSource:
         return YamlSource(data=data, positions=builder.positions, issues=builder.issues)
     except yaml.MarkedYAMLError as exc:
         raise YamlLoadError(_syntax_issue(exc)) from exc
+    except yaml.reader.ReaderError as exc:
+        raise YamlLoadError(_reader_issue(exc, text)) from exc
     except yaml.YAMLError as exc:
         raise YamlLoadError(PlanIssue("", f"invalid YAML: {exc}")) from exc
     except RecursionError as exc:
         raise YamlLoadError(PlanIssue("", "invalid YAML: nesting too deep")) from exc
     finally:
         loader.dispose()
+
+
+def _reader_issue(exc: yaml.reader.ReaderError, text: str) -> PlanIssue:
+    """A character YAML does not allow (NUL, most control characters), at its position."""
+    position = exc.position if isinstance(exc.position, int) else 0
+    line = text.count("\n", 0, position) + 1
+    column = position - text.rfind("\n", 0, position)
+    what = f"#x{exc.character:04x}" if isinstance(exc.character, int) else repr(exc.character)
+    return PlanIssue("", f"invalid YAML: unacceptable character {what}: {exc.reason}", line, column)
 
 
 def _syntax_issue(exc: yaml.MarkedYAMLError) -> PlanIssue:
@@ -147,6 +176,33 @@ def _syntax_issue(exc: yaml.MarkedYAMLError) -> PlanIssue:
     if mark is None:
         return PlanIssue("", message)
     return PlanIssue("", message, mark.line + 1, mark.column + 1)
+
+
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def _text(node: yaml.ScalarNode, loc: Loc) -> str:
+    r"""Return a text scalar, its escaped UTF-16 surrogate pairs joined into characters.
+
+    A JSON habit, ``"\ud83d\ude00"``, gives two surrogates in PyYAML; a lone one is no
+    character at all, cannot be written as UTF-8, and is refused here.
+    """
+    value: str = node.value
+    if not _SURROGATE.search(value):
+        return value
+    joined = value.encode("utf-16", "surrogatepass").decode("utf-16", "replace")
+    if "\ufffd" in joined and "\ufffd" not in value:
+        lone = _SURROGATE.search(value)
+        assert lone is not None
+        raise YamlLoadError(
+            PlanIssue(
+                format_loc(loc),
+                f"invalid text: a lone UTF-16 surrogate \\u{ord(lone.group()):04x} (half of "
+                "an escaped pair); write the character itself or \\U followed by 8 hex digits",
+                *_mark(node),
+            )
+        )
+    return joined
 
 
 class _Builder:
@@ -171,8 +227,26 @@ class _Builder:
             )
         if isinstance(node, yaml.ScalarNode):
             if node.tag == "tag:yaml.org,2002:str":
-                return node.value  # the common case, without PyYAML's per-node bookkeeping
-            return self.loader.construct_object(node, deep=True)
+                # The common case, without PyYAML's per-node bookkeeping.
+                return node.value if node.value.isascii() else _text(node, loc)
+            try:
+                return self.loader.construct_object(node, deep=True)
+            except ValueError as exc:  # an integer of more than 4300 digits, for one
+                raise YamlLoadError(
+                    PlanIssue(
+                        format_loc(loc),
+                        f"invalid YAML value: {str(exc).split(';')[0]}",
+                        *_mark(node),
+                    )
+                ) from exc
+        if len(self.active) >= MAX_DEPTH:
+            raise YamlLoadError(
+                PlanIssue(
+                    format_loc(loc),
+                    f"invalid YAML: collections nested deeper than {MAX_DEPTH} levels (MAX_DEPTH)",
+                    *_mark(node),
+                )
+            )
         if id(node) in self.active:
             raise YamlLoadError(PlanIssue(format_loc(loc), "recursive YAML alias", *_mark(node)))
         self.active.add(id(node))
@@ -196,6 +270,14 @@ class _Builder:
         return items
 
     def _mapping(self, node: yaml.MappingNode, loc: Loc) -> Any:
+        if node.tag == "tag:yaml.org,2002:set":
+            # Its order depends on string hashing: `events: !!set {...}` would start the
+            # plan at a different event from run to run.
+            raise YamlLoadError(
+                PlanIssue(
+                    format_loc(loc), "a YAML !!set has no order: write a list [...]", *_mark(node)
+                )
+            )
         if node.tag != "tag:yaml.org,2002:map":
             return self.loader.construct_object(node, deep=True)
         # Resolves `<<` merge keys in place, the way SafeLoader does. Merged entries come
