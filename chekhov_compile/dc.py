@@ -413,7 +413,12 @@ class _Graph:
         self.link_of: list[int] = []  # link index of a labelled edge, else -1
         self.origin: list[int] = []  # _FROM_REQUIREMENT, _FROM_LINK or _DERIVED
         self.tag: list[int] = []  # 2 * constraint + is_lower | link | path node
-        self.incoming: list[list[int]] = [[] for _ in range(n)]
+        self.alive: list[bool] = []  # False once a tighter parallel ordinary edge exists
+        # Edges into each node that a search may prepend (non-negative ordinary and
+        # lower-case), and the negative ordinary edges that seed its ordinary pass. A
+        # negative edge found by an ordinary pass is output only: no later search uses it.
+        self.extend_in: list[list[int]] = [[] for _ in range(n)]
+        self.seeds: list[list[int]] = [[] for _ in range(n)]
         self.best: dict[tuple[int, int], int] = {}  # tightest ordinary edge per pair
         self.waits: dict[tuple[int, int], int] = {}  # (waiter, link) -> tightest delay d < -l
         self.path_edge: list[int] = []
@@ -432,12 +437,7 @@ class _Graph:
             e = self._new_edge(link.contingent, link.activation, -hi, _UPPER_CASE, i, _FROM_LINK, i)
             self.upper_edge.append(e)
         self.negative = [
-            any(
-                self.weight[e] < 0 and self.kind[e] != _LOWER_CASE
-                for e in self.incoming[v]
-                if self.kind[e] != _ORDINARY or self.best[(self.src[e], v)] == e
-            )
-            for v in range(n)
+            bool(self.activates[v]) or any(self.alive[e] for e in self.seeds[v]) for v in range(n)
         ]
 
     # -- edges
@@ -451,7 +451,9 @@ class _Graph:
         self.link_of.append(link)
         self.origin.append(origin)
         self.tag.append(tag)
-        self.incoming[v].append(e)
+        self.alive.append(True)
+        if kind == _LOWER_CASE or (kind == _ORDINARY and w >= 0):
+            self.extend_in[v].append(e)
         return e
 
     def _add_requirement(self, k: int, c: TemporalConstraint) -> None:
@@ -477,13 +479,20 @@ class _Graph:
         if isinstance(lo, int):
             self._add_ordinary(c.to_event, c.from_event, -lo, _FROM_REQUIREMENT, 2 * k + 1)
 
-    def _add_ordinary(self, u: int, v: int, w: int, origin: int, tag: int) -> None:
+    def _add_ordinary(
+        self, u: int, v: int, w: int, origin: int, tag: int, seed: bool = True
+    ) -> None:
         """Record the ordinary edge ``u -> v: w`` if it is tighter than the current one."""
         if u == v:
             return  # a non-negative self-loop says nothing; a negative one is caught earlier
         old = self.best.get((u, v))
         if old is None or w < self.weight[old]:
-            self.best[(u, v)] = self._new_edge(u, v, w, _ORDINARY, -1, origin, tag)
+            if old is not None:
+                self.alive[old] = False
+            e = self._new_edge(u, v, w, _ORDINARY, -1, origin, tag)
+            self.best[(u, v)] = e
+            if w < 0 and seed:
+                self.seeds[v].append(e)
 
     def _new_path_node(self, edge: int, nxt: int) -> int:
         self.path_edge.append(edge)
@@ -526,33 +535,33 @@ class _Graph:
 
     def _pass(self, x: int, label: int | None) -> Iterator[int]:
         """One backward Dijkstra search to ``x``: upper-case for link ``label``, or ordinary."""
-        dist: dict[int, int] = {}
+        dist: dict[int, int] = {}  # tentative distance to ``x``
         via: dict[int, int] = {}  # node -> the edge it reaches ``x`` by
         node: dict[int, int] = {}  # settled node -> its path node
         heap: list[tuple[int, int]] = []
-
-        def relax(v: int, d: int, e: int) -> None:
-            if v not in node and (v not in dist or d < dist[v]):
-                dist[v] = d
-                via[v] = e
-                heapq.heappush(heap, (d, v))
-
+        src, weight, kind, link_of, alive = (
+            self.src,
+            self.weight,
+            self.kind,
+            self.link_of,
+            self.alive,
+        )
+        push = heapq.heappush
         lo, own = 0, -1
         restates: set[int] = set()  # contingent events of links ``x`` activates
         if label is not None:
             e = self.upper_edge[label]
-            relax(self.src[e], self.weight[e], e)
+            dist[src[e]], via[src[e]] = weight[e], e
+            heap.append((weight[e], src[e]))
             lo = self.link_ticks[label][0]
             own = self.links[label].contingent
         else:
             restates = {self.links[c].contingent for c in self.activates[x]}
-            for e in self.incoming[x]:
-                if (
-                    self.kind[e] == _ORDINARY
-                    and self.weight[e] < 0
-                    and self.best[(self.src[e], x)] == e
-                ):
-                    relax(self.src[e], self.weight[e], e)
+            for e in self.seeds[x]:
+                v = src[e]
+                if alive[e] and (v not in dist or weight[e] < dist[v]):
+                    dist[v], via[v] = weight[e], e
+                    push(heap, (weight[e], v))
         while heap:
             d, u = heapq.heappop(heap)
             if u in node or d != dist[u]:
@@ -569,7 +578,7 @@ class _Graph:
                 self.trail.pop()
             if label is None:
                 if u not in restates:  # a link's own C -> A edge only restates the link
-                    self._add_ordinary(u, x, d, _DERIVED, pn)
+                    self._add_ordinary(u, x, d, _DERIVED, pn, seed=False)
             elif u != own:
                 if d >= -lo:
                     self._add_ordinary(u, x, d, _DERIVED, pn)
@@ -577,21 +586,21 @@ class _Graph:
                 key = (u, label)
                 if key not in self.waits or d < self.weight[self.waits[key]]:
                     self.waits[key] = self._new_wait(u, x, d, label, pn)
-            for e in self.incoming[u]:
-                w = self.weight[e]
-                kind = self.kind[e]
-                if w < 0 or kind == _UPPER_CASE:
-                    continue
-                if kind == _LOWER_CASE:
-                    if self.link_of[e] == label:
-                        continue  # unsuitable: a duration cannot be its own moat
-                elif self.best[(self.src[e], u)] != e:
+            for e in self.extend_in[u]:
+                if not alive[e]:
                     continue  # superseded by a tighter parallel edge
-                relax(self.src[e], d + w, e)
+                if kind[e] == _LOWER_CASE and link_of[e] == label:
+                    continue  # unsuitable: a duration cannot be its own moat
+                v = src[e]
+                nd = d + weight[e]
+                if v not in node and (v not in dist or nd < dist[v]):
+                    dist[v], via[v] = nd, e
+                    push(heap, (nd, v))
 
     def _new_wait(self, u: int, x: int, d: int, link: int, pn: int) -> int:
-        """Record the wait ``u -> x: C:d`` as an edge kept out of the incoming lists."""
+        """Record the wait ``u -> x: C:d`` as an edge no search follows."""
         e = len(self.src)
+        self.alive.append(True)
         self.src.append(u)
         self.dst.append(x)
         self.weight.append(d)
