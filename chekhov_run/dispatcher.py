@@ -155,6 +155,14 @@ class Dispatcher:
         s = self.plant.state(self.channel[system])
         return np.array([s.y - self.origin[system], s.yd])
 
+    def running(self, name: str) -> RunningActivity:
+        """Return the bookkeeping of activity ``name`` (its sections, tube, setpoint).
+
+        Raises:
+            KeyError: no such activity.
+        """
+        return self._act[name]
+
     def disturb(self, system: str, dy: float = 0.0, dyd: float = 0.0) -> None:
         """Jump a system's state now (``Plant.jump``: the ideal plant can, the biped not).
 

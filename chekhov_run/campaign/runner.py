@@ -6,12 +6,13 @@ import math
 import multiprocessing
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.campaign.executors import EXECUTORS, reference_run, run_executor
 from chekhov_run.campaign.fixed import FixedSchedule, fixed_schedule
 from chekhov_run.campaign.judge import OUTCOMES, judge
+from chekhov_run.campaign.oracle import viable_after
 from chekhov_run.campaign.trials import Kind, Trial, trials
 from chekhov_run.dispatcher import Dispatcher
 from chekhov_run.disturbances import StateJump
@@ -33,6 +34,9 @@ class RunResult:
         outcome: ``success``, ``clean abort`` or ``silent failure``.
         reason: the abort message or the first violation ("" on success).
         retimings: re-timings in the run.
+        viable: whether, right after the jump, the jumped activity could still finish in
+            some section (:func:`~chekhov_run.campaign.oracle.viable_after`, in the
+            re-timing dispatcher's run); None without stepwise sections.
     """
 
     trial: int
@@ -42,6 +46,7 @@ class RunResult:
     outcome: str
     reason: str
     retimings: int
+    viable: bool | None = None
 
 
 def _run_trial(
@@ -60,8 +65,10 @@ def _run_trial(
     out = []
     for magnitude in magnitudes:
         jump = timed.jump(magnitude, kind)
+        viable = viable_after(qcp, start, jump)
         for executor in executors:
-            out.append(_judged_run(qcp, executor, start, jump, schedule, timed.index, magnitude))
+            run = _judged_run(qcp, executor, start, jump, schedule, timed.index, magnitude)
+            out.append(replace(run, viable=viable))
     return out
 
 
@@ -199,13 +206,29 @@ class CampaignResult:
             retimed=sum(r.retimings > 0 for r in rows) / n if n else math.nan,
         )
 
+    def viable_share(self, magnitude: float) -> float:
+        """Return the share of the bin's trials still viable right after the jump (NaN: unknown).
+
+        Exact with stepwise sections: an upper bound on any executor's success rate.
+        """
+        flags = {r.trial: r.viable for r in self.results if r.magnitude == magnitude}
+        known = [v for v in flags.values() if v is not None]
+        return sum(known) / len(known) if known and len(known) == len(flags) else math.nan
+
     def table(self) -> str:
-        """Return the campaign as a text table: success / clean abort / silent failure."""
+        """Return the campaign as a text table: success / clean abort / silent failure.
+
+        With stepwise sections, a last column: the share of trials that some setpoint
+        sequence and timing could still save right after the jump.
+        """
         unit = "m/s" if self.kind == "velocity" else "mm"
         scale = 1.0 if self.kind == "velocity" else 1e3
         head = f"{'|jump| [' + unit + ']':>14}"
         for e in self.executors:
             head += f" | {e + ' ok/abort/silent':>28}"
+        oracle = any(r.viable is not None for r in self.results)
+        if oracle:
+            head += f" | {'viable at jump':>14}"
         lines = [
             f"{self.plan_name}: {self.kind} jumps on a random cm_* system at a random time, "
             f"{self.runs} runs per bin, seed {self.seed}",
@@ -217,6 +240,8 @@ class CampaignResult:
                 r = self.rates(e, m)
                 cell = f"{r.success:.2f} / {r.clean_abort:.2f} / {r.silent_failure:.2f}"
                 line += f" | {cell:>28}"
+            if oracle:
+                line += f" | {self.viable_share(m):>14.2f}"
             lines.append(line)
         return "\n".join(lines)
 
