@@ -4,7 +4,8 @@ The modules, in the order a plan file goes through them: :mod:`.yaml_source` (sa
 with the position of every node), :mod:`.models` (the pydantic models, with
 :mod:`.convex` for polygon regions and :mod:`.limits` for sizes), :mod:`.references`
 (names and references), :mod:`.messages` (pydantic errors in our words, via
-:mod:`.text`) and :mod:`.loading` (file → :class:`PlanDocument`). :mod:`.schema` writes
+:mod:`.text`), :mod:`.causes` (one likely cause said before the many problems it
+explains) and :mod:`.loading` (file → :class:`PlanDocument`). :mod:`.schema` writes
 the JSON Schema (``python -m chekhov_compile.plan.schema OUTPUT.json``).
 """
 

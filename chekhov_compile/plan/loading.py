@@ -9,6 +9,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from chekhov_compile.exceptions import PlanError, PlanIssue, YamlLoadError
+from chekhov_compile.plan.causes import likely_causes
 from chekhov_compile.plan.limits import MAX_SOURCE_BYTES
 from chekhov_compile.plan.messages import issue_from_error
 from chekhov_compile.plan.models import Plan
@@ -138,5 +139,6 @@ def parse_plan(text: str, source: str = "<plan>") -> PlanDocument:
         # One line per problem, each once: a message may quote text with line breaks.
         unique = {_one_line(issue): None for issue in issues}
         issues = sorted(unique, key=lambda i: (i.line is None, i.line or 0, i.column or 0))
-        raise PlanError(source, issues)
+        causes = [_one_line(c) for c in likely_causes(data, issues, yaml_source)]
+        raise PlanError(source, [*causes, *issues])
     return PlanDocument(plan=plan, text=text, source=source, _yaml=yaml_source)
