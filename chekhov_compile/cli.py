@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import sys
 import time
+import traceback
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -31,11 +32,20 @@ app = typer.Typer(
     rich_markup_mode=None,  # help texts carry units in brackets, e.g. [m]: print them as-is
 )
 
+# Exit codes, one per outcome (README, "Exit codes"); typer itself exits 2 on usage errors.
+EXIT_OK = 0  # done
+EXIT_BAD_INPUT = 1  # a plan, an artifact or a file to write is bad, missing or unwritable
+EXIT_USAGE = 2  # the command line is wrong: an unknown option, a value not allowed
+EXIT_INTERNAL = 4  # a bug: the traceback is printed
+EXIT_CODES_HELP = (
+    "Exit codes: 0 done, 1 bad input (a plan, artifact or file), 2 usage error, 4 internal error."
+)
 
-def _fail(message: str) -> typer.Exit:
+
+def _fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
     """Print ``message`` on stderr (no traceback) and return the exit to raise."""
     typer.echo(message, err=True)
-    return typer.Exit(1)
+    return typer.Exit(code)
 
 
 def default_output(plan: Path) -> Path:
@@ -77,7 +87,7 @@ def _progress_bar(enabled: bool) -> Iterator[ProgressCallback | None]:
         yield update
 
 
-@app.command("compile")
+@app.command("compile", epilog=EXIT_CODES_HELP)
 def compile_command(
     plan: Annotated[Path, typer.Argument(help="The plan, a YAML file.")],
     output: Annotated[
@@ -106,13 +116,14 @@ def compile_command(
     from chekhov_compile.flowtubes.tubes import METHODS, TUBE_KINDS
 
     if method not in METHODS:
-        raise _fail(f"--method must be one of {', '.join(METHODS)}, not {method!r}")
+        raise _fail(f"--method must be one of {', '.join(METHODS)}, not {method!r}", EXIT_USAGE)
     if tubes not in TUBE_KINDS:
-        raise _fail(f"--tubes must be one of {', '.join(TUBE_KINDS)}, not {tubes!r}")
+        raise _fail(f"--tubes must be one of {', '.join(TUBE_KINDS)}, not {tubes!r}", EXIT_USAGE)
     if tubes == "stepwise" and method == "lp":
         raise _fail(
             "--method lp computes the paper's constant sections only: "
-            "use --tubes constant --method lp"
+            "use --tubes constant --method lp",
+            EXIT_USAGE,
         )
     out = output if output is not None else default_output(plan)
     started = time.perf_counter()
@@ -127,7 +138,7 @@ def compile_command(
         typer.echo(f"{plan} -> {out}: {compiled.summary()} in {elapsed:.3f} s")
 
 
-@app.command("inspect")
+@app.command("inspect", epilog=EXIT_CODES_HELP)
 def inspect_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
     all_edges: Annotated[
@@ -145,7 +156,7 @@ def inspect_command(
     typer.echo(describe(qcp, all_edges=all_edges))
 
 
-@app.command("check")
+@app.command("check", epilog=EXIT_CODES_HELP)
 def check_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
     samples: Annotated[
@@ -164,7 +175,7 @@ def check_command(
     typer.echo(report.summary())
 
 
-@app.command("plot")
+@app.command("plot", epilog=EXIT_CODES_HELP)
 def plot_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
     activity: Annotated[str, typer.Option("--activity", "-a", help="The activity to draw.")],
@@ -182,9 +193,13 @@ def plot_command(
     ] = False,
 ) -> None:
     """Draw an activity's flow tube (the paper's Figs. 10 and 11)."""
-    from chekhov_compile.plot import plot_initial_sections, plot_tube
+    from chekhov_compile.plot import SUFFIXES, VIEWS, plot_initial_sections, plot_tube
     from chekhov_run import load
 
+    if view not in VIEWS:
+        raise _fail(f"--view must be one of {', '.join(VIEWS)}, not {view!r}", EXIT_USAGE)
+    if output.suffix.lower() not in SUFFIXES:
+        raise _fail(f"--output must end in {', '.join(SUFFIXES)}, not {output.name!r}", EXIT_USAGE)
     try:
         qcp = load(artifact)
         if initial:
@@ -257,6 +272,7 @@ def parse_gait_options(args: list[str]) -> dict[str, Any]:
 @app.command(
     "gait",
     help=_gait_help(),
+    epilog=EXIT_CODES_HELP,
     context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
 )
 def gait_command(
@@ -272,9 +288,12 @@ def gait_command(
     plan_name = name if name is not None else output.name.split(".")[0]
     try:
         text = generate_gait(GaitParameters(**parse_gait_options(list(ctx.args))), plan_name)
+    except ValueError as exc:  # the gait options are the command line
+        raise _fail(f"qsp-compile gait: {exc}", EXIT_USAGE) from None
+    try:
         with atomic_output(output) as tmp:
             tmp.write_text(text, encoding="utf-8")
-    except (ValueError, OSError) as exc:
+    except OSError as exc:
         raise _fail(f"qsp-compile gait: {exc}") from None
     typer.echo(f"wrote {output}")
 
@@ -285,4 +304,11 @@ def main(argv: list[str] | None = None) -> None:
     commands = {command.name for command in app.registered_commands}
     if args and args[0] not in commands and not args[0].startswith("-"):
         args.insert(0, "compile")
-    app(args=args, prog_name="qsp-compile")
+    try:
+        app(args=args, prog_name="qsp-compile")
+    except Exception:  # a bug, not bad input: show it, and exit with a code of its own
+        traceback.print_exc()
+        typer.echo(
+            "qsp-compile: internal error (a bug): please report the traceback above", err=True
+        )
+        raise SystemExit(EXIT_INTERNAL) from None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import traceback
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -26,7 +27,16 @@ app = typer.Typer(
     rich_markup_mode=None,  # help texts carry units in brackets, e.g. [m]: print them as-is
 )
 
-EXIT_ABORTED = 2
+# Exit codes, one per outcome (README, "Exit codes"); typer itself exits 2 on usage errors.
+EXIT_OK = 0  # done: every event fired
+EXIT_BAD_INPUT = 1  # the artifact (or a file to write) is bad, missing, or does not fit
+EXIT_USAGE = 2  # the command line is wrong: an unknown option, a value not allowed
+EXIT_ABORTED = 3  # the run aborted cleanly, with a report
+EXIT_INTERNAL = 4  # a bug: the traceback is printed
+EXIT_CODES_HELP = (
+    "Exit codes: 0 done, 1 bad input (artifact or file), 2 usage error, 3 clean abort "
+    "(run), 4 internal error."
+)
 
 
 class PlantKind(StrEnum):
@@ -51,7 +61,7 @@ class ResolveRule(StrEnum):
     every_tick = "every_tick"
 
 
-@app.command("info")
+@app.command("info", epilog=EXIT_CODES_HELP)
 def info_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
 ) -> None:
@@ -60,7 +70,7 @@ def info_command(
         qcp = load(artifact)
     except ChekhovRunError as exc:
         typer.echo(str(exc), err=True)
-        raise typer.Exit(1) from None
+        raise typer.Exit(EXIT_BAD_INPUT) from None
     typer.echo(describe(qcp))
 
 
@@ -77,7 +87,7 @@ def dispatch_config(
     return config.but(resolve=resolve.value, retime=retime)
 
 
-@app.command("run")
+@app.command("run", epilog=EXIT_CODES_HELP)
 def run_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
     plant: Annotated[
@@ -130,18 +140,13 @@ def run_command(
         str, typer.Option(help="Camera of --video: 'front' (sideways sway) or 'side' (walking).")
     ] = "front",
 ) -> None:
-    """Dispatch ARTIFACT on a plant; exit 0 on success, 2 on an abort, 1 on bad input."""
-    try:
+    """Dispatch ARTIFACT on a plant; exit 0 on success, 3 on a clean abort."""
+    try:  # the command line alone
         if video is not None and plant is not PlantKind.biped:
             raise DispatchError("--video needs --plant biped")
         if camera not in ("front", "side"):
             raise DispatchError(f"--camera must be front or side, not {camera!r}")
-        if video is not None:
-            from chekhov_run.plants.render import configure_gl
-
-            configure_gl()
         jumps = [StateJump.parse(text) for text in push or []]
-        qcp = load(artifact)
         if plant is PlantKind.biped and any(
             j.system not in ("cm_x", "cm_y") or j.dy != 0.0 for j in jumps
         ):
@@ -149,6 +154,15 @@ def run_command(
                 "--push on the biped takes only cm_x or cm_y velocity jumps "
                 "(SYSTEM:TIME:0:DYD, delivered as a pelvis push)"
             )
+    except (ChekhovRunError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_USAGE) from None
+    try:
+        if video is not None:
+            from chekhov_run.plants.render import configure_gl
+
+            configure_gl()
+        qcp = load(artifact)
         unknown = sorted({j.system for j in jumps} - {a.system for a in qcp.activities.values()})
         if unknown:
             systems = sorted({a.system for a in qcp.activities.values()})
@@ -162,7 +176,7 @@ def run_command(
         )
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(1) from None
+        raise typer.Exit(EXIT_BAD_INPUT) from None
     if plant is PlantKind.biped:
         schedule_biped_pushes(the_plant, jumps)
         dispatcher.disturbances.extend(jumps)
@@ -185,7 +199,7 @@ def run_command(
             write_report(report, result)
     except OSError as exc:
         typer.echo(f"error: cannot write the run log: {exc}", err=True)
-        raise typer.Exit(1) from None
+        raise typer.Exit(EXIT_BAD_INPUT) from None
     typer.echo(summarize(result))
     if not result.succeeded:
         raise typer.Exit(EXIT_ABORTED)
@@ -193,4 +207,9 @@ def run_command(
 
 def main() -> None:
     """Entry point of the ``qcp-run`` console script."""
-    app(prog_name="qcp-run")
+    try:
+        app(prog_name="qcp-run")
+    except Exception:  # a bug, not bad input: show it, and exit with a code of its own
+        traceback.print_exc()
+        typer.echo("qcp-run: internal error (a bug): please report the traceback above", err=True)
+        raise SystemExit(EXIT_INTERNAL) from None

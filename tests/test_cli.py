@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from chekhov_compile.cli import app, default_output, main
+from chekhov_compile.cli import EXIT_USAGE, app, default_output, main
 from chekhov_run import load
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
@@ -96,7 +96,7 @@ def test_unknown_method_is_refused(tmp_path: Path) -> None:
     result = runner.invoke(
         app, ["compile", str(PLANS / "sway.yaml"), "--method", "fast", "-o", str(tmp_path / "x")]
     )
-    assert result.exit_code == 1
+    assert result.exit_code == EXIT_USAGE
     assert result.output.strip() == "--method must be one of exact, lp, not 'fast'"
 
 
@@ -119,13 +119,13 @@ def test_stepwise_tubes_with_the_lp_method_are_one_line_error(tmp_path: Path) ->
     result = runner.invoke(
         app, ["compile", str(PLANS / "sway.yaml"), "--method", "lp", "-o", str(out)]
     )
-    assert result.exit_code == 1
+    assert result.exit_code == EXIT_USAGE
     assert result.output.strip() == (
         "--method lp computes the paper's constant sections only: use --tubes constant --method lp"
     )
     assert not out.exists()
     bad = runner.invoke(app, ["compile", str(PLANS / "sway.yaml"), "--tubes", "viable"])
-    assert bad.exit_code == 1
+    assert bad.exit_code == EXIT_USAGE
     assert bad.output.strip() == "--tubes must be one of stepwise, constant, not 'viable'"
 
 
@@ -167,6 +167,6 @@ def test_gait_writes_the_generator_output(tmp_path: Path) -> None:
 def test_bad_gait_options_are_named(tmp_path: Path, args: list[str], message: str) -> None:
     out = tmp_path / "walk.yaml"
     result = runner.invoke(app, ["gait", *args, "-o", str(out)])
-    assert result.exit_code == 1
+    assert result.exit_code == EXIT_USAGE
     assert result.output.startswith(message)
     assert not out.exists()

@@ -10,7 +10,7 @@ import pytest
 from conftest import CompiledPlans
 from typer.testing import CliRunner
 
-from chekhov_run.cli import app
+from chekhov_run.cli import EXIT_ABORTED, EXIT_BAD_INPUT, EXIT_USAGE, app
 
 runner = CliRunner()
 
@@ -49,12 +49,12 @@ def test_retimed_push_is_reported(paper_sway: Path) -> None:
     assert "1 re-timing(s)" in result.output
 
 
-def test_abort_exits_2_with_the_reason(paper_sway: Path, tmp_path: Path) -> None:
+def test_abort_exits_3_with_the_reason(paper_sway: Path, tmp_path: Path) -> None:
     report = tmp_path / "abort.json"
     result = runner.invoke(
         app, ["run", str(paper_sway), "--push", "cm_y:0.3:0:-1", "--report", str(report)]
     )
-    assert result.exit_code == 2, result.output
+    assert result.exit_code == EXIT_ABORTED == 3, result.output
     assert "ABORTED at t = 0.300 s" in result.output
     assert "abort at 0.300 s, activity shift_left" in result.output
     data = json.loads(report.read_text())
@@ -63,16 +63,19 @@ def test_abort_exits_2_with_the_reason(paper_sway: Path, tmp_path: Path) -> None
 
 
 @pytest.mark.parametrize(
-    ("args", "message"),
+    ("args", "message", "code"),
     [
-        (["--push", "cm_y:0.3"], "error: push 'cm_y:0.3': expected SYSTEM:TIME:DY:DYD"),
-        (["--push", "cm_q:0.3:0:1"], "error: --push names cm_q, not a system of the plan"),
-        (["--push", "cm_y:0.3:0.1:1", "--plant", "biped"], "error: --push on the biped takes"),
+        (["--push", "cm_y:0.3"], "error: push 'cm_y:0.3': expected SYSTEM:TIME:DY:DYD", EXIT_USAGE),
+        (["--push", "cm_q:0.3:0:1"], "error: --push names cm_q, not a system of the plan", 1),
+        (["--push", "cm_y:0.3:0.1:1", "--plant", "biped"], "error: --push on the biped", 2),
     ],
 )
-def test_bad_input_exits_1_in_one_line(sway: Path, args: list[str], message: str) -> None:
+def test_bad_input_exits_1_and_bad_options_2_in_one_line(
+    sway: Path, args: list[str], message: str, code: int
+) -> None:
+    # A --push that does not fit the plan is bad input; one wrong on its own, a usage error.
     result = runner.invoke(app, ["run", str(sway), *args])
-    assert result.exit_code == 1, result.output
+    assert result.exit_code == code, result.output
     assert result.output.startswith(message), result.output
     assert len(result.output.strip().splitlines()) == 1
     assert "Traceback" not in result.output
@@ -80,7 +83,7 @@ def test_bad_input_exits_1_in_one_line(sway: Path, args: list[str], message: str
 
 def test_missing_artifact_exits_1(tmp_path: Path) -> None:
     result = runner.invoke(app, ["run", str(tmp_path / "nope.qcp.h5")])
-    assert result.exit_code == 1
+    assert result.exit_code == EXIT_BAD_INPUT
     assert result.output == f"error: {tmp_path / 'nope.qcp.h5'}: no such file\n"
 
 
@@ -116,7 +119,7 @@ def test_fire_target_and_no_retime_options(paper_sway: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "shift_left  1.20 s -> 1.20 s" in result.output
     result = runner.invoke(app, ["run", str(paper_sway), "--push", "cm_y:0.7:0:0.6", "--no-retime"])
-    assert result.exit_code == 2, result.output
+    assert result.exit_code == EXIT_ABORTED, result.output
     assert "left its flow tube" in result.output
 
 
@@ -162,7 +165,7 @@ def test_sway_on_the_biped_with_a_video(sway: Path, tmp_path: Path) -> None:
 
 def test_video_needs_the_biped(sway: Path, tmp_path: Path) -> None:
     result = runner.invoke(app, ["run", str(sway), "--video", str(tmp_path / "v")])
-    assert result.exit_code == 1
+    assert result.exit_code == EXIT_USAGE
     assert result.output.strip() == "error: --video needs --plant biped"
 
 
@@ -170,7 +173,7 @@ def test_a_jump_on_the_last_tick_of_a_window_aborts_instead_of_forcing(sway: Pat
     # With target firing, `shifted` is due at 1.2 s, the end of its window; a jump on that
     # very tick leaves shift_left outside its goal: the run must not report success.
     result = runner.invoke(app, ["run", str(sway), "--fire", "target", "--push", "cm_y:1.2:0.05:0"])
-    assert result.exit_code == 2, result.output
+    assert result.exit_code == EXIT_ABORTED, result.output
     assert "event shifted is due at 1.2 s but activity shift_left is outside its goal" in (
         result.output
     )
