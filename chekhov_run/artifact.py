@@ -18,6 +18,7 @@ import numpy as np
 
 from chekhov_run import layout
 from chekhov_run.exceptions import ArtifactError
+from chekhov_run.h5py_ import vet_file
 
 if TYPE_CHECKING:
     import h5py
@@ -288,10 +289,19 @@ def load(path: str | Path) -> QualitativeControlPlan:
         handle = h5py.File(path, "r")
     except OSError as exc:
         raise ArtifactError(
-            f"{path}: not a readable HDF5 file (truncated or foreign): {exc}"
+            f"{path}: not a readable HDF5 file (truncated or foreign): {_one_line(exc)}"
         ) from exc
     with handle:
-        return _read(path, handle)
+        try:
+            vet_file(path, handle)  # links, storage, shapes: before any data is read
+            return _read(path, handle)
+        # h5py raises these for metadata or data that a flipped byte or a cut damaged.
+        except (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError) as exc:
+            raise ArtifactError(f"{path}: damaged plan file: {_one_line(exc)}") from exc
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
 
 
 def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
@@ -331,11 +341,24 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         raise ArtifactError(f"{path}: damaged or incomplete plan file: {exc}") from exc
 
     n = len(events)
+    if not (math.isfinite(control_period) and 0 < control_period <= 1 and ticks_per_second > 0):
+        raise ArtifactError(
+            f"{path}: damaged plan file: control period {control_period} [s], "
+            f"{ticks_per_second} ticks per second"
+        )
     if distance.shape != (n, n) or leaders.shape != (n,) or offsets.shape != (n,):
         raise ArtifactError(
             f"{path}: damaged plan file: {n} events but distance {distance.shape}, "
             f"leaders {leaders.shape}, offsets {offsets.shape}"
         )
+    if (
+        np.isnan(distance).any()
+        or not np.isfinite(offsets).all()
+        or not np.isfinite(edges_weight).all()
+    ):
+        raise ArtifactError(f"{path}: damaged plan file: NaN or infinite times in the network")
+    if n and (leaders.min() < 0 or leaders.max() >= n):
+        raise ArtifactError(f"{path}: damaged plan file: a rigid-component leader is missing")
     if not (len(edges_from) == len(edges_to) == len(edges_weight)):
         raise ArtifactError(f"{path}: damaged plan file: edge arrays of unequal length")
     if len(edges_from) and (
@@ -439,16 +462,32 @@ def _read_activity(
         )
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: activity group {g.name}: {exc}") from exc
+    polygons = [activity.goal, goal_vertices, section_vertices]
+    polygons += [activity.init] if activity.init is not None else []
+    if any(p.ndim != 2 or p.shape[1] != 2 or not np.isfinite(p).all() for p in polygons):
+        raise ArtifactError(
+            f"{path}: damaged plan file: activity {name!r} has polygons that are not finite "
+            "(k, 2) vertex arrays"
+        )
     n_tubes = len(goal_offsets) - 1
     expected = n_tubes * len(durations) + 1
     if (
-        n_tubes < 1
+        durations.ndim != 1
+        or len(durations) == 0
+        or not np.isfinite(durations).all()
+        or activity.allowed.shape != durations.shape
+        or goal_offsets.ndim != 1
+        or section_offsets.ndim != 1
+        or n_tubes < 1
         or len(activity.area_loss) != n_tubes
         or len(section_offsets) != expected
         or section_offsets[-1] != len(section_vertices)
         or goal_offsets[-1] != len(goal_vertices)
         or np.any(np.diff(section_offsets) < 0)
         or np.any(np.diff(goal_offsets) < 0)
+        or section_offsets[0] != 0
+        or goal_offsets[0] != 0
+        or (len(serves) and (serves.min() < 0 or serves[:, 0].max() >= n_tubes))
         or activity.start not in events
         or activity.finish not in events
         or not math.isclose(durations[-1], activity.n_steps * control_period, abs_tol=1e-9)

@@ -53,6 +53,11 @@ class DispatchConfig:
         aim_margin: the QP aims this far inside the goal [m] (less when the goal is
             thinner), so that a handover does not sit on the successor's section edge.
         window_tolerance: slack of the event windows' bounds [s] (tick times are rounded).
+        keep_margin: stepwise sections: the paper's setpoint is kept only while it leaves
+            the next state at least this far inside its section [m, m/s]; otherwise the
+            deepest input (0: whenever it is admissible). The paper's setpoint aims at
+            the goal's edge when its centre is out of reach, and a handover state on a
+            section's edge does not survive a real plant's model error.
     """
 
     fire: Fire = "greedy"
@@ -62,13 +67,14 @@ class DispatchConfig:
     tolerance: float = 1e-7  # [m]
     aim_margin: float = 1e-6  # [m]
     window_tolerance: float = 1e-9  # [s]
+    keep_margin: float = 2e-3  # [m, m/s]
 
     def __post_init__(self) -> None:
         if self.fire not in ("greedy", "target"):
             raise DispatchError(f"fire must be 'greedy' or 'target'; got {self.fire!r}")
         if self.resolve not in ("on_exit", "every_tick"):
             raise DispatchError(f"resolve must be 'on_exit' or 'every_tick'; got {self.resolve!r}")
-        for name in ("tolerance", "aim_margin", "window_tolerance"):
+        for name in ("tolerance", "aim_margin", "window_tolerance", "keep_margin"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise DispatchError(f"{name} must be finite and >= 0; got {value!r}")

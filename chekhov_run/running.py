@@ -102,12 +102,13 @@ class RunningActivity:
         """The per-tick law of stepwise sections: keep the next state in ``S_{left − 1}``.
 
         The admissible inputs ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{left−1}}`` form an interval.
-        The paper's constant setpoint when it is in it — solved again (Fig. 9, for the
-        ``left·Δ`` remaining) when the one held has left it, or at every tick with
-        ``resolve = "every_tick"`` — so that nominal runs behave as the paper's; else the
-        input whose next state lies deepest in the section. When no constant setpoint
-        reaches the goal from here, none is looked for again until the target or the tube
-        changes (the caller resets :attr:`v` and :attr:`unreachable`).
+        The paper's constant setpoint when it is in it and keeps the next state at least
+        ``config.keep_margin`` inside — solved again (Fig. 9, for the ``left·Δ``
+        remaining) when the one held has left the interval, or at every tick with
+        ``resolve = "every_tick"`` — so that nominal runs behave as the paper's away from
+        the sections' edges; else the input whose next state lies deepest in the section.
+        When no constant setpoint reaches the goal from here, none is looked for again
+        until the target or the tube changes (the caller resets :attr:`v` and :attr:`unreachable`).
 
         Args:
             x: (2,) the state.
@@ -133,7 +134,11 @@ class RunningActivity:
                 self.unreachable = True
             else:
                 v = self.v = choice[0]
-        if not (lo <= v <= hi):  # also when v is NaN
+        keep = config.keep_margin
+        inside = lo <= v <= hi  # False when v is NaN
+        if inside and keep > 0.0 and self.steps.margin_after(tube, step, x, v) < keep:
+            inside = False  # admissible, but it would graze the section: go deeper
+        if not inside:
             v, _ = deepest_input(
                 self.sections.normals[tube, step],
                 self.sections.offsets[tube, step],

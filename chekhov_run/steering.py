@@ -231,6 +231,7 @@ class StepRows:
         self.m = normals @ phi  # (T, K + 1, r, 2)
         a = normals @ gamma  # (T, K + 1, r)
         a = np.where(np.abs(a) <= _FLAT * (1.0 + float(np.hypot(*gamma))), 0.0, a)
+        self.a = a  # (T, K + 1, r)
         # ±1e300 instead of ±inf, so that 0 · c stays 0 in the reductions below.
         self.h = np.clip(offsets, -1e300, 1e300)  # (T, K + 1, r)
         up, down, flat = a > 0.0, a < 0.0, a == 0.0
@@ -241,6 +242,11 @@ class StepRows:
         self.pad = np.stack([np.where(c, 0.0, np.inf) for c in (up, down, flat)])
         self.scale = np.moveaxis(self.scale, 0, 2)  # (T, K + 1, 3, r)
         self.pad = np.moveaxis(self.pad, 0, 2)  # (T, K + 1, 3, r)
+
+    def margin_after(self, tube: int, step: int, x: np.ndarray, v: float) -> float:
+        """Return the margin of the next state ``Φ(Δ) x + γ(Δ) v`` in ``S_step``."""
+        c = self.h[tube, step] - self.m[tube, step] @ x  # (r,)
+        return float(np.min(c - self.a[tube, step] * v))
 
     def interval(
         self,
