@@ -142,10 +142,17 @@ def compile_command(
 def inspect_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
     all_edges: Annotated[
-        bool, typer.Option("--all", help="List every dispatchable edge, however many.")
+        bool,
+        typer.Option("--all", help="List every dispatchable edge and every activity's margins."),
     ] = False,
 ) -> None:
-    """Print a human summary of a compiled plan: events, windows, edges kept."""
+    """Print a human summary of a compiled plan: events, windows, edges kept, margins.
+
+    The margins: per activity its sections' areas and thinnest width, and the nominal run's
+    (the dispatcher on the ideal plant from the init regions' centres) smallest distance to
+    its section's edge, in the artifact's tube kind and in the other one, computed here.
+    """
+    from chekhov_compile.margins import format_margins, measure_margins
     from chekhov_run import load
     from chekhov_run.summary import describe
 
@@ -154,6 +161,12 @@ def inspect_command(
     except ChekhovRunError as exc:
         raise _fail(str(exc)) from None
     typer.echo(describe(qcp, all_edges=all_edges))
+    if qcp.activities:
+        try:
+            margins = format_margins(measure_margins(qcp), all_rows=all_edges)
+        except ChekhovRunError as exc:  # the plan loads but the runtime cannot run it
+            margins = f"margins: no nominal run ({exc})"
+        typer.echo(margins)
 
 
 @app.command("check", epilog=EXIT_CODES_HELP)
