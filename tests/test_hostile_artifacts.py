@@ -1,0 +1,265 @@
+"""Hostile artifacts: every damaged, foreign or malicious file is refused in one line.
+
+Each bad file is built with h5py from a good compiled artifact; ``qsp-compile check``,
+``qsp-compile inspect``, ``qcp-run info`` and ``qcp-run run`` must each exit 1 with one
+line, and the reader must refuse links and storage outside the file, and declared sizes
+over its limits, before it reads any data.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tracemalloc
+from collections.abc import Callable
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from conftest import CompiledPlans
+from typer.testing import CliRunner
+
+import chekhov_compile.cli as compile_cli
+import chekhov_run.artifact
+import chekhov_run.cli as run_cli
+from chekhov_run import layout, load
+from chekhov_run.exceptions import ArtifactError
+from chekhov_run.h5py_ import MAX_DATASET_BYTES
+
+runner = CliRunner()
+ACT = f"{layout.ACTIVITIES}/0000"
+SECTIONS = f"{ACT}/{layout.TUBE_SECTION_VERTICES}"
+
+
+@pytest.fixture(scope="module")
+def good(compiled_plans: CompiledPlans) -> Path:
+    return compiled_plans.artifact("one-activity")
+
+
+def copy_of(good: Path, tmp_path: Path) -> Path:
+    out = tmp_path / "bad.qcp.h5"
+    shutil.copy(good, out)
+    return out
+
+
+def replace(f: h5py.File, name: str, data: object, **kwargs: object) -> None:
+    del f[name]
+    f.create_dataset(name, data=data, **kwargs)
+
+
+def refuse_everywhere(path: Path, message: str) -> None:
+    """The reader and all four commands refuse ``path`` with one line containing ``message``."""
+    with pytest.raises(ArtifactError) as info:
+        load(path)
+    assert message in str(info.value) and "\n" not in str(info.value), str(info.value)
+    for app, args in [
+        (compile_cli.app, ["check", str(path), "--samples", "5"]),
+        (compile_cli.app, ["inspect", str(path)]),
+        (run_cli.app, ["info", str(path)]),
+        (run_cli.app, ["run", str(path)]),
+    ]:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 1, (args, result.output, result.exception)
+        assert isinstance(result.exception, SystemExit), (args, result.exception)
+        assert result.stdout == "", (args, result.stdout)
+        assert len(result.stderr.splitlines()) == 1 and message in result.stderr, (
+            args,
+            result.stderr,
+        )
+
+
+Edit = Callable[[h5py.File, Path], None]
+
+
+def _link_outside(f: h5py.File, tmp: Path) -> None:
+    other = tmp.parent / f"{tmp.name}-elsewhere.h5"
+    with h5py.File(other, "w") as g:
+        g["distance"] = np.zeros((2, 2))
+    del f[layout.DISTANCE]
+    f[layout.DISTANCE] = h5py.ExternalLink(str(other), "/distance")
+
+
+def _soft_link(f: h5py.File, name: str, target: str) -> None:
+    del f[name]
+    f[name] = h5py.SoftLink(target)
+
+
+def _external_storage(f: h5py.File, tmp: Path) -> None:
+    raw = tmp.parent / f"{tmp.name}-raw.bin"
+    raw.write_bytes(np.zeros(4).tobytes())
+    del f[layout.DISTANCE]
+    f.create_dataset(layout.DISTANCE, shape=(2, 2), dtype="f8", external=[(str(raw), 0, 32)])
+
+
+def _virtual(f: h5py.File, tmp: Path) -> None:
+    other = tmp.parent / f"{tmp.name}-source.h5"
+    with h5py.File(other, "w") as g:
+        g["d"] = np.zeros((2, 2))
+    vds = h5py.VirtualLayout(shape=(2, 2), dtype="f8")
+    vds[:] = h5py.VirtualSource(str(other), "d", shape=(2, 2))
+    del f[layout.DISTANCE]
+    f.create_virtual_dataset(layout.DISTANCE, vds)
+
+
+def _enormous(f: h5py.File, tmp: Path) -> None:
+    # Declared, never written: a few hundred bytes on disk, 16 GB when read.
+    del f[SECTIONS]
+    f.create_dataset(SECTIONS, shape=(10**9, 2), dtype="f8", chunks=(1024, 2))
+
+
+def _tamper_source(f: h5py.File, tmp: Path) -> None:
+    text = f[layout.PLAN_SOURCE].asstr()[()]
+    replace(f, layout.PLAN_SOURCE, text.replace("max: 2.0", "max: 9.0"), dtype=h5py.string_dtype())
+
+
+CASES: dict[str, tuple[Edit, str]] = {
+    "external link": (_link_outside, "/temporal/distance is an external link to "),
+    "soft link": (
+        lambda f, t: _soft_link(f, layout.LEADERS, "/etc/passwd"),
+        "refused: /temporal/leaders is a soft link, not data",
+    ),
+    "soft link inside": (
+        lambda f, t: _soft_link(f, layout.LEADERS, "/" + layout.OFFSETS),
+        "refused: /temporal/leaders is a soft link, not data",
+    ),
+    "external storage": (_external_storage, "/temporal/distance stores its data in external files"),
+    "virtual dataset": (_virtual, "/temporal/distance is a virtual dataset"),
+    "enormous declared size": (_enormous, "declares shape (1000000000, 2), 15259 MiB"),
+    "plan hash": (_tamper_source, "plan source does not match its sha256"),
+    "distance shape": (
+        lambda f, t: replace(f, layout.DISTANCE, np.zeros((2, 3))),
+        "2 events but distance (2, 3)",
+    ),
+    "goal shape": (
+        lambda f, t: replace(f, f"{ACT}/{layout.ACT_GOAL}", np.zeros(8)),
+        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+    ),
+    "section columns": (
+        lambda f, t: replace(f, SECTIONS, np.zeros((7554, 3))),
+        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+    ),
+    "NaN vertex": (
+        lambda f, t: f[SECTIONS].__setitem__((5, 0), np.nan),
+        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+    ),
+    "infinite init": (
+        lambda f, t: f[f"{ACT}/{layout.ACT_INIT}"].__setitem__((0, 1), np.inf),
+        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+    ),
+    "NaN distance": (
+        lambda f, t: f[layout.DISTANCE].__setitem__((0, 1), np.nan),
+        "NaN or infinite times in the network",
+    ),
+    "durations 2-D": (
+        lambda f, t: replace(f, f"{ACT}/{layout.ACT_DURATIONS}", np.zeros((201, 2))),
+        "activity 'reach' has inconsistent tube arrays",
+    ),
+    "offsets past the end": (
+        lambda f, t: f[f"{ACT}/{layout.TUBE_SECTION_OFFSETS}"].__setitem__(0, 5),
+        "activity 'reach' has inconsistent tube arrays",
+    ),
+    "text as distance": (
+        lambda f, t: replace(f, layout.DISTANCE, ["a", "b"], dtype=h5py.string_dtype()),
+        "damaged",
+    ),
+    "compound goal": (
+        lambda f, t: replace(f, f"{ACT}/{layout.ACT_GOAL}", np.zeros(4, dtype="f8,f8")),
+        "/activities/0000/goal has an unexpected type",
+    ),
+    "references": (
+        lambda f, t: replace(f, layout.EVENTS, [f.ref, f.ref], dtype=h5py.ref_dtype),
+        "/temporal/events has an unexpected type",
+    ),
+    "events as numbers": (lambda f, t: replace(f, layout.EVENTS, [1.0, 2.0]), "damaged"),
+    "control period": (
+        lambda f, t: f.attrs.__setitem__(layout.ATTR_CONTROL_PERIOD, -1.0),
+        "control period -1.0 [s]",
+    ),
+    "format attribute": (
+        lambda f, t: f.attrs.__setitem__(layout.ATTR_FORMAT, "netcdf"),
+        "not a Chekhov qualitative control plan",
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_a_damaged_or_malicious_artifact_is_refused_in_one_line(
+    case: str, good: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    edit, message = CASES[case]
+    path = copy_of(good, tmp_path)
+    with h5py.File(path, "r+") as f:
+        edit(f, path)
+    if case in (
+        "external link",
+        "soft link",
+        "external storage",
+        "virtual dataset",
+        "enormous declared size",
+    ):
+        # Refused from the metadata alone: the reader never gets to read the data.
+        def no_read(*args: object) -> None:
+            raise AssertionError("read a file that should have been refused before")
+
+        with monkeypatch.context() as m:
+            m.setattr(chekhov_run.artifact, "_read", no_read)
+            with pytest.raises(ArtifactError, match="refused|declares"):
+                load(path)
+    refuse_everywhere(path, message)
+
+
+def test_an_enormous_declared_size_allocates_nothing(good: Path, tmp_path: Path) -> None:
+    path = copy_of(good, tmp_path)
+    with h5py.File(path, "r+") as f:
+        _enormous(f, path)
+    tracemalloc.start()
+    try:
+        with pytest.raises(ArtifactError):
+            load(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < MAX_DATASET_BYTES // 16, peak
+
+
+def test_a_valid_hdf5_file_of_another_format_is_named_as_such(tmp_path: Path) -> None:
+    path = tmp_path / "weights.h5"
+    with h5py.File(path, "w") as f:
+        f["layer0/kernel"] = np.zeros((3, 3))
+        f.attrs["keras_version"] = "3.0"
+    refuse_everywhere(
+        path,
+        "not a Chekhov qualitative control plan (attribute 'format' is None, expected "
+        "'chekhov-qcp')",
+    )
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.001, 0.25, 0.5, 0.9, 0.999])
+def test_a_truncated_artifact_is_refused(fraction: float, good: Path, tmp_path: Path) -> None:
+    data = good.read_bytes()
+    path = tmp_path / "cut.qcp.h5"
+    path.write_bytes(data[: int(len(data) * fraction)])
+    refuse_everywhere(path, str(path))
+
+
+def test_flipped_bytes_are_refused_or_harmless_never_a_crash(good: Path, tmp_path: Path) -> None:
+    # Without checksums in the file a flip inside raw data can go unseen (the values stay
+    # finite and consistent); every other flip must be refused in one line.
+    data = good.read_bytes()
+    rng = np.random.default_rng(11)
+    offsets = sorted({0, 8, 100, 500, *rng.integers(0, len(data), 60).tolist()})
+    refused = 0
+    for offset in offsets:
+        path = tmp_path / f"flip-{offset}.qcp.h5"
+        flipped = bytearray(data)
+        flipped[offset] ^= 0xFF
+        path.write_bytes(bytes(flipped))
+        try:
+            load(path)
+        except ArtifactError as exc:
+            assert "\n" not in str(exc)
+            refused += 1
+            result = runner.invoke(run_cli.app, ["info", str(path)])
+            assert result.exit_code == 1 and isinstance(result.exception, SystemExit), offset
+            assert len(result.stderr.splitlines()) == 1, result.stderr
+    assert refused >= 4  # the signature and superblock flips, at least
