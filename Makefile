@@ -12,7 +12,7 @@ LATEST := .venv-latest
 PLANS := $(wildcard plans/*.yaml)
 BUILD := build
 
-.PHONY: test test-fast test-latest lock demo lint bench schemas check-artifacts gl clean
+.PHONY: test test-fast test-latest lock demo lint bench schemas check-artifacts fuzz gl clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -78,6 +78,12 @@ check-artifacts: $(STAMP)
 	  $(BIN)/qsp-compile $$plan -o $$out; \
 	  $(BIN)/qsp-compile check $$out; \
 	done
+
+# Hostile plans: 10^4 mutants of the shipped plans through qsp-compile (tests/test_fuzz_plans.py;
+# make test runs a few hundred). Seeded: the same mutants every run.
+fuzz: $(STAMP)
+	CHEKHOV_FUZZ_EXAMPLES=10000 $(BIN)/python -m pytest -q tests/test_fuzz_plans.py \
+	  -k mutated_plans --hypothesis-show-statistics
 
 gl: $(STAMP)
 	sh tools/install-gl.sh $(BIN)/python
