@@ -13,13 +13,13 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Polygon
 
 from chekhov_compile.plot import (
-    _controllable_steps,
     draw_initial_sections,
     draw_tube,
     plot_initial_sections,
     plot_tube,
     render_examples,
 )
+from chekhov_compile.plot.initial import _controllable_steps
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.geometry import halfplanes
 
