@@ -54,6 +54,8 @@ from chekhov_run.schedule import EventWindows
 
 __all__ = ["Dispatcher"]
 
+ZERO_STEP = np.zeros(1, dtype=np.int64)  # the sections with no time left: the tube goals
+
 
 class Dispatcher:
     """Dispatch a qualitative control plan on a plant, one control period at a time.
@@ -339,6 +341,11 @@ class Dispatcher:
         need = self.config.early_margin if early else -tolerance
         if early and not math.isfinite(need):
             return False
+        # No joint choice beats a member's own best tube goal: a cheap test first.
+        for m in members:
+            r = self._act[m]
+            if np.max(r.sections.margins(states[r.plan.system], ZERO_STEP)) < need:
+                return False
         joint = self._joint(members, states, now)
         if joint.score[0] < need:
             joint = self._joint(members, states, now, free=True)

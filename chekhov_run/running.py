@@ -106,7 +106,8 @@ class RunningActivity:
         ``config.keep_margin`` inside — solved again (Fig. 9, for the ``left·Δ``
         remaining) when the one held has left the interval, or at every tick with
         ``resolve = "every_tick"`` — so that nominal runs behave as the paper's away from
-        the sections' edges; else the input whose next state lies deepest in the section.
+        the sections' edges; else the input in force if it still keeps that margin; else
+        the input whose next state lies deepest in the section.
         When no constant setpoint reaches the goal from here, none is looked for again
         until the target or the tube changes (the caller resets :attr:`v` and :attr:`unreachable`).
 
@@ -138,6 +139,14 @@ class RunningActivity:
         inside = lo <= v <= hi  # False when v is NaN
         if inside and keep > 0.0 and self.steps.margin_after(tube, step, x, v) < keep:
             inside = False  # admissible, but it would graze the section: go deeper
+        if not inside and math.isfinite(self.v_applied):
+            # The input in force while it still keeps that margin: no chatter, and the
+            # deepest input is looked for only when it is needed.
+            held = self.v_applied
+            if lo <= held <= hi and (
+                keep <= 0.0 or self.steps.margin_after(tube, step, x, held) >= keep
+            ):
+                return None
         if not inside:
             v, _ = deepest_input(
                 self.sections.normals[tube, step],

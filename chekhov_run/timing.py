@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,6 +46,13 @@ class FanOut:
     serve: np.ndarray
     successor_finish: str
     span: tuple[float, float]
+    by_duration: tuple[np.ndarray, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # The tubes serving each successor duration j: a loop over j beats a
+        # (tubes, n, S) cube when tubes and candidate ticks are many (a ten-step walk).
+        tubes = tuple(np.flatnonzero(self.serve[:, j]) for j in range(self.serve.shape[1]))
+        object.__setattr__(self, "by_duration", tubes)
 
 
 @dataclass(frozen=True)
@@ -208,20 +215,24 @@ def joint_score(
         per: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for m in items:
             assert m.fanout is not None
-            serve = m.fanout.serve
-            lo, hi = m.fanout.span
+            fan = m.fanout
+            lo, hi = fan.span
+            n_j = fan.serve.shape[1]
+            # best[j, i]: the member's best margin at tick i among the tubes serving j.
+            best_j = np.full((n_j, n), -np.inf)
+            tube_j = np.zeros((n_j, n), dtype=np.int64)
+            for jj, serving in enumerate(fan.by_duration):
+                if len(serving):
+                    sub = m.margins[serving]  # (k, n)
+                    arg = np.argmax(sub, axis=0)
+                    best_j[jj] = sub[arg, rows]
+                    tube_j[jj] = serving[arg]
             j = candidates[None, :] - ticks[:, None]  # (n, S) successor steps
             span = j * dt  # [s]
-            ok = (
-                (j >= 0)
-                & (j < serve.shape[1])
-                & (span >= lo - SPAN_SLACK)
-                & (span <= hi + SPAN_SLACK)
-            )
-            mask = serve[:, np.clip(j, 0, serve.shape[1] - 1)] & ok[None]  # (tubes, n, S)
-            cube = np.where(mask, m.margins[:, :, None], -np.inf)
-            tube = np.argmax(cube, axis=0)  # (n, S)
-            value = np.take_along_axis(cube, tube[None], axis=0)[0]  # (n, S)
+            ok = (j >= 0) & (j < n_j) & (span >= lo - SPAN_SLACK) & (span <= hi + SPAN_SLACK)
+            jc = np.clip(j, 0, n_j - 1)
+            value = np.where(ok, best_j[jc, rows[:, None]], -np.inf)  # (n, S)
+            tube = tube_j[jc, rows[:, None]]  # (n, S)
             per[m.name] = (tube, value)
             group = np.minimum(group, value)
         pick = np.argmax(group, axis=1)  # (n,) the successor finish per tick

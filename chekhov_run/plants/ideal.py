@@ -10,6 +10,7 @@ channels imply, ``y − y'' z_c / g``, without clipping it.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Collection, Mapping
 
 import numpy as np
@@ -28,6 +29,15 @@ from chekhov_run.plants.support import SwingClock
 from chekhov_run.siso import transition
 
 GRAVITY = 9.81  # [m/s²]
+
+
+@functools.lru_cache(maxsize=256)
+def _transition(kp: float, kd: float, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Φ(d), γ(d) of one channel, cached: a run advances by the same Δ thousands of times."""
+    phi, gamma = transition(kp, kd, duration)
+    phi.flags.writeable = False
+    gamma.flags.writeable = False
+    return phi, gamma
 
 
 class IdealPlant:
@@ -137,7 +147,7 @@ class IdealPlant:
         if duration > 0.0:
             for ch, x in self._x.items():
                 cmd = self._cmd[ch]
-                phi, gamma = transition(cmd.gains.kp, cmd.gains.kd, duration)
+                phi, gamma = _transition(cmd.gains.kp, cmd.gains.kd, float(duration))
                 v = cmd.gains.kp * cmd.y_set + cmd.gains.kd * cmd.yd_set
                 self._x[ch] = phi[0] @ x + gamma[0] * v
             self._time += float(duration)
