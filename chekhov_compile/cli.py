@@ -204,6 +204,14 @@ def plot_command(
             "--initial", help="Draw the initial cross sections per successor duration instead."
         ),
     ] = False,
+    compare: Annotated[
+        bool,
+        typer.Option(
+            "--compare",
+            help="Also draw the other tube kind's sections (computed around the same tube "
+            "goals), dashed; with the tube views, not --initial.",
+        ),
+    ] = False,
 ) -> None:
     """Draw an activity's flow tube (the paper's Figs. 10 and 11)."""
     from chekhov_compile.plot import SUFFIXES, VIEWS, plot_initial_sections, plot_tube
@@ -213,12 +221,14 @@ def plot_command(
         raise _fail(f"--view must be one of {', '.join(VIEWS)}, not {view!r}", EXIT_USAGE)
     if output.suffix.lower() not in SUFFIXES:
         raise _fail(f"--output must end in {', '.join(SUFFIXES)}, not {output.name!r}", EXIT_USAGE)
+    if compare and initial:
+        raise _fail("--compare draws over the tube views only: drop --initial", EXIT_USAGE)
     try:
         qcp = load(artifact)
         if initial:
             written = plot_initial_sections(qcp, activity, output)
         else:
-            written = plot_tube(qcp, activity, output, view=view)
+            written = plot_tube(qcp, activity, output, view=view, compare=compare)
     except (ChekhovRunError, ValueError, OSError) as exc:
         raise _fail(f"{artifact}: {exc}" if isinstance(exc, ValueError) else str(exc)) from None
     typer.echo(f"{written}")

@@ -12,6 +12,7 @@ from conftest import CompiledPlans
 from matplotlib.axes import Axes
 from matplotlib.patches import Polygon
 
+from chekhov_compile.flowtubes import polygon
 from chekhov_compile.plot import (
     draw_initial_sections,
     draw_tube,
@@ -20,8 +21,9 @@ from chekhov_compile.plot import (
     render_examples,
 )
 from chekhov_compile.plot.initial import _controllable_steps
-from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 from chekhov_run.geometry import halfplanes
+from chekhov_run.siso import transition
 
 
 # The figures below check the paper's constant sections' numbers (tubes, windows, extents).
@@ -331,3 +333,109 @@ def test_the_default_tube_serves_the_median_successor_duration(
     default = plot_tube(sway, "shift_left", tmp_path / "default.png", dpi=40)
     last = plot_tube(sway, "shift_left", tmp_path / "t13.png", tube=13, dpi=40)
     assert np.array_equal(matplotlib.image.imread(default), matplotlib.image.imread(last))
+
+
+# --compare: the other tube kind, computed around the same tube goal, dashed on top.
+
+
+def _exact_constant(a: ActivityPlan, tube: int, k: int) -> np.ndarray:
+    """CS(kΔ) = Φ⁻¹(G ⊕ −γV): the hull of the goal's vertices moved by both input ends."""
+    phi, gamma = transition(a.kp, a.kd, np.array([k * a.control_period]))
+    goal = a.tube_goals[tube]
+    points = np.vstack([goal - gamma[0] * v for v in a.v_limits]) @ np.linalg.inv(phi[0]).T
+    return polygon.convex_hull(points)
+
+
+def _exact_stepwise(a: ActivityPlan, tube: int, n: int) -> list[np.ndarray]:
+    """S_0 = G, S_k = Φ(Δ)⁻¹(S_{k−1} ⊕ −γ(Δ)V), every vertex kept (no simplification)."""
+    phi, gamma = transition(a.kp, a.kd, np.array([a.control_period]))
+    inverse = np.linalg.inv(phi[0])
+    out = [a.tube_goals[tube]]
+    for _ in range(n):
+        moved = np.vstack([out[-1] - gamma[0] * v for v in a.v_limits])
+        out.append(polygon.convex_hull(moved @ inverse.T))
+    return out
+
+
+def _compared(ax: Axes, a: ActivityPlan, tube: int) -> list[tuple[int, np.ndarray]]:
+    """The dashed outlines with their steps, paired with the artifact's sections by colour."""
+    step_of = {}
+    for patch in _polygons(ax):
+        if patch.get_gid() == "compare":
+            continue
+        xy = _vertices(patch)
+        for k in range(a.n_steps + 1):
+            s = a.section(tube, k)
+            if s.shape == xy.shape and np.array_equal(s, xy):
+                step_of[tuple(patch.get_edgecolor())] = k
+    out = []
+    for patch in _polygons(ax):
+        if patch.get_gid() == "compare":
+            assert patch.get_linestyle() == "--" and not patch.get_fill()
+            out.append((step_of[tuple(patch.get_edgecolor())], _vertices(patch)))
+    return out
+
+
+def test_compare_draws_the_constant_sections_over_stepwise_ones(
+    compiled_plans: CompiledPlans,
+) -> None:
+    qcp = compiled_plans.load("sway")
+    a = qcp.activities["shift_left"]
+    fig = draw_tube(qcp, "shift_left", tube=5, compare=True)
+    ax = fig.axes[0]
+    assert "stepwise sections (the artifact's); constant around the same tube goal, dashed" in (
+        fig.get_suptitle()
+    )
+    drawn = _compared(ax, a, 5)
+    assert len(drawn) >= 10 and len(drawn) == len({k for k, _ in drawn})
+    for k, xy in drawn:
+        np.testing.assert_allclose(
+            polygon.canonical_order(xy),
+            polygon.canonical_order(_exact_constant(a, 5, k)),
+            atol=1e-9,
+            rtol=1e-9,
+        )
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[-1] == "constant sections (computed here), dashed"
+    _assert_limits_hold_tightly(ax, np.vstack([_vertices(p) for p in _polygons(ax)]))
+
+
+def test_compare_draws_the_stepwise_sections_over_constant_ones(
+    sway: QualitativeControlPlan,
+) -> None:
+    a = sway.activities["shift_back"]
+    fig = draw_tube(sway, "shift_back", compare=True)
+    drawn = _compared(fig.axes[0], a, 0)
+    assert len(drawn) >= 10
+    exact = _exact_stepwise(a, 0, max(k for k, _ in drawn))
+    for k, xy in drawn:
+        # Inward simplification only: inside the exact section, losing little area.
+        assert _contains(exact[k], xy)
+        assert polygon.area(xy) == pytest.approx(polygon.area(exact[k]), rel=2e-3)
+        assert polygon.area(xy) >= polygon.area(_exact_constant(a, 0, k)) * (1 - 1e-9)
+
+
+def test_compare_in_3d_adds_dashed_outlines_and_a_legend_entry(
+    sway: QualitativeControlPlan,
+) -> None:
+    fig = draw_tube(sway, "shift_back", view="3d", compare=True)
+    ax = fig.axes[0]
+    (outlines,) = [c for c in ax.collections if c.get_gid() == "compare"]
+    sections = ax.collections[0]
+    assert len(outlines.get_edgecolor()) == len(sections.get_facecolor())
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[-1] == "stepwise sections (computed here), dashed"
+
+
+def test_compare_with_initial_is_a_usage_error(sway_artifact_path: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from chekhov_compile.cli import EXIT_USAGE, app
+
+    args = ["plot", str(sway_artifact_path), "-a", "shift_left", "-o", str(tmp_path / "x.png")]
+    result = CliRunner().invoke(app, [*args, "--initial", "--compare"])
+    assert result.exit_code == EXIT_USAGE
+    assert "--compare draws over the tube views only: drop --initial" in result.output
+    result = CliRunner().invoke(app, [*args, "--compare"])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "x.png").is_file()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -166,3 +166,20 @@ def _save(fig: Figure, out: Path, dpi: int) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=dpi)
     return out
+
+
+class Overlay(NamedTuple):
+    """The other tube kind's sections drawn over a tube (``compare=True``).
+
+    Attributes:
+        kind: ``"stepwise"`` or ``"constant"``.
+        polygons: per drawn step ``k``, the section ``(m, 2)`` (empty ones left out).
+    """
+
+    kind: str
+    polygons: dict[int, np.ndarray]
+
+    @property
+    def label(self) -> str:
+        """The legend entry of the dashed outlines."""
+        return f"{self.kind} sections (computed here), dashed"

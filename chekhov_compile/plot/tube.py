@@ -23,6 +23,7 @@ from chekhov_compile.plot.common import (
     _START_COLOUR,
     _ZOOM,
     VIEWS,
+    Overlay,
     _activity,
     _check_output,
     _choose_tube,
@@ -37,6 +38,7 @@ from chekhov_compile.plot.common import (
     _start_region,
 )
 from chekhov_compile.plot.view3d import _draw_3d
+from chekhov_compile.tube_kinds import kind_sections, other_kind
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 
 if TYPE_CHECKING:
@@ -106,6 +108,7 @@ def plot_tube(
     tube: int | None = None,
     successor_duration: float | None = None,
     view: str = "phase",
+    compare: bool = False,
     figsize: tuple[float, float] = _DEFAULT_FIGSIZE,
     dpi: int = _DEFAULT_DPI,
 ) -> Path:
@@ -116,6 +119,9 @@ def plot_tube(
     stacks the same sections along a remaining-time axis. Both draw the remaining times
     from 0 up to where a section spans ``_ZOOM`` times the goal/start extent, since the
     sections grow exponentially with the remaining time; the title says which range.
+    With ``compare``, the other tube kind's sections at the same steps, computed around
+    the same tube goal (:func:`chekhov_compile.tube_kinds.kind_sections`), are drawn as
+    dashed outlines in the same colours, with a legend entry.
 
     Args:
         qcp: the compiled plan (:func:`chekhov_run.load`).
@@ -125,6 +131,7 @@ def plot_tube(
             median served duration (tube 0 when the activity does not fan out).
         successor_duration: pick the tube serving this successor duration [s] instead.
         view: ``"phase"`` or ``"3d"``.
+        compare: also draw the other tube kind's sections (dashed).
         figsize: (width, height) of the figure [in].
         dpi: resolution [pixel/in]; a PNG is figsize·dpi pixels.
 
@@ -144,6 +151,7 @@ def plot_tube(
         tube=tube,
         successor_duration=successor_duration,
         view=view,
+        compare=compare,
         figsize=figsize,
         dpi=dpi,
     )
@@ -157,6 +165,7 @@ def draw_tube(
     tube: int | None = None,
     successor_duration: float | None = None,
     view: str = "phase",
+    compare: bool = False,
     figsize: tuple[float, float] = _DEFAULT_FIGSIZE,
     dpi: int = _DEFAULT_DPI,
 ) -> Figure:
@@ -168,6 +177,7 @@ def draw_tube(
         tube: the tube to draw (0-based); default as in :func:`plot_tube`.
         successor_duration: pick the tube serving this successor duration [s] instead.
         view: ``"phase"`` or ``"3d"``.
+        compare: also draw the other tube kind's sections (dashed, ``gid`` "compare").
         figsize: (width, height) of the figure [in].
         dpi: resolution [pixel/in].
 
@@ -185,15 +195,26 @@ def draw_tube(
     reference = [a.goal, a.tube_goals[t]] + ([start[0]] if start else [])
     steps = _every_nth(_view_steps(a, t, reference))
 
+    overlay = None
+    kinds = f"{qcp.tube_kind} sections (the artifact's)"
+    if compare:
+        other = other_kind(qcp.tube_kind)
+        computed = kind_sections(qcp, a.name, other, [t]).get(t)
+        polygons = {}
+        if computed is not None:
+            polygons = {k: computed.polygon(k) for k in steps if len(computed.polygon(k)) >= 3}
+        overlay = Overlay(other, polygons)
+        kinds += f"; {other} around the same tube goal, dashed"
+
     fig = _figure(figsize, dpi)
     title = (
         f"{qcp.plan_name}: {a.name} on {a.system} — {_tube_caption(a, t)}\n"
-        f"{_range_caption(a, steps)}"
+        f"{_range_caption(a, steps)}\n{kinds}"
     )
     if view == "phase":
-        _draw_phase(fig, a, t, steps, start)
+        _draw_phase(fig, a, t, steps, start, overlay)
     else:
-        _draw_3d(fig, a, t, steps, start)
+        _draw_3d(fig, a, t, steps, start, overlay)
     fig.suptitle(title, fontsize="medium")
     return fig
 
@@ -204,6 +225,7 @@ def _draw_phase(
     tube: int,
     steps: Sequence[int],
     start: tuple[np.ndarray, str] | None,
+    overlay: Overlay | None = None,
 ) -> None:
     """Draw the sections of ``tube`` at ``steps`` in the (y, y') plane of ``fig``."""
     import matplotlib.pyplot as plt
@@ -229,6 +251,25 @@ def _draw_phase(
         )
     _draw_regions(ax, a, tube, start)
     sections = [a.section(tube, k) for k in steps]
+    if overlay is not None:
+        label = overlay.label
+        for k in reversed(steps):
+            if k not in overlay.polygons:
+                continue
+            ax.add_patch(
+                Polygon(
+                    overlay.polygons[k],
+                    closed=True,
+                    fill=False,
+                    edgecolor=cmap(norm(a.durations[k])),
+                    linestyle="--",
+                    linewidth=1.0,
+                    gid="compare",
+                    label=label,
+                )
+            )
+            label = "_nolegend_"
+        sections += list(overlay.polygons.values())
     lo, hi = _padded(*_extent(sections + [a.goal] + ([start[0]] if start else [])))
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])

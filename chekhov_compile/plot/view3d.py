@@ -7,10 +7,18 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from chekhov_compile.plot.common import _CMAP, _GOAL_COLOUR, _START_COLOUR, _extent, _padded
+from chekhov_compile.plot.common import (
+    _CMAP,
+    _GOAL_COLOUR,
+    _START_COLOUR,
+    Overlay,
+    _extent,
+    _padded,
+)
 from chekhov_run.artifact import ActivityPlan
 
 if TYPE_CHECKING:
+    from matplotlib.artist import Artist
     from matplotlib.figure import Figure
 
 
@@ -20,6 +28,7 @@ def _draw_3d(
     tube: int,
     steps: Sequence[int],
     start: tuple[np.ndarray, str] | None,
+    overlay: Overlay | None = None,
 ) -> None:
     """Draw the sections of ``tube`` at ``steps`` stacked over remaining time on ``fig``."""
     import matplotlib.pyplot as plt
@@ -49,7 +58,7 @@ def _draw_3d(
             [goal], facecolors=_GOAL_COLOUR, edgecolors=_GOAL_COLOUR, alpha=0.6, linewidths=1.5
         )
     )
-    handles = [Patch(facecolor=_GOAL_COLOUR, alpha=0.6, label="goal region (at 0 s)")]
+    handles: list[Artist] = [Patch(facecolor=_GOAL_COLOUR, alpha=0.6, label="goal region (at 0 s)")]
     if start is not None and a.allowed.any():
         # The start region matters at the total durations the dynamics allow; draw it at
         # the shortest one when that lies in the drawn range.
@@ -60,7 +69,24 @@ def _draw_3d(
                 Poly3DCollection([region], facecolors=_START_COLOUR, edgecolors="black")
             )
             handles.append(Patch(facecolor=_START_COLOUR, label=f"{start[1]} (at {d_start:g} s)"))
-    lo, hi = _padded(*_extent([a.section(tube, k) for k in steps] + [a.goal]))
+    drawn = [a.section(tube, k) for k in steps]
+    if overlay is not None and overlay.polygons:
+        from matplotlib.lines import Line2D
+
+        outlines = Poly3DCollection(
+            [
+                np.column_stack([np.full(len(p), float(a.durations[k])), p])
+                for k, p in overlay.polygons.items()
+            ],
+            facecolors="none",
+            edgecolors=[cmap(norm(float(a.durations[k]))) for k in overlay.polygons],
+            linestyles="--",
+        )
+        outlines.set_gid("compare")
+        ax.add_collection3d(outlines)
+        handles.append(Line2D([], [], color="black", linestyle="--", label=overlay.label))
+        drawn += list(overlay.polygons.values())
+    lo, hi = _padded(*_extent(drawn + [a.goal]))
     ax.set_xlim(d_max, 0.0)
     ax.set_ylim(lo[0], hi[0])
     ax.set_zlim(lo[1], hi[1])
