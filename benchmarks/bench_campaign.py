@@ -32,23 +32,39 @@ PLANS = Path(__file__).resolve().parent.parent / "plans"
 SEED = 20261214
 WORKERS = max(1, min(2, os.cpu_count() or 1))
 
-# (plan, kind, bins [m/s] or [m], runs per bin): ~2 min on two cores. CHEKHOV_CAMPAIGN=full
-# runs the larger campaign of docs/robustness.md (~10 min).
+# (plan, kind, bins [m/s] or [m], runs per bin), each with stepwise and with constant
+# sections: ~3 min on two cores. CHEKHOV_CAMPAIGN=full runs the campaign of
+# docs/robustness.md (~15 min).
 QUICK: tuple[tuple[str, Kind, tuple[float, ...], int], ...] = (
-    ("sway", "velocity", (0.1, 0.3, 0.5, 1.0), 40),
-    ("sway", "position", (0.01, 0.05, 0.1), 25),
-    ("walk-2-steps", "velocity", (0.02, 0.1, 0.2), 16),
+    ("sway", "velocity", (0.3, 1.0), 20),
+    ("walk-2-steps", "velocity", (0.05, 0.2), 30),
+    ("walk-10-steps", "velocity", (0.1,), 8),
 )
 FULL: tuple[tuple[str, Kind, tuple[float, ...], int], ...] = (
-    ("sway", "velocity", (0.1, 0.2, 0.3, 0.5, 0.7, 1.0), 100),
-    ("sway", "position", (0.01, 0.025, 0.05, 0.1), 60),
-    ("walk-2-steps", "velocity", (0.02, 0.05, 0.1, 0.2, 0.3), 50),
-    ("walk-10-steps", "velocity", (0.05, 0.1, 0.2), 12),
+    ("sway", "velocity", (0.1, 0.3, 0.5, 1.0), 100),
+    ("sway", "position", (0.01, 0.05, 0.1), 60),
+    ("walk-2-steps", "velocity", (0.02, 0.05, 0.1, 0.2, 0.3), 100),
+    ("walk-10-steps", "velocity", (0.05, 0.1, 0.2), 40),
 )
+TUBES = ("stepwise", "constant")
 
 
-def _load(folder: Path, name: str) -> QualitativeControlPlan:
-    return load(write_artifact(folder / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml")))
+def _load(folder: Path, name: str, tubes: str) -> QualitativeControlPlan:
+    out = folder / f"{name}-{tubes}.qcp.h5"
+    return load(write_artifact(out, compile_file(PLANS / f"{name}.yaml", tubes=tubes)))
+
+
+def _summary(result: CampaignResult) -> None:
+    """Print each executor's success with its Wilson interval beside the viability bound."""
+    for m in result.magnitudes:
+        cells = []
+        for e in result.executors:
+            r = result.rates(e, m)
+            lo, hi = r.success_interval
+            cells.append(f"{e} {r.success:.0%} [{lo:.0%}, {hi:.0%}]")
+        viable = result.viable_share(m)
+        bound = "" if viable != viable else f"; viable at the jump {viable:.0%}"
+        print(f"  {m:g}: " + ", ".join(cells) + bound)
 
 
 def _notes(result: CampaignResult) -> None:
@@ -79,18 +95,22 @@ def main() -> None:
     )
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        plans = {name: _load(folder, name) for name in dict.fromkeys(c[0] for c in campaigns)}
-        for name, qcp in plans.items():
-            print(f"  plan {name}: sha256 {qcp.plan_sha256[:12]} of plans/{name}.yaml")
+        names = dict.fromkeys(c[0] for c in campaigns)
+        plans = {(n, t): _load(folder, n, t) for n in names for t in TUBES}
+        for (name, tubes), qcp in plans.items():
+            print(f"  plan {name} ({tubes}): sha256 {qcp.plan_sha256[:12]} of plans/{name}.yaml")
         for name, kind, bins, runs in campaigns:
-            started = time.perf_counter()
-            result = run_campaign(plans[name], bins, runs, SEED, kind=kind, workers=WORKERS)
-            print(result.table())
-            _notes(result)
-            print(f"  {time.perf_counter() - started:.1f} s wall\n", flush=True)
+            for tubes in TUBES:
+                started = time.perf_counter()
+                qcp = plans[name, tubes]
+                result = run_campaign(qcp, bins, runs, SEED, kind=kind, workers=WORKERS)
+                print(f"--tubes {tubes}: " + result.table())
+                _summary(result)
+                _notes(result)
+                print(f"  {time.perf_counter() - started:.1f} s wall\n", flush=True)
         print("Jumps of 0.05 m/s at the tick an event fires (centre start, every cm_* and sign):")
-        for name in ("sway", "walk-2-steps"):
-            results = run_event_jumps(plans[name], 0.05)
+        for name, tubes in (("sway", "stepwise"), ("walk-2-steps", "stepwise")):
+            results = run_event_jumps(plans[name, tubes], 0.05)
             for executor in EXECUTORS:
                 count = Counter(r.outcome for r in results if r.executor == executor)
                 n = sum(count.values())

@@ -155,3 +155,12 @@ def test_bad_arguments(sway: QualitativeControlPlan) -> None:
         run_campaign(sway, BINS, 1, kind="torque")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="unknown executors"):
         run_campaign(sway, BINS, 1, executors=("magic",))
+
+
+def test_wilson_interval_matches_published_values() -> None:
+    from chekhov_run.campaign import wilson_interval
+
+    # Newcombe (1998), Table I: 81/263 -> 0.2553-0.3662; 0/10 -> 0-0.2775; 10/10 -> 0.7225-1.
+    assert wilson_interval(81, 263) == pytest.approx((0.2553, 0.3662), abs=1e-4)
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)

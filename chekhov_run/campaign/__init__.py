@@ -45,6 +45,7 @@ from chekhov_run.campaign.runner import (
     RunResult,
     run_campaign,
     run_event_jumps,
+    wilson_interval,
 )
 from chekhov_run.campaign.trials import Kind, Trial, trials
 
@@ -67,4 +68,5 @@ __all__ = [
     "run_executor",
     "run_fixed_schedule",
     "trials",
+    "wilson_interval",
 ]

@@ -19,7 +19,14 @@ from chekhov_run.disturbances import StateJump
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.wiring import initial_states
 
-__all__ = ["CampaignResult", "Rates", "RunResult", "run_campaign", "run_event_jumps"]
+__all__ = [
+    "CampaignResult",
+    "Rates",
+    "RunResult",
+    "run_campaign",
+    "run_event_jumps",
+    "wilson_interval",
+]
 
 
 @dataclass(frozen=True)
@@ -152,6 +159,29 @@ def _worker_trial(
     return _run_trial(qcp, *args)
 
 
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Return the Wilson score interval of a success rate (95 % by default).
+
+    ``(p + z²/2n ± z √(p(1−p)/n + z²/4n²)) / (1 + z²/n)`` with ``p = successes / n``;
+    unlike the normal approximation it stays inside [0, 1] and is honest at 0 % and 100 %.
+
+    Args:
+        successes: runs that succeeded.
+        n: runs.
+        z: the normal quantile (1.96: 95 %).
+
+    Returns:
+        ``(lo, hi)``; ``(nan, nan)`` for ``n = 0``.
+    """
+    if n <= 0:
+        return math.nan, math.nan
+    p = successes / n
+    denominator = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 @dataclass(frozen=True)
 class Rates:
     """Outcome rates of one executor in one bin.
@@ -162,6 +192,7 @@ class Rates:
         clean_abort: fraction aborted before any violation.
         silent_failure: fraction with a violation before (or without) an abort.
         retimed: fraction with at least one re-timing.
+        success_interval: the Wilson 95 % interval of ``success``.
     """
 
     n: int
@@ -169,6 +200,7 @@ class Rates:
     clean_abort: float
     silent_failure: float
     retimed: float
+    success_interval: tuple[float, float] = (math.nan, math.nan)
 
 
 @dataclass(frozen=True)
@@ -204,6 +236,7 @@ class CampaignResult:
             clean_abort=count["clean abort"] / n if n else math.nan,
             silent_failure=count["silent failure"] / n if n else math.nan,
             retimed=sum(r.retimings > 0 for r in rows) / n if n else math.nan,
+            success_interval=wilson_interval(count["success"], n),
         )
 
     def viable_share(self, magnitude: float) -> float:
