@@ -26,6 +26,7 @@ import numpy as np
 
 from chekhov_compile.tube_kinds import kind_sections, other_kind
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.config import DispatchConfig
 from chekhov_run.geometry import Sections
 
 __all__ = [
@@ -148,8 +149,15 @@ class NominalRun:
     retimings: int
 
 
-def nominal_run(qcp: QualitativeControlPlan) -> tuple[NominalRun, dict[str, Sections]]:
+def nominal_run(
+    qcp: QualitativeControlPlan, config: DispatchConfig | None = None
+) -> tuple[NominalRun, dict[str, Sections]]:
     """Run the dispatcher on the ideal plant from the init regions' centres.
+
+    Args:
+        qcp: the compiled plan.
+        config: the dispatcher's options (default: its defaults, as ``qcp-run run --plant
+            ideal``).
 
     Returns:
         The run and each activity's stored sections as the dispatcher built them.
@@ -161,7 +169,7 @@ def nominal_run(qcp: QualitativeControlPlan) -> tuple[NominalRun, dict[str, Sect
     from chekhov_run.plants.ideal import IdealPlant
     from chekhov_run.wiring import initial_states
 
-    d = Dispatcher(qcp, IdealPlant(initial_states(qcp)))
+    d = Dispatcher(qcp, IdealPlant(initial_states(qcp)), config)
     held: list[list[tuple[int, int]]] = []  # per trace row, per system: (tube, step)
 
     def capture(tick: int) -> None:
@@ -260,15 +268,21 @@ def _smallest(
     return float(values[j]), (float(run.time[row]), float(run.step[row, column]) * dt)
 
 
-def measure_margins(qcp: QualitativeControlPlan) -> MarginReport:
+def measure_margins(
+    qcp: QualitativeControlPlan, config: DispatchConfig | None = None
+) -> MarginReport:
     """Run the nominal run and measure every activity's sections and margins, both kinds.
+
+    Args:
+        qcp: the compiled plan.
+        config: the dispatcher's options of the nominal run (default: its defaults).
 
     Raises:
         ChekhovRunError: the dispatcher or the plant refused the plan.
     """
     kind = qcp.tube_kind
     other = other_kind(kind)
-    run, stored = nominal_run(qcp)
+    run, stored = nominal_run(qcp, config)
     column = {s: i for i, s in enumerate(run.systems)}
     index = {name: i for i, name in enumerate(run.activities)}
     out = []
