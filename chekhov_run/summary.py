@@ -58,7 +58,7 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
         lines.append(f"  ... {m - len(shown)} more (--all lists them)")
     if qcp.activities:
         lines.append(
-            f"activities: {len(qcp.activities)}, {qcp.tube_method} cross sections "
+            f"activities: {len(qcp.activities)}, {qcp.tube_kind} {qcp.tube_method} cross sections "
             "(durations t(finish) - t(start): the plan's window, what the dynamics allow, "
             "the window after propagating both)"
         )
