@@ -16,7 +16,7 @@ from chekhov_run.disturbances import StateJump, jump_schedule
 from chekhov_run.exceptions import ChekhovRunError, DispatchError
 from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.summary import describe
-from chekhov_run.wiring import build_plant, default_config, schedule_biped_pushes
+from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
 
 app = typer.Typer(
     name="qcp-run",
@@ -52,6 +52,13 @@ class FireRule(StrEnum):
     auto = "auto"  # target on the biped, earliest on the ideal plant
     earliest = "earliest"
     target = "target"
+
+
+class OnAbortRule(StrEnum):
+    """What takes over after an abort (``chekhov_run.recovery``)."""
+
+    stand = "stand"
+    none = "none"
 
 
 class ResolveRule(StrEnum):
@@ -139,6 +146,14 @@ def run_command(
     camera: Annotated[
         str, typer.Option(help="Camera of --video: 'front' (sideways sway) or 'side' (walking).")
     ] = "front",
+    on_abort: Annotated[
+        OnAbortRule,
+        typer.Option(
+            help="After an abort the run goes on for 3 s: stand (set the swing foot down, "
+            "bring the CM to rest over the support: a capture-point law) or none (the "
+            "last setpoints held). The report says whether it fell, when, and the lead."
+        ),
+    ] = OnAbortRule.stand,
 ) -> None:
     """Dispatch ARTIFACT on a plant; exit 0 on success, 3 on a clean abort."""
     try:  # the command line alone
@@ -188,10 +203,12 @@ def run_command(
         assert isinstance(the_plant, BipedPlant)
         with FrameRecorder(the_plant, fps=VIDEO_FPS, camera=camera) as recorder:
             result = dispatcher.run(before_tick=jump_schedule(jumps))
+            result = finish_run(result, the_plant, on_abort.value)
         _, gif = save_frames(recorder.frames, video, VIDEO_FPS)
         typer.echo(f"video: {len(recorder.frames)} frames and {gif}")
     else:
         result = dispatcher.run(before_tick=jump_schedule(jumps))
+        result = finish_run(result, the_plant, on_abort.value)
     try:
         if log is not None:
             write_log(log, result, dispatcher.trace())

@@ -16,6 +16,7 @@ __all__ = [
     "AbortReport",
     "ActivityRecord",
     "EventRecord",
+    "RecoveryReport",
     "Retiming",
     "RunReport",
     "RunTrace",
@@ -125,6 +126,37 @@ class AbortReport:
 
 
 @dataclass(frozen=True)
+class RecoveryReport:
+    """What happened after an abort, once the dispatcher had stopped.
+
+    Attributes:
+        policy: ``stand`` (put the swing foot down, bring the CM to rest over the
+            support) or ``none`` (the setpoints the dispatcher left are held).
+        start: when the recovery took over [s].
+        duration: how long it ran [s]: the full duration, or until the robot fell.
+        fell: the robot fell meanwhile (or had fallen before it started).
+        fall_time: when it fell [s], None if it did not.
+        support: the support mode in force at the end (``""`` on a plant without feet).
+        cm_speed: the horizontal CM speed at the end [m/s] (NaN without CM channels).
+        observed: what the plant reported meanwhile.
+    """
+
+    policy: str
+    start: float
+    duration: float
+    fell: bool
+    fall_time: float | None
+    support: str
+    cm_speed: float
+    observed: tuple[ObservedEvent, ...] = ()
+
+    @property
+    def recovered(self) -> bool:
+        """Whether the robot stood for the whole recovery."""
+        return not self.fell
+
+
+@dataclass(frozen=True)
 class RunReport:
     """The outcome of a dispatch.
 
@@ -151,6 +183,15 @@ class RunReport:
         origin: the plant position of each system's plan origin [m].
         resolve: the QP rule, ``on_exit`` or ``every_tick``.
         disturbances: the state jumps applied, with the time they were applied.
+        fell: the plant fell, during the dispatch or the recovery after an abort.
+        fall_time: when it first fell [s], None if it did not.
+        abort_lead: ``fall_time − abort.time`` [s] (negative: the abort came after the
+            fall), None when the run did not fall or did not abort.
+        recovered: after an abort, whether the robot stood for the recovery's duration
+            (whatever the policy: with ``none`` it says whether it stood on its own);
+            None without an abort.
+        recovery: what happened after the abort (``qcp-run run --on-abort``), None
+            without an abort or before the recovery was run.
     """
 
     plan_name: str
@@ -174,6 +215,11 @@ class RunReport:
     origin: Mapping[str, float] = field(default_factory=dict)
     resolve: str = "on_exit"
     disturbances: tuple[StateJump, ...] = ()
+    fell: bool = False
+    fall_time: float | None = None
+    abort_lead: float | None = None
+    recovered: bool | None = None
+    recovery: RecoveryReport | None = None
 
     @property
     def succeeded(self) -> bool:

@@ -41,7 +41,9 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     """Write the per-tick trace and the report to HDF5.
 
     Layout: attributes ``format`` (``chekhov-run-log``), ``format_version``, ``plan_name``,
-    ``status``, ``plant``, ``control_period`` [s] and ``report`` (the JSON report);
+    ``status``, ``plant``, ``control_period`` [s], ``fell`` (bool), ``fall_time`` and
+    ``abort_lead`` [s] (NaN: did not fall, or no abort), ``recovered`` (only after an
+    abort) and ``report`` (the JSON report);
     datasets ``time`` (n,) [s], ``y``, ``yd``, ``y_set``, ``yd_set`` (n, m) in plan
     coordinates [m], [m/s], ``margin`` (n, m) the section margin [m], ``active`` (n, m)
     (index into ``activities``, −1: none),
@@ -65,6 +67,12 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
             f.attrs["status"] = report.status
             f.attrs["plant"] = report.plant
             f.attrs["control_period"] = report.control_period
+            f.attrs["fell"] = report.fell
+            for name in ("fall_time", "abort_lead"):
+                value = getattr(report, name)
+                f.attrs[name] = math.nan if value is None else value
+            if report.recovered is not None:
+                f.attrs["recovered"] = report.recovered
             f.attrs["report"] = text
             strings = h5py.string_dtype()
             f.create_dataset("time", data=trace.time)
@@ -148,6 +156,18 @@ def summarize(report: RunReport) -> str:
         if not math.isnan(ab.state[0]):
             state = f", state (y, y') = ({ab.state[0]:+.4f} m, {ab.state[1]:+.4f} m/s)"
         lines.append(f"abort at {ab.time:.3f} s, {where}{state}: {ab.message}")
+    rec = report.recovery
+    if rec is not None:
+        outcome = "stood (recovered)" if rec.recovered else "did not stand"
+        lines.append(
+            f"after the abort (--on-abort {rec.policy}): {rec.duration:.2f} s, {outcome}; "
+            f"{rec.support or 'no'} support, CM speed {rec.cm_speed * 1e3:.0f} mm/s at the end"
+        )
+    if report.fall_time is not None:
+        lead = ""
+        if report.abort_lead is not None:
+            lead = f", {report.abort_lead:+.3f} s after the abort (abort lead)"
+        lines.append(f"FELL at {report.fall_time:.3f} s{lead}")
     lines.append("events (time, window when it fired, window in the compiled plan):")
     width = max((len(e.name) for e in report.events), default=5)
     shown = _elide(list(report.events), MAX_EVENTS, keep=lambda e: e.forced)

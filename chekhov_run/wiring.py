@@ -7,7 +7,8 @@ all set runs up through these functions, so a run on the biped means one thing.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal
+from dataclasses import replace
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -17,6 +18,10 @@ from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import DispatchError
 from chekhov_run.geometry import halfplanes
 from chekhov_run.plants.base import Plant
+from chekhov_run.records import RunReport
+
+if TYPE_CHECKING:
+    from chekhov_run.recovery import OnAbort
 
 __all__ = [
     "LANDING_DEPTH",
@@ -26,6 +31,7 @@ __all__ = [
     "biped_origin",
     "build_plant",
     "default_config",
+    "finish_run",
     "initial_states",
     "schedule_biped_pushes",
 ]
@@ -164,3 +170,39 @@ def schedule_biped_pushes(plant: Plant, jumps: Sequence[StateJump]) -> None:
         force = [0.0, 0.0, 0.0]
         force["xy".index(j.system[-1])] = plant.index.mass * j.dyd / PUSH_DURATION
         plant.push(Push.of(force, pelvis, PUSH_DURATION, start=j.time))
+
+
+def finish_run(
+    report: RunReport, plant: Plant, on_abort: OnAbort = "stand", duration: float | None = None
+) -> RunReport:
+    """Run the recovery after an abort and fill the report's fall fields.
+
+    After ``Dispatcher.run`` returns: on an abort, :func:`chekhov_run.recovery.recover`
+    runs ``plant`` for ``duration`` [s] more (default 3 s) under ``on_abort``. Then
+    ``fell``, ``fall_time`` (a fall during the dispatch or the recovery), ``abort_lead``
+    (fall time − abort time), ``recovered`` and ``recovery`` are filled in.
+
+    Args:
+        report: the dispatcher's report.
+        plant: the plant it drove, as it left it.
+        on_abort: ``stand`` or ``none``.
+        duration: how long the run goes on after an abort [s]; None for 3 s.
+
+    Returns:
+        The report with those fields (a copy).
+    """
+    from chekhov_run.recovery import RECOVERY_DURATION, fall_time, recover
+
+    recovery = None
+    if report.abort is not None:
+        recovery = recover(plant, RECOVERY_DURATION if duration is None else duration, on_abort)
+    when = fall_time(plant)
+    lead = None if when is None or report.abort is None else when - report.abort.time
+    return replace(
+        report,
+        fell=when is not None,
+        fall_time=when,
+        abort_lead=lead,
+        recovered=None if recovery is None else recovery.recovered,
+        recovery=recovery,
+    )

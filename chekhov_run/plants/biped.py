@@ -55,6 +55,10 @@ CM_CHANNELS = ("cm_x", "cm_y")
 FOOT_CHANNELS = tuple(f"{foot}_foot_{axis}" for foot in FEET for axis in "xyz")
 CHANNELS: tuple[str, ...] = CM_CHANNELS + FOOT_CHANNELS
 
+#: A fall: the pelvis origin below this height [m] (standing: 0.861 m), or any contact
+#: with the floor but a sole corner's.
+FALL_HEIGHT = 0.45
+
 
 @dataclass(frozen=True)
 class BipedConfig:
@@ -124,6 +128,8 @@ class BipedPlant:
         max_abs_torque_ratio: largest ``|τ_i| / τ_max,i`` the QP asked for so far (before
             the safety clip to the limits).
         non_foot_contacts: physics steps with a contact other than a sole corner on the floor.
+        fall_time: when the robot first fell [s] (pelvis below :data:`FALL_HEIGHT` or a
+            contact but a sole corner's on the floor), None while it has not.
         saturated_ticks: control ticks on which the ZMP limit bound, per CM channel.
         shortfall_ticks: control ticks on which the QP delivered less CM acceleration than
             asked with its CoP inside the support (another task or limit won), per channel.
@@ -165,6 +171,7 @@ class BipedPlant:
         self.times = TickTimes()
         self.max_abs_torque_ratio = 0.0
         self.non_foot_contacts = 0
+        self.fall_time: float | None = None
         self.saturated_ticks = dict.fromkeys(CM_CHANNELS, 0)
         self.shortfall_ticks = dict.fromkeys(CM_CHANNELS, 0)
         self._saturated = dict.fromkeys(CM_CHANNELS, False)
@@ -421,8 +428,8 @@ class BipedPlant:
 
     @property
     def fallen(self) -> bool:
-        """Whether the pelvis dropped below 0.5 [m] or a non-foot part touched the floor."""
-        return bool(self.data.qpos[2] < 0.5 or self.non_foot_contacts > 0)
+        """Whether the robot has fallen (since :attr:`fall_time`; it stays fallen)."""
+        return self.fall_time is not None
 
     def advance(self, duration: float) -> list[ObservedEvent]:
         """Simulate ``duration`` [s] (rounded to whole physics steps).
@@ -455,6 +462,8 @@ class BipedPlant:
         down, other = contacts
         if other:
             self.non_foot_contacts += 1
+        if self.fall_time is None and (other or d.qpos[2] < FALL_HEIGHT):
+            self.fall_time = self.time
         self._observe_contacts(down)
         if self._step_count % self._steps_per_tick == 0:
             self._control(contacts)
