@@ -222,6 +222,93 @@ def run_command(
         raise typer.Exit(EXIT_ABORTED)
 
 
+class JumpKind(StrEnum):
+    """What a campaign's jumps change."""
+
+    velocity = "velocity"
+    position = "position"
+
+
+@app.command("campaign", epilog=EXIT_CODES_HELP)
+def campaign_command(
+    artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
+    runs: Annotated[int, typer.Option(help="Trials per bin, each in every bin.")],
+    seed: Annotated[int, typer.Option(help="The campaign seed: run i draws from [SEED, i].")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", "-o", help="Folder of runs.h5 (the runs, resumed) and summary.json."),
+    ],
+    bins: Annotated[
+        str, typer.Option(help="Jump magnitudes, comma-separated: [m/s] or [m] (--kind).")
+    ] = "0.05,0.1",
+    kind: Annotated[JumpKind, typer.Option(help="Jump the velocity or the position.")] = (
+        JumpKind.velocity
+    ),
+    executors: Annotated[
+        str, typer.Option(help="Executors, comma-separated (default: all).")
+    ] = "retiming,retiming_target,no_retiming,fixed",
+    workers: Annotated[int, typer.Option(help="Local processes (without --dask).")] = 1,
+    dask: Annotated[
+        str | None,
+        typer.Option(
+            help="Run on a dask.distributed scheduler (tcp://host:8786), or local:N for a "
+            "LocalCluster of N workers on loopback."
+        ),
+    ] = None,
+) -> None:
+    """Run a seeded campaign of random state jumps on the ideal plant into a folder."""
+    import sys
+
+    from chekhov_run.campaign.driver import (
+        CampaignSpec,
+        open_backend,
+        parse_address,
+        progress_bar,
+        run_stored_campaign,
+    )
+
+    try:  # the command line alone
+        try:
+            magnitudes = tuple(float(b) for b in bins.split(","))
+        except ValueError:
+            raise ValueError(f"--bins: expected numbers, comma-separated; got {bins!r}") from None
+        spec = CampaignSpec(
+            magnitudes=magnitudes,
+            runs=runs,
+            seed=seed,
+            kind=kind.value,
+            executors=tuple(e.strip() for e in executors.split(",")),
+        )
+        spec.check()
+        if workers < 1:
+            raise ValueError(f"--workers must be at least 1; got {workers}")
+        if dask is not None:
+            parse_address(dask)
+            if workers != 1:
+                raise ValueError("--workers is for local processes: with --dask, say local:N")
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_USAGE) from None
+    try:
+        qcp = load(artifact)
+        with open_backend(workers, dask) as backend:
+            dashboard = getattr(backend, "dashboard", "")
+            if dashboard:
+                typer.echo(f"dask dashboard: {dashboard}")
+            with progress_bar(sys.stderr.isatty()) as progress:
+                stored = run_stored_campaign(
+                    qcp, spec, out, backend, say=typer.echo, progress=progress
+                )
+    except (ChekhovRunError, OSError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    typer.echo(stored.result.table())
+    typer.echo(
+        f"{stored.ran} runs run, {stored.skipped} skipped (already on disk); "
+        f"runs: {stored.runs_path}, summary: {stored.summary_path}"
+    )
+
+
 def main() -> None:
     """Entry point of the ``qcp-run`` console script."""
     try:

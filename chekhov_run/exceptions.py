@@ -21,3 +21,7 @@ class ScheduleError(ChekhovRunError):
 
 class DispatchError(ChekhovRunError):
     """A plan cannot be dispatched on a plant (missing channels, bad options)."""
+
+
+class CampaignError(ChekhovRunError):
+    """A campaign's options, its results file or its cluster are unusable."""

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 
 from chekhov_run.artifact import QualitativeControlPlan
@@ -23,6 +23,9 @@ __all__ = [
     "CampaignResult",
     "Rates",
     "RunResult",
+    "check_options",
+    "map_batches",
+    "run_batch",
     "run_campaign",
     "run_event_jumps",
     "wilson_interval",
@@ -77,6 +80,41 @@ def _run_trial(
             run = _judged_run(qcp, executor, start, jump, schedule, timed.index, magnitude)
             out.append(replace(run, viable=viable))
     return out
+
+
+def run_batch(
+    qcp: QualitativeControlPlan,
+    batch: Sequence[Trial],
+    magnitudes: Sequence[float],
+    kind: Kind,
+    executors: Sequence[str],
+) -> list[RunResult]:
+    """Run a batch of trials one after another: one task of a distributed campaign.
+
+    Args:
+        qcp: the plan.
+        batch: the trials (from :func:`~chekhov_run.campaign.trials.trials`).
+        magnitudes: the bins ([m/s] or [m]).
+        kind: ``velocity`` or ``position``.
+        executors: which executors.
+
+    Returns:
+        The results in (trial, bin, executor) order, as :func:`run_campaign` orders them.
+    """
+    return [r for t in batch for r in _run_trial(qcp, t, magnitudes, kind, executors)]
+
+
+def check_options(kind: str, executors: Sequence[str]) -> None:
+    """Check a campaign's jump kind and executors.
+
+    Raises:
+        ValueError: an unknown kind or executor.
+    """
+    if kind not in ("velocity", "position"):
+        raise ValueError(f"kind must be 'velocity' or 'position'; got {kind!r}")
+    unknown = [e for e in executors if e not in EXECUTORS]
+    if unknown:
+        raise ValueError(f"unknown executors {unknown}; available: {', '.join(EXECUTORS)}")
 
 
 def _judged_run(
@@ -157,6 +195,54 @@ def _worker_trial(
     qcp = _WORKER["qcp"]
     assert isinstance(qcp, QualitativeControlPlan)
     return _run_trial(qcp, *args)
+
+
+def _worker_batch(
+    args: tuple[list[Trial], tuple[float, ...], Kind, tuple[str, ...]],
+) -> list[RunResult]:
+    qcp = _WORKER["qcp"]
+    assert isinstance(qcp, QualitativeControlPlan)
+    return run_batch(qcp, *args)
+
+
+def map_batches(
+    qcp: QualitativeControlPlan,
+    batches: Sequence[Sequence[Trial]],
+    magnitudes: Sequence[float],
+    kind: Kind,
+    executors: Sequence[str],
+    workers: int = 1,
+) -> Iterator[list[RunResult]]:
+    """Run batches of trials in local processes; yield each batch's results as it finishes.
+
+    Args:
+        qcp: the plan.
+        batches: the trials, in batches (one task each).
+        magnitudes: the bins ([m/s] or [m]).
+        kind: ``velocity`` or ``position``.
+        executors: which executors.
+        workers: local processes (1: in this process, in order).
+
+    Yields:
+        Each batch's results (:func:`run_batch`), in the order the batches finish.
+    """
+    bins, chosen = tuple(float(m) for m in magnitudes), tuple(executors)
+    if workers <= 1 or len(batches) <= 1:
+        for batch in batches:
+            yield run_batch(qcp, batch, bins, kind, chosen)
+        return
+    # fork: the workers inherit the loaded plan instead of reading it again.
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_init_worker, initargs=(qcp,)
+    ) as pool:
+        futures = [pool.submit(_worker_batch, (list(b), bins, kind, chosen)) for b in batches]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:  # stopped early (an error, Ctrl-C): drop what has not started
+            for future in futures:
+                future.cancel()
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -315,11 +401,7 @@ def run_campaign(
     Raises:
         ValueError: an unknown kind or executor, or a plan without a ``cm_*`` system.
     """
-    if kind not in ("velocity", "position"):
-        raise ValueError(f"kind must be 'velocity' or 'position'; got {kind!r}")
-    unknown = [e for e in executors if e not in EXECUTORS]
-    if unknown:
-        raise ValueError(f"unknown executors {unknown}; available: {', '.join(EXECUTORS)}")
+    check_options(kind, executors)
     drawn = trials(qcp, runs, seed)
     bins, chosen = tuple(float(m) for m in magnitudes), tuple(executors)
     if workers > 1 and runs > 1:
