@@ -13,11 +13,13 @@ import h5py
 import numpy as np
 
 from chekhov_compile.exceptions import ArtifactWriteError
+from chekhov_compile.temporal import seconds_to_ticks
 from chekhov_run import layout
 from chekhov_run.atomic import atomic_output
 
 if TYPE_CHECKING:
     from chekhov_compile.compiler import CompiledPlan
+    from chekhov_compile.contingent import Contingency
     from chekhov_compile.flowtubes.tubes import ActivityTubes
 
 COMPILER_NAME = "chekhov qsp-compile 0.1.0"
@@ -82,8 +84,53 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     ticks = np.array([e[2] for e in edges], dtype=np.int64)
     f.create_dataset(layout.EDGES_WEIGHT_TICKS, data=ticks)
     f.create_dataset(layout.EDGES_WEIGHT, data=ticks.astype(np.float64) / tps)
+    if compiled.contingency is not None:
+        _write_contingency(f, compiled.contingency, tps)
     for i, result in enumerate(compiled.activities):
         _write_activity(f.create_group(f"{layout.ACTIVITIES}/{i:04d}"), result, compiled)
+
+
+def _ticks(seconds: float) -> int:
+    ticks = seconds_to_ticks(seconds)
+    assert isinstance(ticks, int), "a contingent link's bounds are finite"
+    return ticks
+
+
+def _write_contingency(f: h5py.File, contingency: Contingency, tps: int) -> None:
+    """Write the contingent links, the DC network's waits and edges (``temporal/contingent``)."""
+    links, network = contingency.links, contingency.network
+    _text_dataset(f, layout.CONT_EVENTS, list(network.event_names))
+
+    def ints(name: str, values: list[int]) -> None:
+        f.create_dataset(name, data=np.array(values, dtype=np.int64))
+
+    def seconds(name: str, values: list[float]) -> None:
+        f.create_dataset(name, data=np.array(values, dtype=np.float64))
+
+    ints(layout.CONT_LINK_CONSTRAINT, [link.constraint for link in links])
+    ints(layout.CONT_LINK_FROM, [link.activation for link in links])
+    ints(layout.CONT_LINK_TO, [link.contingent for link in links])
+    seconds(layout.CONT_LINK_MIN, [link.lo for link in links])
+    seconds(layout.CONT_LINK_MAX, [link.hi for link in links])
+    ints(layout.CONT_LINK_MIN_TICKS, [_ticks(link.lo) for link in links])
+    ints(layout.CONT_LINK_MAX_TICKS, [_ticks(link.hi) for link in links])
+    seconds(layout.CONT_LINK_LEAD, [link.lead for link in links])
+    seconds(layout.CONT_LINK_ACCURACY, [link.accuracy for link in links])
+    ints(layout.CONT_LINK_PREDICTION, list(contingency.predictions))
+    waits = network.waits
+    ints(layout.CONT_WAIT_WAITER, [w.waiter for w in waits])
+    ints(layout.CONT_WAIT_ANCHOR, [w.activation for w in waits])
+    ints(layout.CONT_WAIT_RELEASE, [w.contingent for w in waits])
+    ints(layout.CONT_WAIT_LINK, [contingency.link_of[w.link] for w in waits])
+    delays = np.array([w.delay_ticks for w in waits], dtype=np.int64)
+    f.create_dataset(layout.CONT_WAIT_DELAY_TICKS, data=delays)
+    f.create_dataset(layout.CONT_WAIT_DELAY, data=delays.astype(np.float64) / tps)
+    edges = network.edges
+    ints(layout.CONT_EDGES_FROM, [e[0] for e in edges])
+    ints(layout.CONT_EDGES_TO, [e[1] for e in edges])
+    weights = np.array([e[2] for e in edges], dtype=np.int64)
+    f.create_dataset(layout.CONT_EDGES_WEIGHT_TICKS, data=weights)
+    f.create_dataset(layout.CONT_EDGES_WEIGHT, data=weights.astype(np.float64) / tps)
 
 
 def _window(value: tuple[float | None, float | None]) -> np.ndarray:

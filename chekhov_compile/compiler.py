@@ -1,11 +1,24 @@
-"""The compile pipeline: a plan document in, a :class:`CompiledPlan` ready to be written out."""
+"""The compile pipeline: a plan document in, a :class:`CompiledPlan` ready to be written out.
+
+Contingent links (``contingent: true``) are checked for dynamic controllability
+(:mod:`chekhov_compile.contingent`, Morris 2014); for consistency, the windows and the
+flow tubes the rest of the pipeline treats each as its requirement ``[min, max]`` (the
+STN projection), exactly as an ordinary constraint, so a plan without contingent links
+compiles as it always did.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
-from chekhov_compile.flowtubes.tubes import ActivityTubes, ProgressCallback, compile_tubes
+from chekhov_compile.contingent import Contingency, check_plan_controllability, plan_links
+from chekhov_compile.flowtubes.tubes import (
+    ActivityTubes,
+    ProgressCallback,
+    compile_tubes,
+    dynamics_constraints,
+)
 from chekhov_compile.plan import PlanDocument, load_plan
 from chekhov_compile.temporal import (
     TICKS_PER_SECOND,
@@ -31,6 +44,8 @@ class CompiledPlan:
         method: how the cross sections were computed: ``"exact"`` or ``"lp"``.
         tube_kind: which sections: ``"stepwise"`` (viable, a setpoint re-chosen every
             control period) or ``"constant"`` (the paper's, one constant setpoint).
+        contingency: the contingent links and the dynamically controllable network with
+            its waits; None when the plan has no contingent link.
     """
 
     plan_name: str
@@ -42,6 +57,7 @@ class CompiledPlan:
     activities: list[ActivityTubes]
     method: str = "exact"
     tube_kind: str = "stepwise"
+    contingency: Contingency | None = None
 
     def summary(self) -> str:
         """Return a one-line summary: events, dispatchable edges, activities, sections."""
@@ -55,11 +71,21 @@ class CompiledPlan:
                 f", {len(self.activities)} activities, {sections} {kind}{self.method} "
                 "cross sections"
             )
+        if self.contingency is not None:
+            links, waits = len(self.contingency.links), len(self.contingency.network.waits)
+            text += (
+                f", {links} contingent link{'' if links == 1 else 's'} (dynamically "
+                f"controllable, {waits} wait{'' if waits == 1 else 's'})"
+            )
         return text
 
 
 def plan_constraints(document: PlanDocument) -> list[TemporalConstraint]:
-    """Return the plan's own temporal constraints, labelled the way the user wrote them."""
+    """Return the plan's own temporal constraints, labelled the way the user wrote them.
+
+    A contingent link is among them as its requirement ``[min, max]`` (the STN
+    projection); ``constraints[k]`` is the k-th item, then one per activity.
+    """
     plan = document.plan
     index = {name: i for i, name in enumerate(plan.events)}
     constraints = []
@@ -107,13 +133,25 @@ def compile_document(
     Raises:
         InconsistentPlanError: the plan's timing contradicts itself (or the dynamics').
         DynamicsError: the plant's dynamics cannot meet the plan.
+        NotControllableError: the plan has contingent links and is not dynamically
+            controllable (with the dynamics' windows, if not already without them).
     """
     plan = document.plan
     constraints = plan_constraints(document)
     plan_network = compile_network(list(plan.events), constraints)
+    links = plan_links(plan)
+    link_constraints = {link.constraint for link in links}
+    requirements = [c for k, c in enumerate(constraints) if k not in link_constraints]
+    if links and plan.activities:
+        # Fail before the flow tubes when the plan's own timing is not controllable.
+        check_plan_controllability(plan, links, requirements)
     activities, network = compile_tubes(
         plan, constraints, plan_network, method=method, kind=tubes, progress=progress
     )
+    contingency = None
+    if links:
+        requirements += dynamics_constraints(activities)
+        contingency = check_plan_controllability(plan, links, requirements)
     return CompiledPlan(
         plan_name=plan.name,
         control_period=float(plan.control_period),
@@ -124,6 +162,7 @@ def compile_document(
         activities=activities,
         method=method,
         tube_kind=tubes,
+        contingency=contingency,
     )
 
 

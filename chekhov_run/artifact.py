@@ -49,6 +49,16 @@ class QualitativeControlPlan:
         tube_kind: which sections: "stepwise" (viable: the states from which setpoints
             re-chosen every control period reach the goal) or "constant" (the paper's:
             one constant setpoint).
+        contingent: the contingent links, in plan order (empty: none); the world picks
+            when their ``to_event`` happens. ``dispatchable_edges`` treats each as the
+            ordinary constraint ``[lo, hi]`` (the STN projection).
+        waits: the dynamically controllable network's waits: ``waiter`` may not happen
+            before ``anchor + delay`` unless ``release`` has happened.
+        dc_events: the events of the dynamically controllable network: ``events``, then
+            one prediction event per link predicted ahead (``ContingentLink.prediction``);
+            empty without contingent links.
+        dc_edges: that network's ordinary edges ``(from, to, weight)``: t_to − t_from ≤
+            weight [s], the requirements and every edge the DC check derived.
     """
 
     path: Path
@@ -66,6 +76,10 @@ class QualitativeControlPlan:
     activities: Mapping[str, ActivityPlan]
     tube_method: str = "exact"
     tube_kind: str = "stepwise"
+    contingent: tuple[ContingentLink, ...] = ()
+    waits: tuple[Wait, ...] = ()
+    dc_events: tuple[str, ...] = ()
+    dc_edges: tuple[tuple[str, str, float], ...] = ()
 
     def event_index(self, name: str) -> int:
         """Return the index of event ``name``.
@@ -88,6 +102,61 @@ class QualitativeControlPlan:
         """
         i, j = self.event_index(from_event), self.event_index(to_event)
         return float(-self.distance[j, i]), float(self.distance[i, j])
+
+
+@dataclass(frozen=True)
+class ContingentLink:
+    """A contingent link: the world picks t(to_event) − t(from_event) in [lo, hi].
+
+    Attributes:
+        constraint: its index in the plan's ``constraints``.
+        from_event: the event that starts the uncontrollable duration.
+        to_event: the contingent event, which the plant reports.
+        lo: shortest duration [s].
+        hi: longest duration [s].
+        lead: the plant predicts ``to_event`` this long before its predicted time [s];
+            NaN: observed only when it happens.
+        accuracy: the prediction's worst error [s]; NaN without a prediction.
+        prediction: the prediction event of the DC network (``dc_events``), or None.
+    """
+
+    constraint: int
+    from_event: str
+    to_event: str
+    lo: float  # [s]
+    hi: float  # [s]
+    lead: float  # [s]
+    accuracy: float  # [s]
+    prediction: str | None
+
+
+@dataclass(frozen=True)
+class Wait:
+    """``waiter`` may not happen before ``anchor + delay`` unless ``release`` has happened.
+
+    Attributes:
+        waiter: the executable event that waits.
+        anchor: the event the wait counts from: a link's ``from_event``, or its
+            prediction event.
+        release: the contingent event (or prediction event) whose occurrence ends the wait.
+        delay: the wait after ``anchor`` [s].
+        delay_ticks: the same in exact integer ticks.
+        link: index in ``QualitativeControlPlan.contingent`` of the link it comes from.
+    """
+
+    waiter: str
+    anchor: str
+    release: str
+    delay: float  # [s]
+    delay_ticks: int
+    link: int
+
+    def describe(self) -> str:
+        """Return the wait in words, e.g. ``foot waits until launch + 1.3 s unless ball ...``."""
+        return (
+            f"{self.waiter} waits until {self.anchor} + {self.delay:.6g} s unless "
+            f"{self.release} has happened"
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -377,6 +446,9 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
             f"{path}: damaged plan file: attribute {layout.ATTR_TUBE_KIND!r} is "
             f"{tube_kind!r}, expected 'stepwise' or 'constant'"
         )
+    contingency = _Contingency()
+    if layout.CONTINGENT in f:
+        contingency = _read_contingency(path, f, events, ticks_per_second)
     activities: dict[str, ActivityPlan] = {}
     if layout.ACTIVITIES in f:
         group = f[layout.ACTIVITIES]
@@ -399,7 +471,131 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         activities=activities,
         tube_method=_text(f.attrs.get(layout.ATTR_TUBE_METHOD, "exact")),
         tube_kind=tube_kind,
+        contingent=contingency.links,
+        waits=contingency.waits,
+        dc_events=contingency.events,
+        dc_edges=contingency.edges,
     )
+
+
+@dataclass(frozen=True)
+class _Contingency:
+    links: tuple[ContingentLink, ...] = ()
+    waits: tuple[Wait, ...] = ()
+    events: tuple[str, ...] = ()
+    edges: tuple[tuple[str, str, float], ...] = ()
+
+
+def _read_contingency(
+    path: Path, f: h5py.File, events: list[str], ticks_per_second: int
+) -> _Contingency:
+    """Read and check ``temporal/contingent``: links, waits and the DC network's edges."""
+
+    def ints(name: str) -> np.ndarray:
+        return np.array(f[name], dtype=np.int64).reshape(-1)
+
+    def floats(name: str) -> np.ndarray:
+        return np.array(f[name], dtype=np.float64).reshape(-1)
+
+    def damaged(what: str) -> ArtifactError:
+        return ArtifactError(f"{path}: damaged plan file: {layout.CONTINGENT}: {what}")
+
+    try:
+        dc_events = list(f[layout.CONT_EVENTS].asstr()[:])
+        constraint = ints(layout.CONT_LINK_CONSTRAINT)
+        link_from, link_to = ints(layout.CONT_LINK_FROM), ints(layout.CONT_LINK_TO)
+        lo, hi = floats(layout.CONT_LINK_MIN), floats(layout.CONT_LINK_MAX)
+        lo_ticks, hi_ticks = ints(layout.CONT_LINK_MIN_TICKS), ints(layout.CONT_LINK_MAX_TICKS)
+        lead, accuracy = floats(layout.CONT_LINK_LEAD), floats(layout.CONT_LINK_ACCURACY)
+        prediction = ints(layout.CONT_LINK_PREDICTION)
+        waiter, anchor = ints(layout.CONT_WAIT_WAITER), ints(layout.CONT_WAIT_ANCHOR)
+        release, link = ints(layout.CONT_WAIT_RELEASE), ints(layout.CONT_WAIT_LINK)
+        delay, delay_ticks = floats(layout.CONT_WAIT_DELAY), ints(layout.CONT_WAIT_DELAY_TICKS)
+        edge_from, edge_to = ints(layout.CONT_EDGES_FROM), ints(layout.CONT_EDGES_TO)
+        weight = floats(layout.CONT_EDGES_WEIGHT)
+        weight_ticks = ints(layout.CONT_EDGES_WEIGHT_TICKS)
+    except (KeyError, OSError, ValueError, TypeError) as exc:
+        raise damaged(f"incomplete: {_one_line(exc)}") from exc
+    n, m = len(events), len(dc_events)
+    k = len(constraint)
+    if dc_events[:n] != events or m > n + k or len(set(dc_events)) != m:
+        raise damaged("its events are not the plan's events and one prediction per link")
+    columns = (link_from, link_to, lo, hi, lo_ticks, hi_ticks, lead, accuracy, prediction)
+    if k == 0 or any(len(c) != k for c in columns):
+        raise damaged("link arrays of unequal length (or no link)")
+    observed = ~np.isnan(lead)
+    if (
+        constraint.min() < 0
+        or min(link_from.min(), link_to.min()) < 0
+        or max(link_from.max(), link_to.max()) >= n
+        or np.any(link_from == link_to)
+        or len(set(link_to.tolist())) != k
+        or not (np.isfinite(lo).all() and np.isfinite(hi).all())
+        or np.any(lo < 0)
+        or np.any(lo_ticks >= hi_ticks)
+        or not np.allclose(lo, lo_ticks / ticks_per_second, rtol=0, atol=1e-9)
+        or not np.allclose(hi, hi_ticks / ticks_per_second, rtol=0, atol=1e-9)
+        or not np.array_equal(observed, ~np.isnan(accuracy))
+        or not np.isfinite(lead[observed]).all()
+        or not np.isfinite(accuracy[observed]).all()
+        or np.any(accuracy[observed] <= 0)
+        or np.any(accuracy[observed] > lead[observed])
+        or np.any(lead[observed] > lo[observed])
+        or not np.array_equal(prediction >= 0, observed)
+        or sorted(prediction[observed].tolist()) != list(range(n, m))
+    ):
+        raise damaged("a contingent link has bounds, events or a prediction out of range")
+    if len({len(waiter), len(anchor), len(release), len(link), len(delay), len(delay_ticks)}) != 1:
+        raise damaged("wait arrays of unequal length")
+    if len(waiter) and (
+        waiter.min() < 0
+        or waiter.max() >= n
+        or min(anchor.min(), release.min()) < 0
+        or max(anchor.max(), release.max()) >= m
+        or link.min() < 0
+        or link.max() >= k
+        or not np.isfinite(delay).all()
+        or not np.allclose(delay, delay_ticks / ticks_per_second, rtol=0, atol=1e-9)
+    ):
+        raise damaged("a wait refers to a missing event or link, or has no finite delay")
+    if len({len(edge_from), len(edge_to), len(weight), len(weight_ticks)}) != 1:
+        raise damaged("edge arrays of unequal length")
+    if len(edge_from) and (
+        min(edge_from.min(), edge_to.min()) < 0
+        or max(edge_from.max(), edge_to.max()) >= m
+        or not np.isfinite(weight).all()
+        or not np.allclose(weight, weight_ticks / ticks_per_second, rtol=0, atol=1e-9)
+    ):
+        raise damaged("an edge refers to a missing event or has no finite weight")
+    links = tuple(
+        ContingentLink(
+            constraint=int(constraint[i]),
+            from_event=events[link_from[i]],
+            to_event=events[link_to[i]],
+            lo=float(lo[i]),
+            hi=float(hi[i]),
+            lead=float(lead[i]),
+            accuracy=float(accuracy[i]),
+            prediction=dc_events[prediction[i]] if prediction[i] >= 0 else None,
+        )
+        for i in range(k)
+    )
+    waits = tuple(
+        Wait(
+            waiter=events[waiter[i]],
+            anchor=dc_events[anchor[i]],
+            release=dc_events[release[i]],
+            delay=float(delay[i]),
+            delay_ticks=int(delay_ticks[i]),
+            link=int(link[i]),
+        )
+        for i in range(len(waiter))
+    )
+    edges = tuple(
+        (dc_events[i], dc_events[j], float(w))
+        for i, j, w in zip(edge_from.tolist(), edge_to.tolist(), weight, strict=True)
+    )
+    return _Contingency(links, waits, tuple(dc_events), edges)
 
 
 def _pair(value: object) -> tuple[float, float]:

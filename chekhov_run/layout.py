@@ -33,6 +33,33 @@ EDGES_TO = "temporal/edges/to"  # (m,) event index
 EDGES_WEIGHT = "temporal/edges/weight"  # (m,) [s]: t_to - t_from <= weight
 EDGES_WEIGHT_TICKS = "temporal/edges/weight_ticks"  # (m,) the same, exact integer ticks
 
+# Contingent links and the dynamically controllable network: only in the files of plans
+# with contingent links (a file without this group has none, so other files are as before).
+CONTINGENT = "temporal/contingent"
+# The DC network's events: temporal/events, then one "<event> (predicted)" per link
+# observed early; the indices below (except links/from, links/to, waits/waiter) are into it.
+CONT_EVENTS = "temporal/contingent/events"  # (n + p,) str
+CONT_LINK_CONSTRAINT = "temporal/contingent/links/constraint"  # (k,) the plan constraint
+CONT_LINK_FROM = "temporal/contingent/links/from"  # (k,) activation event (temporal/events)
+CONT_LINK_TO = "temporal/contingent/links/to"  # (k,) contingent event (temporal/events)
+CONT_LINK_MIN = "temporal/contingent/links/min"  # (k,) [s] shortest duration
+CONT_LINK_MAX = "temporal/contingent/links/max"  # (k,) [s] longest duration
+CONT_LINK_MIN_TICKS = "temporal/contingent/links/min_ticks"  # (k,) the same, integer ticks
+CONT_LINK_MAX_TICKS = "temporal/contingent/links/max_ticks"  # (k,) the same, integer ticks
+CONT_LINK_LEAD = "temporal/contingent/links/lead"  # (k,) [s] prediction lead, NaN: none
+CONT_LINK_ACCURACY = "temporal/contingent/links/accuracy"  # (k,) [s] its accuracy, NaN: none
+CONT_LINK_PREDICTION = "temporal/contingent/links/prediction"  # (k,) its prediction event, -1
+CONT_WAIT_WAITER = "temporal/contingent/waits/waiter"  # (w,) the waiting event (temporal/events)
+CONT_WAIT_ANCHOR = "temporal/contingent/waits/anchor"  # (w,) the event the wait counts from
+CONT_WAIT_RELEASE = "temporal/contingent/waits/release"  # (w,) contingent event ending it
+CONT_WAIT_LINK = "temporal/contingent/waits/link"  # (w,) row of links/ it comes from
+CONT_WAIT_DELAY = "temporal/contingent/waits/delay"  # (w,) [s] after the anchor
+CONT_WAIT_DELAY_TICKS = "temporal/contingent/waits/delay_ticks"  # (w,) the same, integer ticks
+CONT_EDGES_FROM = "temporal/contingent/edges/from"  # (q,) DC network edge source
+CONT_EDGES_TO = "temporal/contingent/edges/to"  # (q,) edge target
+CONT_EDGES_WEIGHT = "temporal/contingent/edges/weight"  # (q,) [s]: t_to - t_from <= weight
+CONT_EDGES_WEIGHT_TICKS = "temporal/contingent/edges/weight_ticks"  # (q,) the same, ticks
+
 # Activities: one group each, ``activities/0000``, ``activities/0001``, … in plan order (the
 # name is an attribute, so any activity name is safe).
 ACTIVITIES = "activities"

@@ -56,6 +56,7 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
         lines.append(f"  t({b}) - t({a}) <= {format_seconds(w)} s")
     if len(shown) < m:
         lines.append(f"  ... {m - len(shown)} more (--all lists them)")
+    lines += _contingency_lines(qcp)
     if qcp.activities:
         lines.append(
             f"activities: {len(qcp.activities)}, {qcp.tube_kind} {qcp.tube_method} cross sections "
@@ -81,3 +82,29 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
             if act.note:
                 lines.append(f"  {'':<{width}}  note: {act.note}")
     return "\n".join(lines)
+
+
+def _contingency_lines(qcp: QualitativeControlPlan) -> list[str]:
+    """The contingent links and the waits in words (nothing when the plan has no link)."""
+    if not qcp.contingent:
+        return []
+    lines = [
+        f"contingent links: {len(qcp.contingent)} (the world picks when; dynamically "
+        f"controllable with {len(qcp.waits)} wait(s) and {len(qcp.dc_edges)} edges)"
+    ]
+    for link in qcp.contingent:
+        if link.prediction is None:
+            seen = "observed when it happens"
+        else:
+            seen = (
+                f"predicted {format_seconds(link.lead)} s ahead within "
+                f"±{format_seconds(link.accuracy)} s ({link.prediction!r})"
+            )
+        lines.append(
+            f"  {link.to_event} happens {format_seconds(link.lo)} to "
+            f"{format_seconds(link.hi)} s after {link.from_event} "
+            f"(constraints[{link.constraint}]), {seen}"
+        )
+    for wait in qcp.waits:
+        lines.append(f"  wait: {wait.describe()}")
+    return lines

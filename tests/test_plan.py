@@ -597,7 +597,7 @@ def test_every_problem_is_reported_in_file_order() -> None:
         "the minimum is 0.0001 [s] (MIN_CONTROL_PERIOD)\n"
         f"{source}:6:19: constraints[0].to: unknown event 'doen'; events are: start, done\n"
         f"{source}:7:29: constraints[1].mx: unknown field 'mx' (did you mean 'max'?); "
-        "allowed fields are: from, to, min, max"
+        "allowed fields are: from, to, min, max, contingent, observation"
     )
     assert [issue.line for issue in info.value.issues] == [3, 6, 7]
     assert info.value.source == str(source)

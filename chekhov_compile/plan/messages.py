@@ -125,6 +125,7 @@ def _message(error: Any, loc: Loc, is_key: bool) -> str:
         "finite_number": lambda: f"expected a finite number, got {show(value)}",
         "float_type": lambda: f"expected a number, got {describe(value)}",
         "float_parsing": lambda: f"expected a number, got {describe(value)}",
+        "bool_type": lambda: f"expected true or false, got {describe(value)}",
         "string_type": lambda: f"expected a name or text, got {describe(value)}",
         "string_pattern_mismatch": lambda: (
             f"invalid name {show(value)}: use letters, digits, '_', '-' or '.', starting "

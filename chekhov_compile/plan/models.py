@@ -38,6 +38,7 @@ from chekhov_compile.plan.limits import (
 from chekhov_compile.plan.references import reference_problems
 from chekhov_compile.plan.text import show
 from chekhov_compile.plan.yaml_source import format_loc
+from chekhov_compile.temporal import TICKS_PER_SECOND, seconds_to_ticks
 
 _NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_.\-]*$"
 
@@ -331,8 +332,68 @@ class Activity(_Model):
     )
 
 
+def _ticks(t: float) -> int:
+    """``t`` [s] in the temporal compiler's integer ticks, rounded as it rounds them."""
+    ticks = seconds_to_ticks(t)
+    assert isinstance(ticks, int), "only finite times are converted"
+    return ticks
+
+
+class Observation(_Model):
+    """How the plant observes a contingent event ahead of time: predicted ``lead`` before it.
+
+    The plant reports a predicted time ``p`` of the contingent event ``lead`` seconds
+    before ``p``, and the event then happens within ``p ± accuracy``. The compiler checks
+    dynamic controllability under that promise (``chekhov_compile.dc.with_prediction``):
+    it needs ``0 < accuracy ≤ lead ≤ min`` of the link.
+    """
+
+    lead: FiniteFloat = Field(
+        description="How long before the predicted time the prediction is known [s], "
+        "> 0, at least `accuracy` and at most the link's `min`."
+    )
+    accuracy: FiniteFloat = Field(
+        description="The prediction's worst error [s], > 0: the event happens within "
+        "± accuracy of the predicted time."
+    )
+
+    @field_validator("lead", "accuracy")
+    @classmethod
+    def _positive(cls, value: float, info: ValidationInfo) -> float:
+        if value <= 0:
+            raise PydanticCustomError(
+                "chekhov_observation",
+                "{field} must be > 0 [s], got {value}",
+                {"field": info.field_name, "value": show(value)},
+            )
+        return value
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Observation:
+        if self.accuracy > self.lead:
+            raise PydanticCustomError(
+                "chekhov_observation",
+                "accuracy {accuracy} [s] is larger than lead {lead} [s]; a prediction needs "
+                "0 < accuracy ≤ lead (it comes no later than the earliest time it allows)",
+                {"accuracy": show(self.accuracy), "lead": show(self.lead)},
+            )
+        if _ticks(self.lead - self.accuracy) >= _ticks(self.lead + self.accuracy):
+            raise PydanticCustomError(
+                "chekhov_observation",
+                "accuracy {accuracy} [s] is below the compiler's time resolution of "
+                "{resolution} [s]",
+                {"accuracy": show(self.accuracy), "resolution": show(1 / TICKS_PER_SECOND)},
+            )
+        return self
+
+
 class Constraint(_Model):
-    """A temporal constraint ``min ≤ t(to) − t(from) ≤ max`` [s]."""
+    """A temporal constraint ``min ≤ t(to) − t(from) ≤ max`` [s], or a contingent link.
+
+    With ``contingent: true`` the world, not the executive, chooses when ``to`` happens,
+    between ``min`` and ``max`` after ``from``; the executive observes it when it happens,
+    or earlier as ``observation`` says.
+    """
 
     # Editors then flag a constraint without bounds, as validation does.
     model_config = ConfigDict(
@@ -352,6 +413,18 @@ class Constraint(_Model):
         description="Largest t(to) − t(from) [s]; may be .inf (the default). Give at "
         "least one of min, max.",
         json_schema_extra=_no_default,
+    )
+
+    contingent: Annotated[bool, Strict()] = Field(
+        default=False,
+        description="true: a contingent link: the world picks t(to) − t(from) in "
+        "[min, max] (finite, 0 ≤ min < max) and `to` is an event the plant reports. "
+        "Default false (the executive schedules both events).",
+    )
+    observation: Observation | None = Field(
+        default=None,
+        description="Contingent links only: the plant predicts `to` `lead` [s] ahead "
+        "within ± `accuracy` [s]. Omitted: `to` is observed when it happens.",
     )
 
     _two_events = field_validator("to_event")(
@@ -385,7 +458,62 @@ class Constraint(_Model):
                 "a constraint needs min or max [s] (min defaults to 0, max to .inf)",
             )
         _check_order(self.min, self.max, defaulted_min="min" not in self.model_fields_set)
+        if self.contingent:
+            self._check_contingent()
+        elif self.observation is not None:
+            raise PydanticCustomError(
+                "chekhov_contingent",
+                "observation is for contingent links only (add contingent: true, or drop "
+                "observation)",
+            )
         return self
+
+    def _check_contingent(self) -> None:
+        """The bounds of a contingent link: finite, ``0 ≤ min < max`` in integer ticks."""
+        if not (math.isfinite(self.min) and math.isfinite(self.max)):
+            raise PydanticCustomError(
+                "chekhov_contingent",
+                "a contingent link needs finite min and max [s] (the world picks "
+                "t(to) − t(from) in [min, max]), got [{lo}, {hi}]",
+                {"lo": show(self.min), "hi": show(self.max)},
+            )
+        if self.min < 0:
+            raise PydanticCustomError(
+                "chekhov_contingent",
+                "a contingent link needs 0 ≤ min [s] (to after from), got min {lo}",
+                {"lo": show(self.min)},
+            )
+        if _ticks(self.min) >= _ticks(self.max):
+            raise PydanticCustomError(
+                "chekhov_contingent",
+                "a contingent link needs min < max [s] (at least {resolution} [s] apart), "
+                "got [{lo}, {hi}]; a fixed duration is an ordinary constraint (drop "
+                "contingent)",
+                {
+                    "lo": show(self.min),
+                    "hi": show(self.max),
+                    "resolution": show(1 / TICKS_PER_SECOND),
+                },
+            )
+        seen = self.observation
+        if seen is not None and seen.lead > self.min:
+            raise PydanticCustomError(
+                "chekhov_contingent",
+                "observation lead {lead} [s] is longer than the link's min {lo} [s]: the "
+                "prediction would come before '{event}' happens (needs lead ≤ min)",
+                {"lead": show(seen.lead), "lo": show(self.min), "event": self.from_event},
+            )
+        if seen is not None and _ticks(self.min - seen.lead) >= _ticks(self.max - seen.lead):
+            raise PydanticCustomError(  # max − min of a few µs, lost in the subtraction
+                "chekhov_contingent",
+                "a contingent link needs min < max [s] (at least {resolution} [s] apart "
+                "once the observation lead is taken off), got [{lo}, {hi}]",
+                {
+                    "lo": show(self.min),
+                    "hi": show(self.max),
+                    "resolution": show(1 / TICKS_PER_SECOND),
+                },
+            )
 
 
 class Plan(_Model):

@@ -227,12 +227,97 @@ def _constraint_problems(data: Mapping[str, Any], names: _Names) -> list[Problem
     return problems
 
 
+def _contingent_links(data: Mapping[str, Any], names: _Names) -> list[tuple[int, str, str]]:
+    """(index, from, to) of each contingent constraint between known events."""
+    raw_constraints = data.get("constraints", [])
+    if not isinstance(raw_constraints, list) or len(raw_constraints) > MAX_CONSTRAINTS:
+        return []
+    return [
+        (index, c["from"], c["to"])
+        for index, c in enumerate(raw_constraints)
+        if isinstance(c, Mapping)
+        and c.get("contingent") is True
+        and _is_name(c.get("from"), names.events)
+        and _is_name(c.get("to"), names.events)
+    ]
+
+
+def _contingent_problems(data: Mapping[str, Any], names: _Names) -> list[Problem]:
+    """Contingent links: one per contingent event, not the start, no activity finish, no cycle."""
+    links = _contingent_links(data, names)
+    problems: list[Problem] = []
+    events = data.get("events")
+    start = events[0] if names.events is not None and isinstance(events, list) else None
+    finishes: dict[str, tuple[int, str]] = {}  # contingent event -> (constraint, from)
+    for index, source, target in links:
+        loc: Loc = ("constraints", index, "to")
+        if target == start:
+            problems.append(
+                (
+                    loc,
+                    f"the plan's start event '{target}' cannot be contingent: it happens at "
+                    "time 0, when the executive starts the plan",
+                )
+            )
+        elif target in finishes:
+            problems.append(
+                (
+                    loc,
+                    f"event '{target}' is already the contingent event of "
+                    f"constraints[{finishes[target][0]}]; an event can finish one contingent "
+                    "link only",
+                )
+            )
+        else:
+            finishes[target] = (index, source)
+    for index, activity in names.activities:
+        finish = activity.get("finish")
+        if isinstance(finish, str) and finish in finishes:
+            problems.append(
+                (
+                    ("activities", index, "finish"),
+                    f"activity '{activity.get('name')}' finishes at '{finish}', the "
+                    f"contingent event of constraints[{finishes[finish][0]}] that the world "
+                    "schedules; an activity must finish at an event the executive controls "
+                    f"(finish it at an event of its own and constrain that event against "
+                    f"'{finish}')",
+                )
+            )
+    # Each contingent event finishes one link here, so following the links backwards from
+    # one is a path that either reaches an executable event or closes a cycle.
+    reported: set[str] = set()
+    for event in finishes:
+        chain = [event]
+        while chain[-1] in finishes and finishes[chain[-1]][1] not in chain:
+            chain.append(finishes[chain[-1]][1])
+        last = chain[-1]
+        if last not in finishes or last in reported:
+            continue
+        cycle = chain[chain.index(finishes[last][1]) :]
+        reported.update(cycle)
+        first = min(finishes[e][0] for e in cycle)
+        forward = cycle[::-1]  # each event is the activation of the next one's link
+        begin = forward.index(next(finishes[e][1] for e in cycle if finishes[e][0] == first))
+        forward = [*forward[begin:], *forward[:begin]]
+        text = " => ".join([*forward, forward[0]])
+        problems.append(
+            (
+                ("constraints", first, "contingent"),
+                f"contingent links form a cycle: {text}; a chain of "
+                "contingent links must start at an event the executive schedules",
+            )
+        )
+    return problems
+
+
 def reference_problems(data: Any) -> list[Problem]:
     """Check names and references of plan-shaped data; return (field path, message) pairs.
 
     Works on raw (unvalidated) data too: malformed parts are skipped, since structural
     validation reports them. Checks unique event and activity names, that activities and
-    constraints name known events and systems, and the successor (`next`) rules.
+    constraints name known events and systems, the successor (`next`) rules, and the
+    contingent links' (one link per contingent event, never the plan's start, never an
+    activity's finish, no cycles of links).
 
     Args:
         data: a mapping shaped like a plan (from YAML, or ``Plan.model_dump(by_alias=True)``).
@@ -250,4 +335,5 @@ def reference_problems(data: Any) -> list[Problem]:
         *successor_problems,
         *_cycle_problems(names, successor),
         *_constraint_problems(data, names),
+        *_contingent_problems(data, names),
     ]
