@@ -185,7 +185,8 @@ def test_the_runtime_is_lean_no_qp_solver_on_the_ideal_plant(sway: Path) -> None
 
     code = (
         "import sys; import chekhov_run.cli; "
-        "heavy = ('h5py', 'qpsolvers', 'scipy', 'mujoco', 'pydantic', 'chekhov_compile'); "
+        "heavy = ('h5py', 'qpsolvers', 'scipy', 'mujoco', 'pydantic', 'chekhov_compile', "
+        "'dask', 'distributed'); "
         "loaded = [m for m in heavy if m in sys.modules]; assert not loaded, loaded; "
         "from chekhov_run import load; from chekhov_run.dispatcher import Dispatcher; "
         "from chekhov_run.plants.ideal import IdealPlant; "

@@ -15,6 +15,7 @@ batch being written. The file is created complete (written beside, then renamed)
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +52,7 @@ COLUMNS: dict[str, Any] = {
     "viable": np.int8,
 }
 _CHUNK = 1024  # rows per chunk
+LOCK_WAIT = 10.0  # [s] to wait for a file another process has open
 
 
 @dataclass(frozen=True)
@@ -85,14 +87,25 @@ def create_table(path: Path) -> None:
 
 
 def _open(path: Path, mode: str) -> h5py.File:
-    """Open a results table, checking that it is one."""
-    try:
-        f = h5py.File(path, mode)
-    except OSError as exc:
+    """Open a results table, checking that it is one.
+
+    A file another process holds open (HDF5 locks it: someone reading the results) is
+    tried again for up to :data:`LOCK_WAIT`.
+    """
+    deadline = time.monotonic() + LOCK_WAIT
+    while True:
+        try:
+            f = h5py.File(path, mode)
+            break
+        except OSError as exc:
+            if "lock" in str(exc).lower() and time.monotonic() < deadline:
+                time.sleep(0.05)
+                continue
+            error = exc
         raise CampaignError(
-            f"{path}: cannot open the campaign's results ({exc}); if it is damaged, move it "
+            f"{path}: cannot open the campaign's results ({error}); if it is damaged, move it "
             "away to start the campaign over"
-        ) from exc
+        ) from error
     found = f.attrs.get("format")
     found = found.decode() if isinstance(found, bytes) else found
     missing = [c for c in COLUMNS if c not in f]

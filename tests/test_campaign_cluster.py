@@ -1,0 +1,295 @@
+"""Campaigns into a folder: the HDF5 table, resuming, a Dask cluster, a SIGKILL midway."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.campaign import RunResult, run_campaign
+from chekhov_run.campaign.driver import (
+    RUNS_FILE,
+    SUMMARY_FILE,
+    CampaignSpec,
+    LocalBackend,
+    batch_size,
+    campaign_hash,
+    parse_address,
+    run_stored_campaign,
+)
+from chekhov_run.campaign.table import COLUMNS, Row, read_rows
+from chekhov_run.cli import app
+from chekhov_run.exceptions import CampaignError
+
+ROOT = Path(__file__).resolve().parent.parent
+BINS = "0.3,1.0"  # [m/s]
+RUNS = 8
+SEED = 11
+runner = CliRunner()
+
+
+def campaign_args(artifact: Path, out: Path, *extra: str) -> list[str]:
+    return [
+        "campaign",
+        str(artifact),
+        "--runs",
+        str(RUNS),
+        "--seed",
+        str(SEED),
+        "--bins",
+        BINS,
+        "-o",
+        str(out),
+        *extra,
+    ]
+
+
+def records(out: Path, campaign: str) -> list[Row]:
+    """The campaign's rows, in a fixed order (the file's is the order batches finished)."""
+    rows = read_rows(out / RUNS_FILE, campaign)
+    return sorted(rows, key=lambda r: (r.result.trial, r.result.magnitude, r.result.executor))
+
+
+def the_hash(out: Path) -> str:
+    return str(json.loads((out / SUMMARY_FILE).read_text())["campaign"])
+
+
+# --- fast: one executor, one bin, a few runs in this process --------------------------------
+
+
+SMALL = CampaignSpec(magnitudes=(1.0,), runs=3, seed=4, executors=("retiming",))
+
+
+def test_a_second_call_skips_every_run_and_writes_the_same_summary(
+    sway_qcp: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    said: list[str] = []
+    first = run_stored_campaign(sway_qcp, SMALL, tmp_path, batch=2)
+    summary = (tmp_path / SUMMARY_FILE).read_text()
+    again = run_stored_campaign(sway_qcp, SMALL, tmp_path, say=said.append)
+    assert (first.skipped, first.ran, again.skipped, again.ran) == (0, 3, 3, 0)
+    assert said == [
+        f"resuming campaign {first.campaign[:12]}: 3 of 3 runs already in "
+        f"{tmp_path / RUNS_FILE}, skipped"
+    ]
+    assert (tmp_path / SUMMARY_FILE).read_text() == summary
+    assert again.result == first.result
+    assert (
+        first.result.results == run_campaign(sway_qcp, (1.0,), 3, 4, executors=["retiming"]).results
+    )
+
+
+def test_each_record_carries_its_seeds(sway_qcp: QualitativeControlPlan, tmp_path: Path) -> None:
+    from chekhov_run.campaign import trials
+
+    stored = run_stored_campaign(sway_qcp, SMALL, tmp_path, batch=1)
+    rows = records(tmp_path, stored.campaign)
+    drawn = trials(sway_qcp, SMALL.runs, SMALL.seed)
+    assert [(r.result.trial, r.seed, r.start_seed) for r in rows] == [
+        (t.index, 4, t.start_seed) for t in drawn
+    ]
+    summary = json.loads(stored.summary_path.read_text())
+    (cell,) = summary["cells"]
+    assert cell["n"] == 3 and sum(cell["counts"].values()) == 3
+    lo, hi = cell["success_interval"]
+    assert 0.0 <= lo <= cell["success"] <= hi <= 1.0
+    assert summary["table"] == stored.result.table()
+    assert summary["viable_share"][0]["bin"] == 1.0
+
+
+def test_rows_past_the_committed_count_are_ignored_and_overwritten(
+    sway_qcp: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    spec = replace(SMALL, runs=2)
+    stored = run_stored_campaign(sway_qcp, spec, tmp_path)
+    path = tmp_path / RUNS_FILE
+    with h5py.File(path, "r+") as f:  # what a kill in the middle of an append leaves
+        n = int(f.attrs["rows"])
+        for name in COLUMNS:
+            f[name].resize((n + 5,))
+        f["campaign"][n:] = np.array([stored.campaign.encode()] * 5, dtype="S64")
+        f["run"][n:] = 0
+        f["executor"][n:] = ["retiming"] * 5
+        f["outcome"][n:] = ["junk"] * 5
+    assert len(read_rows(path, stored.campaign)) == n
+    more = run_stored_campaign(sway_qcp, replace(spec, seed=5), tmp_path)  # another campaign
+    assert more.skipped == 0 and more.campaign != stored.campaign
+    with h5py.File(path, "r") as f:
+        assert int(f.attrs["rows"]) == f["run"].shape[0] == 2 * n
+        assert b"junk" not in [bytes(o) for o in f["outcome"][:]]
+    assert run_stored_campaign(sway_qcp, spec, tmp_path).skipped == 2
+
+
+def test_a_foreign_file_is_refused_with_its_path(
+    sway_qcp: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    (tmp_path / RUNS_FILE).write_bytes(b"not hdf5 at all")
+    with pytest.raises(CampaignError, match="cannot open the campaign's results") as info:
+        run_stored_campaign(sway_qcp, SMALL, tmp_path)
+    assert str(tmp_path / RUNS_FILE) in str(info.value)
+    assert "move it away to start the campaign over" in str(info.value)
+
+
+def test_the_hash_covers_the_plan_and_every_option(sway_qcp: QualitativeControlPlan) -> None:
+    spec = CampaignSpec(magnitudes=(0.3, 1.0), runs=8, seed=1)
+    others = [
+        replace(spec, magnitudes=(0.3,)),
+        replace(spec, magnitudes=(0.3, 1.0000000001)),
+        replace(spec, runs=9),
+        replace(spec, seed=2),
+        replace(spec, kind="position"),
+        replace(spec, executors=("retiming",)),
+    ]
+    hashes = {campaign_hash(sway_qcp, s) for s in [spec, *others]}
+    assert len(hashes) == 1 + len(others)
+    assert campaign_hash(sway_qcp, spec) == campaign_hash(sway_qcp, replace(spec))
+    constant = replace(sway_qcp, tube_kind="constant")
+    assert campaign_hash(constant, spec) != campaign_hash(sway_qcp, spec)
+
+
+def test_batches_last_a_tenth_of_a_second_unless_a_worker_would_idle() -> None:
+    assert batch_size(0.2, 1000, 2) == 1
+    assert batch_size(0.01, 1000, 2) == 10  # 10 trials of 10 ms: 100 ms
+    assert batch_size(0.01, 16, 2) == 2  # 8 tasks, 4 per worker
+    assert batch_size(0.0, 3, 4) == 1
+
+
+def test_dask_addresses() -> None:
+    assert parse_address("local:2") == ("", 2)
+    assert parse_address("tcp://10.0.0.1:8786") == ("tcp://10.0.0.1:8786", 0)
+    with pytest.raises(ValueError, match=r"expected local:N with N ≥ 1 workers"):
+        parse_address("local:0")
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--dask", "local:two"], "error: --dask 'local:two': expected local:N with N ≥ 1"),
+        (["--dask", "local:2", "--workers", "2"], "error: --workers is for local processes"),
+        (["--bins", "0.1,x"], "error: --bins: expected numbers, comma-separated; got '0.1,x'"),
+        (["--bins", "0.1,-1"], "error: bins must be finite and positive; got [0.1, -1.0]"),
+        (["--executors", "retiming,greedy"], "error: unknown executors ['greedy']; available:"),
+        (["--workers", "0"], "error: --workers must be at least 1; got 0"),
+    ],
+)
+def test_bad_options_exit_2_before_anything_runs(
+    tmp_path: Path, extra: list[str], message: str
+) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, campaign_args(tmp_path / "missing.qcp.h5", out, *extra))
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith(message), result.output
+    assert not out.exists()
+
+
+def test_a_missing_artifact_exits_1(tmp_path: Path) -> None:
+    result = runner.invoke(app, campaign_args(tmp_path / "missing.qcp.h5", tmp_path / "out"))
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith("error: "), result.output
+
+
+# --- slow: the whole small campaign, on a local pool, a LocalCluster, and killed ------------
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(sway_artifact_path: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The campaign on a local pool of 2 processes, start to end."""
+    out = tmp_path_factory.mktemp("pool")
+    result = runner.invoke(app, campaign_args(sway_artifact_path, out, "--workers", "2"))
+    assert result.exit_code == 0, result.output
+    assert f"{RUNS} runs run, 0 skipped (already on disk)" in result.output
+    return out
+
+
+@pytest.mark.slow
+def test_the_local_pool_gives_run_campaigns_results(
+    uninterrupted: Path, sway_qcp: QualitativeControlPlan
+) -> None:
+    expected = run_campaign(sway_qcp, (0.3, 1.0), RUNS, SEED)
+    rows = records(uninterrupted, the_hash(uninterrupted))
+    def key(r: RunResult) -> tuple[int, float, str]:
+        return r.trial, r.magnitude, r.executor
+
+    assert [r.result for r in rows] == sorted(expected.results, key=key)
+    summary = json.loads((uninterrupted / SUMMARY_FILE).read_text())
+    assert summary["table"] == expected.table()
+
+
+@pytest.mark.slow
+def test_a_local_cluster_gives_the_local_pools_summary_and_records(
+    uninterrupted: Path, sway_artifact_path: Path, tmp_path: Path
+) -> None:
+    result = runner.invoke(app, campaign_args(sway_artifact_path, tmp_path, "--dask", "local:2"))
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith("dask dashboard: http://127.0.0.1:"), result.output
+    assert "on Dask (LocalCluster at tcp://127.0.0.1:" in result.output
+    assert (tmp_path / SUMMARY_FILE).read_bytes() == (uninterrupted / SUMMARY_FILE).read_bytes()
+    campaign = the_hash(tmp_path)
+    assert records(tmp_path, campaign) == records(uninterrupted, campaign)
+    assert len(records(tmp_path, campaign)) == RUNS * 2 * 4
+
+
+def _complete_runs(out: Path) -> int:
+    """Runs committed to the table (a batch holds whole runs: 2 bins × 4 executors each)."""
+    with h5py.File(out / RUNS_FILE, "r") as f:  # OSError while the campaign holds it
+        return int(f.attrs["rows"]) // (2 * 4)
+
+
+@pytest.mark.slow
+def test_a_campaign_killed_midway_resumes_to_the_uninterrupted_runs(
+    uninterrupted: Path, sway_artifact_path: Path, tmp_path: Path
+) -> None:
+    args = campaign_args(sway_artifact_path, tmp_path)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "chekhov_run", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    try:
+        deadline = time.monotonic() + 120.0
+        while process.poll() is None and time.monotonic() < deadline:
+            if (tmp_path / RUNS_FILE).exists():
+                try:
+                    if _complete_runs(tmp_path) >= 1:
+                        break
+                except OSError:  # the campaign is writing: look again
+                    pass
+            time.sleep(0.02)
+        assert process.poll() is None, "the campaign ended before it could be killed"
+        process.send_signal(signal.SIGKILL)
+    finally:
+        process.kill()
+        _, stderr = process.communicate()
+    assert process.returncode == -signal.SIGKILL, stderr
+    done = _complete_runs(tmp_path)
+    assert 1 <= done < RUNS
+    assert not (tmp_path / SUMMARY_FILE).exists()
+
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    campaign = the_hash(uninterrupted)
+    skipped = int(result.output.split(f"resuming campaign {campaign[:12]}: ")[1].split(" ")[0])
+    assert skipped == done, result.output
+    assert f"{RUNS - skipped} runs run, {skipped} skipped (already on disk)" in result.output
+    assert records(tmp_path, campaign) == records(uninterrupted, campaign)
+    assert (tmp_path / SUMMARY_FILE).read_bytes() == (uninterrupted / SUMMARY_FILE).read_bytes()
+    with h5py.File(tmp_path / RUNS_FILE, "r") as f:  # nothing run twice
+        assert int(f.attrs["rows"]) == RUNS * 2 * 4
+
+
+def test_unused_local_backend_names_itself() -> None:
+    assert LocalBackend(1).description == "this process"
+    assert LocalBackend(3).description == "3 local processes"
