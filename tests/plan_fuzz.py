@@ -26,7 +26,7 @@ EVERY_FIELD = """\
 name: every-field
 description: The sway plan, every optional field given.
 control_period: 0.01
-events: [start, shifted, finish]
+events: [start, shifted, finish, ball]
 systems:
   cm_y: {description: Lateral centre of mass., kp: 20.0, kd: 9.0}
 activities:
@@ -50,6 +50,8 @@ activities:
 constraints:
   - {from: start, to: shifted, min: 0.5, max: 1.2}
   - {from: start, to: finish, min: 1.5, max: 3.0}
+  - {from: start, to: ball, min: 0.5, max: 1.0, contingent: true,
+     observation: {lead: 0.2, accuracy: 0.01}}
 """
 
 #: The plans mutated, by name: the shipped ones and EVERY_FIELD.
@@ -60,7 +62,7 @@ FIELD_NAMES = [
     "name", "description", "control_period", "events", "systems", "activities",
     "constraints", "kp", "kd", "system", "start", "finish", "setpoint_limits", "init",
     "goal", "next", "path_constraints", "y", "ydot", "y_set", "yd_set", "vertices",
-    "from", "to", "min", "max",
+    "from", "to", "min", "max", "contingent", "observation", "lead", "accuracy",
 ]  # fmt: skip
 
 

@@ -39,6 +39,7 @@ from chekhov_compile.plan import (
     Activity,
     BoxRegion,
     Constraint,
+    Observation,
     PathConstraint,
     Plan,
     PolygonRegion,
@@ -163,9 +164,8 @@ FIELDS = {signature(EVERY_FIELD_TREE, p): p for p in reversed(paths(EVERY_FIELD_
 
 def test_every_field_of_the_format_is_in_the_plan_the_sweep_mutates() -> None:
     models = [Plan, System, Activity, SetpointLimits, BoxRegion, PolygonRegion, PathConstraint]
-    names = {
-        info.alias or name for m in [*models, Constraint] for name, info in m.model_fields.items()
-    }
+    models += [Constraint, Observation]
+    names = {info.alias or name for m in models for name, info in m.model_fields.items()}
     written = {part for field in FIELDS for part in field.replace("[]", "").split(".")}
     assert names <= written, names - written
 
