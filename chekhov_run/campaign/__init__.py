@@ -31,7 +31,10 @@ abort was raised, or without one).
 Pure numpy plus the dispatcher: no MuJoCo, no ``chekhov_compile``, no pydantic. The
 runtime never imports this package; modules: :mod:`.trials` (the draws),
 :mod:`.judge` (outcomes and the checker), :mod:`.fixed` (the fixed-schedule executor),
-:mod:`.executors` (running one executor), :mod:`.runner` (campaigns and their tables).
+:mod:`.executors` (running one executor), :mod:`.runner` (campaigns and their tables),
+:mod:`.driver` (campaigns into a folder: batched, resumed, on local processes or Dask),
+:mod:`.table` (their results on disk, an HDF5 table), :mod:`.dask_` (the Dask backend,
+the only module that imports dask; ``pip install 'chekhov[cluster]'``).
 """
 
 from __future__ import annotations
