@@ -218,6 +218,7 @@ def test_the_local_pool_gives_run_campaigns_results(
 ) -> None:
     expected = run_campaign(sway_qcp, (0.3, 1.0), RUNS, SEED)
     rows = records(uninterrupted, the_hash(uninterrupted))
+
     def key(r: RunResult) -> tuple[int, float, str]:
         return r.trial, r.magnitude, r.executor
 
