@@ -181,6 +181,7 @@ def test_dask_addresses() -> None:
         (["--bins", "0.1,-1"], "error: bins must be finite and positive; got [0.1, -1.0]"),
         (["--executors", "retiming,greedy"], "error: unknown executors ['greedy']; available:"),
         (["--workers", "0"], "error: --workers must be at least 1; got 0"),
+        (["--seed", "-3"], "error: seed must be in [0, 2^63); got -3"),
     ],
 )
 def test_bad_options_exit_2_before_anything_runs(

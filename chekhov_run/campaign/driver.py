@@ -93,8 +93,8 @@ class CampaignSpec:
         """Check the options.
 
         Raises:
-            ValueError: no bin, a bin not finite and positive, fewer than 1 run, an
-                unknown kind or executor, no executor or one twice.
+            ValueError: no bin, a bin not finite and positive, fewer than 1 run, a
+                negative seed, an unknown kind or executor, no executor or one twice.
         """
         if not self.magnitudes or not all(math.isfinite(m) and m > 0 for m in self.magnitudes):
             raise ValueError(f"bins must be finite and positive; got {list(self.magnitudes)}")
@@ -102,6 +102,8 @@ class CampaignSpec:
             raise ValueError(f"bins must differ; got {list(self.magnitudes)}")
         if self.runs < 1:
             raise ValueError(f"runs must be at least 1; got {self.runs}")
+        if not 0 <= self.seed < 2**63:  # SeedSequence takes no negative entropy
+            raise ValueError(f"seed must be in [0, 2^63); got {self.seed}")
         if not self.executors or len(set(self.executors)) != len(self.executors):
             raise ValueError(f"executors must be distinct and not none; got {self.executors}")
         check_options(self.kind, self.executors)
