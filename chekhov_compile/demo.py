@@ -100,7 +100,7 @@ def run_demo(build: Path, plans: Path | None = None) -> int:
         ]
         print("flow tube pictures: " + ", ".join(str(p) for p in pictures))
         print()
-    status |= run_plans(build, plans)
+    status |= run_plans(build)
     return status
 
 
@@ -112,7 +112,7 @@ def _qcp_run(args: list[str], env: dict[str, str] | None = None) -> int:
     return done.returncode
 
 
-def run_plans(build: Path, plans: Path) -> int:
+def run_plans(build: Path) -> int:
     """Dispatch the compiled plans on the ideal plant and the biped; return the exit code."""
     from chekhov_run.plants.render import find_backend
 
@@ -134,12 +134,7 @@ def run_plans(build: Path, plans: Path) -> int:
     if sway.is_file():
         status |= _qcp_run(biped(sway, "sway-biped", "front"), env) != 0
     if walk10.is_file():
-        # On the biped the walk runs on the paper's constant sections: with stepwise ones
-        # the per-tick law steers states to their sections' edges, which the touchdown's
-        # weight transfer does not forgive yet (docs/robustness.md, the biped).
-        constant = build / "walk-10-steps-constant.qcp.h5"
-        write_artifact(constant, compile_file(plans / "walk-10-steps.yaml", tubes="constant"))
-        status |= _qcp_run(biped(constant, "walk-10-steps-biped", "side"), env) != 0
+        status |= _qcp_run(biped(walk10, "walk-10-steps-biped", "side"), env) != 0
     return int(status)
 
 

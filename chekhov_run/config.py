@@ -67,7 +67,7 @@ class DispatchConfig:
     tolerance: float = 1e-7  # [m]
     aim_margin: float = 1e-6  # [m]
     window_tolerance: float = 1e-9  # [s]
-    keep_margin: float = 0.03  # [m, m/s]
+    keep_margin: float = 0.1  # [m, m/s]
 
     def __post_init__(self) -> None:
         if self.fire not in ("greedy", "target"):

@@ -15,7 +15,7 @@ from chekhov_run.config import CLOSED_FORM, GOAL_MARGIN, DispatchConfig
 from chekhov_run.geometry import Sections, halfplanes, margin
 from chekhov_run.records import ActivityRecord
 from chekhov_run.siso import transition
-from chekhov_run.steering import StepRows, deepest_input, paper_input, split_input
+from chekhov_run.steering import StepRows, paper_input, split_input
 
 __all__ = ["RunningActivity", "paper_setpoint"]
 
@@ -123,7 +123,8 @@ class RunningActivity:
         """
         assert self.steps is not None
         tube, step = self.tube, left - 1
-        lo, hi = self.steps.interval(tube, step, x, self.plan.v_limits, config.tolerance)
+        rows = self.steps.at(tube, step, x)  # the next section's rows, once this tick
+        lo, hi = rows.interval(self.plan.v_limits, config.tolerance)
         v = self.v
         stale = not (lo <= v <= hi) or config.resolve == "every_tick"
         if stale and not self.unreachable:
@@ -137,24 +138,16 @@ class RunningActivity:
                 v = self.v = choice[0]
         keep = config.keep_margin
         inside = lo <= v <= hi  # False when v is NaN
-        if inside and keep > 0.0 and self.steps.margin_after(tube, step, x, v) < keep:
+        if inside and keep > 0.0 and rows.margin(v) < keep:
             inside = False  # admissible, but it would graze the section: go deeper
         if not inside and math.isfinite(self.v_applied):
             # The input in force while it still keeps that margin: no chatter, and the
             # deepest input is looked for only when it is needed.
             held = self.v_applied
-            if lo <= held <= hi and (
-                keep <= 0.0 or self.steps.margin_after(tube, step, x, held) >= keep
-            ):
+            if lo <= held <= hi and (keep <= 0.0 or rows.margin(held) >= keep):
                 return None
         if not inside:
-            v, _ = deepest_input(
-                self.sections.normals[tube, step],
-                self.sections.offsets[tube, step],
-                self.phi[1] @ x,
-                self.gamma[1],
-                self.plan.v_limits,
-            )
+            v, _ = rows.deepest(self.plan.v_limits)
         if v == self.v_applied:
             return None
         a = self.plan

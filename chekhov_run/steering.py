@@ -26,7 +26,14 @@ import math
 
 import numpy as np
 
-__all__ = ["StepRows", "deepest_input", "input_interval", "paper_input", "split_input"]
+__all__ = [
+    "SectionRows",
+    "StepRows",
+    "deepest_input",
+    "input_interval",
+    "paper_input",
+    "split_input",
+]
 
 _FLAT = 1e-14  # |N_i·g| below this (relative to |g|) does not move row i with v
 
@@ -88,9 +95,7 @@ def deepest_input(
     """Return the ``v ∈ [v_lo, v_hi]`` whose prediction lies deepest in the polygon, and its depth.
 
     ``f(v) = min_i (c_i − a_i v)`` with ``a = N g``, ``c = h − N p`` is concave and
-    piecewise linear; its maximum over ``V`` is at ``v_lo``, ``v_hi`` or a crossing of a
-    decreasing row (``a_i > 0``) with an increasing one (``a_j < 0``): every candidate is
-    evaluated, ``O(m²)`` numbers for ``m`` rows.
+    piecewise linear (:func:`_deepest`).
 
     Args:
         normals: (m, 2) unit outward normals N.
@@ -104,17 +109,37 @@ def deepest_input(
         input reaches it; then ``v`` is the least bad).
     """
     a, c = _rows(normals, offsets, p, g)
-    finite = np.isfinite(c) | (c < 0)  # padding rows (+inf) never bind
-    a, c = a[finite], c[finite]
-    lo, hi = float(v_limits[0]), float(v_limits[1])
-    if not len(a):
-        return 0.5 * (lo + hi), math.inf
+    c = np.clip(c, -1e300, 1e300)  # padding (+inf) and empty (−inf) rows stay finite
+    return _deepest(a, c, float(v_limits[0]), float(v_limits[1]))
+
+
+def _deepest(a: np.ndarray, c: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
+    """Maximise ``f(v) = min_i (c_i − a_i v)`` over ``[lo, hi]``: ``(v*, f(v*))``, exactly.
+
+    The rows with ``a_p > 0`` fall with ``v``, those with ``a_n < 0`` rise. For one such
+    pair the best is their crossing, ``v_pn = (c_p − c_n) / (a_p − a_n)``, of value
+    ``g_pn = c_p − a_p v_pn``; any ``f`` lies under every pair, and the optimum is set by
+    one pair (LP duality in two variables), so ``max f = min_pn g_pn`` at that pair's
+    crossing, lowered by the flat rows (``a = 0``). Outside ``[lo, hi]`` the optimum of
+    the concave ``f`` is the nearer end. ``O(|P|·|N|)`` numbers, a few array operations.
+    """
     up, down = a > 0.0, a < 0.0
-    cross = (c[up][:, None] - c[down][None, :]) / (a[up][:, None] - a[down][None, :])
-    candidates = np.concatenate([[lo, hi], np.clip(cross.ravel(), lo, hi)])  # (C,)
-    values = np.min(c[None, :] - a[None, :] * candidates[:, None], axis=1)  # (C,)
-    best = int(np.argmax(values))
-    return float(candidates[best]), float(values[best])
+    if np.any(up) and np.any(down):
+        cu, au = c[up], a[up]
+        cd, ad = c[down], a[down]
+        v_pn = (cu[:, None] - cd[None, :]) / (au[:, None] - ad[None, :])  # (P, N)
+        g_pn = cu[:, None] - au[:, None] * v_pn
+        best = int(np.argmin(g_pn))
+        v = float(v_pn.flat[best])
+    elif np.any(up):
+        v = lo  # f only falls with v
+    elif np.any(down):
+        v = hi  # f only rises
+    else:
+        v = 0.5 * (lo + hi)
+    v = min(max(v, lo), hi)
+    depth = float(np.min(c - a * v))
+    return v, -math.inf if depth <= -1e299 else depth  # an empty section's −1e300 row
 
 
 def paper_input(
@@ -243,10 +268,19 @@ class StepRows:
         self.scale = np.moveaxis(self.scale, 0, 2)  # (T, K + 1, 3, r)
         self.pad = np.moveaxis(self.pad, 0, 2)  # (T, K + 1, 3, r)
 
+    def at(self, tube: int, step: int, x: np.ndarray) -> SectionRows:
+        """Return the rows ``a v ≤ c`` of ``S_step`` for the next state from ``x``."""
+        return SectionRows(self, tube, step, self.h[tube, step] - self.m[tube, step] @ x)
+
+    def deepest(
+        self, tube: int, step: int, x: np.ndarray, v_limits: tuple[float, float]
+    ) -> tuple[float, float]:
+        """Return the input whose next state lies deepest in ``S_step``, and that depth."""
+        return self.at(tube, step, x).deepest(v_limits)
+
     def margin_after(self, tube: int, step: int, x: np.ndarray, v: float) -> float:
         """Return the margin of the next state ``Φ(Δ) x + γ(Δ) v`` in ``S_step``."""
-        c = self.h[tube, step] - self.m[tube, step] @ x  # (r,)
-        return float(np.min(c - self.a[tube, step] * v))
+        return self.at(tube, step, x).margin(v)
 
     def interval(
         self,
@@ -257,8 +291,34 @@ class StepRows:
         tol: float = 0.0,
     ) -> tuple[float, float]:
         """Return ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_step}`` (rows slack ``tol``); empty: lo > hi."""
-        c = self.h[tube, step] + tol - self.m[tube, step] @ x  # (r,)
-        bound_hi, neg_lo, flat = np.min(c * self.scale[tube, step] + self.pad[tube, step], axis=1)
+        return self.at(tube, step, x).interval(v_limits, tol)
+
+
+class SectionRows:
+    """One section's rows ``a v ≤ c`` for the next state from one state (``c = h − M x``).
+
+    Computed once per tick and activity; the interval, a margin and the deepest input
+    then cost one reduction each.
+    """
+
+    __slots__ = ("c", "rows", "step", "tube")
+
+    def __init__(self, rows: StepRows, tube: int, step: int, c: np.ndarray) -> None:
+        self.rows, self.tube, self.step, self.c = rows, tube, step, c
+
+    def interval(self, v_limits: tuple[float, float], tol: float = 0.0) -> tuple[float, float]:
+        """Return ``{v ∈ V : a v ≤ c + tol}`` as ``(lo, hi)``; empty: lo > hi."""
+        r, t, k = self.rows, self.tube, self.step
+        bound_hi, neg_lo, flat = np.min((self.c + tol) * r.scale[t, k] + r.pad[t, k], axis=1)
         if flat < 0.0:
             return math.inf, -math.inf
         return max(float(v_limits[0]), -float(neg_lo)), min(float(v_limits[1]), float(bound_hi))
+
+    def margin(self, v: float) -> float:
+        """Return the next state's margin in the section with input ``v``."""
+        return float(np.min(self.c - self.rows.a[self.tube, self.step] * v))
+
+    def deepest(self, v_limits: tuple[float, float]) -> tuple[float, float]:
+        """Return the input whose next state lies deepest in the section, and that depth."""
+        a = self.rows.a[self.tube, self.step]
+        return _deepest(a, self.c, float(v_limits[0]), float(v_limits[1]))

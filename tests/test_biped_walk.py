@@ -23,22 +23,9 @@ EPS = 1e-9
 
 
 @pytest.fixture(scope="module")
-def plans(constant_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
-    """The walks on the paper's constant sections: what walks on the biped today."""
-    return {name: constant_plans.load(name) for name in ("walk-2-steps", "walk-10-steps")}
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="stepwise sections: the largest-margin targets move lift-off to its window's end "
-    "and the first touchdown later; after it the CM leaves double support's sections "
-    "(docs/robustness.md, the biped)",
-)
-def test_the_two_step_walk_on_stepwise_sections(compiled_plans: CompiledPlans) -> None:
-    qcp = compiled_plans.load("walk-2-steps")
-    assert qcp.tube_kind == "stepwise"
-    report, _ = walk(qcp)
-    assert report.succeeded, report.abort
+def plans(compiled_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
+    """The walks as compiled by default: stepwise sections."""
+    return {name: compiled_plans.load(name) for name in ("walk-2-steps", "walk-10-steps")}
 
 
 def walk(qcp: QualitativeControlPlan, seed: int | None = None) -> tuple[RunReport, BipedPlant]:
@@ -95,3 +82,11 @@ def test_ten_step_walk_succeeds_on_the_biped(plans: dict[str, QualitativeControl
     report, plant = walk(qcp)
     assert_walked(qcp, report, plant)
     assert plant.state("cm_x").y - report.origin["cm_x"] == pytest.approx(1.9, abs=0.01)
+
+
+def test_the_two_step_walk_on_the_paper_sections(constant_plans: CompiledPlans) -> None:
+    """The paper's constant sections walk too (the baseline of docs/robustness.md)."""
+    qcp = constant_plans.load("walk-2-steps")
+    assert qcp.tube_kind == "constant"
+    report, plant = walk(qcp)
+    assert_walked(qcp, report, plant)
