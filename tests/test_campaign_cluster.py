@@ -295,3 +295,28 @@ def test_a_campaign_killed_midway_resumes_to_the_uninterrupted_runs(
 def test_unused_local_backend_names_itself() -> None:
     assert LocalBackend(1).description == "this process"
     assert LocalBackend(3).description == "3 local processes"
+
+
+@pytest.mark.slow
+def test_a_scheduler_at_an_address_runs_the_campaign(
+    sway_artifact_path: Path, sway_qcp: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    import logging
+
+    from distributed import LocalCluster
+
+    # No client in this process: the command must bring its own (a remote scheduler's case).
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    ) as cluster:
+        args = ["campaign", str(sway_artifact_path), "--runs", "3", "--seed", "4", "--bins"]
+        args += ["1.0", "--executors", "retiming", "-o", str(tmp_path / "dask")]
+        result = runner.invoke(app, [*args, "--dask", cluster.scheduler_address])
+    assert result.exit_code == 0, result.output
+    assert f"on Dask ({cluster.scheduler_address}, 1 workers)" in result.output
+    local = run_stored_campaign(sway_qcp, SMALL, tmp_path / "local")
+    assert records(tmp_path / "dask", local.campaign) == records(tmp_path / "local", local.campaign)

@@ -66,7 +66,7 @@ class DaskBackend:
             for b in batches
         ]
         try:
-            for future in distributed.as_completed(futures):
+            for future in distributed.as_completed(futures, loop=self.client.loop):
                 yield future.result()
         finally:  # stopped early (an error, Ctrl-C): free the cluster
             self.client.cancel(futures)
