@@ -124,10 +124,10 @@ class RunningActivity:
         assert self.steps is not None
         tube, step = self.tube, left - 1
         rows = self.steps.at(tube, step, x)  # the next section's rows, once this tick
-        lo, hi = rows.interval(self.plan.v_limits, config.tolerance)
+        tol, keep = config.tolerance, config.keep_margin
         v = self.v
-        stale = not (lo <= v <= hi) or config.resolve == "every_tick"
-        if stale and not self.unreachable:
+        admissible = math.isfinite(v) and rows.margin(v) >= -tol
+        if (not admissible or config.resolve == "every_tick") and not self.unreachable:
             started = time.perf_counter()
             self.qp_solves += 1
             choice = paper_setpoint(self.plan, tube, x, left * dt, config)
@@ -136,18 +136,19 @@ class RunningActivity:
                 self.unreachable = True
             else:
                 v = self.v = choice[0]
-        keep = config.keep_margin
-        inside = lo <= v <= hi  # False when v is NaN
-        if inside and keep > 0.0 and rows.margin(v) < keep:
-            inside = False  # admissible, but it would graze the section: go deeper
-        if not inside and math.isfinite(self.v_applied):
-            # The input in force while it still keeps that margin: no chatter, and the
-            # deepest input is looked for only when it is needed.
-            held = self.v_applied
-            if lo <= held <= hi and (keep <= 0.0 or rows.margin(held) >= keep):
-                return None
-        if not inside:
-            v, _ = rows.deepest(self.plan.v_limits)
+                admissible = rows.margin(v) >= -tol
+        if keep <= 0.0 and admissible:
+            pass  # the paper's setpoint whenever it is admissible
+        else:
+            deepest, depth = rows.deepest(self.plan.v_limits)
+            if depth < keep or not admissible or rows.margin(v) < keep:
+                # Nothing keeps the margin (the deepest input is the best there is), or the
+                # paper's setpoint would graze the section: the input in force if it still
+                # keeps the margin (no chatter), else the deepest.
+                held = self.v_applied
+                if depth >= keep and math.isfinite(held) and rows.margin(held) >= max(keep, -tol):
+                    return None
+                v = deepest
         if v == self.v_applied:
             return None
         a = self.plan

@@ -257,6 +257,10 @@ class StepRows:
         a = normals @ gamma  # (T, K + 1, r)
         a = np.where(np.abs(a) <= _FLAT * (1.0 + float(np.hypot(*gamma))), 0.0, a)
         self.a = a  # (T, K + 1, r)
+        # Per visited section, its pair structure for the deepest input (see pairs()).
+        self._pairs: dict[
+            tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
+        ] = {}
         # ±1e300 instead of ±inf, so that 0 · c stays 0 in the reductions below.
         self.h = np.clip(offsets, -1e300, 1e300)  # (T, K + 1, r)
         up, down, flat = a > 0.0, a < 0.0, a == 0.0
@@ -267,6 +271,25 @@ class StepRows:
         self.pad = np.stack([np.where(c, 0.0, np.inf) for c in (up, down, flat)])
         self.scale = np.moveaxis(self.scale, 0, 2)  # (T, K + 1, 3, r)
         self.pad = np.moveaxis(self.pad, 0, 2)  # (T, K + 1, 3, r)
+
+    def pairs(
+        self, tube: int, step: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """Return a section's pair structure for the deepest input, prepared once and kept.
+
+        ``(falling rows, rising rows, their a as a column, 1 / (a_p − a_n))``; None when
+        the section has no falling or no rising row.
+        """
+        key = (tube, step)
+        if key not in self._pairs:
+            a = self.a[tube, step]
+            up, down = np.flatnonzero(a > 0.0), np.flatnonzero(a < 0.0)
+            if len(up) and len(down):
+                a_up = a[up][:, None]
+                self._pairs[key] = (up, down, a_up, 1.0 / (a_up - a[down][None, :]))
+            else:
+                self._pairs[key] = None
+        return self._pairs[key]
 
     def at(self, tube: int, step: int, x: np.ndarray) -> SectionRows:
         """Return the rows ``a v ≤ c`` of ``S_step`` for the next state from ``x``."""
@@ -319,6 +342,21 @@ class SectionRows:
         return float(np.min(self.c - self.rows.a[self.tube, self.step] * v))
 
     def deepest(self, v_limits: tuple[float, float]) -> tuple[float, float]:
-        """Return the input whose next state lies deepest in the section, and that depth."""
+        """Return the input whose next state lies deepest in the section, and that depth.
+
+        :func:`_deepest` with the section's pair structure (which rows fall, which rise,
+        ``1 / (a_p − a_n)``) prepared once per section and kept.
+        """
+        lo, hi = float(v_limits[0]), float(v_limits[1])
         a = self.rows.a[self.tube, self.step]
-        return _deepest(a, self.c, float(v_limits[0]), float(v_limits[1]))
+        pairs = self.rows.pairs(self.tube, self.step)
+        c = self.c
+        if pairs is None:
+            return _deepest(a, c, lo, hi)
+        up, down, a_up, inv = pairs
+        cu = c[up]
+        v_pn = (cu[:, None] - c[down][None, :]) * inv  # (P, N) crossings
+        v = float(v_pn.flat[int(np.argmin(cu[:, None] - a_up * v_pn))])
+        v = min(max(v, lo), hi)
+        depth = float(np.min(c - a * v))
+        return v, -math.inf if depth <= -1e299 else depth
