@@ -137,18 +137,13 @@ class RunningActivity:
             else:
                 v = self.v = choice[0]
                 admissible = rows.margin(v) >= -tol
-        if keep <= 0.0 and admissible:
-            pass  # the paper's setpoint whenever it is admissible
-        else:
-            deepest, depth = rows.deepest(self.plan.v_limits)
-            if depth < keep or not admissible or rows.margin(v) < keep:
-                # Nothing keeps the margin (the deepest input is the best there is), or the
-                # paper's setpoint would graze the section: the input in force if it still
-                # keeps the margin (no chatter), else the deepest.
-                held = self.v_applied
-                if depth >= keep and math.isfinite(held) and rows.margin(held) >= max(keep, -tol):
-                    return None
-                v = deepest
+        if not (admissible and (keep <= 0.0 or rows.margin(v) >= keep)):
+            # The paper's setpoint is out, or would graze the section: the input in force
+            # if it still keeps the margin (no chatter), else the deepest input.
+            held = self.v_applied
+            if math.isfinite(held) and rows.margin(held) >= max(keep, -tol):
+                return None
+            v, _ = rows.deepest(self.plan.v_limits)
         if v == self.v_applied:
             return None
         a = self.plan
