@@ -532,12 +532,11 @@ class Dispatcher:
     # -- setpoints and monitoring ---------------------------------------------------------
 
     def _solve(self, name: str, states: dict[str, np.ndarray]) -> bool:
-        """Choose the paper's constant setpoint of ``name`` for its remaining time (Fig. 9).
+        """Set the paper's constant setpoint of ``name`` for its remaining time (Fig. 9).
 
-        In closed form (:func:`chekhov_run.steering.paper_input`) or, with
-        ``config.solver`` a qpsolvers backend, by the QP of :mod:`chekhov_run.setpoint`.
-        With constant sections it goes to the plant; with stepwise sections it is the
-        preference of the per-tick law (:meth:`_steer`).
+        Constant sections only (stepwise ones steer with :meth:`_steer`): in closed form
+        (:func:`chekhov_run.steering.paper_input`) or, with ``config.solver`` a qpsolvers
+        backend, by the QP of :mod:`chekhov_run.setpoint`; the setpoints go to the plant.
         """
         r = self._act[name]
         a = r.plan
@@ -559,8 +558,7 @@ class Dispatcher:
         v, u = choice
         self.qp_times.append(time.perf_counter() - started)
         r.v = v
-        if not r.stepwise:
-            self._apply(r, v, u)
+        self._apply(r, v, u)
         return True
 
     def _steer(self, name: str, states: dict[str, np.ndarray], left: int) -> None:
@@ -623,6 +621,8 @@ class Dispatcher:
             if r.stepwise:
                 if left >= 1:
                     self._steer(name, states, left)
+                    if self.status != "running":
+                        return
                 continue
             need = self.config.resolve == "every_tick" or not math.isfinite(r.v)
             if not need:
