@@ -58,6 +58,10 @@ class DispatchConfig:
             deepest input (0: whenever it is admissible). The paper's setpoint aims at
             the goal's edge when its centre is out of reach, and a handover state on a
             section's edge does not survive a real plant's model error.
+        tick_budget: the dispatcher's work a tick may take [s] before it counts as an
+            overrun in the report; None: the control period. Overruns are counted, not
+            acted on: on a simulated plant time does not stall, so the ticks stay on
+            their ``n Δ`` grid whatever the work took.
     """
 
     fire: Fire = "greedy"
@@ -68,6 +72,7 @@ class DispatchConfig:
     aim_margin: float = 1e-6  # [m]
     window_tolerance: float = 1e-9  # [s]
     keep_margin: float = 0.1  # [m, m/s]
+    tick_budget: float | None = None  # [s]
 
     def __post_init__(self) -> None:
         if self.fire not in ("greedy", "target"):
@@ -78,6 +83,9 @@ class DispatchConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise DispatchError(f"{name} must be finite and >= 0; got {value!r}")
+        budget = self.tick_budget
+        if budget is not None and not (math.isfinite(budget) and budget > 0.0):
+            raise DispatchError(f"tick_budget must be finite and > 0 [s]; got {budget!r}")
 
     @property
     def early_margin(self) -> float:

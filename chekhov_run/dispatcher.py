@@ -46,7 +46,7 @@ from chekhov_run import timing
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.config import DispatchConfig
 from chekhov_run.disturbances import StateJump
-from chekhov_run.exceptions import DispatchError
+from chekhov_run.exceptions import DispatchError, PlantError, SolverError
 from chekhov_run.plants.base import ObservedEvent, Plant
 from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
 from chekhov_run.running import RunningActivity, paper_setpoint
@@ -70,7 +70,8 @@ class Dispatcher:
             ``y − origin``, the plant gets ``y_set + origin``.
 
     Raises:
-        DispatchError: a plan system has no plant channel.
+        DispatchError: a plan system has no plant channel, or an activity's gains are not
+            finite (no plant realizes them).
     """
 
     def __init__(
@@ -97,6 +98,13 @@ class Dispatcher:
                 + ", ".join(f"{s} (channel {self.channel[s]})" for s in missing)
                 + f"; plan systems: {', '.join(systems)}; plant channels: {', '.join(available)}"
             )
+        for a in qcp.activities.values():
+            if not (math.isfinite(a.kp) and math.isfinite(a.kd)):
+                raise DispatchError(
+                    f"plan {qcp.plan_name!r}: activity {a.name} asks {a.system} for gains "
+                    f"the plant cannot realize: kp = {a.kp} [1/s²], kd = {a.kd} [1/s] "
+                    "(expected finite gains)"
+                )
         self.systems = tuple(systems)
         self.origin = {s: float((origin or {}).get(s, 0.0)) for s in systems}
         self.index = {name: i for i, name in enumerate(qcp.events)}
@@ -206,7 +214,12 @@ class Dispatcher:
         while self.status == "running":
             if before_tick is not None:
                 before_tick(self)
-            self.step()
+            try:
+                self.step()
+            except PlantError as exc:
+                # A command the plant refuses mid-run (a support switch it cannot make)
+                # ends the run as an abort with a report, not a traceback.
+                self._abort("", "", None, math.nan, f"the plant refused a command: {exc}")
             if self.status != "running":
                 break
             if self.tick >= limit:
@@ -226,6 +239,8 @@ class Dispatcher:
             # A plant that can fall (the biped) says so; nothing is left to dispatch then.
             if self.plant.fallen:
                 self._abort("", "", None, math.nan, "the plant reports a fall")
+            elif fault := self.plant.fault:
+                self._abort("", "", None, math.nan, f"the plant reports a fault: {fault}")
         return self.report()
 
     def step(self) -> None:
@@ -236,9 +251,22 @@ class Dispatcher:
         """
         started = time.perf_counter()
         states = {s: self.state(s) for s in self.systems}
-        if self.tick == 0 and not self.fired:
+        for s, x in states.items():
+            if not (math.isfinite(x[0]) and math.isfinite(x[1])):
+                # Every decision below compares the state with polygons: NaN fails them all.
+                self._abort(
+                    self.driver[s] or "",
+                    "",
+                    x,
+                    math.nan,
+                    f"the plant measured a non-finite state of {s} (channel "
+                    f"{self.channel[s]}): y = {x[0] + self.origin[s]:g} m, y' = {x[1]:g} m/s",
+                )
+                break
+        if self.status == "running" and self.tick == 0 and not self.fired:
             self._fire(0, states, forced=False)
-        self._transitions(states)
+        if self.status == "running":
+            self._transitions(states)
         if self.status == "running" and not self.windows.pending_events():
             self.status = "succeeded"
         if self.status == "running":
@@ -552,7 +580,10 @@ class Dispatcher:
             )
         started = time.perf_counter()
         r.qp_solves += 1
-        choice = paper_setpoint(a, r.tube, x, left * self.dt, self.config)
+        try:
+            choice = paper_setpoint(a, r.tube, x, left * self.dt, self.config)
+        except SolverError as exc:
+            return self._solver_failed(name, states, left, exc)
         if choice is None:
             return False
         v, u = choice
@@ -573,9 +604,27 @@ class Dispatcher:
                 f"activity {name}: tube {r.tube} has an empty goal",
             )
             return
-        choice = r.steer(states[r.plan.system], left, self.dt, self.config, self.qp_times)
+        try:
+            choice = r.steer(states[r.plan.system], left, self.dt, self.config, self.qp_times)
+        except SolverError as exc:
+            self._solver_failed(name, states, left, exc)
+            return
         if choice is not None:
             self._apply(r, *choice)
+
+    def _solver_failed(
+        self, name: str, states: dict[str, np.ndarray], left: int, exc: SolverError
+    ) -> bool:
+        """Abort on a setpoint solver's fault (not an infeasible goal: no re-timing helps)."""
+        r = self._act[name]
+        margin = r.sections.margin(r.tube, max(left, 0), states[r.plan.system])
+        return self._fail(
+            r.plan.finish,
+            [name],
+            states,
+            margin,
+            f"activity {name}: the setpoint QP failed with {left * self.dt:g} s left: {exc}",
+        )
 
     def _apply(self, r: RunningActivity, v: float, u: tuple[float, float]) -> None:
         """Send the setpoints ``u = (y_set, yd_set)`` of input ``v`` to the plant."""
@@ -686,6 +735,8 @@ class Dispatcher:
     def report(self) -> RunReport:
         """Return the report of the run so far."""
         ticks = np.array(self.tick_times) if self.tick_times else np.zeros(1)
+        budget = self.config.tick_budget or self.dt  # [s]
+        excess = ticks - budget  # (n,) [s], > 0: an overrun
         return RunReport(
             plan_name=self.qcp.plan_name,
             plant=type(self.plant).__name__,
@@ -702,6 +753,9 @@ class Dispatcher:
             ticks=len(self.tick_times),
             tick_time_mean=float(ticks.mean()),
             tick_time_max=float(ticks.max()),
+            overruns=int(np.count_nonzero(excess > 0.0)),
+            overrun_max=float(max(excess.max(), 0.0)),
+            tick_budget=budget,
             plant_time_total=self.plant_time,
             abort=self.abort,
             observed=tuple(self.observed),

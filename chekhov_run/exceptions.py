@@ -25,3 +25,11 @@ class DispatchError(ChekhovRunError):
 
 class CampaignError(ChekhovRunError):
     """A campaign's options, its results file or its cluster are unusable."""
+
+
+class SolverError(ChekhovRunError):
+    """A setpoint QP's solver raised, or returned a non-finite point, instead of an answer."""
+
+    def __init__(self, message: str, solver: str) -> None:
+        super().__init__(message)
+        self.solver = solver

@@ -177,6 +177,10 @@ class RunReport:
         ticks: control ticks dispatched.
         tick_time_mean: mean wall time of the dispatcher's work per tick [s] (plant excluded).
         tick_time_max: the longest [s].
+        overruns: ticks whose dispatcher work exceeded ``tick_budget`` (counted only: the
+            ticks stay on their grid).
+        overrun_max: the largest excess of a tick's work over the budget [s] (0: none).
+        tick_budget: the budget [s] (the control period unless configured).
         plant_time_total: wall time spent in ``plant.advance`` [s].
         abort: the reason, when ``status == "aborted"``.
         observed: what the plant reported (kind, time [s], subject, detail).
@@ -211,6 +215,9 @@ class RunReport:
     tick_time_max: float
     plant_time_total: float
     abort: AbortReport | None
+    overruns: int = 0
+    overrun_max: float = 0.0
+    tick_budget: float = math.nan
     observed: tuple[ObservedEvent, ...] = ()
     origin: Mapping[str, float] = field(default_factory=dict)
     resolve: str = "on_exit"

@@ -43,7 +43,9 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     Layout: attributes ``format`` (``chekhov-run-log``), ``format_version``, ``plan_name``,
     ``status``, ``plant``, ``control_period`` [s], ``fell`` (bool), ``fall_time`` and
     ``abort_lead`` [s] (NaN: did not fall, or no abort), ``recovered`` (only after an
-    abort) and ``report`` (the JSON report);
+    abort), ``overruns``, ``overrun_max`` and ``tick_budget`` [s] (ticks whose dispatcher
+    work exceeded the budget, the largest excess, the budget) and ``report`` (the JSON
+    report);
     datasets ``time`` (n,) [s], ``y``, ``yd``, ``y_set``, ``yd_set`` (n, m) in plan
     coordinates [m], [m/s], ``margin`` (n, m) the section margin [m], ``active`` (n, m)
     (index into ``activities``, −1: none),
@@ -73,6 +75,9 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
                 f.attrs[name] = math.nan if value is None else value
             if report.recovered is not None:
                 f.attrs["recovered"] = report.recovered
+            f.attrs["overruns"] = report.overruns
+            f.attrs["overrun_max"] = report.overrun_max
+            f.attrs["tick_budget"] = report.tick_budget
             f.attrs["report"] = text
             strings = h5py.string_dtype()
             f.create_dataset("time", data=trace.time)
@@ -205,6 +210,12 @@ def summarize(report: RunReport) -> str:
         f"{report.tick_time_max * 1e3:.2f} ms max; {report.qp_solves} QP solves, "
         f"{report.qp_time_median * 1e6:.0f} us median; {len(report.retimings)} re-timing(s)"
     )
+    if report.overruns:
+        lines.append(
+            f"overruns: {report.overruns} tick(s) over the {report.tick_budget * 1e3:g} ms "
+            f"budget, the worst by {report.overrun_max * 1e3:.2f} ms (counted: the ticks "
+            "kept their times)"
+        )
     if report.plant_time_total > 0:
         simulated = report.ticks * report.control_period
         wall = report.plant_time_total + report.tick_time_mean * report.ticks

@@ -197,6 +197,9 @@ def paper_setpoint(
 
     Returns:
         ``(v, (y_set, yd_set))``, or None when no admissible setpoint reaches the goal.
+
+    Raises:
+        SolverError: a qpsolvers backend raised or returned a non-finite point.
     """
     goal = plan.tube_goals[tube]
     if config.solver != CLOSED_FORM:

@@ -26,6 +26,7 @@ import numpy.typing as npt
 import qpsolvers
 
 from chekhov_run.config import DEFAULT_SOLVER, GOAL_MARGIN
+from chekhov_run.exceptions import SolverError
 from chekhov_run.geometry import halfplanes
 from chekhov_run.siso import transition
 
@@ -182,14 +183,29 @@ def solve_setpoint_qp(
 
     Returns:
         The choice, or the failure.
+
+    Raises:
+        SolverError: the solver raised (an unknown or broken backend, numerical trouble)
+            or returned a non-finite point: a fault, not an infeasible goal.
     """
     u = qp.fixed.copy()
     started = time.perf_counter()
     if qp.problem is not None:
-        solution = qpsolvers.solve_problem(qp.problem, solver, **SOLVER_OPTIONS.get(solver, {}))
+        try:
+            solution = qpsolvers.solve_problem(qp.problem, solver, **SOLVER_OPTIONS.get(solver, {}))
+        # Backends raise their own types (qpsolvers' SolverError, ValueError, their C
+        # extensions' errors): whatever it is, the dispatcher must get one it can abort on.
+        except Exception as exc:  # noqa: BLE001
+            raise SolverError(
+                f"the {solver} solver raised {type(exc).__name__}: {exc}", solver
+            ) from exc
         if not solution.found or solution.x is None:
             return SetpointFailure(
                 True, f"the {solver} solver found no setpoint keeping the prediction in the goal"
+            )
+        if not np.all(np.isfinite(solution.x)):
+            raise SolverError(
+                f"the {solver} solver returned a non-finite setpoint {solution.x.tolist()}", solver
             )
         free = list(qp.free)
         u[free] = np.clip(solution.x, qp.problem.lb, qp.problem.ub)
@@ -241,6 +257,9 @@ def choose_setpoint(
 
     Returns:
         The setpoints and the prediction, or None if no admissible setpoint reaches the goal.
+
+    Raises:
+        SolverError: the solver raised or returned a non-finite point.
     """
     for shrink in (margin, -tolerance):
         qp = build_setpoint_qp(
@@ -294,6 +313,9 @@ def aim_setpoint(
 
     Returns:
         The choice, or None when no admissible setpoint reaches the goal.
+
+    Raises:
+        SolverError: the solver raised or returned a non-finite point.
     """
     vertices = np.asarray(goal, dtype=np.float64)
     normals, offsets = halfplanes(vertices)

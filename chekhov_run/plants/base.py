@@ -201,6 +201,15 @@ class Plant(Protocol):
         """Whether the plant has fallen (nothing is left to dispatch then)."""
         ...
 
+    @property
+    def fault(self) -> str:
+        """``""``, or one line saying why the plant can no longer follow its channels.
+
+        The dispatcher aborts on a fault, naming it (the biped: its whole-body QP failed
+        on too many consecutive ticks). It stays set once raised.
+        """
+        ...
+
     def advance(self, duration: float) -> list[ObservedEvent]:
         """Advance the simulated time by ``duration`` [s]; return the events observed."""
         ...

@@ -77,6 +77,12 @@ class BipedConfig:
         debounce: how long a contact change must persist before it is reported [s].
         init_noise: standard deviation of a random initial joint offset [rad].
         seed: seed of that noise.
+        max_fallback_ticks: consecutive control ticks of a failed whole-body QP (the last
+            torques held) after which the plant reports a :attr:`BipedPlant.fault`:
+            20 ticks, 20 ms at 1 kHz. Single failures (numerical trouble) stay tolerated;
+            the sway and the two-step walk still succeed with 100 ms of held torques (at
+            0.5 s, resp. mid-swing at 1.2 s), so 20 ms names a broken solver well before
+            the held torques have cost the plan anything.
     """
 
     control_period: float = 0.001
@@ -89,6 +95,13 @@ class BipedConfig:
     debounce: float = 0.004
     init_noise: float = 0.0
     seed: int = 0
+    max_fallback_ticks: int = 20
+
+    def __post_init__(self) -> None:
+        if self.max_fallback_ticks < 1:
+            raise PlantError(
+                f"max_fallback_ticks must be at least 1; got {self.max_fallback_ticks}"
+            )
 
 
 @dataclass
@@ -172,6 +185,8 @@ class BipedPlant:
         self.max_abs_torque_ratio = 0.0
         self.non_foot_contacts = 0
         self.fall_time: float | None = None
+        self._fault = ""
+        self._failing = 0  # consecutive ticks of a failed whole-body QP
         self.saturated_ticks = dict.fromkeys(CM_CHANNELS, 0)
         self.shortfall_ticks = dict.fromkeys(CM_CHANNELS, 0)
         self._saturated = dict.fromkeys(CM_CHANNELS, False)
@@ -431,6 +446,15 @@ class BipedPlant:
         """Whether the robot has fallen (since :attr:`fall_time`; it stays fallen)."""
         return self.fall_time is not None
 
+    @property
+    def fault(self) -> str:
+        """``""``, or why the plant cannot follow its channels (stays set until :meth:`reset`).
+
+        Raised when the whole-body QP has failed on ``config.max_fallback_ticks``
+        consecutive control ticks.
+        """
+        return self._fault
+
     def advance(self, duration: float) -> list[ObservedEvent]:
         """Simulate ``duration`` [s] (rounded to whole physics steps).
 
@@ -643,6 +667,13 @@ class BipedPlant:
                 ObservedEvent(
                     "qp_fallback", self.time, "wbc", f"holding last torques: {sol.status}"
                 )
+            )
+        self._failing = 0 if sol.found else self._failing + 1
+        if self._failing >= self.config.max_fallback_ticks and not self._fault:
+            held = self._failing * self.config.control_period
+            self._fault = (
+                f"the whole-body QP failed on {self._failing} consecutive ticks "
+                f"({held * 1e3:g} ms of held torques by {self.time:.3f} s): {sol.status}"
             )
         self.last_solution = sol
         self._report_saturation(demand, limited, cm_acc, sol)

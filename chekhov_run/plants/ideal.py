@@ -123,6 +123,11 @@ class IdealPlant:
         """Never: the ideal plant has nothing to fall."""
         return False
 
+    @property
+    def fault(self) -> str:
+        """Never: exact integration cannot fail (a non-finite state is the dispatcher's check)."""
+        return ""
+
     def jump(self, channel: str, dy: float = 0.0, dyd: float = 0.0) -> None:
         """Disturb a channel by a state jump.
 
