@@ -451,7 +451,8 @@ class BipedPlant:
         """``""``, or why the plant cannot follow its channels (stays set until :meth:`reset`).
 
         Raised when the whole-body QP has failed on ``config.max_fallback_ticks``
-        consecutive control ticks.
+        consecutive control ticks, or a stance foot lost its contact (a debounced
+        lift-off of a foot the QP counts on).
         """
         return self._fault
 
@@ -520,6 +521,14 @@ class BipedPlant:
                 kind: EventKind = "touchdown" if touching else "liftoff"
                 if touching:
                     self._clock.touched_down(foot, self._pending_since[foot])
+                elif foot in self._stance() and not self._fault:
+                    # The QP plans forces on a sole that carries none: nothing it commands
+                    # is what the robot does any more.
+                    self._fault = (
+                        f"the {foot} foot lost its contact at {self._pending_since[foot]:.3f} s "
+                        f"in {self._support} support (no sole corner on the floor for "
+                        f"{steps * self.model.opt.timestep * 1e3:g} ms)"
+                    )
                 self._events.append(
                     ObservedEvent(kind, self._pending_since[foot], foot, f"{foot} foot {kind}")
                 )
