@@ -26,9 +26,10 @@ $(STAMP): pyproject.toml $(LOCK)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-# Everything but the MuJoCo episodes, rendering and other long tests (under 30 s).
+# Everything but the MuJoCo episodes, rendering and other long tests, on two processes
+# (pytest-xdist; under 30 s on this project's 2-core machine).
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" -n 2
 
 # The suite against the newest releases pip picks (no lock), in $(LATEST)/, so that
 # upstream drift is seen before a user sees it. Not run by .ci/run: a new release must

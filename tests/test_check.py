@@ -65,6 +65,7 @@ def test_a_flipped_section_is_reported(sway: Path, tmp_path: Path) -> None:
     )
 
 
+@pytest.mark.slow
 def test_an_enlarged_section_fails_the_soundness_sample(sway: Path, tmp_path: Path) -> None:
     path = _copy(sway, tmp_path)
     with h5py.File(path, "a") as f:

@@ -106,6 +106,7 @@ def test_goal_must_be_a_convex_ccw_polygon() -> None:
         cs.compute_cross_sections(1.0, 1.0, GOALS["box"], (0.0, np.inf), [1.0])
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(systems(), goals(), v_limits(), st.tuples(st.floats(-0.5, 0.5), st.floats(-0.5, 0.5)))
 def test_shifting_the_goal_equals_recomputation(

@@ -446,6 +446,7 @@ def small_stnus(draw: st.DrawFn) -> tuple[int, list[Requirement], list[Link]]:
     return n, requirements, links
 
 
+@pytest.mark.slow
 @settings(derandomize=True, max_examples=1500, deadline=None)
 @given(small_stnus())
 def test_verdict_matches_the_exhaustive_game(
@@ -495,6 +496,7 @@ def test_a_longer_game_changes_no_verdict(net: tuple[int, list[Requirement], lis
     )
 
 
+@pytest.mark.slow
 @settings(derandomize=True, max_examples=300, deadline=None)
 @given(small_stnus())
 def test_dispatching_the_result_meets_every_constraint_for_every_duration(
@@ -513,6 +515,7 @@ def test_dispatching_the_result_meets_every_constraint_for_every_duration(
         assert satisfies(times, requirements, links), (durations, times, result.describe())
 
 
+@pytest.mark.slow
 @settings(derandomize=True, max_examples=300, deadline=None)
 @given(small_stnus())
 def test_a_non_dc_report_is_a_negative_cycle_of_the_plans_own_bounds(
@@ -566,6 +569,7 @@ def test_a_non_dc_report_is_a_negative_cycle_of_the_plans_own_bounds(
         max_size=10,
     ),
 )
+@pytest.mark.slow
 def test_without_contingent_links_dc_means_consistent(
     n: int, raw: list[tuple[int, int, int, int]]
 ) -> None:

@@ -144,6 +144,7 @@ def check_mutant(mutant: Mutant, compile_valid: bool = False) -> str:
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
+@pytest.mark.slow
 @given(mutants())
 def test_mutated_plans_are_refused_with_positions_or_valid(mutant: Mutant) -> None:
     event(check_mutant(mutant, compile_valid=mutant.source in QUICK_TO_COMPILE))

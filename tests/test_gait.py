@@ -74,6 +74,7 @@ def test_walk_compiles_and_passes_the_checks(
     assert report.chain_links > 0 and report.init_checks > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(WALKS))
 def test_step_windows_are_non_empty_and_inside_the_plan(
     name: str, compiled: dict[str, tuple[CompiledPlan, Path]]
@@ -94,6 +95,7 @@ def test_step_windows_are_non_empty_and_inside_the_plan(
         assert a.plan_window[0] <= lo <= hi <= a.plan_window[1], a.name
 
 
+@pytest.mark.slow
 def test_ten_step_walk_windows(compiled: dict[str, tuple[CompiledPlan, Path]]) -> None:
     qcp = load(compiled["walk-10-steps"][1])
     assert qcp.window("touchdown_4", "touchdown_5") == pytest.approx((0.7, 1.1))
@@ -144,6 +146,7 @@ def test_every_step_split_the_network_allows_is_controllable(
         )
 
 
+@pytest.mark.slow
 def test_generated_walks_compile_for_other_parameters() -> None:
     for params in (
         GaitParameters(steps=1),
@@ -328,6 +331,7 @@ def test_ten_step_walk_runs_on_the_exact_pendulum(
     assert all(line.startswith(f"double_{steps}_cm_") for line in retimed), retimed
 
 
+@pytest.mark.slow
 def test_final_rest_at_its_scheduled_duration(
     constant: dict[str, tuple[CompiledPlan, Path]],
 ) -> None:

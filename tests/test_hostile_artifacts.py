@@ -242,6 +242,7 @@ def test_a_truncated_artifact_is_refused(fraction: float, good: Path, tmp_path: 
     refuse_everywhere(path, str(path))
 
 
+@pytest.mark.slow
 def test_flipped_bytes_are_refused_or_harmless_never_a_crash(good: Path, tmp_path: Path) -> None:
     # Without checksums in the file a flip inside raw data can go unseen (the values stay
     # finite and consistent); every other flip must be refused in one line.

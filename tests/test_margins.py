@@ -62,7 +62,9 @@ def test_other_kind_is_the_one_not_compiled() -> None:
         other_kind("lp")
 
 
-@pytest.mark.parametrize("plans", ["compiled_plans", "constant_plans"])
+@pytest.mark.parametrize(
+    "plans", ["compiled_plans", pytest.param("constant_plans", marks=pytest.mark.slow)]
+)
 def test_nominal_margins_are_the_sections_in_force(
     plans: str, request: pytest.FixtureRequest
 ) -> None:
@@ -114,6 +116,7 @@ def test_stepwise_margins_are_at_least_the_constant_ones_where_both_hold(
         assert entry.margin["stepwise"] >= entry.margin["constant"] - 1e-9, entry.name
 
 
+@pytest.mark.slow
 def test_inspect_prints_the_kind_and_the_margins(compiled_plans: CompiledPlans) -> None:
     result = runner.invoke(app, ["inspect", str(compiled_plans.artifact("walk-2-steps"))])
     assert result.exit_code == 0, result.output

@@ -153,6 +153,7 @@ def test_the_default_size_is_800_by_600(sway: QualitativeControlPlan, tmp_path: 
     _assert_picture(plot_tube(sway, "shift_left", tmp_path / "tube.png"), (600, 800))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("plan", "activity"), [("sway", "shift_left"), ("sway", "shift_back")])
 def test_initial_sections_of_a_fan_out_and_of_one_tube(
     request: pytest.FixtureRequest, tmp_path: Path, plan: str, activity: str

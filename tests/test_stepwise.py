@@ -196,6 +196,7 @@ def zmp_rows(kp: float, kd: float, omega2: float, lo: float, hi: float) -> cs.Pa
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "yd_set_limits", [(0.0, 0.0), (-0.3, 0.3)], ids=["fixed_yd_set", "free_yd_set"]
 )

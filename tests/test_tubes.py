@@ -196,6 +196,7 @@ def zigzag(n: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow
 def test_a_long_chain_without_init_regions_fans_out_level_by_level() -> None:
     results = compile_text(zigzag(6)).activities
     # Each sway alone allows [0.84, 1.2] s after the first; together with its neighbours,
