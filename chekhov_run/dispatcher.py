@@ -49,6 +49,7 @@ from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import DispatchError, PlantError, SolverError
 from chekhov_run.plants.base import ObservedEvent, Plant
 from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
+from chekhov_run.reporting import record_tick, report_of, trace_of
 from chekhov_run.running import RunningActivity, paper_setpoint
 from chekhov_run.schedule import EventWindows
 
@@ -711,58 +712,15 @@ class Dispatcher:
         self.status = "aborted"
 
     def _record(self, states: dict[str, np.ndarray], elapsed: float) -> None:
-        # Plain floats per tick (numpy arrays are built once, by trace()): (y, y', y_set,
-        # yd_set, margin) per system, the margin in the section in force (NaN: no activity).
-        row: list[float] = []
-        active: list[int] = []
-        running = self.status == "running"
-        for s in self.systems:
-            x, u, d = states[s], self.setpoints[s], self.driver[s]
-            margin = math.nan
-            if d is not None and running:
-                r = self._act[d]
-                left = self.target.get(r.plan.finish, -1) - self.tick
-                if 0 <= left <= r.plan.n_steps:
-                    margin = r.sections.margin(r.tube, left, x)
-            row += [float(x[0]), float(x[1]), u[0], u[1], margin]
-            active.append(self._act_index[d] if d is not None else -1)
-        self._trace.append((self.now, row, elapsed, active))
+        record_tick(self, states, elapsed)
 
     def trace(self) -> RunTrace:
         """Return the per-tick trace so far."""
-        return RunTrace.from_rows(self._trace, self.systems, tuple(self.qcp.activities))
+        return trace_of(self)
 
     def report(self) -> RunReport:
         """Return the report of the run so far."""
-        ticks = np.array(self.tick_times) if self.tick_times else np.zeros(1)
-        budget = self.config.tick_budget or self.dt  # [s]
-        excess = ticks - budget  # (n,) [s], > 0: an overrun
-        return RunReport(
-            plan_name=self.qcp.plan_name,
-            plant=type(self.plant).__name__,
-            status=self.status if self.status != "running" else "aborted",
-            time=self.now,
-            control_period=self.dt,
-            events=tuple(self.fired),
-            activities=tuple(r.record(self.dt) for r in self._act.values()),
-            retimings=tuple(self.retimings),
-            qp_solves=len(self.qp_times),
-            qp_time_total=float(sum(self.qp_times)),
-            qp_time_max=float(max(self.qp_times, default=0.0)),
-            qp_time_median=float(np.median(self.qp_times)) if self.qp_times else 0.0,
-            ticks=len(self.tick_times),
-            tick_time_mean=float(ticks.mean()),
-            tick_time_max=float(ticks.max()),
-            overruns=int(np.count_nonzero(excess > 0.0)),
-            overrun_max=float(max(excess.max(), 0.0)),
-            tick_budget=budget,
-            plant_time_total=self.plant_time,
-            abort=self.abort,
-            observed=tuple(self.observed),
-            origin=dict(self.origin),
-            resolve=self.config.resolve,
-            disturbances=tuple(self.disturbances),
-        )
+        return report_of(self)
 
 
 def _pair(x: np.ndarray) -> tuple[float, float]:
