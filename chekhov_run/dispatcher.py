@@ -50,7 +50,7 @@ from chekhov_run.exceptions import DispatchError, PlantError, SolverError
 from chekhov_run.plants.base import ObservedEvent, Plant
 from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
 from chekhov_run.reporting import record_tick, report_of, trace_of
-from chekhov_run.running import RunningActivity, paper_setpoint
+from chekhov_run.running import RunningActivity
 from chekhov_run.schedule import EventWindows
 
 __all__ = ["Dispatcher"]
@@ -571,7 +571,7 @@ class Dispatcher:
         a = r.plan
         x = states[a.system]
         left = self.target[a.finish] - self.tick
-        if np.isneginf(r.goals[r.tube][1]).any():
+        if r.geometry.empty[r.tube]:
             return self._fail(
                 a.finish,
                 [name],
@@ -582,7 +582,7 @@ class Dispatcher:
         started = time.perf_counter()
         r.qp_solves += 1
         try:
-            choice = paper_setpoint(a, r.tube, x, left * self.dt, self.config)
+            choice = r.paper_setpoint(r.tube, x, left, self.dt, self.config)
         except SolverError as exc:
             return self._solver_failed(name, states, left, exc)
         if choice is None:
@@ -596,7 +596,7 @@ class Dispatcher:
     def _steer(self, name: str, states: dict[str, np.ndarray], left: int) -> None:
         """Apply the per-tick law of stepwise sections (:meth:`RunningActivity.steer`)."""
         r = self._act[name]
-        if np.isneginf(r.goals[r.tube][1]).any():
+        if r.geometry.empty[r.tube]:
             self._fail(
                 r.plan.finish,
                 [name],

@@ -17,7 +17,7 @@ from chekhov_run.records import ActivityRecord
 from chekhov_run.siso import transition
 from chekhov_run.steering import StepRows, paper_input, split_input
 
-__all__ = ["RunningActivity", "paper_setpoint"]
+__all__ = ["RunningActivity"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -28,6 +28,10 @@ class _Geometry:
     phi: np.ndarray  # (K + 1, 2, 2) Φ(kΔ)
     gamma: np.ndarray  # (K + 1, 2) γ(kΔ)
     goals: list[tuple[np.ndarray, np.ndarray]]  # H-form of each tube's goal
+    centres: list[np.ndarray]  # each tube goal's vertex mean: the paper's setpoint aims at it
+    depths: list[float]  # each centre's margin in its goal [m]
+    empty: list[bool]  # each tube goal is degenerate (contains nothing)
+    middle_input: float  # v of the setpoint box's middle (fixed setpoints at their value)
     plan_goal: tuple[np.ndarray, np.ndarray]  # H-form of the plan's goal
     steps: StepRows | None  # the per-tick law's rows (stepwise sections only)
 
@@ -47,11 +51,17 @@ def _geometry(plan: ActivityPlan) -> _Geometry:
     steps = None
     if plan.tube_kind == "stepwise" and plan.n_steps >= 1:
         steps = StepRows(sections.normals, sections.offsets, phi[1], gamma[1])
+    goals = [halfplanes(g) for g in plan.tube_goals]
+    centres = [np.mean(g, axis=0) for g in plan.tube_goals]
     geometry = _Geometry(
         sections,
         phi,
         gamma,
-        [halfplanes(g) for g in plan.tube_goals],
+        goals,
+        centres,
+        [margin(n, h, c) for (n, h), c in zip(goals, centres, strict=True)],
+        [bool(np.isneginf(h).any()) for _, h in goals],
+        _middle_input(plan),
         halfplanes(plan.goal),
         steps,
     )
@@ -70,6 +80,7 @@ class RunningActivity:
         self.gamma = geometry.gamma  # (K + 1, 2)
         self.goals = geometry.goals
         self.plan_goal = geometry.plan_goal
+        self.geometry = geometry
         # Sections under a setpoint re-chosen every tick: the per-tick law steers them.
         self.stepwise = geometry.steps is not None
         self.steps = geometry.steps
@@ -130,7 +141,7 @@ class RunningActivity:
         if (not admissible or config.resolve == "every_tick") and not self.unreachable:
             started = time.perf_counter()
             self.qp_solves += 1
-            choice = paper_setpoint(self.plan, tube, x, left * dt, config)
+            choice = self.paper_setpoint(tube, x, left, dt, config)
             solve_times.append(time.perf_counter() - started)
             if choice is None:
                 self.unreachable = True
@@ -148,6 +159,66 @@ class RunningActivity:
             return None
         a = self.plan
         return v, split_input(v, a.kp, a.kd, a.y_set_limits, a.yd_set_limits)
+
+    def paper_setpoint(
+        self, tube: int, x: np.ndarray, left: int, dt: float, config: DispatchConfig
+    ) -> tuple[float, tuple[float, float]] | None:
+        """Return the paper's constant setpoint (Fig. 9) for ``left`` ticks: ``(v, u)``.
+
+        The prediction ``Φ(d) x + γ(d) v`` nearest the tube goal's centre, kept
+        ``min(aim_margin, depth / 2)`` inside the goal when it can be, else on it; ``u =
+        (y_set, yd_set)``. In closed form (:func:`chekhov_run.steering.paper_input`, with
+        the activity's Φ, γ and goal H-forms computed once) or, with ``config.solver`` a
+        qpsolvers backend, by the QP of :mod:`chekhov_run.setpoint`.
+
+        Args:
+            tube: the tube in force.
+            x: (2,) the state (y, y').
+            left: ticks to the target, ``0 ≤ left ≤ K``.
+            dt: the control period Δ [s].
+            config: the dispatcher's options (``solver``, ``aim_margin``).
+
+        Returns:
+            ``(v, (y_set, yd_set))``, or None when no admissible setpoint reaches the goal.
+
+        Raises:
+            SolverError: a qpsolvers backend raised or returned a non-finite point.
+        """
+        plan, g = self.plan, self.geometry
+        if config.solver != CLOSED_FORM:
+            from chekhov_run.setpoint import aim_setpoint  # qpsolvers only when asked for
+
+            choice = aim_setpoint(
+                plan.kp,
+                plan.kd,
+                x,
+                left * dt,
+                plan.tube_goals[tube],
+                plan.y_set_limits,
+                plan.yd_set_limits,
+                aim_margin=config.aim_margin,
+                solver=config.solver,
+            )
+            if choice is None:
+                return None
+            return plan.kp * choice.y_set + plan.kd * choice.yd_set, (
+                choice.y_set,
+                choice.yd_set,
+            )
+        aim = min(config.aim_margin, 0.5 * max(g.depths[tube], 0.0))
+        v = paper_input(
+            *g.goals[tube],
+            g.centres[tube],
+            self.phi[left],
+            self.gamma[left],
+            x,
+            plan.v_limits,
+            g.middle_input,
+            aims=(aim + GOAL_MARGIN, GOAL_MARGIN) if aim > 0.0 else (GOAL_MARGIN,),
+        )
+        if v is None:
+            return None
+        return v, split_input(v, plan.kp, plan.kd, plan.y_set_limits, plan.yd_set_limits)
 
     def plan_goal_margin(self, x: np.ndarray) -> float:
         """Return the margin of ``x`` in the plan's goal region [m] (−inf: degenerate)."""
@@ -176,66 +247,6 @@ class RunningActivity:
             start_state=self.start_state,
             end_state=self.end_state,
         )
-
-
-def paper_setpoint(
-    plan: ActivityPlan, tube: int, x: np.ndarray, remaining: float, config: DispatchConfig
-) -> tuple[float, tuple[float, float]] | None:
-    """Return the paper's constant setpoint (Fig. 9) for ``remaining`` seconds: ``(v, u)``.
-
-    The prediction ``Φ(d) x + γ(d) v`` nearest the tube goal's centre, kept
-    ``min(aim_margin, depth / 2)`` inside the goal when it can be, else on it; ``u =
-    (y_set, yd_set)``. In closed form (:func:`chekhov_run.steering.paper_input`) or, with
-    ``config.solver`` a qpsolvers backend, by the QP of :mod:`chekhov_run.setpoint`.
-
-    Args:
-        plan: the activity.
-        tube: its tube in force.
-        x: (2,) its state (y, y').
-        remaining: time to its target [s].
-        config: the dispatcher's options (``solver``, ``aim_margin``).
-
-    Returns:
-        ``(v, (y_set, yd_set))``, or None when no admissible setpoint reaches the goal.
-
-    Raises:
-        SolverError: a qpsolvers backend raised or returned a non-finite point.
-    """
-    goal = plan.tube_goals[tube]
-    if config.solver != CLOSED_FORM:
-        from chekhov_run.setpoint import aim_setpoint  # qpsolvers only when asked for
-
-        choice = aim_setpoint(
-            plan.kp,
-            plan.kd,
-            x,
-            remaining,
-            goal,
-            plan.y_set_limits,
-            plan.yd_set_limits,
-            aim_margin=config.aim_margin,
-            solver=config.solver,
-        )
-        if choice is None:
-            return None
-        return plan.kp * choice.y_set + plan.kd * choice.yd_set, (choice.y_set, choice.yd_set)
-    normals, offsets = halfplanes(goal)
-    centre = np.mean(goal, axis=0)
-    aim = min(config.aim_margin, 0.5 * max(margin(normals, offsets, centre), 0.0))
-    phi, gamma = transition(plan.kp, plan.kd, np.array([remaining]))
-    v = paper_input(
-        normals,
-        offsets,
-        centre,
-        phi[0] @ x,
-        gamma[0],
-        plan.v_limits,
-        _middle_input(plan),
-        aims=(aim + GOAL_MARGIN, GOAL_MARGIN) if aim > 0.0 else (GOAL_MARGIN,),
-    )
-    if v is None:
-        return None
-    return v, split_input(v, plan.kp, plan.kd, plan.y_set_limits, plan.yd_set_limits)
 
 
 def _middle_input(plan: ActivityPlan) -> float:

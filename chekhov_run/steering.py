@@ -4,9 +4,9 @@ Both setpoints act on a SISO system only through ``v = kp·y_set + kd·yd_set``,
 predicted ``d`` ahead is affine in it: ``x(d) = p + g v`` with ``p = Φ(d) x``,
 ``g = γ(d)``. So every question the dispatcher asks of its setpoints is one-dimensional:
 
-- **Admissible inputs** (:func:`input_interval`): ``{v ∈ [v_lo, v_hi] : N (p + g v) ≤ h}``
-  is an interval — the rows with ``N_i·g > 0`` bound ``v`` from above, those with
-  ``N_i·g < 0`` from below.
+- **Admissible inputs** (:func:`chekhov_run.siso.feasible_inputs`):
+  ``{v ∈ [v_lo, v_hi] : N (p + g v) ≤ h}`` is an interval — the rows with ``N_i·g > 0``
+  bound ``v`` from above, those with ``N_i·g < 0`` from below.
 - **The deepest input** (:func:`deepest_input`): ``argmax_v min_i (h_i − N_i (p + g v))``,
   a concave piecewise-linear maximum, attained at an end of ``V`` or where a decreasing row
   meets an increasing one.
@@ -26,11 +26,12 @@ import math
 
 import numpy as np
 
+from chekhov_run.siso import feasible_inputs
+
 __all__ = [
     "SectionRows",
     "StepRows",
     "deepest_input",
-    "input_interval",
     "paper_input",
     "split_input",
 ]
@@ -48,41 +49,6 @@ def _rows(
     flat = np.abs(a) <= _FLAT * (1.0 + math.hypot(float(g[0]), float(g[1])))
     a = np.where(flat, 0.0, a)
     return a, c
-
-
-def input_interval(
-    normals: np.ndarray,
-    offsets: np.ndarray,
-    p: np.ndarray,
-    g: np.ndarray,
-    v_limits: tuple[float, float],
-    tol: float = 0.0,
-) -> tuple[float, float]:
-    """Return ``{v ∈ [v_lo, v_hi] : N (p + g v) ≤ h + tol}`` as ``(lo, hi)``; empty: lo > hi.
-
-    Args:
-        normals: (m, 2) unit outward normals N of the polygon.
-        offsets: (m,) its offsets h (``inf`` rows are padding; a ``−inf`` row: empty).
-        p: (2,) the predicted state with ``v = 0``.
-        g: (2,) its derivative in ``v``.
-        v_limits: ``(v_lo, v_hi)`` [the unit of ``kp·y_set``, m/s²].
-        tol: slack of every row (rounding).
-
-    Returns:
-        The interval's ends.
-    """
-    a, c = _rows(normals, offsets, p, g)
-    c = c + tol
-    lo, hi = float(v_limits[0]), float(v_limits[1])
-    zero = a == 0.0
-    if np.any(c[zero] < 0.0):
-        return math.inf, -math.inf
-    up, down = a > 0.0, a < 0.0
-    if np.any(up):
-        hi = min(hi, float(np.min(c[up] / a[up])))
-    if np.any(down):
-        lo = max(lo, float(np.max(c[down] / a[down])))
-    return lo, hi
 
 
 def deepest_input(
@@ -113,7 +79,24 @@ def deepest_input(
     return _deepest(a, c, float(v_limits[0]), float(v_limits[1]))
 
 
-def _deepest(a: np.ndarray, c: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
+Pairs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _pairs_of(a: np.ndarray) -> Pairs | None:
+    """Return ``(falling rows, rising rows, their a as a column, 1 / (a_p − a_n))``.
+
+    None when the rows do not include both a falling (``a > 0``) and a rising one.
+    """
+    up, down = np.flatnonzero(a > 0.0), np.flatnonzero(a < 0.0)
+    if not (len(up) and len(down)):
+        return None
+    a_up = a[up][:, None]
+    return up, down, a_up, 1.0 / (a_up - a[down][None, :])
+
+
+def _deepest(
+    a: np.ndarray, c: np.ndarray, lo: float, hi: float, pairs: Pairs | None = None
+) -> tuple[float, float]:
     """Maximise ``f(v) = min_i (c_i − a_i v)`` over ``[lo, hi]``: ``(v*, f(v*))``, exactly.
 
     The rows with ``a_p > 0`` fall with ``v``, those with ``a_n < 0`` rise. For one such
@@ -121,19 +104,19 @@ def _deepest(a: np.ndarray, c: np.ndarray, lo: float, hi: float) -> tuple[float,
     ``g_pn = c_p − a_p v_pn``; any ``f`` lies under every pair, and the optimum is set by
     one pair (LP duality in two variables), so ``max f = min_pn g_pn`` at that pair's
     crossing, lowered by the flat rows (``a = 0``). Outside ``[lo, hi]`` the optimum of
-    the concave ``f`` is the nearer end. ``O(|P|·|N|)`` numbers, a few array operations.
+    the concave ``f`` is the nearer end. ``O(|P|·|N|)`` numbers, a few array operations;
+    ``pairs`` (:func:`_pairs_of` of ``a``) may be prepared once for a fixed ``a``.
     """
-    up, down = a > 0.0, a < 0.0
-    if np.any(up) and np.any(down):
-        cu, au = c[up], a[up]
-        cd, ad = c[down], a[down]
-        v_pn = (cu[:, None] - cd[None, :]) / (au[:, None] - ad[None, :])  # (P, N)
-        g_pn = cu[:, None] - au[:, None] * v_pn
-        best = int(np.argmin(g_pn))
-        v = float(v_pn.flat[best])
-    elif np.any(up):
+    if pairs is None:
+        pairs = _pairs_of(a)
+    if pairs is not None:
+        up, down, a_up, inv = pairs
+        cu = c[up][:, None]
+        v_pn = (cu - c[down][None, :]) * inv  # (P, N) crossings
+        v = float(v_pn.flat[int(np.argmin(cu - a_up * v_pn))])
+    elif np.any(a > 0.0):
         v = lo  # f only falls with v
-    elif np.any(down):
+    elif np.any(a < 0.0):
         v = hi  # f only rises
     else:
         v = 0.5 * (lo + hi)
@@ -146,8 +129,9 @@ def paper_input(
     normals: np.ndarray,
     offsets: np.ndarray,
     centre: np.ndarray,
-    p: np.ndarray,
-    g: np.ndarray,
+    phi: np.ndarray,
+    gamma: np.ndarray,
+    x: np.ndarray,
     v_limits: tuple[float, float],
     centre_v: float,
     aims: tuple[float, ...] = (),
@@ -155,17 +139,19 @@ def paper_input(
 ) -> float | None:
     """Return the paper's constant input (Fig. 9), or None when none keeps the goal.
 
-    ``min_v ‖p + g v − centre‖²`` subject to ``N (p + g v) ≤ h − aim`` and ``v ∈ V``: the
-    unconstrained optimum ``g·(centre − p) / g·g`` clipped to the admissible interval.
-    Tries each of ``aims`` inside the goal in turn, then accepts the goal itself up to
-    ``tol``.
+    ``min_v ‖p + g v − centre‖²`` (``p = Φ(d) x``, ``g = γ(d)``) subject to
+    ``N (p + g v) ≤ h − aim`` and ``v ∈ V``: the unconstrained optimum
+    ``g·(centre − p) / g·g`` clipped to the admissible interval
+    (:func:`chekhov_run.siso.feasible_inputs`). Tries each of ``aims`` inside the goal in
+    turn, then accepts the goal itself up to ``tol``.
 
     Args:
         normals: (m, 2) the goal's unit outward normals.
         offsets: (m,) its offsets.
         centre: (2,) the point the prediction is pulled toward.
-        p: (2,) ``Φ(d) x``: the prediction over the remaining time with ``v = 0``.
-        g: (2,) ``γ(d)``.
+        phi: (2, 2) ``Φ(d)`` for the remaining time ``d``.
+        gamma: (2,) ``γ(d)``.
+        x: (2,) the state now.
         v_limits: ``(v_lo, v_hi)``.
         centre_v: the input used when ``g = 0`` (no remaining time): ``v`` of the box's
             middle, as the QP's regulariser picks.
@@ -175,10 +161,11 @@ def paper_input(
     Returns:
         ``v``, or None.
     """
-    gg = float(g @ g)
-    wanted = float(g @ (centre - p)) / gg if gg > 0.0 else centre_v
+    p = phi @ x
+    gg = float(gamma @ gamma)
+    wanted = float(gamma @ (centre - p)) / gg if gg > 0.0 else centre_v
     for shrink in (*aims, -tol):
-        lo, hi = input_interval(normals, offsets - shrink, p, g, v_limits)
+        lo, hi = feasible_inputs(phi, gamma, x, normals, offsets - shrink, v_limits)
         if lo <= hi:
             return min(max(wanted, lo), hi)
     return None
@@ -238,10 +225,8 @@ class StepRows:
 
     The next state ``Φ(Δ) x + γ(Δ) v`` lies in ``S_k = {z : N z ≤ h}`` iff
     ``(N Φ(Δ)) x + (N γ(Δ)) v ≤ h``: with ``M = N Φ(Δ)`` and ``a = N γ(Δ)`` fixed per
-    section, the admissible interval of ``v`` costs one 2-column product and one
-    reduction per tick. Rows with ``a_i > 0`` bound ``v`` from above by ``c_i / a_i``
-    (``c = h − M x``), rows with ``a_i < 0`` from below, rows with ``a_i = 0`` hold or
-    not whatever ``v``.
+    section, a tick costs one 2-column product (:meth:`at`); a margin then costs one
+    reduction, the deepest input a few.
 
     Args:
         normals: (T, K + 1, r, 2) unit outward normals of every section (padding rows 0).
@@ -255,73 +240,28 @@ class StepRows:
     ) -> None:
         self.m = normals @ phi  # (T, K + 1, r, 2)
         a = normals @ gamma  # (T, K + 1, r)
-        a = np.where(np.abs(a) <= _FLAT * (1.0 + float(np.hypot(*gamma))), 0.0, a)
-        self.a = a  # (T, K + 1, r)
-        # Per visited section, its pair structure for the deepest input (see pairs()).
-        self._pairs: dict[
-            tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
-        ] = {}
-        # ±1e300 instead of ±inf, so that 0 · c stays 0 in the reductions below.
+        self.a = np.where(np.abs(a) <= _FLAT * (1.0 + float(np.hypot(*gamma))), 0.0, a)
+        # ±1e300 instead of ±inf, so that 0 · c stays 0 in the reductions.
         self.h = np.clip(offsets, -1e300, 1e300)  # (T, K + 1, r)
-        up, down, flat = a > 0.0, a < 0.0, a == 0.0
-        with np.errstate(divide="ignore"):
-            inv = np.where(a != 0.0, 1.0 / np.where(a != 0.0, a, 1.0), 0.0)
-        # Per row: c / a (bounds from above), −c / a (negated bounds from below), c (flat).
-        self.scale = np.stack([np.where(up, inv, 0.0), np.where(down, -inv, 0.0), flat * 1.0])
-        self.pad = np.stack([np.where(c, 0.0, np.inf) for c in (up, down, flat)])
-        self.scale = np.moveaxis(self.scale, 0, 2)  # (T, K + 1, 3, r)
-        self.pad = np.moveaxis(self.pad, 0, 2)  # (T, K + 1, 3, r)
+        # Per visited section, its pair structure for the deepest input (_pairs_of).
+        self._pairs: dict[tuple[int, int], Pairs | None] = {}
 
-    def pairs(
-        self, tube: int, step: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-        """Return a section's pair structure for the deepest input, prepared once and kept.
-
-        ``(falling rows, rising rows, their a as a column, 1 / (a_p − a_n))``; None when
-        the section has no falling or no rising row.
-        """
+    def pairs(self, tube: int, step: int) -> Pairs | None:
+        """Return a section's pair structure for the deepest input, prepared once and kept."""
         key = (tube, step)
         if key not in self._pairs:
-            a = self.a[tube, step]
-            up, down = np.flatnonzero(a > 0.0), np.flatnonzero(a < 0.0)
-            if len(up) and len(down):
-                a_up = a[up][:, None]
-                self._pairs[key] = (up, down, a_up, 1.0 / (a_up - a[down][None, :]))
-            else:
-                self._pairs[key] = None
+            self._pairs[key] = _pairs_of(self.a[tube, step])
         return self._pairs[key]
 
     def at(self, tube: int, step: int, x: np.ndarray) -> SectionRows:
         """Return the rows ``a v ≤ c`` of ``S_step`` for the next state from ``x``."""
         return SectionRows(self, tube, step, self.h[tube, step] - self.m[tube, step] @ x)
 
-    def deepest(
-        self, tube: int, step: int, x: np.ndarray, v_limits: tuple[float, float]
-    ) -> tuple[float, float]:
-        """Return the input whose next state lies deepest in ``S_step``, and that depth."""
-        return self.at(tube, step, x).deepest(v_limits)
-
-    def margin_after(self, tube: int, step: int, x: np.ndarray, v: float) -> float:
-        """Return the margin of the next state ``Φ(Δ) x + γ(Δ) v`` in ``S_step``."""
-        return self.at(tube, step, x).margin(v)
-
-    def interval(
-        self,
-        tube: int,
-        step: int,
-        x: np.ndarray,
-        v_limits: tuple[float, float],
-        tol: float = 0.0,
-    ) -> tuple[float, float]:
-        """Return ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_step}`` (rows slack ``tol``); empty: lo > hi."""
-        return self.at(tube, step, x).interval(v_limits, tol)
-
 
 class SectionRows:
     """One section's rows ``a v ≤ c`` for the next state from one state (``c = h − M x``).
 
-    Computed once per tick and activity; the interval, a margin and the deepest input
-    then cost one reduction each.
+    Computed once per tick and activity; a margin then costs one reduction.
     """
 
     __slots__ = ("c", "rows", "step", "tube")
@@ -329,34 +269,12 @@ class SectionRows:
     def __init__(self, rows: StepRows, tube: int, step: int, c: np.ndarray) -> None:
         self.rows, self.tube, self.step, self.c = rows, tube, step, c
 
-    def interval(self, v_limits: tuple[float, float], tol: float = 0.0) -> tuple[float, float]:
-        """Return ``{v ∈ V : a v ≤ c + tol}`` as ``(lo, hi)``; empty: lo > hi."""
-        r, t, k = self.rows, self.tube, self.step
-        bound_hi, neg_lo, flat = np.min((self.c + tol) * r.scale[t, k] + r.pad[t, k], axis=1)
-        if flat < 0.0:
-            return math.inf, -math.inf
-        return max(float(v_limits[0]), -float(neg_lo)), min(float(v_limits[1]), float(bound_hi))
-
     def margin(self, v: float) -> float:
         """Return the next state's margin in the section with input ``v``."""
         return float(np.min(self.c - self.rows.a[self.tube, self.step] * v))
 
     def deepest(self, v_limits: tuple[float, float]) -> tuple[float, float]:
-        """Return the input whose next state lies deepest in the section, and that depth.
-
-        :func:`_deepest` with the section's pair structure (which rows fall, which rise,
-        ``1 / (a_p − a_n)``) prepared once per section and kept.
-        """
-        lo, hi = float(v_limits[0]), float(v_limits[1])
+        """Return the input whose next state lies deepest in the section, and that depth."""
         a = self.rows.a[self.tube, self.step]
         pairs = self.rows.pairs(self.tube, self.step)
-        c = self.c
-        if pairs is None:
-            return _deepest(a, c, lo, hi)
-        up, down, a_up, inv = pairs
-        cu = c[up]
-        v_pn = (cu[:, None] - c[down][None, :]) * inv  # (P, N) crossings
-        v = float(v_pn.flat[int(np.argmin(cu[:, None] - a_up * v_pn))])
-        v = min(max(v, lo), hi)
-        depth = float(np.min(c - a * v))
-        return v, -math.inf if depth <= -1e299 else depth
+        return _deepest(a, self.c, float(v_limits[0]), float(v_limits[1]), pairs)

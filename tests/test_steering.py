@@ -7,8 +7,8 @@ import pytest
 
 from chekhov_run.geometry import convex_hull, halfplanes
 from chekhov_run.setpoint import aim_setpoint
-from chekhov_run.siso import transition
-from chekhov_run.steering import deepest_input, input_interval, paper_input, split_input
+from chekhov_run.siso import feasible_inputs, transition
+from chekhov_run.steering import deepest_input, paper_input, split_input
 
 
 def _polygon(rng: np.random.Generator) -> np.ndarray:
@@ -20,7 +20,7 @@ def test_the_interval_is_exactly_the_inputs_whose_prediction_is_inside(seed: int
     rng = np.random.default_rng(seed)
     normals, offsets = halfplanes(_polygon(rng))
     p, g = rng.normal(0.0, 1.0, 2), rng.normal(0.0, 1.0, 2)
-    lo, hi = input_interval(normals, offsets, p, g, (-3.0, 3.0))
+    lo, hi = feasible_inputs(np.eye(2), g, p, normals, offsets, (-3.0, 3.0))
     grid = np.linspace(-3.0, 3.0, 2001)
     inside = np.all((p + grid[:, None] * g) @ normals.T <= offsets + 1e-12, axis=1)
     brute = grid[inside]
@@ -49,12 +49,12 @@ def test_the_deepest_input_is_as_deep_as_any_on_a_fine_grid(seed: int) -> None:
 def test_padding_and_degenerate_rows() -> None:
     normals = np.array([[1.0, 0.0], [0.0, 0.0]])
     offsets = np.array([1.0, np.inf])  # a padding row: 0 · x ≤ inf
-    assert input_interval(normals, offsets, np.zeros(2), np.array([1.0, 0.0]), (-5, 5)) == (
+    assert feasible_inputs(np.eye(2), [1.0, 0.0], np.zeros(2), normals, offsets, (-5, 5)) == (
         -5.0,
         1.0,
     )
     empty = (np.zeros((1, 2)), np.array([-np.inf]))
-    lo, hi = input_interval(*empty, np.zeros(2), np.array([1.0, 0.0]), (-5, 5))
+    lo, hi = feasible_inputs(np.eye(2), [1.0, 0.0], np.zeros(2), *empty, (-5, 5))
     assert lo > hi
     assert deepest_input(*empty, np.zeros(2), np.array([1.0, 0.0]), (-5, 5))[1] == -np.inf
 
@@ -71,7 +71,9 @@ def test_the_paper_input_is_the_qp_solution(x0: tuple[float, float], remaining: 
     v_limits = (kp * -0.3 + kd * -0.1, kp * 0.3 + kd * 0.1)
     normals, offsets = halfplanes(GOAL)
     phi, gamma = transition(kp, kd, np.array([remaining]))
-    v = paper_input(normals, offsets, GOAL.mean(axis=0), phi[0] @ x0, gamma[0], v_limits, 0.0)
+    v = paper_input(
+        normals, offsets, GOAL.mean(axis=0), phi[0], gamma[0], np.asarray(x0), v_limits, 0.0
+    )
     qp = aim_setpoint(kp, kd, x0, remaining, GOAL, *limits, aim_margin=0.0)
     assert v is not None and qp is not None
     assert v == pytest.approx(kp * qp.y_set + kd * qp.yd_set, rel=1e-4, abs=1e-6)

@@ -12,10 +12,10 @@ from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 from chekhov_run.campaign.judge import TOLERANCE, Outcome
 from chekhov_run.config import PRESETS, DispatchConfig
 from chekhov_run.disturbances import StateJump, jump_schedule
-from chekhov_run.geometry import halfplanes, margin
+from chekhov_run.geometry import margin
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.records import RunReport
-from chekhov_run.running import RunningActivity, paper_setpoint
+from chekhov_run.running import RunningActivity
 
 __all__ = ["FixedSchedule", "fixed_schedule", "run_fixed_schedule"]
 
@@ -74,7 +74,7 @@ class _Fixed:
 
     def goal(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the H-form of the goal of the tube in force (one −inf row: degenerate)."""
-        return halfplanes(self.plan.tube_goals[self.tube])
+        return self.running.goals[self.tube]
 
 
 class _Disturber:
@@ -197,12 +197,13 @@ def _solve_fixed(
 ) -> bool:
     """Pick the best candidate tube for ``x`` at ``left`` steps, solve its QP, set it."""
     a = r.plan
+    run = r.running
     if len(r.candidates) > 1:
-        margins = [margin(*halfplanes(a.section(t, left)), x) for t in r.candidates]
+        margins = [run.sections.margin(t, left, x) for t in r.candidates]
         r.tube = r.candidates[int(np.argmax(margins))]
-    if np.isneginf(r.goal()[1]).any():
+    if run.geometry.empty[r.tube]:
         return False  # a degenerate goal: nothing to aim for
-    choice = paper_setpoint(a, r.tube, x, left * dt, config)
+    choice = run.paper_setpoint(r.tube, x, left, dt, config)
     if choice is None:
         r.v = math.nan  # try again next tick
         return False
