@@ -607,11 +607,7 @@ def path_cross_sections(
     phi, gamma = transition(kp, kd, d)  # (K + 1, 2, 2), (K + 1, 2)
     b = np.array([kp, kd])
     a_x, a_u = path.rows[:, :2], path.rows[:, 2:]  # (r, 2), (r, 2)
-    used = (b != 0.0) | np.any(a_u != 0.0, axis=0)
-    free = used & (boxes[:, 0] < boxes[:, 1])  # (2,)
-    fixed_u = np.where(free, 0.0, boxes[:, 0])  # value of substituted / unused setpoints
-    fixed_u[~used] = 0.0
-    free_idx = np.flatnonzero(free)
+    free_idx, fixed_u = setpoint_split(b, a_u, boxes)
     exact = compute_cross_sections(
         kp,
         kd,
@@ -649,13 +645,8 @@ def path_cross_sections(
         mx = np.concatenate(blocks_x)
         mu = np.concatenate(blocks_u)
         f = np.concatenate(rhs) - mu @ fixed_u
-        # Box rows on the free setpoints.
         nf = len(free_idx)
-        box_rows = np.zeros((2 * nf, 2 + nf))
-        box_rhs = np.zeros(2 * nf)
-        for i, j in enumerate(free_idx):
-            box_rows[2 * i, 2 + i], box_rhs[2 * i] = 1.0, boxes[j, 1]
-            box_rows[2 * i + 1, 2 + i], box_rhs[2 * i + 1] = -1.0, -boxes[j, 0]
+        box_rows, box_rhs = box_rows_of(boxes, free_idx)
         mm = np.vstack([np.hstack([mx, mu[:, free_idx]]), box_rows])
         ff = np.concatenate([f, box_rhs])
         ex = exact.polygon(k)
@@ -669,6 +660,49 @@ def path_cross_sections(
         else:
             polys.append(_project_polytope(mm, ff, scale, centre))
     return sections_from_polygons(d, polys)
+
+
+def setpoint_split(
+    b: np.ndarray, a_u: np.ndarray, boxes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split the setpoints ``u = (y_set, yd_set)`` into free ones and fixed values.
+
+    A setpoint is used if its gain ``b`` or a path row's coefficient ``a_u`` involves it;
+    it is free if used and its box is not a point. Fixed ones are substituted at their
+    lower bound, unused ones at 0.
+
+    Args:
+        b: (2,) the gains ``(kp, kd)``.
+        a_u: (r, 2) the path rows' coefficients on ``u``.
+        boxes: (2, 2) rows ``(lo, hi)`` of ``y_set`` and ``yd_set``.
+
+    Returns:
+        ``(free indices, fixed values (2,))``; the fixed values are 0 at free indices.
+    """
+    used = (b != 0.0) | np.any(a_u != 0.0, axis=0)
+    free = used & (boxes[:, 0] < boxes[:, 1])  # (2,)
+    fixed_u = np.where(free, 0.0, boxes[:, 0])  # value of substituted / unused setpoints
+    fixed_u[~used] = 0.0
+    return np.flatnonzero(free), fixed_u
+
+
+def box_rows_of(boxes: np.ndarray, free_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the rows ``lo_j ≤ u_j ≤ hi_j`` of the free setpoints over ``(x, u_free)``.
+
+    Args:
+        boxes: (2, 2) rows ``(lo, hi)`` of ``y_set`` and ``yd_set``.
+        free_idx: the free setpoints, in the order of ``u_free``.
+
+    Returns:
+        ``(rows (2 nf, 2 + nf), right-hand sides (2 nf,))``.
+    """
+    nf = len(free_idx)
+    rows = np.zeros((2 * nf, 2 + nf))
+    rhs = np.zeros(2 * nf)
+    for i, j in enumerate(free_idx):
+        rows[2 * i, 2 + i], rhs[2 * i] = 1.0, boxes[j, 1]
+        rows[2 * i + 1, 2 + i], rhs[2 * i + 1] = -1.0, -boxes[j, 0]
+    return rows, rhs
 
 
 def _eliminate_scalar(m: np.ndarray, f: np.ndarray, outer: np.ndarray) -> np.ndarray:

@@ -23,6 +23,7 @@ eliminated exactly at every step.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -38,7 +39,9 @@ from chekhov_compile.flowtubes.cross_sections import (
     _inverse,
     _project_polytope,
     _ragged,
+    box_rows_of,
     sections_from_polygons,
+    setpoint_split,
     sum_with_segments,
 )
 from chekhov_run.siso import transition
@@ -162,21 +165,13 @@ def _step_rows(
     :func:`.cross_sections.path_cross_sections`).
     """
     a_x, a_u = path.rows[:, :2], path.rows[:, 2:]  # (r, 2), (r, 2)
-    used = (b != 0.0) | np.any(a_u != 0.0, axis=0)
-    free = used & (boxes[:, 0] < boxes[:, 1])  # (2,)
-    fixed_u = np.where(free, 0.0, boxes[:, 0])
-    fixed_u[~used] = 0.0
-    free_idx = np.flatnonzero(free)
+    free_idx, fixed_u = setpoint_split(b, a_u, boxes)
     finite_hi, finite_lo = np.isfinite(path.hi), np.isfinite(path.lo)
     mx = np.concatenate([n_x, a_x[finite_hi], -a_x[finite_lo]])
     mu = np.concatenate([n_v[:, None] * b[None, :], a_u[finite_hi], -a_u[finite_lo]])
     f = np.concatenate([h, path.hi[finite_hi], -path.lo[finite_lo]]) - mu @ fixed_u
     nf = len(free_idx)
-    box_rows = np.zeros((2 * nf, 2 + nf))
-    box_rhs = np.zeros(2 * nf)
-    for i, j in enumerate(free_idx):
-        box_rows[2 * i, 2 + i], box_rhs[2 * i] = 1.0, boxes[j, 1]
-        box_rows[2 * i + 1, 2 + i], box_rhs[2 * i + 1] = -1.0, -boxes[j, 0]
+    box_rows, box_rhs = box_rows_of(boxes, free_idx)
     m = np.vstack([np.hstack([mx, mu[:, free_idx]]), box_rows])
     return m, np.concatenate([f, box_rhs]), nf
 
@@ -502,11 +497,4 @@ def stepwise_cross_sections(
                 loss = max(loss, 1.0 - _area(current) / before)
         polys.append(current)
     sections = sections_from_polygons(np.arange(n_steps + 1) * dt, polys)
-    return CrossSections(
-        durations=sections.durations,
-        vertices=sections.vertices,
-        offsets=sections.offsets,
-        normals=sections.normals,
-        h=sections.h,
-        area_loss=float(max(loss, 0.0)),
-    )
+    return dataclasses.replace(sections, area_loss=float(max(loss, 0.0)))
