@@ -132,6 +132,9 @@ class BipedPlant:
 
     Args:
         config: plant settings.
+        model: the compiled scene, when it is not the biped's own MJCF (e.g. with a ball
+            added, :mod:`chekhov_run.plants.ball`); it must contain the biped's bodies,
+            joints, actuators, sites and the ``stand`` keyframe unchanged.
 
     Attributes:
         model: the MuJoCo model.
@@ -148,9 +151,11 @@ class BipedPlant:
             asked with its CoP inside the support (another task or limit won), per channel.
     """
 
-    def __init__(self, config: BipedConfig | None = None) -> None:
+    def __init__(
+        self, config: BipedConfig | None = None, model: mujoco.MjModel | None = None
+    ) -> None:
         self.config = config or BipedConfig()
-        self.model = load_model()
+        self.model = model if model is not None else load_model()
         self.data = mujoco.MjData(self.model)
         self.index = BipedIndex.from_model(self.model)
         self.sensor = Sensor(self.model, self.index)
