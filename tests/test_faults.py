@@ -245,8 +245,8 @@ def test_an_artifact_with_nan_gains_exits_1_with_one_line(
     assert result.exit_code == 1, result.output
     assert result.stdout == ""
     assert result.stderr.splitlines() == [
-        "error: plan 'sway': activity shift_left asks cm_y for gains the plant cannot "
-        "realize: kp = nan [1/s²], kd = 9.0 [1/s] (expected finite gains)"
+        f"error: {artifact}: damaged plan file: activity 'shift_left' has gains or setpoint "
+        "limits that are not finite numbers"
     ]
 
 

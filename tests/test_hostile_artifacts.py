@@ -146,6 +146,10 @@ CASES: dict[str, tuple[Edit, str]] = {
         lambda f, t: f[f"{ACT}/{layout.ACT_INIT}"].__setitem__((0, 1), np.inf),
         "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
     ),
+    "NaN gain": (
+        lambda f, t: f[ACT].attrs.__setitem__(layout.ACT_KP, np.nan),
+        "activity 'reach' has gains or setpoint limits that are not finite numbers",
+    ),
     "NaN distance": (
         lambda f, t: f[layout.DISTANCE].__setitem__((0, 1), np.nan),
         "NaN or infinite times in the network",
