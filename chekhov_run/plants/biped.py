@@ -21,6 +21,7 @@ lift-off are reported from the contacts with their times.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
@@ -48,6 +49,7 @@ from chekhov_run.plants.biped_model import (
     load_model,
     measured_cop,
 )
+from chekhov_run.plants.model_errors import ModelError, Sensing
 from chekhov_run.plants.support import SwingClock, project_to_polygon, shrink_polygon
 from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, WholeBodyController
 
@@ -83,6 +85,8 @@ class BipedConfig:
             the sway and the two-step walk still succeed with 100 ms of held torques (at
             0.5 s, resp. mid-swing at 1.2 s), so 20 ms names a broken solver well before
             the held torques have cost the plan anything.
+        model_error: how the simulated robot and its sensing differ from the nominal
+            model the controller (and the plan) know; None: they agree.
     """
 
     control_period: float = 0.001
@@ -96,8 +100,13 @@ class BipedConfig:
     init_noise: float = 0.0
     seed: int = 0
     max_fallback_ticks: int = 20
+    model_error: ModelError | None = None
 
     def __post_init__(self) -> None:
+        if self.model_error is not None and not isinstance(self.model_error, ModelError):
+            raise PlantError(
+                f"model_error must be a ModelError or None; got {type(self.model_error).__name__}"
+            )
         if self.max_fallback_ticks < 1:
             raise PlantError(
                 f"max_fallback_ticks must be at least 1; got {self.max_fallback_ticks}"
@@ -137,9 +146,9 @@ class BipedPlant:
             joints, actuators, sites and the ``stand`` keyframe unchanged.
 
     Attributes:
-        model: the MuJoCo model.
+        model: the simulated MuJoCo model (perturbed by ``config.model_error``).
         data: the MuJoCo data.
-        controller: the whole-body QP controller.
+        controller: the whole-body QP controller (on the nominal model).
         times: accumulated costs of the loop.
         max_abs_torque_ratio: largest ``|τ_i| / τ_max,i`` the QP asked for so far (before
             the safety clip to the limits).
@@ -156,10 +165,7 @@ class BipedPlant:
     ) -> None:
         self.config = config or BipedConfig()
         self.model = model if model is not None else load_model()
-        self.data = mujoco.MjData(self.model)
-        self.index = BipedIndex.from_model(self.model)
-        self.sensor = Sensor(self.model, self.index)
-        self.controller = WholeBodyController(self.model, self.index, self.config.wbc)
+        self.index = BipedIndex.from_model(self.model)  # the nominal model's parts and mass
         #: Called with the plant after every physics step (recorders, viewers); keep cheap.
         self.observers: list[Callable[[BipedPlant], None]] = []
         steps = self.config.control_period / self.model.opt.timestep
@@ -169,6 +175,16 @@ class BipedPlant:
                 f"control_period must be a multiple of the physics step "
                 f"{self.model.opt.timestep} [s]; got {self.config.control_period} [s]"
             )
+        error = self.config.model_error
+        # With a model error the controller and the sensors work on a nominal copy.
+        self._sensing = None if error is None else Sensing(self.model, error, self._steps_per_tick)
+        if error is not None:
+            error.apply(self.model, self.index)
+        self.data = mujoco.MjData(self.model)
+        seen = self.model if self._sensing is None else self._sensing.model
+        self.sensor = Sensor(seen, self.index)
+        self._true_sensor = Sensor(self.model, self.index)
+        self.controller = WholeBodyController(seen, self.index, self.config.wbc)
         self.reset()
 
     # -- set-up -------------------------------------------------------------------------
@@ -181,6 +197,9 @@ class BipedPlant:
             rng = np.random.default_rng(self.config.seed)
             d.qpos[7:] += rng.normal(0.0, self.config.init_noise, m.nq - 7)
         mujoco.mj_forward(m, d)
+        if self._sensing is not None:
+            self._sensing.reset()
+            self._sensing.record(d)
         self._support: Support = "double"
         self._commanded: Support = "double"
         self._clock = SwingClock()
@@ -209,10 +228,10 @@ class BipedPlant:
         self.last_zmp_demand = np.zeros(2)
         self.last_zmp_command = np.zeros(2)
         self.last_cm_acc = np.zeros(2)
-        meas = self.sensor.measure(d)
+        self.cm_height = float(self._sense(noise=False).com[2])
+        meas = self._sense()
         self._meas: Measurement | None = meas
         self._meas_time = d.time
-        self.cm_height = float(meas.com[2])
         self._cmd: dict[str, ChannelCommand] = {}
         for i, ch in enumerate(CM_CHANNELS):
             self._cmd[ch] = ChannelCommand(float(meas.com[i]), 0.0, self.config.cm_gains)
@@ -267,9 +286,42 @@ class BipedPlant:
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
             mujoco.mj_comVel(m, d)
-            self._meas = self.sensor.measure(d)
+            self._meas = self._sense()
             self._meas_time = d.time
         return self._meas
+
+    @property
+    def _sdata(self) -> mujoco.MjData:
+        """The data the controller sees: the nominal model at the measured state."""
+        return self.data if self._sensing is None else self._sensing.data
+
+    def _sense(
+        self, contacts: tuple[dict[str, int], int] | None = None, noise: bool = True
+    ) -> Measurement:
+        """Measure as the robot does: nominal model, delayed state, noisy CM."""
+        sensing = self._sensing
+        if sensing is None:
+            return self.sensor.measure(self.data, contacts)
+        if contacts is None:
+            contacts = self.sensor.contacts(self.data)
+        meas = self.sensor.measure(sensing.estimate(self.data), contacts)
+        if not noise:
+            return meas
+        com, com_vel = sensing.noisy(meas.com, meas.com_vel)
+        return dataclasses.replace(meas, com=com, com_vel=com_vel)
+
+    def true_state(self, channel: str) -> ChannelState:
+        """The simulated state of a channel, free of the model error's sensing.
+
+        Args:
+            channel: one of :attr:`channels`.
+
+        Returns:
+            ``(y [m], y' [m/s])`` of the true CM (perturbed masses) or sole.
+        """
+        self._check(channel)
+        self._measurement()  # brings the true kinematics up to date
+        return self._state_of(channel, self._true_sensor.measure(self.data))
 
     @staticmethod
     def _state_of(channel: str, meas: Measurement) -> ChannelState:
@@ -436,7 +488,7 @@ class BipedPlant:
 
     def _polygon(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
         sites = [s for f in stance for s in self.index.corner_sites[f]]
-        return shrink_polygon(convex_hull(self.data.site_xpos[sites, :2]), margin)
+        return shrink_polygon(convex_hull(self._sdata.site_xpos[sites, :2]), margin)
 
     def _control_polygon(self, stance: tuple[str, ...]) -> np.ndarray:
         """The ZMP polygon, cached: stance feet are still, so refresh it only every 10 ticks."""
@@ -488,6 +540,8 @@ class BipedPlant:
         t0 = time.perf_counter()
         mujoco.mj_step1(m, d)
         t1 = time.perf_counter()
+        if self._sensing is not None:
+            self._sensing.record(d)
         contacts = self.sensor.contacts(d)
         down, other = contacts
         if other:
@@ -541,8 +595,7 @@ class BipedPlant:
             swing = "right" if self._support == "left" else "left"
             if down[swing] >= self.config.touchdown_corners:
                 self._set_support("double")
-                meas = self.sensor.measure(self.data)
-                self._reset_foot_setpoints(swing, meas)
+                self._reset_foot_setpoints(swing, self._sense(noise=False))
 
     def _apply_pushes(self) -> None:
         d = self.data
@@ -618,7 +671,7 @@ class BipedPlant:
         key = (stance, self.times.ticks // 10)
         if self._hull_key != key:  # stance feet are still: refresh every 10 ticks
             sites = [s for f in stance for s in self.index.corner_sites[f]]
-            pts = self.data.site_xpos[sites, :2]  # (n, 2)
+            pts = self._sdata.site_xpos[sites, :2]  # (n, 2)
             self._hull_key = key
             self._hull = (pts.sum(axis=0), len(pts), *halfplanes(convex_hull(pts)))
         corner_sum, n, normals, offsets = self._hull
@@ -627,7 +680,7 @@ class BipedPlant:
         if total <= 0.0 or len(fz) != n:
             return True
         sites = [s for f in stance for s in self.index.corner_sites[f]]
-        cop = fz @ self.data.site_xpos[sites, :2] / total
+        cop = fz @ self._sdata.site_xpos[sites, :2] / total
         f_min = self.controller.config.fz_min
         # Edges of c0 + s·hull: N x ≤ N c0 + s c, with c0 = (f_min/W) Σ p_i.
         c0 = (f_min / total) * corner_sum
@@ -638,7 +691,7 @@ class BipedPlant:
     def _control(self, contacts: tuple[dict[str, int], int]) -> None:
         """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
         d = self.data
-        meas = self.sensor.measure(d, contacts)
+        meas = self._sense(contacts)
         self._meas, self._meas_time = meas, d.time
         stance = self._stance()
         cm_acc = np.empty(2)
@@ -670,7 +723,7 @@ class BipedPlant:
             swing_acc[foot] = acc
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
         before = self.controller.fallbacks
-        problem = self.controller.build(d, command, meas.com, meas.com_vel)
+        problem = self.controller.build(self._sdata, command, meas.com, meas.com_vel)
         t0 = time.perf_counter()
         sol = self.controller.solve(problem)
         solve_time = time.perf_counter() - t0
