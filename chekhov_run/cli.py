@@ -231,32 +231,95 @@ class JumpKind(StrEnum):
 
 @app.command("campaign", epilog=EXIT_CODES_HELP)
 def campaign_command(
-    artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
+    artifacts: Annotated[
+        list[Path],
+        typer.Argument(
+            help="A compiled plan (.qcp.h5). With --plant biped, one artifact per tube kind "
+            "of one plan to compare them (qsp-compile --tubes stepwise / constant): each "
+            "artifact's tube_kind names its columns.",
+            metavar="ARTIFACT...",
+            show_default=False,
+        ),
+    ],
     runs: Annotated[int, typer.Option(help="Trials per bin, each in every bin.")],
     seed: Annotated[int, typer.Option(help="The campaign seed: run i draws from [SEED, i].")],
     out: Annotated[
         Path,
-        typer.Option("--out", "-o", help="Folder of runs.h5 (the runs, resumed) and summary.json."),
+        typer.Option(
+            "--out",
+            "-o",
+            help="Folder of runs.h5 (the runs, resumed) and summary.json (and, on the "
+            "biped, success.png: success against impulse with the capture-point bound).",
+        ),
     ],
+    plant: Annotated[
+        PlantKind,
+        typer.Option(
+            help="ideal: random state jumps on the exact SISO channels; biped: random pelvis "
+            "pushes (and model errors) on the MuJoCo biped."
+        ),
+    ] = PlantKind.ideal,
     bins: Annotated[
-        str, typer.Option(help="Jump magnitudes, comma-separated: [m/s] or [m] (--kind).")
-    ] = "0.05,0.1",
-    kind: Annotated[JumpKind, typer.Option(help="Jump the velocity or the position.")] = (
-        JumpKind.velocity
-    ),
+        str | None,
+        typer.Option(
+            help="Ideal plant: jump magnitudes, comma-separated: [m/s] or [m] (--kind). "
+            "Default 0.05,0.1."
+        ),
+    ] = None,
+    kind: Annotated[
+        JumpKind, typer.Option(help="Ideal plant: jump the velocity or the position.")
+    ] = JumpKind.velocity,
+    impulses: Annotated[
+        str | None,
+        typer.Option(
+            help="Biped: pelvis push impulses [N·s], comma-separated, each a bin: a 0.1 s "
+            "push at one of 8 headings (0° forward, 45°, ..., 315°) and a time uniform over "
+            "the walk, drawn per run; 0 = no push. Default 0,2,4,6,8."
+        ),
+    ] = None,
+    model_errors: Annotated[
+        bool | None,
+        typer.Option(
+            "--model-errors/--no-model-errors",
+            help="Biped: draw a model error per run (mass, inertia, CM offset, friction, "
+            "state noise, sensing delay; ModelError.draw). Default on.",
+            show_default=False,
+        ),
+    ] = None,
+    on_abort: Annotated[
+        OnAbortRule | None,
+        typer.Option(
+            help="Biped: what runs for 3 s after an abort: stand (the capture-point "
+            "recovery) or none (the setpoints held). Default stand.",
+            show_default=False,
+        ),
+    ] = None,
     executors: Annotated[
-        str, typer.Option(help="Executors, comma-separated (default: all).")
-    ] = "retiming,retiming_target,no_retiming,fixed",
+        str | None,
+        typer.Option(
+            help="Executors, comma-separated. Ideal plant: retiming, retiming_target, "
+            "no_retiming, fixed (default: all). Biped: retiming (the dispatcher of qcp-run "
+            "run --plant biped), no_retiming (the paper's, --no-retime), fixed (each event "
+            "at its tick in the undisturbed run, no re-timing, no abort); default: all, on "
+            "every artifact."
+        ),
+    ] = None,
     workers: Annotated[int, typer.Option(help="Local processes (without --dask).")] = 1,
     dask: Annotated[
         str | None,
         typer.Option(
-            help="Run on a dask.distributed scheduler (tcp://host:8786), or local:N for a "
-            "LocalCluster of N workers on loopback."
+            help="Ideal plant: run on a dask.distributed scheduler (tcp://host:8786), or "
+            "local:N for a LocalCluster of N workers on loopback."
         ),
     ] = None,
 ) -> None:
-    """Run a seeded campaign of random state jumps on the ideal plant into a folder."""
+    """Run a seeded campaign into a folder: state jumps on the ideal plant, pushes on the biped."""
+    if plant is PlantKind.biped:
+        _biped_campaign(
+            artifacts, runs, seed, out, bins, kind, impulses, model_errors, on_abort,
+            executors, workers, dask,
+        )  # fmt: skip
+        return
     import sys
 
     from chekhov_run.campaign.driver import (
@@ -268,16 +331,30 @@ def campaign_command(
     )
 
     try:  # the command line alone
+        if len(artifacts) != 1:
+            raise ValueError(
+                f"the ideal plant's campaign takes one artifact; got {len(artifacts)} "
+                "(several compare tube kinds on --plant biped)"
+            )
+        for name, value in (
+            ("--impulses", impulses),
+            ("--model-errors", model_errors),
+            ("--on-abort", on_abort),
+        ):
+            if value is not None:
+                raise ValueError(f"{name} is for --plant biped")
+        bins = "0.05,0.1" if bins is None else bins
         try:
             magnitudes = tuple(float(b) for b in bins.split(","))
         except ValueError:
             raise ValueError(f"--bins: expected numbers, comma-separated; got {bins!r}") from None
+        chosen = "retiming,retiming_target,no_retiming,fixed" if executors is None else executors
         spec = CampaignSpec(
             magnitudes=magnitudes,
             runs=runs,
             seed=seed,
             kind=kind.value,
-            executors=tuple(e.strip() for e in executors.split(",")),
+            executors=tuple(e.strip() for e in chosen.split(",")),
         )
         spec.check()
         if workers < 1:
@@ -290,7 +367,7 @@ def campaign_command(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(EXIT_USAGE) from None
     try:
-        qcp = load(artifact)
+        qcp = load(artifacts[0])
         with open_backend(workers, dask) as backend:
             dashboard = getattr(backend, "dashboard", "")
             if dashboard:
@@ -306,6 +383,75 @@ def campaign_command(
     typer.echo(
         f"{stored.ran} runs run, {stored.skipped} skipped (already on disk); "
         f"runs: {stored.runs_path}, summary: {stored.summary_path}"
+    )
+
+
+def _biped_campaign(
+    artifacts: list[Path],
+    runs: int,
+    seed: int,
+    out: Path,
+    bins: str | None,
+    kind: JumpKind,
+    impulses: str | None,
+    model_errors: bool | None,
+    on_abort: OnAbortRule | None,
+    executors: str | None,
+    workers: int,
+    dask: str | None,
+) -> None:
+    """``qcp-run campaign --plant biped``: pushes and model errors on the MuJoCo biped."""
+    import sys
+
+    from chekhov_run.campaign.biped import BIPED_EXECUTORS
+    from chekhov_run.campaign.biped_driver import (
+        BipedSpec,
+        check_artifacts,
+        run_stored_biped_campaign,
+    )
+    from chekhov_run.campaign.driver import progress_bar
+
+    try:  # the command line alone
+        if bins is not None or kind is not JumpKind.velocity:
+            raise ValueError("--bins and --kind are the ideal plant's; on the biped: --impulses")
+        if dask is not None:
+            raise ValueError("--dask runs ideal-plant campaigns only; on the biped: --workers K")
+        text = "0,2,4,6,8" if impulses is None else impulses
+        try:
+            values = tuple(float(j) for j in text.split(","))
+        except ValueError:
+            raise ValueError(
+                f"--impulses: expected numbers [N·s], comma-separated; got {text!r}"
+            ) from None
+        chosen = ",".join(BIPED_EXECUTORS) if executors is None else executors
+        spec = BipedSpec(
+            impulses=values,
+            runs=runs,
+            seed=seed,
+            executors=tuple(e.strip() for e in chosen.split(",")),
+            model_errors=True if model_errors is None else model_errors,
+            on_abort=(on_abort or OnAbortRule.stand).value,
+        )
+        spec.check()
+        if workers < 1:
+            raise ValueError(f"--workers must be at least 1; got {workers}")
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_USAGE) from None
+    try:
+        plans = [load(path) for path in artifacts]
+        check_artifacts(plans)
+        with progress_bar(sys.stderr.isatty()) as progress:
+            stored = run_stored_biped_campaign(
+                plans, spec, out, workers, say=typer.echo, progress=progress
+            )
+    except (ChekhovRunError, OSError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    typer.echo(stored.summary["table"])
+    typer.echo(
+        f"{stored.ran} runs run, {stored.skipped} skipped (already on disk); "
+        f"runs: {stored.runs_path}, summary: {stored.summary_path}, plot: {stored.plot_path}"
     )
 
 

@@ -12,12 +12,14 @@ from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
 from chekhov_run.campaign.judge import TOLERANCE, Outcome
 from chekhov_run.config import PRESETS, DispatchConfig
 from chekhov_run.disturbances import StateJump, jump_schedule
+from chekhov_run.exceptions import PlantError
 from chekhov_run.geometry import margin
+from chekhov_run.plants.base import Plant
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.records import RunReport
 from chekhov_run.running import RunningActivity
 
-__all__ = ["FixedSchedule", "fixed_schedule", "run_fixed_schedule"]
+__all__ = ["FixedSchedule", "execute_fixed_schedule", "fixed_schedule", "run_fixed_schedule"]
 
 
 @dataclass(frozen=True)
@@ -80,13 +82,30 @@ class _Fixed:
 class _Disturber:
     """The fixed executor's side of :func:`~chekhov_run.disturbances.jump_schedule`."""
 
-    def __init__(self, plant: IdealPlant) -> None:
+    def __init__(self, plant: Plant) -> None:
         self.plant = plant
         self.now = 0.0  # [s]
 
     def disturb(self, system: str, dy: float = 0.0, dyd: float = 0.0) -> None:
         """Jump a system's state now."""
         self.plant.jump(system, dy, dyd)
+
+
+class _Channels:
+    """A plant seen in plan coordinates: plan value = plant value − ``origin[system]``."""
+
+    def __init__(self, plant: Plant, origin: Mapping[str, float]) -> None:
+        self.plant = plant
+        self.origin = {s: float(v) for s, v in origin.items()}
+
+    def state(self, system: str) -> tuple[float, float]:
+        """Return ``(y [m], y' [m/s])`` of a system in plan coordinates."""
+        s = self.plant.state(system)
+        return s.y - self.origin.get(system, 0.0), s.yd
+
+    def set_setpoints(self, system: str, y_set: float, yd_set: float) -> None:
+        """Send plan-coordinate setpoints to the plant."""
+        self.plant.set_setpoints(system, y_set + self.origin.get(system, 0.0), yd_set)
 
 
 def _candidates(qcp: QualitativeControlPlan, a: ActivityPlan, schedule: FixedSchedule) -> list[int]:
@@ -112,14 +131,7 @@ def run_fixed_schedule(
 ) -> Outcome:
     """Execute a plan on the ideal plant with every event at its fixed tick.
 
-    At an event's tick the activities finishing there stop (their end states are
-    recorded, whatever they are) and those starting there get their gains. Each running
-    activity's setpoints come from the setpoint QP (Fig. 9) for its fixed remaining time,
-    solved when the prediction with the held setpoints leaves its tube goal (the
-    dispatcher's ``on_exit`` rule), on the candidate tube (serving the successor's fixed
-    duration) whose section holds the state with the largest margin. When the QP has no
-    solution the setpoints are held and the QP is tried again at the next tick; nothing
-    else happens: no re-timing, no abort.
+    See :func:`execute_fixed_schedule`, which this runs on ``IdealPlant(start)``.
 
     Args:
         qcp: the plan.
@@ -131,7 +143,47 @@ def run_fixed_schedule(
     Returns:
         The outcome (never aborted).
     """
-    plant = IdealPlant(start)
+    return execute_fixed_schedule(qcp, IdealPlant(start), schedule, jumps, config=config)
+
+
+def execute_fixed_schedule(
+    qcp: QualitativeControlPlan,
+    plant: Plant,
+    schedule: FixedSchedule,
+    jumps: Sequence[StateJump] = (),
+    *,
+    config: DispatchConfig = PRESETS["greedy"],
+    origin: Mapping[str, float] | None = None,
+) -> Outcome:
+    """Execute a plan on any plant with every event at its fixed tick.
+
+    At an event's tick the activities finishing there stop (their end states are
+    recorded, whatever they are) and those starting there get their gains. Each running
+    activity's setpoints come from the setpoint QP (Fig. 9) for its fixed remaining time,
+    solved when the prediction with the held setpoints leaves its tube goal (the
+    dispatcher's ``on_exit`` rule), on the candidate tube (serving the successor's fixed
+    duration) whose section holds the state with the largest margin. When the QP has no
+    solution the setpoints are held and the QP is tried again at the next tick; nothing
+    else happens: no re-timing, no abort. The plant is told which channels are driven at
+    each event (``set_activities``: the biped's support modes follow) but never asked
+    whether an activity may finish (a swing foot's touchdown): the schedule fires anyway.
+    The run stops early when the plant falls, reports a fault or refuses a command; the
+    events not fired then are missing from the outcome.
+
+    Args:
+        qcp: the plan.
+        plant: the plant, at its start state.
+        schedule: the event ticks and tubes.
+        jumps: state jumps (:meth:`~chekhov_run.plants.base.Plant.jump`), applied at the
+            first tick at or after their time; pushes are the plant's own business.
+        config: the setpoint options (``solver``, ``aim_margin``), as the dispatcher's.
+        origin: plant position of each system's plan origin [m] (default 0), as the
+            dispatcher's.
+
+    Returns:
+        The outcome (never aborted; ``abort_message`` says why a run stopped early).
+    """
+    channels = _Channels(plant, origin or {})
     dt = qcp.control_period
     disturber = _Disturber(plant)
     apply_jumps = jump_schedule(jumps)
@@ -139,6 +191,7 @@ def run_fixed_schedule(
     for name in qcp.events:  # plan order at equal ticks
         by_tick.setdefault(schedule.ticks[name], []).append(name)
     running: dict[str, _Fixed] = {}
+    stopped = ""  # why the run ended before its last event ("" when it did not)
     event_times: dict[str, float] = {}
     end_states: dict[str, tuple[float, tuple[float, float]]] = {}
     infeasible = 0
@@ -150,8 +203,8 @@ def run_fixed_schedule(
         for event in by_tick.get(tick, []):
             event_times[event] = now
             for name in [n for n, r in running.items() if r.plan.finish == event]:
-                s = plant.state(running.pop(name).plan.system)
-                end_states[name] = (now, (s.y, s.yd))
+                end_states[name] = (now, channels.state(running.pop(name).plan.system))
+            started = []
             for name, a in qcp.activities.items():
                 if a.start == event:
                     running[name] = _Fixed(
@@ -161,31 +214,42 @@ def run_fixed_schedule(
                         schedule.initial_tubes.get(name),
                     )
                     plant.set_gains(a.system, a.kp, a.kd)
-        if tick == last:
+                    started.append(a.system)
+            try:
+                plant.set_activities([r.plan.system for r in running.values()], started)
+            except PlantError as exc:
+                stopped = f"the plant refused a command at {now:g} s: {exc}"
+                break
+        if stopped or tick == last:
             break
         for r in running.values():
             a = r.plan
-            s = plant.state(a.system)
-            x = np.array([s.y, s.yd])
+            x = np.array(channels.state(a.system))
             left = r.finish - tick
             if not 0 < left <= a.n_steps:
                 continue  # outside its sections: nothing the QP could aim for
             if r.running.stepwise:
-                if not _steer_fixed(r, x, left, dt, plant, config):
+                if not _steer_fixed(r, x, left, dt, channels, config):
                     infeasible += 1
                 continue
             need = not math.isfinite(r.v)
             if not need:
                 predicted = r.phi[left] @ x + r.gamma[left] * r.v
                 need = margin(*r.goal(), predicted) < -TOLERANCE
-            if need and not _solve_fixed(r, x, left, dt, plant, config):
+            if need and not _solve_fixed(r, x, left, dt, channels, config):
                 infeasible += 1
         plant.advance(dt)
+        if plant.fallen:
+            stopped = f"the plant fell at {plant.time:g} s"
+        elif plant.fault:
+            stopped = f"the plant reports a fault at {plant.time:g} s: {plant.fault}"
+        if stopped:
+            break
     return Outcome(
         executor="fixed",
         aborted=False,
         abort_time=math.inf,
-        abort_message="",
+        abort_message=stopped,
         event_times=event_times,
         end_states=end_states,
         infeasible_ticks=infeasible,
@@ -193,7 +257,7 @@ def run_fixed_schedule(
 
 
 def _solve_fixed(
-    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: IdealPlant, config: DispatchConfig
+    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: _Channels, config: DispatchConfig
 ) -> bool:
     """Pick the best candidate tube for ``x`` at ``left`` steps, solve its QP, set it."""
     a = r.plan
@@ -213,7 +277,7 @@ def _solve_fixed(
 
 
 def _steer_fixed(
-    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: IdealPlant, config: DispatchConfig
+    r: _Fixed, x: np.ndarray, left: int, dt: float, plant: _Channels, config: DispatchConfig
 ) -> bool:
     """Stepwise sections: the dispatcher's per-tick law for the fixed remaining time.
 

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
+from typing import Any, TypeVar
 
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.campaign.executors import EXECUTORS, reference_run, run_executor
@@ -25,6 +26,7 @@ __all__ = [
     "RunResult",
     "check_options",
     "map_batches",
+    "map_tasks",
     "run_batch",
     "run_campaign",
     "run_event_jumps",
@@ -182,6 +184,8 @@ def run_event_jumps(
     return out
 
 
+T = TypeVar("T")
+
 _WORKER: dict[str, object] = {}
 
 
@@ -197,12 +201,50 @@ def _worker_trial(
     return _run_trial(qcp, *args)
 
 
-def _worker_batch(
-    args: tuple[list[Trial], tuple[float, ...], Kind, tuple[str, ...]],
-) -> list[RunResult]:
-    qcp = _WORKER["qcp"]
-    assert isinstance(qcp, QualitativeControlPlan)
-    return run_batch(qcp, *args)
+def _worker_task(args: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
+    function, task = args
+    shared = _WORKER["shared"]
+    assert isinstance(shared, tuple)
+    return function(*shared, *task)
+
+
+def _init_shared(shared: tuple[Any, ...]) -> None:
+    _WORKER["shared"] = shared
+
+
+def map_tasks(
+    function: Callable[..., T],
+    shared: tuple[Any, ...],
+    tasks: Sequence[tuple[Any, ...]],
+    workers: int = 1,
+) -> Iterator[T]:
+    """Run ``function(*shared, *task)`` for each task in local processes, as they finish.
+
+    Args:
+        function: a module-level function (it is named, not shipped, to the workers).
+        shared: the leading arguments of every call (the plans): the forked workers
+            inherit them instead of reading or unpickling them again.
+        tasks: each call's remaining arguments.
+        workers: local processes (1, or a single task: in this process, in order).
+
+    Yields:
+        Each call's result, in the order the calls finish.
+    """
+    if workers <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            yield function(*shared, *task)
+        return
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_init_shared, initargs=(shared,)
+    ) as pool:
+        futures = [pool.submit(_worker_task, (function, task)) for task in tasks]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:  # stopped early (an error, Ctrl-C): drop what has not started
+            for future in futures:
+                future.cancel()
 
 
 def map_batches(
@@ -227,22 +269,8 @@ def map_batches(
         Each batch's results (:func:`run_batch`), in the order the batches finish.
     """
     bins, chosen = tuple(float(m) for m in magnitudes), tuple(executors)
-    if workers <= 1 or len(batches) <= 1:
-        for batch in batches:
-            yield run_batch(qcp, batch, bins, kind, chosen)
-        return
-    # fork: the workers inherit the loaded plan instead of reading it again.
-    context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_init_worker, initargs=(qcp,)
-    ) as pool:
-        futures = [pool.submit(_worker_batch, (list(b), bins, kind, chosen)) for b in batches]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:  # stopped early (an error, Ctrl-C): drop what has not started
-            for future in futures:
-                future.cancel()
+    tasks = [(list(b), bins, kind, chosen) for b in batches]
+    yield from map_tasks(run_batch, (qcp,), tasks, workers)
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:

@@ -16,7 +16,7 @@ batch being written. The file is created complete (written beside, then renamed)
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +29,18 @@ from chekhov_run.campaign.runner import RunResult
 from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import CampaignError
 
-__all__ = ["COLUMNS", "FORMAT", "Row", "append_rows", "create_table", "read_rows"]
+__all__ = [
+    "COLUMNS",
+    "FORMAT",
+    "IDEAL",
+    "Row",
+    "Schema",
+    "append_records",
+    "append_rows",
+    "create_table",
+    "read_records",
+    "read_rows",
+]
 
 FORMAT = "chekhov-campaign-runs"
 VERSION = 1
@@ -52,6 +63,29 @@ COLUMNS: dict[str, Any] = {
     "viable": np.int8,
 }
 _CHUNK = 1024  # rows per chunk
+#: Columns holding text (decoded on reading).
+TEXT = _TEXT
+
+
+@dataclass(frozen=True)
+class Schema:
+    """A kind of results table: its format name, version, columns and row key.
+
+    Attributes:
+        format: the ``format`` attribute of its files.
+        version: the ``version`` attribute.
+        columns: the columns and their types; ``campaign`` and ``run`` among them.
+        key: the columns naming a row within a campaign (the first of duplicates wins).
+    """
+
+    format: str
+    version: int
+    columns: Mapping[str, Any]
+    key: tuple[str, ...]
+
+
+#: The ideal plant's campaigns (:class:`Row`).
+IDEAL = Schema(FORMAT, VERSION, COLUMNS, ("run", "magnitude", "executor"))
 LOCK_WAIT = 10.0  # [s] to wait for a file another process has open
 
 
@@ -72,21 +106,21 @@ class Row:
     result: RunResult
 
 
-def create_table(path: Path) -> None:
+def create_table(path: Path, schema: Schema = IDEAL) -> None:
     """Create an empty results table at ``path`` (atomically: never a half file).
 
     Raises:
         OSError: the folder is missing or not writable.
     """
     with atomic_output(path) as tmp, h5py.File(tmp, "w") as f:
-        f.attrs["format"] = FORMAT
-        f.attrs["version"] = VERSION
+        f.attrs["format"] = schema.format
+        f.attrs["version"] = schema.version
         f.attrs["rows"] = 0
-        for name, dtype in COLUMNS.items():
+        for name, dtype in schema.columns.items():
             f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(_CHUNK,))
 
 
-def _open(path: Path, mode: str) -> h5py.File:
+def _open(path: Path, mode: str, schema: Schema = IDEAL) -> h5py.File:
     """Open a results table, checking that it is one.
 
     A file another process holds open (HDF5 locks it: someone reading the results) is
@@ -108,14 +142,73 @@ def _open(path: Path, mode: str) -> h5py.File:
         ) from error
     found = f.attrs.get("format")
     found = found.decode() if isinstance(found, bytes) else found
-    missing = [c for c in COLUMNS if c not in f]
-    if found != FORMAT or f.attrs.get("version") != VERSION or missing or "rows" not in f.attrs:
+    missing = [c for c in schema.columns if c not in f]
+    if (
+        found != schema.format
+        or f.attrs.get("version") != schema.version
+        or missing
+        or "rows" not in f.attrs
+    ):
         f.close()
         raise CampaignError(
-            f"{path}: not a campaign results file of version {VERSION} (format {found!r}, "
-            f"missing columns {missing}); choose another output folder"
+            f"{path}: not a campaign results file of format {schema.format!r} version "
+            f"{schema.version} (format {found!r}, missing columns {missing}); choose another "
+            "output folder"
         )
     return f
+
+
+def append_records(path: Path, records: Sequence[Mapping[str, Any]], schema: Schema) -> None:
+    """Append rows given as ``{column: value}`` and commit them (flushed, then counted).
+
+    Raises:
+        CampaignError: the file is not a results table of ``schema`` or cannot be opened.
+    """
+    if not records:
+        return
+    with _open(path, "r+", schema) as f:
+        n = int(f.attrs["rows"])
+        k = len(records)
+        for name, dtype in schema.columns.items():
+            dataset = f[name]
+            dataset.resize((n + k,))  # drops an uncommitted tail left by a killed append
+            dataset[n : n + k] = np.array([r[name] for r in records], dtype=dtype)
+        f.flush()  # the rows are on disk before they are counted
+        f.attrs["rows"] = n + k
+        f.flush()
+
+
+def read_records(path: Path, campaign: str, schema: Schema) -> list[dict[str, Any]]:
+    """Return the committed rows of ``campaign`` as dicts, in file order, text decoded.
+
+    Of rows with the same ``schema.key`` only the first is kept.
+
+    Raises:
+        CampaignError: the file is not a results table of ``schema`` or cannot be opened.
+    """
+    with _open(path, "r", schema) as f:
+        n = int(f.attrs["rows"])
+        data = {name: f[name][:n] for name in schema.columns}
+    keep = np.flatnonzero(data["campaign"] == campaign.encode("ascii"))
+    out: list[dict[str, Any]] = []
+    seen: set[tuple[Any, ...]] = set()
+    for i in keep:
+        record = {c: _value(data[c][i], schema.columns[c]) for c in schema.columns}
+        key = tuple(record[c] for c in schema.key)
+        if key in seen:
+            continue
+        seen.add(key)
+        out.append(record)
+    return out
+
+
+def _value(cell: Any, dtype: Any) -> Any:
+    """A cell as a Python value: text decoded, numbers as int or float."""
+    if dtype is _TEXT or dtype == "S64":
+        return _text(cell)
+    if np.issubdtype(np.dtype(dtype), np.integer):
+        return int(cell)
+    return float(cell)
 
 
 def append_rows(path: Path, rows: Sequence[Row]) -> None:
@@ -124,9 +217,7 @@ def append_rows(path: Path, rows: Sequence[Row]) -> None:
     Raises:
         CampaignError: the file is not a results table or cannot be opened.
     """
-    if not rows:
-        return
-    columns: dict[str, list[Any]] = {name: [] for name in COLUMNS}
+    records = []
     for row in rows:
         r = row.result
         values = (
@@ -145,18 +236,8 @@ def append_rows(path: Path, rows: Sequence[Row]) -> None:
             r.retimings,
             -1 if r.viable is None else int(r.viable),
         )
-        for name, value in zip(COLUMNS, values, strict=True):
-            columns[name].append(value)
-    with _open(path, "r+") as f:
-        n = int(f.attrs["rows"])
-        k = len(rows)
-        for name, dtype in COLUMNS.items():
-            dataset = f[name]
-            dataset.resize((n + k,))  # drops an uncommitted tail left by a killed append
-            dataset[n : n + k] = np.array(columns[name], dtype=dtype)
-        f.flush()  # the rows are on disk before they are counted
-        f.attrs["rows"] = n + k
-        f.flush()
+        records.append(dict(zip(COLUMNS, values, strict=True)))
+    append_records(path, records, IDEAL)
 
 
 def read_rows(path: Path, campaign: str) -> list[Row]:
@@ -165,35 +246,20 @@ def read_rows(path: Path, campaign: str) -> list[Row]:
     Raises:
         CampaignError: the file is not a results table or cannot be opened.
     """
-    with _open(path, "r") as f:
-        n = int(f.attrs["rows"])
-        data = {name: f[name][:n] for name in COLUMNS}
-    keep = np.flatnonzero(data["campaign"] == campaign.encode("ascii"))
     out: list[Row] = []
-    seen: set[tuple[int, float, str]] = set()
-    for i in keep:
-        text = {c: _text(data[c][i]) for c in ("executor", "system", "outcome", "reason")}
-        key = (int(data["run"][i]), float(data["magnitude"][i]), text["executor"])
-        if key in seen:
-            continue
-        seen.add(key)
-        viable = int(data["viable"][i])
+    for record in read_records(path, campaign, IDEAL):
+        viable = record["viable"]
         result = RunResult(
-            trial=key[0],
-            magnitude=key[1],
-            executor=text["executor"],
-            jump=StateJump(
-                text["system"],
-                float(data["jump_time"][i]),
-                float(data["dy"][i]),
-                float(data["dyd"][i]),
-            ),
-            outcome=text["outcome"],
-            reason=text["reason"],
-            retimings=int(data["retimings"][i]),
+            trial=record["run"],
+            magnitude=record["magnitude"],
+            executor=record["executor"],
+            jump=StateJump(record["system"], record["jump_time"], record["dy"], record["dyd"]),
+            outcome=record["outcome"],
+            reason=record["reason"],
+            retimings=record["retimings"],
             viable=None if viable < 0 else bool(viable),
         )
-        out.append(Row(campaign, int(data["seed"][i]), int(data["start_seed"][i]), result))
+        out.append(Row(campaign, record["seed"], record["start_seed"], result))
     return out
 
 
