@@ -255,11 +255,30 @@ def _gait_help() -> str:
         lines.append(
             f"--{f.name.replace('_', '-')} (default {f.default}): {described.get(f.name, '')}"
         )
+    from chekhov_compile.kick import KickParameters
+
+    lines.append(
+        "--kick: walk --steps steps (default 2 with --kick), then kick a rolling ball whose "
+        "arrival the world picks (docs/kick.md), e.g. qsp-compile gait --kick --steps 2 -o "
+        "plans/walk-and-kick.yaml. With --kick, also:"
+    )
+    for line in (KickParameters.__doc__ or "").splitlines():
+        name, _, text = line.strip().partition(": ")
+        if text:
+            described[name] = text
+    for f in dataclasses.fields(KickParameters):
+        lines.append(
+            f"--{f.name.replace('_', '-')} (default {f.default}): {described.get(f.name, '')}"
+        )
     return "\n\n".join(lines)
 
 
-def parse_gait_options(args: list[str]) -> dict[str, Any]:
+def parse_gait_options(args: list[str], kick: bool = False) -> dict[str, Any]:
     """Turn ``--field-name VALUE`` pairs into GaitParameters keyword arguments.
+
+    Args:
+        args: the options.
+        kick: also accept the KickParameters fields (``qsp-compile gait --kick``).
 
     Raises:
         ValueError: an unknown option, a missing value, or a value of the wrong type.
@@ -269,6 +288,10 @@ def parse_gait_options(args: list[str]) -> dict[str, Any]:
     from chekhov_compile.gait import GaitParameters
 
     types = {f.name: f.type for f in dataclasses.fields(GaitParameters)}
+    if kick:
+        from chekhov_compile.kick import KickParameters
+
+        types |= {f.name: f.type for f in dataclasses.fields(KickParameters)}
     options: dict[str, Any] = {}
     rest = list(args)
     while rest:
@@ -304,13 +327,30 @@ def gait_command(
     name: Annotated[
         str | None, typer.Option(help="The plan's name [default: the output's stem].")
     ] = None,
+    kick: Annotated[
+        bool, typer.Option("--kick", help="Walk, then kick a rolling ball (docs/kick.md).")
+    ] = False,
 ) -> None:
     """Write a walking plan generated from gait parameters."""
     from chekhov_compile.gait import GaitParameters, generate_gait
 
     plan_name = name if name is not None else output.name.split(".")[0]
     try:
-        text = generate_gait(GaitParameters(**parse_gait_options(list(ctx.args))), plan_name)
+        options = parse_gait_options(list(ctx.args), kick=kick)
+        if kick:
+            import dataclasses
+
+            from chekhov_compile.kick import KickParameters, generate_kick
+
+            kick_fields = {f.name for f in dataclasses.fields(KickParameters)}
+            kick_options = {k: v for k, v in options.items() if k in kick_fields}
+            gait_options = {k: v for k, v in options.items() if k not in kick_fields}
+            gait_options.setdefault("steps", 2)
+            text = generate_kick(
+                GaitParameters(**gait_options), KickParameters(**kick_options), plan_name
+            )
+        else:
+            text = generate_gait(GaitParameters(**options), plan_name)
     except ValueError as exc:  # the gait options are the command line
         raise _fail(f"qsp-compile gait: {exc}", EXIT_USAGE) from None
     try:

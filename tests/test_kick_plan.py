@@ -1,0 +1,120 @@
+"""The kick generator: the committed walk-and-kick plan, its contingent ball, its compilation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import CompiledPlans
+from typer.testing import CliRunner
+
+from chekhov_compile.check import check_artifact
+from chekhov_compile.cli import app
+from chekhov_compile.gait import GaitParameters
+from chekhov_compile.kick import KickParameters, generate_kick, kick_command, nominal_kick_time
+from chekhov_compile.plan import parse_plan
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+NAME = "walk-and-kick"
+#: The committed plan's parameters (docs/kick.md documents them).
+GAIT = GaitParameters(steps=2)
+KICK = KickParameters()
+
+
+def test_committed_plan_is_the_generators_output() -> None:
+    committed = (PLANS / f"{NAME}.yaml").read_text(encoding="utf-8")
+    command = kick_command(GAIT, KICK, NAME)
+    assert committed == generate_kick(GAIT, KICK, NAME), (
+        f"plans/{NAME}.yaml is not what the kick generator writes; regenerate it with: {command}"
+    )
+    assert command in committed.splitlines()[1]
+
+
+def test_generation_is_deterministic() -> None:
+    kick = KickParameters(kick_speed=1.8)
+    assert generate_kick(GAIT, kick, "a") == generate_kick(GAIT, kick, "a")
+
+
+def test_the_cli_writes_the_committed_plan(tmp_path: Path) -> None:
+    out = tmp_path / f"{NAME}.yaml"
+    result = CliRunner().invoke(app, ["gait", "--kick", "--steps", "2", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert out.read_text(encoding="utf-8") == (PLANS / f"{NAME}.yaml").read_text(encoding="utf-8")
+
+
+def test_the_cli_takes_kick_options_only_with_kick(tmp_path: Path) -> None:
+    out = tmp_path / "k.yaml"
+    ok = CliRunner().invoke(app, ["gait", "--kick", "--kick-speed", "1.8", "-o", str(out)])
+    assert ok.exit_code == 0, ok.output
+    assert "--kick-speed 1.8" in out.read_text(encoding="utf-8").splitlines()[1]
+    bad = CliRunner().invoke(app, ["gait", "--kick-speed", "1.8", "-o", str(out)])
+    assert bad.exit_code == 2
+    assert "unknown gait option '--kick-speed'" in bad.output
+
+
+def test_the_ball_is_a_predicted_contingent_link_around_the_nominal_kick() -> None:
+    plan = parse_plan(generate_kick(GAIT, KICK, NAME), NAME).plan
+    links = [c for c in plan.constraints if c.contingent]
+    assert len(links) == 1
+    link = links[0]
+    assert (link.from_event, link.to_event) == ("start", "ball_arrives")
+    nominal = nominal_kick_time(GAIT, KICK)
+    assert nominal == pytest.approx(2.8)
+    assert link.min <= 0.85 * nominal and link.max >= 1.15 * nominal  # at least ±15 %
+    assert link.observation is not None
+    assert link.observation.lead == KICK.lead and link.observation.accuracy == KICK.accuracy
+    meet = [c for c in plan.constraints if {c.from_event, c.to_event} == {"kick", "ball_arrives"}]
+    assert len(meet) == 1 and meet[0].max - meet[0].min <= 0.1  # within tens of ms
+
+
+def test_the_kick_swing_is_fast_and_within_the_channel_limits() -> None:
+    plan = parse_plan(generate_kick(GAIT, KICK, NAME), NAME).plan
+    kick = next(a for a in plan.activities if a.name == "kick_3_x")
+    assert kick.system == "right_foot_x" and kick.finish == "kick"
+    assert kick.goal.ydot[0] >= 1.5  # [m/s] the foot at the contact, fast
+    assert kick.setpoint_limits.ydot[1] <= KICK.kick_velocity_setpoint
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"kick_speed": 4.0}, "kick_speed 4.0 m/s must be below kick_speed_max 3.5 m/s"),
+        ({"kick_min": 0.3}, "kick_min 0.3 s is greater than kick_max 0.2 s"),
+        ({"arrival_window": 1.2}, "arrival_window must be in (0, 1), got 1.2"),
+        ({"accuracy": 2.0}, "accuracy 2.0 s must not exceed lead 1.5 s"),
+        ({"lead": -1.0}, "lead must be positive, got -1.0"),
+    ],
+)
+def test_bad_kick_parameters_raise_a_clear_error(options: dict[str, float], message: str) -> None:
+    with pytest.raises(ValueError) as info:
+        KickParameters(**options)
+    assert str(info.value).startswith(message)
+
+
+def test_a_lead_before_the_start_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"lead 2.5 s is longer than the ball's earliest arrival"):
+        generate_kick(GAIT, KickParameters(lead=2.5), NAME)
+
+
+def test_a_contact_outside_the_swing_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"contact_offset 0.3 m puts the contact at 0.7 m"):
+        generate_kick(GAIT, KickParameters(contact_offset=0.3), NAME)
+
+
+@pytest.mark.slow
+def test_the_plan_compiles_dynamically_controllable_and_passes_the_checks(
+    compiled_plans: CompiledPlans,
+) -> None:
+    compiled = compiled_plans.compiled(NAME)
+    assert compiled.contingency is not None
+    assert compiled.contingency.network.waits  # the steps wait for the prediction
+    report = check_artifact(compiled_plans.artifact(NAME), samples=40, seed=1)
+    assert report.samples == 40
+
+
+@pytest.mark.slow
+def test_the_walk_stretches_and_shrinks_to_the_ball(compiled_plans: CompiledPlans) -> None:
+    qcp = compiled_plans.load(NAME)
+    window = qcp.window("start", "kick")
+    nominal = nominal_kick_time(GAIT, KICK)
+    assert window[0] <= 0.85 * nominal and window[1] >= 1.15 * nominal
