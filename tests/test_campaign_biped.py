@@ -90,7 +90,9 @@ def test_campaign_hashes_cover_every_option(compiled_plans: CompiledPlans) -> No
         BipedSpec((0.0, 2.0), 3, 1, on_abort="none"),
     ]
     hashes = {biped_campaign_hash([qcp], s) for s in [spec, *others]}
-    assert len(hashes) == 1 + len(others)
+    assert len(hashes) == len(others)
+    # Not the run count: BipedSpec((0.0, 2.0), 4, 1) extends the campaign.
+    assert biped_campaign_hash([qcp], spec) == biped_campaign_hash([qcp], others[1])
 
 
 # --- outcomes and the summary -----------------------------------------------------------
@@ -223,14 +225,14 @@ def test_the_plot_draws_each_executor_and_the_capture_bounds() -> None:
 # --- the command line -------------------------------------------------------------------
 
 
-def biped_args(artifacts: list[Path], out: Path, *extra: str) -> list[str]:
+def biped_args(artifacts: list[Path], out: Path, *extra: str, runs: int = 2) -> list[str]:
     return [
         "campaign",
         *map(str, artifacts),
         "--plant",
         "biped",
         "--runs",
-        "2",
+        str(runs),
         "--seed",
         "5",
         "-o",
@@ -361,3 +363,9 @@ def test_a_tiny_biped_campaign_writes_records_and_a_summary_that_adds_up(
     third = runner.invoke(app, biped_args([walk], resumed, *extra))
     assert "0 runs run, 2 skipped" in third.output
     assert (resumed / SUMMARY_FILE).read_bytes() == (out / SUMMARY_FILE).read_bytes()
+    # A smaller --runs summarizes the first runs of the same campaign: nothing runs.
+    first = runner.invoke(app, biped_args([walk], resumed, *extra, runs=1))
+    assert "0 runs run, 1 skipped" in first.output, first.output
+    one = json.loads((resumed / SUMMARY_FILE).read_text())
+    assert one["campaign"] == summary["campaign"] and one["runs"] == 1
+    assert all(cell["n"] == 1 for cell in one["cells"])

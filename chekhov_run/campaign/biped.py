@@ -240,6 +240,7 @@ class BipedRunResult:
         abort_time: when the run aborted [s], NaN if it did not.
         abort_lead: ``fall_time − abort_time`` [s], NaN without both.
         retimings: re-timings of the run.
+        events: events fired (all of the plan's: the walk was carried through).
         model_error: the trial's model error as JSON ("" for the nominal robot).
     """
 
@@ -256,6 +257,7 @@ class BipedRunResult:
     abort_time: float
     abort_lead: float
     retimings: int
+    events: int = 0
     model_error: str = ""
 
 
@@ -271,6 +273,8 @@ def classify(qcp: QualitativeControlPlan, outcome: Outcome, fall: float | None) 
         The outcome and its reason.
     """
     verdict, reason = judge(qcp, outcome)
+    if not outcome.aborted and outcome.abort_message:  # why the fixed schedule stopped
+        reason = f"{reason}; {outcome.abort_message}" if reason else outcome.abort_message
     if fall is not None and not (outcome.aborted and outcome.abort_time < fall):
         why = f"fell at {fall:.3f} s with no abort before"
         return "fell, no abort", f"{why} ({reason})" if reason else why
@@ -360,6 +364,7 @@ def _run(
         abort_time=outcome.abort_time if outcome.aborted else math.nan,
         abort_lead=lead,
         retimings=retimings,
+        events=len(outcome.event_times),
         model_error=_model_error_text(trial.model_error),
     )
 

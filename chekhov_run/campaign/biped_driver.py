@@ -70,6 +70,7 @@ BIPED = Schema(
         "abort_time": np.float64,  # [s], NaN: no abort
         "abort_lead": np.float64,  # fall − abort [s], NaN: not both
         "retimings": np.int64,
+        "events": np.int64,  # events fired
         "model_error": TEXT,  # JSON of the trial's ModelError, "" for the nominal robot
     },
     key=("run", "impulse", "tubes", "executor"),
@@ -145,13 +146,17 @@ def check_artifacts(artifacts: Sequence[QualitativeControlPlan]) -> None:
 
 
 def biped_campaign_hash(artifacts: Sequence[QualitativeControlPlan], spec: BipedSpec) -> str:
-    """Return the hex sha256 naming a biped campaign: artifacts, options, the plant."""
+    """Return the hex sha256 naming a biped campaign: artifacts, options, the plant.
+
+    Not the number of runs: run ``i`` draws from ``SeedSequence([seed, i])`` whatever the
+    count, so a larger ``--runs`` extends a campaign and a smaller one summarizes its
+    first runs (a ten-step campaign of hours can be stopped and summarized).
+    """
     key = {
         "plant": "biped",
         "artifacts": [[q.plan_sha256, q.tube_kind] for q in artifacts],
         "impulses": [float(j).hex() for j in spec.impulses],
         "executors": list(spec.executors),
-        "runs": spec.runs,
         "seed": spec.seed,
         "model_errors": spec.model_errors,
         "on_abort": spec.on_abort,
@@ -324,7 +329,10 @@ def _ordered(
                 model_error=str(row["model_error"]),
             )
             for row in rows
-            if row["impulse"] in bins and row["tubes"] in kinds and row["executor"] in executors
+            if row["impulse"] in bins
+            and row["tubes"] in kinds
+            and row["executor"] in executors
+            and 0 <= int(row["run"]) < spec.runs
         ),
         key=lambda r: (r.trial, bins[r.impulse], kinds[r.tubes], executors[r.executor]),
     )

@@ -124,18 +124,20 @@ def label(executor: str, tubes: str) -> str:
     return f"{executor}/{tubes}"
 
 
-def cell_rates(rows: Sequence[BipedRunResult]) -> dict[str, Any]:
+def cell_rates(rows: Sequence[BipedRunResult], events: int = 0) -> dict[str, Any]:
     """Return one cell of the summary: counts, success with its interval, failure shares.
 
     Args:
         rows: the runs of one executor on one tube kind in one bin.
+        events: the plan's number of events (0: do not count ``walked``).
 
     Returns:
         ``n``, ``counts`` per outcome, ``success`` and ``success_interval`` (Wilson 95 %),
         ``failures``, ``aborted_in_time`` (failures aborted before any fall with ≥ 100 ms
         lead, or with no fall) and its share of the failures, ``aborted`` (aborted before
         any fall), ``stood`` (of those, did not fall) and its share, ``silent``; a share
-        is null when its denominator is 0.
+        is null when its denominator is 0; ``walked``: runs that fired all ``events``
+        of the plan without a fall (whatever the checker says of their goals).
     """
     n = len(rows)
     counts = {o: sum(r.outcome == o for r in rows) for o in BIPED_OUTCOMES}
@@ -157,6 +159,7 @@ def cell_rates(rows: Sequence[BipedRunResult]) -> dict[str, Any]:
         "stood": stood,
         "stood_share": stood / len(aborted) if aborted else None,
         "silent": sum(counts[o] for o in SILENT),
+        "walked": sum(r.events == events and not r.fell for r in rows) if events else None,
     }
 
 
@@ -214,7 +217,7 @@ def biped_summary(
         for executor in spec.executors:
             mine = [r for r in results if r.executor == executor and r.tubes == tubes]
             for j in spec.impulses:
-                cell = cell_rates([r for r in mine if r.impulse == j])
+                cell = cell_rates([r for r in mine if r.impulse == j], len(artifacts[0].events))
                 cells.append({"executor": executor, "tubes": tubes, "impulse": j, **cell})
             for heading in HEADINGS:
                 rates: list[float | None] = []
