@@ -29,6 +29,14 @@ Every control period Δ, at ``t = n Δ``, the dispatcher (Hofmann & Williams, "D
 Records and the report are :mod:`chekhov_run.records`; the options one
 :class:`~chekhov_run.config.DispatchConfig`.
 
+**Contingent events.** A plan with contingent links is dispatched on its dynamically
+controllable network (:class:`~chekhov_run.contingency.ContingentWindows`: waits, the
+world's events reported by the plant, predictions); the dispatcher never schedules a
+contingent event, and acts on an observation at the tick after it (the reaction slack of
+:mod:`chekhov_run.contingency`). Targets are chosen in the windows the contingent events
+still to come allow (``planning_window``), and chosen again when an observation moves a
+window past one.
+
 Plant coordinates: plan value = plant value − ``origin[system]`` (positions only), so a
 plan written relative to a standing pose runs on a plant measured in the world frame.
 """
@@ -45,9 +53,10 @@ import numpy.typing as npt
 from chekhov_run import timing
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.config import DispatchConfig
+from chekhov_run.contingency import ContingentWindows
 from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import DispatchError, PlantError, SolverError
-from chekhov_run.plants.base import ObservedEvent, Plant
+from chekhov_run.plants.base import EventListener, ObservedEvent, Plant
 from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
 from chekhov_run.reporting import record_tick, report_of, trace_of
 from chekhov_run.running import RunningActivity
@@ -109,11 +118,16 @@ class Dispatcher:
         self.systems = tuple(systems)
         self.origin = {s: float((origin or {}).get(s, 0.0)) for s in systems}
         self.index = {name: i for i, name in enumerate(qcp.events)}
-        self.windows = EventWindows(
+        # A contingent plan runs on its DC network; every other plan on its STN, as ever.
+        self.contingency = ContingentWindows(qcp) if qcp.contingent else None
+        self.windows: EventWindows | ContingentWindows = self.contingency or EventWindows(
             len(qcp.events),
             [(self.index[a], self.index[b], w) for a, b, w in qcp.dispatchable_edges],
             tolerance=self.config.window_tolerance,
         )
+        self._listener = plant if isinstance(plant, EventListener) else None
+        self._plant_t0 = float(plant.time)  # [s] plant time of the dispatcher's tick 0
+        self._seen = 0  # observations taken in so far
         self._act = {name: RunningActivity(a) for name, a in qcp.activities.items()}  # by name
         for r in self._act.values():
             a = r.plan
@@ -266,6 +280,8 @@ class Dispatcher:
                 break
         if self.status == "running" and self.tick == 0 and not self.fired:
             self._fire(0, states, forced=False)
+        if self.status == "running" and self.contingency is not None:
+            self._contingent(states)
         if self.status == "running":
             self._transitions(states)
         if self.status == "running" and not self.windows.pending_events():
@@ -328,6 +344,8 @@ class Dispatcher:
             return
         for i in self.windows.pending_events():
             lb, ub = self.windows.window(i)
+            if self.contingency is not None and self.contingency.is_contingent(i):
+                continue  # the world's: overdue is ContingentWindows.overdue's to say
             if now > ub + 1e-9:
                 event = self.qcp.events[i]
                 waits = [
@@ -391,7 +409,13 @@ class Dispatcher:
         self.fired.append(
             EventRecord(event, self.now, window, self.qcp.window(self.qcp.events[0], event), forced)
         )
+        if self._listener is not None:
+            self._listener.event_fired(event, self._plant_t0 + self.now)
         self.target.pop(event, None)
+        self._hand_over(event, states)
+
+    def _hand_over(self, event: str, states: dict[str, np.ndarray]) -> None:
+        """At ``event``: stop the activities finishing there, start and initialise the next."""
         for name in self.finishing[event]:
             r = self._act[name]
             r.active, r.done = False, True
@@ -413,7 +437,7 @@ class Dispatcher:
         # Latest finish first: a fan-out's tube choice may depend on a later event's target.
         groups = sorted(
             {self._act[n].plan.finish for n in new},
-            key=lambda e: -self.windows.window(self.index[e])[1],
+            key=lambda e: -self._window(e)[1],
         )
         for finish in groups:
             joining = [n for n in new if self._act[n].plan.finish == finish]
@@ -429,6 +453,74 @@ class Dispatcher:
                     )
                     r.v = math.nan  # monitoring solves the QP this very tick
                     r.unreachable = False
+
+    # -- contingent events ----------------------------------------------------------------
+
+    def _contingent(self, states: dict[str, np.ndarray]) -> None:
+        """Take in the plant's contingent events and predictions since the last tick.
+
+        Predictions first (those due count now), then the events, in the plant's order;
+        then the events and predictions overdue. An observation the plan cannot meet
+        aborts; one that moves a window past an activity's target re-times it.
+        """
+        c = self.contingency
+        assert c is not None
+        new, self._seen = self.observed[self._seen :], len(self.observed)
+        t0 = self._plant_t0
+        for ob in new:
+            if ob.kind == "prediction":
+                c.predict(ob.subject, ob.time - t0, ob.predicted - t0, ob.accuracy)
+        counted = len(c.predictions)
+        if (message := c.update(self.now)) is not None:
+            self._abort("", "", None, math.nan, message)
+            return
+        moved = len(c.predictions) > counted
+        for ob in new:
+            i = self.index.get(ob.subject, -1)
+            if ob.kind != "contingent" or not c.is_contingent(i) or c.is_executed(i):
+                continue
+            window = c.window(i)
+            if (message := c.observe(ob.subject, ob.time - t0, self.now)) is not None:
+                self._abort("", ob.subject, None, math.nan, message)
+                return
+            at = c.executed_time(i)
+            assert at is not None
+            static = self.qcp.window(self.qcp.events[0], ob.subject)
+            self.fired.append(EventRecord(ob.subject, at, window, static, contingent=True))
+            if self.starting[ob.subject]:
+                self._hand_over(ob.subject, states)
+                if self.status != "running":
+                    return
+            moved = True
+        if (message := c.overdue(self.now)) is not None:
+            self._abort("", "", None, math.nan, message)
+            return
+        if moved:
+            self._retarget(states)
+
+    def _retarget(self, states: dict[str, np.ndarray]) -> None:
+        """Choose again the targets an observation has put outside their event's window."""
+        for finish, target in list(self.target.items()):
+            lb, ub = self._window(finish)
+            at = target * self.dt
+            if lb - 1e-9 <= at <= ub + 1e-9:
+                continue
+            members = [m for m in self.finishing[finish] if self._act[m].active]
+            if members and not self._schedule(
+                finish, states, reason="contingent", cause=members[0]
+            ):
+                return
+
+    def _window(self, event: str) -> tuple[float, float]:
+        """Return the window [s] of ``event`` its target is chosen in.
+
+        On a contingent plan, where the events still to come let it happen
+        (:meth:`ContingentWindows.planning_window`); else its window.
+        """
+        i = self.index[event]
+        if self.contingency is not None:
+            return self.contingency.planning_window(i)
+        return self.windows.window(i)
 
     # -- initialisation and re-timing -----------------------------------------------------
 
@@ -450,7 +542,7 @@ class Dispatcher:
         members = [m for m in self.finishing[finish] if self._act[m].active]
         now = self.tick
         tolerance = self.config.tolerance
-        window = self.windows.window(self.index[finish])
+        window = self._window(finish)
         # The event cannot fire at this tick any more (transitions ran): the earliest
         # target is the next one.
         horizon = min(self._act[m].plan.n_steps for m in members)
@@ -537,7 +629,7 @@ class Dispatcher:
             sf: timing.successor_ticks(
                 ticks,
                 j,
-                self.windows.window(self.index[sf]),
+                self._window(sf),
                 self.dt,
                 None if free else self.target.get(sf),
             )

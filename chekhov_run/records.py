@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -16,6 +16,7 @@ __all__ = [
     "AbortReport",
     "ActivityRecord",
     "EventRecord",
+    "PredictionRecord",
     "RecoveryReport",
     "Retiming",
     "RunReport",
@@ -34,6 +35,9 @@ class EventRecord:
         static_window: its window relative to the plan's start in the compiled network [s].
         forced: it fired at ``ub`` before it was ready (a touchdown not yet seen, or no
             common tube for the successors); an activity outside its goal aborts instead.
+        contingent: the world's event, observed by the plant, never scheduled; ``time``
+            is when it happened (the dispatcher acted at the next tick), ``window`` the
+            one it had to happen in.
     """
 
     name: str
@@ -41,6 +45,41 @@ class EventRecord:
     window: tuple[float, float]
     static_window: tuple[float, float]
     forced: bool = False
+    contingent: bool = False
+
+
+@dataclass(frozen=True)
+class PredictionRecord:
+    """A plant's prediction of a contingent event that counted (its prediction event).
+
+    Attributes:
+        event: the contingent event predicted.
+        time: when its prediction event happened, ``predicted − lead`` [s].
+        noticed: the tick the dispatcher acted on it [s] (at most one period later, unless
+            the plant predicted late).
+        made: when the plant made the prediction [s].
+        predicted: the predicted time [s].
+        accuracy: the accuracy it claimed [s]; the event had to happen within
+            ``predicted ± accuracy``.
+        actual: when the event happened [s] (NaN: not yet).
+    """
+
+    event: str
+    time: float
+    noticed: float
+    made: float
+    predicted: float
+    accuracy: float
+    actual: float = math.nan
+
+    @property
+    def error(self) -> float:
+        """``actual − predicted`` [s] (NaN before the event)."""
+        return self.actual - self.predicted
+
+    def but_actual(self, actual: float) -> PredictionRecord:
+        """Return a copy with the event's actual time [s]."""
+        return replace(self, actual=float(actual))
 
 
 @dataclass(frozen=True)
@@ -196,6 +235,7 @@ class RunReport:
             None without an abort.
         recovery: what happened after the abort (``qcp-run run --on-abort``), None
             without an abort or before the recovery was run.
+        predictions: the predictions of contingent events that counted, in order.
     """
 
     plan_name: str
@@ -227,6 +267,7 @@ class RunReport:
     abort_lead: float | None = None
     recovered: bool | None = None
     recovery: RecoveryReport | None = None
+    predictions: tuple[PredictionRecord, ...] = ()
 
     @property
     def succeeded(self) -> bool:

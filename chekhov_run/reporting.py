@@ -74,4 +74,5 @@ def report_of(d: Dispatcher) -> RunReport:
         origin=dict(d.origin),
         resolve=d.config.resolve,
         disturbances=tuple(d.disturbances),
+        predictions=tuple(d.contingency.predictions) if d.contingency is not None else (),
     )

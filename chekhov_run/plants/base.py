@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Literal, Protocol, runtime_checkable
@@ -15,7 +16,14 @@ SUPPORTS: tuple[Support, ...] = ("double", "left", "right")
 
 #: What a plant can observe and report.
 EventKind = Literal[
-    "touchdown", "liftoff", "support", "zmp_saturated", "zmp_released", "qp_fallback"
+    "touchdown",
+    "liftoff",
+    "support",
+    "zmp_saturated",
+    "zmp_released",
+    "qp_fallback",
+    "contingent",
+    "prediction",
 ]
 
 
@@ -55,16 +63,26 @@ class ObservedEvent:
         kind: ``touchdown`` / ``liftoff`` (a foot's contacts appeared / vanished),
             ``support`` (the support mode in force changed), ``zmp_saturated`` /
             ``zmp_released`` (the ZMP limit started / stopped binding a CM channel),
-            ``qp_fallback`` (the whole-body QP failed and the last torques were held).
+            ``qp_fallback`` (the whole-body QP failed and the last torques were held),
+            ``contingent`` (a contingent event of the plan happened: the world's, never
+            scheduled by the dispatcher; ``time`` is when it happened), ``prediction``
+            (the plant predicts when a contingent event will happen: ``time`` is when
+            the prediction was made, ``predicted`` and ``accuracy`` say when and how well).
         time: simulated time [s].
-        subject: the foot (``left``/``right``), support mode, or channel concerned.
+        subject: the foot (``left``/``right``), support mode, or channel concerned; for
+            ``contingent`` and ``prediction``, the plan's event name (``ball_arrives``).
         detail: a short human-readable explanation, with units.
+        predicted: for ``prediction``, the predicted time of ``subject`` [s]; else NaN.
+        accuracy: for ``prediction``, its worst error ``|actual − predicted|`` [s]; else
+            NaN.
     """
 
     kind: EventKind
     time: float
     subject: str = ""
     detail: str = ""
+    predicted: float = math.nan  # [s]
+    accuracy: float = math.nan  # [s]
 
 
 @dataclass(frozen=True)
@@ -136,6 +154,23 @@ class ChannelCommand:
             The commanded acceleration [m/s²].
         """
         return self.gains.kp * (self.y_set - state.y) + self.gains.kd * (self.yd_set - state.yd)
+
+
+@runtime_checkable
+class EventListener(Protocol):
+    """What a plant may offer besides :class:`Plant`: to be told when the plan's events fire.
+
+    Optional (the biped has no use for it): the dispatcher calls :meth:`event_fired` on a
+    plant that has it, at every event it fires, so that a world with contingent events (a
+    ball launched at ``launch``) can time them from their link's activation. A plant
+    reports contingent events and their predictions from :meth:`Plant.advance` as
+    :class:`ObservedEvent` of kind ``contingent`` / ``prediction``; a plant without
+    contingent events reports none, and needs nothing else.
+    """
+
+    def event_fired(self, event: str, time: float) -> None:
+        """Hear that the dispatcher fired ``event`` at ``time`` [s] (plant time)."""
+        ...
 
 
 @runtime_checkable

@@ -6,6 +6,11 @@ over an ``advance(d)`` with setpoints held, ``x(d) = Φ(d) x0 + γ(d) v``,
 state jumps (:meth:`IdealPlant.jump`, or a push's impulse ``Δy' = F·duration/m`` on the
 CM channels). No MuJoCo, no physics limit: ``zmp()`` reports the LIPM ZMP the CM
 channels imply, ``y − y'' z_c / g``, without clipping it.
+
+Contingent events (the world's: a ball's arrival) come from a script
+(:class:`~chekhov_run.plants.world.ContingentScript` per event, ``contingent=``): the plant
+reports each at its time, and its predictions from the script's ``predict_from`` on, as
+``contingent`` / ``prediction`` observed events (:mod:`chekhov_run.plants.world`).
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from chekhov_run.plants.base import (
     Support,
 )
 from chekhov_run.plants.support import SwingClock
+from chekhov_run.plants.world import ContingentScript, ScriptedWorld
 from chekhov_run.siso import transition
 
 GRAVITY = 9.81  # [m/s²]
@@ -48,6 +54,8 @@ class IdealPlant:
         gains: gains per channel (default: kp = kd = 0, a free double integrator).
         mass: mass a push's impulse acts on [kg].
         cm_height: CM height for the implied ZMP [m].
+        contingent: the script of each contingent event of the plan, by event name
+            (``{"ball_arrives": ContingentScript(1.7, after="launch")}``); default none.
     """
 
     def __init__(
@@ -56,6 +64,7 @@ class IdealPlant:
         gains: Mapping[str, Gains] | None = None,
         mass: float = 40.0,
         cm_height: float = 0.735,
+        contingent: Mapping[str, ContingentScript] | None = None,
     ) -> None:
         gains = gains or {}
         self._x = {ch: np.array(x, dtype=float).reshape(2) for ch, x in initial.items()}
@@ -69,6 +78,7 @@ class IdealPlant:
         self._clock = SwingClock()
         self._events: list[ObservedEvent] = []
         self._pushes: list[Push] = []
+        self.world = ScriptedWorld(contingent or {})
 
     @property
     def time(self) -> float:
@@ -114,6 +124,10 @@ class IdealPlant:
         if support is not None:
             self.set_support(support)
 
+    def event_fired(self, event: str, time: float) -> None:
+        """Hear that ``event`` fired at ``time`` [s]: the scripts' times count from it."""
+        self.world.event_fired(event, time)
+
     def may_finish(self, ending: Collection[str], starting: Collection[str]) -> bool:
         """Always: the ideal plant has no contacts to wait for."""
         return True
@@ -149,6 +163,7 @@ class IdealPlant:
         """Advance exactly by ``duration`` [s] with the setpoints held."""
         if not (np.isfinite(duration) and duration >= 0.0):
             raise PlantError(f"advance needs a finite duration >= 0 [s]; got {duration}")
+        start = self._time
         if duration > 0.0:
             for ch, x in self._x.items():
                 cmd = self._cmd[ch]
@@ -156,6 +171,8 @@ class IdealPlant:
                 v = cmd.gains.kp * cmd.y_set + cmd.gains.kd * cmd.yd_set
                 self._x[ch] = phi[0] @ x + gamma[0] * v
             self._time += float(duration)
+        if self.world.scripts:
+            self._events.extend(self.world.observe(start, self._time))
         events, self._events = self._events, []
         return events
 

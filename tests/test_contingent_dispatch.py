@@ -1,0 +1,377 @@
+"""Contingent events in the dispatcher: the world's events, waits, predictions, clean aborts."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from conftest import CompiledPlans
+
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_document
+from chekhov_compile.plan import parse_plan
+from chekhov_run import load
+from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.contingency import arrivals_of, parse_arrival, scripts_for
+from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.exceptions import DispatchError, PlantError
+from chekhov_run.plants.ideal import IdealPlant
+from chekhov_run.plants.world import ContingentScript
+from chekhov_run.records import RunReport
+from chekhov_run.wiring import initial_states
+
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+TPS = 1_000_000  # [ticks/s], the compiler's
+
+# The ball arrives 2-3 s after its launch, predicted 0.5 s ahead to ±0.02 s; the foot
+# starts 0.27-0.33 s before it arrives (tests/test_contingent.py's observed kick).
+KICK = """\
+name: kick
+events: [start, launch, ball_arrives, foot_start]
+constraints:
+  - {from: start, to: launch, min: 0.5, max: 0.5}
+  - {from: launch, to: ball_arrives, min: 2.0, max: 3.0, contingent: true,
+     observation: {lead: 0.5, accuracy: 0.02}}
+  - {from: foot_start, to: ball_arrives, min: 0.27, max: 0.33}
+"""
+
+# One activity (a PD servo's reach) whose finish must follow the ball within 0.3 s; the
+# ball comes 0.8-1.5 s after the start, the reach's own window is [0.5, 2.0] s.
+REACH = (
+    (PLANS / "one-activity.yaml")
+    .read_text(encoding="utf-8")
+    .replace("events: [start, arrived]", "events: [start, ball, arrived]")
+    + "  - {from: start, to: ball, min: 0.8, max: 1.5, contingent: true%s}\n"
+    + "  - {from: ball, to: arrived, min: 0.0, max: 0.3}\n"
+)
+OBSERVED = ", observation: {lead: 0.4, accuracy: 0.02}"
+
+# The foot must follow the ball within 5 ms: less than one control period.
+QUICK = """\
+name: quick
+events: [start, ball, foot]
+constraints:
+  - {from: start, to: ball, min: 1.0, max: 2.0, contingent: true}
+  - {from: ball, to: foot, min: 0.0, max: 0.005}
+"""
+
+
+def compiled(text: str, name: str, tmp: Path) -> QualitativeControlPlan:
+    return load(write_artifact(tmp / f"{name}.qcp.h5", compile_document(parse_plan(text))))
+
+
+@pytest.fixture(scope="module")
+def wait(compiled_plans: CompiledPlans) -> QualitativeControlPlan:
+    return compiled_plans.load("contingent-wait")
+
+
+@pytest.fixture(scope="module")
+def kick(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
+    return compiled(KICK, "kick", tmp_path_factory.mktemp("kick"))
+
+
+@pytest.fixture(scope="module")
+def reach(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
+    return compiled(REACH % "", "reach", tmp_path_factory.mktemp("reach"))
+
+
+@pytest.fixture(scope="module")
+def reach_observed(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
+    return compiled(REACH % OBSERVED, "reach-observed", tmp_path_factory.mktemp("reach"))
+
+
+def run(qcp: QualitativeControlPlan, **scripts: ContingentScript) -> tuple[RunReport, Dispatcher]:
+    plant = IdealPlant(initial_states(qcp), contingent=scripts)
+    dispatcher = Dispatcher(qcp, plant)
+    return dispatcher.run(), dispatcher
+
+
+def ticks(report: RunReport, event: str) -> int:
+    return round(report.event_time(event) * TPS)
+
+
+def assert_meets_the_plan(qcp: QualitativeControlPlan, report: RunReport) -> None:
+    """Every constraint of the plan, contingent links included, holds in exact ticks."""
+    assert report.succeeded, report.abort
+    assert sorted(e.name for e in report.events) == sorted(qcp.events)
+    for c in parse_plan(qcp.plan_text).plan.constraints:
+        gap = ticks(report, c.to_event) - ticks(report, c.from_event)
+        lo, hi = c.min * TPS, c.max * TPS
+        assert lo <= gap <= hi, f"{c.from_event} -> {c.to_event}: {gap} not in [{lo}, {hi}]"
+
+
+# --- the world's events ----------------------------------------------------------------
+
+
+def test_the_dispatcher_never_schedules_a_contingent_event(wait: QualitativeControlPlan) -> None:
+    """Without a world that throws the ball, the ball never arrives: the run says so."""
+    report, _ = run(wait)
+    assert report.status == "aborted"
+    assert [e.name for e in report.events] == ["start", "launch", "foot_start"]
+    assert report.abort is not None
+    assert report.abort.time == pytest.approx(2.51)
+    assert report.abort.message == (
+        "ball_arrives has not happened by 2.51 s: the plan expects it in [1.50, 2.50] s "
+        "(constraints[1] (launch -> ball_arrives))"
+    )
+
+
+@pytest.mark.parametrize(
+    "arrival", [1.0 + 0.05 * k for k in range(21)] + [1.0001, 1.234567, 1.2999, 1.3001, 1.9999]
+)
+def test_the_wait_plan_meets_every_constraint_for_arrivals_across_its_window(
+    wait: QualitativeControlPlan, arrival: float
+) -> None:
+    report, _ = run(wait, ball_arrives=ContingentScript(arrival, after="launch"))
+    assert_meets_the_plan(wait, report)
+    ball, foot = ticks(report, "ball_arrives"), ticks(report, "foot_start")
+    launch = ticks(report, "launch")
+    assert ball == launch + round(arrival * TPS)  # the world's time, not a tick's
+    assert [e.name for e in report.events if e.contingent] == ["ball_arrives"]
+    # The wait: foot_start not before launch + 1.3 s unless the ball came first; it then
+    # fires at the first tick at or after the ball (the one-tick reaction).
+    release = launch + 1_300_000
+    if ball < release:
+        assert foot == -(-ball // 10_000) * 10_000
+    else:
+        assert foot == release
+
+
+def test_the_wait_is_a_lower_bound_until_its_release(wait: QualitativeControlPlan) -> None:
+    plant = IdealPlant({}, contingent={"ball_arrives": ContingentScript(1.7, after="launch")})
+    dispatcher = Dispatcher(wait, plant)
+    foot = wait.event_index("foot_start")
+    for _ in range(100):  # to 1.0 s
+        dispatcher.step()
+        plant.advance(dispatcher.dt)
+        dispatcher.tick += 1
+    assert dispatcher.windows.window(foot) == (1.8, math.inf)  # its deadline is the ball's
+    assert not dispatcher.windows.enabled(foot, 1.7)
+    assert dispatcher.windows.enabled(foot, 1.8)
+
+
+@pytest.mark.parametrize(
+    ("arrival", "time", "message"),
+    [
+        (
+            0.9,
+            1.4,
+            "ball_arrives happened at 1.40 s, outside its window [1.50, 2.50] s (1 to 2 s after "
+            "launch at 0.50 s, constraints[1] (launch -> ball_arrives))",
+        ),
+        (
+            2.1,
+            2.51,
+            "ball_arrives has not happened by 2.51 s: the plan expects it in [1.50, 2.50] s "
+            "(constraints[1] (launch -> ball_arrives))",
+        ),
+    ],
+)
+def test_an_arrival_outside_the_window_aborts_naming_it(
+    wait: QualitativeControlPlan, arrival: float, time: float, message: str
+) -> None:
+    report, _ = run(wait, ball_arrives=ContingentScript(arrival, after="launch"))
+    assert report.status == "aborted" and report.abort is not None
+    assert report.abort.message == message
+    assert report.abort.time == pytest.approx(time)
+    assert "ball_arrives" not in [e.name for e in report.events]
+
+
+def test_a_reaction_faster_than_a_tick_aborts_naming_the_event(
+    tmp_path: Path,
+) -> None:
+    quick = compiled(QUICK, "quick", tmp_path)
+    report, _ = run(quick, ball=ContingentScript(1.234, after="start"))
+    assert report.abort is not None
+    assert report.abort.message == (
+        "after ball at 1.234 s, foot can no longer happen: its window is [1.234, 1.239] s "
+        "and the dispatcher, reacting at 1.24 s, is too late for it"
+    )
+    # On the tick grid it reacts in time.
+    report, _ = run(quick, ball=ContingentScript(1.23, after="start"))
+    assert_meets_the_plan(quick, report)
+    assert report.event_time("foot") == pytest.approx(1.23)
+
+
+# --- predictions -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("arrival", [2.0 + 0.1 * k for k in range(11)] + [2.3456])
+@pytest.mark.parametrize("error", [-0.02, 0.0, 0.013])
+def test_a_predicted_kick_meets_every_constraint_across_its_window(
+    kick: QualitativeControlPlan, arrival: float, error: float
+) -> None:
+    script = ContingentScript(arrival, after="launch", predict_from=0.0, accuracy=0.02, error=error)
+    report, _ = run(kick, ball_arrives=script)
+    if not 2.0 <= arrival + error <= 3.0:
+        # A prediction outside the link: the abort of a test below.
+        assert report.abort is not None and "predicted at" in report.abort.message
+        return
+    ball = ticks(report, "ball_arrives")
+    assert_meets_the_plan(kick, report)
+    (prediction,) = report.predictions
+    assert prediction.event == "ball_arrives"
+    assert prediction.predicted == pytest.approx(0.5 + arrival + error)
+    assert prediction.time == pytest.approx(prediction.predicted - 0.5)
+    assert prediction.error == pytest.approx(-error)
+    assert prediction.noticed - prediction.time < 0.01 + 1e-9  # the reaction slack
+    # The foot starts 0.19-0.21 s after the prediction event (the DC network's edges).
+    p = round(prediction.time * TPS)
+    assert 190_000 <= ticks(report, "foot_start") - p <= 210_000
+    assert ball == round((0.5 + arrival) * TPS)
+
+
+def test_a_prediction_wrong_by_more_than_its_accuracy_aborts(
+    kick: QualitativeControlPlan,
+) -> None:
+    script = ContingentScript(2.5, after="launch", predict_from=0.0, accuracy=0.01, error=0.03)
+    report, _ = run(kick, ball_arrives=script)
+    assert report.abort is not None
+    assert report.abort.message == (
+        "ball_arrives happened at 3.00 s, predicted at 3.03 s ± 0.01 s: it missed by 0.03 s "
+        "(constraints[1] (launch -> ball_arrives))"
+    )
+    assert report.abort.time == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize(
+    ("arrival", "time", "predicted"), [(1.8, 1.8, "2.30"), (3.3, 3.01, "3.80")]
+)
+def test_a_prediction_outside_the_link_aborts_before_the_arrival(
+    kick: QualitativeControlPlan, arrival: float, time: float, predicted: str
+) -> None:
+    script = ContingentScript(arrival, after="launch", predict_from=0.0, accuracy=0.02)
+    report, _ = run(kick, ball_arrives=script)
+    assert report.abort is not None
+    assert report.abort.message == (
+        f"ball_arrives predicted at {predicted} s; constraints[1] (launch -> ball_arrives) "
+        "lets it happen in [2.50, 3.50] s (2 to 3 s after launch at 0.50 s)"
+    )
+    assert report.abort.time == pytest.approx(time)
+    assert report.abort.time < 0.5 + arrival
+
+
+def test_a_prediction_the_tied_windows_cannot_meet_names_the_event(
+    reach_observed: QualitativeControlPlan,
+) -> None:
+    """``arrived`` may happen at 1.8 s at the latest: a ball predicted at 1.9 s is too late."""
+    script = ContingentScript(1.9, after="start", predict_from=0.0, accuracy=0.02)
+    report, _ = run(reach_observed, ball=script)
+    assert report.abort is not None
+    assert report.abort.message == (
+        "ball predicted at 1.90 s; arrived can happen in [1.11, 1.80] s, which needs ball "
+        "in [0.81, 1.80] s"
+    )
+    assert report.abort.time == pytest.approx(1.11)
+
+
+def test_a_prediction_coarser_than_the_plan_does_not_count(
+    kick: QualitativeControlPlan,
+) -> None:
+    script = ContingentScript(2.5, after="launch", predict_from=0.0, accuracy=0.05)
+    report, _ = run(kick, ball_arrives=script)
+    assert report.abort is not None and not report.predictions
+    assert report.abort.message == (
+        "ball_arrives happened at 3.00 s before it was predicted: the plan expects a "
+        "prediction 0.5 s ahead (constraints[1] (launch -> ball_arrives)); its predictions "
+        "claimed ±0.05 s, the plan needs ±0.02 s"
+    )
+
+
+def test_a_missing_prediction_aborts_at_its_window_end(kick: QualitativeControlPlan) -> None:
+    report, _ = run(kick, ball_arrives=ContingentScript(2.9, after="launch"))
+    assert report.abort is not None
+    assert report.abort.message == (
+        "ball_arrives was not predicted by 3.01 s: the plan expects a prediction 0.5 s "
+        "ahead of it (constraints[1] (launch -> ball_arrives))"
+    )
+
+
+def test_a_late_prediction_still_counts_at_its_own_time(kick: QualitativeControlPlan) -> None:
+    """Predictions from 2.2 s after the launch: P is due at 2.5, noticed at 2.7 s."""
+    script = ContingentScript(2.5, after="launch", predict_from=2.2, accuracy=0.02)
+    report, _ = run(kick, ball_arrives=script)
+    assert_meets_the_plan(kick, report)
+    (prediction,) = report.predictions
+    assert (prediction.time, prediction.noticed) == pytest.approx((2.5, 2.7))
+    assert report.event_time("foot_start") == pytest.approx(2.7)
+
+
+# --- activities ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("arrival", [0.8 + 0.05 * k for k in range(15)] + [0.8123, 1.4567])
+def test_an_activity_tied_to_the_ball_succeeds_across_its_window(
+    reach: QualitativeControlPlan, reach_observed: QualitativeControlPlan, arrival: float
+) -> None:
+    for qcp, predict in ((reach, None), (reach_observed, 0.0)):
+        script = ContingentScript(arrival, after="start", predict_from=predict, accuracy=0.02)
+        report, _ = run(qcp, ball=script)
+        assert_meets_the_plan(qcp, report)
+        record = report.activity("reach")
+        assert record.finish_time == pytest.approx(report.event_time("arrived"))
+        assert 0.04 <= record.end_state[0] <= 0.06  # in its goal
+
+
+def test_an_activity_can_start_at_a_contingent_event(tmp_path: Path) -> None:
+    text = (PLANS / "one-activity.yaml").read_text(encoding="utf-8")
+    text = text.replace("events: [start, arrived]", "events: [start, ball, arrived]")
+    text = text.replace("    start: start\n", "    start: ball\n")
+    text = text.replace("{from: start, to: arrived,", "{from: ball, to: arrived,")
+    text += "  - {from: start, to: ball, min: 0.2, max: 0.5, contingent: true}\n"
+    qcp = compiled(text, "starts-at-ball", tmp_path)
+    report, _ = run(qcp, ball=ContingentScript(0.333, after="start"))
+    assert_meets_the_plan(qcp, report)
+    assert report.activity("reach").start_time == pytest.approx(0.34)  # the next tick
+
+
+def test_a_plan_without_links_ignores_the_world(compiled_plans: CompiledPlans) -> None:
+    qcp = compiled_plans.load("one-activity")
+    plain = Dispatcher(qcp, IdealPlant(initial_states(qcp))).run()
+    scripted, _ = run(qcp, arrived=ContingentScript(0.1))
+    assert scripted.status == plain.status == "succeeded"
+    assert [(e.name, e.time) for e in scripted.events] == [(e.name, e.time) for e in plain.events]
+
+
+# --- the scripts and the CLI's helpers --------------------------------------------------
+
+
+def test_scripts_for_times_each_event_from_its_link(
+    wait: QualitativeControlPlan, kick: QualitativeControlPlan
+) -> None:
+    assert scripts_for(wait, {"ball_arrives": 1.7}) == {
+        "ball_arrives": ContingentScript(1.7, after="launch")
+    }
+    assert scripts_for(wait, {}) == {"ball_arrives": ContingentScript(1.5, after="launch")}
+    assert scripts_for(kick, {"ball_arrives": 2.2}) == {
+        "ball_arrives": ContingentScript(2.2, after="launch", predict_from=0.0, accuracy=0.02)
+    }
+    with pytest.raises(DispatchError) as info:
+        scripts_for(wait, {"ball": 1.7})
+    assert str(info.value) == (
+        "ball: not a contingent event of plan 'contingent-wait'; its contingent events: "
+        "ball_arrives"
+    )
+    report, _ = run(wait, **scripts_for(wait, arrivals_of(["ball_arrives:1.25"])))
+    assert report.event_time("ball_arrives") == pytest.approx(1.75)
+
+
+def test_parse_arrival_names_the_form() -> None:
+    assert parse_arrival("ball_arrives:1.7") == ("ball_arrives", 1.7)
+    for bad in ("ball_arrives", "ball_arrives:soon", ":1.7", "ball:nan"):
+        with pytest.raises(DispatchError) as info:
+            parse_arrival(bad)
+        assert str(info.value) == (
+            f"--arrive {bad!r}: expected EVENT:SECONDS, e.g. ball_arrives:1.7 (seconds after "
+            "the event that starts its contingent link)"
+        )
+
+
+def test_a_script_refuses_non_finite_times() -> None:
+    with pytest.raises(PlantError) as info:
+        ContingentScript(math.inf)
+    assert str(info.value) == (
+        "a contingent script needs finite times [s] and an accuracy >= 0; got arrival inf, "
+        "predict_from None, accuracy 0.0, error 0.0"
+    )
