@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 import time
 
 import mujoco
@@ -17,15 +18,19 @@ from chekhov_run.plants.harness import (
 )
 from chekhov_run.plants.wbc import WbcConfig
 
-#: (backend, control period [s]) pairs; the targets of the issue are daqp at 1 kHz
-#: (real-time factor >= 2) and clarabel at 250 Hz (>= 1).
+#: (backend, control period [s]) pairs. Issue 9's target: daqp at 1 kHz with the
+#: controller costing at most 4 physics steps (ctrl/mj_step <= 4); daqp at 500 Hz is the
+#: lower control rate the walks also succeed at (physics stays at 1 kHz).
 RUNS = [
     ("daqp", 0.001),
+    ("daqp", 0.002),
     ("quadprog", 0.001),
     ("clarabel", 0.001),
     ("daqp", 0.004),
     ("clarabel", 0.004),
 ]
+#: Runs per configuration; the medians are printed (the machine is shared and noisy).
+REPEATS = 3
 
 
 def bare_step_cost(n: int = 3000) -> float:
@@ -122,9 +127,11 @@ def main() -> None:
         if solver not in available:
             print(f"{solver:>9} not installed (pip install 'qpsolvers[{solver}]')")
             continue
-        # Best of two: the machine is shared, and the faster run is the one less disturbed.
-        r = max((run(solver, period) for _ in range(2)), key=lambda x: x["rtf"])
-        ratio = r["controller_per_step"] / r["physics_per_step"]
+        runs = [run(solver, period) for _ in range(REPEATS)]
+        r = {k: statistics.median(x[k] for x in runs) for k in runs[0]}
+        r["ok"] = float(all(x["ok"] for x in runs))
+        # The ratio of each run (both costs measured in the same run), then the median.
+        ratio = statistics.median(x["controller_per_step"] / x["physics_per_step"] for x in runs)
         print(
             f"{solver:>9} {1.0 / period:5.0f}Hz | {r['physics_per_step']:6.1f}µs"
             f" {r['build_per_tick']:6.1f}µs {r['solve_per_tick']:6.1f}µs"
@@ -132,9 +139,10 @@ def main() -> None:
             f" {int(r['fallbacks']):9d} {'yes' if r['ok'] else 'NO':>7}"
         )
     print(
-        "mj_step: physics per 1 ms step; build/solve: per control tick; rest: per step"
-        " (measurement, SISO laws, ZMP limit, events); ctrl/mj_step: controller cost per"
-        " step over physics per step; RTF: simulated seconds per wall second (whole loop)."
+        f"medians of {REPEATS} runs. mj_step: physics per 1 ms step; build/solve: per"
+        " control tick; rest: per step (measurement, SISO laws, ZMP limit, events);"
+        " ctrl/mj_step: controller cost per step over physics per step, in the same run;"
+        " RTF: simulated seconds per wall second (whole loop)."
     )
 
 

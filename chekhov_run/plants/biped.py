@@ -56,6 +56,11 @@ from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, 
 CM_CHANNELS = ("cm_x", "cm_y")
 FOOT_CHANNELS = tuple(f"{foot}_foot_{axis}" for foot in FEET for axis in "xyz")
 CHANNELS: tuple[str, ...] = CM_CHANNELS + FOOT_CHANNELS
+#: channel -> ("" for the CM or the foot, axis index): parsed once, read every tick.
+_CHANNEL_PARTS: dict[str, tuple[str, int]] = {
+    **{ch: ("", i) for i, ch in enumerate(CM_CHANNELS)},
+    **{f"{foot}_foot_{axis}": (foot, i) for foot in FEET for i, axis in enumerate("xyz")},
+}
 
 #: A fall: the pelvis origin below this height [m] (standing: 0.861 m), or any contact
 #: with the floor but a sole corner's.
@@ -217,6 +222,10 @@ class BipedPlant:
         self._step_count = 0
         self._polygon_key: tuple[tuple[str, ...], int] | None = None
         self._polygon_cache = np.zeros((0, 2))
+        self._polygon_pts = np.zeros((0, 2))
+        self._polygon_halfplanes: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
+        self._xfrc_dirty = False  # whether xfrc_applied holds a push to clear
+        self._debounce_steps = max(1, round(self.config.debounce / self.model.opt.timestep))
         self._hull_key: tuple[tuple[str, ...], int] | None = None
         self._hull: tuple[np.ndarray, int, np.ndarray, np.ndarray] = (
             np.zeros(2),
@@ -325,11 +334,9 @@ class BipedPlant:
 
     @staticmethod
     def _state_of(channel: str, meas: Measurement) -> ChannelState:
-        if channel.startswith("cm_"):
-            i = "xy".index(channel[-1])
+        foot, i = _CHANNEL_PARTS[channel]
+        if not foot:
             return ChannelState(float(meas.com[i]), float(meas.com_vel[i]))
-        foot, _, axis = channel.split("_")
-        i = "xyz".index(axis)
         return ChannelState(float(meas.sole_pos[foot][i]), float(meas.sole_vel[foot][i]))
 
     def state(self, channel: str) -> ChannelState:
@@ -491,11 +498,20 @@ class BipedPlant:
         return shrink_polygon(convex_hull(self._sdata.site_xpos[sites, :2]), margin)
 
     def _control_polygon(self, stance: tuple[str, ...]) -> np.ndarray:
-        """The ZMP polygon, cached: stance feet are still, so refresh it only every 10 ticks."""
+        """The ZMP polygon, cached: stance feet are still, so refresh it every 10 ticks.
+
+        It is rebuilt only when a stance corner moved by more than 10 µm meanwhile.
+        """
         key = (stance, self.times.ticks // 10)
         if self._polygon_key != key:
+            same = self._polygon_key is not None and self._polygon_key[0] == stance
+            sites = [s for f in stance for s in self.index.corner_sites[f]]
+            pts = self._sdata.site_xpos[sites, :2]  # (n, 2)
             self._polygon_key = key
-            self._polygon_cache = self._polygon(stance, self.config.zmp_margin)
+            if not (same and np.abs(pts - self._polygon_pts).max() <= 1e-5):
+                self._polygon_pts = pts.copy()
+                self._polygon_cache = shrink_polygon(convex_hull(pts), self.config.zmp_margin)
+                self._polygon_halfplanes = halfplanes(self._polygon_cache)
         return self._polygon_cache
 
     @property
@@ -565,7 +581,7 @@ class BipedPlant:
 
     def _observe_contacts(self, down: dict[str, int]) -> None:
         """Report debounced touchdowns and lift-offs; confirm a commanded double support."""
-        steps = max(1, round(self.config.debounce / self.model.opt.timestep))
+        steps = self._debounce_steps
         for foot in FEET:
             touching = down[foot] > 0
             if touching == self._contact[foot]:
@@ -599,7 +615,9 @@ class BipedPlant:
 
     def _apply_pushes(self) -> None:
         d = self.data
-        d.xfrc_applied[:] = 0.0
+        if self._xfrc_dirty:
+            d.xfrc_applied[:] = 0.0
+            self._xfrc_dirty = False
         if not self._pushes:
             return
         now = self.time
@@ -613,6 +631,7 @@ class BipedPlant:
             body = self.model.body(push.body).id
             point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
             d.xfrc_applied[body, :3] += push.force
+            self._xfrc_dirty = True
             d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], push.force)
         self._pushes = keep
 
@@ -629,17 +648,20 @@ class BipedPlant:
         CoP inside (another task or limit wins, e.g. a leg at full reach) is counted in
         :attr:`shortfall_ticks`, not reported as a ZMP limit.
         """
-        short = np.zeros(2, dtype=bool)
-        delivered = cm_acc
+        asked = cm_acc.tolist()
+        short = [False, False]
+        delivered = asked
         at_edge = False
         if sol.found:
-            delivered = sol.forces.sum(axis=0)[:2] / self.index.mass  # (2,) [m/s²]
-            short = np.abs(delivered - cm_acc) > 0.03 * np.abs(cm_acc) + 0.02
-            if short.any():
+            total = sol.forces.sum(axis=0).tolist()
+            delivered = [total[0] / self.index.mass, total[1] / self.index.mass]  # [m/s²]
+            short = [abs(delivered[i] - asked[i]) > 0.03 * abs(asked[i]) + 0.02 for i in (0, 1)]
+            if short[0] or short[1]:
                 at_edge = self._cop_at_edge(sol.forces)
+        lim, dem = limited.tolist(), demand.tolist()
         for i, ch in enumerate(CM_CHANNELS):
             # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
-            projected = abs(limited[i] - demand[i]) > 1e-4
+            projected = abs(lim[i] - dem[i]) > 1e-4
             if short[i] and not at_edge:
                 self.shortfall_ticks[ch] += 1
             bound = projected or bool(short[i] and at_edge)
@@ -700,8 +722,11 @@ class BipedPlant:
         z_c = float(meas.com[2])
         demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
         polygon = self._control_polygon(stance)
-        limited = project_to_polygon(demand, polygon)
-        if not np.array_equal(limited, demand):
+        normals, offsets = self._polygon_halfplanes
+        if len(polygon) >= 3 and bool((normals @ demand <= offsets).all()):
+            limited = demand
+        else:
+            limited = project_to_polygon(demand, polygon)
             cm_acc = (meas.com[:2] - limited) * GRAVITY / z_c
         self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
         swing_acc: dict[str, np.ndarray] = {}

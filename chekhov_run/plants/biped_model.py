@@ -133,12 +133,13 @@ class Sensor:
         self.model = model
         self.index = index
         self._jac = np.zeros((3, model.nv))  # (3, nv)
-        # geom id -> 0 (left corner), 1 (right corner), 2 (anything else); the floor is 3.
-        lookup = np.full(model.ngeom, 2, dtype=int)
+        # (geom1, geom2) -> 0 (a left corner on the floor), 1 (right), 2 (any other pair).
+        pair = np.full((model.ngeom, model.ngeom), 2, dtype=np.intp)
         for k, foot in enumerate(FEET):
-            lookup[list(index.corner_geoms[foot])] = k
-        lookup[index.floor_geom] = 3
-        self._lookup = lookup
+            corners = list(index.corner_geoms[foot])
+            pair[corners, index.floor_geom] = k
+            pair[index.floor_geom, corners] = k
+        self._pair = pair
 
     def contacts(self, data: mujoco.MjData) -> tuple[dict[str, int], int]:
         """Count corner-on-floor contacts per foot and every other contact.
@@ -149,11 +150,12 @@ class Sensor:
         Returns:
             (corners down per foot, number of other contacts).
         """
-        kinds = np.sort(self._lookup[data.contact.geom[: data.ncon]], axis=1)  # (ncon, 2)
-        on_floor = kinds[:, 1] == 3
-        left = int(np.count_nonzero(on_floor & (kinds[:, 0] == 0)))
-        right = int(np.count_nonzero(on_floor & (kinds[:, 0] == 1)))
-        return {"left": left, "right": right}, int(data.ncon) - left - right
+        ncon = int(data.ncon)
+        if ncon == 0:
+            return {"left": 0, "right": 0}, 0
+        geom = data.contact.geom[:ncon]  # (ncon, 2)
+        left, right, other = np.bincount(self._pair[geom[:, 0], geom[:, 1]], minlength=3).tolist()
+        return {"left": left, "right": right}, other
 
     def measure(
         self, data: mujoco.MjData, contacts: tuple[dict[str, int], int] | None = None

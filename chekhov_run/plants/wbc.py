@@ -24,6 +24,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import daqp
 import mujoco
 import numpy as np
 import numpy.typing as npt
@@ -135,17 +136,25 @@ class WbcCommand:
 
 @dataclass(frozen=True)
 class WbcProblem:
-    """One tick's QP in qpsolvers form, with what turns its solution into torques.
+    """One tick's QP, in the two-sided form ``lower ≤ C x ≤ upper`` that DAQP takes.
+
+    Rows of ``C``: the equalities (``lower = upper``, ``sense`` 5), the friction pyramids
+    (``lower = −∞``), the torque limits ``−τ_lim − h_a ≤ (M_a, −J_c,aᵀ) x ≤ τ_lim − h_a``
+    (two-sided, one row per actuator) and the joint-limit rows. The arrays are the
+    controller's buffers, rewritten by the next :meth:`WholeBodyController.build` for the
+    same stance: solve a problem before building the next.
 
     Attributes:
         P: cost matrix, shape (nx, nx).
         q: cost vector, shape (nx,).
-        G: inequality matrix, shape (n_ineq, nx).
-        h: inequality bound, shape (n_ineq,).
-        A: equality matrix, shape (n_eq, nx).
-        b: equality vector, shape (n_eq,).
-        tau_map: torques are ``tau_map @ x + tau_offset``, shape (nu, nx).
-        tau_offset: shape (nu,).
+        C: constraint matrix, shape (m, nx).
+        upper: shape (m,).
+        lower: shape (m,).
+        sense: DAQP constraint kinds (0 inequality, 5 equality), shape (m,).
+        n_eq: number of equality rows (the first ones).
+        tau_row: first torque row of ``C``; torques are
+            ``C[tau_row : tau_row + nu] @ x + tau_offset``.
+        tau_offset: ``h_a``, shape (nu,).
         nv: number of joint-acceleration variables.
         stance: feet in contact in this problem.
         build_time: time spent building [s].
@@ -153,11 +162,12 @@ class WbcProblem:
 
     P: np.ndarray
     q: np.ndarray
-    G: np.ndarray
-    h: np.ndarray
-    A: np.ndarray
-    b: np.ndarray
-    tau_map: np.ndarray
+    C: np.ndarray
+    upper: np.ndarray
+    lower: np.ndarray
+    sense: np.ndarray
+    n_eq: int
+    tau_row: int
     tau_offset: np.ndarray
     nv: int
     stance: tuple[str, ...]
@@ -167,6 +177,38 @@ class WbcProblem:
     def n_variables(self) -> int:
         """Number of QP variables (``nv + 3 × corners in contact``)."""
         return int(self.P.shape[0])
+
+    @property
+    def tau_map(self) -> np.ndarray:
+        """Torques are ``tau_map @ x + tau_offset``, shape (nu, nx)."""
+        return self.C[self.tau_row : self.tau_row + len(self.tau_offset)]
+
+    @property
+    def A(self) -> np.ndarray:
+        """Equality matrix of the one-sided form ``A x = b``, shape (n_eq, nx)."""
+        return self.C[: self.n_eq]
+
+    @property
+    def b(self) -> np.ndarray:
+        """Equality vector, shape (n_eq,)."""
+        return self.upper[: self.n_eq]
+
+    @property
+    def G(self) -> np.ndarray:
+        """Inequalities of the one-sided form ``G x ≤ h`` (qpsolvers), shape (n_ineq, nx).
+
+        Rows: pyramids, torque upper, torque lower (negated), joint rows.
+        """
+        t, nu = self.tau_row, len(self.tau_offset)
+        return np.vstack((self.C[self.n_eq : t + nu], -self.C[t : t + nu], self.C[t + nu :]))
+
+    @property
+    def h(self) -> np.ndarray:
+        """Bounds of :attr:`G`, shape (n_ineq,)."""
+        t, nu = self.tau_row, len(self.tau_offset)
+        return np.concatenate(
+            (self.upper[self.n_eq : t + nu], -self.lower[t : t + nu], self.upper[t + nu :])
+        )
 
 
 @dataclass(frozen=True)
@@ -194,18 +236,36 @@ class WbcSolution:
     solve_time: float
 
 
-@dataclass(frozen=True)
+@dataclass
 class _Template:
-    """QP parts fixed by the support mode: variable layout, pyramids, constant cost rows."""
+    """The QP's buffers for one support mode, with the entries it fixes filled once.
+
+    Constraint rows ``C``: equalities (6 floating-base + 6 per stance sole), pyramids
+    (constant), torque rows, up to ``nu`` joint-limit rows; ``upper``/``lower``/``sense``
+    alike. The cost's constant part ``P_const`` and the buffers the rest goes to.
+    """
 
     sites: tuple[int, ...]
+    sites_ix: np.ndarray  # (nc,)
     swing: tuple[str, ...]
     nc: int
     nx: int
-    G: np.ndarray  # (5 nc + 2 nu, nx), friction rows filled
-    h: np.ndarray  # (5 nc + 2 nu,), friction rows filled
-    cost_rows: np.ndarray  # (n_rows, nx), constant entries filled
-    reg: np.ndarray  # (nx, nx)
+    n_eq: int
+    tau_row: int
+    joint_row: int
+    C: np.ndarray  # (n_eq + 5 nc + 2 nu, nx)
+    upper: np.ndarray  # (n_eq + 5 nc + 2 nu,)
+    lower: np.ndarray  # (n_eq + 5 nc + 2 nu,)
+    sense: np.ndarray  # (n_eq + 5 nc + 2 nu,) DAQP kinds
+    P: np.ndarray  # (nx, nx)
+    P_const: np.ndarray  # (nx, nx): the part fixed by the support mode
+    q: np.ndarray  # (nx,)
+    jc: np.ndarray  # (3 nc, nv) corner Jacobians
+    B: np.ndarray  # (3, nc, 3) angular-momentum rows
+    jw: np.ndarray  # (6, nv) weighted swing-sole Jacobian
+    tw: np.ndarray  # (6,) weighted swing-sole target
+    swing_scale: np.ndarray  # (6, 1) sqrt of the swing weights
+    joint_rows: int = 0  # joint-limit rows written on the last tick
 
 
 def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
@@ -219,14 +279,12 @@ def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
     Returns:
         The rotation vector.
     """
-    qv = np.asarray(quat, dtype=float)
-    w, v = qv[0], qv[1:]
+    w, x, y, z = np.asarray(quat, dtype=float).tolist()
     if w < 0.0:  # same rotation, shorter way round
-        w, v = -w, -v
-    s = math.sqrt(float(v @ v))
-    if s < 1e-12:
-        return 2.0 * v
-    return (2.0 * np.arctan2(s, w) / s) * v
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
+    k = 2.0 if s < 1e-12 else 2.0 * math.atan2(s, w) / s
+    return np.array((k * x, k * y, k * z))
 
 
 class WholeBodyController:
@@ -250,13 +308,30 @@ class WholeBodyController:
         self.config = config or WbcConfig()
         nv = model.nv
         self._M = np.zeros((nv, nv))  # (nv, nv)
+        self._h = np.zeros(nv)  # (nv,) qfrc_bias − qfrc_passive
         self._angmom = np.zeros((3, nv))  # (3, nv)
-        self._act = index.actuated_dofs  # (nu,)
+        act = np.asarray(index.actuated_dofs)  # (nu,)
+        self._act = act
+        # The actuated dofs are one contiguous run in this model: slicing beats indexing.
+        contiguous = act.size > 0 and np.array_equal(act, np.arange(act[0], act[0] + act.size))
+        self._act_ix: slice | np.ndarray = slice(act[0], act[0] + act.size) if contiguous else act
         self._tau_limit = self.config.torque_margin * index.tau_max  # (nu,)
-        joints = model.dof_jntid[self._act]
+        joints = model.dof_jntid[act]
         self._q_lo = model.jnt_range[joints, 0].copy()  # (nu,) [rad]
         self._q_hi = model.jnt_range[joints, 1].copy()  # (nu,) [rad]
         self._q_adr = model.jnt_qposadr[joints].copy()  # (nu,)
+        self._nominal_q = index.nominal_qpos[self._q_adr].copy()  # (nu,) [rad]
+        adr = self._q_adr
+        contiguous_q = adr.size > 0 and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size))
+        self._q_ix: slice | np.ndarray = slice(adr[0], adr[0] + adr.size) if contiguous_q else adr
+        self._hi_zone = self._q_hi - self.config.joint_zone  # (nu,) [rad]
+        self._lo_zone = self._q_lo + self.config.joint_zone  # (nu,) [rad]
+        self._pred = np.zeros(len(act))  # (nu,)
+        # Sole Jacobians per foot, computed once per tick for the equalities and the costs.
+        self._jac = {f: np.zeros((6, nv)) for f in FEET}  # (6, nv)
+        self._jdot = np.zeros((6, nv))  # (6, nv)
+        self._jdq = {f: np.zeros(6) for f in FEET}  # J̇ q̇, (6,)
+        self._cm_t = np.zeros(3)  # (3,) CM rows' weighted targets
         self.last_tau = np.zeros(model.nu)  # (nu,)
         self.fallbacks = 0
         self.last_status = "ok"
@@ -278,19 +353,25 @@ class WholeBodyController:
         self._forced_failures = int(n)
 
     def _sole_jacobians(self, data: mujoco.MjData, foot: str) -> tuple[np.ndarray, np.ndarray]:
-        """6-D Jacobian of a sole centre and ``J̇ q̇``, shapes (6, nv), (6,)."""
+        """6-D Jacobian of a sole centre and ``J̇ q̇``, shapes (6, nv), (6,) (buffers)."""
         m, idx = self.model, self.index
         site = idx.sole_site[foot]
-        jac = np.empty((6, m.nv))  # (6, nv): rows of a C-contiguous array are contiguous
-        jdot = np.empty((6, m.nv))  # (6, nv)
+        jac, jdot = self._jac[foot], self._jdot  # rows of C-contiguous arrays: contiguous
         mujoco.mj_jacSite(m, data, jac[:3], jac[3:], site)
         mujoco.mj_jacDot(m, data, jdot[:3], jdot[3:], data.site_xpos[site], idx.foot_body[foot])
-        return jac, jdot @ data.qvel
+        np.matmul(jdot, data.qvel, out=self._jdq[foot])
+        return jac, self._jdq[foot]
 
     def build(
         self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray, com_vel: np.ndarray
     ) -> WbcProblem:
         """Build this tick's QP from data whose kinematics and velocities are current.
+
+        The cost ``Σ_k w_k ‖A_k x − b_k‖² + reg`` is assembled as ``P = Σ w_k A_kᵀ A_k +
+        reg``, ``q = −Σ w_k A_kᵀ b_k`` block by block: the CM rows (over the forces), the
+        posture rows (unit rows on the actuated dofs) and the pelvis rows (``R`` on the
+        angular dofs, ``RᵀR = I``) give a constant ``P`` part, cached with the support mode;
+        only the swing soles' ``Jᵀ J`` and the angular momentum's ``Bᵀ B`` change per tick.
 
         Args:
             data: MuJoCo data after ``mj_step1``.
@@ -299,7 +380,7 @@ class WholeBodyController:
             com_vel: CM velocity [m/s], shape (3,).
 
         Returns:
-            The problem.
+            The problem (in the controller's buffers: solve it before the next build).
         """
         t0 = time.perf_counter()
         m, idx, cfg = self.model, self.index, self.config
@@ -308,138 +389,145 @@ class WholeBodyController:
         qvel = data.qvel
         stance = command.stance
         tpl = self._template(stance)
-        nc, nx, nu = tpl.nc, tpl.nx, len(self._act)
-        act = self._act
+        act = self._act_ix
+        nu = len(self._act)
+        C, up, lo = tpl.C, tpl.upper, tpl.lower
 
-        mujoco.mj_fullM(m, data, self._M)
-        M = self._M
-        hvec = data.qfrc_bias - data.qfrc_passive  # (nv,)
-
-        jc = np.empty((3 * nc, nv))  # (3nc, nv)
+        M, h = self._M, self._h
+        mujoco.mj_fullM(m, data, M)
+        np.subtract(data.qfrc_bias, data.qfrc_passive, out=h)
+        jc = tpl.jc
         for k, site in enumerate(tpl.sites):
             mujoco.mj_jacSite(m, data, jc[3 * k : 3 * k + 3], None, site)
-        points = data.site_xpos[list(tpl.sites)]  # (nc, 3)
+        for foot in FEET:
+            self._sole_jacobians(data, foot)
 
-        # Equalities: floating-base rows and still stance soles.
-        A = np.zeros((6 + 6 * len(stance), nx))  # (n_eq, nx)
-        b = np.empty(A.shape[0])
-        A[:6, :nv] = M[:6]
-        A[:6, nv:] = -jc[:, :6].T
-        b[:6] = -hvec[:6]
+        # Equalities: floating-base rows M_b q̈ − J_c,bᵀ f = −h_b; still stance soles.
+        C[:6, :nv] = M[:6]
+        np.negative(jc[:, :6].T, out=C[:6, nv:])
+        np.negative(h[:6], out=up[:6])
         for k, foot in enumerate(stance):
-            jac, bias = self._sole_jacobians(data, foot)
-            eq = slice(6 + 6 * k, 12 + 6 * k)
-            A[eq, :nv] = jac
-            b[eq] = -bias - g.stance_vel * (jac @ qvel)
+            r = 6 + 6 * k
+            jac = self._jac[foot]
+            C[r : r + 6, :nv] = jac
+            up[r : r + 6] = -self._jdq[foot] - g.stance_vel * (jac @ qvel)
+        lo[: tpl.n_eq] = up[: tpl.n_eq]
 
-        # Inequalities: friction pyramids (constant, from the template), then torque limits.
-        tau_map = np.empty((nu, nx))  # (nu, nx)
-        tau_map[:, :nv] = M[act]
-        tau_map[:, nv:] = -jc[:, act].T
-        tau_offset = hvec[act]  # (nu,)
-        n_fric = 5 * nc
-        G = tpl.G.copy()  # (n_ineq, nx)
-        G[n_fric : n_fric + nu] = tau_map
-        G[n_fric + nu :] = -tau_map
-        hh = tpl.h.copy()  # friction rows: 0, or −fz_min on the normal-force rows
-        hh[n_fric : n_fric + nu] = self._tau_limit - tau_offset
-        hh[n_fric + nu :] = self._tau_limit + tau_offset
-        G, hh = self._joint_limit_rows(data, G, hh, nx)
+        # Torque rows −τ_lim ≤ M_a q̈ + h_a − J_c,aᵀ f ≤ τ_lim, two-sided; pyramids are fixed.
+        t = tpl.tau_row
+        ha = h[act]
+        C[t : t + nu, :nv] = M[act]
+        np.negative(jc[:, act].T, out=C[t : t + nu, nv:])
+        np.subtract(self._tau_limit, ha, out=up[t : t + nu])
+        np.subtract(-self._tau_limit, ha, out=lo[t : t + nu])
+        n_rows = tpl.joint_row + self._joint_limit_rows(data, tpl)
 
-        # Costs, stacked as rows of sqrt(w) (A_k x − b_k); the row layout is in the template.
-        rows = tpl.cost_rows.copy()  # (n_rows, nx)
-        target = np.empty(rows.shape[0])
-        r = 0
-        # m c̈ = Σ f + m g  ⇒  Σ f / m = c̈ − g: the SISO channels enter here.
-        target[0:2] = np.sqrt(w.cm_xy) * np.asarray(command.cm_acc, dtype=float)
+        # Costs. The constant part of P (CM, pelvis, posture rows, regularization):
+        P, q = tpl.P, tpl.q
+        np.copyto(P, tpl.P_const)
+        # m c̈ = Σ f + m g  ⇒  Σ f / m = c̈ − g: the SISO channels enter here;
+        # q_f = −Σ_i w_i t_i ∂(Σf_i/m)/∂f = −w_i t_i / m on every corner's component i.
         zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
-        target[2] = np.sqrt(w.cm_z) * (zdd + GRAVITY)
-        r = 3
+        cm_t = self._cm_t
+        cm_t[0] = w.cm_xy * command.cm_acc[0]
+        cm_t[1] = w.cm_xy * command.cm_acc[1]
+        cm_t[2] = w.cm_z * (zdd + GRAVITY)
+        cm_t *= -1.0 / idx.mass
+        q[nv:].reshape(-1, 3)[:] = cm_t
+        q[:nv] = 0.0
         # Pelvis: the free joint's angular dofs are in the body frame, so the world angular
-        # acceleration is R q̈[3:6] exactly (no J̇ q̇ term).
+        # acceleration is R q̈[3:6] exactly: q = −w Rᵀ α.
         root = idx.root_body
         rot = data.xmat[root].reshape(3, 3)
         omega = rot @ qvel[3:6]
         alpha = -g.pelvis[0] * rotation_error(data.xquat[root]) - g.pelvis[1] * omega
-        rows[r : r + 3, 3:6] = np.sqrt(w.pelvis) * rot
-        target[r : r + 3] = np.sqrt(w.pelvis) * alpha
-        r += 3
+        q[3:6] = -w.pelvis * (alpha @ rot)
+        # Posture towards the keyframe: q = −w (kp (q_0 − q) − kd q̇) on the actuated dofs.
+        post = g.posture[0] * (self._nominal_q - data.qpos[self._q_ix]) - g.posture[1] * qvel[act]
+        q[act] = -w.posture * post
         for foot in tpl.swing:
-            jac, bias = self._sole_jacobians(data, foot)
-            acc = np.asarray(command.swing_acc.get(foot, np.zeros(3)), dtype=float)
+            jac, bias = self._jac[foot], self._jdq[foot]
+            acc = command.swing_acc.get(foot)
+            acc_p = -bias[:3] if acc is None else acc - bias[:3]
             omega_f = jac[3:] @ qvel
             alpha_f = (
                 -g.foot_rot[0] * rotation_error(data.xquat[idx.foot_body[foot]])
                 - g.foot_rot[1] * omega_f
             )
-            sp, sr = np.sqrt(w.swing_pos), np.sqrt(w.swing_rot)
-            rows[r : r + 3, :nv] = sp * jac[:3]
-            target[r : r + 3] = sp * (acc - bias[:3])
-            rows[r + 3 : r + 6, :nv] = sr * jac[3:]
-            target[r + 3 : r + 6] = sr * (alpha_f - bias[3:])
-            r += 6
-        # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i, asked to be −k_L L.
+            jw = tpl.jw  # (6, nv): sqrt(w) J
+            np.multiply(jac, tpl.swing_scale, out=jw)
+            P[:nv, :nv] += jw.T @ jw
+            tw = tpl.tw  # (6,): sqrt(w) (a − J̇ q̇)
+            tw[:3] = acc_p
+            tw[3:] = alpha_f - bias[3:]
+            tw *= tpl.swing_scale[:, 0]
+            q[:nv] -= tw @ jw
+        # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i = B f, asked to be −k_L L.
         mujoco.mj_angmomMat(m, data, self._angmom, root)
         ang = self._angmom @ qvel  # (3,)
-        arm = points - com  # (nc, 3)
-        sl = np.sqrt(w.angmom)
-        # [arm]× f = (arm_y f_z − arm_z f_y, arm_z f_x − arm_x f_z, arm_x f_y − arm_y f_x)
-        blk = rows[r : r + 3, nv:].reshape(3, nc, 3)  # view: (row, corner, component)
-        blk[0, :, 1], blk[0, :, 2] = -sl * arm[:, 2], sl * arm[:, 1]
-        blk[1, :, 0], blk[1, :, 2] = sl * arm[:, 2], -sl * arm[:, 0]
-        blk[2, :, 0], blk[2, :, 1] = -sl * arm[:, 1], sl * arm[:, 0]
-        target[r : r + 3] = -sl * g.angmom * ang
-        r += 3
-        q_err = idx.nominal_qpos[7:] - data.qpos[7:]  # hinge joints: qpos and dofs align
-        post = g.posture[0] * q_err[act - 6] - g.posture[1] * qvel[act]
-        target[r : r + nu] = np.sqrt(w.posture) * post
-
-        P = rows.T @ rows + tpl.reg
-        q = -rows.T @ target
+        arm = data.site_xpos[tpl.sites_ix] - com  # (nc, 3)
+        B = tpl.B  # (3, nc, 3): [arm]× per corner
+        B[0, :, 1], B[0, :, 2] = -arm[:, 2], arm[:, 1]
+        B[1, :, 0], B[1, :, 2] = arm[:, 2], -arm[:, 0]
+        B[2, :, 0], B[2, :, 1] = -arm[:, 1], arm[:, 0]
+        B2 = B.reshape(3, -1)  # (3, 3 nc)
+        P[nv:, nv:] += w.angmom * (B2.T @ B2)
+        q[nv:] += (w.angmom * g.angmom) * (ang @ B2)
         return WbcProblem(
             P=P,
             q=q,
-            G=G,
-            h=hh,
-            A=A,
-            b=b,
-            tau_map=tau_map,
-            tau_offset=tau_offset,
+            C=C[:n_rows],
+            upper=up[:n_rows],
+            lower=lo[:n_rows],
+            sense=tpl.sense[:n_rows],
+            n_eq=tpl.n_eq,
+            tau_row=t,
+            tau_offset=ha,
             nv=nv,
             stance=stance,
             build_time=time.perf_counter() - t0,
         )
 
-    def _joint_limit_rows(
-        self, data: mujoco.MjData, G: np.ndarray, h: np.ndarray, nx: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Append ``q + q̇ T + q̈ T²/2 ≤ q_max − margin`` (and the lower twin) near limits.
+    def _joint_limit_rows(self, data: mujoco.MjData, tpl: _Template) -> int:
+        """Write ``q + q̇ T + q̈ T²/2 ≤ q_max − margin`` (and the lower twin) near limits.
 
         Solved for q̈: ``q̈ ≤ 2 (q_max − margin − q − q̇ T) / T²``, the bound capped at
-        ``−joint_acc_cap`` so that it never asks for the impossible.
+        ``−joint_acc_cap`` so that it never asks for the impossible. Rows go after the
+        torque rows of the template's buffers.
+
+        Returns:
+            The number of rows written.
         """
         cfg = self.config
         T = cfg.joint_horizon
-        q = data.qpos[self._q_adr]
-        pred = q + data.qvel[self._act] * T  # (nu,)
-        upper = np.flatnonzero(pred > self._q_hi - cfg.joint_zone)
-        lower = np.flatnonzero(pred < self._q_lo + cfg.joint_zone)
-        if upper.size == 0 and lower.size == 0:
-            return G, h
-        rows = np.zeros((upper.size + lower.size, nx))
-        bound = np.empty(upper.size + lower.size)
+        pred = self._pred  # (nu,) q + q̇ T
+        np.multiply(data.qvel[self._act_ix], T, out=pred)
+        pred += data.qpos[self._q_ix]
+        j0 = tpl.joint_row
+        if tpl.joint_rows:  # clear last tick's rows
+            tpl.C[j0 : j0 + tpl.joint_rows] = 0.0
+            tpl.joint_rows = 0
+        near_hi = pred > self._hi_zone
+        near_lo = pred < self._lo_zone
+        if not (near_hi.any() or near_lo.any()):
+            return 0
+        upper, lower = np.flatnonzero(near_hi), np.flatnonzero(near_lo)
+        k = upper.size + lower.size
+        rows = tpl.C[j0 : j0 + k]
         rows[np.arange(upper.size), self._act[upper]] = 1.0
+        rows[upper.size + np.arange(lower.size), self._act[lower]] = -1.0
+        bound = tpl.upper[j0 : j0 + k]
         bound[: upper.size] = np.maximum(
             2.0 * (self._q_hi[upper] - cfg.joint_margin - pred[upper]) / T**2, -cfg.joint_acc_cap
         )
-        rows[upper.size + np.arange(lower.size), self._act[lower]] = -1.0
         bound[upper.size :] = np.maximum(
             -2.0 * (self._q_lo[lower] + cfg.joint_margin - pred[lower]) / T**2, -cfg.joint_acc_cap
         )
-        return np.vstack((G, rows)), np.concatenate((h, bound))
+        tpl.joint_rows = k
+        return k
 
     def _template(self, stance: tuple[str, ...]) -> _Template:
-        """The parts of the QP that depend only on which feet are in stance (cached)."""
+        """The QP's buffers for a support mode, with what it fixes filled (cached)."""
         tpl = self._templates.get(stance)
         if tpl is not None:
             return tpl
@@ -449,25 +537,63 @@ class WholeBodyController:
         sites = tuple(s for f in stance for s in idx.corner_sites[f])
         nc = len(sites)
         nx = nv + 3 * nc
-        G = np.zeros((5 * nc + 2 * nu, nx))
+        n_eq = 6 + 6 * len(stance)
+        fric = n_eq
+        tau_row = fric + 5 * nc
+        joint_row = tau_row + nu
+        m_max = joint_row + nu  # a joint is near one limit at a time
+        C = np.zeros((m_max, nx))
         for k in range(nc):
-            G[5 * k : 5 * k + 5, nv + 3 * k : nv + 3 * k + 3] = self._pyramid
-        n_rows = 3 + 3 + 6 * len(swing) + 3 + nu
-        rows = np.zeros((n_rows, nx))
-        sum_f = np.tile(np.eye(3), nc) / idx.mass  # (3, 3nc): Σ f / m
-        rows[0:2, nv:] = np.sqrt(w.cm_xy) * sum_f[:2]
-        rows[2, nv:] = np.sqrt(w.cm_z) * sum_f[2]
-        r_post = n_rows - nu
-        rows[r_post + np.arange(nu), self._act] = np.sqrt(w.posture)
-        h = np.zeros(5 * nc + 2 * nu)
-        h[4 : 5 * nc : 5] = -self.config.fz_min  # −fz ≤ −fz_min
-        reg = np.diag(np.concatenate((np.full(nv, w.qdd_reg), np.full(3 * nc, w.force_reg))))
-        tpl = _Template(sites=sites, swing=swing, nc=nc, nx=nx, G=G, h=h, cost_rows=rows, reg=reg)
+            C[fric + 5 * k : fric + 5 * k + 5, nv + 3 * k : nv + 3 * k + 3] = self._pyramid
+        upper = np.zeros(m_max)
+        lower = np.full(m_max, -1e30)  # one-sided rows: no lower bound
+        upper[fric + 4 : tau_row : 5] = -self.config.fz_min  # −fz ≤ −fz_min
+        sense = np.zeros(m_max, dtype=np.intc)
+        sense[:n_eq] = 5  # DAQP: active and immutable, an equality
+        # Constant part of P: Σf/m rows (CM), w·I on the pelvis' angular dofs (RᵀR = I),
+        # w on the posture rows, and the regularization.
+        sum_f = np.tile(np.eye(3), nc) / idx.mass  # (3, 3 nc): Σ f / m
+        P_const = np.zeros((nx, nx))
+        wcm = np.array([w.cm_xy, w.cm_xy, w.cm_z])
+        P_const[nv:, nv:] = sum_f.T @ (wcm[:, None] * sum_f)
+        diag = np.concatenate((np.full(nv, w.qdd_reg), np.full(3 * nc, w.force_reg)))
+        diag[3:6] += w.pelvis
+        diag[self._act] += w.posture
+        P_const[np.arange(nx), np.arange(nx)] += diag
+        P = np.zeros((nx, nx))
+        scale = np.concatenate(
+            (np.full(3, np.sqrt(w.swing_pos)), np.full(3, np.sqrt(w.swing_rot)))
+        )[:, None]  # (6, 1)
+        tpl = _Template(
+            sites=sites,
+            sites_ix=np.array(sites, dtype=int),
+            swing=swing,
+            nc=nc,
+            nx=nx,
+            n_eq=n_eq,
+            tau_row=tau_row,
+            joint_row=joint_row,
+            C=C,
+            upper=upper,
+            lower=lower,
+            sense=sense,
+            P=P,
+            P_const=P_const,
+            q=np.zeros(nx),
+            jc=np.zeros((3 * nc, nv)),
+            B=np.zeros((3, nc, 3)),
+            jw=np.zeros((6, nv)),
+            tw=np.zeros(6),
+            swing_scale=scale,
+        )
         self._templates[stance] = tpl
         return tpl
 
     def solve(self, problem: WbcProblem) -> WbcSolution:
         """Solve a built problem; on failure hold the last torques and count it.
+
+        DAQP is called directly on the two-sided form; other backends get the one-sided
+        form through qpsolvers (sparse matrices for the sparse ones).
 
         Args:
             problem: from :meth:`build`.
@@ -478,36 +604,28 @@ class WholeBodyController:
         t0 = time.perf_counter()
         reason = ""
         x: np.ndarray | None = None
+        solver = self.config.solver
         if self._forced_failures > 0:
             self._forced_failures -= 1
             reason = "forced failure (test hook)"
         else:
             try:
-                if self.config.solver in _SPARSE_SOLVERS:
-                    # These backends take CSC matrices; converting here avoids qpsolvers'
-                    # conversion warning on every tick.
-                    qp = qpsolvers.Problem(
-                        scipy.sparse.csc_matrix(problem.P),
-                        problem.q,
-                        scipy.sparse.csc_matrix(problem.G),
-                        problem.h,
-                        scipy.sparse.csc_matrix(problem.A),
-                        problem.b,
+                if solver == "daqp":
+                    xd, _, flag, _ = daqp.solve(
+                        problem.P, problem.q, problem.C, problem.upper, problem.lower, problem.sense
                     )
+                    if flag > 0 and np.all(np.isfinite(xd)):
+                        x = xd
                 else:
-                    qp = qpsolvers.Problem(
-                        problem.P, problem.q, problem.G, problem.h, problem.A, problem.b
-                    )
-                sol = qpsolvers.solve_problem(qp, solver=self.config.solver)
-                if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
-                    x = sol.x
-                else:
-                    reason = f"{self.config.solver} found no solution"
+                    x = self._solve_qpsolvers(problem)
+                if x is None:
+                    reason = f"{solver} found no solution"
             # Any backend error (bad status, numerical trouble) must not stop the robot:
             # the fallback below is the defined behaviour, and the reason is reported.
             except Exception as exc:  # noqa: BLE001
-                reason = f"{self.config.solver} raised {type(exc).__name__}: {exc}"
+                reason = f"{solver} raised {type(exc).__name__}: {exc}"
         solve_time = time.perf_counter() - t0
+        tau_max = self.index.tau_max
         if x is None:
             self.fallbacks += 1
             self.last_status = reason
@@ -517,26 +635,46 @@ class WholeBodyController:
                 qdd=np.zeros(problem.nv),
                 forces=np.zeros((0, 3)),
                 status=reason,
-                torque_ratio=float(np.max(np.abs(self.last_tau) / self.index.tau_max)),
+                torque_ratio=float(np.max(np.abs(self.last_tau) / tau_max)),
                 build_time=problem.build_time,
                 solve_time=solve_time,
             )
         tau = problem.tau_map @ x + problem.tau_offset
-        ratio = float(np.max(np.abs(tau) / self.index.tau_max))
+        ratio = float(np.max(np.abs(tau) / tau_max))
         # The QP keeps |τ| ≤ margin·τ_max; clipping only guards against solver tolerance.
-        tau = np.clip(tau, -self.index.tau_max, self.index.tau_max)
+        np.clip(tau, -tau_max, tau_max, out=tau)
         self.last_tau = tau
         self.last_status = "ok"
         return WbcSolution(
             found=True,
             tau=tau.copy(),
-            qdd=x[: problem.nv].copy(),
-            forces=x[problem.nv :].reshape(-1, 3).copy(),
+            qdd=x[: problem.nv],
+            forces=x[problem.nv :].reshape(-1, 3),
             status="ok",
             torque_ratio=ratio,
             build_time=problem.build_time,
             solve_time=solve_time,
         )
+
+    def _solve_qpsolvers(self, problem: WbcProblem) -> np.ndarray | None:
+        """Solve the one-sided form through qpsolvers; None when no solution."""
+        if self.config.solver in _SPARSE_SOLVERS:
+            # These backends take CSC matrices; converting here avoids qpsolvers'
+            # conversion warning on every tick.
+            qp = qpsolvers.Problem(
+                scipy.sparse.csc_matrix(problem.P),
+                problem.q,
+                scipy.sparse.csc_matrix(problem.G),
+                problem.h,
+                scipy.sparse.csc_matrix(problem.A),
+                problem.b,
+            )
+        else:
+            qp = qpsolvers.Problem(problem.P, problem.q, problem.G, problem.h, problem.A, problem.b)
+        sol = qpsolvers.solve_problem(qp, solver=self.config.solver)
+        if sol.found and sol.x is not None and np.all(np.isfinite(sol.x)):
+            return np.asarray(sol.x)
+        return None
 
     def step(
         self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray, com_vel: np.ndarray
