@@ -157,6 +157,7 @@ class ContingentWindows:
         self._latest: dict[int, _Predicted] = {}  # plan link -> latest counted prediction
         self._coarse: dict[int, float] = {}  # plan link -> accuracy of a refused one [s]
         self.predictions: list[PredictionRecord] = []
+        self._projected: list[tuple[float, float]] | None = None  # planning windows, cached
         # Executable plan events tied to each contingent event by an ordinary edge.
         self._tied: dict[int, list[int]] = {}
         for c in self.contingent:
@@ -210,26 +211,70 @@ class ContingentWindows:
         return self.seconds(lb), self.seconds(ub)
 
     def planning_window(self, i: int) -> tuple[float, float]:
-        """Return where event ``i`` will likely happen [s], for the choice of its target.
+        """Return where event ``i`` should happen [s], for the choice of its target.
 
-        Its window, narrowed by its edges to the contingent events still to come, taken at
-        their current ranges. The target choice uses it (an activity ending at an event
-        tied to a ball aims where the ball can come); the firing rule uses :meth:`window`.
+        The firing rule uses :meth:`window`: bounds from the events that happened. A target
+        should also suit the events still to come, so this is the window of ``i`` in the
+        network's projection (:meth:`_projection`): every event that happened fixed, every
+        contingent event still to come free in its current range ``[c_lo, c_hi]`` (its
+        link's, or its prediction's), the waits in force, propagated over all the DC
+        network's ordinary edges. An executable event tied to a contingent one by an edge
+        first gets the *robust* bounds ``t_i ≤ c_lo + w(c → i)``, ``t_i ≥ c_hi − w(i → c)``
+        (a kick aimed there meets the ball wherever it comes in the prediction's
+        accuracy), when they leave a consistent projection; else the projection without
+        them (a finish that must follow the ball aims where the ball can come); when even
+        that is empty, the window.
         """
-        lb, ub = self._window(i)
-        for c in self.contingent:
-            if self._time[c] is not None or self._range[c] is None:
-                continue
-            clo, chi = self._window(c)
-            for j, w in self._out[c]:
-                if j == i:
-                    ub = min(ub, chi + w)
-            for j, w in self._in[c]:
-                if j == i:
-                    lb = max(lb, clo - w)
-        if lb > ub:
+        if self._projected is None:
+            self._projected = self._projection(robust=True) or self._projection(robust=False)
+        if self._projected is None:
             lb, ub = self._window(i)
+        else:
+            lb, ub = self._projected[i]
         return self.seconds(lb), self.seconds(ub)
+
+    def _projection(self, robust: bool) -> list[tuple[float, float]] | None:
+        """Bounds [ticks] of every DC event in the projection, or None if it is empty."""
+        m = len(self.names)
+        lb: list[float] = []
+        ub: list[float] = []
+        for k in range(m):
+            t = self._time[k]
+            if t is not None:
+                lo, hi = float(t), float(t)
+            elif k in self.contingent and self._range[k] is None:
+                lo, hi = self._lb[k], self._ub[k]  # its link not yet started
+            else:
+                lo, hi = self._window(k)
+            lb.append(lo)
+            ub.append(hi)
+        if robust:
+            for c in self.contingent:
+                if self._time[c] is not None or self._range[c] is None:
+                    continue
+                clo, chi = lb[c], ub[c]
+                for j, w in self._out[c]:
+                    if self._time[j] is None and j not in self.contingent:
+                        ub[j] = min(ub[j], clo + w)
+                for j, w in self._in[c]:
+                    if self._time[j] is None and j not in self.contingent:
+                        lb[j] = max(lb[j], chi - w)
+        # Bellman-Ford on absolute bounds: t_j <= t_i + w and t_i >= t_j - w per edge.
+        for _ in range(m + 1):
+            changed = False
+            for i in range(m):
+                for j, w in self._out[i]:
+                    if ub[i] + w < ub[j]:
+                        ub[j] = ub[i] + w
+                        changed = True
+                    if lb[j] - w > lb[i]:
+                        lb[i] = lb[j] - w
+                        changed = True
+            if any(lb[k] > ub[k] for k in range(m)):
+                return None
+            if not changed:
+                return list(zip(lb, ub, strict=True))
+        return None  # a negative cycle: the projection is empty
 
     def executed_time(self, i: int) -> float | None:
         """Return when event ``i`` happened [s], or None if it has not yet."""
@@ -294,6 +339,7 @@ class ContingentWindows:
     def _happen(self, k: int, tick: int) -> None:
         """Record that DC event ``k`` happened at ``tick``; propagate along its edges."""
         self._time[k] = tick
+        self._projected = None
         for y, w in self._out[k]:
             self._ub[y] = min(self._ub[y], tick + w)
         for y, w in self._in[k]:
@@ -470,6 +516,7 @@ class ContingentWindows:
             )
         self._happen(p, at)
         self._range[b] = (guess.predicted - guess.accuracy, guess.predicted + guess.accuracy)
+        self._projected = None
         self.predictions.append(
             PredictionRecord(
                 event=plan_link.to_event,

@@ -588,9 +588,11 @@ class Dispatcher:
         self.target[finish] = target
         if old is not None and old != target:
             c = self._act.get(cause)
+            # The old target may lie past the cause's sections (a target another group
+            # chose): no margin then.
             margin = (
                 c.sections.margin(c.tube, max(old - now, 0), states[c.plan.system])
-                if c is not None
+                if c is not None and old - now <= c.plan.n_steps
                 else math.nan
             )
             self.retimings.append(

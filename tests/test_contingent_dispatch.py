@@ -314,6 +314,22 @@ def test_an_activity_tied_to_the_ball_succeeds_across_its_window(
         assert 0.04 <= record.end_state[0] <= 0.06  # in its goal
 
 
+@pytest.mark.parametrize("where", [0.0, 0.25, 0.5, 0.75, 1.0])
+def test_the_walk_meets_a_predicted_ball_across_its_window(
+    compiled_plans: CompiledPlans, where: float
+) -> None:
+    """plans/walk-and-kick.yaml on the ideal plant: the kick on the ball, wherever it comes."""
+    qcp = compiled_plans.load("walk-and-kick")
+    (link,) = qcp.contingent
+    arrival = link.lo + where * (link.hi - link.lo)
+    report, _ = run(qcp, **scripts_for(qcp, {link.to_event: arrival}))
+    assert_meets_the_plan(qcp, report)
+    assert not any(e.forced for e in report.events)
+    (prediction,) = report.predictions
+    assert prediction.time == pytest.approx(arrival - link.lead)
+    assert prediction.predicted == pytest.approx(arrival)
+
+
 def test_an_activity_can_start_at_a_contingent_event(tmp_path: Path) -> None:
     text = (PLANS / "one-activity.yaml").read_text(encoding="utf-8")
     text = text.replace("events: [start, arrived]", "events: [start, ball, arrived]")
