@@ -47,6 +47,8 @@ class KickParameters:
         contact_offset: where the sole centre meets the ball, ahead of the stance foot's
             sole centre [m] (0: passing it, at the swing's fastest).
         kick_position_tolerance: half-width in position of the kick's goal [m].
+        follow_overshoot: how far past the footprint the braking swing's position
+            setpoint may go [m] (a PD aimed past it brakes the foot in time).
         lift_min: shortest lift of the kicking foot (lift-off to apex) [s].
         lift_max: longest lift [s].
         kick_min: shortest fast swing (apex to kick) [s].
@@ -61,20 +63,21 @@ class KickParameters:
     """
 
     kick_speed: float = 1.5  # [m/s]
-    kick_speed_max: float = 3.5  # [m/s]
+    kick_speed_max: float = 2.5  # [m/s]
     kick_velocity_setpoint: float = 2.5  # [m/s]
     contact_offset: float = 0.0  # [m]
     kick_position_tolerance: float = 0.02  # [m]
+    follow_overshoot: float = 0.1  # [m]
     lift_min: float = 0.2  # [s]
     lift_max: float = 0.4  # [s]
     kick_min: float = 0.1  # [s]
     kick_max: float = 0.2  # [s]
     follow_min: float = 0.2  # [s]
     follow_max: float = 0.4  # [s]
-    kick_tolerance: float = 0.04  # [s]
+    kick_tolerance: float = 0.02  # [s]
     arrival_window: float = 0.16
-    lead: float = 1.5  # [s]
-    accuracy: float = 0.02  # [s]
+    lead: float = 2.3  # [s]
+    accuracy: float = 0.01  # [s]
 
     def __post_init__(self) -> None:
         """Validate the parameters.
@@ -197,6 +200,13 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
             f"lead {kick.lead} s is longer than the ball's earliest arrival {lo:.3f} s: the "
             "prediction would come before the start"
         )
+    swing_lo = kick.kick_min + kick.kick_tolerance
+    swing_hi = kick.kick_max - kick.kick_tolerance
+    if swing_lo >= swing_hi:
+        raise ValueError(
+            f"kick_tolerance {kick.kick_tolerance} s leaves the swing [{kick.kick_min}, "
+            f"{kick.kick_max}] s no start before the ball: it must be below half its width"
+        )
     lines = text.rstrip("\n").split("\n")
     head, blocks, tail = _blocks(lines)
     replaced = {f"swing_{k}_x", f"lift_{k}", f"lower_{k}"}
@@ -239,7 +249,7 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
             f"    system: {swing}_foot_x",
             "    start: kick",
             f"    finish: touchdown_{k}",
-            f"    setpoint_limits: {_box((contact, x1), zero)}",
+            f"    setpoint_limits: {_box((contact, x1 + kick.follow_overshoot), zero)}",
             f"    init: {strike}",
             f"    goal: {_box((x1 - tp, x1 + tp), (-tv, tv))}",
         ],
@@ -317,5 +327,9 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
         f"accuracy: {_num(kick.accuracy)}}}}}",
         f"  - {{from: kick, to: ball_arrives, min: {_num(-kick.kick_tolerance)}, "
         f"max: {_num(kick.kick_tolerance)}}}  # the foot meets the ball",
+        # The swing starts when the ball is a swing away: then every kick time the ball
+        # allows is one the swing can take (an apex timed alone may leave it none).
+        f"  - {{from: apex_{k}, to: ball_arrives, min: {_num(swing_lo)}, "
+        f"max: {_num(swing_hi)}}}  # the swing starts a swing before the ball",
     ]
     return "\n".join(out + constraints) + "\n"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import traceback
 from enum import StrEnum
 from pathlib import Path
@@ -14,9 +15,18 @@ from chekhov_run.config import DispatchConfig
 from chekhov_run.dispatcher import Dispatcher
 from chekhov_run.disturbances import StateJump, jump_schedule
 from chekhov_run.exceptions import ChekhovRunError, DispatchError
+from chekhov_run.plants.base import Plant
 from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.summary import describe
-from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
+from chekhov_run.wiring import (
+    build_ball_plant,
+    build_plant,
+    default_config,
+    describe_ball,
+    finish_run,
+    schedule_biped_pushes,
+    write_ball_report,
+)
 
 app = typer.Typer(
     name="qcp-run",
@@ -154,11 +164,23 @@ def run_command(
             "last setpoints held). The report says whether it fell, when, and the lead."
         ),
     ] = OnAbortRule.stand,
+    ball_arrival: Annotated[
+        float | None,
+        typer.Option(
+            help="Biped only: roll a ball to the plan's kick point (a kick plan, qsp-compile "
+            "gait --kick) arriving this many seconds [s] after the start; the plant reports "
+            "it as ball_arrives, with its predictions (docs/kick.md)."
+        ),
+    ] = None,
 ) -> None:
     """Dispatch ARTIFACT on a plant; exit 0 on success, 3 on a clean abort."""
     try:  # the command line alone
         if video is not None and plant is not PlantKind.biped:
             raise DispatchError("--video needs --plant biped")
+        if ball_arrival is not None and plant is not PlantKind.biped:
+            raise DispatchError("--ball-arrival needs --plant biped")
+        if ball_arrival is not None and not (math.isfinite(ball_arrival) and ball_arrival > 0):
+            raise DispatchError(f"--ball-arrival must be a time > 0 [s], not {ball_arrival}")
         if camera not in ("front", "side"):
             raise DispatchError(f"--camera must be front or side, not {camera!r}")
         jumps = [StateJump.parse(text) for text in push or []]
@@ -185,7 +207,13 @@ def run_command(
                 f"--push names {', '.join(unknown)}, not a system of the plan; its systems: "
                 + ", ".join(systems)
             )
-        the_plant, origin = build_plant(plant.value, qcp, seed)
+        ball = None
+        the_plant: Plant
+        if ball_arrival is not None:
+            ball = build_ball_plant(qcp, seed, ball_arrival)
+            the_plant, origin = ball.plant, ball.origin
+        else:
+            the_plant, origin = build_plant(plant.value, qcp, seed)
         dispatcher = Dispatcher(
             qcp, the_plant, dispatch_config(plant, fire, resolve, retime), origin=origin
         )
@@ -213,11 +241,16 @@ def run_command(
         if log is not None:
             write_log(log, result, dispatcher.trace())
         if report is not None:
-            write_report(report, result)
+            if ball is not None:
+                write_ball_report(report, result, ball.world)
+            else:
+                write_report(report, result)
     except OSError as exc:
         typer.echo(f"error: cannot write the run log: {exc}", err=True)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     typer.echo(summarize(result))
+    if ball is not None:
+        typer.echo(describe_ball(ball.world))
     if not result.succeeded:
         raise typer.Exit(EXIT_ABORTED)
 

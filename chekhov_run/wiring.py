@@ -6,13 +6,16 @@ all set runs up through these functions, so a run on the biped means one thing.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.atomic import atomic_output
 from chekhov_run.config import PRESETS, DispatchConfig
 from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import DispatchError
@@ -21,19 +24,26 @@ from chekhov_run.plants.base import Plant
 from chekhov_run.records import RunReport
 
 if TYPE_CHECKING:
+    from chekhov_run.plants.ball import BallBipedPlant, BallWorld
     from chekhov_run.recovery import OnAbort
 
 __all__ = [
+    "KICK_EVENT",
     "LANDING_DEPTH",
     "PLANTS",
     "PUSH_DURATION",
+    "BallRun",
     "PlantKind",
     "biped_origin",
+    "build_ball_plant",
     "build_plant",
+    "kick_of",
     "default_config",
+    "describe_ball",
     "finish_run",
     "initial_states",
     "schedule_biped_pushes",
+    "write_ball_report",
 ]
 
 #: The plants a run can drive: exact SISO channels, or the MuJoCo biped.
@@ -121,6 +131,114 @@ def build_plant(
         plant = BipedPlant(config)
         return plant, biped_origin(plant)
     raise DispatchError(f"unknown plant {kind!r}; available: ideal, biped")
+
+
+#: The event a kick plan's fast swing finishes at (``chekhov_compile.kick``).
+KICK_EVENT = "kick"
+
+
+def kick_of(qcp: QualitativeControlPlan) -> tuple[str, float]:
+    """Return the kicking foot and where its sole meets the ball [m, plan coordinates].
+
+    The kick is the activity on a ``<foot>_foot_x`` system finishing at :data:`KICK_EVENT`
+    (``kick_K_x`` in ``plans/walk-and-kick.yaml``); the contact is its goal's centre.
+
+    Raises:
+        DispatchError: the plan has no such activity.
+    """
+    for a in qcp.activities.values():
+        if a.finish == KICK_EVENT and a.system.endswith("_foot_x"):
+            foot = a.system.split("_")[0]
+            return foot, float(a.goal[:, 0].min() + a.goal[:, 0].max()) / 2
+    raise DispatchError(
+        f"plan {qcp.plan_name!r} has no kick: --ball-arrival needs an activity on a "
+        f"<foot>_foot_x system finishing at event {KICK_EVENT!r} (qsp-compile gait --kick)"
+    )
+
+
+@dataclass(frozen=True)
+class BallRun:
+    """A biped run with the ball: the plant, its plan origin, the ball's world.
+
+    Attributes:
+        plant: the biped in the ball's scene.
+        origin: the plant position of each system's plan origin [m].
+        world: the ball's observer (its report after the run).
+    """
+
+    plant: BallBipedPlant
+    origin: dict[str, float]
+    world: BallWorld
+
+
+def build_ball_plant(
+    qcp: QualitativeControlPlan,
+    seed: int | None,
+    arrival: float,
+    observation_noise: float = 0.0,
+    lateral_offset: float = 0.0,
+) -> BallRun:
+    """Return the biped with a ball that reaches the plan's kick point at ``arrival`` [s].
+
+    The biped is :func:`build_plant`'s (with a seed: the same joint offsets); the ball
+    rolls in from the side (``chekhov_run.plants.ball``) to the kick point of the plan's
+    kick (:func:`kick_of`) and is reported as the plan's contingent event
+    ``ball_arrives``, with its predictions.
+
+    Args:
+        qcp: the plan (a kick plan).
+        seed: the biped's seed (joint offsets), None for none.
+        arrival: when the ball's centre crosses the kick point's plane [s] after the start.
+        observation_noise: standard deviation of the measured ball position [m].
+        lateral_offset: the ball's path offset from the kick point [m].
+
+    Raises:
+        DispatchError: the plan has no kick.
+        PlantError: a bad arrival or noise.
+    """
+    from chekhov_run.plants.ball import BallBipedPlant, BallConfig, build_scene, kick_point_of
+    from chekhov_run.plants.biped import BipedConfig
+
+    foot, contact = kick_of(qcp)
+    ball = BallConfig(
+        arrival=arrival,
+        kick_point=kick_point_of(foot, contact),
+        lateral_offset=lateral_offset,
+        observation_noise=observation_noise,
+        seed=seed or 0,
+    )
+    scene = build_scene(ball, kick_foot=foot)
+    config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
+    plant = BallBipedPlant(scene, config)
+    return BallRun(plant, biped_origin(plant), plant.world)
+
+
+def write_ball_report(path: str | Path, report: RunReport, world: BallWorld) -> None:
+    """Write the run's report (JSON) with the ball's fields added at the top level.
+
+    ``kicked``, ``ball_speed_after`` [m/s], ``ball_arrival`` (actual) [s],
+    ``ball_predicted`` (the last prediction before it) [s] and the rest of
+    :meth:`chekhov_run.plants.ball.BallReport.to_dict`.
+    """
+    data = report.to_dict() | world.report().to_dict()
+    text = json.dumps(data, indent=2) + "\n"
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def describe_ball(world: BallWorld) -> str:
+    """Return one line on the ball: arrival, prediction, kick."""
+    r = world.report()
+
+    def t(x: float | None, unit: str = "s") -> str:
+        return "-" if x is None else f"{x:.3f} {unit}"
+
+    accuracy = "" if r.prediction_accuracy is None else f" ± {r.prediction_accuracy * 1e3:.1f} ms"
+    kick = "kicked" if r.kicked else "not kicked"
+    after = ""
+    if r.ball_speed_after is not None:
+        after = f", {r.ball_speed_after:.2f} m/s at {r.direction_after:+.0f}° after the foot"
+    return f"ball: arrived {t(r.arrival)} (predicted {t(r.predicted)}{accuracy}); {kick}{after}"
 
 
 LANDING_DEPTH = 0.004  # [m] foot z origin below the standing sole: see biped_origin

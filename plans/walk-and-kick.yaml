@@ -177,13 +177,13 @@ activities:
     finish: kick
     setpoint_limits: {y: [0.2, 0.6], ydot: [0.0, 2.5]}
     init: {y: [0.19, 0.21], ydot: [-0.1, 0.1]}
-    goal: {y: [0.38, 0.42], ydot: [1.5, 3.5]}
+    goal: {y: [0.38, 0.42], ydot: [1.5, 2.5]}
   - name: follow_3_x
     system: right_foot_x
     start: kick
     finish: touchdown_3
-    setpoint_limits: {y: [0.4, 0.6], ydot: [0.0, 0.0]}
-    init: {y: [0.38, 0.42], ydot: [1.5, 3.5]}
+    setpoint_limits: {y: [0.4, 0.7], ydot: [0.0, 0.0]}
+    init: {y: [0.38, 0.42], ydot: [1.5, 2.5]}
     goal: {y: [0.59, 0.61], ydot: [-0.1, 0.1]}
   - name: lift_3
     system: right_foot_z
@@ -226,6 +226,7 @@ constraints:
   - {from: apex_3, to: kick, min: 0.1, max: 0.2}  # the fast swing
   - {from: kick, to: touchdown_3, min: 0.2, max: 0.4}  # braked and set down
   # The ball arrives 2.352 to 3.248 s after the start (the nominal kick at 2.8 s ± 16.0 %),
-  # predicted 1.5 s ahead within ± 0.02 s.
-  - {from: start, to: ball_arrives, min: 2.352, max: 3.248, contingent: true, observation: {lead: 1.5, accuracy: 0.02}}
-  - {from: kick, to: ball_arrives, min: -0.04, max: 0.04}  # the foot meets the ball
+  # predicted 2.3 s ahead within ± 0.01 s.
+  - {from: start, to: ball_arrives, min: 2.352, max: 3.248, contingent: true, observation: {lead: 2.3, accuracy: 0.01}}
+  - {from: kick, to: ball_arrives, min: -0.02, max: 0.02}  # the foot meets the ball
+  - {from: apex_3, to: ball_arrives, min: 0.12, max: 0.18}  # the swing starts a swing before the ball

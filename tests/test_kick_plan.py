@@ -13,6 +13,7 @@ from chekhov_compile.cli import app
 from chekhov_compile.gait import GaitParameters
 from chekhov_compile.kick import KickParameters, generate_kick, kick_command, nominal_kick_time
 from chekhov_compile.plan import parse_plan
+from chekhov_compile.plan.models import BoxRegion
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 NAME = "walk-and-kick"
@@ -71,6 +72,7 @@ def test_the_kick_swing_is_fast_and_within_the_channel_limits() -> None:
     plan = parse_plan(generate_kick(GAIT, KICK, NAME), NAME).plan
     kick = next(a for a in plan.activities if a.name == "kick_3_x")
     assert kick.system == "right_foot_x" and kick.finish == "kick"
+    assert isinstance(kick.goal, BoxRegion)
     assert kick.goal.ydot[0] >= 1.5  # [m/s] the foot at the contact, fast
     assert kick.setpoint_limits.ydot[1] <= KICK.kick_velocity_setpoint
 
@@ -78,10 +80,10 @@ def test_the_kick_swing_is_fast_and_within_the_channel_limits() -> None:
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"kick_speed": 4.0}, "kick_speed 4.0 m/s must be below kick_speed_max 3.5 m/s"),
+        ({"kick_speed": 4.0}, "kick_speed 4.0 m/s must be below kick_speed_max 2.5 m/s"),
         ({"kick_min": 0.3}, "kick_min 0.3 s is greater than kick_max 0.2 s"),
         ({"arrival_window": 1.2}, "arrival_window must be in (0, 1), got 1.2"),
-        ({"accuracy": 2.0}, "accuracy 2.0 s must not exceed lead 1.5 s"),
+        ({"accuracy": 2.4}, "accuracy 2.4 s must not exceed lead 2.3 s"),
         ({"lead": -1.0}, "lead must be positive, got -1.0"),
     ],
 )
@@ -118,3 +120,69 @@ def test_the_walk_stretches_and_shrinks_to_the_ball(compiled_plans: CompiledPlan
     window = qcp.window("start", "kick")
     nominal = nominal_kick_time(GAIT, KICK)
     assert window[0] <= 0.85 * nominal and window[1] >= 1.15 * nominal
+
+
+def test_ball_arrival_needs_the_biped(compiled_plans: CompiledPlans) -> None:
+    from chekhov_run.cli import app as run_app
+
+    artifact = compiled_plans.artifact("timing-only")
+    result = CliRunner().invoke(run_app, ["run", str(artifact), "--ball-arrival", "2.8"])
+    assert result.exit_code == 2
+    assert "error: --ball-arrival needs --plant biped" in result.output
+
+
+def test_a_plan_without_a_kick_is_refused_a_ball(compiled_plans: CompiledPlans) -> None:
+    from chekhov_run.exceptions import DispatchError
+    from chekhov_run.wiring import kick_of
+
+    with pytest.raises(DispatchError, match=r"plan 'sway' has no kick: --ball-arrival needs"):
+        kick_of(compiled_plans.load("sway"))
+
+
+def test_the_kick_is_found_in_the_plan(compiled_plans: CompiledPlans) -> None:
+    from chekhov_run.wiring import kick_of
+
+    foot, contact = kick_of(compiled_plans.load(NAME))
+    assert foot == "right"
+    assert contact == pytest.approx(0.4)  # the sole passing the stance foot, plan coordinates
+
+
+@pytest.mark.slow
+def test_the_biped_walks_to_the_ball_and_kicks_it(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    import json
+
+    from chekhov_run.cli import app as run_app
+
+    nominal = nominal_kick_time(GAIT, KICK)
+    report = tmp_path / "kick.json"
+    result = CliRunner().invoke(
+        run_app,
+        [
+            "run",
+            str(compiled_plans.artifact(NAME)),
+            "--plant",
+            "biped",
+            "--ball-arrival",
+            f"{nominal:g}",
+            "--report",
+            str(report),
+        ],
+    )
+    assert "ball: arrived" in result.output, result.output
+    data = json.loads(report.read_text())
+    assert data["kicked"], result.output
+    assert data["ball_speed_after"] >= 1.0
+    assert abs(data["ball_arrival"] - nominal) <= 0.010
+    assert abs(data["ball_predicted"] - data["ball_arrival"]) <= data["ball_prediction_accuracy"]
+    kick = next(e for e in data["events"] if e["name"] == "kick")
+    ball = next(e for e in data["events"] if e["name"] == "ball_arrives")
+    assert ball["contingent"] and not kick["contingent"]
+    assert abs(kick["time"] - ball["time"]) <= KICK.kick_tolerance + 0.01  # one tick
+    assert [p["event"] for p in data["predictions"]] == ["ball_arrives"]
+
+
+def test_a_tolerance_that_leaves_the_swing_no_start_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"kick_tolerance 0.05 s leaves the swing \[0.1, 0.2\] s"):
+        generate_kick(GAIT, KickParameters(kick_tolerance=0.05), NAME)

@@ -50,12 +50,15 @@ import mujoco
 import numpy as np
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.biped_model import FEET, BipedIndex, Sensor
+from chekhov_run.plants.base import ObservedEvent
+from chekhov_run.plants.biped import BipedConfig, BipedPlant
+from chekhov_run.plants.biped_model import FEET, BipedIndex, Sensor, load_model
 
 __all__ = [
     "BALL_MASS",
     "Approach",
     "BALL_RADIUS",
+    "BallBipedPlant",
     "DECELERATION",
     "KICK_MAX_ANGLE",
     "KICK_MIN_SPEED",
@@ -71,6 +74,7 @@ __all__ = [
     "build_scene",
     "compute_launch",
     "kick_plate_reach",
+    "kick_point_of",
     "measure_deceleration",
 ]
 
@@ -415,12 +419,17 @@ class SceneSensor(Sensor):
         super().__init__(model, index)
         self._ignored = np.zeros(model.ngeom, dtype=bool)
         self._ignored[list(ignored)] = True
+        # geom id -> 0 (left corner), 1 (right corner), 2 (anything else); the floor is 3.
+        self._kind = np.full(model.ngeom, 2, dtype=np.intp)
+        for k, foot in enumerate(FEET):
+            self._kind[list(index.corner_geoms[foot])] = k
+        self._kind[index.floor_geom] = 3
 
     def contacts(self, data: mujoco.MjData) -> tuple[dict[str, int], int]:
         """Count corner-on-floor contacts per foot and every other robot contact."""
         geoms = data.contact.geom[: data.ncon]  # (ncon, 2)
         mine = geoms[~self._ignored[geoms].any(axis=1)]
-        kinds = np.sort(self._lookup[mine], axis=1)
+        kinds = np.sort(self._kind[mine], axis=1)
         on_floor = kinds[:, 1] == 3
         left = int(np.count_nonzero(on_floor & (kinds[:, 0] == 0)))
         right = int(np.count_nonzero(on_floor & (kinds[:, 0] == 1)))
@@ -671,9 +680,117 @@ def attach(
     if getattr(plant, "model", None) is not scene.model:
         raise PlantError("the plant does not simulate the ball's scene (BipedPlant(model=...))")
     index = plant.index  # type: ignore[attr-defined]
+    # The sensor's own model: with a model error, the nominal copy the controller sees.
+    seen = plant.sensor.model  # type: ignore[attr-defined]
     plant.sensor = SceneSensor(  # type: ignore[attr-defined]
-        scene.model, index, (scene.ball_geom, scene.plate_geom)
+        seen, index, (scene.ball_geom, scene.plate_geom)
     )
     world = BallWorld(scene, sample_period=sample_period, settle=settle)
     plant.observers.append(world)  # type: ignore[attr-defined]
     return world
+
+
+def kick_point_of(foot: str, contact: float) -> tuple[float, float]:
+    """Return the kick point (x, y) [m] of a kick whose sole reaches ``contact`` [m].
+
+    ``contact`` is the sole centre's forward position at the contact, in the plan's
+    coordinates of ``<foot>_foot_x`` (0 where the foot stands at the start); the ball's
+    centre is then :func:`kick_plate_reach` + :data:`BALL_RADIUS` ahead, at the sole's
+    lateral position.
+
+    Raises:
+        PlantError: an unknown foot.
+    """
+    if foot not in FEET:
+        raise PlantError(f"foot must be left or right; got {foot!r}")
+    model = load_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
+    mujoco.mj_forward(model, data)
+    sole = data.site_xpos[model.site(f"{_PREFIX[foot]}_sole").id]
+    return (
+        float(sole[0] + contact + kick_plate_reach() + BALL_RADIUS),
+        float(sole[1]),
+    )
+
+
+class BallBipedPlant(BipedPlant):
+    """The biped in the ball's scene, reporting the ball as the plan's contingent event.
+
+    A :class:`~chekhov_run.plants.biped.BipedPlant` on ``scene.model`` with a
+    :class:`BallWorld` attached. Each :meth:`advance` also returns, as
+    :class:`~chekhov_run.plants.base.ObservedEvent`, the ball's arrival (kind
+    ``contingent``, subject ``event``, at the interpolated crossing time) and, while it
+    is still to come, the latest prediction made meanwhile (kind ``prediction``, made at
+    the end of the advance, with its predicted time and accuracy).
+
+    Args:
+        scene: the scene (:func:`build_scene`).
+        config: the biped's settings.
+        event: the plan's contingent event the ball's arrival is.
+    """
+
+    def __init__(
+        self, scene: Scene, config: BipedConfig | None = None, event: str = "ball_arrives"
+    ) -> None:
+        """Build the plant on the scene and attach the ball world."""
+        self.scene = scene
+        self.event = event
+        super().__init__(config, model=scene.model)
+        self.world = attach(self, scene)
+        self._reported = 0  # predictions reported so far
+        self._arrival_reported = False
+
+    def reset(self) -> None:
+        """Stand the robot up again and launch the ball again (its exact launch state)."""
+        super().reset()
+        scene = getattr(self, "scene", None)
+        if scene is None:
+            return  # BipedPlant.__init__'s reset, before the scene is known
+        m, d = self.model, self.data
+        # The biped's init noise perturbs every qpos past the pelvis', the ball's too.
+        ball = m.joint("ball")
+        qa, va = int(ball.qposadr[0]), int(ball.dofadr[0])
+        key = m.key("stand").id
+        d.qpos[qa : qa + 7] = m.key_qpos[key, qa : qa + 7]
+        d.qvel[va : va + 6] = m.key_qvel[key, va : va + 6]
+        mujoco.mj_forward(m, d)
+        if hasattr(self, "world"):
+            self.observers.remove(self.world)
+            self.world = attach(self, scene)
+            self._reported = 0
+            self._arrival_reported = False
+
+    def advance(self, duration: float) -> list[ObservedEvent]:
+        """Simulate ``duration`` [s]; return the robot's events and the ball's.
+
+        Raises:
+            PlantError: for a negative or non-finite duration.
+        """
+        events = super().advance(duration)
+        world = self.world
+        if world.arrival is not None and not self._arrival_reported:
+            self._arrival_reported = True
+            events.append(
+                ObservedEvent(
+                    "contingent",
+                    world.arrival,
+                    self.event,
+                    f"the ball's centre crossed the kick point's plane at {world.arrival:.4f} s",
+                )
+            )
+        elif world.arrival is None and len(world.predictions) > self._reported:
+            p = world.predictions[-1]
+            events.append(
+                ObservedEvent(
+                    "prediction",
+                    self.time,
+                    self.event,
+                    f"the ball predicted at {p.time:.4f} s ± {p.accuracy * 1e3:.1f} ms",
+                    predicted=p.time,
+                    accuracy=p.accuracy,
+                )
+            )
+        self._reported = len(world.predictions)
+        events.sort(key=lambda e: e.time)
+        return events
