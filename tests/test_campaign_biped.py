@@ -369,3 +369,44 @@ def test_a_tiny_biped_campaign_writes_records_and_a_summary_that_adds_up(
     one = json.loads((resumed / SUMMARY_FILE).read_text())
     assert one["campaign"] == summary["campaign"] and one["runs"] == 1
     assert all(cell["n"] == 1 for cell in one["cells"])
+
+
+def test_the_summary_interpolates_per_heading_and_the_fixed_schedules_reach(
+    compiled_plans: CompiledPlans,
+) -> None:
+    from chekhov_run.campaign.biped_summary import biped_summary
+
+    qcp = compiled_plans.load("walk-2-steps")
+    n = len(qcp.events)
+
+    def run(trial: int, j: float, executor: str, outcome: str, events: int) -> BipedRunResult:
+        return BipedRunResult(
+            trial, j, executor, "stepwise", 90.0, 1.0, outcome, "", False,
+            math.nan, math.nan, math.nan, 0, events,
+        )  # fmt: skip
+
+    results = []
+    for t in range(4):
+        for j, ok in ((0.0, True), (2.0, True), (4.0, t == 0)):
+            results.append(run(t, j, "retiming", "success" if ok else "abort, recovered", n))
+            carried = j == 0.0 or (j == 2.0 and t < 2)  # 4/4, 2/4, 0/4 carried through
+            results.append(run(t, j, "fixed", "silent failure", n if carried else n - 1))
+    spec = BipedSpec((0.0, 2.0, 4.0), 4, 1, ("retiming", "fixed"))
+    summary = biped_summary([qcp], spec, results, "x" * 64)
+    fifty = {(f["executor"], f["heading"]): f for f in summary["fifty"]}
+    # 100 %, 100 %, 25 %: 50 % at 2 + (1 − 0.5) / (1 − 0.25) · 2 N·s.
+    assert fifty[("retiming", 90.0)] == {
+        "executor": "retiming",
+        "tubes": "stepwise",
+        "heading": 90.0,
+        "impulse": pytest.approx(2.0 + 0.5 / 0.75 * 2.0),
+        "bound": "=",
+    }
+    assert fifty[("fixed", 90.0)]["bound"] == "<"
+    assert fifty[("retiming", 0.0)]["impulse"] is None  # no run at 0°
+    walked = {(f["executor"], f["heading"]): f for f in summary["fifty_walked"]}
+    assert walked[("fixed", 90.0)]["impulse"] == pytest.approx(2.0)
+    cells = {(c["executor"], c["impulse"]): c for c in summary["cells"]}
+    assert cells[("fixed", 2.0)]["walked"] == 2 and cells[("fixed", 2.0)]["silent"] == 4
+    assert "where the share of runs carried through" in summary["table"]
+    json.dumps(summary, allow_nan=False)  # JSON-ready

@@ -35,6 +35,14 @@ runtime never imports this package; modules: :mod:`.trials` (the draws),
 :mod:`.driver` (campaigns into a folder: batched, resumed, on local processes or Dask),
 :mod:`.table` (their results on disk, an HDF5 table), :mod:`.dask_` (the Dask backend,
 the only module that imports dask; ``pip install 'chekhov[cluster]'``).
+
+On the MuJoCo biped (``qcp-run campaign ART... --plant biped``): :mod:`.biped` (the
+draws — a pelvis push heading out of 8, a time, a model error — the executors on the
+biped, each run ended by :func:`~chekhov_run.wiring.finish_run`, and the outcomes with
+the fall), :mod:`.biped_driver` (into a folder, resumed, on local processes),
+:mod:`.biped_summary` (rates per bin, the 50 % impulse per heading, the capture-point
+bound, ``success.png``). The fixed schedule runs on either plant
+(:func:`~chekhov_run.campaign.fixed.execute_fixed_schedule`).
 """
 
 from __future__ import annotations

@@ -207,27 +207,34 @@ def biped_summary(
 
     Returns:
         A JSON-ready dict: the options, ``cells`` (per executor, tube kind and bin:
-        :func:`cell_rates`), ``fifty`` (per executor, tube kind and heading: the 50 %
-        impulse), ``capture_bound`` and the text ``table``.
+        :func:`cell_rates`), ``fifty`` (per executor, tube kind and heading: the impulse
+        where success falls to 50 %), ``fifty_walked`` (the same for the share of runs
+        that fired every event without a fall, whatever the checker says of the goals:
+        the fixed schedule's physical reach), ``capture_bound`` and the text ``table``.
     """
     kinds = [q.tube_kind for q in artifacts]
     cells = []
     fifty = []
+    fifty_walked = []
     for tubes in kinds:
         for executor in spec.executors:
             mine = [r for r in results if r.executor == executor and r.tubes == tubes]
             for j in spec.impulses:
                 cell = cell_rates([r for r in mine if r.impulse == j], len(artifacts[0].events))
                 cells.append({"executor": executor, "tubes": tubes, "impulse": j, **cell})
+            n_events = len(artifacts[0].events)
             for heading in HEADINGS:
-                rates: list[float | None] = []
+                success: list[float | None] = []
+                walked: list[float | None] = []
                 for j in spec.impulses:
                     rows = [r for r in mine if r.impulse == j and r.heading == heading]
-                    rates.append(
-                        sum(r.outcome == "success" for r in rows) / len(rows) if rows else None
-                    )
-                entry = fifty_percent_impulse(spec.impulses, rates)
-                fifty.append({"executor": executor, "tubes": tubes, "heading": heading, **entry})
+                    n = len(rows)
+                    success.append(sum(r.outcome == "success" for r in rows) / n if n else None)
+                    carried = sum(r.events == n_events and not r.fell for r in rows)
+                    walked.append(carried / n if n else None)
+                entry = {"executor": executor, "tubes": tubes, "heading": heading}
+                fifty.append({**entry, **fifty_percent_impulse(spec.impulses, success)})
+                fifty_walked.append({**entry, **fifty_percent_impulse(spec.impulses, walked)})
     summary: dict[str, Any] = {
         "campaign": campaign,
         "plant": "biped",
@@ -243,6 +250,7 @@ def biped_summary(
         "push_duration": 0.1,
         "cells": cells,
         "fifty": fifty,
+        "fifty_walked": fifty_walked,
         "capture_bound": asdict(capture_bound()),
     }
     summary["table"] = biped_table(summary)
@@ -254,7 +262,11 @@ def _percent(value: float | None) -> str:
 
 
 def biped_table(summary: dict[str, Any]) -> str:
-    """Return the summary as text: success per bin, the failures, the 50 % impulses."""
+    """Return the summary as text: success per bin, the failures, the 50 % impulses.
+
+    The 50 % impulses per heading (of success; for the fixed schedule also of the runs
+    carried through) only with two bins or more.
+    """
     columns = [(e, t) for t in summary["tube_kinds"] for e in summary["executors"]]
     cell = {(c["executor"], c["tubes"], c["impulse"]): c for c in summary["cells"]}
     bound = summary["capture_bound"]
@@ -290,6 +302,8 @@ def biped_table(summary: dict[str, Any]) -> str:
         f"(d = {1e3 * bound['half_width']:.0f} mm), forward {bound['forward']:.1f} N·s "
         f"(d = {1e3 * bound['half_length']:.0f} mm)"
     )
+    if len(summary["impulses"]) < 2:
+        return "\n".join(lines)  # one bin: nothing to interpolate
     fifty = {(f["executor"], f["tubes"], f["heading"]): f for f in summary["fifty"]}
     lines.append("impulse [N·s] where success falls to 50 %, per heading (0° forward, 90° left)")
     head = f"{'heading':>13}"
@@ -306,6 +320,21 @@ def biped_table(summary: dict[str, Any]) -> str:
                 text += _ratio(f, fixed)
             line += f" | {text:>22}"
         lines.append(line)
+    walked = {(f["executor"], f["tubes"], f["heading"]): f for f in summary.get("fifty_walked", [])}
+    fixed_kinds = [t for e, t in columns if e == "fixed"]
+    if walked and fixed_kinds:
+        lines.append(
+            "the fixed schedule: impulse [N·s] where the share of runs carried through "
+            "(every event fired, no fall) falls to 50 %"
+        )
+        lines.append(f"{'heading':>13}" + "".join(f" | {'fixed/' + t:>22}" for t in fixed_kinds))
+        for h in HEADINGS:
+            line = f"{h:>12g}°"
+            for t in fixed_kinds:
+                f = walked[("fixed", t, h)]
+                text = "—" if f["impulse"] is None else f"{f['bound']}{f['impulse']:.1f}"
+                line += f" | {text:>22}"
+            lines.append(line)
     return "\n".join(lines)
 
 
