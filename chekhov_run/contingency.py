@@ -35,20 +35,27 @@ at the next tick, and acts then: up to one period Δ after the event. Every boun
 exact (nothing fires outside its window); a plan whose constraints leave an executable
 event less than that after an observation (``ub < now`` once the observation is
 propagated) aborts, naming the event and its window.
+
+:func:`take_in` and :func:`retarget` are the dispatcher's side: at each tick, the plant's
+observations in, the targets an observation moved chosen again.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.exceptions import DispatchError, ScheduleError
-from chekhov_run.plants.world import ContingentScript
-from chekhov_run.records import PredictionRecord
+from chekhov_run.records import EventRecord, PredictionRecord
 
-__all__ = ["ContingentWindows", "parse_arrival", "scripts_for"]
+if TYPE_CHECKING:
+    import numpy as np
+
+    from chekhov_run.dispatcher import Dispatcher
+
+__all__ = ["ContingentWindows", "retarget", "take_in"]
 
 INF = math.inf
 
@@ -601,74 +608,60 @@ def _fmt(t: float) -> str:
     return text[:-1] if text.endswith("0") else text
 
 
-def scripts_for(
-    qcp: QualitativeControlPlan,
-    arrivals: Mapping[str, float],
-    *,
-    predict_from: float | None = None,
-    accuracy: float | None = None,
-    error: float = 0.0,
-) -> dict[str, ContingentScript]:
-    """Return scripts for a plan's contingent events, timed from their links' activations.
+# ---------------------------------------------------------------------------------------
+# The dispatcher's intake (functions of the Dispatcher, as chekhov_run.reporting's)
 
-    Args:
-        qcp: the compiled plan.
-        arrivals: per contingent event, its duration after its link's ``from_event`` [s];
-            an event left out arrives in the middle of its link's window.
-        predict_from: when predictions start after the activation [s]; default: from the
-            activation on for a link the plan observes early, never for the others.
-        accuracy: the predictions' claimed accuracy [s]; default: the plan's.
-        error: predicted − actual arrival [s].
 
-    Returns:
-        ``{event: ContingentScript}`` for :class:`~chekhov_run.plants.ideal.IdealPlant`.
+def take_in(d: Dispatcher, states: dict[str, np.ndarray]) -> None:
+    """Take in the plant's contingent events and predictions since the last tick.
 
-    Raises:
-        DispatchError: an event of ``arrivals`` is not a contingent event of the plan.
+    Predictions first (those due count now), then the events, in the plant's order;
+    then the events and predictions overdue. An observation the plan cannot meet
+    aborts; one that moves a window past an activity's target re-times it.
     """
-    links = {link.to_event: link for link in qcp.contingent}
-    unknown = [e for e in arrivals if e not in links]
-    if unknown:
-        available = ", ".join(links) or "none"
-        raise DispatchError(
-            f"{', '.join(unknown)}: not a contingent event of plan {qcp.plan_name!r}; its "
-            f"contingent events: {available}"
-        )
-    scripts = {}
-    for event, link in links.items():
-        observed = link.prediction is not None
-        start = predict_from if predict_from is not None else (0.0 if observed else None)
-        scripts[event] = ContingentScript(
-            arrival=float(arrivals.get(event, (link.lo + link.hi) / 2)),
-            after=link.from_event,
-            predict_from=start,
-            accuracy=float(
-                accuracy if accuracy is not None else (link.accuracy if observed else 0.0)
-            ),
-            error=float(error),
-        )
-    return scripts
+    c = d.contingency
+    assert c is not None
+    new, d._seen = d.observed[d._seen :], len(d.observed)
+    t0 = d._plant_t0
+    for ob in new:
+        if ob.kind == "prediction":
+            c.predict(ob.subject, ob.time - t0, ob.predicted - t0, ob.accuracy)
+    counted = len(c.predictions)
+    if (message := c.update(d.now)) is not None:
+        d._abort("", "", None, math.nan, message)
+        return
+    moved = len(c.predictions) > counted
+    for ob in new:
+        i = d.index.get(ob.subject, -1)
+        if ob.kind != "contingent" or not c.is_contingent(i) or c.is_executed(i):
+            continue
+        window = c.window(i)
+        if (message := c.observe(ob.subject, ob.time - t0, d.now)) is not None:
+            d._abort("", ob.subject, None, math.nan, message)
+            return
+        at = c.executed_time(i)
+        assert at is not None
+        static = d.qcp.window(d.qcp.events[0], ob.subject)
+        d.fired.append(EventRecord(ob.subject, at, window, static, contingent=True))
+        if d.starting[ob.subject]:
+            d._hand_over(ob.subject, states)
+            if d.status != "running":
+                return
+        moved = True
+    if (message := c.overdue(d.now)) is not None:
+        d._abort("", "", None, math.nan, message)
+        return
+    if moved:
+        retarget(d, states)
 
 
-def parse_arrival(spec: str) -> tuple[str, float]:
-    """Parse ``EVENT:SECONDS`` (``ball_arrives:1.7``: 1.7 s after its link's activation).
-
-    Raises:
-        DispatchError: not of that form, or the time is not a finite number.
-    """
-    event, sep, value = spec.rpartition(":")
-    try:
-        seconds = float(value)
-    except ValueError:
-        seconds = math.nan
-    if not sep or not event or not math.isfinite(seconds):
-        raise DispatchError(
-            f"--arrive {spec!r}: expected EVENT:SECONDS, e.g. ball_arrives:1.7 (seconds after "
-            "the event that starts its contingent link)"
-        )
-    return event, seconds
-
-
-def arrivals_of(specs: Sequence[str]) -> dict[str, float]:
-    """Return the arrivals of several ``EVENT:SECONDS`` specs (:func:`parse_arrival`)."""
-    return dict(parse_arrival(s) for s in specs)
+def retarget(d: Dispatcher, states: dict[str, np.ndarray]) -> None:
+    """Choose again the targets an observation has put outside their event's window."""
+    for finish, target in list(d.target.items()):
+        lb, ub = d._window(finish)
+        at = target * d.dt
+        if lb - 1e-9 <= at <= ub + 1e-9:
+            continue
+        members = [m for m in d.finishing[finish] if d._act[m].active]
+        if members and not d._schedule(finish, states, reason="contingent", cause=members[0]):
+            return

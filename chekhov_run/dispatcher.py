@@ -53,7 +53,7 @@ import numpy.typing as npt
 from chekhov_run import timing
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.config import DispatchConfig
-from chekhov_run.contingency import ContingentWindows
+from chekhov_run.contingency import ContingentWindows, take_in
 from chekhov_run.disturbances import StateJump
 from chekhov_run.exceptions import DispatchError, PlantError, SolverError
 from chekhov_run.plants.base import EventListener, ObservedEvent, Plant
@@ -281,7 +281,7 @@ class Dispatcher:
         if self.status == "running" and self.tick == 0 and not self.fired:
             self._fire(0, states, forced=False)
         if self.status == "running" and self.contingency is not None:
-            self._contingent(states)
+            take_in(self, states)
         if self.status == "running":
             self._transitions(states)
         if self.status == "running" and not self.windows.pending_events():
@@ -454,62 +454,7 @@ class Dispatcher:
                     r.v = math.nan  # monitoring solves the QP this very tick
                     r.unreachable = False
 
-    # -- contingent events ----------------------------------------------------------------
-
-    def _contingent(self, states: dict[str, np.ndarray]) -> None:
-        """Take in the plant's contingent events and predictions since the last tick.
-
-        Predictions first (those due count now), then the events, in the plant's order;
-        then the events and predictions overdue. An observation the plan cannot meet
-        aborts; one that moves a window past an activity's target re-times it.
-        """
-        c = self.contingency
-        assert c is not None
-        new, self._seen = self.observed[self._seen :], len(self.observed)
-        t0 = self._plant_t0
-        for ob in new:
-            if ob.kind == "prediction":
-                c.predict(ob.subject, ob.time - t0, ob.predicted - t0, ob.accuracy)
-        counted = len(c.predictions)
-        if (message := c.update(self.now)) is not None:
-            self._abort("", "", None, math.nan, message)
-            return
-        moved = len(c.predictions) > counted
-        for ob in new:
-            i = self.index.get(ob.subject, -1)
-            if ob.kind != "contingent" or not c.is_contingent(i) or c.is_executed(i):
-                continue
-            window = c.window(i)
-            if (message := c.observe(ob.subject, ob.time - t0, self.now)) is not None:
-                self._abort("", ob.subject, None, math.nan, message)
-                return
-            at = c.executed_time(i)
-            assert at is not None
-            static = self.qcp.window(self.qcp.events[0], ob.subject)
-            self.fired.append(EventRecord(ob.subject, at, window, static, contingent=True))
-            if self.starting[ob.subject]:
-                self._hand_over(ob.subject, states)
-                if self.status != "running":
-                    return
-            moved = True
-        if (message := c.overdue(self.now)) is not None:
-            self._abort("", "", None, math.nan, message)
-            return
-        if moved:
-            self._retarget(states)
-
-    def _retarget(self, states: dict[str, np.ndarray]) -> None:
-        """Choose again the targets an observation has put outside their event's window."""
-        for finish, target in list(self.target.items()):
-            lb, ub = self._window(finish)
-            at = target * self.dt
-            if lb - 1e-9 <= at <= ub + 1e-9:
-                continue
-            members = [m for m in self.finishing[finish] if self._act[m].active]
-            if members and not self._schedule(
-                finish, states, reason="contingent", cause=members[0]
-            ):
-                return
+    # -- contingent events and windows --------------------------------------------------
 
     def _window(self, event: str) -> tuple[float, float]:
         """Return the window [s] of ``event`` its target is chosen in.

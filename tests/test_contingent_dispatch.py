@@ -13,11 +13,10 @@ from chekhov_compile.compiler import compile_document
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.contingency import arrivals_of, parse_arrival, scripts_for
 from chekhov_run.dispatcher import Dispatcher
 from chekhov_run.exceptions import DispatchError, PlantError
 from chekhov_run.plants.ideal import IdealPlant
-from chekhov_run.plants.world import ContingentScript
+from chekhov_run.plants.world import ContingentScript, arrivals_of, parse_arrival, scripts_for
 from chekhov_run.records import RunReport
 from chekhov_run.wiring import initial_states
 

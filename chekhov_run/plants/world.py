@@ -10,19 +10,20 @@ from ``event_fired`` and ``advance``.
 Times of a script are relative to the time its ``after`` event fired (the contingent
 link's activation: "the ball arrives 1.7 s after its launch"), or absolute plant times
 when ``after`` is None. :func:`chekhov_run.contingency.scripts_for` fills ``after`` from a
-compiled plan's links.
+compiled plan's links; :func:`parse_arrival` reads ``qcp-run run --arrive EVENT:SECONDS``.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from chekhov_run.exceptions import PlantError
+from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.exceptions import DispatchError, PlantError
 from chekhov_run.plants.base import ObservedEvent
 
-__all__ = ["ContingentScript", "ScriptedWorld"]
+__all__ = ["ContingentScript", "ScriptedWorld", "arrivals_of", "parse_arrival", "scripts_for"]
 
 EPS = 1e-9  # [s] a cue within this of the end of an advance belongs to it (float clock)
 
@@ -111,3 +112,76 @@ class ScriptedWorld:
                     )
                 )
         return out
+
+
+def scripts_for(
+    qcp: QualitativeControlPlan,
+    arrivals: Mapping[str, float],
+    *,
+    predict_from: float | None = None,
+    accuracy: float | None = None,
+    error: float = 0.0,
+) -> dict[str, ContingentScript]:
+    """Return scripts for a plan's contingent events, timed from their links' activations.
+
+    Args:
+        qcp: the compiled plan.
+        arrivals: per contingent event, its duration after its link's ``from_event`` [s];
+            an event left out arrives in the middle of its link's window.
+        predict_from: when predictions start after the activation [s]; default: from the
+            activation on for a link the plan observes early, never for the others.
+        accuracy: the predictions' claimed accuracy [s]; default: the plan's.
+        error: predicted − actual arrival [s].
+
+    Returns:
+        ``{event: ContingentScript}`` for :class:`~chekhov_run.plants.ideal.IdealPlant`.
+
+    Raises:
+        DispatchError: an event of ``arrivals`` is not a contingent event of the plan.
+    """
+    links = {link.to_event: link for link in qcp.contingent}
+    unknown = [e for e in arrivals if e not in links]
+    if unknown:
+        available = ", ".join(links) or "none"
+        raise DispatchError(
+            f"{', '.join(unknown)}: not a contingent event of plan {qcp.plan_name!r}; its "
+            f"contingent events: {available}"
+        )
+    scripts = {}
+    for event, link in links.items():
+        observed = link.prediction is not None
+        start = predict_from if predict_from is not None else (0.0 if observed else None)
+        scripts[event] = ContingentScript(
+            arrival=float(arrivals.get(event, (link.lo + link.hi) / 2)),
+            after=link.from_event,
+            predict_from=start,
+            accuracy=float(
+                accuracy if accuracy is not None else (link.accuracy if observed else 0.0)
+            ),
+            error=float(error),
+        )
+    return scripts
+
+
+def parse_arrival(spec: str) -> tuple[str, float]:
+    """Parse ``EVENT:SECONDS`` (``ball_arrives:1.7``: 1.7 s after its link's activation).
+
+    Raises:
+        DispatchError: not of that form, or the time is not a finite number.
+    """
+    event, sep, value = spec.rpartition(":")
+    try:
+        seconds = float(value)
+    except ValueError:
+        seconds = math.nan
+    if not sep or not event or not math.isfinite(seconds):
+        raise DispatchError(
+            f"--arrive {spec!r}: expected EVENT:SECONDS, e.g. ball_arrives:1.7 (seconds after "
+            "the event that starts its contingent link)"
+        )
+    return event, seconds
+
+
+def arrivals_of(specs: Sequence[str]) -> dict[str, float]:
+    """Return the arrivals of several ``EVENT:SECONDS`` specs (:func:`parse_arrival`)."""
+    return dict(parse_arrival(s) for s in specs)
