@@ -104,6 +104,13 @@ PLATE_HALF_THICKNESS = 0.01
 PLATE_BOTTOM = 0.02
 PLATE_TOP = 0.16
 
+#: The plate's contact with the ball: (time constant [s], damping ratio). On a foot driven
+#: at 1.8 m/s into a resting ball it gives 2.15 m/s (the default (0.02, 1): 1.49 m/s).
+PLATE_SOLREF = (0.005, 0.2)
+
+#: The ball's contacts with the plate are looked for only within this distance [m] of it.
+_NEAR = 0.5
+
 _PREFIX = {"left": "l", "right": "r"}
 Approach = Literal["side", "ahead"]
 
@@ -379,6 +386,11 @@ def build_scene(config: BallConfig, kick_foot: str = "right") -> Scene:
         contype=0,
         conaffinity=2,
         condim=3,
+        # Its contact with the ball is its own (priority) and springy: a boot on a
+        # football rebounds (restitution ~0.5), MuJoCo's default contact is critically
+        # damped and gives the ball less than the foot's speed.
+        priority=1,
+        solref=list(PLATE_SOLREF),
         rgba=[0.9, 0.5, 0.1, 1.0],
     )
     _add_ball(spec, launch.position)
@@ -537,6 +549,9 @@ class BallWorld:
         self._va = int(joint.dofadr[0])
         self._direction = self.scene.config.direction
         self._target = self.scene.config.target
+        self._dx, self._dy = (float(c) for c in self._direction)
+        self._tx, self._ty = (float(c) for c in self._target)
+        self._plate = self.scene.plate_geom
         self._rng = np.random.default_rng(self.scene.config.seed)
         self._sigma = self.scene.config.observation_noise
         self._pair = tuple(sorted((self.scene.ball_geom, self.scene.plate_geom)))
@@ -554,16 +569,21 @@ class BallWorld:
         """Observe one physics step of ``plant`` (a BipedPlant simulating the scene)."""
         data = plant.data  # type: ignore[attr-defined]
         t = float(data.time)
-        position = data.qpos[self._qa : self._qa + 2]
-        s = float((self._target - position) @ self._direction)
+        qpos = data.qpos
+        x, y = float(qpos[self._qa]), float(qpos[self._qa + 1])
+        # Plain floats: this runs after every physics step (numpy costs µs a call here).
+        s = (self._tx - x) * self._dx + (self._ty - y) * self._dy
         if self.arrival is None and s <= 0.0 < self._s_prev:
             self.arrival = self._t_prev + (t - self._t_prev) * self._s_prev / (self._s_prev - s)
         self._s_prev, self._t_prev = s, t
         if t + 1e-9 >= self._next_sample:
             self._next_sample += self.sample_period
             if self.arrival is None:
-                self._sample(t, position)
-        self._watch_contact(data, t)
+                self._sample(t, np.array([x, y]))
+        plate = data.geom_xpos[self._plate]
+        near = (float(plate[0]) - x) ** 2 + (float(plate[1]) - y) ** 2 < _NEAR**2
+        if near or self._touching or (self._left_at is not None and self._after is None):
+            self._watch_contact(data, t)
 
     def _sample(self, t: float, position: np.ndarray) -> None:
         measured = position + (self._rng.normal(0.0, self._sigma, 2) if self._sigma > 0 else 0.0)
