@@ -173,3 +173,20 @@ def test_the_standing_biped_sees_the_ball_pass_without_falling() -> None:
     assert world.arrival is not None and abs(world.arrival - arrival) <= 0.010
     assert not world.kicked
     assert math.isfinite(world.report().predicted or math.nan)
+
+
+@pytest.mark.slow
+def test_the_ball_plant_reports_the_arrival_and_its_predictions() -> None:
+    from chekhov_run.plants.ball import BallBipedPlant
+
+    arrival = 0.6
+    plant = BallBipedPlant(build_scene(BallConfig(arrival=arrival, kick_point=(0.64, 0.0))))
+    seen = []
+    for _ in range(70):
+        seen += [e for e in plant.advance(0.01) if e.subject == "ball_arrives"]
+    predictions = [e for e in seen if e.kind == "prediction"]
+    arrivals = [e for e in seen if e.kind == "contingent"]
+    assert predictions and all(e.time <= arrival + 0.001 for e in predictions)
+    assert all(abs(e.predicted - arrival) <= e.accuracy for e in predictions)
+    assert len(arrivals) == 1 and arrivals[0].time == pytest.approx(arrival, abs=0.001)
+    assert not plant.fallen
