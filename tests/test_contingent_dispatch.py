@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
 import pytest
 from conftest import CompiledPlans
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_document
+from chekhov_compile.exceptions import InconsistentPlanError, NotControllableError, PlanError
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load
 from chekhov_run.artifact import QualitativeControlPlan
@@ -390,3 +394,87 @@ def test_a_script_refuses_non_finite_times() -> None:
         "a contingent script needs finite times [s] and an accuracy >= 0; got arrival inf, "
         "predict_from None, accuracy 0.0, error 0.0"
     )
+
+
+# --- a property: dispatching a DC plan meets every constraint, whatever the world picks ---
+
+Requirement = tuple[int, int, int | None, int | None]  # (i, j, lo, hi) in tenths of a second
+Link = tuple[int, int, int, int]
+
+
+@st.composite
+def small_plans(draw: st.DrawFn) -> tuple[int, list[Requirement], list[Link]]:
+    """2-4 events (``e0`` the start), 1-2 contingent links, 1-4 requirements, in 0.1 s."""
+    n = draw(st.integers(2, 4))
+    k = draw(st.integers(1, min(2, n - 1)))
+    contingent = draw(st.permutations(range(1, n)))[:k]
+    links: list[Link] = []
+    for c in contingent:
+        a = draw(st.sampled_from([a for a in range(n) if a != c and a not in contingent]))
+        lo = draw(st.integers(0, 3))
+        links.append((a, c, lo, lo + draw(st.integers(1, 3))))
+    requirements: list[Requirement] = []
+    for _ in range(draw(st.integers(1, 4))):
+        i, j = draw(st.permutations(range(n)))[:2]
+        lo = draw(st.one_of(st.none(), st.integers(-4, 4)))
+        width = draw(st.integers(0, 4))
+        hi = draw(st.one_of(st.none(), st.just((lo if lo is not None else 0) + width)))
+        requirements.append((i, j, lo, hi))
+    return n, requirements, links
+
+
+def plan_text(n: int, requirements: list[Requirement], links: list[Link]) -> str:
+    def bound(value: int | None, infinite: str) -> str:
+        return infinite if value is None else f"{value / 10:g}"
+
+    lines = ["name: property", f"events: [{', '.join(f'e{i}' for i in range(n))}]"]
+    lines.append("constraints:")
+    # The start comes first: the dispatcher fires it at 0 (the compiler does not ask).
+    lines += [f"  - {{from: e0, to: e{i}, min: 0}}" for i in range(1, n)]
+    for i, j, lo, hi in requirements:
+        lines.append(
+            f"  - {{from: e{i}, to: e{j}, min: {bound(lo, '-.inf')}, max: {bound(hi, '.inf')}}}"
+        )
+    for a, c, lo, hi in links:
+        lines.append(
+            f"  - {{from: e{a}, to: e{c}, min: {lo / 10:g}, max: {hi / 10:g}, contingent: true}}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+@settings(derandomize=True, max_examples=120, deadline=None)
+@given(small_plans())
+def test_a_dc_plan_dispatched_meets_every_constraint_for_every_duration(
+    tmp_path_factory: pytest.TempPathFactory, net: tuple[int, list[Requirement], list[Link]]
+) -> None:
+    """Durations on the tick grid: the dispatcher reacts at once, the DC guarantee is exact."""
+    n, requirements, links = net
+    try:
+        document = parse_plan(plan_text(n, requirements, links))
+        result = compile_document(document)
+    except (PlanError, NotControllableError, InconsistentPlanError):
+        return
+    qcp = load(write_artifact(tmp_path_factory.mktemp("p") / "p.qcp.h5", result))
+    # A duration of 0 is left out: the world learns of the activation at its tick and
+    # reports the event with the next period's observations, one tick late.
+    grids = [range(max(lo, 1), hi + 1) for _, _, lo, hi in links]
+    for durations in itertools.product(*grids):
+        scripts = {
+            f"e{c}": ContingentScript(d / 10, after=f"e{a}")
+            for (a, c, _, _), d in zip(links, durations, strict=True)
+        }
+        report, _ = run(qcp, **scripts)
+        assert_meets_the_plan(qcp, report)
+    # Off the grid the dispatcher reacts up to a tick late: it meets every constraint or
+    # aborts naming the event it is too late for; it never breaks one.
+    for durations in itertools.product(*[(lo + 0.37, hi - 0.37) for _, _, lo, hi in links]):
+        scripts = {
+            f"e{c}": ContingentScript(d / 10, after=f"e{a}")
+            for (a, c, _, _), d in zip(links, durations, strict=True)
+        }
+        report, _ = run(qcp, **scripts)
+        if report.succeeded:
+            assert_meets_the_plan(qcp, report)
+        else:
+            assert report.abort is not None
+            assert "is too late for it" in report.abort.message, report.abort.message
