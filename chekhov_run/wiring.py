@@ -177,6 +177,7 @@ def build_ball_plant(
     arrival: float,
     observation_noise: float = 0.0,
     lateral_offset: float = 0.0,
+    approach: Literal["side", "ahead"] = "side",
 ) -> BallRun:
     """Return the biped with a ball that reaches the plan's kick point at ``arrival`` [s].
 
@@ -191,6 +192,7 @@ def build_ball_plant(
         arrival: when the ball's centre crosses the kick point's plane [s] after the start.
         observation_noise: standard deviation of the measured ball position [m].
         lateral_offset: the ball's path offset from the kick point [m].
+        approach: the ball rolls in from the robot's right (``side``) or at it (``ahead``).
 
     Raises:
         DispatchError: the plan has no kick.
@@ -206,6 +208,7 @@ def build_ball_plant(
         lateral_offset=lateral_offset,
         observation_noise=observation_noise,
         seed=seed or 0,
+        approach=approach,
     )
     scene = build_scene(ball, kick_foot=foot)
     config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
