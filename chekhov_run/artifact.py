@@ -665,8 +665,13 @@ def _read_activity(
             f"{path}: damaged plan file: activity {name!r} has polygons that are not finite "
             "(k, 2) vertex arrays"
         )
-    numbers = (activity.kp, activity.kd, *activity.y_set_limits, *activity.yd_set_limits)
-    numbers += activity.v_limits
+    numbers = (
+        activity.kp,
+        activity.kd,
+        *activity.y_set_limits,
+        *activity.yd_set_limits,
+        *activity.v_limits,
+    )
     if not all(math.isfinite(x) for x in numbers):
         raise ArtifactError(
             f"{path}: damaged plan file: activity {name!r} has gains or setpoint limits that "
