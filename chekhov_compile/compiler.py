@@ -84,7 +84,9 @@ def plan_constraints(document: PlanDocument) -> list[TemporalConstraint]:
     """Return the plan's own temporal constraints, labelled the way the user wrote them.
 
     A contingent link is among them as its requirement ``[min, max]`` (the STN
-    projection); ``constraints[k]`` is the k-th item, then one per activity.
+    projection); ``constraints[k]`` is the k-th item, then ``0 <= t_e − t_start`` for
+    every other event ``e`` (nothing happens before the plan starts), then one per
+    activity (``0 <= t_finish − t_start``).
     """
     plan = document.plan
     index = {name: i for i, name in enumerate(plan.events)}
@@ -97,6 +99,18 @@ def plan_constraints(document: PlanDocument) -> list[TemporalConstraint]:
                 lo=float(c.min),
                 hi=float(c.max),
                 label=f"constraints[{k}] ({c.from_event} -> {c.to_event})",
+            )
+        )
+    # The plan starts at its start event (time 0): no event comes before it. Without this
+    # a plan could place an event earlier, which no executive can dispatch.
+    for k, name in enumerate(plan.events[1:], start=1):
+        constraints.append(
+            TemporalConstraint(
+                from_event=0,
+                to_event=k,
+                lo=0.0,
+                hi=float("inf"),
+                label=f"the plan's start ({plan.events[0]} -> {name}: no event before it)",
             )
         )
     # An activity takes time: its finish does not come before its start.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -232,6 +233,25 @@ def test_inconsistent_plan_names_the_cycle() -> None:
     ]
     assert err.excess_seconds == pytest.approx(0.2, abs=1e-12)
     assert err.excess_ticks == 200_000
+
+
+def test_an_event_forced_before_the_start_is_inconsistent(tmp_path: Path) -> None:
+    # The executive starts the plan at its first event: nothing can happen earlier (this
+    # compiled, then crashed the dispatcher when it fired the start).
+    from chekhov_compile.compiler import compile_file
+
+    plan = tmp_path / "before.yaml"
+    plan.write_text(
+        "name: before-start\nevents: [start, a]\n"
+        "constraints:\n  - {from: a, to: start, min: 0.5, max: 1.0}\n"
+    )
+    with pytest.raises(InconsistentPlanError) as info:
+        compile_file(plan)
+    assert str(info.value) == (
+        "inconsistent timing: constraints[0] (a -> start) requires at least 0.5 s, "
+        "the plan's start (start -> a: no event before it) requires at least 0 s: together "
+        "they contradict by 0.5 s"
+    )
 
 
 def test_constraint_with_lo_above_hi_is_a_cycle_of_one() -> None:
