@@ -50,7 +50,10 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     coordinates [m], [m/s], ``margin`` (n, m) the section margin [m], ``active`` (n, m)
     (index into ``activities``, −1: none),
     ``tick_time`` (n,) [s], ``systems`` (m,), ``activities``, ``origin`` (m,) [m]; group
-    ``events`` with ``name``, ``time``, ``lb``, ``ub`` [s], ``forced``.
+    ``events`` with ``name``, ``time``, ``lb``, ``ub`` [s], ``forced``, ``contingent``
+    (the world's events, observed, not fired); group ``predictions`` (plans with
+    predicted contingent events) with ``event``, ``time`` (its prediction event),
+    ``noticed``, ``made``, ``predicted``, ``accuracy``, ``actual`` [s] (NaN: not yet).
 
     Args:
         path: the ``.h5`` file.
@@ -95,6 +98,13 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
             g.create_dataset("lb", data=np.array([e.window[0] for e in report.events]))
             g.create_dataset("ub", data=np.array([e.window[1] for e in report.events]))
             g.create_dataset("forced", data=np.array([e.forced for e in report.events]))
+            g.create_dataset("contingent", data=np.array([e.contingent for e in report.events]))
+            if report.predictions:
+                p = f.create_group("predictions")
+                p.create_dataset("event", data=[r.event for r in report.predictions], dtype=strings)
+                for field in ("time", "noticed", "made", "predicted", "accuracy", "actual"):
+                    values = [getattr(r, field) for r in report.predictions]
+                    p.create_dataset(field, data=np.array(values, dtype=np.float64))
 
     _atomic(Path(path), write)
 
@@ -180,10 +190,18 @@ def summarize(report: RunReport) -> str:
         if e is None:
             lines.append(f"  ... {len(report.events) - len(shown) + 1} more, none forced")
             continue
-        mark = "  FORCED" if e.forced else ""
+        mark = "  FORCED" if e.forced else "  (the world's: observed)" if e.contingent else ""
         lines.append(
             f"  {e.name:<{width}}  {format_seconds(e.time):>6} s  in {format_window(*e.window)}"
             f"  (plan {format_window(*e.static_window)}){mark}"
+        )
+    for r in report.predictions:
+        actual = (
+            "not yet" if math.isnan(r.actual) else f"{r.actual:.3f} s ({r.error * 1e3:+.1f} ms)"
+        )
+        lines.append(
+            f"predicted {r.event} at {r.predicted:.3f} s ± {r.accuracy * 1e3:g} ms "
+            f"(made at {r.made:.3f} s, counted from {r.time:.3f} s); happened {actual}"
         )
     ran = [a for a in report.activities if not math.isnan(a.start_time)]
     if ran:

@@ -478,3 +478,29 @@ def test_a_dc_plan_dispatched_meets_every_constraint_for_every_duration(
         else:
             assert report.abort is not None
             assert "is too late for it" in report.abort.message, report.abort.message
+
+
+# --- the run's log and summary ----------------------------------------------------------
+
+
+def test_the_log_and_summary_mark_the_worlds_events_and_the_predictions(
+    kick: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    import h5py
+
+    from chekhov_run.runlog import summarize, write_log
+
+    script = ContingentScript(2.4, after="launch", predict_from=0.0, accuracy=0.02, error=0.01)
+    report, dispatcher = run(kick, ball_arrives=script)
+    assert report.succeeded, report.abort
+    write_log(tmp_path / "run.h5", report, dispatcher.trace())
+    with h5py.File(tmp_path / "run.h5") as f:
+        names = list(f["events/name"].asstr()[:])
+        observed = dict(zip(names, f["events/contingent"][:].tolist(), strict=True))
+        assert observed.pop("ball_arrives") is True and not any(observed.values())
+        assert list(f["predictions/event"].asstr()[:]) == ["ball_arrives"]
+        assert f["predictions/predicted"][0] == pytest.approx(0.5 + 2.4 + 0.01)
+        assert f["predictions/actual"][0] == pytest.approx(0.5 + 2.4)
+    text = summarize(report)
+    assert "(the world's: observed)" in text
+    assert "predicted ball_arrives at 2.910 s ± 20 ms" in text and "(-10.0 ms)" in text
