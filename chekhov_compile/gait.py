@@ -77,6 +77,7 @@ class GaitParameters:
         foot_kd: velocity gain of the swing-foot height channels [1/s].
         foot_x_kp: position gain of the swing-foot forward channels [1/s²].
         foot_x_kd: velocity gain of the swing-foot forward channels [1/s].
+        foot_x_reach: how far past the new footprint the swing's setpoint may aim [m].
         control_period: dispatcher tick [s].
         cm_position_tolerance: half-width in CM position of the lift-off regions [m].
         capture_point_tolerance: half-width in capture point of the lift-off regions [m].
@@ -112,6 +113,12 @@ class GaitParameters:
     # kp = 400: 160 m/s²) and the swing leg's reaction then moves the CM (docs/walking.md).
     foot_x_kp: float = 100.0  # [1/s²]
     foot_x_kd: float = 20.0  # [1/s]
+    # How far past the new footprint the forward swing's setpoint may aim, in [0,
+    # step_length]: on the biped the sole lags its law for the first 0.15 s after lift-off
+    # (BipedConfig.swing_ramp, which removes the CM kick), and the dispatcher makes that up
+    # by aiming further; with the setpoint only up to the footprint, the foot's goal
+    # margins were 0.5–0.8 mm and --fire earliest aborted (docs/walking.md).
+    foot_x_reach: float = 0.06  # [m]
     control_period: float = 0.01  # [s]
     cm_position_tolerance: float = 0.01  # [m]
     capture_point_tolerance: float = 0.01  # [m]
@@ -148,13 +155,19 @@ def _validate(p: GaitParameters) -> None:
         if not math.isfinite(value):
             raise ValueError(f"{f.name} must be finite, got {value}")
     positive = [
-        f.name for f in fields(p) if f.name not in ("steps", "zmp_margin", "landing_velocity")
+        f.name
+        for f in fields(p)
+        if f.name not in ("steps", "zmp_margin", "landing_velocity", "foot_x_reach")
     ]
     for name in positive:
         if getattr(p, name) <= 0:
             raise ValueError(f"{name} must be positive, got {getattr(p, name)}")
     if p.zmp_margin < 0:
         raise ValueError(f"zmp_margin must be zero or positive, got {p.zmp_margin}")
+    if not 0 <= p.foot_x_reach <= p.step_length:
+        raise ValueError(
+            f"foot_x_reach must be in [0, step_length {p.step_length}] m, got {p.foot_x_reach}"
+        )
     if not 0 <= p.landing_velocity < p.foot_velocity_tolerance:
         # A landed foot is still: its velocity 0 must stay inside the descent's goal.
         raise ValueError(
@@ -572,7 +585,7 @@ def generate_gait(params: GaitParameters, name: str) -> str:
             f"    system: {swing}_foot_x",
             f"    start: {lift_off(k)}",
             f"    finish: {touchdown(k)}",
-            f"    setpoint_limits: {_box((x0, x1), zero)}",
+            f"    setpoint_limits: {_box((x0, x1 + p.foot_x_reach), zero)}",
             f"    init: {_box((x0 - tp, x0 + tp), (-tv, tv))}",
             f"    goal: {_box((x1 - tp, x1 + tp), (-tv, tv))}",
             f"  - name: lift_{k}",

@@ -74,7 +74,7 @@ activities:
     system: right_foot_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [0.0, 0.2], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.26], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.1, 0.1]}
     goal: {y: [0.19, 0.21], ydot: [-0.1, 0.1]}
   - name: lift_1
@@ -124,7 +124,7 @@ activities:
     system: left_foot_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.0, 0.4], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.46], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.1, 0.1]}
     goal: {y: [0.39, 0.41], ydot: [-0.1, 0.1]}
   - name: lift_2
@@ -174,7 +174,7 @@ activities:
     system: right_foot_x
     start: lift_off_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.2, 0.6], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.2, 0.66], ydot: [0.0, 0.0]}
     init: {y: [0.19, 0.21], ydot: [-0.1, 0.1]}
     goal: {y: [0.59, 0.61], ydot: [-0.1, 0.1]}
   - name: lift_3
@@ -224,7 +224,7 @@ activities:
     system: left_foot_x
     start: lift_off_4
     finish: touchdown_4
-    setpoint_limits: {y: [0.4, 0.8], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.4, 0.86], ydot: [0.0, 0.0]}
     init: {y: [0.39, 0.41], ydot: [-0.1, 0.1]}
     goal: {y: [0.79, 0.81], ydot: [-0.1, 0.1]}
   - name: lift_4
@@ -274,7 +274,7 @@ activities:
     system: right_foot_x
     start: lift_off_5
     finish: touchdown_5
-    setpoint_limits: {y: [0.6, 1.0], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.6, 1.06], ydot: [0.0, 0.0]}
     init: {y: [0.59, 0.61], ydot: [-0.1, 0.1]}
     goal: {y: [0.99, 1.01], ydot: [-0.1, 0.1]}
   - name: lift_5
@@ -324,7 +324,7 @@ activities:
     system: left_foot_x
     start: lift_off_6
     finish: touchdown_6
-    setpoint_limits: {y: [0.8, 1.2], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.8, 1.26], ydot: [0.0, 0.0]}
     init: {y: [0.79, 0.81], ydot: [-0.1, 0.1]}
     goal: {y: [1.19, 1.21], ydot: [-0.1, 0.1]}
   - name: lift_6
@@ -374,7 +374,7 @@ activities:
     system: right_foot_x
     start: lift_off_7
     finish: touchdown_7
-    setpoint_limits: {y: [1.0, 1.4], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.0, 1.46], ydot: [0.0, 0.0]}
     init: {y: [0.99, 1.01], ydot: [-0.1, 0.1]}
     goal: {y: [1.39, 1.41], ydot: [-0.1, 0.1]}
   - name: lift_7
@@ -424,7 +424,7 @@ activities:
     system: left_foot_x
     start: lift_off_8
     finish: touchdown_8
-    setpoint_limits: {y: [1.2, 1.6], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.2, 1.66], ydot: [0.0, 0.0]}
     init: {y: [1.19, 1.21], ydot: [-0.1, 0.1]}
     goal: {y: [1.59, 1.61], ydot: [-0.1, 0.1]}
   - name: lift_8
@@ -474,7 +474,7 @@ activities:
     system: right_foot_x
     start: lift_off_9
     finish: touchdown_9
-    setpoint_limits: {y: [1.4, 1.8], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.4, 1.86], ydot: [0.0, 0.0]}
     init: {y: [1.39, 1.41], ydot: [-0.1, 0.1]}
     goal: {y: [1.79, 1.81], ydot: [-0.1, 0.1]}
   - name: lift_9
@@ -524,7 +524,7 @@ activities:
     system: left_foot_x
     start: lift_off_10
     finish: touchdown_10
-    setpoint_limits: {y: [1.6, 2.0], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.6, 2.06], ydot: [0.0, 0.0]}
     init: {y: [1.59, 1.61], ydot: [-0.1, 0.1]}
     goal: {y: [1.99, 2.01], ydot: [-0.1, 0.1]}
   - name: lift_10

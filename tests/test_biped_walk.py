@@ -2,10 +2,13 @@
 
 Real physics (~3 s wall for the two-step walk, ~7 s for the ten-step one): the plan's
 SISO channels drive the whole-body controller through ``chekhov_run.dispatcher``, with the
-CLI's wiring (``chekhov_run.wiring``: origin, touchdown gate, ``--fire target``).
+CLI's wiring (``chekhov_run.wiring``: origin, touchdown gate, ``--fire target``), and with
+``--fire earliest`` (the dispatcher's ``greedy``).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import pytest
 from conftest import CompiledPlans
@@ -13,6 +16,7 @@ from conftest import CompiledPlans
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.dispatcher import Dispatcher
 from chekhov_run.plants.biped import BipedPlant
+from chekhov_run.plants.harness import LiftoffKick, LiftoffRecorder
 from chekhov_run.records import RunReport
 from chekhov_run.wiring import build_plant, default_config
 
@@ -28,11 +32,22 @@ def plans(compiled_plans: CompiledPlans) -> dict[str, QualitativeControlPlan]:
     return {name: compiled_plans.load(name) for name in ("walk-2-steps", "walk-10-steps")}
 
 
-def walk(qcp: QualitativeControlPlan, seed: int | None = None) -> tuple[RunReport, BipedPlant]:
-    """Dispatch a plan on the biped as ``qcp-run run --plant biped`` does (``--fire auto``)."""
+def walk(
+    qcp: QualitativeControlPlan,
+    seed: int | None = None,
+    fire: str | None = None,
+    recorder: LiftoffRecorder | None = None,
+) -> tuple[RunReport, BipedPlant]:
+    """Dispatch a plan on the biped as ``qcp-run run --plant biped`` does (``--fire auto``,
+    or the dispatcher's ``fire`` rule)."""
     plant, origin = build_plant("biped", qcp, seed)
     assert isinstance(plant, BipedPlant)
-    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
+    if recorder is not None:
+        plant.observers.append(recorder)
+    config = default_config("biped")
+    if fire is not None:
+        config = dataclasses.replace(config, fire=fire)
+    dispatcher = Dispatcher(qcp, plant, config, origin=origin)
     return dispatcher.run(), plant
 
 
@@ -90,3 +105,35 @@ def test_the_two_step_walk_on_the_paper_sections(constant_plans: CompiledPlans) 
     assert qcp.tube_kind == "constant"
     report, plant = walk(qcp)
     assert_walked(qcp, report, plant)
+
+
+#: Bound on the CM velocity error right after a lift-off [m/s] (issue 9).
+LIFTOFF_ERROR = 0.02
+
+
+@pytest.mark.parametrize("fire", ["greedy", "target"], ids=["earliest", "target"])
+def test_two_step_walk_lifts_off_without_a_cm_kick(
+    plans: dict[str, QualitativeControlPlan], fire: str
+) -> None:
+    """|ċ − ċ_law| ≤ 20 mm/s over the 50 ms after each lift-off, on both CM channels.
+
+    Before the swing ramp (BipedConfig.swing_ramp = 0: the sole's 20 resp. 40 m/s² step
+    demand at once) it was 71 and 151 mm/s on cm_x with target firing.
+    """
+    qcp = plans["walk-2-steps"]
+    recorder = LiftoffRecorder(window=0.05)
+    report, plant = walk(qcp, fire=fire, recorder=recorder)
+    assert_walked(qcp, report, plant)
+    kicks: list[LiftoffKick] = recorder.kicks()
+    assert [k.stance for k in kicks] == ["left", "right"]
+    for k in kicks:
+        assert k.worst <= LIFTOFF_ERROR, k
+
+
+def test_ten_step_walk_succeeds_with_earliest_firing(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["walk-10-steps"]
+    report, plant = walk(qcp, fire="greedy")
+    assert_walked(qcp, report, plant)
+    assert plant.state("cm_x").y - report.origin["cm_x"] == pytest.approx(1.9, abs=0.01)

@@ -92,6 +92,15 @@ class BipedConfig:
             the held torques have cost the plan anything.
         model_error: how the simulated robot and its sensing differ from the nominal
             model the controller (and the plan) know; None: they agree.
+        early_press: downward acceleration [m/s²] pressing a swing sole that touches the
+            floor before double support is commanded (its height channel then rests;
+            its forward channels still drive it to its goal).
+        swing_ramp: after a lift-off (single support in force) the swing sole's
+            horizontal acceleration demand is ``min(1, t/swing_ramp)`` times its law's,
+            t from the switch [s]: 0.15 s takes the CM velocity kick at lift-off from
+            71–151 mm/s to ≤ 11 mm/s on the two-step walk (docs/walking.md); the sole
+            lags its law meanwhile, which the walks' setpoint reach past the footprint
+            makes up. 0 switches it off.
     """
 
     control_period: float = 0.001
@@ -106,8 +115,14 @@ class BipedConfig:
     seed: int = 0
     max_fallback_ticks: int = 20
     model_error: ModelError | None = None
+    swing_ramp: float = 0.15
+    early_press: float = 4.0
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.swing_ramp) and self.swing_ramp >= 0.0):
+            raise PlantError(
+                f"swing_ramp must be a finite duration >= 0 [s]; got {self.swing_ramp}"
+            )
         if self.model_error is not None and not isinstance(self.model_error, ModelError):
             raise PlantError(
                 f"model_error must be a ModelError or None; got {type(self.model_error).__name__}"
@@ -206,6 +221,8 @@ class BipedPlant:
             self._sensing.reset()
             self._sensing.record(d)
         self._support: Support = "double"
+        self._swing_since = 0.0
+        self._airborne = dict.fromkeys(FEET, False)  # swing foot off the floor since its lift-off
         self._commanded: Support = "double"
         self._clock = SwingClock()
         self._events: list[ObservedEvent] = []
@@ -450,6 +467,8 @@ class BipedPlant:
         )
 
     def _set_support(self, support: Support) -> None:
+        if support != "double":
+            self._swing_since = self.time
         self._support = support
         self._events.append(ObservedEvent("support", self.time, support, f"{support} support"))
 
@@ -594,6 +613,8 @@ class BipedPlant:
                 self._contact[foot] = touching
                 self._pending[foot] = 0
                 kind: EventKind = "touchdown" if touching else "liftoff"
+                if not touching and foot not in self._stance():
+                    self._airborne[foot] = True
                 if touching:
                     self._clock.touched_down(foot, self._pending_since[foot])
                 elif foot in self._stance() and not self._fault:
@@ -611,6 +632,7 @@ class BipedPlant:
             swing = "right" if self._support == "left" else "left"
             if down[swing] >= self.config.touchdown_corners:
                 self._set_support("double")
+                self._airborne[swing] = False
                 self._reset_foot_setpoints(swing, self._sense(noise=False))
 
     def _apply_pushes(self) -> None:
@@ -734,17 +756,33 @@ class BipedPlant:
             if foot in stance:
                 continue
             acc = np.empty(3)
-            if self._commanded == "double" and meas.corners_down[foot] > 0:
+            touching = meas.corners_down[foot] > 0
+            if self._commanded == "double" and touching:
                 # Landing: the foot touches but is not confirmed yet. Stop following the
                 # channels (which may still push it into the ground and bounce it): damp
                 # the sole's velocity and press down lightly until the corners settle.
                 land = self.config.landing
                 acc[:] = -land[0] * meas.sole_vel[foot]
                 acc[2] -= land[1]
+            elif self._airborne[foot] and touching:
+                # Touched before the plan's touchdown: the sole still follows its forward
+                # channels (to its goal) but is pressed down (damped, early_press) instead
+                # of driven by its height channel: dragged forward on the floor by the
+                # channels alone, it hopped (2–3 touchdowns per landing).
+                land = self.config.landing
+                for i, axis in enumerate("xy"):
+                    ch = f"{foot}_foot_{axis}"
+                    acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+                acc[2] = -land[0] * meas.sole_vel[foot][2] - self.config.early_press
             else:
                 for i, axis in enumerate("xyz"):
                     ch = f"{foot}_foot_{axis}"
                     acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+                ramp = self.config.swing_ramp
+                if ramp > 0.0 and self.time - self._swing_since < ramp:
+                    # Lift-off: a PD step asks kp·Δx of the sole at once, whose reaction
+                    # the stance sole's CoP cannot balance (docs/walking.md): ramp it in.
+                    acc[:2] *= (self.time - self._swing_since) / ramp
             swing_acc[foot] = acc
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
         before = self.controller.fallbacks

@@ -18,7 +18,7 @@ and the biped alike) and compares, per channel:
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
@@ -257,3 +257,98 @@ def measure_zmp_limit(
         else:
             lo, cop_lo = mid, cop
     return ZmpLimitReport(channel, direction, lo, hi, cop_lo, cop_hi)
+
+
+@dataclass(frozen=True)
+class LiftoffKick:
+    """How far the CM left its law right after one lift-off.
+
+    The error is ``e(t) = ẏ_measured(t) − ẏ_law(t)`` on ``cm_x`` and ``cm_y``, where
+    ``ẏ_law`` integrates the channel's law exactly, ``x_{k+1} = Φ x_k + γ v_k`` per
+    physics step with the setpoints and gains in force, from the state measured when
+    the single support took effect (the plant's ``support`` switch), over ``window``.
+
+    Attributes:
+        time: when single support took effect [s].
+        stance: the stance foot.
+        max_error: largest ``|e|`` over the window per channel [m/s], ``{"cm_x", "cm_y"}``.
+        window: [s].
+    """
+
+    time: float
+    stance: str
+    max_error: dict[str, float]
+    window: float
+    max_shortfall: dict[str, float] = field(default_factory=dict)
+    zmp_limited: bool = False
+
+    @property
+    def worst(self) -> float:
+        """``max_error`` over both channels [m/s]."""
+        return max(self.max_error.values())
+
+
+class LiftoffRecorder:
+    """A plant observer recording the CM channels and their commands every physics step.
+
+    Attach with ``plant.observers.append(recorder)`` before a run, then read
+    :meth:`kicks`. It calls ``state()`` after every step (costly: a measurement each).
+
+    Args:
+        window: how long after each lift-off the law is followed [s].
+    """
+
+    CHANNELS = ("cm_x", "cm_y")
+
+    def __init__(self, window: float = 0.05) -> None:
+        self.window = window
+        self.rows: list[tuple[float, str, tuple[float, ...]]] = []
+
+    def __call__(self, plant: Plant) -> None:
+        """Record time, support, and per CM channel (y, ẏ, y_set, ẏ_set, kp, kd, c̈_asked)."""
+        values: list[float] = []
+        asked = getattr(plant, "last_cm_acc", None)
+        for i, ch in enumerate(self.CHANNELS):
+            s = plant.state(ch)
+            c = plant.command(ch)  # type: ignore[attr-defined]
+            a = float(asked[i]) if asked is not None else float("nan")
+            values += [s.y, s.yd, c.y_set, c.yd_set, c.gains.kp, c.gains.kd, a]
+        saturated = getattr(plant, "saturated_ticks", None)
+        values.append(float(sum(saturated.values())) if saturated is not None else 0.0)
+        self.rows.append((plant.time, str(plant.support), tuple(values)))  # type: ignore[attr-defined]
+
+    def kicks(self) -> list[LiftoffKick]:
+        """The error after every switch from double to single support."""
+        out: list[LiftoffKick] = []
+        cache: dict[tuple[float, float, float], tuple[np.ndarray, np.ndarray]] = {}
+        for k in range(1, len(self.rows)):
+            if not (self.rows[k - 1][1] == "double" and self.rows[k][1] != "double"):
+                continue
+            t0 = self.rows[k - 1][0]
+            errs: dict[str, float] = {}
+            short: dict[str, float] = {}
+            for i, ch in enumerate(self.CHANNELS):
+                n = 7 * i
+                y, yd = self.rows[k - 1][2][n : n + 2]
+                x = np.array([y, yd])
+                v_asked = yd
+                worst = worst_asked = 0.0
+                j = k
+                while j < len(self.rows) and self.rows[j][0] <= t0 + self.window + 1e-9:
+                    t_prev, t_j = self.rows[j - 1][0], self.rows[j][0]
+                    _, _, ys, yds, kp, kd, asked = self.rows[j][2][n : n + 7]
+                    key = (kp, kd, round(t_j - t_prev, 9))
+                    if key not in cache:
+                        cache[key] = transition(kp, kd, t_j - t_prev)
+                    phi, gamma = cache[key]
+                    x = phi @ x + gamma * (kp * ys + kd * yds)
+                    v_asked += asked * (t_j - t_prev)
+                    measured = self.rows[j][2][n + 1]
+                    worst = max(worst, abs(measured - float(x[1])))
+                    worst_asked = max(worst_asked, abs(measured - v_asked))
+                    j += 1
+                errs[ch] = worst
+                short[ch] = worst_asked
+            limited = self.rows[j - 1][2][-1] > self.rows[k - 1][2][-1]
+            out.append(LiftoffKick(t0, self.rows[k][1], errs, self.window, short, limited))
+        return out
