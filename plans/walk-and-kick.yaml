@@ -67,7 +67,7 @@ activities:
     system: right_foot_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [0.0, 0.2], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.26], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.1, 0.1]}
     goal: {y: [0.19, 0.21], ydot: [-0.1, 0.1]}
   - name: lift_1
@@ -117,7 +117,7 @@ activities:
     system: left_foot_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.0, 0.4], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.46], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.1, 0.1]}
     goal: {y: [0.39, 0.41], ydot: [-0.1, 0.1]}
   - name: lift_2
