@@ -11,7 +11,11 @@ brings the CM to rest between the feet, are the walk's own.
 The ball is the world's: a contingent link ``start => ball_arrives in [l, u]`` with
 ``l, u = (1 ∓ arrival_window) × the nominal time of the kick``, observed early (the plant
 predicts the arrival ``lead`` ahead within ``± accuracy``: the ball's speed is measured
-as it rolls), and the requirement ``|t(kick) − t(ball_arrives)| ≤ kick_tolerance``. The
+as it rolls), and the requirements ``|t(kick) − t(ball_arrives)| ≤ kick_tolerance`` and
+``t(ball_arrives) − t(apex_K)`` in ``[kick_min + kick_tolerance, kick_max −
+kick_tolerance]`` (the swing starts a swing before the ball, so that every kick time the
+ball allows is one the swing can take; dynamic controllability then needs roughly
+``accuracy + kick_tolerance ≤ (kick_max − kick_min) / 2``). The
 walk's flexibility absorbs the window: the initial weight shift and each step's double
 support stretch or shrink (within the gait's bounds) once the prediction is known; the
 compiler's dynamic-controllability check (:mod:`chekhov_compile.contingent`, with the
