@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import qpsolvers
@@ -17,6 +20,9 @@ from chekhov_run.plants.harness import (
     measure_zmp_limit,
 )
 from chekhov_run.plants.wbc import WbcConfig
+
+#: Steps of the walk whose lift-offs are measured.
+LIFTOFF_STEPS = 2
 
 #: (backend, control period [s]) pairs. Issue 9's target: daqp at 1 kHz with the
 #: controller costing at most 4 physics steps (ctrl/mj_step <= 4); daqp at 500 Hz is the
@@ -94,7 +100,53 @@ def tracking() -> list[tuple[str, TrackingReport]]:
     return out
 
 
+def liftoff_kicks() -> None:
+    """The CM velocity error after each lift-off of the two-step walk, before and after.
+
+    "before": the forward swing's setpoint at most the footprint (``foot_x_reach = 0``)
+    and no swing ramp (``swing_ramp = 0``); "after": the defaults. Error: max
+    ``|ċ − ċ_law|`` over the 50 ms after each switch to single support
+    (:class:`~chekhov_run.plants.harness.LiftoffRecorder`), Z: the ZMP limit bound then.
+    """
+    # Imported here: only this part of the benchmark needs the compiler.
+    from chekhov_compile.artifact_writer import write_artifact
+    from chekhov_compile.compiler import compile_document
+    from chekhov_compile.gait import GaitParameters, generate_gait
+    from chekhov_compile.plan import parse_plan
+    from chekhov_run import load
+    from chekhov_run.dispatcher import Dispatcher
+    from chekhov_run.plants.harness import LiftoffRecorder
+    from chekhov_run.wiring import biped_origin, default_config
+
+    print(f"lift-off CM velocity error, {LIFTOFF_STEPS}-step walk [mm/s], cm_x/cm_y per lift-off:")
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, reach, ramp in (("before", 0.0, 0.0), ("after", None, None)):
+            params = GaitParameters(steps=LIFTOFF_STEPS)
+            if reach is not None:
+                params = dataclasses.replace(params, foot_x_reach=reach)
+            text = generate_gait(params, "walk")
+            compiled = compile_document(parse_plan(text))
+            qcp = load(write_artifact(Path(tmp) / f"{label}.qcp.h5", compiled))
+            config = BipedConfig() if ramp is None else BipedConfig(swing_ramp=ramp)
+            for fire in ("greedy", "target"):
+                plant = BipedPlant(config)
+                recorder = LiftoffRecorder(window=0.05)
+                plant.observers.append(recorder)
+                dispatch = dataclasses.replace(default_config("biped"), fire=fire)
+                report = Dispatcher(qcp, plant, dispatch, origin=biped_origin(plant)).run()
+                kicks = " ".join(
+                    f"{k.max_error['cm_x'] * 1e3:.0f}/{k.max_error['cm_y'] * 1e3:.0f}"
+                    f"{' Z' if k.zmp_limited else ''}"
+                    for k in recorder.kicks()
+                )
+                rule = "earliest" if fire == "greedy" else "target"
+                abort = report.abort
+                outcome = "walks" if abort is None else f"aborts at {abort.time:.2f} s"
+                print(f"  {label:>6} --fire {rule:>8}: {kicks:<24} {outcome}")
+
+
 def main() -> None:
+    liftoff_kicks()
     print("tracking of the SISO laws (1 kHz, daqp):")
     print(
         f"{'scenario':>22} {'channel':>13} | {'acc RMS':>12} {'pos RMS':>9} {'pos max':>9}"

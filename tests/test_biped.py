@@ -199,6 +199,28 @@ def test_single_to_single_support_must_pass_through_double(plant: BipedPlant) ->
     )
 
 
+def test_a_negative_swing_ramp_is_refused() -> None:
+    with pytest.raises(PlantError) as info:
+        BipedConfig(swing_ramp=-0.1)
+    assert str(info.value) == "swing_ramp must be a finite duration >= 0 [s]; got -0.1"
+
+
+def test_the_swing_ramp_spreads_the_lift_off_demand() -> None:
+    """Right after lift-off the sole's forward demand is t/ramp of the law's."""
+    demands = {}
+    for ramp in (0.0, 0.15):
+        plant = BipedPlant(BipedConfig(swing_ramp=ramp))
+        scenarios.sway(plant, "left", 1.5)
+        x0 = plant.state("right_foot_x").y
+        plant.set_support("left")
+        plant.set_setpoints("right_foot_x", x0 + 0.1)  # the law asks 400 s⁻² · 0.1 m = 40 m/s²
+        plant.advance(0.005)  # the last tick 4 ms after the switch
+        demands[ramp] = float(plant.last_swing_acc["right"][0])
+    # Without the ramp the sole has started: 400 (0.1 − y) − 40 ẏ ≈ 34 m/s² at 4 ms.
+    assert demands[0.0] > 25.0
+    assert demands[0.15] == pytest.approx(40.0 * 0.004 / 0.15, rel=0.25)
+
+
 def test_bad_control_period_is_refused() -> None:
     with pytest.raises(PlantError) as info:
         BipedPlant(BipedConfig(control_period=0.0015))

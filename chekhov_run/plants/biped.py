@@ -254,6 +254,7 @@ class BipedPlant:
         self.last_zmp_demand = np.zeros(2)
         self.last_zmp_command = np.zeros(2)
         self.last_cm_acc = np.zeros(2)
+        self.last_swing_acc: dict[str, np.ndarray] = {}  # [m/s²] per swing sole, as asked
         self.cm_height = float(self._sense(noise=False).com[2])
         meas = self._sense()
         self._meas: Measurement | None = meas
@@ -784,6 +785,7 @@ class BipedPlant:
                     # the stance sole's CoP cannot balance (docs/walking.md): ramp it in.
                     acc[:2] *= (self.time - self._swing_since) / ramp
             swing_acc[foot] = acc
+        self.last_swing_acc = swing_acc
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
         before = self.controller.fallbacks
         problem = self.controller.build(self._sdata, command, meas.com, meas.com_vel)
