@@ -5,8 +5,8 @@ Usage: ``python -m chekhov_compile.demo [BUILD_DIR] [--plans DIR]``; the plans a
 repository; an installed package does not carry the plans). Writes ``BUILD_DIR/*.qcp.h5``,
 pictures of the sway plan's flow tubes, and runs (``qcp-run run``, each in its own
 process so that MuJoCo's GL backend can be chosen before it is imported): the two-step
-walk on the ideal plant, then the sway plan and the ten-step walk on the MuJoCo biped
-(with videos when offscreen rendering works).
+walk on the ideal plant, then the sway plan, the ten-step walk and the walk to a rolling
+ball and its kick on the MuJoCo biped (with videos when offscreen rendering works).
 """
 
 from __future__ import annotations
@@ -24,6 +24,10 @@ from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import CompileError
 from chekhov_run import load
 from chekhov_run.summary import describe
+
+#: When the demo's ball reaches the kick point [s after the start]: the middle of
+#: walk-and-kick's contingent window, start => ball_arrives in [2.352, 3.248] s.
+KICK_ARRIVAL = 2.8
 
 #: Where the plans are when ``--plans`` is not given, relative to the current folder.
 DEFAULT_PLANS = Path("plans")
@@ -117,7 +121,8 @@ def run_plans(build: Path) -> int:
     from chekhov_run.plants.render import find_backend
 
     status = 0
-    walk10, walk2, sway = (build / f"{n}.qcp.h5" for n in ("walk-10-steps", "walk-2-steps", "sway"))
+    names = ("walk-10-steps", "walk-2-steps", "sway", "walk-and-kick")
+    walk10, walk2, sway, kick = (build / f"{n}.qcp.h5" for n in names)
     backend = find_backend()
     if backend is None:
         print("no offscreen OpenGL backend (make gl): running the biped without videos")
@@ -135,6 +140,10 @@ def run_plans(build: Path) -> int:
         status |= _qcp_run(biped(sway, "sway-biped", "front"), env) != 0
     if walk10.is_file():
         status |= _qcp_run(biped(walk10, "walk-10-steps-biped", "side"), env) != 0
+    if kick.is_file():
+        # The ball comes at the middle of its contingent window (docs/kick.md).
+        args = [*biped(kick, "walk-and-kick-biped", "side"), "--ball-arrival", f"{KICK_ARRIVAL}"]
+        status |= _qcp_run(args, env) != 0
     return int(status)
 
 
