@@ -25,6 +25,7 @@ from chekhov_run.records import RunReport
 
 if TYPE_CHECKING:
     from chekhov_run.plants.ball import BallBipedPlant, BallWorld
+    from chekhov_run.plants.model_errors import ModelError
     from chekhov_run.recovery import OnAbort
 
 __all__ = [
@@ -178,6 +179,7 @@ def build_ball_plant(
     observation_noise: float = 0.0,
     lateral_offset: float = 0.0,
     approach: Literal["side", "ahead"] = "side",
+    model_error: ModelError | None = None,
 ) -> BallRun:
     """Return the biped with a ball that reaches the plan's kick point at ``arrival`` [s].
 
@@ -193,6 +195,8 @@ def build_ball_plant(
         observation_noise: standard deviation of the measured ball position [m].
         lateral_offset: the ball's path offset from the kick point [m].
         approach: the ball rolls in from the robot's right (``side``) or at it (``ahead``).
+        model_error: the simulated robot's model error (``BipedConfig.model_error``), None
+            for the nominal robot.
 
     Raises:
         DispatchError: the plan has no kick.
@@ -211,7 +215,9 @@ def build_ball_plant(
         approach=approach,
     )
     scene = build_scene(ball, kick_foot=foot)
-    config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
+    config = BipedConfig(
+        seed=seed or 0, init_noise=0.0 if seed is None else 0.002, model_error=model_error
+    )
     plant = BallBipedPlant(scene, config)
     return BallRun(plant, biped_origin(plant), plant.world)
 
