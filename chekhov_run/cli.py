@@ -16,6 +16,7 @@ from chekhov_run.dispatcher import Dispatcher
 from chekhov_run.disturbances import StateJump, jump_schedule
 from chekhov_run.exceptions import ChekhovRunError, DispatchError
 from chekhov_run.plants.base import Plant
+from chekhov_run.plants.world import arrivals_of
 from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.summary import describe
 from chekhov_run.wiring import (
@@ -172,6 +173,15 @@ def run_command(
             "it as ball_arrives, with its predictions (docs/kick.md)."
         ),
     ] = None,
+    arrive: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Ideal plant only: the world's event EVENT happens SECONDS [s] after the "
+            "event that starts its contingent link, EVENT:SECONDS (repeatable; e.g. "
+            "ball_arrives:1.7). Not given: in the middle of the link's window. Predicted "
+            "as the plan expects when the plan observes it early."
+        ),
+    ] = None,
 ) -> None:
     """Dispatch ARTIFACT on a plant; exit 0 on success, 3 on a clean abort."""
     try:  # the command line alone
@@ -181,6 +191,11 @@ def run_command(
             raise DispatchError("--ball-arrival needs --plant biped")
         if ball_arrival is not None and not (math.isfinite(ball_arrival) and ball_arrival > 0):
             raise DispatchError(f"--ball-arrival must be a time > 0 [s], not {ball_arrival}")
+        if arrive and plant is not PlantKind.ideal:
+            raise DispatchError(
+                "--arrive needs --plant ideal (on the biped the ball's arrival is --ball-arrival)"
+            )
+        arrivals = arrivals_of(arrive or [])
         if camera not in ("front", "side"):
             raise DispatchError(f"--camera must be front or side, not {camera!r}")
         jumps = [StateJump.parse(text) for text in push or []]
@@ -213,7 +228,13 @@ def run_command(
             ball = build_ball_plant(qcp, seed, ball_arrival)
             the_plant, origin = ball.plant, ball.origin
         else:
-            the_plant, origin = build_plant(plant.value, qcp, seed)
+            if qcp.contingent and plant is PlantKind.biped:
+                events = ", ".join(link.to_event for link in qcp.contingent)
+                raise DispatchError(
+                    f"plan {qcp.plan_name!r} waits for the world's event(s) {events}; on the "
+                    "biped only a kick plan's ball is simulated: pass --ball-arrival T"
+                )
+            the_plant, origin = build_plant(plant.value, qcp, seed, arrivals)
         dispatcher = Dispatcher(
             qcp, the_plant, dispatch_config(plant, fire, resolve, retime), origin=origin
         )

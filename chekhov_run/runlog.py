@@ -166,13 +166,21 @@ def summarize(report: RunReport) -> str:
     ]
     if report.abort is not None:
         ab = report.abort
-        where = f"activity {ab.activity}" if ab.activity else f"event {ab.event}"
+        where = (
+            f"activity {ab.activity}" if ab.activity else f"event {ab.event}" if ab.event else ""
+        )
         state = ""
         if not math.isnan(ab.state[0]):
             state = f", state (y, y') = ({ab.state[0]:+.4f} m, {ab.state[1]:+.4f} m/s)"
-        lines.append(f"abort at {ab.time:.3f} s, {where}{state}: {ab.message}")
+        at = f", {where}{state}" if where else state
+        lines.append(f"abort at {ab.time:.3f} s{at}: {ab.message}")
     rec = report.recovery
-    if rec is not None:
+    if rec is not None and not rec.support:
+        lines.append(
+            f"after the abort: {rec.duration:.2f} s with the last setpoints held (the plant "
+            "has no feet to stand on)"
+        )
+    elif rec is not None:
         outcome = "stood (recovered)" if rec.recovered else "did not stand"
         lines.append(
             f"after the abort (--on-abort {rec.policy}): {rec.duration:.2f} s, {outcome}; "
@@ -195,13 +203,15 @@ def summarize(report: RunReport) -> str:
             f"  {e.name:<{width}}  {format_seconds(e.time):>6} s  in {format_window(*e.window)}"
             f"  (plan {format_window(*e.static_window)}){mark}"
         )
-    for r in report.predictions:
+    for guess in report.predictions:
         actual = (
-            "not yet" if math.isnan(r.actual) else f"{r.actual:.3f} s ({r.error * 1e3:+.1f} ms)"
+            "not yet"
+            if math.isnan(guess.actual)
+            else f"{guess.actual:.3f} s ({guess.error * 1e3:+.1f} ms)"
         )
         lines.append(
-            f"predicted {r.event} at {r.predicted:.3f} s ± {r.accuracy * 1e3:g} ms "
-            f"(made at {r.made:.3f} s, counted from {r.time:.3f} s); happened {actual}"
+            f"predicted {guess.event} at {guess.predicted:.3f} s ± {guess.accuracy * 1e3:g} ms "
+            f"(made at {guess.made:.3f} s, counted from {guess.time:.3f} s); happened {actual}"
         )
     ran = [a for a in report.activities if not math.isnan(a.start_time)]
     if ran:

@@ -7,7 +7,7 @@ all set runs up through these functions, so a run on the biped means one thing.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -107,12 +107,18 @@ def initial_states(
 
 
 def build_plant(
-    kind: str, qcp: QualitativeControlPlan, seed: int | None
+    kind: str,
+    qcp: QualitativeControlPlan,
+    seed: int | None,
+    arrivals: Mapping[str, float] | None = None,
 ) -> tuple[Plant, dict[str, float]]:
     """Return the plant and the plant position of each system's plan origin [m].
 
     The ideal plant has one channel per plan system, started inside the init regions
-    (their centres, or a seeded draw). The biped starts standing (with a seed: joint
+    (their centres, or a seeded draw), and plays the world of a plan with contingent
+    events: each comes ``arrivals[event]`` [s] after its link's activation, or in the
+    middle of the link's window when not given, predicted as the plan expects
+    (:func:`chekhov_run.plants.world.scripts_for`). The biped starts standing (with a seed: joint
     offsets of 2 mrad standard deviation, seeded); CM channels are
     measured from the midpoint of the standing soles, foot channels from that foot's
     standing position (the walking plans' convention, ``docs/walking.md``).
@@ -122,8 +128,15 @@ def build_plant(
     """
     if kind == "ideal":
         from chekhov_run.plants.ideal import IdealPlant
+        from chekhov_run.plants.world import scripts_for
 
-        return IdealPlant(initial_states(qcp, seed)), {}
+        world = scripts_for(qcp, arrivals or {})
+        return IdealPlant(initial_states(qcp, seed), contingent=world), {}
+    if arrivals:
+        raise DispatchError(
+            "contingent arrivals are played by the ideal plant only; on the biped the "
+            "ball's arrival is --ball-arrival"
+        )
     if kind == "biped":
         # MuJoCo is imported only when the biped is asked for.
         from chekhov_run.plants.biped import BipedConfig, BipedPlant

@@ -504,3 +504,35 @@ def test_the_log_and_summary_mark_the_worlds_events_and_the_predictions(
     text = summarize(report)
     assert "(the world's: observed)" in text
     assert "predicted ball_arrives at 2.910 s ± 20 ms" in text and "(-10.0 ms)" in text
+
+
+# --- the command line ---------------------------------------------------------------------
+
+
+def test_qcp_run_arrive_plays_the_world_on_the_ideal_plant(compiled_plans: CompiledPlans) -> None:
+    from typer.testing import CliRunner
+
+    from chekhov_run.cli import app
+
+    runner = CliRunner()
+    art = str(compiled_plans.artifact("contingent-wait"))
+    done = runner.invoke(app, ["run", art, "--arrive", "ball_arrives:1.2"])
+    assert done.exit_code == 0, done.output
+    assert "ball_arrives     1.7 s" in done.stdout and "(the world's: observed)" in done.stdout
+    late = runner.invoke(app, ["run", art, "--arrive", "ball_arrives:2.5"])
+    assert late.exit_code == 3
+    assert "abort at 2.510 s: ball_arrives has not happened by 2.51 s: the plan expects it in " in (
+        late.stdout
+    )
+    unknown = runner.invoke(app, ["run", art, "--arrive", "ball:1.2"])
+    assert unknown.exit_code == 1 and unknown.stderr.splitlines() == [
+        "error: ball: not a contingent event of plan 'contingent-wait'; its contingent events: "
+        "ball_arrives"
+    ]
+    for bad, code in (
+        (["--arrive", "ball"], 2),
+        (["--arrive", "ball_arrives:1", "--plant", "biped"], 2),
+    ):
+        assert runner.invoke(app, ["run", art, *bad]).exit_code == code, bad
+    biped = runner.invoke(app, ["run", art, "--plant", "biped"])
+    assert biped.exit_code == 1 and "pass --ball-arrival T" in biped.stderr

@@ -114,7 +114,10 @@ def test_an_aborted_ideal_run_goes_on_3_s_and_stands(
     with h5py.File(tmp_path / "r.h5") as f:
         assert not f.attrs["fell"] and bool(f.attrs["recovered"])
         assert math.isnan(f.attrs["fall_time"]) and math.isnan(f.attrs["abort_lead"])
-    assert "after the abort (--on-abort stand): 3.00 s, stood (recovered)" in summarize(finished)
+    # No feet: the setpoints are held, and the summary does not claim the plant stood.
+    assert "after the abort: 3.00 s with the last setpoints held (the plant has no feet" in (
+        summarize(finished)
+    )
 
 
 def test_on_abort_is_in_the_help() -> None:
