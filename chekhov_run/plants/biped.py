@@ -50,7 +50,13 @@ from chekhov_run.plants.biped_model import (
     measured_cop,
 )
 from chekhov_run.plants.model_errors import ModelError, Sensing
-from chekhov_run.plants.support import SwingClock, project_to_polygon, shrink_polygon
+from chekhov_run.plants.support import (
+    SwingClock,
+    ZmpMonitor,
+    project_to_polygon,
+    shrink_polygon,
+    swing_sole_acceleration,
+)
 from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, WholeBodyController
 
 CM_CHANNELS = ("cm_x", "cm_y")
@@ -233,9 +239,7 @@ class BipedPlant:
         self.fall_time: float | None = None
         self._fault = ""
         self._failing = 0  # consecutive ticks of a failed whole-body QP
-        self.saturated_ticks = dict.fromkeys(CM_CHANNELS, 0)
-        self.shortfall_ticks = dict.fromkeys(CM_CHANNELS, 0)
-        self._saturated = dict.fromkeys(CM_CHANNELS, False)
+        self._zmp = ZmpMonitor(CM_CHANNELS, self.index.mass, self.controller.config.fz_min)
         self._step_count = 0
         self._polygon_key: tuple[tuple[str, ...], int] | None = None
         self._polygon_cache = np.zeros((0, 2))
@@ -243,13 +247,6 @@ class BipedPlant:
         self._polygon_halfplanes: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
         self._xfrc_dirty = False  # whether xfrc_applied holds a push to clear
         self._debounce_steps = max(1, round(self.config.debounce / self.model.opt.timestep))
-        self._hull_key: tuple[tuple[str, ...], int] | None = None
-        self._hull: tuple[np.ndarray, int, np.ndarray, np.ndarray] = (
-            np.zeros(2),
-            0,
-            np.zeros((0, 2)),
-            np.zeros(0),
-        )
         self.last_solution: WbcSolution | None = None
         self.last_zmp_demand = np.zeros(2)
         self.last_zmp_command = np.zeros(2)
@@ -291,6 +288,16 @@ class BipedPlant:
     def support(self) -> Support:
         """The support mode in force (may lag the commanded one until touchdown)."""
         return self._support
+
+    @property
+    def saturated_ticks(self) -> dict[str, int]:
+        """Control ticks on which the ZMP limit bound, per CM channel."""
+        return self._zmp.saturated_ticks
+
+    @property
+    def shortfall_ticks(self) -> dict[str, int]:
+        """Control ticks the QP delivered less CM acceleration than asked, its CoP inside."""
+        return self._zmp.shortfall_ticks
 
     @property
     def fallbacks(self) -> int:
@@ -658,81 +665,6 @@ class BipedPlant:
             d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], push.force)
         self._pushes = keep
 
-    def _report_saturation(
-        self, demand: np.ndarray, limited: np.ndarray, cm_acc: np.ndarray, sol: WbcSolution
-    ) -> None:
-        """Flag each CM channel the ZMP limit binds, and report the changes as events.
-
-        It binds when the implied LIPM ZMP had to be projected into the support, or when
-        the QP delivered less CM acceleration than asked (``Σf/m`` short by more than
-        3 % + 0.02 [m/s²]) *and* its CoP is on the edge of what the corner forces can
-        reach: the legs' own angular momentum moves the CoP ahead of the LIPM ZMP, so the
-        physical edge can be reached before the LIPM test says so. A shortfall with the
-        CoP inside (another task or limit wins, e.g. a leg at full reach) is counted in
-        :attr:`shortfall_ticks`, not reported as a ZMP limit.
-        """
-        asked = cm_acc.tolist()
-        short = [False, False]
-        delivered = asked
-        at_edge = False
-        if sol.found:
-            total = sol.forces.sum(axis=0).tolist()
-            delivered = [total[0] / self.index.mass, total[1] / self.index.mass]  # [m/s²]
-            short = [abs(delivered[i] - asked[i]) > 0.03 * abs(asked[i]) + 0.02 for i in (0, 1)]
-            if short[0] or short[1]:
-                at_edge = self._cop_at_edge(sol.forces)
-        lim, dem = limited.tolist(), demand.tolist()
-        for i, ch in enumerate(CM_CHANNELS):
-            # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
-            projected = abs(lim[i] - dem[i]) > 1e-4
-            if short[i] and not at_edge:
-                self.shortfall_ticks[ch] += 1
-            bound = projected or bool(short[i] and at_edge)
-            if bound:
-                self.saturated_ticks[ch] += 1
-            if bound == self._saturated[ch]:
-                continue
-            self._saturated[ch] = bound
-            if not bound:
-                detail = f"ZMP {limited[i]:+.3f} [m] within the support again"
-            elif projected:
-                detail = f"ZMP demanded {demand[i]:+.3f} [m], limited to {limited[i]:+.3f} [m]"
-            else:
-                detail = (
-                    f"CM acceleration {cm_acc[i]:+.3f} [m/s²] asked, {delivered[i]:+.3f} "
-                    "delivered: the CoP is at the support edge"
-                )
-            kind: EventKind = "zmp_saturated" if bound else "zmp_released"
-            self._events.append(ObservedEvent(kind, self.time, ch, detail))
-
-    def _cop_at_edge(self, forces: np.ndarray, tolerance: float = 0.003) -> bool:
-        """Whether the QP's CoP is within ``tolerance`` [m] of the edge it can reach.
-
-        With ``f_z,i ≥ f_min`` on n corners carrying W in total, the reachable CoP set is
-        ``(f_min/W) Σ p_i + (1 − n f_min/W) hull(p)``: the support hull scaled about
-        a point, not the hull itself.
-        """
-        stance = self._stance()
-        key = (stance, self.times.ticks // 10)
-        if self._hull_key != key:  # stance feet are still: refresh every 10 ticks
-            sites = [s for f in stance for s in self.index.corner_sites[f]]
-            pts = self._sdata.site_xpos[sites, :2]  # (n, 2)
-            self._hull_key = key
-            self._hull = (pts.sum(axis=0), len(pts), *halfplanes(convex_hull(pts)))
-        corner_sum, n, normals, offsets = self._hull
-        fz = forces[:, 2]  # (n,)
-        total = float(fz.sum())
-        if total <= 0.0 or len(fz) != n:
-            return True
-        sites = [s for f in stance for s in self.index.corner_sites[f]]
-        cop = fz @ self._sdata.site_xpos[sites, :2] / total
-        f_min = self.controller.config.fz_min
-        # Edges of c0 + s·hull: N x ≤ N c0 + s c, with c0 = (f_min/W) Σ p_i.
-        c0 = (f_min / total) * corner_sum
-        scale = 1.0 - n * f_min / total
-        slack = normals @ c0 + scale * offsets - normals @ cop  # (k,) distance to each edge
-        return bool(slack.min() < tolerance)
-
     def _control(self, contacts: tuple[dict[str, int], int]) -> None:
         """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
         d = self.data
@@ -756,35 +688,23 @@ class BipedPlant:
         for foot in FEET:
             if foot in stance:
                 continue
-            acc = np.empty(3)
-            touching = meas.corners_down[foot] > 0
-            if self._commanded == "double" and touching:
-                # Landing: the foot touches but is not confirmed yet. Stop following the
-                # channels (which may still push it into the ground and bounce it): damp
-                # the sole's velocity and press down lightly until the corners settle.
-                land = self.config.landing
-                acc[:] = -land[0] * meas.sole_vel[foot]
-                acc[2] -= land[1]
-            elif self._airborne[foot] and touching:
-                # Touched before the plan's touchdown: the sole still follows its forward
-                # channels (to its goal) but is pressed down (damped, early_press) instead
-                # of driven by its height channel: dragged forward on the floor by the
-                # channels alone, it hopped (2–3 touchdowns per landing).
-                land = self.config.landing
-                for i, axis in enumerate("xy"):
-                    ch = f"{foot}_foot_{axis}"
-                    acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
-                acc[2] = -land[0] * meas.sole_vel[foot][2] - self.config.early_press
-            else:
-                for i, axis in enumerate("xyz"):
-                    ch = f"{foot}_foot_{axis}"
-                    acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
-                ramp = self.config.swing_ramp
-                if ramp > 0.0 and self.time - self._swing_since < ramp:
-                    # Lift-off: a PD step asks kp·Δx of the sole at once, whose reaction
-                    # the stance sole's CoP cannot balance (docs/walking.md): ramp it in.
-                    acc[:2] *= (self.time - self._swing_since) / ramp
-            swing_acc[foot] = acc
+            law = np.empty(3)  # the foot channels' laws [m/s²]
+            for i, axis in enumerate("xyz"):
+                ch = f"{foot}_foot_{axis}"
+                law[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+            cfg = self.config
+            swing_acc[foot] = swing_sole_acceleration(
+                law,
+                meas.sole_vel[foot],
+                landing=self._commanded == "double",
+                early=self._airborne[foot],
+                touching=meas.corners_down[foot] > 0,
+                since=self.time - self._swing_since,
+                damping=cfg.landing[0],
+                press=cfg.landing[1],
+                early_press=cfg.early_press,
+                ramp=cfg.swing_ramp,
+            )
         self.last_swing_acc = swing_acc
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
         before = self.controller.fallbacks
@@ -808,7 +728,16 @@ class BipedPlant:
                 f"({held * 1e3:g} ms of held torques by {self.time:.3f} s): {sol.status}"
             )
         self.last_solution = sol
-        self._report_saturation(demand, limited, cm_acc, sol)
+        sites = [c for f in stance for c in self.index.corner_sites[f]]
+        self._events += self._zmp.update(
+            self.time,
+            demand,
+            limited,
+            cm_acc,
+            sol.forces if sol.found else None,
+            (stance, self.times.ticks // 10),  # stance feet are still: refresh every 10 ticks
+            lambda: self._sdata.site_xpos[sites, :2],
+        )
         d.ctrl[:] = sol.tau
         self.max_abs_torque_ratio = max(self.max_abs_torque_ratio, sol.torque_ratio)
         tt = self.times

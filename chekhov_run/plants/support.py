@@ -1,15 +1,15 @@
-"""Support of the feet: base-of-support polygons, and the support mode a plan's activities imply."""
+"""Support of the feet: base of support, ZMP limit, and the support mode activities imply."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_run.geometry import halfplanes
-from chekhov_run.plants.base import Support
+from chekhov_run.geometry import convex_hull, halfplanes
+from chekhov_run.plants.base import EventKind, ObservedEvent, Support
 
 
 def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
@@ -164,3 +164,172 @@ class SwingClock:
         return all(
             self.touchdown.get(f, -math.inf) >= self.swing_start.get(f, math.inf) for f in feet
         )
+
+
+class ZmpMonitor:
+    """Whether the ZMP limit binds each CM channel, tick by tick, and the events when it changes.
+
+    It binds when the implied LIPM ZMP had to be projected into the support, or when the
+    QP delivered less CM acceleration than asked (``Σf/m`` short by more than
+    3 % + 0.02 [m/s²]) *and* its CoP is on the edge of what the corner forces can reach:
+    the legs' own angular momentum moves the CoP ahead of the LIPM ZMP, so the physical
+    edge can be reached before the LIPM test says so. A shortfall with the CoP inside
+    (another task or limit wins, e.g. a leg at full reach) is counted in
+    :attr:`shortfall_ticks`, not reported as a ZMP limit.
+
+    Args:
+        channels: the CM channels, in (x, y) order.
+        mass: the robot's mass the QP plans with [kg].
+        fz_min: least normal force per stance corner [N].
+
+    Attributes:
+        saturated_ticks: control ticks on which the ZMP limit bound, per channel.
+        shortfall_ticks: control ticks on which the QP delivered less CM acceleration than
+            asked with its CoP inside the support, per channel.
+    """
+
+    def __init__(self, channels: tuple[str, ...], mass: float, fz_min: float) -> None:
+        self.channels = channels
+        self.mass = mass
+        self.fz_min = fz_min
+        self.saturated_ticks = dict.fromkeys(channels, 0)
+        self.shortfall_ticks = dict.fromkeys(channels, 0)
+        self._bound = dict.fromkeys(channels, False)
+        self._hull_key: object = None
+        self._hull: tuple[np.ndarray, int, np.ndarray, np.ndarray] = (
+            np.zeros(2),
+            0,
+            np.zeros((0, 2)),
+            np.zeros(0),
+        )
+
+    def update(
+        self,
+        now: float,
+        demand: np.ndarray,
+        limited: np.ndarray,
+        cm_acc: np.ndarray,
+        forces: np.ndarray | None,
+        hull_key: object,
+        corners: Callable[[], np.ndarray],
+    ) -> list[ObservedEvent]:
+        """Count this tick and return the ``zmp_saturated`` / ``zmp_released`` events.
+
+        Args:
+            now: the tick's time [s].
+            demand: the LIPM ZMP the channels implied [m], shape (2,).
+            limited: that ZMP projected into the support [m], shape (2,).
+            cm_acc: the CM acceleration asked of the QP [m/s²], shape (2,).
+            forces: the QP's corner forces [N], shape (n, 3), None when it failed.
+            hull_key: the corners' hull is recomputed when this changes.
+            corners: the stance corners' positions [m], shape (n, 2).
+        """
+        events: list[ObservedEvent] = []
+        asked = cm_acc.tolist()
+        short = [False, False]
+        delivered = asked
+        at_edge = False
+        if forces is not None:
+            total = forces.sum(axis=0).tolist()
+            delivered = [total[0] / self.mass, total[1] / self.mass]  # [m/s²]
+            short = [abs(delivered[i] - asked[i]) > 0.03 * abs(asked[i]) + 0.02 for i in (0, 1)]
+            if short[0] or short[1]:
+                at_edge = self._cop_at_edge(forces, hull_key, corners())
+        lim, dem = limited.tolist(), demand.tolist()
+        for i, ch in enumerate(self.channels):
+            # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
+            projected = abs(lim[i] - dem[i]) > 1e-4
+            if short[i] and not at_edge:
+                self.shortfall_ticks[ch] += 1
+            bound = projected or bool(short[i] and at_edge)
+            if bound:
+                self.saturated_ticks[ch] += 1
+            if bound == self._bound[ch]:
+                continue
+            self._bound[ch] = bound
+            if not bound:
+                detail = f"ZMP {limited[i]:+.3f} [m] within the support again"
+            elif projected:
+                detail = f"ZMP demanded {demand[i]:+.3f} [m], limited to {limited[i]:+.3f} [m]"
+            else:
+                detail = (
+                    f"CM acceleration {cm_acc[i]:+.3f} [m/s²] asked, {delivered[i]:+.3f} "
+                    "delivered: the CoP is at the support edge"
+                )
+            kind: EventKind = "zmp_saturated" if bound else "zmp_released"
+            events.append(ObservedEvent(kind, now, ch, detail))
+        return events
+
+    def _cop_at_edge(
+        self, forces: np.ndarray, hull_key: object, pts: np.ndarray, tolerance: float = 0.003
+    ) -> bool:
+        """Whether the QP's CoP is within ``tolerance`` [m] of the edge it can reach.
+
+        With ``f_z,i ≥ f_min`` on n corners carrying W in total, the reachable CoP set is
+        ``(f_min/W) Σ p_i + (1 − n f_min/W) hull(p)``: the support hull scaled about
+        a point, not the hull itself.
+        """
+        if self._hull_key != hull_key:
+            self._hull_key = hull_key
+            self._hull = (pts.sum(axis=0), len(pts), *halfplanes(convex_hull(pts)))
+        corner_sum, n, normals, offsets = self._hull
+        fz = forces[:, 2]  # (n,)
+        total = float(fz.sum())
+        if total <= 0.0 or len(fz) != n:
+            return True
+        cop = fz @ pts / total
+        # Edges of c0 + s·hull: N x ≤ N c0 + s c, with c0 = (f_min/W) Σ p_i.
+        c0 = (self.fz_min / total) * corner_sum
+        scale = 1.0 - n * self.fz_min / total
+        slack = normals @ c0 + scale * offsets - normals @ cop  # (k,) distance to each edge
+        return bool(slack.min() < tolerance)
+
+
+def swing_sole_acceleration(
+    law: np.ndarray,
+    sole_vel: np.ndarray,
+    *,
+    landing: bool,
+    early: bool,
+    touching: bool,
+    since: float,
+    damping: float,
+    press: float,
+    early_press: float,
+    ramp: float,
+) -> np.ndarray:
+    """The acceleration a swing sole is asked for [m/s²], shape (3,).
+
+    - Landing (double support commanded, a corner touches, not confirmed yet): the
+      channels (which may still push the sole into the ground and bounce it) are left:
+      ``a = −damping · v − press · e_z``, until the corners settle.
+    - Touched before the plan's touchdown (``early``: the sole has been off the floor
+      since its lift-off): the forward channels still drive it to its goal, its height
+      channel rests, ``a_z = −damping · v_z − early_press``; dragged forward on the floor
+      by its channels alone it hopped (2–3 touchdowns per landing).
+    - Otherwise the laws, with the horizontal part scaled by ``since / ramp`` for
+      ``ramp`` [s] after the support switch: a PD step asks ``kp·Δx`` of the sole at once,
+      whose reaction the stance sole's CoP cannot balance (docs/walking.md).
+
+    Args:
+        law: the foot channels' laws [m/s²], shape (3,).
+        sole_vel: the sole's velocity [m/s], shape (3,).
+        landing: double support is commanded.
+        early: the sole has been airborne since its swing began.
+        touching: a corner of the sole touches the floor.
+        since: time since single support took effect [s].
+        damping: [1/s].
+        press: [m/s²].
+        early_press: [m/s²].
+        ramp: [s], 0 for none.
+    """
+    if landing and touching:
+        acc = -damping * sole_vel
+        acc[2] -= press
+        return acc
+    acc = law.copy()
+    if early and touching:
+        acc[2] = -damping * sole_vel[2] - early_press
+    elif ramp > 0.0 and since < ramp:
+        acc[:2] *= since / ramp
+    return acc
