@@ -209,7 +209,8 @@ def kick_table(summary: dict[str, Any]) -> str:
 def kick_figure(summary: dict[str, Any]) -> Any:
     """Draw the kick rate against arrival time per executor, the window shaded.
 
-    One point per bin at its middle (the outside bands at theirs), Wilson 95 % error bars;
+    One point per bin at its middle (the outside bands at theirs; faint lines at the bins'
+    edges), Wilson 95 % error bars;
     below, the clean aborts with no fall (``stood``) per bin. matplotlib, Agg backend.
 
     Args:
@@ -234,6 +235,9 @@ def kick_figure(summary: dict[str, Any]) -> Any:
         (bottom, "stood", "clean abort, stood [%]"),
     ):
         ax.axvspan(lo, hi, color="tab:green", alpha=0.08, label="_window")
+        for b in summary["bins"]:  # the bins' edges
+            for edge in (b["lo"], b["hi"]):
+                ax.axvline(edge, color="grey", linewidth=0.5, alpha=0.4, label="_edge")
         for executor in summary["executors"]:
             cells = [c for c in summary["cells"] if c["executor"] == executor and c["n"] > 0]
             x = [middle[c["bin"]] + shift[executor] for c in cells]
