@@ -337,6 +337,7 @@ def test_a_tiny_biped_campaign_writes_records_and_a_summary_that_adds_up(
         assert json.loads(r["model_error"])["mass_scale"] == drawn[r["run"]].model_error.mass_scale
         if r["outcome"] == "success":
             assert not r["fell"] and math.isnan(r["abort_time"])
+            assert r["events"] == len(compiled_plans.load("walk-2-steps").events)
     # Both executors met the same push (paired).
     pushes = {(r["run"], r["heading"], r["push_time"]) for r in records}
     assert len(pushes) == 2
@@ -344,6 +345,7 @@ def test_a_tiny_biped_campaign_writes_records_and_a_summary_that_adds_up(
         assert cell["n"] == 2 and sum(cell["counts"].values()) == 2
         assert cell["failures"] == 2 - cell["counts"]["success"]
         assert cell["aborted"] == cell["counts"]["abort, recovered"] + cell["counts"]["abort, fell"]
+        assert cell["walked"] >= cell["counts"]["success"]  # a success fired every event
     assert (out / "success.png").stat().st_size > 0
     assert summary["table"] in result.output
 

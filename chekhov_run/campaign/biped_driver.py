@@ -326,6 +326,7 @@ def _ordered(
                 abort_time=float(row["abort_time"]),
                 abort_lead=float(row["abort_lead"]),
                 retimings=int(row["retimings"]),
+                events=int(row["events"]),
                 model_error=str(row["model_error"]),
             )
             for row in rows
