@@ -13,6 +13,7 @@ from chekhov_compile import margins as margins_module
 from chekhov_compile.cli import app
 from chekhov_compile.flowtubes import polygon
 from chekhov_compile.flowtubes.cross_sections import compute_cross_sections
+from chekhov_compile.flowtubes.stepwise import DEFAULT_TOLERANCE
 from chekhov_compile.margins import format_margins, measure_margins, section_shape
 from chekhov_compile.tube_kinds import kind_sections, other_kind
 from tests.conftest import CompiledPlans
@@ -110,10 +111,17 @@ def test_nominal_margins_are_the_sections_in_force(
 def test_stepwise_margins_are_at_least_the_constant_ones_where_both_hold(
     compiled_plans: CompiledPlans,
 ) -> None:
-    # S_k ⊇ CS(kΔ) around the same goal: a state's margin can only grow.
-    report = measure_margins(compiled_plans.load("walk-2-steps"))
+    # The exact S_k ⊇ CS(kΔ) around the same goal: a state's margin can only grow. The
+    # stored S_k are simplified inward (stepwise.simplify_inward): a removed vertex lies
+    # within 2·tol·A/c ≤ 2·tol·D of its chord (section area A, chord c, diameter D), so
+    # the stored margin may fall short of the constant one by that much, no more.
+    qcp = compiled_plans.load("walk-2-steps")
+    report = measure_margins(qcp)
     for entry in report.activities:
-        assert entry.margin["stepwise"] >= entry.margin["constant"] - 1e-9, entry.name
+        vertices, _ = qcp.activities[entry.name].packed_sections()
+        diameter = float(np.linalg.norm(np.ptp(vertices, axis=0)))  # bounds every section's
+        cut = 2.0 * DEFAULT_TOLERANCE * diameter
+        assert entry.margin["stepwise"] >= entry.margin["constant"] - cut - 1e-9, entry.name
 
 
 @pytest.mark.slow
