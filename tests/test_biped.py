@@ -1,8 +1,6 @@
-"""End-to-end tests of the MuJoCo biped plant: real physics, seeded, faster than real time."""
+"""End-to-end tests of the MuJoCo biped plant: real physics, seeded (its speed: make bench)."""
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import pytest
@@ -30,9 +28,7 @@ def test_biped_is_a_plant(plant: BipedPlant) -> None:
 def test_stands_ten_seconds_from_the_keyframe(plant: BipedPlant) -> None:
     z0 = float(plant.data.qpos[2])
     cm0 = np.array([plant.state("cm_x").y, plant.state("cm_y").y])
-    wall = time.perf_counter()
-    events = plant.advance(10.0)
-    wall = time.perf_counter() - wall
+    events = plant.advance(10.0)  # its speed is measured by `make bench`, not asserted here
     assert plant.time == pytest.approx(10.0)
     assert abs(plant.data.qpos[2] - z0) < 0.005, "pelvis height drifted"
     assert plant.non_foot_contacts == 0
@@ -42,7 +38,6 @@ def test_stands_ten_seconds_from_the_keyframe(plant: BipedPlant) -> None:
     assert np.linalg.norm(rotation_error(plant.data.qpos[3:7])) < 0.01
     assert plant.fallbacks == 0
     assert [e.kind for e in events] == []
-    assert wall < 10.0, f"slower than real time: {wall:.1f} [s] wall for 10 [s] simulated"
 
 
 @pytest.mark.slow
