@@ -231,6 +231,18 @@ def test_the_summary_puts_each_run_in_one_bin_and_the_figure_draws_every_cell() 
     plt.close(fig)
 
 
+def test_the_figure_draws_rates_of_0_and_100_percent_over_many_runs() -> None:
+    results = [_result(i, "inside", "retiming", 2.5, "success", True) for i in range(30)]
+    results += [_result(i, "outside", "retiming", 2.0, "abort, recovered", False) for i in range(7)]
+    spec = KickSpec(runs=30, outside_runs=7, seed=5, executors=("retiming",))
+    fig = kick_figure(kick_summary(_plan(), spec, results, "c" * 64))
+    import matplotlib.pyplot as plt
+
+    (kicked,) = fig.axes[0].containers
+    assert list(kicked.lines[0].get_ydata()) == [100.0, 0.0]
+    plt.close(fig)
+
+
 # --- a stored campaign on the biped -----------------------------------------------------
 
 

@@ -242,9 +242,9 @@ def kick_figure(summary: dict[str, Any]) -> Any:
             cells = [c for c in summary["cells"] if c["executor"] == executor and c["n"] > 0]
             x = [middle[c["bin"]] + shift[executor] for c in cells]
             y = [100 * c[key]["rate"] for c in cells]
-            err = [
-                [100 * (c[key]["rate"] - c[key]["interval"][0]) for c in cells],
-                [100 * (c[key]["interval"][1] - c[key]["rate"]) for c in cells],
+            err = [  # ≥ 0: at 0 % and 100 % the interval's end is the rate, up to rounding
+                [max(100 * (c[key]["rate"] - c[key]["interval"][0]), 0.0) for c in cells],
+                [max(100 * (c[key]["interval"][1] - c[key]["rate"]), 0.0) for c in cells],
             ]
             ax.errorbar(x, y, yerr=err, capsize=3, marker="o", linestyle="", label=executor)
         ax.set_ylabel(ylabel)
