@@ -180,8 +180,9 @@ def test_a_cell_counts_kicks_successes_and_clean_aborts_with_intervals() -> None
         _result(2, "inside", "retiming", 2.7, "abort, fell", False),
         _result(3, "inside", "retiming", 2.8, "fell, no abort", False),
     ]
-    cell = kick_cell(rows)
+    cell = kick_cell(rows, 13)
     assert cell["n"] == 4
+    assert cell["walked"] == 2  # every event fired (13) and no fall
     assert sum(cell["counts"].values()) == 4 and set(cell["counts"]) == set(BIPED_OUTCOMES)
     assert cell["kicked"]["count"] == 2 and cell["kicked"]["rate"] == 0.5
     lo, hi = cell["kicked"]["interval"]

@@ -77,18 +77,20 @@ def _rate(k: int, n: int) -> dict[str, Any]:
     }
 
 
-def kick_cell(rows: Sequence[KickRunResult]) -> dict[str, Any]:
+def kick_cell(rows: Sequence[KickRunResult], events: int = 0) -> dict[str, Any]:
     """Return one cell: counts, kicked / success / clean abort with Wilson 95 % intervals.
 
     Args:
         rows: the runs of one executor in one bin or set.
+        events: the plan's number of events (0: do not count ``walked``).
 
     Returns:
         ``n``; ``counts`` per outcome; ``kicked``, ``success``, ``clean_abort`` and
         ``stood`` (clean aborts with no fall after), each ``{count, rate, interval}``;
         ``fell``, ``silent``; ``abort_lead``: the smallest fall − abort [s] of the aborted
         runs that fell (null without one); ``ball_speed``: the median speed of the kicked
-        balls [m/s] (null without one).
+        balls [m/s] (null without one); ``walked``: runs that fired all ``events`` without
+        a fall, whatever the checker says of their goals (the fixed schedule's reach).
     """
     n = len(rows)
     counts = {o: sum(r.outcome == o for r in rows) for o in BIPED_OUTCOMES}
@@ -106,6 +108,7 @@ def kick_cell(rows: Sequence[KickRunResult]) -> dict[str, Any]:
         "silent": sum(counts[o] for o in SILENT),
         "abort_lead": min(leads) if leads else None,
         "ball_speed": speeds[len(speeds) // 2] if speeds else None,
+        "walked": sum(r.events == events and not r.fell for r in rows) if events else None,
     }
 
 
@@ -136,10 +139,15 @@ def kick_summary(
         mine = [r for r in results if r.executor == executor]
         for b in bins:
             rows = [r for r in mine if _in_bin(r, b, b is inside[-1])]
-            cells.append({"executor": executor, "bin": b["name"], **kick_cell(rows)})
+            cell = kick_cell(rows, len(qcp.events))
+            cells.append({"executor": executor, "bin": b["name"], **cell})
         for name in SETS:
             sets.append(
-                {"executor": executor, "set": name, **kick_cell([r for r in mine if r.set == name])}
+                {
+                    "executor": executor,
+                    "set": name,
+                    **kick_cell([r for r in mine if r.set == name], len(qcp.events)),
+                }
             )
     summary: dict[str, Any] = {
         "campaign": campaign,
@@ -185,11 +193,12 @@ def kick_table(summary: dict[str, Any]) -> str:
         f"{'on' if summary['model_errors'] else 'off'}; --on-abort {summary['on_abort']}; "
         f"seed {summary['seed']}",
         "counts (rate [Wilson 95 %]); clean abort: aborted before any violation or fall; "
-        "stood: and no fall in the 3 s after",
+        "stood: and no fall in the 3 s after; walked: every event fired, no fall (goals "
+        "unchecked)",
     ]
     head = (
         f"{'executor':<12} {'arrival [s]':<13} {'n':>3}  {'kicked':<20} {'success':<20} "
-        f"{'clean abort':<20} {'stood':<20} {'fell':>4} {'silent':>6}"
+        f"{'clean abort':<20} {'stood':<20} {'fell':>4} {'silent':>6} {'walked':>6}"
     )
     lines.append(head)
     rows = [(c, c["bin"]) for c in summary["cells"]]
@@ -201,7 +210,8 @@ def kick_table(summary: dict[str, Any]) -> str:
             lines.append(
                 f"{executor:<12} {name:<13} {cell['n']:>3}  {_pct(cell['kicked']):<20} "
                 f"{_pct(cell['success']):<20} {_pct(cell['clean_abort']):<20} "
-                f"{_pct(cell['stood']):<20} {cell['fell']:>4} {cell['silent']:>6}"
+                f"{_pct(cell['stood']):<20} {cell['fell']:>4} {cell['silent']:>6} "
+                f"{cell['walked'] if cell['walked'] is not None else '—':>6}"
             )
     return "\n".join(lines)
 
