@@ -265,7 +265,8 @@ def kick_figure(summary: dict[str, Any]) -> Any:
     bottom.set_xlabel("ball arrival at the kick point [s] (bins; early / late: outside the window)")
     top.set_title(
         f"{summary['plan']} on the biped with the ball: {summary['runs']} + "
-        f"{summary['outside_runs']} trials, seed {summary['seed']}",
+        f"{summary['outside_runs']} trials, model errors "
+        f"{'on' if summary['model_errors'] else 'off'}, seed {summary['seed']}",
         fontsize=9,
     )
     fig.tight_layout()
