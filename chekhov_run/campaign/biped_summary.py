@@ -314,7 +314,7 @@ def biped_table(summary: dict[str, Any]) -> str:
         line = f"{h:>12g}°"
         for e, t in columns:
             f = fifty[(e, t, h)]
-            text = "—" if f["impulse"] is None else f"{f['bound']}{f['impulse']:.1f}"
+            text = "—" if f["impulse"] is None else f"{f['bound'].strip('=')}{f['impulse']:.1f}"
             fixed = fifty.get(("fixed", t, h))
             if e != "fixed" and fixed is not None:
                 text += _ratio(f, fixed)
@@ -332,7 +332,7 @@ def biped_table(summary: dict[str, Any]) -> str:
             line = f"{h:>12g}°"
             for t in fixed_kinds:
                 f = walked[("fixed", t, h)]
-                text = "—" if f["impulse"] is None else f"{f['bound']}{f['impulse']:.1f}"
+                text = "—" if f["impulse"] is None else f"{f['bound'].strip('=')}{f['impulse']:.1f}"
                 line += f" | {text:>22}"
             lines.append(line)
     return "\n".join(lines)
