@@ -375,8 +375,9 @@ def success_figure(summary: dict[str, Any]) -> Any:
         cells = [c for c in cells if c["success"] is not None]
         x = [c["impulse"] for c in cells]
         y = [100 * c["success"] for c in cells]
-        lo = [100 * (c["success"] - c["success_interval"][0]) for c in cells]
-        hi = [100 * (c["success_interval"][1] - c["success"]) for c in cells]
+        # Clamped at 0: at 0 % and 100 % the interval's end equals the rate up to rounding.
+        lo = [max(0.0, 100 * (c["success"] - c["success_interval"][0])) for c in cells]
+        hi = [max(0.0, 100 * (c["success_interval"][1] - c["success"])) for c in cells]
         ax.errorbar(
             x, y, yerr=[lo, hi], capsize=3, marker="o", linestyle=styles.get(t, "-"),
             label=label(e, t),
