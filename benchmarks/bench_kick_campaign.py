@@ -4,7 +4,7 @@ What ``run_kick_campaign`` does for ``qcp-run campaign build/kick.qcp.h5 --plant
 --ball --runs 2 --outside-runs 1 --seed 1`` (model errors on, ``--on-abort stand``,
 every executor: retiming, no_retiming, fixed), on 2 local processes into a fresh folder.
 Prints the table and the throughput in runs per minute (a run: one executor in one
-trial), the reference run included. ~1–2 min on this machine.
+trial), the reference run included. ~25 s on this machine (9 runs).
 """
 
 from __future__ import annotations
