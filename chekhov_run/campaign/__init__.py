@@ -43,6 +43,12 @@ the fall), :mod:`.biped_driver` (into a folder, resumed, on local processes),
 :mod:`.biped_summary` (rates per bin, the 50 % impulse per heading, the capture-point
 bound, ``success.png``). The fixed schedule runs on either plant
 (:func:`~chekhov_run.campaign.fixed.execute_fixed_schedule`).
+
+The kick campaign (``qcp-run campaign ART --plant biped --ball``, ``docs/kick.md``):
+:mod:`.kick` (the ball's arrival inside and outside its contingent window, a lateral
+offset, a model error; the three executors with the real ball; the folder, resumed),
+:mod:`.kick_summary` (kicks, successes and clean aborts per arrival bin,
+``kick_campaign.png``).
 """
 
 from __future__ import annotations
