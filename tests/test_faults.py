@@ -254,18 +254,20 @@ def test_an_artifact_with_nan_gains_exits_1_with_one_line(
 
 
 def failing_wbc(monkeypatch: pytest.MonkeyPatch, first: int, count: int) -> None:
-    """Make qpsolvers raise on calls ``first`` to ``first + count − 1`` (the WBC's solves:
-    the dispatcher's setpoints are in closed form)."""
-    solve = qpsolvers.solve_problem
+    """Make DAQP raise on calls ``first`` to ``first + count − 1`` (the whole-body
+    controller calls it directly; the dispatcher's setpoints are in closed form)."""
+    from chekhov_run.plants import wbc
+
+    solve = wbc.daqp.solve
     calls = [0]
 
-    def maybe(*args: Any, **kwargs: Any) -> qpsolvers.Solution:
+    def maybe(*args: Any, **kwargs: Any) -> Any:
         calls[0] += 1
         if first <= calls[0] < first + count:
             raise RuntimeError("injected")
         return solve(*args, **kwargs)
 
-    monkeypatch.setattr(qpsolvers, "solve_problem", maybe)
+    monkeypatch.setattr(wbc.daqp, "solve", maybe)
 
 
 def biped_run(qcp: Any, setup: Callable[[Any], None] | None = None) -> RunReport:

@@ -184,7 +184,8 @@ def test_a_4_n_s_push_aborts_falls_with_none_and_stands_with_stand(
     stand = pushed_walk(walk10, SMALL, "stand")
     for report in (none, stand):
         assert_consistent(report)
-        assert report.abort is not None and report.abort.time == pytest.approx(3.19)
+        # Measured: 3.54 s, touchdown_3 finds no time (3.19 s before the lift-off fix).
+        assert report.abort is not None and report.abort.time == pytest.approx(3.54)
     # Measured: with the swing foot left in the air and the LIPM setpoints held it falls
     # within a second; the recovery lands it and the CM comes to rest over the feet.
     assert none.fell and none.recovered is False
@@ -202,10 +203,12 @@ def test_stand_lands_the_swing_foot_but_12_n_s_is_beyond_it(
     report = pushed_walk(walk10, LARGE, "stand")
     assert_consistent(report)
     assert report.recovery is not None and report.abort is not None
-    # The swing foot is set down at once and double support confirmed.
+    # The swing foot is set down at once and double support confirmed (measured: 0.20 s
+    # after the abort; < 0.15 s before the lift-off fix ramped the sole's horizontal
+    # demand in over 0.15 s).
     supports = [o for o in report.recovery.observed if o.kind == "support"]
     assert supports and supports[0].subject == "double"
-    assert supports[0].time < report.abort.time + 0.15
+    assert supports[0].time < report.abort.time + 0.25
     # Measured: 12 N·s is beyond what the double support can absorb (DESIGN §8: ~7 N·s
     # on one foot); the capture point leaves the feet and the robot falls, more than 1 s
     # after the abort.
