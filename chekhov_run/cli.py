@@ -358,6 +358,25 @@ def campaign_command(
             "every artifact."
         ),
     ] = None,
+    ball: Annotated[
+        bool,
+        typer.Option(
+            "--ball",
+            help="Biped: the kick campaign on a kick plan (qsp-compile gait --kick) with the "
+            "real ball: its arrival uniform in ball_arrives's contingent window (--runs "
+            "trials) and within 0.4 s outside it (--outside-runs), its path within ±3 cm of "
+            "the kick point, a model error per trial; kick_campaign.png: kicks against "
+            "arrival (docs/kick.md).",
+        ),
+    ] = False,
+    outside_runs: Annotated[
+        int | None,
+        typer.Option(
+            help="Biped --ball: trials with the ball outside its window (clean aborts). "
+            "Default 20.",
+            show_default=False,
+        ),
+    ] = None,
     workers: Annotated[int, typer.Option(help="Local processes (without --dask).")] = 1,
     dask: Annotated[
         str | None,
@@ -368,6 +387,12 @@ def campaign_command(
     ] = None,
 ) -> None:
     """Run a seeded campaign into a folder: state jumps on the ideal plant, pushes on the biped."""
+    if ball or outside_runs is not None:
+        _kick_campaign(
+            artifacts, runs, outside_runs, seed, out, plant, ball, bins, kind, impulses,
+            model_errors, on_abort, executors, workers, dask,
+        )  # fmt: skip
+        return
     if plant is PlantKind.biped:
         _biped_campaign(
             artifacts, runs, seed, out, bins, kind, impulses, model_errors, on_abort,
@@ -505,6 +530,73 @@ def _biped_campaign(
     typer.echo(stored.summary["table"])
     typer.echo(
         f"{stored.ran} runs run, {stored.skipped} skipped (already on disk); "
+        f"runs: {stored.runs_path}, summary: {stored.summary_path}, plot: {stored.plot_path}"
+    )
+
+
+def _kick_campaign(
+    artifacts: list[Path],
+    runs: int,
+    outside_runs: int | None,
+    seed: int,
+    out: Path,
+    plant: PlantKind,
+    ball: bool,
+    bins: str | None,
+    kind: JumpKind,
+    impulses: str | None,
+    model_errors: bool | None,
+    on_abort: OnAbortRule | None,
+    executors: str | None,
+    workers: int,
+    dask: str | None,
+) -> None:
+    """``qcp-run campaign ART --plant biped --ball``: the walk and kick with the real ball."""
+    import sys
+
+    from chekhov_run.campaign.biped import BIPED_EXECUTORS
+    from chekhov_run.campaign.driver import progress_bar
+    from chekhov_run.campaign.kick import KickSpec, run_kick_campaign
+
+    try:  # the command line alone
+        if not ball:
+            raise ValueError("--outside-runs is the kick campaign's: add --ball")
+        if plant is not PlantKind.biped:
+            raise ValueError("--ball needs --plant biped")
+        if len(artifacts) != 1:
+            raise ValueError(f"the kick campaign takes one artifact; got {len(artifacts)}")
+        if bins is not None or kind is not JumpKind.velocity or impulses is not None:
+            raise ValueError(
+                "--bins, --kind and --impulses are not the kick campaign's: it draws the "
+                "ball's arrival (--runs inside its window, --outside-runs outside)"
+            )
+        if dask is not None:
+            raise ValueError("--dask runs ideal-plant campaigns only; on the biped: --workers K")
+        chosen = ",".join(BIPED_EXECUTORS) if executors is None else executors
+        spec = KickSpec(
+            runs=runs,
+            outside_runs=20 if outside_runs is None else outside_runs,
+            seed=seed,
+            executors=tuple(e.strip() for e in chosen.split(",")),
+            model_errors=True if model_errors is None else model_errors,
+            on_abort=(on_abort or OnAbortRule.stand).value,
+        )
+        spec.check()
+        if workers < 1:
+            raise ValueError(f"--workers must be at least 1; got {workers}")
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_USAGE) from None
+    try:
+        qcp = load(artifacts[0])
+        with progress_bar(sys.stderr.isatty()) as progress:
+            stored = run_kick_campaign(qcp, spec, out, workers, say=typer.echo, progress=progress)
+    except (ChekhovRunError, OSError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    typer.echo(stored.summary["table"])
+    typer.echo(
+        f"{stored.ran} trials run, {stored.skipped} skipped (already on disk); "
         f"runs: {stored.runs_path}, summary: {stored.summary_path}, plot: {stored.plot_path}"
     )
 

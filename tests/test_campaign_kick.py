@@ -10,6 +10,7 @@ from typing import Any
 
 import h5py
 import pytest
+from typer.testing import CliRunner
 
 from chekhov_run.artifact import ContingentLink
 from chekhov_run.campaign.biped import BIPED_OUTCOMES
@@ -25,10 +26,12 @@ from chekhov_run.campaign.kick import (
 )
 from chekhov_run.campaign.kick_summary import arrival_bins, kick_cell, kick_figure, kick_summary
 from chekhov_run.campaign.table import read_records
+from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.plants.model_errors import ModelError
 from tests.conftest import CompiledPlans
 
+runner = CliRunner()
 WINDOW = (2.352, 3.248)  # [s] plans/walk-and-kick.yaml's start ⇒ ball_arrives
 
 
@@ -275,3 +278,47 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
     again = run_kick_campaign(qcp, spec, tmp_path)
     assert (again.ran, again.skipped) == (0, 2)
     assert again.summary == summary
+
+
+# --- the command line -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--ball"], "error: --ball needs --plant biped"),
+        (["--plant", "biped", "--outside-runs", "3"], "error: --outside-runs is the kick "
+         "campaign's: add --ball"),
+        (["--plant", "biped", "--ball", "--impulses", "2"], "error: --bins, --kind and "
+         "--impulses are not the kick campaign's"),
+        (["--plant", "biped", "--ball", "--outside-runs", "-1"], "error: runs must be at "
+         "least 1 and outside runs at least 0; got 1 and -1"),
+        (["--plant", "biped", "--ball", "--executors", "greedy"], "error: unknown kick "
+         "executors ['greedy']; available: retiming, no_retiming, fixed"),
+    ],
+)  # fmt: skip
+def test_bad_kick_campaign_options_exit_2_before_anything_runs(
+    tmp_path: Path, extra: list[str], message: str
+) -> None:
+    out = tmp_path / "out"
+    args = ["campaign", str(tmp_path / "missing.qcp.h5"), "--runs", "1", "--seed", "1", "-o"]
+    result = runner.invoke(app, [*args, str(out), *extra])
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith(message), result.output
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_qcp_run_campaign_ball_runs_the_kick_campaign(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    artifact = str(compiled_plans.artifact("walk-and-kick"))
+    args = ["campaign", artifact, "--plant", "biped", "--ball", "--runs", "1"]
+    args += ["--outside-runs", "1", "--seed", "3", "--executors", "retiming", "-o", str(tmp_path)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "retiming     all inside      1" in result.output
+    assert "retiming     all outside     1" in result.output
+    assert "2 trials run, 0 skipped (already on disk)" in result.output
+    summary = json.loads((tmp_path / SUMMARY_FILE).read_text())
+    assert (summary["runs"], summary["outside_runs"], summary["executors"]) == (1, 1, ["retiming"])
