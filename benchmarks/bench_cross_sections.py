@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from chekhov_compile.flowtubes import cross_sections as cs
-from chekhov_compile.flowtubes import polygon
+from chekhov_compile.flowtubes import lp_slicing, polygon
 from chekhov_run import siso
 
 CONTROL_PERIOD = 0.01  # [s]
@@ -30,7 +30,7 @@ def _median_time(fn: object, repeats: int) -> float:
     return float(np.median(times))
 
 
-def _lp_polygons(slicer: cs.LpSlicer, phi: np.ndarray, gamma: np.ndarray, n: int) -> list:
+def _lp_polygons(slicer: lp_slicing.LpSlicer, phi: np.ndarray, gamma: np.ndarray, n: int) -> list:
     return [slicer.section(phi[k], gamma[k], n) for k in range(len(phi))]
 
 
@@ -73,7 +73,7 @@ def main() -> None:
         exact_areas = np.array([polygon.area(exact.polygon(k)) for k in range(len(durations))])
         phi, gamma = siso.transition(kp, kd, durations)
         for n_slices in SLICES:
-            slicer = cs.LpSlicer(GOAL, v)
+            slicer = lp_slicing.LpSlicer(GOAL, v)
             polys = _lp_polygons(slicer, phi, gamma, n_slices)  # warm up
             slicer.n_solves = 0
             times = []

@@ -10,7 +10,7 @@ from scipy.optimize import linprog
 from tube_problems import GOALS, SYSTEMS, goals, simulate_reaches, systems, v_limits
 
 from chekhov_compile.flowtubes import cross_sections as cs
-from chekhov_compile.flowtubes import polygon
+from chekhov_compile.flowtubes import lp_slicing, polygon
 from chekhov_run import siso
 
 SETTINGS = settings(derandomize=True, max_examples=150, deadline=None)
@@ -147,7 +147,7 @@ def test_lp_baseline_lies_inside_the_exact_section_and_improves_with_slices(syst
     exact = cs.compute_cross_sections(kp, kd, g, (-1.0, 2.0), d)
     areas = []
     for n_slices in (3, 5, 9):
-        lp = cs.lp_cross_sections(kp, kd, g, (-1.0, 2.0), d, n_slices)
+        lp = lp_slicing.lp_cross_sections(kp, kd, g, (-1.0, 2.0), d, n_slices)
         for k in range(len(d)):
             p, e = lp.polygon(k), exact.polygon(k)
             assert len(p) >= 3
@@ -161,7 +161,7 @@ def test_lp_baseline_lies_inside_the_exact_section_and_improves_with_slices(syst
 
 
 def test_lp_slicer_rejects_a_single_slice() -> None:
-    slicer = cs.LpSlicer(GOALS["box"], (-1.0, 1.0))
+    slicer = lp_slicing.LpSlicer(GOALS["box"], (-1.0, 1.0))
     with pytest.raises(ValueError, match=r"^n_slices must be >= 2, got 1$"):
         slicer.section(np.eye(2), np.array([0.0, 0.1]), 1)
 

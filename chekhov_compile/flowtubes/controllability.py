@@ -24,9 +24,9 @@ from chekhov_compile.flowtubes.cross_sections import (
     CrossSections,
     PathConstraints,
     compute_cross_sections,
-    lp_cross_sections,
     path_cross_sections,
 )
+from chekhov_compile.flowtubes.lp_slicing import lp_cross_sections
 from chekhov_compile.flowtubes.stepwise import stepwise_batch, stepwise_cross_sections
 
 __all__ = [
