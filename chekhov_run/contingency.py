@@ -49,6 +49,7 @@ from typing import TYPE_CHECKING
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.exceptions import DispatchError, ScheduleError
 from chekhov_run.records import EventRecord, PredictionRecord
+from chekhov_run.targets import schedule
 
 if TYPE_CHECKING:
     import numpy as np
@@ -663,5 +664,5 @@ def retarget(d: Dispatcher, states: dict[str, np.ndarray]) -> None:
         if lb - 1e-9 <= at <= ub + 1e-9:
             continue
         members = [m for m in d.finishing[finish] if d._act[m].active]
-        if members and not d._schedule(finish, states, reason="contingent", cause=members[0]):
+        if members and not schedule(d, finish, states, reason="contingent", cause=members[0]):
             return

@@ -61,6 +61,7 @@ from chekhov_run.records import AbortReport, EventRecord, Retiming, RunReport, R
 from chekhov_run.reporting import record_tick, report_of, trace_of
 from chekhov_run.running import RunningActivity
 from chekhov_run.schedule import EventWindows
+from chekhov_run.targets import schedule, score_ticks
 
 __all__ = ["Dispatcher"]
 
@@ -393,9 +394,9 @@ class Dispatcher:
             r = self._act[m]
             if np.max(r.sections.margins(states[r.plan.system], ZERO_STEP)) < need:
                 return False
-        joint = self._joint(members, states, now)
+        joint = score_ticks(self, members, states, now)
         if joint.score[0] < need:
-            joint = self._joint(members, states, now, free=True)
+            joint = score_ticks(self, members, states, now, free=True)
         if joint.score[0] < need:
             return False
         for m in members:
@@ -441,7 +442,7 @@ class Dispatcher:
         )
         for finish in groups:
             joining = [n for n in new if self._act[n].plan.finish == finish]
-            if not self._schedule(finish, states, reason="init", cause=joining[0]):
+            if not schedule(self, finish, states, reason="init", cause=joining[0]):
                 return
             for name in self.finishing[finish]:
                 r = self._act[name]
@@ -466,123 +467,6 @@ class Dispatcher:
         if self.contingency is not None:
             return self.contingency.planning_window(i)
         return self.windows.window(i)
-
-    # -- initialisation and re-timing -----------------------------------------------------
-
-    def _schedule(
-        self,
-        finish: str,
-        states: dict[str, np.ndarray],
-        *,
-        reason: str,
-        cause: str,
-        avoid: int | None = None,
-    ) -> bool:
-        """Choose the target tick of ``finish`` and each finishing activity's tube.
-
-        Keeps the current target when every member's state lies in a section for it;
-        otherwise :func:`chekhov_run.timing.choose_target`. Returns False (after
-        aborting) when no tick of the window works.
-        """
-        members = [m for m in self.finishing[finish] if self._act[m].active]
-        now = self.tick
-        tolerance = self.config.tolerance
-        window = self._window(finish)
-        # The event cannot fire at this tick any more (transitions ran): the earliest
-        # target is the next one.
-        horizon = min(self._act[m].plan.n_steps for m in members)
-        ticks = timing.candidate_ticks(now, window, horizon, self.dt)
-        if not len(ticks):
-            lb, ub = window
-            return self._fail(
-                finish,
-                members,
-                states,
-                -math.inf,
-                f"the window [{lb:g}, {ub:g}] s of {finish} leaves no tick after {self.now:g} s",
-            )
-        joint = self._joint(members, states, ticks)
-        if avoid is not None:
-            joint.score[ticks == avoid] = -np.inf
-        if np.max(joint.score) < -tolerance:
-            # Keeping a successor's finish target is a preference: drop it rather than fail.
-            joint = self._joint(members, states, ticks, free=True)
-            if avoid is not None:
-                joint.score[ticks == avoid] = -np.inf
-        old = self.target.get(finish)
-        choice = timing.choose_target(ticks, joint, old, tolerance, self.dt)
-        if isinstance(choice, timing.NoTarget):
-            states_of = "the state of" if len(members) == 1 else "the states of"
-            return self._fail(
-                finish,
-                [choice.culprit],
-                states,
-                choice.margin,
-                f"no finish time of {finish} in [{ticks[0] * self.dt:g}, "
-                f"{ticks[-1] * self.dt:g}] s has cross sections containing {states_of} "
-                f"{', '.join(members)} ({choice.detail})",
-            )
-        target = int(ticks[choice])
-        for m in members:
-            r = self._act[m]
-            tube = int(joint.tubes[m][choice])
-            if tube != r.tube:
-                r.v = math.nan  # a new tube goal: solve the QP again
-                r.unreachable = False
-            r.tube = tube
-        self.target[finish] = target
-        if old is not None and old != target:
-            c = self._act.get(cause)
-            # The old target may lie past the cause's sections (a target another group
-            # chose): no margin then.
-            margin = (
-                c.sections.margin(c.tube, max(old - now, 0), states[c.plan.system])
-                if c is not None and old - now <= c.plan.n_steps
-                else math.nan
-            )
-            self.retimings.append(
-                Retiming(self.now, finish, old * self.dt, target * self.dt, cause, reason, margin)
-            )
-            for m in members:
-                self._act[m].retimings += 1
-                self._act[m].v = math.nan  # new remaining time: solve again
-                self._act[m].unreachable = False
-        return True
-
-    def _joint(
-        self,
-        members: Sequence[str],
-        states: dict[str, np.ndarray],
-        ticks: np.ndarray,
-        *,
-        free: bool = False,
-    ) -> timing.JointScore:
-        """Score the candidate ``ticks`` for all ``members`` (:func:`timing.joint_score`).
-
-        A successor finish that already has a target (another running activity finishes
-        there) keeps it unless ``free``: then it may be re-timed later.
-        """
-        steps = ticks - self.tick
-        scored = []
-        longest: dict[str, int] = {}  # per successor finish: the longest duration served
-        for m in members:
-            r = self._act[m]
-            margins = r.sections.margins(states[r.plan.system], steps)  # (tubes, n)
-            scored.append(timing.Member(m, margins, r.fanout))
-            if r.fanout is not None:
-                sf, j = r.fanout.successor_finish, r.fanout.serve.shape[1] - 1
-                longest[sf] = max(longest.get(sf, 0), j)
-        successors = {
-            sf: timing.successor_ticks(
-                ticks,
-                j,
-                self._window(sf),
-                self.dt,
-                None if free else self.target.get(sf),
-            )
-            for sf, j in longest.items()
-        }
-        return timing.joint_score(scored, ticks, self.dt, successors)
 
     def _fail(
         self,
@@ -698,7 +582,7 @@ class Dispatcher:
                     return
                 retime.setdefault(finish, (name, "left section"))
         for finish, (cause, reason) in retime.items():
-            if not self._schedule(finish, states, reason=reason, cause=cause):
+            if not schedule(self, finish, states, reason=reason, cause=cause):
                 return
         for name, r in self._act.items():
             if not r.active:
@@ -721,7 +605,8 @@ class Dispatcher:
                 if self.status != "running":
                     return
                 # The QP failed on the edge of the section: re-time once, then give up.
-                if not self._schedule(
+                if not schedule(
+                    self,
                     r.plan.finish,
                     states,
                     reason="qp infeasible",
