@@ -18,7 +18,7 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -39,7 +39,11 @@ from chekhov_run.campaign.runner import map_tasks
 from chekhov_run.campaign.table import TEXT, Schema, append_records, create_table, read_records
 from chekhov_run.exceptions import CampaignError
 
+Result = TypeVar("Result")
+
 __all__ = [
+    "StoredRuns",
+    "write_summary",
     "BIPED",
     "PLOT_FILE",
     "BipedSpec",
@@ -165,21 +169,22 @@ def biped_campaign_hash(artifacts: Sequence[QualitativeControlPlan], spec: Biped
 
 
 @dataclass(frozen=True)
-class StoredBipedCampaign:
-    """A biped campaign run into a folder.
+class StoredRuns(Generic[Result]):
+    """A biped campaign (pushes, or the kick's ball) run into a folder.
 
     Attributes:
-        results: every run, read back, in (run, bin, artifact, executor) order.
+        results: every run, read back, in the campaign's order (pushes: run, bin,
+            artifact, executor; the kick: set, trial, executor).
         summary: ``summary.json``'s content.
         campaign: the campaign's hash.
         skipped: trials found on disk and not run again.
         ran: trials run by this call.
         runs_path: the results table.
         summary_path: ``summary.json``.
-        plot_path: ``success.png``.
+        plot_path: the PNG of the summary.
     """
 
-    results: tuple[BipedRunResult, ...]
+    results: tuple[Result, ...]
     summary: dict[str, Any]
     campaign: str
     skipped: int
@@ -187,6 +192,17 @@ class StoredBipedCampaign:
     runs_path: Path
     summary_path: Path
     plot_path: Path
+
+
+StoredBipedCampaign = StoredRuns[BipedRunResult]
+
+
+def write_summary(out: Path, summary: dict[str, Any]) -> Path:
+    """Write ``out/summary.json`` atomically (no NaN: the summaries hold None instead)."""
+    path = out / SUMMARY_FILE
+    with atomic_output(path) as tmp:
+        tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    return path
 
 
 def run_stored_biped_campaign(
@@ -267,13 +283,10 @@ def run_stored_biped_campaign(
         raise CampaignError(f"{path}: runs {missing[:10]} missing after the campaign ran")
     ordered = _ordered(rows, artifacts, spec)
     summary = biped_summary(artifacts, spec, ordered, campaign)
-    summary_path = out / SUMMARY_FILE
-    with atomic_output(summary_path) as tmp:
-        text = json.dumps(summary, indent=2, allow_nan=False)
-        tmp.write_text(text + "\n", encoding="utf-8")
+    summary_path = write_summary(out, summary)
     plot_path = out / PLOT_FILE
     plot_success(summary, plot_path)
-    return StoredBipedCampaign(
+    return StoredRuns(
         ordered,
         summary,
         campaign,

@@ -47,9 +47,9 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.atomic import atomic_output
 from chekhov_run.campaign.biped import BIPED_EXECUTORS, classify, executor_config
-from chekhov_run.campaign.driver import RUNS_FILE, SUMMARY_FILE
+from chekhov_run.campaign.biped_driver import StoredRuns, write_summary
+from chekhov_run.campaign.driver import RUNS_FILE
 from chekhov_run.campaign.fixed import FixedSchedule, execute_fixed_schedule, fixed_schedule
 from chekhov_run.campaign.judge import Outcome, outcome_of_report
 from chekhov_run.campaign.runner import map_tasks
@@ -465,29 +465,7 @@ def kick_campaign_hash(qcp: QualitativeControlPlan, spec: KickSpec) -> str:
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
 
 
-@dataclass(frozen=True)
-class StoredKickCampaign:
-    """A kick campaign run into a folder.
-
-    Attributes:
-        results: every run, read back, in (set, run, executor) order.
-        summary: ``summary.json``'s content.
-        campaign: the campaign's hash.
-        skipped: trials found on disk and not run again.
-        ran: trials run by this call.
-        runs_path: the results table.
-        summary_path: ``summary.json``.
-        plot_path: ``kick_campaign.png``.
-    """
-
-    results: tuple[KickRunResult, ...]
-    summary: dict[str, Any]
-    campaign: str
-    skipped: int
-    ran: int
-    runs_path: Path
-    summary_path: Path
-    plot_path: Path
+StoredKickCampaign = StoredRuns[KickRunResult]
 
 
 def _record(result: KickRunResult, campaign: str, seed: int) -> dict[str, Any]:
@@ -596,12 +574,10 @@ def run_kick_campaign(
         )
     )
     summary = kick_summary(qcp, spec, results, campaign)
-    summary_path = out / SUMMARY_FILE
-    with atomic_output(summary_path) as tmp:
-        tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    summary_path = write_summary(out, summary)
     plot_path = out / PLOT_FILE
     plot_kick(summary, plot_path)
-    return StoredKickCampaign(
+    return StoredRuns(
         results, summary, campaign, len(done), len(drawn) - len(done), path, summary_path,
         plot_path,
     )  # fmt: skip
