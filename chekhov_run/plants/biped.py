@@ -24,7 +24,6 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable, Collection
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -41,6 +40,8 @@ from chekhov_run.plants.base import (
     Push,
     Support,
 )
+from chekhov_run.plants.biped_config import BipedConfig as BipedConfig
+from chekhov_run.plants.biped_config import TickTimes as TickTimes
 from chekhov_run.plants.biped_model import (
     FEET,
     BipedIndex,
@@ -49,7 +50,7 @@ from chekhov_run.plants.biped_model import (
     load_model,
     measured_cop,
 )
-from chekhov_run.plants.model_errors import ModelError, Sensing
+from chekhov_run.plants.model_errors import Sensing
 from chekhov_run.plants.support import (
     SwingClock,
     ZmpMonitor,
@@ -57,7 +58,7 @@ from chekhov_run.plants.support import (
     shrink_polygon,
     swing_sole_acceleration,
 )
-from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcConfig, WbcSolution, WholeBodyController
+from chekhov_run.plants.wbc import GRAVITY, WbcCommand, WbcSolution, WholeBodyController
 
 CM_CHANNELS = ("cm_x", "cm_y")
 FOOT_CHANNELS = tuple(f"{foot}_foot_{axis}" for foot in FEET for axis in "xyz")
@@ -71,93 +72,6 @@ _CHANNEL_PARTS: dict[str, tuple[str, int]] = {
 #: A fall: the pelvis origin below this height [m] (standing: 0.861 m), or any contact
 #: with the floor but a sole corner's.
 FALL_HEIGHT = 0.45
-
-
-@dataclass(frozen=True)
-class BipedConfig:
-    """Settings of the biped plant.
-
-    Attributes:
-        control_period: period of the whole-body QP [s]; torques are held in between.
-        wbc: controller settings (QP backend, friction, weights).
-        zmp_margin: inward margin of the support polygon the ZMP is kept in [m].
-        cm_gains: default CM gains (a stable PD so that the robot stands without a
-            dispatcher; a plan sets the LIPM gains ``kp = −g/z``, ``kd = 0`` when it wants).
-        foot_gains: default swing-foot gains.
-        touchdown_corners: corners that must touch the floor to confirm a touchdown.
-        landing: (damping [1/s], downward press [m/s²]) of a swing sole that touches the
-            floor after double support was commanded, until the touchdown is confirmed.
-        debounce: how long a contact change must persist before it is reported [s].
-        init_noise: standard deviation of a random initial joint offset [rad].
-        seed: seed of that noise.
-        max_fallback_ticks: consecutive control ticks of a failed whole-body QP (the last
-            torques held) after which the plant reports a :attr:`BipedPlant.fault`:
-            20 ticks, 20 ms at 1 kHz. Single failures (numerical trouble) stay tolerated;
-            the sway and the two-step walk still succeed with 100 ms of held torques (at
-            0.5 s, resp. mid-swing at 1.2 s), so 20 ms names a broken solver well before
-            the held torques have cost the plan anything.
-        model_error: how the simulated robot and its sensing differ from the nominal
-            model the controller (and the plan) know; None: they agree.
-        early_press: downward acceleration [m/s²] pressing a swing sole that touches the
-            floor before double support is commanded (its height channel then rests;
-            its forward channels still drive it to its goal).
-        swing_ramp: after a lift-off (single support in force) the swing sole's
-            horizontal acceleration demand is ``min(1, t/swing_ramp)`` times its law's,
-            t from the switch [s]: 0.15 s takes the CM velocity kick at lift-off from
-            71–151 mm/s to ≤ 11 mm/s on the two-step walk (docs/walking.md); the sole
-            lags its law meanwhile, which the walks' setpoint reach past the footprint
-            makes up. 0 switches it off.
-    """
-
-    control_period: float = 0.001
-    wbc: WbcConfig = field(default_factory=WbcConfig)
-    zmp_margin: float = 0.015
-    cm_gains: Gains = Gains(16.0, 8.0)
-    foot_gains: Gains = Gains(400.0, 40.0)
-    touchdown_corners: int = 3
-    landing: tuple[float, float] = (30.0, 1.0)
-    debounce: float = 0.004
-    init_noise: float = 0.0
-    seed: int = 0
-    max_fallback_ticks: int = 20
-    model_error: ModelError | None = None
-    swing_ramp: float = 0.15
-    early_press: float = 4.0
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.swing_ramp) and self.swing_ramp >= 0.0):
-            raise PlantError(
-                f"swing_ramp must be a finite duration >= 0 [s]; got {self.swing_ramp}"
-            )
-        if self.model_error is not None and not isinstance(self.model_error, ModelError):
-            raise PlantError(
-                f"model_error must be a ModelError or None; got {type(self.model_error).__name__}"
-            )
-        if self.max_fallback_ticks < 1:
-            raise PlantError(
-                f"max_fallback_ticks must be at least 1; got {self.max_fallback_ticks}"
-            )
-
-
-@dataclass
-class TickTimes:
-    """Accumulated wall-clock costs of the simulation loop [s].
-
-    Attributes:
-        physics: ``mj_step1`` + ``mj_step2``.
-        build: building the QPs.
-        solve: solving them.
-        rest: everything else (measurements, SISO laws, ZMP limit, events).
-        steps: physics steps taken.
-        ticks: control ticks taken.
-    """
-
-    physics: float = 0.0
-    build: float = 0.0
-    solve: float = 0.0
-    rest: float = 0.0
-    steps: int = 0
-    ticks: int = 0
 
 
 class BipedPlant:
