@@ -335,7 +335,7 @@ def test_a_stance_foot_lifted_off_the_floor_aborts_naming_the_contact(
     assert report.status == "aborted"
     assert report.abort is not None
     assert report.abort.message == (
-        "the plant reports a fault: the left foot lost its contact at 0.513 s in double "
+        "the plant reports a fault: the left foot lost its contact at 0.512 s in double "
         "support (no sole corner on the floor for 4 ms)"
     )
     assert report.abort.time == 0.52

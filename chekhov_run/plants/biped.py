@@ -50,6 +50,7 @@ from chekhov_run.plants.biped_model import (
     load_model,
     measured_cop,
 )
+from chekhov_run.plants.mass_estimate import MassEstimator
 from chekhov_run.plants.model_errors import Sensing
 from chekhov_run.plants.support import (
     SwingClock,
@@ -72,6 +73,8 @@ _CHANNEL_PARTS: dict[str, tuple[str, int]] = {
 #: A fall: the pelvis origin below this height [m] (standing: 0.861 m), or any contact
 #: with the floor but a sole corner's.
 FALL_HEIGHT = 0.45
+#: Physics steps between two readings of the soles' normal force for the mass estimate.
+_WEIGH_EVERY = 5
 
 
 class BipedPlant:
@@ -125,6 +128,9 @@ class BipedPlant:
         self.sensor = Sensor(seen, self.index)
         self._true_sensor = Sensor(self.model, self.index)
         self.controller = WholeBodyController(seen, self.index, self.config.wbc)
+        self.mass_estimator = MassEstimator(
+            self.index.mass, self.config.mass_estimate, _WEIGH_EVERY * self.model.opt.timestep
+        )
         self.reset()
 
     # -- set-up -------------------------------------------------------------------------
@@ -165,6 +171,8 @@ class BipedPlant:
         self.last_zmp_demand = np.zeros(2)
         self.last_zmp_command = np.zeros(2)
         self.last_cm_acc = np.zeros(2)
+        self.mass_estimator.reset()
+        self.controller.mass_scale = 1.0
         self.last_swing_acc: dict[str, np.ndarray] = {}  # [m/s²] per swing sole, as asked
         self.cm_height = float(self._sense(noise=False).com[2])
         meas = self._sense()
@@ -511,6 +519,12 @@ class BipedPlant:
         self._apply_pushes()
         t2 = time.perf_counter()
         mujoco.mj_step2(m, d)
+        weigh = self._step_count % _WEIGH_EVERY == 0 and not other
+        if weigh and self.mass_estimator.enabled and (down["left"] or down["right"]):
+            # The robot weighs itself on its soles (mj_step2's forces match its contacts).
+            self.controller.mass_scale = self.mass_estimator.update(
+                self.sensor.sole_normal_force(d)
+            )
         t3 = time.perf_counter()
         self._step_count += 1
         for observer in self.observers:

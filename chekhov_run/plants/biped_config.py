@@ -46,6 +46,9 @@ class BipedConfig:
             71–151 mm/s to ≤ 11 mm/s on the two-step walk (docs/walking.md); the sole
             lags its law meanwhile, which the walks' setpoint reach past the footprint
             makes up. 0 switches it off.
+        mass_estimate: time constant τ [s] of the mass estimate from the soles' normal
+            forces (:mod:`chekhov_run.plants.mass_estimate`), by which the controller
+            scales its model; 0 keeps the model's mass.
     """
 
     control_period: float = 0.001
@@ -62,6 +65,7 @@ class BipedConfig:
     model_error: ModelError | None = None
     swing_ramp: float = 0.15
     early_press: float = 4.0
+    mass_estimate: float = 0.25
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.swing_ramp) and self.swing_ramp >= 0.0):

@@ -140,6 +140,7 @@ class Sensor:
             pair[corners, index.floor_geom] = k
             pair[index.floor_geom, corners] = k
         self._pair = pair
+        self._pyramid_rows = np.arange(4)  # a condim-3 contact's pyramid edges in efc_force
 
     def contacts(self, data: mujoco.MjData) -> tuple[dict[str, int], int]:
         """Count corner-on-floor contacts per foot and every other contact.
@@ -156,6 +157,33 @@ class Sensor:
         geom = data.contact.geom[:ncon]  # (ncon, 2)
         left, right, other = np.bincount(self._pair[geom[:, 0], geom[:, 1]], minlength=3).tolist()
         return {"left": left, "right": right}, other
+
+    def sole_normal_force(self, data: mujoco.MjData) -> float:
+        """Total normal force of the floor on the sole corners [N] (the soles' force sensors).
+
+        With pyramidal cones a contact's normal force is the sum of its pyramid edge
+        forces (``2 (condim − 1)`` rows of ``efc_force``; one row for ``condim`` 1).
+
+        Args:
+            data: MuJoCo data after ``mj_step2`` (contacts and constraint forces agree).
+
+        Returns:
+            Σ f_z over the corner-on-floor contacts.
+        """
+        ncon = int(data.ncon)
+        if ncon == 0:
+            return 0.0
+        con = data.contact
+        feet = self._pair[con.geom[:ncon, 0], con.geom[:ncon, 1]] < 2  # (ncon,)
+        adr, dim = con.efc_address[:ncon][feet], con.dim[:ncon][feet]
+        if adr.size == 0 or (adr < 0).any() or (dim != 3).any():
+            # Unusual contacts (excluded ones, other condims): one at a time.
+            total = 0.0
+            for a, n in zip(adr.tolist(), dim.tolist(), strict=True):
+                if a >= 0:
+                    total += float(data.efc_force[a : a + (1 if n == 1 else 2 * (n - 1))].sum())
+            return total
+        return float(data.efc_force[adr[:, None] + self._pyramid_rows].sum())  # condim 3: 4 rows
 
     def measure(
         self, data: mujoco.MjData, contacts: tuple[dict[str, int], int] | None = None

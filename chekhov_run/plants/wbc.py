@@ -6,7 +6,7 @@ the world-frame forces at the sole corners of the stance feet (3 per corner),
     minimize    Σ_k w_k ‖A_k x − b_k‖² + ε_q ‖q̈‖² + ε_f ‖f‖²
     subject to  M_b q̈ + h_b = J_c,bᵀ f                 (floating-base rows, 6)
                 J_s q̈ + J̇_s q̇ = −k_v J_s q̇            (stance soles do not move, 6 per foot)
-                |f_x|, |f_y| ≤ μ f_z,  f_z ≥ f_min      (friction pyramids; CoP in the support)
+                |f_x| + |f_y| ≤ μ f_z,  f_z ≥ f_min    (friction pyramids; CoP in the support)
                 −τ_max ≤ M_a q̈ + h_a − J_c,aᵀ f ≤ τ_max  (torque limits)
                 q + q̇ T + q̈ T²/2 inside the joint range   (only for joints near a limit)
 
@@ -91,7 +91,13 @@ class WbcConfig:
 
     Attributes:
         solver: qpsolvers backend name (``daqp``, ``quadprog``, ``clarabel``, ...).
-        mu: friction coefficient used in the pyramids (below the model's 1.0, for margin).
+        mu: friction coefficient of the corner pyramids ``|f_x| + |f_y| ≤ μ f_z`` (MuJoCo's
+            own pyramidal cone): 0.55, near the least the soles may really have (0.5 in
+            the model errors' 0.5–1.2; the model's is 1.0). With the square pyramid
+            ``|f_x|, |f_y| ≤ 0.7 f_z`` (up to 1.41·0.7 in the diagonal) every drawn robot
+            with sole friction below 0.6 slipped and aborted at its second step; at 0.5
+            the single support's yaw reaction saturates every corner and the lift-off's
+            CM velocity error reaches the 20 mm/s target (docs/biped.md).
         fz_min: least normal force per stance corner [N]; keeps a stance foot loaded so
             that a CoP on the far edge does not unload (and lift) it.
         torque_margin: fraction of the model's torque limit the QP may use.
@@ -106,7 +112,7 @@ class WbcConfig:
     """
 
     solver: str = "daqp"
-    mu: float = 0.7
+    mu: float = 0.55
     fz_min: float = 5.0
     torque_margin: float = 0.95
     joint_horizon: float = 0.1
@@ -298,6 +304,9 @@ class WholeBodyController:
     Attributes:
         fallbacks: number of ticks on which the QP failed and the last torques were held.
         last_status: the status of the last tick.
+        mass_scale: k, the robot's estimated mass over the model's: every link's mass and
+            inertia are taken k times the model's, so ``M`` and the bias forces scale by k
+            and the CM rows ask ``Σ f = k m (c̈ − g)`` (1: the model as it is).
     """
 
     def __init__(
@@ -335,13 +344,22 @@ class WholeBodyController:
         self.last_tau = np.zeros(model.nu)  # (nu,)
         self.fallbacks = 0
         self.last_status = "ok"
+        self.mass_scale = 1.0
         self._forced_failures = 0
         self._templates: dict[tuple[str, ...], _Template] = {}
         mu = self.config.mu
-        # Per corner (fx, fy, fz): fx − μfz ≤ 0, −fx − μfz ≤ 0, fy − μfz ≤ 0, −fy − μfz ≤ 0,
-        # −fz ≤ 0. On flat ground the world frame is the contact frame, so this is constant.
+        # Per corner (fx, fy, fz): ±fx ± fy − μfz ≤ 0 and −fz ≤ 0, the pyramid whose edges
+        # are n ± μ t₁, n ± μ t₂: MuJoCo's pyramidal cone (condim 3), inscribed in the true
+        # cone |f_t| ≤ μ f_z. On flat ground the world frame is the contact frame, so this is
+        # constant.
         self._pyramid = np.array(
-            [[1.0, 0.0, -mu], [-1.0, 0.0, -mu], [0.0, 1.0, -mu], [0.0, -1.0, -mu], [0.0, 0.0, -1.0]]
+            [
+                [1.0, 1.0, -mu],
+                [1.0, -1.0, -mu],
+                [-1.0, 1.0, -mu],
+                [-1.0, -1.0, -mu],
+                [0.0, 0.0, -1.0],
+            ]
         )  # (5, 3)
 
     def force_failures(self, n: int) -> None:
@@ -394,8 +412,14 @@ class WholeBodyController:
         C, up, lo = tpl.C, tpl.upper, tpl.lower
 
         M, h = self._M, self._h
+        k_m = self.mass_scale
         mujoco.mj_fullM(m, data, M)
-        np.subtract(data.qfrc_bias, data.qfrc_passive, out=h)
+        if k_m != 1.0:  # links k times heavier: M and the bias forces scale by k
+            M *= k_m
+            np.multiply(data.qfrc_bias, k_m, out=h)
+            h -= data.qfrc_passive
+        else:
+            np.subtract(data.qfrc_bias, data.qfrc_passive, out=h)
         jc = tpl.jc
         for k, site in enumerate(tpl.sites):
             mujoco.mj_jacSite(m, data, jc[3 * k : 3 * k + 3], None, site)
@@ -432,7 +456,7 @@ class WholeBodyController:
         cm_t[0] = w.cm_xy * command.cm_acc[0]
         cm_t[1] = w.cm_xy * command.cm_acc[1]
         cm_t[2] = w.cm_z * (zdd + GRAVITY)
-        cm_t *= -1.0 / idx.mass
+        cm_t *= -k_m / idx.mass  # Σf/m = k (c̈ − g) for a mass k m
         q[nv:].reshape(-1, 3)[:] = cm_t
         q[:nv] = 0.0
         # Pelvis: the free joint's angular dofs are in the body frame, so the world angular
@@ -465,6 +489,8 @@ class WholeBodyController:
         # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i = B f, asked to be −k_L L.
         mujoco.mj_angmomMat(m, data, self._angmom, root)
         ang = self._angmom @ qvel  # (3,)
+        if k_m != 1.0:
+            ang *= k_m
         arm = data.site_xpos[tpl.sites_ix] - com  # (nc, 3)
         B = tpl.B  # (3, nc, 3): [arm]× per corner
         B[0, :, 1], B[0, :, 2] = -arm[:, 2], arm[:, 1]
