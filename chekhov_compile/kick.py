@@ -64,6 +64,14 @@ class KickParameters:
             nominal time of the kick.
         lead: how long before its arrival the plant predicts the ball [s].
         accuracy: the prediction's worst error [s].
+        impact_allowance: what the ball's impact may do to the kicking foot in the few ms
+            before the kick's tick [m/s]: take this much of its forward speed and give it
+            this much vertical speed. The kick's goal reaches down to ``kick_speed −
+            impact_allowance`` and the carried foot's vertical velocity goal widens by it.
+            Measured on the biped: a ball path 3–16 mm short of the kick point meets the
+            plate 2–7 ms early, the foot loses 0.26–0.45 m/s and gains 0.2–0.35 m/s
+            upwards; with no allowance 31 of 100 kicks then aborted at the kick
+            (docs/kick.md).
     """
 
     kick_speed: float = 1.5  # [m/s]
@@ -82,6 +90,7 @@ class KickParameters:
     arrival_window: float = 0.16
     lead: float = 2.3  # [s]
     accuracy: float = 0.01  # [s]
+    impact_allowance: float = 0.5  # [m/s]
 
     def __post_init__(self) -> None:
         """Validate the parameters.
@@ -105,6 +114,11 @@ class KickParameters:
             raise ValueError(
                 f"kick_speed {self.kick_speed} m/s must be below kick_speed_max "
                 f"{self.kick_speed_max} m/s"
+            )
+        if not 0.0 <= self.impact_allowance < self.kick_speed:
+            raise ValueError(
+                f"impact_allowance {self.impact_allowance} m/s must be in [0, kick_speed "
+                f"{self.kick_speed} m/s)"
             )
         if not self.arrival_window < 1:
             raise ValueError(f"arrival_window must be in (0, 1), got {self.arrival_window}")
@@ -222,13 +236,17 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
     zero = (0.0, 0.0)
     hold = _box((x0 - tp, x0 + tp), (-tv, tv))
     up = _box((h - tp, h + tp), (-tv, tv))
-    strike = _box((contact - cp, contact + cp), (kick.kick_speed, kick.kick_speed_max))
+    # The ball's impact just before the kick's tick slows the foot and lifts it.
+    hit = kick.impact_allowance
+    up_hit = _box((h - tp, h + tp), (-tv - hit, tv + hit))
+    strike = _box((contact - cp, contact + cp), (kick.kick_speed - hit, kick.kick_speed_max))
     z_limits = _box((0.0, h + tp), zero)
     kick_blocks = [
         [
             f"  # Step {k}, the kick: the {swing} foot is lifted at x = {_num(x0)} m, swung",
-            f"  # through x = {_num(contact)} m at >= {_num(kick.kick_speed)} m/s and set "
-            f"down at {_num(x1)} m.",
+            f"  # through x = {_num(contact)} m at >= {_num(kick.kick_speed)} m/s "
+            f"({_num(kick.kick_speed - hit)} after the ball's impact) and set down at "
+            f"{_num(x1)} m.",
         ],
         [
             f"  - name: poise_{k}_x",
@@ -273,7 +291,7 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
             f"    start: apex_{k}",
             "    finish: kick",
             f"    setpoint_limits: {z_limits}",
-            f"    goal: {up}",
+            f"    goal: {up_hit}",
         ],
         [
             f"  - name: lower_{k}",
@@ -281,7 +299,7 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
             "    start: kick",
             f"    finish: touchdown_{k}",
             f"    setpoint_limits: {z_limits}",
-            f"    init: {up}",
+            f"    init: {up_hit}",
             f"    goal: {_box((-tp / 2, tp / 2), (-tv - sink, tv - sink))}",
         ],
     ]

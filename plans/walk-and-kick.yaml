@@ -135,7 +135,7 @@ activities:
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 3, the kick: the right foot is lifted at x = 0.2 m, swung
-  # through x = 0.4 m at >= 1.5 m/s and set down at 0.6 m.
+  # through x = 0.4 m at >= 1.5 m/s (1.0 after the ball's impact) and set down at 0.6 m.
   - name: single_3_cm_y
     system: cm_y
     start: lift_off_3
@@ -177,13 +177,13 @@ activities:
     finish: kick
     setpoint_limits: {y: [0.2, 0.6], ydot: [0.0, 2.5]}
     init: {y: [0.19, 0.21], ydot: [-0.1, 0.1]}
-    goal: {y: [0.38, 0.42], ydot: [1.5, 2.5]}
+    goal: {y: [0.38, 0.42], ydot: [1.0, 2.5]}
   - name: follow_3_x
     system: right_foot_x
     start: kick
     finish: touchdown_3
     setpoint_limits: {y: [0.4, 0.7], ydot: [0.0, 0.0]}
-    init: {y: [0.38, 0.42], ydot: [1.5, 2.5]}
+    init: {y: [0.38, 0.42], ydot: [1.0, 2.5]}
     goal: {y: [0.59, 0.61], ydot: [-0.1, 0.1]}
   - name: lift_3
     system: right_foot_z
@@ -198,13 +198,13 @@ activities:
     start: apex_3
     finish: kick
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.6, 0.6]}
   - name: lower_3
     system: right_foot_z
     start: kick
     finish: touchdown_3
     setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    init: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
+    init: {y: [0.04, 0.06], ydot: [-0.6, 0.6]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
 constraints:
   - {from: start, to: lift_off_1, min: 0.4, max: 1.0}  # initial double support

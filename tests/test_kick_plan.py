@@ -73,7 +73,13 @@ def test_the_kick_swing_is_fast_and_within_the_channel_limits() -> None:
     kick = next(a for a in plan.activities if a.name == "kick_3_x")
     assert kick.system == "right_foot_x" and kick.finish == "kick"
     assert isinstance(kick.goal, BoxRegion)
-    assert kick.goal.ydot[0] >= 1.5  # [m/s] the foot at the contact, fast
+    # [m/s] the foot at the contact, fast: 1.5 m/s, of which the ball's impact just before
+    # the kick's tick may take 0.5 (KickParameters.impact_allowance).
+    assert kick.goal.ydot[0] == pytest.approx(KICK.kick_speed - KICK.impact_allowance)
+    assert kick.goal.ydot[0] >= 1.0
+    carry = next(a for a in plan.activities if a.name == "carry_3")
+    assert isinstance(carry.goal, BoxRegion)
+    assert carry.goal.ydot[1] == pytest.approx(0.1 + KICK.impact_allowance)  # lifted by it
     assert kick.setpoint_limits.ydot[1] <= KICK.kick_velocity_setpoint
 
 
