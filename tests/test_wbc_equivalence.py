@@ -1,0 +1,198 @@
+"""The controller's torques equal a straightforward build of the QP, on recorded problems.
+
+The problems are recorded from a short simulation of the biped standing, swaying over its
+left foot, lifting the right one and swinging it forward (and a few with a knee near its
+limit, so that joint-limit rows appear). The reference below writes the QP of the module
+docstring term by term over ``x = (q̈, f)``, with the equalities as equalities, and solves
+it with DAQP; the controller under test may build and solve it any way it likes.
+"""
+
+from __future__ import annotations
+
+import daqp
+import mujoco
+import numpy as np
+import pytest
+
+from chekhov_run.plants.biped import BipedPlant
+from chekhov_run.plants.biped_model import FEET
+from chekhov_run.plants.wbc import (
+    GRAVITY,
+    WbcCommand,
+    WholeBodyController,
+    rotation_error,
+)
+
+#: Torques must agree to this fraction of the problem's largest torque.
+RTOL = 1e-6
+
+
+def reference_tau(
+    wbc: WholeBodyController,
+    data: mujoco.MjData,
+    cmd: WbcCommand,
+    com: np.ndarray,
+    com_vel: np.ndarray,
+) -> np.ndarray:
+    """The QP of the module docstring, written out plainly; its torques, clipped."""
+    m, idx, cfg = wbc.model, wbc.index, wbc.config
+    w, g = cfg.weights, cfg.gains
+    k = wbc.mass_scale
+    nv, qv = m.nv, data.qvel
+    act = np.asarray(idx.actuated_dofs)
+    M = np.zeros((nv, nv))
+    mujoco.mj_fullM(m, data, M)
+    M *= k
+    h = k * data.qfrc_bias - data.qfrc_passive
+    sites = [s for f in cmd.stance for s in idx.corner_sites[f]]
+    nc = len(sites)
+    nx = nv + 3 * nc
+    jc = np.zeros((3 * nc, nv))
+    for i, s in enumerate(sites):
+        mujoco.mj_jacSite(m, data, jc[3 * i : 3 * i + 3], None, s)
+    jac, jdq = {}, {}
+    for f in FEET:
+        jp, jr, dp, dr = (np.zeros((3, nv)) for _ in range(4))
+        site = idx.sole_site[f]
+        mujoco.mj_jacSite(m, data, jp, jr, site)
+        mujoco.mj_jacDot(m, data, dp, dr, data.site_xpos[site], idx.foot_body[f])
+        jac[f], jdq[f] = np.vstack((jp, jr)), np.vstack((dp, dr)) @ qv
+
+    # Equalities: floating base M_b q̈ + h_b = J_c,bᵀ f; still stance soles.
+    A = [np.hstack((M[:6], -jc[:, :6].T))]
+    b = [-h[:6]]
+    for f in cmd.stance:
+        A.append(np.hstack((jac[f], np.zeros((6, 3 * nc)))))
+        b.append(-jdq[f] - g.stance_vel * jac[f] @ qv)
+    # Inequalities G x ≤ h: pyramids, torque limits, joint-limit rows.
+    mu = cfg.mu
+    pyr = np.array([[1, 1, -mu], [1, -1, -mu], [-1, 1, -mu], [-1, -1, -mu], [0, 0, -1.0]])
+    G = [np.hstack((np.zeros((5 * nc, nv)), np.kron(np.eye(nc), pyr)))]
+    hh = [np.tile([0, 0, 0, 0, -cfg.fz_min], nc)]
+    tau_rows = np.hstack((M[act], -jc[:, act].T))
+    lim = cfg.torque_margin * idx.tau_max
+    G += [tau_rows, -tau_rows]
+    hh += [lim - h[act], lim + h[act]]
+    T = cfg.joint_horizon
+    jnt = m.dof_jntid[act]
+    lo_q, hi_q = m.jnt_range[jnt, 0], m.jnt_range[jnt, 1]
+    pred = data.qpos[m.jnt_qposadr[jnt]] + qv[act] * T
+    for i, dof in enumerate(act):
+        for sign, near, bound in (
+            (1.0, pred[i] > hi_q[i] - cfg.joint_zone, hi_q[i] - cfg.joint_margin),
+            (-1.0, pred[i] < lo_q[i] + cfg.joint_zone, lo_q[i] + cfg.joint_margin),
+        ):
+            if near:
+                row = np.zeros(nx)
+                row[dof] = sign
+                G.append(row[None])
+                hh.append([max(sign * 2.0 * (bound - pred[i]) / T**2, -cfg.joint_acc_cap)])
+
+    # Costs Σ w_k ‖A_k x − b_k‖² as (weights, rows, targets).
+    tasks = []
+    sum_f = np.hstack((np.zeros((3, nv)), np.tile(np.eye(3), nc) / idx.mass))
+    zdd = g.cm_z[0] * (cmd.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
+    cm_target = k * np.array([cmd.cm_acc[0], cmd.cm_acc[1], zdd + GRAVITY])
+    tasks.append((np.array([w.cm_xy, w.cm_xy, w.cm_z]), sum_f, cm_target))
+    rot = data.xmat[idx.root_body].reshape(3, 3)
+    pelvis = np.zeros((3, nx))
+    pelvis[:, 3:6] = rot
+    alpha = -g.pelvis[0] * rotation_error(data.xquat[idx.root_body]) - g.pelvis[1] * rot @ qv[3:6]
+    tasks.append((np.full(3, w.pelvis), pelvis, alpha))
+    posture = np.zeros((len(act), nx))
+    posture[np.arange(len(act)), act] = 1.0
+    q_nom = idx.nominal_qpos[m.jnt_qposadr[jnt]]
+    post = g.posture[0] * (q_nom - data.qpos[m.jnt_qposadr[jnt]]) - g.posture[1] * qv[act]
+    tasks.append((np.full(len(act), w.posture), posture, post))
+    for f in FEET:
+        if f in cmd.stance:
+            continue
+        acc = cmd.swing_acc.get(f, np.zeros(3))
+        rot_err = rotation_error(data.xquat[idx.foot_body[f]])
+        alpha_f = -g.foot_rot[0] * rot_err - g.foot_rot[1] * jac[f][3:] @ qv
+        rows = np.hstack((jac[f], np.zeros((6, 3 * nc))))
+        target = np.concatenate((acc, alpha_f)) - jdq[f]
+        tasks.append((np.repeat([w.swing_pos, w.swing_rot], 3), rows, target))
+    angmom = np.zeros((3, nv))
+    mujoco.mj_angmomMat(m, data, angmom, idx.root_body)
+    L = k * angmom @ qv
+    B = np.zeros((3, nx))
+    for i, s in enumerate(sites):
+        r = data.site_xpos[s] - com
+        B[:, nv + 3 * i : nv + 3 * i + 3] = [[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]]
+    tasks.append((np.full(3, w.angmom), B, -g.angmom * L))
+    P = np.diag(np.concatenate((np.full(nv, w.qdd_reg), np.full(3 * nc, w.force_reg))))
+    q = np.zeros(nx)
+    for wk, Ak, bk in tasks:
+        P += Ak.T @ (wk[:, None] * Ak)
+        q -= Ak.T @ (wk * bk)
+
+    Aeq, beq, Gin, hin = np.vstack(A), np.concatenate(b), np.vstack(G), np.concatenate(hh)
+    C = np.vstack((Aeq, Gin))
+    upper = np.concatenate((beq, hin))
+    lower = np.concatenate((beq, np.full(len(hin), -1e30)))
+    sense = np.concatenate((np.full(len(beq), 5), np.zeros(len(hin)))).astype(np.intc)
+    x, _, flag, _ = daqp.solve(P, q, C, upper, lower, sense)
+    assert flag > 0
+    tau = tau_rows @ x + h[act]
+    return np.clip(tau, -idx.tau_max, idx.tau_max)
+
+
+@pytest.fixture(scope="module")
+def recorded() -> list[tuple[np.ndarray, np.ndarray, WbcCommand, float]]:
+    """(qpos, qvel, command, mass scale) every 7th tick of a sway, a lift and a swing."""
+    plant = BipedPlant()
+    ctrl = plant.controller
+    build = ctrl.build
+    out: list[tuple[np.ndarray, np.ndarray, WbcCommand, float]] = []
+    ticks = [0]
+
+    def recording(data, command, com, com_vel):  # type: ignore[no-untyped-def]
+        ticks[0] += 1
+        if ticks[0] % 7 == 0:
+            out.append((data.qpos.copy(), data.qvel.copy(), command, ctrl.mass_scale))
+        return build(data, command, com, com_vel)
+
+    ctrl.build = recording  # type: ignore[method-assign]
+    plant.set_setpoints("cm_y", plant.state("left_foot_y").y)
+    plant.advance(0.6)
+    x0 = plant.state("right_foot_x").y
+    plant.set_support("left")
+    plant.set_setpoints("right_foot_z", 0.05)
+    plant.advance(0.2)
+    plant.set_setpoints("right_foot_x", x0 + 0.2)
+    plant.advance(0.2)
+    assert not plant.fallen
+    return out
+
+
+def test_torques_equal_the_reference_on_recorded_problems(recorded) -> None:
+    plant = BipedPlant()
+    model, index = plant.model, plant.index
+    wbc = WholeBodyController(model, index)
+    ref = WholeBodyController(model, index)
+    data = mujoco.MjData(model)
+    knee = model.joint("l_knee")
+    stances = set()
+    worst = 0.0
+    for i, (qpos, qvel, cmd, k) in enumerate(recorded):
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        if i % 10 == 3:  # a knee near its straight limit: joint-limit rows
+            data.qpos[knee.qposadr[0]] = 0.05
+            data.qvel[knee.dofadr[0]] = -1.0
+        mujoco.mj_forward(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        com = data.subtree_com[index.root_body].copy()
+        com_vel = data.subtree_linvel[index.root_body].copy()
+        wbc.mass_scale = ref.mass_scale = k
+        sol = wbc.step(data, cmd, com, com_vel)
+        assert sol.found, sol.status
+        tau_ref = reference_tau(ref, data, cmd, com, com_vel)
+        err = float(np.max(np.abs(sol.tau - tau_ref)) / np.max(np.abs(tau_ref)))
+        worst = max(worst, err)
+        assert err <= RTOL, (i, cmd.stance, err)
+        stances.add(cmd.stance)
+    assert stances == {("left", "right"), ("left",)}
+    assert len(recorded) > 100
+    assert any(k != 1.0 for *_, k in recorded)  # the mass estimate scaled the model
+    print(f"worst relative torque difference {worst:.2e} over {len(recorded)} problems")
