@@ -144,9 +144,10 @@ class WbcCommand:
 class WbcProblem:
     """One tick's QP, in the two-sided form ``lower ≤ C x ≤ upper`` that DAQP takes.
 
-    Rows of ``C``: the equalities (``lower = upper``, ``sense`` 5), the friction pyramids
-    (``lower = −∞``), the torque limits ``−τ_lim − h_a ≤ (M_a, −J_c,aᵀ) x ≤ τ_lim − h_a``
-    (two-sided, one row per actuator) and the joint-limit rows. The arrays are the
+    Rows of ``C``: the equalities (``lower = upper``, ``sense`` 5: the stance soles', then
+    the floating base's), the torque limits ``−τ_lim − h_a ≤ (M_a, −J_c,aᵀ) x ≤ τ_lim −
+    h_a`` (two-sided, one row per actuator), the friction pyramids (``lower = −∞``) and
+    the joint-limit rows. The arrays are the
     controller's buffers, rewritten by the next :meth:`WholeBodyController.build` for the
     same stance: solve a problem before building the next.
 
@@ -203,7 +204,7 @@ class WbcProblem:
     def G(self) -> np.ndarray:
         """Inequalities of the one-sided form ``G x ≤ h`` (qpsolvers), shape (n_ineq, nx).
 
-        Rows: pyramids, torque upper, torque lower (negated), joint rows.
+        Rows: torque upper, torque lower (negated), pyramids, joint rows.
         """
         t, nu = self.tau_row, len(self.tau_offset)
         return np.vstack((self.C[self.n_eq : t + nu], -self.C[t : t + nu], self.C[t + nu :]))
@@ -246,31 +247,37 @@ class WbcSolution:
 class _Template:
     """The QP's buffers for one support mode, with the entries it fixes filled once.
 
-    Constraint rows ``C``: equalities (6 floating-base + 6 per stance sole), pyramids
-    (constant), torque rows, up to ``nu`` joint-limit rows; ``upper``/``lower``/``sense``
-    alike. The cost's constant part ``P_const`` and the buffers the rest goes to.
+    Constraint rows ``C``: the stance soles' equalities (6 per foot), the floating-base
+    equalities and the torque rows (one block: ``(M, −J_cᵀ)`` on the base and actuated
+    dofs), the pyramids (constant), up to ``nu`` joint-limit rows; ``upper``/``lower``/
+    ``sense`` alike. The cost's constant blocks and the views every tick writes through.
     """
 
     sites: tuple[int, ...]
     sites_ix: np.ndarray  # (nc,)
-    swing: tuple[str, ...]
+    swing: tuple[int, ...]  # rows 6 i of the sole Jacobians of the swing feet
     nc: int
     nx: int
     n_eq: int
     tau_row: int
     joint_row: int
-    C: np.ndarray  # (n_eq + 5 nc + 2 nu, nx)
-    upper: np.ndarray  # (n_eq + 5 nc + 2 nu,)
-    lower: np.ndarray  # (n_eq + 5 nc + 2 nu,)
-    sense: np.ndarray  # (n_eq + 5 nc + 2 nu,) DAQP kinds
-    P: np.ndarray  # (nx, nx)
-    P_const: np.ndarray  # (nx, nx): the part fixed by the support mode
+    C: np.ndarray  # (n_eq + nu + 5 nc + nu, nx)
+    upper: np.ndarray  # (m_max,)
+    lower: np.ndarray  # (m_max,)
+    sense: np.ndarray  # (m_max,) DAQP kinds
+    P: np.ndarray  # (nx, nx); the q̈-f blocks stay zero
+    P_qq: np.ndarray  # (nv, nv) constant part of the q̈ block
+    P_ff: np.ndarray  # (3 nc, 3 nc) constant part of the force block
     q: np.ndarray  # (nx,)
     jc: np.ndarray  # (3 nc, nv) corner Jacobians
-    B: np.ndarray  # (3, nc, 3) angular-momentum rows
+    jc_rows: list[np.ndarray]  # (3, nv) views of jc, one per corner
+    stance: slice | np.ndarray  # rows of the stance soles in the controller's (24, nv) stack
+    cross: np.ndarray  # (9 nc, 3 nc): B (flattened) = cross @ arms (flattened), √w_L in
+    arm: np.ndarray  # (nc, 3)
+    B: np.ndarray  # (3, 3 nc) √w_L [p_i − c]× per corner
     jw: np.ndarray  # (6, nv) weighted swing-sole Jacobian
     tw: np.ndarray  # (6,) weighted swing-sole target
-    swing_scale: np.ndarray  # (6, 1) sqrt of the swing weights
+    views: tuple[np.ndarray, ...]  # C, upper, lower, sense without joint-limit rows
     joint_rows: int = 0  # joint-limit rows written on the last tick
 
 
@@ -315,7 +322,7 @@ class WholeBodyController:
         self.model = model
         self.index = index
         self.config = config or WbcConfig()
-        nv = model.nv
+        nv, w = model.nv, self.config.weights
         self._M = np.zeros((nv, nv))  # (nv, nv)
         self._h = np.zeros(nv)  # (nv,) qfrc_bias − qfrc_passive
         self._angmom = np.zeros((3, nv))  # (3, nv)
@@ -336,10 +343,29 @@ class WholeBodyController:
         self._hi_zone = self._q_hi - self.config.joint_zone  # (nu,) [rad]
         self._lo_zone = self._q_lo + self.config.joint_zone  # (nu,) [rad]
         self._pred = np.zeros(len(act))  # (nu,)
-        # Sole Jacobians per foot, computed once per tick for the equalities and the costs.
-        self._jac = {f: np.zeros((6, nv)) for f in FEET}  # (6, nv)
-        self._jdot = np.zeros((6, nv))  # (6, nv)
-        self._jdq = {f: np.zeros(6) for f in FEET}  # J̇ q̇, (6,)
+        self._mid_zone = 0.5 * (self._hi_zone + self._lo_zone)  # (nu,) [rad]
+        self._half_zone = 0.5 * (self._hi_zone - self._lo_zone)  # (nu,) [rad]
+        self._dist = np.zeros(len(act))  # (nu,)
+        self._inv_tau_max = 1.0 / index.tau_max  # (nu,)
+        # The rows of M on the base and actuated dofs, and their bounds: 0 (floating base,
+        # equalities) and ±τ_lim (torques).
+        mt = np.concatenate((np.arange(6), act))
+        self._mt: slice | np.ndarray = (
+            slice(0, mt.size) if np.array_equal(mt, range(mt.size)) else mt
+        )
+        self._mt_up = np.concatenate((np.zeros(6), self._tau_limit))
+        self._mt_lo = np.concatenate((np.zeros(6), -self._tau_limit))
+        # Sole Jacobians J_i (rows 6 i) and J̇_i (rows 12 + 6 i) of foot i, computed once
+        # per tick for the equalities and the costs, and the views MuJoCo writes through.
+        K = np.zeros((12 * len(FEET), nv))
+        self._K, self._v = K, np.zeros(12 * len(FEET))  # (24, nv), (24,): (J q̇, J̇ q̇)
+        self._sole_views = [
+            (tuple(K[r : r + 3] for r in (6 * i, 6 * i + 3, 12 + 6 * i, 15 + 6 * i)), s, b)
+            for i, (s, b) in enumerate((index.sole_site[f], index.foot_body[f]) for f in FEET)
+        ]
+        self._foot_bodies = [index.foot_body[f] for f in FEET]
+        self._swing_scale = np.repeat(np.sqrt([w.swing_pos, w.swing_rot]), 3)[:, None]  # (6, 1)
+        self._pel, self._post, self._ang = np.zeros(3), np.zeros(len(act)), np.zeros(3)
         self._cm_t = np.zeros(3)  # (3,) CM rows' weighted targets
         self.last_tau = np.zeros(model.nu)  # (nu,)
         self.fallbacks = 0
@@ -370,26 +396,19 @@ class WholeBodyController:
         """
         self._forced_failures = int(n)
 
-    def _sole_jacobians(self, data: mujoco.MjData, foot: str) -> tuple[np.ndarray, np.ndarray]:
-        """6-D Jacobian of a sole centre and ``J̇ q̇``, shapes (6, nv), (6,) (buffers)."""
-        m, idx = self.model, self.index
-        site = idx.sole_site[foot]
-        jac, jdot = self._jac[foot], self._jdot  # rows of C-contiguous arrays: contiguous
-        mujoco.mj_jacSite(m, data, jac[:3], jac[3:], site)
-        mujoco.mj_jacDot(m, data, jdot[:3], jdot[3:], data.site_xpos[site], idx.foot_body[foot])
-        np.matmul(jdot, data.qvel, out=self._jdq[foot])
-        return jac, self._jdq[foot]
-
     def build(
         self, data: mujoco.MjData, command: WbcCommand, com: np.ndarray, com_vel: np.ndarray
     ) -> WbcProblem:
         """Build this tick's QP from data whose kinematics and velocities are current.
 
         The cost ``Σ_k w_k ‖A_k x − b_k‖² + reg`` is assembled as ``P = Σ w_k A_kᵀ A_k +
-        reg``, ``q = −Σ w_k A_kᵀ b_k`` block by block: the CM rows (over the forces), the
-        posture rows (unit rows on the actuated dofs) and the pelvis rows (``R`` on the
-        angular dofs, ``RᵀR = I``) give a constant ``P`` part, cached with the support mode;
-        only the swing soles' ``Jᵀ J`` and the angular momentum's ``Bᵀ B`` change per tick.
+        reg``, ``q = −Σ w_k A_kᵀ b_k`` block by block. No task couples q̈ and f, so ``P``
+        is block diagonal. The CM rows (over the forces), the posture rows (unit rows on
+        the actuated dofs) and the pelvis rows (``R`` on the angular dofs, ``RᵀR = I``)
+        give constant blocks, cached with the support mode; only the swing soles' ``Jᵀ J``
+        and the angular momentum's ``Bᵀ B`` change per tick. Since the pelvis' rotation
+        vector e is the axis of its rotation R, ``Rᵀ e = e`` and the pelvis' cost vector
+        ``−w Rᵀ α`` with ``α = −k_p e − k_d R q̇_ω`` is ``w (k_p e + k_d q̇_ω)``.
 
         Args:
             data: MuJoCo data after ``mj_step1``.
@@ -403,16 +422,11 @@ class WholeBodyController:
         t0 = time.perf_counter()
         m, idx, cfg = self.model, self.index, self.config
         w, g = cfg.weights, cfg.gains
-        nv = m.nv
         qvel = data.qvel
         stance = command.stance
         tpl = self._template(stance)
-        act = self._act_ix
-        nu = len(self._act)
-        C, up, lo = tpl.C, tpl.upper, tpl.lower
-
-        M, h = self._M, self._h
-        k_m = self.mass_scale
+        C, up, lo, s, nv = tpl.C, tpl.upper, tpl.lower, tpl.n_eq - 6, m.nv
+        M, h, K, k_m = self._M, self._h, self._K, self.mass_scale
         mujoco.mj_fullM(m, data, M)
         if k_m != 1.0:  # links k times heavier: M and the bias forces scale by k
             M *= k_m
@@ -420,95 +434,96 @@ class WholeBodyController:
             h -= data.qfrc_passive
         else:
             np.subtract(data.qfrc_bias, data.qfrc_passive, out=h)
-        jc = tpl.jc
-        for k, site in enumerate(tpl.sites):
-            mujoco.mj_jacSite(m, data, jc[3 * k : 3 * k + 3], None, site)
-        for foot in FEET:
-            self._sole_jacobians(data, foot)
+        for row, site in zip(tpl.jc_rows, tpl.sites, strict=True):
+            mujoco.mj_jacSite(m, data, row, None, site)
+        # Sole Jacobians J (rows 6 i) and J̇ (rows 12 + 6 i) of foot i; v = (J q̇, J̇ q̇).
+        for (jp, jr, dp, dr), site, body in self._sole_views:
+            mujoco.mj_jacSite(m, data, jp, jr, site)
+            mujoco.mj_jacDot(m, data, dp, dr, data.site_xpos[site], body)
+        v = np.matmul(K, qvel, out=self._v)
 
-        # Equalities: floating-base rows M_b q̈ − J_c,bᵀ f = −h_b; still stance soles.
-        C[:6, :nv] = M[:6]
-        np.negative(jc[:, :6].T, out=C[:6, nv:])
-        np.negative(h[:6], out=up[:6])
-        for k, foot in enumerate(stance):
-            r = 6 + 6 * k
-            jac = self._jac[foot]
-            C[r : r + 6, :nv] = jac
-            up[r : r + 6] = -self._jdq[foot] - g.stance_vel * (jac @ qvel)
-        lo[: tpl.n_eq] = up[: tpl.n_eq]
+        # Stance soles still: J_s q̈ = −J̇_s q̇ − k_v J_s q̇ (equalities, first).
+        sr = tpl.stance
+        C[:s, :nv] = K[sr]
+        np.multiply(v[sr], -g.stance_vel, out=up[:s])
+        up[:s] -= v[12:][sr]
+        lo[:s] = up[:s]
+        # One block of rows on the base and actuated dofs: (M, −J_cᵀ) x, with the bounds
+        # −h_b (floating base, equalities) and ±τ_lim − h_a (torques, two-sided).
+        r1 = s + len(self._mt_lo)
+        C[s:r1, :nv] = M[self._mt]
+        np.negative(tpl.jc[:, self._mt].T, out=C[s:r1, nv:])
+        hb = h[self._mt]
+        np.subtract(self._mt_up, hb, out=up[s:r1])
+        np.subtract(self._mt_lo, hb, out=lo[s:r1])
+        n_rows = self._joint_limit_rows(data, tpl)
 
-        # Torque rows −τ_lim ≤ M_a q̈ + h_a − J_c,aᵀ f ≤ τ_lim, two-sided; pyramids are fixed.
-        t = tpl.tau_row
-        ha = h[act]
-        C[t : t + nu, :nv] = M[act]
-        np.negative(jc[:, act].T, out=C[t : t + nu, nv:])
-        np.subtract(self._tau_limit, ha, out=up[t : t + nu])
-        np.subtract(-self._tau_limit, ha, out=lo[t : t + nu])
-        n_rows = tpl.joint_row + self._joint_limit_rows(data, tpl)
-
-        # Costs. The constant part of P (CM, pelvis, posture rows, regularization):
+        # Costs. The q̈ block: the swing soles' Jᵀ J (if any) on the constant part.
         P, q = tpl.P, tpl.q
-        np.copyto(P, tpl.P_const)
-        # m c̈ = Σ f + m g  ⇒  Σ f / m = c̈ − g: the SISO channels enter here;
-        # q_f = −Σ_i w_i t_i ∂(Σf_i/m)/∂f = −w_i t_i / m on every corner's component i.
-        zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
-        cm_t = self._cm_t
-        cm_t[0] = w.cm_xy * command.cm_acc[0]
-        cm_t[1] = w.cm_xy * command.cm_acc[1]
-        cm_t[2] = w.cm_z * (zdd + GRAVITY)
-        cm_t *= -k_m / idx.mass  # Σf/m = k (c̈ − g) for a mass k m
-        q[nv:].reshape(-1, 3)[:] = cm_t
-        q[:nv] = 0.0
-        # Pelvis: the free joint's angular dofs are in the body frame, so the world angular
-        # acceleration is R q̈[3:6] exactly: q = −w Rᵀ α.
+        qq = q[:nv]
+        for r in tpl.swing:
+            jac = K[r : r + 6]
+            jw = np.multiply(jac, self._swing_scale, out=tpl.jw)  # (6, nv): sqrt(w) J
+            pqq = P[:nv, :nv]
+            np.matmul(jw.T, jw, out=pqq)
+            pqq += tpl.P_qq
+            # Target a − J̇ q̇ with a = (asked, −k_p e − k_d ω), weighted: sqrt(w) (…).
+            tw = tpl.tw
+            acc = command.swing_acc.get(FEET[r // 6])
+            tw[:3] = 0.0 if acc is None else acc
+            quat = data.xquat[self._foot_bodies[r // 6]]
+            np.multiply(rotation_error(quat), -g.foot_rot[0], out=tw[3:])
+            tw[3:] -= g.foot_rot[1] * v[r + 3 : r + 6]
+            tw -= v[12 + r : 18 + r]
+            tw *= self._swing_scale[:, 0]
+            np.matmul(tw, jw, out=qq)
+            np.negative(qq, out=qq)
+        # Pelvis q = w (k_p e + k_d q̇_ω) (see above); posture towards the keyframe:
+        # q = −w (k_p (q_0 − q) − k_d q̇) on the actuated dofs.
         root = idx.root_body
-        rot = data.xmat[root].reshape(3, 3)
-        omega = rot @ qvel[3:6]
-        alpha = -g.pelvis[0] * rotation_error(data.xquat[root]) - g.pelvis[1] * omega
-        q[3:6] = -w.pelvis * (alpha @ rot)
-        # Posture towards the keyframe: q = −w (kp (q_0 − q) − kd q̇) on the actuated dofs.
-        post = g.posture[0] * (self._nominal_q - data.qpos[self._q_ix]) - g.posture[1] * qvel[act]
-        q[act] = -w.posture * post
-        for foot in tpl.swing:
-            jac, bias = self._jac[foot], self._jdq[foot]
-            acc = command.swing_acc.get(foot)
-            acc_p = -bias[:3] if acc is None else acc - bias[:3]
-            omega_f = jac[3:] @ qvel
-            alpha_f = (
-                -g.foot_rot[0] * rotation_error(data.xquat[idx.foot_body[foot]])
-                - g.foot_rot[1] * omega_f
-            )
-            jw = tpl.jw  # (6, nv): sqrt(w) J
-            np.multiply(jac, tpl.swing_scale, out=jw)
-            P[:nv, :nv] += jw.T @ jw
-            tw = tpl.tw  # (6,): sqrt(w) (a − J̇ q̇)
-            tw[:3] = acc_p
-            tw[3:] = alpha_f - bias[3:]
-            tw *= tpl.swing_scale[:, 0]
-            q[:nv] -= tw @ jw
+        pel = np.multiply(qvel[3:6], w.pelvis * g.pelvis[1], out=self._pel)
+        pel += (w.pelvis * g.pelvis[0]) * rotation_error(data.xquat[root])
+        post = np.subtract(data.qpos[self._q_ix], self._nominal_q, out=self._post)
+        post *= w.posture * g.posture[0]
+        post += (w.posture * g.posture[1]) * qvel[self._act_ix]
+        if tpl.swing:
+            qq[3:6] += pel
+            qq[self._act_ix] += post
+        else:
+            qq[3:6] = pel
+            qq[self._act_ix] = post
+        # The force block. m c̈ = Σ f + m g ⇒ Σ f / m = k (c̈ − g) for a mass k m: the SISO
+        # channels enter here; q_f = −w_i t_i k / m on every corner's component i.
         # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i = B f, asked to be −k_L L.
+        arm = np.subtract(data.site_xpos[tpl.sites_ix], com, out=tpl.arm)
+        B = tpl.B  # (3, 3 nc), scaled by sqrt(w_L)
+        np.matmul(tpl.cross, arm.reshape(-1), out=B.reshape(-1))
+        pff = P[nv:, nv:]
+        np.matmul(B.T, B, out=pff)
+        pff += tpl.P_ff
         mujoco.mj_angmomMat(m, data, self._angmom, root)
-        ang = self._angmom @ qvel  # (3,)
-        if k_m != 1.0:
-            ang *= k_m
-        arm = data.site_xpos[tpl.sites_ix] - com  # (nc, 3)
-        B = tpl.B  # (3, nc, 3): [arm]× per corner
-        B[0, :, 1], B[0, :, 2] = -arm[:, 2], arm[:, 1]
-        B[1, :, 0], B[1, :, 2] = arm[:, 2], -arm[:, 0]
-        B[2, :, 0], B[2, :, 1] = -arm[:, 1], arm[:, 0]
-        B2 = B.reshape(3, -1)  # (3, 3 nc)
-        P[nv:, nv:] += w.angmom * (B2.T @ B2)
-        q[nv:] += (w.angmom * g.angmom) * (ang @ B2)
+        ang = np.matmul(self._angmom, qvel, out=self._ang)  # (3,)
+        qf = np.matmul(ang, B, out=q[nv:])
+        qf *= g.angmom * math.sqrt(w.angmom) * k_m
+        zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
+        cm_t, c = self._cm_t, -k_m / idx.mass
+        cm_t[0] = c * w.cm_xy * command.cm_acc[0]
+        cm_t[1] = c * w.cm_xy * command.cm_acc[1]
+        cm_t[2] = c * w.cm_z * (zdd + GRAVITY)
+        qf.reshape(-1, 3)[:] += cm_t
+        views = tpl.views
+        if n_rows != tpl.joint_row:
+            views = (C[:n_rows], up[:n_rows], lo[:n_rows], tpl.sense[:n_rows])
         return WbcProblem(
             P=P,
             q=q,
-            C=C[:n_rows],
-            upper=up[:n_rows],
-            lower=lo[:n_rows],
-            sense=tpl.sense[:n_rows],
+            C=views[0],
+            upper=views[1],
+            lower=views[2],
+            sense=views[3],
             n_eq=tpl.n_eq,
-            tau_row=t,
-            tau_offset=ha,
+            tau_row=tpl.tau_row,
+            tau_offset=h[self._act_ix],
             nv=nv,
             stance=stance,
             build_time=time.perf_counter() - t0,
@@ -519,10 +534,10 @@ class WholeBodyController:
 
         Solved for q̈: ``q̈ ≤ 2 (q_max − margin − q − q̇ T) / T²``, the bound capped at
         ``−joint_acc_cap`` so that it never asks for the impossible. Rows go after the
-        torque rows of the template's buffers.
+        pyramids in the template's buffers.
 
         Returns:
-            The number of rows written.
+            The number of rows of the problem.
         """
         cfg = self.config
         T = cfg.joint_horizon
@@ -533,10 +548,16 @@ class WholeBodyController:
         if tpl.joint_rows:  # clear last tick's rows
             tpl.C[j0 : j0 + tpl.joint_rows] = 0.0
             tpl.joint_rows = 0
+        # Far from the zones (|q + q̇ T − middle| < half the zone-free range): no rows.
+        dist = np.subtract(pred, self._mid_zone, out=self._dist)
+        np.abs(dist, out=dist)
+        dist -= self._half_zone
+        if dist.max() < -1e-9:
+            return j0
         near_hi = pred > self._hi_zone
         near_lo = pred < self._lo_zone
         if not (near_hi.any() or near_lo.any()):
-            return 0
+            return j0
         upper, lower = np.flatnonzero(near_hi), np.flatnonzero(near_lo)
         k = upper.size + lower.size
         rows = tpl.C[j0 : j0 + k]
@@ -550,7 +571,7 @@ class WholeBodyController:
             -2.0 * (self._q_lo[lower] + cfg.joint_margin - pred[lower]) / T**2, -cfg.joint_acc_cap
         )
         tpl.joint_rows = k
-        return k
+        return j0 + k
 
     def _template(self, stance: tuple[str, ...]) -> _Template:
         """The QP's buffers for a support mode, with what it fixes filled (cached)."""
@@ -559,58 +580,65 @@ class WholeBodyController:
             return tpl
         idx, w = self.index, self.config.weights
         nv, nu = self.model.nv, len(self._act)
-        swing = tuple(f for f in FEET if f not in stance)
         sites = tuple(s for f in stance for s in idx.corner_sites[f])
         nc = len(sites)
         nx = nv + 3 * nc
-        n_eq = 6 + 6 * len(stance)
-        fric = n_eq
-        tau_row = fric + 5 * nc
-        joint_row = tau_row + nu
+        n_eq = 6 * len(stance) + 6
+        fric = n_eq + nu
+        joint_row = fric + 5 * nc
         m_max = joint_row + nu  # a joint is near one limit at a time
         C = np.zeros((m_max, nx))
         for k in range(nc):
             C[fric + 5 * k : fric + 5 * k + 5, nv + 3 * k : nv + 3 * k + 3] = self._pyramid
         upper = np.zeros(m_max)
         lower = np.full(m_max, -1e30)  # one-sided rows: no lower bound
-        upper[fric + 4 : tau_row : 5] = -self.config.fz_min  # −fz ≤ −fz_min
+        upper[fric + 4 : joint_row : 5] = -self.config.fz_min  # −fz ≤ −fz_min
         sense = np.zeros(m_max, dtype=np.intc)
         sense[:n_eq] = 5  # DAQP: active and immutable, an equality
-        # Constant part of P: Σf/m rows (CM), w·I on the pelvis' angular dofs (RᵀR = I),
-        # w on the posture rows, and the regularization.
+        # Constant blocks of P: Σf/m rows (CM) and the force regularization; w·I on the
+        # pelvis' angular dofs (RᵀR = I), w on the posture rows and the q̈ regularization.
         sum_f = np.tile(np.eye(3), nc) / idx.mass  # (3, 3 nc): Σ f / m
-        P_const = np.zeros((nx, nx))
         wcm = np.array([w.cm_xy, w.cm_xy, w.cm_z])
-        P_const[nv:, nv:] = sum_f.T @ (wcm[:, None] * sum_f)
-        diag = np.concatenate((np.full(nv, w.qdd_reg), np.full(3 * nc, w.force_reg)))
+        P_ff = sum_f.T @ (wcm[:, None] * sum_f) + w.force_reg * np.eye(3 * nc)
+        diag = np.full(nv, w.qdd_reg)
         diag[3:6] += w.pelvis
         diag[self._act] += w.posture
-        P_const[np.arange(nx), np.arange(nx)] += diag
         P = np.zeros((nx, nx))
-        scale = np.concatenate(
-            (np.full(3, np.sqrt(w.swing_pos)), np.full(3, np.sqrt(w.swing_rot)))
-        )[:, None]  # (6, 1)
+        P[:nv, :nv] = np.diag(diag)
+        rows = np.concatenate([np.arange(6) + 6 * FEET.index(f) for f in stance])  # of K
+        contiguous = np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size))
+        # [r]× as a map of r: ([r]×)_ab = −ε_abc r_c, per corner, times sqrt(w_L).
+        cross = np.zeros((3, nc, 3, nc, 3))
+        for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # ε_abc = 1, ε_acb = −1
+            cross[a, range(nc), b, range(nc), c] = -1.0
+            cross[a, range(nc), c, range(nc), b] = 1.0
+        jc = np.zeros((3 * nc, nv))
         tpl = _Template(
             sites=sites,
             sites_ix=np.array(sites, dtype=int),
-            swing=swing,
+            swing=tuple(6 * i for i, f in enumerate(FEET) if f not in stance),
             nc=nc,
             nx=nx,
             n_eq=n_eq,
-            tau_row=tau_row,
+            tau_row=n_eq,
             joint_row=joint_row,
             C=C,
             upper=upper,
             lower=lower,
             sense=sense,
             P=P,
-            P_const=P_const,
+            P_qq=P[:nv, :nv].copy(),
+            P_ff=P_ff,
             q=np.zeros(nx),
-            jc=np.zeros((3 * nc, nv)),
-            B=np.zeros((3, nc, 3)),
+            jc=jc,
+            jc_rows=[jc[3 * k : 3 * k + 3] for k in range(nc)],
+            stance=slice(rows[0], rows[-1] + 1) if contiguous else rows,
+            cross=math.sqrt(w.angmom) * cross.reshape(9 * nc, 3 * nc),
+            arm=np.zeros((nc, 3)),
+            B=np.zeros((3, 3 * nc)),
             jw=np.zeros((6, nv)),
             tw=np.zeros(6),
-            swing_scale=scale,
+            views=(C[:joint_row], upper[:joint_row], lower[:joint_row], sense[:joint_row]),
         )
         self._templates[stance] = tpl
         return tpl
@@ -640,7 +668,7 @@ class WholeBodyController:
                     xd, _, flag, _ = daqp.solve(
                         problem.P, problem.q, problem.C, problem.upper, problem.lower, problem.sense
                     )
-                    if flag > 0 and np.all(np.isfinite(xd)):
+                    if flag > 0 and np.isfinite(xd).all():
                         x = xd
                 else:
                     x = self._solve_qpsolvers(problem)
@@ -665,10 +693,13 @@ class WholeBodyController:
                 build_time=problem.build_time,
                 solve_time=solve_time,
             )
-        tau = problem.tau_map @ x + problem.tau_offset
-        ratio = float(np.max(np.abs(tau) / tau_max))
+        t, nu = problem.tau_row, len(problem.tau_offset)
+        tau = np.matmul(problem.C[t : t + nu], x)
+        tau += problem.tau_offset
+        ratio = float((np.abs(tau) * self._inv_tau_max).max())
         # The QP keeps |τ| ≤ margin·τ_max; clipping only guards against solver tolerance.
-        np.clip(tau, -tau_max, tau_max, out=tau)
+        if ratio > 1.0:
+            np.clip(tau, -tau_max, tau_max, out=tau)
         self.last_tau = tau
         self.last_status = "ok"
         return WbcSolution(
