@@ -58,6 +58,13 @@ class DispatchConfig:
             deepest input (0: whenever it is admissible). The paper's setpoint aims at
             the goal's edge when its centre is out of reach, and a handover state on a
             section's edge does not survive a real plant's model error.
+        terminal_margin: ``target`` firing: an event no activity starts at (the plan's
+            end) fires before its target as soon as every activity finishing there is
+            this far inside its goal [m, m/s] (inf: never, every duration is the chosen
+            one). There is no handover to protect there, and on a real plant waiting for
+            the target only lets noise carry a settled state out again: the ten-step
+            walk's ``stop`` on the biped with model errors was 13 of 20 failures in 200
+            runs. The biped's preset (:data:`PRESETS` ``biped``) uses 2 mm.
         tick_budget: the dispatcher's work a tick may take [s] before it counts as an
             overrun in the report; None: the control period. Overruns are counted, not
             acted on: on a simulated plant time does not stall, so the ticks stay on
@@ -72,6 +79,7 @@ class DispatchConfig:
     aim_margin: float = 1e-6  # [m]
     window_tolerance: float = 1e-9  # [s]
     keep_margin: float = 0.1  # [m, m/s]
+    terminal_margin: float = math.inf  # [m, m/s]
     tick_budget: float | None = None  # [s]
 
     def __post_init__(self) -> None:
@@ -83,6 +91,8 @@ class DispatchConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise DispatchError(f"{name} must be finite and >= 0; got {value!r}")
+        if not self.terminal_margin >= 0.0:  # inf allowed (off); NaN refused
+            raise DispatchError(f"terminal_margin must be >= 0; got {self.terminal_margin!r}")
         budget = self.tick_budget
         if budget is not None and not (math.isfinite(budget) and budget > 0.0):
             raise DispatchError(f"tick_budget must be finite and > 0 [s]; got {budget!r}")
@@ -97,11 +107,13 @@ class DispatchConfig:
         return replace(self, **changes)  # type: ignore[arg-type]
 
 
-#: Named configurations: ``greedy`` (the ideal plant's default), ``target`` (the biped's:
-#: a state on its section's edge does not survive the real plant's handover) and
-#: ``paper`` (no re-timing: the dispatcher of Hofmann & Williams, a baseline).
+#: Named configurations: ``greedy`` (the ideal plant's default), ``target`` (a state on its
+#: section's edge does not survive a real plant's handover), ``biped`` (``target``, and the
+#: plan's end fires once its states are 2 mm inside their goals) and ``paper`` (no
+#: re-timing: the dispatcher of Hofmann & Williams, a baseline).
 PRESETS: dict[str, DispatchConfig] = {
     "greedy": DispatchConfig(),
     "target": DispatchConfig(fire="target"),
+    "biped": DispatchConfig(fire="target", terminal_margin=0.002),
     "paper": DispatchConfig(retime=False),
 }

@@ -387,6 +387,8 @@ class Dispatcher:
         # just crossed into its goal hands its successor a state on a section's edge).
         early = self.tick < self.target.get(event, self.tick)
         need = self.config.early_margin if early else -tolerance
+        if early and not self.starting[event]:  # the plan's end: no handover to protect
+            need = min(need, self.config.terminal_margin)
         if early and not math.isfinite(need):
             return False
         # No joint choice beats a member's own best tube goal: a cheap test first.

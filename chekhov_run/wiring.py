@@ -53,12 +53,12 @@ PLANTS: tuple[PlantKind, ...] = ("ideal", "biped")
 
 
 def default_config(kind: str) -> DispatchConfig:
-    """Return the dispatcher preset of a plant: ``target`` firing on the biped, else greedy.
+    """Return the dispatcher preset of a plant: ``biped`` (target firing) on the biped, else greedy.
 
     On the biped a state that has just crossed into its goal hands its successor a state
     on a section's edge, which the real plant's handover does not survive.
     """
-    return PRESETS["target"] if kind == "biped" else PRESETS["greedy"]
+    return PRESETS["biped"] if kind == "biped" else PRESETS["greedy"]
 
 
 def initial_states(

@@ -316,6 +316,25 @@ def test_fire_at_target_keeps_the_chosen_durations(
     assert_schedule_is_consistent(qcp, report)
 
 
+def test_with_a_terminal_margin_only_the_plans_end_fires_before_its_target(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    qcp = plans["walk-2-steps"]
+    target, _ = dispatch(qcp, fire="target")
+    early, _ = dispatch(qcp, fire="target", terminal_margin=0.002)
+    assert target.succeeded and early.succeeded, (target.abort, early.abort)
+    fired = {e.name: e.time for e in target.events}
+    fired_early = {e.name: e.time for e in early.events}
+    last = qcp.events[-1]
+    assert last == "stop" and fired_early[last] < fired[last] - 0.05  # [s] settled sooner
+    for name, time in fired.items():  # every other event where the target put it
+        if name != last:
+            assert fired_early[name] == pytest.approx(time), name
+    ending = [a for a in early.activities if qcp.activities[a.name].finish == last]
+    assert ending and all(a.duration < a.initial_duration for a in ending)
+    assert_schedule_is_consistent(qcp, early)
+
+
 def test_packed_section_margins_match_each_polygon(
     plans: dict[str, QualitativeControlPlan],
 ) -> None:
