@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import statistics
 import tempfile
 import time
@@ -37,6 +38,9 @@ RUNS = [
 ]
 #: Runs per configuration; the medians are printed (the machine is shared and noisy).
 REPEATS = 3
+#: Set (to anything) to print only the cost table: ``BENCH_BIPED_COSTS_ONLY=1 python -m
+#: benchmarks biped`` skips the lift-offs, the tracking and the ZMP limits.
+COSTS_ONLY = "BENCH_BIPED_COSTS_ONLY"
 
 
 def bare_step_cost(n: int = 3000) -> float:
@@ -146,6 +150,13 @@ def liftoff_kicks() -> None:
 
 
 def main() -> None:
+    if not os.environ.get(COSTS_ONLY):
+        details()
+    costs()
+
+
+def details() -> None:
+    """The lift-off errors, the tracking of the SISO laws and the ZMP limits."""
     liftoff_kicks()
     print("tracking of the SISO laws (1 kHz, daqp):")
     print(
@@ -168,6 +179,10 @@ def main() -> None:
                 f" measured CoP {z.cop_at_free * 1e3:.1f} mm / {z.cop_at_bound * 1e3:.1f} mm"
             )
     print()
+
+
+def costs() -> None:
+    """Per-tick costs of the stepping scenario per backend and rate (medians of REPEATS)."""
     available = set(qpsolvers.available_solvers)
     floor = bare_step_cost() * 1e6
     print(f"bare mj_step (zero torques): {floor:.1f} [µs]")

@@ -342,17 +342,14 @@ class WholeBodyController:
         self._q_ix: slice | np.ndarray = slice(adr[0], adr[0] + adr.size) if contiguous_q else adr
         self._hi_zone = self._q_hi - self.config.joint_zone  # (nu,) [rad]
         self._lo_zone = self._q_lo + self.config.joint_zone  # (nu,) [rad]
-        self._pred = np.zeros(len(act))  # (nu,)
         self._mid_zone = 0.5 * (self._hi_zone + self._lo_zone)  # (nu,) [rad]
         self._half_zone = 0.5 * (self._hi_zone - self._lo_zone)  # (nu,) [rad]
-        self._dist = np.zeros(len(act))  # (nu,)
+        self._pred, self._dist = np.zeros(len(act)), np.zeros(len(act))  # (nu,), (nu,)
         self._inv_tau_max = 1.0 / index.tau_max  # (nu,)
         # The rows of M on the base and actuated dofs, and their bounds: 0 (floating base,
         # equalities) and ±τ_lim (torques).
         mt = np.concatenate((np.arange(6), act))
-        self._mt: slice | np.ndarray = (
-            slice(0, mt.size) if np.array_equal(mt, range(mt.size)) else mt
-        )
+        self._mt = slice(0, mt.size) if np.array_equal(mt, range(mt.size)) else mt
         self._mt_up = np.concatenate((np.zeros(6), self._tau_limit))
         self._mt_lo = np.concatenate((np.zeros(6), -self._tau_limit))
         # Sole Jacobians J_i (rows 6 i) and J̇_i (rows 12 + 6 i) of foot i, computed once
