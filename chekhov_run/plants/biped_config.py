@@ -72,6 +72,10 @@ class BipedConfig:
             raise PlantError(
                 f"swing_ramp must be a finite duration >= 0 [s]; got {self.swing_ramp}"
             )
+        if not (np.isfinite(self.mass_estimate) and self.mass_estimate >= 0.0):
+            raise PlantError(
+                f"mass_estimate must be a finite time constant >= 0 [s]; got {self.mass_estimate}"
+            )
         if self.model_error is not None and not isinstance(self.model_error, ModelError):
             raise PlantError(
                 f"model_error must be a ModelError or None; got {type(self.model_error).__name__}"

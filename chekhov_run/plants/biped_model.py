@@ -141,6 +141,8 @@ class Sensor:
             pair[index.floor_geom, corners] = k
         self._pair = pair
         self._pyramid_rows = np.arange(4)  # a condim-3 contact's pyramid edges in efc_force
+        self._pyramidal = model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+        self._force6 = np.zeros(6)
 
     def contacts(self, data: mujoco.MjData) -> tuple[dict[str, int], int]:
         """Count corner-on-floor contacts per foot and every other contact.
@@ -161,8 +163,9 @@ class Sensor:
     def sole_normal_force(self, data: mujoco.MjData) -> float:
         """Total normal force of the floor on the sole corners [N] (the soles' force sensors).
 
-        With pyramidal cones a contact's normal force is the sum of its pyramid edge
-        forces (``2 (condim − 1)`` rows of ``efc_force``; one row for ``condim`` 1).
+        With pyramidal cones and ``condim`` 3 a contact's normal force is the sum of its
+        four pyramid edge forces in ``efc_force``; otherwise (elliptic cones, other
+        condims, excluded contacts) each contact goes through ``mj_contactForce``.
 
         Args:
             data: MuJoCo data after ``mj_step2`` (contacts and constraint forces agree).
@@ -176,14 +179,13 @@ class Sensor:
         con = data.contact
         feet = self._pair[con.geom[:ncon, 0], con.geom[:ncon, 1]] < 2  # (ncon,)
         adr, dim = con.efc_address[:ncon][feet], con.dim[:ncon][feet]
-        if adr.size == 0 or (adr < 0).any() or (dim != 3).any():
-            # Unusual contacts (excluded ones, other condims): one at a time.
-            total = 0.0
-            for a, n in zip(adr.tolist(), dim.tolist(), strict=True):
-                if a >= 0:
-                    total += float(data.efc_force[a : a + (1 if n == 1 else 2 * (n - 1))].sum())
-            return total
-        return float(data.efc_force[adr[:, None] + self._pyramid_rows].sum())  # condim 3: 4 rows
+        if self._pyramidal and adr.size and (adr >= 0).all() and (dim == 3).all():
+            return float(data.efc_force[adr[:, None] + self._pyramid_rows].sum())
+        total = 0.0
+        for i in np.flatnonzero(feet).tolist():
+            mujoco.mj_contactForce(self.model, data, i, self._force6)
+            total += float(self._force6[0])  # contact frame: normal first
+        return total
 
     def measure(
         self, data: mujoco.MjData, contacts: tuple[dict[str, int], int] | None = None
