@@ -334,10 +334,28 @@ def test_a_stance_foot_lifted_off_the_floor_aborts_naming_the_contact(
     report = biped_run(sway_qcp, lift)
     assert report.status == "aborted"
     assert report.abort is not None
+    # Off the floor from 0.512 s, reported after the 4 ms debounce; a fault once it has
+    # been off for BipedConfig.stance_loss_tolerance (20 ms), at the next tick the abort.
     assert report.abort.message == (
         "the plant reports a fault: the left foot lost its contact at 0.512 s in double "
-        "support (no sole corner on the floor for 4 ms)"
+        "support (no sole corner on the floor for 20 ms)"
     )
-    assert report.abort.time == 0.52
+    assert report.abort.time == 0.54
     assert report.recovery is not None  # the recovery ran; 400 N for 0.3 s throws it over
     assert report.fell and report.abort_lead is not None and report.abort_lead > 0.5
+
+
+@pytest.mark.parametrize(("tolerance", "fault"), [(0.02, False), (0.004, True)])
+def test_a_stance_foot_bouncing_off_for_14_ms_is_a_fault_only_past_the_tolerance(
+    tolerance: float, fault: bool
+) -> None:
+    from chekhov_run.plants.base import Push
+    from chekhov_run.plants.biped import BipedConfig, BipedPlant
+
+    plant = BipedPlant(BipedConfig(stance_loss_tolerance=tolerance))
+    foot = plant.data.xpos[plant.model.body("l_foot").id].copy()
+    plant.push(Push.of([0.0, 0.0, 400.0], foot, 0.01, body="l_foot", start=0.3))
+    events = [(e.kind, round(e.time, 3)) for e in plant.advance(0.4) if e.subject == "left"]
+    assert events == [("liftoff", 0.305), ("touchdown", 0.319)]  # measured: off 14 ms
+    assert bool(plant.fault) is fault
+    assert plant.fall_time is None

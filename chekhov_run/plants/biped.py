@@ -158,6 +158,7 @@ class BipedPlant:
         self.non_foot_contacts = 0
         self.fall_time: float | None = None
         self._fault = ""
+        self._stance_lost: dict[str, float] = {}  # stance foot -> since when it is off [s]
         self._failing = 0  # consecutive ticks of a failed whole-body QP
         self._zmp = ZmpMonitor(CM_CHANNELS, self.index.mass, self.controller.config.fz_min)
         self._step_count = 0
@@ -553,23 +554,35 @@ class BipedPlant:
                     self._airborne[foot] = True
                 if touching:
                     self._clock.touched_down(foot, self._pending_since[foot])
-                elif foot in self._stance() and not self._fault:
-                    # The QP plans forces on a sole that carries none: nothing it commands
-                    # is what the robot does any more.
-                    self._fault = (
-                        f"the {foot} foot lost its contact at {self._pending_since[foot]:.3f} s "
-                        f"in {self._support} support (no sole corner on the floor for "
-                        f"{steps * self.model.opt.timestep * 1e3:g} ms)"
-                    )
+                    self._stance_lost.pop(foot, None)
+                elif foot in self._stance():
+                    self._stance_lost[foot] = self._pending_since[foot]
                 self._events.append(
                     ObservedEvent(kind, self._pending_since[foot], foot, f"{foot} foot {kind}")
                 )
+        if self._stance_lost:
+            self._check_stance_loss()
         if self._commanded == "double" and self._support != "double":
             swing = "right" if self._support == "left" else "left"
             if down[swing] >= self.config.touchdown_corners:
                 self._set_support("double")
                 self._airborne[swing] = False
                 self._reset_foot_setpoints(swing, self._sense(noise=False))
+
+    def _check_stance_loss(self) -> None:
+        """A stance foot off the floor for ``stance_loss_tolerance`` is a fault."""
+        stance = self._stance()
+        for foot in [f for f in self._stance_lost if f not in stance]:
+            del self._stance_lost[foot]  # it swings now: its lift-off is the plan's
+        for foot, since in self._stance_lost.items():
+            # The QP plans forces on a sole that carries none: past a bounce, nothing it
+            # commands is what the robot does any more.
+            off = self.time - since
+            if off >= self.config.stance_loss_tolerance - 1e-9 and not self._fault:
+                self._fault = (
+                    f"the {foot} foot lost its contact at {since:.3f} s in {self._support} "
+                    f"support (no sole corner on the floor for {off * 1e3:.0f} ms)"
+                )
 
     def _apply_pushes(self) -> None:
         d = self.data

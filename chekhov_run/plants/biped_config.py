@@ -46,6 +46,12 @@ class BipedConfig:
             71–151 mm/s to ≤ 11 mm/s on the two-step walk (docs/walking.md); the sole
             lags its law meanwhile, which the walks' setpoint reach past the footprint
             makes up. 0 switches it off.
+        stance_loss_tolerance: a stance foot with no sole corner on the floor for this
+            long [s] is a :attr:`BipedPlant.fault`; shorter, it is a bounce that the QP,
+            still pushing it down with its least corner force, sets back. The contact
+            change itself is reported after ``debounce`` as before. 20 ms: with the
+            debounce's 4 ms as the fault, a trailing foot bouncing off its 20 N in double
+            support aborted 2 of 32 walks with model errors, none at 20 ms (seed 777).
         mass_estimate: time constant τ [s] of the mass estimate from the soles' normal
             forces (:mod:`chekhov_run.plants.mass_estimate`), by which the controller
             scales its model; 0 keeps the model's mass.
@@ -66,6 +72,7 @@ class BipedConfig:
     swing_ramp: float = 0.15
     early_press: float = 4.0
     mass_estimate: float = 0.25
+    stance_loss_tolerance: float = 0.02
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.swing_ramp) and self.swing_ramp >= 0.0):
@@ -75,6 +82,11 @@ class BipedConfig:
         if not (np.isfinite(self.mass_estimate) and self.mass_estimate >= 0.0):
             raise PlantError(
                 f"mass_estimate must be a finite time constant >= 0 [s]; got {self.mass_estimate}"
+            )
+        if not (np.isfinite(self.stance_loss_tolerance) and self.stance_loss_tolerance >= 0.0):
+            raise PlantError(
+                "stance_loss_tolerance must be a finite duration >= 0 [s]; "
+                f"got {self.stance_loss_tolerance}"
             )
         if self.model_error is not None and not isinstance(self.model_error, ModelError):
             raise PlantError(
