@@ -69,9 +69,9 @@ class KickParameters:
             this much vertical speed. The kick's goal reaches down to ``kick_speed −
             impact_allowance`` and the carried foot's vertical velocity goal widens by it.
             Measured on the biped: a ball path 3–16 mm short of the kick point meets the
-            plate 2–7 ms early, the foot loses 0.26–0.45 m/s and gains 0.2–0.35 m/s
-            upwards; with no allowance 31 of 100 kicks then aborted at the kick
-            (docs/kick.md).
+            plate up to 8 ms before the kick's tick, and the foot loses 0.26–0.45 m/s and
+            gains 0.25–0.35 m/s upwards; with no allowance 31 of 100 kicks then aborted at
+            the kick (docs/kick.md).
     """
 
     kick_speed: float = 1.5  # [m/s]
