@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 import traceback
+from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -465,6 +466,42 @@ def campaign_command(
     )
 
 
+def _robot_options(
+    executors: str | None, model_errors: bool | None, on_abort: OnAbortRule | None
+) -> dict[str, Any]:
+    """The biped and kick campaigns' shared options: executors, model errors, ``--on-abort``."""
+    from chekhov_run.campaign.biped import BIPED_EXECUTORS
+
+    chosen = ",".join(BIPED_EXECUTORS) if executors is None else executors
+    return {
+        "executors": tuple(e.strip() for e in chosen.split(",")),
+        "model_errors": True if model_errors is None else model_errors,
+        "on_abort": (on_abort or OnAbortRule.stand).value,
+    }
+
+
+def _run_robot_campaign(run: Callable[[Callable[[int, int], None]], Any], unit: str) -> None:
+    """Run a biped or kick campaign (``run(progress)``), print its table and where it went.
+
+    Bad input on disk (artifacts, ``runs.h5``) exits with :data:`EXIT_BAD_INPUT`.
+    """
+    import sys
+
+    from chekhov_run.campaign.driver import progress_bar
+
+    try:
+        with progress_bar(sys.stderr.isatty()) as progress:
+            stored = run(progress)
+    except (ChekhovRunError, OSError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    typer.echo(stored.summary["table"])
+    typer.echo(
+        f"{stored.ran} {unit} run, {stored.skipped} skipped (already on disk); "
+        f"runs: {stored.runs_path}, summary: {stored.summary_path}, plot: {stored.plot_path}"
+    )
+
+
 def _biped_campaign(
     artifacts: list[Path],
     runs: int,
@@ -480,15 +517,11 @@ def _biped_campaign(
     dask: str | None,
 ) -> None:
     """``qcp-run campaign --plant biped``: pushes and model errors on the MuJoCo biped."""
-    import sys
-
-    from chekhov_run.campaign.biped import BIPED_EXECUTORS
     from chekhov_run.campaign.biped_driver import (
         BipedSpec,
         check_artifacts,
         run_stored_biped_campaign,
     )
-    from chekhov_run.campaign.driver import progress_bar
 
     try:  # the command line alone
         if bins is not None or kind is not JumpKind.velocity:
@@ -502,14 +535,11 @@ def _biped_campaign(
             raise ValueError(
                 f"--impulses: expected numbers [N·s], comma-separated; got {text!r}"
             ) from None
-        chosen = ",".join(BIPED_EXECUTORS) if executors is None else executors
         spec = BipedSpec(
             impulses=values,
             runs=runs,
             seed=seed,
-            executors=tuple(e.strip() for e in chosen.split(",")),
-            model_errors=True if model_errors is None else model_errors,
-            on_abort=(on_abort or OnAbortRule.stand).value,
+            **_robot_options(executors, model_errors, on_abort),
         )
         spec.check()
         if workers < 1:
@@ -517,21 +547,15 @@ def _biped_campaign(
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(EXIT_USAGE) from None
-    try:
+
+    def run(progress: Callable[[int, int], None]) -> Any:
         plans = [load(path) for path in artifacts]
         check_artifacts(plans)
-        with progress_bar(sys.stderr.isatty()) as progress:
-            stored = run_stored_biped_campaign(
-                plans, spec, out, workers, say=typer.echo, progress=progress
-            )
-    except (ChekhovRunError, OSError, ValueError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    typer.echo(stored.summary["table"])
-    typer.echo(
-        f"{stored.ran} runs run, {stored.skipped} skipped (already on disk); "
-        f"runs: {stored.runs_path}, summary: {stored.summary_path}, plot: {stored.plot_path}"
-    )
+        return run_stored_biped_campaign(
+            plans, spec, out, workers, say=typer.echo, progress=progress
+        )
+
+    _run_robot_campaign(run, "runs")
 
 
 def _kick_campaign(
@@ -552,10 +576,6 @@ def _kick_campaign(
     dask: str | None,
 ) -> None:
     """``qcp-run campaign ART --plant biped --ball``: the walk and kick with the real ball."""
-    import sys
-
-    from chekhov_run.campaign.biped import BIPED_EXECUTORS
-    from chekhov_run.campaign.driver import progress_bar
     from chekhov_run.campaign.kick import KickSpec, run_kick_campaign
 
     try:  # the command line alone
@@ -572,14 +592,11 @@ def _kick_campaign(
             )
         if dask is not None:
             raise ValueError("--dask runs ideal-plant campaigns only; on the biped: --workers K")
-        chosen = ",".join(BIPED_EXECUTORS) if executors is None else executors
         spec = KickSpec(
             runs=runs,
             outside_runs=20 if outside_runs is None else outside_runs,
             seed=seed,
-            executors=tuple(e.strip() for e in chosen.split(",")),
-            model_errors=True if model_errors is None else model_errors,
-            on_abort=(on_abort or OnAbortRule.stand).value,
+            **_robot_options(executors, model_errors, on_abort),
         )
         spec.check()
         if workers < 1:
@@ -587,18 +604,12 @@ def _kick_campaign(
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(EXIT_USAGE) from None
-    try:
+
+    def run(progress: Callable[[int, int], None]) -> Any:
         qcp = load(artifacts[0])
-        with progress_bar(sys.stderr.isatty()) as progress:
-            stored = run_kick_campaign(qcp, spec, out, workers, say=typer.echo, progress=progress)
-    except (ChekhovRunError, OSError, ValueError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    typer.echo(stored.summary["table"])
-    typer.echo(
-        f"{stored.ran} trials run, {stored.skipped} skipped (already on disk); "
-        f"runs: {stored.runs_path}, summary: {stored.summary_path}, plot: {stored.plot_path}"
-    )
+        return run_kick_campaign(qcp, spec, out, workers, say=typer.echo, progress=progress)
+
+    _run_robot_campaign(run, "trials")
 
 
 def main() -> None:

@@ -115,17 +115,32 @@ class BipedSpec:
             raise ValueError(f"impulses must differ; got {list(self.impulses)}")
         if self.runs < 1:
             raise ValueError(f"runs must be at least 1; got {self.runs}")
-        if not 0 <= self.seed < 2**63:
-            raise ValueError(f"seed must be in [0, 2^63); got {self.seed}")
-        unknown = [e for e in self.executors if e not in BIPED_EXECUTORS]
-        if unknown:
-            raise ValueError(
-                f"unknown biped executors {unknown}; available: {', '.join(BIPED_EXECUTORS)}"
-            )
-        if not self.executors or len(set(self.executors)) != len(self.executors):
-            raise ValueError(f"executors must be distinct and not none; got {self.executors}")
-        if self.on_abort not in ("stand", "none"):
-            raise ValueError(f"on_abort must be stand or none; got {self.on_abort!r}")
+        check_robot_options(self.seed, self.executors, self.on_abort, "biped")
+
+
+def check_robot_options(seed: int, executors: Sequence[str], on_abort: str, campaign: str) -> None:
+    """Check the options a biped and a kick campaign share.
+
+    Args:
+        seed: the campaign seed, in [0, 2^63).
+        executors: distinct names of :data:`~.biped.BIPED_EXECUTORS`, at least one.
+        on_abort: ``stand`` or ``none``.
+        campaign: ``biped`` or ``kick``, for the messages.
+
+    Raises:
+        ValueError: naming the first option that is wrong.
+    """
+    if not 0 <= seed < 2**63:
+        raise ValueError(f"seed must be in [0, 2^63); got {seed}")
+    unknown = [e for e in executors if e not in BIPED_EXECUTORS]
+    if unknown:
+        raise ValueError(
+            f"unknown {campaign} executors {unknown}; available: {', '.join(BIPED_EXECUTORS)}"
+        )
+    if not executors or len(set(executors)) != len(executors):
+        raise ValueError(f"executors must be distinct and not none; got {executors}")
+    if on_abort not in ("stand", "none"):
+        raise ValueError(f"on_abort must be stand or none; got {on_abort!r}")
 
 
 def check_artifacts(artifacts: Sequence[QualitativeControlPlan]) -> None:

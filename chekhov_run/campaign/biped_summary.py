@@ -28,6 +28,8 @@ from chekhov_run.campaign.biped import (
 from chekhov_run.campaign.runner import wilson_interval
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from chekhov_run.campaign.biped_driver import BipedSpec
 
 __all__ = [
@@ -39,6 +41,7 @@ __all__ = [
     "fifty_percent_impulse",
     "plot_success",
     "success_figure",
+    "write_png",
 ]
 
 
@@ -409,10 +412,19 @@ def plot_success(summary: dict[str, Any], path: Path) -> None:
         summary: :func:`biped_summary`'s content.
         path: the PNG.
     """
-    from chekhov_run.atomic import atomic_output
+    write_png(success_figure(summary), path)
 
-    fig = success_figure(summary)  # selects the Agg backend before pyplot is imported
+
+def write_png(fig: Figure, path: Path) -> None:
+    """Write a figure as a 110 dpi PNG, atomically, and close it.
+
+    Args:
+        fig: made by a ``*_figure`` function (which selects the Agg backend).
+        path: the PNG.
+    """
     import matplotlib.pyplot as plt
+
+    from chekhov_run.atomic import atomic_output
 
     with atomic_output(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)

@@ -48,7 +48,7 @@ import numpy as np
 
 from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.campaign.biped import BIPED_EXECUTORS, classify, executor_config
-from chekhov_run.campaign.biped_driver import StoredRuns, write_summary
+from chekhov_run.campaign.biped_driver import StoredRuns, check_robot_options, write_summary
 from chekhov_run.campaign.driver import RUNS_FILE
 from chekhov_run.campaign.fixed import FixedSchedule, execute_fixed_schedule, fixed_schedule
 from chekhov_run.campaign.judge import Outcome, outcome_of_report
@@ -427,17 +427,7 @@ class KickSpec:
                 f"runs must be at least 1 and outside runs at least 0; got {self.runs} and "
                 f"{self.outside_runs}"
             )
-        if not 0 <= self.seed < 2**63:
-            raise ValueError(f"seed must be in [0, 2^63); got {self.seed}")
-        unknown = [e for e in self.executors if e not in BIPED_EXECUTORS]
-        if unknown:
-            raise ValueError(
-                f"unknown kick executors {unknown}; available: {', '.join(BIPED_EXECUTORS)}"
-            )
-        if not self.executors or len(set(self.executors)) != len(self.executors):
-            raise ValueError(f"executors must be distinct and not none; got {self.executors}")
-        if self.on_abort not in ("stand", "none"):
-            raise ValueError(f"on_abort must be stand or none; got {self.on_abort!r}")
+        check_robot_options(self.seed, self.executors, self.on_abort, "kick")
         if not (math.isfinite(self.lateral_offset) and self.lateral_offset >= 0.0):
             raise ValueError(f"lateral_offset must be ≥ 0 [m]; got {self.lateral_offset}")
         if not (math.isfinite(self.outside_margin) and self.outside_margin > 0.0):

@@ -280,11 +280,6 @@ def plot_kick(summary: dict[str, Any], path: Path) -> None:
         summary: :func:`kick_summary`'s content.
         path: the PNG.
     """
-    from chekhov_run.atomic import atomic_output
+    from chekhov_run.campaign.biped_summary import write_png
 
-    fig = kick_figure(summary)  # selects the Agg backend before pyplot is imported
-    import matplotlib.pyplot as plt
-
-    with atomic_output(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    write_png(kick_figure(summary), path)
