@@ -523,9 +523,9 @@ class BipedPlant:
         weigh = self._step_count % _WEIGH_EVERY == 0 and not other
         if weigh and self.mass_estimator.enabled and (down["left"] or down["right"]):
             # The robot weighs itself on its soles (mj_step2's forces match its contacts).
-            self.controller.mass_scale = self.mass_estimator.update(
-                self.sensor.sole_normal_force(d)
-            )
+            k = self.mass_estimator.update(self.sensor.sole_normal_force(d))
+            self.controller.mass_scale = k
+            self._zmp.mass = k * self.index.mass  # the mass the QP's forces were planned for
         t3 = time.perf_counter()
         self._step_count += 1
         for observer in self.observers:
