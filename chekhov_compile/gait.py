@@ -120,8 +120,13 @@ class GaitParameters:
     # margins were 0.5–0.8 mm and --fire earliest aborted (docs/walking.md).
     foot_x_reach: float = 0.06  # [m]
     control_period: float = 0.01  # [s]
-    cm_position_tolerance: float = 0.01  # [m]
-    capture_point_tolerance: float = 0.01  # [m]
+    # The lift-off regions are wide (docs/walking.md): at ±1 cm each, a 4 N·s lateral
+    # push or a model error left the double-support CM 0.3-4 mm outside them, and 14 % of
+    # the pushed ten-step walks on the biped aborted (docs/robustness.md). The capture
+    # point keeps 5 mm of a foot's 25 mm ZMP range in reserve: at the full range,
+    # earliest firing lifts off at the region's edge, where the swing has no time left.
+    cm_position_tolerance: float = 0.03  # [m]
+    capture_point_tolerance: float = 0.02  # [m]
     rest_position_tolerance: float = 0.01  # [m]
     rest_velocity_tolerance: float = 0.02  # [m/s]
     foot_position_tolerance: float = 0.01  # [m]
@@ -210,7 +215,8 @@ def _validate(p: GaitParameters) -> None:
         # controllable in single support (the pendulum only amplifies it).
         raise ValueError(
             f"capture_point_tolerance {p.capture_point_tolerance} m exceeds the lateral "
-            f"ZMP range {p.foot_width / 2 - p.zmp_margin:g} m of one foot"
+            f"ZMP range {p.foot_width / 2 - p.zmp_margin:g} m of one foot "
+            f"(foot_width / 2 - zmp_margin); lower capture_point_tolerance to at most that"
         )
     shortest = min(
         p.single_support_min,

@@ -33,21 +33,21 @@ activities:
     finish: lift_off_1
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
-    goal: {vertices: [[0.02948, 0.16849], [0.04948, 0.09542], [0.04948, 0.16849], [0.02948, 0.24156]]}
+    goal: {vertices: [[0.00948, 0.20502], [0.06948, -0.01418], [0.06948, 0.13196], [0.00948, 0.35116]]}
   - name: shift_cm_x
     system: cm_x
     start: start
     finish: lift_off_1
     setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
-    goal: {vertices: [[-0.00267, 0.03126], [0.01733, -0.0418], [0.01733, 0.03126], [-0.00267, 0.10433]]}
+    goal: {vertices: [[-0.02267, 0.0678], [0.03733, -0.1514], [0.03733, -0.00527], [-0.02267, 0.21393]]}
   # Step 1: right foot swings from x = 0.0 to 0.2 m; left foot in stance.
   - name: single_1_cm_y
     system: cm_y
     start: lift_off_1
     finish: touchdown_1
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.02948, 0.16849], [0.04948, 0.09542], [0.04948, 0.16849], [0.02948, 0.24156]]}
+    init: {vertices: [[0.00948, 0.20502], [0.06948, -0.01418], [0.06948, 0.13196], [0.00948, 0.35116]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_1_cm_y
   - name: double_1_cm_y
@@ -55,13 +55,13 @@ activities:
     start: touchdown_1
     finish: lift_off_2
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[-0.03134, -0.23478], [-0.01134, -0.30784], [-0.01134, -0.23478], [-0.03134, -0.16171]]}
+    goal: {vertices: [[-0.05134, -0.19824], [0.00866, -0.41744], [0.00866, -0.27131], [-0.05134, -0.05211]]}
   - name: single_1_cm_x
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
     setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.00267, 0.03126], [0.01733, -0.0418], [0.01733, 0.03126], [-0.00267, 0.10433]]}
+    init: {vertices: [[-0.02267, 0.0678], [0.03733, -0.1514], [0.03733, -0.00527], [-0.02267, 0.21393]]}
     goal: {vertices: [[0.0, -0.31053], [0.2, -1.0412], [0.2, 0.31053], [0.0, 1.0412]]}
     next: double_1_cm_x
   - name: double_1_cm_x
@@ -69,7 +69,7 @@ activities:
     start: touchdown_1
     finish: lift_off_2
     setpoint_limits: {y: [-0.085, 0.285], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.12383, 0.29976], [0.14383, 0.22669], [0.14383, 0.29976], [0.12383, 0.37283]]}
+    goal: {vertices: [[0.10383, 0.3363], [0.16383, 0.11709], [0.16383, 0.26323], [0.10383, 0.48243]]}
   - name: swing_1_x
     system: right_foot_x
     start: lift_off_1
@@ -97,7 +97,7 @@ activities:
     start: lift_off_2
     finish: touchdown_2
     setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.03134, -0.23478], [-0.01134, -0.30784], [-0.01134, -0.23478], [-0.03134, -0.16171]]}
+    init: {vertices: [[-0.05134, -0.19824], [0.00866, -0.41744], [0.00866, -0.27131], [-0.05134, -0.05211]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_2_cm_y
   - name: double_2_cm_y
@@ -105,13 +105,13 @@ activities:
     start: touchdown_2
     finish: lift_off_3
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.01223, 0.23152], [0.03223, 0.15845], [0.03223, 0.23152], [0.01223, 0.30459]]}
+    goal: {vertices: [[-0.00777, 0.26806], [0.05223, 0.04885], [0.05223, 0.19499], [-0.00777, 0.41419]]}
   - name: single_2_cm_x
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
     setpoint_limits: {y: [0.115, 0.285], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.12383, 0.29976], [0.14383, 0.22669], [0.14383, 0.29976], [0.12383, 0.37283]]}
+    init: {vertices: [[0.10383, 0.3363], [0.16383, 0.11709], [0.16383, 0.26323], [0.10383, 0.48243]]}
     goal: {vertices: [[0.2, -0.31053], [0.4, -1.0412], [0.4, 0.31053], [0.2, 1.0412]]}
     next: double_2_cm_x
   - name: double_2_cm_x
@@ -119,7 +119,7 @@ activities:
     start: touchdown_2
     finish: lift_off_3
     setpoint_limits: {y: [0.115, 0.485], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.32022, 0.31294], [0.34022, 0.23988], [0.34022, 0.31294], [0.32022, 0.38601]]}
+    goal: {vertices: [[0.30022, 0.34948], [0.36022, 0.13028], [0.36022, 0.27641], [0.30022, 0.49561]]}
   - name: swing_2_x
     system: left_foot_x
     start: lift_off_2
@@ -147,7 +147,7 @@ activities:
     start: lift_off_3
     finish: touchdown_3
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.01223, 0.23152], [0.03223, 0.15845], [0.03223, 0.23152], [0.01223, 0.30459]]}
+    init: {vertices: [[-0.00777, 0.26806], [0.05223, 0.04885], [0.05223, 0.19499], [-0.00777, 0.41419]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_3_cm_y
   - name: double_3_cm_y
@@ -155,13 +155,13 @@ activities:
     start: touchdown_3
     finish: lift_off_4
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[-0.03219, -0.23168], [-0.01219, -0.30475], [-0.01219, -0.23168], [-0.03219, -0.15861]]}
+    goal: {vertices: [[-0.05219, -0.19515], [0.00781, -0.41435], [0.00781, -0.26821], [-0.05219, -0.04901]]}
   - name: single_3_cm_x
     system: cm_x
     start: lift_off_3
     finish: touchdown_3
     setpoint_limits: {y: [0.315, 0.485], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.32022, 0.31294], [0.34022, 0.23988], [0.34022, 0.31294], [0.32022, 0.38601]]}
+    init: {vertices: [[0.30022, 0.34948], [0.36022, 0.13028], [0.36022, 0.27641], [0.30022, 0.49561]]}
     goal: {vertices: [[0.4, -0.31053], [0.6, -1.0412], [0.6, 0.31053], [0.4, 1.0412]]}
     next: double_3_cm_x
   - name: double_3_cm_x
@@ -169,7 +169,7 @@ activities:
     start: touchdown_3
     finish: lift_off_4
     setpoint_limits: {y: [0.315, 0.685], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.52005, 0.31359], [0.54005, 0.24052], [0.54005, 0.31359], [0.52005, 0.38666]]}
+    goal: {vertices: [[0.50005, 0.35012], [0.56005, 0.13092], [0.56005, 0.27706], [0.50005, 0.49626]]}
   - name: swing_3_x
     system: right_foot_x
     start: lift_off_3
@@ -197,7 +197,7 @@ activities:
     start: lift_off_4
     finish: touchdown_4
     setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.03219, -0.23168], [-0.01219, -0.30475], [-0.01219, -0.23168], [-0.03219, -0.15861]]}
+    init: {vertices: [[-0.05219, -0.19515], [0.00781, -0.41435], [0.00781, -0.26821], [-0.05219, -0.04901]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_4_cm_y
   - name: double_4_cm_y
@@ -205,13 +205,13 @@ activities:
     start: touchdown_4
     finish: lift_off_5
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.01219, 0.23167], [0.03219, 0.15861], [0.03219, 0.23167], [0.01219, 0.30474]]}
+    goal: {vertices: [[-0.00781, 0.26821], [0.05219, 0.04901], [0.05219, 0.19514], [-0.00781, 0.41434]]}
   - name: single_4_cm_x
     system: cm_x
     start: lift_off_4
     finish: touchdown_4
     setpoint_limits: {y: [0.515, 0.685], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.52005, 0.31359], [0.54005, 0.24052], [0.54005, 0.31359], [0.52005, 0.38666]]}
+    init: {vertices: [[0.50005, 0.35012], [0.56005, 0.13092], [0.56005, 0.27706], [0.50005, 0.49626]]}
     goal: {vertices: [[0.6, -0.31053], [0.8, -1.0412], [0.8, 0.31053], [0.6, 1.0412]]}
     next: double_4_cm_x
   - name: double_4_cm_x
@@ -219,7 +219,7 @@ activities:
     start: touchdown_4
     finish: lift_off_5
     setpoint_limits: {y: [0.515, 0.885], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.72004, 0.31362], [0.74004, 0.24056], [0.74004, 0.31362], [0.72004, 0.38669]]}
+    goal: {vertices: [[0.70004, 0.35016], [0.76004, 0.13096], [0.76004, 0.27709], [0.70004, 0.49629]]}
   - name: swing_4_x
     system: left_foot_x
     start: lift_off_4
@@ -247,7 +247,7 @@ activities:
     start: lift_off_5
     finish: touchdown_5
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.01219, 0.23167], [0.03219, 0.15861], [0.03219, 0.23167], [0.01219, 0.30474]]}
+    init: {vertices: [[-0.00781, 0.26821], [0.05219, 0.04901], [0.05219, 0.19514], [-0.00781, 0.41434]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_5_cm_y
   - name: double_5_cm_y
@@ -255,13 +255,13 @@ activities:
     start: touchdown_5
     finish: lift_off_6
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[-0.03219, -0.23167], [-0.01219, -0.30474], [-0.01219, -0.23167], [-0.03219, -0.15861]]}
+    goal: {vertices: [[-0.05219, -0.19514], [0.00781, -0.41434], [0.00781, -0.26821], [-0.05219, -0.04901]]}
   - name: single_5_cm_x
     system: cm_x
     start: lift_off_5
     finish: touchdown_5
     setpoint_limits: {y: [0.715, 0.885], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.72004, 0.31362], [0.74004, 0.24056], [0.74004, 0.31362], [0.72004, 0.38669]]}
+    init: {vertices: [[0.70004, 0.35016], [0.76004, 0.13096], [0.76004, 0.27709], [0.70004, 0.49629]]}
     goal: {vertices: [[0.8, -0.31053], [1.0, -1.0412], [1.0, 0.31053], [0.8, 1.0412]]}
     next: double_5_cm_x
   - name: double_5_cm_x
@@ -269,7 +269,7 @@ activities:
     start: touchdown_5
     finish: lift_off_6
     setpoint_limits: {y: [0.715, 1.085], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.92004, 0.31362], [0.94004, 0.24056], [0.94004, 0.31362], [0.92004, 0.38669]]}
+    goal: {vertices: [[0.90004, 0.35016], [0.96004, 0.13096], [0.96004, 0.27709], [0.90004, 0.49629]]}
   - name: swing_5_x
     system: right_foot_x
     start: lift_off_5
@@ -297,7 +297,7 @@ activities:
     start: lift_off_6
     finish: touchdown_6
     setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.03219, -0.23167], [-0.01219, -0.30474], [-0.01219, -0.23167], [-0.03219, -0.15861]]}
+    init: {vertices: [[-0.05219, -0.19514], [0.00781, -0.41434], [0.00781, -0.26821], [-0.05219, -0.04901]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_6_cm_y
   - name: double_6_cm_y
@@ -305,13 +305,13 @@ activities:
     start: touchdown_6
     finish: lift_off_7
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.01219, 0.23167], [0.03219, 0.15861], [0.03219, 0.23167], [0.01219, 0.30474]]}
+    goal: {vertices: [[-0.00781, 0.26821], [0.05219, 0.04901], [0.05219, 0.19514], [-0.00781, 0.41434]]}
   - name: single_6_cm_x
     system: cm_x
     start: lift_off_6
     finish: touchdown_6
     setpoint_limits: {y: [0.915, 1.085], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.92004, 0.31362], [0.94004, 0.24056], [0.94004, 0.31362], [0.92004, 0.38669]]}
+    init: {vertices: [[0.90004, 0.35016], [0.96004, 0.13096], [0.96004, 0.27709], [0.90004, 0.49629]]}
     goal: {vertices: [[1.0, -0.31053], [1.2, -1.0412], [1.2, 0.31053], [1.0, 1.0412]]}
     next: double_6_cm_x
   - name: double_6_cm_x
@@ -319,7 +319,7 @@ activities:
     start: touchdown_6
     finish: lift_off_7
     setpoint_limits: {y: [0.915, 1.285], ydot: [0.0, 0.0]}
-    goal: {vertices: [[1.12004, 0.31362], [1.14004, 0.24056], [1.14004, 0.31362], [1.12004, 0.38669]]}
+    goal: {vertices: [[1.10004, 0.35016], [1.16004, 0.13096], [1.16004, 0.27709], [1.10004, 0.49629]]}
   - name: swing_6_x
     system: left_foot_x
     start: lift_off_6
@@ -347,7 +347,7 @@ activities:
     start: lift_off_7
     finish: touchdown_7
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.01219, 0.23167], [0.03219, 0.15861], [0.03219, 0.23167], [0.01219, 0.30474]]}
+    init: {vertices: [[-0.00781, 0.26821], [0.05219, 0.04901], [0.05219, 0.19514], [-0.00781, 0.41434]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_7_cm_y
   - name: double_7_cm_y
@@ -355,13 +355,13 @@ activities:
     start: touchdown_7
     finish: lift_off_8
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[-0.03219, -0.23169], [-0.01219, -0.30476], [-0.01219, -0.23169], [-0.03219, -0.15863]]}
+    goal: {vertices: [[-0.05219, -0.19516], [0.00781, -0.41436], [0.00781, -0.26823], [-0.05219, -0.04903]]}
   - name: single_7_cm_x
     system: cm_x
     start: lift_off_7
     finish: touchdown_7
     setpoint_limits: {y: [1.115, 1.285], ydot: [0.0, 0.0]}
-    init: {vertices: [[1.12004, 0.31362], [1.14004, 0.24056], [1.14004, 0.31362], [1.12004, 0.38669]]}
+    init: {vertices: [[1.10004, 0.35016], [1.16004, 0.13096], [1.16004, 0.27709], [1.10004, 0.49629]]}
     goal: {vertices: [[1.2, -0.31053], [1.4, -1.0412], [1.4, 0.31053], [1.2, 1.0412]]}
     next: double_7_cm_x
   - name: double_7_cm_x
@@ -369,7 +369,7 @@ activities:
     start: touchdown_7
     finish: lift_off_8
     setpoint_limits: {y: [1.115, 1.485], ydot: [0.0, 0.0]}
-    goal: {vertices: [[1.32003, 0.3136], [1.34003, 0.24053], [1.34003, 0.3136], [1.32003, 0.38667]]}
+    goal: {vertices: [[1.30003, 0.35013], [1.36003, 0.13093], [1.36003, 0.27707], [1.30003, 0.49627]]}
   - name: swing_7_x
     system: right_foot_x
     start: lift_off_7
@@ -397,7 +397,7 @@ activities:
     start: lift_off_8
     finish: touchdown_8
     setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.03219, -0.23169], [-0.01219, -0.30476], [-0.01219, -0.23169], [-0.03219, -0.15863]]}
+    init: {vertices: [[-0.05219, -0.19516], [0.00781, -0.41436], [0.00781, -0.26823], [-0.05219, -0.04903]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_8_cm_y
   - name: double_8_cm_y
@@ -405,13 +405,13 @@ activities:
     start: touchdown_8
     finish: lift_off_9
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.01209, 0.2313], [0.03209, 0.15823], [0.03209, 0.2313], [0.01209, 0.30436]]}
+    goal: {vertices: [[-0.00791, 0.26783], [0.05209, 0.04863], [0.05209, 0.19476], [-0.00791, 0.41396]]}
   - name: single_8_cm_x
     system: cm_x
     start: lift_off_8
     finish: touchdown_8
     setpoint_limits: {y: [1.315, 1.485], ydot: [0.0, 0.0]}
-    init: {vertices: [[1.32003, 0.3136], [1.34003, 0.24053], [1.34003, 0.3136], [1.32003, 0.38667]]}
+    init: {vertices: [[1.30003, 0.35013], [1.36003, 0.13093], [1.36003, 0.27707], [1.30003, 0.49627]]}
     goal: {vertices: [[1.4, -0.31053], [1.6, -1.0412], [1.6, 0.31053], [1.4, 1.0412]]}
     next: double_8_cm_x
   - name: double_8_cm_x
@@ -419,7 +419,7 @@ activities:
     start: touchdown_8
     finish: lift_off_9
     setpoint_limits: {y: [1.315, 1.685], ydot: [0.0, 0.0]}
-    goal: {vertices: [[1.5199, 0.31311], [1.5399, 0.24005], [1.5399, 0.31311], [1.5199, 0.38618]]}
+    goal: {vertices: [[1.4999, 0.34965], [1.5599, 0.13045], [1.5599, 0.27658], [1.4999, 0.49578]]}
   - name: swing_8_x
     system: left_foot_x
     start: lift_off_8
@@ -447,7 +447,7 @@ activities:
     start: lift_off_9
     finish: touchdown_9
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.01209, 0.2313], [0.03209, 0.15823], [0.03209, 0.2313], [0.01209, 0.30436]]}
+    init: {vertices: [[-0.00791, 0.26783], [0.05209, 0.04863], [0.05209, 0.19476], [-0.00791, 0.41396]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_9_cm_y
   - name: double_9_cm_y
@@ -455,13 +455,13 @@ activities:
     start: touchdown_9
     finish: lift_off_10
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[-0.03429, -0.23935], [-0.01429, -0.31242], [-0.01429, -0.23935], [-0.03429, -0.16628]]}
+    goal: {vertices: [[-0.05429, -0.20282], [0.00571, -0.42202], [0.00571, -0.27588], [-0.05429, -0.05668]]}
   - name: single_9_cm_x
     system: cm_x
     start: lift_off_9
     finish: touchdown_9
     setpoint_limits: {y: [1.515, 1.685], ydot: [0.0, 0.0]}
-    init: {vertices: [[1.5199, 0.31311], [1.5399, 0.24005], [1.5399, 0.31311], [1.5199, 0.38618]]}
+    init: {vertices: [[1.4999, 0.34965], [1.5599, 0.13045], [1.5599, 0.27658], [1.4999, 0.49578]]}
     goal: {vertices: [[1.6, -0.31053], [1.8, -1.0412], [1.8, 0.31053], [1.6, 1.0412]]}
     next: double_9_cm_x
   - name: double_9_cm_x
@@ -469,7 +469,7 @@ activities:
     start: touchdown_9
     finish: lift_off_10
     setpoint_limits: {y: [1.515, 1.885], ydot: [0.0, 0.0]}
-    goal: {vertices: [[1.71719, 0.30323], [1.73719, 0.23016], [1.73719, 0.30323], [1.71719, 0.3763]]}
+    goal: {vertices: [[1.69719, 0.33977], [1.75719, 0.12056], [1.75719, 0.2667], [1.69719, 0.4859]]}
   - name: swing_9_x
     system: right_foot_x
     start: lift_off_9
@@ -497,7 +497,7 @@ activities:
     start: lift_off_10
     finish: touchdown_10
     setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.03429, -0.23935], [-0.01429, -0.31242], [-0.01429, -0.23935], [-0.03429, -0.16628]]}
+    init: {vertices: [[-0.05429, -0.20282], [0.00571, -0.42202], [0.00571, -0.27588], [-0.05429, -0.05668]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_10_cm_y
   - name: double_10_cm_y
@@ -511,7 +511,7 @@ activities:
     start: lift_off_10
     finish: touchdown_10
     setpoint_limits: {y: [1.715, 1.885], ydot: [0.0, 0.0]}
-    init: {vertices: [[1.71719, 0.30323], [1.73719, 0.23016], [1.73719, 0.30323], [1.71719, 0.3763]]}
+    init: {vertices: [[1.69719, 0.33977], [1.75719, 0.12056], [1.75719, 0.2667], [1.69719, 0.4859]]}
     goal: {vertices: [[1.8, -0.31053], [2.0, -1.0412], [2.0, 0.31053], [1.8, 1.0412]]}
     next: double_10_cm_x
   - name: double_10_cm_x

@@ -25,21 +25,21 @@ activities:
     finish: lift_off_1
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
-    goal: {vertices: [[0.02939, 0.16808], [0.04939, 0.09502], [0.04939, 0.16808], [0.02939, 0.24115]]}
+    goal: {vertices: [[0.00939, 0.20462], [0.06939, -0.01458], [0.06939, 0.13155], [0.00939, 0.35075]]}
   - name: shift_cm_x
     system: cm_x
     start: start
     finish: lift_off_1
     setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
-    goal: {vertices: [[-0.0028, 0.03071], [0.0172, -0.04235], [0.0172, 0.03071], [-0.0028, 0.10378]]}
+    goal: {vertices: [[-0.0228, 0.06725], [0.0372, -0.15195], [0.0372, -0.00582], [-0.0228, 0.21338]]}
   # Step 1: right foot swings from x = 0.0 to 0.2 m; left foot in stance.
   - name: single_1_cm_y
     system: cm_y
     start: lift_off_1
     finish: touchdown_1
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.02939, 0.16808], [0.04939, 0.09502], [0.04939, 0.16808], [0.02939, 0.24115]]}
+    init: {vertices: [[0.00939, 0.20462], [0.06939, -0.01458], [0.06939, 0.13155], [0.00939, 0.35075]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_1_cm_y
   - name: double_1_cm_y
@@ -47,13 +47,13 @@ activities:
     start: touchdown_1
     finish: lift_off_2
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[-0.03344, -0.24245], [-0.01344, -0.31552], [-0.01344, -0.24245], [-0.03344, -0.16939]]}
+    goal: {vertices: [[-0.05344, -0.20592], [0.00656, -0.42512], [0.00656, -0.27899], [-0.05344, -0.05979]]}
   - name: single_1_cm_x
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
     setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.0028, 0.03071], [0.0172, -0.04235], [0.0172, 0.03071], [-0.0028, 0.10378]]}
+    init: {vertices: [[-0.0228, 0.06725], [0.0372, -0.15195], [0.0372, -0.00582], [-0.0228, 0.21338]]}
     goal: {vertices: [[0.0, -0.31053], [0.2, -1.0412], [0.2, 0.31053], [0.0, 1.0412]]}
     next: double_1_cm_x
   - name: double_1_cm_x
@@ -61,7 +61,7 @@ activities:
     start: touchdown_1
     finish: lift_off_2
     setpoint_limits: {y: [-0.085, 0.285], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.12099, 0.28937], [0.14099, 0.2163], [0.14099, 0.28937], [0.12099, 0.36243]]}
+    goal: {vertices: [[0.10099, 0.3259], [0.16099, 0.1067], [0.16099, 0.25283], [0.10099, 0.47203]]}
   - name: swing_1_x
     system: right_foot_x
     start: lift_off_1
@@ -89,7 +89,7 @@ activities:
     start: lift_off_2
     finish: touchdown_2
     setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.03344, -0.24245], [-0.01344, -0.31552], [-0.01344, -0.24245], [-0.03344, -0.16939]]}
+    init: {vertices: [[-0.05344, -0.20592], [0.00656, -0.42512], [0.00656, -0.27899], [-0.05344, -0.05979]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_2_cm_y
   - name: double_2_cm_y
@@ -103,7 +103,7 @@ activities:
     start: lift_off_2
     finish: touchdown_2
     setpoint_limits: {y: [0.115, 0.285], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.12099, 0.28937], [0.14099, 0.2163], [0.14099, 0.28937], [0.12099, 0.36243]]}
+    init: {vertices: [[0.10099, 0.3259], [0.16099, 0.1067], [0.16099, 0.25283], [0.10099, 0.47203]]}
     goal: {vertices: [[0.2, -0.31053], [0.4, -1.0412], [0.4, 0.31053], [0.2, 1.0412]]}
     next: double_2_cm_x
   - name: double_2_cm_x

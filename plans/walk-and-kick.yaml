@@ -26,21 +26,21 @@ activities:
     finish: lift_off_1
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
-    goal: {vertices: [[0.02949, 0.16851], [0.04949, 0.09544], [0.04949, 0.16851], [0.02949, 0.24158]]}
+    goal: {vertices: [[0.00949, 0.20504], [0.06949, -0.01416], [0.06949, 0.13198], [0.00949, 0.35118]]}
   - name: shift_cm_x
     system: cm_x
     start: start
     finish: lift_off_1
     setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
-    goal: {vertices: [[-0.00268, 0.03124], [0.01732, -0.04183], [0.01732, 0.03124], [-0.00268, 0.1043]]}
+    goal: {vertices: [[-0.02268, 0.06777], [0.03732, -0.15143], [0.03732, -0.0053], [-0.02268, 0.2139]]}
   # Step 1: right foot swings from x = 0.0 to 0.2 m; left foot in stance.
   - name: single_1_cm_y
     system: cm_y
     start: lift_off_1
     finish: touchdown_1
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.02949, 0.16851], [0.04949, 0.09544], [0.04949, 0.16851], [0.02949, 0.24158]]}
+    init: {vertices: [[0.00949, 0.20504], [0.06949, -0.01416], [0.06949, 0.13198], [0.00949, 0.35118]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_1_cm_y
   - name: double_1_cm_y
@@ -48,13 +48,13 @@ activities:
     start: touchdown_1
     finish: lift_off_2
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[-0.03124, -0.2344], [-0.01124, -0.30747], [-0.01124, -0.2344], [-0.03124, -0.16133]]}
+    goal: {vertices: [[-0.05124, -0.19787], [0.00876, -0.41707], [0.00876, -0.27093], [-0.05124, -0.05173]]}
   - name: single_1_cm_x
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
     setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.00268, 0.03124], [0.01732, -0.04183], [0.01732, 0.03124], [-0.00268, 0.1043]]}
+    init: {vertices: [[-0.02268, 0.06777], [0.03732, -0.15143], [0.03732, -0.0053], [-0.02268, 0.2139]]}
     goal: {vertices: [[0.0, -0.31053], [0.2, -1.0412], [0.2, 0.31053], [0.0, 1.0412]]}
     next: double_1_cm_x
   - name: double_1_cm_x
@@ -62,7 +62,7 @@ activities:
     start: touchdown_1
     finish: lift_off_2
     setpoint_limits: {y: [-0.085, 0.285], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.12369, 0.29925], [0.14369, 0.22618], [0.14369, 0.29925], [0.12369, 0.37232]]}
+    goal: {vertices: [[0.10369, 0.33579], [0.16369, 0.11658], [0.16369, 0.26272], [0.10369, 0.48192]]}
   - name: swing_1_x
     system: right_foot_x
     start: lift_off_1
@@ -90,7 +90,7 @@ activities:
     start: lift_off_2
     finish: touchdown_2
     setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
-    init: {vertices: [[-0.03124, -0.2344], [-0.01124, -0.30747], [-0.01124, -0.2344], [-0.03124, -0.16133]]}
+    init: {vertices: [[-0.05124, -0.19787], [0.00876, -0.41707], [0.00876, -0.27093], [-0.05124, -0.05173]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_2_cm_y
   - name: double_2_cm_y
@@ -98,13 +98,13 @@ activities:
     start: touchdown_2
     finish: lift_off_3
     setpoint_limits: {y: [-0.125, 0.125], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.01433, 0.2392], [0.03433, 0.16613], [0.03433, 0.2392], [0.01433, 0.31227]]}
+    goal: {vertices: [[-0.00567, 0.27573], [0.05433, 0.05653], [0.05433, 0.20267], [-0.00567, 0.42187]]}
   - name: single_2_cm_x
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
     setpoint_limits: {y: [0.115, 0.285], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.12369, 0.29925], [0.14369, 0.22618], [0.14369, 0.29925], [0.12369, 0.37232]]}
+    init: {vertices: [[0.10369, 0.33579], [0.16369, 0.11658], [0.16369, 0.26272], [0.10369, 0.48192]]}
     goal: {vertices: [[0.2, -0.31053], [0.4, -1.0412], [0.4, 0.31053], [0.2, 1.0412]]}
     next: double_2_cm_x
   - name: double_2_cm_x
@@ -112,7 +112,7 @@ activities:
     start: touchdown_2
     finish: lift_off_3
     setpoint_limits: {y: [0.115, 0.485], ydot: [0.0, 0.0]}
-    goal: {vertices: [[0.31738, 0.30255], [0.33738, 0.22948], [0.33738, 0.30255], [0.31738, 0.37562]]}
+    goal: {vertices: [[0.29738, 0.33908], [0.35738, 0.11988], [0.35738, 0.26602], [0.29738, 0.48522]]}
   - name: swing_2_x
     system: left_foot_x
     start: lift_off_2
@@ -141,7 +141,7 @@ activities:
     start: lift_off_3
     finish: touchdown_3
     setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.01433, 0.2392], [0.03433, 0.16613], [0.03433, 0.2392], [0.01433, 0.31227]]}
+    init: {vertices: [[-0.00567, 0.27573], [0.05433, 0.05653], [0.05433, 0.20267], [-0.00567, 0.42187]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_3_cm_y
   - name: double_3_cm_y
@@ -155,7 +155,7 @@ activities:
     start: lift_off_3
     finish: touchdown_3
     setpoint_limits: {y: [0.315, 0.485], ydot: [0.0, 0.0]}
-    init: {vertices: [[0.31738, 0.30255], [0.33738, 0.22948], [0.33738, 0.30255], [0.31738, 0.37562]]}
+    init: {vertices: [[0.29738, 0.33908], [0.35738, 0.11988], [0.35738, 0.26602], [0.29738, 0.48522]]}
     goal: {vertices: [[0.4, -0.31053], [0.6, -1.0412], [0.6, 0.31053], [0.4, 1.0412]]}
     next: double_3_cm_x
   - name: double_3_cm_x

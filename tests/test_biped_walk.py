@@ -100,8 +100,12 @@ def test_ten_step_walk_succeeds_on_the_biped(plans: dict[str, QualitativeControl
 
 
 def test_the_two_step_walk_on_the_paper_sections(constant_plans: CompiledPlans) -> None:
-    """The paper's constant sections walk too (the baseline of docs/robustness.md)."""
-    qcp = constant_plans.load("walk-2-steps")
+    """The paper's constant sections walk too (the baseline of docs/robustness.md).
+
+    On the paper's ±1 cm lift-off regions: from the shipped walk's wider ones the constant
+    setpoint misses a lift-off goal by 0.04 mm on the biped.
+    """
+    qcp = constant_plans.load("walk-2-steps-paper")
     assert qcp.tube_kind == "constant"
     report, plant = walk(qcp)
     assert_walked(qcp, report, plant)

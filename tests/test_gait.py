@@ -26,6 +26,12 @@ WALKS = {
     "walk-2-steps": GaitParameters(steps=2),
     "walk-10-steps": GaitParameters(steps=10),
 }
+#: The same walks with the paper's narrow (±1 cm) lift-off regions.
+PAPER_REGIONS = {"cm_position_tolerance": 0.01, "capture_point_tolerance": 0.01}
+PAPER_WALKS = {
+    "walk-2-steps-paper": GaitParameters(steps=2, **PAPER_REGIONS),
+    "walk-10-steps-paper": GaitParameters(steps=10, **PAPER_REGIONS),
+}
 
 
 @pytest.fixture(scope="module")
@@ -39,11 +45,12 @@ def constant(constant_plans: CompiledPlans) -> dict[str, tuple[CompiledPlan, Pat
     return {name: (constant_plans.compiled(name), constant_plans.artifact(name)) for name in WALKS}
 
 
-@pytest.mark.parametrize("name", sorted(WALKS))
+@pytest.mark.parametrize("name", sorted(WALKS | PAPER_WALKS))
 def test_committed_plan_is_the_generators_output(name: str) -> None:
+    params = (WALKS | PAPER_WALKS)[name]
     committed = (PLANS / f"{name}.yaml").read_text(encoding="utf-8")
-    command = gait_command(WALKS[name], name)
-    assert committed == generate_gait(WALKS[name], name), (
+    command = gait_command(params, name)
+    assert committed == generate_gait(params, name), (
         f"plans/{name}.yaml is not what the gait generator writes; regenerate it with: {command}"
     )
     assert command in committed.splitlines()[1]
@@ -98,8 +105,11 @@ def test_step_windows_are_non_empty_and_inside_the_plan(
 @pytest.mark.slow
 def test_ten_step_walk_windows(compiled: dict[str, tuple[CompiledPlan, Path]]) -> None:
     qcp = load(compiled["walk-10-steps"][1])
-    assert qcp.window("touchdown_4", "touchdown_5") == pytest.approx((0.7, 1.1))
-    assert qcp.window("touchdown_4", "touchdown_6") == pytest.approx((1.4, 2.2))
+    # From the whole (±3 cm, ±2 cm) lift-off region a single support is controllable for
+    # at most 0.79 s, not the plan's 0.8: the dynamics shorten the step windows by 10 ms.
+    assert qcp.window("lift_off_4", "touchdown_4") == pytest.approx((0.45, 0.79))
+    assert qcp.window("touchdown_4", "touchdown_5") == pytest.approx((0.7, 1.09))
+    assert qcp.window("touchdown_4", "touchdown_6") == pytest.approx((1.4, 2.18))
 
 
 @pytest.mark.parametrize("name", sorted(WALKS))
@@ -218,7 +228,8 @@ def test_parameters_are_cli_friendly_and_documented() -> None:
         ),
         (
             {"capture_point_tolerance": 0.03},
-            "capture_point_tolerance 0.03 m exceeds the lateral ZMP range 0.025 m of one foot",
+            "capture_point_tolerance 0.03 m exceeds the lateral ZMP range 0.025 m of one foot "
+            "(foot_width / 2 - zmp_margin); lower capture_point_tolerance to at most that",
         ),
         (
             {"landing_velocity": 0.1},
@@ -311,9 +322,10 @@ def _walk(qcp: QualitativeControlPlan, steps: int, schedule: dict[str, float]) -
 @pytest.mark.parametrize(
     ("single", "double"),
     # The shortest swing is the network's: the forward swing's PD (foot_x_kp = 100) needs
-    # 0.57 s to carry a foot 0.4 m (0.49 s for the first 0.2 m), so the compiler cuts the
-    # plan's single support [0.45, 0.8] s to [0.57, 0.8] s from the second step on.
-    [(0.6, 0.2), (0.57, 0.25), (0.57, 0.13), (0.8, 0.3), (0.8, 0.1)],
+    # 0.57 s to carry a foot 0.4 m (0.49 s for the first 0.2 m); the longest, 0.78 s, is
+    # the longest single support every step's constant sections control from its whole
+    # lift-off region (0.8 s with the paper's ±1 cm regions).
+    [(0.6, 0.2), (0.57, 0.25), (0.57, 0.13), (0.78, 0.3), (0.78, 0.1)],
     ids=["nominal", "shortest-swing", "quickest-step", "slowest-step", "long-swing-short-ds"],
 )
 def test_ten_step_walk_runs_on_the_exact_pendulum(

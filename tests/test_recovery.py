@@ -173,7 +173,9 @@ def assert_consistent(report: RunReport) -> None:
 
 @pytest.fixture(scope="module")
 def walk10(constant_plans: CompiledPlans) -> QualitativeControlPlan:
-    return constant_plans.load("walk-10-steps")
+    # The paper's walk (±1 cm lift-off regions, constant sections), which a 4 N·s push
+    # aborts in single support, with a swing foot to set down.
+    return constant_plans.load("walk-10-steps-paper")
 
 
 @pytest.mark.slow
