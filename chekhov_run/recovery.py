@@ -40,6 +40,11 @@ ON_ABORT: tuple[OnAbort, ...] = ("stand", "none")
 RECOVERY_DURATION = 3.0  # [s] the run goes on after an abort
 CAPTURE_GAIN = 1.0  # k of p = ξ + k (ξ − s): ξ converges to s at the rate k·ω [1/s]
 FOOT_GAINS = Gains(400.0, 40.0)  # the swing foot's descent (the plant's default)
+#: [N] the least normal force per sole corner while standing (the walk's is 5 N). With
+#: 5 N on every corner of the trailing foot, the CoP stays ~1.4 cm inside the outer edge of
+#: the other one. A capture point a few mm beyond that, after a lateral abort, then fell: 3
+#: of the 21 aborts of the ten-step campaigns, all of which stand at 1 N.
+STAND_CORNER_FORCE = 1.0
 FEET = ("left", "right")
 
 
@@ -57,6 +62,10 @@ class Legged(Plant, Protocol):
 
     def lipm_kp(self) -> float:
         """The LIPM gain ``−g / z_c`` [1/s²] (``ω² = −lipm_kp()``)."""
+        ...
+
+    def set_least_corner_force(self, newtons: float) -> None:
+        """Set the least normal force per stance sole corner [N]."""
         ...
 
 
@@ -101,7 +110,8 @@ def recover(
 
     ``stand`` on a :class:`Legged` plant: command double support; the swing foot's x/y
     setpoints are where it is, its height ``landing_depth`` below the stance sole (so the
-    descent presses it onto the floor and the touchdown is confirmed); the CM channels
+    descent presses it onto the floor and the touchdown is confirmed); the least corner
+    force drops to ``STAND_CORNER_FORCE``, so the CoP reaches the support's edges; the CM channels
     follow :func:`capture_point_gains` towards the stance sole's centre, and towards the
     midpoint of both soles once double support is in force. ``none``, or a plant without
     feet: the setpoints in force are held.
@@ -131,6 +141,7 @@ def recover(
     if stand and not plant.fallen:
         assert isinstance(plant, Legged)
         _land_swing_foot(plant, landing_depth)
+        plant.set_least_corner_force(STAND_CORNER_FORCE)
         omega = math.sqrt(-plant.lipm_kp())
         gains = capture_point_gains(omega)
         for ch in ("cm_x", "cm_y"):

@@ -23,10 +23,11 @@ from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.cli import app
 from chekhov_run.dispatcher import Dispatcher
 from chekhov_run.disturbances import StateJump
-from chekhov_run.exceptions import DispatchError
+from chekhov_run.exceptions import DispatchError, PlantError
+from chekhov_run.plants.biped import BipedPlant
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.records import RunReport
-from chekhov_run.recovery import OnAbort, capture_point_gains, recover
+from chekhov_run.recovery import STAND_CORNER_FORCE, OnAbort, capture_point_gains, recover
 from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.wiring import (
     build_plant,
@@ -146,7 +147,8 @@ def test_the_report_of_a_run_has_the_fall_fields(sway_artifact_path: Path, tmp_p
 # -- the biped ---------------------------------------------------------------------------
 
 SMALL = StateJump("cm_y", 3.1, 0.0, 0.1)  # [s], [m/s]: 4 N·s, within the capture bound
-LARGE = StateJump("cm_y", 3.1, 0.0, 0.3)  # 12 N·s, beyond it
+LARGE = StateJump("cm_y", 3.1, 0.0, 0.3)  # 12 N·s, beyond it on one foot, not on two
+HUGE = StateJump("cm_y", 3.1, 0.0, 0.45)  # 18 N·s, beyond the double support too
 
 
 def pushed_walk(qcp: QualitativeControlPlan, push: StateJump, on_abort: OnAbort) -> RunReport:
@@ -200,20 +202,41 @@ def test_a_4_n_s_push_aborts_falls_with_none_and_stands_with_stand(
 
 
 @pytest.mark.slow
-def test_stand_lands_the_swing_foot_but_12_n_s_is_beyond_it(
+def test_stand_lands_the_swing_foot_and_catches_12_n_s_but_not_18(
     walk10: QualitativeControlPlan,
 ) -> None:
     report = pushed_walk(walk10, LARGE, "stand")
     assert_consistent(report)
     assert report.recovery is not None and report.abort is not None
-    # The swing foot is set down at once and double support confirmed (measured: 0.20 s
+    # The swing foot is set down at once and double support confirmed (measured: 0.07 s
     # after the abort; < 0.15 s before the lift-off fix ramped the sole's horizontal
     # demand in over 0.15 s).
     supports = [o for o in report.recovery.observed if o.kind == "support"]
     assert supports and supports[0].subject == "double"
     assert supports[0].time < report.abort.time + 0.25
-    # Measured: 12 N·s is beyond what the double support can absorb (DESIGN §8: ~7 N·s
-    # on one foot); the capture point leaves the feet and the robot falls, more than 1 s
-    # after the abort.
-    assert report.fell
-    assert report.abort_lead is not None and report.abort_lead > 1.0
+    # Measured: with the least corner force at 1 N the double support's CoP reaches the
+    # soles' outer edges, and 12 N·s (0.3 m/s, the capture point 82 mm out) comes to rest.
+    # At the walk's 5 N the trailing foot's share kept the CoP 1.4 cm inside and it fell.
+    assert not report.fell and report.recovered is True
+    assert report.recovery.cm_speed < 0.01
+    # 18 N·s moves the capture point 123 mm: beyond the feet (DESIGN §8); the robot falls,
+    # more than 1 s after the abort.
+    beyond = pushed_walk(walk10, HUGE, "stand")
+    assert_consistent(beyond)
+    assert beyond.fell
+    assert beyond.abort_lead is not None and beyond.abort_lead > 1.0
+
+
+def test_stand_lowers_the_least_corner_force_and_a_bad_one_is_refused() -> None:
+    plant = BipedPlant()
+    assert plant.controller.config.fz_min == 5.0
+    report = recover(plant, 0.05, "stand")
+    assert not report.fell
+    assert plant.controller.config.fz_min == STAND_CORNER_FORCE == 1.0
+    # The QP is solved with the new bounds (a standing robot's corners carry ~45 N).
+    solution = plant.last_solution
+    assert solution is not None and solution.found
+    assert np.min(solution.forces[:, 2]) >= STAND_CORNER_FORCE - 1e-6
+    for bad in (math.nan, -1.0, math.inf):
+        with pytest.raises(PlantError, match="least corner force"):
+            plant.set_least_corner_force(bad)

@@ -22,6 +22,7 @@ lift-off are reported from the contacts with their times.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Collection
 
@@ -351,6 +352,19 @@ class BipedPlant:
     def lipm_kp(self) -> float:
         """The LIPM proportional gain ``−g / z_c`` at the standing CM height [1/s²]."""
         return -GRAVITY / self.cm_height
+
+    def set_least_corner_force(self, newtons: float) -> None:
+        """Set the controller's least normal force per stance sole corner [N].
+
+        Each corner carries at least ``f_min``, so in double support ``8 f_min`` of the
+        weight sits on the corners evenly and the CoP reaches only
+        ``(f_min/W) Σ p_i + (1 − 8 f_min/W) hull``: at 5 N, ~1.4 cm inside the outer edge.
+        The recovery lowers it to use the whole support.
+        """
+        if not (math.isfinite(newtons) and newtons >= 0.0):
+            raise PlantError(f"the least corner force must be finite and >= 0 [N]; got {newtons}")
+        self.controller.set_fz_min(newtons)
+        self._zmp.fz_min = float(newtons)
 
     def set_support(self, support: Support) -> None:
         """Command a support mode.

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import daqp
 import mujoco
@@ -385,12 +385,13 @@ class WholeBodyController:
             ]
         )  # (5, 3)
 
-    def force_failures(self, n: int) -> None:
-        """Make the next ``n`` solves fail, to exercise the fallback path.
+    def set_fz_min(self, newtons: float) -> None:
+        """Set the least normal force per stance corner [N] (``WbcConfig.fz_min``)."""
+        self.config = replace(self.config, fz_min=float(newtons))
+        self._templates.clear()  # the pyramids' bounds are in the per-support templates
 
-        Args:
-            n: number of ticks to fail.
-        """
+    def force_failures(self, n: int) -> None:
+        """Make the next ``n`` solves (ticks) fail, to exercise the fallback path."""
         self._forced_failures = int(n)
 
     def build(
