@@ -1,4 +1,4 @@
-"""A quick biped campaign: the two-step walk, both tube kinds, a few runs per bin.
+"""A quick biped campaign: the paper's two-step walk, both tube kinds, a few runs per bin.
 
 What ``qcp-run campaign W2-STEPWISE W2-CONSTANT --plant biped --runs 2 --impulses 0,4
 --seed 1`` does (model errors on, ``--on-abort stand``, every executor), twice: on 1 and
@@ -6,6 +6,9 @@ on 2 local processes, each into a fresh folder. Prints the table and the through
 each in runs per minute (a run: one executor on one artifact in one bin of one trial),
 measured in the same process one after the other, and whether both wrote the same
 summary (they must: each trial draws from its own seed). ~1–2 min on this machine.
+The walk is ``plans/walk-2-steps-paper.yaml`` (±1 cm lift-off regions): the constant
+sections do not walk the shipped plan's wider ones on the biped, and a campaign refuses
+an artifact whose undisturbed run aborts.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from chekhov_run import load
 from chekhov_run.campaign.biped_driver import BipedSpec, run_stored_biped_campaign
 from chekhov_run.campaign.driver import SUMMARY_FILE
 
-PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-2-steps.yaml"
+PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-2-steps-paper.yaml"
 SPEC = BipedSpec(impulses=(0.0, 4.0), runs=2, seed=1)
 
 

@@ -4,7 +4,8 @@ The push set of issue 8 (and DESIGN.md §8): one 0.1 s pelvis push delivering a 
 velocity jump of 0.05 or 0.1 m/s (2 or 4 N·s on the 40 kg robot), at 1.3 / 3.1 / 4.9 /
 6.7 s, laterally (cm_y) and forward (cm_x), both signs: 16 runs per magnitude, as
 ``qcp-run run ART --plant biped --push cm_y:T:0:DYD`` does them (the CLI's wiring and the
-biped's preset, target firing). Each kind's artifact compiled from plans/walk-10-steps.yaml.
+biped's preset, target firing). The stepwise artifact compiled from plans/walk-10-steps.yaml,
+the constant one from plans/walk-10-steps-paper.yaml (the paper's ±1 cm lift-off regions).
 Deterministic (no seed: the standing start). ~2 min per kind on this machine.
 """
 
@@ -22,7 +23,10 @@ from chekhov_run.dispatcher import Dispatcher
 from chekhov_run.disturbances import StateJump
 from chekhov_run.wiring import build_plant, default_config, schedule_biped_pushes
 
-PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-10-steps.yaml"
+PLANS = {
+    "stepwise": Path(__file__).resolve().parent.parent / "plans" / "walk-10-steps.yaml",
+    "constant": Path(__file__).resolve().parent.parent / "plans" / "walk-10-steps-paper.yaml",
+}
 TIMES = (1.3, 3.1, 4.9, 6.7)  # [s]
 MAGNITUDES = (0.05, 0.1)  # [m/s]
 
@@ -32,7 +36,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for tubes in ("stepwise", "constant"):
             out = Path(tmp) / f"{tubes}.qcp.h5"
-            qcp = load(write_artifact(out, compile_file(PLAN, tubes=tubes)))
+            qcp = load(write_artifact(out, compile_file(PLANS[tubes], tubes=tubes)))
             started = time.perf_counter()
             plant, origin = build_plant("biped", qcp, None)
             report = Dispatcher(qcp, plant, default_config("biped"), origin=origin).run()

@@ -1,6 +1,6 @@
 """Falls after an abort on the MuJoCo biped, with ``--on-abort none`` and ``stand``.
 
-The ten-step walk on constant sections (what walks on the biped today), one 0.1 s
+The paper's ten-step walk (`plans/walk-10-steps-paper.yaml`) on constant sections, one 0.1 s
 pelvis push per run, each run as ``qcp-run run ART --plant biped --push SYS:T:0:DYD
 --on-abort POLICY`` does it (the CLI's wiring and :func:`chekhov_run.wiring.finish_run`):
 
@@ -31,7 +31,7 @@ from chekhov_run.records import RunReport
 from chekhov_run.recovery import ON_ABORT, OnAbort
 from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
 
-PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-10-steps.yaml"
+PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-10-steps-paper.yaml"
 TIMES = (1.3, 3.1, 4.9, 6.7)  # [s]
 SPEEDS = (0.2, 0.4)  # [m/s] the range of the drawn CM velocity jumps
 SEED = 9
