@@ -161,7 +161,7 @@ class BipedPlant:
         self._fault = ""
         self._stance_lost: dict[str, float] = {}  # stance foot -> since when it is off [s]
         self._failing = 0  # consecutive ticks of a failed whole-body QP
-        self._zmp = ZmpMonitor(CM_CHANNELS, self.index.mass, self.controller.config.fz_min)
+        self._zmp = ZmpMonitor(CM_CHANNELS)
         self._step_count = 0
         self._polygon_key: tuple[tuple[str, ...], int] | None = None
         self._polygon_cache = np.zeros((0, 2))
@@ -364,7 +364,6 @@ class BipedPlant:
         if not (math.isfinite(newtons) and newtons >= 0.0):
             raise PlantError(f"the least corner force must be finite and >= 0 [N]; got {newtons}")
         self.controller.set_fz_min(newtons)
-        self._zmp.fz_min = float(newtons)
 
     def set_support(self, support: Support) -> None:
         """Command a support mode.
@@ -537,9 +536,9 @@ class BipedPlant:
         weigh = self._step_count % _WEIGH_EVERY == 0 and not other
         if weigh and self.mass_estimator.enabled and (down["left"] or down["right"]):
             # The robot weighs itself on its soles (mj_step2's forces match its contacts).
-            k = self.mass_estimator.update(self.sensor.sole_normal_force(d))
-            self.controller.mass_scale = k
-            self._zmp.mass = k * self.index.mass  # the mass the QP's forces were planned for
+            self.controller.mass_scale = self.mass_estimator.update(
+                self.sensor.sole_normal_force(d)
+            )
         t3 = time.perf_counter()
         self._step_count += 1
         for observer in self.observers:
@@ -692,6 +691,9 @@ class BipedPlant:
             sol.forces if sol.found else None,
             (stance, self.times.ticks // 10),  # stance feet are still: refresh every 10 ticks
             lambda: self._sdata.site_xpos[sites, :2],
+            # The mass and least corner force the QP planned with (the weighed mass).
+            mass=self.controller.mass_scale * self.index.mass,
+            fz_min=self.controller.config.fz_min,
         )
         d.ctrl[:] = sol.tau
         self.max_abs_torque_ratio = max(self.max_abs_torque_ratio, sol.torque_ratio)

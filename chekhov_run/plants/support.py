@@ -188,10 +188,8 @@ class ZmpMonitor:
             asked with its CoP inside the support, per channel.
     """
 
-    def __init__(self, channels: tuple[str, ...], mass: float, fz_min: float) -> None:
+    def __init__(self, channels: tuple[str, ...]) -> None:
         self.channels = channels
-        self.mass = mass
-        self.fz_min = fz_min
         self.saturated_ticks = dict.fromkeys(channels, 0)
         self.shortfall_ticks = dict.fromkeys(channels, 0)
         self._bound = dict.fromkeys(channels, False)
@@ -212,6 +210,8 @@ class ZmpMonitor:
         forces: np.ndarray | None,
         hull_key: object,
         corners: Callable[[], np.ndarray],
+        mass: float,
+        fz_min: float,
     ) -> list[ObservedEvent]:
         """Count this tick and return the ``zmp_saturated`` / ``zmp_released`` events.
 
@@ -223,6 +223,8 @@ class ZmpMonitor:
             forces: the QP's corner forces [N], shape (n, 3), None when it failed.
             hull_key: the corners' hull is recomputed when this changes.
             corners: the stance corners' positions [m], shape (n, 2).
+            mass: the mass the QP planned its forces for [kg].
+            fz_min: the QP's least normal force per corner [N].
         """
         events: list[ObservedEvent] = []
         asked = cm_acc.tolist()
@@ -231,10 +233,10 @@ class ZmpMonitor:
         at_edge = False
         if forces is not None:
             total = forces.sum(axis=0).tolist()
-            delivered = [total[0] / self.mass, total[1] / self.mass]  # [m/s²]
+            delivered = [total[0] / mass, total[1] / mass]  # [m/s²]
             short = [abs(delivered[i] - asked[i]) > 0.03 * abs(asked[i]) + 0.02 for i in (0, 1)]
             if short[0] or short[1]:
-                at_edge = self._cop_at_edge(forces, hull_key, corners())
+                at_edge = self._cop_at_edge(forces, hull_key, corners(), fz_min)
         lim, dem = limited.tolist(), demand.tolist()
         for i, ch in enumerate(self.channels):
             # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
@@ -261,7 +263,12 @@ class ZmpMonitor:
         return events
 
     def _cop_at_edge(
-        self, forces: np.ndarray, hull_key: object, pts: np.ndarray, tolerance: float = 0.003
+        self,
+        forces: np.ndarray,
+        hull_key: object,
+        pts: np.ndarray,
+        fz_min: float,
+        tolerance: float = 0.003,
     ) -> bool:
         """Whether the QP's CoP is within ``tolerance`` [m] of the edge it can reach.
 
@@ -279,8 +286,8 @@ class ZmpMonitor:
             return True
         cop = fz @ pts / total
         # Edges of c0 + s·hull: N x ≤ N c0 + s c, with c0 = (f_min/W) Σ p_i.
-        c0 = (self.fz_min / total) * corner_sum
-        scale = 1.0 - n * self.fz_min / total
+        c0 = (fz_min / total) * corner_sum
+        scale = 1.0 - n * fz_min / total
         slack = normals @ c0 + scale * offsets - normals @ cop  # (k,) distance to each edge
         return bool(slack.min() < tolerance)
 
