@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import daqp
 import mujoco
@@ -67,8 +68,7 @@ class WbcCommand:
     swing_acc: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class WbcProblem:
+class WbcProblem(NamedTuple):
     """One tick's QP, in the two-sided form ``lower ≤ C x ≤ upper`` that DAQP takes.
 
     Rows of ``C``: the equalities (``lower = upper``, ``sense`` 5: the stance soles', then
@@ -76,7 +76,8 @@ class WbcProblem:
     h_a`` (two-sided, one row per actuator), the friction pyramids (``lower = −∞``) and
     the joint-limit rows. The arrays are the
     controller's buffers, rewritten by the next :meth:`WholeBodyController.build` for the
-    same stance: solve a problem before building the next.
+    same stance: solve a problem before building the next. A NamedTuple, not a frozen
+    dataclass, because one is built every tick (0.5 against 2.4 [µs]).
 
     Attributes:
         P: cost matrix, shape (nx, nx).
@@ -145,9 +146,8 @@ class WbcProblem:
         )
 
 
-@dataclass(frozen=True)
-class WbcSolution:
-    """Result of one control tick.
+class WbcSolution(NamedTuple):
+    """Result of one control tick (a NamedTuple: built every tick, it must be cheap).
 
     Attributes:
         found: whether the QP was solved (``False`` means the fallback torques are held).
@@ -252,7 +252,6 @@ class WholeBodyController:
         nv, w = model.nv, self.config.weights
         self._M = np.zeros((nv, nv))  # (nv, nv)
         self._h = np.zeros(nv)  # (nv,) qfrc_bias − qfrc_passive
-        self._angmom = np.zeros((3, nv))  # (3, nv)
         act = np.asarray(index.actuated_dofs)  # (nu,)
         self._act = act
         # The actuated dofs are one contiguous run in this model: slicing beats indexing.
@@ -267,11 +266,16 @@ class WholeBodyController:
         adr = self._q_adr
         contiguous_q = adr.size > 0 and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size))
         self._q_ix: slice | np.ndarray = slice(adr[0], adr[0] + adr.size) if contiguous_q else adr
-        self._hi_zone = self._q_hi - self.config.joint_zone  # (nu,) [rad]
-        self._lo_zone = self._q_lo + self.config.joint_zone  # (nu,) [rad]
-        self._mid_zone = 0.5 * (self._hi_zone + self._lo_zone)  # (nu,) [rad]
-        self._half_zone = 0.5 * (self._hi_zone - self._lo_zone)  # (nu,) [rad]
-        self._pred, self._dist = np.zeros(len(act)), np.zeros(len(act))  # (nu,), (nu,)
+        # Python floats: twelve comparisons cost less than the numpy calls and reductions.
+        self._zones = list(
+            zip(
+                (self._q_hi - self.config.joint_zone).tolist(),
+                (self._q_lo + self.config.joint_zone).tolist(),
+                strict=True,
+            )
+        )  # (hi, lo) per actuated joint [rad]
+        self._pred = np.zeros(len(act))  # (nu,) q + q̇ T [rad]
+        self._abs_tau = np.zeros(len(act))  # (nu,)
         self._inv_tau_max = 1.0 / index.tau_max  # (nu,)
         # The rows of M on the base and actuated dofs, and their bounds: 0 (floating base,
         # equalities) and ±τ_lim (torques).
@@ -289,7 +293,7 @@ class WholeBodyController:
         ]
         self._foot_bodies = [index.foot_body[f] for f in FEET]
         self._swing_scale = np.repeat(np.sqrt([w.swing_pos, w.swing_rot]), 3)[:, None]  # (6, 1)
-        self._pel, self._post, self._ang = np.zeros(3), np.zeros(len(act)), np.zeros(3)
+        self._pel, self._post = np.zeros(3), np.zeros(len(act))
         self._cm_t = np.zeros(3)  # (3,) CM rows' weighted targets
         self.last_tau = np.zeros(model.nu)  # (nu,)
         self.fallbacks = 0
@@ -426,9 +430,10 @@ class WholeBodyController:
         pff = P[nv:, nv:]
         np.matmul(B.T, B, out=pff)
         pff += tpl.P_ff
-        mujoco.mj_angmomMat(m, data, self._angmom, root)
-        ang = np.matmul(self._angmom, qvel, out=self._ang)  # (3,)
-        qf = np.matmul(ang, B, out=q[nv:])
+        # L about the CM: MuJoCo's subtree angular momentum of the root, the product of
+        # mj_angmomMat with q̇ at a fifth of its cost.
+        mujoco.mj_subtreeVel(m, data)
+        qf = np.matmul(data.subtree_angmom[root], B, out=q[nv:])
         qf *= g.angmom * math.sqrt(w.angmom) * k_m
         zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
         cm_t, c = self._cm_t, -k_m / idx.mass
@@ -466,33 +471,32 @@ class WholeBodyController:
         """
         cfg = self.config
         T = cfg.joint_horizon
-        pred = self._pred  # (nu,) q + q̇ T
-        np.multiply(data.qvel[self._act_ix], T, out=pred)
-        pred += data.qpos[self._q_ix]
         j0 = tpl.joint_row
         if tpl.joint_rows:  # clear last tick's rows
             tpl.C[j0 : j0 + tpl.joint_rows] = 0.0
             tpl.joint_rows = 0
-        # Far from the zones (|q + q̇ T − middle| < half the zone-free range): no rows.
-        dist = np.subtract(pred, self._mid_zone, out=self._dist)
-        np.abs(dist, out=dist)
-        dist -= self._half_zone
-        if dist.max() < -1e-9:
+        q, qd = data.qpos[self._q_ix].tolist(), data.qvel[self._act_ix].tolist()
+        upper: list[int] = []
+        lower: list[int] = []
+        for i, (hi, lo) in enumerate(self._zones):
+            p = qd[i] * T + q[i]  # q + q̇ T, as the rows below compute it
+            if p > hi:
+                upper.append(i)
+            if p < lo:
+                lower.append(i)
+        if not (upper or lower):
             return j0
-        near_hi = pred > self._hi_zone
-        near_lo = pred < self._lo_zone
-        if not (near_hi.any() or near_lo.any()):
-            return j0
-        upper, lower = np.flatnonzero(near_hi), np.flatnonzero(near_lo)
-        k = upper.size + lower.size
+        pred = np.multiply(data.qvel[self._act_ix], T, out=self._pred)
+        pred += data.qpos[self._q_ix]
+        k, n_up = len(upper) + len(lower), len(upper)
         rows = tpl.C[j0 : j0 + k]
-        rows[np.arange(upper.size), self._act[upper]] = 1.0
-        rows[upper.size + np.arange(lower.size), self._act[lower]] = -1.0
+        rows[np.arange(n_up), self._act[upper]] = 1.0
+        rows[n_up + np.arange(len(lower)), self._act[lower]] = -1.0
         bound = tpl.upper[j0 : j0 + k]
-        bound[: upper.size] = np.maximum(
+        bound[:n_up] = np.maximum(
             2.0 * (self._q_hi[upper] - cfg.joint_margin - pred[upper]) / T**2, -cfg.joint_acc_cap
         )
-        bound[upper.size :] = np.maximum(
+        bound[n_up:] = np.maximum(
             -2.0 * (self._q_lo[lower] + cfg.joint_margin - pred[lower]) / T**2, -cfg.joint_acc_cap
         )
         tpl.joint_rows = k
@@ -593,7 +597,8 @@ class WholeBodyController:
                     xd, _, flag, _ = daqp.solve(
                         problem.P, problem.q, problem.C, problem.upper, problem.lower, problem.sense
                     )
-                    if flag > 0 and np.isfinite(xd).all():
+                    # x·x is finite only if every entry is (an overflow also counts).
+                    if flag > 0 and math.isfinite(float(np.dot(xd, xd))):
                         x = xd
                 else:
                     x = self._solve_qpsolvers(problem)
@@ -621,7 +626,9 @@ class WholeBodyController:
         t, nu = problem.tau_row, len(problem.tau_offset)
         tau = np.matmul(problem.C[t : t + nu], x)
         tau += problem.tau_offset
-        ratio = float((np.abs(tau) * self._inv_tau_max).max())
+        abs_tau = np.abs(tau, out=self._abs_tau)
+        abs_tau *= self._inv_tau_max
+        ratio = max(abs_tau.tolist())  # a list's max beats a numpy reduction on 12 values
         # The QP keeps |τ| ≤ margin·τ_max; clipping only guards against solver tolerance.
         if ratio > 1.0:
             np.clip(tau, -tau_max, tau_max, out=tau)
