@@ -166,6 +166,7 @@ class BipedPlant:
         self._polygon_key: tuple[tuple[str, ...], int] | None = None
         self._polygon_cache = np.zeros((0, 2))
         self._polygon_pts = np.zeros((0, 2))
+        self._polygon_builds = 0  # the ZMP monitor's hull follows the polygon's rebuilds
         self._polygon_halfplanes: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
         self._xfrc_dirty = False  # whether xfrc_applied holds a push to clear
         self._debounce_steps = max(1, round(self.config.debounce / self.model.opt.timestep))
@@ -474,6 +475,7 @@ class BipedPlant:
             if not (same and np.abs(pts - self._polygon_pts).max() <= 1e-5):
                 self._polygon_pts = pts.copy()
                 self._polygon_cache = shrink_polygon(convex_hull(pts), self.config.zmp_margin)
+                self._polygon_builds += 1
                 self._polygon_halfplanes = halfplanes(self._polygon_cache)
         return self._polygon_cache
 
@@ -689,7 +691,7 @@ class BipedPlant:
             limited,
             cm_acc,
             sol.forces if sol.found else None,
-            (stance, self.times.ticks // 10),  # stance feet are still: refresh every 10 ticks
+            (stance, self._polygon_builds),  # its hull only when the corners moved (10 µm)
             lambda: self._sdata.site_xpos[sites, :2],
             # The mass and least corner force the QP planned with (the weighed mass).
             mass=self.controller.mass_scale * self.index.mass,

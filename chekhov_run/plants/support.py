@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_run.geometry import convex_hull, halfplanes
+from chekhov_run.geometry import EDGE_EPS, convex_hull, halfplanes
 from chekhov_run.plants.base import EventKind, ObservedEvent, Support
 
 
@@ -29,27 +29,39 @@ def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
     v = np.asarray(vertices, dtype=float)
     if margin <= 0.0 or len(v) < 3:
         return v.copy()
-    normals, offsets = halfplanes(v)  # (k, 2), (k,) outward for CCW
-    offsets = offsets - margin
-    # Vertex i lies on edges i−1 and i: solve the 2×2 systems at once by Cramer's rule.
-    n1, n2 = np.roll(normals, 1, axis=0), normals
-    c1, c2 = np.roll(offsets, 1), offsets
-    det = n1[:, 0] * n2[:, 1] - n1[:, 1] * n2[:, 0]  # (k,), > 0 for a convex CCW polygon
-    out = np.stack(
-        ((c1 * n2[:, 1] - c2 * n1[:, 1]) / det, (n1[:, 0] * c2 - n2[:, 0] * c1) / det), axis=1
-    )  # (k, 2)
+    # Python floats: on a sole's 4–8 vertices this is 5× cheaper than the numpy calls.
+    pts = v.tolist()
+    k = len(pts)
+    lines = []  # (n_x, n_y, c − margin) per edge, as halfplanes gives them
+    for i, (x0, y0) in enumerate(pts):
+        x1, y1 = pts[(i + 1) % k]
+        ex, ey = x1 - x0, y1 - y0
+        length = math.hypot(ex, ey)
+        if length > EDGE_EPS:  # a repeated vertex carries no edge
+            nx, ny = ey / length, -ex / length
+            lines.append((nx, ny, nx * x0 + ny * y0 - margin))
     centroid = v.mean(axis=0)
+    collapsed = np.repeat(centroid[None, :], k, axis=0)
+    if len(lines) < 3:
+        return collapsed
+    # Vertex i lies on edges i−1 and i: Cramer's rule on each 2×2 system.
+    out = []
+    for (n1x, n1y, c1), (n2x, n2y, c2) in zip(lines[-1:] + lines[:-1], lines, strict=True):
+        det = n1x * n2y - n1y * n2x  # > 0 for a convex CCW polygon
+        if det == 0.0:
+            return collapsed
+        out.append(((c1 * n2y - c2 * n1y) / det, (n1x * c2 - n2x * c1) / det))
     # If the margin inverted the polygon, collapse it rather than return a flipped shape.
-    inside = normals @ out.T <= offsets[:, None] + 1e-9  # (k, k): vertex j in half-plane i
-    if not np.all(inside) or _area(out) <= 0.0:
-        return np.repeat(centroid[None, :], len(v), axis=0)
-    return out
-
-
-def _area(v: np.ndarray) -> float:
-    """Signed area of a polygon (positive when counter-clockwise) [m²]."""
-    x, y = v[:, 0], v[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    for nx, ny, c in lines:
+        for ox, oy in out:
+            if nx * ox + ny * oy > c + 1e-9:
+                return collapsed
+    area2 = sum(
+        xa * yb - xb * ya for (xa, ya), (xb, yb) in zip(out, out[1:] + out[:1], strict=True)
+    )
+    if area2 <= 0.0:
+        return collapsed
+    return np.array(out)
 
 
 def project_to_polygon(point: npt.ArrayLike, vertices: npt.ArrayLike) -> np.ndarray:
@@ -232,8 +244,8 @@ class ZmpMonitor:
         delivered = asked
         at_edge = False
         if forces is not None:
-            total = forces.sum(axis=0).tolist()
-            delivered = [total[0] / mass, total[1] / mass]  # [m/s²]
+            f = forces.reshape(-1).tolist()  # a list's sums beat a numpy reduction on 8×3
+            delivered = [sum(f[0::3]) / mass, sum(f[1::3]) / mass]  # [m/s²]
             short = [abs(delivered[i] - asked[i]) > 0.03 * abs(asked[i]) + 0.02 for i in (0, 1)]
             if short[0] or short[1]:
                 at_edge = self._cop_at_edge(forces, hull_key, corners(), fz_min)
