@@ -60,7 +60,12 @@ class GaitParameters:
         cm_height: height of the CM above the ground [m]; ω² = g / cm_height [1/s²].
         foot_length: length of the sole's contact rectangle [m].
         foot_width: width of the sole's contact rectangle [m].
-        zmp_margin: distance kept between the ZMP and the sole's edge [m].
+        zmp_margin: distance kept between the ZMP and the feet's edges [m] in double
+            support: the least corner force on the other foot's corners, 0.2 m away,
+            costs ~1.4 cm of CoP range there (docs/biped.md).
+        single_support_zmp_margin: the same on the one stance sole [m] in single support:
+            the least corner force costs ~2 mm there, and the rest covers what the
+            controller cannot see (a trunk CM offset of ±1 cm moves the robot's CM ±5 mm).
         single_support_min: shortest single support (swing) [s].
         single_support_max: longest single support (swing) [s].
         double_support_min: shortest double support between two steps [s].
@@ -95,6 +100,9 @@ class GaitParameters:
     foot_length: float = 0.2  # [m]
     foot_width: float = 0.08  # [m]
     zmp_margin: float = 0.015  # [m]
+    # A lateral 4 N·s push in single support moves the capture point 27 mm; at 1.5 cm of
+    # margin the sole's ZMP reached 25 mm of its 38 (docs/robustness.md).
+    single_support_zmp_margin: float = 0.01  # [m]
     single_support_min: float = 0.45  # [s]
     single_support_max: float = 0.8  # [s]
     double_support_min: float = 0.1  # [s]
@@ -162,13 +170,21 @@ def _validate(p: GaitParameters) -> None:
     positive = [
         f.name
         for f in fields(p)
-        if f.name not in ("steps", "zmp_margin", "landing_velocity", "foot_x_reach")
+        if f.name
+        not in (
+            "steps",
+            "zmp_margin",
+            "single_support_zmp_margin",
+            "landing_velocity",
+            "foot_x_reach",
+        )
     ]
     for name in positive:
         if getattr(p, name) <= 0:
             raise ValueError(f"{name} must be positive, got {getattr(p, name)}")
-    if p.zmp_margin < 0:
-        raise ValueError(f"zmp_margin must be zero or positive, got {p.zmp_margin}")
+    for name in ("zmp_margin", "single_support_zmp_margin"):
+        if getattr(p, name) < 0:
+            raise ValueError(f"{name} must be zero or positive, got {getattr(p, name)}")
     if not 0 <= p.foot_x_reach <= p.step_length:
         raise ValueError(
             f"foot_x_reach must be in [0, step_length {p.step_length}] m, got {p.foot_x_reach}"
@@ -179,11 +195,12 @@ def _validate(p: GaitParameters) -> None:
             f"landing_velocity must be in [0, foot_velocity_tolerance "
             f"{p.foot_velocity_tolerance}) m/s, got {p.landing_velocity}"
         )
-    if 2 * p.zmp_margin >= min(p.foot_length, p.foot_width):
-        raise ValueError(
-            f"zmp_margin {p.zmp_margin} m leaves no ZMP box on a {p.foot_length} x "
-            f"{p.foot_width} m sole; it must be less than half the sole's width"
-        )
+    for name in ("zmp_margin", "single_support_zmp_margin"):
+        if 2 * getattr(p, name) >= min(p.foot_length, p.foot_width):
+            raise ValueError(
+                f"{name} {getattr(p, name)} m leaves no ZMP box on a {p.foot_length} x "
+                f"{p.foot_width} m sole; it must be less than half the sole's width"
+            )
     if p.step_width <= p.foot_width:
         raise ValueError(
             f"step_width {p.step_width} m must exceed foot_width {p.foot_width} m (the feet "
@@ -210,13 +227,14 @@ def _validate(p: GaitParameters) -> None:
             f"{2 * p.swing_phase_min:g} s, longer than single_support_min "
             f"{p.single_support_min} s"
         )
-    if p.capture_point_tolerance > p.foot_width / 2 - p.zmp_margin:
+    if p.capture_point_tolerance > p.foot_width / 2 - p.single_support_zmp_margin:
         # A wider capture-point spread than the ZMP can move laterally is not
         # controllable in single support (the pendulum only amplifies it).
         raise ValueError(
             f"capture_point_tolerance {p.capture_point_tolerance} m exceeds the lateral "
-            f"ZMP range {p.foot_width / 2 - p.zmp_margin:g} m of one foot "
-            f"(foot_width / 2 - zmp_margin); lower capture_point_tolerance to at most that"
+            f"ZMP range {p.foot_width / 2 - p.single_support_zmp_margin:g} m of one foot "
+            f"(foot_width / 2 - single_support_zmp_margin); lower capture_point_tolerance "
+            "to at most that"
         )
     shortest = min(
         p.single_support_min,
@@ -286,8 +304,10 @@ def _phases(p: GaitParameters, axis: str) -> list[_Phase]:
     Order: SS_1, DS_1, SS_2, DS_2, …, SS_N, DS_N (the final double support).
     """
     feet = _footprints(p)
-    half_x = p.foot_length / 2 - p.zmp_margin  # [m] ZMP reach from the sole centre
+    half_x = p.foot_length / 2 - p.zmp_margin  # [m] ZMP reach from a sole's centre in DS
     half_y = p.foot_width / 2 - p.zmp_margin  # [m]
+    ss_x = p.foot_length / 2 - p.single_support_zmp_margin  # [m] the same in SS
+    ss_y = p.foot_width / 2 - p.single_support_zmp_margin  # [m]
     t_ss = (p.single_support_min + p.single_support_max) / 2
     t_ds = (p.double_support_min + p.double_support_max) / 2
     t_final = (p.final_double_support_min + p.final_double_support_max) / 2
@@ -296,14 +316,14 @@ def _phases(p: GaitParameters, axis: str) -> list[_Phase]:
         stance = "left" if feet.swing(k) == "right" else "right"
         if axis == "x":
             s = feet.x[k - 1]  # the stance foot landed at step k - 1 (or stood at 0)
-            out.append(_Phase(s, t_ss, (s - half_x, s + half_x)))
+            out.append(_Phase(s, t_ss, (s - ss_x, s + ss_x)))
             lo, hi = feet.x[k - 1], feet.x[k]
             out.append(
                 _Phase((lo + hi) / 2, t_final if k == p.steps else t_ds, (lo - half_x, hi + half_x))
             )
         else:
             s = feet.lateral(stance)
-            out.append(_Phase(s, t_ss, (s - half_y, s + half_y)))
+            out.append(_Phase(s, t_ss, (s - ss_y, s + ss_y)))
             out.append(
                 _Phase(
                     0.0,

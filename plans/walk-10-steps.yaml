@@ -46,7 +46,7 @@ activities:
     system: cm_y
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.07, 0.13], ydot: [0.0, 0.0]}
     init: {vertices: [[0.00948, 0.20502], [0.06948, -0.01418], [0.06948, 0.13196], [0.00948, 0.35116]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_1_cm_y
@@ -60,7 +60,7 @@ activities:
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.09, 0.09], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.02267, 0.0678], [0.03733, -0.1514], [0.03733, -0.00527], [-0.02267, 0.21393]]}
     goal: {vertices: [[0.0, -0.31053], [0.2, -1.0412], [0.2, 0.31053], [0.0, 1.0412]]}
     next: double_1_cm_x
@@ -96,7 +96,7 @@ activities:
     system: cm_y
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.13, -0.07], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.05134, -0.19824], [0.00866, -0.41744], [0.00866, -0.27131], [-0.05134, -0.05211]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_2_cm_y
@@ -110,7 +110,7 @@ activities:
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.115, 0.285], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.11, 0.29], ydot: [0.0, 0.0]}
     init: {vertices: [[0.10383, 0.3363], [0.16383, 0.11709], [0.16383, 0.26323], [0.10383, 0.48243]]}
     goal: {vertices: [[0.2, -0.31053], [0.4, -1.0412], [0.4, 0.31053], [0.2, 1.0412]]}
     next: double_2_cm_x
@@ -146,7 +146,7 @@ activities:
     system: cm_y
     start: lift_off_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.07, 0.13], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.00777, 0.26806], [0.05223, 0.04885], [0.05223, 0.19499], [-0.00777, 0.41419]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_3_cm_y
@@ -160,7 +160,7 @@ activities:
     system: cm_x
     start: lift_off_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.315, 0.485], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.31, 0.49], ydot: [0.0, 0.0]}
     init: {vertices: [[0.30022, 0.34948], [0.36022, 0.13028], [0.36022, 0.27641], [0.30022, 0.49561]]}
     goal: {vertices: [[0.4, -0.31053], [0.6, -1.0412], [0.6, 0.31053], [0.4, 1.0412]]}
     next: double_3_cm_x
@@ -196,7 +196,7 @@ activities:
     system: cm_y
     start: lift_off_4
     finish: touchdown_4
-    setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.13, -0.07], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.05219, -0.19515], [0.00781, -0.41435], [0.00781, -0.26821], [-0.05219, -0.04901]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_4_cm_y
@@ -210,7 +210,7 @@ activities:
     system: cm_x
     start: lift_off_4
     finish: touchdown_4
-    setpoint_limits: {y: [0.515, 0.685], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.51, 0.69], ydot: [0.0, 0.0]}
     init: {vertices: [[0.50005, 0.35012], [0.56005, 0.13092], [0.56005, 0.27706], [0.50005, 0.49626]]}
     goal: {vertices: [[0.6, -0.31053], [0.8, -1.0412], [0.8, 0.31053], [0.6, 1.0412]]}
     next: double_4_cm_x
@@ -246,7 +246,7 @@ activities:
     system: cm_y
     start: lift_off_5
     finish: touchdown_5
-    setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.07, 0.13], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.00781, 0.26821], [0.05219, 0.04901], [0.05219, 0.19514], [-0.00781, 0.41434]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_5_cm_y
@@ -260,7 +260,7 @@ activities:
     system: cm_x
     start: lift_off_5
     finish: touchdown_5
-    setpoint_limits: {y: [0.715, 0.885], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.71, 0.89], ydot: [0.0, 0.0]}
     init: {vertices: [[0.70004, 0.35016], [0.76004, 0.13096], [0.76004, 0.27709], [0.70004, 0.49629]]}
     goal: {vertices: [[0.8, -0.31053], [1.0, -1.0412], [1.0, 0.31053], [0.8, 1.0412]]}
     next: double_5_cm_x
@@ -296,7 +296,7 @@ activities:
     system: cm_y
     start: lift_off_6
     finish: touchdown_6
-    setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.13, -0.07], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.05219, -0.19514], [0.00781, -0.41434], [0.00781, -0.26821], [-0.05219, -0.04901]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_6_cm_y
@@ -310,7 +310,7 @@ activities:
     system: cm_x
     start: lift_off_6
     finish: touchdown_6
-    setpoint_limits: {y: [0.915, 1.085], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.91, 1.09], ydot: [0.0, 0.0]}
     init: {vertices: [[0.90004, 0.35016], [0.96004, 0.13096], [0.96004, 0.27709], [0.90004, 0.49629]]}
     goal: {vertices: [[1.0, -0.31053], [1.2, -1.0412], [1.2, 0.31053], [1.0, 1.0412]]}
     next: double_6_cm_x
@@ -346,7 +346,7 @@ activities:
     system: cm_y
     start: lift_off_7
     finish: touchdown_7
-    setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.07, 0.13], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.00781, 0.26821], [0.05219, 0.04901], [0.05219, 0.19514], [-0.00781, 0.41434]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_7_cm_y
@@ -360,7 +360,7 @@ activities:
     system: cm_x
     start: lift_off_7
     finish: touchdown_7
-    setpoint_limits: {y: [1.115, 1.285], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.11, 1.29], ydot: [0.0, 0.0]}
     init: {vertices: [[1.10004, 0.35016], [1.16004, 0.13096], [1.16004, 0.27709], [1.10004, 0.49629]]}
     goal: {vertices: [[1.2, -0.31053], [1.4, -1.0412], [1.4, 0.31053], [1.2, 1.0412]]}
     next: double_7_cm_x
@@ -396,7 +396,7 @@ activities:
     system: cm_y
     start: lift_off_8
     finish: touchdown_8
-    setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.13, -0.07], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.05219, -0.19516], [0.00781, -0.41436], [0.00781, -0.26823], [-0.05219, -0.04903]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_8_cm_y
@@ -410,7 +410,7 @@ activities:
     system: cm_x
     start: lift_off_8
     finish: touchdown_8
-    setpoint_limits: {y: [1.315, 1.485], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.31, 1.49], ydot: [0.0, 0.0]}
     init: {vertices: [[1.30003, 0.35013], [1.36003, 0.13093], [1.36003, 0.27707], [1.30003, 0.49627]]}
     goal: {vertices: [[1.4, -0.31053], [1.6, -1.0412], [1.6, 0.31053], [1.4, 1.0412]]}
     next: double_8_cm_x
@@ -446,7 +446,7 @@ activities:
     system: cm_y
     start: lift_off_9
     finish: touchdown_9
-    setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.07, 0.13], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.00791, 0.26783], [0.05209, 0.04863], [0.05209, 0.19476], [-0.00791, 0.41396]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_9_cm_y
@@ -460,7 +460,7 @@ activities:
     system: cm_x
     start: lift_off_9
     finish: touchdown_9
-    setpoint_limits: {y: [1.515, 1.685], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.51, 1.69], ydot: [0.0, 0.0]}
     init: {vertices: [[1.4999, 0.34965], [1.5599, 0.13045], [1.5599, 0.27658], [1.4999, 0.49578]]}
     goal: {vertices: [[1.6, -0.31053], [1.8, -1.0412], [1.8, 0.31053], [1.6, 1.0412]]}
     next: double_9_cm_x
@@ -496,7 +496,7 @@ activities:
     system: cm_y
     start: lift_off_10
     finish: touchdown_10
-    setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.13, -0.07], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.05429, -0.20282], [0.00571, -0.42202], [0.00571, -0.27588], [-0.05429, -0.05668]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_10_cm_y
@@ -510,7 +510,7 @@ activities:
     system: cm_x
     start: lift_off_10
     finish: touchdown_10
-    setpoint_limits: {y: [1.715, 1.885], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.71, 1.89], ydot: [0.0, 0.0]}
     init: {vertices: [[1.69719, 0.33977], [1.75719, 0.12056], [1.75719, 0.2667], [1.69719, 0.4859]]}
     goal: {vertices: [[1.8, -0.31053], [2.0, -1.0412], [2.0, 0.31053], [1.8, 1.0412]]}
     next: double_10_cm_x

@@ -38,7 +38,7 @@ activities:
     system: cm_y
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [0.075, 0.125], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.07, 0.13], ydot: [0.0, 0.0]}
     init: {vertices: [[0.00939, 0.20462], [0.06939, -0.01458], [0.06939, 0.13155], [0.00939, 0.35075]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_1_cm_y
@@ -52,7 +52,7 @@ activities:
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [-0.085, 0.085], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.09, 0.09], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.0228, 0.06725], [0.0372, -0.15195], [0.0372, -0.00582], [-0.0228, 0.21338]]}
     goal: {vertices: [[0.0, -0.31053], [0.2, -1.0412], [0.2, 0.31053], [0.0, 1.0412]]}
     next: double_1_cm_x
@@ -88,7 +88,7 @@ activities:
     system: cm_y
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [-0.125, -0.075], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.13, -0.07], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.05344, -0.20592], [0.00656, -0.42512], [0.00656, -0.27899], [-0.05344, -0.05979]]}
     goal: {vertices: [[-0.1, -0.09133], [0.1, -0.822], [0.1, 0.09133], [-0.1, 0.822]]}
     next: double_2_cm_y
@@ -102,7 +102,7 @@ activities:
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.115, 0.285], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.11, 0.29], ydot: [0.0, 0.0]}
     init: {vertices: [[0.10099, 0.3259], [0.16099, 0.1067], [0.16099, 0.25283], [0.10099, 0.47203]]}
     goal: {vertices: [[0.2, -0.31053], [0.4, -1.0412], [0.4, 0.31053], [0.2, 1.0412]]}
     next: double_2_cm_x

@@ -27,7 +27,11 @@ WALKS = {
     "walk-10-steps": GaitParameters(steps=10),
 }
 #: The same walks with the paper's narrow (±1 cm) lift-off regions.
-PAPER_REGIONS = {"cm_position_tolerance": 0.01, "capture_point_tolerance": 0.01}
+PAPER_REGIONS = {
+    "cm_position_tolerance": 0.01,
+    "capture_point_tolerance": 0.01,
+    "single_support_zmp_margin": 0.015,  # the double support's margin, as before
+}
 PAPER_WALKS = {
     "walk-2-steps-paper": GaitParameters(steps=2, **PAPER_REGIONS),
     "walk-10-steps-paper": GaitParameters(steps=10, **PAPER_REGIONS),
@@ -106,10 +110,11 @@ def test_step_windows_are_non_empty_and_inside_the_plan(
 def test_ten_step_walk_windows(compiled: dict[str, tuple[CompiledPlan, Path]]) -> None:
     qcp = load(compiled["walk-10-steps"][1])
     # From the whole (±3 cm, ±2 cm) lift-off region a single support is controllable for
-    # at most 0.79 s, not the plan's 0.8: the dynamics shorten the step windows by 10 ms.
-    assert qcp.window("lift_off_4", "touchdown_4") == pytest.approx((0.45, 0.79))
-    assert qcp.window("touchdown_4", "touchdown_5") == pytest.approx((0.7, 1.09))
-    assert qcp.window("touchdown_4", "touchdown_6") == pytest.approx((1.4, 2.18))
+    # the plan's whole 0.45-0.8 s: with the single support's ZMP at 3 cm of the sole's
+    # centre (its 1 cm margin). At 2.5 cm (1.5 cm margin) it was 0.79 s.
+    assert qcp.window("lift_off_4", "touchdown_4") == pytest.approx((0.45, 0.8))
+    assert qcp.window("touchdown_4", "touchdown_5") == pytest.approx((0.7, 1.1))
+    assert qcp.window("touchdown_4", "touchdown_6") == pytest.approx((1.4, 2.2))
 
 
 @pytest.mark.parametrize("name", sorted(WALKS))
@@ -227,9 +232,10 @@ def test_parameters_are_cli_friendly_and_documented() -> None:
             "single_support_min 0.45 s",
         ),
         (
-            {"capture_point_tolerance": 0.03},
-            "capture_point_tolerance 0.03 m exceeds the lateral ZMP range 0.025 m of one foot "
-            "(foot_width / 2 - zmp_margin); lower capture_point_tolerance to at most that",
+            {"capture_point_tolerance": 0.035},
+            "capture_point_tolerance 0.035 m exceeds the lateral ZMP range 0.03 m of one foot "
+            "(foot_width / 2 - single_support_zmp_margin); lower capture_point_tolerance to "
+            "at most that",
         ),
         (
             {"landing_velocity": 0.1},

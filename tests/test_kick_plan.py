@@ -18,7 +18,7 @@ from chekhov_compile.plan.models import BoxRegion
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 NAME = "walk-and-kick"
 #: The committed plan's parameters (docs/kick.md documents them).
-GAIT = GaitParameters(steps=2)
+GAIT = GaitParameters(steps=2, single_support_zmp_margin=0.015)  # see docs/kick.md
 KICK = KickParameters()
 
 
@@ -38,7 +38,10 @@ def test_generation_is_deterministic() -> None:
 
 def test_the_cli_writes_the_committed_plan(tmp_path: Path) -> None:
     out = tmp_path / f"{NAME}.yaml"
-    result = CliRunner().invoke(app, ["gait", "--kick", "--steps", "2", "-o", str(out)])
+    result = CliRunner().invoke(
+        app,
+        ["gait", "--kick", "--steps", "2", "--single-support-zmp-margin", "0.015", "-o", str(out)],
+    )
     assert result.exit_code == 0, result.output
     assert out.read_text(encoding="utf-8") == (PLANS / f"{NAME}.yaml").read_text(encoding="utf-8")
 

@@ -474,7 +474,12 @@ class BipedPlant:
             self._polygon_key = key
             if not (same and np.abs(pts - self._polygon_pts).max() <= 1e-5):
                 self._polygon_pts = pts.copy()
-                self._polygon_cache = shrink_polygon(convex_hull(pts), self.config.zmp_margin)
+                margin = (
+                    self.config.zmp_margin
+                    if len(stance) == 2
+                    else self.config.single_support_zmp_margin
+                )
+                self._polygon_cache = shrink_polygon(convex_hull(pts), margin)
                 self._polygon_builds += 1
                 self._polygon_halfplanes = halfplanes(self._polygon_cache)
         return self._polygon_cache

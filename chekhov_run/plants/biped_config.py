@@ -19,7 +19,10 @@ class BipedConfig:
     Attributes:
         control_period: period of the whole-body QP [s]; torques are held in between.
         wbc: controller settings (QP backend, friction, weights).
-        zmp_margin: inward margin of the support polygon the ZMP is kept in [m].
+        zmp_margin: inward margin of the double support's polygon the ZMP is kept in
+            [m]: the least corner force on the other foot costs ~1.4 cm of CoP there.
+        single_support_zmp_margin: the same for one stance sole [m] (the gait
+            generator's ``single_support_zmp_margin``, the plans' single-support ZMP box).
         cm_gains: default CM gains (a stable PD so that the robot stands without a
             dispatcher; a plan sets the LIPM gains ``kp = −g/z``, ``kd = 0`` when it wants).
         foot_gains: default swing-foot gains.
@@ -60,6 +63,7 @@ class BipedConfig:
     control_period: float = 0.001
     wbc: WbcConfig = field(default_factory=WbcConfig)
     zmp_margin: float = 0.015
+    single_support_zmp_margin: float = 0.01
     cm_gains: Gains = Gains(16.0, 8.0)
     foot_gains: Gains = Gains(400.0, 40.0)
     touchdown_corners: int = 3
