@@ -639,7 +639,9 @@ class BipedPlant:
         demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
         polygon = self._control_polygon(stance)
         normals, offsets = self._polygon_halfplanes
-        if len(polygon) >= 3 and bool((normals @ demand <= offsets).all()):
+        dx, dy = demand.tolist()  # Python floats: cheaper than numpy's product and all()
+        lines = zip(normals.tolist(), offsets.tolist(), strict=True)
+        if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for (nx, ny), c in lines):
             limited = demand
         else:
             limited = project_to_polygon(demand, polygon)

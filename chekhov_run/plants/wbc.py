@@ -48,6 +48,7 @@ __all__ = [
 ]
 
 GRAVITY = 9.81  # [m/s²]
+_J_ROWS = 6 * len(FEET)  # sole Jacobian rows J in the (J; J̇) stack; J̇ from this row on
 _SPARSE_SOLVERS = frozenset({"clarabel", "osqp", "scs", "ecos", "piqp", "proxqp"})
 
 
@@ -199,6 +200,7 @@ class _Template:
     jc: np.ndarray  # (3 nc, nv) corner Jacobians
     jc_rows: list[np.ndarray]  # (3, nv) views of jc, one per corner
     stance: slice | np.ndarray  # rows of the stance soles in the controller's (24, nv) stack
+    stance_rhs: np.ndarray  # (6 n_feet, 24): −k_v on their J q̇, −1 on their J̇ q̇
     cross: np.ndarray  # (9 nc, 3 nc): B (flattened) = cross @ arms (flattened), √w_L in
     arm: np.ndarray  # (nc, 3)
     B: np.ndarray  # (3, 3 nc) √w_L [p_i − c]× per corner
@@ -293,7 +295,11 @@ class WholeBodyController:
         ]
         self._foot_bodies = [index.foot_body[f] for f in FEET]
         self._swing_scale = np.repeat(np.sqrt([w.swing_pos, w.swing_rot]), 3)[:, None]  # (6, 1)
-        self._pel, self._post = np.zeros(3), np.zeros(len(act))
+        self._post = np.zeros(len(act))  # (nu,)
+        self._kd_w = np.zeros(nv)  # (nv,) w k_d of the pelvis' and the posture's rows
+        self._kd_w[3:6] = w.pelvis * self.config.gains.pelvis[1]
+        self._kd_w[act] = w.posture * self.config.gains.posture[1]
+        self._kd_term = np.zeros(nv)  # (nv,)
         self._cm_t = np.zeros(3)  # (3,) CM rows' weighted targets
         self.last_tau = np.zeros(model.nu)  # (nu,)
         self.fallbacks = 0
@@ -357,8 +363,7 @@ class WholeBodyController:
         C, up, lo, s, nv = tpl.C, tpl.upper, tpl.lower, tpl.n_eq - 6, m.nv
         M, h, K, k_m = self._M, self._h, self._K, self.mass_scale
         mujoco.mj_fullM(m, data, M)
-        if k_m != 1.0:  # links k times heavier: M and the bias forces scale by k
-            M *= k_m
+        if k_m != 1.0:  # links k times heavier: M (below) and the bias forces scale by k
             np.multiply(data.qfrc_bias, k_m, out=h)
             h -= data.qfrc_passive
         else:
@@ -372,15 +377,16 @@ class WholeBodyController:
         v = np.matmul(K, qvel, out=self._v)
 
         # Stance soles still: J_s q̈ = −J̇_s q̇ − k_v J_s q̇ (equalities, first).
-        sr = tpl.stance
-        C[:s, :nv] = K[sr]
-        np.multiply(v[sr], -g.stance_vel, out=up[:s])
-        up[:s] -= v[12:][sr]
+        C[:s, :nv] = K[tpl.stance]
+        np.matmul(tpl.stance_rhs, v, out=up[:s])  # −k_v (J q̇)_s − (J̇ q̇)_s in one product
         lo[:s] = up[:s]
         # One block of rows on the base and actuated dofs: (M, −J_cᵀ) x, with the bounds
         # −h_b (floating base, equalities) and ±τ_lim − h_a (torques, two-sided).
         r1 = s + len(self._mt_lo)
-        C[s:r1, :nv] = M[self._mt]
+        if k_m != 1.0:
+            np.multiply(M[self._mt], k_m, out=C[s:r1, :nv])
+        else:
+            C[s:r1, :nv] = M[self._mt]
         np.negative(tpl.jc[:, self._mt].T, out=C[s:r1, nv:])
         hb = h[self._mt]
         np.subtract(self._mt_up, hb, out=up[s:r1])
@@ -409,18 +415,17 @@ class WholeBodyController:
             np.negative(qq, out=qq)
         # Pelvis q = w (k_p e + k_d q̇_ω) (see above); posture towards the keyframe:
         # q = −w (k_p (q_0 − q) − k_d q̇) on the actuated dofs.
+        # The k_d terms of both in one product with a weight per dof (0 on the base's
+        # linear dofs).
         root = idx.root_body
-        pel = np.multiply(qvel[3:6], w.pelvis * g.pelvis[1], out=self._pel)
-        pel += (w.pelvis * g.pelvis[0]) * rotation_error(data.xquat[root])
+        if tpl.swing:
+            qq += np.multiply(qvel, self._kd_w, out=self._kd_term)
+        else:
+            np.multiply(qvel, self._kd_w, out=qq)
+        qq[3:6] += (w.pelvis * g.pelvis[0]) * rotation_error(data.xquat[root])
         post = np.subtract(data.qpos[self._q_ix], self._nominal_q, out=self._post)
         post *= w.posture * g.posture[0]
-        post += (w.posture * g.posture[1]) * qvel[self._act_ix]
-        if tpl.swing:
-            qq[3:6] += pel
-            qq[self._act_ix] += post
-        else:
-            qq[3:6] = pel
-            qq[self._act_ix] = post
+        qq[self._act_ix] += post
         # The force block. m c̈ = Σ f + m g ⇒ Σ f / m = k (c̈ − g) for a mass k m: the SISO
         # channels enter here; q_f = −w_i t_i k / m on every corner's component i.
         # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i = B f, asked to be −k_L L.
@@ -536,6 +541,9 @@ class WholeBodyController:
         P[:nv, :nv] = np.diag(diag)
         rows = np.concatenate([np.arange(6) + 6 * FEET.index(f) for f in stance])  # of K
         contiguous = np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size))
+        stance_rhs = np.zeros((rows.size, 2 * _J_ROWS))
+        stance_rhs[range(rows.size), rows] = -self.config.gains.stance_vel
+        stance_rhs[range(rows.size), _J_ROWS + rows] = -1.0
         # [r]× as a map of r: ([r]×)_ab = −ε_abc r_c, per corner, times sqrt(w_L).
         cross = np.zeros((3, nc, 3, nc, 3))
         for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):  # ε_abc = 1, ε_acb = −1
@@ -562,6 +570,7 @@ class WholeBodyController:
             jc=jc,
             jc_rows=[jc[3 * k : 3 * k + 3] for k in range(nc)],
             stance=slice(rows[0], rows[-1] + 1) if contiguous else rows,
+            stance_rhs=stance_rhs,
             cross=math.sqrt(w.angmom) * cross.reshape(9 * nc, 3 * nc),
             arm=np.zeros((nc, 3)),
             B=np.zeros((3, 3 * nc)),
