@@ -221,12 +221,17 @@ def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
     Returns:
         The rotation vector.
     """
-    w, x, y, z = np.asarray(quat, dtype=float).tolist()
+    return np.array(_rotation_vector(np.asarray(quat, dtype=float).tolist()))
+
+
+def _rotation_vector(quat: list[float]) -> tuple[float, float, float]:
+    """:func:`rotation_error` on Python floats (the controller's tick needs no array)."""
+    w, x, y, z = quat
     if w < 0.0:  # same rotation, shorter way round
         w, x, y, z = -w, -x, -y, -z
     s = math.sqrt(x * x + y * y + z * z)
     k = 2.0 if s < 1e-12 else 2.0 * math.atan2(s, w) / s
-    return np.array((k * x, k * y, k * z))
+    return k * x, k * y, k * z
 
 
 class WholeBodyController:
@@ -407,7 +412,9 @@ class WholeBodyController:
             acc = command.swing_acc.get(FEET[r // 6])
             tw[:3] = 0.0 if acc is None else acc
             quat = data.xquat[self._foot_bodies[r // 6]]
-            np.multiply(rotation_error(quat), -g.foot_rot[0], out=tw[3:])
+            kp = -g.foot_rot[0]
+            ex, ey, ez = _rotation_vector(quat.tolist())
+            tw[3], tw[4], tw[5] = kp * ex, kp * ey, kp * ez
             tw[3:] -= g.foot_rot[1] * v[r + 3 : r + 6]
             tw -= v[12 + r : 18 + r]
             tw *= self._swing_scale[:, 0]
@@ -422,7 +429,11 @@ class WholeBodyController:
             qq += np.multiply(qvel, self._kd_w, out=self._kd_term)
         else:
             np.multiply(qvel, self._kd_w, out=qq)
-        qq[3:6] += (w.pelvis * g.pelvis[0]) * rotation_error(data.xquat[root])
+        kp = w.pelvis * g.pelvis[0]
+        ex, ey, ez = _rotation_vector(data.xquat[root].tolist())
+        qq[3] += kp * ex
+        qq[4] += kp * ey
+        qq[5] += kp * ez
         post = np.subtract(data.qpos[self._q_ix], self._nominal_q, out=self._post)
         post *= w.posture * g.posture[0]
         qq[self._act_ix] += post
