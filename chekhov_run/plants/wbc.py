@@ -207,7 +207,18 @@ class _Template:
     jw: np.ndarray  # (6, nv) weighted swing-sole Jacobian
     tw: np.ndarray  # (6,) weighted swing-sole target
     views: tuple[np.ndarray, ...]  # C, upper, lower, sense without joint-limit rows
+    w_cm: tuple[float, float]  # (x, y) weights of the CM's horizontal acceleration
     joint_rows: int = 0  # joint-limit rows written on the last tick
+
+
+def cm_weights(weights: WbcWeights, stance: tuple[str, ...]) -> tuple[float, float]:
+    """Return the (x, y) weights of the CM's horizontal acceleration in a support mode.
+
+    ``cm_xy`` on both axes in double support; in single support ``cm_x_single`` forward
+    (:class:`WbcWeights` says why).
+    """
+    forward = weights.cm_x_single if len(stance) == 1 else weights.cm_xy
+    return forward, weights.cm_xy
 
 
 def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
@@ -453,8 +464,8 @@ class WholeBodyController:
         qf *= g.angmom * math.sqrt(w.angmom) * k_m
         zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
         cm_t, c = self._cm_t, -k_m / idx.mass
-        cm_t[0] = c * w.cm_xy * command.cm_acc[0]
-        cm_t[1] = c * w.cm_xy * command.cm_acc[1]
+        cm_t[0] = c * tpl.w_cm[0] * command.cm_acc[0]
+        cm_t[1] = c * tpl.w_cm[1] * command.cm_acc[1]
         cm_t[2] = c * w.cm_z * (zdd + GRAVITY)
         qf.reshape(-1, 3)[:] += cm_t
         views = tpl.views
@@ -543,7 +554,8 @@ class WholeBodyController:
         # Constant blocks of P: Σf/m rows (CM) and the force regularization; w·I on the
         # pelvis' angular dofs (RᵀR = I), w on the posture rows and the q̈ regularization.
         sum_f = np.tile(np.eye(3), nc) / idx.mass  # (3, 3 nc): Σ f / m
-        wcm = np.array([w.cm_xy, w.cm_xy, w.cm_z])
+        w_cm = cm_weights(w, stance)
+        wcm = np.array([*w_cm, w.cm_z])
         P_ff = sum_f.T @ (wcm[:, None] * sum_f) + w.force_reg * np.eye(3 * nc)
         diag = np.full(nv, w.qdd_reg)
         diag[3:6] += w.pelvis
@@ -588,6 +600,7 @@ class WholeBodyController:
             jw=np.zeros((6, nv)),
             tw=np.zeros(6),
             views=(C[:joint_row], upper[:joint_row], lower[:joint_row], sense[:joint_row]),
+            w_cm=w_cm,
         )
         self._templates[stance] = tpl
         return tpl

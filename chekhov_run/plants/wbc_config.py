@@ -11,6 +11,13 @@ class WbcWeights:
 
     Attributes:
         cm_xy: CM horizontal acceleration (the SISO channels).
+        cm_x_single: the CM's forward acceleration in single support, a tenth of
+            ``cm_xy``. The sole's ZMP reaches 9 cm forward but 3 cm sideways, and the
+            swing leg's forward acceleration needs a yaw moment from the one sole, made
+            of friction: at ``cm_xy`` on both axes, with the forward ZMP at the sole's
+            front edge, that took every corner's friction, and after a 5 N·s lateral push
+            the QP delivered 50–60 % of the lateral acceleration asked, with its CoP at
+            the sole's centre (docs/robustness.md). Forward, the pendulum has the room.
         cm_z: CM vertical acceleration (height regulation).
         pelvis: pelvis angular acceleration (keep upright).
         swing_pos: swing-sole linear acceleration (the swing channels).
@@ -22,6 +29,7 @@ class WbcWeights:
     """
 
     cm_xy: float = 100.0
+    cm_x_single: float = 30.0
     cm_z: float = 100.0
     pelvis: float = 30.0
     swing_pos: float = 50.0
