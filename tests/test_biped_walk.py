@@ -14,11 +14,13 @@ import pytest
 from conftest import CompiledPlans
 
 from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.campaign.biped import heading_jumps
 from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.plants.biped import BipedPlant
+from chekhov_run.plants.biped import BipedConfig, BipedPlant
 from chekhov_run.plants.harness import LiftoffKick, LiftoffRecorder
+from chekhov_run.plants.wbc_config import WbcConfig, WbcWeights
 from chekhov_run.records import RunReport
-from chekhov_run.wiring import build_plant, default_config
+from chekhov_run.wiring import biped_origin, build_plant, default_config, schedule_biped_pushes
 
 pytestmark = pytest.mark.slow  # MuJoCo episodes of 3 to 10 s simulated
 
@@ -141,3 +143,39 @@ def test_ten_step_walk_succeeds_with_earliest_firing(
     report, plant = walk(qcp, fire="greedy")
     assert_walked(qcp, report, plant)
     assert plant.state("cm_x").y - report.origin["cm_x"] == pytest.approx(1.9, abs=0.01)
+
+
+def _pushed_walk(
+    qcp: QualitativeControlPlan, weights: WbcWeights, heading: float, impulse: float, when: float
+) -> RunReport:
+    """The walk under one 0.1 s pelvis push, on a biped whose QP has ``weights``."""
+    plant = BipedPlant(BipedConfig(wbc=WbcConfig(weights=weights)))
+    jumps = heading_jumps(impulse, heading, when, plant.index.mass)
+    schedule_biped_pushes(plant, jumps)
+    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=biped_origin(plant))
+    dispatcher.disturbances.extend(jumps)
+    return dispatcher.run()
+
+
+@pytest.mark.slow
+def test_a_lateral_push_at_a_lift_off_is_taken_by_the_stance_sole(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    """5 N·s to the left at 2.551 s, 30 ms before the third swing starts on the left sole.
+
+    The single support must put the CoP on the sole's outer edge while the CM brakes
+    forward on its front edge. With the forward CM acceleration weighed as the lateral
+    (``cm_x_single = cm_xy``), the swing leg's yaw reaction took every corner's friction:
+    the QP delivered 55–62 % of the lateral acceleration asked, its CoP 1.5 mm from the
+    sole's centre, and the walk aborted in that single support at 2.71 s. Weighed at 30
+    (70 % delivered) it lands the step; the double support after it then misses its
+    lift-off region by 2.8 mm (at 10, 85 % delivered, the walk finished, but the paper's
+    constant two-step walk missed its stop by 0.1 mm: docs/robustness.md).
+    """
+    qcp = plans["walk-10-steps"]
+    push = (90.0, 5.0, 2.551)  # heading [deg], impulse [N·s], start [s]
+    even = _pushed_walk(qcp, WbcWeights(cm_x_single=WbcWeights().cm_xy), *push)
+    assert even.abort is not None and even.abort.activity == "single_3_cm_y", even.abort
+    assert "touchdown_3" not in {e.name for e in even.events}
+    report = _pushed_walk(qcp, WbcWeights(), *push)
+    assert "touchdown_3" in {e.name for e in report.events}, report.abort

@@ -11,13 +11,14 @@ class WbcWeights:
 
     Attributes:
         cm_xy: CM horizontal acceleration (the SISO channels).
-        cm_x_single: the CM's forward acceleration in single support, a tenth of
-            ``cm_xy``. The sole's ZMP reaches 9 cm forward but 3 cm sideways, and the
-            swing leg's forward acceleration needs a yaw moment from the one sole, made
-            of friction: at ``cm_xy`` on both axes, with the forward ZMP at the sole's
-            front edge, that took every corner's friction, and after a 5 N·s lateral push
-            the QP delivered 50–60 % of the lateral acceleration asked, with its CoP at
-            the sole's centre (docs/robustness.md). Forward, the pendulum has the room.
+        cm_x_single: the CM's forward acceleration in single support, 0.3 of ``cm_xy``.
+            The sole's ZMP reaches 9 cm forward but 3 cm sideways, and the swing leg's
+            forward acceleration needs a yaw moment from the one sole, made of friction:
+            at ``cm_xy`` on both axes, with the forward ZMP at the sole's front edge, that
+            took every corner's friction, and after a 5 N·s lateral push the QP delivered
+            55–62 % of the lateral acceleration asked, with its CoP at the sole's centre
+            (70 % at 30; 85 % at 10, where the paper's constant two-step walk, which
+            cannot steer, missed its stop by 0.1 mm). docs/robustness.md.
         cm_z: CM vertical acceleration (height regulation).
         pelvis: pelvis angular acceleration (keep upright).
         swing_pos: swing-sole linear acceleration (the swing channels).
