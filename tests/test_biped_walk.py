@@ -158,24 +158,22 @@ def _pushed_walk(
 
 
 @pytest.mark.slow
-def test_a_lateral_push_at_a_lift_off_is_taken_by_the_stance_sole(
+def test_a_lateral_push_at_a_lift_off_needs_the_soles_friction_for_the_lateral(
     plans: dict[str, QualitativeControlPlan],
 ) -> None:
     """5 N·s to the left at 2.551 s, 30 ms before the third swing starts on the left sole.
 
     The single support must put the CoP on the sole's outer edge while the CM brakes
     forward on its front edge. With the forward CM acceleration weighed as the lateral
-    (``cm_x_single = cm_xy``), the swing leg's yaw reaction took every corner's friction:
-    the QP delivered 55–62 % of the lateral acceleration asked, its CoP 1.5 mm from the
-    sole's centre, and the walk aborted in that single support at 2.71 s. Weighed at 30
-    (70 % delivered) it lands the step; the double support after it then misses its
-    lift-off region by 2.8 mm (at 10, 85 % delivered, the walk finished, but the paper's
-    constant two-step walk missed its stop by 0.1 mm: docs/robustness.md).
+    (the default), the swing leg's yaw reaction takes every corner's friction: the QP
+    delivers 55–62 % of the lateral acceleration asked, its CoP 1.5 mm from the sole's
+    centre, and the walk aborts in that single support at 2.71 s. With the forward
+    weight at a tenth (``cm_x_single = 10``) the sole takes it and the walk finishes.
     """
     qcp = plans["walk-10-steps"]
     push = (90.0, 5.0, 2.551)  # heading [deg], impulse [N·s], start [s]
-    even = _pushed_walk(qcp, WbcWeights(cm_x_single=WbcWeights().cm_xy), *push)
+    even = _pushed_walk(qcp, WbcWeights(), *push)
     assert even.abort is not None and even.abort.activity == "single_3_cm_y", even.abort
     assert "touchdown_3" not in {e.name for e in even.events}
-    report = _pushed_walk(qcp, WbcWeights(), *push)
-    assert "touchdown_3" in {e.name for e in report.events}, report.abort
+    report = _pushed_walk(qcp, WbcWeights(cm_x_single=10.0), *push)
+    assert report.succeeded, report.abort
