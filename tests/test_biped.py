@@ -194,6 +194,14 @@ def test_single_to_single_support_must_pass_through_double(plant: BipedPlant) ->
     )
 
 
+@pytest.mark.parametrize("name", ["zmp_margin", "single_support_zmp_margin"])
+@pytest.mark.parametrize("value", [-0.001, float("nan")])
+def test_a_bad_zmp_margin_is_refused(name: str, value: float) -> None:
+    with pytest.raises(PlantError) as info:
+        BipedConfig(**{name: value})  # type: ignore[arg-type]
+    assert str(info.value) == f"{name} must be a finite distance >= 0 [m]; got {value}"
+
+
 def test_a_negative_swing_ramp_is_refused() -> None:
     with pytest.raises(PlantError) as info:
         BipedConfig(swing_ramp=-0.1)

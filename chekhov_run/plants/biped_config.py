@@ -83,6 +83,10 @@ class BipedConfig:
             raise PlantError(
                 f"swing_ramp must be a finite duration >= 0 [s]; got {self.swing_ramp}"
             )
+        for name in ("zmp_margin", "single_support_zmp_margin"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise PlantError(f"{name} must be a finite distance >= 0 [m]; got {value}")
         if not (np.isfinite(self.mass_estimate) and self.mass_estimate >= 0.0):
             raise PlantError(
                 f"mass_estimate must be a finite time constant >= 0 [s]; got {self.mass_estimate}"
