@@ -167,7 +167,9 @@ class BipedPlant:
         self._polygon_cache = np.zeros((0, 2))
         self._polygon_pts = np.zeros((0, 2))
         self._polygon_builds = 0  # the ZMP monitor's hull follows the polygon's rebuilds
-        self._polygon_halfplanes: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
+        # The ZMP polygon's edges as (n_x, n_y, c) with n·p ≤ c, in Python floats: the
+        # inside test runs every tick, and on 4–8 edges Python floats beat numpy's calls.
+        self._polygon_lines: list[tuple[float, float, float]] = []
         self._xfrc_dirty = False  # whether xfrc_applied holds a push to clear
         self._debounce_steps = max(1, round(self.config.debounce / self.model.opt.timestep))
         self.last_solution: WbcSolution | None = None
@@ -481,7 +483,11 @@ class BipedPlant:
                 )
                 self._polygon_cache = shrink_polygon(convex_hull(pts), margin)
                 self._polygon_builds += 1
-                self._polygon_halfplanes = halfplanes(self._polygon_cache)
+                normals, offsets = halfplanes(self._polygon_cache)
+                self._polygon_lines = [
+                    (nx, ny, c)
+                    for (nx, ny), c in zip(normals.tolist(), offsets.tolist(), strict=True)
+                ]
         return self._polygon_cache
 
     @property
@@ -638,10 +644,9 @@ class BipedPlant:
         z_c = float(meas.com[2])
         demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
         polygon = self._control_polygon(stance)
-        normals, offsets = self._polygon_halfplanes
-        dx, dy = demand.tolist()  # Python floats: cheaper than numpy's product and all()
-        lines = zip(normals.tolist(), offsets.tolist(), strict=True)
-        if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for (nx, ny), c in lines):
+        dx, dy = demand.tolist()
+        lines = self._polygon_lines
+        if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for nx, ny, c in lines):
             limited = demand
         else:
             limited = project_to_polygon(demand, polygon)
