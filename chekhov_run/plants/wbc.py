@@ -214,10 +214,11 @@ class _Template:
 def cm_weights(weights: WbcWeights, stance: tuple[str, ...]) -> tuple[float, float]:
     """Return the (x, y) weights of the CM's horizontal acceleration in a support mode.
 
-    ``cm_xy`` on both axes in double support; in single support ``cm_x_single`` forward
-    (:class:`WbcWeights` says why).
+    ``cm_xy`` on both axes, except forward in single support when ``cm_x_single`` is
+    set (:class:`WbcWeights` says why).
     """
-    forward = weights.cm_x_single if len(stance) == 1 else weights.cm_xy
+    single = weights.cm_x_single
+    forward = single if single is not None and len(stance) == 1 else weights.cm_xy
     return forward, weights.cm_xy
 
 

@@ -11,16 +11,17 @@ class WbcWeights:
 
     Attributes:
         cm_xy: CM horizontal acceleration (the SISO channels).
-        cm_x_single: the CM's forward acceleration in single support (default: as
-            ``cm_xy``). The sole's ZMP reaches 9 cm forward but 3 cm sideways, and the
-            swing leg's forward acceleration needs a yaw moment from the one sole, made
-            of friction: with the forward ZMP at the sole's front edge that took every
-            corner's friction, and after a 5 N·s lateral push the QP delivered 55–62 %
-            of the lateral acceleration asked, its CoP at the sole's centre. Lower, the
-            QP gives the lateral pendulum the friction: 70 % delivered at 30, 85 % at
-            10. Not the default: at 30 the CM's forward velocity error after a lift-off
-            rose to 32 mm/s (issue 9's target: 20), and at 10 the paper's constant
-            two-step walk missed its stop by 0.1 mm (docs/robustness.md).
+        cm_x_single: the CM's forward acceleration in single support (None, the
+            default: ``cm_xy``). The sole's ZMP reaches 9 cm forward but 3 cm sideways,
+            and the swing leg's forward acceleration needs a yaw moment from the one
+            sole, made of friction: with the forward ZMP at the sole's front edge that
+            took every corner's friction, and after a 5 N·s lateral push the QP
+            delivered 55–62 % of the lateral acceleration asked, its CoP at the sole's
+            centre. Lower, the QP gives the lateral pendulum the friction: 70 %
+            delivered at 30, 85 % at 10. Not the default: at 30 the CM's forward
+            velocity error after a lift-off rose to 32 mm/s (issue 9's target: 20), and
+            at 10 the paper's constant two-step walk missed its stop by 0.1 mm
+            (docs/robustness.md).
         cm_z: CM vertical acceleration (height regulation).
         pelvis: pelvis angular acceleration (keep upright).
         swing_pos: swing-sole linear acceleration (the swing channels).
@@ -32,7 +33,7 @@ class WbcWeights:
     """
 
     cm_xy: float = 100.0
-    cm_x_single: float = 100.0
+    cm_x_single: float | None = None
     cm_z: float = 100.0
     pelvis: float = 30.0
     swing_pos: float = 50.0
