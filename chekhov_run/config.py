@@ -65,6 +65,11 @@ class DispatchConfig:
             the target only lets noise carry a settled state out again: the ten-step
             walk's ``stop`` on the biped with model errors was 13 of 20 failures in 200
             runs. The biped's preset (:data:`PRESETS` ``biped``) uses 2 mm.
+        edge_ticks: an event's first target keeps this many ticks [Δ] from its window's
+            ends when a tick there has at least half the best margin
+            (:func:`chekhov_run.timing.choose_target`): an event fired at the end of its
+            window leaves a successor no temporal slack. 0: the tick of the largest
+            margin wherever it lies.
         tick_budget: the dispatcher's work a tick may take [s] before it counts as an
             overrun in the report; None: the control period. Overruns are counted, not
             acted on: on a simulated plant time does not stall, so the ticks stay on
@@ -80,6 +85,7 @@ class DispatchConfig:
     window_tolerance: float = 1e-9  # [s]
     keep_margin: float = 0.1  # [m, m/s]
     terminal_margin: float = math.inf  # [m, m/s]
+    edge_ticks: int = 0  # [ticks]
     tick_budget: float | None = None  # [s]
 
     def __post_init__(self) -> None:
@@ -93,6 +99,10 @@ class DispatchConfig:
                 raise DispatchError(f"{name} must be finite and >= 0; got {value!r}")
         if not self.terminal_margin >= 0.0:  # inf allowed (off); NaN refused
             raise DispatchError(f"terminal_margin must be >= 0; got {self.terminal_margin!r}")
+        if isinstance(self.edge_ticks, bool) or not (
+            isinstance(self.edge_ticks, int) and self.edge_ticks >= 0
+        ):
+            raise DispatchError(f"edge_ticks must be an integer >= 0; got {self.edge_ticks!r}")
         budget = self.tick_budget
         if budget is not None and not (math.isfinite(budget) and budget > 0.0):
             raise DispatchError(f"tick_budget must be finite and > 0 [s]; got {budget!r}")
@@ -108,12 +118,13 @@ class DispatchConfig:
 
 
 #: Named configurations: ``greedy`` (the ideal plant's default), ``target`` (a state on its
-#: section's edge does not survive a real plant's handover), ``biped`` (``target``, and the
-#: plan's end fires once its states are 2 mm inside their goals) and ``paper`` (no
+#: section's edge does not survive a real plant's handover), ``biped`` (``target``, the
+#: plan's end fires once its states are 2 mm inside their goals, and a first target keeps
+#: 2 ticks from its window's ends when it can) and ``paper`` (no
 #: re-timing: the dispatcher of Hofmann & Williams, a baseline).
 PRESETS: dict[str, DispatchConfig] = {
     "greedy": DispatchConfig(),
     "target": DispatchConfig(fire="target"),
-    "biped": DispatchConfig(fire="target", terminal_margin=0.002),
+    "biped": DispatchConfig(fire="target", terminal_margin=0.002, edge_ticks=2),
     "paper": DispatchConfig(retime=False),
 }

@@ -24,6 +24,7 @@ from chekhov_run.timing import (
     choose_target,
     joint_score,
     successor_ticks,
+    window_edges,
 )
 
 if TYPE_CHECKING:
@@ -73,7 +74,15 @@ def schedule(
         if avoid is not None:
             joint.score[ticks == avoid] = -np.inf
     old = d.target.get(finish)
-    choice = choose_target(ticks, joint, old, tolerance, d.dt)
+    choice = choose_target(
+        ticks,
+        joint,
+        old,
+        tolerance,
+        d.dt,
+        edges=window_edges(window, d.dt),
+        edge_ticks=d.config.edge_ticks,
+    )
     if isinstance(choice, NoTarget):
         states_of = "the state of" if len(members) == 1 else "the states of"
         return d._fail(

@@ -26,6 +26,7 @@ __all__ = [
     "choose_target",
     "joint_score",
     "successor_ticks",
+    "window_edges",
 ]
 
 TICK_SLACK = 1e-6  # [ticks] window bounds within this of a tick count as that tick
@@ -109,6 +110,17 @@ def _first_tick(bound: float, dt: float) -> int:
 def _last_tick(bound: float, dt: float) -> int:
     """The last tick at or before ``bound`` [s]."""
     return int(math.floor(bound / dt + TICK_SLACK))
+
+
+def window_edges(window: tuple[float, float], dt: float) -> tuple[int, int]:
+    """Return the first and last tick of an event's window ``(lb, ub)`` [s].
+
+    An infinite bound gives a tick no target reaches (±2⁶²).
+    """
+    lb, ub = window
+    first = _first_tick(lb, dt) if math.isfinite(lb) else -(2**62)
+    last = _last_tick(ub, dt) if math.isfinite(ub) else 2**62
+    return first, last
 
 
 def candidate_ticks(now: int, window: tuple[float, float], horizon: int, dt: float) -> np.ndarray:
@@ -251,6 +263,9 @@ def choose_target(
     old: int | None,
     tolerance: float,
     dt: float,
+    *,
+    edges: tuple[int, int] | None = None,
+    edge_ticks: int = 0,
 ) -> int | NoTarget:
     """Pick the index of the target tick in ``ticks``, or say why none works.
 
@@ -258,7 +273,12 @@ def choose_target(
     re-timing (``old`` set), the tick nearest ``old`` among those with at least half the
     best margin: a small error moves the event a little, not to the far end of its
     window, and the new section is not left at once. At initialisation, the tick of the
-    largest margin.
+    largest margin; but when that tick lies within ``edge_ticks`` of the window's ends
+    ``edges``, the tick of the largest margin at least ``edge_ticks`` inside them, if it
+    has at least half the best margin. A window's end is where some constraint of the
+    plan is tight: an event fired there leaves a successor none of its temporal slack
+    (the kick plan's ``apex_1`` at the last tick of its window left ``touchdown_1`` a
+    window of one tick, and the first deviation aborted the walk).
 
     Args:
         ticks: (n,) candidate ticks.
@@ -266,6 +286,8 @@ def choose_target(
         old: the current target tick, or None at initialisation.
         tolerance: slack of the containment tests [m].
         dt: the control period Δ [s] (for the diagnosis's times).
+        edges: the first and last tick of the event's window (:func:`window_edges`).
+        edge_ticks: how many ticks an initial target keeps from ``edges`` when it can.
 
     Returns:
         The index into ``ticks``, or a :class:`NoTarget`.
@@ -279,7 +301,16 @@ def choose_target(
         good = np.flatnonzero(score >= max(0.5 * top, -tolerance))
         return int(good[np.argmin(np.abs(ticks[good] - old))])
     choice = int(np.argmax(score))
-    if score[choice] >= -tolerance:
+    best_margin = float(score[choice])
+    if edges is not None and edge_ticks > 0 and best_margin > tolerance:
+        first, last = edges[0] + edge_ticks, edges[1] - edge_ticks
+        if not first <= ticks[choice] <= last:
+            inner = np.flatnonzero(
+                (ticks >= first) & (ticks <= last) & (score >= 0.5 * best_margin)
+            )
+            if inner.size:
+                return int(inner[np.argmax(score[inner])])
+    if best_margin >= -tolerance:
         return choice
     names = list(best)
     culprit = min(names, key=lambda m: float(np.max(best[m])))

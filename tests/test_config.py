@@ -19,7 +19,7 @@ def test_greedy_fires_within_the_tolerance_and_target_never_early() -> None:
 def test_presets_differ_in_what_their_names_say() -> None:
     assert PRESETS["greedy"] == DispatchConfig()
     assert PRESETS["target"] == DispatchConfig(fire="target")
-    assert PRESETS["biped"] == DispatchConfig(fire="target", terminal_margin=0.002)
+    assert PRESETS["biped"] == DispatchConfig(fire="target", terminal_margin=0.002, edge_ticks=2)
     assert PRESETS["paper"].retime is False
     assert PRESETS["target"].but(retime=False) == DispatchConfig(fire="target", retime=False)
 
