@@ -197,3 +197,30 @@ def test_the_biped_walks_to_the_ball_and_kicks_it(
 def test_a_tolerance_that_leaves_the_swing_no_start_is_refused() -> None:
     with pytest.raises(ValueError, match=r"kick_tolerance 0.05 s leaves the swing \[0.1, 0.2\] s"):
         generate_kick(GAIT, KickParameters(kick_tolerance=0.05), NAME)
+
+
+@pytest.mark.slow
+def test_with_a_1_cm_margin_the_kick_needs_targets_off_their_windows_ends(tmp_path: Path) -> None:
+    """The gait's own margin (1 cm): the largest-margin target of ``apex_1`` is the last tick
+    of its window, which leaves ``touchdown_1`` one tick; keeping 2 ticks from the ends
+    (the biped preset's ``edge_ticks``) walks to the ball and kicks it."""
+    from chekhov_compile.artifact_writer import write_artifact
+    from chekhov_compile.compiler import compile_document
+    from chekhov_run import load
+    from chekhov_run.dispatcher import Dispatcher
+    from chekhov_run.wiring import build_ball_plant, default_config
+
+    gait = GaitParameters(steps=2)
+    text = generate_kick(gait, KICK, "kick-1cm")
+    qcp = load(write_artifact(tmp_path / "kick.qcp.h5", compile_document(parse_plan(text))))
+    arrival = 2.8  # [s] the ball's latest third
+    outcomes = {}
+    for edge_ticks in (0, 2):
+        ball = build_ball_plant(qcp, None, arrival)
+        config = default_config("biped").but(edge_ticks=edge_ticks)
+        report = Dispatcher(qcp, ball.plant, config, origin=ball.origin).run()
+        outcomes[edge_ticks] = report
+    assert outcomes[0].abort is not None
+    assert "touchdown_1 leaves no tick" in outcomes[0].abort.message
+    assert outcomes[2].abort is None, outcomes[2].abort
+    assert ball.world.kicked

@@ -100,6 +100,30 @@ def test_initialisation_takes_the_largest_margin() -> None:
     assert timing.choose_target(ticks, joint, None, 1e-7, DT) == 2
 
 
+def test_window_edges_are_ticks_and_an_infinite_bound_is_out_of_reach() -> None:
+    assert timing.window_edges((0.03 - 1e-12, 0.155), DT) == (3, 15)
+    lo, hi = timing.window_edges((-math.inf, math.inf), DT)
+    assert lo < -(10**15) and hi > 10**15
+
+
+def test_initialisation_keeps_off_the_windows_end_when_a_tick_inside_has_half_the_margin() -> None:
+    ticks = np.arange(10, 20)  # the window is ticks 10 to 19
+    score = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+    joint = _joint(score, a=score)
+    edges = (10, 19)
+    # The largest margin is the window's last tick; 2 ticks inside it, tick 17 (0.8).
+    assert timing.choose_target(ticks, joint, None, 1e-7, DT, edges=edges, edge_ticks=2) == 7
+    assert timing.choose_target(ticks, joint, None, 1e-7, DT, edges=edges, edge_ticks=0) == 9
+    # Inside the edges only less than half the best margin: the end it is.
+    steep = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.4, 0.45, 1.0]
+    joint = _joint(steep, a=steep)
+    assert timing.choose_target(ticks, joint, None, 1e-7, DT, edges=edges, edge_ticks=2) == 9
+    # Candidates cut by the horizon, not the window: tick 19 is 11 ticks from its end.
+    assert timing.choose_target(ticks, joint, None, 1e-7, DT, edges=(5, 30), edge_ticks=2) == 9
+    # Re-timing is not initialisation: the old target is kept while it works.
+    assert timing.choose_target(ticks, joint, 18, 1e-7, DT, edges=edges, edge_ticks=2) == 8
+
+
 def test_the_diagnosis_names_the_member_outside_every_section() -> None:
     ticks = np.arange(10, 13)
     joint = _joint([-0.002, -0.003, -0.004], a=[0.1, 0.1, 0.1], b=[-0.002, -0.003, -0.004])
