@@ -18,8 +18,10 @@ from chekhov_compile.plan.models import BoxRegion
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 NAME = "walk-and-kick"
 #: The committed plan's parameters (docs/kick.md documents them).
-# The single support keeps 1.5 cm of ZMP margin: at 1 cm the dispatched walk left
-# touchdown_1 a window of 80 µs, with no tick in it (docs/robustness.md).
+# The single support keeps 1.5 cm of ZMP margin, the plan its campaigns were measured on:
+# at the gait's 1 cm the dispatched walk left touchdown_1 a window with no tick to spare
+# until the biped preset kept targets off their windows' ends (the last test below,
+# docs/robustness.md).
 GAIT = GaitParameters(steps=2, single_support_zmp_margin=0.015)
 KICK = KickParameters()
 
