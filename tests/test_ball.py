@@ -159,6 +159,24 @@ def test_bad_ball_configs_are_refused(options: dict[str, object], message: str) 
     assert str(info.value).startswith(message)
 
 
+def test_the_sensor_counts_the_robots_contacts_with_the_world_and_not_the_balls() -> None:
+    from chekhov_run.plants.biped_model import FEET, Sensor
+
+    scene = build_scene(BallConfig(arrival=1.5, kick_point=KICK_POINT))
+    model = scene.model
+    index = BipedIndex.from_model(model)
+    pair = Sensor(model, index)._pair
+    floor, ball, plate = index.floor_geom, scene.ball_geom, scene.plate_geom
+    for k, foot in enumerate(FEET):
+        assert all(pair[g, floor] == k == pair[floor, g] for g in index.corner_geoms[foot])
+    pelvis = [g for g in range(model.ngeom) if model.geom_bodyid[g] == index.root_body]
+    assert pelvis and all(pair[g, floor] == 2 for g in pelvis)  # a fall
+    assert pair[ball, floor] == pair[floor, ball] == 3  # not the robot's
+    assert pair[plate, ball] == pair[ball, plate] == 3  # the kick, no fall
+    corner = index.corner_geoms["left"][0]
+    assert pair[corner, ball] == 3
+
+
 @pytest.mark.slow
 def test_the_standing_biped_sees_the_ball_pass_without_falling() -> None:
     from chekhov_run.plants.biped import BipedPlant

@@ -12,8 +12,9 @@ left the foot at ≥ :data:`KICK_MIN_SPEED` within ±:data:`KICK_MAX_ANGLE` of `
 :class:`BallBipedPlant` is the biped on the ball's scene (:mod:`chekhov_run.plants.ball_scene`,
 whose names this module re-exports), reporting the ball as the plan's contingent event.
 
-The biped's sensor counts every contact that is not a sole corner on the floor as a fall;
-:func:`attach` swaps in a :class:`SceneSensor` that leaves the ball's contacts out.
+The biped's sensor counts only the robot's contacts with the world's fixed geoms
+(:class:`~chekhov_run.plants.biped_model.Sensor`), so the ball on the floor or on the
+kick plate is no fall.
 """
 
 from __future__ import annotations
@@ -43,7 +44,6 @@ from chekhov_run.plants.ball_scene import (
 )
 from chekhov_run.plants.base import ObservedEvent
 from chekhov_run.plants.biped import BipedConfig, BipedPlant
-from chekhov_run.plants.biped_model import FEET, BipedIndex, Sensor
 
 __all__ = [
     "BALL_MASS",
@@ -61,7 +61,6 @@ __all__ = [
     "BallWorld",
     "Launch",
     "Scene",
-    "SceneSensor",
     "attach",
     "build_scene",
     "compute_launch",
@@ -79,42 +78,6 @@ KICK_MIN_SPEED = 1.0
 KICK_MAX_ANGLE = 30.0
 #: The ball's contacts with the plate are looked for only within this distance [m] of it.
 _NEAR = 0.5
-
-
-class SceneSensor(Sensor):
-    """The biped's sensor with the ball's contacts left out of the contact count.
-
-    The biped's :class:`~chekhov_run.plants.biped_model.Sensor` counts any contact but a
-    sole corner's on the floor as "other", which the plant takes for a fall; the ball on
-    the floor, and the ball on the kick plate, are no fall.
-    """
-
-    def __init__(self, model: mujoco.MjModel, index: BipedIndex, ignored: tuple[int, ...]):
-        """Build the sensor.
-
-        Args:
-            model: the scene.
-            index: the biped's parts in it.
-            ignored: geom ids whose contacts are not the robot's.
-        """
-        super().__init__(model, index)
-        self._ignored = np.zeros(model.ngeom, dtype=bool)
-        self._ignored[list(ignored)] = True
-        # geom id -> 0 (left corner), 1 (right corner), 2 (anything else); the floor is 3.
-        self._kind = np.full(model.ngeom, 2, dtype=np.intp)
-        for k, foot in enumerate(FEET):
-            self._kind[list(index.corner_geoms[foot])] = k
-        self._kind[index.floor_geom] = 3
-
-    def contacts(self, data: mujoco.MjData) -> tuple[dict[str, int], int]:
-        """Count corner-on-floor contacts per foot and every other robot contact."""
-        geoms = data.contact.geom[: data.ncon]  # (ncon, 2)
-        mine = geoms[~self._ignored[geoms].any(axis=1)]
-        kinds = np.sort(self._kind[mine], axis=1)
-        on_floor = kinds[:, 1] == 3
-        left = int(np.count_nonzero(on_floor & (kinds[:, 0] == 0)))
-        right = int(np.count_nonzero(on_floor & (kinds[:, 0] == 1)))
-        return {"left": left, "right": right}, len(mine) - left - right
 
 
 @dataclass(frozen=True)
@@ -351,8 +314,7 @@ def attach(
 ) -> BallWorld:
     """Watch the ball of ``scene`` on ``plant`` (a BipedPlant built on ``scene.model``).
 
-    Installs a :class:`SceneSensor` (the ball's contacts are no fall) and a
-    :class:`BallWorld` observer.
+    Installs a :class:`BallWorld` observer.
 
     Args:
         plant: the biped plant.
@@ -368,12 +330,6 @@ def attach(
     """
     if getattr(plant, "model", None) is not scene.model:
         raise PlantError("the plant does not simulate the ball's scene (BipedPlant(model=...))")
-    index = plant.index  # type: ignore[attr-defined]
-    # The sensor's own model: with a model error, the nominal copy the controller sees.
-    seen = plant.sensor.model  # type: ignore[attr-defined]
-    plant.sensor = SceneSensor(  # type: ignore[attr-defined]
-        seen, index, (scene.ball_geom, scene.plate_geom)
-    )
     world = BallWorld(scene, sample_period=sample_period, settle=settle)
     plant.observers.append(world)  # type: ignore[attr-defined]
     return world

@@ -442,7 +442,7 @@ class BipedPlant:
 
     def zmp(self) -> np.ndarray:
         """Measured centre of pressure of the floor contacts (the ZMP) [m], shape (2,)."""
-        return measured_cop(self.model, self.data, self.index.floor_geom)
+        return measured_cop(self.model, self.data, self.index.floor_geom, self.index.root_body)
 
     def support_polygon(self, margin: float = 0.0) -> np.ndarray:
         """Base of support of the feet in the current support mode [m], shape (k, 2).

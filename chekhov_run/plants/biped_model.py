@@ -133,8 +133,13 @@ class Sensor:
         self.model = model
         self.index = index
         self._jac = np.zeros((3, model.nv))  # (3, nv)
-        # (geom1, geom2) -> 0 (a left corner on the floor), 1 (right), 2 (any other pair).
-        pair = np.full((model.ngeom, model.ngeom), 2, dtype=np.intp)
+        # (geom1, geom2) -> 0 (a left corner on the floor), 1 (right), 2 (another part of
+        # the robot on the floor or any fixed geom of the world: a fall), 3 (a pair that is
+        # not the robot's on the world: a ball on the floor, a ball on the robot).
+        robot = model.body_rootid[model.geom_bodyid] == model.body_rootid[index.root_body]
+        world = model.geom_bodyid == 0
+        touch = robot[:, None] & world[None, :]
+        pair = np.where(touch | touch.T, 2, 3).astype(np.intp)
         for k, foot in enumerate(FEET):
             corners = list(index.corner_geoms[foot])
             pair[corners, index.floor_geom] = k
@@ -145,20 +150,24 @@ class Sensor:
         self._force6 = np.zeros(6)
 
     def contacts(self, data: mujoco.MjData) -> tuple[dict[str, int], int]:
-        """Count corner-on-floor contacts per foot and every other contact.
+        """Count corner-on-floor contacts per foot and the robot's other contacts.
+
+        "Other" is a part of the robot but a sole corner on the floor, or on any other
+        fixed geom of the world: what the plant takes for a fall. Contacts of bodies that
+        are not the robot's (a ball on the floor, a ball on the kick plate) are no one's.
 
         Args:
             data: MuJoCo data after collision detection.
 
         Returns:
-            (corners down per foot, number of other contacts).
+            (corners down per foot, number of other robot-on-world contacts).
         """
         ncon = int(data.ncon)
         if ncon == 0:
             return {"left": 0, "right": 0}, 0
         geom = data.contact.geom[:ncon]  # (ncon, 2)
-        left, right, other = np.bincount(self._pair[geom[:, 0], geom[:, 1]], minlength=3).tolist()
-        return {"left": left, "right": right}, other
+        counts = np.bincount(self._pair[geom[:, 0], geom[:, 1]], minlength=4).tolist()
+        return {"left": counts[0], "right": counts[1]}, counts[2]
 
     def sole_normal_force(self, data: mujoco.MjData) -> float:
         """Total normal force of the floor on the sole corners [N] (the soles' force sensors).
@@ -220,7 +229,9 @@ class Sensor:
         )
 
 
-def measured_cop(model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int) -> np.ndarray:
+def measured_cop(
+    model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int, robot_body: int | None = None
+) -> np.ndarray:
     """Centre of pressure of the floor contacts, ``p = Σ fz_i p_i / Σ fz_i`` [m].
 
     On flat ground this is the ZMP. Uses the contact forces of the last step.
@@ -229,6 +240,9 @@ def measured_cop(model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int) ->
         model: the model.
         data: data after a step.
         floor_geom: id of the floor geom.
+        robot_body: a body of the robot (its pelvis): only the floor's contacts with the
+            robot's tree count (a ball on the floor is not the robot's); None: every
+            contact of the floor.
 
     Returns:
         The CoP (x, y) [m], shape (2,); NaN when nothing touches the floor.
@@ -236,9 +250,13 @@ def measured_cop(model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int) ->
     wrench = np.zeros(6)
     total = 0.0
     moment = np.zeros(2)
+    root = None if robot_body is None else int(model.body_rootid[robot_body])
     for i in range(data.ncon):
         con = data.contact[i]
         if floor_geom not in (con.geom1, con.geom2):
+            continue
+        other = con.geom2 if con.geom1 == floor_geom else con.geom1
+        if root is not None and model.body_rootid[model.geom_bodyid[other]] != root:
             continue
         mujoco.mj_contactForce(model, data, i, wrench)
         # The contact frame's first row is the normal; on a flat floor it is ±z.
