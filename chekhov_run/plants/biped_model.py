@@ -112,7 +112,8 @@ class Measurement:
         sole_pos: sole-centre position per foot [m], shape (3,).
         sole_vel: sole-centre linear velocity per foot [m/s], shape (3,).
         corners_down: number of corner spheres touching the floor per foot.
-        other_contacts: number of contacts that are not foot corner on floor.
+        other_contacts: number of the robot's contacts with the world's fixed geoms that
+            are not a sole corner on the floor (a fall).
     """
 
     com: np.ndarray
