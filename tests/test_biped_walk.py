@@ -146,13 +146,19 @@ def test_ten_step_walk_succeeds_with_earliest_firing(
 
 
 def _pushed_walk(
-    qcp: QualitativeControlPlan, weights: WbcWeights, heading: float, impulse: float, when: float
+    qcp: QualitativeControlPlan,
+    weights: WbcWeights,
+    heading: float,
+    impulse: float,
+    when: float,
+    edge_ticks: int = 2,
 ) -> RunReport:
     """The walk under one 0.1 s pelvis push, on a biped whose QP has ``weights``."""
     plant = BipedPlant(BipedConfig(wbc=WbcConfig(weights=weights)))
     jumps = heading_jumps(impulse, heading, when, plant.index.mass)
     schedule_biped_pushes(plant, jumps)
-    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=biped_origin(plant))
+    config = default_config("biped").but(edge_ticks=edge_ticks)
+    dispatcher = Dispatcher(qcp, plant, config, origin=biped_origin(plant))
     dispatcher.disturbances.extend(jumps)
     return dispatcher.run()
 
@@ -169,9 +175,12 @@ def test_a_lateral_push_at_a_lift_off_needs_the_soles_friction_for_the_lateral(
     delivers 55–62 % of the lateral acceleration asked, its CoP 1.5 mm from the sole's
     centre, and the walk aborts in that single support at 2.71 s. With the forward
     weight at a tenth (``cm_x_single = 10``) the sole takes it and the walk finishes.
+    Traced with every first target at its largest margin (``edge_ticks = 0``): the biped
+    preset's targets off their windows' ends time this walk differently, and it aborts
+    later, at 3.39 s in the next double support.
     """
     qcp = plans["walk-10-steps"]
-    push = (90.0, 5.0, 2.551)  # heading [deg], impulse [N·s], start [s]
+    push = (90.0, 5.0, 2.551, 0)  # heading [deg], impulse [N·s], start [s], edge ticks
     even = _pushed_walk(qcp, WbcWeights(), *push)
     assert even.abort is not None and even.abort.activity == "single_3_cm_y", even.abort
     assert "touchdown_3" not in {e.name for e in even.events}

@@ -188,10 +188,12 @@ def test_a_4_n_s_push_aborts_falls_with_none_and_stands_with_stand(
     stand = pushed_walk(walk10, SMALL, "stand")
     for report in (none, stand):
         assert_consistent(report)
-        # Measured: 3.38 s, touchdown_3 finds no time (3.37 s while the single support's
-        # ZMP kept 1.5 cm from the sole's edge, 3.54 s before the mass estimate and the
-        # diamond friction pyramids, 3.19 s before the lift-off fix).
-        assert report.abort is not None and report.abort.time == pytest.approx(3.38)
+        # Measured: 3.40 s, touchdown_3 finds no time (3.38 s while first targets could
+        # take their windows' last tick, 3.37 s while the single support's ZMP kept 1.5 cm
+        # from the sole's edge, 3.54 s before the mass estimate and the diamond friction
+        # pyramids, 3.19 s before the lift-off fix).
+        assert report.abort is not None and report.abort.time == pytest.approx(3.40)
+        assert report.abort.event == "touchdown_3"
     # Measured: with the swing foot left in the air and the LIPM setpoints held it falls
     # within a second; the recovery lands it and the CM comes to rest over the feet.
     assert none.fell and none.recovered is False
