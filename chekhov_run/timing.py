@@ -136,14 +136,8 @@ def candidate_ticks(now: int, window: tuple[float, float], horizon: int, dt: flo
     Returns:
         (n,) the candidate ticks, ascending (empty when none).
     """
-    lb, ub = window
-    lo = now + 1
-    if math.isfinite(lb):
-        lo = max(lo, _first_tick(lb, dt))
-    hi = now + horizon
-    if math.isfinite(ub):
-        hi = min(hi, _last_tick(ub, dt))
-    return np.arange(lo, hi + 1)
+    first, last = window_edges(window, dt)
+    return np.arange(max(now + 1, first), min(now + horizon, last) + 1)
 
 
 def successor_ticks(
@@ -166,14 +160,8 @@ def successor_ticks(
     Returns:
         (S,) the successor finish ticks, ascending (empty when none).
     """
-    lb, ub = window
-    lo = int(ticks[0])
-    if math.isfinite(lb):
-        lo = max(lo, _first_tick(lb, dt))
-    hi = int(ticks[-1]) + longest
-    if math.isfinite(ub):
-        hi = min(hi, _last_tick(ub, dt))
-    out = np.arange(lo, hi + 1)
+    first, last = window_edges(window, dt)
+    out = np.arange(max(int(ticks[0]), first), min(int(ticks[-1]) + longest, last) + 1)
     if fixed is not None:
         out = out[out == fixed]
     return out

@@ -151,13 +151,18 @@ def _pushed_walk(
     heading: float,
     impulse: float,
     when: float,
-    edge_ticks: int = 2,
+    edge_ticks: int | None = None,
 ) -> RunReport:
-    """The walk under one 0.1 s pelvis push, on a biped whose QP has ``weights``."""
+    """The walk under one 0.1 s pelvis push, on a biped whose QP has ``weights``.
+
+    ``edge_ticks`` None: the biped preset's.
+    """
     plant = BipedPlant(BipedConfig(wbc=WbcConfig(weights=weights)))
     jumps = heading_jumps(impulse, heading, when, plant.index.mass)
     schedule_biped_pushes(plant, jumps)
-    config = default_config("biped").but(edge_ticks=edge_ticks)
+    config = default_config("biped")
+    if edge_ticks is not None:
+        config = config.but(edge_ticks=edge_ticks)
     dispatcher = Dispatcher(qcp, plant, config, origin=biped_origin(plant))
     dispatcher.disturbances.extend(jumps)
     return dispatcher.run()

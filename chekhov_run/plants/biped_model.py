@@ -231,7 +231,7 @@ class Sensor:
 
 
 def measured_cop(
-    model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int, robot_body: int | None = None
+    model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int, robot_body: int
 ) -> np.ndarray:
     """Centre of pressure of the floor contacts, ``p = Σ fz_i p_i / Σ fz_i`` [m].
 
@@ -242,8 +242,7 @@ def measured_cop(
         data: data after a step.
         floor_geom: id of the floor geom.
         robot_body: a body of the robot (its pelvis): only the floor's contacts with the
-            robot's tree count (a ball on the floor is not the robot's); None: every
-            contact of the floor.
+            robot's tree count (a ball on the floor is not the robot's).
 
     Returns:
         The CoP (x, y) [m], shape (2,); NaN when nothing touches the floor.
@@ -251,13 +250,13 @@ def measured_cop(
     wrench = np.zeros(6)
     total = 0.0
     moment = np.zeros(2)
-    root = None if robot_body is None else int(model.body_rootid[robot_body])
+    root = int(model.body_rootid[robot_body])
     for i in range(data.ncon):
         con = data.contact[i]
         if floor_geom not in (con.geom1, con.geom2):
             continue
         other = con.geom2 if con.geom1 == floor_geom else con.geom1
-        if root is not None and model.body_rootid[model.geom_bodyid[other]] != root:
+        if model.body_rootid[model.geom_bodyid[other]] != root:
             continue
         mujoco.mj_contactForce(model, data, i, wrench)
         # The contact frame's first row is the normal; on a flat floor it is ±z.
