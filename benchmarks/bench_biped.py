@@ -12,15 +12,16 @@ from pathlib import Path
 import mujoco
 import qpsolvers
 
-from chekhov_run.plants import ChannelState, scenarios
-from chekhov_run.plants.biped import BipedConfig, BipedPlant
-from chekhov_run.plants.harness import (
+from chekhov_run.plants import ChannelState
+from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
+from chekhov_run.plants.biped.wbc import WbcConfig
+from chekhov_run.testing import scenarios
+from chekhov_run.testing.harness import (
     ChannelDrive,
     TrackingReport,
     measure_tracking,
     measure_zmp_limit,
 )
-from chekhov_run.plants.wbc import WbcConfig
 
 #: Steps of the walk whose lift-offs are measured.
 LIFTOFF_STEPS = 2
@@ -110,7 +111,7 @@ def liftoff_kicks() -> None:
     "before": the forward swing's setpoint at most the footprint (``foot_x_reach = 0``)
     and no swing ramp (``swing_ramp = 0``); "after": the defaults. Error: max
     ``|ċ − ċ_law|`` over the 50 ms after each switch to single support
-    (:class:`~chekhov_run.plants.harness.LiftoffRecorder`), Z: the ZMP limit bound then.
+    (:class:`~chekhov_run.testing.harness.LiftoffRecorder`), Z: the ZMP limit bound then.
     """
     # Imported here: only this part of the benchmark needs the compiler.
     from chekhov_compile.artifact_writer import write_artifact
@@ -118,8 +119,8 @@ def liftoff_kicks() -> None:
     from chekhov_compile.gait import GaitParameters, generate_gait
     from chekhov_compile.plan import parse_plan
     from chekhov_run import load
-    from chekhov_run.dispatcher import Dispatcher
-    from chekhov_run.plants.harness import LiftoffRecorder
+    from chekhov_run.dispatch.dispatcher import Dispatcher
+    from chekhov_run.testing.harness import LiftoffRecorder
     from chekhov_run.wiring import biped_origin, default_config
 
     print(f"lift-off CM velocity error, {LIFTOFF_STEPS}-step walk [mm/s], cm_x/cm_y per lift-off:")

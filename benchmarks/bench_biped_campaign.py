@@ -18,11 +18,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from chekhov_campaign.biped_driver import BipedSpec, run_stored_biped_campaign
+from chekhov_campaign.driver import SUMMARY_FILE
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
-from chekhov_run.campaign.biped_driver import BipedSpec, run_stored_biped_campaign
-from chekhov_run.campaign.driver import SUMMARY_FILE
 
 PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-2-steps-paper.yaml"
 SPEC = BipedSpec(impulses=(0.0, 4.0), runs=2, seed=1)

@@ -19,8 +19,8 @@ from pathlib import Path
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.disturbances import StateJump
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.wiring import build_plant, default_config, schedule_biped_pushes
 
 PLANS = {

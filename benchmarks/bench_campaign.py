@@ -1,6 +1,6 @@
 """Robustness campaign: the dispatcher against baselines under seeded state jumps (ideal plant).
 
-For each plan and magnitude bin, every executor of :mod:`chekhov_run.campaign` meets the
+For each plan and magnitude bin, every executor of :mod:`chekhov_campaign` meets the
 same seeded disturbances (one jump per run on a random ``cm_*`` system at a random time);
 the table gives success / clean abort / silent failure rates. Then the worst-timed jumps,
 at the tick an event fires, which expose forced firings. The plans are compiled from
@@ -15,11 +15,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from chekhov_compile.artifact_writer import write_artifact
-from chekhov_compile.compiler import compile_file
-from chekhov_run import load
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.campaign import (
+from chekhov_campaign import (
     EXECUTORS,
     OUTCOMES,
     CampaignResult,
@@ -27,6 +23,10 @@ from chekhov_run.campaign import (
     run_campaign,
     run_event_jumps,
 )
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_file
+from chekhov_run import load
+from chekhov_run.io.artifact import QualitativeControlPlan
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 SEED = 20261214

@@ -8,7 +8,7 @@ import numpy as np
 
 from chekhov_compile.flowtubes import cross_sections as cs
 from chekhov_compile.flowtubes import lp_slicing, polygon
-from chekhov_run import siso
+from chekhov_run.core import siso
 
 CONTROL_PERIOD = 0.01  # [s]
 SLICES = (3, 8, 20)

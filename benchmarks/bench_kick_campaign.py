@@ -13,10 +13,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from chekhov_campaign.kick import KickSpec, run_kick_campaign
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
-from chekhov_run.campaign.kick import KickSpec, run_kick_campaign
 
 PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-and-kick.yaml"
 SPEC = KickSpec(runs=2, outside_runs=1, seed=1)

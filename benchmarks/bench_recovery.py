@@ -24,11 +24,11 @@ import numpy as np
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.disturbances import StateJump
-from chekhov_run.records import RunReport
-from chekhov_run.recovery import ON_ABORT, OnAbort
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump
+from chekhov_run.dispatch.records import RunReport
+from chekhov_run.io.artifact import QualitativeControlPlan
+from chekhov_run.plants.biped.recovery import ON_ABORT, OnAbort
 from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
 
 PLAN = Path(__file__).resolve().parent.parent / "plans" / "walk-10-steps-paper.yaml"

@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from stn_reference import naive_compile, random_consistent_network  # noqa: E402
 
 from chekhov_compile.temporal import TemporalConstraint, compile_network  # noqa: E402
-from chekhov_run.schedule import EventWindows  # noqa: E402
+from chekhov_run.core.schedule import EventWindows  # noqa: E402
 
 SIZES = (100, 1000, 3000)
 REPEATS = {100: 15, 1000: 5, 3000: 3}

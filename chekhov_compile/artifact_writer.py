@@ -1,6 +1,6 @@
 """Writer of the qualitative control plan (QCP) HDF5 artifact, atomically and deterministically.
 
-The layout's names live in :mod:`chekhov_run.layout`; the reader is :func:`chekhov_run.load`.
+The layout's names live in :mod:`chekhov_run.io.layout`; the reader is :func:`chekhov_run.load`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import numpy as np
 
 from chekhov_compile.exceptions import ArtifactWriteError
 from chekhov_compile.temporal import seconds_to_ticks
-from chekhov_run import layout
-from chekhov_run.atomic import atomic_output
+from chekhov_run.io import layout
+from chekhov_run.io.atomic import atomic_output
 
 if TYPE_CHECKING:
     from chekhov_compile.compiler import CompiledPlan
@@ -139,7 +139,7 @@ def _window(value: tuple[float | None, float | None]) -> np.ndarray:
 
 
 def _write_activity(g: h5py.Group, result: ActivityTubes, compiled: CompiledPlan) -> None:
-    """Write one activity's attributes, windows and tubes (layout: ``chekhov_run.layout``)."""
+    """Write one activity's attributes, windows and tubes (layout: ``chekhov_run.io.layout``)."""
     activity = result.activity
     a = g.attrs
     a[layout.ACT_NAME] = activity.name

@@ -11,7 +11,7 @@ the tube's goal. The setpoints are the ones the dispatcher's law for the artifac
 would pick: for constant sections the setpoint QP of the paper's Fig. 9 (re-solved every
 period); for stepwise sections the per-tick law, the admissible input interval
 ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{k−1}}`` and its deepest point
-(:func:`chekhov_run.steering.deepest_input`). Stepwise sections are also cross-checked
+(:func:`chekhov_run.core.steering.deepest_input`). Stepwise sections are also cross-checked
 against an independent reference: an LP over the setpoint sequences ``v_1..v_k``
 (``scipy.optimize.linprog``, the exact dynamics, the goal's rows at the end) must reach
 the goal from vertices pulled slightly inward and fail from vertices pushed outward.
@@ -27,11 +27,11 @@ import numpy as np
 from chekhov_compile.exceptions import ArtifactCheckError
 from chekhov_compile.flowtubes import polygon
 from chekhov_run import load
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
-from chekhov_run.geometry import halfplanes
-from chekhov_run.setpoint import DEFAULT_SOLVER, choose_setpoint
-from chekhov_run.siso import transition
-from chekhov_run.steering import deepest_input
+from chekhov_run.core.geometry import halfplanes
+from chekhov_run.core.setpoint import DEFAULT_SOLVER, choose_setpoint
+from chekhov_run.core.siso import transition
+from chekhov_run.core.steering import deepest_input
+from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 DEFAULT_SAMPLES = 200
 CONTAINMENT_TOL = 1e-7  # relative (times 1 + the largest coordinate) slack on containment
@@ -197,7 +197,7 @@ def simulate_to_goal(
 ) -> tuple[bool, np.ndarray, str]:
     """Drive ``x0`` for ``steps`` control periods with the setpoint QP; did it reach the goal?
 
-    Each period the QP of :func:`chekhov_run.setpoint.choose_setpoint` picks constant
+    Each period the QP of :func:`chekhov_run.core.setpoint.choose_setpoint` picks constant
     setpoints for the remaining time; they are held for one period Δ and the state moves
     exactly: ``x ← Φ(Δ) x + γ(Δ) (kp·y_set + kd·yd_set)``.
 

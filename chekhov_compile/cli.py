@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from chekhov_compile.exceptions import CompileError
-from chekhov_run.atomic import atomic_output
 from chekhov_run.exceptions import ChekhovRunError
+from chekhov_run.io.atomic import atomic_output
 
 if TYPE_CHECKING:
     from chekhov_compile.flowtubes.tubes import ProgressCallback
@@ -154,7 +154,7 @@ def inspect_command(
     """
     from chekhov_compile.margins import format_margins, measure_margins
     from chekhov_run import load
-    from chekhov_run.summary import describe
+    from chekhov_run.dispatch.summary import describe
 
     try:
         qcp = load(artifact)

@@ -23,7 +23,7 @@ from chekhov_compile.check import check_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import CompileError
 from chekhov_run import load
-from chekhov_run.summary import describe
+from chekhov_run.dispatch.summary import describe
 
 #: When the demo's ball reaches the kick point [s after the start]: the middle of
 #: walk-and-kick's contingent window, start => ball_arrives in [2.352, 3.248] s.
@@ -118,7 +118,7 @@ def _qcp_run(args: list[str], env: dict[str, str] | None = None) -> int:
 
 def run_plans(build: Path) -> int:
     """Dispatch the compiled plans on the ideal plant and the biped; return the exit code."""
-    from chekhov_run.plants.render import find_backend
+    from chekhov_run.plants.biped.render import find_backend
 
     status = 0
     names = ("walk-10-steps", "walk-2-steps", "sway", "walk-and-kick")

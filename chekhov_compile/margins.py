@@ -25,9 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from chekhov_compile.tube_kinds import kind_sections, other_kind
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
-from chekhov_run.config import DispatchConfig
-from chekhov_run.geometry import Sections
+from chekhov_run.core.geometry import Sections
+from chekhov_run.dispatch.config import DispatchConfig
+from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 __all__ = [
     "MAX_ROWS",
@@ -165,7 +165,7 @@ def nominal_run(
     Raises:
         ChekhovRunError: the dispatcher or the plant refused the plan.
     """
-    from chekhov_run.dispatcher import Dispatcher
+    from chekhov_run.dispatch.dispatcher import Dispatcher
     from chekhov_run.plants.ideal import IdealPlant
     from chekhov_run.wiring import initial_states
 

@@ -24,7 +24,7 @@ from chekhov_compile.flowtubes.controllability import (
     activity_sections_many,
 )
 from chekhov_compile.flowtubes.cross_sections import CrossSections, PathConstraints
-from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.io.artifact import QualitativeControlPlan
 
 __all__ = ["kind_sections", "other_kind"]
 

@@ -11,15 +11,15 @@ from typing import Annotated, Any
 
 import typer
 
-from chekhov_run.artifact import load
-from chekhov_run.config import DispatchConfig
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.disturbances import StateJump, jump_schedule
+from chekhov_run.dispatch.config import DispatchConfig
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump, jump_schedule
+from chekhov_run.dispatch.summary import describe
 from chekhov_run.exceptions import ChekhovRunError, DispatchError
+from chekhov_run.io.artifact import load
+from chekhov_run.io.runlog import summarize, write_log, write_report
 from chekhov_run.plants.base import Plant
 from chekhov_run.plants.world import arrivals_of
-from chekhov_run.runlog import summarize, write_log, write_report
-from chekhov_run.summary import describe
 from chekhov_run.wiring import (
     build_ball_plant,
     build_plant,
@@ -67,7 +67,7 @@ class FireRule(StrEnum):
 
 
 class OnAbortRule(StrEnum):
-    """What takes over after an abort (``chekhov_run.recovery``)."""
+    """What takes over after an abort (``chekhov_run.plants.biped.recovery``)."""
 
     stand = "stand"
     none = "none"
@@ -212,7 +212,7 @@ def run_command(
         raise typer.Exit(EXIT_USAGE) from None
     try:
         if video is not None:
-            from chekhov_run.plants.render import configure_gl
+            from chekhov_run.plants.biped.render import configure_gl
 
             configure_gl()
         qcp = load(artifact)
@@ -247,8 +247,8 @@ def run_command(
         dispatcher.disturbances.extend(jumps)
         jumps = []
     if video is not None:
-        from chekhov_run.plants.biped import BipedPlant
-        from chekhov_run.plants.render import FrameRecorder, save_frames
+        from chekhov_run.plants.biped.plant import BipedPlant
+        from chekhov_run.plants.biped.render import FrameRecorder, save_frames
 
         assert isinstance(the_plant, BipedPlant)
         with FrameRecorder(the_plant, fps=VIDEO_FPS, camera=camera) as recorder:
@@ -402,7 +402,7 @@ def campaign_command(
         return
     import sys
 
-    from chekhov_run.campaign.driver import (
+    from chekhov_campaign.driver import (
         CampaignSpec,
         open_backend,
         parse_address,
@@ -470,7 +470,7 @@ def _robot_options(
     executors: str | None, model_errors: bool | None, on_abort: OnAbortRule | None
 ) -> dict[str, Any]:
     """The biped and kick campaigns' shared options: executors, model errors, ``--on-abort``."""
-    from chekhov_run.campaign.biped import BIPED_EXECUTORS
+    from chekhov_campaign.biped import BIPED_EXECUTORS
 
     chosen = ",".join(BIPED_EXECUTORS) if executors is None else executors
     return {
@@ -487,7 +487,7 @@ def _run_robot_campaign(run: Callable[[Callable[[int, int], None]], Any], unit: 
     """
     import sys
 
-    from chekhov_run.campaign.driver import progress_bar
+    from chekhov_campaign.driver import progress_bar
 
     try:
         with progress_bar(sys.stderr.isatty()) as progress:
@@ -517,7 +517,7 @@ def _biped_campaign(
     dask: str | None,
 ) -> None:
     """``qcp-run campaign --plant biped``: pushes and model errors on the MuJoCo biped."""
-    from chekhov_run.campaign.biped_driver import (
+    from chekhov_campaign.biped_driver import (
         BipedSpec,
         check_artifacts,
         run_stored_biped_campaign,
@@ -576,7 +576,7 @@ def _kick_campaign(
     dask: str | None,
 ) -> None:
     """``qcp-run campaign ART --plant biped --ball``: the walk and kick with the real ball."""
-    from chekhov_run.campaign.kick import KickSpec, run_kick_campaign
+    from chekhov_campaign.kick import KickSpec, run_kick_campaign
 
     try:  # the command line alone
         if not ball:

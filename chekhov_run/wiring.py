@@ -14,19 +14,20 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
-from chekhov_run.atomic import atomic_output
-from chekhov_run.config import PRESETS, DispatchConfig
-from chekhov_run.disturbances import StateJump
+from chekhov_run.core.geometry import halfplanes
+from chekhov_run.dispatch.config import PRESETS, DispatchConfig
+from chekhov_run.dispatch.disturbances import StateJump
+from chekhov_run.dispatch.records import RunReport
 from chekhov_run.exceptions import DispatchError
-from chekhov_run.geometry import halfplanes
+from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.io.atomic import atomic_output
 from chekhov_run.plants.base import Plant
-from chekhov_run.records import RunReport
+from chekhov_run.plants.biped.support import LANDING_DEPTH, biped_origin
 
 if TYPE_CHECKING:
-    from chekhov_run.plants.ball import BallBipedPlant, BallWorld
-    from chekhov_run.plants.model_errors import ModelError
-    from chekhov_run.recovery import OnAbort
+    from chekhov_run.plants.biped.ball import BallBipedPlant, BallWorld
+    from chekhov_run.plants.biped.model_errors import ModelError
+    from chekhov_run.plants.biped.recovery import OnAbort
 
 __all__ = [
     "KICK_EVENT",
@@ -139,7 +140,7 @@ def build_plant(
         )
     if kind == "biped":
         # MuJoCo is imported only when the biped is asked for.
-        from chekhov_run.plants.biped import BipedConfig, BipedPlant
+        from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
 
         config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
         plant = BipedPlant(config)
@@ -197,7 +198,7 @@ def build_ball_plant(
     """Return the biped with a ball that reaches the plan's kick point at ``arrival`` [s].
 
     The biped is :func:`build_plant`'s (with a seed: the same joint offsets); the ball
-    rolls in from the side (``chekhov_run.plants.ball``) to the kick point of the plan's
+    rolls in from the side (``chekhov_run.plants.biped.ball``) to the kick point of the plan's
     kick (:func:`kick_of`) and is reported as the plan's contingent event
     ``ball_arrives``, with its predictions.
 
@@ -215,8 +216,8 @@ def build_ball_plant(
         DispatchError: the plan has no kick.
         PlantError: a bad arrival or noise.
     """
-    from chekhov_run.plants.ball import BallBipedPlant, BallConfig, build_scene, kick_point_of
-    from chekhov_run.plants.biped import BipedConfig
+    from chekhov_run.plants.biped.ball import BallBipedPlant, BallConfig, build_scene, kick_point_of
+    from chekhov_run.plants.biped.plant import BipedConfig
 
     foot, contact = kick_of(qcp)
     ball = BallConfig(
@@ -240,7 +241,7 @@ def write_ball_report(path: str | Path, report: RunReport, world: BallWorld) -> 
 
     ``kicked``, ``ball_speed_after`` [m/s], ``ball_arrival`` (actual) [s],
     ``ball_predicted`` (the last prediction before it) [s] and the rest of
-    :meth:`chekhov_run.plants.ball.BallReport.to_dict`.
+    :meth:`chekhov_run.plants.biped.ball.BallReport.to_dict`.
     """
     data = report.to_dict() | world.report().to_dict()
     text = json.dumps(data, indent=2) + "\n"
@@ -263,33 +264,6 @@ def describe_ball(world: BallWorld) -> str:
     return f"ball: arrived {t(r.arrival)} (predicted {t(r.predicted)}{accuracy}); {kick}{after}"
 
 
-LANDING_DEPTH = 0.004  # [m] foot z origin below the standing sole: see biped_origin
-
-
-def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str, float]:
-    """Return the plan origin of every biped channel in the world frame [m].
-
-    ``cm_x``/``cm_y``: the midpoint of the two soles; ``<foot>_foot_<axis>``: that sole's
-    own position, so that a plan sees 0 for a foot where it stands; except the height
-    ``<foot>_foot_z``, measured from ``landing_depth`` below the standing sole. A plan's
-    touchdown region (±5 mm about 0 in the walks) then means "within 1 mm of the floor or
-    pressed into it": a PD descent aiming at the region's centre pushes the sole onto the
-    floor instead of hovering 4 mm above it, where the region is met but no weight is
-    carried.
-    """
-    origin = {}
-    for channel in plant.channels:
-        if channel.startswith("cm_"):
-            axis = channel[-1]
-            left = plant.state(f"left_foot_{axis}").y
-            right = plant.state(f"right_foot_{axis}").y
-            origin[channel] = 0.5 * (left + right)
-        else:
-            depth = landing_depth if channel.endswith("_z") else 0.0
-            origin[channel] = plant.state(channel).y - depth
-    return origin
-
-
 PUSH_DURATION = 0.1  # [s] of a biped push
 
 
@@ -302,7 +276,7 @@ def schedule_biped_pushes(plant: Plant, jumps: Sequence[StateJump]) -> None:
     changes by less than ``dyd``).
     """
     from chekhov_run.plants.base import Push
-    from chekhov_run.plants.biped import BipedPlant
+    from chekhov_run.plants.biped.plant import BipedPlant
 
     assert isinstance(plant, BipedPlant)
     pelvis = plant.data.xpos[plant.model.body("pelvis").id].copy()
@@ -317,7 +291,7 @@ def finish_run(
 ) -> RunReport:
     """Run the recovery after an abort and fill the report's fall fields.
 
-    After ``Dispatcher.run`` returns: on an abort, :func:`chekhov_run.recovery.recover`
+    After ``Dispatcher.run`` returns: on an abort, :func:`chekhov_run.plants.biped.recovery.recover`
     runs ``plant`` for ``duration`` [s] more (default 3 s) under ``on_abort``. Then
     ``fell``, ``fall_time`` (a fall during the dispatch or the recovery), ``abort_lead``
     (fall time − abort time), ``recovered`` and ``recovery`` are filled in.
@@ -331,7 +305,7 @@ def finish_run(
     Returns:
         The report with those fields (a copy).
     """
-    from chekhov_run.recovery import RECOVERY_DURATION, fall_time, recover
+    from chekhov_run.plants.biped.recovery import RECOVERY_DURATION, fall_time, recover
 
     recovery = None
     if report.abort is not None:

@@ -9,7 +9,7 @@ import pytest
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import CompiledPlan, compile_file
 from chekhov_run import load
-from chekhov_run.artifact import QualitativeControlPlan
+from chekhov_run.io.artifact import QualitativeControlPlan
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog
 
-from chekhov_run.geometry import halfplanes
-from chekhov_run.siso import transition
+from chekhov_run.core.geometry import halfplanes
+from chekhov_run.core.siso import transition
 
 
 def reach_margin(

@@ -13,7 +13,8 @@ from conftest import CompiledPlans
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import ArtifactWriteError
-from chekhov_run import ArtifactError, layout, load
+from chekhov_run import ArtifactError, load
+from chekhov_run.io import layout
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 

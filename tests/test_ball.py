@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.ball import (
+from chekhov_run.plants.biped.ball import (
     BALL_MASS,
     DECELERATION,
     Approach,
@@ -19,7 +19,7 @@ from chekhov_run.plants.ball import (
     build_scene,
     measure_deceleration,
 )
-from chekhov_run.plants.biped_model import BipedIndex, load_model
+from chekhov_run.plants.biped.model import BipedIndex, load_model
 
 KICK_POINT = (0.64, -0.1)  # [m]
 
@@ -160,7 +160,7 @@ def test_bad_ball_configs_are_refused(options: dict[str, object], message: str) 
 
 
 def test_the_sensor_counts_the_robots_contacts_with_the_world_and_not_the_balls() -> None:
-    from chekhov_run.plants.biped_model import FEET, Sensor
+    from chekhov_run.plants.biped.model import FEET, Sensor
 
     scene = build_scene(BallConfig(arrival=1.5, kick_point=KICK_POINT))
     model = scene.model
@@ -179,7 +179,7 @@ def test_the_sensor_counts_the_robots_contacts_with_the_world_and_not_the_balls(
 
 @pytest.mark.slow
 def test_the_standing_biped_sees_the_ball_pass_without_falling() -> None:
-    from chekhov_run.plants.biped import BipedPlant
+    from chekhov_run.plants.biped.plant import BipedPlant
 
     arrival = 1.5
     scene = build_scene(BallConfig(arrival=arrival, kick_point=(0.64, 0.0)))
@@ -195,7 +195,7 @@ def test_the_standing_biped_sees_the_ball_pass_without_falling() -> None:
 
 @pytest.mark.slow
 def test_the_ball_plant_reports_the_arrival_and_its_predictions() -> None:
-    from chekhov_run.plants.ball import BallBipedPlant
+    from chekhov_run.plants.biped.ball import BallBipedPlant
 
     arrival = 0.6
     plant = BallBipedPlant(build_scene(BallConfig(arrival=arrival, kick_point=(0.64, 0.0))))

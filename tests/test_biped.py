@@ -7,10 +7,11 @@ import pytest
 from protocols import assert_implements
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants import ChannelState, Plant, Push, scenarios
-from chekhov_run.plants.biped import CHANNELS, BipedConfig, BipedPlant
-from chekhov_run.plants.harness import ChannelDrive, measure_tracking, measure_zmp_limit
-from chekhov_run.plants.wbc import rotation_error
+from chekhov_run.plants import ChannelState, Plant, Push
+from chekhov_run.plants.biped.plant import CHANNELS, BipedConfig, BipedPlant
+from chekhov_run.plants.biped.wbc import rotation_error
+from chekhov_run.testing import scenarios
+from chekhov_run.testing.harness import ChannelDrive, measure_tracking, measure_zmp_limit
 
 
 @pytest.fixture
@@ -308,7 +309,7 @@ def test_step_target_out_of_reach_is_a_shortfall_not_a_zmp_limit(plant: BipedPla
 
 def test_the_biped_refuses_a_state_jump_and_says_to_push() -> None:
     from chekhov_run.exceptions import PlantError
-    from chekhov_run.plants.biped import BipedPlant
+    from chekhov_run.plants.biped.plant import BipedPlant
 
     plant = BipedPlant()
     with pytest.raises(PlantError) as info:

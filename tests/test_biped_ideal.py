@@ -7,8 +7,8 @@ import pytest
 from protocols import assert_implements
 
 from chekhov_run.plants import Gains, Plant, Push
-from chekhov_run.plants.harness import ChannelDrive, measure_tracking
 from chekhov_run.plants.ideal import IdealPlant
+from chekhov_run.testing.harness import ChannelDrive, measure_tracking
 
 
 def _plant() -> IdealPlant:

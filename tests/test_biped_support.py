@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chekhov_run.geometry import convex_hull, halfplanes
-from chekhov_run.plants.support import project_to_polygon, shrink_polygon
+from chekhov_run.core.geometry import convex_hull, halfplanes
+from chekhov_run.plants.biped.support import project_to_polygon, shrink_polygon
 
 
 def test_hull_of_two_feet_is_counter_clockwise_and_drops_inner_points() -> None:
@@ -62,7 +62,7 @@ def test_halfplanes_give_the_distance_to_the_boundary() -> None:
 
 
 def test_support_follows_the_driven_foot_channels() -> None:
-    from chekhov_run.plants.support import support_for
+    from chekhov_run.plants.biped.support import support_for
 
     assert support_for(["cm_y", "right_foot_z"]) == "left"
     assert support_for(["left_foot_x"]) == "right"
@@ -71,7 +71,7 @@ def test_support_follows_the_driven_foot_channels() -> None:
 
 
 def test_a_swing_may_end_only_after_a_touchdown_since_it_began() -> None:
-    from chekhov_run.plants.support import SwingClock
+    from chekhov_run.plants.biped.support import SwingClock
 
     clock = SwingClock()
     assert clock.activities(["cm_y"], ["cm_y"], 0.0) == "double"

@@ -1,7 +1,7 @@
 """The generated walks dispatched on the MuJoCo biped, set up as ``qcp-run run --plant biped``.
 
 Real physics (~3 s wall for the two-step walk, ~7 s for the ten-step one): the plan's
-SISO channels drive the whole-body controller through ``chekhov_run.dispatcher``, with the
+SISO channels drive the whole-body controller through ``chekhov_run.dispatch.dispatcher``, with the
 CLI's wiring (``chekhov_run.wiring``: origin, touchdown gate, ``--fire target``), and with
 ``--fire earliest`` (the dispatcher's ``greedy``).
 """
@@ -13,13 +13,13 @@ import dataclasses
 import pytest
 from conftest import CompiledPlans
 
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.campaign.biped import heading_jumps
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.plants.biped import BipedConfig, BipedPlant
-from chekhov_run.plants.harness import LiftoffKick, LiftoffRecorder
-from chekhov_run.plants.wbc_config import WbcConfig, WbcWeights
-from chekhov_run.records import RunReport
+from chekhov_campaign.biped import heading_jumps
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.records import RunReport
+from chekhov_run.io.artifact import QualitativeControlPlan
+from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
+from chekhov_run.plants.biped.wbc_config import WbcConfig, WbcWeights
+from chekhov_run.testing.harness import LiftoffKick, LiftoffRecorder
 from chekhov_run.wiring import biped_origin, build_plant, default_config, schedule_biped_pushes
 
 pytestmark = pytest.mark.slow  # MuJoCo episodes of 3 to 10 s simulated

@@ -6,8 +6,7 @@ import math
 
 import pytest
 
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.campaign import (
+from chekhov_campaign import (
     EXECUTORS,
     CampaignResult,
     Outcome,
@@ -18,9 +17,10 @@ from chekhov_run.campaign import (
     run_fixed_schedule,
     trials,
 )
-from chekhov_run.config import PRESETS
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.disturbances import StateJump
+from chekhov_run.dispatch.config import PRESETS
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump
+from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.wiring import initial_states
 
@@ -158,7 +158,7 @@ def test_bad_arguments(sway: QualitativeControlPlan) -> None:
 
 
 def test_wilson_interval_matches_published_values() -> None:
-    from chekhov_run.campaign import wilson_interval
+    from chekhov_campaign import wilson_interval
 
     # Newcombe (1998), Table I: 81/263 -> 0.2553-0.3662; 0/10 -> 0-0.2775; 10/10 -> 0.7225-1.
     assert wilson_interval(81, 263) == pytest.approx((0.2553, 0.3662), abs=1e-4)

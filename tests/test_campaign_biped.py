@@ -11,8 +11,7 @@ import h5py
 import pytest
 from typer.testing import CliRunner
 
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.campaign.biped import (
+from chekhov_campaign.biped import (
     BIPED_OUTCOMES,
     HEADINGS,
     BipedRunResult,
@@ -21,18 +20,19 @@ from chekhov_run.campaign.biped import (
     heading_jumps,
     push_time,
 )
-from chekhov_run.campaign.biped_driver import BIPED, BipedSpec, biped_campaign_hash
-from chekhov_run.campaign.biped_summary import (
+from chekhov_campaign.biped_driver import BIPED, BipedSpec, biped_campaign_hash
+from chekhov_campaign.biped_summary import (
     capture_bound,
     cell_rates,
     fifty_percent_impulse,
     success_figure,
 )
-from chekhov_run.campaign.driver import RUNS_FILE, SUMMARY_FILE
-from chekhov_run.campaign.judge import Outcome
-from chekhov_run.campaign.table import read_records
+from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
+from chekhov_campaign.judge import Outcome
+from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
-from chekhov_run.plants.model_errors import ModelError
+from chekhov_run.io.artifact import QualitativeControlPlan
+from chekhov_run.plants.biped.model_errors import ModelError
 from tests.conftest import CompiledPlans
 
 runner = CliRunner()
@@ -159,7 +159,7 @@ def test_the_fifty_percent_impulse_is_interpolated_between_bins() -> None:
 def test_the_capture_bound_matches_a_hand_computation() -> None:
     import mujoco
 
-    from chekhov_run.plants.biped_model import load_model
+    from chekhov_run.plants.biped.model import load_model
 
     bound = capture_bound()
     model = load_model()
@@ -376,7 +376,7 @@ def test_a_tiny_biped_campaign_writes_records_and_a_summary_that_adds_up(
 def test_the_summary_interpolates_per_heading_and_the_fixed_schedules_reach(
     compiled_plans: CompiledPlans,
 ) -> None:
-    from chekhov_run.campaign.biped_summary import biped_summary
+    from chekhov_campaign.biped_summary import biped_summary
 
     qcp = compiled_plans.load("walk-2-steps")
     n = len(qcp.events)

@@ -16,9 +16,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.campaign import RunResult, run_campaign
-from chekhov_run.campaign.driver import (
+from chekhov_campaign import RunResult, run_campaign
+from chekhov_campaign.driver import (
     RUNS_FILE,
     SUMMARY_FILE,
     CampaignSpec,
@@ -28,9 +27,10 @@ from chekhov_run.campaign.driver import (
     parse_address,
     run_stored_campaign,
 )
-from chekhov_run.campaign.table import COLUMNS, Row, read_rows
+from chekhov_campaign.table import COLUMNS, Row, read_rows
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
+from chekhov_run.io.artifact import QualitativeControlPlan
 
 ROOT = Path(__file__).resolve().parent.parent
 BINS = "0.3,1.0"  # [m/s]
@@ -91,7 +91,7 @@ def test_a_second_call_skips_every_run_and_writes_the_same_summary(
 
 
 def test_each_record_carries_its_seeds(sway_qcp: QualitativeControlPlan, tmp_path: Path) -> None:
-    from chekhov_run.campaign import trials
+    from chekhov_campaign import trials
 
     stored = run_stored_campaign(sway_qcp, SMALL, tmp_path, batch=1)
     rows = records(tmp_path, stored.campaign)

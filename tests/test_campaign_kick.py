@@ -12,10 +12,9 @@ import h5py
 import pytest
 from typer.testing import CliRunner
 
-from chekhov_run.artifact import ContingentLink
-from chekhov_run.campaign.biped import BIPED_OUTCOMES
-from chekhov_run.campaign.driver import RUNS_FILE, SUMMARY_FILE
-from chekhov_run.campaign.kick import (
+from chekhov_campaign.biped import BIPED_OUTCOMES
+from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
+from chekhov_campaign.kick import (
     KICK,
     KickRunResult,
     KickSpec,
@@ -24,11 +23,12 @@ from chekhov_run.campaign.kick import (
     kick_trials,
     run_kick_campaign,
 )
-from chekhov_run.campaign.kick_summary import arrival_bins, kick_cell, kick_figure, kick_summary
-from chekhov_run.campaign.table import read_records
+from chekhov_campaign.kick_summary import arrival_bins, kick_cell, kick_figure, kick_summary
+from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
-from chekhov_run.plants.model_errors import ModelError
+from chekhov_run.io.artifact import ContingentLink
+from chekhov_run.plants.biped.model_errors import ModelError
 from tests.conftest import CompiledPlans
 
 runner = CliRunner()

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from chekhov_compile.check import check_artifact
 from chekhov_compile.cli import app
 from chekhov_compile.exceptions import ArtifactCheckError
-from chekhov_run import layout
+from chekhov_run.io import layout
 
 
 @pytest.fixture(scope="module")

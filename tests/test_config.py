@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from chekhov_run.config import PRESETS, DispatchConfig
+from chekhov_run.dispatch.config import PRESETS, DispatchConfig
 from chekhov_run.exceptions import DispatchError
 from chekhov_run.wiring import default_config
 

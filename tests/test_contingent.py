@@ -16,9 +16,10 @@ from chekhov_compile.compiler import compile_document, compile_file
 from chekhov_compile.contingent import prediction_name
 from chekhov_compile.exceptions import NotControllableError, PlanError
 from chekhov_compile.plan import parse_plan
-from chekhov_run import ArtifactError, layout, load
-from chekhov_run.artifact import ContingentLink, Wait
+from chekhov_run import ArtifactError, load
 from chekhov_run.cli import app as run_app
+from chekhov_run.io import layout
+from chekhov_run.io.artifact import ContingentLink, Wait
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 WAIT_PLAN = PLANS / "contingent-wait.yaml"

@@ -16,12 +16,12 @@ from chekhov_compile.compiler import compile_document
 from chekhov_compile.exceptions import InconsistentPlanError, NotControllableError, PlanError
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.records import RunReport
 from chekhov_run.exceptions import DispatchError, PlantError
+from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.plants.world import ContingentScript, arrivals_of, parse_arrival, scripts_for
-from chekhov_run.records import RunReport
 from chekhov_run.wiring import initial_states
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
@@ -488,7 +488,7 @@ def test_the_log_and_summary_mark_the_worlds_events_and_the_predictions(
 ) -> None:
     import h5py
 
-    from chekhov_run.runlog import summarize, write_log
+    from chekhov_run.io.runlog import summarize, write_log
 
     script = ContingentScript(2.4, after="launch", predict_from=0.0, accuracy=0.02, error=0.01)
     report, dispatcher = run(kick, ball_arrives=script)

@@ -10,7 +10,7 @@ from chekhov_compile.exceptions import DynamicsError, FanOutError, Uncontrollabl
 from chekhov_compile.flowtubes import controllability as ct
 from chekhov_compile.flowtubes import cross_sections as cs
 from chekhov_compile.flowtubes import polygon
-from chekhov_run import siso
+from chekhov_run.core import siso
 
 KP, KD = 4.0, 4.0  # critically damped [1/s^2], [1/s]
 V = siso.input_interval(KP, KD, (0.0, 0.15), (0.0, 0.0))  # [m/s^2]

@@ -11,7 +11,7 @@ from tube_problems import GOALS, SYSTEMS, goals, simulate_reaches, systems, v_li
 
 from chekhov_compile.flowtubes import cross_sections as cs
 from chekhov_compile.flowtubes import lp_slicing, polygon
-from chekhov_run import siso
+from chekhov_run.core import siso
 
 SETTINGS = settings(derandomize=True, max_examples=150, deadline=None)
 DURATIONS = np.array([0.0, 0.01, 0.1, 0.35, 0.7, 1.0])  # [s]

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 from conftest import CompiledPlans
 
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.config import DispatchConfig
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.disturbances import StateJump, jump_schedule
+from chekhov_run.dispatch.config import DispatchConfig
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump, jump_schedule
+from chekhov_run.dispatch.records import RunReport
 from chekhov_run.exceptions import DispatchError
+from chekhov_run.io.artifact import QualitativeControlPlan
+from chekhov_run.io.runlog import read_log, summarize, write_log, write_report
 from chekhov_run.plants.base import Support
+from chekhov_run.plants.biped.support import support_for
 from chekhov_run.plants.ideal import IdealPlant
-from chekhov_run.plants.support import support_for
-from chekhov_run.records import RunReport
-from chekhov_run.runlog import read_log, summarize, write_log, write_report
 from chekhov_run.wiring import initial_states
 
 
@@ -338,7 +338,7 @@ def test_with_a_terminal_margin_only_the_plans_end_fires_before_its_target(
 def test_packed_section_margins_match_each_polygon(
     plans: dict[str, QualitativeControlPlan],
 ) -> None:
-    from chekhov_run.geometry import Sections, halfplanes
+    from chekhov_run.core.geometry import Sections, halfplanes
 
     rng = np.random.default_rng(7)
     for a in plans["walk-2-steps"].activities.values():

@@ -24,13 +24,13 @@ from conftest import CompiledPlans
 from typer.testing import CliRunner
 
 from chekhov_run.cli import app
-from chekhov_run.config import DispatchConfig
-from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.dispatch.config import DispatchConfig
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.records import RunReport
 from chekhov_run.exceptions import DispatchError
+from chekhov_run.io.runlog import summarize, write_log, write_report
 from chekhov_run.plants.base import ChannelState
 from chekhov_run.plants.ideal import IdealPlant
-from chekhov_run.records import RunReport
-from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.wiring import build_plant, default_config, finish_run, initial_states
 
 runner = CliRunner()
@@ -256,7 +256,7 @@ def test_an_artifact_with_nan_gains_exits_1_with_one_line(
 def failing_wbc(monkeypatch: pytest.MonkeyPatch, first: int, count: int) -> None:
     """Make DAQP raise on calls ``first`` to ``first + count − 1`` (the whole-body
     controller calls it directly; the dispatcher's setpoints are in closed form)."""
-    from chekhov_run.plants import wbc
+    from chekhov_run.plants.biped import wbc
 
     solve = wbc.daqp.solve
     calls = [0]
@@ -350,7 +350,7 @@ def test_a_stance_foot_bouncing_off_for_14_ms_is_a_fault_only_past_the_tolerance
     tolerance: float, fault: bool
 ) -> None:
     from chekhov_run.plants.base import Push
-    from chekhov_run.plants.biped import BipedConfig, BipedPlant
+    from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
 
     plant = BipedPlant(BipedConfig(stance_loss_tolerance=tolerance))
     foot = plant.data.xpos[plant.model.body("l_foot").id].copy()

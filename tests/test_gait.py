@@ -16,8 +16,8 @@ from chekhov_compile.flowtubes.controllability import controllable_durations
 from chekhov_compile.gait import GaitParameters, gait_command, generate_gait
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.geometry import halfplanes
+from chekhov_run.core.geometry import halfplanes
+from chekhov_run.io.artifact import QualitativeControlPlan
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from chekhov_run.geometry import Sections, convex_hull, halfplanes, margin
+from chekhov_run.core.geometry import Sections, convex_hull, halfplanes, margin
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
 

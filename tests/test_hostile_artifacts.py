@@ -20,11 +20,12 @@ from conftest import CompiledPlans
 from typer.testing import CliRunner
 
 import chekhov_compile.cli as compile_cli
-import chekhov_run.artifact
 import chekhov_run.cli as run_cli
-from chekhov_run import layout, load
+import chekhov_run.io.artifact
+from chekhov_run import load
 from chekhov_run.exceptions import ArtifactError
-from chekhov_run.h5py_ import MAX_DATASET_BYTES
+from chekhov_run.io import layout
+from chekhov_run.io.vetting import MAX_DATASET_BYTES
 
 runner = CliRunner()
 ACT = f"{layout.ACTIVITIES}/0000"
@@ -206,7 +207,7 @@ def test_a_damaged_or_malicious_artifact_is_refused_in_one_line(
             raise AssertionError("read a file that should have been refused before")
 
         with monkeypatch.context() as m:
-            m.setattr(chekhov_run.artifact, "_read", no_read)
+            m.setattr(chekhov_run.io.artifact, "_read", no_read)
             with pytest.raises(ArtifactError, match="refused|declares"):
                 load(path)
     refuse_everywhere(path, message)

@@ -209,7 +209,7 @@ def test_with_a_1_cm_margin_the_kick_needs_targets_off_their_windows_ends(tmp_pa
     from chekhov_compile.artifact_writer import write_artifact
     from chekhov_compile.compiler import compile_document
     from chekhov_run import load
-    from chekhov_run.dispatcher import Dispatcher
+    from chekhov_run.dispatch.dispatcher import Dispatcher
     from chekhov_run.wiring import build_ball_plant, default_config
 
     gait = GaitParameters(steps=2)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.biped import BipedConfig, BipedPlant
-from chekhov_run.plants.mass_estimate import MassEstimator
-from chekhov_run.plants.model_errors import ModelError
-from chekhov_run.plants.wbc import GRAVITY
+from chekhov_run.plants.biped.mass_estimate import MassEstimator
+from chekhov_run.plants.biped.model_errors import ModelError
+from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
+from chekhov_run.plants.biped.wbc import GRAVITY
 
 
 def test_the_low_pass_converges_to_the_weighed_mass() -> None:

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from conftest import CompiledPlans
 
-from chekhov_run.dispatcher import Dispatcher
+from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants import scenarios
-from chekhov_run.plants.biped import BipedConfig, BipedPlant
-from chekhov_run.plants.biped_model import FEET
-from chekhov_run.plants.model_errors import DRAWN_STATE_NOISE, ModelError
+from chekhov_run.plants.biped.model import FEET
+from chekhov_run.plants.biped.model_errors import DRAWN_STATE_NOISE, ModelError
+from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
+from chekhov_run.testing import scenarios
 from chekhov_run.wiring import biped_origin, default_config
 
 

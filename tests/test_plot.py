@@ -21,9 +21,9 @@ from chekhov_compile.plot import (
     render_examples,
 )
 from chekhov_compile.plot.initial import _controllable_steps
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
-from chekhov_run.geometry import halfplanes
-from chekhov_run.siso import transition
+from chekhov_run.core.geometry import halfplanes
+from chekhov_run.core.siso import transition
+from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 
 # The figures below check the paper's constant sections' numbers (tubes, windows, extents).

@@ -141,7 +141,7 @@ def test_sway_on_the_biped_with_a_video(sway: Path, tmp_path: Path) -> None:
     import subprocess
     import sys
 
-    from chekhov_run.plants.render import find_backend
+    from chekhov_run.plants.biped.render import find_backend
 
     backend = find_backend()
     if backend is None:
@@ -188,7 +188,7 @@ def test_the_runtime_is_lean_no_qp_solver_on_the_ideal_plant(sway: Path) -> None
         "heavy = ('h5py', 'qpsolvers', 'scipy', 'mujoco', 'pydantic', 'chekhov_compile', "
         "'dask', 'distributed'); "
         "loaded = [m for m in heavy if m in sys.modules]; assert not loaded, loaded; "
-        "from chekhov_run import load; from chekhov_run.dispatcher import Dispatcher; "
+        "from chekhov_run import load; from chekhov_run.dispatch.dispatcher import Dispatcher; "
         "from chekhov_run.plants.ideal import IdealPlant; "
         "from chekhov_run.wiring import initial_states; "
         "qcp = load(sys.argv[1]); "

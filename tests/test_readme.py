@@ -84,7 +84,7 @@ def test_console_commands_exit_0(workdir: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.render
 def test_console_commands_on_the_biped_exit_0(workdir: Path) -> None:
-    from chekhov_run.plants.render import find_backend
+    from chekhov_run.plants.biped.render import find_backend
 
     backend = find_backend()
     if backend is None:

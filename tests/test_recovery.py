@@ -1,4 +1,4 @@
-"""The higher authority after an abort (``chekhov_run.recovery``) and falls in the report.
+"""The higher authority after an abort (``plants.biped.recovery``) and falls in the report.
 
 Fast: the capture-point law as a PD, the ideal plant (nothing to fall: ``stand`` holds the
 setpoints), the report's fields through ``finish_run``, JSON, HDF5 and the summary, the
@@ -19,16 +19,21 @@ import pytest
 from conftest import CompiledPlans
 from typer.testing import CliRunner
 
-from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.cli import app
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.disturbances import StateJump
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump
+from chekhov_run.dispatch.records import RunReport
 from chekhov_run.exceptions import DispatchError, PlantError
-from chekhov_run.plants.biped import BipedPlant
+from chekhov_run.io.artifact import QualitativeControlPlan
+from chekhov_run.io.runlog import summarize, write_log, write_report
+from chekhov_run.plants.biped.plant import BipedPlant
+from chekhov_run.plants.biped.recovery import (
+    STAND_CORNER_FORCE,
+    OnAbort,
+    capture_point_gains,
+    recover,
+)
 from chekhov_run.plants.ideal import IdealPlant
-from chekhov_run.records import RunReport
-from chekhov_run.recovery import STAND_CORNER_FORCE, OnAbort, capture_point_gains, recover
-from chekhov_run.runlog import summarize, write_log, write_report
 from chekhov_run.wiring import (
     build_plant,
     default_config,

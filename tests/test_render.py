@@ -11,7 +11,7 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from chekhov_run.plants.render import find_backend
+from chekhov_run.plants.biped.render import find_backend
 
 pytestmark = pytest.mark.render
 
@@ -34,7 +34,7 @@ def test_renders_a_standing_biped_to_pngs_and_a_gif(backend: str, tmp_path: Path
         [
             sys.executable,
             "-m",
-            "chekhov_run.plants.render",
+            "chekhov_run.testing.show",
             "--scenario",
             "stand",
             "--duration",
@@ -74,8 +74,9 @@ def test_render_without_gl_says_how_to_fix_it(tmp_path: Path) -> None:
         [
             sys.executable,
             "-c",
-            "import chekhov_run.plants.render as r; r.BACKENDS = (); "
-            f"raise SystemExit(r.main(['--out', {str(tmp_path)!r}]))",
+            "import chekhov_run.plants.biped.render as r; r.BACKENDS = (); "
+            "import chekhov_run.testing.show as show; "
+            f"raise SystemExit(show.main(['--out', {str(tmp_path)!r}]))",
         ],
         env=env,
         capture_output=True,
@@ -93,7 +94,7 @@ def test_render_without_gl_says_how_to_fix_it(tmp_path: Path) -> None:
 def test_viewer_without_a_display_says_so() -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     done = subprocess.run(
-        [sys.executable, "-m", "chekhov_run.plants.render", "--viewer"],
+        [sys.executable, "-m", "chekhov_run.testing.show", "--viewer"],
         env=env,
         capture_output=True,
         text=True,

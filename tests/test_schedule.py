@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from stn_reference import random_consistent_network
 
 from chekhov_compile.temporal import TemporalConstraint, compile_network
-from chekhov_run.schedule import EventWindows, ScheduleError
+from chekhov_run.core.schedule import EventWindows, ScheduleError
 
 INF = math.inf
 TOL = 1e-9  # [s]

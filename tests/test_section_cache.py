@@ -10,7 +10,7 @@ import pytest
 from chekhov_compile.flowtubes import polygon
 from chekhov_compile.flowtubes.controllability import ChainActivity, activity_sections
 from chekhov_compile.flowtubes.section_cache import SectionCache
-from chekhov_run.siso import input_interval
+from chekhov_run.core.siso import input_interval
 
 
 def lipm_step(shift: float, steps: int = 80) -> tuple[ChainActivity, np.ndarray]:

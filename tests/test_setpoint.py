@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chekhov_run.geometry import halfplanes
-from chekhov_run.setpoint import (
+from chekhov_run.core.geometry import halfplanes
+from chekhov_run.core.setpoint import (
     SetpointChoice,
     SetpointFailure,
     aim_setpoint,
@@ -14,7 +14,7 @@ from chekhov_run.setpoint import (
     choose_setpoint,
     solve_setpoint_qp,
 )
-from chekhov_run.siso import transition
+from chekhov_run.core.siso import transition
 
 GOAL = np.array([[0.09, -0.01], [0.11, -0.01], [0.11, 0.01], [0.09, 0.01]])  # [m], [m/s]
 WIDE = np.array([[0.07, -0.05], [0.13, -0.05], [0.13, 0.05], [0.07, 0.05]])  # [m], [m/s]

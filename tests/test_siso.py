@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from tube_problems import SYSTEMS, expm_reference, hard_cases, systems
 
-from chekhov_run import siso
+from chekhov_run.core import siso
 
 SETTINGS = settings(derandomize=True, max_examples=200, deadline=None)
 

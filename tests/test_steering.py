@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from chekhov_run.geometry import convex_hull, halfplanes
-from chekhov_run.setpoint import aim_setpoint
-from chekhov_run.siso import feasible_inputs, transition
-from chekhov_run.steering import deepest_input, paper_input, split_input
+from chekhov_run.core.geometry import convex_hull, halfplanes
+from chekhov_run.core.setpoint import aim_setpoint
+from chekhov_run.core.siso import feasible_inputs, transition
+from chekhov_run.core.steering import deepest_input, paper_input, split_input
 
 
 def _polygon(rng: np.random.Generator) -> np.ndarray:

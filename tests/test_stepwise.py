@@ -13,7 +13,7 @@ from chekhov_compile.flowtubes.stepwise import (
     stepwise_batch,
     stepwise_cross_sections,
 )
-from chekhov_run.siso import input_interval, transition
+from chekhov_run.core.siso import input_interval, transition
 
 # LIPM rest goal of DESIGN.md §4b: kp = -g/z, ZMP (y_set) within 5 cm.
 KP, KD, DT = -13.08, 0.0, 0.01

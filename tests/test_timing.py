@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from chekhov_run import timing
+from chekhov_run.core import timing
 
 DT = 0.01  # [s]
 

@@ -15,7 +15,7 @@ from chekhov_compile.exceptions import (
     UncontrollableActivityError,
 )
 from chekhov_compile.plan import parse_plan
-from chekhov_run.siso import predict
+from chekhov_run.core.siso import predict
 
 ONE = """\
 name: one

@@ -8,12 +8,12 @@ import pytest
 from conftest import CompiledPlans
 from reachability import reach_margin
 
-from chekhov_run.artifact import QualitativeControlPlan
-from chekhov_run.config import PRESETS, DispatchConfig
-from chekhov_run.dispatcher import Dispatcher
-from chekhov_run.disturbances import StateJump, jump_schedule
+from chekhov_run.core.timing import candidate_ticks
+from chekhov_run.dispatch.config import PRESETS, DispatchConfig
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump, jump_schedule
+from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.plants.ideal import IdealPlant
-from chekhov_run.timing import candidate_ticks
 from chekhov_run.wiring import initial_states
 
 

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from chekhov_run.plants.biped_model import BipedIndex, Sensor, load_model
-from chekhov_run.plants.wbc import (
+from chekhov_run.plants.biped.model import BipedIndex, Sensor, load_model
+from chekhov_run.plants.biped.wbc import (
     GRAVITY,
     WbcCommand,
     WbcConfig,

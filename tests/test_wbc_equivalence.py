@@ -14,9 +14,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from chekhov_run.plants.biped import BipedPlant
-from chekhov_run.plants.biped_model import FEET
-from chekhov_run.plants.wbc import (
+from chekhov_run.plants.biped.model import FEET
+from chekhov_run.plants.biped.plant import BipedPlant
+from chekhov_run.plants.biped.wbc import (
     GRAVITY,
     WbcCommand,
     WholeBodyController,

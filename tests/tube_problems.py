@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 from hypothesis import strategies as st
 
-from chekhov_run import siso
+from chekhov_run.core import siso
 
 
 class System(NamedTuple):

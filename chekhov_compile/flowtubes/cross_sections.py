@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from chekhov_compile.flowtubes import polygon
-from chekhov_run.siso import transition
+from chekhov_run.core.siso import transition
 
 __all__ = [
     "CrossSections",

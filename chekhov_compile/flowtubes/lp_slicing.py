@@ -17,7 +17,7 @@ from chekhov_compile.flowtubes.cross_sections import (
     _check_v,
     sections_from_polygons,
 )
-from chekhov_run.siso import transition
+from chekhov_run.core.siso import transition
 
 __all__ = ["LpSlicer", "lp_cross_sections"]
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_run import geometry
-from chekhov_run.geometry import halfplanes
+from chekhov_run.core import geometry
+from chekhov_run.core.geometry import halfplanes
 
 __all__ = [
     "EMPTY",

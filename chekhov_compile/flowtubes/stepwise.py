@@ -44,7 +44,7 @@ from chekhov_compile.flowtubes.cross_sections import (
     setpoint_split,
     sum_with_segments,
 )
-from chekhov_run.siso import transition
+from chekhov_run.core.siso import transition
 
 __all__ = [
     "DEFAULT_TOLERANCE",

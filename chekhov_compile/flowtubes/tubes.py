@@ -63,7 +63,7 @@ from chekhov_compile.temporal import (
     compile_network,
     seconds_to_ticks,
 )
-from chekhov_run.siso import input_interval
+from chekhov_run.core.siso import input_interval
 
 MAX_STEPS_PER_ACTIVITY = 100_000  # most control steps one activity's tube may span
 MAX_CONTROLLABILITY_ROUNDS = 10  # network ↔ dynamics fixpoint iterations

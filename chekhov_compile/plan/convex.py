@@ -7,7 +7,7 @@ import math
 from pydantic_core import PydanticCustomError
 
 from chekhov_compile.plan.text import show
-from chekhov_run import geometry
+from chekhov_run.core import geometry
 
 # Relative tolerance (of the polygon's extent) under which a point counts as lying on
 # the hull boundary: user-typed collinear points are accepted, a real dent is not.

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from chekhov_compile.flowtubes import polygon
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 if TYPE_CHECKING:
     # matplotlib is imported when drawing, not when the CLI imports this package.

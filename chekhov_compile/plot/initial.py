@@ -28,7 +28,7 @@ from chekhov_compile.plot.common import (
     _span,
     _start_region,
 )
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -39,7 +39,7 @@ from chekhov_compile.plot.common import (
 )
 from chekhov_compile.plot.view3d import _draw_3d
 from chekhov_compile.tube_kinds import kind_sections, other_kind
-from chekhov_run.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

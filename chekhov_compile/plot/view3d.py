@@ -15,7 +15,7 @@ from chekhov_compile.plot.common import (
     _extent,
     _padded,
 )
-from chekhov_run.artifact import ActivityPlan
+from chekhov_run.io.artifact import ActivityPlan
 
 if TYPE_CHECKING:
     from matplotlib.artist import Artist

@@ -1,7 +1,7 @@
 """Plants the dispatcher drives: the channel interface, and the MuJoCo biped behind it.
 
 Only :mod:`chekhov_run.plants.base` is imported here, so that the dispatcher can use the
-interface without importing MuJoCo; the biped lives in :mod:`chekhov_run.plants.biped`.
+interface without importing MuJoCo; the biped lives in :mod:`chekhov_run.plants.biped.plant`.
 """
 
 from chekhov_run.plants.base import (

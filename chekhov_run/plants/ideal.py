@@ -2,7 +2,7 @@
 
 Each channel follows ``y'' = kp (y_set − y) + kd (yd_set − y')`` with no model error:
 over an ``advance(d)`` with setpoints held, ``x(d) = Φ(d) x0 + γ(d) v``,
-``v = kp·y_set + kd·yd_set`` (:func:`chekhov_run.siso.transition`). Disturbances are
+``v = kp·y_set + kd·yd_set`` (:func:`chekhov_run.core.siso.transition`). Disturbances are
 state jumps (:meth:`IdealPlant.jump`, or a push's impulse ``Δy' = F·duration/m`` on the
 CM channels). No MuJoCo, no physics limit: ``zmp()`` reports the LIPM ZMP the CM
 channels imply, ``y − y'' z_c / g``, without clipping it.
@@ -20,6 +20,7 @@ from collections.abc import Collection, Mapping
 
 import numpy as np
 
+from chekhov_run.core.siso import transition
 from chekhov_run.exceptions import PlantError
 from chekhov_run.plants.base import (
     SUPPORTS,
@@ -30,9 +31,8 @@ from chekhov_run.plants.base import (
     Push,
     Support,
 )
-from chekhov_run.plants.support import SwingClock
+from chekhov_run.plants.biped.support import SwingClock
 from chekhov_run.plants.world import ContingentScript, ScriptedWorld
-from chekhov_run.siso import transition
 
 GRAVITY = 9.81  # [m/s²]
 

@@ -9,7 +9,7 @@ from ``event_fired`` and ``advance``.
 
 Times of a script are relative to the time its ``after`` event fired (the contingent
 link's activation: "the ball arrives 1.7 s after its launch"), or absolute plant times
-when ``after`` is None. :func:`chekhov_run.contingency.scripts_for` fills ``after`` from a
+when ``after`` is None. :func:`chekhov_run.dispatch.contingency.scripts_for` fills ``after`` from a
 compiled plan's links; :func:`parse_arrival` reads ``qcp-run run --arrive EVENT:SECONDS``.
 """
 
@@ -19,8 +19,8 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from chekhov_run.artifact import QualitativeControlPlan
 from chekhov_run.exceptions import DispatchError, PlantError
+from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.plants.base import ObservedEvent
 
 __all__ = ["ContingentScript", "ScriptedWorld", "arrivals_of", "parse_arrival", "scripts_for"]

@@ -1,0 +1,573 @@
+"""Kick campaigns: the walk-and-kick plan on the MuJoCo biped with the real ball, seeded.
+
+Trial ``i`` of campaign seed ``s`` draws from ``SeedSequence([s, i])`` (the *inside* set)
+or ``SeedSequence([s, i, 1])`` (the *outside* set), in this order: a fraction ``u``
+uniform in [0, 1), a ball lateral offset uniform in ±:data:`LATERAL_OFFSET` (3 cm;
+``build_ball_plant(lateral_offset=)``), and, with model errors, a
+:class:`~chekhov_run.plants.biped.model_errors.ModelError` (``ModelError.draw``, as the biped
+push campaign draws it). The ball's arrival at the kick point is ``lo + u (hi − lo)``
+inside the contingent window ``[lo, hi]`` of ``ball_arrives`` (read from the artifact's
+contingent link: ``start ⇒ [2.352, 3.248] s`` in ``plans/walk-and-kick.yaml``); outside,
+``u < ½`` maps to ``[lo − m, lo)`` and ``u ≥ ½`` to ``(hi, hi + m]``, ``m`` =
+:data:`OUTSIDE_MARGIN` (0.4 s). Every executor meets the same ball on the same robot.
+
+Executors (:data:`~chekhov_campaign.biped.BIPED_EXECUTORS`):
+
+- ``retiming``: the dispatcher as ``qcp-run run --plant biped --ball-arrival T`` runs it
+  (target firing, re-timing, the ball's predictions), then
+  :func:`~chekhov_run.wiring.finish_run` (``--on-abort stand``: the recovery after an
+  abort).
+- ``no_retiming``: the paper's dispatcher (``--no-retime``), the same end of run.
+- ``fixed``: :func:`~chekhov_campaign.fixed.execute_fixed_schedule`, every event
+  (``ball_arrives`` included, which it only records) at the tick of the undisturbed run
+  of the nominal robot with the ball at the window's middle (:func:`kick_reference_of`).
+  It does not see the ball: it kicks where the nominal ball would be.
+
+The judge (:func:`~chekhov_campaign.biped.classify`) sees what happened: the fixed
+schedule's ``ball_arrives`` is the ball's actual crossing, not the tick it wrote down, so
+a kick 20 ms off the ball is a violation there too. A run's ball outcome is
+:class:`~chekhov_run.plants.biped.ball.BallWorld`'s: ``kicked`` when the ball left the foot at
+≥ 1 m/s within ±30° of +x, measured through the 3 s after an abort as well.
+
+Modules: this one (draws, runs, the folder, resumed); :mod:`.kick_summary` (rates per
+executor and arrival bin with Wilson intervals, the table, ``kick_campaign.png``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+from chekhov_campaign.biped import BIPED_EXECUTORS, classify, executor_config
+from chekhov_campaign.biped_driver import StoredRuns, check_robot_options, write_summary
+from chekhov_campaign.driver import RUNS_FILE
+from chekhov_campaign.fixed import FixedSchedule, execute_fixed_schedule, fixed_schedule
+from chekhov_campaign.judge import Outcome, outcome_of_report
+from chekhov_campaign.runner import map_tasks
+from chekhov_campaign.table import TEXT, Schema, append_records, create_table, read_records
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.exceptions import CampaignError
+from chekhov_run.io.artifact import QualitativeControlPlan
+from chekhov_run.wiring import KICK_EVENT, build_ball_plant, default_config, finish_run
+
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.model_errors import ModelError
+
+__all__ = [
+    "BALL_EVENT",
+    "KICK",
+    "LATERAL_OFFSET",
+    "OUTSIDE_MARGIN",
+    "PLOT_FILE",
+    "SETS",
+    "KickReference",
+    "KickRunResult",
+    "KickSpec",
+    "KickTrial",
+    "StoredKickCampaign",
+    "arrival_window",
+    "kick_campaign_hash",
+    "kick_reference_of",
+    "kick_trials",
+    "run_kick_batch",
+    "run_kick_campaign",
+    "run_kick_trial",
+]
+
+#: The plan's contingent event: the ball at the kick point.
+BALL_EVENT = "ball_arrives"
+#: The ball's path is offset from the kick point by up to this, uniformly [m].
+LATERAL_OFFSET = 0.03
+#: Outside arrivals lie within this of the window, on either side [s].
+OUTSIDE_MARGIN = 0.4
+#: The two sets of trials: arrivals inside the contingent window, and outside it.
+SETS: tuple[str, ...] = ("inside", "outside")
+Set = Literal["inside", "outside"]
+PLOT_FILE = "kick_campaign.png"
+#: The kick campaigns' table: one row per run of one executor in one trial of one set.
+KICK = Schema(
+    format="chekhov-kick-campaign-runs",
+    version=1,
+    columns={
+        "campaign": "S64",  # hex sha256 of the campaign's options and artifact
+        "run": np.int64,  # the trial's index in its set
+        "seed": np.int64,  # the campaign seed
+        "set": TEXT,  # inside / outside the window
+        "executor": TEXT,
+        "arrival": np.float64,  # the drawn arrival [s]
+        "lateral_offset": np.float64,  # [m]
+        "outcome": TEXT,  # one of BIPED_OUTCOMES
+        "reason": TEXT,
+        "kicked": np.int8,
+        "ball_speed": np.float64,  # after the foot [m/s], NaN: never touched
+        "ball_direction": np.float64,  # [deg] from +x, NaN likewise
+        "ball_arrival": np.float64,  # the actual crossing [s], NaN: none during the run
+        "kick_time": np.float64,  # when the kick event fired [s], NaN: it did not
+        "fell": np.int8,
+        "fall_time": np.float64,  # [s], NaN: no fall
+        "abort_time": np.float64,  # [s], NaN: no abort
+        "abort_lead": np.float64,  # fall − abort [s], NaN: not both
+        "retimings": np.int64,
+        "events": np.int64,  # events fired
+        "model_error": TEXT,  # JSON of the trial's ModelError, "" for the nominal robot
+    },
+    key=("set", "run", "executor"),
+)
+
+
+def arrival_window(qcp: QualitativeControlPlan) -> tuple[float, float]:
+    """Return the contingent window ``[lo, hi]`` of the ball's arrival [s after the start].
+
+    Raises:
+        CampaignError: the plan has no contingent link to ``ball_arrives`` from its first
+            event (the ball is launched at the plan's start).
+    """
+    for link in qcp.contingent:
+        if link.to_event == BALL_EVENT and link.from_event == qcp.events[0]:
+            return float(link.lo), float(link.hi)
+    links = ", ".join(f"{c.from_event} ⇒ {c.to_event}" for c in qcp.contingent) or "none"
+    raise CampaignError(
+        f"plan {qcp.plan_name!r} has no contingent link {qcp.events[0]} ⇒ {BALL_EVENT} "
+        f"(its links: {links}); a kick campaign needs a kick plan (qsp-compile gait --kick)"
+    )
+
+
+@dataclass(frozen=True)
+class KickTrial:
+    """One seeded draw: when the ball comes, how far off its path, on which robot.
+
+    Attributes:
+        index: the trial's number in its set.
+        set: ``inside`` or ``outside`` the contingent window.
+        arrival: when the ball's centre crosses the kick point's plane [s].
+        lateral_offset: the ball's path off the kick point [m].
+        model_error: the robot's model error, None for the nominal robot.
+    """
+
+    index: int
+    set: Set
+    arrival: float
+    lateral_offset: float
+    model_error: ModelError | None = None
+
+
+def kick_trials(
+    runs: int,
+    seed: int,
+    window: tuple[float, float],
+    which: Set = "inside",
+    model_errors: bool = True,
+    margin: float = OUTSIDE_MARGIN,
+    offset: float = LATERAL_OFFSET,
+) -> list[KickTrial]:
+    """Draw a set's trials: arrival, lateral offset, then (optionally) a model error.
+
+    Args:
+        runs: number of trials.
+        seed: the campaign seed; trial ``i`` draws from ``SeedSequence([seed, i])``
+            inside, ``SeedSequence([seed, i, 1])`` outside.
+        window: the contingent window ``[lo, hi]`` [s] (:func:`arrival_window`).
+        which: ``inside`` (uniform over the window) or ``outside`` (uniform over
+            ``[lo − margin, lo) ∪ (hi, hi + margin]``).
+        model_errors: draw a :class:`ModelError` for each trial (else the nominal robot).
+        margin: the outside band's width [s].
+        offset: the lateral offset's bound [m].
+
+    Returns:
+        The trials.
+
+    Raises:
+        ValueError: an unknown set, or an outside band that reaches t ≤ 0.
+    """
+    if which not in SETS:
+        raise ValueError(f"the set must be inside or outside; got {which!r}")
+    lo, hi = window
+    if which == "outside" and not lo - margin > 0.0:
+        raise ValueError(f"the outside band [{lo - margin:g}, {lo:g}) s must start after 0")
+    if model_errors:
+        from chekhov_run.plants.biped.model_errors import ModelError
+    out = []
+    for i in range(runs):
+        key = [seed, i] if which == "inside" else [seed, i, 1]
+        rng = np.random.default_rng(np.random.SeedSequence(key))
+        u = float(rng.uniform(0.0, 1.0))
+        if which == "inside":
+            arrival = lo + u * (hi - lo)
+        else:  # [lo − m, lo) for u < ½; (hi, hi + m] for u ≥ ½
+            arrival = lo - margin + 2.0 * margin * u if u < 0.5 else hi + 2.0 * margin * (1.0 - u)
+        lateral = float(rng.uniform(-offset, offset))
+        error = ModelError.draw(rng) if model_errors else None
+        out.append(KickTrial(i, which, round(arrival, 6), round(lateral, 6), error))
+    return out
+
+
+@dataclass(frozen=True)
+class KickReference:
+    """The undisturbed run of the nominal robot with the ball at the window's middle.
+
+    Attributes:
+        arrival: the nominal arrival [s].
+        schedule: the fixed executor's schedule (its event ticks and tubes).
+        duration: how long it ran [s].
+    """
+
+    arrival: float
+    schedule: FixedSchedule
+    duration: float
+
+
+def kick_reference_of(qcp: QualitativeControlPlan) -> KickReference:
+    """Run the nominal robot, ball at the window's middle, target firing; return its schedule.
+
+    Raises:
+        CampaignError: no ball window, or the undisturbed run aborted (nothing to fix).
+    """
+    lo, hi = arrival_window(qcp)
+    nominal = round((lo + hi) / 2, 6)
+    ball = build_ball_plant(qcp, None, nominal)
+    report = Dispatcher(qcp, ball.plant, default_config("biped"), origin=ball.origin).run()
+    try:
+        schedule = fixed_schedule(qcp, report)
+    except ValueError as exc:
+        raise CampaignError(
+            f"{qcp.plan_name}: the undisturbed walk and kick with the ball at {nominal:g} s "
+            f"does not succeed, so there is no fixed schedule: {exc}"
+        ) from exc
+    return KickReference(nominal, schedule, report.time)
+
+
+@dataclass(frozen=True)
+class KickRunResult:
+    """One run of one executor in one trial.
+
+    Attributes:
+        trial: the trial's index in its set.
+        set: ``inside`` or ``outside``.
+        executor: ``retiming``, ``no_retiming`` or ``fixed``.
+        arrival: the drawn arrival [s].
+        lateral_offset: the ball's path off the kick point [m].
+        outcome: one of :data:`~chekhov_campaign.biped.BIPED_OUTCOMES`.
+        reason: the abort's message, the first violation or the fall ("" on success).
+        kicked: the ball left the foot at ≥ 1 m/s within ±30° of +x.
+        ball_speed: its speed after the foot [m/s], NaN if the foot never touched it.
+        ball_direction: its direction then [deg] from +x, NaN likewise.
+        ball_arrival: its actual crossing [s], NaN if it did not cross during the run.
+        kick_time: when the ``kick`` event fired [s], NaN if it did not.
+        fell: the robot fell (during the run, or within 3 s after an abort).
+        fall_time: when [s], NaN if it did not.
+        abort_time: when the run aborted [s], NaN if it did not.
+        abort_lead: ``fall_time − abort_time`` [s], NaN without both.
+        retimings: re-timings of the run.
+        events: events fired.
+        model_error: the trial's model error as JSON ("" for the nominal robot).
+    """
+
+    trial: int
+    set: str
+    executor: str
+    arrival: float
+    lateral_offset: float
+    outcome: str
+    reason: str
+    kicked: bool
+    ball_speed: float
+    ball_direction: float
+    ball_arrival: float
+    kick_time: float
+    fell: bool
+    fall_time: float
+    abort_time: float
+    abort_lead: float
+    retimings: int
+    events: int
+    model_error: str = ""
+
+
+def _nan(value: float | None) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _run(
+    qcp: QualitativeControlPlan,
+    reference: KickReference,
+    trial: KickTrial,
+    executor: str,
+    on_abort: str,
+) -> KickRunResult:
+    """One executor's run with the trial's ball and robot, judged."""
+    ball = build_ball_plant(
+        qcp,
+        None,
+        trial.arrival,
+        lateral_offset=trial.lateral_offset,
+        model_error=trial.model_error,
+    )
+    plant, world = ball.plant, ball.world
+    retimings = 0
+    outcome: Outcome
+    if executor == "fixed":
+        fixed = execute_fixed_schedule(
+            qcp, plant, reference.schedule, config=default_config("biped"), origin=ball.origin
+        )
+        # Judge what happened: the ball's crossing, not the tick the schedule wrote down.
+        times = {e: t for e, t in fixed.event_times.items() if e != BALL_EVENT}
+        if world.arrival is not None:
+            times[BALL_EVENT] = float(world.arrival)
+        outcome = Outcome(
+            executor="fixed",
+            aborted=False,
+            abort_time=math.inf,
+            abort_message=fixed.abort_message,
+            event_times=times,
+            end_states=fixed.end_states,
+            infeasible_ticks=fixed.infeasible_ticks,
+        )
+        fall = plant.fall_time
+        lead = math.nan
+    else:
+        dispatcher = Dispatcher(qcp, plant, executor_config(executor), origin=ball.origin)
+        report = finish_run(dispatcher.run(), plant, on_abort)  # type: ignore[arg-type]
+        outcome = outcome_of_report(executor, report)
+        fall = report.fall_time
+        lead = _nan(report.abort_lead)
+        retimings = len(report.retimings)
+    verdict, reason = classify(qcp, outcome, fall)
+    seen = world.report()
+    return KickRunResult(
+        trial=trial.index,
+        set=trial.set,
+        executor=executor,
+        arrival=trial.arrival,
+        lateral_offset=trial.lateral_offset,
+        outcome=verdict,
+        reason=reason,
+        kicked=seen.kicked,
+        ball_speed=_nan(seen.ball_speed_after),
+        ball_direction=_nan(seen.direction_after),
+        ball_arrival=_nan(seen.arrival),
+        kick_time=_nan(outcome.event_times.get(KICK_EVENT)),
+        fell=fall is not None,
+        fall_time=_nan(fall),
+        abort_time=outcome.abort_time if outcome.aborted else math.nan,
+        abort_lead=lead,
+        retimings=retimings,
+        events=len(outcome.event_times),
+        model_error=""
+        if trial.model_error is None
+        else json.dumps(asdict(trial.model_error), sort_keys=True),
+    )
+
+
+def run_kick_trial(
+    qcp: QualitativeControlPlan,
+    reference: KickReference,
+    trial: KickTrial,
+    executors: Sequence[str],
+    on_abort: str = "stand",
+) -> list[KickRunResult]:
+    """Run one trial with every executor (in the order given)."""
+    return [_run(qcp, reference, trial, e, on_abort) for e in executors]
+
+
+def run_kick_batch(
+    qcp: QualitativeControlPlan,
+    reference: KickReference,
+    batch: Sequence[KickTrial],
+    executors: Sequence[str],
+    on_abort: str = "stand",
+) -> list[KickRunResult]:
+    """Run a batch of trials one after another (:func:`run_kick_trial` each)."""
+    return [r for t in batch for r in run_kick_trial(qcp, reference, t, executors, on_abort)]
+
+
+@dataclass(frozen=True)
+class KickSpec:
+    """The options that define a kick campaign (its hash covers the fixed ones).
+
+    Attributes:
+        runs: trials with the arrival inside the window.
+        outside_runs: trials with the arrival outside it (0: none).
+        seed: the campaign seed.
+        executors: which of :data:`~chekhov_campaign.biped.BIPED_EXECUTORS`.
+        model_errors: draw a model error per trial (else the nominal robot).
+        on_abort: ``stand`` or ``none``: what runs for 3 s after an abort.
+        lateral_offset: the ball path's offset bound [m].
+        outside_margin: the outside bands' width [s].
+        bins: arrival bins over the window in the summary (not in the hash).
+    """
+
+    runs: int
+    outside_runs: int
+    seed: int
+    executors: tuple[str, ...] = BIPED_EXECUTORS
+    model_errors: bool = True
+    on_abort: str = "stand"
+    lateral_offset: float = LATERAL_OFFSET
+    outside_margin: float = OUTSIDE_MARGIN
+    bins: int = 5
+
+    def check(self) -> None:
+        """Check the options.
+
+        Raises:
+            ValueError: fewer than 1 inside run or a negative outside count, a seed outside
+                [0, 2^63), an unknown or repeated executor, an unknown ``on_abort``, an
+                offset or margin not finite and ≥ 0 (margin > 0), fewer than 1 bin.
+        """
+        if self.runs < 1 or self.outside_runs < 0:
+            raise ValueError(
+                f"runs must be at least 1 and outside runs at least 0; got {self.runs} and "
+                f"{self.outside_runs}"
+            )
+        check_robot_options(self.seed, self.executors, self.on_abort, "kick")
+        if not (math.isfinite(self.lateral_offset) and self.lateral_offset >= 0.0):
+            raise ValueError(f"lateral_offset must be ≥ 0 [m]; got {self.lateral_offset}")
+        if not (math.isfinite(self.outside_margin) and self.outside_margin > 0.0):
+            raise ValueError(f"outside_margin must be > 0 [s]; got {self.outside_margin}")
+        if self.bins < 1:
+            raise ValueError(f"bins must be at least 1; got {self.bins}")
+
+
+def kick_campaign_hash(qcp: QualitativeControlPlan, spec: KickSpec) -> str:
+    """Return the hex sha256 naming a kick campaign: artifact, options, the plant.
+
+    Not the numbers of runs (trial ``i`` draws the same whatever the count: a larger
+    count extends a campaign, a smaller one summarizes its first trials), nor the bins.
+    """
+    key = {
+        "plant": "biped+ball",
+        "artifact": [qcp.plan_sha256, qcp.tube_kind],
+        "executors": list(spec.executors),
+        "seed": spec.seed,
+        "model_errors": spec.model_errors,
+        "on_abort": spec.on_abort,
+        "lateral_offset": float(spec.lateral_offset).hex(),
+        "outside_margin": float(spec.outside_margin).hex(),
+    }
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
+
+
+StoredKickCampaign = StoredRuns[KickRunResult]
+
+
+def _record(result: KickRunResult, campaign: str, seed: int) -> dict[str, Any]:
+    record = asdict(result)
+    record["run"] = record.pop("trial")
+    record["kicked"] = int(result.kicked)
+    record["fell"] = int(result.fell)
+    record.update(campaign=campaign.encode("ascii"), seed=seed)
+    return record
+
+
+def _result(row: dict[str, Any]) -> KickRunResult:
+    fields = {name: row[name] for name in KickRunResult.__dataclass_fields__ if name != "trial"}
+    fields.update(kicked=bool(row["kicked"]), fell=bool(row["fell"]))
+    return KickRunResult(trial=int(row["run"]), **fields)
+
+
+def _complete(rows: Sequence[dict[str, Any]], per_trial: int) -> set[tuple[str, int]]:
+    """The (set, run) trials with a row for every executor."""
+    counts = Counter((str(row["set"]), int(row["run"])) for row in rows)
+    return {key for key, n in counts.items() if n == per_trial}
+
+
+def run_kick_campaign(
+    qcp: QualitativeControlPlan,
+    spec: KickSpec,
+    out: Path,
+    workers: int = 1,
+    *,
+    say: Callable[[str], None] = lambda line: None,
+    progress: Callable[[int, int], None] = lambda done, total: None,
+) -> StoredKickCampaign:
+    """Run a kick campaign into ``out``, resuming from the runs already in ``out/runs.h5``.
+
+    First the undisturbed reference run (:func:`kick_reference_of`, in this process), then
+    one task per trial on ``workers`` local processes; ``summary.json`` and
+    ``kick_campaign.png`` (:mod:`.kick_summary`) are written from the rows read back, so
+    a resumed campaign writes the uninterrupted one's summary.
+
+    Args:
+        qcp: the kick plan.
+        spec: the campaign.
+        out: the folder (created).
+        workers: local processes.
+        say: receives one-line status messages.
+        progress: receives ``(trials done, trials)`` after each trial written.
+
+    Returns:
+        The campaign, read back from disk.
+
+    Raises:
+        ValueError: bad options (:meth:`KickSpec.check`).
+        CampaignError: no ball window, an undisturbed run that aborts, a damaged or
+            foreign table, runs missing at the end.
+        OSError: ``out`` cannot be written.
+    """
+    from chekhov_campaign.kick_summary import kick_summary, plot_kick
+
+    spec.check()
+    window = arrival_window(qcp)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / RUNS_FILE
+    if not path.exists():
+        create_table(path, KICK)
+    campaign = kick_campaign_hash(qcp, spec)
+    drawn = kick_trials(spec.runs, spec.seed, window, "inside", spec.model_errors,
+                        spec.outside_margin, spec.lateral_offset)  # fmt: skip
+    drawn += kick_trials(spec.outside_runs, spec.seed, window, "outside", spec.model_errors,
+                         spec.outside_margin, spec.lateral_offset)  # fmt: skip
+    wanted = {(t.set, t.index) for t in drawn}
+    per_trial = len(spec.executors)
+    done = _complete(read_records(path, campaign, KICK), per_trial) & wanted
+    if done:
+        say(
+            f"resuming campaign {campaign[:12]}: {len(done)} of {len(drawn)} trials already "
+            f"in {path}, skipped"
+        )
+    todo = [t for t in drawn if (t.set, t.index) not in done]
+    progress(len(done), len(drawn))
+    if todo:
+        say(f"undisturbed reference run: {qcp.plan_name}, the ball at the window's middle")
+        reference = kick_reference_of(qcp)
+        say(
+            f"{len(todo)} trials × {per_trial} executors on "
+            f"{'this process' if workers <= 1 else f'{workers} local processes'}"
+        )
+        count = len(done)
+        tasks: list[tuple[Any, ...]] = [([t], tuple(spec.executors), spec.on_abort) for t in todo]
+        for batch in map_tasks(run_kick_batch, (qcp, reference), tasks, workers):
+            append_records(path, [_record(r, campaign, spec.seed) for r in batch], KICK)
+            count += len({(r.set, r.trial) for r in batch})
+            progress(count, len(drawn))
+    rows = read_records(path, campaign, KICK)
+    missing = sorted(wanted - _complete(rows, per_trial))
+    if missing:
+        raise CampaignError(f"{path}: trials {missing[:10]} missing after the campaign ran")
+    order = {e: i for i, e in enumerate(spec.executors)}
+    results = tuple(
+        sorted(
+            (
+                _result(row)
+                for row in rows
+                if (row["set"], row["run"]) in wanted and row["executor"] in order
+            ),
+            key=lambda r: (SETS.index(r.set), r.trial, order[r.executor]),
+        )
+    )
+    summary = kick_summary(qcp, spec, results, campaign)
+    summary_path = write_summary(out, summary)
+    plot_path = out / PLOT_FILE
+    plot_kick(summary, plot_path)
+    return StoredRuns(
+        results, summary, campaign, len(done), len(drawn) - len(done), path, summary_path,
+        plot_path,
+    )  # fmt: skip

@@ -1,0 +1,257 @@
+"""One running activity as the dispatcher sees it: its sections, dynamics, tube and record."""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from chekhov_run.core import timing
+from chekhov_run.core.geometry import Sections, halfplanes, margin
+from chekhov_run.core.siso import transition
+from chekhov_run.core.steering import StepRows, paper_input, split_input
+from chekhov_run.dispatch.config import CLOSED_FORM, GOAL_MARGIN, DispatchConfig
+from chekhov_run.dispatch.records import ActivityRecord
+from chekhov_run.io.artifact import ActivityPlan
+
+__all__ = ["RunningActivity"]
+
+
+@dataclass(frozen=True, eq=False)
+class _Geometry:
+    """What the dispatcher derives from an activity's artifact data, once per loaded plan."""
+
+    sections: Sections
+    phi: np.ndarray  # (K + 1, 2, 2) Φ(kΔ)
+    gamma: np.ndarray  # (K + 1, 2) γ(kΔ)
+    goals: list[tuple[np.ndarray, np.ndarray]]  # H-form of each tube's goal
+    centres: list[np.ndarray]  # each tube goal's vertex mean: the paper's setpoint aims at it
+    depths: list[float]  # each centre's margin in its goal [m]
+    empty: list[bool]  # each tube goal is degenerate (contains nothing)
+    middle_input: float  # v of the setpoint box's middle (fixed setpoints at their value)
+    plan_goal: tuple[np.ndarray, np.ndarray]  # H-form of the plan's goal
+    steps: StepRows | None  # the per-tick law's rows (stepwise sections only)
+
+
+# A campaign runs one loaded plan hundreds of times: its sections' H-forms (seconds on the
+# ten-step walk) are computed once per ActivityPlan object and dropped with it.
+_CACHE: weakref.WeakKeyDictionary[ActivityPlan, _Geometry] = weakref.WeakKeyDictionary()
+
+
+def _geometry(plan: ActivityPlan) -> _Geometry:
+    cached = _CACHE.get(plan)
+    if cached is not None:
+        return cached
+    vertices, offsets = plan.packed_sections()
+    sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
+    phi, gamma = transition(plan.kp, plan.kd, plan.durations)
+    steps = None
+    if plan.tube_kind == "stepwise" and plan.n_steps >= 1:
+        steps = StepRows(sections.normals, sections.offsets, phi[1], gamma[1])
+    goals = [halfplanes(g) for g in plan.tube_goals]
+    centres = [np.mean(g, axis=0) for g in plan.tube_goals]
+    geometry = _Geometry(
+        sections,
+        phi,
+        gamma,
+        goals,
+        centres,
+        [margin(n, h, c) for (n, h), c in zip(goals, centres, strict=True)],
+        [bool(np.isneginf(h).any()) for _, h in goals],
+        _middle_input(plan),
+        halfplanes(plan.goal),
+        steps,
+    )
+    _CACHE[plan] = geometry
+    return geometry
+
+
+class RunningActivity:
+    """The dispatcher's bookkeeping for one activity (mutable)."""
+
+    def __init__(self, plan: ActivityPlan) -> None:
+        self.plan = plan
+        geometry = _geometry(plan)
+        self.sections = geometry.sections
+        self.phi = geometry.phi  # (K + 1, 2, 2)
+        self.gamma = geometry.gamma  # (K + 1, 2)
+        self.goals = geometry.goals
+        self.plan_goal = geometry.plan_goal
+        self.geometry = geometry
+        # Sections under a setpoint re-chosen every tick: the per-tick law steers them.
+        self.stepwise = geometry.steps is not None
+        self.steps = geometry.steps
+        # The fan-out: which successor durations each tube serves; None: no fan-out.
+        self.fanout: timing.FanOut | None = None
+        self.active = False
+        self.done = False
+        self.start_tick = -1
+        self.finish_tick = -1
+        self.tube = 0
+        self.initial_tube = 0
+        self.initial_steps = -1
+        self.initial_margin = math.nan
+        self.retimings = 0
+        self.qp_solves = 0
+        self.v = math.nan  # kp·y_set + kd·yd_set of the paper's constant setpoint (NaN: solve)
+        self.v_applied = math.nan  # the input on the plant now (stepwise: may differ from v)
+        self.unreachable = False  # no constant setpoint reached the goal at the last try
+        self.start_state = (math.nan, math.nan)
+        self.end_state = (math.nan, math.nan)
+
+    def steer(
+        self,
+        x: np.ndarray,
+        left: int,
+        dt: float,
+        config: DispatchConfig,
+        solve_times: list[float],
+    ) -> tuple[float, tuple[float, float]] | None:
+        """The per-tick law of stepwise sections: keep the next state in ``S_{left − 1}``.
+
+        The admissible inputs ``{v ∈ V : Φ(Δ) x + γ(Δ) v ∈ S_{left−1}}`` form an interval.
+        The paper's constant setpoint when it is in it and keeps the next state at least
+        ``config.keep_margin`` inside — solved again (Fig. 9, for the ``left·Δ``
+        remaining) when the one held has left the interval, or at every tick with
+        ``resolve = "every_tick"`` — so that nominal runs behave as the paper's away from
+        the sections' edges; else the input in force if it still keeps that margin; else
+        the input whose next state lies deepest in the section.
+        When no constant setpoint reaches the goal from here, none is looked for again
+        until the target or the tube changes (the caller resets :attr:`v` and :attr:`unreachable`).
+
+        Args:
+            x: (2,) the state.
+            left: ticks to the target, ≥ 1.
+            dt: the control period Δ [s].
+            config: the dispatcher's options.
+            solve_times: where each solve's wall time [s] is appended.
+
+        Returns:
+            ``(v, (y_set, yd_set))`` to apply, or None when the input in force stays.
+        """
+        assert self.steps is not None
+        tube, step = self.tube, left - 1
+        rows = self.steps.at(tube, step, x)  # the next section's rows, once this tick
+        tol, keep = config.tolerance, config.keep_margin
+        v = self.v
+        admissible = math.isfinite(v) and rows.margin(v) >= -tol
+        if (not admissible or config.resolve == "every_tick") and not self.unreachable:
+            started = time.perf_counter()
+            self.qp_solves += 1
+            choice = self.paper_setpoint(tube, x, left, dt, config)
+            solve_times.append(time.perf_counter() - started)
+            if choice is None:
+                self.unreachable = True
+            else:
+                v = self.v = choice[0]
+                admissible = rows.margin(v) >= -tol
+        if not (admissible and (keep <= 0.0 or rows.margin(v) >= keep)):
+            # The paper's setpoint is out, or would graze the section: the input in force
+            # if it still keeps the margin (no chatter), else the deepest input.
+            held = self.v_applied
+            if math.isfinite(held) and rows.margin(held) >= max(keep, -tol):
+                return None
+            v, _ = rows.deepest(self.plan.v_limits)
+        if v == self.v_applied:
+            return None
+        a = self.plan
+        return v, split_input(v, a.kp, a.kd, a.y_set_limits, a.yd_set_limits)
+
+    def paper_setpoint(
+        self, tube: int, x: np.ndarray, left: int, dt: float, config: DispatchConfig
+    ) -> tuple[float, tuple[float, float]] | None:
+        """Return the paper's constant setpoint (Fig. 9) for ``left`` ticks: ``(v, u)``.
+
+        The prediction ``Φ(d) x + γ(d) v`` nearest the tube goal's centre, kept
+        ``min(aim_margin, depth / 2)`` inside the goal when it can be, else on it; ``u =
+        (y_set, yd_set)``. In closed form (:func:`chekhov_run.core.steering.paper_input`, with
+        the activity's Φ, γ and goal H-forms computed once) or, with ``config.solver`` a
+        qpsolvers backend, by the QP of :mod:`chekhov_run.core.setpoint`.
+
+        Args:
+            tube: the tube in force.
+            x: (2,) the state (y, y').
+            left: ticks to the target, ``0 ≤ left ≤ K``.
+            dt: the control period Δ [s].
+            config: the dispatcher's options (``solver``, ``aim_margin``).
+
+        Returns:
+            ``(v, (y_set, yd_set))``, or None when no admissible setpoint reaches the goal.
+
+        Raises:
+            SolverError: a qpsolvers backend raised or returned a non-finite point.
+        """
+        plan, g = self.plan, self.geometry
+        if config.solver != CLOSED_FORM:
+            from chekhov_run.core.setpoint import aim_setpoint  # qpsolvers only when asked for
+
+            choice = aim_setpoint(
+                plan.kp,
+                plan.kd,
+                x,
+                left * dt,
+                plan.tube_goals[tube],
+                plan.y_set_limits,
+                plan.yd_set_limits,
+                aim_margin=config.aim_margin,
+                solver=config.solver,
+            )
+            if choice is None:
+                return None
+            return plan.kp * choice.y_set + plan.kd * choice.yd_set, (
+                choice.y_set,
+                choice.yd_set,
+            )
+        aim = min(config.aim_margin, 0.5 * max(g.depths[tube], 0.0))
+        v = paper_input(
+            *g.goals[tube],
+            g.centres[tube],
+            self.phi[left],
+            self.gamma[left],
+            x,
+            plan.v_limits,
+            g.middle_input,
+            aims=(aim + GOAL_MARGIN, GOAL_MARGIN) if aim > 0.0 else (GOAL_MARGIN,),
+        )
+        if v is None:
+            return None
+        return v, split_input(v, plan.kp, plan.kd, plan.y_set_limits, plan.yd_set_limits)
+
+    def plan_goal_margin(self, x: np.ndarray) -> float:
+        """Return the margin of ``x`` in the plan's goal region [m] (−inf: degenerate)."""
+        return margin(*self.plan_goal, x)
+
+    def goal_margin(self, x: np.ndarray) -> float:
+        """Return the margin of ``x`` in the goal of the tube in force [m]."""
+        return margin(*self.goals[self.tube], x)
+
+    def record(self, dt: float) -> ActivityRecord:
+        """Return what happened to the activity so far (times from ticks of ``dt`` [s])."""
+        start = self.start_tick * dt if self.start_tick >= 0 else math.nan
+        finish = self.finish_tick * dt if self.finish_tick >= 0 else math.nan
+        return ActivityRecord(
+            name=self.plan.name,
+            system=self.plan.system,
+            start_time=start,
+            finish_time=finish,
+            initial_duration=self.initial_steps * dt if self.initial_steps >= 0 else math.nan,
+            duration=finish - start,
+            tube=self.tube,
+            initial_tube=self.initial_tube,
+            initial_margin=self.initial_margin,
+            retimings=self.retimings,
+            qp_solves=self.qp_solves,
+            start_state=self.start_state,
+            end_state=self.end_state,
+        )
+
+
+def _middle_input(plan: ActivityPlan) -> float:
+    """``v`` of the setpoint box's middle (fixed setpoints at their value; zero gains 0)."""
+    gains = (plan.kp, plan.kd)
+    lo = (plan.y_set_limits[0], plan.yd_set_limits[0])
+    hi = (plan.y_set_limits[1], plan.yd_set_limits[1])
+    return sum(gains[i] * 0.5 * (lo[i] + hi[i]) for i in (0, 1) if gains[i] != 0.0)

@@ -1,0 +1,127 @@
+"""Settings of the biped plant and the costs its loop accumulates."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from chekhov_run.exceptions import PlantError
+from chekhov_run.plants.base import Gains
+from chekhov_run.plants.biped.model_errors import ModelError
+from chekhov_run.plants.biped.wbc import WbcConfig
+
+
+@dataclass(frozen=True)
+class BipedConfig:
+    """Settings of the biped plant.
+
+    Attributes:
+        control_period: period of the whole-body QP [s]; torques are held in between.
+        wbc: controller settings (QP backend, friction, weights).
+        zmp_margin: inward margin of the double support's polygon the ZMP is kept in
+            [m]: the least corner force on the other foot costs ~1.4 cm of CoP there.
+        single_support_zmp_margin: the same for one stance sole [m] (the gait
+            generator's ``single_support_zmp_margin``, the plans' single-support ZMP box).
+        cm_gains: default CM gains (a stable PD so that the robot stands without a
+            dispatcher; a plan sets the LIPM gains ``kp = −g/z``, ``kd = 0`` when it wants).
+        foot_gains: default swing-foot gains.
+        touchdown_corners: corners that must touch the floor to confirm a touchdown.
+        landing: (damping [1/s], downward press [m/s²]) of a swing sole that touches the
+            floor after double support was commanded, until the touchdown is confirmed.
+        debounce: how long a contact change must persist before it is reported [s].
+        init_noise: standard deviation of a random initial joint offset [rad].
+        seed: seed of that noise.
+        max_fallback_ticks: consecutive control ticks of a failed whole-body QP (the last
+            torques held) after which the plant reports a :attr:`BipedPlant.fault`:
+            20 ticks, 20 ms at 1 kHz. Single failures (numerical trouble) stay tolerated;
+            the sway and the two-step walk still succeed with 100 ms of held torques (at
+            0.5 s, resp. mid-swing at 1.2 s), so 20 ms names a broken solver well before
+            the held torques have cost the plan anything.
+        model_error: how the simulated robot and its sensing differ from the nominal
+            model the controller (and the plan) know; None: they agree.
+        early_press: downward acceleration [m/s²] pressing a swing sole that touches the
+            floor before double support is commanded (its height channel then rests;
+            its forward channels still drive it to its goal).
+        swing_ramp: after a lift-off (single support in force) the swing sole's
+            horizontal acceleration demand is ``min(1, t/swing_ramp)`` times its law's,
+            t from the switch [s]: 0.15 s takes the CM velocity kick at lift-off from
+            71–151 mm/s to ≤ 11 mm/s on the two-step walk (docs/walking.md); the sole
+            lags its law meanwhile, which the walks' setpoint reach past the footprint
+            makes up. 0 switches it off.
+        stance_loss_tolerance: a stance foot with no sole corner on the floor for this
+            long [s] is a :attr:`BipedPlant.fault`; shorter, it is a bounce that the QP,
+            still pushing it down with its least corner force, sets back. The contact
+            change itself is reported after ``debounce`` as before. 20 ms: with the
+            debounce's 4 ms as the fault, a trailing foot bouncing off its 20 N in double
+            support aborted 2 of 32 walks with model errors, none at 20 ms (seed 777).
+        mass_estimate: time constant τ [s] of the mass estimate from the soles' normal
+            forces (:mod:`chekhov_run.plants.biped.mass_estimate`), by which the controller
+            scales its model; 0 keeps the model's mass.
+    """
+
+    control_period: float = 0.001
+    wbc: WbcConfig = field(default_factory=WbcConfig)
+    zmp_margin: float = 0.015
+    single_support_zmp_margin: float = 0.01
+    cm_gains: Gains = Gains(16.0, 8.0)
+    foot_gains: Gains = Gains(400.0, 40.0)
+    touchdown_corners: int = 3
+    landing: tuple[float, float] = (30.0, 1.0)
+    debounce: float = 0.004
+    init_noise: float = 0.0
+    seed: int = 0
+    max_fallback_ticks: int = 20
+    model_error: ModelError | None = None
+    swing_ramp: float = 0.15
+    early_press: float = 4.0
+    mass_estimate: float = 0.25
+    stance_loss_tolerance: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.swing_ramp) and self.swing_ramp >= 0.0):
+            raise PlantError(
+                f"swing_ramp must be a finite duration >= 0 [s]; got {self.swing_ramp}"
+            )
+        for name in ("zmp_margin", "single_support_zmp_margin"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise PlantError(f"{name} must be a finite distance >= 0 [m]; got {value}")
+        if not (np.isfinite(self.mass_estimate) and self.mass_estimate >= 0.0):
+            raise PlantError(
+                f"mass_estimate must be a finite time constant >= 0 [s]; got {self.mass_estimate}"
+            )
+        if not (np.isfinite(self.stance_loss_tolerance) and self.stance_loss_tolerance >= 0.0):
+            raise PlantError(
+                "stance_loss_tolerance must be a finite duration >= 0 [s]; "
+                f"got {self.stance_loss_tolerance}"
+            )
+        if self.model_error is not None and not isinstance(self.model_error, ModelError):
+            raise PlantError(
+                f"model_error must be a ModelError or None; got {type(self.model_error).__name__}"
+            )
+        if self.max_fallback_ticks < 1:
+            raise PlantError(
+                f"max_fallback_ticks must be at least 1; got {self.max_fallback_ticks}"
+            )
+
+
+@dataclass
+class TickTimes:
+    """Accumulated wall-clock costs of the simulation loop [s].
+
+    Attributes:
+        physics: ``mj_step1`` + ``mj_step2``.
+        build: building the QPs.
+        solve: solving them.
+        rest: everything else (measurements, SISO laws, ZMP limit, events).
+        steps: physics steps taken.
+        ticks: control ticks taken.
+    """
+
+    physics: float = 0.0
+    build: float = 0.0
+    solve: float = 0.0
+    rest: float = 0.0
+    steps: int = 0
+    ticks: int = 0

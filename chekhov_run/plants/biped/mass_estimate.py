@@ -1,0 +1,95 @@
+"""The robot weighs itself: its total mass from the soles' force sensors, while it walks.
+
+A robot 8 % lighter than its model, driven with the model's torques, does not do what
+the whole-body QP planned: the stance legs push with the model's weight, the CM rises and
+drifts, and the walk's 1–3 mm goal margins are gone (docs/biped.md: with the other
+errors drawn, no run lighter than 0.95 of the model succeeded). The floor carries the
+robot, so the soles' normal forces weigh it:
+
+    Σ f_z = m (g + z̈_c),
+
+and as the CM height is held (``z̈_c`` averages out over a step), a first-order low pass
+of ``Σ f_z / g`` converges to ``m``:
+
+    m̂ ← m̂ + (T / τ) (Σ f_z / g − m̂),
+
+started from the model's mass, updated only while a sole carries the robot and nothing
+else touches the floor. The controller then scales its model by ``k = m̂ / m_model``
+(:attr:`~chekhov_run.plants.biped.wbc.WholeBodyController.mass_scale`): a uniform scale of
+every link's mass and inertia, which is what a payload or a heavier build does to first
+order. The inertias' own error and the CM offset stay unestimated.
+"""
+
+from __future__ import annotations
+
+import math
+
+from chekhov_run.plants.biped.wbc import GRAVITY
+
+
+class MassEstimator:
+    """Low-pass estimate of the robot's total mass from the sole normal forces.
+
+    Args:
+        model_mass: the model's total mass [kg] (the starting estimate).
+        time_constant: τ of the low pass [s]; 0 switches the estimator off (the scale
+            stays 1).
+        period: time between updates T [s].
+        bounds: the scale ``k`` is kept in this range (a reading far outside it is a
+            fault, not a mass).
+
+    Attributes:
+        mass: the current estimate m̂ [kg].
+    """
+
+    def __init__(
+        self,
+        model_mass: float,
+        time_constant: float,
+        period: float,
+        bounds: tuple[float, float] = (0.8, 1.25),
+    ) -> None:
+        if not (math.isfinite(time_constant) and time_constant >= 0.0):
+            raise ValueError(
+                f"mass estimate time constant must be a finite duration >= 0 [s]; "
+                f"got {time_constant}"
+            )
+        if time_constant and time_constant < period:
+            raise ValueError(
+                f"mass estimate time constant {time_constant} s is shorter than its update "
+                f"period {period} s"
+            )
+        self.model_mass = float(model_mass)
+        self.time_constant = float(time_constant)
+        self.period = float(period)
+        self.bounds = bounds
+        self.mass = self.model_mass
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the estimator runs (τ > 0)."""
+        return self.time_constant > 0.0
+
+    @property
+    def scale(self) -> float:
+        """``k = m̂ / m_model``, within :attr:`bounds`."""
+        lo, hi = self.bounds
+        return min(hi, max(lo, self.mass / self.model_mass))
+
+    def reset(self) -> None:
+        """Start again from the model's mass."""
+        self.mass = self.model_mass
+
+    def update(self, normal_force: float) -> float:
+        """Fold in one reading of the soles' total normal force.
+
+        Args:
+            normal_force: Σ f_z over the sole corners [N] (a sole on the floor, nothing
+                else touching it).
+
+        Returns:
+            The scale :attr:`scale` after the update.
+        """
+        if self.enabled:
+            self.mass += (self.period / self.time_constant) * (normal_force / GRAVITY - self.mass)
+        return self.scale

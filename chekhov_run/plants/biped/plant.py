@@ -1,0 +1,718 @@
+"""The MuJoCo biped as an abstracted plant: decoupled SISO channels over a whole-body QP.
+
+Channels (world frame, x forward, y left, z up):
+
+- ``cm_x``, ``cm_y``: the centre of mass. The law ``c̈ = kp (y_set − c) + kd (yd_set − ċ)``
+  is realized through the ground reaction force. Its implied ZMP
+  ``p = c − c̈ z_c / g`` must lie in the base of support (shrunk by a margin); when it
+  does not, ``p`` is projected onto the support polygon and ``c̈ = (c − p) g / z_c``
+  instead — the ZMP limit binds, and the plant reports it. With the linear inverted
+  pendulum gains (``kp = −g/z_c``, ``kd = 0``) the setpoint ``y_set`` *is* the ZMP, so
+  "y_set inside the support" is exactly the physical limit.
+- ``left_foot_x|y|z``, ``right_foot_x|y|z``: the sole centre of a swinging foot, same law.
+  While a foot is in stance its channels read its (still) position and ignore setpoints
+  until it swings; at each touchdown its setpoints are reset to where it landed.
+
+Support modes are switched on command: ``double → left|right`` takes effect at once (the
+other foot's forces leave the QP and it is lifted by its channels); ``left|right →
+double`` takes effect when MuJoCo's contacts confirm the swing foot is down. Touchdown and
+lift-off are reported from the contacts with their times.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Collection
+
+import mujoco
+import numpy as np
+
+from chekhov_run.core.geometry import convex_hull, halfplanes
+from chekhov_run.exceptions import PlantError
+from chekhov_run.plants.base import (
+    SUPPORTS,
+    ChannelCommand,
+    ChannelState,
+    EventKind,
+    Gains,
+    ObservedEvent,
+    Push,
+    Support,
+)
+from chekhov_run.plants.biped.config import BipedConfig as BipedConfig
+from chekhov_run.plants.biped.config import TickTimes as TickTimes
+from chekhov_run.plants.biped.mass_estimate import MassEstimator
+from chekhov_run.plants.biped.model import (
+    FEET,
+    BipedIndex,
+    Measurement,
+    Sensor,
+    load_model,
+    measured_cop,
+)
+from chekhov_run.plants.biped.model_errors import Sensing
+from chekhov_run.plants.biped.support import (
+    SwingClock,
+    ZmpMonitor,
+    project_to_polygon,
+    shrink_polygon,
+    swing_sole_acceleration,
+)
+from chekhov_run.plants.biped.wbc import GRAVITY, WbcCommand, WbcSolution, WholeBodyController
+
+CM_CHANNELS = ("cm_x", "cm_y")
+FOOT_CHANNELS = tuple(f"{foot}_foot_{axis}" for foot in FEET for axis in "xyz")
+CHANNELS: tuple[str, ...] = CM_CHANNELS + FOOT_CHANNELS
+#: channel -> ("" for the CM or the foot, axis index): parsed once, read every tick.
+_CHANNEL_PARTS: dict[str, tuple[str, int]] = {
+    **{ch: ("", i) for i, ch in enumerate(CM_CHANNELS)},
+    **{f"{foot}_foot_{axis}": (foot, i) for foot in FEET for i, axis in enumerate("xyz")},
+}
+
+#: A fall: the pelvis origin below this height [m] (standing: 0.861 m), or any contact
+#: with the floor but a sole corner's.
+FALL_HEIGHT = 0.45
+#: Physics steps between two readings of the soles' normal force for the mass estimate.
+_WEIGH_EVERY = 5
+
+
+class BipedPlant:
+    """A torque-controlled MuJoCo biped driven through SISO channels.
+
+    Implements :class:`chekhov_run.plants.base.Plant`.
+
+    Args:
+        config: plant settings.
+        model: the compiled scene, when it is not the biped's own MJCF (e.g. with a ball
+            added, :mod:`chekhov_run.plants.biped.ball`); it must contain the biped's bodies,
+            joints, actuators, sites and the ``stand`` keyframe unchanged.
+
+    Attributes:
+        model: the simulated MuJoCo model (perturbed by ``config.model_error``).
+        data: the MuJoCo data.
+        controller: the whole-body QP controller (on the nominal model).
+        times: accumulated costs of the loop.
+        max_abs_torque_ratio: largest ``|τ_i| / τ_max,i`` the QP asked for so far (before
+            the safety clip to the limits).
+        non_foot_contacts: physics steps with a contact other than a sole corner on the floor.
+        fall_time: when the robot first fell [s] (pelvis below :data:`FALL_HEIGHT` or a
+            contact but a sole corner's on the floor), None while it has not.
+        saturated_ticks: control ticks on which the ZMP limit bound, per CM channel.
+        shortfall_ticks: control ticks on which the QP delivered less CM acceleration than
+            asked with its CoP inside the support (another task or limit won), per channel.
+    """
+
+    def __init__(
+        self, config: BipedConfig | None = None, model: mujoco.MjModel | None = None
+    ) -> None:
+        self.config = config or BipedConfig()
+        self.model = model if model is not None else load_model()
+        self.index = BipedIndex.from_model(self.model)  # the nominal model's parts and mass
+        #: Called with the plant after every physics step (recorders, viewers); keep cheap.
+        self.observers: list[Callable[[BipedPlant], None]] = []
+        steps = self.config.control_period / self.model.opt.timestep
+        self._steps_per_tick = max(1, round(steps))
+        if abs(steps - self._steps_per_tick) > 1e-6:
+            raise PlantError(
+                f"control_period must be a multiple of the physics step "
+                f"{self.model.opt.timestep} [s]; got {self.config.control_period} [s]"
+            )
+        error = self.config.model_error
+        # With a model error the controller and the sensors work on a nominal copy.
+        self._sensing = None if error is None else Sensing(self.model, error, self._steps_per_tick)
+        if error is not None:
+            error.apply(self.model, self.index)
+        self.data = mujoco.MjData(self.model)
+        seen = self.model if self._sensing is None else self._sensing.model
+        self.sensor = Sensor(seen, self.index)
+        self._true_sensor = Sensor(self.model, self.index)
+        self.controller = WholeBodyController(seen, self.index, self.config.wbc)
+        self.mass_estimator = MassEstimator(
+            self.index.mass, self.config.mass_estimate, _WEIGH_EVERY * self.model.opt.timestep
+        )
+        self.reset()
+
+    # -- set-up -------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Put the robot in the standing keyframe, at rest, in double support."""
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
+        if self.config.init_noise > 0.0:
+            rng = np.random.default_rng(self.config.seed)
+            d.qpos[7:] += rng.normal(0.0, self.config.init_noise, m.nq - 7)
+        mujoco.mj_forward(m, d)
+        if self._sensing is not None:
+            self._sensing.reset()
+            self._sensing.record(d)
+        self._support: Support = "double"
+        self._swing_since = 0.0
+        self._airborne = dict.fromkeys(FEET, False)  # swing foot off the floor since its lift-off
+        self._commanded: Support = "double"
+        self._clock = SwingClock()
+        self._events: list[ObservedEvent] = []
+        self._pushes: list[tuple[Push, float, np.ndarray]] = []
+        self.times = TickTimes()
+        self.max_abs_torque_ratio = 0.0
+        self.non_foot_contacts = 0
+        self.fall_time: float | None = None
+        self._fault = ""
+        self._stance_lost: dict[str, float] = {}  # stance foot -> since when it is off [s]
+        self._failing = 0  # consecutive ticks of a failed whole-body QP
+        self._zmp = ZmpMonitor(CM_CHANNELS)
+        self._step_count = 0
+        self._polygon_key: tuple[tuple[str, ...], int] | None = None
+        self._polygon_cache = np.zeros((0, 2))
+        self._polygon_pts = np.zeros((0, 2))
+        self._polygon_builds = 0  # the ZMP monitor's hull follows the polygon's rebuilds
+        # The ZMP polygon's edges as (n_x, n_y, c) with n·p ≤ c, in Python floats: the
+        # inside test runs every tick, and on 4–8 edges Python floats beat numpy's calls.
+        self._polygon_lines: list[tuple[float, float, float]] = []
+        self._xfrc_dirty = False  # whether xfrc_applied holds a push to clear
+        self._debounce_steps = max(1, round(self.config.debounce / self.model.opt.timestep))
+        self.last_solution: WbcSolution | None = None
+        self.last_zmp_demand = np.zeros(2)
+        self.last_zmp_command = np.zeros(2)
+        self.last_cm_acc = np.zeros(2)
+        self.mass_estimator.reset()
+        self.controller.mass_scale = 1.0
+        self.last_swing_acc: dict[str, np.ndarray] = {}  # [m/s²] per swing sole, as asked
+        self.cm_height = float(self._sense(noise=False).com[2])
+        meas = self._sense()
+        self._meas: Measurement | None = meas
+        self._meas_time = d.time
+        self._cmd: dict[str, ChannelCommand] = {}
+        for i, ch in enumerate(CM_CHANNELS):
+            self._cmd[ch] = ChannelCommand(float(meas.com[i]), 0.0, self.config.cm_gains)
+        for foot in FEET:
+            self._reset_foot_setpoints(foot, meas)
+        contact = {f: meas.corners_down[f] > 0 for f in FEET}
+        self._contact = contact
+        self._pending = dict.fromkeys(FEET, 0)  # steps a contact change has persisted
+        self._pending_since = dict.fromkeys(FEET, 0.0)
+
+    def _reset_foot_setpoints(self, foot: str, meas: Measurement) -> None:
+        for i, axis in enumerate("xyz"):
+            self._cmd[f"{foot}_foot_{axis}"] = ChannelCommand(
+                float(meas.sole_pos[foot][i]), 0.0, self.config.foot_gains
+            )
+
+    # -- the channel interface ---------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """Names of the channels."""
+        return CHANNELS
+
+    @property
+    def support(self) -> Support:
+        """The support mode in force (may lag the commanded one until touchdown)."""
+        return self._support
+
+    @property
+    def saturated_ticks(self) -> dict[str, int]:
+        """Control ticks on which the ZMP limit bound, per CM channel."""
+        return self._zmp.saturated_ticks
+
+    @property
+    def shortfall_ticks(self) -> dict[str, int]:
+        """Control ticks the QP delivered less CM acceleration than asked, its CoP inside."""
+        return self._zmp.shortfall_ticks
+
+    @property
+    def fallbacks(self) -> int:
+        """Control ticks on which the QP failed and the last torques were held."""
+        return self.controller.fallbacks
+
+    def _check(self, channel: str) -> None:
+        if channel not in self._cmd:
+            raise PlantError(f"unknown channel {channel!r}; available: {', '.join(CHANNELS)}")
+
+    def refresh(self) -> None:
+        """Bring the kinematics in ``data`` up to the current time (for rendering)."""
+        self._measurement()
+
+    def _measurement(self) -> Measurement:
+        """Current measurement, recomputing the kinematics after a step when needed."""
+        if self._meas is None or self._meas_time != self.data.time:
+            m, d = self.model, self.data
+            # After mj_step2 the kinematics are those of the step's start: refresh them.
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_comVel(m, d)
+            self._meas = self._sense()
+            self._meas_time = d.time
+        return self._meas
+
+    @property
+    def _sdata(self) -> mujoco.MjData:
+        """The data the controller sees: the nominal model at the measured state."""
+        return self.data if self._sensing is None else self._sensing.data
+
+    def _sense(
+        self, contacts: tuple[dict[str, int], int] | None = None, noise: bool = True
+    ) -> Measurement:
+        """Measure as the robot does: nominal model, delayed state, noisy CM."""
+        sensing = self._sensing
+        if sensing is None:
+            return self.sensor.measure(self.data, contacts)
+        if contacts is None:
+            contacts = self.sensor.contacts(self.data)
+        meas = self.sensor.measure(sensing.estimate(self.data), contacts)
+        if not noise:
+            return meas
+        com, com_vel = sensing.noisy(meas.com, meas.com_vel)
+        return dataclasses.replace(meas, com=com, com_vel=com_vel)
+
+    def true_state(self, channel: str) -> ChannelState:
+        """The simulated state of a channel, free of the model error's sensing.
+
+        Args:
+            channel: one of :attr:`channels`.
+
+        Returns:
+            ``(y [m], y' [m/s])`` of the true CM (perturbed masses) or sole.
+        """
+        self._check(channel)
+        self._measurement()  # brings the true kinematics up to date
+        return self._state_of(channel, self._true_sensor.measure(self.data))
+
+    @staticmethod
+    def _state_of(channel: str, meas: Measurement) -> ChannelState:
+        foot, i = _CHANNEL_PARTS[channel]
+        if not foot:
+            return ChannelState(float(meas.com[i]), float(meas.com_vel[i]))
+        return ChannelState(float(meas.sole_pos[foot][i]), float(meas.sole_vel[foot][i]))
+
+    def state(self, channel: str) -> ChannelState:
+        """Measured state of a channel.
+
+        Args:
+            channel: one of :attr:`channels`.
+
+        Returns:
+            ``(y [m], y' [m/s])``.
+
+        Raises:
+            PlantError: for an unknown channel.
+        """
+        self._check(channel)
+        return self._state_of(channel, self._measurement())
+
+    def command(self, channel: str) -> ChannelCommand:
+        """The setpoints and gains in force on a channel (a copy).
+
+        Args:
+            channel: one of :attr:`channels`.
+
+        Returns:
+            The command.
+        """
+        self._check(channel)
+        c = self._cmd[channel]
+        return ChannelCommand(c.y_set, c.yd_set, c.gains)
+
+    def set_setpoints(self, channel: str, y_set: float, yd_set: float = 0.0) -> None:
+        """Set a channel's setpoints.
+
+        Args:
+            channel: one of :attr:`channels`.
+            y_set: position setpoint [m] (for the CM in LIPM form: the ZMP).
+            yd_set: velocity setpoint [m/s].
+
+        Raises:
+            PlantError: for an unknown channel or a non-finite setpoint.
+        """
+        self._check(channel)
+        if not (np.isfinite(y_set) and np.isfinite(yd_set)):
+            raise PlantError(f"setpoints of {channel} must be finite; got {y_set}, {yd_set}")
+        self._cmd[channel].y_set = float(y_set)
+        self._cmd[channel].yd_set = float(yd_set)
+
+    def set_gains(self, channel: str, kp: float, kd: float) -> None:
+        """Set a channel's gains (any sign; LIPM: ``kp = −g/z``, ``kd = 0``).
+
+        Args:
+            channel: one of :attr:`channels`.
+            kp: [1/s²].
+            kd: [1/s].
+
+        Raises:
+            PlantError: for an unknown channel or non-finite gains.
+        """
+        self._check(channel)
+        if not (np.isfinite(kp) and np.isfinite(kd)):
+            raise PlantError(f"gains of {channel} must be finite; got kp={kp}, kd={kd}")
+        self._cmd[channel].gains = Gains(float(kp), float(kd))
+
+    def lipm_kp(self) -> float:
+        """The LIPM proportional gain ``−g / z_c`` at the standing CM height [1/s²]."""
+        return -GRAVITY / self.cm_height
+
+    def set_least_corner_force(self, newtons: float) -> None:
+        """Set the controller's least normal force per stance sole corner [N].
+
+        Each corner carries at least ``f_min``, so in double support ``8 f_min`` of the
+        weight sits on the corners evenly and the CoP reaches only
+        ``(f_min/W) Σ p_i + (1 − 8 f_min/W) hull``: at 5 N, ~1.4 cm inside the outer edge.
+        The recovery lowers it to use the whole support.
+        """
+        if not (math.isfinite(newtons) and newtons >= 0.0):
+            raise PlantError(f"the least corner force must be finite and >= 0 [N]; got {newtons}")
+        self.controller.set_fz_min(newtons)
+
+    def set_support(self, support: Support) -> None:
+        """Command a support mode.
+
+        Args:
+            support: ``double``, ``left`` (stand on the left foot, swing the right one) or
+                ``right``.
+
+        Raises:
+            PlantError: for an unknown mode, or a switch between single supports that does
+                not pass through double support.
+        """
+        if support not in SUPPORTS:
+            raise PlantError(f"unknown support {support!r}; available: {', '.join(SUPPORTS)}")
+        if support == self._commanded:
+            return
+        if support != "double" and self._support != "double":
+            raise PlantError(
+                f"cannot switch from {self._support} support to {support} support directly; "
+                "command double support and wait for the touchdown first"
+            )
+        self._commanded = support
+        if support != "double":
+            self._set_support(support)
+
+    def set_activities(self, active: Collection[str], started: Collection[str]) -> None:
+        """Command the support mode the driven foot channels imply; time the swings."""
+        support = self._clock.activities(active, started, self.time)
+        if support is not None:
+            self.set_support(support)
+
+    def may_finish(self, ending: Collection[str], starting: Collection[str]) -> bool:
+        """Whether each foot whose swing ends has touched down since the swing began."""
+        return self._clock.may_finish(ending, starting)
+
+    def jump(self, channel: str, dy: float = 0.0, dyd: float = 0.0) -> None:
+        """Refuse: a physical plant's state cannot jump; push it instead.
+
+        Raises:
+            PlantError: always.
+        """
+        raise PlantError(
+            f"the biped cannot jump the state of {channel!r}; push it instead "
+            "(qcp-run run --push cm_y:TIME:0:DYD delivers a pelvis push)"
+        )
+
+    def _set_support(self, support: Support) -> None:
+        if support != "double":
+            self._swing_since = self.time
+        self._support = support
+        self._events.append(ObservedEvent("support", self.time, support, f"{support} support"))
+
+    def push(self, push: Push) -> None:
+        """Schedule an external force on a body.
+
+        Args:
+            push: force, application point, duration, body and start time.
+
+        Raises:
+            PlantError: for an unknown body or a non-positive duration.
+        """
+        try:
+            body = self.model.body(push.body).id
+        except KeyError as exc:
+            raise PlantError(f"unknown body {push.body!r} to push") from exc
+        if not push.duration > 0.0:
+            raise PlantError(f"a push lasts > 0 [s]; got {push.duration} [s]")
+        start = self.time if push.start is None else float(push.start)
+        # Attach the point to the body so it moves with it.
+        rot = self.data.xmat[body].reshape(3, 3)
+        local = rot.T @ (push.point - self.data.xpos[body])
+        self._pushes.append((push, start, local))
+
+    def zmp(self) -> np.ndarray:
+        """Measured centre of pressure of the floor contacts (the ZMP) [m], shape (2,)."""
+        return measured_cop(self.model, self.data, self.index.floor_geom, self.index.root_body)
+
+    def support_polygon(self, margin: float = 0.0) -> np.ndarray:
+        """Base of support of the feet in the current support mode [m], shape (k, 2).
+
+        Args:
+            margin: inward margin [m].
+
+        Returns:
+            Counter-clockwise polygon from the stance feet's corner points.
+        """
+        self._measurement()
+        return self._polygon(self._stance(), margin)
+
+    def _stance(self) -> tuple[str, ...]:
+        return FEET if self._support == "double" else (self._support,)
+
+    def _polygon(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
+        sites = [s for f in stance for s in self.index.corner_sites[f]]
+        return shrink_polygon(convex_hull(self._sdata.site_xpos[sites, :2]), margin)
+
+    def _control_polygon(self, stance: tuple[str, ...]) -> np.ndarray:
+        """The ZMP polygon, cached: stance feet are still, so refresh it every 10 ticks.
+
+        It is rebuilt only when a stance corner moved by more than 10 µm meanwhile.
+        """
+        key = (stance, self.times.ticks // 10)
+        if self._polygon_key != key:
+            same = self._polygon_key is not None and self._polygon_key[0] == stance
+            sites = [s for f in stance for s in self.index.corner_sites[f]]
+            pts = self._sdata.site_xpos[sites, :2]  # (n, 2)
+            self._polygon_key = key
+            if not (same and np.abs(pts - self._polygon_pts).max() <= 1e-5):
+                self._polygon_pts = pts.copy()
+                margin = (
+                    self.config.zmp_margin
+                    if len(stance) == 2
+                    else self.config.single_support_zmp_margin
+                )
+                self._polygon_cache = shrink_polygon(convex_hull(pts), margin)
+                self._polygon_builds += 1
+                normals, offsets = halfplanes(self._polygon_cache)
+                self._polygon_lines = [
+                    (nx, ny, c)
+                    for (nx, ny), c in zip(normals.tolist(), offsets.tolist(), strict=True)
+                ]
+        return self._polygon_cache
+
+    @property
+    def fallen(self) -> bool:
+        """Whether the robot has fallen (since :attr:`fall_time`; it stays fallen)."""
+        return self.fall_time is not None
+
+    @property
+    def fault(self) -> str:
+        """``""``, or why the plant cannot follow its channels (stays set until :meth:`reset`).
+
+        Raised when the whole-body QP has failed on ``config.max_fallback_ticks``
+        consecutive control ticks, or a stance foot lost its contact (a debounced
+        lift-off of a foot the QP counts on).
+        """
+        return self._fault
+
+    def advance(self, duration: float) -> list[ObservedEvent]:
+        """Simulate ``duration`` [s] (rounded to whole physics steps).
+
+        Args:
+            duration: [s], ≥ 0.
+
+        Returns:
+            The events observed meanwhile, in time order.
+
+        Raises:
+            PlantError: for a negative or non-finite duration.
+        """
+        if not (np.isfinite(duration) and duration >= 0.0):
+            raise PlantError(f"advance needs a finite duration >= 0 [s]; got {duration}")
+        n = round(duration / self.model.opt.timestep)
+        for _ in range(n):
+            self._step()
+        events, self._events = self._events, []
+        return events
+
+    # -- the loop ------------------------------------------------------------------------
+
+    def _step(self) -> None:
+        m, d = self.model, self.data
+        t0 = time.perf_counter()
+        mujoco.mj_step1(m, d)
+        t1 = time.perf_counter()
+        if self._sensing is not None:
+            self._sensing.record(d)
+        contacts = self.sensor.contacts(d)
+        down, other = contacts
+        if other:
+            self.non_foot_contacts += 1
+        if self.fall_time is None and (other or d.qpos[2] < FALL_HEIGHT):
+            self.fall_time = self.time
+        self._observe_contacts(down)
+        if self._step_count % self._steps_per_tick == 0:
+            self._control(contacts)
+        self._apply_pushes()
+        t2 = time.perf_counter()
+        mujoco.mj_step2(m, d)
+        weigh = self._step_count % _WEIGH_EVERY == 0 and not other
+        if weigh and self.mass_estimator.enabled and (down["left"] or down["right"]):
+            # The robot weighs itself on its soles (mj_step2's forces match its contacts).
+            self.controller.mass_scale = self.mass_estimator.update(
+                self.sensor.sole_normal_force(d)
+            )
+        t3 = time.perf_counter()
+        self._step_count += 1
+        for observer in self.observers:
+            observer(self)
+        tt = self.times
+        tt.physics += (t1 - t0) + (t3 - t2)
+        tt.rest += t2 - t1
+        tt.steps += 1
+
+    def _observe_contacts(self, down: dict[str, int]) -> None:
+        """Report debounced touchdowns and lift-offs; confirm a commanded double support."""
+        steps = self._debounce_steps
+        for foot in FEET:
+            touching = down[foot] > 0
+            if touching == self._contact[foot]:
+                self._pending[foot] = 0
+                continue
+            if self._pending[foot] == 0:
+                self._pending_since[foot] = self.time
+            self._pending[foot] += 1
+            if self._pending[foot] >= steps:
+                self._contact[foot] = touching
+                self._pending[foot] = 0
+                kind: EventKind = "touchdown" if touching else "liftoff"
+                if not touching and foot not in self._stance():
+                    self._airborne[foot] = True
+                if touching:
+                    self._clock.touched_down(foot, self._pending_since[foot])
+                    self._stance_lost.pop(foot, None)
+                elif foot in self._stance():
+                    self._stance_lost[foot] = self._pending_since[foot]
+                self._events.append(
+                    ObservedEvent(kind, self._pending_since[foot], foot, f"{foot} foot {kind}")
+                )
+        if self._stance_lost:
+            self._check_stance_loss()
+        if self._commanded == "double" and self._support != "double":
+            swing = "right" if self._support == "left" else "left"
+            if down[swing] >= self.config.touchdown_corners:
+                self._set_support("double")
+                self._airborne[swing] = False
+                self._reset_foot_setpoints(swing, self._sense(noise=False))
+
+    def _check_stance_loss(self) -> None:
+        """A stance foot off the floor for ``stance_loss_tolerance`` is a fault."""
+        stance = self._stance()
+        for foot in [f for f in self._stance_lost if f not in stance]:
+            del self._stance_lost[foot]  # it swings now: its lift-off is the plan's
+        for foot, since in self._stance_lost.items():
+            # The QP plans forces on a sole that carries none: past a bounce, nothing it
+            # commands is what the robot does any more.
+            off = self.time - since
+            if off >= self.config.stance_loss_tolerance - 1e-9 and not self._fault:
+                self._fault = (
+                    f"the {foot} foot lost its contact at {since:.3f} s in {self._support} "
+                    f"support (no sole corner on the floor for {off * 1e3:.0f} ms)"
+                )
+
+    def _apply_pushes(self) -> None:
+        d = self.data
+        if self._xfrc_dirty:
+            d.xfrc_applied[:] = 0.0
+            self._xfrc_dirty = False
+        if not self._pushes:
+            return
+        now = self.time
+        keep: list[tuple[Push, float, np.ndarray]] = []
+        for push, start, local in self._pushes:
+            if now >= start + push.duration:
+                continue
+            keep.append((push, start, local))
+            if now < start:
+                continue
+            body = self.model.body(push.body).id
+            point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
+            d.xfrc_applied[body, :3] += push.force
+            self._xfrc_dirty = True
+            d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], push.force)
+        self._pushes = keep
+
+    def _control(self, contacts: tuple[dict[str, int], int]) -> None:
+        """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
+        d = self.data
+        meas = self._sense(contacts)
+        self._meas, self._meas_time = meas, d.time
+        stance = self._stance()
+        cm_acc = np.empty(2)
+        for i, ch in enumerate(CM_CHANNELS):
+            cm_acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+        z_c = float(meas.com[2])
+        demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
+        polygon = self._control_polygon(stance)
+        dx, dy = demand.tolist()
+        lines = self._polygon_lines
+        if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for nx, ny, c in lines):
+            limited = demand
+        else:
+            limited = project_to_polygon(demand, polygon)
+            cm_acc = (meas.com[:2] - limited) * GRAVITY / z_c
+        self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
+        swing_acc: dict[str, np.ndarray] = {}
+        for foot in FEET:
+            if foot in stance:
+                continue
+            law = np.empty(3)  # the foot channels' laws [m/s²]
+            for i, axis in enumerate("xyz"):
+                ch = f"{foot}_foot_{axis}"
+                law[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+            cfg = self.config
+            swing_acc[foot] = swing_sole_acceleration(
+                law,
+                meas.sole_vel[foot],
+                landing=self._commanded == "double",
+                early=self._airborne[foot],
+                touching=meas.corners_down[foot] > 0,
+                since=self.time - self._swing_since,
+                damping=cfg.landing[0],
+                press=cfg.landing[1],
+                early_press=cfg.early_press,
+                ramp=cfg.swing_ramp,
+            )
+        self.last_swing_acc = swing_acc
+        command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
+        before = self.controller.fallbacks
+        problem = self.controller.build(self._sdata, command, meas.com, meas.com_vel)
+        t0 = time.perf_counter()
+        sol = self.controller.solve(problem)
+        solve_time = time.perf_counter() - t0
+        if self.controller.fallbacks > before and (
+            self.last_solution is None or self.last_solution.found
+        ):
+            self._events.append(
+                ObservedEvent(
+                    "qp_fallback", self.time, "wbc", f"holding last torques: {sol.status}"
+                )
+            )
+        self._failing = 0 if sol.found else self._failing + 1
+        if self._failing >= self.config.max_fallback_ticks and not self._fault:
+            held = self._failing * self.config.control_period
+            self._fault = (
+                f"the whole-body QP failed on {self._failing} consecutive ticks "
+                f"({held * 1e3:g} ms of held torques by {self.time:.3f} s): {sol.status}"
+            )
+        self.last_solution = sol
+        sites = [c for f in stance for c in self.index.corner_sites[f]]
+        self._events += self._zmp.update(
+            self.time,
+            demand,
+            limited,
+            cm_acc,
+            sol.forces if sol.found else None,
+            (stance, self._polygon_builds),  # its hull only when the corners moved (10 µm)
+            lambda: self._sdata.site_xpos[sites, :2],
+            # The mass and least corner force the QP planned with (the weighed mass).
+            mass=self.controller.mass_scale * self.index.mass,
+            fz_min=self.controller.config.fz_min,
+        )
+        d.ctrl[:] = sol.tau
+        self.max_abs_torque_ratio = max(self.max_abs_torque_ratio, sol.torque_ratio)
+        tt = self.times
+        tt.build += problem.build_time
+        tt.solve += solve_time
+        tt.rest -= problem.build_time + solve_time  # counted apart, not in "rest"
+        tt.ticks += 1

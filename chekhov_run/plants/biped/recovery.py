@@ -1,0 +1,193 @@
+"""The higher authority after an abort: keep the robot upright once the dispatcher stopped.
+
+``stand`` commands double support, sets the swing foot down where it is (its x/y held,
+its height aimed at the floor) and brings the CM to rest over the support with the
+capture-point law ``p = clip(ξ + k (ξ − s), support)``, ``ξ = c + ċ/ω``, written as the
+channels' PD (see :func:`capture_point_gains`): the plant's own ZMP projection onto the
+support polygon *is* the clip. ``none`` holds whatever setpoints the dispatcher left. Both
+go on for a fixed time (3 s) or until the robot falls; ``docs/biped.md`` says why this
+law and what it can catch.
+
+Only the :class:`~chekhov_run.plants.base.Plant` channels are used, plus, on a plant with
+feet (:class:`Legged`, the biped), its support mode, LIPM gain and fall time. A plant
+without feet (the ideal one) has nothing to fall: ``stand`` then holds its setpoints.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, Protocol, runtime_checkable
+
+from chekhov_run.dispatch.records import RecoveryReport
+from chekhov_run.exceptions import DispatchError
+from chekhov_run.plants.base import Gains, ObservedEvent, Plant, Support
+from chekhov_run.plants.biped.support import LANDING_DEPTH
+
+__all__ = [
+    "ON_ABORT",
+    "RECOVERY_DURATION",
+    "Legged",
+    "OnAbort",
+    "capture_point_gains",
+    "fall_time",
+    "recover",
+]
+
+#: What takes over after an abort: the recovery, or nothing (the setpoints are held).
+OnAbort = Literal["stand", "none"]
+ON_ABORT: tuple[OnAbort, ...] = ("stand", "none")
+
+RECOVERY_DURATION = 3.0  # [s] the run goes on after an abort
+CAPTURE_GAIN = 1.0  # k of p = ξ + k (ξ − s): ξ converges to s at the rate k·ω [1/s]
+FOOT_GAINS = Gains(400.0, 40.0)  # the swing foot's descent (the plant's default)
+#: [N] the least normal force per sole corner while standing (the walk's is 5 N). With
+#: 5 N on every corner of the trailing foot, the CoP stays ~1.4 cm inside the outer edge of
+#: the other one. A capture point a few mm beyond that, after a lateral abort, then fell: 3
+#: of the 21 aborts of the ten-step campaigns, all of which stand at 1 N.
+STAND_CORNER_FORCE = 1.0
+FEET = ("left", "right")
+
+
+@runtime_checkable
+class Legged(Plant, Protocol):
+    """A plant with feet (the biped): what the recovery needs beyond the channels."""
+
+    #: When it first fell [s], None while it has not.
+    fall_time: float | None
+
+    @property
+    def support(self) -> Support:
+        """The support mode in force."""
+        ...
+
+    def lipm_kp(self) -> float:
+        """The LIPM gain ``−g / z_c`` [1/s²] (``ω² = −lipm_kp()``)."""
+        ...
+
+    def set_least_corner_force(self, newtons: float) -> None:
+        """Set the least normal force per stance sole corner [N]."""
+        ...
+
+
+def fall_time(plant: Plant) -> float | None:
+    """Return when ``plant`` first fell [s], None if it has not.
+
+    A plant that does not record the time (not :class:`Legged`) is stamped now.
+    """
+    if isinstance(plant, Legged):
+        return plant.fall_time
+    return plant.time if plant.fallen else None
+
+
+def capture_point_gains(omega: float, k: float = CAPTURE_GAIN) -> Gains:
+    """Return the PD gains of the capture-point law towards a still target ``s``.
+
+    With the ZMP ``p = ξ + k (ξ − s)``, ``ξ = c + ċ/ω`` and the LIPM ``c̈ = ω² (c − p)``:
+    ``c̈ = k ω² (s − c) − (1 + k) ω ċ``, a PD of ``kp = k ω²``, ``kd = (1 + k) ω`` with
+    ``y_set = s``, ``yd_set = 0``. Then ``ξ' = −k ω (ξ − s)``: the capture point moves to
+    ``s`` at the rate ``k ω``; while ``p`` is clipped to the support, the CM is braked as
+    hard as the feet allow.
+
+    Args:
+        omega: ``√(g / z_c)`` [1/s].
+        k: the capture point's convergence gain (dimensionless).
+
+    Returns:
+        ``Gains(kp [1/s²], kd [1/s])``.
+    """
+    return Gains(k * omega**2, (1.0 + k) * omega)
+
+
+def recover(
+    plant: Plant,
+    duration: float = RECOVERY_DURATION,
+    policy: OnAbort = "stand",
+    *,
+    step: float = 0.001,
+    landing_depth: float = LANDING_DEPTH,
+) -> RecoveryReport:
+    """Run ``plant`` for ``duration`` [s] after an abort under ``policy``; stop at a fall.
+
+    ``stand`` on a :class:`Legged` plant: command double support; the swing foot's x/y
+    setpoints are where it is, its height ``landing_depth`` below the stance sole (so the
+    descent presses it onto the floor and the touchdown is confirmed); the least corner
+    force drops to ``STAND_CORNER_FORCE``, so the CoP reaches the support's edges; the CM channels
+    follow :func:`capture_point_gains` towards the stance sole's centre, and towards the
+    midpoint of both soles once double support is in force. ``none``, or a plant without
+    feet: the setpoints in force are held.
+
+    Args:
+        plant: the plant, as the dispatcher left it.
+        duration: how long to run [s].
+        policy: ``stand`` or ``none``.
+        step: how often the recovery updates its setpoints [s] (the control period).
+        landing_depth: how far below the stance sole the swing sole aims [m].
+
+    Returns:
+        What happened.
+
+    Raises:
+        DispatchError: an unknown policy or a duration or step that is not positive.
+    """
+    if policy not in ON_ABORT:
+        raise DispatchError(f"unknown --on-abort {policy!r}; available: {', '.join(ON_ABORT)}")
+    if not (duration >= 0.0 and step > 0.0):
+        raise DispatchError(
+            f"a recovery needs duration >= 0 and step > 0 [s]; got {duration}, {step}"
+        )
+    start = plant.time
+    observed: list[ObservedEvent] = []
+    stand = policy == "stand" and isinstance(plant, Legged)
+    if stand and not plant.fallen:
+        assert isinstance(plant, Legged)
+        _land_swing_foot(plant, landing_depth)
+        plant.set_least_corner_force(STAND_CORNER_FORCE)
+        omega = math.sqrt(-plant.lipm_kp())
+        gains = capture_point_gains(omega)
+        for ch in ("cm_x", "cm_y"):
+            plant.set_gains(ch, gains.kp, gains.kd)
+    n = round(duration / step)
+    for _ in range(n):
+        if plant.fallen:
+            break
+        if stand:
+            assert isinstance(plant, Legged)
+            _aim_cm(plant)
+        observed.extend(plant.advance(step))
+    when = fall_time(plant)
+    cm = [plant.state(ch) for ch in ("cm_x", "cm_y") if ch in plant.channels]
+    speed = math.hypot(*(s.yd for s in cm)) if len(cm) == 2 else math.nan
+    return RecoveryReport(
+        policy=policy,
+        start=start,
+        duration=plant.time - start,
+        fell=when is not None,
+        fall_time=when,
+        support=plant.support if isinstance(plant, Legged) else "",
+        cm_speed=speed,
+        observed=tuple(observed),
+    )
+
+
+def _land_swing_foot(plant: Legged, landing_depth: float) -> None:
+    """Command double support; aim each swing sole at the floor below where it is."""
+    support = plant.support
+    plant.set_support("double")
+    if support == "double":
+        return
+    swing = "right" if support == "left" else "left"
+    floor = plant.state(f"{support}_foot_z").y - landing_depth
+    for axis in "xyz":
+        ch = f"{swing}_foot_{axis}"
+        y = floor if axis == "z" else plant.state(ch).y
+        plant.set_gains(ch, FOOT_GAINS.kp, FOOT_GAINS.kd)
+        plant.set_setpoints(ch, y, 0.0)
+
+
+def _aim_cm(plant: Legged) -> None:
+    """Set the CM targets to the centre of the feet in stance (both, or the stance sole)."""
+    support = plant.support
+    stance = FEET if support == "double" else (support,)
+    for axis in "xy":
+        centre = sum(plant.state(f"{foot}_foot_{axis}").y for foot in stance) / len(stance)
+        plant.set_setpoints(f"cm_{axis}", centre, 0.0)

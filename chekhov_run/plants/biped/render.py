@@ -1,0 +1,195 @@
+"""Pictures of the biped: offscreen PNG frames and a GIF, or an interactive viewer.
+
+MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is *imported*, so the backend
+must be chosen before: :func:`configure_gl` probes ``egl`` then ``osmesa`` in a child
+process and sets ``MUJOCO_GL`` (it is a no-op when the variable is already set). Without
+a working backend, run ``tools/install-gl.sh`` (Debian: libegl1, libgl1-mesa-dri,
+libosmesa6).
+
+The scripted scenarios are drawn from the command line by :mod:`chekhov_run.testing.show`::
+
+    python -m chekhov_run.testing.show --scenario step --out build/biped   # PNGs + GIF
+    python -m chekhov_run.testing.show --scenario step --viewer            # needs a display
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from chekhov_run.exceptions import PlantError
+
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.plant import BipedPlant
+
+#: Offscreen backends tried, in order.
+BACKENDS: tuple[str, ...] = ("egl", "osmesa")
+
+_PROBE = (
+    "import mujoco\n"
+    "m = mujoco.MjModel.from_xml_string("
+    '\'<mujoco><worldbody><geom type="sphere" size="1"/></worldbody></mujoco>\')\n'
+    "with mujoco.Renderer(m, 16, 16) as r:\n"
+    "    r.update_scene(mujoco.MjData(m))\n"
+    "    assert r.render().shape == (16, 16, 3)\n"
+)
+
+
+@functools.cache
+def probe_backend(backend: str) -> bool:
+    """Whether MuJoCo can render offscreen with ``MUJOCO_GL=backend`` (in a child process).
+
+    Args:
+        backend: ``egl``, ``osmesa`` or ``glfw``.
+
+    Returns:
+        ``True`` when a 16×16 frame was rendered.
+    """
+    env = dict(os.environ, MUJOCO_GL=backend)
+    if backend == "osmesa":
+        env.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", _PROBE], env=env, capture_output=True, timeout=60, check=False
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return done.returncode == 0
+
+
+def find_backend() -> str | None:
+    """The first working offscreen backend: ``MUJOCO_GL`` if set and working, else egl, osmesa.
+
+    Returns:
+        The backend name, or ``None`` when none works.
+    """
+    preset = os.environ.get("MUJOCO_GL", "").strip().lower()
+    candidates = ((preset,) if preset else ()) + BACKENDS
+    for backend in candidates:
+        if probe_backend(backend):
+            return backend
+    return None
+
+
+def configure_gl() -> str:
+    """Set ``MUJOCO_GL`` to a working offscreen backend; call before importing mujoco.
+
+    Returns:
+        The backend in force.
+
+    Raises:
+        PlantError: when no backend works, or mujoco was already imported with another.
+    """
+    backend = find_backend()
+    if backend is None:
+        raise PlantError(
+            "no OpenGL backend renders offscreen (tried MUJOCO_GL=egl and osmesa); "
+            "run tools/install-gl.sh to install libegl1/libosmesa6"
+        )
+    current = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if "mujoco" in sys.modules and current != backend:
+        raise PlantError(
+            f"mujoco was imported with MUJOCO_GL={current or 'unset'!r}; set MUJOCO_GL={backend} "
+            "in the environment before starting Python"
+        )
+    os.environ["MUJOCO_GL"] = backend
+    if backend == "osmesa":
+        os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    return backend
+
+
+class FrameRecorder:
+    """Captures frames of a running plant at a fixed rate, offscreen.
+
+    Use as a context manager around the simulation; frames are (height, width, 3) uint8.
+
+    Args:
+        plant: the biped.
+        fps: frames per simulated second.
+        width: [px].
+        height: [px].
+        camera: a camera of the model (``side`` or ``front``).
+    """
+
+    def __init__(
+        self,
+        plant: BipedPlant,
+        fps: float = 30.0,
+        width: int = 480,
+        height: int = 360,
+        camera: str = "side",
+    ) -> None:
+        self.plant = plant
+        self.period = 1.0 / fps
+        self.width, self.height, self.camera = width, height, camera
+        self.frames: list[np.ndarray] = []
+        self._next = plant.time
+        self._renderer: object | None = None
+
+    def __enter__(self) -> FrameRecorder:
+        import mujoco  # deferred: MUJOCO_GL must be set first (see configure_gl)
+
+        renderer = mujoco.Renderer(self.plant.model, self.height, self.width)
+        # Shadows cost a second pass per frame and add nothing here.
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self._renderer = renderer
+        self.plant.observers.append(self._observe)
+        self.capture()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.plant.observers.remove(self._observe)
+        if self._renderer is not None:
+            self._renderer.close()  # type: ignore[attr-defined]
+            self._renderer = None
+
+    def _observe(self, plant: BipedPlant) -> None:
+        if plant.time + 1e-9 >= self._next:
+            self.capture()
+
+    def capture(self) -> np.ndarray:
+        """Render the current state and keep the frame.
+
+        Returns:
+            The frame, shape (height, width, 3).
+        """
+        if self._renderer is None:
+            raise PlantError("FrameRecorder.capture needs the recorder entered (use `with`)")
+        self.plant.refresh()
+        r = self._renderer
+        r.update_scene(self.plant.data, camera=self.camera)  # type: ignore[attr-defined]
+        frame = np.array(r.render())  # type: ignore[attr-defined]
+        self.frames.append(frame)
+        self._next = self.plant.time + self.period
+        return frame
+
+
+def save_frames(frames: Sequence[np.ndarray], folder: Path, fps: float) -> tuple[list[Path], Path]:
+    """Write ``frame_0000.png``… and ``biped.gif`` into a folder.
+
+    Args:
+        frames: images, each (height, width, 3) uint8.
+        folder: created if missing.
+        fps: GIF frame rate [1/s].
+
+    Returns:
+        The PNG paths and the GIF path.
+    """
+    import imageio.v2 as imageio
+
+    folder.mkdir(parents=True, exist_ok=True)
+    pngs = []
+    for k, frame in enumerate(frames):
+        path = folder / f"frame_{k:04d}.png"
+        imageio.imwrite(path, frame)
+        pngs.append(path)
+    gif = folder / "biped.gif"
+    imageio.mimsave(gif, list(frames), duration=1.0 / fps, loop=0)
+    return pngs, gif

@@ -1,0 +1,387 @@
+"""Support of the feet: base of support, ZMP limit, and the support mode activities imply."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+
+import numpy as np
+import numpy.typing as npt
+
+from chekhov_run.core.geometry import EDGE_EPS, convex_hull, halfplanes
+from chekhov_run.plants.base import EventKind, ObservedEvent, Plant, Support
+
+
+def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
+    """Move every edge of a convex counter-clockwise polygon inward by ``margin`` [m].
+
+    Each edge ``n·p ≤ c`` (outward unit normal n) becomes ``n·p ≤ c − margin``; the new
+    vertices are the intersections of consecutive shifted edges. A margin larger than
+    the polygon allows collapses it to its centroid.
+
+    Args:
+        vertices: counter-clockwise convex polygon, shape (k, 2) [m], k ≥ 3.
+        margin: inward offset [m], ≥ 0.
+
+    Returns:
+        The shrunk polygon, shape (k, 2).
+    """
+    v = np.asarray(vertices, dtype=float)
+    if margin <= 0.0 or len(v) < 3:
+        return v.copy()
+    # Python floats: on a sole's 4–8 vertices this is 5× cheaper than the numpy calls.
+    pts = v.tolist()
+    k = len(pts)
+    lines = []  # (n_x, n_y, c − margin) per edge, as halfplanes gives them
+    for i, (x0, y0) in enumerate(pts):
+        x1, y1 = pts[(i + 1) % k]
+        ex, ey = x1 - x0, y1 - y0
+        length = math.hypot(ex, ey)
+        if length > EDGE_EPS:  # a repeated vertex carries no edge
+            nx, ny = ey / length, -ex / length
+            lines.append((nx, ny, nx * x0 + ny * y0 - margin))
+    centroid = v.mean(axis=0)
+    collapsed = np.repeat(centroid[None, :], k, axis=0)
+    if len(lines) < 3:
+        return collapsed
+    # Vertex i lies on edges i−1 and i: Cramer's rule on each 2×2 system.
+    out = []
+    for (n1x, n1y, c1), (n2x, n2y, c2) in zip(lines[-1:] + lines[:-1], lines, strict=True):
+        det = n1x * n2y - n1y * n2x  # > 0 for a convex CCW polygon
+        if det == 0.0:
+            return collapsed
+        out.append(((c1 * n2y - c2 * n1y) / det, (n1x * c2 - n2x * c1) / det))
+    # If the margin inverted the polygon, collapse it rather than return a flipped shape.
+    for nx, ny, c in lines:
+        for ox, oy in out:
+            if nx * ox + ny * oy > c + 1e-9:
+                return collapsed
+    area2 = sum(
+        xa * yb - xb * ya for (xa, ya), (xb, yb) in zip(out, out[1:] + out[:1], strict=True)
+    )
+    if area2 <= 0.0:
+        return collapsed
+    return np.array(out)
+
+
+def project_to_polygon(point: npt.ArrayLike, vertices: npt.ArrayLike) -> np.ndarray:
+    """Closest point of a convex counter-clockwise polygon to ``point`` [m].
+
+    Args:
+        point: shape (2,) [m].
+        vertices: counter-clockwise convex polygon, shape (k, 2) [m].
+
+    Returns:
+        ``point`` itself when inside, else its projection on the boundary, shape (2,).
+    """
+    p = np.asarray(point, dtype=float)
+    v = np.asarray(vertices, dtype=float)
+    if len(v) == 0:
+        return p.copy()
+    if len(v) == 1:
+        return v[0].copy()
+    # Python floats: on a sole's 4–8 vertices this is 4× cheaper than the numpy calls.
+    px, py = p.tolist()
+    a = v.tolist()
+    edges = [
+        (ax, ay, bx - ax, by - ay) for (ax, ay), (bx, by) in zip(a, a[1:] + a[:1], strict=True)
+    ]
+    if len(a) >= 3 and all(ex * (py - ay) - ey * (px - ax) >= 0.0 for ax, ay, ex, ey in edges):
+        return p.copy()
+    best, best_d2 = (px, py), math.inf  # kept only for a NaN point, as numpy's NaN
+    for ax, ay, ex, ey in edges:
+        length2 = ex * ex + ey * ey
+        s = ((px - ax) * ex + (py - ay) * ey) / (length2 if length2 != 0.0 else 1.0)
+        s = min(max(s, 0.0), 1.0)
+        cx, cy = ax + s * ex, ay + s * ey
+        d2 = (cx - px) * (cx - px) + (cy - py) * (cy - py)
+        if d2 < best_d2:  # the first of equal distances, as argmin
+            best, best_d2 = (cx, cy), d2
+    return np.array(best)
+
+
+#: Channel-name prefixes of the two feet: ``left_foot_z`` is the left foot's height.
+FOOT_PREFIXES = ("left_foot_", "right_foot_")
+
+
+def foot_of(channel: str) -> str:
+    """Return ``left``/``right`` for a foot channel (``left_foot_z``), else ""."""
+    for prefix in FOOT_PREFIXES:
+        if channel.startswith(prefix):
+            return prefix.split("_")[0]
+    return ""
+
+
+def support_for(active_channels: Iterable[str]) -> Support:
+    """Return the support mode implied by the channels that have a running activity.
+
+    A foot channel (``left_foot_*``, ``right_foot_*``) with an activity is swinging, so
+    the robot stands on the other foot; with no foot, or both feet, driven: ``double``.
+
+    Args:
+        active_channels: channels with a running activity.
+
+    Returns:
+        ``left``, ``right`` or ``double``.
+    """
+    feet = {foot_of(c) for c in active_channels}
+    left, right = "left" in feet, "right" in feet
+    if left and not right:
+        return "right"
+    if right and not left:
+        return "left"
+    return "double"
+
+
+class SwingClock:
+    """The support mode and the touchdown gate that a plan's foot activities imply.
+
+    At each event the executive says which channels a running activity drives
+    (:meth:`activities`): a foot whose channels become driven starts a swing, and the
+    support mode follows (:func:`support_for`). An activity ending a foot's swing may
+    finish only once that foot has touched down since its swing began (:meth:`may_finish`):
+    a sole a few mm above the floor is in its goal region but carries no weight yet.
+    """
+
+    def __init__(self) -> None:
+        self.commanded: Support | None = None  # the last support mode commanded
+        self.swing_start: dict[str, float] = {}  # foot -> when its swing began [s]
+        self.touchdown: dict[str, float] = {}  # foot -> its last observed touchdown [s]
+
+    def activities(
+        self, active: Iterable[str], started: Iterable[str], now: float
+    ) -> Support | None:
+        """Record an event's activity changes; return the new support mode, or None if unchanged.
+
+        Args:
+            active: channels with a running activity after the event.
+            started: channels whose activity starts at the event.
+            now: the event's time [s].
+        """
+        active, started = frozenset(active), frozenset(started)
+        busy = {foot_of(c) for c in active - started}  # feet that were already swinging
+        for foot in {foot_of(c) for c in started} - busy - {""}:
+            self.swing_start[foot] = now
+        support = support_for(active)
+        if support == self.commanded:
+            return None
+        self.commanded = support
+        return support
+
+    def touched_down(self, foot: str, time: float) -> None:
+        """Record an observed touchdown of ``foot`` at ``time`` [s]."""
+        self.touchdown[foot] = time
+
+    def may_finish(self, ending: Iterable[str], starting: Iterable[str]) -> bool:
+        """Whether activities ending on ``ending`` (and starting on ``starting``) may finish now.
+
+        Each foot whose swing ends (a channel of it in ``ending``, none in ``starting``)
+        must have touched down since its swing began.
+        """
+        feet = {foot_of(c) for c in ending} - {foot_of(c) for c in starting} - {""}
+        return all(
+            self.touchdown.get(f, -math.inf) >= self.swing_start.get(f, math.inf) for f in feet
+        )
+
+
+class ZmpMonitor:
+    """Whether the ZMP limit binds each CM channel, tick by tick, and the events when it changes.
+
+    It binds when the implied LIPM ZMP had to be projected into the support, or when the
+    QP delivered less CM acceleration than asked (``Σf/m`` short by more than
+    3 % + 0.02 [m/s²]) *and* its CoP is on the edge of what the corner forces can reach:
+    the legs' own angular momentum moves the CoP ahead of the LIPM ZMP, so the physical
+    edge can be reached before the LIPM test says so. A shortfall with the CoP inside
+    (another task or limit wins, e.g. a leg at full reach) is counted in
+    :attr:`shortfall_ticks`, not reported as a ZMP limit.
+
+    Args:
+        channels: the CM channels, in (x, y) order.
+        mass: the robot's mass the QP plans with [kg].
+        fz_min: least normal force per stance corner [N].
+
+    Attributes:
+        saturated_ticks: control ticks on which the ZMP limit bound, per channel.
+        shortfall_ticks: control ticks on which the QP delivered less CM acceleration than
+            asked with its CoP inside the support, per channel.
+    """
+
+    def __init__(self, channels: tuple[str, ...]) -> None:
+        self.channels = channels
+        self.saturated_ticks = dict.fromkeys(channels, 0)
+        self.shortfall_ticks = dict.fromkeys(channels, 0)
+        self._bound = dict.fromkeys(channels, False)
+        self._hull_key: object = None
+        self._hull: tuple[np.ndarray, int, np.ndarray, np.ndarray] = (
+            np.zeros(2),
+            0,
+            np.zeros((0, 2)),
+            np.zeros(0),
+        )
+
+    def update(
+        self,
+        now: float,
+        demand: np.ndarray,
+        limited: np.ndarray,
+        cm_acc: np.ndarray,
+        forces: np.ndarray | None,
+        hull_key: object,
+        corners: Callable[[], np.ndarray],
+        mass: float,
+        fz_min: float,
+    ) -> list[ObservedEvent]:
+        """Count this tick and return the ``zmp_saturated`` / ``zmp_released`` events.
+
+        Args:
+            now: the tick's time [s].
+            demand: the LIPM ZMP the channels implied [m], shape (2,).
+            limited: that ZMP projected into the support [m], shape (2,).
+            cm_acc: the CM acceleration asked of the QP [m/s²], shape (2,).
+            forces: the QP's corner forces [N], shape (n, 3), None when it failed.
+            hull_key: the corners' hull is recomputed when this changes.
+            corners: the stance corners' positions [m], shape (n, 2).
+            mass: the mass the QP planned its forces for [kg].
+            fz_min: the QP's least normal force per corner [N].
+        """
+        events: list[ObservedEvent] = []
+        asked = cm_acc.tolist()
+        short = [False, False]
+        delivered = asked
+        at_edge = False
+        if forces is not None:
+            f = forces.reshape(-1).tolist()  # a list's sums beat a numpy reduction on 8×3
+            delivered = [sum(f[0::3]) / mass, sum(f[1::3]) / mass]  # [m/s²]
+            short = [abs(delivered[i] - asked[i]) > 0.03 * abs(asked[i]) + 0.02 for i in (0, 1)]
+            if short[0] or short[1]:
+                at_edge = self._cop_at_edge(forces, hull_key, corners(), fz_min)
+        lim, dem = limited.tolist(), demand.tolist()
+        for i, ch in enumerate(self.channels):
+            # 0.1 [mm]: below this the projection only reflects the feet's tiny tilts.
+            projected = abs(lim[i] - dem[i]) > 1e-4
+            if short[i] and not at_edge:
+                self.shortfall_ticks[ch] += 1
+            bound = projected or bool(short[i] and at_edge)
+            if bound:
+                self.saturated_ticks[ch] += 1
+            if bound == self._bound[ch]:
+                continue
+            self._bound[ch] = bound
+            if not bound:
+                detail = f"ZMP {limited[i]:+.3f} [m] within the support again"
+            elif projected:
+                detail = f"ZMP demanded {demand[i]:+.3f} [m], limited to {limited[i]:+.3f} [m]"
+            else:
+                detail = (
+                    f"CM acceleration {cm_acc[i]:+.3f} [m/s²] asked, {delivered[i]:+.3f} "
+                    "delivered: the CoP is at the support edge"
+                )
+            kind: EventKind = "zmp_saturated" if bound else "zmp_released"
+            events.append(ObservedEvent(kind, now, ch, detail))
+        return events
+
+    def _cop_at_edge(
+        self,
+        forces: np.ndarray,
+        hull_key: object,
+        pts: np.ndarray,
+        fz_min: float,
+        tolerance: float = 0.003,
+    ) -> bool:
+        """Whether the QP's CoP is within ``tolerance`` [m] of the edge it can reach.
+
+        With ``f_z,i ≥ f_min`` on n corners carrying W in total, the reachable CoP set is
+        ``(f_min/W) Σ p_i + (1 − n f_min/W) hull(p)``: the support hull scaled about
+        a point, not the hull itself.
+        """
+        if self._hull_key != hull_key:
+            self._hull_key = hull_key
+            self._hull = (pts.sum(axis=0), len(pts), *halfplanes(convex_hull(pts)))
+        corner_sum, n, normals, offsets = self._hull
+        fz = forces[:, 2]  # (n,)
+        total = float(fz.sum())
+        if total <= 0.0 or len(fz) != n:
+            return True
+        cop = fz @ pts / total
+        # Edges of c0 + s·hull: N x ≤ N c0 + s c, with c0 = (f_min/W) Σ p_i.
+        c0 = (fz_min / total) * corner_sum
+        scale = 1.0 - n * fz_min / total
+        slack = normals @ c0 + scale * offsets - normals @ cop  # (k,) distance to each edge
+        return bool(slack.min() < tolerance)
+
+
+def swing_sole_acceleration(
+    law: np.ndarray,
+    sole_vel: np.ndarray,
+    *,
+    landing: bool,
+    early: bool,
+    touching: bool,
+    since: float,
+    damping: float,
+    press: float,
+    early_press: float,
+    ramp: float,
+) -> np.ndarray:
+    """The acceleration a swing sole is asked for [m/s²], shape (3,).
+
+    - Landing (double support commanded, a corner touches, not confirmed yet): the
+      channels (which may still push the sole into the ground and bounce it) are left:
+      ``a = −damping · v − press · e_z``, until the corners settle.
+    - Touched before the plan's touchdown (``early``: the sole has been off the floor
+      since its lift-off): the forward channels still drive it to its goal, its height
+      channel rests, ``a_z = −damping · v_z − early_press``; dragged forward on the floor
+      by its channels alone it hopped (2–3 touchdowns per landing).
+    - Otherwise the laws, with the horizontal part scaled by ``since / ramp`` for
+      ``ramp`` [s] after the support switch: a PD step asks ``kp·Δx`` of the sole at once,
+      whose reaction the stance sole's CoP cannot balance (docs/walking.md).
+
+    Args:
+        law: the foot channels' laws [m/s²], shape (3,).
+        sole_vel: the sole's velocity [m/s], shape (3,).
+        landing: double support is commanded.
+        early: the sole has been airborne since its swing began.
+        touching: a corner of the sole touches the floor.
+        since: time since single support took effect [s].
+        damping: [1/s].
+        press: [m/s²].
+        early_press: [m/s²].
+        ramp: [s], 0 for none.
+    """
+    if landing and touching:
+        acc = -damping * sole_vel
+        acc[2] -= press
+        return acc
+    acc = law.copy()
+    if early and touching:
+        acc[2] = -damping * sole_vel[2] - early_press
+    elif ramp > 0.0 and since < ramp:
+        acc[:2] *= since / ramp
+    return acc
+
+
+LANDING_DEPTH = 0.004  # [m] foot z origin below the standing sole: see biped_origin
+
+
+def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str, float]:
+    """Return the plan origin of every biped channel in the world frame [m].
+
+    ``cm_x``/``cm_y``: the midpoint of the two soles; ``<foot>_foot_<axis>``: that sole's
+    own position, so that a plan sees 0 for a foot where it stands; except the height
+    ``<foot>_foot_z``, measured from ``landing_depth`` below the standing sole. A plan's
+    touchdown region (±5 mm about 0 in the walks) then means "within 1 mm of the floor or
+    pressed into it": a PD descent aiming at the region's centre pushes the sole onto the
+    floor instead of hovering 4 mm above it, where the region is met but no weight is
+    carried.
+    """
+    origin = {}
+    for channel in plant.channels:
+        if channel.startswith("cm_"):
+            axis = channel[-1]
+            left = plant.state(f"left_foot_{axis}").y
+            right = plant.state(f"right_foot_{axis}").y
+            origin[channel] = 0.5 * (left + right)
+        else:
+            depth = landing_depth if channel.endswith("_z") else 0.0
+            origin[channel] = plant.state(channel).y - depth
+    return origin

@@ -1,0 +1,4 @@
+"""Test and benchmark instrumentation for the biped: tracking measurements, scenarios.
+
+The runtime never imports this package (``tests/test_layers.py``).
+"""
