@@ -446,6 +446,23 @@ def small_stnus(draw: st.DrawFn) -> tuple[int, list[Requirement], list[Link]]:
     return n, requirements, links
 
 
+def test_the_small_networks_are_both_controllable_and_not() -> None:
+    # Two property tests below return early on one verdict each (the dispatching test on
+    # a non-DC network, the cycle test on a DC one): they check something only if the
+    # strategy draws plenty of both, with contingent links among the DC ones.
+    verdicts: list[tuple[bool, bool]] = []
+
+    @settings(derandomize=True, max_examples=300, deadline=None, database=None)
+    @given(small_stnus())
+    def draw(net: tuple[int, list[Requirement], list[Link]]) -> None:
+        verdicts.append((is_dc(*net), bool(net[2])))
+
+    draw()
+    assert len(verdicts) >= 250
+    assert sum(dc and links for dc, links in verdicts) >= 50, verdicts.count((True, True))
+    assert sum(not dc for dc, _ in verdicts) >= 50, sum(not dc for dc, _ in verdicts)
+
+
 @pytest.mark.slow
 @settings(derandomize=True, max_examples=1500, deadline=None)
 @given(small_stnus())

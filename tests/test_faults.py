@@ -193,9 +193,14 @@ def test_ticks_over_their_budget_are_counted_and_time_keeps_its_grid(
 
 
 def test_the_budget_is_the_control_period_by_default(sway_qcp: Any) -> None:
-    report = ideal(sway_qcp).run()
-    assert report.tick_budget == sway_qcp.control_period
-    assert report.overrun_max >= 0.0
+    dispatcher = Dispatcher(sway_qcp, SlowPlant(initial_states(sway_qcp)))
+    report = dispatcher.run()
+    assert report.tick_budget == sway_qcp.control_period == 0.01
+    # Each slow tick's work (≥ 60 ms) is over the 10 ms period by ≥ 50 ms; against the
+    # 50 ms budget of the test above it was over by ~10 ms. Other ticks of a loaded
+    # machine may overrun too, hence "at least".
+    assert report.overruns >= len(SlowPlant.slow_ticks)
+    assert report.overrun_max >= SlowPlant.delay - sway_qcp.control_period - 1e-3
 
 
 def test_a_budget_must_be_positive() -> None:

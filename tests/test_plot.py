@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib.image
@@ -296,11 +299,26 @@ def test_an_empty_tube_is_refused(sway: QualitativeControlPlan, tmp_path: Path) 
     )
 
 
-def test_drawing_needs_no_display(sway: QualitativeControlPlan, tmp_path: Path) -> None:
-    import matplotlib
-
-    plot_tube(sway, "shift_back", tmp_path / "x.png", dpi=30)
-    assert matplotlib.get_backend().lower() == "agg"
+def test_drawing_needs_no_display(constant_plans: CompiledPlans, tmp_path: Path) -> None:
+    # A user whose matplotlib is set to a GUI backend, with no display: the plot still
+    # draws, on Agg. In this process the backend would be Agg anyway (no display here).
+    out = tmp_path / "x.png"
+    code = (
+        "import sys, matplotlib; from chekhov_run import load; "
+        "from chekhov_compile.plot import plot_tube; "
+        "plot_tube(load(sys.argv[1]), 'shift_back', sys.argv[2], dpi=30); "
+        "print(matplotlib.get_backend().lower())"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    result = subprocess.run(
+        [sys.executable, "-c", code, str(constant_plans.artifact("sway")), str(out)],
+        env={**env, "MPLBACKEND": "TkAgg"},
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["agg"]
+    _assert_picture(out, (180, 240))
 
 
 @pytest.mark.slow

@@ -126,16 +126,32 @@ def test_an_aborted_ideal_run_goes_on_3_s_and_stands(
     )
 
 
-def test_on_abort_is_in_the_help() -> None:
-    result = runner.invoke(app, ["run", "--help"])
-    assert result.exit_code == 0, result.output
-    assert "--on-abort" in result.output and "stand" in result.output
+@pytest.mark.parametrize("policy", ["stand", "none"])
+def test_on_abort_runs_the_chosen_policy_for_3_s_after_the_abort(
+    policy: str, constant_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    # A −1 m/s jump at 0.3 s leaves the constant sections: a clean abort (exit 3), then
+    # the policy.
+    out = tmp_path / "report.json"
+    sway = str(constant_plans.artifact("sway"))
+    argv = ["run", sway, "--push", "cm_y:0.3:0:-1", "--report", str(out)]
+    result = runner.invoke(app, [*argv, "--on-abort", policy])
+    assert result.exit_code == 3, result.output
+    data = json.loads(out.read_text())
+    abort_time = data["abort"]["time"]
+    assert data["recovery"]["policy"] == policy
+    assert data["recovery"]["start"] == pytest.approx(abort_time)
+    assert data["recovery"]["duration"] == pytest.approx(3.0)
+    # The ideal plant has no feet: it cannot fall, whichever policy held it.
+    assert (data["fell"], data["recovered"]) == (False, True)
+    assert "after the abort: 3.00 s" in result.output
 
 
-def test_a_bad_on_abort_exits_2(sway_artifact_path: Path) -> None:
+def test_a_bad_on_abort_exits_2_naming_the_choices(sway_artifact_path: Path) -> None:
     result = runner.invoke(app, ["run", str(sway_artifact_path), "--on-abort", "sit"])
     assert result.exit_code == 2, result.output
-    assert "sit" in result.output
+    text = " ".join(result.output.split())
+    assert "'sit' is not one of 'stand', 'none'" in text, result.output
 
 
 def test_the_report_of_a_run_has_the_fall_fields(sway_artifact_path: Path, tmp_path: Path) -> None:

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -46,8 +49,23 @@ def test_schema_is_strict_json_with_a_trailing_newline() -> None:
     assert schema["required"] == ["name", "events"]
 
 
-def test_schema_is_deterministic() -> None:
-    assert render_schema() == render_schema()
+def test_schema_is_the_same_in_processes_with_other_hash_seeds() -> None:
+    # Within one process a second render repeats the first whatever the code does; across
+    # processes with other string hashes, a set or dict iterated unsorted would show.
+    code = "import sys; from chekhov_compile.plan.schema import render_schema; " + (
+        "sys.stdout.write(render_schema())"
+    )
+    texts = [
+        subprocess.run(
+            [sys.executable, "-c", code],
+            env={**os.environ, "PYTHONHASHSEED": seed},
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        for seed in ("0", "1", "12345")
+    ]
+    assert texts[0] == texts[1] == texts[2] == render_schema()
 
 
 def test_every_object_forbids_extra_fields_and_documents_its_fields() -> None:

@@ -115,6 +115,7 @@ def test_states_inside_a_stepwise_section_are_reachable_by_the_lp(
     """The converse: vertices pulled 1 % toward the centroid can reach the goal."""
     qcp = stepwise["walk-2-steps"]
     rng = np.random.default_rng(3)
+    checked = 0
     for a in list(qcp.activities.values())[:6]:
         for _ in range(3):
             tube, k = int(rng.integers(a.n_tubes)), int(rng.integers(1, a.n_steps + 1))
@@ -125,3 +126,5 @@ def test_states_inside_a_stepwise_section_are_reachable_by_the_lp(
             x = v + 0.01 * (poly.mean(axis=0) - v)
             best = reach_margin(a.kp, a.kd, a.control_period, a.v_limits, a.tube_goals[tube], x, k)
             assert best >= -1e-9, (a.name, tube, k, best)
+            checked += 1
+    assert checked >= 15, f"only {checked} of 18 drawn sections have an area"
