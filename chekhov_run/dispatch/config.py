@@ -62,9 +62,9 @@ class DispatchConfig:
             end) fires before its target as soon as every activity finishing there is
             this far inside its goal [m, m/s] (inf: never, every duration is the chosen
             one). There is no handover to protect there, and on a real plant waiting for
-            the target only lets noise carry a settled state out again: the ten-step
-            walk's ``stop`` on the biped with model errors was 13 of 20 failures in 200
-            runs. The biped's preset (:data:`PRESETS` ``biped``) uses 2 mm.
+            the target only lets noise carry a settled state out again. Default inf;
+            the biped's preset (:data:`PRESETS` ``biped``) uses 2 mm (why, measured:
+            CHANGELOG.md, "History of measurements", biped walk campaigns, 8a08d2e).
         edge_ticks: an event's first target keeps this many ticks [Δ] from its window's
             ends when a tick there has at least half the best margin
             (:func:`chekhov_run.core.timing.choose_target`): an event fired at the end of its

@@ -33,11 +33,11 @@ class BipedConfig:
         init_noise: standard deviation of a random initial joint offset [rad].
         seed: seed of that noise.
         max_fallback_ticks: consecutive control ticks of a failed whole-body QP (the last
-            torques held) after which the plant reports a :attr:`BipedPlant.fault`:
-            20 ticks, 20 ms at 1 kHz. Single failures (numerical trouble) stay tolerated;
-            the sway and the two-step walk still succeed with 100 ms of held torques (at
-            0.5 s, resp. mid-swing at 1.2 s), so 20 ms names a broken solver well before
-            the held torques have cost the plan anything.
+            torques held) after which the plant reports a :attr:`BipedPlant.fault`
+            [ticks]; default 20, 20 ms at 1 kHz. Single failures (numerical trouble) stay
+            tolerated; 20 ms names a broken solver well before the held torques cost the
+            plan anything (the walks survive longer runs of them: docs/dispatcher.md,
+            "Faults").
         model_error: how the simulated robot and its sensing differ from the nominal
             model the controller (and the plan) know; None: they agree.
         early_press: downward acceleration [m/s²] pressing a swing sole that touches the
@@ -45,16 +45,16 @@ class BipedConfig:
             its forward channels still drive it to its goal).
         swing_ramp: after a lift-off (single support in force) the swing sole's
             horizontal acceleration demand is ``min(1, t/swing_ramp)`` times its law's,
-            t from the switch [s]: 0.15 s takes the CM velocity kick at lift-off from
-            71–151 mm/s to ≤ 11 mm/s on the two-step walk (docs/walking.md); the sole
-            lags its law meanwhile, which the walks' setpoint reach past the footprint
-            makes up. 0 switches it off.
+            t from the switch [s]; default 0.15 s. It keeps the lift-off from kicking the
+            CM (docs/walking.md, "The lift-off kick, measured"); the sole lags its law
+            meanwhile, which the walks' setpoint reach past the footprint makes up. 0
+            switches it off.
         stance_loss_tolerance: a stance foot with no sole corner on the floor for this
             long [s] is a :attr:`BipedPlant.fault`; shorter, it is a bounce that the QP,
             still pushing it down with its least corner force, sets back. The contact
-            change itself is reported after ``debounce`` as before. 20 ms: with the
-            debounce's 4 ms as the fault, a trailing foot bouncing off its 20 N in double
-            support aborted 2 of 32 walks with model errors, none at 20 ms (seed 777).
+            change itself is reported after ``debounce`` as before. Default 20 ms: a
+            trailing foot bouncing off in double support is not a fault (measured:
+            CHANGELOG.md, "History of measurements", biped walk campaigns, 18dc94a).
         mass_estimate: time constant τ [s] of the mass estimate from the soles' normal
             forces (:mod:`chekhov_run.plants.biped.mass_estimate`), by which the controller
             scales its model; 0 keeps the model's mass.

@@ -29,8 +29,8 @@ VELOCITY_NOISE_RATIO = 10.0
 #: σ_v = 3 mm/s. Encoder noise (~1e-4 rad over a 0.8 m leg) gives < 0.1 mm; the CM
 #: estimate's real error is a bias, which ``cm_offset`` and the mass errors model. 1 mm
 #: (σ_v = 1 cm/s, white at every tick) is the size of the plans' nominal margins (1–3 mm,
-#: docs/walking.md): the ten-step walk then failed on 4 of 4 drawn errors, against 3 of 6
-#: at 0.3 mm and 3 of 5 without noise (docs/biped.md).
+#: docs/walking.md): it would measure the plan's noise sensitivity, not the model error
+#: (docs/biped.md, "Why 0.3 mm of noise, not 1 mm").
 DRAWN_STATE_NOISE = 0.0003
 
 

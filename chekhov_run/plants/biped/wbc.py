@@ -78,7 +78,8 @@ class WbcProblem(NamedTuple):
     the joint-limit rows. The arrays are the
     controller's buffers, rewritten by the next :meth:`WholeBodyController.build` for the
     same stance: solve a problem before building the next. A NamedTuple, not a frozen
-    dataclass, because one is built every tick (0.5 against 2.4 [µs]).
+    dataclass, because one is built every tick and a NamedTuple is cheaper to build
+    (docs/biped.md, "Cost per tick").
 
     Attributes:
         P: cost matrix, shape (nx, nx).

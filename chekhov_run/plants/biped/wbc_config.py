@@ -14,14 +14,10 @@ class WbcWeights:
         cm_x_single: the CM's forward acceleration in single support (None, the
             default: ``cm_xy``). The sole's ZMP reaches 9 cm forward but 3 cm sideways,
             and the swing leg's forward acceleration needs a yaw moment from the one
-            sole, made of friction: with the forward ZMP at the sole's front edge that
-            took every corner's friction, and after a 5 N·s lateral push the QP
-            delivered 55–62 % of the lateral acceleration asked, its CoP at the sole's
-            centre. Lower, the QP gives the lateral pendulum the friction: 70 %
-            delivered at 30, 85 % at 10. Not the default: at 30 the CM's forward
-            velocity error after a lift-off rose to 32 mm/s (issue 9's target: 20), and
-            at 10 the paper's constant two-step walk missed its stop by 0.1 mm
-            (docs/robustness.md).
+            sole, made of friction, which the lateral pendulum then lacks. Lower, the QP
+            gives the lateral pendulum the friction, at a cost to the forward CM
+            tracking; why it is not the default, measured: docs/robustness.md, "What
+            limits it today" ("The swing leg's yaw").
         cm_z: CM vertical acceleration (height regulation).
         pelvis: pelvis angular acceleration (keep upright).
         swing_pos: swing-sole linear acceleration (the swing channels).
@@ -72,12 +68,9 @@ class WbcConfig:
     Attributes:
         solver: qpsolvers backend name (``daqp``, ``quadprog``, ``clarabel``, ...).
         mu: friction coefficient of the corner pyramids ``|f_x| + |f_y| ≤ μ f_z`` (MuJoCo's
-            own pyramidal cone): 0.55, near the least the soles may really have (0.5 in
-            the model errors' 0.5–1.2; the model's is 1.0). With the square pyramid
-            ``|f_x|, |f_y| ≤ 0.7 f_z`` (up to 1.41·0.7 in the diagonal) every drawn robot
-            with sole friction below 0.6 slipped and aborted at its second step; at 0.5
-            the single support's yaw reaction saturates every corner and the lift-off's
-            CM velocity error reaches the 20 mm/s target (docs/biped.md).
+            own pyramidal cone); default 0.55, near the least the soles may really have
+            (0.5 in the model errors' 0.5–1.2; the model's is 1.0). Why this cone and
+            this value, measured: docs/biped.md, "Friction".
         fz_min: least normal force per stance corner [N]; keeps a stance foot loaded so
             that a CoP on the far edge does not unload (and lift) it.
         torque_margin: fraction of the model's torque limit the QP may use.
