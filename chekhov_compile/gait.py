@@ -100,9 +100,8 @@ class GaitParameters:
     foot_length: float = 0.2  # [m]
     foot_width: float = 0.08  # [m]
     zmp_margin: float = 0.015  # [m]
-    # One sole needs less margin than two feet: its ZMP reaches 30 of its 40 mm sideways,
-    # room for a lateral push (docs/biped.md; measured: CHANGELOG.md, "History of
-    # measurements", ecd2fd6 and ba347b6).
+    # A lateral 4 N·s push in single support moves the capture point 27 mm; at 1.5 cm of
+    # margin the sole's ZMP reached 25 mm of its 38 (docs/robustness.md).
     single_support_zmp_margin: float = 0.01  # [m]
     single_support_min: float = 0.45  # [s]
     single_support_max: float = 0.8  # [s]
@@ -129,9 +128,9 @@ class GaitParameters:
     # margins were 0.5–0.8 mm and --fire earliest aborted (docs/walking.md).
     foot_x_reach: float = 0.06  # [m]
     control_period: float = 0.01  # [s]
-    # The lift-off regions are wide (docs/walking.md): at ±1 cm each, a lateral push or a
-    # model error left the double-support CM a few mm outside them (measured: CHANGELOG.md,
-    # "History of measurements", 18dc94a and ecd2fd6). The capture
+    # The lift-off regions are wide (docs/walking.md): at ±1 cm each, a 4 N·s lateral
+    # push or a model error left the double-support CM 0.3-4 mm outside them, and 14 % of
+    # the pushed ten-step walks on the biped aborted (docs/robustness.md). The capture
     # point keeps 5 mm of a foot's 25 mm ZMP range in reserve: at the full range,
     # earliest firing lifts off at the region's edge, where the swing has no time left.
     cm_position_tolerance: float = 0.03  # [m]

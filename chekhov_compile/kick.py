@@ -68,9 +68,10 @@ class KickParameters:
             before the kick's tick [m/s]: take this much of its forward speed and give it
             this much vertical speed. The kick's goal reaches down to ``kick_speed −
             impact_allowance`` and the carried foot's vertical velocity goal widens by it.
-            A ball path a few mm short of the kick point meets the plate before the
-            kick's tick and slows and lifts the foot (measured: docs/kick.md, "The
-            plan").
+            Measured on the biped: a ball path 3–16 mm short of the kick point meets the
+            plate up to 8 ms before the kick's tick, and the foot loses 0.26–0.45 m/s and
+            gains 0.25–0.35 m/s upwards; with no allowance 31 of 100 kicks then aborted at
+            the kick (docs/kick.md).
     """
 
     kick_speed: float = 1.5  # [m/s]
