@@ -2,9 +2,9 @@
 
 A robot 8 % lighter than its model, driven with the model's torques, does not do what
 the whole-body QP planned: the stance legs push with the model's weight, the CM rises and
-drifts, and the walk's 1–3 mm goal margins are gone (docs/biped.md: with the other
-errors drawn, no run lighter than 0.95 of the model succeeded). The floor carries the
-robot, so the soles' normal forces weigh it:
+drifts, and the walk's 1–3 mm goal margins are gone (measured before this estimate:
+CHANGELOG.md, "History of measurements", 48aba3b). The floor carries the robot, so the
+soles' normal forces weigh it:
 
     Σ f_z = m (g + z̈_c),
 
