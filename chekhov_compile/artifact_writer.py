@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 
 from chekhov_compile.exceptions import ArtifactWriteError
-from chekhov_compile.temporal import seconds_to_ticks
+from chekhov_compile.stn import seconds_to_ticks
 from chekhov_run.io import layout
 from chekhov_run.io.atomic import atomic_output
 

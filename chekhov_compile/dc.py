@@ -59,8 +59,9 @@ period ``Δ`` later needs ``Δ`` of slack wherever the plan relies on that.
 **Early observation.** :func:`with_prediction` splits a link whose finish is predicted
 ahead of time (a ball's arrival from its measured speed): see its docstring for the rule.
 
-Times are integer ticks of 1 / ``TICKS_PER_SECOND`` s (:mod:`chekhov_compile.temporal`),
-held in Python ints: every comparison is exact.
+Times are integer ticks of 1 / ``TICKS_PER_SECOND`` s (:mod:`chekhov_compile.stn`),
+held in Python ints: every comparison is exact. :class:`ContingentLink` is defined in
+:mod:`chekhov_compile.stn` (shared with the errors that name it) and importable from here.
 """
 
 from __future__ import annotations
@@ -73,8 +74,11 @@ from dataclasses import dataclass, field
 from typing import NoReturn
 
 from chekhov_compile.exceptions import NotControllableError
-from chekhov_compile.temporal import (
+from chekhov_compile.stn import (
+    LOWER,
     TICKS_PER_SECOND,
+    UPPER,
+    ContingentLink,
     TemporalConstraint,
     format_ticks,
     seconds_to_ticks,
@@ -87,9 +91,6 @@ __all__ = [
     "check_dynamic_controllability",
     "with_prediction",
 ]
-
-UPPER = "upper"
-LOWER = "lower"
 
 # Edge kinds of the labelled distance graph.
 _ORDINARY = 0
@@ -105,25 +106,6 @@ _DERIVED = 2
 _UNVISITED = 0
 _ACTIVE = 1
 _DONE = 2
-
-
-@dataclass(frozen=True)
-class ContingentLink:
-    """A contingent link ``activation => contingent in [lo, hi]``: the world picks the duration.
-
-    Attributes:
-        activation: index of the event that starts the uncontrollable duration.
-        contingent: index of the event the world schedules, ``lo`` to ``hi`` after it.
-        lo: shortest duration [s], ``>= 0``.
-        hi: longest duration [s], finite and ``> lo``.
-        label: how to name the link to the user, e.g. ``"constraints[3] (kick -> ball)"``.
-    """
-
-    activation: int
-    contingent: int
-    lo: float  # [s]
-    hi: float  # [s]
-    label: str
 
 
 @dataclass(frozen=True)

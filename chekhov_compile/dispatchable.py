@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:
-    from chekhov_compile.temporal import _EdgeList
+    from chekhov_compile.stn import EdgeList
 
 # Working arrays are cut into blocks of about k * k / _BLOCK_FRACTION elements (at least
 # _MIN_BLOCK), so the peak memory stays a small multiple of the n x n APSP matrix.
@@ -53,7 +53,7 @@ def rigid_components(dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def dispatchable_edges(
-    dist: np.ndarray, edges: _EdgeList, leaders: np.ndarray, offsets: np.ndarray
+    dist: np.ndarray, edges: EdgeList, leaders: np.ndarray, offsets: np.ndarray
 ) -> list[tuple[int, int, int]]:
     """Return the minimal dispatchable graph as sorted ``(i, j, weight [ticks])``."""
     n = dist.shape[0]

@@ -6,8 +6,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from chekhov_compile.dc import ContingentLink
-    from chekhov_compile.temporal import TemporalConstraint
+    from chekhov_compile.stn import ContingentLink, TemporalConstraint
 
 
 class CompileError(Exception):

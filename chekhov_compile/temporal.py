@@ -20,6 +20,10 @@ dropped. An edge ``A -> B`` is
 Both steps live in :mod:`chekhov_compile.dispatchable`. Every equality above is tested
 exactly: times are resolved to integer ticks of 1 / ``TICKS_PER_SECOND`` s, held in
 float64 (exact below 2**53) so that scipy's csgraph routines can compute the APSP.
+
+:class:`TemporalConstraint`, ``TICKS_PER_SECOND``, :func:`seconds_to_ticks` and
+:func:`format_ticks` are defined in :mod:`chekhov_compile.stn` (which the errors and
+:mod:`chekhov_compile.dc` share without importing this module) and importable from here.
 """
 
 from __future__ import annotations
@@ -37,6 +41,15 @@ from scipy.sparse.csgraph import floyd_warshall, johnson
 
 from chekhov_compile.dispatchable import dispatchable_edges, rigid_components
 from chekhov_compile.exceptions import NegativeCycleError
+from chekhov_compile.stn import (
+    LOWER,
+    TICKS_PER_SECOND,
+    UPPER,
+    EdgeList,
+    TemporalConstraint,
+    format_ticks,
+    seconds_to_ticks,
+)
 
 __all__ = [
     "TICKS_PER_SECOND",
@@ -47,69 +60,8 @@ __all__ = [
     "seconds_to_ticks",
 ]
 
-TICKS_PER_SECOND = 1_000_000  # [1/s]: times are resolved to 1 µs, exact integer arithmetic
-
 # float64 holds every integer below 2**53 exactly; every path length must stay below it.
 _EXACT_LIMIT = 2**53
-
-UPPER = "upper"
-LOWER = "lower"
-
-
-@dataclass(frozen=True)
-class TemporalConstraint:
-    """One simple temporal constraint ``lo <= t(to_event) - t(from_event) <= hi``.
-
-    Attributes:
-        from_event: index of the event the interval is measured from.
-        to_event: index of the event the interval is measured to.
-        lo: lower bound [s], may be ``-inf``.
-        hi: upper bound [s], may be ``+inf``.
-        label: how to name the constraint to the user, e.g.
-            ``"constraints[1] (start -> finish)"`` or ``"activity shift_back (dynamics)"``.
-    """
-
-    from_event: int
-    to_event: int
-    lo: float  # [s]
-    hi: float  # [s]
-    label: str
-
-
-def seconds_to_ticks(t: float) -> int | float:
-    """Return ``round(t * TICKS_PER_SECOND)`` as an int; ``±inf`` stays ``±inf``.
-
-    Args:
-        t: a time or duration [s].
-
-    Returns:
-        The same in integer ticks, or the infinite float unchanged.
-
-    Raises:
-        ValueError: ``t`` is NaN.
-    """
-    if math.isnan(t):
-        raise ValueError("a time must be a number, got NaN")
-    if math.isinf(t):
-        return t
-    return round(t * TICKS_PER_SECOND)
-
-
-def format_ticks(ticks: int) -> str:
-    """Return ``ticks`` as an exact decimal number of seconds, e.g. ``1200000 -> "1.2"``.
-
-    Args:
-        ticks: a duration [ticks].
-
-    Returns:
-        The duration in seconds, without trailing zeros and without float rounding.
-    """
-    sign = "-" if ticks < 0 else ""
-    whole, frac = divmod(abs(int(ticks)), TICKS_PER_SECOND)
-    if frac == 0:
-        return f"{sign}{whole}"
-    digits = len(str(TICKS_PER_SECOND)) - 1
-    return f"{sign}{whole}.{frac:0{digits}d}".rstrip("0")
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,17 +123,6 @@ class TemporalNetwork:
         return lo / TICKS_PER_SECOND, hi / TICKS_PER_SECOND
 
 
-@dataclass(frozen=True)
-class _EdgeList:
-    """Intersected distance-graph edges ``src -> dst`` and the constraint bound each came from."""
-
-    src: np.ndarray  # (m,) int64
-    dst: np.ndarray  # (m,) int64
-    weight: np.ndarray  # (m,) float64, exact integers [ticks]
-    constraint: np.ndarray  # (m,) int64 index into the constraints
-    is_lower: np.ndarray  # (m,) bool: the edge is a constraint's -lo (else its hi)
-
-
 def compile_network(
     event_names: Sequence[str], constraints: Sequence[TemporalConstraint]
 ) -> TemporalNetwork:
@@ -236,7 +177,7 @@ def compile_network(
 # Distance graph and inconsistency reports
 
 
-def _build_edges(n: int, constraints: Sequence[TemporalConstraint]) -> _EdgeList:
+def _build_edges(n: int, constraints: Sequence[TemporalConstraint]) -> EdgeList:
     """Turn the constraints into intersected distance-graph edges in integer ticks.
 
     Raises:
@@ -305,12 +246,12 @@ def _build_edges(n: int, constraints: Sequence[TemporalConstraint]) -> _EdgeList
     first = np.ones(len(key), dtype=bool)
     first[1:] = key[1:] != key[:-1]
     keep = order[first]
-    edges = _EdgeList(src_a[keep], dst_a[keep], w_a[keep], origin_a[keep], lower_a[keep])
+    edges = EdgeList(src_a[keep], dst_a[keep], w_a[keep], origin_a[keep], lower_a[keep])
     _check_two_cycles(n, edges, constraints)
     return edges
 
 
-def _check_two_cycles(n: int, edges: _EdgeList, constraints: Sequence[TemporalConstraint]) -> None:
+def _check_two_cycles(n: int, edges: EdgeList, constraints: Sequence[TemporalConstraint]) -> None:
     """Raise on the first pair of edges ``i -> j -> i`` of negative total weight.
 
     A direct contradiction between two constraints on the same pair is the commonest
@@ -332,7 +273,7 @@ def _check_two_cycles(n: int, edges: _EdgeList, constraints: Sequence[TemporalCo
 
 
 def _shortest_paths(
-    n: int, edges: _EdgeList, constraints: Sequence[TemporalConstraint]
+    n: int, edges: EdgeList, constraints: Sequence[TemporalConstraint]
 ) -> np.ndarray:
     """Return the APSP matrix ``D`` (n, n) [ticks] of the distance graph.
 
@@ -356,7 +297,7 @@ def _shortest_paths(
     return np.ascontiguousarray(dist, dtype=np.float64)
 
 
-def _find_negative_cycle(n: int, edges: _EdgeList) -> list[int]:
+def _find_negative_cycle(n: int, edges: EdgeList) -> list[int]:
     """Return the edge indices of one negative cycle, following the edges backwards.
 
     Bellman-Ford from a virtual source joined to every event by a 0 edge, all edges
@@ -416,7 +357,7 @@ def _predecessor_cycle(start: int, pred: np.ndarray, src: np.ndarray) -> list[in
 
 def _raise_edge_cycle(
     cycle_edges: list[int],
-    edges: _EdgeList,
+    edges: EdgeList,
     constraints: Sequence[TemporalConstraint],
     cause: BaseException | None = None,
 ) -> NoReturn:

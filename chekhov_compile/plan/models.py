@@ -38,7 +38,7 @@ from chekhov_compile.plan.limits import (
 from chekhov_compile.plan.references import reference_problems
 from chekhov_compile.plan.text import show
 from chekhov_compile.plan.yaml_source import format_loc
-from chekhov_compile.temporal import TICKS_PER_SECOND, seconds_to_ticks
+from chekhov_compile.stn import TICKS_PER_SECOND, seconds_to_ticks
 
 _NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_.\-]*$"
 
