@@ -35,14 +35,25 @@ keeps the fan-out to one step.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
+from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
-from chekhov_compile.plan import Name
+from chekhov_compile.plan import (
+    Activity,
+    BoxRegion,
+    Constraint,
+    Name,
+    PolygonRegion,
+    Region,
+    SetpointLimits,
+    System,
+)
+from chekhov_compile.plan.writing import CommentedPlan, Noted, commented_plan
 
-__all__ = ["GaitParameters", "generate_gait", "gait_command"]
+__all__ = ["GaitParameters", "Walk", "gait_command", "gait_plan", "generate_gait"]
 
 GRAVITY = 9.81  # [m/s²]
 
@@ -269,7 +280,7 @@ class _Phase:
 
 
 @dataclass(frozen=True)
-class _Footprints:
+class Footprints:
     """Where the feet are: sole centres per step, and which foot swings."""
 
     x: list[float]  # x[k]: forward position [m] of the foot that lands at step k (x[0] = 0)
@@ -290,8 +301,8 @@ class _Footprints:
         return self.x[k - 2] if k >= 2 else 0.0
 
 
-def _footprints(p: GaitParameters) -> _Footprints:
-    return _Footprints(
+def _footprints(p: GaitParameters) -> Footprints:
+    return Footprints(
         x=[k * p.step_length for k in range(p.steps + 1)],
         y_left=p.step_width / 2,
         y_right=-p.step_width / 2,
@@ -379,47 +390,408 @@ def _nominal(p: GaitParameters, axis: str, phases: Sequence[_Phase]) -> _Nominal
 
 
 # ---------------------------------------------------------------------------------------
-# YAML text
+# Plan parts: numbers, regions and constraints as models
 
 
-def _num(x: float) -> str:
-    """Return ``x`` rounded to 5 decimals (10 µm, 10 µs), as a short YAML float."""
+def rounded(x: float) -> float:
+    """Return ``x`` rounded to 5 decimals (10 µm, 10 µs), never ``-0.0``: a plan's number."""
     r = round(float(x), 5)
-    return repr(r if r != 0 else 0.0)  # no "-0.0"
+    return r if r != 0 else 0.0
 
 
-def _pair(a: float, b: float) -> str:
-    return f"[{_num(a)}, {_num(b)}]"
+def number_text(x: float) -> str:
+    """Return ``x`` rounded as in the plan, as comments and descriptions write it."""
+    return repr(rounded(x))
 
 
-def _box(y: tuple[float, float], ydot: tuple[float, float]) -> str:
-    return f"{{y: {_pair(*y)}, ydot: {_pair(*ydot)}}}"
+def box(y: tuple[float, float], ydot: tuple[float, float]) -> BoxRegion:
+    """Return the box ``y`` [m] × ``ydot`` [m/s] of the phase plane, its bounds rounded."""
+    return BoxRegion(y=(rounded(y[0]), rounded(y[1])), ydot=(rounded(ydot[0]), rounded(ydot[1])))
 
 
-def _capture_region(y: float, xi: float, dy: float, dxi: float, omega: float) -> str:
-    """Return the states (u, u') with |u − y| ≤ dy, |u + u'/ω − ξ| ≤ dxi as a YAML polygon.
+def setpoints(y: tuple[float, float], ydot: tuple[float, float] = (0.0, 0.0)) -> SetpointLimits:
+    """Return setpoint limits ``y_set`` in ``y`` [m], ``yd_set`` in ``ydot`` [m/s] (default 0)."""
+    return SetpointLimits(
+        y=(rounded(y[0]), rounded(y[1])), ydot=(rounded(ydot[0]), rounded(ydot[1]))
+    )
+
+
+def _polygon(corners: Sequence[tuple[float, float]]) -> PolygonRegion:
+    """Return the polygon of ``corners`` ``(y, y')``, rounded, in the order given."""
+    return PolygonRegion(vertices=[(rounded(y), rounded(v)) for y, v in corners])
+
+
+def _capture_region(y: float, xi: float, dy: float, dxi: float, omega: float) -> PolygonRegion:
+    """Return the states (u, u') with |u − y| ≤ dy, |u + u'/ω − ξ| ≤ dxi.
 
     A parallelogram: in the phase plane u' = ω (capture point − u), so the sides of
-    constant capture point have slope −ω.
+    constant capture point have slope −ω. Corners counter-clockwise from the lowest u.
     """
     corners = []
     for s, t in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
-        yy = y + s * dy
-        corners.append(f"[{_num(yy)}, {_num(omega * (xi + t * dxi - yy))}]")
-    return "{vertices: [" + ", ".join(corners) + "]}"
+        u = y + s * dy
+        corners.append((u, omega * (xi + t * dxi - u)))
+    return _polygon(corners)
 
 
 def _capturable_region(
     y_range: tuple[float, float], xi_range: tuple[float, float], omega: float
-) -> str:
-    """Return {y in y_range, ξ in xi_range} as a YAML polygon (a parallelogram)."""
+) -> PolygonRegion:
+    """Return {y in y_range, ξ in xi_range} (a parallelogram), corners counter-clockwise."""
     (y0, y1), (x0, x1) = y_range, xi_range
     corners = [(y0, x0), (y1, x0), (y1, x1), (y0, x1)]
-    return (
-        "{vertices: ["
-        + ", ".join(f"[{_num(y)}, {_num(omega * (x - y))}]" for y, x in corners)
-        + "]}"
+    return _polygon([(y, omega * (x - y)) for y, x in corners])
+
+
+def activity(
+    name: str,
+    system: str,
+    start: str,
+    finish: str,
+    limits: SetpointLimits,
+    goal: Region,
+    init: Region | None = None,
+    next_activity: str | None = None,
+) -> Activity:
+    """Return an activity; ``init`` and ``next`` are given only when not None.
+
+    Args:
+        name: the activity's name.
+        system: the system it drives.
+        start: the event it starts at.
+        finish: the event it finishes at.
+        limits: its setpoint limits.
+        goal: the region to reach at ``finish``.
+        init: the region at ``start``; None: the predecessor's goal.
+        next_activity: its successor on the same system; None: none.
+    """
+    optional: dict[str, Any] = {}
+    if init is not None:
+        optional["init"] = init
+    if next_activity is not None:
+        optional["next"] = next_activity
+    return Activity(
+        name=name,
+        system=system,
+        start=start,
+        finish=finish,
+        setpoint_limits=limits,
+        goal=goal,
+        **optional,
     )
+
+
+def between(
+    earlier: str, later: str, lo: float, hi: float, note: str | None = None
+) -> Noted[Constraint]:
+    """Return ``lo ≤ t(later) − t(earlier) ≤ hi`` [s] (bounds rounded), with a comment."""
+    bounds = {"from": earlier, "to": later, "min": rounded(lo), "max": rounded(hi)}
+    return Noted(Constraint.model_validate(bounds), note)
+
+
+def validate_plan_name(name: str) -> None:
+    """Raise ``ValueError`` when ``name`` is not a valid plan name (see ``Name``)."""
+    try:
+        TypeAdapter(Name).validate_python(name)
+    except ValidationError:
+        raise ValueError(
+            f"invalid plan name {name!r}: use letters, digits, '_', '-' or '.', starting "
+            "with a letter or '_', at most 64 characters"
+        ) from None
+
+
+def lift_off(k: int) -> str:
+    """Return the name of step ``k``'s lift-off event."""
+    return f"lift_off_{k}"
+
+
+def touchdown(k: int) -> str:
+    """Return the name of step ``k``'s touchdown event."""
+    return f"touchdown_{k}"
+
+
+# ---------------------------------------------------------------------------------------
+# The walk's plan, part by part
+
+
+@dataclass(frozen=True)
+class Walk:
+    """The nominal walk of a parameter set, and the parts of its plan.
+
+    Build it with :meth:`of`. :func:`gait_plan` assembles its parts into the walking
+    plan; :mod:`chekhov_compile.kick` assembles most of them into a walk and a kick.
+
+    Attributes:
+        params: the gait parameters.
+        feet: the footprints.
+        phases: per axis (``"x"``, ``"y"``), the single and double supports after the
+            initial one.
+        nominal: per axis, the nominal CM state at every phase boundary.
+    """
+
+    params: GaitParameters
+    feet: Footprints
+    phases: Mapping[str, list[_Phase]]
+    nominal: Mapping[str, _Nominal]
+
+    @classmethod
+    def of(cls, params: GaitParameters) -> Walk:
+        """Plan the nominal walk of ``params``.
+
+        Raises:
+            ValueError: the initial double support is too short to launch the walk.
+        """
+        phases = {axis: _phases(params, axis) for axis in ("x", "y")}
+        nominal = {axis: _nominal(params, axis, phases[axis]) for axis in ("x", "y")}
+        return cls(params, _footprints(params), phases, nominal)
+
+    # Events and systems
+
+    def events(self) -> list[Noted[list[str]]]:
+        """Return the events, one line per step between ``start`` and ``stop``."""
+        steps = [[lift_off(k), f"apex_{k}", touchdown(k)] for k in range(1, self.params.steps + 1)]
+        return [
+            Noted(["start"], "per step k: lift_off_k, apex_k, touchdown_k"),
+            *(Noted(step) for step in steps),
+            Noted(["stop"]),
+        ]
+
+    def systems(self) -> Noted[dict[str, Noted[System]]]:
+        """Return the CM pendulums (LIPM: ``kp = −ω²``, ``y_set`` the ZMP) and the soles."""
+        p = self.params
+        w2 = p.omega**2
+        lipm = System(kp=rounded(-w2), kd=0.0)
+        forward = System(kp=rounded(p.foot_x_kp), kd=rounded(p.foot_x_kd))
+        height = System(kp=rounded(p.foot_kp), kd=rounded(p.foot_kd))
+        systems = {
+            "cm_x": Noted(lipm, "forward CM, LIPM: y_set is the ZMP"),
+            "cm_y": Noted(lipm, "lateral CM, LIPM"),
+            "left_foot_x": Noted(forward, "swing sole, forward"),
+            "left_foot_z": Noted(height, "swing sole, height"),
+            "right_foot_x": Noted(forward),
+            "right_foot_z": Noted(height),
+        }
+        return Noted(
+            systems, f"ω² = g/z = {number_text(w2)} 1/s² at z = {number_text(p.cm_height)} m"
+        )
+
+    # Activities
+
+    def _handover(self, axis: str, i: int) -> PolygonRegion:
+        """Return the handover region at the start of phase ``i`` (a lift-off).
+
+        The nominal CM (ξ + η) / 2 ± ``cm_position_tolerance``, its capture point
+        ξ ± ``capture_point_tolerance``.
+        """
+        p = self.params
+        xi, eta = self.nominal[axis].xi[i], self.nominal[axis].eta[i]
+        return _capture_region(
+            (xi + eta) / 2, xi, p.cm_position_tolerance, p.capture_point_tolerance, p.omega
+        )
+
+    def _rest(self, centre: float) -> BoxRegion:
+        """Return the CM at rest over ``centre`` [m] within the rest tolerances."""
+        dy, dv = self.params.rest_position_tolerance, self.params.rest_velocity_tolerance
+        return box((centre - dy, centre + dy), (-dv, dv))
+
+    def initial_activities(self) -> list[Noted[Activity]]:
+        """Return the initial double support: from rest over the origin to the first lift-off."""
+        p = self.params
+        half_x = p.foot_length / 2 - p.zmp_margin
+        half_y = p.foot_width / 2 - p.zmp_margin
+        base = {
+            "x": (-half_x, half_x),
+            "y": (self.feet.y_right - half_y, self.feet.y_left + half_y),
+        }
+        shifts = [
+            activity(
+                f"shift_cm_{axis}",
+                f"cm_{axis}",
+                "start",
+                lift_off(1),
+                setpoints(base[axis]),
+                self._handover(axis, 0),
+                init=self._rest(0.0),
+            )
+            for axis in ("y", "x")
+        ]
+        note = ("Initial double support: shift the CM from rest towards the left foot.",)
+        return [Noted(shifts[0], above=note), Noted(shifts[1])]
+
+    def cm_activities(self, k: int) -> list[Activity]:
+        """Return step ``k``'s CM activities: per axis (y, x) its single and double support.
+
+        The single support's goal is capturable: the CM between the feet and its capture
+        point inside the double support's base. The double support ends in the next
+        lift-off's handover region, or at rest over the feet after the last step.
+        """
+        p, feet = self.params, self.feet
+        ss, ds = 2 * (k - 1), 2 * (k - 1) + 1  # phase indices
+        last = k == p.steps
+        out = []
+        for axis in ("y", "x"):
+            ss_phase, ds_phase = self.phases[axis][ss], self.phases[axis][ds]
+            lo_foot, hi_foot = (
+                (feet.x[k - 1], feet.x[k]) if axis == "x" else (feet.y_right, feet.y_left)
+            )
+            capturable = _capturable_region((lo_foot, hi_foot), ds_phase.zmp_box, p.omega)
+            ds_goal = self._rest(ds_phase.zmp) if last else self._handover(axis, ds + 1)
+            out += [
+                activity(
+                    f"single_{k}_cm_{axis}",
+                    f"cm_{axis}",
+                    lift_off(k),
+                    touchdown(k),
+                    setpoints(ss_phase.zmp_box),
+                    capturable,
+                    init=self._handover(axis, ss),
+                    next_activity=f"double_{k}_cm_{axis}",
+                ),
+                activity(
+                    f"double_{k}_cm_{axis}",
+                    f"cm_{axis}",
+                    touchdown(k),
+                    "stop" if last else lift_off(k + 1),
+                    setpoints(ds_phase.zmp_box),
+                    ds_goal,
+                ),
+            ]
+        return out
+
+    def swing_activities(self, k: int) -> list[Activity]:
+        """Return step ``k``'s swing foot: forward to the new footprint, up to the apex, down.
+
+        The descent aims at a sinking foot (``landing_velocity``), not a still one: a PD
+        that converges settles on its setpoint, and the setpoint QP, pulling the end state
+        to the goal's centre, would pick one that hovers a fraction of a millimetre above
+        the floor and never touches down.
+        """
+        p, feet = self.params, self.feet
+        swing = feet.swing(k)
+        x0, x1 = feet.previous_x(k), feet.x[k]
+        tp, tv = p.foot_position_tolerance, p.foot_velocity_tolerance
+        h, sink = p.swing_height, p.landing_velocity
+        z_limits = setpoints((0.0, h + tp))
+        return [
+            activity(
+                f"swing_{k}_x",
+                f"{swing}_foot_x",
+                lift_off(k),
+                touchdown(k),
+                setpoints((x0, x1 + p.foot_x_reach)),
+                box((x1 - tp, x1 + tp), (-tv, tv)),
+                init=box((x0 - tp, x0 + tp), (-tv, tv)),
+            ),
+            activity(
+                f"lift_{k}",
+                f"{swing}_foot_z",
+                lift_off(k),
+                f"apex_{k}",
+                z_limits,
+                box((h - tp, h + tp), (-tv, tv)),
+                init=box((-tp / 2, tp / 2), (-tv, tv)),
+                next_activity=f"lower_{k}",
+            ),
+            activity(
+                f"lower_{k}",
+                f"{swing}_foot_z",
+                f"apex_{k}",
+                touchdown(k),
+                z_limits,
+                box((-tp / 2, tp / 2), (-tv - sink, tv - sink)),
+            ),
+        ]
+
+    def step_note(self, k: int) -> str:
+        """Return the comment above step ``k``'s activities: which foot goes where."""
+        feet = self.feet
+        swing = feet.swing(k)
+        stance = "left" if swing == "right" else "right"
+        return (
+            f"Step {k}: {swing} foot swings from x = {number_text(feet.previous_x(k))} to "
+            f"{number_text(feet.x[k])} m; {stance} foot in stance."
+        )
+
+    def step_activities(self, k: int) -> list[Noted[Activity]]:
+        """Return step ``k``'s activities (CM, then the swing foot), under its comment."""
+        first, *rest = self.cm_activities(k) + self.swing_activities(k)
+        return [Noted(first, above=(self.step_note(k),)), *(Noted(a) for a in rest)]
+
+    # Constraints
+
+    def initial_constraint(self) -> Noted[Constraint]:
+        """Return the initial double support's duration: ``start`` to the first lift-off."""
+        p = self.params
+        return between(
+            "start",
+            lift_off(1),
+            p.initial_double_support_min,
+            p.initial_double_support_max,
+            "initial double support",
+        )
+
+    def single_support_constraint(self, k: int) -> Noted[Constraint]:
+        """Return step ``k``'s single support duration: lift-off to touchdown."""
+        p = self.params
+        return between(
+            lift_off(k),
+            touchdown(k),
+            p.single_support_min,
+            p.single_support_max,
+            f"single support {k}",
+        )
+
+    def swing_phase_constraints(self, k: int) -> list[Noted[Constraint]]:
+        """Return the durations of step ``k``'s lift and descent (``swing_phase_min`` each)."""
+        p = self.params
+        longest = p.single_support_max - p.swing_phase_min
+        return [
+            between(lift_off(k), f"apex_{k}", p.swing_phase_min, longest),
+            between(f"apex_{k}", touchdown(k), p.swing_phase_min, longest),
+        ]
+
+    def double_support_constraints(self, k: int) -> list[Noted[Constraint]]:
+        """Return the double support after step ``k`` (not the last) and the cadence.
+
+        The cadence (lift-off to lift-off, touchdown to touchdown) also stands for what
+        the compiler's one interval per activity cannot say: a short swing needs a longer
+        double support after it (the lateral pendulum must cross over), see
+        docs/walking.md.
+        """
+        p = self.params
+        return [
+            between(
+                touchdown(k),
+                lift_off(k + 1),
+                p.double_support_min,
+                p.double_support_max,
+                f"double support {k}",
+            ),
+            between(
+                lift_off(k), lift_off(k + 1), p.step_duration_min, p.step_duration_max, f"step {k}"
+            ),
+            between(touchdown(k), touchdown(k + 1), p.step_duration_min, p.step_duration_max),
+        ]
+
+    def final_constraint(self) -> Noted[Constraint]:
+        """Return the final double support's duration: the last touchdown to ``stop``."""
+        p = self.params
+        return between(
+            touchdown(p.steps),
+            "stop",
+            p.final_double_support_min,
+            p.final_double_support_max,
+            "final double support",
+        )
+
+    def step_constraints(self, k: int) -> list[Noted[Constraint]]:
+        """Return step ``k``'s constraints: its single support, swing phases, and after it."""
+        after = (
+            self.double_support_constraints(k)
+            if k < self.params.steps
+            else [self.final_constraint()]
+        )
+        return [self.single_support_constraint(k), *self.swing_phase_constraints(k), *after]
 
 
 def gait_command(params: GaitParameters, name: str) -> str:
@@ -443,8 +815,50 @@ def gait_command(params: GaitParameters, name: str) -> str:
     return " ".join(["qsp-compile gait", *options, f"--name {name}", f"-o plans/{name}.yaml"])
 
 
+def gait_plan(params: GaitParameters, name: str) -> CommentedPlan:
+    """Return the plan of a straight walk (deterministic), with its file's comments.
+
+    Args:
+        params: the gait parameters (validated on construction).
+        name: the plan's name (letters, digits, ``_``, ``-``, ``.``).
+
+    Returns:
+        The validated plan; its comments include a header saying how it was generated.
+
+    Raises:
+        ValueError: ``name`` is not a valid plan name, or the initial double support is
+            too short to launch the walk.
+    """
+    validate_plan_name(name)
+    walk = Walk.of(params)
+    n = params.steps
+    activities = walk.initial_activities()
+    constraints = [walk.initial_constraint()]
+    for k in range(1, n + 1):
+        activities += walk.step_activities(k)
+        constraints += walk.step_constraints(k)
+    return commented_plan(
+        header=[
+            f"Generated by chekhov_compile.gait ({n}-step walk); do not edit, regenerate with:",
+            f"  {gait_command(params, name)}",
+            "Per step k: double support -> lift_off_k -> single support (swing foot up to",
+            "apex_k, then down) -> touchdown_k -> double support. CM systems in LIPM form",
+            "(y_set is the ZMP); lift-off regions bound position and capture point y + y'/ω.",
+        ],
+        name=name,
+        description=(
+            f"Straight walk, {n} step(s) of {number_text(params.step_length)} m, right foot first."
+        ),
+        control_period=Noted(rounded(params.control_period), "[s]"),
+        events=walk.events(),
+        systems=walk.systems(),
+        activities=activities,
+        constraints=constraints,
+    )
+
+
 def generate_gait(params: GaitParameters, name: str) -> str:
-    """Return the YAML text of a straight walk (deterministic).
+    """Return the YAML text of a straight walk: :func:`gait_plan` written once.
 
     Args:
         params: the gait parameters (validated on construction).
@@ -454,214 +868,6 @@ def generate_gait(params: GaitParameters, name: str) -> str:
         The plan, with a header comment saying how it was generated.
 
     Raises:
-        ValueError: ``name`` is not a valid plan name, or the initial double support is
-            too short to launch the walk.
+        ValueError: see :func:`gait_plan`.
     """
-    try:
-        TypeAdapter(Name).validate_python(name)
-    except ValidationError:
-        raise ValueError(
-            f"invalid plan name {name!r}: use letters, digits, '_', '-' or '.', starting "
-            "with a letter or '_', at most 64 characters"
-        ) from None
-    p = params
-    w = p.omega
-    feet = _footprints(p)
-    phases = {axis: _phases(p, axis) for axis in ("x", "y")}
-    nominal = {axis: _nominal(p, axis, phases[axis]) for axis in ("x", "y")}
-    n = p.steps
-
-    def lift_off(k: int) -> str:
-        return f"lift_off_{k}"
-
-    def touchdown(k: int) -> str:
-        return f"touchdown_{k}"
-
-    lines = [
-        f"# Generated by chekhov_compile.gait ({n}-step walk); do not edit, regenerate with:",
-        f"#   {gait_command(p, name)}",
-        "# Per step k: double support -> lift_off_k -> single support (swing foot up to",
-        "# apex_k, then down) -> touchdown_k -> double support. CM systems in LIPM form",
-        "# (y_set is the ZMP); lift-off regions bound position and capture point y + y'/ω.",
-        f"name: {name}",
-        f"description: Straight walk, {n} step(s) of {_num(p.step_length)} m, right foot first.",
-        f"control_period: {_num(p.control_period)}  # [s]",
-        "events: [start,  # per step k: lift_off_k, apex_k, touchdown_k",
-        *(f"  {lift_off(k)}, apex_{k}, {touchdown(k)}," for k in range(1, n + 1)),
-        "  stop]",
-        f"systems:  # ω² = g/z = {_num(w * w)} 1/s² at z = {_num(p.cm_height)} m",
-        f"  cm_x: {{kp: {_num(-w * w)}, kd: 0.0}}  # forward CM, LIPM: y_set is the ZMP",
-        f"  cm_y: {{kp: {_num(-w * w)}, kd: 0.0}}  # lateral CM, LIPM",
-        f"  left_foot_x: {{kp: {_num(p.foot_x_kp)}, kd: {_num(p.foot_x_kd)}}}"
-        "  # swing sole, forward",
-        f"  left_foot_z: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}  # swing sole, height",
-        f"  right_foot_x: {{kp: {_num(p.foot_x_kp)}, kd: {_num(p.foot_x_kd)}}}",
-        f"  right_foot_z: {{kp: {_num(p.foot_kp)}, kd: {_num(p.foot_kd)}}}",
-        "activities:",
-    ]
-    rest = (-p.rest_position_tolerance, p.rest_position_tolerance)
-    rest_v = (-p.rest_velocity_tolerance, p.rest_velocity_tolerance)
-    zero = (0.0, 0.0)
-
-    def region_at(axis: str, i: int) -> str:
-        # The handover region at the start of phase i (a lift-off): nominal ± tolerances.
-        xi, eta = nominal[axis].xi[i], nominal[axis].eta[i]
-        return _capture_region(
-            (xi + eta) / 2, xi, p.cm_position_tolerance, p.capture_point_tolerance, w
-        )
-
-    def cm_activity(
-        axis: str,
-        act: str,
-        start: str,
-        finish: str,
-        zmp_box: tuple[float, float],
-        goal: str,
-        init: str | None,
-        next_act: str | None,
-    ) -> list[str]:
-        out = [
-            f"  - name: {act}",
-            f"    system: cm_{axis}",
-            f"    start: {start}",
-            f"    finish: {finish}",
-            f"    setpoint_limits: {_box(zmp_box, zero)}",
-        ]
-        if init is not None:
-            out.append(f"    init: {init}")
-        out.append(f"    goal: {goal}")
-        if next_act is not None:
-            out.append(f"    next: {next_act}")
-        return out
-
-    # Initial double support: from rest over the origin to the first lift-off region.
-    lines.append("  # Initial double support: shift the CM from rest towards the left foot.")
-    half_x = p.foot_length / 2 - p.zmp_margin
-    half_y = p.foot_width / 2 - p.zmp_margin
-    initial_box = {
-        "x": (-half_x, half_x),
-        "y": (feet.y_right - half_y, feet.y_left + half_y),
-    }
-    for axis in ("y", "x"):
-        lines += cm_activity(
-            axis,
-            f"shift_cm_{axis}",
-            "start",
-            lift_off(1),
-            initial_box[axis],
-            region_at(axis, 0),
-            _box(rest, rest_v),
-            None,
-        )
-
-    for k in range(1, n + 1):
-        swing = feet.swing(k)
-        stance = "left" if swing == "right" else "right"
-        ss, ds = 2 * (k - 1), 2 * (k - 1) + 1  # phase indices
-        last = k == n
-        ds_end = "stop" if last else lift_off(k + 1)
-        lines.append(
-            f"  # Step {k}: {swing} foot swings from x = {_num(feet.previous_x(k))} to "
-            f"{_num(feet.x[k])} m; {stance} foot in stance."
-        )
-        for axis in ("y", "x"):
-            ss_phase, ds_phase = phases[axis][ss], phases[axis][ds]
-            lo_foot, hi_foot = (
-                (feet.x[k - 1], feet.x[k]) if axis == "x" else (feet.y_right, feet.y_left)
-            )
-            # Touchdown: the CM between the feet and its capture point inside the double
-            # support's base: capturable by the feet now on the ground.
-            capturable = _capturable_region((lo_foot, hi_foot), ds_phase.zmp_box, w)
-            if last:
-                mid = ds_phase.zmp
-                ds_goal = _box((mid + rest[0], mid + rest[1]), rest_v)
-            else:
-                ds_goal = region_at(axis, ds + 1)
-            lines += cm_activity(
-                axis,
-                f"single_{k}_cm_{axis}",
-                lift_off(k),
-                touchdown(k),
-                ss_phase.zmp_box,
-                capturable,
-                region_at(axis, ss),
-                f"double_{k}_cm_{axis}",
-            )
-            lines += cm_activity(
-                axis,
-                f"double_{k}_cm_{axis}",
-                touchdown(k),
-                ds_end,
-                ds_phase.zmp_box,
-                ds_goal,
-                None,
-                None,
-            )
-        # The swing foot: forward to the new footprint, up to the apex and back down.
-        x0, x1 = feet.previous_x(k), feet.x[k]
-        tp, tv = p.foot_position_tolerance, p.foot_velocity_tolerance
-        h = p.swing_height
-        # The descent aims at a sinking foot, not a still one: a PD that converges
-        # settles on its setpoint, and the setpoint QP, pulling the end state to the goal's
-        # centre, would pick one that hovers a fraction of a millimetre above the floor
-        # (inside the ±tp/2 band) and never touches down.
-        sink = p.landing_velocity
-        lines += [
-            f"  - name: swing_{k}_x",
-            f"    system: {swing}_foot_x",
-            f"    start: {lift_off(k)}",
-            f"    finish: {touchdown(k)}",
-            f"    setpoint_limits: {_box((x0, x1 + p.foot_x_reach), zero)}",
-            f"    init: {_box((x0 - tp, x0 + tp), (-tv, tv))}",
-            f"    goal: {_box((x1 - tp, x1 + tp), (-tv, tv))}",
-            f"  - name: lift_{k}",
-            f"    system: {swing}_foot_z",
-            f"    start: {lift_off(k)}",
-            f"    finish: apex_{k}",
-            f"    setpoint_limits: {_box((0.0, h + tp), zero)}",
-            f"    init: {_box((-tp / 2, tp / 2), (-tv, tv))}",
-            f"    goal: {_box((h - tp, h + tp), (-tv, tv))}",
-            f"    next: lower_{k}",
-            f"  - name: lower_{k}",
-            f"    system: {swing}_foot_z",
-            f"    start: apex_{k}",
-            f"    finish: {touchdown(k)}",
-            f"    setpoint_limits: {_box((0.0, h + tp), zero)}",
-            f"    goal: {_box((-tp / 2, tp / 2), (-tv - sink, tv - sink))}",
-        ]
-
-    longest_swing_phase = p.single_support_max - p.swing_phase_min
-    lines.append("constraints:")
-    lines.append(
-        f"  - {{from: start, to: {lift_off(1)}, min: {_num(p.initial_double_support_min)}, "
-        f"max: {_num(p.initial_double_support_max)}}}  # initial double support"
-    )
-    for k in range(1, n + 1):
-        lines += [
-            f"  - {{from: {lift_off(k)}, to: {touchdown(k)}, min: {_num(p.single_support_min)}, "
-            f"max: {_num(p.single_support_max)}}}  # single support {k}",
-            f"  - {{from: {lift_off(k)}, to: apex_{k}, min: {_num(p.swing_phase_min)}, "
-            f"max: {_num(longest_swing_phase)}}}",
-            f"  - {{from: apex_{k}, to: {touchdown(k)}, min: {_num(p.swing_phase_min)}, "
-            f"max: {_num(longest_swing_phase)}}}",
-        ]
-        if k < n:
-            lines += [
-                f"  - {{from: {touchdown(k)}, to: {lift_off(k + 1)}, "
-                f"min: {_num(p.double_support_min)}, max: {_num(p.double_support_max)}}}"
-                f"  # double support {k}",
-                # The cadence. It also stands for what the compiler's one interval per
-                # activity cannot say: a short swing needs a longer double support after
-                # it (the lateral pendulum must cross over), see docs/walking.md.
-                f"  - {{from: {lift_off(k)}, to: {lift_off(k + 1)}, "
-                f"min: {_num(p.step_duration_min)}, max: {_num(p.step_duration_max)}}}"
-                f"  # step {k}",
-                f"  - {{from: {touchdown(k)}, to: {touchdown(k + 1)}, "
-                f"min: {_num(p.step_duration_min)}, max: {_num(p.step_duration_max)}}}",
-            ]
-        else:
-            lines.append(
-                f"  - {{from: {touchdown(k)}, to: stop, min: {_num(p.final_double_support_min)}, "
-                f"max: {_num(p.final_double_support_max)}}}  # final double support"
-            )
-    return "\n".join(lines) + "\n"
+    return gait_plan(params, name).yaml()

@@ -33,9 +33,38 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
-from chekhov_compile.gait import GaitParameters, _box, _footprints, _num, generate_gait
+from chekhov_compile.gait import (
+    GaitParameters,
+    Walk,
+    activity,
+    between,
+    box,
+    lift_off,
+    number_text,
+    rounded,
+    setpoints,
+    touchdown,
+    validate_plan_name,
+)
+from chekhov_compile.plan import Activity, Constraint, Observation
+from chekhov_compile.plan.writing import CommentedPlan, Noted, commented_plan
 
-__all__ = ["KickParameters", "generate_kick", "kick_command", "nominal_kick_time"]
+__all__ = [
+    "BALL_EVENT",
+    "KICK_EVENT",
+    "KickParameters",
+    "generate_kick",
+    "kick_activities",
+    "kick_command",
+    "kick_constraints",
+    "kick_plan",
+    "nominal_kick_time",
+]
+
+#: The event at which the kicking foot reaches the contact position.
+KICK_EVENT = "kick"
+#: The contingent event: the ball at the kick point (the world picks when).
+BALL_EVENT = "ball_arrives"
 
 
 @dataclass(frozen=True)
@@ -166,26 +195,221 @@ def kick_command(gait: GaitParameters, kick: KickParameters, name: str) -> str:
     )
 
 
-def _blocks(lines: list[str]) -> tuple[list[str], list[list[str]], list[str]]:
-    """Split the walk's text: lines before the activities, activity blocks, the rest.
+def kick_activities(walk: Walk, kick: KickParameters) -> list[Activity]:
+    """Return the kicking foot's activities in the walk's last step.
 
-    A block is one activity (from its ``- name:`` line) or one comment line; the rest
-    starts at ``constraints:``.
+    Forward: held while it is lifted (``poise``), swung through the contact position at
+    ``kick_speed`` or more (``kick``), braked and set down on the footprint (``follow``).
+    Height: lifted (``lift``), carried at the swing height through the kick (``carry``),
+    set down (``lower``). The ball's impact just before the kick's tick may take
+    ``impact_allowance`` of the foot's forward speed and give it as much vertical speed:
+    the kick's goal and the carried foot's goal allow for it.
+
+    Args:
+        walk: the walk whose last step kicks.
+        kick: the kick's parameters.
     """
-    start = lines.index("activities:") + 1
-    end = lines.index("constraints:")
-    head, body, tail = lines[:start], lines[start:end], lines[end:]
-    blocks: list[list[str]] = []
-    for line in body:
-        if line.startswith("  - name: ") or line.startswith("  # ") or not blocks:
-            blocks.append([line])
-        else:
-            blocks[-1].append(line)
-    return head, blocks, tail
+    gait, feet = walk.params, walk.feet
+    k = gait.steps
+    swing = feet.swing(k)
+    x0, x1 = feet.previous_x(k), feet.x[k]  # where the kicking foot stands, lands [m]
+    contact = feet.x[k - 1] + kick.contact_offset  # the sole at the ball [m]
+    tp, tv = gait.foot_position_tolerance, gait.foot_velocity_tolerance
+    h, sink = gait.swing_height, gait.landing_velocity
+    cp, hit = kick.kick_position_tolerance, kick.impact_allowance
+    hold = box((x0 - tp, x0 + tp), (-tv, tv))
+    up = box((h - tp, h + tp), (-tv, tv))
+    up_hit = box((h - tp, h + tp), (-tv - hit, tv + hit))
+    strike = box((contact - cp, contact + cp), (kick.kick_speed - hit, kick.kick_speed_max))
+    z_limits = setpoints((0.0, h + tp))
+    foot_x, foot_z = f"{swing}_foot_x", f"{swing}_foot_z"
+    apex, down = f"apex_{k}", touchdown(k)
+    return [
+        activity(f"poise_{k}_x", foot_x, lift_off(k), apex, setpoints((x0, x0)), hold, init=hold),
+        activity(
+            f"kick_{k}_x",
+            foot_x,
+            apex,
+            KICK_EVENT,
+            setpoints((x0, x1), (0.0, kick.kick_velocity_setpoint)),
+            strike,
+            init=hold,
+        ),
+        activity(
+            f"follow_{k}_x",
+            foot_x,
+            KICK_EVENT,
+            down,
+            setpoints((contact, x1 + kick.follow_overshoot)),
+            box((x1 - tp, x1 + tp), (-tv, tv)),
+            init=strike,
+        ),
+        activity(
+            f"lift_{k}",
+            foot_z,
+            lift_off(k),
+            apex,
+            z_limits,
+            up,
+            init=box((-tp / 2, tp / 2), (-tv, tv)),
+            next_activity=f"carry_{k}",
+        ),
+        activity(f"carry_{k}", foot_z, apex, KICK_EVENT, z_limits, up_hit),
+        activity(
+            f"lower_{k}",
+            foot_z,
+            KICK_EVENT,
+            down,
+            z_limits,
+            box((-tp / 2, tp / 2), (-tv - sink, tv - sink)),
+            init=up_hit,
+        ),
+    ]
+
+
+def _kick_note(walk: Walk, kick: KickParameters) -> tuple[str, str]:
+    """Return the comment above the kick step's activities: which foot goes where, how fast."""
+    feet, k = walk.feet, walk.params.steps
+    contact = feet.x[k - 1] + kick.contact_offset
+    return (
+        f"Step {k}, the kick: the {feet.swing(k)} foot is lifted at x = "
+        f"{number_text(feet.previous_x(k))} m, swung",
+        f"through x = {number_text(contact)} m at >= {number_text(kick.kick_speed)} m/s "
+        f"({number_text(kick.kick_speed - kick.impact_allowance)} after the ball's impact) and set "
+        f"down at {number_text(feet.x[k])} m.",
+    )
+
+
+def _walk_before(walk: Walk) -> GaitParameters:
+    """Return the parameters of the walk before its last step, the kick step."""
+    return replace(walk.params, steps=walk.params.steps - 1)
+
+
+def kick_constraints(walk: Walk, kick: KickParameters) -> list[Noted[Constraint]]:
+    """Return the kick step's own durations, the ball's contingent link and its meeting.
+
+    Args:
+        walk: the walk whose last step kicks.
+        kick: the kick's parameters.
+    """
+    k = walk.params.steps
+    apex = f"apex_{k}"
+    t_nom = nominal_kick_time(_walk_before(walk), kick)
+    lo, hi = (1 - kick.arrival_window) * t_nom, (1 + kick.arrival_window) * t_nom
+    observation = Observation(lead=rounded(kick.lead), accuracy=rounded(kick.accuracy))
+    link = {"from": "start", "to": BALL_EVENT, "min": rounded(lo), "max": rounded(hi)}
+    ball = Constraint.model_validate({**link, "contingent": True, "observation": observation})
+    ball_note = (
+        f"The ball arrives {number_text(lo)} to {number_text(hi)} s after the start (the "
+        f"nominal kick at {number_text(t_nom)} s ± {number_text(100 * kick.arrival_window)} %),",
+        f"predicted {number_text(kick.lead)} s ahead within ± {number_text(kick.accuracy)} s.",
+    )
+    return [
+        between(lift_off(k), apex, kick.lift_min, kick.lift_max, "the kicking foot lifted"),
+        between(apex, KICK_EVENT, kick.kick_min, kick.kick_max, "the fast swing"),
+        between(KICK_EVENT, touchdown(k), kick.follow_min, kick.follow_max, "braked and set down"),
+        Noted(ball, above=ball_note),
+        between(
+            KICK_EVENT,
+            BALL_EVENT,
+            -kick.kick_tolerance,
+            kick.kick_tolerance,
+            "the foot meets the ball",
+        ),
+        # The swing starts when the ball is a swing away: then every kick time the ball
+        # allows is one the swing can take (an apex timed alone may leave it none).
+        between(
+            apex,
+            BALL_EVENT,
+            kick.kick_min + kick.kick_tolerance,
+            kick.kick_max - kick.kick_tolerance,
+            "the swing starts a swing before the ball",
+        ),
+    ]
+
+
+def _check_kick(walk: Walk, kick: KickParameters) -> None:
+    """Raise ``ValueError`` when the kick does not fit the walk or the ball's window."""
+    feet, k = walk.feet, walk.params.steps
+    x0, x1 = feet.previous_x(k), feet.x[k]
+    contact = feet.x[k - 1] + kick.contact_offset
+    if not x0 < contact < x1:
+        raise ValueError(
+            f"contact_offset {kick.contact_offset} m puts the contact at {contact:g} m, "
+            f"outside the kicking foot's swing from {x0:g} to {x1:g} m"
+        )
+    earliest = (1 - kick.arrival_window) * nominal_kick_time(_walk_before(walk), kick)
+    if kick.lead > earliest:
+        raise ValueError(
+            f"lead {kick.lead} s is longer than the ball's earliest arrival {earliest:.3f} s: "
+            "the prediction would come before the start"
+        )
+    if kick.kick_min + kick.kick_tolerance >= kick.kick_max - kick.kick_tolerance:
+        raise ValueError(
+            f"kick_tolerance {kick.kick_tolerance} s leaves the swing [{kick.kick_min}, "
+            f"{kick.kick_max}] s no start before the ball: it must be below half its width"
+        )
+
+
+def kick_plan(gait: GaitParameters, kick: KickParameters, name: str) -> CommentedPlan:
+    """Return the plan of a walk of ``gait.steps`` steps and a kick, with its file's comments.
+
+    The walk of :class:`~chekhov_compile.gait.Walk` with one more step, the kick step: its
+    CM activities and its single and final double supports are the walk's; its foot's
+    activities and its lift are the kick's (:func:`kick_activities`,
+    :func:`kick_constraints`).
+
+    Args:
+        gait: the walk's parameters; ``steps`` walking steps come before the kick step.
+        kick: the kick's and the ball's parameters.
+        name: the plan's name.
+
+    Returns:
+        The validated plan; its comments include a header saying how it was generated.
+
+    Raises:
+        ValueError: an invalid name, or parameters the walk or the kick cannot meet.
+    """
+    validate_plan_name(name)
+    n = gait.steps
+    k = n + 1  # the kick step
+    walk = Walk.of(replace(gait, steps=k))
+    _check_kick(walk, kick)
+    events = walk.events()
+    events[k] = Noted([lift_off(k), f"apex_{k}", KICK_EVENT, touchdown(k)])
+    events[-1] = Noted(["stop", BALL_EVENT], "the world's: the ball at the kick point")
+    activities = walk.initial_activities()
+    constraints = [walk.initial_constraint()]
+    for step in range(1, k):
+        activities += walk.step_activities(step)
+        constraints += walk.step_constraints(step)
+    first, *rest = walk.cm_activities(k) + kick_activities(walk, kick)
+    activities += [Noted(first, above=_kick_note(walk, kick)), *(Noted(a) for a in rest)]
+    constraints += [walk.single_support_constraint(k), walk.final_constraint()]
+    constraints += kick_constraints(walk, kick)
+    return commented_plan(
+        header=[
+            f"Generated by chekhov_compile.kick ({n}-step walk and a kick); do not edit, "
+            "regenerate with:",
+            f"  {kick_command(gait, kick, name)}",
+            f"The walk of chekhov_compile.gait ({k} steps); its last step kicks the ball, whose",
+            "arrival the world picks (a contingent link, predicted ahead): the steps before",
+            "stretch or shrink so that the foot meets the ball.",
+        ],
+        name=name,
+        description=(
+            f"Walk {n} step(s) to a rolling ball and kick it with the {walk.feet.swing(k)} foot."
+        ),
+        control_period=Noted(rounded(gait.control_period), "[s]"),
+        events=events,
+        systems=walk.systems(),
+        activities=activities,
+        constraints=constraints,
+    )
 
 
 def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
-    """Return the YAML text of a walk of ``gait.steps`` steps and a kick (deterministic).
+    """Return the YAML text of a walk and a kick: :func:`kick_plan` written once.
 
     Args:
         gait: the walk's parameters; ``steps`` walking steps come before the kick step.
@@ -196,162 +420,6 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
         The plan, with a header comment saying how it was generated.
 
     Raises:
-        ValueError: an invalid name, or parameters the walk or the kick cannot meet.
+        ValueError: see :func:`kick_plan`.
     """
-    n = gait.steps
-    k = n + 1  # the kick step
-    walk = replace(gait, steps=k)
-    text = generate_gait(walk, name)
-    feet = _footprints(walk)
-    swing = feet.swing(k)
-    x0, x1 = feet.previous_x(k), feet.x[k]  # where the kicking foot stands, lands [m]
-    contact = feet.x[k - 1] + kick.contact_offset  # the sole at the ball [m]
-    if not x0 < contact < x1:
-        raise ValueError(
-            f"contact_offset {kick.contact_offset} m puts the contact at {contact:g} m, "
-            f"outside the kicking foot's swing from {x0:g} to {x1:g} m"
-        )
-    t_nom = nominal_kick_time(gait, kick)
-    lo, hi = (1 - kick.arrival_window) * t_nom, (1 + kick.arrival_window) * t_nom
-    if kick.lead > lo:
-        raise ValueError(
-            f"lead {kick.lead} s is longer than the ball's earliest arrival {lo:.3f} s: the "
-            "prediction would come before the start"
-        )
-    swing_lo = kick.kick_min + kick.kick_tolerance
-    swing_hi = kick.kick_max - kick.kick_tolerance
-    if swing_lo >= swing_hi:
-        raise ValueError(
-            f"kick_tolerance {kick.kick_tolerance} s leaves the swing [{kick.kick_min}, "
-            f"{kick.kick_max}] s no start before the ball: it must be below half its width"
-        )
-    lines = text.rstrip("\n").split("\n")
-    head, blocks, tail = _blocks(lines)
-    replaced = {f"swing_{k}_x", f"lift_{k}", f"lower_{k}"}
-    kept = [b for b in blocks if b[0].removeprefix("  - name: ") not in replaced]
-
-    tp, tv = gait.foot_position_tolerance, gait.foot_velocity_tolerance
-    h, sink = gait.swing_height, gait.landing_velocity
-    cp = kick.kick_position_tolerance
-    zero = (0.0, 0.0)
-    hold = _box((x0 - tp, x0 + tp), (-tv, tv))
-    up = _box((h - tp, h + tp), (-tv, tv))
-    # The ball's impact just before the kick's tick slows the foot and lifts it.
-    hit = kick.impact_allowance
-    up_hit = _box((h - tp, h + tp), (-tv - hit, tv + hit))
-    strike = _box((contact - cp, contact + cp), (kick.kick_speed - hit, kick.kick_speed_max))
-    z_limits = _box((0.0, h + tp), zero)
-    kick_blocks = [
-        [
-            f"  # Step {k}, the kick: the {swing} foot is lifted at x = {_num(x0)} m, swung",
-            f"  # through x = {_num(contact)} m at >= {_num(kick.kick_speed)} m/s "
-            f"({_num(kick.kick_speed - hit)} after the ball's impact) and set down at "
-            f"{_num(x1)} m.",
-        ],
-        [
-            f"  - name: poise_{k}_x",
-            f"    system: {swing}_foot_x",
-            f"    start: lift_off_{k}",
-            f"    finish: apex_{k}",
-            f"    setpoint_limits: {_box((x0, x0), zero)}",
-            f"    init: {hold}",
-            f"    goal: {hold}",
-        ],
-        [
-            f"  - name: kick_{k}_x",
-            f"    system: {swing}_foot_x",
-            f"    start: apex_{k}",
-            "    finish: kick",
-            f"    setpoint_limits: {_box((x0, x1), (0.0, kick.kick_velocity_setpoint))}",
-            f"    init: {hold}",
-            f"    goal: {strike}",
-        ],
-        [
-            f"  - name: follow_{k}_x",
-            f"    system: {swing}_foot_x",
-            "    start: kick",
-            f"    finish: touchdown_{k}",
-            f"    setpoint_limits: {_box((contact, x1 + kick.follow_overshoot), zero)}",
-            f"    init: {strike}",
-            f"    goal: {_box((x1 - tp, x1 + tp), (-tv, tv))}",
-        ],
-        [
-            f"  - name: lift_{k}",
-            f"    system: {swing}_foot_z",
-            f"    start: lift_off_{k}",
-            f"    finish: apex_{k}",
-            f"    setpoint_limits: {z_limits}",
-            f"    init: {_box((-tp / 2, tp / 2), (-tv, tv))}",
-            f"    goal: {up}",
-            f"    next: carry_{k}",
-        ],
-        [
-            f"  - name: carry_{k}",
-            f"    system: {swing}_foot_z",
-            f"    start: apex_{k}",
-            "    finish: kick",
-            f"    setpoint_limits: {z_limits}",
-            f"    goal: {up_hit}",
-        ],
-        [
-            f"  - name: lower_{k}",
-            f"    system: {swing}_foot_z",
-            "    start: kick",
-            f"    finish: touchdown_{k}",
-            f"    setpoint_limits: {z_limits}",
-            f"    init: {up_hit}",
-            f"    goal: {_box((-tp / 2, tp / 2), (-tv - sink, tv - sink))}",
-        ],
-    ]
-    # The kick step's comment and activities replace the walk's last swing.
-    comment = next(i for i, b in enumerate(kept) if b[0].startswith(f"  # Step {k}:"))
-    kept[comment] = kick_blocks[0]
-    activities = [line for b in kept + kick_blocks[1:] for line in b]
-
-    header = [
-        f"# Generated by chekhov_compile.kick ({n}-step walk and a kick); do not edit, "
-        "regenerate with:",
-        f"#   {kick_command(gait, kick, name)}",
-        f"# The walk of chekhov_compile.gait ({k} steps); its last step kicks the ball, whose",
-        "# arrival the world picks (a contingent link, predicted ahead): the steps before",
-        "# stretch or shrink so that the foot meets the ball.",
-    ]
-    out = header + [line for line in head if not line.startswith("#")]
-    out = [
-        f"description: Walk {n} step(s) to a rolling ball and kick it with the {swing} foot."
-        if line.startswith("description: ")
-        else line
-        for line in out
-    ]
-    events_at = out.index(f"  lift_off_{k}, apex_{k}, touchdown_{k},")
-    out[events_at] = f"  lift_off_{k}, apex_{k}, kick, touchdown_{k},"
-    stop_at = out.index("  stop]")
-    out[stop_at] = "  stop, ball_arrives]  # the world's: the ball at the kick point"
-    out += activities
-
-    dropped = {
-        f"  - {{from: lift_off_{k}, to: apex_{k}, ",
-        f"  - {{from: apex_{k}, to: touchdown_{k}, ",
-    }
-    constraints = [line for line in tail if not any(line.startswith(d) for d in dropped)]
-    constraints += [
-        f"  - {{from: lift_off_{k}, to: apex_{k}, min: {_num(kick.lift_min)}, "
-        f"max: {_num(kick.lift_max)}}}  # the kicking foot lifted",
-        f"  - {{from: apex_{k}, to: kick, min: {_num(kick.kick_min)}, "
-        f"max: {_num(kick.kick_max)}}}  # the fast swing",
-        f"  - {{from: kick, to: touchdown_{k}, min: {_num(kick.follow_min)}, "
-        f"max: {_num(kick.follow_max)}}}  # braked and set down",
-        f"  # The ball arrives {_num(lo)} to {_num(hi)} s after the start (the nominal kick "
-        f"at {_num(t_nom)} s ± {_num(100 * kick.arrival_window)} %),",
-        f"  # predicted {_num(kick.lead)} s ahead within ± {_num(kick.accuracy)} s.",
-        f"  - {{from: start, to: ball_arrives, min: {_num(lo)}, max: {_num(hi)}, "
-        f"contingent: true, observation: {{lead: {_num(kick.lead)}, "
-        f"accuracy: {_num(kick.accuracy)}}}}}",
-        f"  - {{from: kick, to: ball_arrives, min: {_num(-kick.kick_tolerance)}, "
-        f"max: {_num(kick.kick_tolerance)}}}  # the foot meets the ball",
-        # The swing starts when the ball is a swing away: then every kick time the ball
-        # allows is one the swing can take (an apex timed alone may leave it none).
-        f"  - {{from: apex_{k}, to: ball_arrives, min: {_num(swing_lo)}, "
-        f"max: {_num(swing_hi)}}}  # the swing starts a swing before the ball",
-    ]
-    return "\n".join(out + constraints) + "\n"
+    return kick_plan(gait, kick, name).yaml()
