@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import re
 import sys
 import time
 import traceback
@@ -234,42 +235,43 @@ def plot_command(
     typer.echo(f"{written}")
 
 
+def _attribute_docs(doc: str) -> dict[str, str]:
+    """Return each entry of a docstring's ``Attributes:`` section, joined on one line."""
+    described: dict[str, str] = {}
+    name = None
+    for line in doc.split("Attributes:", 1)[-1].splitlines():
+        entry = re.match(r"^ {8}([a-z_][a-z0-9_]*): (.*)$", line)
+        if entry:
+            name = entry.group(1)
+            described[name] = entry.group(2)
+        elif name is not None and line.startswith(" " * 12):
+            described[name] += " " + line.strip()
+    return described
+
+
 def _gait_help() -> str:
-    """Return the help of ``qsp-compile gait``: one line per GaitParameters field."""
+    """Return the help of ``qsp-compile gait``: one paragraph per parameter, from its docstring."""
     import dataclasses
 
     from chekhov_compile.gait import GaitParameters
+    from chekhov_compile.kick import KickParameters
 
-    doc = GaitParameters.__doc__ or ""
-    described = {}
-    for line in doc.splitlines():
-        name, _, text = line.strip().partition(": ")
-        if text:
-            described[name] = text
     lines = [
         "Write a walking plan (the paper's Fig. 5 structure) as YAML.\n\n"
         "Every gait parameter is an option, e.g. qsp-compile gait --steps 10 "
         "--step-length 0.2 -o plans/walk-10-steps.yaml. The parameters:\n"
     ]
+    described = _attribute_docs(GaitParameters.__doc__ or "")
     for f in dataclasses.fields(GaitParameters):
-        lines.append(
-            f"--{f.name.replace('_', '-')} (default {f.default}): {described.get(f.name, '')}"
-        )
-    from chekhov_compile.kick import KickParameters
-
+        lines.append(f"--{f.name.replace('_', '-')}: {described.get(f.name, '')}")
     lines.append(
         "--kick: walk --steps steps (default 2 with --kick), then kick a rolling ball whose "
         "arrival the world picks (docs/kick.md), e.g. qsp-compile gait --kick --steps 2 -o "
         "plans/walk-and-kick.yaml. With --kick, also:"
     )
-    for line in (KickParameters.__doc__ or "").splitlines():
-        name, _, text = line.strip().partition(": ")
-        if text:
-            described[name] = text
+    described = _attribute_docs(KickParameters.__doc__ or "")
     for f in dataclasses.fields(KickParameters):
-        lines.append(
-            f"--{f.name.replace('_', '-')} (default {f.default}): {described.get(f.name, '')}"
-        )
+        lines.append(f"--{f.name.replace('_', '-')}: {described.get(f.name, '')}")
     return "\n\n".join(lines)
 
 

@@ -30,6 +30,11 @@ double-support base, i.e. capturable; the single support and the double support 
 it form one chain, so the compiler refines that goal by the fan-out over the double
 support's durations. Explicit init regions at every lift-off cut the chains there, which
 keeps the fan-out to one step.
+
+The plan is built as a :class:`~chekhov_compile.plan.Plan` model, part by part
+(:class:`Walk`: events, systems, the activities of each phase, the constraints), and
+written once by :func:`chekhov_compile.plan.writing.plan_yaml`. Its numbers are rounded to
+5 decimals (:func:`rounded`), so the file reads back to the same model.
 """
 
 from __future__ import annotations
@@ -62,46 +67,66 @@ GRAVITY = 9.81  # [m/s²]
 class GaitParameters:
     """Parameters of a straight walk; the defaults fit our biped (0.8 m legs).
 
-    Every field is a CLI option of ``qsp-compile gait`` (underscores become dashes).
+    Every field is a CLI option of ``qsp-compile gait`` (underscores become dashes). Why
+    the defaults are what they are, with the measurements behind them:
+    docs/walking.md#parameters.
 
     Attributes:
-        steps: number of steps (each lands one foot); at least 1.
-        step_length: forward distance between successive footprints [m].
-        step_width: lateral distance between the two feet's sole centres [m].
-        cm_height: height of the CM above the ground [m]; ω² = g / cm_height [1/s²].
-        foot_length: length of the sole's contact rectangle [m].
-        foot_width: width of the sole's contact rectangle [m].
+        steps: number of steps (each lands one foot), at least 1; default 4.
+        step_length: forward distance between successive footprints [m]; default 0.2.
+        step_width: lateral distance between the two feet's sole centres [m]; default 0.2.
+        cm_height: height z of the CM above the ground [m], ω² = g / z; default 0.735.
+        foot_length: length of the sole's contact rectangle [m]; default 0.2.
+        foot_width: width of the sole's contact rectangle [m]; default 0.08.
         zmp_margin: distance kept between the ZMP and the feet's edges [m] in double
-            support: the least corner force on the other foot's corners, 0.2 m away,
-            costs ~1.4 cm of CoP range there (docs/biped.md).
-        single_support_zmp_margin: the same on the one stance sole [m] in single support:
-            the least corner force costs ~2 mm there, and the rest covers what the
-            controller cannot see (a trunk CM offset of ±1 cm moves the robot's CM ±5 mm).
-        single_support_min: shortest single support (swing) [s].
-        single_support_max: longest single support (swing) [s].
-        double_support_min: shortest double support between two steps [s].
-        double_support_max: longest double support between two steps [s].
-        step_duration_min: shortest time between the same event of successive steps [s].
-        step_duration_max: longest time between the same event of successive steps [s].
-        initial_double_support_min: shortest weight shift before the first lift-off [s].
-        initial_double_support_max: longest weight shift before the first lift-off [s].
-        final_double_support_min: shortest time from the last touchdown to rest [s].
-        final_double_support_max: longest time from the last touchdown to rest [s].
-        swing_height: height the swing foot is lifted to [m].
-        swing_phase_min: shortest lift and shortest descent of the swing foot [s].
-        foot_kp: position gain of the swing-foot height channels [1/s²].
-        foot_kd: velocity gain of the swing-foot height channels [1/s].
-        foot_x_kp: position gain of the swing-foot forward channels [1/s²].
-        foot_x_kd: velocity gain of the swing-foot forward channels [1/s].
-        foot_x_reach: how far past the new footprint the swing's setpoint may aim [m].
-        control_period: dispatcher tick [s].
-        cm_position_tolerance: half-width in CM position of the lift-off regions [m].
-        capture_point_tolerance: half-width in capture point of the lift-off regions [m].
-        rest_position_tolerance: half-width in CM position of the start and stop [m].
-        rest_velocity_tolerance: half-width in CM velocity of the start and stop [m/s].
-        foot_position_tolerance: half-width in position of the swing-foot goals [m].
-        foot_velocity_tolerance: half-width in velocity of the swing-foot goals [m/s].
-        landing_velocity: the descent's goal is centred on this sinking speed [m/s].
+            support; default 0.015 (the least corner force on the other foot costs CoP
+            range).
+        single_support_zmp_margin: the same on the one stance sole in single support [m];
+            default 0.01 (the rest of the margin covers a trunk CM the robot cannot see).
+        single_support_min: shortest single support (swing) [s]; default 0.45.
+        single_support_max: longest single support (swing) [s]; default 0.8.
+        double_support_min: shortest double support between two steps [s]; default 0.1.
+        double_support_max: longest double support between two steps [s]; default 0.3.
+        step_duration_min: shortest time between the same event of successive steps [s];
+            default 0.7.
+        step_duration_max: longest time between the same event of successive steps [s];
+            default 1.1.
+        initial_double_support_min: shortest weight shift before the first lift-off [s];
+            default 0.4.
+        initial_double_support_max: longest weight shift before the first lift-off [s];
+            default 1.0.
+        final_double_support_min: shortest time from the last touchdown to rest [s];
+            default 0.5.
+        final_double_support_max: longest time from the last touchdown to rest [s];
+            default 1.5.
+        swing_height: height the swing foot is lifted to [m]; default 0.05.
+        swing_phase_min: shortest lift and shortest descent of the swing foot [s];
+            default 0.2.
+        foot_kp: position gain of the swing-foot height channels [1/s²]; default 400.
+        foot_kd: velocity gain of the swing-foot height channels [1/s]; default 40.
+        foot_x_kp: position gain of the swing-foot forward channels [1/s²]; default 100
+            (softer than the lift: a PD step demands kp·Δx at once, and the swing leg's
+            reaction moves the CM).
+        foot_x_kd: velocity gain of the swing-foot forward channels [1/s]; default 20.
+        foot_x_reach: how far past the new footprint the swing's setpoint may aim [m], in
+            [0, step_length]; default 0.06 (on the biped the sole lags its law just after
+            lift-off, and the dispatcher makes that up by aiming further).
+        control_period: dispatcher tick [s]; default 0.01.
+        cm_position_tolerance: half-width in CM position of the lift-off regions [m];
+            default 0.03 (wide, so that pushes and model errors stay inside).
+        capture_point_tolerance: half-width in capture point of the lift-off regions [m],
+            at most foot_width / 2 − single_support_zmp_margin; default 0.02 (keeps part
+            of a foot's ZMP range in reserve for a lift-off at the region's edge).
+        rest_position_tolerance: half-width in CM position of the start and stop [m];
+            default 0.01.
+        rest_velocity_tolerance: half-width in CM velocity of the start and stop [m/s];
+            default 0.02.
+        foot_position_tolerance: half-width in position of the swing-foot goals [m];
+            default 0.01.
+        foot_velocity_tolerance: half-width in velocity of the swing-foot goals [m/s];
+            default 0.1.
+        landing_velocity: the descent's goal is centred on this sinking speed [m/s], in
+            [0, foot_velocity_tolerance); default 0.075.
     """
 
     steps: int = 4
@@ -111,8 +136,6 @@ class GaitParameters:
     foot_length: float = 0.2  # [m]
     foot_width: float = 0.08  # [m]
     zmp_margin: float = 0.015  # [m]
-    # A lateral 4 N·s push in single support moves the capture point 27 mm; at 1.5 cm of
-    # margin the sole's ZMP reached 25 mm of its 38 (docs/robustness.md).
     single_support_zmp_margin: float = 0.01  # [m]
     single_support_min: float = 0.45  # [s]
     single_support_max: float = 0.8  # [s]
@@ -128,22 +151,10 @@ class GaitParameters:
     swing_phase_min: float = 0.2  # [s]
     foot_kp: float = 400.0  # [1/s²]
     foot_kd: float = 40.0  # [1/s]
-    # The forward swing is softer than the lift: a PD step demands kp·Δx at once (0.4 m at
-    # kp = 400: 160 m/s²) and the swing leg's reaction then moves the CM (docs/walking.md).
     foot_x_kp: float = 100.0  # [1/s²]
     foot_x_kd: float = 20.0  # [1/s]
-    # How far past the new footprint the forward swing's setpoint may aim, in [0,
-    # step_length]: on the biped the sole lags its law for the first 0.15 s after lift-off
-    # (BipedConfig.swing_ramp, which removes the CM kick), and the dispatcher makes that up
-    # by aiming further; with the setpoint only up to the footprint, the foot's goal
-    # margins were 0.5–0.8 mm and --fire earliest aborted (docs/walking.md).
     foot_x_reach: float = 0.06  # [m]
     control_period: float = 0.01  # [s]
-    # The lift-off regions are wide (docs/walking.md): at ±1 cm each, a 4 N·s lateral
-    # push or a model error left the double-support CM 0.3-4 mm outside them, and 14 % of
-    # the pushed ten-step walks on the biped aborted (docs/robustness.md). The capture
-    # point keeps 5 mm of a foot's 25 mm ZMP range in reserve: at the full range,
-    # earliest firing lifts off at the region's edge, where the swing has no time left.
     cm_position_tolerance: float = 0.03  # [m]
     capture_point_tolerance: float = 0.02  # [m]
     rest_position_tolerance: float = 0.01  # [m]

@@ -1,6 +1,6 @@
 """Kick generator: a walk to a rolling ball and a kick timed to its arrival (QSP).
 
-The plan is :func:`chekhov_compile.gait.generate_gait`'s walk of ``steps + 1`` steps whose
+The plan is the walk of :class:`chekhov_compile.gait.Walk` with ``steps + 1`` steps whose
 last step is a kick: the swing foot is lifted (``lift_off_K`` to ``apex_K``, its forward
 position held), swung forward fast through the kick point (``apex_K`` to ``kick``, a
 foot-x activity whose goal is at the contact position with a forward velocity of at least
@@ -26,6 +26,11 @@ The ``kick`` event is where the foot reaches the contact position: the ball's ce
 then ``plate reach + ball radius`` (0.13 + 0.11 m) ahead of the sole centre, at the sole's
 lateral position (the run's ``--ball-arrival`` puts the kick point there,
 ``chekhov_run.wiring``).
+
+:func:`kick_plan` assembles the walk's parts (its events, systems, steps and the kick
+step's CM activities and supports) with the kick's (:func:`kick_activities`,
+:func:`kick_constraints`) into one :class:`~chekhov_compile.plan.Plan` model, written once
+by :func:`chekhov_compile.plan.writing.plan_yaml`.
 """
 
 from __future__ import annotations
@@ -72,35 +77,38 @@ class KickParameters:
     """Parameters of the kick step and the ball's window; the defaults fit our biped.
 
     Every field is an option of ``qsp-compile gait --kick`` (underscores become dashes).
+    Why the defaults are what they are, with the measurements behind them: docs/kick.md,
+    "The plan".
 
     Attributes:
-        kick_speed: least forward speed of the foot at the contact position [m/s].
-        kick_speed_max: largest forward speed of the foot there [m/s].
-        kick_velocity_setpoint: largest velocity setpoint of the fast swing [m/s].
+        kick_speed: least forward speed of the foot at the contact position [m/s];
+            default 1.5.
+        kick_speed_max: largest forward speed of the foot there [m/s]; default 2.5.
+        kick_velocity_setpoint: largest velocity setpoint of the fast swing [m/s];
+            default 2.5.
         contact_offset: where the sole centre meets the ball, ahead of the stance foot's
-            sole centre [m] (0: passing it, at the swing's fastest).
-        kick_position_tolerance: half-width in position of the kick's goal [m].
+            sole centre [m] (0: passing it, at the swing's fastest); default 0.
+        kick_position_tolerance: half-width in position of the kick's goal [m];
+            default 0.02.
         follow_overshoot: how far past the footprint the braking swing's position
-            setpoint may go [m] (a PD aimed past it brakes the foot in time).
-        lift_min: shortest lift of the kicking foot (lift-off to apex) [s].
-        lift_max: longest lift [s].
-        kick_min: shortest fast swing (apex to kick) [s].
-        kick_max: longest fast swing [s].
-        follow_min: shortest braking and setting down (kick to touchdown) [s].
-        follow_max: longest braking and setting down [s].
-        kick_tolerance: largest |t(kick) − t(ball_arrives)| [s].
-        arrival_window: half-width of the ball's arrival window, a fraction of the
-            nominal time of the kick.
-        lead: how long before its arrival the plant predicts the ball [s].
-        accuracy: the prediction's worst error [s].
+            setpoint may go [m] (a PD aimed past it brakes the foot in time); default 0.1.
+        lift_min: shortest lift of the kicking foot (lift-off to apex) [s]; default 0.2.
+        lift_max: longest lift [s]; default 0.4.
+        kick_min: shortest fast swing (apex to kick) [s]; default 0.1.
+        kick_max: longest fast swing [s]; default 0.2.
+        follow_min: shortest braking and setting down (kick to touchdown) [s];
+            default 0.2.
+        follow_max: longest braking and setting down [s]; default 0.4.
+        kick_tolerance: largest |t(kick) − t(ball_arrives)| [s]; default 0.02.
+        arrival_window: half-width of the ball's arrival window [1], a fraction of the
+            nominal time of the kick, in (0, 1); default 0.16.
+        lead: how long before its arrival the plant predicts the ball [s]; default 2.3.
+        accuracy: the prediction's worst error [s], at most lead; default 0.01.
         impact_allowance: what the ball's impact may do to the kicking foot in the few ms
             before the kick's tick [m/s]: take this much of its forward speed and give it
-            this much vertical speed. The kick's goal reaches down to ``kick_speed −
-            impact_allowance`` and the carried foot's vertical velocity goal widens by it.
-            Measured on the biped: a ball path 3–16 mm short of the kick point meets the
-            plate up to 8 ms before the kick's tick, and the foot loses 0.26–0.45 m/s and
-            gains 0.25–0.35 m/s upwards; with no allowance 31 of 100 kicks then aborted at
-            the kick (docs/kick.md).
+            this much vertical speed; in [0, kick_speed); default 0.5. The kick's goal
+            reaches down to ``kick_speed − impact_allowance`` and the carried foot's
+            vertical velocity goal widens by it.
     """
 
     kick_speed: float = 1.5  # [m/s]

@@ -200,6 +200,23 @@ def test_parameters_are_cli_friendly_and_documented() -> None:
             assert re.search(rf"^\s+{field.name}: [^\n]*\[[^\]]+\]", doc, re.MULTILINE), field.name
 
 
+def documented_defaults(doc: str) -> dict[str, float | None]:
+    """Return the default each ``Attributes:`` entry of ``doc`` states (``default X``)."""
+    entries = re.split(r"\n {8}(?=[a-z_]+: )", doc.split("Attributes:", 1)[1])
+    found: dict[str, float | None] = {}
+    for entry in entries[1:]:
+        name, _, text = entry.partition(": ")
+        stated = re.search(r"default (-?[0-9]+(?:\.[0-9]+)?)", " ".join(text.split()))
+        found[name] = float(stated.group(1)) if stated else None
+    return found
+
+
+def test_docstring_defaults_are_the_fields_defaults() -> None:
+    stated = documented_defaults(GaitParameters.__doc__ or "")
+    actual = {f.name: f.default for f in dataclasses.fields(GaitParameters)}
+    assert stated == actual
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [

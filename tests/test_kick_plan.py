@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 from conftest import CompiledPlans
+from test_gait import documented_defaults
 from typer.testing import CliRunner
 
 from chekhov_compile.check import check_artifact
@@ -33,6 +35,12 @@ def test_committed_plan_is_the_generators_output() -> None:
         f"plans/{NAME}.yaml is not what the kick generator writes; regenerate it with: {command}"
     )
     assert command in committed.splitlines()[1]
+
+
+def test_docstring_defaults_are_the_fields_defaults() -> None:
+    stated = documented_defaults(KickParameters.__doc__ or "")
+    actual = {f.name: f.default for f in dataclasses.fields(KickParameters)}
+    assert stated == actual
 
 
 def test_generation_is_deterministic() -> None:
