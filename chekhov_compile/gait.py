@@ -42,7 +42,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
@@ -52,7 +51,6 @@ from chekhov_compile.plan import (
     Constraint,
     Name,
     PolygonRegion,
-    Region,
     SetpointLimits,
     System,
 )
@@ -454,44 +452,6 @@ def _capturable_region(
     return _polygon([(y, omega * (x - y)) for y, x in corners])
 
 
-def activity(
-    name: str,
-    system: str,
-    start: str,
-    finish: str,
-    limits: SetpointLimits,
-    goal: Region,
-    init: Region | None = None,
-    next_activity: str | None = None,
-) -> Activity:
-    """Return an activity; ``init`` and ``next`` are given only when not None.
-
-    Args:
-        name: the activity's name.
-        system: the system it drives.
-        start: the event it starts at.
-        finish: the event it finishes at.
-        limits: its setpoint limits.
-        goal: the region to reach at ``finish``.
-        init: the region at ``start``; None: the predecessor's goal.
-        next_activity: its successor on the same system; None: none.
-    """
-    optional: dict[str, Any] = {}
-    if init is not None:
-        optional["init"] = init
-    if next_activity is not None:
-        optional["next"] = next_activity
-    return Activity(
-        name=name,
-        system=system,
-        start=start,
-        finish=finish,
-        setpoint_limits=limits,
-        goal=goal,
-        **optional,
-    )
-
-
 def between(
     earlier: str, later: str, lo: float, hi: float, note: str | None = None
 ) -> Noted[Constraint]:
@@ -615,13 +575,13 @@ class Walk:
             "y": (self.feet.y_right - half_y, self.feet.y_left + half_y),
         }
         shifts = [
-            activity(
-                f"shift_cm_{axis}",
-                f"cm_{axis}",
-                "start",
-                lift_off(1),
-                setpoints(base[axis]),
-                self._handover(axis, 0),
+            Activity(
+                name=f"shift_cm_{axis}",
+                system=f"cm_{axis}",
+                start="start",
+                finish=lift_off(1),
+                setpoint_limits=setpoints(base[axis]),
+                goal=self._handover(axis, 0),
                 init=self._rest(0.0),
             )
             for axis in ("y", "x")
@@ -648,23 +608,23 @@ class Walk:
             capturable = _capturable_region((lo_foot, hi_foot), ds_phase.zmp_box, p.omega)
             ds_goal = self._rest(ds_phase.zmp) if last else self._handover(axis, ds + 1)
             out += [
-                activity(
-                    f"single_{k}_cm_{axis}",
-                    f"cm_{axis}",
-                    lift_off(k),
-                    touchdown(k),
-                    setpoints(ss_phase.zmp_box),
-                    capturable,
+                Activity(
+                    name=f"single_{k}_cm_{axis}",
+                    system=f"cm_{axis}",
+                    start=lift_off(k),
+                    finish=touchdown(k),
+                    setpoint_limits=setpoints(ss_phase.zmp_box),
+                    goal=capturable,
                     init=self._handover(axis, ss),
-                    next_activity=f"double_{k}_cm_{axis}",
+                    next=f"double_{k}_cm_{axis}",
                 ),
-                activity(
-                    f"double_{k}_cm_{axis}",
-                    f"cm_{axis}",
-                    touchdown(k),
-                    "stop" if last else lift_off(k + 1),
-                    setpoints(ds_phase.zmp_box),
-                    ds_goal,
+                Activity(
+                    name=f"double_{k}_cm_{axis}",
+                    system=f"cm_{axis}",
+                    start=touchdown(k),
+                    finish="stop" if last else lift_off(k + 1),
+                    setpoint_limits=setpoints(ds_phase.zmp_box),
+                    goal=ds_goal,
                 ),
             ]
         return out
@@ -684,32 +644,32 @@ class Walk:
         h, sink = p.swing_height, p.landing_velocity
         z_limits = setpoints((0.0, h + tp))
         return [
-            activity(
-                f"swing_{k}_x",
-                f"{swing}_foot_x",
-                lift_off(k),
-                touchdown(k),
-                setpoints((x0, x1 + p.foot_x_reach)),
-                box((x1 - tp, x1 + tp), (-tv, tv)),
+            Activity(
+                name=f"swing_{k}_x",
+                system=f"{swing}_foot_x",
+                start=lift_off(k),
+                finish=touchdown(k),
+                setpoint_limits=setpoints((x0, x1 + p.foot_x_reach)),
+                goal=box((x1 - tp, x1 + tp), (-tv, tv)),
                 init=box((x0 - tp, x0 + tp), (-tv, tv)),
             ),
-            activity(
-                f"lift_{k}",
-                f"{swing}_foot_z",
-                lift_off(k),
-                f"apex_{k}",
-                z_limits,
-                box((h - tp, h + tp), (-tv, tv)),
+            Activity(
+                name=f"lift_{k}",
+                system=f"{swing}_foot_z",
+                start=lift_off(k),
+                finish=f"apex_{k}",
+                setpoint_limits=z_limits,
+                goal=box((h - tp, h + tp), (-tv, tv)),
                 init=box((-tp / 2, tp / 2), (-tv, tv)),
-                next_activity=f"lower_{k}",
+                next=f"lower_{k}",
             ),
-            activity(
-                f"lower_{k}",
-                f"{swing}_foot_z",
-                f"apex_{k}",
-                touchdown(k),
-                z_limits,
-                box((-tp / 2, tp / 2), (-tv - sink, tv - sink)),
+            Activity(
+                name=f"lower_{k}",
+                system=f"{swing}_foot_z",
+                start=f"apex_{k}",
+                finish=touchdown(k),
+                setpoint_limits=z_limits,
+                goal=box((-tp / 2, tp / 2), (-tv - sink, tv - sink)),
             ),
         ]
 

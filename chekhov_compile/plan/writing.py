@@ -5,7 +5,8 @@ committed plans are written: the top-level fields as a block mapping, ``events``
 flow list (cut into lines as :attr:`Comments.event_lines` says), ``systems`` one flow
 mapping a line, ``activities`` as block mappings whose values are flow collections, and
 ``constraints`` one flow mapping a line. It writes the fields the model was given
-(``exclude_unset``), in the models' field order, floats as ``repr`` writes them (the
+and are not None (``exclude_unset``, ``exclude_none``: None is every optional field's
+default), in the models' field order, floats as ``repr`` writes them (the
 shortest text that reads back to the same float), and strings plain unless that would read
 back as something else. :func:`chekhov_compile.plan.loading.parse_plan` reads the text
 back to an equal model.
@@ -174,7 +175,7 @@ def plan_yaml(plan: Plan, comments: Comments = Comments()) -> str:
         The text, ending with a newline; :func:`~chekhov_compile.plan.loading.parse_plan`
         reads it back to a plan equal to ``plan``.
     """
-    data = plan.model_dump(by_alias=True, exclude_unset=True)
+    data = plan.model_dump(by_alias=True, exclude_unset=True, exclude_none=True)
     lines = [f"# {line}" for line in comments.header]
     for key, value in data.items():
         note = comments.after.get((key,))
