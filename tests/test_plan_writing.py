@@ -5,11 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
+from chekhov_compile.cli import app
 from chekhov_compile.gait import GaitParameters, gait_plan
 from chekhov_compile.kick import KickParameters, kick_plan
 from chekhov_compile.plan import Plan, load_plan, parse_plan
-from chekhov_compile.plan.writing import Comments, plan_yaml
+from chekhov_compile.plan.writing import CommentedPlan, Comments, plan_yaml
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 
@@ -64,6 +66,29 @@ def test_a_written_kick_reads_back_to_its_model(case: str) -> None:
     assert back == built.plan
     ball = next(c for c in back.constraints if c.contingent)
     assert ball.observation is not None and ball.observation.lead == kick.lead
+
+
+@pytest.mark.parametrize(
+    ("options", "built"),
+    [
+        (["--steps", "4"], gait_plan(GaitParameters(steps=4), "walk")),
+        (
+            ["--steps", "3", "--foot-length", "0.22", "--swing-height", "0.06"],
+            gait_plan(GaitParameters(steps=3, foot_length=0.22, swing_height=0.06), "walk"),
+        ),
+        (["--steps", "2", "--kick"], kick_plan(GaitParameters(steps=2), KickParameters(), "walk")),
+    ],
+    ids=["gait4", "gait3", "gaitkick"],
+)
+def test_the_file_the_cli_writes_loads_back_to_the_model(
+    tmp_path: Path, options: list[str], built: CommentedPlan
+) -> None:
+    out = tmp_path / "plan.yaml"
+    result = CliRunner().invoke(app, ["gait", *options, "--name", "walk", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    document = load_plan(out)
+    assert document.plan == built.plan
+    assert document.text == built.yaml()
 
 
 @pytest.mark.parametrize("path", sorted(PLANS.glob("*.yaml")), ids=lambda p: p.stem)

@@ -5,7 +5,9 @@ with the position of every node), :mod:`.models` (the pydantic models, with
 :mod:`.convex` for polygon regions and :mod:`.limits` for sizes), :mod:`.references`
 (names and references), :mod:`.messages` (pydantic errors in our words, via
 :mod:`.text`), :mod:`.causes` (one likely cause said before the many problems it
-explains) and :mod:`.loading` (file → :class:`PlanDocument`). :mod:`.schema` writes
+explains) and :mod:`.loading` (file → :class:`PlanDocument`). :mod:`.writing` goes the other way, a
+model (and its comments) → YAML text, for the plans the generators build
+(:mod:`chekhov_compile.gait`, :mod:`chekhov_compile.kick`). :mod:`.schema` writes
 the JSON Schema (``python -m chekhov_compile.plan.schema OUTPUT.json``).
 """
 
