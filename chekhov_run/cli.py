@@ -18,15 +18,13 @@ from chekhov_run.dispatch.summary import describe
 from chekhov_run.exceptions import ChekhovRunError, DispatchError
 from chekhov_run.io.artifact import load
 from chekhov_run.io.runlog import summarize, write_log, write_report
-from chekhov_run.plants.base import Plant
+from chekhov_run.plants.base import Legged
+from chekhov_run.plants.registry import PlantOptions, build, preset
 from chekhov_run.plants.world import arrivals_of
 from chekhov_run.wiring import (
-    build_ball_plant,
-    build_plant,
-    default_config,
     describe_ball,
     finish_run,
-    schedule_biped_pushes,
+    schedule_pushes,
     write_ball_report,
 )
 
@@ -97,10 +95,13 @@ VIDEO_FPS = 25.0  # [1/s] frames per simulated second of --video
 
 
 def dispatch_config(
-    plant: PlantKind, fire: FireRule, resolve: ResolveRule, retime: bool
+    plant: str, fire: FireRule, resolve: ResolveRule, retime: bool
 ) -> DispatchConfig:
-    """Return the dispatcher options of ``qcp-run run`` (``--fire auto``: the plant's preset)."""
-    config = default_config(plant.value)
+    """Return the dispatcher options of ``qcp-run run`` (``--fire auto``: the plant's preset).
+
+    ``plant``: the registry's name (:mod:`chekhov_run.plants.registry`).
+    """
+    config = preset(plant)
     if fire is not FireRule.auto:
         config = config.but(fire="greedy" if fire is FireRule.earliest else "target")
     return config.but(resolve=resolve.value, retime=retime)
@@ -223,27 +224,17 @@ def run_command(
                 f"--push names {', '.join(unknown)}, not a system of the plan; its systems: "
                 + ", ".join(systems)
             )
-        ball = None
-        the_plant: Plant
-        if ball_arrival is not None:
-            ball = build_ball_plant(qcp, seed, ball_arrival)
-            the_plant, origin = ball.plant, ball.origin
-        else:
-            if qcp.contingent and plant is PlantKind.biped:
-                events = ", ".join(link.to_event for link in qcp.contingent)
-                raise DispatchError(
-                    f"plan {qcp.plan_name!r} waits for the world's event(s) {events}; on the "
-                    "biped only a kick plan's ball is simulated: pass --ball-arrival T"
-                )
-            the_plant, origin = build_plant(plant.value, qcp, seed, arrivals)
+        name = "ball" if ball_arrival is not None else plant.value
+        built = build(name, qcp, seed, PlantOptions(arrivals=arrivals, ball_arrival=ball_arrival))
+        the_plant, ball = built.plant, built.world
         dispatcher = Dispatcher(
-            qcp, the_plant, dispatch_config(plant, fire, resolve, retime), origin=origin
+            qcp, the_plant, dispatch_config(name, fire, resolve, retime), origin=built.origin
         )
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    if plant is PlantKind.biped:
-        schedule_biped_pushes(the_plant, jumps)
+    if isinstance(the_plant, Legged):
+        schedule_pushes(the_plant, jumps)
         dispatcher.disturbances.extend(jumps)
         jumps = []
     if video is not None:
@@ -264,7 +255,7 @@ def run_command(
             write_log(log, result, dispatcher.trace())
         if report is not None:
             if ball is not None:
-                write_ball_report(report, result, ball.world)
+                write_ball_report(report, result, ball)
             else:
                 write_report(report, result)
     except OSError as exc:
@@ -272,7 +263,7 @@ def run_command(
         raise typer.Exit(EXIT_BAD_INPUT) from None
     typer.echo(summarize(result))
     if ball is not None:
-        typer.echo(describe_ball(ball.world))
+        typer.echo(describe_ball(ball))
     if not result.succeeded:
         raise typer.Exit(EXIT_ABORTED)
 

@@ -1,32 +1,41 @@
-"""Plant wiring: the plant a run asks for, its plan origin, start states, pushes, options.
+"""Run set-up shared by the CLI, ``make demo`` (through the CLI), the campaigns and the tests.
 
-The CLI (``qcp-run run``), ``make demo`` (through the CLI), the campaign and the tests
-all set runs up through these functions, so a run on the biped means one thing.
+What a run does around the dispatcher, whatever its plant: deliver its pushes on a
+legged plant (:func:`schedule_pushes`), run the recovery after an abort and fill the
+report's fall fields (:func:`finish_run`), report the ball of a kick run
+(:func:`write_ball_report`, :func:`describe_ball`). The plants themselves, by name, with
+their presets, are :mod:`chekhov_run.plants.registry`; its names used to live here and
+are re-exported (``build_plant``, ``default_config``, ``build_ball_plant``, ...).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-import numpy as np
-
-from chekhov_run.core.geometry import halfplanes
-from chekhov_run.dispatch.config import PRESETS, DispatchConfig
+from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.dispatch.records import RunReport
-from chekhov_run.exceptions import DispatchError
-from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
+from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.io.atomic import atomic_output
-from chekhov_run.plants.base import Plant
+from chekhov_run.plants.base import Legged, Plant, Push
 from chekhov_run.plants.biped.support import LANDING_DEPTH, biped_origin
+from chekhov_run.plants.registry import (
+    KICK_EVENT,
+    BallRun,
+    PlantOptions,
+    build,
+    initial_states,
+    kick_of,
+    preset,
+)
+from chekhov_run.plants.registry import build_ball_biped as build_ball_plant
 
 if TYPE_CHECKING:
-    from chekhov_run.plants.biped.ball import BallBipedPlant, BallWorld
-    from chekhov_run.plants.biped.model_errors import ModelError
+    from chekhov_run.plants.biped.ball import BallWorld
     from chekhov_run.plants.biped.recovery import OnAbort
 
 __all__ = [
@@ -45,66 +54,23 @@ __all__ = [
     "finish_run",
     "initial_states",
     "schedule_biped_pushes",
+    "schedule_pushes",
     "write_ball_report",
 ]
 
-#: The plants a run can drive: exact SISO channels, or the MuJoCo biped.
+#: The plants ``qcp-run run --plant`` names: exact SISO channels, or the MuJoCo biped
+#: (the ball's biped is ``--plant biped --ball-arrival T``).
 PlantKind = Literal["ideal", "biped"]
 PLANTS: tuple[PlantKind, ...] = ("ideal", "biped")
 
 
 def default_config(kind: str) -> DispatchConfig:
-    """Return the dispatcher preset of a plant: ``biped`` (target firing) on the biped, else greedy.
+    """Return the dispatcher preset of plant ``kind`` (:func:`chekhov_run.plants.registry.preset`).
 
-    On the biped a state that has just crossed into its goal hands its successor a state
-    on a section's edge, which the real plant's handover does not survive.
+    Raises:
+        DispatchError: an unknown plant.
     """
-    return PRESETS["biped"] if kind == "biped" else PRESETS["greedy"]
-
-
-def initial_states(
-    qcp: QualitativeControlPlan, seed: int | None = None
-) -> dict[str, tuple[float, float]]:
-    """Return a start state per system inside its first activity's init region.
-
-    The centre (vertex mean) of the region, or with ``seed`` a point drawn uniformly in
-    it (seeded rejection sampling in its bounding box). A system whose first activity has
-    no init region starts at rest at 0. A system whose first activity starts after the
-    plan's start is idle until then (the ideal plant integrates it freely), so it starts
-    at rest, at the region's centre position, when that is inside the region.
-
-    Args:
-        qcp: the plan.
-        seed: seed of the draw; None for the centres.
-
-    Returns:
-        ``(y [m], y' [m/s])`` per system.
-    """
-    rng = np.random.default_rng(seed) if seed is not None else None
-    first: dict[str, ActivityPlan] = {}
-    for a in qcp.activities.values():
-        if a.predecessor is None and a.system not in first:
-            first[a.system] = a
-    out: dict[str, tuple[float, float]] = {}
-    for system, a in first.items():
-        if a.init is None or len(a.init) < 3:
-            out[system] = (0.0, 0.0)
-            continue
-        point = a.init.mean(axis=0)
-        normals, offsets = halfplanes(a.init)
-        if a.start != qcp.events[0]:
-            still = np.array([point[0], 0.0])
-            if np.all(normals @ still <= offsets + 1e-12):
-                point = still
-        elif rng is not None:
-            lo, hi = a.init.min(axis=0), a.init.max(axis=0)
-            for _ in range(1000):
-                candidate = rng.uniform(lo, hi)
-                if np.all(normals @ candidate <= offsets):
-                    point = candidate
-                    break
-        out[system] = (float(point[0]), float(point[1]))
-    return out
+    return preset(kind)
 
 
 def build_plant(
@@ -113,127 +79,15 @@ def build_plant(
     seed: int | None,
     arrivals: Mapping[str, float] | None = None,
 ) -> tuple[Plant, dict[str, float]]:
-    """Return the plant and the plant position of each system's plan origin [m].
+    """Return plant ``kind`` and the plant position of each system's plan origin [m].
 
-    The ideal plant has one channel per plan system, started inside the init regions
-    (their centres, or a seeded draw), and plays the world of a plan with contingent
-    events: each comes ``arrivals[event]`` [s] after its link's activation, or in the
-    middle of the link's window when not given, predicted as the plan expects
-    (:func:`chekhov_run.plants.world.scripts_for`). The biped starts standing (with a seed: joint
-    offsets of 2 mrad standard deviation, seeded); CM channels are
-    measured from the midpoint of the standing soles, foot channels from that foot's
-    standing position (the walking plans' convention, ``docs/walking.md``).
+    :func:`chekhov_run.plants.registry.build` with the ideal plant's ``arrivals``.
 
     Raises:
-        DispatchError: an unknown plant kind.
+        DispatchError: an unknown plant, arrivals for a plant without contingent scripts.
     """
-    if kind == "ideal":
-        from chekhov_run.plants.ideal import IdealPlant
-        from chekhov_run.plants.world import scripts_for
-
-        world = scripts_for(qcp, arrivals or {})
-        return IdealPlant(initial_states(qcp, seed), contingent=world), {}
-    if arrivals:
-        raise DispatchError(
-            "contingent arrivals are played by the ideal plant only; on the biped the "
-            "ball's arrival is --ball-arrival"
-        )
-    if kind == "biped":
-        # MuJoCo is imported only when the biped is asked for.
-        from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
-
-        config = BipedConfig(seed=seed or 0, init_noise=0.0 if seed is None else 0.002)
-        plant = BipedPlant(config)
-        return plant, biped_origin(plant)
-    raise DispatchError(f"unknown plant {kind!r}; available: ideal, biped")
-
-
-#: The event a kick plan's fast swing finishes at (``chekhov_compile.kick``).
-KICK_EVENT = "kick"
-
-
-def kick_of(qcp: QualitativeControlPlan) -> tuple[str, float]:
-    """Return the kicking foot and where its sole meets the ball [m, plan coordinates].
-
-    The kick is the activity on a ``<foot>_foot_x`` system finishing at :data:`KICK_EVENT`
-    (``kick_K_x`` in ``plans/walk-and-kick.yaml``); the contact is its goal's centre.
-
-    Raises:
-        DispatchError: the plan has no such activity.
-    """
-    for a in qcp.activities.values():
-        if a.finish == KICK_EVENT and a.system.endswith("_foot_x"):
-            foot = a.system.split("_")[0]
-            return foot, float(a.goal[:, 0].min() + a.goal[:, 0].max()) / 2
-    raise DispatchError(
-        f"plan {qcp.plan_name!r} has no kick: --ball-arrival needs an activity on a "
-        f"<foot>_foot_x system finishing at event {KICK_EVENT!r} (qsp-compile gait --kick)"
-    )
-
-
-@dataclass(frozen=True)
-class BallRun:
-    """A biped run with the ball: the plant, its plan origin, the ball's world.
-
-    Attributes:
-        plant: the biped in the ball's scene.
-        origin: the plant position of each system's plan origin [m].
-        world: the ball's observer (its report after the run).
-    """
-
-    plant: BallBipedPlant
-    origin: dict[str, float]
-    world: BallWorld
-
-
-def build_ball_plant(
-    qcp: QualitativeControlPlan,
-    seed: int | None,
-    arrival: float,
-    observation_noise: float = 0.0,
-    lateral_offset: float = 0.0,
-    approach: Literal["side", "ahead"] = "side",
-    model_error: ModelError | None = None,
-) -> BallRun:
-    """Return the biped with a ball that reaches the plan's kick point at ``arrival`` [s].
-
-    The biped is :func:`build_plant`'s (with a seed: the same joint offsets); the ball
-    rolls in from the side (``chekhov_run.plants.biped.ball``) to the kick point of the plan's
-    kick (:func:`kick_of`) and is reported as the plan's contingent event
-    ``ball_arrives``, with its predictions.
-
-    Args:
-        qcp: the plan (a kick plan).
-        seed: the biped's seed (joint offsets), None for none.
-        arrival: when the ball's centre crosses the kick point's plane [s] after the start.
-        observation_noise: standard deviation of the measured ball position [m].
-        lateral_offset: the ball's path offset from the kick point [m].
-        approach: the ball rolls in from the robot's right (``side``) or at it (``ahead``).
-        model_error: the simulated robot's model error (``BipedConfig.model_error``), None
-            for the nominal robot.
-
-    Raises:
-        DispatchError: the plan has no kick.
-        PlantError: a bad arrival or noise.
-    """
-    from chekhov_run.plants.biped.ball import BallBipedPlant, BallConfig, build_scene, kick_point_of
-    from chekhov_run.plants.biped.plant import BipedConfig
-
-    foot, contact = kick_of(qcp)
-    ball = BallConfig(
-        arrival=arrival,
-        kick_point=kick_point_of(foot, contact),
-        lateral_offset=lateral_offset,
-        observation_noise=observation_noise,
-        seed=seed or 0,
-        approach=approach,
-    )
-    scene = build_scene(ball, kick_foot=foot)
-    config = BipedConfig(
-        seed=seed or 0, init_noise=0.0 if seed is None else 0.002, model_error=model_error
-    )
-    plant = BallBipedPlant(scene, config)
-    return BallRun(plant, biped_origin(plant), plant.world)
+    built = build(kind, qcp, seed, PlantOptions(arrivals=arrivals or {}))
+    return built.plant, built.origin
 
 
 def write_ball_report(path: str | Path, report: RunReport, world: BallWorld) -> None:
@@ -267,23 +121,30 @@ def describe_ball(world: BallWorld) -> str:
 PUSH_DURATION = 0.1  # [s] of a biped push
 
 
-def schedule_biped_pushes(plant: Plant, jumps: Sequence[StateJump]) -> None:
-    """Deliver CM velocity jumps on the biped as pelvis pushes.
+def schedule_pushes(plant: Legged, jumps: Sequence[StateJump]) -> None:
+    """Deliver CM velocity jumps on a legged plant as pelvis pushes.
 
     A jump of ``dyd`` [m/s] on ``cm_x``/``cm_y`` at ``time`` becomes a horizontal force
-    ``m·dyd / 0.1 s`` [N] on the pelvis origin for 0.1 s from ``time``: the same impulse,
-    spread over 0.1 s (the whole-body controller reacts meanwhile, so the CM velocity
-    changes by less than ``dyd``).
+    ``m·dyd / 0.1 s`` [N] on the pelvis origin (where it is now) for 0.1 s from ``time``:
+    the same impulse, spread over 0.1 s (the whole-body controller reacts meanwhile, so
+    the CM velocity changes by less than ``dyd``).
     """
-    from chekhov_run.plants.base import Push
-    from chekhov_run.plants.biped.plant import BipedPlant
-
-    assert isinstance(plant, BipedPlant)
-    pelvis = plant.data.xpos[plant.model.body("pelvis").id].copy()
+    pelvis = plant.body_position("pelvis")
     for j in jumps:
         force = [0.0, 0.0, 0.0]
-        force["xy".index(j.system[-1])] = plant.index.mass * j.dyd / PUSH_DURATION
+        force["xy".index(j.system[-1])] = plant.mass * j.dyd / PUSH_DURATION
         plant.push(Push.of(force, pelvis, PUSH_DURATION, start=j.time))
+
+
+def schedule_biped_pushes(plant: Plant, jumps: Sequence[StateJump]) -> None:
+    """:func:`schedule_pushes` on a plant that must be legged (the biped).
+
+    Raises:
+        TypeError: the plant has no feet to push.
+    """
+    if not isinstance(plant, Legged):
+        raise TypeError(f"pushes need a legged plant; got {type(plant).__name__}")
+    schedule_pushes(plant, jumps)
 
 
 def finish_run(

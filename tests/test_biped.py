@@ -7,7 +7,7 @@ import pytest
 from protocols import assert_implements
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants import ChannelState, Plant, Push
+from chekhov_run.plants import ChannelState, Legged, Plant, Push
 from chekhov_run.plants.biped.plant import CHANNELS, BipedConfig, BipedPlant
 from chekhov_run.plants.biped.wbc import rotation_error
 from chekhov_run.testing import scenarios
@@ -19,8 +19,20 @@ def plant() -> BipedPlant:
     return BipedPlant()
 
 
-def test_biped_is_a_plant(plant: BipedPlant) -> None:
+def test_biped_is_a_plant_with_feet(plant: BipedPlant) -> None:
     assert_implements(BipedPlant, Plant)
+    assert_implements(BipedPlant, Legged, plant)
+    assert isinstance(plant, Legged)
+
+
+def test_the_pelvis_push_point_is_where_the_pelvis_is(plant: BipedPlant) -> None:
+    pelvis = plant.body_position("pelvis")
+    assert pelvis[2] == pytest.approx(0.861, abs=0.01)  # standing: docs/biped.md
+    pelvis[2] = 0.0  # a copy
+    assert plant.body_position("pelvis")[2] > 0.8
+    assert plant.mass == pytest.approx(40.0, abs=0.5)
+    with pytest.raises(PlantError, match=r"^unknown body 'tail'$"):
+        plant.body_position("tail")
     assert plant.channels == CHANNELS
     assert plant.support == "double"
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from protocols import assert_implements
+from protocols import assert_implements, lacks
 
-from chekhov_run.plants import Gains, Plant, Push
+from chekhov_run.plants import Gains, Legged, Plant
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.testing.harness import ChannelDrive, measure_tracking
 
@@ -15,8 +15,20 @@ def _plant() -> IdealPlant:
     return IdealPlant({"cm_x": (0.0, 0.0), "cm_y": (0.0, 0.0)}, {"cm_y": Gains(-13.35, 0.0)})
 
 
-def test_ideal_plant_is_a_plant() -> None:
+def test_ideal_plant_is_a_plant_without_feet() -> None:
     assert_implements(IdealPlant, Plant)
+    assert not isinstance(_plant(), Legged)
+    # set_support it has (it records the support modes the foot channels imply).
+    assert lacks(IdealPlant, Legged) == [
+        "body_position",
+        "fall_time",
+        "lipm_kp",
+        "mass",
+        "push",
+        "set_least_corner_force",
+        "support",
+        "zmp",
+    ]
 
 
 def test_a_plant_whose_method_takes_other_parameters_is_not_a_plant() -> None:
@@ -53,10 +65,3 @@ def test_lipm_diverges_exactly_as_cosh() -> None:
     plant.advance(0.5)
     omega = np.sqrt(13.35)
     assert plant.state("cm_y").y == pytest.approx(0.01 * np.cosh(omega * 0.5), rel=1e-12)
-    assert plant.zmp()[1] == pytest.approx(0.0, abs=1e-3)
-
-
-def test_push_is_an_impulse_on_the_cm() -> None:
-    plant = _plant()
-    plant.push(Push.of([0.0, 40.0, 0.0], [0.0, 0.0, 1.0], 0.1))
-    assert plant.state("cm_y").yd == pytest.approx(0.1)

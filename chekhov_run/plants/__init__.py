@@ -1,14 +1,17 @@
-"""Plants the dispatcher drives: the channel interface, and the MuJoCo biped behind it.
+"""Plants the dispatcher drives: the interfaces, the ideal plant, the registry by name.
 
 Only :mod:`chekhov_run.plants.base` is imported here, so that the dispatcher can use the
-interface without importing MuJoCo; the biped lives in :mod:`chekhov_run.plants.biped.plant`.
+interface without importing MuJoCo; the biped lives in :mod:`chekhov_run.plants.biped.plant`,
+the plants by name in :mod:`chekhov_run.plants.registry`.
 """
 
 from chekhov_run.plants.base import (
     SUPPORTS,
     ChannelCommand,
     ChannelState,
+    EventListener,
     Gains,
+    Legged,
     ObservedEvent,
     Plant,
     Push,
@@ -19,7 +22,9 @@ __all__ = [
     "SUPPORTS",
     "ChannelCommand",
     "ChannelState",
+    "EventListener",
     "Gains",
+    "Legged",
     "ObservedEvent",
     "Plant",
     "Push",

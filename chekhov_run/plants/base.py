@@ -1,4 +1,4 @@
-"""The channel interface every plant offers the dispatcher: SISO channels, events, pushes."""
+"""The interfaces of plants: the channels the dispatcher drives, feet, events, pushes."""
 
 from __future__ import annotations
 
@@ -177,8 +177,10 @@ class EventListener(Protocol):
 class Plant(Protocol):
     """What the dispatcher drives: a set of decoupled SISO channels advancing in time.
 
-    Both the ideal plant (exact integration of the SISO laws) and the MuJoCo biped offer
-    this interface, so the dispatcher cannot tell which one it drives.
+    Exactly what the dispatch loop uses: the ideal plant (exact integration of the SISO
+    laws) and the MuJoCo biped both offer it, so the dispatcher cannot tell which one it
+    drives. A plant with feet offers :class:`Legged` besides; one with contingent events,
+    :class:`EventListener`.
     """
 
     @property
@@ -201,10 +203,6 @@ class Plant(Protocol):
 
     def set_gains(self, channel: str, kp: float, kd: float) -> None:
         """Set a channel's gains kp [1/s²] and kd [1/s] (any sign)."""
-        ...
-
-    def set_support(self, support: Support) -> None:
-        """Command the support mode (``double``, ``left`` or ``right``)."""
         ...
 
     def set_activities(self, active: Collection[str], started: Collection[str]) -> None:
@@ -247,6 +245,47 @@ class Plant(Protocol):
 
     def advance(self, duration: float) -> list[ObservedEvent]:
         """Advance the simulated time by ``duration`` [s]; return the events observed."""
+        ...
+
+
+@runtime_checkable
+class Legged(Plant, Protocol):
+    """A plant with feet (the biped): what the recovery, pushes and falls need.
+
+    The recovery (:mod:`chekhov_run.plants.biped.recovery`) reads the support mode, sets
+    it and the least corner force and aims the CM with the LIPM's ``ω² = −lipm_kp()``;
+    a run's pushes (:func:`chekhov_run.wiring.schedule_pushes`) turn a CM velocity jump
+    ``Δċ`` into a force ``mass·Δċ / duration`` on a body at its position; a run's report
+    stamps :attr:`fall_time`.
+    """
+
+    #: When it first fell [s], None while it has not.
+    fall_time: float | None
+
+    @property
+    def support(self) -> Support:
+        """The support mode in force."""
+        ...
+
+    @property
+    def mass(self) -> float:
+        """The robot's (nominal) mass [kg]."""
+        ...
+
+    def set_support(self, support: Support) -> None:
+        """Command the support mode (``double``, ``left`` or ``right``)."""
+        ...
+
+    def lipm_kp(self) -> float:
+        """The LIPM gain ``−g / z_c`` [1/s²] (``ω² = −lipm_kp()``)."""
+        ...
+
+    def set_least_corner_force(self, newtons: float) -> None:
+        """Set the least normal force per stance sole corner [N]."""
+        ...
+
+    def body_position(self, body: str) -> np.ndarray:
+        """Return the world position of a body's origin [m], shape (3,) (a copy)."""
         ...
 
     def push(self, push: Push) -> None:

@@ -3,9 +3,9 @@
 Each channel follows ``y'' = kp (y_set − y) + kd (yd_set − y')`` with no model error:
 over an ``advance(d)`` with setpoints held, ``x(d) = Φ(d) x0 + γ(d) v``,
 ``v = kp·y_set + kd·yd_set`` (:func:`chekhov_run.core.siso.transition`). Disturbances are
-state jumps (:meth:`IdealPlant.jump`, or a push's impulse ``Δy' = F·duration/m`` on the
-CM channels). No MuJoCo, no physics limit: ``zmp()`` reports the LIPM ZMP the CM
-channels imply, ``y − y'' z_c / g``, without clipping it.
+state jumps (:meth:`IdealPlant.jump`). No MuJoCo, no feet: it is a
+:class:`~chekhov_run.plants.base.Plant`, not a :class:`~chekhov_run.plants.base.Legged`
+one (no pushes, no ZMP); it records the support mode the driven foot channels imply.
 
 Contingent events (the world's: a ball's arrival) come from a script
 (:class:`~chekhov_run.plants.world.ContingentScript` per event, ``contingent=``): the plant
@@ -28,13 +28,10 @@ from chekhov_run.plants.base import (
     ChannelState,
     Gains,
     ObservedEvent,
-    Push,
     Support,
 )
 from chekhov_run.plants.biped.support import SwingClock
 from chekhov_run.plants.world import ContingentScript, ScriptedWorld
-
-GRAVITY = 9.81  # [m/s²]
 
 
 @functools.lru_cache(maxsize=256)
@@ -52,8 +49,6 @@ class IdealPlant:
     Args:
         initial: initial state per channel, ``(y [m], y' [m/s])``.
         gains: gains per channel (default: kp = kd = 0, a free double integrator).
-        mass: mass a push's impulse acts on [kg].
-        cm_height: CM height for the implied ZMP [m].
         contingent: the script of each contingent event of the plan, by event name
             (``{"ball_arrives": ContingentScript(1.7, after="launch")}``); default none.
     """
@@ -62,8 +57,6 @@ class IdealPlant:
         self,
         initial: Mapping[str, tuple[float, float]],
         gains: Mapping[str, Gains] | None = None,
-        mass: float = 40.0,
-        cm_height: float = 0.735,
         contingent: Mapping[str, ContingentScript] | None = None,
     ) -> None:
         gains = gains or {}
@@ -72,12 +65,10 @@ class IdealPlant:
             ch: ChannelCommand(float(x[0]), 0.0, gains.get(ch, Gains(0.0, 0.0)))
             for ch, x in initial.items()
         }
-        self.mass, self.cm_height = float(mass), float(cm_height)
         self._time = 0.0
         self._support: Support = "double"
         self._clock = SwingClock()
         self._events: list[ObservedEvent] = []
-        self._pushes: list[Push] = []
         self.world = ScriptedWorld(contingent or {})
 
     @property
@@ -153,12 +144,6 @@ class IdealPlant:
         self._check(channel)
         self._x[channel] += (dy, dyd)
 
-    def push(self, push: Push) -> None:
-        """Apply a push now as the impulse ``Δy' = F·duration/m`` on ``cm_x`` / ``cm_y``."""
-        for i, ch in enumerate(("cm_x", "cm_y")):
-            if ch in self._x:
-                self._x[ch][1] += push.force[i] * push.duration / self.mass
-
     def advance(self, duration: float) -> list[ObservedEvent]:
         """Advance exactly by ``duration`` [s] with the setpoints held."""
         if not (np.isfinite(duration) and duration >= 0.0):
@@ -175,12 +160,3 @@ class IdealPlant:
             self._events.extend(self.world.observe(start, self._time))
         events, self._events = self._events, []
         return events
-
-    def zmp(self) -> np.ndarray:
-        """LIPM ZMP implied by the CM channels, ``y − y'' z_c / g`` [m], shape (2,)."""
-        out = np.full(2, np.nan)
-        for i, ch in enumerate(("cm_x", "cm_y")):
-            if ch in self._x:
-                acc = self._cmd[ch].acceleration(self.state(ch))
-                out[i] = self._x[ch][0] - acc * self.cm_height / GRAVITY
-        return out

@@ -19,11 +19,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 
-from chekhov_run.plants.base import ChannelState, Plant
+from chekhov_run.plants.base import ChannelState, Legged, Plant
+
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.plant import BipedPlant
 
 #: A setpoint schedule: ``(t [s], state) -> (y_set [m], yd_set [m/s])``.
 Schedule = Callable[[float, ChannelState], tuple[float, float]]
@@ -205,7 +209,7 @@ class ZmpLimitReport:
 
 
 def measure_zmp_limit(
-    make_plant: Callable[[], Plant],
+    make_plant: Callable[[], Legged],
     channel: str,
     direction: int,
     resolution: float = 0.002,
@@ -214,8 +218,8 @@ def measure_zmp_limit(
 ) -> ZmpLimitReport:
     """Bisect the LIPM setpoint offset at which the plant reports ``zmp_saturated``.
 
-    Each trial starts a fresh plant at rest, sets ``kp = −g/z`` (read from the plant's
-    ``lipm_kp()`` when it has one, else ``−9.81/0.77``), ``kd = 0`` and
+    Each trial starts a fresh plant at rest, sets ``kp = −g/z`` (the plant's
+    ``lipm_kp()``), ``kd = 0`` and
     ``y_set = y(0) + direction·offset``, runs ``hold`` [s] and records whether the limit
     bound and the mean measured CoP.
 
@@ -234,8 +238,7 @@ def measure_zmp_limit(
 
     def trial(offset: float) -> tuple[bool, float]:
         plant = make_plant()
-        lipm = getattr(plant, "lipm_kp", None)
-        kp = float(lipm()) if callable(lipm) else -9.81 / 0.77
+        kp = plant.lipm_kp()
         y0 = plant.state(channel).y
         plant.set_gains(channel, kp, 0.0)
         plant.set_setpoints(channel, y0 + direction * offset)
@@ -304,18 +307,16 @@ class LiftoffRecorder:
         self.window = window
         self.rows: list[tuple[float, str, tuple[float, ...]]] = []
 
-    def __call__(self, plant: Plant) -> None:
+    def __call__(self, plant: BipedPlant) -> None:
         """Record time, support, and per CM channel (y, ẏ, y_set, ẏ_set, kp, kd, c̈_asked)."""
         values: list[float] = []
-        asked = getattr(plant, "last_cm_acc", None)
+        asked = plant.last_cm_acc
         for i, ch in enumerate(self.CHANNELS):
             s = plant.state(ch)
-            c = plant.command(ch)  # type: ignore[attr-defined]
-            a = float(asked[i]) if asked is not None else float("nan")
-            values += [s.y, s.yd, c.y_set, c.yd_set, c.gains.kp, c.gains.kd, a]
-        saturated = getattr(plant, "saturated_ticks", None)
-        values.append(float(sum(saturated.values())) if saturated is not None else 0.0)
-        self.rows.append((plant.time, str(plant.support), tuple(values)))  # type: ignore[attr-defined]
+            c = plant.command(ch)
+            values += [s.y, s.yd, c.y_set, c.yd_set, c.gains.kp, c.gains.kd, float(asked[i])]
+        values.append(float(sum(plant.saturated_ticks.values())))
+        self.rows.append((plant.time, str(plant.support), tuple(values)))
 
     def kicks(self) -> list[LiftoffKick]:
         """The error after every switch from double to single support."""

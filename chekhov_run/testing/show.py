@@ -45,7 +45,7 @@ def _viewer(scenario: str, duration: float) -> None:
         start = time.perf_counter()
 
         def sync(p: BipedPlant) -> None:
-            if p._step_count % 16 == 0:  # ~60 Hz
+            if p.steps % 16 == 0:  # ~60 Hz
                 view.sync()
                 lag = p.time - (time.perf_counter() - start)
                 if lag > 0:

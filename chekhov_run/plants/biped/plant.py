@@ -29,13 +29,11 @@ from collections.abc import Callable, Collection
 import mujoco
 import numpy as np
 
-from chekhov_run.core.geometry import convex_hull, halfplanes
+from chekhov_run.core.geometry import convex_hull
 from chekhov_run.exceptions import PlantError
 from chekhov_run.plants.base import (
-    SUPPORTS,
     ChannelCommand,
     ChannelState,
-    EventKind,
     Gains,
     ObservedEvent,
     Push,
@@ -43,6 +41,7 @@ from chekhov_run.plants.base import (
 )
 from chekhov_run.plants.biped.config import BipedConfig as BipedConfig
 from chekhov_run.plants.biped.config import TickTimes as TickTimes
+from chekhov_run.plants.biped.footing import Footing
 from chekhov_run.plants.biped.mass_estimate import MassEstimator
 from chekhov_run.plants.biped.model import (
     FEET,
@@ -53,9 +52,10 @@ from chekhov_run.plants.biped.model import (
     measured_cop,
 )
 from chekhov_run.plants.biped.model_errors import Sensing
+from chekhov_run.plants.biped.pushes import PushSchedule
 from chekhov_run.plants.biped.support import (
-    SwingClock,
     ZmpMonitor,
+    ZmpPolygon,
     project_to_polygon,
     shrink_polygon,
     swing_sole_acceleration,
@@ -81,7 +81,12 @@ _WEIGH_EVERY = 5
 class BipedPlant:
     """A torque-controlled MuJoCo biped driven through SISO channels.
 
-    Implements :class:`chekhov_run.plants.base.Plant`.
+    Implements :class:`chekhov_run.plants.base.Plant` and
+    :class:`~chekhov_run.plants.base.Legged`. Its parts: the support state machine
+    (:class:`~chekhov_run.plants.biped.footing.Footing`), the pushes
+    (:class:`~chekhov_run.plants.biped.pushes.PushSchedule`), the ZMP polygon
+    (:class:`~chekhov_run.plants.biped.support.ZmpPolygon`) and limit monitor, the
+    whole-body QP and the mass estimate.
 
     Args:
         config: plant settings.
@@ -99,6 +104,9 @@ class BipedPlant:
         non_foot_contacts: physics steps with a contact other than a sole corner on the floor.
         fall_time: when the robot first fell [s] (pelvis below :data:`FALL_HEIGHT` or a
             contact but a sole corner's on the floor), None while it has not.
+        footing: the support mode and the debounced contacts.
+        pushes: the external pushes scheduled.
+        steps: physics steps simulated since :meth:`reset`.
         saturated_ticks: control ticks on which the ZMP limit bound, per CM channel.
         shortfall_ticks: control ticks on which the QP delivered less CM acceleration than
             asked with its CoP inside the support (another task or limit won), per channel.
@@ -147,31 +155,20 @@ class BipedPlant:
         if self._sensing is not None:
             self._sensing.reset()
             self._sensing.record(d)
-        self._support: Support = "double"
-        self._swing_since = 0.0
-        self._airborne = dict.fromkeys(FEET, False)  # swing foot off the floor since its lift-off
-        self._commanded: Support = "double"
-        self._clock = SwingClock()
         self._events: list[ObservedEvent] = []
-        self._pushes: list[tuple[Push, float, np.ndarray]] = []
+        self.pushes = PushSchedule(m, d)
         self.times = TickTimes()
         self.max_abs_torque_ratio = 0.0
         self.non_foot_contacts = 0
         self.fall_time: float | None = None
         self._fault = ""
-        self._stance_lost: dict[str, float] = {}  # stance foot -> since when it is off [s]
         self._failing = 0  # consecutive ticks of a failed whole-body QP
         self._zmp = ZmpMonitor(CM_CHANNELS)
-        self._step_count = 0
-        self._polygon_key: tuple[tuple[str, ...], int] | None = None
-        self._polygon_cache = np.zeros((0, 2))
-        self._polygon_pts = np.zeros((0, 2))
-        self._polygon_builds = 0  # the ZMP monitor's hull follows the polygon's rebuilds
-        # The ZMP polygon's edges as (n_x, n_y, c) with n·p ≤ c, in Python floats: the
-        # inside test runs every tick, and on 4–8 edges Python floats beat numpy's calls.
-        self._polygon_lines: list[tuple[float, float, float]] = []
-        self._xfrc_dirty = False  # whether xfrc_applied holds a push to clear
-        self._debounce_steps = max(1, round(self.config.debounce / self.model.opt.timestep))
+        self.steps = 0
+        cfg = self.config
+        self._polygon = ZmpPolygon(
+            self.index.corner_sites, cfg.zmp_margin, cfg.single_support_zmp_margin
+        )
         self.last_solution: WbcSolution | None = None
         self.last_zmp_demand = np.zeros(2)
         self.last_zmp_command = np.zeros(2)
@@ -188,10 +185,13 @@ class BipedPlant:
             self._cmd[ch] = ChannelCommand(float(meas.com[i]), 0.0, self.config.cm_gains)
         for foot in FEET:
             self._reset_foot_setpoints(foot, meas)
-        contact = {f: meas.corners_down[f] > 0 for f in FEET}
-        self._contact = contact
-        self._pending = dict.fromkeys(FEET, 0)  # steps a contact change has persisted
-        self._pending_since = dict.fromkeys(FEET, 0.0)
+        self.footing = Footing(
+            {f: meas.corners_down[f] > 0 for f in FEET},
+            debounce_steps=max(1, round(cfg.debounce / m.opt.timestep)),
+            touchdown_corners=cfg.touchdown_corners,
+            stance_loss_tolerance=cfg.stance_loss_tolerance,
+            events=self._events,
+        )
 
     def _reset_foot_setpoints(self, foot: str, meas: Measurement) -> None:
         for i, axis in enumerate("xyz"):
@@ -214,7 +214,23 @@ class BipedPlant:
     @property
     def support(self) -> Support:
         """The support mode in force (may lag the commanded one until touchdown)."""
-        return self._support
+        return self.footing.support
+
+    @property
+    def mass(self) -> float:
+        """The nominal model's mass [kg] (what the controller assumes before weighing)."""
+        return self.index.mass
+
+    def body_position(self, body: str) -> np.ndarray:
+        """Return the world position of a body's origin [m], shape (3,) (a copy).
+
+        Raises:
+            PlantError: for an unknown body.
+        """
+        try:
+            return self.data.xpos[self.model.body(body).id].copy()
+        except KeyError as exc:
+            raise PlantError(f"unknown body {body!r}") from exc
 
     @property
     def saturated_ticks(self) -> dict[str, int]:
@@ -379,28 +395,15 @@ class BipedPlant:
             PlantError: for an unknown mode, or a switch between single supports that does
                 not pass through double support.
         """
-        if support not in SUPPORTS:
-            raise PlantError(f"unknown support {support!r}; available: {', '.join(SUPPORTS)}")
-        if support == self._commanded:
-            return
-        if support != "double" and self._support != "double":
-            raise PlantError(
-                f"cannot switch from {self._support} support to {support} support directly; "
-                "command double support and wait for the touchdown first"
-            )
-        self._commanded = support
-        if support != "double":
-            self._set_support(support)
+        self.footing.command(support, self.time)
 
     def set_activities(self, active: Collection[str], started: Collection[str]) -> None:
         """Command the support mode the driven foot channels imply; time the swings."""
-        support = self._clock.activities(active, started, self.time)
-        if support is not None:
-            self.set_support(support)
+        self.footing.activities(active, started, self.time)
 
     def may_finish(self, ending: Collection[str], starting: Collection[str]) -> bool:
         """Whether each foot whose swing ends has touched down since the swing began."""
-        return self._clock.may_finish(ending, starting)
+        return self.footing.may_finish(ending, starting)
 
     def jump(self, channel: str, dy: float = 0.0, dyd: float = 0.0) -> None:
         """Refuse: a physical plant's state cannot jump; push it instead.
@@ -413,12 +416,6 @@ class BipedPlant:
             "(qcp-run run --push cm_y:TIME:0:DYD delivers a pelvis push)"
         )
 
-    def _set_support(self, support: Support) -> None:
-        if support != "double":
-            self._swing_since = self.time
-        self._support = support
-        self._events.append(ObservedEvent("support", self.time, support, f"{support} support"))
-
     def push(self, push: Push) -> None:
         """Schedule an external force on a body.
 
@@ -428,17 +425,7 @@ class BipedPlant:
         Raises:
             PlantError: for an unknown body or a non-positive duration.
         """
-        try:
-            body = self.model.body(push.body).id
-        except KeyError as exc:
-            raise PlantError(f"unknown body {push.body!r} to push") from exc
-        if not push.duration > 0.0:
-            raise PlantError(f"a push lasts > 0 [s]; got {push.duration} [s]")
-        start = self.time if push.start is None else float(push.start)
-        # Attach the point to the body so it moves with it.
-        rot = self.data.xmat[body].reshape(3, 3)
-        local = rot.T @ (push.point - self.data.xpos[body])
-        self._pushes.append((push, start, local))
+        self.pushes.add(push, self.time)
 
     def zmp(self) -> np.ndarray:
         """Measured centre of pressure of the floor contacts (the ZMP) [m], shape (2,)."""
@@ -454,41 +441,11 @@ class BipedPlant:
             Counter-clockwise polygon from the stance feet's corner points.
         """
         self._measurement()
-        return self._polygon(self._stance(), margin)
+        return self._polygon_of(self.footing.stance(), margin)
 
-    def _stance(self) -> tuple[str, ...]:
-        return FEET if self._support == "double" else (self._support,)
-
-    def _polygon(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
+    def _polygon_of(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
         sites = [s for f in stance for s in self.index.corner_sites[f]]
         return shrink_polygon(convex_hull(self._sdata.site_xpos[sites, :2]), margin)
-
-    def _control_polygon(self, stance: tuple[str, ...]) -> np.ndarray:
-        """The ZMP polygon, cached: stance feet are still, so refresh it every 10 ticks.
-
-        It is rebuilt only when a stance corner moved by more than 10 µm meanwhile.
-        """
-        key = (stance, self.times.ticks // 10)
-        if self._polygon_key != key:
-            same = self._polygon_key is not None and self._polygon_key[0] == stance
-            sites = [s for f in stance for s in self.index.corner_sites[f]]
-            pts = self._sdata.site_xpos[sites, :2]  # (n, 2)
-            self._polygon_key = key
-            if not (same and np.abs(pts - self._polygon_pts).max() <= 1e-5):
-                self._polygon_pts = pts.copy()
-                margin = (
-                    self.config.zmp_margin
-                    if len(stance) == 2
-                    else self.config.single_support_zmp_margin
-                )
-                self._polygon_cache = shrink_polygon(convex_hull(pts), margin)
-                self._polygon_builds += 1
-                normals, offsets = halfplanes(self._polygon_cache)
-                self._polygon_lines = [
-                    (nx, ny, c)
-                    for (nx, ny), c in zip(normals.tolist(), offsets.tolist(), strict=True)
-                ]
-        return self._polygon_cache
 
     @property
     def fallen(self) -> bool:
@@ -522,7 +479,8 @@ class BipedPlant:
         n = round(duration / self.model.opt.timestep)
         for _ in range(n):
             self._step()
-        events, self._events = self._events, []
+        events = self._events.copy()
+        self._events.clear()  # the list the footing reports into
         return events
 
     # -- the loop ------------------------------------------------------------------------
@@ -540,20 +498,24 @@ class BipedPlant:
             self.non_foot_contacts += 1
         if self.fall_time is None and (other or d.qpos[2] < FALL_HEIGHT):
             self.fall_time = self.time
-        self._observe_contacts(down)
-        if self._step_count % self._steps_per_tick == 0:
+        landed, fault = self.footing.observe(down, self.time)
+        if fault and not self._fault:
+            self._fault = fault
+        if landed is not None:
+            self._reset_foot_setpoints(landed, self._sense(noise=False))
+        if self.steps % self._steps_per_tick == 0:
             self._control(contacts)
-        self._apply_pushes()
+        self.pushes.apply(self.time)
         t2 = time.perf_counter()
         mujoco.mj_step2(m, d)
-        weigh = self._step_count % _WEIGH_EVERY == 0 and not other
+        weigh = self.steps % _WEIGH_EVERY == 0 and not other
         if weigh and self.mass_estimator.enabled and (down["left"] or down["right"]):
             # The robot weighs itself on its soles (mj_step2's forces match its contacts).
             self.controller.mass_scale = self.mass_estimator.update(
                 self.sensor.sole_normal_force(d)
             )
         t3 = time.perf_counter()
-        self._step_count += 1
+        self.steps += 1
         for observer in self.observers:
             observer(self)
         tt = self.times
@@ -561,91 +523,20 @@ class BipedPlant:
         tt.rest += t2 - t1
         tt.steps += 1
 
-    def _observe_contacts(self, down: dict[str, int]) -> None:
-        """Report debounced touchdowns and lift-offs; confirm a commanded double support."""
-        steps = self._debounce_steps
-        for foot in FEET:
-            touching = down[foot] > 0
-            if touching == self._contact[foot]:
-                self._pending[foot] = 0
-                continue
-            if self._pending[foot] == 0:
-                self._pending_since[foot] = self.time
-            self._pending[foot] += 1
-            if self._pending[foot] >= steps:
-                self._contact[foot] = touching
-                self._pending[foot] = 0
-                kind: EventKind = "touchdown" if touching else "liftoff"
-                if not touching and foot not in self._stance():
-                    self._airborne[foot] = True
-                if touching:
-                    self._clock.touched_down(foot, self._pending_since[foot])
-                    self._stance_lost.pop(foot, None)
-                elif foot in self._stance():
-                    self._stance_lost[foot] = self._pending_since[foot]
-                self._events.append(
-                    ObservedEvent(kind, self._pending_since[foot], foot, f"{foot} foot {kind}")
-                )
-        if self._stance_lost:
-            self._check_stance_loss()
-        if self._commanded == "double" and self._support != "double":
-            swing = "right" if self._support == "left" else "left"
-            if down[swing] >= self.config.touchdown_corners:
-                self._set_support("double")
-                self._airborne[swing] = False
-                self._reset_foot_setpoints(swing, self._sense(noise=False))
-
-    def _check_stance_loss(self) -> None:
-        """A stance foot off the floor for ``stance_loss_tolerance`` is a fault."""
-        stance = self._stance()
-        for foot in [f for f in self._stance_lost if f not in stance]:
-            del self._stance_lost[foot]  # it swings now: its lift-off is the plan's
-        for foot, since in self._stance_lost.items():
-            # The QP plans forces on a sole that carries none: past a bounce, nothing it
-            # commands is what the robot does any more.
-            off = self.time - since
-            if off >= self.config.stance_loss_tolerance - 1e-9 and not self._fault:
-                self._fault = (
-                    f"the {foot} foot lost its contact at {since:.3f} s in {self._support} "
-                    f"support (no sole corner on the floor for {off * 1e3:.0f} ms)"
-                )
-
-    def _apply_pushes(self) -> None:
-        d = self.data
-        if self._xfrc_dirty:
-            d.xfrc_applied[:] = 0.0
-            self._xfrc_dirty = False
-        if not self._pushes:
-            return
-        now = self.time
-        keep: list[tuple[Push, float, np.ndarray]] = []
-        for push, start, local in self._pushes:
-            if now >= start + push.duration:
-                continue
-            keep.append((push, start, local))
-            if now < start:
-                continue
-            body = self.model.body(push.body).id
-            point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ local
-            d.xfrc_applied[body, :3] += push.force
-            self._xfrc_dirty = True
-            d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], push.force)
-        self._pushes = keep
-
     def _control(self, contacts: tuple[dict[str, int], int]) -> None:
         """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
         d = self.data
         meas = self._sense(contacts)
         self._meas, self._meas_time = meas, d.time
-        stance = self._stance()
+        stance = self.footing.stance()
         cm_acc = np.empty(2)
         for i, ch in enumerate(CM_CHANNELS):
             cm_acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
         z_c = float(meas.com[2])
         demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
-        polygon = self._control_polygon(stance)
+        polygon = self._polygon.update(stance, self.times.ticks, self._sdata.site_xpos)
         dx, dy = demand.tolist()
-        lines = self._polygon_lines
+        lines = self._polygon.lines
         if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for nx, ny, c in lines):
             limited = demand
         else:
@@ -664,10 +555,10 @@ class BipedPlant:
             swing_acc[foot] = swing_sole_acceleration(
                 law,
                 meas.sole_vel[foot],
-                landing=self._commanded == "double",
-                early=self._airborne[foot],
+                landing=self.footing.commanded == "double",
+                early=self.footing.airborne[foot],
                 touching=meas.corners_down[foot] > 0,
-                since=self.time - self._swing_since,
+                since=self.time - self.footing.swing_since,
                 damping=cfg.landing[0],
                 press=cfg.landing[1],
                 early_press=cfg.early_press,
@@ -703,7 +594,7 @@ class BipedPlant:
             limited,
             cm_acc,
             sol.forces if sol.found else None,
-            (stance, self._polygon_builds),  # its hull only when the corners moved (10 µm)
+            (stance, self._polygon.builds),  # its hull only when the corners moved (10 µm)
             lambda: self._sdata.site_xpos[sites, :2],
             # The mass and least corner force the QP planned with (the weighed mass).
             mass=self.controller.mass_scale * self.index.mass,

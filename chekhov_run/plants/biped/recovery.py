@@ -9,18 +9,19 @@ go on for a fixed time (3 s) or until the robot falls; ``docs/biped.md`` says wh
 law and what it can catch.
 
 Only the :class:`~chekhov_run.plants.base.Plant` channels are used, plus, on a plant with
-feet (:class:`Legged`, the biped), its support mode, LIPM gain and fall time. A plant
-without feet (the ideal one) has nothing to fall: ``stand`` then holds its setpoints.
+feet (:class:`~chekhov_run.plants.base.Legged`, the biped), its support mode, LIPM gain and
+fall time. A plant without feet (the ideal one) has nothing to fall: ``stand`` then holds
+its setpoints.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Literal, Protocol, runtime_checkable
+from typing import Literal
 
 from chekhov_run.dispatch.records import RecoveryReport
 from chekhov_run.exceptions import DispatchError
-from chekhov_run.plants.base import Gains, ObservedEvent, Plant, Support
+from chekhov_run.plants.base import Gains, Legged, ObservedEvent, Plant
 from chekhov_run.plants.biped.support import LANDING_DEPTH
 
 __all__ = [
@@ -46,27 +47,6 @@ FOOT_GAINS = Gains(400.0, 40.0)  # the swing foot's descent (the plant's default
 #: of the 21 aborts of the ten-step campaigns, all of which stand at 1 N.
 STAND_CORNER_FORCE = 1.0
 FEET = ("left", "right")
-
-
-@runtime_checkable
-class Legged(Plant, Protocol):
-    """A plant with feet (the biped): what the recovery needs beyond the channels."""
-
-    #: When it first fell [s], None while it has not.
-    fall_time: float | None
-
-    @property
-    def support(self) -> Support:
-        """The support mode in force."""
-        ...
-
-    def lipm_kp(self) -> float:
-        """The LIPM gain ``−g / z_c`` [1/s²] (``ω² = −lipm_kp()``)."""
-        ...
-
-    def set_least_corner_force(self, newtons: float) -> None:
-        """Set the least normal force per stance sole corner [N]."""
-        ...
 
 
 def fall_time(plant: Plant) -> float | None:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -308,6 +308,67 @@ class ZmpMonitor:
         scale = 1.0 - n * fz_min / total
         slack = normals @ c0 + scale * offsets - normals @ cop  # (k,) distance to each edge
         return bool(slack.min() < tolerance)
+
+
+class ZmpPolygon:
+    """The polygon the ZMP is limited to, cached: stance feet are still.
+
+    The stance soles' corners' hull, shrunk by ``margin_double`` [m] in double support and
+    ``margin_single`` [m] in single support (:func:`shrink_polygon`). It is looked at every
+    10 control ticks, and rebuilt only when a stance corner moved by more than 10 µm
+    meanwhile (or the stance changed).
+
+    Args:
+        corner_sites: the sole corner sites of each foot.
+        margin_double: inward margin in double support [m].
+        margin_single: inward margin in single support [m].
+
+    Attributes:
+        polygon: the polygon [m], shape (k, 2), counter-clockwise.
+        lines: its edges as ``(n_x, n_y, c)`` with ``n·p ≤ c`` inside, in Python floats:
+            the inside test runs every tick, and on 4–8 edges Python floats beat numpy's.
+        builds: how often it was rebuilt (the ZMP monitor's hull follows the rebuilds).
+    """
+
+    def __init__(
+        self,
+        corner_sites: Mapping[str, Sequence[int]],
+        margin_double: float,
+        margin_single: float,
+    ) -> None:
+        self._corner_sites = corner_sites
+        self._margins = (margin_double, margin_single)
+        self._key: tuple[tuple[str, ...], int] | None = None
+        self._pts = np.zeros((0, 2))
+        self.polygon = np.zeros((0, 2))
+        self.lines: list[tuple[float, float, float]] = []
+        self.builds = 0
+
+    def update(self, stance: tuple[str, ...], tick: int, site_xpos: np.ndarray) -> np.ndarray:
+        """Return the polygon at control tick ``tick``, rebuilt if it is due and moved.
+
+        Args:
+            stance: the feet in stance.
+            tick: the control tick count.
+            site_xpos: the sites' world positions [m], shape (n_sites, 3).
+        """
+        key = (stance, tick // 10)
+        if self._key != key:
+            same = self._key is not None and self._key[0] == stance
+            sites = [s for f in stance for s in self._corner_sites[f]]
+            pts = site_xpos[sites, :2]  # (n, 2)
+            self._key = key
+            if not (same and np.abs(pts - self._pts).max() <= 1e-5):
+                self._pts = pts.copy()
+                margin = self._margins[0] if len(stance) == 2 else self._margins[1]
+                self.polygon = shrink_polygon(convex_hull(pts), margin)
+                self.builds += 1
+                normals, offsets = halfplanes(self.polygon)
+                self.lines = [
+                    (nx, ny, c)
+                    for (nx, ny), c in zip(normals.tolist(), offsets.tolist(), strict=True)
+                ]
+        return self.polygon
 
 
 def swing_sole_acceleration(
