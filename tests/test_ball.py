@@ -165,7 +165,7 @@ def test_the_sensor_counts_the_robots_contacts_with_the_world_and_not_the_balls(
     scene = build_scene(BallConfig(arrival=1.5, kick_point=KICK_POINT))
     model = scene.model
     index = BipedIndex.from_model(model)
-    pair = Sensor(model, index)._pair
+    pair = Sensor(model, index).pair_kind
     floor, ball, plate = index.floor_geom, scene.ball_geom, scene.plate_geom
     for k, foot in enumerate(FEET):
         assert all(pair[g, floor] == k == pair[floor, g] for g in index.corner_geoms[foot])

@@ -128,15 +128,19 @@ class Sensor:
     """Measures the robot from MuJoCo data whose kinematics are up to date.
 
     Keeps its Jacobian buffers between calls so that a measurement allocates little.
+
+    Attributes:
+        pair_kind: what a contact between two geoms is, by ``(geom1, geom2)``, shape
+            (ngeom, ngeom): 0 a left sole corner on the floor, 1 a right one, 2 another
+            part of the robot on the floor or on any fixed geom of the world (a fall),
+            3 a pair that is not the robot's on the world (a ball on the floor or on the
+            robot).
     """
 
     def __init__(self, model: mujoco.MjModel, index: BipedIndex) -> None:
         self.model = model
         self.index = index
         self._jac = np.zeros((3, model.nv))  # (3, nv)
-        # (geom1, geom2) -> 0 (a left corner on the floor), 1 (right), 2 (another part of
-        # the robot on the floor or any fixed geom of the world: a fall), 3 (a pair that is
-        # not the robot's on the world: a ball on the floor, a ball on the robot).
         robot = model.body_rootid[model.geom_bodyid] == model.body_rootid[index.root_body]
         world = model.geom_bodyid == 0
         touch = robot[:, None] & world[None, :]
@@ -145,7 +149,7 @@ class Sensor:
             corners = list(index.corner_geoms[foot])
             pair[corners, index.floor_geom] = k
             pair[index.floor_geom, corners] = k
-        self._pair = pair
+        self.pair_kind = pair
         self._pyramid_rows = np.arange(4)  # a condim-3 contact's pyramid edges in efc_force
         self._pyramidal = model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
         self._force6 = np.zeros(6)
@@ -167,7 +171,7 @@ class Sensor:
         if ncon == 0:
             return {"left": 0, "right": 0}, 0
         geom = data.contact.geom[:ncon]  # (ncon, 2)
-        counts = np.bincount(self._pair[geom[:, 0], geom[:, 1]], minlength=4).tolist()
+        counts = np.bincount(self.pair_kind[geom[:, 0], geom[:, 1]], minlength=4).tolist()
         return {"left": counts[0], "right": counts[1]}, counts[2]
 
     def sole_normal_force(self, data: mujoco.MjData) -> float:
@@ -187,7 +191,7 @@ class Sensor:
         if ncon == 0:
             return 0.0
         con = data.contact
-        feet = self._pair[con.geom[:ncon, 0], con.geom[:ncon, 1]] < 2  # (ncon,)
+        feet = self.pair_kind[con.geom[:ncon, 0], con.geom[:ncon, 1]] < 2  # (ncon,)
         adr, dim = con.efc_address[:ncon][feet], con.dim[:ncon][feet]
         if self._pyramidal and adr.size and (adr >= 0).all() and (dim == 3).all():
             return float(data.efc_force[adr[:, None] + self._pyramid_rows].sum())

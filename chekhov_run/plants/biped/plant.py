@@ -21,7 +21,6 @@ lift-off are reported from the contacts with their times.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Callable, Collection
@@ -47,11 +46,11 @@ from chekhov_run.plants.biped.model import (
     FEET,
     BipedIndex,
     Measurement,
-    Sensor,
     load_model,
     measured_cop,
 )
 from chekhov_run.plants.biped.model_errors import Sensing
+from chekhov_run.plants.biped.perception import Perception
 from chekhov_run.plants.biped.pushes import PushSchedule
 from chekhov_run.plants.biped.support import (
     ZmpMonitor,
@@ -104,6 +103,8 @@ class BipedPlant:
         non_foot_contacts: physics steps with a contact other than a sole corner on the floor.
         fall_time: when the robot first fell [s] (pelvis below :data:`FALL_HEIGHT` or a
             contact but a sole corner's on the floor), None while it has not.
+        perception: what the robot measures (with the model error's delay and noise).
+        sensor: the robot's sensor (``perception.sensor``).
         footing: the support mode and the debounced contacts.
         pushes: the external pushes scheduled.
         steps: physics steps simulated since :meth:`reset`.
@@ -129,13 +130,13 @@ class BipedPlant:
             )
         error = self.config.model_error
         # With a model error the controller and the sensors work on a nominal copy.
-        self._sensing = None if error is None else Sensing(self.model, error, self._steps_per_tick)
+        sensing = None if error is None else Sensing(self.model, error, self._steps_per_tick)
         if error is not None:
             error.apply(self.model, self.index)
         self.data = mujoco.MjData(self.model)
-        seen = self.model if self._sensing is None else self._sensing.model
-        self.sensor = Sensor(seen, self.index)
-        self._true_sensor = Sensor(self.model, self.index)
+        self.perception = Perception(self.model, self.data, self.index, sensing)
+        self.sensor = self.perception.sensor
+        seen = self.perception.nominal_model
         self.controller = WholeBodyController(seen, self.index, self.config.wbc)
         self.mass_estimator = MassEstimator(
             self.index.mass, self.config.mass_estimate, _WEIGH_EVERY * self.model.opt.timestep
@@ -152,9 +153,7 @@ class BipedPlant:
             rng = np.random.default_rng(self.config.seed)
             d.qpos[7:] += rng.normal(0.0, self.config.init_noise, m.nq - 7)
         mujoco.mj_forward(m, d)
-        if self._sensing is not None:
-            self._sensing.reset()
-            self._sensing.record(d)
+        self.perception.reset()
         self._events: list[ObservedEvent] = []
         self.pushes = PushSchedule(m, d)
         self.times = TickTimes()
@@ -176,10 +175,9 @@ class BipedPlant:
         self.mass_estimator.reset()
         self.controller.mass_scale = 1.0
         self.last_swing_acc: dict[str, np.ndarray] = {}  # [m/s²] per swing sole, as asked
-        self.cm_height = float(self._sense(noise=False).com[2])
-        meas = self._sense()
-        self._meas: Measurement | None = meas
-        self._meas_time = d.time
+        self.cm_height = float(self.perception.sense(noise=False).com[2])
+        meas = self.perception.sense()
+        self.perception.keep(meas)
         self._cmd: dict[str, ChannelCommand] = {}
         for i, ch in enumerate(CM_CHANNELS):
             self._cmd[ch] = ChannelCommand(float(meas.com[i]), 0.0, self.config.cm_gains)
@@ -253,39 +251,7 @@ class BipedPlant:
 
     def refresh(self) -> None:
         """Bring the kinematics in ``data`` up to the current time (for rendering)."""
-        self._measurement()
-
-    def _measurement(self) -> Measurement:
-        """Current measurement, recomputing the kinematics after a step when needed."""
-        if self._meas is None or self._meas_time != self.data.time:
-            m, d = self.model, self.data
-            # After mj_step2 the kinematics are those of the step's start: refresh them.
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_comVel(m, d)
-            self._meas = self._sense()
-            self._meas_time = d.time
-        return self._meas
-
-    @property
-    def _sdata(self) -> mujoco.MjData:
-        """The data the controller sees: the nominal model at the measured state."""
-        return self.data if self._sensing is None else self._sensing.data
-
-    def _sense(
-        self, contacts: tuple[dict[str, int], int] | None = None, noise: bool = True
-    ) -> Measurement:
-        """Measure as the robot does: nominal model, delayed state, noisy CM."""
-        sensing = self._sensing
-        if sensing is None:
-            return self.sensor.measure(self.data, contacts)
-        if contacts is None:
-            contacts = self.sensor.contacts(self.data)
-        meas = self.sensor.measure(sensing.estimate(self.data), contacts)
-        if not noise:
-            return meas
-        com, com_vel = sensing.noisy(meas.com, meas.com_vel)
-        return dataclasses.replace(meas, com=com, com_vel=com_vel)
+        self.perception.current()
 
     def true_state(self, channel: str) -> ChannelState:
         """The simulated state of a channel, free of the model error's sensing.
@@ -297,8 +263,7 @@ class BipedPlant:
             ``(y [m], y' [m/s])`` of the true CM (perturbed masses) or sole.
         """
         self._check(channel)
-        self._measurement()  # brings the true kinematics up to date
-        return self._state_of(channel, self._true_sensor.measure(self.data))
+        return self._state_of(channel, self.perception.true())
 
     @staticmethod
     def _state_of(channel: str, meas: Measurement) -> ChannelState:
@@ -320,7 +285,7 @@ class BipedPlant:
             PlantError: for an unknown channel.
         """
         self._check(channel)
-        return self._state_of(channel, self._measurement())
+        return self._state_of(channel, self.perception.current())
 
     def command(self, channel: str) -> ChannelCommand:
         """The setpoints and gains in force on a channel (a copy).
@@ -440,12 +405,12 @@ class BipedPlant:
         Returns:
             Counter-clockwise polygon from the stance feet's corner points.
         """
-        self._measurement()
+        self.perception.current()
         return self._polygon_of(self.footing.stance(), margin)
 
     def _polygon_of(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
         sites = [s for f in stance for s in self.index.corner_sites[f]]
-        return shrink_polygon(convex_hull(self._sdata.site_xpos[sites, :2]), margin)
+        return shrink_polygon(convex_hull(self.perception.view.site_xpos[sites, :2]), margin)
 
     @property
     def fallen(self) -> bool:
@@ -490,8 +455,7 @@ class BipedPlant:
         t0 = time.perf_counter()
         mujoco.mj_step1(m, d)
         t1 = time.perf_counter()
-        if self._sensing is not None:
-            self._sensing.record(d)
+        self.perception.record()
         contacts = self.sensor.contacts(d)
         down, other = contacts
         if other:
@@ -502,7 +466,7 @@ class BipedPlant:
         if fault and not self._fault:
             self._fault = fault
         if landed is not None:
-            self._reset_foot_setpoints(landed, self._sense(noise=False))
+            self._reset_foot_setpoints(landed, self.perception.sense(noise=False))
         if self.steps % self._steps_per_tick == 0:
             self._control(contacts)
         self.pushes.apply(self.time)
@@ -526,15 +490,15 @@ class BipedPlant:
     def _control(self, contacts: tuple[dict[str, int], int]) -> None:
         """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
         d = self.data
-        meas = self._sense(contacts)
-        self._meas, self._meas_time = meas, d.time
+        meas = self.perception.sense(contacts)
+        self.perception.keep(meas)
         stance = self.footing.stance()
         cm_acc = np.empty(2)
         for i, ch in enumerate(CM_CHANNELS):
             cm_acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
         z_c = float(meas.com[2])
         demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
-        polygon = self._polygon.update(stance, self.times.ticks, self._sdata.site_xpos)
+        polygon = self._polygon.update(stance, self.times.ticks, self.perception.view.site_xpos)
         dx, dy = demand.tolist()
         lines = self._polygon.lines
         if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for nx, ny, c in lines):
@@ -567,7 +531,7 @@ class BipedPlant:
         self.last_swing_acc = swing_acc
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
         before = self.controller.fallbacks
-        problem = self.controller.build(self._sdata, command, meas.com, meas.com_vel)
+        problem = self.controller.build(self.perception.view, command, meas.com, meas.com_vel)
         t0 = time.perf_counter()
         sol = self.controller.solve(problem)
         solve_time = time.perf_counter() - t0
@@ -595,7 +559,7 @@ class BipedPlant:
             cm_acc,
             sol.forces if sol.found else None,
             (stance, self._polygon.builds),  # its hull only when the corners moved (10 µm)
-            lambda: self._sdata.site_xpos[sites, :2],
+            lambda: self.perception.view.site_xpos[sites, :2],
             # The mass and least corner force the QP planned with (the weighed mass).
             mass=self.controller.mass_scale * self.index.mass,
             fz_min=self.controller.config.fz_min,
