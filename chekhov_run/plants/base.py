@@ -209,7 +209,7 @@ class Plant(Protocol):
         """Say, at an event, which channels a running activity drives and which just started.
 
         A legged plant derives its support mode from it (a driven foot channel swings:
-        :class:`~chekhov_run.plants.biped.support.SwingClock`); the ideal plant records it.
+        :class:`~chekhov_run.plants.swing.SwingClock`); the ideal plant records it.
         """
         ...
 

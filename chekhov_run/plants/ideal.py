@@ -30,7 +30,7 @@ from chekhov_run.plants.base import (
     ObservedEvent,
     Support,
 )
-from chekhov_run.plants.biped.support import SwingClock
+from chekhov_run.plants.swing import SwingClock
 from chekhov_run.plants.world import ContingentScript, ScriptedWorld
 
 

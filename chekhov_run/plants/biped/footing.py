@@ -21,7 +21,7 @@ from collections.abc import Collection, Mapping
 from chekhov_run.exceptions import PlantError
 from chekhov_run.plants.base import SUPPORTS, EventKind, ObservedEvent, Support
 from chekhov_run.plants.biped.model import FEET
-from chekhov_run.plants.biped.support import SwingClock
+from chekhov_run.plants.swing import SwingClock
 
 
 class Footing:

@@ -493,41 +493,9 @@ class BipedPlant:
         meas = self.perception.sense(contacts)
         self.perception.keep(meas)
         stance = self.footing.stance()
-        cm_acc = np.empty(2)
-        for i, ch in enumerate(CM_CHANNELS):
-            cm_acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
-        z_c = float(meas.com[2])
-        demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
-        polygon = self._polygon.update(stance, self.times.ticks, self.perception.view.site_xpos)
-        dx, dy = demand.tolist()
-        lines = self._polygon.lines
-        if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for nx, ny, c in lines):
-            limited = demand
-        else:
-            limited = project_to_polygon(demand, polygon)
-            cm_acc = (meas.com[:2] - limited) * GRAVITY / z_c
+        demand, limited, cm_acc = self._cm_acceleration(meas, stance)
         self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
-        swing_acc: dict[str, np.ndarray] = {}
-        for foot in FEET:
-            if foot in stance:
-                continue
-            law = np.empty(3)  # the foot channels' laws [m/s²]
-            for i, axis in enumerate("xyz"):
-                ch = f"{foot}_foot_{axis}"
-                law[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
-            cfg = self.config
-            swing_acc[foot] = swing_sole_acceleration(
-                law,
-                meas.sole_vel[foot],
-                landing=self.footing.commanded == "double",
-                early=self.footing.airborne[foot],
-                touching=meas.corners_down[foot] > 0,
-                since=self.time - self.footing.swing_since,
-                damping=cfg.landing[0],
-                press=cfg.landing[1],
-                early_press=cfg.early_press,
-                ramp=cfg.swing_ramp,
-            )
+        swing_acc = self._swing_accelerations(meas, stance)
         self.last_swing_acc = swing_acc
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
         before = self.controller.fallbacks
@@ -571,3 +539,55 @@ class BipedPlant:
         tt.solve += solve_time
         tt.rest -= problem.build_time + solve_time  # counted apart, not in "rest"
         tt.ticks += 1
+
+    def _cm_acceleration(
+        self, meas: Measurement, stance: tuple[str, ...]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The CM channels' laws under the ZMP limit: ``(p_demand, p, c̈)``, each (2,).
+
+        ``c̈`` from the laws implies the ZMP ``p_demand = c − c̈ z_c / g`` [m]; outside the
+        ZMP polygon it is projected onto it (``p``) and ``c̈ = (c − p) g / z_c`` [m/s²].
+        """
+        cm_acc = np.empty(2)
+        for i, ch in enumerate(CM_CHANNELS):
+            cm_acc[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+        z_c = float(meas.com[2])
+        demand = meas.com[:2] - cm_acc * z_c / GRAVITY  # implied ZMP, (2,)
+        polygon = self._polygon.update(stance, self.times.ticks, self.perception.view.site_xpos)
+        dx, dy = demand.tolist()
+        lines = self._polygon.lines
+        if len(polygon) >= 3 and all(nx * dx + ny * dy <= c for nx, ny, c in lines):
+            return demand, demand, cm_acc
+        limited = project_to_polygon(demand, polygon)
+        return demand, limited, (meas.com[:2] - limited) * GRAVITY / z_c
+
+    def _swing_accelerations(
+        self, meas: Measurement, stance: tuple[str, ...]
+    ) -> dict[str, np.ndarray]:
+        """The sole acceleration asked of each swing foot [m/s²], (3,) per foot.
+
+        The foot channels' laws, shaped by the landing
+        (:func:`~chekhov_run.plants.biped.support.swing_sole_acceleration`).
+        """
+        swing_acc: dict[str, np.ndarray] = {}
+        cfg = self.config
+        for foot in FEET:
+            if foot in stance:
+                continue
+            law = np.empty(3)  # the foot channels' laws [m/s²]
+            for i, axis in enumerate("xyz"):
+                ch = f"{foot}_foot_{axis}"
+                law[i] = self._cmd[ch].acceleration(self._state_of(ch, meas))
+            swing_acc[foot] = swing_sole_acceleration(
+                law,
+                meas.sole_vel[foot],
+                landing=self.footing.commanded == "double",
+                early=self.footing.airborne[foot],
+                touching=meas.corners_down[foot] > 0,
+                since=self.time - self.footing.swing_since,
+                damping=cfg.landing[0],
+                press=cfg.landing[1],
+                early_press=cfg.early_press,
+                ramp=cfg.swing_ramp,
+            )
+        return swing_acc
