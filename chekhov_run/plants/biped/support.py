@@ -1,15 +1,23 @@
-"""Support of the feet: base of support, ZMP limit, and the support mode activities imply."""
+"""Support of the biped's feet: base of support, ZMP limit, swing soles, plan origin.
+
+The support mode a plan's foot activities imply (:class:`SwingClock`, :func:`support_for`)
+is any legged plant's: it lives in :mod:`chekhov_run.plants.swing`, re-exported here.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from chekhov_run.core.geometry import EDGE_EPS, convex_hull, halfplanes
-from chekhov_run.plants.base import EventKind, ObservedEvent, Plant, Support
+from chekhov_run.plants.base import EventKind, ObservedEvent, Plant
+from chekhov_run.plants.swing import FOOT_PREFIXES as FOOT_PREFIXES
+from chekhov_run.plants.swing import SwingClock as SwingClock
+from chekhov_run.plants.swing import foot_of as foot_of
+from chekhov_run.plants.swing import support_for as support_for
 
 
 def shrink_polygon(vertices: npt.ArrayLike, margin: float) -> np.ndarray:
@@ -98,90 +106,6 @@ def project_to_polygon(point: npt.ArrayLike, vertices: npt.ArrayLike) -> np.ndar
         if d2 < best_d2:  # the first of equal distances, as argmin
             best, best_d2 = (cx, cy), d2
     return np.array(best)
-
-
-#: Channel-name prefixes of the two feet: ``left_foot_z`` is the left foot's height.
-FOOT_PREFIXES = ("left_foot_", "right_foot_")
-
-
-def foot_of(channel: str) -> str:
-    """Return ``left``/``right`` for a foot channel (``left_foot_z``), else ""."""
-    for prefix in FOOT_PREFIXES:
-        if channel.startswith(prefix):
-            return prefix.split("_")[0]
-    return ""
-
-
-def support_for(active_channels: Iterable[str]) -> Support:
-    """Return the support mode implied by the channels that have a running activity.
-
-    A foot channel (``left_foot_*``, ``right_foot_*``) with an activity is swinging, so
-    the robot stands on the other foot; with no foot, or both feet, driven: ``double``.
-
-    Args:
-        active_channels: channels with a running activity.
-
-    Returns:
-        ``left``, ``right`` or ``double``.
-    """
-    feet = {foot_of(c) for c in active_channels}
-    left, right = "left" in feet, "right" in feet
-    if left and not right:
-        return "right"
-    if right and not left:
-        return "left"
-    return "double"
-
-
-class SwingClock:
-    """The support mode and the touchdown gate that a plan's foot activities imply.
-
-    At each event the executive says which channels a running activity drives
-    (:meth:`activities`): a foot whose channels become driven starts a swing, and the
-    support mode follows (:func:`support_for`). An activity ending a foot's swing may
-    finish only once that foot has touched down since its swing began (:meth:`may_finish`):
-    a sole a few mm above the floor is in its goal region but carries no weight yet.
-    """
-
-    def __init__(self) -> None:
-        self.commanded: Support | None = None  # the last support mode commanded
-        self.swing_start: dict[str, float] = {}  # foot -> when its swing began [s]
-        self.touchdown: dict[str, float] = {}  # foot -> its last observed touchdown [s]
-
-    def activities(
-        self, active: Iterable[str], started: Iterable[str], now: float
-    ) -> Support | None:
-        """Record an event's activity changes; return the new support mode, or None if unchanged.
-
-        Args:
-            active: channels with a running activity after the event.
-            started: channels whose activity starts at the event.
-            now: the event's time [s].
-        """
-        active, started = frozenset(active), frozenset(started)
-        busy = {foot_of(c) for c in active - started}  # feet that were already swinging
-        for foot in {foot_of(c) for c in started} - busy - {""}:
-            self.swing_start[foot] = now
-        support = support_for(active)
-        if support == self.commanded:
-            return None
-        self.commanded = support
-        return support
-
-    def touched_down(self, foot: str, time: float) -> None:
-        """Record an observed touchdown of ``foot`` at ``time`` [s]."""
-        self.touchdown[foot] = time
-
-    def may_finish(self, ending: Iterable[str], starting: Iterable[str]) -> bool:
-        """Whether activities ending on ``ending`` (and starting on ``starting``) may finish now.
-
-        Each foot whose swing ends (a channel of it in ``ending``, none in ``starting``)
-        must have touched down since its swing began.
-        """
-        feet = {foot_of(c) for c in ending} - {foot_of(c) for c in starting} - {""}
-        return all(
-            self.touchdown.get(f, -math.inf) >= self.swing_start.get(f, math.inf) for f in feet
-        )
 
 
 class ZmpMonitor:
@@ -308,6 +232,67 @@ class ZmpMonitor:
         scale = 1.0 - n * fz_min / total
         slack = normals @ c0 + scale * offsets - normals @ cop  # (k,) distance to each edge
         return bool(slack.min() < tolerance)
+
+
+class ZmpPolygon:
+    """The polygon the ZMP is limited to, cached: stance feet are still.
+
+    The stance soles' corners' hull, shrunk by ``margin_double`` [m] in double support and
+    ``margin_single`` [m] in single support (:func:`shrink_polygon`). It is looked at every
+    10 control ticks, and rebuilt only when a stance corner moved by more than 10 µm
+    meanwhile (or the stance changed).
+
+    Args:
+        corner_sites: the sole corner sites of each foot.
+        margin_double: inward margin in double support [m].
+        margin_single: inward margin in single support [m].
+
+    Attributes:
+        polygon: the polygon [m], shape (k, 2), counter-clockwise.
+        lines: its edges as ``(n_x, n_y, c)`` with ``n·p ≤ c`` inside, in Python floats:
+            the inside test runs every tick, and on 4–8 edges Python floats beat numpy's.
+        builds: how often it was rebuilt (the ZMP monitor's hull follows the rebuilds).
+    """
+
+    def __init__(
+        self,
+        corner_sites: Mapping[str, Sequence[int]],
+        margin_double: float,
+        margin_single: float,
+    ) -> None:
+        self._corner_sites = corner_sites
+        self._margins = (margin_double, margin_single)
+        self._key: tuple[tuple[str, ...], int] | None = None
+        self._pts = np.zeros((0, 2))
+        self.polygon = np.zeros((0, 2))
+        self.lines: list[tuple[float, float, float]] = []
+        self.builds = 0
+
+    def update(self, stance: tuple[str, ...], tick: int, site_xpos: np.ndarray) -> np.ndarray:
+        """Return the polygon at control tick ``tick``, rebuilt if it is due and moved.
+
+        Args:
+            stance: the feet in stance.
+            tick: the control tick count.
+            site_xpos: the sites' world positions [m], shape (n_sites, 3).
+        """
+        key = (stance, tick // 10)
+        if self._key != key:
+            same = self._key is not None and self._key[0] == stance
+            sites = [s for f in stance for s in self._corner_sites[f]]
+            pts = site_xpos[sites, :2]  # (n, 2)
+            self._key = key
+            if not (same and np.abs(pts - self._pts).max() <= 1e-5):
+                self._pts = pts.copy()
+                margin = self._margins[0] if len(stance) == 2 else self._margins[1]
+                self.polygon = shrink_polygon(convex_hull(pts), margin)
+                self.builds += 1
+                normals, offsets = halfplanes(self.polygon)
+                self.lines = [
+                    (nx, ny, c)
+                    for (nx, ny), c in zip(normals.tolist(), offsets.tolist(), strict=True)
+                ]
+        return self.polygon
 
 
 def swing_sole_acceleration(
