@@ -20,6 +20,7 @@ from pathlib import Path
 
 from chekhov_campaign.biped_driver import BipedSpec, run_stored_biped_campaign
 from chekhov_campaign.driver import SUMMARY_FILE
+
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load

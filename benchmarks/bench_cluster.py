@@ -20,6 +20,7 @@ from chekhov_campaign.driver import (
     open_backend,
     run_stored_campaign,
 )
+
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load

@@ -28,27 +28,25 @@ matrix) and each finished activity's end state against its goal region. A run is
 violated before the abort) or a ``silent failure`` (a goal or window violated before any
 abort was raised, or without one).
 
-Pure numpy plus the dispatcher: no MuJoCo, no ``chekhov_compile``, no pydantic. The
-runtime never imports this package; modules: :mod:`.trials` (the draws),
-:mod:`.judge` (outcomes and the checker), :mod:`.fixed` (the fixed-schedule executor),
-:mod:`.executors` (running one executor), :mod:`.runner` (campaigns and their tables),
-:mod:`.driver` (campaigns into a folder: batched, resumed, on local processes or Dask),
-:mod:`.table` (their results on disk, an HDF5 table), :mod:`.dask_` (the Dask backend,
-the only module that imports dask; ``pip install 'chekhov[cluster]'``).
+The three campaigns (the ideal plant's state jumps, the biped's pushes, the kick with the
+real ball) are instances of one :class:`~.campaign.Campaign` (its spec, the hash naming it,
+the table of its runs, its summary), run into a folder by one store
+(:func:`~.store.run_stored_campaign`: ``runs.h5``, resumed) on one backend switch
+(:func:`~.backends.open_backend`: local processes or Dask). Modules, from the bottom:
 
-On the MuJoCo biped (``qcp-run campaign ART... --plant biped``): :mod:`.biped` (the
-draws — a pelvis push heading out of 8, a time, a model error — the executors on the
-biped, each run ended by :func:`~chekhov_run.wiring.finish_run`, and the outcomes with
-the fall), :mod:`.biped_driver` (into a folder, resumed, on local processes),
-:mod:`.biped_summary` (rates per bin, the 50 % impulse per heading, the capture-point
-bound, ``success.png``). The fixed schedule runs on either plant
-(:func:`~chekhov_campaign.fixed.execute_fixed_schedule`).
-
-The kick campaign (``qcp-run campaign ART --plant biped --ball``, ``docs/kick.md``):
-:mod:`.kick` (the ball's arrival inside and outside its contingent window, a lateral
-offset, a model error; the three executors with the real ball; the folder, resumed),
-:mod:`.kick_summary` (kicks, successes and clean aborts per arrival bin,
-``kick_campaign.png``).
+- the draws and runs: :mod:`.trials`, :mod:`.judge`, :mod:`.oracle`, :mod:`.fixed`
+  (the fixed-schedule executor), :mod:`.executors`, :mod:`.runner` (the ideal plant's
+  trials, tables and :func:`run_campaign` in memory); :mod:`.biped` (pushes and model
+  errors on the biped: draws, executors, outcomes with the fall, :class:`~.biped.BipedSpec`);
+  :mod:`.kick` (the ball's arrival inside and outside its window, :class:`~.kick.KickSpec`);
+- the summaries: :mod:`.biped_summary` (rates per bin, the 50 % impulse per heading, the
+  capture-point bound, ``success.png``), :mod:`.kick_summary` (``kick_campaign.png``);
+- the framework: :mod:`.table` (the HDF5 table), :mod:`.campaign` (the protocol and the
+  hash rule), :mod:`.backends` (local processes, and :mod:`.dask_`, the only module that
+  imports dask: ``pip install 'chekhov[campaign]'``), :mod:`.store` (into a folder, resumed);
+- the instances: :mod:`.ideal`, :mod:`.biped_campaign`, :mod:`.kick_campaign`;
+- :mod:`.cli`: ``qcp-run campaign``, registered through the entry-point group
+  ``chekhov_run.commands``. The runtime never imports this package.
 """
 
 from __future__ import annotations

@@ -36,7 +36,7 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -66,9 +66,11 @@ __all__ = [
     "PUSH_MARGIN",
     "BipedReference",
     "BipedRunResult",
+    "BipedSpec",
     "BipedTrial",
     "biped_trials",
     "build_biped",
+    "check_robot_options",
     "classify",
     "heading_jumps",
     "reference_of",
@@ -91,6 +93,73 @@ HEADINGS: tuple[float, ...] = tuple(45.0 * k for k in range(8))  # [deg], 0 = +x
 PUSH_MARGIN = 0.5
 #: An abort is "in time" when it comes this long before the fall, at least [s].
 LEAD = 0.1
+
+
+@dataclass(frozen=True)
+class BipedSpec:
+    """The options that define a biped push campaign (hashed: all but ``runs``).
+
+    Attributes:
+        impulses: the bins: pelvis push impulses [N·s], ≥ 0 (0: no push).
+        runs: trials per bin (not hashed: :mod:`.campaign`).
+        seed: the campaign seed.
+        executors: which of :data:`BIPED_EXECUTORS`.
+        model_errors: draw a model error per trial (else the nominal robot).
+        on_abort: ``stand`` or ``none``: what runs for 3 s after an abort.
+    """
+
+    NOT_HASHED: ClassVar[frozenset[str]] = frozenset({"runs"})
+
+    impulses: tuple[float, ...]
+    runs: int
+    seed: int
+    executors: tuple[str, ...] = BIPED_EXECUTORS
+    model_errors: bool = True
+    on_abort: str = "stand"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "impulses", tuple(float(j) for j in self.impulses))
+
+    def check(self) -> None:
+        """Check the options.
+
+        Raises:
+            ValueError: no bin, a bin not finite or negative, bins repeated, fewer than 1
+                run, a seed outside [0, 2^63), an unknown or repeated executor, an unknown
+                ``on_abort``.
+        """
+        if not self.impulses or not all(math.isfinite(j) and j >= 0 for j in self.impulses):
+            raise ValueError(f"impulses must be finite and ≥ 0 [N·s]; got {list(self.impulses)}")
+        if len(set(self.impulses)) != len(self.impulses):
+            raise ValueError(f"impulses must differ; got {list(self.impulses)}")
+        if self.runs < 1:
+            raise ValueError(f"runs must be at least 1; got {self.runs}")
+        check_robot_options(self.seed, self.executors, self.on_abort, "biped")
+
+
+def check_robot_options(seed: int, executors: Sequence[str], on_abort: str, campaign: str) -> None:
+    """Check the options a biped and a kick campaign share.
+
+    Args:
+        seed: the campaign seed, in [0, 2^63).
+        executors: distinct names of :data:`BIPED_EXECUTORS`, at least one.
+        on_abort: ``stand`` or ``none``.
+        campaign: ``biped`` or ``kick``, for the messages.
+
+    Raises:
+        ValueError: naming the first option that is wrong.
+    """
+    if not 0 <= seed < 2**63:
+        raise ValueError(f"seed must be in [0, 2^63); got {seed}")
+    unknown = [e for e in executors if e not in BIPED_EXECUTORS]
+    if unknown:
+        raise ValueError(
+            f"unknown {campaign} executors {unknown}; available: {', '.join(BIPED_EXECUTORS)}"
+        )
+    if not executors or len(set(executors)) != len(executors):
+        raise ValueError(f"executors must be distinct and not none; got {executors}")
+    if on_abort not in ("stand", "none"):
+        raise ValueError(f"on_abort must be stand or none; got {on_abort!r}")
 
 
 @dataclass(frozen=True)

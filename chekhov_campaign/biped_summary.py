@@ -23,14 +23,13 @@ from chekhov_campaign.biped import (
     LEAD,
     SILENT,
     BipedRunResult,
+    BipedSpec,
 )
 from chekhov_campaign.runner import wilson_interval
 from chekhov_run.io.artifact import QualitativeControlPlan
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
-
-    from chekhov_campaign.biped_driver import BipedSpec
 
 __all__ = [
     "CaptureBound",

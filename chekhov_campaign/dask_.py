@@ -1,34 +1,34 @@
-"""Campaign batches on a ``dask.distributed`` cluster: the only module that imports dask.
+"""Campaign tasks on a ``dask.distributed`` cluster: the only module that imports dask.
 
-The plan is scattered to every worker once; each batch is one task
-(:func:`~chekhov_campaign.runner.run_batch`), and results come back as tasks finish.
-Workers of a remote cluster need ``chekhov`` installed (the same version as the client):
-a task names the function by its module, it does not ship its code.
+The shared arguments (the plans, their reference runs) are scattered to every worker
+once; each task is one Dask task, and results come back as tasks finish. Workers of a
+remote cluster need ``chekhov`` installed (the same version as the client, with MuJoCo
+for the biped's campaigns): a task names the function by its module, it does not ship
+its code.
 """
 
 from __future__ import annotations
 
 import contextlib
 import logging
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import distributed
 
-from chekhov_campaign.driver import CampaignSpec, parse_address
-from chekhov_campaign.runner import RunResult, run_batch
-from chekhov_campaign.trials import Trial
 from chekhov_run.exceptions import CampaignError
-from chekhov_run.io.artifact import QualitativeControlPlan
 
 __all__ = ["DaskBackend", "connect"]
+
+T = TypeVar("T")
 
 CONNECT_TIMEOUT = 10.0  # [s] to reach a scheduler
 
 
 @dataclass(frozen=True)
 class DaskBackend:
-    """Batches as tasks of a Dask cluster.
+    """Tasks of a Dask cluster (a :class:`~.backends.Backend`).
 
     Attributes:
         client: the connected client.
@@ -50,21 +50,21 @@ class DaskBackend:
 
     @property
     def description(self) -> str:
-        """Say where the batches run."""
+        """Say where the tasks run."""
         return f"Dask ({self.where}, {self.workers} workers)"
 
     def map(
-        self, qcp: QualitativeControlPlan, batches: Sequence[Sequence[Trial]], spec: CampaignSpec
-    ) -> Iterator[list[RunResult]]:
-        """Run the batches as tasks; yield each one's results as it finishes."""
-        if not batches:
+        self,
+        function: Callable[..., T],
+        shared: tuple[Any, ...],
+        tasks: Sequence[tuple[Any, ...]],
+    ) -> Iterator[T]:
+        """Run ``function(*shared, *task)`` as Dask tasks; yield each result as it finishes."""
+        if not tasks:
             return
-        plan = self.client.scatter(qcp, broadcast=True)
-        bins, executors = tuple(spec.magnitudes), tuple(spec.executors)
-        futures = [
-            self.client.submit(run_batch, plan, list(b), bins, spec.kind, executors, pure=False)
-            for b in batches
-        ]
+        # One future per shared argument (a list of one: a tuple of plans stays one value).
+        remote = [self.client.scatter([value], broadcast=True)[0] for value in shared]
+        futures = [self.client.submit(function, *remote, *task, pure=False) for task in tasks]
         try:
             for future in distributed.as_completed(futures, loop=self.client.loop):
                 yield future.result()
@@ -73,28 +73,28 @@ class DaskBackend:
 
 
 @contextlib.contextmanager
-def connect(address: str) -> Iterator[DaskBackend]:
-    """Yield a backend on the scheduler at ``address``, or on a new ``LocalCluster``.
+def connect(where: str, local_workers: int = 0) -> Iterator[DaskBackend]:
+    """Yield a backend on the scheduler at ``where``, or on a new ``LocalCluster``.
 
-    ``local:N`` starts N worker processes of one thread each, on loopback only, and closes
-    them on exit; their logs are kept to errors.
+    ``local_workers`` > 0 starts that many worker processes of one thread each, on
+    loopback only, and closes them on exit; their logs are kept to errors.
 
     Args:
-        address: ``tcp://host:port`` or ``local:N``.
+        where: ``tcp://host:port`` (ignored with ``local_workers``).
+        local_workers: workers of a new LocalCluster, 0 for none
+            (:func:`~.backends.parse_address` splits ``--dask`` into both).
 
     Yields:
         The backend.
 
     Raises:
-        ValueError: a malformed address (:func:`~.driver.parse_address`).
         CampaignError: no scheduler answered within :data:`CONNECT_TIMEOUT`.
     """
-    where, n = parse_address(address)
     with contextlib.ExitStack() as stack:
-        if n:
+        if local_workers:
             cluster = stack.enter_context(
                 distributed.LocalCluster(
-                    n_workers=n,
+                    n_workers=local_workers,
                     threads_per_worker=1,
                     processes=True,
                     host="127.0.0.1",

@@ -29,30 +29,29 @@ a kick 20 ms off the ball is a violation there too. A run's ball outcome is
 :class:`~chekhov_run.plants.biped.ball.BallWorld`'s: ``kicked`` when the ball left the foot at
 ≥ 1 m/s within ±30° of +x, measured through the 3 s after an abort as well.
 
-Modules: this one (draws, runs, the folder, resumed); :mod:`.kick_summary` (rates per
-executor and arrival bin with Wilson intervals, the table, ``kick_campaign.png``).
+Modules: this one (the spec, the draws, the runs); :mod:`.kick_campaign` (the campaign
+into a folder, resumed); :mod:`.kick_summary` (rates per executor and arrival bin with
+Wilson intervals, the table, ``kick_campaign.png``).
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
-from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 import numpy as np
 
-from chekhov_campaign.biped import BIPED_EXECUTORS, classify, executor_config
-from chekhov_campaign.biped_driver import StoredRuns, check_robot_options, write_summary
-from chekhov_campaign.driver import RUNS_FILE
+from chekhov_campaign.biped import (
+    BIPED_EXECUTORS,
+    check_robot_options,
+    classify,
+    executor_config,
+)
 from chekhov_campaign.fixed import FixedSchedule, execute_fixed_schedule, fixed_schedule
 from chekhov_campaign.judge import Outcome, outcome_of_report
-from chekhov_campaign.runner import map_tasks
-from chekhov_campaign.table import TEXT, Schema, append_records, create_table, read_records
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -63,22 +62,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BALL_EVENT",
-    "KICK",
     "LATERAL_OFFSET",
     "OUTSIDE_MARGIN",
-    "PLOT_FILE",
     "SETS",
     "KickReference",
     "KickRunResult",
     "KickSpec",
     "KickTrial",
-    "StoredKickCampaign",
     "arrival_window",
-    "kick_campaign_hash",
     "kick_reference_of",
     "kick_trials",
     "run_kick_batch",
-    "run_kick_campaign",
     "run_kick_trial",
 ]
 
@@ -91,36 +85,6 @@ OUTSIDE_MARGIN = 0.4
 #: The two sets of trials: arrivals inside the contingent window, and outside it.
 SETS: tuple[str, ...] = ("inside", "outside")
 Set = Literal["inside", "outside"]
-PLOT_FILE = "kick_campaign.png"
-#: The kick campaigns' table: one row per run of one executor in one trial of one set.
-KICK = Schema(
-    format="chekhov-kick-campaign-runs",
-    version=1,
-    columns={
-        "campaign": "S64",  # hex sha256 of the campaign's options and artifact
-        "run": np.int64,  # the trial's index in its set
-        "seed": np.int64,  # the campaign seed
-        "set": TEXT,  # inside / outside the window
-        "executor": TEXT,
-        "arrival": np.float64,  # the drawn arrival [s]
-        "lateral_offset": np.float64,  # [m]
-        "outcome": TEXT,  # one of BIPED_OUTCOMES
-        "reason": TEXT,
-        "kicked": np.int8,
-        "ball_speed": np.float64,  # after the foot [m/s], NaN: never touched
-        "ball_direction": np.float64,  # [deg] from +x, NaN likewise
-        "ball_arrival": np.float64,  # the actual crossing [s], NaN: none during the run
-        "kick_time": np.float64,  # when the kick event fired [s], NaN: it did not
-        "fell": np.int8,
-        "fall_time": np.float64,  # [s], NaN: no fall
-        "abort_time": np.float64,  # [s], NaN: no abort
-        "abort_lead": np.float64,  # fall − abort [s], NaN: not both
-        "retimings": np.int64,
-        "events": np.int64,  # events fired
-        "model_error": TEXT,  # JSON of the trial's ModelError, "" for the nominal robot
-    },
-    key=("set", "run", "executor"),
-)
 
 
 def arrival_window(qcp: QualitativeControlPlan) -> tuple[float, float]:
@@ -390,19 +354,21 @@ def run_kick_batch(
 
 @dataclass(frozen=True)
 class KickSpec:
-    """The options that define a kick campaign (its hash covers the fixed ones).
+    """The options that define a kick campaign (hashed: all but the counts and ``bins``).
 
     Attributes:
-        runs: trials with the arrival inside the window.
-        outside_runs: trials with the arrival outside it (0: none).
+        runs: trials with the arrival inside the window (not hashed: :mod:`.campaign`).
+        outside_runs: trials with the arrival outside it (0: none; not hashed).
         seed: the campaign seed.
         executors: which of :data:`~chekhov_campaign.biped.BIPED_EXECUTORS`.
         model_errors: draw a model error per trial (else the nominal robot).
         on_abort: ``stand`` or ``none``: what runs for 3 s after an abort.
         lateral_offset: the ball path's offset bound [m].
         outside_margin: the outside bands' width [s].
-        bins: arrival bins over the window in the summary (not in the hash).
+        bins: arrival bins over the window in the summary (not hashed: the summary's only).
     """
+
+    NOT_HASHED: ClassVar[frozenset[str]] = frozenset({"runs", "outside_runs", "bins"})
 
     runs: int
     outside_runs: int
@@ -413,6 +379,10 @@ class KickSpec:
     lateral_offset: float = LATERAL_OFFSET
     outside_margin: float = OUTSIDE_MARGIN
     bins: int = 5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lateral_offset", float(self.lateral_offset))
+        object.__setattr__(self, "outside_margin", float(self.outside_margin))
 
     def check(self) -> None:
         """Check the options.
@@ -434,140 +404,3 @@ class KickSpec:
             raise ValueError(f"outside_margin must be > 0 [s]; got {self.outside_margin}")
         if self.bins < 1:
             raise ValueError(f"bins must be at least 1; got {self.bins}")
-
-
-def kick_campaign_hash(qcp: QualitativeControlPlan, spec: KickSpec) -> str:
-    """Return the hex sha256 naming a kick campaign: artifact, options, the plant.
-
-    Not the numbers of runs (trial ``i`` draws the same whatever the count: a larger
-    count extends a campaign, a smaller one summarizes its first trials), nor the bins.
-    """
-    key = {
-        "plant": "biped+ball",
-        "artifact": [qcp.plan_sha256, qcp.tube_kind],
-        "executors": list(spec.executors),
-        "seed": spec.seed,
-        "model_errors": spec.model_errors,
-        "on_abort": spec.on_abort,
-        "lateral_offset": float(spec.lateral_offset).hex(),
-        "outside_margin": float(spec.outside_margin).hex(),
-    }
-    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
-
-
-StoredKickCampaign = StoredRuns[KickRunResult]
-
-
-def _record(result: KickRunResult, campaign: str, seed: int) -> dict[str, Any]:
-    record = asdict(result)
-    record["run"] = record.pop("trial")
-    record["kicked"] = int(result.kicked)
-    record["fell"] = int(result.fell)
-    record.update(campaign=campaign.encode("ascii"), seed=seed)
-    return record
-
-
-def _result(row: dict[str, Any]) -> KickRunResult:
-    fields = {name: row[name] for name in KickRunResult.__dataclass_fields__ if name != "trial"}
-    fields.update(kicked=bool(row["kicked"]), fell=bool(row["fell"]))
-    return KickRunResult(trial=int(row["run"]), **fields)
-
-
-def _complete(rows: Sequence[dict[str, Any]], per_trial: int) -> set[tuple[str, int]]:
-    """The (set, run) trials with a row for every executor."""
-    counts = Counter((str(row["set"]), int(row["run"])) for row in rows)
-    return {key for key, n in counts.items() if n == per_trial}
-
-
-def run_kick_campaign(
-    qcp: QualitativeControlPlan,
-    spec: KickSpec,
-    out: Path,
-    workers: int = 1,
-    *,
-    say: Callable[[str], None] = lambda line: None,
-    progress: Callable[[int, int], None] = lambda done, total: None,
-) -> StoredKickCampaign:
-    """Run a kick campaign into ``out``, resuming from the runs already in ``out/runs.h5``.
-
-    First the undisturbed reference run (:func:`kick_reference_of`, in this process), then
-    one task per trial on ``workers`` local processes; ``summary.json`` and
-    ``kick_campaign.png`` (:mod:`.kick_summary`) are written from the rows read back, so
-    a resumed campaign writes the uninterrupted one's summary.
-
-    Args:
-        qcp: the kick plan.
-        spec: the campaign.
-        out: the folder (created).
-        workers: local processes.
-        say: receives one-line status messages.
-        progress: receives ``(trials done, trials)`` after each trial written.
-
-    Returns:
-        The campaign, read back from disk.
-
-    Raises:
-        ValueError: bad options (:meth:`KickSpec.check`).
-        CampaignError: no ball window, an undisturbed run that aborts, a damaged or
-            foreign table, runs missing at the end.
-        OSError: ``out`` cannot be written.
-    """
-    from chekhov_campaign.kick_summary import kick_summary, plot_kick
-
-    spec.check()
-    window = arrival_window(qcp)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / RUNS_FILE
-    if not path.exists():
-        create_table(path, KICK)
-    campaign = kick_campaign_hash(qcp, spec)
-    drawn = kick_trials(spec.runs, spec.seed, window, "inside", spec.model_errors,
-                        spec.outside_margin, spec.lateral_offset)  # fmt: skip
-    drawn += kick_trials(spec.outside_runs, spec.seed, window, "outside", spec.model_errors,
-                         spec.outside_margin, spec.lateral_offset)  # fmt: skip
-    wanted = {(t.set, t.index) for t in drawn}
-    per_trial = len(spec.executors)
-    done = _complete(read_records(path, campaign, KICK), per_trial) & wanted
-    if done:
-        say(
-            f"resuming campaign {campaign[:12]}: {len(done)} of {len(drawn)} trials already "
-            f"in {path}, skipped"
-        )
-    todo = [t for t in drawn if (t.set, t.index) not in done]
-    progress(len(done), len(drawn))
-    if todo:
-        say(f"undisturbed reference run: {qcp.plan_name}, the ball at the window's middle")
-        reference = kick_reference_of(qcp)
-        say(
-            f"{len(todo)} trials × {per_trial} executors on "
-            f"{'this process' if workers <= 1 else f'{workers} local processes'}"
-        )
-        count = len(done)
-        tasks: list[tuple[Any, ...]] = [([t], tuple(spec.executors), spec.on_abort) for t in todo]
-        for batch in map_tasks(run_kick_batch, (qcp, reference), tasks, workers):
-            append_records(path, [_record(r, campaign, spec.seed) for r in batch], KICK)
-            count += len({(r.set, r.trial) for r in batch})
-            progress(count, len(drawn))
-    rows = read_records(path, campaign, KICK)
-    missing = sorted(wanted - _complete(rows, per_trial))
-    if missing:
-        raise CampaignError(f"{path}: trials {missing[:10]} missing after the campaign ran")
-    order = {e: i for i, e in enumerate(spec.executors)}
-    results = tuple(
-        sorted(
-            (
-                _result(row)
-                for row in rows
-                if (row["set"], row["run"]) in wanted and row["executor"] in order
-            ),
-            key=lambda r: (SETS.index(r.set), r.trial, order[r.executor]),
-        )
-    )
-    summary = kick_summary(qcp, spec, results, campaign)
-    summary_path = write_summary(out, summary)
-    plot_path = out / PLOT_FILE
-    plot_kick(summary, plot_path)
-    return StoredRuns(
-        results, summary, campaign, len(done), len(drawn) - len(done), path, summary_path,
-        plot_path,
-    )  # fmt: skip

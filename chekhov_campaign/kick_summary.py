@@ -14,15 +14,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from chekhov_campaign.biped import BIPED_OUTCOMES, SILENT
-from chekhov_campaign.kick import SETS, KickRunResult, arrival_window
+from chekhov_campaign.kick import SETS, KickRunResult, KickSpec, arrival_window
 from chekhov_campaign.runner import wilson_interval
 from chekhov_run.io.artifact import QualitativeControlPlan
-
-if TYPE_CHECKING:
-    from chekhov_campaign.kick import KickSpec
 
 __all__ = ["arrival_bins", "kick_cell", "kick_figure", "kick_summary", "kick_table", "plot_kick"]
 

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
-from typing import Any, TypeVar
 
 from chekhov_campaign.executors import EXECUTORS, reference_run, run_executor
 from chekhov_campaign.fixed import FixedSchedule, fixed_schedule
@@ -25,8 +24,6 @@ __all__ = [
     "Rates",
     "RunResult",
     "check_options",
-    "map_batches",
-    "map_tasks",
     "run_batch",
     "run_campaign",
     "run_event_jumps",
@@ -184,8 +181,6 @@ def run_event_jumps(
     return out
 
 
-T = TypeVar("T")
-
 _WORKER: dict[str, object] = {}
 
 
@@ -199,78 +194,6 @@ def _worker_trial(
     qcp = _WORKER["qcp"]
     assert isinstance(qcp, QualitativeControlPlan)
     return _run_trial(qcp, *args)
-
-
-def _worker_task(args: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
-    function, task = args
-    shared = _WORKER["shared"]
-    assert isinstance(shared, tuple)
-    return function(*shared, *task)
-
-
-def _init_shared(shared: tuple[Any, ...]) -> None:
-    _WORKER["shared"] = shared
-
-
-def map_tasks(
-    function: Callable[..., T],
-    shared: tuple[Any, ...],
-    tasks: Sequence[tuple[Any, ...]],
-    workers: int = 1,
-) -> Iterator[T]:
-    """Run ``function(*shared, *task)`` for each task in local processes, as they finish.
-
-    Args:
-        function: a module-level function (it is named, not shipped, to the workers).
-        shared: the leading arguments of every call (the plans): the forked workers
-            inherit them instead of reading or unpickling them again.
-        tasks: each call's remaining arguments.
-        workers: local processes (1, or a single task: in this process, in order).
-
-    Yields:
-        Each call's result, in the order the calls finish.
-    """
-    if workers <= 1 or len(tasks) <= 1:
-        for task in tasks:
-            yield function(*shared, *task)
-        return
-    context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_init_shared, initargs=(shared,)
-    ) as pool:
-        futures = [pool.submit(_worker_task, (function, task)) for task in tasks]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:  # stopped early (an error, Ctrl-C): drop what has not started
-            for future in futures:
-                future.cancel()
-
-
-def map_batches(
-    qcp: QualitativeControlPlan,
-    batches: Sequence[Sequence[Trial]],
-    magnitudes: Sequence[float],
-    kind: Kind,
-    executors: Sequence[str],
-    workers: int = 1,
-) -> Iterator[list[RunResult]]:
-    """Run batches of trials in local processes; yield each batch's results as it finishes.
-
-    Args:
-        qcp: the plan.
-        batches: the trials, in batches (one task each).
-        magnitudes: the bins ([m/s] or [m]).
-        kind: ``velocity`` or ``position``.
-        executors: which executors.
-        workers: local processes (1: in this process, in order).
-
-    Yields:
-        Each batch's results (:func:`run_batch`), in the order the batches finish.
-    """
-    bins, chosen = tuple(float(m) for m in magnitudes), tuple(executors)
-    tasks = [(list(b), bins, kind, chosen) for b in batches]
-    yield from map_tasks(run_batch, (qcp,), tasks, workers)
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:

@@ -1,11 +1,12 @@
 """The campaign's results on disk: an HDF5 table, one row per run, appended as batches finish.
 
-Layout (``runs.h5``): one resizable 1-D dataset per column (:data:`COLUMNS`) at the root,
-and the attributes ``format`` (:data:`FORMAT`), ``version`` and ``rows``, the number of
-rows committed. A row is one executor's run in one bin of one trial, keyed by
-``(campaign, run, magnitude, executor)``: ``campaign`` the campaign's hash
-(:func:`~chekhov_campaign.driver.campaign_hash`), ``run`` the trial's index. A trial's
-rows are appended together, so a run is on disk whole or not at all.
+Layout (``runs.h5``): one resizable 1-D dataset per column of its :class:`Schema` at the
+root, and the attributes ``format`` (the schema's), ``version`` and ``rows``, the number of
+rows committed. A row is one executor's run in one trial (and bin, and artifact), keyed by
+``campaign`` (the campaign's hash, :func:`~chekhov_campaign.campaign.campaign_hash`) and
+the schema's ``key``. A trial's rows are appended together, so a trial is on disk whole or
+not at all. The schemas: :data:`~.ideal.IDEAL`, :data:`~.biped_campaign.BIPED`,
+:data:`~.kick_campaign.KICK`.
 
 An append opens the file, writes the rows past ``rows``, flushes, then raises ``rows`` and
 closes it. A process killed in between leaves ``rows`` at the last whole batch: the rows
@@ -24,44 +25,12 @@ from typing import Any
 import h5py
 import numpy as np
 
-from chekhov_campaign.runner import RunResult
-from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.atomic import atomic_output
 
-__all__ = [
-    "COLUMNS",
-    "FORMAT",
-    "IDEAL",
-    "Row",
-    "Schema",
-    "append_records",
-    "append_rows",
-    "create_table",
-    "read_records",
-    "read_rows",
-]
+__all__ = ["TEXT", "Schema", "append_records", "create_table", "read_records"]
 
-FORMAT = "chekhov-campaign-runs"
-VERSION = 1
 _TEXT = h5py.string_dtype("utf-8")
-#: The columns and their types; ``viable`` is 1 / 0, or −1 when unknown.
-COLUMNS: dict[str, Any] = {
-    "campaign": "S64",  # hex sha256 of the campaign's options
-    "run": np.int64,  # the trial's index
-    "seed": np.int64,  # the campaign seed: the run drew from SeedSequence([seed, run])
-    "start_seed": np.int64,  # seed of its start state (initial_states(qcp, start_seed))
-    "magnitude": np.float64,  # the bin [m/s] or [m]
-    "executor": _TEXT,
-    "system": _TEXT,  # the jumped system
-    "jump_time": np.float64,  # [s]
-    "dy": np.float64,  # [m]
-    "dyd": np.float64,  # [m/s]
-    "outcome": _TEXT,
-    "reason": _TEXT,
-    "retimings": np.int64,
-    "viable": np.int8,
-}
 _CHUNK = 1024  # rows per chunk
 #: Columns holding text (decoded on reading).
 TEXT = _TEXT
@@ -76,37 +45,21 @@ class Schema:
         version: the ``version`` attribute.
         columns: the columns and their types; ``campaign`` and ``run`` among them.
         key: the columns naming a row within a campaign (the first of duplicates wins).
+        trial: the columns naming a trial (a leading part of ``key``): a trial's rows
+            are appended together, so it is on disk whole or not at all.
     """
 
     format: str
     version: int
     columns: Mapping[str, Any]
     key: tuple[str, ...]
+    trial: tuple[str, ...] = ("run",)
 
 
-#: The ideal plant's campaigns (:class:`Row`).
-IDEAL = Schema(FORMAT, VERSION, COLUMNS, ("run", "magnitude", "executor"))
 LOCK_WAIT = 10.0  # [s] to wait for a file another process has open
 
 
-@dataclass(frozen=True)
-class Row:
-    """One row: a run's result with its campaign and seeds.
-
-    Attributes:
-        campaign: the campaign's hash.
-        seed: the campaign seed (the run drew from ``SeedSequence([seed, result.trial])``).
-        start_seed: the seed of its start state.
-        result: the run.
-    """
-
-    campaign: str
-    seed: int
-    start_seed: int
-    result: RunResult
-
-
-def create_table(path: Path, schema: Schema = IDEAL) -> None:
+def create_table(path: Path, schema: Schema) -> None:
     """Create an empty results table at ``path`` (atomically: never a half file).
 
     Raises:
@@ -120,7 +73,7 @@ def create_table(path: Path, schema: Schema = IDEAL) -> None:
             f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(_CHUNK,))
 
 
-def _open(path: Path, mode: str, schema: Schema = IDEAL) -> h5py.File:
+def _open(path: Path, mode: str, schema: Schema) -> h5py.File:
     """Open a results table, checking that it is one.
 
     A file another process holds open (HDF5 locks it: someone reading the results) is
@@ -209,58 +162,6 @@ def _value(cell: Any, dtype: Any) -> Any:
     if np.issubdtype(np.dtype(dtype), np.integer):
         return int(cell)
     return float(cell)
-
-
-def append_rows(path: Path, rows: Sequence[Row]) -> None:
-    """Append ``rows`` to the table and commit them (flushed before ``rows`` is raised).
-
-    Raises:
-        CampaignError: the file is not a results table or cannot be opened.
-    """
-    records = []
-    for row in rows:
-        r = row.result
-        values = (
-            row.campaign.encode("ascii"),
-            r.trial,
-            row.seed,
-            row.start_seed,
-            r.magnitude,
-            r.executor,
-            r.jump.system,
-            r.jump.time,
-            r.jump.dy,
-            r.jump.dyd,
-            r.outcome,
-            r.reason,
-            r.retimings,
-            -1 if r.viable is None else int(r.viable),
-        )
-        records.append(dict(zip(COLUMNS, values, strict=True)))
-    append_records(path, records, IDEAL)
-
-
-def read_rows(path: Path, campaign: str) -> list[Row]:
-    """Return the committed rows of ``campaign``, in file order (the first of duplicates).
-
-    Raises:
-        CampaignError: the file is not a results table or cannot be opened.
-    """
-    out: list[Row] = []
-    for record in read_records(path, campaign, IDEAL):
-        viable = record["viable"]
-        result = RunResult(
-            trial=record["run"],
-            magnitude=record["magnitude"],
-            executor=record["executor"],
-            jump=StateJump(record["system"], record["jump_time"], record["dy"], record["dyd"]),
-            outcome=record["outcome"],
-            reason=record["reason"],
-            retimings=record["retimings"],
-            viable=None if viable < 0 else bool(viable),
-        )
-        out.append(Row(campaign, record["seed"], record["start_seed"], result))
-    return out
 
 
 def _text(value: object) -> str:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 import traceback
-from collections.abc import Callable
 from enum import StrEnum
+from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -277,339 +277,26 @@ def run_command(
         raise typer.Exit(EXIT_ABORTED)
 
 
-class JumpKind(StrEnum):
-    """What a campaign's jumps change."""
-
-    velocity = "velocity"
-    position = "position"
+#: The entry-point group of commands other packages add to ``qcp-run`` (``pyproject.toml``:
+#: ``[project.entry-points."chekhov_run.commands"] NAME = "module:function"``).
+COMMANDS_GROUP = "chekhov_run.commands"
 
 
-@app.command("campaign", epilog=EXIT_CODES_HELP)
-def campaign_command(
-    artifacts: Annotated[
-        list[Path],
-        typer.Argument(
-            help="A compiled plan (.qcp.h5). With --plant biped, one artifact per tube kind "
-            "of one plan to compare them (qsp-compile --tubes stepwise / constant): each "
-            "artifact's tube_kind names its columns.",
-            metavar="ARTIFACT...",
-            show_default=False,
-        ),
-    ],
-    runs: Annotated[int, typer.Option(help="Trials per bin, each in every bin.")],
-    seed: Annotated[int, typer.Option(help="The campaign seed: run i draws from [SEED, i].")],
-    out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            "-o",
-            help="Folder of runs.h5 (the runs, resumed) and summary.json (and, on the "
-            "biped, success.png: success against impulse with the capture-point bound).",
-        ),
-    ],
-    plant: Annotated[
-        PlantKind,
-        typer.Option(
-            help="ideal: random state jumps on the exact SISO channels; biped: random pelvis "
-            "pushes (and model errors) on the MuJoCo biped."
-        ),
-    ] = PlantKind.ideal,
-    bins: Annotated[
-        str | None,
-        typer.Option(
-            help="Ideal plant: jump magnitudes, comma-separated: [m/s] or [m] (--kind). "
-            "Default 0.05,0.1."
-        ),
-    ] = None,
-    kind: Annotated[
-        JumpKind, typer.Option(help="Ideal plant: jump the velocity or the position.")
-    ] = JumpKind.velocity,
-    impulses: Annotated[
-        str | None,
-        typer.Option(
-            help="Biped: pelvis push impulses [N·s], comma-separated, each a bin: a 0.1 s "
-            "push at one of 8 headings (0° forward, 45°, ..., 315°) and a time uniform over "
-            "the walk, drawn per run; 0 = no push. Default 0,2,4,6,8."
-        ),
-    ] = None,
-    model_errors: Annotated[
-        bool | None,
-        typer.Option(
-            "--model-errors/--no-model-errors",
-            help="Biped: draw a model error per run (mass, inertia, CM offset, friction, "
-            "state noise, sensing delay; ModelError.draw). Default on.",
-            show_default=False,
-        ),
-    ] = None,
-    on_abort: Annotated[
-        OnAbortRule | None,
-        typer.Option(
-            help="Biped: what runs for 3 s after an abort: stand (the capture-point "
-            "recovery) or none (the setpoints held). Default stand.",
-            show_default=False,
-        ),
-    ] = None,
-    executors: Annotated[
-        str | None,
-        typer.Option(
-            help="Executors, comma-separated. Ideal plant: retiming, retiming_target, "
-            "no_retiming, fixed (default: all). Biped: retiming (the dispatcher of qcp-run "
-            "run --plant biped), no_retiming (the paper's, --no-retime), fixed (each event "
-            "at its tick in the undisturbed run, no re-timing, no abort); default: all, on "
-            "every artifact."
-        ),
-    ] = None,
-    ball: Annotated[
-        bool,
-        typer.Option(
-            "--ball",
-            help="Biped: the kick campaign on a kick plan (qsp-compile gait --kick) with the "
-            "real ball: its arrival uniform in ball_arrives's contingent window (--runs "
-            "trials) and within 0.4 s outside it (--outside-runs), its path within ±3 cm of "
-            "the kick point, a model error per trial; kick_campaign.png: kicks against "
-            "arrival (docs/kick.md).",
-        ),
-    ] = False,
-    outside_runs: Annotated[
-        int | None,
-        typer.Option(
-            help="Biped --ball: trials with the ball outside its window (clean aborts). "
-            "Default 20.",
-            show_default=False,
-        ),
-    ] = None,
-    workers: Annotated[int, typer.Option(help="Local processes (without --dask).")] = 1,
-    dask: Annotated[
-        str | None,
-        typer.Option(
-            help="Ideal plant: run on a dask.distributed scheduler (tcp://host:8786), or "
-            "local:N for a LocalCluster of N workers on loopback."
-        ),
-    ] = None,
-) -> None:
-    """Run a seeded campaign into a folder: state jumps on the ideal plant, pushes on the biped."""
-    if ball or outside_runs is not None:
-        _kick_campaign(
-            artifacts, runs, outside_runs, seed, out, plant, ball, bins, kind, impulses,
-            model_errors, on_abort, executors, workers, dask,
-        )  # fmt: skip
-        return
-    if plant is PlantKind.biped:
-        _biped_campaign(
-            artifacts, runs, seed, out, bins, kind, impulses, model_errors, on_abort,
-            executors, workers, dask,
-        )  # fmt: skip
-        return
-    import sys
+def add_registered_commands(typer_app: typer.Typer, group: str = COMMANDS_GROUP) -> list[str]:
+    """Add the commands installed under the entry-point group ``group``; return their names.
 
-    from chekhov_campaign.driver import (
-        CampaignSpec,
-        open_backend,
-        parse_address,
-        progress_bar,
-        run_stored_campaign,
-    )
-
-    try:  # the command line alone
-        if len(artifacts) != 1:
-            raise ValueError(
-                f"the ideal plant's campaign takes one artifact; got {len(artifacts)} "
-                "(several compare tube kinds on --plant biped)"
-            )
-        for name, value in (
-            ("--impulses", impulses),
-            ("--model-errors", model_errors),
-            ("--on-abort", on_abort),
-        ):
-            if value is not None:
-                raise ValueError(f"{name} is for --plant biped")
-        bins = "0.05,0.1" if bins is None else bins
-        try:
-            magnitudes = tuple(float(b) for b in bins.split(","))
-        except ValueError:
-            raise ValueError(f"--bins: expected numbers, comma-separated; got {bins!r}") from None
-        chosen = "retiming,retiming_target,no_retiming,fixed" if executors is None else executors
-        spec = CampaignSpec(
-            magnitudes=magnitudes,
-            runs=runs,
-            seed=seed,
-            kind=kind.value,
-            executors=tuple(e.strip() for e in chosen.split(",")),
-        )
-        spec.check()
-        if workers < 1:
-            raise ValueError(f"--workers must be at least 1; got {workers}")
-        if dask is not None:
-            parse_address(dask)
-            if workers != 1:
-                raise ValueError("--workers is for local processes: with --dask, say local:N")
-    except ValueError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_USAGE) from None
-    try:
-        qcp = load(artifacts[0])
-        with open_backend(workers, dask) as backend:
-            dashboard = getattr(backend, "dashboard", "")
-            if dashboard:
-                typer.echo(f"dask dashboard: {dashboard}")
-            with progress_bar(sys.stderr.isatty()) as progress:
-                stored = run_stored_campaign(
-                    qcp, spec, out, backend, say=typer.echo, progress=progress
-                )
-    except (ChekhovRunError, OSError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    typer.echo(stored.result.table())
-    typer.echo(
-        f"{stored.ran} runs run, {stored.skipped} skipped (already on disk); "
-        f"runs: {stored.runs_path}, summary: {stored.summary_path}"
-    )
-
-
-def _robot_options(
-    executors: str | None, model_errors: bool | None, on_abort: OnAbortRule | None
-) -> dict[str, Any]:
-    """The biped and kick campaigns' shared options: executors, model errors, ``--on-abort``."""
-    from chekhov_campaign.biped import BIPED_EXECUTORS
-
-    chosen = ",".join(BIPED_EXECUTORS) if executors is None else executors
-    return {
-        "executors": tuple(e.strip() for e in chosen.split(",")),
-        "model_errors": True if model_errors is None else model_errors,
-        "on_abort": (on_abort or OnAbortRule.stand).value,
-    }
-
-
-def _run_robot_campaign(run: Callable[[Callable[[int, int], None]], Any], unit: str) -> None:
-    """Run a biped or kick campaign (``run(progress)``), print its table and where it went.
-
-    Bad input on disk (artifacts, ``runs.h5``) exits with :data:`EXIT_BAD_INPUT`.
+    Each entry point names a typer command function (the campaign package registers
+    ``campaign``); it is imported here, so a command's package should import what it
+    needs when the command runs, not when ``qcp-run`` starts.
     """
-    import sys
-
-    from chekhov_campaign.driver import progress_bar
-
-    try:
-        with progress_bar(sys.stderr.isatty()) as progress:
-            stored = run(progress)
-    except (ChekhovRunError, OSError, ValueError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_BAD_INPUT) from None
-    typer.echo(stored.summary["table"])
-    typer.echo(
-        f"{stored.ran} {unit} run, {stored.skipped} skipped (already on disk); "
-        f"runs: {stored.runs_path}, summary: {stored.summary_path}, plot: {stored.plot_path}"
-    )
+    names = []
+    for entry in sorted(entry_points(group=group), key=lambda e: e.name):
+        typer_app.command(entry.name, epilog=EXIT_CODES_HELP)(entry.load())
+        names.append(entry.name)
+    return names
 
 
-def _biped_campaign(
-    artifacts: list[Path],
-    runs: int,
-    seed: int,
-    out: Path,
-    bins: str | None,
-    kind: JumpKind,
-    impulses: str | None,
-    model_errors: bool | None,
-    on_abort: OnAbortRule | None,
-    executors: str | None,
-    workers: int,
-    dask: str | None,
-) -> None:
-    """``qcp-run campaign --plant biped``: pushes and model errors on the MuJoCo biped."""
-    from chekhov_campaign.biped_driver import (
-        BipedSpec,
-        check_artifacts,
-        run_stored_biped_campaign,
-    )
-
-    try:  # the command line alone
-        if bins is not None or kind is not JumpKind.velocity:
-            raise ValueError("--bins and --kind are the ideal plant's; on the biped: --impulses")
-        if dask is not None:
-            raise ValueError("--dask runs ideal-plant campaigns only; on the biped: --workers K")
-        text = "0,2,4,6,8" if impulses is None else impulses
-        try:
-            values = tuple(float(j) for j in text.split(","))
-        except ValueError:
-            raise ValueError(
-                f"--impulses: expected numbers [N·s], comma-separated; got {text!r}"
-            ) from None
-        spec = BipedSpec(
-            impulses=values,
-            runs=runs,
-            seed=seed,
-            **_robot_options(executors, model_errors, on_abort),
-        )
-        spec.check()
-        if workers < 1:
-            raise ValueError(f"--workers must be at least 1; got {workers}")
-    except ValueError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_USAGE) from None
-
-    def run(progress: Callable[[int, int], None]) -> Any:
-        plans = [load(path) for path in artifacts]
-        check_artifacts(plans)
-        return run_stored_biped_campaign(
-            plans, spec, out, workers, say=typer.echo, progress=progress
-        )
-
-    _run_robot_campaign(run, "runs")
-
-
-def _kick_campaign(
-    artifacts: list[Path],
-    runs: int,
-    outside_runs: int | None,
-    seed: int,
-    out: Path,
-    plant: PlantKind,
-    ball: bool,
-    bins: str | None,
-    kind: JumpKind,
-    impulses: str | None,
-    model_errors: bool | None,
-    on_abort: OnAbortRule | None,
-    executors: str | None,
-    workers: int,
-    dask: str | None,
-) -> None:
-    """``qcp-run campaign ART --plant biped --ball``: the walk and kick with the real ball."""
-    from chekhov_campaign.kick import KickSpec, run_kick_campaign
-
-    try:  # the command line alone
-        if not ball:
-            raise ValueError("--outside-runs is the kick campaign's: add --ball")
-        if plant is not PlantKind.biped:
-            raise ValueError("--ball needs --plant biped")
-        if len(artifacts) != 1:
-            raise ValueError(f"the kick campaign takes one artifact; got {len(artifacts)}")
-        if bins is not None or kind is not JumpKind.velocity or impulses is not None:
-            raise ValueError(
-                "--bins, --kind and --impulses are not the kick campaign's: it draws the "
-                "ball's arrival (--runs inside its window, --outside-runs outside)"
-            )
-        if dask is not None:
-            raise ValueError("--dask runs ideal-plant campaigns only; on the biped: --workers K")
-        spec = KickSpec(
-            runs=runs,
-            outside_runs=20 if outside_runs is None else outside_runs,
-            seed=seed,
-            **_robot_options(executors, model_errors, on_abort),
-        )
-        spec.check()
-        if workers < 1:
-            raise ValueError(f"--workers must be at least 1; got {workers}")
-    except ValueError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(EXIT_USAGE) from None
-
-    def run(progress: Callable[[int, int], None]) -> Any:
-        qcp = load(artifacts[0])
-        return run_kick_campaign(qcp, spec, out, workers, say=typer.echo, progress=progress)
-
-    _run_robot_campaign(run, "trials")
+add_registered_commands(app)
 
 
 def main() -> None:

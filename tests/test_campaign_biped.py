@@ -9,6 +9,8 @@ from pathlib import Path
 
 import h5py
 import pytest
+from chekhov_campaign.biped_driver import BIPED, BipedSpec, biped_campaign_hash
+from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
 from typer.testing import CliRunner
 
 from chekhov_campaign.biped import (
@@ -20,14 +22,12 @@ from chekhov_campaign.biped import (
     heading_jumps,
     push_time,
 )
-from chekhov_campaign.biped_driver import BIPED, BipedSpec, biped_campaign_hash
 from chekhov_campaign.biped_summary import (
     capture_bound,
     cell_rates,
     fifty_percent_impulse,
     success_figure,
 )
-from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
 from chekhov_campaign.judge import Outcome
 from chekhov_campaign.table import read_records
 from chekhov_run.cli import app

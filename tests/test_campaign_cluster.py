@@ -14,9 +14,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from typer.testing import CliRunner
-
-from chekhov_campaign import RunResult, run_campaign
 from chekhov_campaign.driver import (
     RUNS_FILE,
     SUMMARY_FILE,
@@ -27,6 +24,9 @@ from chekhov_campaign.driver import (
     parse_address,
     run_stored_campaign,
 )
+from typer.testing import CliRunner
+
+from chekhov_campaign import RunResult, run_campaign
 from chekhov_campaign.table import COLUMNS, Row, read_rows
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError

@@ -10,10 +10,10 @@ from typing import Any
 
 import h5py
 import pytest
+from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
 from typer.testing import CliRunner
 
 from chekhov_campaign.biped import BIPED_OUTCOMES
-from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
 from chekhov_campaign.kick import (
     KICK,
     KickRunResult,

@@ -1,0 +1,208 @@
+"""The biped's push campaign into a folder: pelvis pushes and model errors on the MuJoCo biped.
+
+:class:`BipedCampaign` is the :class:`~.campaign.Campaign` of
+``qcp-run campaign ART... --plant biped``: the trials of :func:`~.biped.biped_trials`,
+each run in every impulse bin with every executor on every artifact (one per tube kind,
+:func:`~.biped.run_biped_batch`), one row of :data:`BIPED` per run, and ``summary.json``
+with ``success.png`` (:mod:`.biped_summary`). Before the first trial, the undisturbed run
+of each artifact is made in this process (:func:`~.biped.reference_of`: the fixed
+schedule and the walk's length). One trial per task: a trial takes seconds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from chekhov_campaign.backends import Backend
+from chekhov_campaign.biped import (
+    BipedReference,
+    BipedRunResult,
+    BipedSpec,
+    BipedTrial,
+    biped_trials,
+    reference_of,
+    run_biped_batch,
+)
+from chekhov_campaign.biped_summary import biped_summary, plot_success
+from chekhov_campaign.store import StoredCampaign, run_stored_campaign
+from chekhov_campaign.table import TEXT, Schema
+from chekhov_run.exceptions import CampaignError
+from chekhov_run.io.artifact import QualitativeControlPlan
+
+__all__ = [
+    "BIPED",
+    "PLOT_FILE",
+    "BipedCampaign",
+    "check_artifacts",
+    "run_stored_biped_campaign",
+]
+
+PLOT_FILE = "success.png"
+#: The biped campaigns' table: one row per run of one executor on one artifact in one bin.
+BIPED = Schema(
+    format="chekhov-biped-campaign-runs",
+    version=1,
+    columns={
+        "campaign": "S64",  # hex sha256 of the campaign (campaign_hash)
+        "run": np.int64,  # the trial's index: it drew from SeedSequence([seed, run])
+        "seed": np.int64,  # the campaign seed
+        "impulse": np.float64,  # the bin [N·s]
+        "executor": TEXT,
+        "tubes": TEXT,  # the artifact's tube kind
+        "heading": np.float64,  # [deg], 0 = +x forward, 90 = +y left
+        "push_time": np.float64,  # [s]
+        "outcome": TEXT,
+        "reason": TEXT,
+        "fell": np.int8,
+        "fall_time": np.float64,  # [s], NaN: no fall
+        "abort_time": np.float64,  # [s], NaN: no abort
+        "abort_lead": np.float64,  # fall − abort [s], NaN: not both
+        "retimings": np.int64,
+        "events": np.int64,  # events fired
+        "model_error": TEXT,  # JSON of the trial's ModelError, "" for the nominal robot
+    },
+    key=("run", "impulse", "tubes", "executor"),
+)
+
+
+def check_artifacts(artifacts: Sequence[QualitativeControlPlan]) -> None:
+    """Check that the artifacts compare: one plan, one artifact per tube kind.
+
+    Raises:
+        CampaignError: none, different plans, or two artifacts of one tube kind.
+    """
+    if not artifacts:
+        raise CampaignError("a biped campaign needs an artifact")
+    plans = {(q.plan_name, q.plan_sha256) for q in artifacts}
+    if len(plans) > 1:
+        names = ", ".join(sorted(f"{n} ({h[:12]})" for n, h in plans))
+        raise CampaignError(
+            f"the artifacts must be compiled from one plan to compare tube kinds; got {names}"
+        )
+    kinds = [q.tube_kind for q in artifacts]
+    if len(set(kinds)) != len(kinds):
+        raise CampaignError(
+            f"one artifact per tube kind (compile with --tubes stepwise / constant); got {kinds}"
+        )
+
+
+@dataclass(frozen=True)
+class BipedCampaign:
+    """Pelvis pushes on the biped: a :class:`~.campaign.Campaign`.
+
+    Attributes:
+        artifacts: the plan, one artifact per tube kind (:func:`check_artifacts`).
+        spec: the options.
+    """
+
+    plant: ClassVar[str] = "biped"
+    schema: ClassVar[Schema] = BIPED
+    unit: ClassVar[str] = "runs"
+    row_axes: ClassVar[str] = "bins × tube kinds × executors"
+    task_size: ClassVar[int | None] = 1
+
+    artifacts: tuple[QualitativeControlPlan, ...]
+    spec: BipedSpec
+
+    def __post_init__(self) -> None:
+        check_artifacts(self.artifacts)
+
+    @property
+    def rows_per_trial(self) -> int:
+        """One row per bin, artifact and executor."""
+        return len(self.spec.impulses) * len(self.artifacts) * len(self.spec.executors)
+
+    def plan_key(self) -> dict[str, Any]:
+        """Each artifact's plan hash and tube kind, in the order given."""
+        return {"artifacts": [[q.plan_sha256, q.tube_kind] for q in self.artifacts]}
+
+    @cached_property
+    def _drawn(self) -> list[BipedTrial]:
+        return biped_trials(self.spec.runs, self.spec.seed, self.spec.model_errors)
+
+    def trials(self) -> list[BipedTrial]:
+        """The trials of :func:`~.biped.biped_trials` (heading, time, model error)."""
+        return self._drawn
+
+    def trial_key(self, trial: BipedTrial) -> tuple[int]:
+        """The trial's ``run``."""
+        return (trial.index,)
+
+    def prepare(
+        self, say: Callable[[str], None]
+    ) -> tuple[Callable[..., list[BipedRunResult]], tuple[Any, ...]]:
+        """Make each artifact's undisturbed run; return :func:`~.biped.run_biped_batch`.
+
+        Raises:
+            CampaignError: an artifact's undisturbed walk aborts (nothing to compare).
+        """
+        say(
+            "undisturbed reference runs: "
+            + ", ".join(f"{q.plan_name} ({q.tube_kind})" for q in self.artifacts)
+        )
+        references = tuple(_reference(q) for q in self.artifacts)
+        return run_biped_batch, (self.artifacts, references)
+
+    def task(self, batch: Sequence[BipedTrial]) -> tuple[Any, ...]:
+        """The batch, the impulses, the executors and ``on_abort``."""
+        return list(batch), self.spec.impulses, self.spec.executors, self.spec.on_abort
+
+    def record(self, result: BipedRunResult) -> dict[str, Any]:
+        """The run as a row of :data:`BIPED`."""
+        record = asdict(result)
+        record["run"] = record.pop("trial")
+        record["fell"] = int(result.fell)
+        return record
+
+    def result(self, row: Mapping[str, Any]) -> BipedRunResult:
+        """A row of :data:`BIPED` as the run it records."""
+        fields = {
+            name: row[name] for name in BipedRunResult.__dataclass_fields__ if name != "trial"
+        }
+        fields["fell"] = bool(row["fell"])
+        return BipedRunResult(trial=int(row["run"]), **fields)
+
+    def summary(self, results: Sequence[BipedRunResult], campaign: str) -> dict[str, Any]:
+        """:func:`~.biped_summary.biped_summary` of the runs."""
+        return biped_summary(self.artifacts, self.spec, results, campaign)
+
+    def plot(self, summary: Mapping[str, Any], out: Path) -> Path:
+        """Write ``success.png`` (:func:`~.biped_summary.plot_success`)."""
+        path = out / PLOT_FILE
+        plot_success(dict(summary), path)
+        return path
+
+
+def _reference(qcp: QualitativeControlPlan) -> BipedReference:
+    try:
+        return reference_of(qcp)
+    except ValueError as exc:
+        raise CampaignError(
+            f"{qcp.plan_name} ({qcp.tube_kind}): the undisturbed walk on the biped does not "
+            f"succeed, so nothing can be compared: {exc}"
+        ) from exc
+
+
+def run_stored_biped_campaign(
+    artifacts: Sequence[QualitativeControlPlan],
+    spec: BipedSpec,
+    out: Path,
+    backend: Backend | None = None,
+    *,
+    say: Callable[[str], None] = lambda line: None,
+    progress: Callable[[int, int], None] = lambda done, total: None,
+) -> StoredCampaign[BipedRunResult]:
+    """Run a biped campaign into ``out``: :func:`~.store.run_stored_campaign`.
+
+    Raises:
+        CampaignError: artifacts that do not compare (:func:`check_artifacts`), and as
+            :func:`~.store.run_stored_campaign` does.
+    """
+    campaign = BipedCampaign(tuple(artifacts), spec)
+    return run_stored_campaign(campaign, out, backend, say=say, progress=progress)
