@@ -28,7 +28,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from click.core import ParameterSource
 
 if TYPE_CHECKING:
     from chekhov_campaign.campaign import Campaign, Spec
@@ -309,6 +308,15 @@ def run_campaign(line: CommandLine, spec: Spec) -> None:
     )
 
 
+def _given(ctx: typer.Context, name: str) -> bool:
+    """Whether the parameter ``name`` was given (not its default).
+
+    By the source's name: typer may bundle its own click, whose enum is not click's.
+    """
+    source = ctx.get_parameter_source(name)
+    return source is not None and source.name != "DEFAULT"
+
+
 def campaign_command(
     ctx: typer.Context,
     artifacts: Annotated[
@@ -414,11 +422,7 @@ def campaign_command(
     ] = None,
 ) -> None:
     """Run a seeded campaign into a folder: state jumps on the ideal plant, pushes on the biped."""
-    given = [
-        name
-        for name in OPTION_MODES
-        if ctx.get_parameter_source(name) not in (None, ParameterSource.DEFAULT)
-    ]
+    given = [name for name in OPTION_MODES if _given(ctx, name)]
     try:  # the command line alone
         mode = mode_of(plant, ball)
         check_options(mode, given)
