@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import shutil
@@ -9,26 +10,28 @@ from pathlib import Path
 
 import h5py
 import pytest
-from chekhov_campaign.biped_driver import BIPED, BipedSpec, biped_campaign_hash
-from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
 from typer.testing import CliRunner
 
 from chekhov_campaign.biped import (
     BIPED_OUTCOMES,
     HEADINGS,
     BipedRunResult,
+    BipedSpec,
     biped_trials,
     classify,
     heading_jumps,
     push_time,
 )
+from chekhov_campaign.biped_campaign import BIPED, BipedCampaign
 from chekhov_campaign.biped_summary import (
     capture_bound,
     cell_rates,
     fifty_percent_impulse,
     success_figure,
 )
+from chekhov_campaign.campaign import campaign_hash
 from chekhov_campaign.judge import Outcome
+from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE
 from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -89,10 +92,25 @@ def test_campaign_hashes_cover_every_option(compiled_plans: CompiledPlans) -> No
         BipedSpec((0.0, 2.0), 3, 1, model_errors=False),
         BipedSpec((0.0, 2.0), 3, 1, on_abort="none"),
     ]
-    hashes = {biped_campaign_hash([qcp], s) for s in [spec, *others]}
+    hashes = {campaign_hash(BipedCampaign((qcp,), s)) for s in [spec, *others]}
     assert len(hashes) == len(others)
     # Not the run count: BipedSpec((0.0, 2.0), 4, 1) extends the campaign.
-    assert biped_campaign_hash([qcp], spec) == biped_campaign_hash([qcp], others[1])
+    assert campaign_hash(BipedCampaign((qcp,), spec)) == campaign_hash(
+        BipedCampaign((qcp,), others[1])
+    )
+    # The key the biped's campaigns were named by before the one hash rule, written out:
+    # the same hash, so their folders still resume.
+    key = {
+        "plant": "biped",
+        "artifacts": [[qcp.plan_sha256, qcp.tube_kind]],
+        "impulses": [(0.0).hex(), (4.0).hex()],
+        "executors": ["retiming", "no_retiming", "fixed"],
+        "seed": 7,
+        "model_errors": True,
+        "on_abort": "stand",
+    }
+    legacy = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
+    assert campaign_hash(BipedCampaign((qcp,), BipedSpec((0, 4), 2, 7))) == legacy
 
 
 # --- outcomes and the summary -----------------------------------------------------------
@@ -248,8 +266,13 @@ def biped_args(artifacts: list[Path], out: Path, *extra: str, runs: int = 2) -> 
         (["--impulses", "2,-1"], "error: impulses must be finite and ≥ 0 [N·s]; got [2.0, -1.0]"),
         (["--impulses", "2,2"], "error: impulses must differ; got [2.0, 2.0]"),
         (["--executors", "retiming_target"], "error: unknown biped executors ['retiming_target']"),
-        (["--bins", "0.1"], "error: --bins and --kind are the ideal plant's; on the biped:"),
-        (["--dask", "local:2"], "error: --dask runs ideal-plant campaigns only"),
+        (
+            ["--bins", "0.1"],
+            "error: --bins is for the ideal plant's campaign (--plant ideal), "
+            "not the biped's push campaign (--plant biped)",
+        ),
+        (["--dask", "local:two"], "error: --dask 'local:two': expected local:N with N ≥ 1"),
+        (["--dask", "local:2", "--workers", "2"], "error: --workers is for local processes"),
         (["--workers", "0"], "error: --workers must be at least 1; got 0"),
         (["--seed", "-1"], "error: seed must be in [0, 2^63); got -1"),
     ],
@@ -267,9 +290,9 @@ def test_bad_biped_options_exit_2_before_anything_runs(
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--impulses", "2"], "error: --impulses is for --plant biped"),
-        (["--no-model-errors"], "error: --model-errors is for --plant biped"),
-        (["--on-abort", "none"], "error: --on-abort is for --plant biped"),
+        (["--impulses", "2"], "error: --impulses is for the biped's push campaign"),
+        (["--no-model-errors"], "error: --model-errors is for the biped's push campaign"),
+        (["--on-abort", "none"], "error: --on-abort is for the biped's push campaign"),
     ],
 )
 def test_biped_options_on_the_ideal_plant_exit_2(
@@ -285,7 +308,9 @@ def test_the_ideal_campaign_takes_one_artifact(tmp_path: Path) -> None:
     args = ["campaign", "a.qcp.h5", "b.qcp.h5", "--runs", "1", "--seed", "1", "-o"]
     result = runner.invoke(app, [*args, str(tmp_path / "out")])
     assert result.exit_code == 2, result.output
-    assert result.output.startswith("error: the ideal plant's campaign takes one artifact; got 2")
+    assert result.output.startswith(
+        "error: the ideal plant's campaign (--plant ideal) takes one artifact; got 2"
+    ), result.output
 
 
 def test_artifacts_that_do_not_compare_exit_1(

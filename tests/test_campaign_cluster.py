@@ -10,24 +10,19 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
 import pytest
-from chekhov_campaign.driver import (
-    RUNS_FILE,
-    SUMMARY_FILE,
-    CampaignSpec,
-    LocalBackend,
-    batch_size,
-    campaign_hash,
-    parse_address,
-    run_stored_campaign,
-)
 from typer.testing import CliRunner
 
 from chekhov_campaign import RunResult, run_campaign
-from chekhov_campaign.table import COLUMNS, Row, read_rows
+from chekhov_campaign.backends import LocalBackend, batch_size, parse_address
+from chekhov_campaign.campaign import campaign_hash
+from chekhov_campaign.ideal import IDEAL, IdealCampaign, IdealSpec, run_stored_campaign
+from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE
+from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -55,10 +50,16 @@ def campaign_args(artifact: Path, out: Path, *extra: str) -> list[str]:
     ]
 
 
-def records(out: Path, campaign: str) -> list[Row]:
+def records(out: Path, campaign: str) -> list[dict[str, Any]]:
     """The campaign's rows, in a fixed order (the file's is the order batches finished)."""
-    rows = read_rows(out / RUNS_FILE, campaign)
-    return sorted(rows, key=lambda r: (r.result.trial, r.result.magnitude, r.result.executor))
+    rows = read_records(out / RUNS_FILE, campaign, IDEAL)
+    return sorted(rows, key=lambda r: (r["run"], r["magnitude"], r["executor"]))
+
+
+def results(out: Path, campaign: str, qcp: QualitativeControlPlan) -> list[RunResult]:
+    """The campaign's rows as runs, in :func:`records`' order."""
+    reader = IdealCampaign(qcp, SMALL)
+    return [reader.result(row) for row in records(out, campaign)]
 
 
 def the_hash(out: Path) -> str:
@@ -68,7 +69,7 @@ def the_hash(out: Path) -> str:
 # --- fast: one executor, one bin, a few runs in this process --------------------------------
 
 
-SMALL = CampaignSpec(magnitudes=(1.0,), runs=3, seed=4, executors=("retiming",))
+SMALL = IdealSpec(magnitudes=(1.0,), runs=3, seed=4, executors=("retiming",))
 
 
 def test_a_second_call_skips_every_run_and_writes_the_same_summary(
@@ -84,10 +85,8 @@ def test_a_second_call_skips_every_run_and_writes_the_same_summary(
         f"{tmp_path / RUNS_FILE}, skipped"
     ]
     assert (tmp_path / SUMMARY_FILE).read_text() == summary
-    assert again.result == first.result
-    assert (
-        first.result.results == run_campaign(sway_qcp, (1.0,), 3, 4, executors=["retiming"]).results
-    )
+    assert again.results == first.results
+    assert first.results == run_campaign(sway_qcp, (1.0,), 3, 4, executors=["retiming"]).results
 
 
 def test_each_record_carries_its_seeds(sway_qcp: QualitativeControlPlan, tmp_path: Path) -> None:
@@ -96,7 +95,7 @@ def test_each_record_carries_its_seeds(sway_qcp: QualitativeControlPlan, tmp_pat
     stored = run_stored_campaign(sway_qcp, SMALL, tmp_path, batch=1)
     rows = records(tmp_path, stored.campaign)
     drawn = trials(sway_qcp, SMALL.runs, SMALL.seed)
-    assert [(r.result.trial, r.seed, r.start_seed) for r in rows] == [
+    assert [(r["run"], r["seed"], r["start_seed"]) for r in rows] == [
         (t.index, 4, t.start_seed) for t in drawn
     ]
     summary = json.loads(stored.summary_path.read_text())
@@ -104,7 +103,8 @@ def test_each_record_carries_its_seeds(sway_qcp: QualitativeControlPlan, tmp_pat
     assert cell["n"] == 3 and sum(cell["counts"].values()) == 3
     lo, hi = cell["success_interval"]
     assert 0.0 <= lo <= cell["success"] <= hi <= 1.0
-    assert summary["table"] == stored.result.table()
+    assert summary["table"] == stored.summary["table"]
+    assert summary["table"] == run_campaign(sway_qcp, (1.0,), 3, 4, executors=["retiming"]).table()
     assert summary["viable_share"][0]["bin"] == 1.0
 
 
@@ -116,13 +116,13 @@ def test_rows_past_the_committed_count_are_ignored_and_overwritten(
     path = tmp_path / RUNS_FILE
     with h5py.File(path, "r+") as f:  # what a kill in the middle of an append leaves
         n = int(f.attrs["rows"])
-        for name in COLUMNS:
+        for name in IDEAL.columns:
             f[name].resize((n + 5,))
         f["campaign"][n:] = np.array([stored.campaign.encode()] * 5, dtype="S64")
         f["run"][n:] = 0
         f["executor"][n:] = ["retiming"] * 5
         f["outcome"][n:] = ["junk"] * 5
-    assert len(read_rows(path, stored.campaign)) == n
+    assert len(read_records(path, stored.campaign, IDEAL)) == n
     more = run_stored_campaign(sway_qcp, replace(spec, seed=5), tmp_path)  # another campaign
     assert more.skipped == 0 and more.campaign != stored.campaign
     with h5py.File(path, "r") as f:
@@ -141,21 +141,46 @@ def test_a_foreign_file_is_refused_with_its_path(
     assert "move it away to start the campaign over" in str(info.value)
 
 
-def test_the_hash_covers_the_plan_and_every_option(sway_qcp: QualitativeControlPlan) -> None:
-    spec = CampaignSpec(magnitudes=(0.3, 1.0), runs=8, seed=1)
+def ideal_hash(qcp: QualitativeControlPlan, spec: IdealSpec) -> str:
+    return campaign_hash(IdealCampaign(qcp, spec))
+
+
+def test_the_hash_covers_the_plan_and_every_option_but_the_run_count(
+    sway_qcp: QualitativeControlPlan,
+) -> None:
+    spec = IdealSpec(magnitudes=(0.3, 1.0), runs=8, seed=1)
     others = [
         replace(spec, magnitudes=(0.3,)),
         replace(spec, magnitudes=(0.3, 1.0000000001)),
-        replace(spec, runs=9),
         replace(spec, seed=2),
         replace(spec, kind="position"),
         replace(spec, executors=("retiming",)),
     ]
-    hashes = {campaign_hash(sway_qcp, s) for s in [spec, *others]}
+    hashes = {ideal_hash(sway_qcp, s) for s in [spec, *others]}
     assert len(hashes) == 1 + len(others)
-    assert campaign_hash(sway_qcp, spec) == campaign_hash(sway_qcp, replace(spec))
+    assert ideal_hash(sway_qcp, spec) == ideal_hash(sway_qcp, replace(spec))
+    # Run i draws the same whatever the count: --runs names no other campaign.
+    assert ideal_hash(sway_qcp, replace(spec, runs=9)) == ideal_hash(sway_qcp, spec)
+    # Integer bins are the same bins.
+    assert ideal_hash(sway_qcp, replace(spec, magnitudes=(0.3, 1))) == ideal_hash(sway_qcp, spec)
     constant = replace(sway_qcp, tube_kind="constant")
-    assert campaign_hash(constant, spec) != campaign_hash(sway_qcp, spec)
+    assert ideal_hash(constant, spec) != ideal_hash(sway_qcp, spec)
+
+
+def test_a_larger_runs_extends_the_campaign_and_a_smaller_one_summarizes_its_first_runs(
+    sway_qcp: QualitativeControlPlan, tmp_path: Path
+) -> None:
+    two = run_stored_campaign(sway_qcp, replace(SMALL, runs=2), tmp_path)
+    four = run_stored_campaign(sway_qcp, replace(SMALL, runs=4), tmp_path)
+    assert (four.campaign, four.skipped, four.ran) == (two.campaign, 2, 2)
+    assert four.results[:2] == two.results  # the first two runs, not run again
+    assert four.results == run_campaign(sway_qcp, (1.0,), 4, 4, executors=["retiming"]).results
+    one = run_stored_campaign(sway_qcp, replace(SMALL, runs=1), tmp_path)
+    assert (one.skipped, one.ran) == (1, 0)
+    assert one.results == four.results[:1]
+    summary = json.loads(one.summary_path.read_text())
+    assert summary["runs"] == 1 and summary["cells"][0]["n"] == 1
+    assert len(records(tmp_path, one.campaign)) == 4  # the others stay on disk
 
 
 def test_batches_last_a_tenth_of_a_second_unless_a_worker_would_idle() -> None:
@@ -218,12 +243,12 @@ def test_the_local_pool_gives_run_campaigns_results(
     uninterrupted: Path, sway_qcp: QualitativeControlPlan
 ) -> None:
     expected = run_campaign(sway_qcp, (0.3, 1.0), RUNS, SEED)
-    rows = records(uninterrupted, the_hash(uninterrupted))
+    runs = results(uninterrupted, the_hash(uninterrupted), sway_qcp)
 
     def key(r: RunResult) -> tuple[int, float, str]:
         return r.trial, r.magnitude, r.executor
 
-    assert [r.result for r in rows] == sorted(expected.results, key=key)
+    assert runs == sorted(expected.results, key=key)
     summary = json.loads((uninterrupted / SUMMARY_FILE).read_text())
     assert summary["table"] == expected.table()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -10,20 +11,14 @@ from typing import Any
 
 import h5py
 import pytest
-from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
 from typer.testing import CliRunner
 
 from chekhov_campaign.biped import BIPED_OUTCOMES
-from chekhov_campaign.kick import (
-    KICK,
-    KickRunResult,
-    KickSpec,
-    arrival_window,
-    kick_campaign_hash,
-    kick_trials,
-    run_kick_campaign,
-)
+from chekhov_campaign.campaign import campaign_hash
+from chekhov_campaign.kick import KickRunResult, KickSpec, arrival_window, kick_trials
+from chekhov_campaign.kick_campaign import KICK, KickCampaign, run_kick_campaign
 from chekhov_campaign.kick_summary import arrival_bins, kick_cell, kick_figure, kick_summary
+from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE
 from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
@@ -109,6 +104,10 @@ def test_an_unknown_set_is_refused() -> None:
         kick_trials(1, 1, WINDOW, "near")  # type: ignore[arg-type]
 
 
+def kick_campaign_hash(plan: Any, spec: KickSpec) -> str:
+    return campaign_hash(KickCampaign(plan, spec))
+
+
 def test_the_hash_ignores_the_counts_and_the_bins_but_not_the_seed() -> None:
     plan = _plan()
     a = kick_campaign_hash(plan, KickSpec(runs=30, outside_runs=20, seed=1))
@@ -117,6 +116,25 @@ def test_the_hash_ignores_the_counts_and_the_bins_but_not_the_seed() -> None:
     assert a != kick_campaign_hash(
         plan, KickSpec(runs=30, outside_runs=20, seed=1, executors=("retiming",))
     )
+    assert a != kick_campaign_hash(
+        plan, KickSpec(runs=30, outside_runs=20, seed=1, on_abort="none")
+    )
+    assert a != kick_campaign_hash(
+        plan, KickSpec(runs=30, outside_runs=20, seed=1, lateral_offset=0.02)
+    )
+    # The key the kick campaigns were named by before the one hash rule, written out: the
+    # same hash, so their folders still resume.
+    key = {
+        "plant": "biped+ball",
+        "artifact": ["0" * 64, "stepwise"],
+        "executors": ["retiming", "no_retiming", "fixed"],
+        "seed": 1,
+        "model_errors": True,
+        "on_abort": "stand",
+        "lateral_offset": (0.03).hex(),
+        "outside_margin": (0.4).hex(),
+    }
+    assert a == hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
 
 
 @pytest.mark.parametrize(
@@ -287,10 +305,10 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
     ("extra", "message"),
     [
         (["--ball"], "error: --ball needs --plant biped"),
-        (["--plant", "biped", "--outside-runs", "3"], "error: --outside-runs is the kick "
-         "campaign's: add --ball"),
-        (["--plant", "biped", "--ball", "--impulses", "2"], "error: --bins, --kind and "
-         "--impulses are not the kick campaign's"),
+        (["--plant", "biped", "--outside-runs", "3"], "error: --outside-runs is for the kick "
+         "campaign (--plant biped --ball), not the biped's push campaign (--plant biped)"),
+        (["--plant", "biped", "--ball", "--impulses", "2"], "error: --impulses is for the "
+         "biped's push campaign (--plant biped), not the kick campaign (--plant biped --ball)"),
         (["--plant", "biped", "--ball", "--outside-runs", "-1"], "error: runs must be at "
          "least 1 and outside runs at least 0; got 1 and -1"),
         (["--plant", "biped", "--ball", "--executors", "greedy"], "error: unknown kick "
