@@ -1,7 +1,7 @@
 """Campaign throughput: runs per minute on local processes and on a Dask LocalCluster.
 
 One campaign (sway, stepwise sections, 2 velocity bins, every executor: a run is 8
-executor runs) through :func:`chekhov_campaign.driver.run_stored_campaign` into a
+executor runs) through :func:`chekhov_campaign.ideal.run_stored_campaign` into a
 fresh folder per backend, with 1 and 2 workers: the local pool (1 worker: this process)
 and ``--dask local:N`` (N single-threaded worker processes). The times include writing
 runs.h5 and summary.json, not the cluster's start (printed apart). ~1 minute on 2 cores.
@@ -14,21 +14,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from chekhov_campaign.driver import (
-    SUMMARY_FILE,
-    CampaignSpec,
-    open_backend,
-    run_stored_campaign,
-)
-
+from chekhov_campaign.backends import open_backend
+from chekhov_campaign.ideal import IdealSpec, run_stored_campaign
+from chekhov_campaign.store import SUMMARY_FILE
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
-SPEC = CampaignSpec(
-    magnitudes=(0.3, 1.0), runs=int(os.environ.get("CHEKHOV_BENCH_RUNS", 40)), seed=3
-)
+SPEC = IdealSpec(magnitudes=(0.3, 1.0), runs=int(os.environ.get("CHEKHOV_BENCH_RUNS", 40)), seed=3)
 
 
 def main() -> None:

@@ -13,7 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from chekhov_campaign.kick import KickSpec, run_kick_campaign
+from chekhov_campaign.backends import LocalBackend
+from chekhov_campaign.kick import KickSpec
+from chekhov_campaign.kick_campaign import run_kick_campaign
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
@@ -28,7 +30,7 @@ def main() -> None:
         qcp = load(write_artifact(Path(tmp) / "kick.qcp.h5", compile_file(PLAN)))
         runs = (SPEC.runs + SPEC.outside_runs) * len(SPEC.executors)
         started = time.perf_counter()
-        stored = run_kick_campaign(qcp, SPEC, Path(tmp) / "campaign", workers=2)
+        stored = run_kick_campaign(qcp, SPEC, Path(tmp) / "campaign", LocalBackend(2))
         elapsed = time.perf_counter() - started  # [s], the reference run included
         print(stored.summary["table"])
         print(
