@@ -26,6 +26,7 @@ from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.artifact import QualitativeControlPlan
+from tests.conftest import CompiledPlans
 
 ROOT = Path(__file__).resolve().parent.parent
 BINS = "0.3,1.0"  # [m/s]
@@ -345,3 +346,21 @@ def test_a_scheduler_at_an_address_runs_the_campaign(
     assert f"on Dask ({cluster.scheduler_address}, 1 workers)" in result.output
     local = run_stored_campaign(sway_qcp, SMALL, tmp_path / "local")
     assert records(tmp_path / "dask", local.campaign) == records(tmp_path / "local", local.campaign)
+
+
+@pytest.mark.slow
+def test_the_biped_campaign_runs_on_a_local_cluster_as_in_this_process(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    # One backend switch for every campaign: the biped's trials as Dask tasks (the plans and
+    # their reference runs scattered once) give this process's summary, byte for byte.
+    walk = str(compiled_plans.artifact("walk-2-steps"))
+    args = ["campaign", walk, "--plant", "biped", "--runs", "1", "--seed", "5"]
+    args += ["--impulses", "4", "--executors", "retiming,fixed"]
+    local = runner.invoke(app, [*args, "-o", str(tmp_path / "local")])
+    assert local.exit_code == 0, local.output
+    dask = runner.invoke(app, [*args, "-o", str(tmp_path / "dask"), "--dask", "local:1"])
+    assert dask.exit_code == 0, dask.output
+    assert "on Dask (LocalCluster at tcp://127.0.0.1:" in dask.output
+    summary = (tmp_path / "local" / SUMMARY_FILE).read_bytes()
+    assert (tmp_path / "dask" / SUMMARY_FILE).read_bytes() == summary
