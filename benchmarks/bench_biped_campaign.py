@@ -20,8 +20,8 @@ from pathlib import Path
 
 from chekhov_campaign.backends import LocalBackend
 from chekhov_campaign.biped import BipedSpec
-from chekhov_campaign.biped_campaign import run_stored_biped_campaign
-from chekhov_campaign.store import SUMMARY_FILE
+from chekhov_campaign.biped_campaign import BipedCampaign
+from chekhov_campaign.store import SUMMARY_FILE, run_stored_campaign
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
@@ -42,7 +42,9 @@ def main() -> None:
         for workers in (1, 2):
             out = Path(tmp) / f"workers-{workers}"
             started = time.perf_counter()
-            stored = run_stored_biped_campaign(artifacts, SPEC, out, LocalBackend(workers))
+            stored = run_stored_campaign(
+                BipedCampaign(tuple(artifacts), SPEC), out, LocalBackend(workers)
+            )
             elapsed = time.perf_counter() - started  # [s], the two reference runs included
             summaries.append(json.loads((out / SUMMARY_FILE).read_text()))
             if workers == 1:

@@ -1,7 +1,7 @@
 """Campaign throughput: runs per minute on local processes and on a Dask LocalCluster.
 
 One campaign (sway, stepwise sections, 2 velocity bins, every executor: a run is 8
-executor runs) through :func:`chekhov_campaign.ideal.run_stored_campaign` into a
+executor runs) through :func:`chekhov_campaign.store.run_stored_campaign` into a
 fresh folder per backend, with 1 and 2 workers: the local pool (1 worker: this process)
 and ``--dask local:N`` (N single-threaded worker processes). The times include writing
 runs.h5 and summary.json, not the cluster's start (printed apart). ~1 minute on 2 cores.
@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 from chekhov_campaign.backends import open_backend
-from chekhov_campaign.ideal import IdealSpec, run_stored_campaign
-from chekhov_campaign.store import SUMMARY_FILE
+from chekhov_campaign.ideal import IdealCampaign, IdealSpec
+from chekhov_campaign.store import SUMMARY_FILE, run_stored_campaign
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
@@ -43,7 +43,7 @@ def main() -> None:
                 dask = f"local:{workers}" if name == "dask" else None
                 with open_backend(workers if dask is None else 1, dask) as backend:
                     started = time.perf_counter()
-                    run_stored_campaign(qcp, SPEC, out, backend)
+                    run_stored_campaign(IdealCampaign(qcp, SPEC), out, backend)
                     seconds = time.perf_counter() - started
                 rates[name, workers] = SPEC.runs / seconds * 60.0
                 summaries.add((out / SUMMARY_FILE).read_bytes())

@@ -1,7 +1,7 @@
 """A quick kick campaign: the walk-and-kick plan on the biped with the ball, a few trials.
 
-What ``run_kick_campaign`` does for ``qcp-run campaign build/kick.qcp.h5 --plant biped
---ball --runs 2 --outside-runs 1 --seed 1`` (model errors on, ``--on-abort stand``,
+What the kick campaign (``KickCampaign``) does for ``qcp-run campaign build/kick.qcp.h5
+--plant biped --ball --runs 2 --outside-runs 1 --seed 1`` (model errors on, ``--on-abort stand``,
 every executor: retiming, no_retiming, fixed), on 2 local processes into a fresh folder.
 Prints the table and the throughput in runs per minute (a run: one executor in one
 trial), the reference run included. ~25 s on this machine (9 runs).
@@ -15,7 +15,8 @@ from pathlib import Path
 
 from chekhov_campaign.backends import LocalBackend
 from chekhov_campaign.kick import KickSpec
-from chekhov_campaign.kick_campaign import run_kick_campaign
+from chekhov_campaign.kick_campaign import KickCampaign
+from chekhov_campaign.store import run_stored_campaign
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_run import load
@@ -30,7 +31,9 @@ def main() -> None:
         qcp = load(write_artifact(Path(tmp) / "kick.qcp.h5", compile_file(PLAN)))
         runs = (SPEC.runs + SPEC.outside_runs) * len(SPEC.executors)
         started = time.perf_counter()
-        stored = run_kick_campaign(qcp, SPEC, Path(tmp) / "campaign", LocalBackend(2))
+        stored = run_stored_campaign(
+            KickCampaign(qcp, SPEC), Path(tmp) / "campaign", LocalBackend(2)
+        )
         elapsed = time.perf_counter() - started  # [s], the reference run included
         print(stored.summary["table"])
         print(

@@ -36,7 +36,7 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -452,11 +452,3 @@ def run_biped_batch(
         for t in batch
         for r in run_biped_trial(artifacts, references, t, impulses, executors, on_abort)
     ]
-
-
-def result_record(result: BipedRunResult) -> dict[str, Any]:
-    """Return a result as the table's ``{column: value}`` (without campaign and seed)."""
-    record = asdict(result)
-    record["run"] = record.pop("trial")
-    record["fell"] = int(result.fell)
-    return record

@@ -12,14 +12,13 @@ schedule and the walk's length). One trial per task: a trial takes seconds.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from chekhov_campaign.backends import Backend
 from chekhov_campaign.biped import (
     BipedReference,
     BipedRunResult,
@@ -30,8 +29,7 @@ from chekhov_campaign.biped import (
     run_biped_batch,
 )
 from chekhov_campaign.biped_summary import biped_summary, plot_success
-from chekhov_campaign.store import StoredCampaign, run_stored_campaign
-from chekhov_campaign.table import TEXT, Schema
+from chekhov_campaign.table import TEXT, Schema, record_of, result_of
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.artifact import QualitativeControlPlan
 
@@ -40,7 +38,6 @@ __all__ = [
     "PLOT_FILE",
     "BipedCampaign",
     "check_artifacts",
-    "run_stored_biped_campaign",
 ]
 
 PLOT_FILE = "success.png"
@@ -155,18 +152,11 @@ class BipedCampaign:
 
     def record(self, result: BipedRunResult) -> dict[str, Any]:
         """The run as a row of :data:`BIPED`."""
-        record = asdict(result)
-        record["run"] = record.pop("trial")
-        record["fell"] = int(result.fell)
-        return record
+        return record_of(result, ("fell",))
 
     def result(self, row: Mapping[str, Any]) -> BipedRunResult:
         """A row of :data:`BIPED` as the run it records."""
-        fields = {
-            name: row[name] for name in BipedRunResult.__dataclass_fields__ if name != "trial"
-        }
-        fields["fell"] = bool(row["fell"])
-        return BipedRunResult(trial=int(row["run"]), **fields)
+        return result_of(BipedRunResult, row, ("fell",))
 
     def summary(self, results: Sequence[BipedRunResult], campaign: str) -> dict[str, Any]:
         """:func:`~.biped_summary.biped_summary` of the runs."""
@@ -187,22 +177,3 @@ def _reference(qcp: QualitativeControlPlan) -> BipedReference:
             f"{qcp.plan_name} ({qcp.tube_kind}): the undisturbed walk on the biped does not "
             f"succeed, so nothing can be compared: {exc}"
         ) from exc
-
-
-def run_stored_biped_campaign(
-    artifacts: Sequence[QualitativeControlPlan],
-    spec: BipedSpec,
-    out: Path,
-    backend: Backend | None = None,
-    *,
-    say: Callable[[str], None] = lambda line: None,
-    progress: Callable[[int, int], None] = lambda done, total: None,
-) -> StoredCampaign[BipedRunResult]:
-    """Run a biped campaign into ``out``: :func:`~.store.run_stored_campaign`.
-
-    Raises:
-        CampaignError: artifacts that do not compare (:func:`check_artifacts`), and as
-            :func:`~.store.run_stored_campaign` does.
-    """
-    campaign = BipedCampaign(tuple(artifacts), spec)
-    return run_stored_campaign(campaign, out, backend, say=say, progress=progress)

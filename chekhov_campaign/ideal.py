@@ -5,9 +5,9 @@
 :func:`~.trials.trials`, each run in every bin with every executor
 (:func:`~.runner.run_batch`), one row of :data:`IDEAL` per run, and ``summary.json``:
 the outcomes per executor and bin with their Wilson intervals, the viability share and the
-printed table. :func:`run_stored_campaign` runs it into a folder, resumed, on local
-processes or Dask (:mod:`.store`, :mod:`.backends`); the runs are batched (the first one
-timed), since an ideal-plant trial takes milliseconds.
+printed table. :func:`~.store.run_stored_campaign` runs it into a folder, resumed, on
+local processes or Dask (:mod:`.backends`); the runs are batched (the first one timed),
+since an ideal-plant trial takes milliseconds.
 """
 
 from __future__ import annotations
@@ -21,12 +21,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from chekhov_campaign.backends import Backend
 from chekhov_campaign.executors import EXECUTORS
 from chekhov_campaign.judge import OUTCOMES
 from chekhov_campaign.runner import CampaignResult, RunResult, check_options, run_batch
-from chekhov_campaign.store import StoredCampaign
-from chekhov_campaign.store import run_stored_campaign as run_stored
 from chekhov_campaign.table import TEXT, Schema
 from chekhov_campaign.trials import Kind, Trial, trials
 from chekhov_run.dispatch.disturbances import StateJump
@@ -38,7 +35,6 @@ __all__ = [
     "IdealSpec",
     "campaign_result",
     "campaign_summary",
-    "run_stored_campaign",
 ]
 
 #: The ideal plant's table: one row per run of one executor in one bin of one trial;
@@ -212,21 +208,6 @@ def campaign_result(
         executors=spec.executors,
         results=tuple(results),
     )
-
-
-def run_stored_campaign(
-    qcp: QualitativeControlPlan,
-    spec: IdealSpec,
-    out: Path,
-    backend: Backend | None = None,
-    *,
-    batch: int | None = None,
-    say: Callable[[str], None] = lambda line: None,
-    progress: Callable[[int, int], None] = lambda done, total: None,
-) -> StoredCampaign[RunResult]:
-    """Run an ideal-plant campaign into ``out``: :func:`~.store.run_stored_campaign`."""
-    campaign = IdealCampaign(qcp, spec)
-    return run_stored(campaign, out, backend, batch=batch, say=say, progress=progress)
 
 
 def _finite(value: float) -> float | None:

@@ -12,14 +12,13 @@ run with the ball at the window's middle is made in this process
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from chekhov_campaign.backends import Backend
 from chekhov_campaign.kick import (
     KickRunResult,
     KickSpec,
@@ -30,11 +29,10 @@ from chekhov_campaign.kick import (
     run_kick_batch,
 )
 from chekhov_campaign.kick_summary import kick_summary, plot_kick
-from chekhov_campaign.store import StoredCampaign, run_stored_campaign
-from chekhov_campaign.table import TEXT, Schema
+from chekhov_campaign.table import TEXT, Schema, record_of, result_of
 from chekhov_run.io.artifact import QualitativeControlPlan
 
-__all__ = ["KICK", "PLOT_FILE", "KickCampaign", "run_kick_campaign"]
+__all__ = ["KICK", "PLOT_FILE", "KickCampaign"]
 
 PLOT_FILE = "kick_campaign.png"
 #: The kick campaigns' table: one row per run of one executor in one trial of one set.
@@ -143,17 +141,11 @@ class KickCampaign:
 
     def record(self, result: KickRunResult) -> dict[str, Any]:
         """The run as a row of :data:`KICK`."""
-        record = asdict(result)
-        record["run"] = record.pop("trial")
-        record["kicked"] = int(result.kicked)
-        record["fell"] = int(result.fell)
-        return record
+        return record_of(result, ("kicked", "fell"))
 
     def result(self, row: Mapping[str, Any]) -> KickRunResult:
         """A row of :data:`KICK` as the run it records."""
-        fields = {name: row[name] for name in KickRunResult.__dataclass_fields__ if name != "trial"}
-        fields.update(kicked=bool(row["kicked"]), fell=bool(row["fell"]))
-        return KickRunResult(trial=int(row["run"]), **fields)
+        return result_of(KickRunResult, row, ("kicked", "fell"))
 
     def summary(self, results: Sequence[KickRunResult], campaign: str) -> dict[str, Any]:
         """:func:`~.kick_summary.kick_summary` of the runs."""
@@ -164,22 +156,3 @@ class KickCampaign:
         path = out / PLOT_FILE
         plot_kick(dict(summary), path)
         return path
-
-
-def run_kick_campaign(
-    qcp: QualitativeControlPlan,
-    spec: KickSpec,
-    out: Path,
-    backend: Backend | None = None,
-    *,
-    say: Callable[[str], None] = lambda line: None,
-    progress: Callable[[int, int], None] = lambda done, total: None,
-) -> StoredCampaign[KickRunResult]:
-    """Run a kick campaign into ``out``: :func:`~.store.run_stored_campaign`.
-
-    Raises:
-        CampaignError: no ball window, an undisturbed run that aborts, and as
-            :func:`~.store.run_stored_campaign` does.
-    """
-    campaign = KickCampaign(qcp, spec)
-    return run_stored_campaign(campaign, out, backend, say=say, progress=progress)

@@ -17,10 +17,10 @@ batch being written. The file is created complete (written beside, then renamed)
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import h5py
 import numpy as np
@@ -28,7 +28,15 @@ import numpy as np
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.atomic import atomic_output
 
-__all__ = ["TEXT", "Schema", "append_records", "create_table", "read_records"]
+__all__ = [
+    "TEXT",
+    "Schema",
+    "append_records",
+    "create_table",
+    "read_records",
+    "record_of",
+    "result_of",
+]
 
 _TEXT = h5py.string_dtype("utf-8")
 _CHUNK = 1024  # rows per chunk
@@ -167,3 +175,29 @@ def _value(cell: Any, dtype: Any) -> Any:
 def _text(value: object) -> str:
     """Decode an HDF5 string cell."""
     return value.decode("utf-8") if isinstance(value, bytes) else str(value)
+
+
+ResultT = TypeVar("ResultT")
+
+
+def record_of(result: Any, flags: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Return a run's result (a dataclass with a ``trial`` field) as a row ``{column: value}``.
+
+    Its fields are the columns, ``trial`` written as ``run`` and the boolean ``flags`` as
+    1 / 0 (``campaign`` and ``seed`` are the store's to add).
+    """
+    record = asdict(result)
+    record["run"] = record.pop("trial")
+    for name in flags:
+        record[name] = int(record[name])
+    return record
+
+
+def result_of(
+    cls: Callable[..., ResultT], row: Mapping[str, Any], flags: tuple[str, ...] = ()
+) -> ResultT:
+    """Return a row written by :func:`record_of` as the result (dataclass ``cls``) it records."""
+    names = [f.name for f in fields(cls) if f.name != "trial"]  # type: ignore[arg-type]
+    values = {name: row[name] for name in names}
+    values.update({name: bool(row[name]) for name in flags})
+    return cls(trial=int(row["run"]), **values)

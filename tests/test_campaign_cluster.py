@@ -20,8 +20,8 @@ from typer.testing import CliRunner
 from chekhov_campaign import RunResult, run_campaign
 from chekhov_campaign.backends import LocalBackend, batch_size, parse_address
 from chekhov_campaign.campaign import campaign_hash
-from chekhov_campaign.ideal import IDEAL, IdealCampaign, IdealSpec, run_stored_campaign
-from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE
+from chekhov_campaign.ideal import IDEAL, IdealCampaign, IdealSpec
+from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE, StoredCampaign, run_stored_campaign
 from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
@@ -63,6 +63,13 @@ def results(out: Path, campaign: str, qcp: QualitativeControlPlan) -> list[RunRe
     return [reader.result(row) for row in records(out, campaign)]
 
 
+def stored_run(
+    qcp: QualitativeControlPlan, spec: IdealSpec, out: Path, **options: Any
+) -> StoredCampaign[RunResult]:
+    """The ideal-plant campaign into ``out`` (the store's one entry point)."""
+    return run_stored_campaign(IdealCampaign(qcp, spec), out, **options)
+
+
 def the_hash(out: Path) -> str:
     return str(json.loads((out / SUMMARY_FILE).read_text())["campaign"])
 
@@ -77,9 +84,9 @@ def test_a_second_call_skips_every_run_and_writes_the_same_summary(
     sway_qcp: QualitativeControlPlan, tmp_path: Path
 ) -> None:
     said: list[str] = []
-    first = run_stored_campaign(sway_qcp, SMALL, tmp_path, batch=2)
+    first = stored_run(sway_qcp, SMALL, tmp_path, batch=2)
     summary = (tmp_path / SUMMARY_FILE).read_text()
-    again = run_stored_campaign(sway_qcp, SMALL, tmp_path, say=said.append)
+    again = stored_run(sway_qcp, SMALL, tmp_path, say=said.append)
     assert (first.skipped, first.ran, again.skipped, again.ran) == (0, 3, 3, 0)
     assert said == [
         f"resuming campaign {first.campaign[:12]}: 3 of 3 runs already in "
@@ -93,7 +100,7 @@ def test_a_second_call_skips_every_run_and_writes_the_same_summary(
 def test_each_record_carries_its_seeds(sway_qcp: QualitativeControlPlan, tmp_path: Path) -> None:
     from chekhov_campaign import trials
 
-    stored = run_stored_campaign(sway_qcp, SMALL, tmp_path, batch=1)
+    stored = stored_run(sway_qcp, SMALL, tmp_path, batch=1)
     rows = records(tmp_path, stored.campaign)
     drawn = trials(sway_qcp, SMALL.runs, SMALL.seed)
     assert [(r["run"], r["seed"], r["start_seed"]) for r in rows] == [
@@ -113,7 +120,7 @@ def test_rows_past_the_committed_count_are_ignored_and_overwritten(
     sway_qcp: QualitativeControlPlan, tmp_path: Path
 ) -> None:
     spec = replace(SMALL, runs=2)
-    stored = run_stored_campaign(sway_qcp, spec, tmp_path)
+    stored = stored_run(sway_qcp, spec, tmp_path)
     path = tmp_path / RUNS_FILE
     with h5py.File(path, "r+") as f:  # what a kill in the middle of an append leaves
         n = int(f.attrs["rows"])
@@ -124,12 +131,12 @@ def test_rows_past_the_committed_count_are_ignored_and_overwritten(
         f["executor"][n:] = ["retiming"] * 5
         f["outcome"][n:] = ["junk"] * 5
     assert len(read_records(path, stored.campaign, IDEAL)) == n
-    more = run_stored_campaign(sway_qcp, replace(spec, seed=5), tmp_path)  # another campaign
+    more = stored_run(sway_qcp, replace(spec, seed=5), tmp_path)  # another campaign
     assert more.skipped == 0 and more.campaign != stored.campaign
     with h5py.File(path, "r") as f:
         assert int(f.attrs["rows"]) == f["run"].shape[0] == 2 * n
         assert b"junk" not in [bytes(o) for o in f["outcome"][:]]
-    assert run_stored_campaign(sway_qcp, spec, tmp_path).skipped == 2
+    assert stored_run(sway_qcp, spec, tmp_path).skipped == 2
 
 
 def test_a_foreign_file_is_refused_with_its_path(
@@ -137,7 +144,7 @@ def test_a_foreign_file_is_refused_with_its_path(
 ) -> None:
     (tmp_path / RUNS_FILE).write_bytes(b"not hdf5 at all")
     with pytest.raises(CampaignError, match="cannot open the campaign's results") as info:
-        run_stored_campaign(sway_qcp, SMALL, tmp_path)
+        stored_run(sway_qcp, SMALL, tmp_path)
     assert str(tmp_path / RUNS_FILE) in str(info.value)
     assert "move it away to start the campaign over" in str(info.value)
 
@@ -171,12 +178,12 @@ def test_the_hash_covers_the_plan_and_every_option_but_the_run_count(
 def test_a_larger_runs_extends_the_campaign_and_a_smaller_one_summarizes_its_first_runs(
     sway_qcp: QualitativeControlPlan, tmp_path: Path
 ) -> None:
-    two = run_stored_campaign(sway_qcp, replace(SMALL, runs=2), tmp_path)
-    four = run_stored_campaign(sway_qcp, replace(SMALL, runs=4), tmp_path)
+    two = stored_run(sway_qcp, replace(SMALL, runs=2), tmp_path)
+    four = stored_run(sway_qcp, replace(SMALL, runs=4), tmp_path)
     assert (four.campaign, four.skipped, four.ran) == (two.campaign, 2, 2)
     assert four.results[:2] == two.results  # the first two runs, not run again
     assert four.results == run_campaign(sway_qcp, (1.0,), 4, 4, executors=["retiming"]).results
-    one = run_stored_campaign(sway_qcp, replace(SMALL, runs=1), tmp_path)
+    one = stored_run(sway_qcp, replace(SMALL, runs=1), tmp_path)
     assert (one.skipped, one.ran) == (1, 0)
     assert one.results == four.results[:1]
     summary = json.loads(one.summary_path.read_text())
@@ -344,7 +351,7 @@ def test_a_scheduler_at_an_address_runs_the_campaign(
         result = runner.invoke(app, [*args, "--dask", cluster.scheduler_address])
     assert result.exit_code == 0, result.output
     assert f"on Dask ({cluster.scheduler_address}, 1 workers)" in result.output
-    local = run_stored_campaign(sway_qcp, SMALL, tmp_path / "local")
+    local = stored_run(sway_qcp, SMALL, tmp_path / "local")
     assert records(tmp_path / "dask", local.campaign) == records(tmp_path / "local", local.campaign)
 
 

@@ -16,9 +16,9 @@ from typer.testing import CliRunner
 from chekhov_campaign.biped import BIPED_OUTCOMES
 from chekhov_campaign.campaign import campaign_hash
 from chekhov_campaign.kick import KickRunResult, KickSpec, arrival_window, kick_trials
-from chekhov_campaign.kick_campaign import KICK, KickCampaign, run_kick_campaign
+from chekhov_campaign.kick_campaign import KICK, KickCampaign
 from chekhov_campaign.kick_summary import arrival_bins, kick_cell, kick_figure, kick_summary
-from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE
+from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE, run_stored_campaign
 from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
@@ -275,7 +275,7 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
     qcp = compiled_plans.load("walk-and-kick")
     assert arrival_window(qcp) == WINDOW
     spec = KickSpec(runs=1, outside_runs=1, seed=20261216, executors=("retiming", "fixed"))
-    stored = run_kick_campaign(qcp, spec, tmp_path)
+    stored = run_stored_campaign(KickCampaign(qcp, spec), tmp_path)
     assert (stored.ran, stored.skipped) == (2, 0)
     rows = read_records(tmp_path / RUNS_FILE, stored.campaign, KICK)
     assert sorted((r["set"], r["run"], r["executor"]) for r in rows) == [
@@ -293,7 +293,7 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
     assert outside.outcome in ("abort, recovered", "abort, fell")  # refused, never silent
     assert "ball_arrives" in outside.reason
     assert stored.plot_path.stat().st_size > 0
-    again = run_kick_campaign(qcp, spec, tmp_path)
+    again = run_stored_campaign(KickCampaign(qcp, spec), tmp_path)
     assert (again.ran, again.skipped) == (0, 2)
     assert again.summary == summary
 
