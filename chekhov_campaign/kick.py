@@ -128,6 +128,7 @@ def kick_trials(
     seed: int,
     window: tuple[float, float],
     which: Set = "inside",
+    *,
     model_errors: bool = True,
     margin: float = OUTSIDE_MARGIN,
     offset: float = LATERAL_OFFSET,

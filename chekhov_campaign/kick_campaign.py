@@ -23,6 +23,7 @@ from chekhov_campaign.kick import (
     KickRunResult,
     KickSpec,
     KickTrial,
+    Set,
     arrival_window,
     kick_reference_of,
     kick_trials,
@@ -98,14 +99,15 @@ class KickCampaign:
     def _drawn(self) -> list[KickTrial]:
         window = arrival_window(self.qcp)
         spec = self.spec
+        sets: tuple[tuple[Set, int], ...] = (("inside", spec.runs), ("outside", spec.outside_runs))
         return [
             trial
-            for which, runs in (("inside", spec.runs), ("outside", spec.outside_runs))
+            for which, runs in sets
             for trial in kick_trials(
                 runs,
                 spec.seed,
                 window,
-                which,  # type: ignore[arg-type]
+                which,
                 model_errors=spec.model_errors,
                 margin=spec.outside_margin,
                 offset=spec.lateral_offset,
