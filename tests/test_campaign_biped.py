@@ -367,7 +367,8 @@ def test_a_tiny_biped_campaign_writes_records_and_a_summary_that_adds_up(
     pushes = {(r["run"], r["heading"], r["push_time"]) for r in records}
     assert len(pushes) == 2
     for cell in summary["cells"]:
-        assert cell["n"] == 2 and sum(cell["counts"].values()) == 2
+        mine = [r["outcome"] for r in records if r["executor"] == cell["executor"]]
+        assert cell["n"] == 2 and cell["counts"] == {o: mine.count(o) for o in BIPED_OUTCOMES}
         assert cell["failures"] == 2 - cell["counts"]["success"]
         assert cell["aborted"] == cell["counts"]["abort, recovered"] + cell["counts"]["abort, fell"]
         assert cell["walked"] >= cell["counts"]["success"]  # a success fired every event

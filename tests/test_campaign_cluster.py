@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from chekhov_campaign import RunResult, run_campaign
+from chekhov_campaign import OUTCOMES, RunResult, run_campaign, wilson_interval
 from chekhov_campaign.backends import LocalBackend, batch_size, parse_address
 from chekhov_campaign.campaign import campaign_hash
 from chekhov_campaign.ideal import IDEAL, IdealCampaign, IdealSpec
@@ -108,10 +108,13 @@ def test_each_record_carries_its_seeds(sway_qcp: QualitativeControlPlan, tmp_pat
     ]
     summary = json.loads(stored.summary_path.read_text())
     (cell,) = summary["cells"]
-    assert cell["n"] == 3 and sum(cell["counts"].values()) == 3
-    lo, hi = cell["success_interval"]
-    assert 0.0 <= lo <= cell["success"] <= hi <= 1.0
-    assert summary["table"] == stored.summary["table"]
+    # The summary is the rows on disk counted: their outcomes, the rate, its interval.
+    outcomes = [r["outcome"] for r in rows]
+    assert cell["n"] == 3
+    assert cell["counts"] == {o: outcomes.count(o) for o in OUTCOMES}
+    assert cell["success"] == outcomes.count("success") / 3
+    assert cell["success_interval"] == list(wilson_interval(outcomes.count("success"), 3))
+    assert summary == stored.summary
     assert summary["table"] == run_campaign(sway_qcp, (1.0,), 3, 4, executors=["retiming"]).table()
     assert summary["viable_share"][0]["bin"] == 1.0
 

@@ -286,8 +286,11 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
         assert int(f.attrs["rows"]) == 4
     summary = json.loads((tmp_path / SUMMARY_FILE).read_text())
     assert summary == stored.summary
-    for s in summary["sets"]:
-        assert s["n"] == 1 and sum(s["counts"].values()) == 1
+    for s in summary["sets"]:  # the rows on disk, counted per executor and set
+        mine = [r for r in rows if (r["executor"], r["set"]) == (s["executor"], s["set"])]
+        assert s["n"] == len(mine) == 1
+        assert s["counts"] == {o: [r["outcome"] for r in mine].count(o) for o in BIPED_OUTCOMES}
+        assert s["kicked"]["count"] == sum(r["kicked"] for r in mine)
     assert sum(c["n"] for c in summary["cells"]) == 4
     outside = next(r for r in stored.results if r.set == "outside" and r.executor == "retiming")
     assert outside.outcome in ("abort, recovered", "abort, fell")  # refused, never silent
