@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -13,17 +14,11 @@ import pytest
 from typer.testing import CliRunner
 
 from chekhov_campaign.biped import BIPED_OUTCOMES
-from chekhov_campaign.driver import RUNS_FILE, SUMMARY_FILE
-from chekhov_campaign.kick import (
-    KICK,
-    KickRunResult,
-    KickSpec,
-    arrival_window,
-    kick_campaign_hash,
-    kick_trials,
-    run_kick_campaign,
-)
+from chekhov_campaign.campaign import campaign_hash
+from chekhov_campaign.kick import KickRunResult, KickSpec, arrival_window, kick_trials
+from chekhov_campaign.kick_campaign import KICK, KickCampaign
 from chekhov_campaign.kick_summary import arrival_bins, kick_cell, kick_figure, kick_summary
+from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE, run_stored_campaign
 from chekhov_campaign.table import read_records
 from chekhov_run.cli import app
 from chekhov_run.exceptions import CampaignError
@@ -109,6 +104,10 @@ def test_an_unknown_set_is_refused() -> None:
         kick_trials(1, 1, WINDOW, "near")  # type: ignore[arg-type]
 
 
+def kick_campaign_hash(plan: Any, spec: KickSpec) -> str:
+    return campaign_hash(KickCampaign(plan, spec))
+
+
 def test_the_hash_ignores_the_counts_and_the_bins_but_not_the_seed() -> None:
     plan = _plan()
     a = kick_campaign_hash(plan, KickSpec(runs=30, outside_runs=20, seed=1))
@@ -117,6 +116,25 @@ def test_the_hash_ignores_the_counts_and_the_bins_but_not_the_seed() -> None:
     assert a != kick_campaign_hash(
         plan, KickSpec(runs=30, outside_runs=20, seed=1, executors=("retiming",))
     )
+    assert a != kick_campaign_hash(
+        plan, KickSpec(runs=30, outside_runs=20, seed=1, on_abort="none")
+    )
+    assert a != kick_campaign_hash(
+        plan, KickSpec(runs=30, outside_runs=20, seed=1, lateral_offset=0.02)
+    )
+    # The key the kick campaigns were named by before the one hash rule, written out: the
+    # same hash, so their folders still resume.
+    key = {
+        "plant": "biped+ball",
+        "artifact": ["0" * 64, "stepwise"],
+        "executors": ["retiming", "no_retiming", "fixed"],
+        "seed": 1,
+        "model_errors": True,
+        "on_abort": "stand",
+        "lateral_offset": (0.03).hex(),
+        "outside_margin": (0.4).hex(),
+    }
+    assert a == hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
 
 
 @pytest.mark.parametrize(
@@ -257,7 +275,7 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
     qcp = compiled_plans.load("walk-and-kick")
     assert arrival_window(qcp) == WINDOW
     spec = KickSpec(runs=1, outside_runs=1, seed=20261216, executors=("retiming", "fixed"))
-    stored = run_kick_campaign(qcp, spec, tmp_path)
+    stored = run_stored_campaign(KickCampaign(qcp, spec), tmp_path)
     assert (stored.ran, stored.skipped) == (2, 0)
     rows = read_records(tmp_path / RUNS_FILE, stored.campaign, KICK)
     assert sorted((r["set"], r["run"], r["executor"]) for r in rows) == [
@@ -268,14 +286,17 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
         assert int(f.attrs["rows"]) == 4
     summary = json.loads((tmp_path / SUMMARY_FILE).read_text())
     assert summary == stored.summary
-    for s in summary["sets"]:
-        assert s["n"] == 1 and sum(s["counts"].values()) == 1
+    for s in summary["sets"]:  # the rows on disk, counted per executor and set
+        mine = [r for r in rows if (r["executor"], r["set"]) == (s["executor"], s["set"])]
+        assert s["n"] == len(mine) == 1
+        assert s["counts"] == {o: [r["outcome"] for r in mine].count(o) for o in BIPED_OUTCOMES}
+        assert s["kicked"]["count"] == sum(r["kicked"] for r in mine)
     assert sum(c["n"] for c in summary["cells"]) == 4
     outside = next(r for r in stored.results if r.set == "outside" and r.executor == "retiming")
     assert outside.outcome in ("abort, recovered", "abort, fell")  # refused, never silent
     assert "ball_arrives" in outside.reason
     assert stored.plot_path.stat().st_size > 0
-    again = run_kick_campaign(qcp, spec, tmp_path)
+    again = run_stored_campaign(KickCampaign(qcp, spec), tmp_path)
     assert (again.ran, again.skipped) == (0, 2)
     assert again.summary == summary
 
@@ -287,10 +308,10 @@ def test_a_two_trial_campaign_writes_its_runs_and_a_summary_that_adds_up_then_re
     ("extra", "message"),
     [
         (["--ball"], "error: --ball needs --plant biped"),
-        (["--plant", "biped", "--outside-runs", "3"], "error: --outside-runs is the kick "
-         "campaign's: add --ball"),
-        (["--plant", "biped", "--ball", "--impulses", "2"], "error: --bins, --kind and "
-         "--impulses are not the kick campaign's"),
+        (["--plant", "biped", "--outside-runs", "3"], "error: --outside-runs is for the kick "
+         "campaign (--plant biped --ball), not the biped's push campaign (--plant biped)"),
+        (["--plant", "biped", "--ball", "--impulses", "2"], "error: --impulses is for the "
+         "biped's push campaign (--plant biped), not the kick campaign (--plant biped --ball)"),
         (["--plant", "biped", "--ball", "--outside-runs", "-1"], "error: runs must be at "
          "least 1 and outside runs at least 0; got 1 and -1"),
         (["--plant", "biped", "--ball", "--executors", "greedy"], "error: unknown kick "
