@@ -195,11 +195,24 @@ def test_the_core_is_numpy_maths() -> None:
 
 
 def test_importing_the_runtime_loads_no_campaign_plotting_or_cluster_code() -> None:
-    code = (
-        "import sys, chekhov_run.cli, chekhov_run.dispatch.dispatcher, chekhov_run.plants.ideal; "
+    # The dispatcher, the artifact and the ideal plant: what a robot's computer runs.
+    runtime = (
+        "import sys, chekhov_run, chekhov_run.dispatch.dispatcher, chekhov_run.plants.ideal; "
         "bad = [m for m in sys.modules if m.startswith(('chekhov_campaign', 'chekhov_compile', "
         "'chekhov_run.testing', 'matplotlib', 'dask', 'distributed', 'mujoco'))]; "
         "assert not bad, bad"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
-    assert done.returncode == 0, done.stderr
+    # The CLI adds the commands registered under the ``chekhov_run.commands`` entry point
+    # (``qcp-run campaign``), so it loads their module, but none of what they run on.
+    cli = (
+        "import sys, chekhov_run.cli; "
+        "assert 'campaign' in [c.name for c in chekhov_run.cli.app.registered_commands]; "
+        "bad = [m for m in sys.modules if m.startswith(('chekhov_compile', 'chekhov_run.testing', "
+        "'matplotlib', 'dask', 'distributed', 'mujoco', 'chekhov_campaign.store'))]; "
+        "assert not bad, bad"
+    )
+    for code in (runtime, cli):
+        done = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=False
+        )
+        assert done.returncode == 0, done.stderr
