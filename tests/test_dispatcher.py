@@ -108,7 +108,7 @@ def test_initialisation_picks_the_largest_margin_duration(
             )
             if not np.any(fits):
                 continue
-            margin = d._act["shift_left"].sections.margin(tube, k, x0)
+            margin = d.running("shift_left").sections.margin(tube, k, x0)
             best = max(best, margin)
     assert left.initial_margin == pytest.approx(best, abs=1e-12)
     assert first_lo - 1e-9 <= left.initial_duration <= first_hi + 1e-9

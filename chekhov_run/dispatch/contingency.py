@@ -36,27 +36,20 @@ exact (nothing fires outside its window); a plan whose constraints leave an exec
 event less than that after an observation (``ub < now`` once the observation is
 propagated) aborts, naming the event and its window.
 
-:func:`take_in` and :func:`retarget` are the dispatcher's side: at each tick, the plant's
-observations in, the targets an observation moved chosen again.
+:func:`chekhov_run.dispatch.intake.take_in` is the dispatcher's side: at each tick, the
+plant's observations in, the targets an observation moved chosen again.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
-from chekhov_run.dispatch.records import EventRecord, PredictionRecord
-from chekhov_run.dispatch.targets import schedule
+from chekhov_run.dispatch.records import PredictionRecord
 from chekhov_run.exceptions import DispatchError, ScheduleError
 from chekhov_run.io.artifact import QualitativeControlPlan
 
-if TYPE_CHECKING:
-    import numpy as np
-
-    from chekhov_run.dispatch.dispatcher import Dispatcher
-
-__all__ = ["ContingentWindows", "retarget", "take_in"]
+__all__ = ["ContingentWindows"]
 
 INF = math.inf
 
@@ -607,62 +600,3 @@ def _fmt(t: float) -> str:
         return str(t)
     text = f"{t:.3f}"
     return text[:-1] if text.endswith("0") else text
-
-
-# ---------------------------------------------------------------------------------------
-# The dispatcher's intake (functions of the Dispatcher, as chekhov_run.dispatch.reporting's)
-
-
-def take_in(d: Dispatcher, states: dict[str, np.ndarray]) -> None:
-    """Take in the plant's contingent events and predictions since the last tick.
-
-    Predictions first (those due count now), then the events, in the plant's order;
-    then the events and predictions overdue. An observation the plan cannot meet
-    aborts; one that moves a window past an activity's target re-times it.
-    """
-    c = d.contingency
-    assert c is not None
-    new, d._seen = d.observed[d._seen :], len(d.observed)
-    t0 = d._plant_t0
-    for ob in new:
-        if ob.kind == "prediction":
-            c.predict(ob.subject, ob.time - t0, ob.predicted - t0, ob.accuracy)
-    counted = len(c.predictions)
-    if (message := c.update(d.now)) is not None:
-        d._abort("", "", None, math.nan, message)
-        return
-    moved = len(c.predictions) > counted
-    for ob in new:
-        i = d.index.get(ob.subject, -1)
-        if ob.kind != "contingent" or not c.is_contingent(i) or c.is_executed(i):
-            continue
-        window = c.window(i)
-        if (message := c.observe(ob.subject, ob.time - t0, d.now)) is not None:
-            d._abort("", ob.subject, None, math.nan, message)
-            return
-        at = c.executed_time(i)
-        assert at is not None
-        static = d.qcp.window(d.qcp.events[0], ob.subject)
-        d.fired.append(EventRecord(ob.subject, at, window, static, contingent=True))
-        if d.starting[ob.subject]:
-            d._hand_over(ob.subject, states)
-            if d.status != "running":
-                return
-        moved = True
-    if (message := c.overdue(d.now)) is not None:
-        d._abort("", "", None, math.nan, message)
-        return
-    if moved:
-        retarget(d, states)
-
-
-def retarget(d: Dispatcher, states: dict[str, np.ndarray]) -> None:
-    """Choose again the targets an observation has put outside their event's window."""
-    for finish, target in list(d.target.items()):
-        lb, ub = d._window(finish)
-        at = target * d.dt
-        if lb - 1e-9 <= at <= ub + 1e-9:
-            continue
-        members = [m for m in d.finishing[finish] if d._act[m].active]
-        if members and not schedule(d, finish, states, reason="contingent", cause=members[0]):
-            return

@@ -1,78 +1,81 @@
 """What a dispatch leaves behind, assembled: the per-tick trace rows and the run report.
 
-Functions of the :class:`~chekhov_run.dispatch.dispatcher.Dispatcher` they read (its records, its
-activities' bookkeeping, its timings); the loop itself stays in the dispatcher.
+Functions of the run's :class:`~chekhov_run.dispatch.state.DispatchState` (its records, its
+activities' bookkeeping, its timings); the loop itself is the dispatcher's.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.records import RunReport, RunTrace
-
-if TYPE_CHECKING:
-    from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.state import DispatchPlan, DispatchState
 
 __all__ = ["record_tick", "report_of", "trace_of"]
 
 
-def record_tick(d: Dispatcher, states: dict[str, np.ndarray], elapsed: float) -> None:
+def record_tick(
+    plan: DispatchPlan, state: DispatchState, states: dict[str, np.ndarray], elapsed: float
+) -> None:
     """Append one tick to the trace: per system (y, y', y_set, yd_set, margin), wall time."""
     # Plain floats per tick (numpy arrays are built once, by trace_of): (y, y', y_set,
     # yd_set, margin) per system, the margin in the section in force (NaN: no activity).
     row: list[float] = []
     active: list[int] = []
-    running = d.status == "running"
-    for s in d.systems:
-        x, u, name = states[s], d.setpoints[s], d.driver[s]
+    running = state.running
+    for s in plan.systems:
+        x, u, name = states[s], state.setpoints[s], state.driver[s]
         margin = math.nan
         if name is not None and running:
-            r = d.running(name)
-            left = d.target.get(r.plan.finish, -1) - d.tick
+            r = state.activities[name]
+            left = state.target.get(r.plan.finish, -1) - state.tick
             if 0 <= left <= r.plan.n_steps:
                 margin = r.sections.margin(r.tube, left, x)
         row += [float(x[0]), float(x[1]), u[0], u[1], margin]
-        active.append(d._act_index[name] if name is not None else -1)
-    d._trace.append((d.now, row, elapsed, active))
+        active.append(plan.activity_index[name] if name is not None else -1)
+    state.rows.append((state.now, row, elapsed, active))
 
 
-def trace_of(d: Dispatcher) -> RunTrace:
-    """Return the dispatcher's per-tick trace so far."""
-    return RunTrace.from_rows(d._trace, d.systems, tuple(d.qcp.activities))
+def trace_of(plan: DispatchPlan, state: DispatchState) -> RunTrace:
+    """Return the run's per-tick trace so far."""
+    return RunTrace.from_rows(state.rows, plan.systems, tuple(plan.qcp.activities))
 
 
-def report_of(d: Dispatcher) -> RunReport:
-    """Return the report of the dispatcher's run so far."""
-    ticks = np.array(d.tick_times) if d.tick_times else np.zeros(1)
-    budget = d.config.tick_budget or d.dt  # [s]
+def report_of(
+    plan: DispatchPlan, config: DispatchConfig, state: DispatchState, plant: str
+) -> RunReport:
+    """Return the report of the run so far on the plant of class name ``plant``."""
+    ticks = np.array(state.tick_times) if state.tick_times else np.zeros(1)
+    budget = config.tick_budget or plan.dt  # [s]
     excess = ticks - budget  # (n,) [s], > 0: an overrun
+    qp_times = state.qp_times
     return RunReport(
-        plan_name=d.qcp.plan_name,
-        plant=type(d.plant).__name__,
-        status=d.status if d.status != "running" else "aborted",
-        time=d.now,
-        control_period=d.dt,
-        events=tuple(d.fired),
-        activities=tuple(r.record(d.dt) for r in d._act.values()),
-        retimings=tuple(d.retimings),
-        qp_solves=len(d.qp_times),
-        qp_time_total=float(sum(d.qp_times)),
-        qp_time_max=float(max(d.qp_times, default=0.0)),
-        qp_time_median=float(np.median(d.qp_times)) if d.qp_times else 0.0,
-        ticks=len(d.tick_times),
+        plan_name=plan.qcp.plan_name,
+        plant=plant,
+        status=state.status if state.status != "running" else "aborted",
+        time=state.now,
+        control_period=plan.dt,
+        events=tuple(state.fired),
+        activities=tuple(r.record(plan.dt) for r in state.activities.values()),
+        retimings=tuple(state.retimings),
+        qp_solves=len(qp_times),
+        qp_time_total=float(sum(qp_times)),
+        qp_time_max=float(max(qp_times, default=0.0)),
+        qp_time_median=float(np.median(qp_times)) if qp_times else 0.0,
+        ticks=len(state.tick_times),
         tick_time_mean=float(ticks.mean()),
         tick_time_max=float(ticks.max()),
         overruns=int(np.count_nonzero(excess > 0.0)),
         overrun_max=float(max(excess.max(), 0.0)),
         tick_budget=budget,
-        plant_time_total=d.plant_time,
-        abort=d.abort,
-        observed=tuple(d.observed),
-        origin=dict(d.origin),
-        resolve=d.config.resolve,
-        disturbances=tuple(d.disturbances),
-        predictions=tuple(d.contingency.predictions) if d.contingency is not None else (),
+        plant_time_total=state.plant_time,
+        abort=state.abort,
+        observed=tuple(state.observed),
+        origin=dict(plan.origin),
+        resolve=config.resolve,
+        disturbances=tuple(state.disturbances),
+        predictions=tuple(state.contingency.predictions) if state.contingency is not None else (),
     )

@@ -1,17 +1,18 @@
 """Target times of an event's finishing activities: chosen at initialisation, re-timed.
 
-The dispatcher's step 2 and the re-timing of step 3 (:mod:`chekhov_run.dispatch.dispatcher`): the
-candidate ticks of an event's window, their joint score over the finishing activities'
-sections (:func:`chekhov_run.core.timing.joint_score`), the choice
+The dispatcher's step 2 and the re-timing of step 3 (:mod:`chekhov_run.dispatch.adaptive`): at
+an event, the activities finishing there stop and those starting there begin
+(:func:`hand_over`); the candidate ticks of an event's window, their joint score over the
+finishing activities' sections (:func:`chekhov_run.core.timing.joint_score`), the choice
 (:func:`chekhov_run.core.timing.choose_target`), and what a new target changes in the running
-activities (their tubes, the setpoints to solve again, the :class:`Retiming` record).
+activities (their tubes, the setpoints to solve again, the :class:`Retiming` record). Every
+function works on the run's :class:`~chekhov_run.dispatch.state.DispatchState`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,16 +26,69 @@ from chekhov_run.core.timing import (
     successor_ticks,
     window_edges,
 )
+from chekhov_run.dispatch.channels import PlantView
+from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.records import Retiming
+from chekhov_run.dispatch.state import DispatchPlan, DispatchState, pair
 
-if TYPE_CHECKING:
-    from chekhov_run.dispatch.dispatcher import Dispatcher
+__all__ = ["hand_over", "schedule", "score_ticks"]
 
-__all__ = ["schedule", "score_ticks"]
+
+def hand_over(
+    plan: DispatchPlan,
+    config: DispatchConfig,
+    state: DispatchState,
+    view: PlantView,
+    event: str,
+    states: dict[str, np.ndarray],
+) -> None:
+    """At ``event``: stop the activities finishing there, start and initialise the next.
+
+    The plant gets the new activities' gains and which systems are driven; each group of
+    new activities sharing a finish event gets its target (:func:`schedule`), latest
+    finish first (a fan-out's tube choice may depend on a later event's target).
+    """
+    for name in plan.finishing[event]:
+        r = state.activities[name]
+        r.active, r.done = False, True
+        r.finish_tick = state.tick
+        r.end_state = pair(states[r.plan.system])
+        if state.driver[r.plan.system] == name:
+            state.driver[r.plan.system] = None
+    new = plan.starting[event]
+    for name in new:
+        r = state.activities[name]
+        r.active, r.start_tick = True, state.tick
+        r.start_state = pair(states[r.plan.system])
+        state.driver[r.plan.system] = name
+        view.set_gains(r.plan.system, r.plan.kp, r.plan.kd)
+    view.set_activities(
+        [s for s, d in state.driver.items() if d is not None], plan.systems_of(new)
+    )
+    groups = sorted(
+        {state.activities[n].plan.finish for n in new},
+        key=lambda e: -state.planning_window(plan.index[e])[1],
+    )
+    for finish in groups:
+        joining = [n for n in new if state.activities[n].plan.finish == finish]
+        if not schedule(plan, config, state, finish, states, reason="init", cause=joining[0]):
+            return
+        for name in plan.finishing[finish]:
+            r = state.activities[name]
+            if name in new:
+                r.initial_tube = r.tube
+                r.initial_steps = state.target[finish] - r.start_tick
+                r.initial_margin = r.sections.margin(
+                    r.tube, state.target[finish] - state.tick, states[r.plan.system]
+                )
+                r.v = math.nan  # monitoring solves the QP this very tick
+                r.unreachable = False
 
 
 def schedule(
-    d: Dispatcher,
+    plan: DispatchPlan,
+    config: DispatchConfig,
+    state: DispatchState,
     finish: str,
     states: dict[str, np.ndarray],
     *,
@@ -48,63 +102,64 @@ def schedule(
     otherwise :func:`chekhov_run.core.timing.choose_target`. Returns False (after
     aborting) when no tick of the window works.
     """
-    members = [m for m in d.finishing[finish] if d._act[m].active]
-    now = d.tick
-    tolerance = d.config.tolerance
-    window = d._window(finish)
+    members = state.active(plan.finishing[finish])
+    now = state.tick
+    dt = plan.dt
+    tolerance = config.tolerance
+    window = state.planning_window(plan.index[finish])
     # The event cannot fire at this tick any more (transitions ran): the earliest
     # target is the next one.
-    horizon = min(d._act[m].plan.n_steps for m in members)
-    ticks = candidate_ticks(now, window, horizon, d.dt)
+    horizon = min(state.activities[m].plan.n_steps for m in members)
+    ticks = candidate_ticks(now, window, horizon, dt)
     if not len(ticks):
         lb, ub = window
-        return d._fail(
+        return state.fail(
             finish,
             members,
             states,
             -math.inf,
-            f"the window [{lb:g}, {ub:g}] s of {finish} leaves no tick after {d.now:g} s",
+            f"the window [{lb:g}, {ub:g}] s of {finish} leaves no tick after {state.now:g} s",
         )
-    joint = score_ticks(d, members, states, ticks)
+    joint = score_ticks(plan, state, members, states, ticks)
     if avoid is not None:
         joint.score[ticks == avoid] = -np.inf
     if np.max(joint.score) < -tolerance:
         # Keeping a successor's finish target is a preference: drop it rather than fail.
-        joint = score_ticks(d, members, states, ticks, free=True)
+        joint = score_ticks(plan, state, members, states, ticks, free=True)
         if avoid is not None:
             joint.score[ticks == avoid] = -np.inf
-    old = d.target.get(finish)
+    old = state.target.get(finish)
     choice = choose_target(
         ticks,
         joint,
         old,
         tolerance,
-        d.dt,
-        edges=window_edges(window, d.dt),
-        edge_ticks=d.config.edge_ticks,
+        dt,
+        edges=window_edges(window, dt),
+        edge_ticks=config.edge_ticks,
     )
     if isinstance(choice, NoTarget):
         states_of = "the state of" if len(members) == 1 else "the states of"
-        return d._fail(
+        return state.fail(
             finish,
             [choice.culprit],
             states,
             choice.margin,
-            f"no finish time of {finish} in [{ticks[0] * d.dt:g}, "
-            f"{ticks[-1] * d.dt:g}] s has cross sections containing {states_of} "
+            f"no finish time of {finish} in [{ticks[0] * dt:g}, "
+            f"{ticks[-1] * dt:g}] s has cross sections containing {states_of} "
             f"{', '.join(members)} ({choice.detail})",
         )
     target = int(ticks[choice])
     for m in members:
-        r = d._act[m]
+        r = state.activities[m]
         tube = int(joint.tubes[m][choice])
         if tube != r.tube:
             r.v = math.nan  # a new tube goal: solve the QP again
             r.unreachable = False
         r.tube = tube
-    d.target[finish] = target
+    state.target[finish] = target
     if old is not None and old != target:
-        c = d._act.get(cause)
+        c = state.activities.get(cause)
         # The old target may lie past the cause's sections (a target another group
         # chose): no margin then.
         margin = (
@@ -112,18 +167,20 @@ def schedule(
             if c is not None and old - now <= c.plan.n_steps
             else math.nan
         )
-        d.retimings.append(
-            Retiming(d.now, finish, old * d.dt, target * d.dt, cause, reason, margin)
+        state.retimings.append(
+            Retiming(state.now, finish, old * dt, target * dt, cause, reason, margin)
         )
         for m in members:
-            d._act[m].retimings += 1
-            d._act[m].v = math.nan  # new remaining time: solve again
-            d._act[m].unreachable = False
+            r = state.activities[m]
+            r.retimings += 1
+            r.v = math.nan  # new remaining time: solve again
+            r.unreachable = False
     return True
 
 
 def score_ticks(
-    d: Dispatcher,
+    plan: DispatchPlan,
+    state: DispatchState,
     members: Sequence[str],
     states: dict[str, np.ndarray],
     ticks: np.ndarray,
@@ -135,11 +192,11 @@ def score_ticks(
     A successor finish that already has a target (another running activity finishes
     there) keeps it unless ``free``: then it may be re-timed later.
     """
-    steps = ticks - d.tick
+    steps = ticks - state.tick
     scored = []
     longest: dict[str, int] = {}  # per successor finish: the longest duration served
     for m in members:
-        r = d._act[m]
+        r = state.activities[m]
         margins = r.sections.margins(states[r.plan.system], steps)  # (tubes, n)
         scored.append(Member(m, margins, r.fanout))
         if r.fanout is not None:
@@ -149,10 +206,10 @@ def score_ticks(
         sf: successor_ticks(
             ticks,
             j,
-            d._window(sf),
-            d.dt,
-            None if free else d.target.get(sf),
+            state.planning_window(plan.index[sf]),
+            plan.dt,
+            None if free else state.target.get(sf),
         )
         for sf, j in longest.items()
     }
-    return joint_score(scored, ticks, d.dt, successors)
+    return joint_score(scored, ticks, plan.dt, successors)
