@@ -104,6 +104,15 @@ class EventWindows:
         """Return event ``i``'s current window ``(lb, ub)`` [s]."""
         return self._lb[i], self._ub[i]
 
+    def planning_window(self, i: int) -> tuple[float, float]:
+        """Return where event ``i`` should happen [s], for the choice of its target.
+
+        Its window: every event to come is the dispatcher's, so the window already
+        suits them (:meth:`ContingentWindows.planning_window
+        <chekhov_run.dispatch.contingency.ContingentWindows.planning_window>` differs).
+        """
+        return self.window(i)
+
     def executed_time(self, i: int) -> float | None:
         """Return when event ``i`` happened [s], or None if it has not yet."""
         return self._time[i]

@@ -198,9 +198,7 @@ class AdaptiveExecutor:
             return True
         plan, state, config = self.plan, self.state, self.config
         event = state.activities[members[0]].plan.finish
-        if not self.view.may_finish(
-            plan.systems_of(plan.finishing[event]), plan.systems_of(plan.starting[event])
-        ):
+        if not self.view.may_finish(plan.ending_systems[event], plan.starting_systems[event]):
             return False
         tolerance = config.tolerance
         for m in members:
@@ -235,9 +233,7 @@ class AdaptiveExecutor:
         event = plan.qcp.events[i]
         window = state.windows.window(i)
         state.windows.execute(i, state.now)
-        state.fired.append(
-            EventRecord(event, state.now, window, plan.static_window(event), forced)
-        )
+        state.fired.append(EventRecord(event, state.now, window, plan.static_window[event], forced))
         if self.listener is not None:
             self.listener.event_fired(event, state.plant_t0 + state.now)
         state.target.pop(event, None)

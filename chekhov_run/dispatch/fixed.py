@@ -146,7 +146,7 @@ class FixedExecutor:
         """At ``event``'s tick: stop what finishes there, start what starts there."""
         plan, state = self.plan, self.state
         now = state.now
-        static = plan.static_window(event)
+        static = plan.static_window[event]
         state.fired.append(EventRecord(event, now, static, static))
         for name in [n for n, r in self.running.items() if r.plan.finish == event]:
             r = self.running.pop(name)
@@ -173,7 +173,7 @@ class FixedExecutor:
             self.view.set_gains(a.system, a.kp, a.kd)
         self.view.set_activities(
             [s for s, d in state.driver.items() if d is not None],
-            plan.systems_of(plan.starting[event]),
+            plan.starting_systems[event],
         )
 
     def _solve(self, name: str, r: RunningActivity, x: np.ndarray, left: int) -> bool:

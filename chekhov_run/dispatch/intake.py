@@ -59,7 +59,7 @@ def take_in(
         at = c.executed_time(i)
         assert at is not None
         state.fired.append(
-            EventRecord(ob.subject, at, window, plan.static_window(ob.subject), contingent=True)
+            EventRecord(ob.subject, at, window, plan.static_window[ob.subject], contingent=True)
         )
         if plan.starting[ob.subject]:
             hand_over(plan, config, state, view, ob.subject, states)
@@ -81,11 +81,11 @@ def retarget(
 ) -> None:
     """Choose again the targets an observation has put outside their event's window."""
     for finish, target in list(state.target.items()):
-        lb, ub = state.planning_window(plan.index[finish])
+        lb, ub = state.windows.planning_window(plan.index[finish])
         at = target * plan.dt
         if lb - 1e-9 <= at <= ub + 1e-9:
             continue
-        members = state.active(plan.finishing[finish])
+        members = [m for m in plan.finishing[finish] if state.activities[m].active]
         if members and not schedule(
             plan, config, state, finish, states, reason="contingent", cause=members[0]
         ):

@@ -70,6 +70,10 @@ class DispatchPlan:
         index: each event's index in ``qcp.events``.
         finishing: per event, the activities finishing at it (plan order).
         starting: per event, the activities starting at it (plan order).
+        ending_systems: per event, the system of each activity finishing at it.
+        starting_systems: per event, the system of each activity starting at it.
+        static_window: per event, its window relative to the plan's start in the compiled
+            network [s].
         activity_index: each activity's index in ``qcp.activities`` (the trace's).
     """
 
@@ -81,6 +85,9 @@ class DispatchPlan:
     index: Mapping[str, int]
     finishing: Mapping[str, list[str]]
     starting: Mapping[str, list[str]]
+    ending_systems: Mapping[str, list[str]]
+    starting_systems: Mapping[str, list[str]]
+    static_window: Mapping[str, tuple[float, float]]
     activity_index: Mapping[str, int]
 
     @classmethod
@@ -129,16 +136,11 @@ class DispatchPlan:
             index={name: i for i, name in enumerate(qcp.events)},
             finishing=finishing,
             starting=starting,
+            ending_systems={e: [qcp.activities[n].system for n in finishing[e]] for e in finishing},
+            starting_systems={e: [qcp.activities[n].system for n in starting[e]] for e in starting},
+            static_window={e: qcp.window(qcp.events[0], e) for e in qcp.events},
             activity_index={name: i for i, name in enumerate(qcp.activities)},
         )
-
-    def systems_of(self, names: Sequence[str]) -> list[str]:
-        """Return the system of each activity in ``names``."""
-        return [self.qcp.activities[n].system for n in names]
-
-    def static_window(self, event: str) -> tuple[float, float]:
-        """Return ``event``'s window relative to the plan's start in the compiled network [s]."""
-        return self.qcp.window(self.qcp.events[0], event)
 
 
 @dataclass(eq=False)
@@ -233,20 +235,6 @@ class DispatchState:
     def running(self) -> bool:
         """Whether the run goes on (neither succeeded nor aborted)."""
         return self.status == "running"
-
-    def active(self, names: Sequence[str]) -> list[str]:
-        """Return the activities of ``names`` that run now."""
-        return [m for m in names if self.activities[m].active]
-
-    def planning_window(self, i: int) -> tuple[float, float]:
-        """Return the window [s] of event ``i`` its target is chosen in.
-
-        On a contingent plan, where the events still to come let it happen
-        (:meth:`ContingentWindows.planning_window`); else its window.
-        """
-        if self.contingency is not None:
-            return self.contingency.planning_window(i)
-        return self.windows.window(i)
 
     def stop(
         self, activity: str, event: str, state: npt.ArrayLike | None, margin: float, message: str

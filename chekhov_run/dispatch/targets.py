@@ -63,11 +63,11 @@ def hand_over(
         state.driver[r.plan.system] = name
         view.set_gains(r.plan.system, r.plan.kp, r.plan.kd)
     view.set_activities(
-        [s for s, d in state.driver.items() if d is not None], plan.systems_of(new)
+        [s for s, d in state.driver.items() if d is not None], plan.starting_systems[event]
     )
     groups = sorted(
         {state.activities[n].plan.finish for n in new},
-        key=lambda e: -state.planning_window(plan.index[e])[1],
+        key=lambda e: -state.windows.planning_window(plan.index[e])[1],
     )
     for finish in groups:
         joining = [n for n in new if state.activities[n].plan.finish == finish]
@@ -102,11 +102,11 @@ def schedule(
     otherwise :func:`chekhov_run.core.timing.choose_target`. Returns False (after
     aborting) when no tick of the window works.
     """
-    members = state.active(plan.finishing[finish])
+    members = [m for m in plan.finishing[finish] if state.activities[m].active]
     now = state.tick
     dt = plan.dt
     tolerance = config.tolerance
-    window = state.planning_window(plan.index[finish])
+    window = state.windows.planning_window(plan.index[finish])
     # The event cannot fire at this tick any more (transitions ran): the earliest
     # target is the next one.
     horizon = min(state.activities[m].plan.n_steps for m in members)
@@ -206,7 +206,7 @@ def score_ticks(
         sf: successor_ticks(
             ticks,
             j,
-            state.planning_window(plan.index[sf]),
+            state.windows.planning_window(plan.index[sf]),
             plan.dt,
             None if free else state.target.get(sf),
         )
