@@ -63,6 +63,22 @@ def assert_schedule_is_consistent(qcp: QualitativeControlPlan, report: RunReport
             assert times[b] - times[a] <= bound + 1e-9, (a, b, bound)
 
 
+def assert_absorbed(qcp: QualitativeControlPlan, report: RunReport, jumps: list[StateJump]) -> None:
+    """The run fired every event, applied every jump due before its end, met the plan."""
+    from chekhov_run.core.geometry import halfplanes, margin
+
+    assert report.succeeded, report.abort
+    assert [e.name for e in report.events] == qcp.events
+    due = sorted((j for j in jumps if j.time <= report.time + 1e-9), key=lambda j: j.time)
+    assert [(j.system, j.dy, j.dyd) for j in report.disturbances] == [
+        (j.system, j.dy, j.dyd) for j in due
+    ]
+    assert_schedule_is_consistent(qcp, report)
+    for a in report.activities:
+        goal = halfplanes(qcp.activities[a.name].goal)
+        assert margin(*goal, np.array(a.end_state)) >= -1e-7, (a.name, a.end_state)
+
+
 def test_sway_succeeds_with_events_in_their_windows(
     plans: dict[str, QualitativeControlPlan],
 ) -> None:
@@ -162,7 +178,7 @@ def test_too_large_disturbance_aborts_naming_the_activity(
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_greedy_events_never_violate_a_constraint(
+def test_greedy_events_absorb_small_jumps_and_meet_the_plan(
     seed: int, plans: dict[str, QualitativeControlPlan]
 ) -> None:
     qcp = plans["sway"]
@@ -174,10 +190,9 @@ def test_greedy_events_never_violate_a_constraint(
         )
     ]
     report, _ = dispatch(qcp, jumps, seed=seed)
-    # Aborting is allowed (a jump may be too large); breaking the schedule is not.
-    assert_schedule_is_consistent(qcp, report)
-    if report.succeeded:
-        assert len(report.events) == len(qcp.events)
+    # Jumps of 1 cm and 0.2 m/s (1 σ) are within what greedy firing and re-timing absorb:
+    # every run meets the plan (a run that aborts, or fires an event late, fails).
+    assert_absorbed(qcp, report, jumps)
 
 
 def test_two_step_walk_succeeds_with_synchronised_events(
@@ -356,7 +371,7 @@ def test_packed_section_margins_match_each_polygon(
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_walk_with_jumps_never_violates_a_constraint(
+def test_walk_absorbs_small_jumps_and_meets_the_plan(
     seed: int, plans: dict[str, QualitativeControlPlan]
 ) -> None:
     qcp = plans["walk-2-steps"]
@@ -371,9 +386,8 @@ def test_walk_with_jumps_never_violates_a_constraint(
         )
     ]
     report, _ = dispatch(qcp, jumps, seed=seed)
-    assert_schedule_is_consistent(qcp, report)
-    if not report.succeeded:
-        assert report.abort is not None and report.abort.message
+    # Velocity jumps of 5 cm/s (1 σ) on the walk: absorbed, every goal reached in time.
+    assert_absorbed(qcp, report, jumps)
 
 
 class FallingPlant(IdealPlant):
