@@ -27,7 +27,7 @@ import qpsolvers
 
 from chekhov_run.core.geometry import halfplanes
 from chekhov_run.core.siso import transition
-from chekhov_run.dispatch.config import DEFAULT_SOLVER, GOAL_MARGIN
+from chekhov_run.core.solvers import DEFAULT_SOLVER, GOAL_MARGIN
 from chekhov_run.exceptions import SolverError
 
 __all__ = [

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
+from chekhov_run.core.solvers import CLOSED_FORM, DEFAULT_SOLVER, GOAL_MARGIN
 from chekhov_run.exceptions import DispatchError
 
 __all__ = [
@@ -25,13 +26,7 @@ Fire = Literal["greedy", "target"]
 #: paper's rule), or at every tick.
 Resolve = Literal["on_exit", "every_tick"]
 
-#: The qpsolvers backend of the setpoint QP (DESIGN.md §6: ~10–20 µs a solve).
-DEFAULT_SOLVER = "daqp"
-#: The setpoint "solver" that needs none: the Fig. 9 QP solved exactly in closed form
-#: (:func:`chekhov_run.core.steering.paper_input`), a few µs.
-CLOSED_FORM = "closed_form"
-#: [m, m/s] the paper's setpoint keeps its prediction this far inside the goal when it can.
-GOAL_MARGIN = 1e-7
+# DEFAULT_SOLVER, CLOSED_FORM and GOAL_MARGIN: :mod:`chekhov_run.core.solvers`, re-exported.
 
 
 @dataclass(frozen=True)
