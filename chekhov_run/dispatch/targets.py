@@ -149,33 +149,52 @@ def schedule(
             f"{ticks[-1] * dt:g}] s has cross sections containing {states_of} "
             f"{', '.join(members)} ({choice.detail})",
         )
-    target = int(ticks[choice])
-    for m in members:
+    tubes = {m: int(joint.tubes[m][choice]) for m in members}
+    _retarget(state, finish, int(ticks[choice]), tubes, states, reason=reason, cause=cause)
+    return True
+
+
+def _retarget(
+    state: DispatchState,
+    finish: str,
+    target: int,
+    tubes: dict[str, int],
+    states: dict[str, np.ndarray],
+    *,
+    reason: str,
+    cause: str,
+) -> None:
+    """Give ``finish`` its new ``target`` tick and each member its tube; record a change.
+
+    A member whose tube or remaining time changes solves its setpoint again; a changed
+    target is a :class:`Retiming`, with the margin of ``cause`` at the old target.
+    """
+    now, dt = state.tick, state.dt
+    for m, tube in tubes.items():
         r = state.activities[m]
-        tube = int(joint.tubes[m][choice])
         if tube != r.tube:
             r.v = math.nan  # a new tube goal: solve the QP again
             r.unreachable = False
         r.tube = tube
+    old = state.target.get(finish)
     state.target[finish] = target
-    if old is not None and old != target:
-        c = state.activities.get(cause)
-        # The old target may lie past the cause's sections (a target another group
-        # chose): no margin then.
-        margin = (
-            c.sections.margin(c.tube, max(old - now, 0), states[c.plan.system])
-            if c is not None and old - now <= c.plan.n_steps
-            else math.nan
-        )
-        state.retimings.append(
-            Retiming(state.now, finish, old * dt, target * dt, cause, reason, margin)
-        )
-        for m in members:
-            r = state.activities[m]
-            r.retimings += 1
-            r.v = math.nan  # new remaining time: solve again
-            r.unreachable = False
-    return True
+    if old is None or old == target:
+        return
+    c = state.activities.get(cause)
+    # The old target may lie past the cause's sections (a target another group chose):
+    # no margin then.
+    margin = (
+        c.sections.margin(c.tube, max(old - now, 0), states[c.plan.system])
+        if c is not None and old - now <= c.plan.n_steps
+        else math.nan
+    )
+    retiming = Retiming(state.now, finish, old * dt, target * dt, cause, reason, margin)
+    state.retimings.append(retiming)
+    for m in tubes:
+        r = state.activities[m]
+        r.retimings += 1
+        r.v = math.nan  # new remaining time: solve again
+        r.unreachable = False
 
 
 def score_ticks(
