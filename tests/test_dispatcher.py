@@ -424,3 +424,30 @@ def test_idle_systems_start_at_rest(plans: dict[str, QualitativeControlPlan]) ->
     start = initial_states(plans["walk-2-steps"], seed=2)
     assert start["left_foot_z"] == (0.0, 0.0)
     assert start["cm_y"] != (0.0, 0.0)  # drawn inside its region
+
+
+def test_the_fixed_schedule_runs_in_the_dispatchers_loop(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    from chekhov_run.dispatch.fixed import FixedExecutor, fixed_schedule
+
+    qcp = plans["walk-2-steps"]
+    start = initial_states(qcp, 3)
+    reference = Dispatcher(qcp, IdealPlant(start), DispatchConfig(fire="target")).run()
+    schedule = fixed_schedule(qcp, reference)
+    # A jump the flow-tube executor answers by re-timing; the fixed schedule ignores it.
+    jumps = [StateJump("cm_y", 1.5, 0.0, 0.3)]
+    adaptive = Dispatcher(qcp, IdealPlant(start), DispatchConfig(fire="target"))
+    assert adaptive.run(before_tick=jump_schedule(jumps)).retimings
+    fixed = Dispatcher(qcp, IdealPlant(start), schedule=schedule)
+    report = fixed.run(before_tick=jump_schedule(jumps))
+    assert isinstance(fixed.executor, FixedExecutor)
+    assert report.succeeded and report.retimings == ()
+    assert [(e.name, e.time) for e in report.events] == [(e.name, e.time) for e in reference.events]
+    assert report.disturbances == tuple(jumps)
+    # Every activity stopped at its fixed finish, its end state recorded as it was.
+    assert set(fixed.executor.end_states) == set(qcp.activities)
+    for a in report.activities:
+        finish = qcp.activities[a.name].finish
+        assert a.finish_time == pytest.approx(schedule.ticks[finish] * qcp.control_period)
+        assert fixed.executor.end_states[a.name][0] == report.event_time(finish)
