@@ -63,6 +63,22 @@ def assert_schedule_is_consistent(qcp: QualitativeControlPlan, report: RunReport
             assert times[b] - times[a] <= bound + 1e-9, (a, b, bound)
 
 
+def assert_absorbed(qcp: QualitativeControlPlan, report: RunReport, jumps: list[StateJump]) -> None:
+    """The run fired every event, applied every jump due before its end, met the plan."""
+    from chekhov_run.core.geometry import halfplanes, margin
+
+    assert report.succeeded, report.abort
+    assert [e.name for e in report.events] == qcp.events
+    due = sorted((j for j in jumps if j.time <= report.time + 1e-9), key=lambda j: j.time)
+    assert [(j.system, j.dy, j.dyd) for j in report.disturbances] == [
+        (j.system, j.dy, j.dyd) for j in due
+    ]
+    assert_schedule_is_consistent(qcp, report)
+    for a in report.activities:
+        goal = halfplanes(qcp.activities[a.name].goal)
+        assert margin(*goal, np.array(a.end_state)) >= -1e-7, (a.name, a.end_state)
+
+
 def test_sway_succeeds_with_events_in_their_windows(
     plans: dict[str, QualitativeControlPlan],
 ) -> None:
@@ -108,7 +124,7 @@ def test_initialisation_picks_the_largest_margin_duration(
             )
             if not np.any(fits):
                 continue
-            margin = d._act["shift_left"].sections.margin(tube, k, x0)
+            margin = d.running("shift_left").sections.margin(tube, k, x0)
             best = max(best, margin)
     assert left.initial_margin == pytest.approx(best, abs=1e-12)
     assert first_lo - 1e-9 <= left.initial_duration <= first_hi + 1e-9
@@ -162,7 +178,7 @@ def test_too_large_disturbance_aborts_naming_the_activity(
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_greedy_events_never_violate_a_constraint(
+def test_greedy_events_absorb_small_jumps_and_meet_the_plan(
     seed: int, plans: dict[str, QualitativeControlPlan]
 ) -> None:
     qcp = plans["sway"]
@@ -174,10 +190,9 @@ def test_greedy_events_never_violate_a_constraint(
         )
     ]
     report, _ = dispatch(qcp, jumps, seed=seed)
-    # Aborting is allowed (a jump may be too large); breaking the schedule is not.
-    assert_schedule_is_consistent(qcp, report)
-    if report.succeeded:
-        assert len(report.events) == len(qcp.events)
+    # Jumps of 1 cm and 0.2 m/s (1 σ) are within what greedy firing and re-timing absorb:
+    # every run meets the plan (a run that aborts, or fires an event late, fails).
+    assert_absorbed(qcp, report, jumps)
 
 
 def test_two_step_walk_succeeds_with_synchronised_events(
@@ -356,7 +371,7 @@ def test_packed_section_margins_match_each_polygon(
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_walk_with_jumps_never_violates_a_constraint(
+def test_walk_absorbs_small_jumps_and_meets_the_plan(
     seed: int, plans: dict[str, QualitativeControlPlan]
 ) -> None:
     qcp = plans["walk-2-steps"]
@@ -371,9 +386,8 @@ def test_walk_with_jumps_never_violates_a_constraint(
         )
     ]
     report, _ = dispatch(qcp, jumps, seed=seed)
-    assert_schedule_is_consistent(qcp, report)
-    if not report.succeeded:
-        assert report.abort is not None and report.abort.message
+    # Velocity jumps of 5 cm/s (1 σ) on the walk: absorbed, every goal reached in time.
+    assert_absorbed(qcp, report, jumps)
 
 
 class FallingPlant(IdealPlant):
@@ -410,3 +424,30 @@ def test_idle_systems_start_at_rest(plans: dict[str, QualitativeControlPlan]) ->
     start = initial_states(plans["walk-2-steps"], seed=2)
     assert start["left_foot_z"] == (0.0, 0.0)
     assert start["cm_y"] != (0.0, 0.0)  # drawn inside its region
+
+
+def test_the_fixed_schedule_runs_in_the_dispatchers_loop(
+    plans: dict[str, QualitativeControlPlan],
+) -> None:
+    from chekhov_run.dispatch.fixed import FixedExecutor, fixed_schedule
+
+    qcp = plans["walk-2-steps"]
+    start = initial_states(qcp, 3)
+    reference = Dispatcher(qcp, IdealPlant(start), DispatchConfig(fire="target")).run()
+    schedule = fixed_schedule(qcp, reference)
+    # A jump the flow-tube executor answers by re-timing; the fixed schedule ignores it.
+    jumps = [StateJump("cm_y", 1.5, 0.0, 0.3)]
+    adaptive = Dispatcher(qcp, IdealPlant(start), DispatchConfig(fire="target"))
+    assert adaptive.run(before_tick=jump_schedule(jumps)).retimings
+    fixed = Dispatcher(qcp, IdealPlant(start), schedule=schedule)
+    report = fixed.run(before_tick=jump_schedule(jumps))
+    assert isinstance(fixed.executor, FixedExecutor)
+    assert report.succeeded and report.retimings == ()
+    assert [(e.name, e.time) for e in report.events] == [(e.name, e.time) for e in reference.events]
+    assert report.disturbances == tuple(jumps)
+    # Every activity stopped at its fixed finish, its end state recorded as it was.
+    assert set(fixed.executor.end_states) == set(qcp.activities)
+    for a in report.activities:
+        finish = qcp.activities[a.name].finish
+        assert a.finish_time == pytest.approx(schedule.ticks[finish] * qcp.control_period)
+        assert fixed.executor.end_states[a.name][0] == report.event_time(finish)
