@@ -155,7 +155,7 @@ def inspect_command(
     """
     from chekhov_compile.margins import format_margins, measure_margins
     from chekhov_run import load
-    from chekhov_run.dispatch.summary import describe
+    from chekhov_run.io.summary import describe
 
     try:
         qcp = load(artifact)

@@ -23,7 +23,7 @@ from chekhov_compile.check import check_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import CompileError
 from chekhov_run import load
-from chekhov_run.dispatch.summary import describe
+from chekhov_run.io.summary import describe
 
 #: When the demo's ball reaches the kick point [s after the start]: the middle of
 #: walk-and-kick's contingent window, start => ball_arrives in [2.352, 3.248] s.

@@ -14,10 +14,10 @@ import typer
 from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.dispatch.disturbances import StateJump, jump_schedule
-from chekhov_run.dispatch.summary import describe
 from chekhov_run.exceptions import ChekhovRunError, DispatchError
 from chekhov_run.io.artifact import load
 from chekhov_run.io.runlog import summarize, write_log, write_report
+from chekhov_run.io.summary import describe
 from chekhov_run.plants.base import Legged
 from chekhov_run.plants.registry import PlantOptions, build, preset
 from chekhov_run.plants.world import arrivals_of

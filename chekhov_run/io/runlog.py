@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from chekhov_run.dispatch.records import RunReport, RunTrace
-from chekhov_run.dispatch.summary import format_seconds, format_window
 from chekhov_run.io.atomic import atomic_output
+from chekhov_run.io.summary import format_seconds, format_window
 
 __all__ = ["LOG_FORMAT", "LOG_FORMAT_VERSION", "read_log", "summarize", "write_log", "write_report"]
 
