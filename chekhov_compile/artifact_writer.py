@@ -46,16 +46,56 @@ def write_artifact(path: str | Path, compiled: CompiledPlan) -> Path:
     if not folder.is_dir():
         raise ArtifactWriteError(f"{path}: output folder {folder} does not exist")
     try:
-        with atomic_output(path) as tmp, h5py.File(tmp, "w") as f:
+        with atomic_output(path) as tmp, h5py.File(tmp, "w", libver=layout.LIBVER) as f:
             _fill(f, compiled)
+            _inline_text_attributes(f)
     except OSError as exc:
         reason = exc.strerror or str(exc)
         raise ArtifactWriteError(f"{path}: cannot write in {folder}: {reason}") from exc
     return path
 
 
-def _text_dataset(f: h5py.File, name: str, values: str | list[str]) -> None:
-    f.create_dataset(name, data=values, dtype=h5py.string_dtype())
+def _dataset(group: h5py.Group, name: str, data: object, *, compress: bool = False) -> None:
+    """Create dataset ``name`` with a fletcher32 checksum on every chunk (when it has data).
+
+    HDF5 filters need chunked storage, which an empty or scalar dataset cannot have: an
+    empty one holds no bytes (its shape is in the checksummed object header), and the only
+    scalar one, the plan source, is covered by the ``plan_sha256`` attribute.
+    """
+    array = np.asarray(data)
+    if array.size == 0 or array.ndim == 0:
+        group.create_dataset(name, data=array)
+        return
+    extra = {"compression": "gzip", "compression_opts": 4, "shuffle": True} if compress else {}
+    group.create_dataset(name, data=array, fletcher32=True, **extra)
+
+
+def _text_dataset(f: h5py.File, name: str, values: list[str]) -> None:
+    """Write ``values`` as fixed-length UTF-8 (variable-length text cannot be filtered)."""
+    encoded = [v.encode() for v in values]
+    width = max((len(v) for v in encoded), default=1) or 1
+    data = np.array(encoded, dtype=h5py.string_dtype("utf-8", width))
+    if data.size == 0:
+        f.create_dataset(name, data=data)
+        return
+    f.create_dataset(name, data=data, fletcher32=True)
+
+
+def _inline_text_attributes(f: h5py.File) -> None:
+    """Store every text attribute as fixed-length UTF-8, inside its checksummed object header.
+
+    h5py writes a ``str`` attribute as variable-length text, whose bytes live in the
+    global heap, which HDF5 does not checksum.
+    """
+    objects: list[h5py.HLObject] = [f]
+    f.visit(lambda name: objects.append(f[name]))
+    for obj in objects:
+        for key in sorted(obj.attrs):
+            value = obj.attrs[key]
+            if isinstance(value, str):
+                encoded = value.encode()
+                dtype = h5py.string_dtype("utf-8", max(len(encoded), 1))
+                obj.attrs.create(key, np.array(encoded, dtype=dtype))
 
 
 def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
@@ -70,20 +110,20 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     f.attrs[layout.ATTR_TUBE_METHOD] = compiled.method
     f.attrs[layout.ATTR_TUBE_KIND] = compiled.tube_kind
 
-    _text_dataset(f, layout.PLAN_SOURCE, compiled.plan_text)
+    # The one scalar dataset: variable-length text, covered by plan_sha256.
+    f.create_dataset(layout.PLAN_SOURCE, data=compiled.plan_text, dtype=h5py.string_dtype())
     _text_dataset(f, layout.EVENTS, list(network.event_names))
-    compress = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
     distance = np.asarray(network.distance_seconds, dtype=np.float64)  # (n, n) [s]
-    f.create_dataset(layout.DISTANCE, data=distance, **(compress if distance.size > 1024 else {}))
-    f.create_dataset(layout.LEADERS, data=np.asarray(network.leaders, dtype=np.int64))
+    _dataset(f, layout.DISTANCE, distance, compress=distance.size > 1024)
+    _dataset(f, layout.LEADERS, np.asarray(network.leaders, dtype=np.int64))
     tps = compiled.ticks_per_second
-    f.create_dataset(layout.OFFSETS, data=np.asarray(network.offsets_ticks, dtype=np.float64) / tps)
+    _dataset(f, layout.OFFSETS, np.asarray(network.offsets_ticks, dtype=np.float64) / tps)
     edges = network.dispatchable_edges
-    f.create_dataset(layout.EDGES_FROM, data=np.array([e[0] for e in edges], dtype=np.int64))
-    f.create_dataset(layout.EDGES_TO, data=np.array([e[1] for e in edges], dtype=np.int64))
+    _dataset(f, layout.EDGES_FROM, np.array([e[0] for e in edges], dtype=np.int64))
+    _dataset(f, layout.EDGES_TO, np.array([e[1] for e in edges], dtype=np.int64))
     ticks = np.array([e[2] for e in edges], dtype=np.int64)
-    f.create_dataset(layout.EDGES_WEIGHT_TICKS, data=ticks)
-    f.create_dataset(layout.EDGES_WEIGHT, data=ticks.astype(np.float64) / tps)
+    _dataset(f, layout.EDGES_WEIGHT_TICKS, ticks)
+    _dataset(f, layout.EDGES_WEIGHT, ticks.astype(np.float64) / tps)
     if compiled.contingency is not None:
         _write_contingency(f, compiled.contingency, tps)
     for i, result in enumerate(compiled.activities):
@@ -102,10 +142,10 @@ def _write_contingency(f: h5py.File, contingency: Contingency, tps: int) -> None
     _text_dataset(f, layout.CONT_EVENTS, list(network.event_names))
 
     def ints(name: str, values: list[int]) -> None:
-        f.create_dataset(name, data=np.array(values, dtype=np.int64))
+        _dataset(f, name, np.array(values, dtype=np.int64))
 
     def seconds(name: str, values: list[float]) -> None:
-        f.create_dataset(name, data=np.array(values, dtype=np.float64))
+        _dataset(f, name, np.array(values, dtype=np.float64))
 
     ints(layout.CONT_LINK_CONSTRAINT, [link.constraint for link in links])
     ints(layout.CONT_LINK_FROM, [link.activation for link in links])
@@ -123,14 +163,14 @@ def _write_contingency(f: h5py.File, contingency: Contingency, tps: int) -> None
     ints(layout.CONT_WAIT_RELEASE, [w.contingent for w in waits])
     ints(layout.CONT_WAIT_LINK, [contingency.link_of[w.link] for w in waits])
     delays = np.array([w.delay_ticks for w in waits], dtype=np.int64)
-    f.create_dataset(layout.CONT_WAIT_DELAY_TICKS, data=delays)
-    f.create_dataset(layout.CONT_WAIT_DELAY, data=delays.astype(np.float64) / tps)
+    _dataset(f, layout.CONT_WAIT_DELAY_TICKS, delays)
+    _dataset(f, layout.CONT_WAIT_DELAY, delays.astype(np.float64) / tps)
     edges = network.edges
     ints(layout.CONT_EDGES_FROM, [e[0] for e in edges])
     ints(layout.CONT_EDGES_TO, [e[1] for e in edges])
     weights = np.array([e[2] for e in edges], dtype=np.int64)
-    f.create_dataset(layout.CONT_EDGES_WEIGHT_TICKS, data=weights)
-    f.create_dataset(layout.CONT_EDGES_WEIGHT, data=weights.astype(np.float64) / tps)
+    _dataset(f, layout.CONT_EDGES_WEIGHT_TICKS, weights)
+    _dataset(f, layout.CONT_EDGES_WEIGHT, weights.astype(np.float64) / tps)
 
 
 def _window(value: tuple[float | None, float | None]) -> np.ndarray:
@@ -164,28 +204,27 @@ def _write_activity(g: h5py.Group, result: ActivityTubes, compiled: CompiledPlan
     )
     a[layout.ACT_NOTE] = result.note or ""
     a[layout.ACT_AREA_LOSS] = np.array([t.sections.area_loss for t in result.tubes.tubes])
-    g.create_dataset(layout.ACT_GOAL, data=result.goal)
+    _dataset(g, layout.ACT_GOAL, result.goal)
     if result.init is not None:
-        g.create_dataset(layout.ACT_INIT, data=result.init)
-    g.create_dataset(layout.ACT_DURATIONS, data=result.durations)
-    g.create_dataset(layout.ACT_ALLOWED, data=result.allowed.astype(np.uint8))
+        _dataset(g, layout.ACT_INIT, result.init)
+    _dataset(g, layout.ACT_DURATIONS, result.durations)
+    _dataset(g, layout.ACT_ALLOWED, result.allowed.astype(np.uint8))
 
     tubes = result.tubes.tubes
     goal_offsets = np.zeros(len(tubes) + 1, dtype=np.int64)
     np.cumsum([len(t.goal) for t in tubes], out=goal_offsets[1:])
-    g.create_dataset(layout.TUBE_GOAL_VERTICES, data=np.concatenate([t.goal for t in tubes]))
-    g.create_dataset(layout.TUBE_GOAL_OFFSETS, data=goal_offsets)
+    _dataset(g, layout.TUBE_GOAL_VERTICES, np.concatenate([t.goal for t in tubes]))
+    _dataset(g, layout.TUBE_GOAL_OFFSETS, goal_offsets)
     vertices = np.concatenate([t.sections.vertices for t in tubes]).reshape(-1, 2)
     offsets = [np.zeros(1, dtype=np.int64)]
     base = 0
     for t in tubes:
         offsets.append(np.asarray(t.sections.offsets[1:], dtype=np.int64) + base)
         base += int(t.sections.offsets[-1])
-    compress = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
-    big = compress if len(vertices) > 1024 else {}
-    g.create_dataset(layout.TUBE_SECTION_VERTICES, data=vertices, **big)
-    g.create_dataset(layout.TUBE_SECTION_OFFSETS, data=np.concatenate(offsets), **big)
+    big = len(vertices) > 1024
+    _dataset(g, layout.TUBE_SECTION_VERTICES, vertices, compress=big)
+    _dataset(g, layout.TUBE_SECTION_OFFSETS, np.concatenate(offsets), compress=big)
     serves = np.array(
         [(i, s, j) for i, t in enumerate(tubes) for s, j in t.successors], dtype=np.int64
     ).reshape(-1, 3)
-    g.create_dataset(layout.TUBE_SERVES, data=serves)
+    _dataset(g, layout.TUBE_SERVES, serves)

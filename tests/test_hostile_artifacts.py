@@ -44,7 +44,11 @@ def copy_of(good: Path, tmp_path: Path) -> Path:
 
 
 def replace(f: h5py.File, name: str, data: object, **kwargs: object) -> None:
+    """Replace dataset ``name``, with the fletcher32 checksum the writer gives it if it can."""
     del f[name]
+    array = np.asarray(data)
+    if array.ndim and array.size and array.dtype.kind in "fiu":
+        kwargs = {"fletcher32": True, **kwargs}
     f.create_dataset(name, data=data, **kwargs)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from chekhov_run.exceptions import ArtifactError
 from chekhov_run.io import layout
-from chekhov_run.io.vetting import vet_file
+from chekhov_run.io.vetting import filter_names, vet_file
 
 if TYPE_CHECKING:
     import h5py
@@ -393,6 +393,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
             f"{path}: format version {version} is older than this reader supports "
             f"({layout.FORMAT_VERSION}); recompile the plan with qsp-compile"
         )
+    verify_checksums(path, f)
     try:
         plan_text = f[layout.PLAN_SOURCE].asstr()[()]
         events = list(f[layout.EVENTS].asstr()[:])
@@ -402,8 +403,8 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         edges_from = np.array(f[layout.EDGES_FROM], dtype=np.int64)
         edges_to = np.array(f[layout.EDGES_TO], dtype=np.int64)
         edges_weight = np.array(f[layout.EDGES_WEIGHT], dtype=np.float64)
-        plan_sha256 = str(f.attrs[layout.ATTR_PLAN_SHA256])
-        plan_name = str(f.attrs[layout.ATTR_PLAN_NAME])
+        plan_sha256 = _text(f.attrs[layout.ATTR_PLAN_SHA256])
+        plan_name = _text(f.attrs[layout.ATTR_PLAN_NAME])
         control_period = float(f.attrs[layout.ATTR_CONTROL_PERIOD])
         ticks_per_second = int(f.attrs[layout.ATTR_TICKS_PER_SECOND])
     except (KeyError, OSError, ValueError, TypeError) as exc:
@@ -476,6 +477,37 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         dc_events=contingency.events,
         dc_edges=contingency.edges,
     )
+
+
+def verify_checksums(path: object, f: h5py.File) -> None:
+    """Read every dataset of ``f`` once, so that HDF5 verifies each chunk's fletcher32 sum.
+
+    Every non-empty array dataset of a plan file carries the checksum (the writer puts it
+    on each); the metadata is checksummed by HDF5 itself (``layout.LIBVER``).
+
+    Raises:
+        ArtifactError: a dataset without the checksum, or one whose data fails it, named.
+    """
+    import h5py
+
+    datasets: list[h5py.Dataset] = []
+    f.visititems(lambda _, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset) else None)
+    for dataset in datasets:
+        shape = dataset.shape or ()
+        if not shape or 0 in shape:
+            continue  # scalar (the plan source, under plan_sha256) or empty: nothing to sum
+        if layout.FILTER_FLETCHER32 not in filter_names(dataset.id.get_create_plist()):
+            raise ArtifactError(
+                f"{path}: damaged plan file: dataset {dataset.name} has no "
+                f"{layout.FILTER_FLETCHER32} checksum"
+            )
+        try:
+            dataset.id.read(h5py.h5s.ALL, h5py.h5s.ALL, np.empty(shape, dtype=dataset.id.dtype))
+        except OSError as exc:
+            raise ArtifactError(
+                f"{path}: damaged plan file: dataset {dataset.name} fails its "
+                f"{layout.FILTER_FLETCHER32} checksum: {_one_line(exc)}"
+            ) from exc
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,17 @@ place the code spells it. Bump :data:`FORMAT_VERSION` on any change a reader wou
 from __future__ import annotations
 
 FORMAT = "chekhov-qcp"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
+#: HDF5 file-format versions the writer uses (``h5py.File(..., libver=LIBVER)``): version 2
+#: object headers, superblock 3 and chunk indices, whose metadata HDF5 checksums.
+LIBVER = ("v110", "v110")
+
+# Filters an artifact's datasets may use: every non-empty array dataset has FLETCHER32
+# (a checksum of every chunk, verified on read), the big ones also SHUFFLE and DEFLATE.
+# Any other filter (szip, n-bit, scale-offset, a plugin library HDF5 would load) is refused.
+FILTER_DEFLATE = "deflate"
+FILTER_SHUFFLE = "shuffle"
+FILTER_FLETCHER32 = "fletcher32"
 
 # Root attributes.
 ATTR_FORMAT = "format"

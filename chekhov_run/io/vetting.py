@@ -3,9 +3,10 @@
 An artifact is input like any other: a file from a colleague, a CI cache, a download.
 HDF5 can make a read leave the file (external links, external raw storage, virtual
 datasets that map other files) and can declare a dataset of terabytes in a few hundred
-bytes (chunked, never written, filled on read). :func:`vet_file` walks the file's
-metadata — links, storage properties, shapes and types, never the data — and refuses
-all of that, so that the reader only then reads what it checked.
+bytes (chunked, never written, filled on read), and can name a filter that HDF5 looks
+for as a plugin library. :func:`vet_file` walks the file's metadata — links, storage
+properties, filters, shapes and types, never the data — and refuses all of that, so that
+the reader only then reads what it checked.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from chekhov_run.exceptions import ArtifactError
+from chekhov_run.io import layout
 
 if TYPE_CHECKING:
     import h5py
@@ -52,13 +54,35 @@ def _check_attributes(path: object, obj: h5py.HLObject) -> None:
         _check_type(path, f"attribute {obj.name}@{key}", attribute.dtype, shape)
 
 
+def filter_names(plist: h5py.h5p.PropDCID) -> list[str]:
+    """Return the names (``layout.FILTER_*``) of a dataset's filters; ``?<id>`` if unknown."""
+    import h5py
+
+    known = {
+        h5py.h5z.FILTER_DEFLATE: layout.FILTER_DEFLATE,
+        h5py.h5z.FILTER_SHUFFLE: layout.FILTER_SHUFFLE,
+        h5py.h5z.FILTER_FLETCHER32: layout.FILTER_FLETCHER32,
+    }
+    codes = [plist.get_filter(i)[0] for i in range(plist.get_nfilters())]
+    return [known.get(code, f"?{code}") for code in codes]
+
+
 def _check_dataset(path: object, dataset: h5py.Dataset) -> None:
     name = dataset.name
     if dataset.is_virtual:
         raise ArtifactError(f"{path}: refused: {name} is a virtual dataset (maps other files)")
-    if dataset.id.get_create_plist().get_external_count() > 0:
+    plist = dataset.id.get_create_plist()
+    if plist.get_external_count() > 0:
         raise ArtifactError(f"{path}: refused: {name} stores its data in external files")
-    _check_type(path, name, dataset.dtype, dataset.shape if dataset.shape is not None else ())
+    shape = dataset.shape if dataset.shape is not None else ()
+    _check_type(path, name, dataset.dtype, shape)
+    unknown = [f for f in filter_names(plist) if f.startswith("?")]
+    if unknown:
+        raise ArtifactError(
+            f"{path}: refused: {name} uses HDF5 filter {unknown[0][1:]}; a plan file uses "
+            f"only {layout.FILTER_FLETCHER32}, {layout.FILTER_SHUFFLE} and "
+            f"{layout.FILTER_DEFLATE}"
+        )
 
 
 def vet_file(path: object, f: h5py.File) -> None:
@@ -72,7 +96,8 @@ def vet_file(path: object, f: h5py.File) -> None:
 
     Raises:
         ArtifactError: a soft or external link (the writer makes neither), a virtual
-            dataset or external storage, an object that is neither group nor dataset,
+            dataset or external storage, a filter other than fletcher32, shuffle and
+            deflate, an object that is neither group nor dataset,
             nesting deeper than ``MAX_DEPTH``, more than ``MAX_OBJECTS`` objects, a
             compound or reference type, or a dataset or attribute over
             ``MAX_DATASET_BYTES``.
