@@ -351,7 +351,7 @@ def test_a_damaged_contingent_group_is_refused_in_one_line(
     with h5py.File(bad, "r+") as f:
         dtype = f[dataset].dtype
         del f[dataset]
-        f.create_dataset(dataset, data=np.array(value, dtype=dtype))
+        f.create_dataset(dataset, data=np.array(value, dtype=dtype), fletcher32=True)
     with pytest.raises(ArtifactError) as info:
         load(bad)
     text = str(info.value)

@@ -250,8 +250,7 @@ def test_an_artifact_with_nan_gains_exits_1_with_one_line(
     assert result.exit_code == 1, result.output
     assert result.stdout == ""
     assert result.stderr.splitlines() == [
-        f"error: {artifact}: damaged plan file: activity 'shift_left' has gains or setpoint "
-        "limits that are not finite numbers"
+        f"error: {artifact}: damaged plan file: activity 'shift_left': kp is nan, not finite"
     ]
 
 

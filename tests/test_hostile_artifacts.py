@@ -137,27 +137,51 @@ CASES: dict[str, tuple[Edit, str]] = {
     ),
     "goal shape": (
         lambda f, t: replace(f, f"{ACT}/{layout.ACT_GOAL}", np.zeros(8)),
-        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+        "activity 'reach': goal has shape (8,), not (k, 2) vertices",
     ),
     "section columns": (
         lambda f, t: replace(f, SECTIONS, np.zeros((7554, 3))),
-        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+        "activity 'reach': tubes/section_vertices has shape (7554, 3), not (k, 2) vertices",
     ),
     "NaN vertex": (
         lambda f, t: f[SECTIONS].__setitem__((5, 0), np.nan),
-        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+        "activity 'reach': tubes/section_vertices is a vertex array with NaN or infinite",
     ),
     "infinite init": (
         lambda f, t: f[f"{ACT}/{layout.ACT_INIT}"].__setitem__((0, 1), np.inf),
-        "activity 'reach' has polygons that are not finite (k, 2) vertex arrays",
+        "activity 'reach': init is a vertex array with NaN or infinite values, not finite",
     ),
-    "NaN gain": (
-        lambda f, t: f[ACT].attrs.__setitem__(layout.ACT_KP, np.nan),
-        "activity 'reach' has gains or setpoint limits that are not finite numbers",
+    "infinite goal": (
+        lambda f, t: f[f"{ACT}/{layout.ACT_GOAL}"].__setitem__((2, 0), -np.inf),
+        "activity 'reach': goal is a vertex array with NaN or infinite values, not finite",
+    ),
+    "NaN tube goal": (
+        lambda f, t: f[f"{ACT}/{layout.TUBE_GOAL_VERTICES}"].__setitem__((1, 1), np.nan),
+        "activity 'reach': tubes/goal_vertices is a vertex array with NaN",
     ),
     "NaN distance": (
         lambda f, t: f[layout.DISTANCE].__setitem__((0, 1), np.nan),
         "NaN or infinite times in the network",
+    ),
+    "-inf distance": (
+        lambda f, t: f[layout.DISTANCE].__setitem__((1, 0), -np.inf),
+        "NaN or infinite times in the network",
+    ),
+    "NaN offset": (
+        lambda f, t: f[layout.OFFSETS].__setitem__(1, np.nan),
+        "NaN or infinite times in the network",
+    ),
+    "infinite edge weight": (
+        lambda f, t: f[layout.EDGES_WEIGHT].__setitem__(0, np.inf),
+        "NaN or infinite times in the network",
+    ),
+    "NaN control period": (
+        lambda f, t: f.attrs.__setitem__(layout.ATTR_CONTROL_PERIOD, np.nan),
+        "control period nan [s]",
+    ),
+    "infinite control period": (
+        lambda f, t: f.attrs.__setitem__(layout.ATTR_CONTROL_PERIOD, np.inf),
+        "control period inf [s]",
     ),
     "durations 2-D": (
         lambda f, t: replace(f, f"{ACT}/{layout.ACT_DURATIONS}", np.zeros((201, 2))),
@@ -189,6 +213,57 @@ CASES: dict[str, tuple[Edit, str]] = {
         "not a Chekhov qualitative control plan",
     ),
 }  # fmt: skip
+
+
+def _set(name: str, value: object) -> Edit:
+    return lambda f, t: f[ACT].attrs.__setitem__(name, value)
+
+
+# One activity attribute made non-finite: refused at load, naming the activity and field.
+NON_FINITE: dict[str, tuple[Edit, str]] = {
+    "NaN kp": (_set(layout.ACT_KP, np.nan), "kp is nan, not finite"),
+    "infinite kp": (_set(layout.ACT_KP, np.inf), "kp is inf, not finite"),
+    "NaN kd": (_set(layout.ACT_KD, np.nan), "kd is nan, not finite"),
+    "-inf kd": (_set(layout.ACT_KD, -np.inf), "kd is -inf, not finite"),
+    "y_set limit": (_set(layout.ACT_Y_SET_LIMITS, [-np.inf, 0.1]), "y_set_limits is [-inf, 0.1]"),
+    "yd_set limit": (_set(layout.ACT_YD_SET_LIMITS, [0.0, np.nan]), "yd_set_limits is [0.0, nan]"),
+    "v limit": (_set(layout.ACT_V_LIMITS, [-2.5, np.inf]), "v_limits is [-2.5, inf]"),
+    "kept window": (_set(layout.ACT_KEPT_WINDOW, [0.5, np.inf]), "kept_window is [0.5, inf]"),
+    "controllable window": (
+        _set(layout.ACT_CONTROLLABLE_WINDOW, [np.nan, 2.0]),
+        "controllable_window is [nan, 2.0]",
+    ),
+    "plan window upper": (_set(layout.ACT_PLAN_WINDOW, [0.5, np.inf]), "plan_window is [0.5, inf]"),
+    "plan window NaN": (_set(layout.ACT_PLAN_WINDOW, [np.nan, 2.0]), "plan_window is [nan, 2.0]"),
+    "dynamics window half NaN": (
+        _set(layout.ACT_DYNAMICS_WINDOW, [0.5, np.nan]),
+        "dynamics_window is [0.5, nan] (finite, or NaN for none)",
+    ),
+    "joint window inf": (
+        _set(layout.ACT_JOINT_WINDOW, [1.0, np.inf]),
+        "joint_window is [1.0, inf] (finite, or NaN for none)",
+    ),
+    "area loss": (_set(layout.ACT_AREA_LOSS, [np.nan]), "area_loss is [nan], not finite"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(NON_FINITE))
+def test_a_non_finite_gain_limit_or_bound_is_refused_at_load(
+    case: str, good: Path, tmp_path: Path
+) -> None:
+    edit, field = NON_FINITE[case]
+    path = copy_of(good, tmp_path)
+    with h5py.File(path, "r+") as f:
+        edit(f, path)
+    refuse_everywhere(path, f"{path}: damaged plan file: activity 'reach': {field}")
+
+
+def test_an_unbounded_plan_minimum_is_kept(good: Path, tmp_path: Path) -> None:
+    # A plan constraint may say `min: -.inf`: the plan window's lower bound may be -inf.
+    path = copy_of(good, tmp_path)
+    with h5py.File(path, "r+") as f:
+        f[ACT].attrs[layout.ACT_PLAN_WINDOW] = [-np.inf, 2.0]
+    assert load(path).activities["reach"].plan_window == (-np.inf, 2.0)
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -251,25 +326,4 @@ def test_a_truncated_artifact_is_refused(fraction: float, good: Path, tmp_path: 
     refuse_everywhere(path, str(path))
 
 
-@pytest.mark.slow
-def test_flipped_bytes_are_refused_or_harmless_never_a_crash(good: Path, tmp_path: Path) -> None:
-    # Without checksums in the file a flip inside raw data can go unseen (the values stay
-    # finite and consistent); every other flip must be refused in one line.
-    data = good.read_bytes()
-    rng = np.random.default_rng(11)
-    offsets = sorted({0, 8, 100, 500, *rng.integers(0, len(data), 60).tolist()})
-    refused = 0
-    for offset in offsets:
-        path = tmp_path / f"flip-{offset}.qcp.h5"
-        flipped = bytearray(data)
-        flipped[offset] ^= 0xFF
-        path.write_bytes(bytes(flipped))
-        try:
-            load(path)
-        except ArtifactError as exc:
-            assert "\n" not in str(exc)
-            refused += 1
-            result = runner.invoke(run_cli.app, ["info", str(path)])
-            assert result.exit_code == 1 and isinstance(result.exception, SystemExit), offset
-            assert len(result.stderr.splitlines()) == 1, result.stderr
-    assert refused >= 4  # the signature and superblock flips, at least
+# Flipped bytes: tests/test_integrity.py (every one refused or provably harmless).

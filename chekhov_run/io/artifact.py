@@ -414,19 +414,25 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
     if not (math.isfinite(control_period) and 0 < control_period <= 1 and ticks_per_second > 0):
         raise ArtifactError(
             f"{path}: damaged plan file: control period {control_period} [s], "
-            f"{ticks_per_second} ticks per second"
+            f"{ticks_per_second} ticks per second (attributes {layout.ATTR_CONTROL_PERIOD!r}, "
+            f"{layout.ATTR_TICKS_PER_SECOND!r}: a finite period in (0, 1] s)"
         )
     if distance.shape != (n, n) or leaders.shape != (n,) or offsets.shape != (n,):
         raise ArtifactError(
             f"{path}: damaged plan file: {n} events but distance {distance.shape}, "
             f"leaders {leaders.shape}, offsets {offsets.shape}"
         )
+    # +inf in the distance matrix is meaningful (t_j - t_i unbounded); NaN and -inf are not.
     if (
         np.isnan(distance).any()
+        or np.isneginf(distance).any()
         or not np.isfinite(offsets).all()
         or not np.isfinite(edges_weight).all()
     ):
-        raise ArtifactError(f"{path}: damaged plan file: NaN or infinite times in the network")
+        raise ArtifactError(
+            f"{path}: damaged plan file: NaN or infinite times in the network "
+            f"({layout.DISTANCE}: NaN or -inf; {layout.OFFSETS}, {layout.EDGES_WEIGHT}: not finite)"
+        )
     if n and (leaders.min() < 0 or leaders.max() >= n):
         raise ArtifactError(f"{path}: damaged plan file: a rigid-component leader is missing")
     if not (len(edges_from) == len(edges_to) == len(edges_weight)):
@@ -630,6 +636,67 @@ def _read_contingency(
     return _Contingency(links, waits, tuple(dc_events), edges)
 
 
+def _check_numbers(
+    path: Path, activity: ActivityPlan, goal_vertices: np.ndarray, section_vertices: np.ndarray
+) -> None:
+    """Refuse an activity's non-finite gains, limits, vertices or windows, naming the field.
+
+    Every number must be finite but: ``plan_window``'s lower bound may be ``-inf`` (a plan
+    constraint's ``min: -.inf``); ``dynamics_window`` and ``joint_window`` may be NaN in
+    both bounds (none known, none needed). No upper bound may be infinite: the compiler
+    refuses an activity without a finite longest duration.
+    """
+
+    def refuse(name: str, value: object) -> ArtifactError:
+        return ArtifactError(
+            f"{path}: damaged plan file: activity {activity.name!r}: {name} is {value}, not finite"
+        )
+
+    scalars = {"kp": activity.kp, "kd": activity.kd}
+    for name, number in scalars.items():
+        if not math.isfinite(number):
+            raise refuse(name, number)
+    pairs = {
+        layout.ACT_Y_SET_LIMITS: activity.y_set_limits,
+        layout.ACT_YD_SET_LIMITS: activity.yd_set_limits,
+        layout.ACT_V_LIMITS: activity.v_limits,
+        layout.ACT_KEPT_WINDOW: activity.kept_window,
+        layout.ACT_CONTROLLABLE_WINDOW: activity.controllable_window,
+    }
+    for name, (lo, hi) in pairs.items():
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise refuse(name, f"[{lo}, {hi}]")
+    lo, hi = activity.plan_window
+    if math.isnan(lo) or lo == math.inf or not math.isfinite(hi):
+        raise refuse(layout.ACT_PLAN_WINDOW, f"[{lo}, {hi}]")
+    for name, (lo, hi) in {
+        layout.ACT_DYNAMICS_WINDOW: activity.dynamics_window,
+        layout.ACT_JOINT_WINDOW: activity.joint_window,
+    }.items():
+        if not (math.isnan(lo) and math.isnan(hi)) and not (
+            math.isfinite(lo) and math.isfinite(hi)
+        ):
+            raise refuse(name, f"[{lo}, {hi}] (finite, or NaN for none)")
+    polygons = {
+        layout.ACT_GOAL: activity.goal,
+        layout.ACT_INIT: activity.init,
+        layout.TUBE_GOAL_VERTICES: goal_vertices,
+        layout.TUBE_SECTION_VERTICES: section_vertices,
+    }
+    for name, vertices in polygons.items():
+        if vertices is None:
+            continue
+        if vertices.ndim != 2 or vertices.shape[1] != 2:
+            raise ArtifactError(
+                f"{path}: damaged plan file: activity {activity.name!r}: {name} has shape "
+                f"{vertices.shape}, not (k, 2) vertices"
+            )
+        if not np.isfinite(vertices).all():
+            raise refuse(name, "a vertex array with NaN or infinite values")
+    if not np.isfinite(activity.area_loss).all():
+        raise refuse(layout.ACT_AREA_LOSS, activity.area_loss.tolist())
+
+
 def _pair(value: object) -> tuple[float, float]:
     array = np.asarray(value, dtype=np.float64).reshape(2)
     return float(array[0]), float(array[1])
@@ -690,25 +757,7 @@ def _read_activity(
         )
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: activity group {g.name}: {exc}") from exc
-    polygons = [activity.goal, goal_vertices, section_vertices]
-    polygons += [activity.init] if activity.init is not None else []
-    if any(p.ndim != 2 or p.shape[1] != 2 or not np.isfinite(p).all() for p in polygons):
-        raise ArtifactError(
-            f"{path}: damaged plan file: activity {name!r} has polygons that are not finite "
-            "(k, 2) vertex arrays"
-        )
-    numbers = (
-        activity.kp,
-        activity.kd,
-        *activity.y_set_limits,
-        *activity.yd_set_limits,
-        *activity.v_limits,
-    )
-    if not all(math.isfinite(x) for x in numbers):
-        raise ArtifactError(
-            f"{path}: damaged plan file: activity {name!r} has gains or setpoint limits that "
-            "are not finite numbers"
-        )
+    _check_numbers(path, activity, goal_vertices, section_vertices)
     n_tubes = len(goal_offsets) - 1
     expected = n_tubes * len(durations) + 1
     if (
