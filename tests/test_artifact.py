@@ -1,19 +1,24 @@
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
+import stat
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 from conftest import CompiledPlans
+from typer.testing import CliRunner
 
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_file
 from chekhov_compile.exceptions import ArtifactWriteError
 from chekhov_run import ArtifactError, load
+from chekhov_run.cli import app as run_app
 from chekhov_run.io import layout
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
@@ -202,3 +207,29 @@ def test_a_version_2_file_asks_to_recompile(sway_artifact: Path) -> None:
         del f.attrs[layout.ATTR_TUBE_KIND]
     with pytest.raises(ArtifactError, match=r"format version 2 is older .* recompile the plan"):
         load(sway_artifact)
+
+
+@pytest.fixture(params=[0o022, 0o027], ids=["umask 022", "umask 027"])
+def umask(request: pytest.FixtureRequest) -> Iterator[int]:
+    old = os.umask(request.param)
+    yield request.param
+    os.umask(old)
+
+
+def test_written_files_get_the_mode_the_umask_gives(
+    umask: int, sway_artifact_path: Path, tmp_path: Path
+) -> None:
+    # As open() would: 0644 under umask 022, 0640 under 027 (mkstemp alone gives 0600).
+    expected = 0o666 & ~umask
+    artifact = write_artifact(tmp_path / "sway.qcp.h5", compile_file(PLANS / "sway.yaml"))
+    assert stat.S_IMODE(artifact.stat().st_mode) == expected
+    log, report = tmp_path / "run.h5", tmp_path / "run.json"
+    args = ["run", str(sway_artifact_path), "--plant", "ideal"]
+    result = CliRunner().invoke(run_app, [*args, "--log", str(log), "--report", str(report)])
+    assert result.exit_code == 0, result.output
+    assert stat.S_IMODE(log.stat().st_mode) == stat.S_IMODE(report.stat().st_mode) == expected
+    # A file being replaced keeps its own mode, as editors and cp do.
+    artifact.chmod(0o600)
+    write_artifact(artifact, compile_file(PLANS / "sway.yaml"))
+    assert stat.S_IMODE(artifact.stat().st_mode) == 0o600
+    assert not list(tmp_path.glob(".*.tmp"))
