@@ -26,6 +26,7 @@ from chekhov_run.io import layout
 from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 QCP_RUN = Path(sys.executable).parent / "qcp-run"
+QSP_COMPILE = Path(sys.executable).parent / "qsp-compile"
 SECTIONS = f"/{layout.ACTIVITIES}/0000/{layout.TUBE_SECTION_VERTICES}"
 
 
@@ -122,8 +123,17 @@ def test_every_non_empty_dataset_has_a_fletcher32_checksum(good: Path) -> None:
         assert f[layout.PLAN_SOURCE].shape == ()  # the one scalar: under plan_sha256
 
 
-def test_a_flip_in_a_dataset_names_it(good: Path, tmp_path: Path) -> None:
-    (lo, hi), *_ = dataset_ranges(good)[SECTIONS]
+@pytest.mark.parametrize(
+    "dataset",
+    [
+        SECTIONS,  # gzip-compressed, several chunks
+        "/" + layout.EVENTS,  # fixed-length text
+        "/" + layout.EDGES_WEIGHT_TICKS,  # stored, but not otherwise read by the loader
+        f"/{layout.ACTIVITIES}/0000/{layout.ACT_ALLOWED}",  # uint8
+    ],
+)
+def test_a_flip_in_a_dataset_names_it(dataset: str, good: Path, tmp_path: Path) -> None:
+    (lo, hi), *_ = dataset_ranges(good)[dataset]
     data = bytearray(good.read_bytes())
     data[(lo + hi) // 2] ^= 0x01
     path = tmp_path / "flip.qcp.h5"
@@ -131,14 +141,13 @@ def test_a_flip_in_a_dataset_names_it(good: Path, tmp_path: Path) -> None:
     with pytest.raises(ArtifactError) as info:
         load(path)
     message = str(info.value)
-    assert message.startswith(f"{path}: damaged plan file: dataset {SECTIONS} fails its")
+    assert message.startswith(f"{path}: damaged plan file: dataset {dataset} fails its")
     assert "fletcher32" in message and "\n" not in message
-    result = subprocess.run(
-        [str(QCP_RUN), "info", str(path)], capture_output=True, text=True, timeout=60
-    )
-    assert result.returncode == 1 and result.stdout == ""
-    assert result.stderr.strip() == f"error: {message}" or message in result.stderr
-    assert len(result.stderr.splitlines()) == 1
+    for command in ([str(QCP_RUN), "info"], [str(QSP_COMPILE), "check", "--samples", "5"]):
+        result = subprocess.run([*command, str(path)], capture_output=True, text=True, timeout=120)
+        assert result.returncode == 1 and result.stdout == "", (command, result)
+        lines = result.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].endswith(message), (command, result.stderr)
 
 
 def test_a_dataset_without_its_checksum_is_refused(good: Path, tmp_path: Path) -> None:
