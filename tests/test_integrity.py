@@ -86,6 +86,8 @@ def same(a: object, b: object) -> bool:
         return a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
     if isinstance(a, float) and isinstance(b, float):
         return a == b or (a != a and b != b)
+    if dataclasses.is_dataclass(a) and type(a) is type(b):  # NaN fields: equal when both NaN
+        return all(same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
     return bool(a == b)
@@ -104,15 +106,21 @@ def assert_same_plan(loaded: QualitativeControlPlan, original: QualitativeContro
             assert same(getattr(other, f.name), getattr(activity, f.name)), (name, f.name)
 
 
-def test_every_non_empty_dataset_has_a_fletcher32_checksum(good: Path) -> None:
-    with h5py.File(good, "r") as f:
+@pytest.mark.parametrize("plan", ["one-activity", "contingent-wait"])
+def test_every_non_empty_dataset_has_a_fletcher32_checksum(
+    plan: str, compiled_plans: CompiledPlans
+) -> None:
+    with h5py.File(compiled_plans.artifact(plan), "r") as f:
         # Superblock 3 (libver v110): checksummed superblock and version 2 object headers.
         assert f.id.get_create_plist().get_version()[0] == 3
         unprotected = []
 
         def visit(name: str, obj: object) -> None:
-            if isinstance(obj, h5py.Dataset) and obj.size and obj.shape and not obj.fletcher32:
-                unprotected.append(name)
+            if isinstance(obj, h5py.Dataset) and not obj.fletcher32:
+                if obj.shape and obj.size:
+                    unprotected.append(name)
+                elif obj.shape:  # empty: no stored byte a flip could change
+                    assert obj.id.get_storage_size() == 0, name
             if hasattr(obj, "attrs"):
                 for key, value in obj.attrs.items():
                     # Text attributes live in the checksummed object header, not the heap.
@@ -178,7 +186,11 @@ def test_another_filter_is_refused_before_any_read(
 
 
 @pytest.mark.slow
-def test_100_flipped_bytes_are_refused_or_provably_harmless(good: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("plan", ["one-activity", "contingent-wait"])
+def test_100_flipped_bytes_are_refused_or_provably_harmless(
+    plan: str, compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    good = compiled_plans.artifact(plan)
     original = load(good)
     data = good.read_bytes()
     ranges = dataset_ranges(good)
@@ -216,6 +228,8 @@ def test_100_flipped_bytes_are_refused_or_provably_harmless(good: Path, tmp_path
             assert_same_plan(loaded, original)
             outcomes[f"{place}: loaded, equal to the original"] += 1
     stored = sum(hi - lo for spans in ranges.values() for lo, hi in spans)
-    print(f"\n{len(data)} bytes ({stored} in datasets, heaps {heaps}), 100 flips: {outcomes}")
+    print(
+        f"\n{plan}: {len(data)} bytes ({stored} in datasets, heaps {heaps}), 100 flips: {outcomes}"
+    )
     assert sum(outcomes.values()) == 100
     assert outcomes["dataset: refused"] > 0
