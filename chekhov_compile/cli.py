@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import re
 import sys
 import time
 import traceback
 from collections.abc import Iterator
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -139,6 +141,13 @@ def compile_command(
         typer.echo(f"{plan} -> {out}: {compiled.summary()} in {elapsed:.3f} s")
 
 
+class InspectFormat(StrEnum):
+    """What ``qsp-compile inspect`` prints: text for people, JSON for scripts."""
+
+    text = "text"
+    json = "json"
+
+
 @app.command("inspect", epilog=EXIT_CODES_HELP)
 def inspect_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
@@ -146,22 +155,40 @@ def inspect_command(
         bool,
         typer.Option("--all", help="List every dispatchable edge and every activity's margins."),
     ] = False,
+    output_format: Annotated[
+        InspectFormat,
+        typer.Option(
+            "--format",
+            help=(
+                "text: the summary and margins; json: one JSON document "
+                "(schemas/inspect.schema.json: events with both windows, links, activities), "
+                "no margins. There is no github format: inspect reports nothing to annotate."
+            ),
+        ),
+    ] = InspectFormat.text,
 ) -> None:
     """Print a human summary of a compiled plan: events, windows, edges kept, margins.
 
-    The margins: per activity its sections' areas and thinnest width, and the nominal run's
-    (the dispatcher on the ideal plant from the init regions' centres) smallest distance to
-    its section's edge, in the artifact's tube kind and in the other one, computed here.
+    Each event's window relative to the start; for a plan with contingent links, beside it
+    the window dynamic controllability leaves (where the dispatcher runs the event) and its
+    waits. The margins: per activity its sections' areas and thinnest width, and the
+    nominal run's (the dispatcher on the ideal plant from the init regions' centres)
+    smallest distance to its section's edge, in the artifact's tube kind and in the other
+    one, computed here.
     """
     from chekhov_compile.margins import format_margins, measure_margins
     from chekhov_run import load
-    from chekhov_run.io.summary import describe
+    from chekhov_run.io.summary import describe, summary
 
     try:
         qcp = load(artifact)
+        if output_format is InspectFormat.json:
+            typer.echo(json.dumps(summary(qcp), indent=2, allow_nan=False))
+            return
+        text = describe(qcp, all_edges=all_edges)
     except ChekhovRunError as exc:
         raise _fail(str(exc)) from None
-    typer.echo(describe(qcp, all_edges=all_edges))
+    typer.echo(text)
     if qcp.activities:
         try:
             margins = format_margins(measure_margins(qcp), all_rows=all_edges)

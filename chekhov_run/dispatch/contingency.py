@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from chekhov_run.core.dcnetwork import network_of, tighten
 from chekhov_run.dispatch.records import PredictionRecord
 from chekhov_run.exceptions import DispatchError, ScheduleError
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -52,22 +53,6 @@ from chekhov_run.io.artifact import QualitativeControlPlan
 __all__ = ["ContingentWindows"]
 
 INF = math.inf
-
-
-@dataclass
-class _Link:
-    """A contingent link of the DC network, in ticks.
-
-    ``plan`` is the index in ``qcp.contingent`` it comes from; ``prediction`` is the index
-    of its prediction event when this link is ``A ⇒ P``, else -1.
-    """
-
-    activation: int
-    contingent: int
-    lo: int  # [ticks]
-    hi: int  # [ticks]
-    plan: int
-    prediction: int = -1
 
 
 @dataclass
@@ -99,58 +84,23 @@ class ContingentWindows:
         if not qcp.contingent:
             raise DispatchError(f"plan {qcp.plan_name!r} has no contingent links")
         self.qcp = qcp
-        self.tps = int(qcp.ticks_per_second)
-        self.names = tuple(qcp.dc_events)
-        self.n = len(qcp.events)
+        net = network_of(qcp)
+        self.network = net
+        self.tps = net.tps
+        self.names = net.names
+        self.n = net.n
         m = len(self.names)
-        index = {name: k for k, name in enumerate(self.names)}
-        self.index = index
-        self._out: list[list[tuple[int, int]]] = [[] for _ in range(m)]
-        self._in: list[list[tuple[int, int]]] = [[] for _ in range(m)]
-        for src, dst, w in qcp.dc_edges:
-            i, j, wt = index[src], index[dst], self.ticks(w)
-            self._out[i].append((j, wt))
-            self._in[j].append((i, wt))
+        self.index = {name: k for k, name in enumerate(self.names)}
+        self._out = net.out
+        self._in = net.into
         # The DC network's links: A => B, or A => P and P => B for a predicted one.
-        self.links: list[_Link] = []
-        self.link_into: dict[int, _Link] = {}  # contingent event -> the link it finishes
-        self.lead: dict[int, int] = {}  # plan link -> lead [ticks]
-        self.accuracy: dict[int, int] = {}  # plan link -> the plan's accuracy [ticks]
-        for k, link in enumerate(qcp.contingent):
-            a, b = index[link.from_event], index[link.to_event]
-            if link.prediction is None:
-                self._add_link(_Link(a, b, self.ticks(link.lo), self.ticks(link.hi), k))
-                continue
-            p = index[link.prediction]
-            lead, acc = link.lead, link.accuracy
-            # As chekhov_compile.dc.with_prediction splits the link, then rounds to ticks.
-            self._add_link(
-                _Link(a, p, self.ticks(link.lo - lead), self.ticks(link.hi - lead), k, p)
-            )
-            self._add_link(_Link(p, b, self.ticks(lead - acc), self.ticks(lead + acc), k))
-            self.lead[k], self.accuracy[k] = self.ticks(lead), self.ticks(acc)
-        self.contingent = frozenset(self.link_into)
-        self._waits: list[list[tuple[int, int, int]]] = [[] for _ in range(m)]
-        for wait in qcp.waits:
-            self._waits[index[wait.waiter]].append(
-                (index[wait.anchor], index[wait.release], int(wait.delay_ticks))
-            )
-        follow: list[set[int]] = [set() for _ in range(m)]
-        zero: set[tuple[int, int]] = set()
-        for i in range(m):
-            for j, w in self._out[i]:
-                if w < 0 or (w == 0 and j in self.contingent):
-                    follow[i].add(j)  # t_j <= t_i + w: i comes after j
-                elif w == 0:
-                    zero.add((i, j))
-            for anchor, _, _ in self._waits[i]:
-                follow[i].add(anchor)
-        for i, j in zero:
-            # Simultaneous executable events: the higher index follows the lower (as
-            # EventWindows does for a rigid component).
-            if j < i and (j, i) in zero:
-                follow[i].add(j)
-        self._follow = [sorted(s) for s in follow]
+        self.links = list(net.links)
+        self.link_into = net.link_into()  # contingent event -> the link it finishes
+        self.lead = net.lead  # plan link -> lead [ticks]
+        self.accuracy = net.accuracy  # plan link -> the plan's accuracy [ticks]
+        self.contingent = net.contingent
+        self._waits = net.waits
+        self._follow = net.follow
         self._lb: list[float] = [-INF] * m  # [ticks], from the ordinary edges
         self._ub: list[float] = [INF] * m
         self._range: list[tuple[float, float] | None] = [None] * m  # a contingent event's
@@ -164,10 +114,6 @@ class ContingentWindows:
         for c in self.contingent:
             ys = {j for j, _ in self._out[c]} | {i for i, _ in self._in[c]}
             self._tied[c] = sorted(y for y in ys if y < self.n and y not in self.contingent)
-
-    def _add_link(self, link: _Link) -> None:
-        self.links.append(link)
-        self.link_into[link.contingent] = link
 
     # -- units ----------------------------------------------------------------------------
 
@@ -260,22 +206,7 @@ class ContingentWindows:
                 for j, w in self._in[c]:
                     if self._time[j] is None and j not in self.contingent:
                         lb[j] = max(lb[j], chi - w)
-        # Bellman-Ford on absolute bounds: t_j <= t_i + w and t_i >= t_j - w per edge.
-        for _ in range(m + 1):
-            changed = False
-            for i in range(m):
-                for j, w in self._out[i]:
-                    if ub[i] + w < ub[j]:
-                        ub[j] = ub[i] + w
-                        changed = True
-                    if lb[j] - w > lb[i]:
-                        lb[i] = lb[j] - w
-                        changed = True
-            if any(lb[k] > ub[k] for k in range(m)):
-                return None
-            if not changed:
-                return list(zip(lb, ub, strict=True))
-        return None  # a negative cycle: the projection is empty
+        return tighten(self._out, lb, ub)
 
     def executed_time(self, i: int) -> float | None:
         """Return when event ``i`` happened [s], or None if it has not yet."""

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from chekhov_run.core.dcnetwork import DCWindow, event_windows
 from chekhov_run.exceptions import ArtifactError
 from chekhov_run.io import layout
 from chekhov_run.io.vetting import vet_file
@@ -102,6 +103,26 @@ class QualitativeControlPlan:
         """
         i, j = self.event_index(from_event), self.event_index(to_event)
         return float(-self.distance[j, i]), float(self.distance[i, j])
+
+    def dc_windows(self) -> dict[str, DCWindow]:
+        """Return every event's window before any observation [s from the start], in order.
+
+        Each :class:`~chekhov_run.core.dcnetwork.DCWindow` holds the requirement window
+        (:meth:`window` from ``events[0]``), the window the dynamically controllable
+        network leaves (where the event can happen when dispatched: the dispatcher's own
+        network, :func:`~chekhov_run.core.dcnetwork.network_of`) and the event's waits.
+        Without contingent links both windows are the same.
+
+        Raises:
+            ArtifactError: the stored DC network leaves some event no time.
+        """
+        windows = event_windows(self)
+        if windows is None:
+            raise ArtifactError(
+                f"{self.path}: damaged plan file: {layout.CONTINGENT}: its dynamically "
+                "controllable network leaves some event no time"
+            )
+        return windows
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,26 @@
-"""Human-readable summary of a compiled plan (`qsp-compile inspect`, `qcp-run info`)."""
+"""Summary of a compiled plan: text for people, JSON for scripts.
+
+``qsp-compile inspect`` and ``qcp-run info`` print it. :func:`describe` is the text;
+:func:`summary` the JSON document of ``qsp-compile inspect --format json``, whose schema is
+``schemas/inspect.schema.json``. Both give each event's requirement window and, for a plan
+with contingent links, the window its dynamically controllable network leaves and its
+waits (:meth:`~chekhov_run.io.artifact.QualitativeControlPlan.dc_windows`).
+"""
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
+from chekhov_run.core.dcnetwork import DCWindow
 from chekhov_run.io.artifact import QualitativeControlPlan
 
 MAX_EDGES_SHOWN = 40
+
+#: ``schema`` of the JSON summary; a new number when a field changes meaning or goes.
+SUMMARY_SCHEMA = "chekhov-inspect/1"
 
 
 def format_seconds(value: float) -> str:
@@ -34,20 +46,29 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
             :data:`MAX_EDGES_SHOWN`.
     """
     n = len(qcp.events)
+    windows = qcp.dc_windows()
+    start = qcp.events[0]
+    if qcp.contingent:
+        heading = (
+            f"events: {n} (window of each relative to {start!r} from the requirements; DC: "
+            "the window dynamic controllability leaves, where the dispatcher runs it)"
+        )
+    else:
+        heading = f"events: {n} (window of each relative to {start!r})"
     lines = [
         f"plan {qcp.plan_name!r} (format {qcp.format_version}, sha256 {qcp.plan_sha256[:12]})",
         f"control period: {format_seconds(qcp.control_period)} s",
-        f"events: {n} (window of each relative to {qcp.events[0]!r})",
+        heading,
     ]
     width = max(len(name) for name in qcp.events)
-    start = qcp.events[0]
     for index, name in enumerate(qcp.events):
-        lo, hi = qcp.window(start, name)
+        window = windows[name]
         rigid = ""
         leader = int(qcp.leaders[index])
         if leader != index:
             rigid = f"  rigid: {qcp.events[leader]} {qcp.offsets[index]:+.6g} s"
-        lines.append(f"  {name:<{width}}  {format_window(lo, hi)}{rigid}")
+        dc = f"  DC {_dc_text(window)}" if qcp.contingent else ""
+        lines.append(f"  {name:<{width}}  {format_window(*window.requirement)}{dc}{rigid}")
     m = len(qcp.dispatchable_edges)
     finite = int(np.isfinite(qcp.distance).sum()) - n
     lines.append(f"dispatchable edges: {m} kept of {finite} finite bounds in the minimal network")
@@ -108,3 +129,101 @@ def _contingency_lines(qcp: QualitativeControlPlan) -> list[str]:
     for wait in qcp.waits:
         lines.append(f"  wait: {wait.describe()}")
     return lines
+
+
+def _dc_text(w: DCWindow) -> str:
+    """``[5, 8] s``, ``[1.5, 2.5] s, the world picks``, ``[1.5, 2.9] s; waits for ...``."""
+    text = format_window(*w.dc)
+    if w.contingent:
+        return text + ", the world picks"
+    if w.waits:
+        text += "; " + "; ".join(wait.describe() for wait in w.waits)
+    return text
+
+
+def _bound(value: float) -> float | None:
+    """A bound [s] for JSON: None where unbounded or undefined (JSON has no inf, NaN)."""
+    return value + 0.0 if math.isfinite(value) else None
+
+
+def _pair(window: tuple[float, float]) -> list[float | None]:
+    return [_bound(window[0]), _bound(window[1])]
+
+
+def summary(qcp: QualitativeControlPlan) -> dict[str, Any]:
+    """Return the machine-readable summary (``qsp-compile inspect --format json``).
+
+    The document ``schemas/inspect.schema.json`` describes: the plan, its events with their
+    requirement and DC windows [s from ``events[0]``, ``null`` where unbounded] and waits,
+    its contingent links, its activities with their duration windows. Keys and order are
+    fixed; the same artifact gives the same document.
+    """
+    windows = qcp.dc_windows()
+    events = []
+    for index, name in enumerate(qcp.events):
+        w = windows[name]
+        leader = int(qcp.leaders[index])
+        events.append(
+            {
+                "name": name,
+                "requirement": _pair(w.requirement),
+                "dc": _pair(w.dc),
+                "contingent": w.contingent,
+                "waits": [
+                    {
+                        "release": wait.release,
+                        "anchor": wait.anchor,
+                        "delay": wait.delay,
+                        "until": _bound(wait.until),
+                    }
+                    for wait in w.waits
+                ],
+                "rigid": None
+                if leader == index
+                else {"leader": qcp.events[leader], "offset": float(qcp.offsets[index])},
+            }
+        )
+    links = [
+        {
+            "constraint": link.constraint,
+            "from": link.from_event,
+            "to": link.to_event,
+            "min": link.lo,
+            "max": link.hi,
+            "lead": _bound(link.lead),
+            "accuracy": _bound(link.accuracy),
+            "prediction": link.prediction,
+        }
+        for link in qcp.contingent
+    ]
+    activities = [
+        {
+            "name": name,
+            "system": act.system,
+            "start": act.start,
+            "finish": act.finish,
+            "successor": act.successor,
+            "plan_window": _pair(act.plan_window),
+            "dynamics_window": _pair(act.dynamics_window),
+            "controllable_window": _pair(act.controllable_window),
+            "joint_window": None if math.isnan(act.joint_window[0]) else _pair(act.joint_window),
+            "tubes": act.n_tubes,
+            "cross_sections": act.n_tubes * (act.n_steps + 1),
+            "note": act.note or None,
+        }
+        for name, act in qcp.activities.items()
+    ]
+    return {
+        "schema": SUMMARY_SCHEMA,
+        "plan": qcp.plan_name,
+        "format_version": qcp.format_version,
+        "plan_sha256": qcp.plan_sha256,
+        "control_period": qcp.control_period,
+        "start": qcp.events[0],
+        "events": events,
+        "dispatchable_edges": len(qcp.dispatchable_edges),
+        "contingent_links": links,
+        "activities": activities,
+        "tube_kind": qcp.tube_kind,
+        "tube_method": qcp.tube_method,
+    }
