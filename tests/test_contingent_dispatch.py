@@ -16,6 +16,7 @@ from chekhov_compile.compiler import compile_document
 from chekhov_compile.exceptions import InconsistentPlanError, NotControllableError, PlanError
 from chekhov_compile.plan import parse_plan
 from chekhov_run import load
+from chekhov_run.core.dcnetwork import dc_windows, network_of
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.dispatch.records import RunReport
 from chekhov_run.exceptions import DispatchError, PlantError
@@ -504,6 +505,102 @@ def test_the_log_and_summary_mark_the_worlds_events_and_the_predictions(
     text = summarize(report)
     assert "(the world's: observed)" in text
     assert "predicted ball_arrives at 2.910 s ± 20 ms" in text and "(-10.0 ms)" in text
+
+
+# --- the windows inspect and the API show -------------------------------------------------
+
+# Hunsberger's precede case (tests/test_inspect.py): B must come before C is seen, in [5, 8] s.
+PRECEDE = """\
+name: precede
+events: [A, B, C]
+constraints:
+  - {from: A, to: C, min: 10, max: 20, contingent: true}
+  - {from: B, to: C, min: 2, max: 15}
+"""
+
+
+@pytest.fixture(scope="module")
+def precede(tmp_path_factory: pytest.TempPathFactory) -> QualitativeControlPlan:
+    return compiled(PRECEDE, "precede", tmp_path_factory.mktemp("precede"))
+
+
+def contingent_plan(
+    name: str, compiled_plans: CompiledPlans, precede: QualitativeControlPlan
+) -> QualitativeControlPlan:
+    return precede if name == "precede" else compiled_plans.load(name)
+
+
+CONTINGENT_PLANS = ["contingent-wait", "walk-and-kick", "precede"]
+
+
+@pytest.mark.parametrize("name", CONTINGENT_PLANS)
+def test_the_dispatcher_and_the_api_agree_at_t0(
+    compiled_plans: CompiledPlans, precede: QualitativeControlPlan, name: str
+) -> None:
+    """One network; at t = 0 no dispatcher deadline before the end of the API's DC window.
+
+    The dispatcher's windows at t = 0 are its current ones: no observation yet, so a wait
+    is in force (the kick plan's lift_off_1: from 0.498 s); the API's is over every future
+    (a prediction at 0.1 s releases it: from 0.4 s). Where no wait is in force they are the
+    same: the precede case's B in [5, 8] s.
+    """
+    qcp = contingent_plan(name, compiled_plans, precede)
+    dispatcher = Dispatcher(qcp, IdealPlant(initial_states(qcp)))
+    dispatcher.step()  # the first tick: the start fires at 0
+    windows = dispatcher.contingency
+    assert windows is not None
+    assert windows.network == network_of(qcp)
+    api = qcp.dc_windows()
+    dc = dc_windows(windows.network)
+    assert dc is not None
+    for i, event in enumerate(qcp.events):
+        lo, hi = api[event].dc
+        assert (lo, hi) == pytest.approx((dc[i][0] / TPS, dc[i][1] / TPS))
+        now_hi = windows.window(i)[1]
+        plan_hi = windows.planning_window(i)[1]
+        assert now_hi >= hi - 1e-9 and plan_hi >= hi - 1e-9, event  # no earlier deadline
+    if name == "precede":
+        b = qcp.event_index("B")
+        assert windows.window(b) == windows.planning_window(b) == api["B"].dc == (5.0, 8.0)
+    if name == "walk-and-kick":
+        # lift_off_1 waits until 0.498 s unless the ball's prediction comes first: at t = 0
+        # the dispatcher holds it to 0.498 s; a prediction at 0.1 s would free it at 0.4 s.
+        lift_off = qcp.event_index("lift_off_1")
+        assert windows.window(lift_off) == pytest.approx((0.498, 1.0))
+        assert api["lift_off_1"].dc == pytest.approx((0.4, 1.0))
+        assert [w.describe() for w in api["lift_off_1"].waits] == [
+            "waits for ball_arrives (predicted) or until 0.498 s"
+        ]
+
+
+def arrivals(link_lo: float, link_hi: float, count: int) -> list[float]:
+    return [link_lo + (link_hi - link_lo) * k / (count - 1) for k in range(count)]
+
+
+@pytest.mark.parametrize(
+    ("name", "count"), [("contingent-wait", 11), ("precede", 11), ("walk-and-kick", 11)]
+)
+def test_every_run_happens_inside_the_windows_inspect_shows(
+    compiled_plans: CompiledPlans, precede: QualitativeControlPlan, name: str, count: int
+) -> None:
+    """Dispatched across the link's window: every event inside its DC window.
+
+    The earliest of the runs is the DC window's start where the dispatcher fires as early
+    as it may (no activities): B at 5 s, foot_start at 1.5 s (the ball at 1 s after launch).
+    """
+    qcp = contingent_plan(name, compiled_plans, precede)
+    api = qcp.dc_windows()
+    (link,) = qcp.contingent
+    earliest = dict.fromkeys(qcp.events, math.inf)
+    for arrival in arrivals(link.lo, link.hi, count):
+        report, _ = run(qcp, **scripts_for(qcp, {link.to_event: arrival}))
+        assert_meets_the_plan(qcp, report)
+        for record in report.events:
+            lo, hi = api[record.name].dc
+            assert lo - 1e-9 <= record.time <= hi + 1e-9, (arrival, record.name, record.time)
+            earliest[record.name] = min(earliest[record.name], record.time)
+    if not qcp.activities:
+        assert earliest == pytest.approx({e: w.dc[0] for e, w in api.items()})
 
 
 # --- the command line ---------------------------------------------------------------------
