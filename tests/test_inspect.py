@@ -266,3 +266,19 @@ def test_inspect_json_of_a_foreign_file_is_one_line(tmp_path: Path) -> None:
     assert result.exit_code == 1
     assert len(result.output.strip().splitlines()) == 1
     assert "not a readable HDF5 file" in result.output
+
+
+def test_the_readme_shows_inspects_real_output(compiled_plans: CompiledPlans) -> None:
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    (shown,) = [
+        body
+        for body in re.findall(r"^```text\n(.*?)^```$", readme, re.MULTILINE | re.DOTALL)
+        if body.startswith("events: 4 (window of each relative to 'start'")
+    ]
+    result = runner.invoke(
+        compile_app, ["inspect", str(compiled_plans.artifact("contingent-wait"))]
+    )
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    start = lines.index(shown.splitlines()[0])
+    assert lines[start : start + 5] == shown.splitlines()
