@@ -82,13 +82,18 @@ class ResolveRule(StrEnum):
 def info_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
 ) -> None:
-    """Print what the runtime loads from ARTIFACT: events, windows, dispatchable edges."""
+    """Print what the runtime loads from ARTIFACT: events, windows, dispatchable edges.
+
+    Each event's window relative to the start; for a plan with contingent links, beside it
+    the window dynamic controllability leaves (where the dispatcher runs the event) and its
+    waits.
+    """
     try:
-        qcp = load(artifact)
+        text = describe(load(artifact))
     except ChekhovRunError as exc:
         typer.echo(str(exc), err=True)
         raise typer.Exit(EXIT_BAD_INPUT) from None
-    typer.echo(describe(qcp))
+    typer.echo(text)
 
 
 VIDEO_FPS = 25.0  # [1/s] frames per simulated second of --video

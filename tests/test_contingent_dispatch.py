@@ -10,6 +10,7 @@ import pytest
 from conftest import CompiledPlans
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_inspect import PRECEDE
 
 from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.compiler import compile_document
@@ -509,14 +510,7 @@ def test_the_log_and_summary_mark_the_worlds_events_and_the_predictions(
 
 # --- the windows inspect and the API show -------------------------------------------------
 
-# Hunsberger's precede case (tests/test_inspect.py): B must come before C is seen, in [5, 8] s.
-PRECEDE = """\
-name: precede
-events: [A, B, C]
-constraints:
-  - {from: A, to: C, min: 10, max: 20, contingent: true}
-  - {from: B, to: C, min: 2, max: 15}
-"""
+# Hunsberger's precede case: B must come before C is seen, in [5, 8] s (tests/test_inspect.py).
 
 
 @pytest.fixture(scope="module")

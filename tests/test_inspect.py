@@ -282,3 +282,30 @@ def test_the_readme_shows_inspects_real_output(compiled_plans: CompiledPlans) ->
     lines = result.output.splitlines()
     start = lines.index(shown.splitlines()[0])
     assert lines[start : start + 5] == shown.splitlines()
+
+
+def test_a_dc_network_that_leaves_no_time_is_one_line(precede: Path, tmp_path: Path) -> None:
+    """Edges consistent with their ticks, so the loader takes them; the windows do not."""
+    import shutil
+
+    import h5py
+
+    from chekhov_run.io import layout
+
+    path = tmp_path / "bad.qcp.h5"
+    shutil.copy(precede, path)
+    with h5py.File(path, "r+") as f:
+        # t(B) - t(A) <= -100 s, where the other edges need B at least 5 s after A.
+        f[layout.CONT_EDGES_WEIGHT][0] = -100.0
+        f[layout.CONT_EDGES_WEIGHT_TICKS][0] = -100 * load(precede).ticks_per_second
+    for app, args in (
+        (compile_app, ["inspect"]),
+        (compile_app, ["inspect", "--format", "json"]),
+        (run_app, ["info"]),
+    ):
+        result = runner.invoke(app, [*args, str(path)])
+        assert result.exit_code == 1, result.output
+        assert result.output.splitlines() == [
+            f"{path}: damaged plan file: temporal/contingent: its dynamically controllable "
+            "network leaves some event no time"
+        ]
