@@ -21,7 +21,9 @@ requirement window (the plan's constraints with each link read as a constraint `
 in Hunsberger's precede case (``A ⇒ C ∈ [10, 20]``, ``C − B ∈ [2, 15]``) B must happen
 before C is seen, so in ``[5, 8]`` s after A, where the requirements alone allow
 ``[0, 18]`` s. The bounds here are ones every such run keeps (the waits enter as the
-lower bound ``min(lb_anchor + δ, lb_release)``); on the committed plans they are reached.
+lower bound ``min(lb_anchor + δ, lb_release)``); they may be wider than the tightest such
+bounds where several waits interact, never narrower (``docs/dispatcher.md``: what the
+tests check).
 """
 
 from __future__ import annotations
