@@ -43,6 +43,12 @@ EXIT_CODES_HELP = (
 )
 
 
+FORMAT_HELP = (
+    "Output: 'text' (file:line:col: message lines), 'json' (schemas/check-result.schema.json) "
+    "or 'github' (GitHub Actions ::error annotations); docs/ci.md."
+)
+
+
 def _fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
     """Print ``message`` on stderr (no traceback) and return the exit to raise."""
     typer.echo(message, err=True)
@@ -51,11 +57,29 @@ def _fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
 
 def default_output(plan: Path) -> Path:
     """Return the default artifact path for ``plan``: ``PLAN.qcp.h5`` beside it."""
-    name = plan.name
-    for suffix in (".yaml", ".yml"):
-        if name.endswith(suffix):
-            name = name[: -len(suffix)]
-    return plan.with_name(name + ".qcp.h5")
+    from chekhov_compile.freshness import artifact_name
+
+    return plan.with_name(artifact_name(plan.name))
+
+
+def _check_format(fmt: str) -> None:
+    from chekhov_compile.reporting import FORMATS
+
+    if fmt not in FORMATS:
+        raise _fail(f"--format must be one of {', '.join(FORMATS)}, not {fmt!r}", EXIT_USAGE)
+
+
+def _emit(results: list[Any], fmt: str, command: str, last: str | None = None) -> None:
+    """Print ``results`` (CheckResult) in ``fmt``; exit 1 when any is not ok."""
+    from chekhov_compile.reporting import render
+
+    out, err = render(results, fmt, command, last)
+    for line in out:
+        typer.echo(line)
+    for line in err:
+        typer.echo(line, err=True)
+    if not all(r.ok for r in results):
+        raise typer.Exit(EXIT_BAD_INPUT)
 
 
 @contextlib.contextmanager
@@ -110,6 +134,7 @@ def compile_command(
         ),
     ] = "stepwise",
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")] = False,
+    fmt: Annotated[str, typer.Option("--format", help=FORMAT_HELP)] = "text",
 ) -> None:
     """Compile PLAN into a qualitative control plan (one HDF5 file, written atomically)."""
     from chekhov_compile.artifact_writer import write_artifact
@@ -126,17 +151,28 @@ def compile_command(
             "use --tubes constant --method lp",
             EXIT_USAGE,
         )
+    _check_format(fmt)
     out = output if output is not None else default_output(plan)
     started = time.perf_counter()
     try:
-        with _progress_bar(enabled=not quiet) as progress:
+        with _progress_bar(enabled=not quiet and fmt == "text") as progress:
             compiled = compile_file(plan, method=method, tubes=tubes, progress=progress)
         write_artifact(out, compiled)
     except CompileError as exc:
-        raise _fail(str(exc)) from None
+        if fmt == "text":
+            raise _fail(str(exc)) from None
+        from chekhov_compile.reporting import CheckResult, compile_error_problems
+
+        failed = CheckResult(str(plan), None, compile_error_problems(exc, str(plan)))
+        _emit([failed], fmt, "compile", last="")
     elapsed = time.perf_counter() - started
-    if not quiet:
-        typer.echo(f"{plan} -> {out}: {compiled.summary()} in {elapsed:.3f} s")
+    line = f"{plan} -> {out}: {compiled.summary()} in {elapsed:.3f} s"
+    if fmt == "json":
+        from chekhov_compile.reporting import CheckResult
+
+        _emit([CheckResult(str(plan), str(out), detail=line)], fmt, "compile", last="")
+    elif not quiet:
+        typer.echo(line)
 
 
 @app.command("inspect", epilog=EXIT_CODES_HELP)
@@ -172,21 +208,91 @@ def inspect_command(
 
 @app.command("check", epilog=EXIT_CODES_HELP)
 def check_command(
-    artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
+    artifact: Annotated[
+        Path | None, typer.Argument(help="A compiled plan (.qcp.h5); omit with --plans.")
+    ] = None,
+    plan: Annotated[
+        Path | None,
+        typer.Option(
+            "--plan",
+            help="Also check that ARTIFACT is this plan compiled now: same normalised plan, "
+            "compiler and options (--method, --tubes, limits).",
+        ),
+    ] = None,
+    plans: Annotated[
+        Path | None,
+        typer.Option(
+            "--plans",
+            help="A folder of plans (*.yaml, *.yml): check each against --artifacts/NAME.qcp.h5 "
+            "(freshness only), and list plans without an artifact and artifacts without a plan.",
+        ),
+    ] = None,
+    artifacts: Annotated[
+        Path | None, typer.Option("--artifacts", help="The artifacts' folder, with --plans.")
+    ] = None,
+    method: Annotated[
+        str, typer.Option(help="The --method the artifacts must have been compiled with.")
+    ] = "exact",
+    tubes: Annotated[
+        str, typer.Option(help="The --tubes the artifacts must have been compiled with.")
+    ] = "stepwise",
+    fmt: Annotated[str, typer.Option("--format", help=FORMAT_HELP)] = "text",
     samples: Annotated[
         int, typer.Option(help="Soundness simulations (random states in random sections).")
     ] = 200,
     seed: Annotated[int, typer.Option(help="Seed of the soundness sample.")] = 0,
     solver: Annotated[str, typer.Option(help="qpsolvers backend of the setpoint QP.")] = "daqp",
 ) -> None:
-    """Check a compiled plan: format, source hash, polygons, chains and a soundness sample."""
-    from chekhov_compile.check import check_artifact
+    """Check a compiled plan: format, source hash, polygons, chains and a soundness sample.
 
+    With --plan, first that the artifact is fresh: compiled from the plan's current text (its
+    validated model: comments and layout do not count) by this compiler with the expected
+    --method and --tubes (by default what qsp-compile PLAN does). With --plans DIR
+    --artifacts DIR, freshness of every plan's artifact in one call. docs/ci.md.
+    """
+    from chekhov_compile.check import check_artifact
+    from chekhov_compile.exceptions import ArtifactCheckError
+    from chekhov_compile.freshness import check_folders, check_freshness
+    from chekhov_compile.reporting import CheckResult, Problem
+
+    _check_format(fmt)
+    if (plans is None) != (artifacts is None):
+        raise _fail("--plans and --artifacts go together", EXIT_USAGE)
+    if (artifact is None) == (plans is None):
+        raise _fail(
+            "give either ARTIFACT (with or without --plan) or --plans and --artifacts", EXIT_USAGE
+        )
+    if plans is not None:
+        if plan is not None:
+            raise _fail("--plan checks one ARTIFACT: drop it with --plans", EXIT_USAGE)
+        assert artifacts is not None
+        try:
+            results = check_folders(plans, artifacts, method=method, tubes=tubes)
+        except NotADirectoryError as exc:
+            raise _fail(str(exc)) from None
+        _emit(results, fmt, "check")
+        return
+    assert artifact is not None
+    if plan is not None:
+        result = check_freshness(artifact, plan, method=method, tubes=tubes)
+        if not result.ok:
+            _emit([result], fmt, "check", last="")
+    else:
+        result = CheckResult(plan=None, artifact=str(artifact))
     try:
         report = check_artifact(artifact, samples=samples, seed=seed, solver=solver)
+    except ArtifactCheckError as exc:
+        lines = str(exc).splitlines()
+        result.problems = [
+            Problem("failed-check", f"{artifact}: {line.strip()}", file=str(artifact))
+            for line in lines[1:]
+        ] or [Problem("failed-check", str(exc), file=str(artifact))]
     except (CompileError, ChekhovRunError) as exc:
-        raise _fail(str(exc)) from None
-    typer.echo(report.summary())
+        message = str(exc).removeprefix(f"{artifact}: ")
+        result.problems = [Problem("bad-artifact", message, file=str(artifact))]
+    else:
+        result.detail = "\n".join(line for line in (result.detail, report.summary()) if line)
+    _emit([result], fmt, "check", last="")
 
 
 @app.command("plot", epilog=EXIT_CODES_HELP)

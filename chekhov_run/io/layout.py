@@ -7,7 +7,7 @@ place the code spells it. Bump :data:`FORMAT_VERSION` on any change a reader wou
 from __future__ import annotations
 
 FORMAT = "chekhov-qcp"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 
 # Root attributes.
 ATTR_FORMAT = "format"
@@ -19,6 +19,8 @@ ATTR_PLAN_SHA256 = "plan_sha256"
 ATTR_COMPILER = "compiler"
 ATTR_TUBE_METHOD = "tube_method"  # "exact" or "lp" (the paper's inner approximation)
 ATTR_TUBE_KIND = "tube_kind"  # "stepwise" (viable: setpoint re-chosen every tick) or "constant"
+ATTR_PLAN_MODEL_SHA256 = "plan_model_sha256"  # hex sha256 of the normalised plan (version 4)
+ATTR_COMPILE_OPTIONS = "compile_options"  # JSON: method, tubes, the compiler's limits (4)
 
 # The source plan.
 PLAN_SOURCE = "plan/source"  # the YAML text, exactly as read
