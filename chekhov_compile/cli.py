@@ -69,15 +69,17 @@ def _check_format(fmt: str) -> None:
         raise _fail(f"--format must be one of {', '.join(FORMATS)}, not {fmt!r}", EXIT_USAGE)
 
 
-def _emit(results: list[Any], fmt: str, command: str, last: str | None = None) -> None:
+def _emit(
+    results: list[Any], fmt: str, command: str, last: str | None = None, passed: bool = True
+) -> None:
     """Print ``results`` (CheckResult) in ``fmt``; exit 1 when any is not ok."""
     from chekhov_compile.reporting import render
 
-    out, err = render(results, fmt, command, last)
+    out, err = render(results, fmt, command, last, passed)
+    for line in err:  # the problems first, so that the summary is the last line
+        typer.echo(line, err=True)
     for line in out:
         typer.echo(line)
-    for line in err:
-        typer.echo(line, err=True)
     if not all(r.ok for r in results):
         raise typer.Exit(EXIT_BAD_INPUT)
 
@@ -270,7 +272,7 @@ def check_command(
             results = check_folders(plans, artifacts, method=method, tubes=tubes)
         except NotADirectoryError as exc:
             raise _fail(str(exc)) from None
-        _emit(results, fmt, "check")
+        _emit(results, fmt, "check", passed=False)
         return
     assert artifact is not None
     if plan is not None:

@@ -182,7 +182,11 @@ def summary(results: list[CheckResult]) -> str:
 
 
 def render(
-    results: list[CheckResult], fmt: str, command: str, last: str | None = None
+    results: list[CheckResult],
+    fmt: str,
+    command: str,
+    last: str | None = None,
+    passed: bool = True,
 ) -> tuple[list[str], list[str]]:
     """Return (stdout lines, stderr lines) reporting ``results`` in ``fmt``.
 
@@ -191,6 +195,7 @@ def render(
         fmt: one of :data:`FORMATS`.
         command: ``"check"`` or ``"compile"`` (the JSON document's ``command``).
         last: the last line (text and github formats); None: :func:`summary`.
+        passed: also print what passed (each ok result's ``detail``; text and github).
 
     Text: problems on stderr, what passed and the last line on stdout. JSON and github:
     everything on stdout (GitHub reads workflow commands there).
@@ -207,8 +212,8 @@ def render(
         }
         return [json.dumps(document, indent=2, allow_nan=False)], []
     problems = [p for r in results for p in r.problems]
-    passed = [r.detail for r in results if r.ok and r.detail]
+    shown = [r.detail for r in results if passed and r.ok and r.detail]
     tail = [closing] if closing else []
     if fmt == "github":
-        return [p.github() for p in problems] + passed + tail, []
-    return passed + tail, [p.text() for p in problems]
+        return [p.github() for p in problems] + shown + tail, []
+    return shown + tail, [p.text() for p in problems]
