@@ -77,8 +77,10 @@ check-artifacts: $(STAMP)
 	@set -e; for plan in $(PLANS); do \
 	  out=$(BUILD)/$$(basename $$plan .yaml).qcp.h5; \
 	  $(BIN)/qsp-compile $$plan -o $$out; \
-	  $(BIN)/qsp-compile check $$out; \
+	  $(BIN)/qsp-compile check $$out --plan $$plan; \
 	done
+	@# Freshness of the whole folder in one call (the pre-commit hook's check, docs/ci.md).
+	$(BIN)/qsp-compile check --plans plans --artifacts $(BUILD)
 
 # Hostile plans: 10^4 mutants of the shipped plans through qsp-compile (tests/test_fuzz_plans.py;
 # make test runs a few hundred). Seeded: the same mutants every run.

@@ -110,3 +110,17 @@ def test_pairs_of_durations_the_network_allows_are_checked_together(
         "activity shift_left: the network allows 0.7 s followed by 0.88 s of shift_back, "
         "which is not controllable together from its init region" in str(info.value)
     )
+
+
+def test_cli_check_with_plan_checks_freshness_then_the_artifact(sway: Path, tmp_path: Path) -> None:
+    plan = Path(__file__).resolve().parent.parent / "plans" / "sway.yaml"
+    result = CliRunner().invoke(app, ["check", str(sway), "--plan", str(plan), "--samples", "20"])
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    assert lines[0].startswith(f"{sway}: fresh: compiled from {plan}")
+    assert "20 simulated states reached their goal" in lines[1]
+    edited = tmp_path / "sway.yaml"
+    edited.write_text(plan.read_text(encoding="utf-8").replace("kp: ", "kp: 1", 1))
+    result = CliRunner().invoke(app, ["check", str(sway), "--plan", str(edited)])
+    assert result.exit_code == 1 and "simulated" not in result.output  # stopped at freshness
+    assert f"{edited}:" in result.output and ".kp is now 1" in result.output
