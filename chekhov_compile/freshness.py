@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterator
+from difflib import SequenceMatcher
 from pathlib import Path
 from typing import Any
 
@@ -105,12 +106,27 @@ def differences(old: Any, new: Any, loc: Loc = ()) -> Iterator[tuple[Loc, Any, A
         for key in sorted(set(old) | set(new), key=str):
             yield from differences(old.get(key, _MISSING), new.get(key, _MISSING), (*loc, key))
     elif isinstance(old, list) and isinstance(new, list):
-        for i in range(max(len(old), len(new))):
-            yield from differences(
-                old[i] if i < len(old) else _MISSING,
-                new[i] if i < len(new) else _MISSING,
-                (*loc, i),
-            )
+        if len(old) == len(new):
+            for i, (a, b) in enumerate(zip(old, new, strict=True)):
+                yield from differences(a, b, (*loc, i))
+            return
+        # Items inserted or removed: align the lists first, so that one constraint added
+        # reads as that one added, not as every later one changed. Paths index the plan
+        # on disk (a removed item: where it was).
+        keys = [json.dumps(x, sort_keys=True, allow_nan=True) for x in old]
+        matcher = SequenceMatcher(
+            None, keys, [json.dumps(x, sort_keys=True, allow_nan=True) for x in new], autojunk=False
+        )
+        for tag, i1, i2, j1, j2 in matcher.get_opcodes():
+            if tag == "equal":
+                continue
+            paired = min(i2 - i1, j2 - j1)
+            for k in range(paired):
+                yield from differences(old[i1 + k], new[j1 + k], (*loc, j1 + k))
+            for j in range(j1 + paired, j2):
+                yield (*loc, j), _MISSING, new[j]
+            for i in range(i1 + paired, i2):
+                yield (*loc, j1 + paired), old[i], _MISSING
     elif not _same(old, new):
         yield loc, old, new
 

@@ -173,9 +173,15 @@ def test_an_added_constraint_is_named(timing: tuple[Path, Path]) -> None:
     result = invoke("check", artifact, "--plan", plan)
     assert result.exit_code == 1
     assert f"{plan}:{line_of(plan, 'from: ready, to: done')}:" in result.output
-    # Compared item by item: the inserted item changed constraints[3] and added one more.
-    assert "is stale: constraints[3]." in result.output
-    assert "more change(s)" in result.output
+    assert "is stale: constraints[3] was added since it was compiled;" in result.output
+
+
+def test_a_removed_constraint_is_named(timing: tuple[Path, Path]) -> None:
+    plan, artifact = timing
+    edit(plan, BOUND, "")
+    result = invoke("check", artifact, "--plan", plan)
+    assert result.exit_code == 1
+    assert "is stale: constraints[2] was removed since it was compiled (it was {" in result.output
 
 
 def test_a_plan_that_no_longer_validates_gives_its_own_error(timing: tuple[Path, Path]) -> None:
@@ -352,3 +358,28 @@ def test_the_pre_commit_hook_runs_as_pre_commit_would(tmp_path: Path) -> None:
     done = run(hook_command({**hook, "args": [*hook["args"], "--format", "github"]}, matched))
     assert done.returncode == 1
     assert done.stdout.startswith(f"::error file=plans/timing-only.yaml,line={line},col=")
+
+
+def test_the_artifact_records_the_normalised_plan_and_its_options(
+    timing: tuple[Path, Path],
+) -> None:
+    from chekhov_compile.plan import load_plan
+    from chekhov_compile.provenance import compile_options, plan_model_sha256
+
+    plan, artifact = timing
+    with h5py.File(artifact, "r") as f:
+        digest = f.attrs[layout.ATTR_PLAN_MODEL_SHA256]
+        options = json.loads(f.attrs[layout.ATTR_COMPILE_OPTIONS])
+        assert f.attrs[layout.ATTR_FORMAT_VERSION] == layout.FORMAT_VERSION == 4
+    assert digest == plan_model_sha256(load_plan(plan).plan)
+    assert options == compile_options("exact", "stepwise")
+    assert set(options["limits"]) >= {"max_fanout_sections", "stepwise_max_vertices"}
+
+
+def test_compile_json_on_success_validates(tmp_path: Path) -> None:
+    out = tmp_path / "t.qcp.h5"
+    result = invoke("compile", PLANS / "timing-only.yaml", "-o", out, "--format", "json")
+    assert result.exit_code == 0, result.output
+    document = json.loads(result.output)
+    assert schema_errors(document, SCHEMA) == [] and document["ok"] is True
+    assert document["results"][0]["artifact"] == str(out) and out.exists()
