@@ -180,10 +180,12 @@ def compile_command(
 
 
 class InspectFormat(StrEnum):
-    """What ``qsp-compile inspect`` prints: text for people, JSON for scripts."""
+    """What ``qsp-compile inspect`` prints: text for people, JSON for scripts, or text
+    whose errors are GitHub workflow annotations."""
 
     text = "text"
     json = "json"
+    github = "github"
 
 
 @app.command("inspect", epilog=EXIT_CODES_HELP)
@@ -200,7 +202,8 @@ def inspect_command(
             help=(
                 "text: the summary and margins; json: one JSON document "
                 "(schemas/inspect.schema.json: events with both windows, links, activities), "
-                "no margins. There is no github format: inspect reports nothing to annotate."
+                "no margins; github: the text, and an artifact that does not load as a "
+                "workflow annotation (::error file=ARTIFACT,...::message) on stdout."
             ),
         ),
     ] = InspectFormat.text,
@@ -225,6 +228,11 @@ def inspect_command(
             return
         text = describe(qcp, all_edges=all_edges)
     except ChekhovRunError as exc:
+        if output_format is InspectFormat.github:
+            from chekhov_compile.reporting import Problem
+
+            typer.echo(Problem("bad-artifact", str(exc), file=str(artifact)).github())
+            raise typer.Exit(EXIT_BAD_INPUT) from None
         raise _fail(str(exc)) from None
     typer.echo(text)
     if qcp.activities:

@@ -253,10 +253,21 @@ def test_the_json_summary_is_the_same_twice(compiled_plans: CompiledPlans) -> No
 # --- the command line -------------------------------------------------------------------
 
 
-def test_inspect_refuses_the_github_format_with_exit_2(precede: Path) -> None:
+def test_inspect_github_prints_the_text_and_annotates_an_artifact_that_does_not_load(
+    precede: Path, tmp_path: Path
+) -> None:
     result = runner.invoke(compile_app, ["inspect", "--format", "github", str(precede)])
-    assert result.exit_code == 2
-    assert "'github' is not one of 'text', 'json'" in result.output
+    assert result.exit_code == 0
+    text = runner.invoke(compile_app, ["inspect", str(precede)])
+    assert result.output == text.output
+    bad = tmp_path / "bad,1.qcp.h5"
+    bad.write_text("not hdf5")
+    result = runner.invoke(compile_app, ["inspect", "--format", "github", str(bad)])
+    assert result.exit_code == 1
+    (line,) = result.output.splitlines()
+    escaped = str(bad).replace(",", "%2C").replace(":", "%3A")
+    assert line.startswith(f"::error file={escaped},title=qsp-compile%3A bad-artifact::")
+    assert "bad,1.qcp.h5" in line.split("::", 2)[2]
 
 
 def test_inspect_json_of_a_foreign_file_is_one_line(tmp_path: Path) -> None:
