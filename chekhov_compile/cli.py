@@ -180,8 +180,7 @@ def compile_command(
 
 
 class InspectFormat(StrEnum):
-    """What ``qsp-compile inspect`` prints: text for people, JSON for scripts, or text
-    whose errors are GitHub workflow annotations."""
+    """What ``qsp-compile inspect`` prints: text, JSON, or text with annotated errors."""
 
     text = "text"
     json = "json"
