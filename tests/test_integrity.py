@@ -8,6 +8,7 @@ one elsewhere (unused bytes) changes nothing: the plan then loads equal to the o
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import shutil
 import subprocess
@@ -26,6 +27,21 @@ from chekhov_run.io import layout
 from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 QCP_RUN = Path(sys.executable).parent / "qcp-run"
+
+#: A child process's loop: ``qcp-run info PATH`` for every path argument, through the CLI's
+#: own app; prints ``{path: [exit code, stderr, the exception's type or null]}`` as JSON.
+RUN_INFO = """
+import json, sys
+from typer.testing import CliRunner
+from chekhov_run.cli import app
+runner = CliRunner()
+runs = {}
+for path in sys.argv[1:]:
+    result = runner.invoke(app, ["info", path])
+    bug = result.exception is not None and not isinstance(result.exception, SystemExit)
+    runs[path] = [result.exit_code, result.stderr, type(result.exception).__name__ if bug else None]
+print(json.dumps(runs))
+"""
 QSP_COMPILE = Path(sys.executable).parent / "qsp-compile"
 SECTIONS = f"/{layout.ACTIVITIES}/0000/{layout.TUBE_SECTION_VERTICES}"
 
@@ -198,33 +214,47 @@ def test_100_flipped_bytes_are_refused_or_provably_harmless(
     rng = np.random.default_rng(22)
     positions = sorted(rng.choice(len(data), size=100, replace=False).tolist())
     outcomes: Counter[str] = Counter()
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    paths = []
     for offset in positions:
         path = tmp_path / f"flip-{offset}.qcp.h5"
         flipped = bytearray(data)
         flipped[offset] ^= 0xFF
         path.write_bytes(bytes(flipped))
+        paths.append(path)
+    # ``qcp-run info`` on every copy in one child process (an interpreter per copy costs a
+    # third of a second): a hang on any copy trips the child's timeout, a traceback shows
+    # as an exception other than the CLI's own exit.
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    done = subprocess.run(
+        [sys.executable, "-c", RUN_INFO, *map(str, paths)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    runs = json.loads(done.stdout)
+    for offset, path in zip(positions, paths, strict=True):
+        exit_code, stderr, exception = runs[str(path)]
+        assert exception is None, (offset, exception, stderr)
         where = in_dataset(ranges, offset)
         place = "dataset" if where else "metadata or unused"
         if any(lo <= offset < hi for lo, hi in heaps):
             place = "global heap (the plan source's text)"
-        result = subprocess.run(
-            [str(QCP_RUN), "info", str(path)], capture_output=True, text=True, timeout=60, env=env
-        )
-        assert "Traceback" not in result.stderr, (offset, result.stderr)
         try:
             loaded = load(path)
         except ArtifactError as exc:
             message = str(exc)
             assert "\n" not in message and message.startswith(str(path)), (offset, message)
-            assert result.returncode == 1 and len(result.stderr.splitlines()) == 1, offset
+            assert exit_code == 1 and stderr.splitlines() == [message], (offset, stderr)
             if where is not None and where != "/" + layout.PLAN_SOURCE:
                 assert f"dataset {where} fails its fletcher32 checksum" in message, message
             outcomes[f"{place}: refused"] += 1
         else:
             # Loaded: then the byte must lie outside every dataset and change nothing.
             assert where is None, (offset, where)
-            assert result.returncode == 0, (offset, result.stderr)
+            assert exit_code == 0, (offset, stderr)
             assert_same_plan(loaded, original)
             outcomes[f"{place}: loaded, equal to the original"] += 1
     stored = sum(hi - lo for spans in ranges.values() for lo, hi in spans)
