@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import traceback
 from enum import StrEnum
@@ -161,6 +162,13 @@ def run_command(
             "this folder (needs EGL or OSMesa: make gl)."
         ),
     ] = None,
+    viewer: Annotated[
+        bool,
+        typer.Option(
+            help="Biped only: show the run in MuJoCo's interactive viewer (a window: needs "
+            "a display), paced to real time; the window closes at the end of the run."
+        ),
+    ] = False,
     camera: Annotated[
         str, typer.Option(help="Camera of --video: 'front' (sideways sway) or 'side' (walking).")
     ] = "front",
@@ -194,6 +202,12 @@ def run_command(
     try:  # the command line alone
         if video is not None and plant is not PlantKind.biped:
             raise DispatchError("--video needs --plant biped")
+        if viewer and plant is not PlantKind.biped:
+            raise DispatchError("--viewer needs --plant biped")
+        if viewer:
+            from chekhov_run.plants.biped.render import check_display
+
+            check_display()
         if ball_arrival is not None and plant is not PlantKind.biped:
             raise DispatchError("--ball-arrival needs --plant biped")
         if ball_arrival is not None and not (math.isfinite(ball_arrival) and ball_arrival > 0):
@@ -242,19 +256,27 @@ def run_command(
         schedule_pushes(the_plant, jumps)
         dispatcher.disturbances.extend(jumps)
         jumps = []
+    shown: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
+    if viewer:
+        from chekhov_run.plants.biped.plant import BipedPlant
+        from chekhov_run.plants.biped.render import live_viewer
+
+        assert isinstance(the_plant, BipedPlant)
+        shown = live_viewer(the_plant)
     if video is not None:
         from chekhov_run.plants.biped.plant import BipedPlant
         from chekhov_run.plants.biped.render import FrameRecorder, save_frames
 
         assert isinstance(the_plant, BipedPlant)
-        with FrameRecorder(the_plant, fps=VIDEO_FPS, camera=camera) as recorder:
+        with shown, FrameRecorder(the_plant, fps=VIDEO_FPS, camera=camera) as recorder:
             result = dispatcher.run(before_tick=jump_schedule(jumps))
             result = finish_run(result, the_plant, on_abort.value)
         _, gif = save_frames(recorder.frames, video, VIDEO_FPS)
         typer.echo(f"video: {len(recorder.frames)} frames and {gif}")
     else:
-        result = dispatcher.run(before_tick=jump_schedule(jumps))
-        result = finish_run(result, the_plant, on_abort.value)
+        with shown:
+            result = dispatcher.run(before_tick=jump_schedule(jumps))
+            result = finish_run(result, the_plant, on_abort.value)
     try:
         if log is not None:
             write_log(log, result, dispatcher.trace())

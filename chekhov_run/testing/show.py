@@ -9,14 +9,18 @@ Command line::
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.biped.render import FrameRecorder, configure_gl, save_frames
+from chekhov_run.plants.biped.render import (
+    FrameRecorder,
+    configure_gl,
+    live_viewer,
+    save_frames,
+)
 
 if TYPE_CHECKING:  # MuJoCo is imported after configure_gl has chosen its backend
     from chekhov_run.plants.biped.plant import BipedPlant
@@ -34,24 +38,10 @@ def _run_scenario(plant: BipedPlant, name: str, duration: float) -> None:
 
 
 def _viewer(scenario: str, duration: float) -> None:
-    import time
-
-    import mujoco.viewer
-
     from chekhov_run.plants.biped.plant import BipedPlant
 
     plant = BipedPlant()
-    with mujoco.viewer.launch_passive(plant.model, plant.data) as view:
-        start = time.perf_counter()
-
-        def sync(p: BipedPlant) -> None:
-            if p.steps % 16 == 0:  # ~60 Hz
-                view.sync()
-                lag = p.time - (time.perf_counter() - start)
-                if lag > 0:
-                    time.sleep(lag)  # real time: the simulation runs faster otherwise
-
-        plant.observers.append(sync)
+    with live_viewer(plant):
         _run_scenario(plant, scenario, duration)
 
 
@@ -75,14 +65,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--viewer", action="store_true", help="interactive (needs a display)")
     args = parser.parse_args(argv)
     if args.viewer:
-        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            print(
-                "error: the interactive viewer needs a display (DISPLAY is unset); "
-                "drop --viewer to render frames offscreen",
-                file=sys.stderr,
-            )
+        try:
+            _viewer(args.scenario, args.duration)  # refuses without a display
+        except PlantError as exc:
+            print(f"error: {exc}", file=sys.stderr)
             return 1
-        _viewer(args.scenario, args.duration)
         return 0
     try:
         configure_gl()

@@ -1,10 +1,14 @@
-"""Pictures of the biped: offscreen PNG frames and a GIF, or an interactive viewer.
+"""Pictures of the biped: offscreen PNG frames and a GIF, or MuJoCo's interactive viewer.
 
 MuJoCo picks its OpenGL backend from ``MUJOCO_GL`` when it is *imported*, so the backend
 must be chosen before: :func:`configure_gl` probes ``egl`` then ``osmesa`` in a child
 process and sets ``MUJOCO_GL`` (it is a no-op when the variable is already set). Without
 a working backend, run ``tools/install-gl.sh`` (Debian: libegl1, libgl1-mesa-dri,
 libosmesa6).
+
+:func:`live_viewer` shows a running plant in MuJoCo's own passive viewer (a GLFW window
+on the display, not offscreen), paced to real time; ``qcp-run run --plant biped --viewer``
+and :mod:`chekhov_run.testing.show` use it.
 
 The scripted scenarios are drawn from the command line by :mod:`chekhov_run.testing.show`::
 
@@ -14,11 +18,14 @@ The scripted scenarios are drawn from the command line by :mod:`chekhov_run.test
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import subprocess
 import sys
-from collections.abc import Sequence
+import threading
+import time
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -169,6 +176,82 @@ class FrameRecorder:
         self.frames.append(frame)
         self._next = self.plant.time + self.period
         return frame
+
+
+#: Physics steps between two viewer frames (~60 Hz at the biped's 1 kHz physics).
+SYNC_EVERY = 16
+#: The viewer's camera on the pelvis: distance [m], azimuth [deg], elevation [deg].
+VIEWER_CAMERA = (3.0, 150.0, -15.0)
+#: How long the viewer's window may take to close [s].
+VIEWER_CLOSE_TIMEOUT = 10.0
+
+
+def check_display() -> None:
+    """Refuse early when there is no display for an interactive window.
+
+    Raises:
+        PlantError: when neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is set.
+    """
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise PlantError(
+            "the interactive viewer needs a display (DISPLAY is unset); "
+            "drop --viewer to render frames offscreen instead"
+        )
+
+
+@contextlib.contextmanager
+def live_viewer(plant: BipedPlant, sync_every: int = SYNC_EVERY) -> Iterator[None]:
+    """Show ``plant`` in MuJoCo's passive viewer while the block runs, paced to real time.
+
+    The window opens on entry and closes on exit; its camera follows the pelvis
+    (:data:`VIEWER_CAMERA`; drag to turn it) and MuJoCo's panels are hidden (Tab and
+    Shift+Tab show them). Every ``sync_every`` physics steps the
+    viewer is redrawn and the simulation sleeps until the wall clock has caught up with
+    the simulated time (it runs faster than real time otherwise); a slower simulation is
+    not held back. Closing the window early ends the pacing; the run goes on.
+
+    Args:
+        plant: the biped; its observers get the viewer for the block's duration.
+        sync_every: physics steps per redraw (default :data:`SYNC_EVERY`).
+
+    Raises:
+        PlantError: without a display (:func:`check_display`).
+    """
+    check_display()
+    import mujoco.viewer  # the viewer draws through GLFW on the display, not MUJOCO_GL
+
+    before = set(threading.enumerate())
+    view = mujoco.viewer.launch_passive(
+        plant.model, plant.data, show_left_ui=False, show_right_ui=False
+    )
+    # launch_passive draws in a thread of its own and does not hand it out; close() only
+    # asks it to stop. Left running, it races glfw.terminate at exit (a segfault).
+    drawing = [t for t in threading.enumerate() if t not in before]
+    try:
+        with view.lock():  # a camera that follows the robot, from the front-left
+            view.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            view.cam.trackbodyid = plant.index.root_body
+            view.cam.distance, view.cam.azimuth, view.cam.elevation = VIEWER_CAMERA
+        wall0, sim0 = time.perf_counter(), plant.time
+
+        def sync(p: BipedPlant) -> None:
+            if p.steps % sync_every != 0 or not view.is_running():
+                return
+            view.sync()
+            lag = (p.time - sim0) - (time.perf_counter() - wall0)
+            if lag > 0:
+                time.sleep(lag)
+
+        plant.observers.append(sync)
+        try:
+            view.sync()
+            yield
+        finally:
+            plant.observers.remove(sync)
+    finally:
+        view.close()
+        for thread in drawing:
+            thread.join(timeout=VIEWER_CLOSE_TIMEOUT)
 
 
 def save_frames(frames: Sequence[np.ndarray], folder: Path, fps: float) -> tuple[list[Path], Path]:
