@@ -131,8 +131,8 @@ def test_viewer_shows_the_biped_and_closes(
             windows = _mujoco_windows(xvfb)
         assert len(windows) == 1, f"no MuJoCo window on {xvfb} (exit code {run.poll()})"
         width, height, x, y = windows[0]
-        # The window shows LOADING… first; shoot until the robot is drawn or the run ends.
-        while run.poll() is None and not (shots and _robot_seen(shots[-1])):
+        # The window shows LOADING… first, then the robot, live: shoot until the run ends.
+        while run.poll() is None:
             shot = subprocess.run(
                 ["xwd", "-root", "-silent", "-display", xvfb], capture_output=True, timeout=10
             )
@@ -149,29 +149,41 @@ def test_viewer_shows_the_biped_and_closes(
     assert run.returncode == 0, err  # a success; 139 would be a crash on closing the window
     assert "SUCCEEDED" in out
     assert _mujoco_windows(xvfb) == [], "the viewer's window outlived the run"
-    assert shots, "no screenshot while the window was open"
-    window = shots[-1]
-    imageio.imwrite(tmp_path / "viewer.png", window.astype(np.uint8))  # to look at on failure
+    robot = [shot for shot in shots if _robot_seen(shot)]
+    for k, shot in enumerate(shots):  # to look at on failure
+        imageio.imwrite(tmp_path / f"viewer_{k:02d}.png", shot.astype(np.uint8))
+    assert robot, f"no robot in any of {len(shots)} screenshots (in {tmp_path})"
+    window = robot[0]
     assert window.std() > 10.0, "the window is blank"
-    middle, sides = _dark_fractions(window)
+    middle, edges = _dark_fractions(window)
     assert middle > 0.03, f"no robot in the middle of the window: {middle:.3f} dark"
-    assert sides < 0.005, f"dark sides (a black window?): {sides:.3f} dark"
+    assert edges < 0.005, f"dark edges (a black window?): {edges:.3f} dark"
+    # Live, not a still: the sway moves the robot (and the camera following it).
+    moved = max(float((np.abs(shot - window).max(axis=2) > 30).mean()) for shot in robot)
+    assert moved > 0.01, f"the picture did not change while the robot swayed ({moved:.4f})"
 
 
 def _dark_fractions(window: np.ndarray) -> tuple[float, float]:
-    """How much of the window's middle and of its sides is dark (max channel < 80).
+    """How much of the window's middle and of its edges is dark (max channel < 80).
 
     The torso (rgba 0.45 0.5 0.65, lit from above) is darker than the floor's checker and
-    the sky: with the camera on the pelvis it is in the middle of the window, not at its
-    left and right fifths.
+    the sky: with the viewer's camera on the pelvis it is in the middle of the window, not
+    in its left and right fifths or its top tenth (where it is in the first frame or two,
+    drawn with MuJoCo's default camera before ours is set).
     """
     height, width = window.shape[:2]
     dark = window.max(axis=2) < 80
     middle = dark[height // 5 : 4 * height // 5, 2 * width // 5 : 3 * width // 5]
-    sides = np.concatenate([dark[:, : width // 5], dark[:, -(width // 5) :]], axis=1)
-    return float(middle.mean()), float(sides.mean())
+    edges = np.concatenate(
+        [
+            dark[:, : width // 5].ravel(),
+            dark[:, -(width // 5) :].ravel(),
+            dark[: height // 10].ravel(),
+        ]
+    )
+    return float(middle.mean()), float(edges.mean())
 
 
 def _robot_seen(window: np.ndarray) -> bool:
-    middle, sides = _dark_fractions(window)
-    return middle > 0.03 and sides < 0.005
+    middle, edges = _dark_fractions(window)
+    return middle > 0.03 and edges < 0.005
