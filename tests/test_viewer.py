@@ -50,6 +50,14 @@ def test_viewer_needs_a_display(sway_artifact_path: Path) -> None:
     assert len(lines) == 1 and "needs a display (DISPLAY is unset)" in lines[0], done.stderr
 
 
+def test_viewer_needs_a_display_that_answers(sway_artifact_path: Path, tmp_path: Path) -> None:
+    env = dict(os.environ, DISPLAY=":9876", XAUTHORITY=str(tmp_path / "none"))  # no server
+    done = _qcp_run(str(sway_artifact_path), "--plant", "biped", "--viewer", env=env)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot open the display ':9876'" in lines[0], done.stderr
+
+
 def _read_xwd(data: bytes) -> np.ndarray:
     """The pixels of an ``xwd`` dump (ZPixmap, 24 or 32 bits per pixel) as (h, w, 3) RGB."""
     header = struct.unpack(">25I", data[:100])

@@ -189,13 +189,30 @@ VIEWER_CLOSE_TIMEOUT = 10.0
 def check_display() -> None:
     """Refuse early when there is no display for an interactive window.
 
+    Initialises GLFW (the viewer's windowing library) to find out whether the display
+    answers; MuJoCo's viewer would otherwise exit the process with its own message.
+
     Raises:
-        PlantError: when neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is set.
+        PlantError: when neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is set, or GLFW cannot
+            open the display.
     """
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise PlantError(
             "the interactive viewer needs a display (DISPLAY is unset); "
             "drop --viewer to render frames offscreen instead"
+        )
+    import glfw  # mujoco's dependency; it does not import mujoco
+
+    reporting, glfw.ERROR_REPORTING = glfw.ERROR_REPORTING, "ignore"
+    try:
+        opened = glfw.init()
+    finally:
+        glfw.ERROR_REPORTING = reporting
+    if not opened:
+        shown = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        raise PlantError(
+            f"the interactive viewer cannot open the display {shown!r} (GLFW failed to "
+            "initialise: is the X server running?); drop --viewer to render frames offscreen"
         )
 
 
