@@ -199,7 +199,7 @@ def check_display() -> None:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise PlantError(
             "the interactive viewer needs a display (DISPLAY is unset); "
-            "drop --viewer to render frames offscreen instead"
+            "drop --viewer to render frames offscreen"
         )
     import glfw  # mujoco's dependency; it does not import mujoco
 
