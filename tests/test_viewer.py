@@ -130,7 +130,7 @@ def test_viewer_shows_the_biped_and_closes(
         stderr=subprocess.PIPE,
         text=True,
     )
-    shots: list[np.ndarray] = []  # the window's pixels, until the robot is seen
+    shots: list[np.ndarray] = []  # the window's pixels while it is open
     try:
         deadline = time.monotonic() + 30.0
         windows: list[tuple[int, int, int, int]] = []
