@@ -12,7 +12,7 @@ LATEST := .venv-latest
 PLANS := $(wildcard plans/*.yaml)
 BUILD := build
 
-.PHONY: test test-fast test-latest lock demo lint bench schemas check-artifacts fuzz gl clean
+.PHONY: test test-fast test-latest lock demo lint bench schemas check-artifacts fuzz gl screens clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,6 +21,9 @@ $(STAMP): pyproject.toml $(LOCK)
 	@# Offscreen rendering (pictures of the biped) needs EGL or OSMesa; the script installs
 	@# the Debian packages when neither works. Without them only the rendering is skipped.
 	@sh tools/install-gl.sh $(BIN)/python || echo "warning: no OpenGL backend; rendering tests will be skipped"
+	@# The tests that look as a person would (a headless browser, a virtual screen) need
+	@# Debian's chromium, xvfb, x11-apps and x11-utils; without them only those tests skip.
+	@sh tools/install-screens.sh || echo "warning: no chromium or Xvfb; the browser and viewer tests will be skipped"
 	@touch $(STAMP)
 
 test: $(STAMP)
@@ -90,6 +93,9 @@ fuzz: $(STAMP)
 
 gl: $(STAMP)
 	sh tools/install-gl.sh $(BIN)/python
+
+screens:
+	sh tools/install-screens.sh
 
 clean:
 	rm -rf $(BUILD) .pytest_cache .mypy_cache .ruff_cache
