@@ -332,6 +332,10 @@ class RunTrace:
             ``activities``.
         activities: activity names.
         tick_time: (n,) wall time of the dispatcher's work at each tick [s].
+        tube: (n, m) the tube of the section ``margin`` is measured in (−1: none; None:
+            not recorded, a log of an older runtime).
+        step: (n, m) that section's step, the ticks left ``T − t`` (−1: none).
+        artifact: the path of the artifact the run dispatched ("": not recorded).
     """
 
     time: np.ndarray
@@ -344,23 +348,32 @@ class RunTrace:
     active: np.ndarray
     activities: tuple[str, ...]
     tick_time: np.ndarray
+    tube: np.ndarray | None = None
+    step: np.ndarray | None = None
+    artifact: str = ""
 
     @classmethod
     def from_rows(
         cls,
-        rows: Sequence[tuple[float, Sequence[float], float, Sequence[int]]],
+        rows: Sequence[
+            tuple[float, Sequence[float], float, Sequence[int], Sequence[tuple[int, int]]]
+        ],
         systems: tuple[str, ...],
         activities: tuple[str, ...],
+        artifact: str = "",
     ) -> RunTrace:
         """Build the trace from the dispatcher's per-tick rows.
 
         Args:
             rows: per tick ``(time [s], 5 m values: (y, y', y_set, yd_set, margin) per
-                system, wall time [s], m indices of the active activity)``.
+                system, wall time [s], m indices of the active activity, m (tube, step)
+                of the margin's section)``.
             systems: the m systems, in column order.
             activities: the activity names the indices refer to.
+            artifact: the dispatched artifact's path.
         """
         n, m = len(rows), len(systems)
+        where = np.array([row[4] for row in rows], dtype=np.int64).reshape(n, m, 2)
         data = np.array([row[1] for row in rows]).reshape(n, m, 5)
         return cls(
             time=np.array([row[0] for row in rows]),
@@ -373,4 +386,7 @@ class RunTrace:
             active=np.array([row[3] for row in rows], dtype=np.int64).reshape(n, m),
             activities=activities,
             tick_time=np.array([row[2] for row in rows]),
+            tube=where[:, :, 0],
+            step=where[:, :, 1],
+            artifact=artifact,
         )

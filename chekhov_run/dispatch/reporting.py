@@ -25,23 +25,29 @@ def record_tick(
     # yd_set, margin) per system, the margin in the section in force (NaN: no activity).
     row: list[float] = []
     active: list[int] = []
+    section: list[tuple[int, int]] = []  # (tube, step) of the margin's section; -1: none
     running = state.running
     for s in plan.systems:
         x, u, name = states[s], state.setpoints[s], state.driver[s]
         margin = math.nan
+        where = (-1, -1)
         if name is not None and running:
             r = state.activities[name]
             left = state.target.get(r.plan.finish, -1) - state.tick
             if 0 <= left <= r.plan.n_steps:
                 margin = r.sections.margin(r.tube, left, x)
+                where = (r.tube, left)
         row += [float(x[0]), float(x[1]), u[0], u[1], margin]
         active.append(plan.activity_index[name] if name is not None else -1)
-    state.rows.append((state.now, row, elapsed, active))
+        section.append(where)
+    state.rows.append((state.now, row, elapsed, active, section))
 
 
 def trace_of(plan: DispatchPlan, state: DispatchState) -> RunTrace:
     """Return the run's per-tick trace so far."""
-    return RunTrace.from_rows(state.rows, plan.systems, tuple(plan.qcp.activities))
+    return RunTrace.from_rows(
+        state.rows, plan.systems, tuple(plan.qcp.activities), artifact=str(plan.qcp.path)
+    )
 
 
 def report_of(

@@ -34,8 +34,9 @@ from chekhov_run.plants.base import ObservedEvent
 __all__ = ["DispatchPlan", "DispatchState", "StopWords", "TraceRow", "pair"]
 
 #: One tick of the trace: time [s], (y, y', y_set, yd_set, margin) per system, the tick's
-#: wall time [s], the index of each system's driving activity (-1: none).
-TraceRow = tuple[float, list[float], float, list[int]]
+#: wall time [s], the index of each system's driving activity (-1: none), the (tube, step) of
+#: each margin's section (-1: none).
+TraceRow = tuple[float, list[float], float, list[int], list[tuple[int, int]]]
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,10 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     datasets ``time`` (n,) [s], ``y``, ``yd``, ``y_set``, ``yd_set`` (n, m) in plan
     coordinates [m], [m/s], ``margin`` (n, m) the section margin [m], ``active`` (n, m)
     (index into ``activities``, −1: none),
-    ``tick_time`` (n,) [s], ``systems`` (m,), ``activities``, ``origin`` (m,) [m]; group
+    ``tick_time`` (n,) [s], ``systems`` (m,), ``activities``, ``origin`` (m,) [m],
+    ``tube`` and ``step`` (n, m) the section ``margin`` is measured in (tube index and
+    ticks left, −1: none; absent in logs of older runtimes), attribute ``artifact`` (the
+    dispatched artifact's path, when known); group
     ``events`` with ``name``, ``time``, ``lb``, ``ub`` [s], ``forced``, ``contingent``
     (the world's events, observed, not fired); group ``predictions`` (plans with
     predicted contingent events) with ``event``, ``time`` (its prediction event),
@@ -84,8 +87,11 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
             f.attrs["report"] = text
             strings = h5py.string_dtype()
             f.create_dataset("time", data=trace.time)
-            for name in ("y", "yd", "y_set", "yd_set", "margin", "active"):
-                f.create_dataset(name, data=getattr(trace, name), compression="gzip")
+            for name in ("y", "yd", "y_set", "yd_set", "margin", "active", "tube", "step"):
+                if getattr(trace, name) is not None:
+                    f.create_dataset(name, data=getattr(trace, name), compression="gzip")
+            if trace.artifact:
+                f.attrs["artifact"] = str(Path(trace.artifact).resolve())
             f.create_dataset("tick_time", data=trace.tick_time)
             f.create_dataset("systems", data=list(trace.systems), dtype=strings)
             f.create_dataset("activities", data=list(trace.activities), dtype=strings)
@@ -133,6 +139,9 @@ def read_log(path: str | Path) -> tuple[dict[str, Any], RunTrace]:
             active=np.array(f["active"]),
             activities=tuple(f["activities"].asstr()[:]),
             tick_time=np.array(f["tick_time"]),
+            tube=np.array(f["tube"]) if "tube" in f else None,
+            step=np.array(f["step"]) if "step" in f else None,
+            artifact=str(f.attrs.get("artifact", "")),
         )
     return report, trace
 
