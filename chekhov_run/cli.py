@@ -273,6 +273,36 @@ def run_command(
         raise typer.Exit(EXIT_ABORTED)
 
 
+@app.command("plot", epilog=EXIT_CODES_HELP)
+def plot_command(
+    log: Annotated[Path, typer.Argument(help="A run log (qcp-run run ART --log LOG.h5).")],
+    out: Annotated[
+        Path, typer.Option("-o", "--out", help="The folder to write the PNGs and index.html.")
+    ],
+    artifact: Annotated[
+        Path | None,
+        typer.Option(help="The artifact the run dispatched (default: the path the log records)."),
+    ] = None,
+) -> None:
+    """Draw the run in LOG over its plan: phase planes, a timeline, margins, index.html.
+
+    One PNG per channel (the executed (y, y') over the sections it was steered through),
+    timeline.png (every event's windows, fire times, re-timings, the abort) and
+    margins.png (each channel's section margin over time), shown by OUT/index.html.
+    """
+    from chekhov_run.runplot import plot_run  # matplotlib: only when this command runs
+
+    try:
+        page = plot_run(log, out, artifact)
+    except ChekhovRunError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    except OSError as exc:
+        typer.echo(f"error: cannot write the plot: {exc}", err=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+    typer.echo(f"wrote {page}")
+
+
 #: The entry-point group of commands other packages add to ``qcp-run`` (``pyproject.toml``:
 #: ``[project.entry-points."chekhov_run.commands"] NAME = "module:function"``).
 COMMANDS_GROUP = "chekhov_run.commands"

@@ -28,6 +28,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("chekhov_run.io.runlog",),  # a run's records written out
     ("chekhov_run.plants.ideal", "chekhov_run.plants.world", "chekhov_run.plants.biped"),
     ("chekhov_run.plants.registry",),
+    ("chekhov_run.runplot",),  # qcp-run plot (matplotlib): a run log drawn over its plan
     ("chekhov_run.wiring", "chekhov_run.cli", "chekhov_run.__main__", "chekhov_run"),
     ("chekhov_run.testing",),
 )
