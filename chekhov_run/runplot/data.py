@@ -18,7 +18,17 @@ from chekhov_run.exceptions import ChekhovRunError
 from chekhov_run.io.artifact import QualitativeControlPlan, load
 from chekhov_run.io.runlog import LOG_FORMAT, read_log
 
-__all__ = ["PhaseData", "RunData", "SectionShown", "phase_data", "read_run", "SECTIONS_PER_ACTIVITY"]
+__all__ = [
+    "SECTIONS_PER_ACTIVITY",
+    "EventRow",
+    "PhaseData",
+    "RunData",
+    "RunPlotError",
+    "SectionShown",
+    "event_rows",
+    "phase_data",
+    "read_run",
+]
 
 #: Sections drawn per activity in the phase plane (evenly spaced over the ticks it drove).
 SECTIONS_PER_ACTIVITY = 5
@@ -80,7 +90,29 @@ def read_run(log: str | Path, artifact: str | Path | None = None) -> RunData:
         raise RunPlotError(
             f"{path}: plan {qcp.plan_name!r}, but the log {log} ran {report['plan_name']!r}"
         )
+    _check_fit(log, path, trace, qcp)
     return RunData(log, report, trace, qcp)
+
+
+def _check_fit(log: Path, path: Path, trace: RunTrace, qcp: QualitativeControlPlan) -> None:
+    """Raise unless every (tube, step) the log records is a section of the artifact."""
+    assert trace.tube is not None and trace.step is not None
+    for col, system in enumerate(trace.systems):
+        for index in np.unique(trace.active[:, col]):
+            if index < 0:
+                continue
+            name = trace.activities[int(index)]
+            if name not in qcp.activities:
+                raise RunPlotError(f"{path}: no activity {name!r}, which the log {log} ran")
+            plan = qcp.activities[name]
+            rows = (trace.active[:, col] == index) & (trace.tube[:, col] >= 0)
+            tubes, steps = trace.tube[rows, col], trace.step[rows, col]
+            if len(tubes) and (tubes.max() >= plan.n_tubes or steps.max() > plan.n_steps):
+                raise RunPlotError(
+                    f"{path}: not the artifact the log {log} ran (activity {name} has "
+                    f"{plan.n_tubes} tube(s) and steps 0..{plan.n_steps}; the log uses tube "
+                    f"{tubes.max()}, step {steps.max()}, system {system})"
+                )
 
 
 @dataclass(frozen=True)

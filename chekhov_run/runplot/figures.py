@@ -66,7 +66,9 @@ def draw_phase(phase: PhaseData) -> Figure:
     for name, _, state in phase.fired:
         ax.plot(*state, "*", color="#ff7f0e", mec="k", ms=13)
         if len(phase.fired) <= LABELS:
-            ax.annotate(name, state, xytext=(5, 5), textcoords="offset points", fontsize=8)
+            ax.annotate(
+                name, (state[0], state[1]), xytext=(5, 5), textcoords="offset points", fontsize=8
+            )
     if phase.abort is not None:
         t, state = phase.abort
         ax.plot(*state, "X", color=ABORT_COLOUR, ms=12, label=f"abort at {t:.2f} s")
@@ -126,35 +128,69 @@ def draw_timeline(run: RunData) -> Figure:
 
     for i, row in enumerate(rows):
         a, b = clip(*row.plan_window)
-        ax.barh(i, b - a, left=a, height=0.7, color="#c7c7c7", label="plan window" if i == 0 else None)
-        if row.window is not None:
+        ax.barh(
+            i, b - a, left=a, height=0.7, color="#c7c7c7", label="plan window" if i == 0 else None
+        )
+        if row.window is not None and not all(math.isinf(w) for w in row.window):
             a, b = clip(*row.window)
-            ax.barh(i, b - a, left=a, height=0.35, color="#1f77b4",
-                    label="window when it fired" if i == 0 else None)
+            ax.barh(
+                i,
+                b - a,
+                left=a,
+                height=0.35,
+                color="#1f77b4",
+                label="window when it fired" if i == 0 else None,
+            )
         if row.time is not None:
             marker = "v" if row.forced else "D" if row.contingent else "o"
             ax.plot(row.time, i, marker, color="#ff7f0e", mec="k", ms=7)
             note = " forced" if row.forced else " (the world's)" if row.contingent else ""
-            ax.annotate(f"{row.time:.2f} s{note}", (row.time, i), xytext=(6, -3),
-                        textcoords="offset points", fontsize=7)
+            ax.annotate(
+                f"{row.time:.2f} s{note}",
+                (row.time, i),
+                xytext=(6, -3),
+                textcoords="offset points",
+                fontsize=7,
+            )
     for r in run.report["retimings"]:
-        i = y_of.get(r["event"])
-        if i is None:
+        if r["event"] not in y_of:
             continue
-        ax.annotate("", (r["new"], i + 0.3), (r["old"], i + 0.3),
-                    arrowprops={"arrowstyle": "->", "color": "#9467bd", "lw": 1.5})
-        ax.annotate(f"re-timed at {r['time']:.2f} s: {r['old']:.2f} -> {r['new']:.2f} s, "
-                    f"{r['reason']} ({r['margin'] * 1e3:.3g} mm)",
-                    (max(r["old"], r["new"]), i + 0.3), xytext=(6, -2),
-                    textcoords="offset points",
-                    fontsize=7, color="#9467bd")
+        i = y_of[r["event"]]
+        ax.annotate(
+            "",
+            (r["new"], i + 0.3),
+            (r["old"], i + 0.3),
+            arrowprops={"arrowstyle": "->", "color": "#9467bd", "lw": 1.5},
+        )
+        ax.annotate(
+            f"re-timed at {r['time']:.2f} s: {r['old']:.2f} -> {r['new']:.2f} s, "
+            f"{r['reason']} ({r['margin'] * 1e3:.3g} mm)",
+            (max(r["old"], r["new"]), i + 0.3),
+            xytext=(6, -2),
+            textcoords="offset points",
+            fontsize=7,
+            color="#9467bd",
+        )
     for p in run.report.get("predictions") or []:
-        i = y_of.get(p["event"])
-        if i is not None and p["predicted"] is not None:
-            ax.errorbar(p["predicted"], i - 0.3, xerr=p["accuracy"] or 0.0, fmt="s",
-                        color="#2ca02c", ms=4, capsize=3)
-            ax.annotate(f"predicted at {p['made']:.2f} s", (p["predicted"], i - 0.3),
-                        xytext=(5, -8), textcoords="offset points", fontsize=6, color="#2ca02c")
+        if p["event"] in y_of and p["predicted"] is not None:
+            i = y_of[p["event"]]
+            ax.errorbar(
+                p["predicted"],
+                i - 0.3,
+                xerr=p["accuracy"] or 0.0,
+                fmt="s",
+                color="#2ca02c",
+                ms=4,
+                capsize=3,
+            )
+            ax.annotate(
+                f"predicted at {p['made']:.2f} s",
+                (p["predicted"], i - 0.3),
+                xytext=(5, -8),
+                textcoords="offset points",
+                fontsize=6,
+                color="#2ca02c",
+            )
     ab = run.report.get("abort")
     if ab is not None:
         where = ab.get("activity") or ab.get("event") or ""
@@ -169,8 +205,11 @@ def draw_timeline(run: RunData) -> Figure:
     ax.set_xlabel("time from the start [s]")
     ax.grid(axis="x", alpha=0.3)
     ax.legend(loc="lower right", fontsize=7)
-    ax.set_title(f"plan {run.report['plan_name']!r} on the {run.report['plant']}: "
-                 f"{run.report['status']} at {run.report['time']:.2f} s", fontsize=9)
+    ax.set_title(
+        f"plan {run.report['plan_name']!r} on the {run.report['plant']}: "
+        f"{run.report['status']} at {run.report['time']:.2f} s",
+        fontsize=9,
+    )
     return fig
 
 
@@ -178,8 +217,9 @@ def draw_margins(run: RunData) -> Figure:
     """Draw each channel's section margin over time [mm], zero marked."""
     trace = run.trace
     m = len(trace.systems)
-    fig, axes = plt.subplots(m, 1, figsize=(9.0, 1.0 + 1.6 * m), dpi=DPI, sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        m, 1, figsize=(9.0, 1.0 + 1.6 * m), dpi=DPI, sharex=True, squeeze=False
+    )
     ab = run.report.get("abort")
     for col, (ax, system) in enumerate(zip(axes[:, 0], trace.systems, strict=True)):
         ax.plot(trace.time, trace.margin[:, col] * 1e3, color=TRAJECTORY_COLOUR, lw=1.2)
@@ -189,7 +229,10 @@ def draw_margins(run: RunData) -> Figure:
         ax.set_ylabel(f"{system}\nmargin [mm]", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
-    axes[0, 0].set_title("each channel's margin in the section in force (< 0: outside; "
-                         "dashed: the abort)", fontsize=9)
-    fig.tight_layout()
+    axes[0, 0].set_title(
+        "each channel's margin in the section in force (< 0: outside; dashed: the abort)",
+        fontsize=9,
+    )
+    tall = 1.0 + 1.6 * m  # [in]
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.6 / tall, top=1 - 0.4 / tall, hspace=0.15)
     return fig

@@ -16,9 +16,14 @@ __all__ = ["figure_names", "render"]
 
 def figure_names(run: RunData) -> list[tuple[str, str]]:
     """Return (file name, caption) of each figure, in page order."""
-    names = [(f"phase_{s}.png", f"{s}: the executed phase-plane trajectory") for s in run.trace.systems]
-    return [*names, ("timeline.png", "every event's windows and times"),
-            ("margins.png", "each channel's section margin over time")]
+    names = [
+        (f"phase_{s}.png", f"{s}: the executed phase-plane trajectory") for s in run.trace.systems
+    ]
+    return [
+        *names,
+        ("timeline.png", "every event's windows and times"),
+        ("margins.png", "each channel's section margin over time"),
+    ]
 
 
 def render(log: str | Path, out_dir: str | Path, artifact: str | Path | None = None) -> Path:
@@ -62,10 +67,11 @@ def _page(run: RunData, figures: list[tuple[str, str]]) -> str:
         for name, caption in figures
     )
     return (
-        "<!doctype html>\n<html><head><meta charset=\"utf-8\">"
+        '<!doctype html>\n<html><head><meta charset="utf-8">'
         f"<title>run of {esc(r['plan_name'])}</title>"
         "<style>body{font-family:sans-serif;margin:1em}img{max-width:100%}"
-        "figure{margin:1em 0}pre{background:#f4f4f4;padding:.5em}</style></head><body>\n"
+        "figure{margin:1em 0}pre{background:#f4f4f4;padding:.5em;white-space:pre-wrap}"
+        "</style></head><body>\n"
         f"<h1>run of {esc(r['plan_name'])} ({esc(r['status'])})</h1>\n"
         f"<p>log: {esc(run.log.name)}, artifact: {esc(str(run.qcp.path))}</p>\n"
         f"<pre>{esc(chr(10).join(lines))}</pre>\n{body}\n</body></html>\n"
