@@ -7,6 +7,7 @@ pixels: figures are saved at :data:`DPI` without cropping).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import matplotlib
 
@@ -33,6 +34,7 @@ TRAJECTORY_COLOUR = "#d62728"  # the executed state (red)
 ABORT_COLOUR = "#000000"  # the abort's marker and line (black)
 SECTION_MAP = "viridis"  # sections coloured by time left
 SECTION_ALPHA = 0.35
+RETIMING_COLOUR = "#9467bd"  # re-timing arrows (purple)
 LABELS = 4  # at most this many goals and events named in a phase plane (a walk has dozens)
 
 
@@ -131,6 +133,9 @@ def draw_timeline(run: RunData) -> Figure:
         ax.barh(
             i, b - a, left=a, height=0.7, color="#c7c7c7", label="plan window" if i == 0 else None
         )
+        if i == 0:  # the legend's entries, whatever the first rows hold
+            ax.barh(0, 0, color="#1f77b4", label="window when it fired")
+            ax.plot([], [], "o", color="#ff7f0e", mec="k", label="fired (v: forced)")
         if row.window is not None and not all(math.isinf(w) for w in row.window):
             a, b = clip(*row.window)
             ax.barh(
@@ -139,7 +144,6 @@ def draw_timeline(run: RunData) -> Figure:
                 left=a,
                 height=0.35,
                 color="#1f77b4",
-                label="window when it fired" if i == 0 else None,
             )
         if row.time is not None:
             marker = "v" if row.forced else "D" if row.contingent else "o"
@@ -152,24 +156,29 @@ def draw_timeline(run: RunData) -> Figure:
                 textcoords="offset points",
                 fontsize=7,
             )
+    by_event: dict[str, list[dict[str, Any]]] = {}
     for r in run.report["retimings"]:
-        if r["event"] not in y_of:
-            continue
-        i = y_of[r["event"]]
+        if r["event"] in y_of:
+            by_event.setdefault(r["event"], []).append(r)
+    for event, retimings in by_event.items():
+        i = y_of[event]
+        for r in retimings:
+            ax.annotate(
+                "",
+                (r["new"], i + 0.3),
+                (r["old"], i + 0.3),
+                arrowprops={"arrowstyle": "->", "color": RETIMING_COLOUR, "lw": 1.5},
+            )
+        r = retimings[-1]  # one label per event: the last re-timing, and how many
+        many = f"{len(retimings)} re-timings, the last " if len(retimings) > 1 else "re-timed "
         ax.annotate(
-            "",
-            (r["new"], i + 0.3),
-            (r["old"], i + 0.3),
-            arrowprops={"arrowstyle": "->", "color": "#9467bd", "lw": 1.5},
-        )
-        ax.annotate(
-            f"re-timed at {r['time']:.2f} s: {r['old']:.2f} -> {r['new']:.2f} s, "
+            f"{many}at {r['time']:.2f} s: {r['old']:.2f} -> {r['new']:.2f} s, "
             f"{r['reason']} ({r['margin'] * 1e3:.3g} mm)",
             (max(r["old"], r["new"]), i + 0.3),
             xytext=(6, -2),
             textcoords="offset points",
             fontsize=7,
-            color="#9467bd",
+            color=RETIMING_COLOUR,
         )
     for p in run.report.get("predictions") or []:
         if p["event"] in y_of and p["predicted"] is not None:
