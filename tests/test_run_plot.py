@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 from chekhov_run.cli import EXIT_BAD_INPUT, app
 from chekhov_run.core.geometry import halfplanes, margin
 from chekhov_run.runplot import plot_run
-from chekhov_run.runplot.data import phase_data, read_run
+from chekhov_run.runplot.data import event_rows, phase_data, read_run
 from chekhov_run.runplot.figures import (
     ABORT_COLOUR,
     DPI,
@@ -138,6 +138,16 @@ def test_a_biped_abort_is_marked_at_its_time_on_the_timeline(
     # The page shows the abort and its message.
     text = page.read_text()
     assert "ABORTED" in text and "abort at 0.670 s" in text
+
+
+def test_a_plan_without_channels_draws_its_timeline_with_the_worlds_event(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    log = run_logged(compiled_plans.artifact("contingent-wait"), tmp_path / "cw.h5")
+    page = plot_run(log, tmp_path / "plot")
+    assert {p.name for p in page.parent.glob("*.png")} == {"timeline.png", "margins.png"}
+    rows = {r.name: r for r in event_rows(read_run(log))}
+    assert rows["ball_arrives"].contingent and rows["ball_arrives"].time == pytest.approx(2.0)
 
 
 def test_the_page_links_its_figures_relatively(ideal_log: Path, tmp_path: Path) -> None:

@@ -226,6 +226,10 @@ def draw_margins(run: RunData) -> Figure:
     """Draw each channel's section margin over time [mm], zero marked."""
     trace = run.trace
     m = len(trace.systems)
+    if m == 0:  # a timing-only plan: no channel, no margin
+        fig = plt.figure(figsize=(9.0, 1.5), dpi=DPI)
+        fig.text(0.5, 0.5, "no channels: the plan has no activities", ha="center")
+        return fig
     fig, axes = plt.subplots(
         m, 1, figsize=(9.0, 1.0 + 1.6 * m), dpi=DPI, sharex=True, squeeze=False
     )
