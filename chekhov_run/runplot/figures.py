@@ -193,10 +193,11 @@ def draw_timeline(run: RunData) -> Figure:
                 capsize=3,
             )
             ax.annotate(
-                f"predicted at {p['made']:.2f} s",
+                f"predicted {p['predicted']:.2f} ± {p['accuracy'] * 1e3:g} ms at {p['made']:.2f} s",
                 (p["predicted"], i - 0.3),
-                xytext=(5, -8),
+                xytext=(-8, -3),
                 textcoords="offset points",
+                ha="right",
                 fontsize=6,
                 color="#2ca02c",
             )
