@@ -206,3 +206,29 @@ def test_chromium_shows_the_page_with_its_figures(biped_log: Path, tmp_path: Pat
     # The first figure (the phase plane) is on screen: its trajectory's red, its viridis fill.
     assert np.count_nonzero(near(image, TRAJECTORY_COLOUR)) > 100
     assert not math.isclose(float(image.mean()), 1.0, abs_tol=0.01)
+
+
+@pytest.mark.slow  # the paper's ten-step walk on the biped to its abort: ~10 s
+def test_the_4_n_s_pushed_walk_is_drawn_with_its_abort_on_the_swing_foot(
+    constant_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    # The push tests/test_recovery.py uses: 4 N·s at 3.1 s aborts at touchdown_3 (3.40 s).
+    artifact = constant_plans.artifact("walk-10-steps-paper")
+    log = run_logged(artifact, tmp_path / "walk.h5", "--plant", "biped", "--push", "cm_y:3.1:0:0.1")
+    page = plot_run(log, tmp_path / "plot")
+    run = read_run(log)
+    abort = run.report["abort"]
+    assert abort["time"] == pytest.approx(3.40) and abort["event"] == "touchdown_3"
+    system = run.qcp.activities[abort["activity"]].system
+    assert (page.parent / f"phase_{system}.png").is_file()
+    phase = phase_data(run, system)
+    assert phase.abort is not None and phase.abort[0] == pytest.approx(3.40)
+    others = [s for s in run.trace.systems if s != system]
+    assert all(phase_data(run, s).abort is None for s in others)
+    # On every channel the sections drawn are those the log measured: inside where it says so.
+    for s in run.trace.systems:
+        shown = phase_data(run, s).sections
+        assert shown
+        for section in shown:
+            inside = margin(*halfplanes(section.polygon), section.state)
+            assert inside == pytest.approx(section.margin, abs=1e-9)
