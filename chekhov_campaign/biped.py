@@ -42,9 +42,11 @@ import numpy as np
 
 from chekhov_campaign.fixed import FixedSchedule, execute_fixed_schedule, fixed_schedule
 from chekhov_campaign.judge import Outcome, judge, outcome_of_report
+from chekhov_campaign.traces import TraceKeeping
 from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.dispatch.disturbances import StateJump
+from chekhov_run.dispatch.records import RunReport
 from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.plants.base import Plant
 from chekhov_run.wiring import (
@@ -363,6 +365,7 @@ def run_biped_trial(
     impulses: Sequence[float],
     executors: Sequence[str],
     on_abort: str = "stand",
+    traces: TraceKeeping | None = None,
 ) -> list[BipedRunResult]:
     """Run one trial in every bin with every executor on every artifact.
 
@@ -373,6 +376,7 @@ def run_biped_trial(
         impulses: the bins [N·s].
         executors: which of :data:`BIPED_EXECUTORS`.
         on_abort: ``stand`` or ``none`` (:func:`~chekhov_run.wiring.finish_run`).
+        traces: which runs' traces to keep, and where (:mod:`.traces`; None: none).
 
     Returns:
         The results in (bin, artifact, executor) order.
@@ -383,7 +387,8 @@ def run_biped_trial(
     for impulse in impulses:
         for qcp, reference in zip(artifacts, references, strict=True):
             for executor in executors:
-                out.append(_run(qcp, reference, trial, float(impulse), when, executor, on_abort))
+                run = _run(qcp, reference, trial, float(impulse), when, executor, on_abort, traces)
+                out.append(run)
     return out
 
 
@@ -395,6 +400,7 @@ def _run(
     when: float,
     executor: str,
     on_abort: str,
+    traces: TraceKeeping | None = None,
 ) -> BipedRunResult:
     """One executor's run under one push, judged (the CLI's sequence for the dispatchers)."""
     plant, origin = build_biped(qcp, trial.model_error)
@@ -404,14 +410,22 @@ def _run(
     jumps = heading_jumps(impulse, trial.heading, when, plant.index.mass)
     schedule_biped_pushes(plant, jumps)
     retimings = 0
+    ran: list[Dispatcher] = []
+    report: RunReport | None = None
     if executor == "fixed":
         outcome = execute_fixed_schedule(
-            qcp, plant, reference.schedule, config=default_config("biped"), origin=origin
+            qcp,
+            plant,
+            reference.schedule,
+            config=default_config("biped"),
+            origin=origin,
+            ran=ran.append,
         )
         fall = plant.fall_time
         lead = math.nan
     else:
         dispatcher = Dispatcher(qcp, plant, executor_config(executor), origin=origin)
+        ran.append(dispatcher)
         dispatcher.disturbances.extend(jumps)
         report = finish_run(dispatcher.run(), plant, on_abort)  # type: ignore[arg-type]
         outcome = outcome_of_report(executor, report)
@@ -419,6 +433,8 @@ def _run(
         lead = math.nan if report.abort_lead is None else report.abort_lead
         retimings = len(report.retimings)
     verdict, reason = classify(qcp, outcome, fall)
+    if traces is not None:  # the table's key: run, impulse, tubes, executor
+        traces.save((trial.index, impulse, qcp.tube_kind, executor), verdict, ran[0], report)
     return BipedRunResult(
         trial=trial.index,
         impulse=impulse,
@@ -445,10 +461,11 @@ def run_biped_batch(
     impulses: Sequence[float],
     executors: Sequence[str],
     on_abort: str = "stand",
+    traces: TraceKeeping | None = None,
 ) -> list[BipedRunResult]:
     """Run a batch of trials one after another (:func:`run_biped_trial` each)."""
     return [
         r
         for t in batch
-        for r in run_biped_trial(artifacts, references, t, impulses, executors, on_abort)
+        for r in run_biped_trial(artifacts, references, t, impulses, executors, on_abort, traces)
     ]

@@ -61,6 +61,14 @@ class OnAbort(StrEnum):
     none = "none"
 
 
+class KeepTraces(StrEnum):
+    """Whose traces a campaign keeps (:mod:`chekhov_campaign.traces`)."""
+
+    failures = "failures"
+    all = "all"
+    none = "none"
+
+
 class Mode(StrEnum):
     """The three campaigns of the command."""
 
@@ -105,6 +113,7 @@ class CommandLine:
         outside_runs: the kick's trials outside the window.
         workers: local processes.
         dask: a Dask scheduler's address, or ``local:N``.
+        keep_traces: whose traces to keep: ``failures``, ``all`` or ``none``.
     """
 
     artifacts: tuple[Path, ...]
@@ -121,6 +130,7 @@ class CommandLine:
     outside_runs: int | None = None
     workers: int = 1
     dask: str | None = None
+    keep_traces: str = "failures"
 
 
 def mode_of(plant: CampaignPlant, ball: bool) -> Mode:
@@ -295,7 +305,12 @@ def run_campaign(line: CommandLine, spec: Spec) -> None:
                 typer.echo(f"dask dashboard: {dashboard}")
             with progress_bar(sys.stderr.isatty()) as progress:
                 stored = run_stored_campaign(
-                    campaign, line.out, backend, say=typer.echo, progress=progress
+                    campaign,
+                    line.out,
+                    backend,
+                    say=typer.echo,
+                    progress=progress,
+                    keep_traces=line.keep_traces,
                 )
     except (ChekhovRunError, OSError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
@@ -306,6 +321,8 @@ def run_campaign(line: CommandLine, spec: Spec) -> None:
         f"{stored.ran} {campaign.unit} run, {stored.skipped} skipped (already on disk); "
         f"runs: {stored.runs_path}, summary: {stored.summary_path}{plot}"
     )
+    if stored.report_path is not None:
+        typer.echo(f"report: {stored.report_path}")
 
 
 def _given(ctx: typer.Context, name: str) -> bool:
@@ -336,8 +353,9 @@ def campaign_command(
         typer.Option(
             "--out",
             "-o",
-            help="Folder of runs.h5 (the runs, resumed) and summary.json (and, on the "
-            "biped, success.png: success against impulse with the capture-point bound).",
+            help="Folder of runs.h5 (the runs, resumed), summary.json, report.html (the "
+            "page of the campaign, opens from disk) and runs/<run-id>/run.h5 (kept traces); "
+            "on the biped, success.png: success against impulse with the capture-point bound.",
         ),
     ],
     plant: Annotated[
@@ -412,6 +430,14 @@ def campaign_command(
         ),
     ] = None,
     workers: Annotated[int, typer.Option(help="Local processes (without --dask).")] = 1,
+    keep_traces: Annotated[
+        KeepTraces,
+        typer.Option(
+            help="Keep the per-tick trace (the format of qcp-run run --log) of the failed "
+            "runs, of all, or of none, as DIR/runs/<run-id>/run.h5; DIR/report.html links "
+            "each failed run to it and to its plot (qcp-run plot)."
+        ),
+    ] = KeepTraces.failures,
     dask: Annotated[
         str | None,
         typer.Option(
@@ -441,6 +467,7 @@ def campaign_command(
             outside_runs=outside_runs,
             workers=workers,
             dask=dask,
+            keep_traces=keep_traces.value,
         )
         spec = spec_of(line)
     except ValueError as exc:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from enum import StrEnum
 
 from chekhov_campaign.fixed import FixedSchedule, fixed_schedule, run_fixed_schedule
@@ -68,6 +68,7 @@ def run_executor(
     start: Mapping[str, tuple[float, float]],
     jumps: Sequence[StateJump],
     schedule: FixedSchedule | None = None,
+    ran: Callable[[Dispatcher], None] | None = None,
 ) -> Outcome:
     """Run one executor from ``start`` under ``jumps`` on the ideal plant.
 
@@ -77,6 +78,7 @@ def run_executor(
         start: start state per system.
         jumps: the disturbances.
         schedule: the fixed executor's schedule (default: from the undisturbed run).
+        ran: receives the finished dispatcher (its report and trace), if given.
 
     Returns:
         The outcome.
@@ -88,9 +90,12 @@ def run_executor(
     if executor is Executor.fixed:
         if schedule is None:
             schedule = fixed_schedule(qcp, reference_run(qcp, start))
-        return run_fixed_schedule(qcp, start, schedule, jumps)
+        return run_fixed_schedule(qcp, start, schedule, jumps, ran=ran)
     dispatcher = Dispatcher(qcp, IdealPlant(start), dispatcher_config(executor))
-    return outcome_of_report(executor, dispatcher.run(before_tick=jump_schedule(jumps)))
+    report = dispatcher.run(before_tick=jump_schedule(jumps))
+    if ran is not None:
+        ran(dispatcher)
+    return outcome_of_report(executor, report)
 
 
 def as_executor(name: Executor | str) -> Executor:

@@ -8,7 +8,7 @@ dispatcher's one loop; these are the campaigns' callers of it, returning an
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 from chekhov_campaign.judge import Outcome
 from chekhov_run.dispatch.config import PRESETS, DispatchConfig
@@ -29,6 +29,7 @@ def run_fixed_schedule(
     jumps: Sequence[StateJump] = (),
     *,
     config: DispatchConfig = PRESETS["greedy"],
+    ran: Callable[[Dispatcher], None] | None = None,
 ) -> Outcome:
     """Execute a plan on the ideal plant with every event at its fixed tick.
 
@@ -40,11 +41,12 @@ def run_fixed_schedule(
         schedule: the event ticks and tubes.
         jumps: disturbances, applied at the first tick at or after their time.
         config: the setpoint options (``solver``, ``aim_margin``), as the dispatcher's.
+        ran: receives the finished dispatcher (its report and trace), if given.
 
     Returns:
         The outcome (never aborted).
     """
-    return execute_fixed_schedule(qcp, IdealPlant(start), schedule, jumps, config=config)
+    return execute_fixed_schedule(qcp, IdealPlant(start), schedule, jumps, config=config, ran=ran)
 
 
 def execute_fixed_schedule(
@@ -55,6 +57,7 @@ def execute_fixed_schedule(
     *,
     config: DispatchConfig = PRESETS["greedy"],
     origin: Mapping[str, float] | None = None,
+    ran: Callable[[Dispatcher], None] | None = None,
 ) -> Outcome:
     """Execute a plan on any plant with every event at its fixed tick.
 
@@ -72,12 +75,16 @@ def execute_fixed_schedule(
         config: the setpoint options (``solver``, ``aim_margin``), as the dispatcher's.
         origin: plant position of each system's plan origin [m] (default 0), as the
             dispatcher's.
+        ran: receives the finished dispatcher (its report and trace: what a campaign
+            keeps), if given; it reads, it changes nothing.
 
     Returns:
         The outcome (never aborted; ``abort_message`` says why a run stopped early).
     """
     dispatcher = Dispatcher(qcp, plant, config, origin=origin, schedule=schedule)
     report = dispatcher.run(before_tick=jump_schedule(jumps))
+    if ran is not None:
+        ran(dispatcher)
     executor = dispatcher.executor
     assert isinstance(executor, FixedExecutor)
     return Outcome(

@@ -52,7 +52,9 @@ from chekhov_campaign.biped import (
 )
 from chekhov_campaign.fixed import FixedSchedule, execute_fixed_schedule, fixed_schedule
 from chekhov_campaign.judge import Outcome, outcome_of_report
+from chekhov_campaign.traces import TraceKeeping
 from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.records import RunReport
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.wiring import KICK_EVENT, build_ball_plant, default_config, finish_run
@@ -266,8 +268,9 @@ def _run(
     trial: KickTrial,
     executor: str,
     on_abort: str,
+    traces: TraceKeeping | None = None,
 ) -> KickRunResult:
-    """One executor's run with the trial's ball and robot, judged."""
+    """One executor's run with the trial's ball and robot, judged (its trace kept if wanted)."""
     ball = build_ball_plant(
         qcp,
         None,
@@ -278,9 +281,16 @@ def _run(
     plant, world = ball.plant, ball.world
     retimings = 0
     outcome: Outcome
+    ran: list[Dispatcher] = []
+    report: RunReport | None = None
     if executor == "fixed":
         fixed = execute_fixed_schedule(
-            qcp, plant, reference.schedule, config=default_config("biped"), origin=ball.origin
+            qcp,
+            plant,
+            reference.schedule,
+            config=default_config("biped"),
+            origin=ball.origin,
+            ran=ran.append,
         )
         # Judge what happened: the ball's crossing, not the tick the schedule wrote down.
         times = {e: t for e, t in fixed.event_times.items() if e != BALL_EVENT}
@@ -299,12 +309,15 @@ def _run(
         lead = math.nan
     else:
         dispatcher = Dispatcher(qcp, plant, executor_config(executor), origin=ball.origin)
+        ran.append(dispatcher)
         report = finish_run(dispatcher.run(), plant, on_abort)  # type: ignore[arg-type]
         outcome = outcome_of_report(executor, report)
         fall = report.fall_time
         lead = _nan(report.abort_lead)
         retimings = len(report.retimings)
     verdict, reason = classify(qcp, outcome, fall)
+    if traces is not None:  # the table's key: set, run, executor
+        traces.save((trial.set, trial.index, executor), verdict, ran[0], report)
     seen = world.report()
     return KickRunResult(
         trial=trial.index,
@@ -337,9 +350,10 @@ def run_kick_trial(
     trial: KickTrial,
     executors: Sequence[str],
     on_abort: str = "stand",
+    traces: TraceKeeping | None = None,
 ) -> list[KickRunResult]:
-    """Run one trial with every executor (in the order given)."""
-    return [_run(qcp, reference, trial, e, on_abort) for e in executors]
+    """Run one trial with every executor (in the order given; traces: :mod:`.traces`)."""
+    return [_run(qcp, reference, trial, e, on_abort, traces) for e in executors]
 
 
 def run_kick_batch(
@@ -348,9 +362,12 @@ def run_kick_batch(
     batch: Sequence[KickTrial],
     executors: Sequence[str],
     on_abort: str = "stand",
+    traces: TraceKeeping | None = None,
 ) -> list[KickRunResult]:
     """Run a batch of trials one after another (:func:`run_kick_trial` each)."""
-    return [r for t in batch for r in run_kick_trial(qcp, reference, t, executors, on_abort)]
+    return [
+        r for t in batch for r in run_kick_trial(qcp, reference, t, executors, on_abort, traces)
+    ]
 
 
 @dataclass(frozen=True)

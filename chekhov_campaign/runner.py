@@ -12,6 +12,7 @@ from chekhov_campaign.executors import EXECUTORS, reference_run, run_executor
 from chekhov_campaign.fixed import FixedSchedule, fixed_schedule
 from chekhov_campaign.judge import OUTCOMES, judge
 from chekhov_campaign.oracle import viable_after
+from chekhov_campaign.traces import TraceKeeping
 from chekhov_campaign.trials import Kind, Trial, trials
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.dispatch.disturbances import StateJump
@@ -64,6 +65,7 @@ def _run_trial(
     magnitudes: Sequence[float],
     kind: Kind,
     executors: Sequence[str],
+    traces: TraceKeeping | None = None,
 ) -> list[RunResult]:
     start = initial_states(qcp, trial.start_seed)
     schedule = fixed_schedule(qcp, reference_run(qcp, start))
@@ -76,7 +78,9 @@ def _run_trial(
         jump = timed.jump(magnitude, kind)
         viable = viable_after(qcp, start, jump)
         for executor in executors:
-            run = _judged_run(qcp, executor, start, jump, schedule, timed.index, magnitude)
+            run = _judged_run(
+                qcp, executor, start, jump, schedule, timed.index, magnitude, traces
+            )
             out.append(replace(run, viable=viable))
     return out
 
@@ -87,6 +91,7 @@ def run_batch(
     magnitudes: Sequence[float],
     kind: Kind,
     executors: Sequence[str],
+    traces: TraceKeeping | None = None,
 ) -> list[RunResult]:
     """Run a batch of trials one after another: one task of a distributed campaign.
 
@@ -96,11 +101,12 @@ def run_batch(
         magnitudes: the bins ([m/s] or [m]).
         kind: ``velocity`` or ``position``.
         executors: which executors.
+        traces: which runs' traces to keep, and where (:mod:`.traces`; None: none).
 
     Returns:
         The results in (trial, bin, executor) order, as :func:`run_campaign` orders them.
     """
-    return [r for t in batch for r in _run_trial(qcp, t, magnitudes, kind, executors)]
+    return [r for t in batch for r in _run_trial(qcp, t, magnitudes, kind, executors, traces)]
 
 
 def check_options(kind: str, executors: Sequence[str]) -> None:
@@ -124,10 +130,14 @@ def _judged_run(
     schedule: FixedSchedule,
     trial: int,
     magnitude: float,
+    traces: TraceKeeping | None = None,
 ) -> RunResult:
-    """Run one executor with one jump and judge what happened."""
-    outcome = run_executor(qcp, executor, start, [jump], schedule)
+    """Run one executor with one jump and judge what happened (its trace kept if wanted)."""
+    ran: list[Dispatcher] = []
+    outcome = run_executor(qcp, executor, start, [jump], schedule, ran=ran.append)
     verdict, reason = judge(qcp, outcome)
+    if traces is not None:
+        traces.save((trial, float(magnitude), executor), verdict, ran[0])
     return RunResult(trial, float(magnitude), executor, jump, verdict, reason, outcome.retimings)
 
 

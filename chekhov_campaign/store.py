@@ -22,6 +22,7 @@ from typing import Any, Generic, TypeVar
 from chekhov_campaign.backends import Backend, LocalBackend, batch_size
 from chekhov_campaign.campaign import Campaign, campaign_hash
 from chekhov_campaign.table import append_records, create_table, read_records
+from chekhov_campaign.traces import Keep, TraceKeeping
 from chekhov_run.exceptions import CampaignError
 from chekhov_run.io.atomic import atomic_output
 
@@ -48,6 +49,7 @@ class StoredCampaign(Generic[ResultT]):
         runs_path: the results table.
         summary_path: ``summary.json``.
         plot_path: the summary's plot, None for a campaign without one.
+        report_path: ``report.html`` (:mod:`.report`), None when not written.
     """
 
     results: tuple[ResultT, ...]
@@ -59,6 +61,7 @@ class StoredCampaign(Generic[ResultT]):
     runs_path: Path
     summary_path: Path
     plot_path: Path | None
+    report_path: Path | None = None
 
 
 def write_summary(out: Path, summary: Mapping[str, Any]) -> Path:
@@ -77,6 +80,8 @@ def run_stored_campaign(
     batch: int | None = None,
     say: Callable[[str], None] = lambda line: None,
     progress: Callable[[int, int], None] = lambda done, total: None,
+    keep_traces: Keep | str = Keep.failures,
+    report: bool = True,
 ) -> StoredCampaign[ResultT]:
     """Run a campaign into ``out``, resuming from the trials already in ``out/runs.h5``.
 
@@ -91,9 +96,13 @@ def run_stored_campaign(
         batch: trials per task (default: the campaign's).
         say: receives one-line status messages (resumed trials, tasks).
         progress: receives ``(trials done, trials)`` after each task written.
+        keep_traces: whose traces the runs of this call keep as ``out/runs/<run-id>/run.h5``
+            (:mod:`.traces`): ``failures`` (default), ``all`` or ``none``. Trials
+            resumed from disk are not run again, so they keep none.
+        report: write ``out/report.html`` (:mod:`.report`) after the summary.
 
     Returns:
-        The campaign, read back from disk; ``summary.json`` (and the plot) written.
+        The campaign, read back from disk; ``summary.json`` (the plot, the report) written.
 
     Raises:
         ValueError: bad options (the spec's ``check``), or a plan the campaign cannot run.
@@ -102,6 +111,8 @@ def run_stored_campaign(
         OSError: ``out`` cannot be written.
     """
     campaign.spec.check()
+    keep = Keep(keep_traces)
+    traces = None if keep is Keep.none else TraceKeeping(str(out.resolve()), keep.value)
     drawn = campaign.trials()
     name = campaign_hash(campaign)
     backend = backend or LocalBackend()
@@ -135,10 +146,12 @@ def run_stored_campaign(
         size = batch or campaign.task_size or 0
         if not size:  # time the first trial here
             start = time.perf_counter()
-            write(function(*shared, *campaign.task(todo[:1])))
+            write(function(*shared, *campaign.task(todo[:1]), traces))
             todo = todo[1:]
             size = batch_size(time.perf_counter() - start, len(todo), backend.workers)
-        tasks = [campaign.task(todo[i : i + size]) for i in range(0, len(todo), size)]
+        tasks = [
+            (*campaign.task(todo[i : i + size]), traces) for i in range(0, len(todo), size)
+        ]
         if tasks:
             say(
                 f"{len(todo)} {campaign.unit} × {campaign.rows_per_trial} ({campaign.row_axes}) "
@@ -158,6 +171,11 @@ def run_stored_campaign(
     summary = campaign.summary(results, name)
     summary_path = write_summary(out, summary)
     plot_path = campaign.plot(summary, out)
+    report_path = None
+    if report:
+        from chekhov_campaign.report import write_campaign_report
+
+        report_path = write_campaign_report(campaign, out, summary, results, plot_path, say)
     return StoredCampaign(
         results=results,
         summary=summary,
@@ -168,6 +186,7 @@ def run_stored_campaign(
         runs_path=path,
         summary_path=summary_path,
         plot_path=plot_path,
+        report_path=report_path,
     )
 
 
