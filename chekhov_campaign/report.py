@@ -217,7 +217,7 @@ def _failed_rows(
     if not failed:
         return "<p>No run failed.</p>", 0
     table = (
-        f'<table class="failures"><thead><tr><th>run</th>{head}<th>outcome</th><th>reason</th>'
+        f'<table class="failures"><thead><tr><th>run id</th>{head}<th>outcome</th><th>reason</th>'
         f"<th>abort lead (fall − abort)</th><th>trace</th><th>plot</th></tr></thead>"
         f"<tbody>{''.join(body)}</tbody></table>"
     )
@@ -251,7 +251,8 @@ def write_campaign_report(
     parts = [
         f"<h1>Campaign {escape(str(summary['campaign'])[:12])}: {escape(str(summary['plan']))}"
         f" on the {escape(campaign.plant)} plant</h1>",
-        f"<p>{len(results)} runs, seed {summary['seed']}; the full numbers: "
+        f"<p>{len(results)} runs (--runs {summary['runs']}, seed {summary['seed']}); "
+        "the full numbers: "
         '<a href="summary.json">summary.json</a>, the rows: <a href="runs.h5">runs.h5</a>.</p>',
     ]
     if figure is not None:

@@ -78,9 +78,7 @@ def _run_trial(
         jump = timed.jump(magnitude, kind)
         viable = viable_after(qcp, start, jump)
         for executor in executors:
-            run = _judged_run(
-                qcp, executor, start, jump, schedule, timed.index, magnitude, traces
-            )
+            run = _judged_run(qcp, executor, start, jump, schedule, timed.index, magnitude, traces)
             out.append(replace(run, viable=viable))
     return out
 

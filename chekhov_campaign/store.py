@@ -149,9 +149,7 @@ def run_stored_campaign(
             write(function(*shared, *campaign.task(todo[:1]), traces))
             todo = todo[1:]
             size = batch_size(time.perf_counter() - start, len(todo), backend.workers)
-        tasks = [
-            (*campaign.task(todo[i : i + size]), traces) for i in range(0, len(todo), size)
-        ]
+        tasks = [(*campaign.task(todo[i : i + size]), traces) for i in range(0, len(todo), size)]
         if tasks:
             say(
                 f"{len(todo)} {campaign.unit} × {campaign.rows_per_trial} ({campaign.row_axes}) "

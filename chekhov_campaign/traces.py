@@ -39,7 +39,7 @@ class Keep(StrEnum):
 
 
 def _part(value: Any) -> str:
-    """One key value in a run id: ints 4 digits, floats ``%g``, text with ``[^\\w.]`` as ``_``."""
+    """One key value in a run id: ints 4 digits, floats ``%g``, text with ``_`` for ``/``, etc."""
     if isinstance(value, bytes):
         value = value.decode()
     if isinstance(value, bool):
@@ -104,4 +104,3 @@ class TraceKeeping:
             dispatcher.report() if report is None else report,
             dispatcher.trace(),
         )
-
