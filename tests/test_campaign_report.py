@@ -43,7 +43,9 @@ class Page(HTMLParser):
         self.failed: list[str] = []
         self.links: list[str] = []
         self.images: list[str] = []
+        self.shown: list[tuple[str, Any, str]] = []  # (field, value, the text shown)
         self._row: dict[str, Any] | None = None
+        self._td: tuple[str, Any] | None = None
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         a = dict(attrs)
@@ -56,10 +58,16 @@ class Page(HTMLParser):
                 self.failed.append(a["data-run"] or "")
         elif tag == "td" and self._row is not None and "data-field" in a:
             self._row[a["data-field"] or ""] = json.loads(a["data-value"] or "null")
+            self._td = (a["data-field"] or "", self._row[a["data-field"] or ""])
         elif tag == "a":
             self.links.append(a["href"] or "")
         elif tag == "img":
             self.images.append(a["src"] or "")
+
+    def handle_data(self, data: str) -> None:
+        if self._td is not None:
+            self.shown.append((*self._td, data))
+            self._td = None
 
     def handle_endtag(self, tag: str) -> None:
         if tag == "tr" and self._row:
@@ -103,6 +111,16 @@ def check_report(out: Path, schema: Any, plots: tuple[str, ...]) -> Page:
     summary = json.loads((out / SUMMARY_FILE).read_text())
     page = read_page(out / REPORT_FILE)
     assert page.cells["summary"] == [flat(c) for c in summary["cells"]]
+    # What a person reads: the counts as they are, the success and its interval in %.
+    pct = "{:.1f} %".format
+    for field, value, text in page.shown:
+        if field == "n" or field.startswith("counts."):
+            assert text == str(value)
+        elif field == "success" and value is not None:
+            assert text == pct(100 * value)
+        elif field == "success_interval" and None not in value:
+            assert text == f"[{pct(100 * value[0])}, {pct(100 * value[1])}]"
+    assert {f for f, _, _ in page.shown} >= {"n", "success", "success_interval"}
     records = read_records(out / "runs.h5", summary["campaign"], schema)
     failed = [run_id([r[k] for k in schema.key]) for r in records if r["outcome"] != "success"]
     assert failed, "the campaign was chosen to fail some runs"
