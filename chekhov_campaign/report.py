@@ -57,7 +57,7 @@ table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }
 th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: right; }
 th { background: #eee; }
 td.text { text-align: left; }
-img.figure { max-width: 100%; border: 1px solid #ccc; }
+img.figure { max-width: min(100%, 720px); border: 1px solid #ccc; }
 pre { font-size: 0.8em; background: #f6f6f6; padding: 0.5em; }
 """
 
@@ -260,6 +260,9 @@ def write_campaign_report(
         parts.append(f'<p><img class="figure" src="{escape(str(rel))}" alt="success"></p>')
     parts.append("<h2>Summary (success with its Wilson 95 % interval)</h2>")
     parts.append(_table(summary["cells"], "per executor and bin", "summary"))
+    failed, count = _failed_rows(campaign, out, results, say)
+    parts.append(f"<h2>Failed runs ({count})</h2>")
+    parts.append(failed)
     if "fifty" in summary and len(summary.get("impulses", ())) > 1:
         parts.append("<h2>Impulse [N·s] where success falls to 50 %, per heading</h2>")
         parts.append(_table(summary["fifty"], "0° forward, 90° left; bound: = > <", "fifty"))
@@ -269,9 +272,6 @@ def write_campaign_report(
     if "viable_share" in summary:
         parts.append("<h2>Viability right after the jump</h2>")
         parts.append(_table(summary["viable_share"], "share of trials still viable", "viable"))
-    failed, count = _failed_rows(campaign, out, results, say)
-    parts.append(f"<h2>Failed runs ({count})</h2>")
-    parts.append(failed)
     parts.append(f"<h2>The printed table</h2><pre>{escape(str(summary['table']))}</pre>")
     page = (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
