@@ -32,7 +32,7 @@ __all__ = ["IDEAL_PLOT_FILE", "PLOTS", "PLOT_MODULE", "REPORT_FILE", "write_camp
 REPORT_FILE = "report.html"
 IDEAL_PLOT_FILE = "success.png"  # the ideal plant's figure, drawn by the report
 #: The run plot: ``plot_run(log_path, out_dir) -> index.html`` (``qcp-run plot``).
-PLOT_MODULE = "chekhov_run.plot"
+PLOT_MODULE = "chekhov_run.runplot"
 #: The failed runs whose plots the report draws (the first ones, in the table's order).
 PLOTS = 10
 #: The fields that are shares in [0, 1]: shown as percentages.

@@ -6,6 +6,7 @@ where Debian's Chromium is installed, opened from disk headless and its screensh
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 import subprocess
@@ -20,7 +21,7 @@ import pytest
 from typer.testing import CliRunner
 
 from chekhov_campaign.ideal import IDEAL, IdealCampaign, IdealSpec
-from chekhov_campaign.report import REPORT_FILE
+from chekhov_campaign.report import PLOT_MODULE, PLOTS, REPORT_FILE
 from chekhov_campaign.store import SUMMARY_FILE, run_stored_campaign
 from chekhov_campaign.table import read_records
 from chekhov_campaign.traces import TRACE_FILE, run_id
@@ -123,11 +124,15 @@ def check_report(out: Path, schema: Any, plots: tuple[str, ...]) -> Page:
     assert {f for f, _, _ in page.shown} >= {"n", "success", "success_interval"}
     records = read_records(out / "runs.h5", summary["campaign"], schema)
     failed = [run_id([r[k] for k in schema.key]) for r in records if r["outcome"] != "success"]
-    assert failed, "the campaign was chosen to fail some runs"
+    assert 0 < len(failed) <= PLOTS, "the campaign was chosen to fail a few runs"
     assert sorted(page.failed) == sorted(failed)
+    drawn = importlib.util.find_spec(PLOT_MODULE) is not None  # the run plot, when installed
     for name in failed:
         link = f"runs/{name}/{TRACE_FILE}"
         assert link in page.links
+        if drawn:  # the report drew the first failures' plots and links them
+            assert f"runs/{name}/index.html" in page.links
+            assert (out / "runs" / name / "index.html").exists()
         report, trace = read_log(out / link)
         assert report["plan_name"] == summary["plan"] and len(trace.time) > 1
     kept = sorted(p.parent.name for p in (out / "runs").glob(f"*/{TRACE_FILE}"))
