@@ -116,7 +116,11 @@ class Campaign(Protocol[TrialT, ResultT]):
     def prepare(
         self, say: Callable[[str], None]
     ) -> tuple[Callable[..., list[ResultT]], tuple[Any, ...]]:
-        """Return the run function and its shared arguments (reference runs made here)."""
+        """Return the run function and its shared arguments (reference runs made here).
+
+        The store calls it as ``function(*shared, *task(batch), traces)``: its last
+        argument is a :class:`~.traces.TraceKeeping` or None (which traces to keep).
+        """
         ...
 
     def task(self, batch: Sequence[TrialT]) -> tuple[Any, ...]:
