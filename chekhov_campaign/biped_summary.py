@@ -25,7 +25,7 @@ from chekhov_campaign.biped import (
     BipedRunResult,
     BipedSpec,
 )
-from chekhov_campaign.runner import wilson_interval
+from chekhov_campaign.runner import json_number, wilson_interval
 from chekhov_run.io.artifact import QualitativeControlPlan
 
 if TYPE_CHECKING:
@@ -116,11 +116,6 @@ def capture_bound(offset: float = 0.0) -> CaptureBound:
     )
 
 
-def _finite(value: float) -> float | None:
-    """JSON has no NaN: unknown is null."""
-    return value if math.isfinite(value) else None
-
-
 def label(executor: str, tubes: str) -> str:
     """Name an executor on a tube kind: ``retiming/stepwise``."""
     return f"{executor}/{tubes}"
@@ -152,8 +147,8 @@ def cell_rates(rows: Sequence[BipedRunResult], events: int = 0) -> dict[str, Any
     return {
         "n": n,
         "counts": counts,
-        "success": _finite(ok / n) if n else None,
-        "success_interval": [_finite(lo), _finite(hi)],
+        "success": json_number(ok / n) if n else None,
+        "success_interval": [json_number(lo), json_number(hi)],
         "failures": failures,
         "aborted_in_time": len(in_time),
         "aborted_in_time_share": len(in_time) / failures if failures else None,

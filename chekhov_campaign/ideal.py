@@ -23,7 +23,13 @@ import numpy as np
 
 from chekhov_campaign.executors import EXECUTORS
 from chekhov_campaign.judge import OUTCOMES
-from chekhov_campaign.runner import CampaignResult, RunResult, check_options, run_batch
+from chekhov_campaign.runner import (
+    CampaignResult,
+    RunResult,
+    check_options,
+    json_number,
+    run_batch,
+)
 from chekhov_campaign.table import TEXT, Schema
 from chekhov_campaign.trials import Kind, Trial, trials
 from chekhov_run.dispatch.disturbances import StateJump
@@ -210,11 +216,6 @@ def campaign_result(
     )
 
 
-def _finite(value: float) -> float | None:
-    """JSON has no NaN: unknown is null."""
-    return value if math.isfinite(value) else None
-
-
 def campaign_summary(
     qcp: QualitativeControlPlan, result: CampaignResult, campaign: str
 ) -> dict[str, Any]:
@@ -242,11 +243,11 @@ def campaign_summary(
                     "bin": m,
                     "n": rates.n,
                     "counts": {o: sum(r.outcome == o for r in rows) for o in OUTCOMES},
-                    "success": _finite(rates.success),
-                    "clean_abort": _finite(rates.clean_abort),
-                    "silent_failure": _finite(rates.silent_failure),
-                    "retimed": _finite(rates.retimed),
-                    "success_interval": [_finite(lo), _finite(hi)],
+                    "success": json_number(rates.success),
+                    "clean_abort": json_number(rates.clean_abort),
+                    "silent_failure": json_number(rates.silent_failure),
+                    "retimed": json_number(rates.retimed),
+                    "success_interval": [json_number(lo), json_number(hi)],
                 }
             )
     return {
@@ -261,7 +262,7 @@ def campaign_summary(
         "executors": list(result.executors),
         "cells": cells,
         "viable_share": [
-            {"bin": m, "share": _finite(result.viable_share(m))} for m in result.magnitudes
+            {"bin": m, "share": json_number(result.viable_share(m))} for m in result.magnitudes
         ],
         "table": result.table(),
     }

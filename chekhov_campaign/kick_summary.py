@@ -18,15 +18,10 @@ from typing import Any
 
 from chekhov_campaign.biped import BIPED_OUTCOMES, SILENT
 from chekhov_campaign.kick import SETS, KickRunResult, KickSpec, arrival_window
-from chekhov_campaign.runner import wilson_interval
+from chekhov_campaign.runner import json_number, wilson_interval
 from chekhov_run.io.artifact import QualitativeControlPlan
 
 __all__ = ["arrival_bins", "kick_cell", "kick_figure", "kick_summary", "kick_table", "plot_kick"]
-
-
-def _finite(value: float) -> float | None:
-    """JSON has no NaN: unknown is null."""
-    return value if math.isfinite(value) else None
 
 
 def arrival_bins(window: tuple[float, float], bins: int, margin: float) -> list[dict[str, Any]]:
@@ -70,7 +65,7 @@ def _rate(k: int, n: int) -> dict[str, Any]:
     return {
         "count": k,
         "rate": k / n if n else None,
-        "interval": [_finite(lo), _finite(hi)],
+        "interval": [json_number(lo), json_number(hi)],
     }
 
 

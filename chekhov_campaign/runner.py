@@ -204,6 +204,11 @@ def _worker_trial(
     return _run_trial(qcp, *args)
 
 
+def json_number(value: float) -> float | None:
+    """Return ``value``, or None when it is not finite (JSON has no NaN: unknown is null)."""
+    return value if math.isfinite(value) else None
+
+
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     """Return the Wilson score interval of a success rate (95 % by default).
 

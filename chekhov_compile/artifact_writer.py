@@ -13,8 +13,7 @@ import h5py
 import numpy as np
 
 from chekhov_compile.exceptions import ArtifactWriteError
-from chekhov_compile.plan.loading import parse_plan
-from chekhov_compile.provenance import options_json, plan_model_sha256
+from chekhov_compile.provenance import options_json
 from chekhov_compile.stn import seconds_to_ticks
 from chekhov_run.io import layout
 from chekhov_run.io.atomic import atomic_output
@@ -111,7 +110,7 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     f.attrs[layout.ATTR_COMPILER] = COMPILER_NAME
     f.attrs[layout.ATTR_TUBE_METHOD] = compiled.method
     f.attrs[layout.ATTR_TUBE_KIND] = compiled.tube_kind
-    f.attrs[layout.ATTR_PLAN_MODEL_SHA256] = plan_model_sha256(parse_plan(compiled.plan_text).plan)
+    f.attrs[layout.ATTR_PLAN_MODEL_SHA256] = compiled.plan_model_sha256
     f.attrs[layout.ATTR_COMPILE_OPTIONS] = options_json(compiled.method, compiled.tube_kind)
 
     # The one scalar dataset: variable-length text, covered by plan_sha256.

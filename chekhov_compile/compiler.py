@@ -20,6 +20,7 @@ from chekhov_compile.flowtubes.tubes import (
     dynamics_constraints,
 )
 from chekhov_compile.plan import PlanDocument, load_plan
+from chekhov_compile.provenance import plan_model_sha256
 from chekhov_compile.temporal import (
     TICKS_PER_SECOND,
     TemporalConstraint,
@@ -36,6 +37,8 @@ class CompiledPlan:
         plan_name: the plan's ``name``.
         control_period: dispatcher tick Δ [s].
         plan_text: the source YAML text.
+        plan_model_sha256: the normalised plan's hash
+            (:func:`chekhov_compile.provenance.plan_model_sha256`), for ``check --plan``.
         ticks_per_second: resolution of the temporal arithmetic [1/s].
         network: the compiled temporal network (APSP, rigid components, dispatchable
             graph), with the dynamics' duration constraints included.
@@ -51,6 +54,7 @@ class CompiledPlan:
     plan_name: str
     control_period: float
     plan_text: str
+    plan_model_sha256: str
     ticks_per_second: int
     network: TemporalNetwork
     plan_network: TemporalNetwork
@@ -170,6 +174,7 @@ def compile_document(
         plan_name=plan.name,
         control_period=float(plan.control_period),
         plan_text=document.text,
+        plan_model_sha256=plan_model_sha256(plan),
         ticks_per_second=TICKS_PER_SECOND,
         network=network,
         plan_network=plan_network,

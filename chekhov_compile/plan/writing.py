@@ -18,7 +18,6 @@ Comments are not part of a plan: :class:`Comments` holds them by field path, and
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -26,6 +25,7 @@ from typing import Any, Generic, TypeVar
 
 from chekhov_compile.exceptions import YamlLoadError
 from chekhov_compile.plan.models import Activity, Constraint, Plan, System
+from chekhov_compile.plan.text import show
 from chekhov_compile.plan.yaml_source import Loc, load_yaml
 
 __all__ = ["Comments", "CommentedPlan", "Noted", "commented_plan", "plan_yaml"]
@@ -255,19 +255,9 @@ def _flow(value: Any) -> str:
 
 
 def _number(value: Any) -> str:
-    """Return a boolean, None, an int or a float as YAML reads it back."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return ".nan"
-        if math.isinf(value):
-            return ".inf" if value > 0 else "-.inf"
-        return repr(value)
+    """Return a boolean, None, an int or a float as YAML reads it back (:func:`.text.show`)."""
+    if value is None or isinstance(value, bool | int | float):
+        return show(value)
     raise TypeError(f"a plan holds no {type(value).__name__}: {value!r}")
 
 
