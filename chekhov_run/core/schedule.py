@@ -12,10 +12,20 @@ rigid component happen at or after its leader (its earliest member); a member
 simultaneous with the leader (0 edges both ways) follows the lower index, the leader. On a minimal
 dispatchable graph, executing enabled events inside their windows, in time order, never
 violates a constraint of the plan.
+
+**Per-event cost, not per-plan.** A tick asks which events are enabled, whether any is
+overdue and whether all have happened; none of these scans the plan. The events whose
+predecessors have all happened (*ready*) wait in a heap keyed by ``lb`` until a query's
+``now`` reaches it, then in a small set; upper bounds sit in a heap for :meth:`deadline`;
+a count says how many events are still to come. ``lb`` and ``ub`` change only on
+:meth:`EventWindows.execute`, along the executed event's own edges, so every structure is
+kept up to date there (stale heap entries are dropped when they surface). Results are
+those of a scan over every event, in the same (index) order.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Iterable
 
@@ -48,12 +58,17 @@ class EventWindows:
         "_followers",
         "_in",
         "_lb",
+        "_left",
         "_out",
         "_pending",
+        "_reached",
+        "_ready",
         "_time",
         "_ub",
+        "_upper",
         "_waits_for",
         "tolerance",
+        "visits",
     )
 
     def __init__(
@@ -92,6 +107,17 @@ class EventWindows:
             for j in before:
                 self._followers[j].append(i)
         self._pending = [len(before) for before in self._waits_for]
+        self._left = n_events  # events not yet executed
+        # Ready events (not executed, every event they follow executed) whose lb no query
+        # has reached yet, as (lb, i), with stale entries; the others in _reached.
+        self._ready: list[tuple[float, int]] = [
+            (-INF, i) for i, count in enumerate(self._pending) if count == 0
+        ]
+        self._reached: set[int] = set()
+        # (ub, i) of every finite upper bound set so far, with stale entries.
+        self._upper: list[tuple[float, int]] = []
+        #: Events looked at by the per-tick queries (a work counter for tests and benches).
+        self.visits = 0
         if start_event is not None:
             self.execute(start_event, start_time)
 
@@ -137,18 +163,49 @@ class EventWindows:
         )
 
     def enabled_events(self, now: float) -> list[int]:
-        """Return every event enabled at ``now`` [s], in index order."""
-        return [i for i in range(len(self._lb)) if self.enabled(i, now)]
+        """Return every event enabled at ``now`` [s], in index order.
+
+        The ready events whose ``lb`` ``now`` reaches leave the heap for the reached set;
+        the reached ones still enabled at ``now`` are returned (``now`` may go back).
+        """
+        ready, lower, tol = self._ready, self._lb, self.tolerance
+        while ready and now >= ready[0][0] - tol:
+            lb, i = heapq.heappop(ready)
+            self.visits += 1
+            if self._time[i] is None and lb == lower[i]:
+                self._reached.add(i)
+        self.visits += len(self._reached)
+        return sorted(i for i in self._reached if now >= lower[i] - tol)
+
+    @property
+    def n_pending(self) -> int:
+        """How many events have not happened yet."""
+        return self._left
 
     def pending_events(self) -> list[int]:
-        """Return the events that have not happened yet, in index order."""
+        """Return the events that have not happened yet, in index order (a scan: O(n))."""
         return [i for i, t in enumerate(self._time) if t is None]
 
     def deadline(self) -> float:
         """Return the earliest upper bound among events not yet executed [s] (inf if none)."""
-        return min(
-            (ub for ub, t in zip(self._ub, self._time, strict=True) if t is None), default=INF
-        )
+        upper = self._upper
+        while upper and (
+            self._time[upper[0][1]] is not None or upper[0][0] != self._ub[upper[0][1]]
+        ):
+            heapq.heappop(upper)
+            self.visits += 1
+        self.visits += 1
+        return upper[0][0] if upper else INF
+
+    def first_overdue(self, now: float, slack: float) -> int | None:
+        """Return the lowest-index event not executed with ``now > ub + slack``, or None.
+
+        No scan unless one is overdue: ``now > deadline + slack`` first (the run then
+        aborts, so the scan happens once).
+        """
+        if not now > self.deadline() + slack:
+            return None
+        return next(i for i in self.pending_events() if now > self._ub[i] + slack)
 
     def execute(self, i: int, t: float) -> None:
         """Record that event ``i`` happened at ``t`` [s] and propagate along its edges.
@@ -178,15 +235,23 @@ class EventWindows:
                 f"its window is [{lb:.6f}, {ub:.6f}] s"
             )
         self._time[i] = t
+        self._left -= 1
+        self._reached.discard(i)
         # Local propagation only: on a dispatchable graph it is as tight as a full pass.
-        upper = self._ub
+        upper, times, pending = self._ub, self._time, self._pending
         for y, w in self._out[i]:
             if t + w < upper[y]:
                 upper[y] = t + w
+                if times[y] is None:
+                    heapq.heappush(self._upper, (t + w, y))
         lower = self._lb
         for y, w in self._in[i]:
             if t - w > lower[y]:
                 lower[y] = t - w
-        pending = self._pending
+                if times[y] is None and pending[y] == 0:  # ready: wait for the new lb
+                    self._reached.discard(y)
+                    heapq.heappush(self._ready, (t - w, y))
         for y in self._followers[i]:
             pending[y] -= 1
+            if pending[y] == 0 and times[y] is None:
+                heapq.heappush(self._ready, (lower[y], y))

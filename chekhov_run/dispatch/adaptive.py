@@ -100,7 +100,7 @@ class AdaptiveExecutor:
             take_in(plan, self.config, state, self.view, states)
         if state.running:
             self._transitions(states)
-        if state.running and not state.windows.pending_events():
+        if state.running and not state.windows.n_pending:
             state.status = "succeeded"
         if state.running:
             self._monitor(states)
@@ -129,24 +129,22 @@ class AdaptiveExecutor:
                 break
         if not state.running:
             return
-        for i in windows.pending_events():
-            lb, ub = windows.window(i)
-            if state.contingency is not None and state.contingency.is_contingent(i):
-                continue  # the world's: overdue is ContingentWindows.overdue's to say
-            if now > ub + 1e-9:
-                event = plan.qcp.events[i]
-                waits = [
-                    plan.qcp.events[j] for j in windows.waits_for(i) if not windows.is_executed(j)
-                ]
-                state.stop(
-                    "",
-                    event,
-                    None,
-                    math.nan,
-                    f"event {event} is overdue: its window ends at {ub:g} s and it "
-                    f"still waits for {', '.join(waits) or 'nothing'}",
-                )
-                return
+        # The world's events are left out: overdue is ContingentWindows.overdue's to say.
+        late = windows.first_overdue(now, 1e-9)
+        if late is not None:
+            event = plan.qcp.events[late]
+            ub = windows.window(late)[1]
+            waits = [
+                plan.qcp.events[j] for j in windows.waits_for(late) if not windows.is_executed(j)
+            ]
+            state.stop(
+                "",
+                event,
+                None,
+                math.nan,
+                f"event {event} is overdue: its window ends at {ub:g} s and it "
+                f"still waits for {', '.join(waits) or 'nothing'}",
+            )
 
     def _may_force(
         self, event: str, ub: float, members: Sequence[str], states: dict[str, np.ndarray]
@@ -322,8 +320,9 @@ class AdaptiveExecutor:
         now = state.tick
         # Events whose members need re-timing, with the member that asked and why.
         retime: dict[str, tuple[str, str]] = {}
-        for name, r in state.activities.items():
-            if not r.active or r.start_tick == now:
+        live = state.running_activities()  # plan order, as a pass over them all would go
+        for name, r in live:
+            if r.start_tick == now:
                 continue
             finish = r.plan.finish
             left = state.target[finish] - now
@@ -345,9 +344,7 @@ class AdaptiveExecutor:
         for finish, (cause, reason) in retime.items():
             if not schedule(plan, config, state, finish, states, reason=reason, cause=cause):
                 return
-        for name, r in state.activities.items():
-            if not r.active:
-                continue
+        for name, r in live:
             left = state.target[r.plan.finish] - now
             if left < 0:
                 continue

@@ -105,6 +105,7 @@ class ContingentWindows:
         self._ub: list[float] = [INF] * m
         self._range: list[tuple[float, float] | None] = [None] * m  # a contingent event's
         self._time: list[int | None] = [None] * m  # [ticks] once it happened
+        self._left = self.n  # plan events not yet happened
         self._latest: dict[int, _Predicted] = {}  # plan link -> latest counted prediction
         self._coarse: dict[int, float] = {}  # plan link -> accuracy of a refused one [s]
         self.predictions: list[PredictionRecord] = []
@@ -240,9 +241,25 @@ class ContingentWindows:
         """Return the plan events that have not happened yet (contingent ones included)."""
         return [i for i in range(self.n) if self._time[i] is None]
 
+    @property
+    def n_pending(self) -> int:
+        """How many plan events have not happened yet (contingent ones included)."""
+        return self._left
+
     def deadline(self) -> float:
         """Return the earliest upper bound among the plan events still to come [s]."""
         return min((self.window(i)[1] for i in self.pending_events()), default=INF)
+
+    def first_overdue(self, now: float, slack: float) -> int | None:
+        """Return the lowest-index executable event to come with ``now > ub + slack``.
+
+        Contingent events are left out: :meth:`overdue` names those. A scan over the plan
+        events (contingent plans are short; :class:`EventWindows` answers without one).
+        """
+        for i in self.pending_events():
+            if i not in self.contingent and now > self.window(i)[1] + slack:
+                return i
+        return None
 
     def execute(self, i: int, t: float) -> None:
         """Record that the dispatcher executed event ``i`` at ``t`` [s]; propagate.
@@ -271,6 +288,8 @@ class ContingentWindows:
     def _happen(self, k: int, tick: int) -> None:
         """Record that DC event ``k`` happened at ``tick``; propagate along its edges."""
         self._time[k] = tick
+        if k < self.n:
+            self._left -= 1
         self._projected = None
         for y, w in self._out[k]:
             self._ub[y] = min(self._ub[y], tick + w)

@@ -149,8 +149,7 @@ class FixedExecutor:
         static = plan.static_window[event]
         state.fired.append(EventRecord(event, now, static, static))
         for name in [n for n, r in self.running.items() if r.plan.finish == event]:
-            r = self.running.pop(name)
-            r.active, r.done, r.finish_tick = False, True, state.tick
+            r = state.end(self.running.pop(name).plan.name)
             r.end_state = pair(states[r.plan.system])
             self.end_states[name] = (now, r.end_state)
             if state.driver[r.plan.system] == name:
@@ -163,7 +162,7 @@ class FixedExecutor:
             # Stepwise: steer first in the tube the reference run steered in (its goal led
             # to the reference's end), then in a candidate when the state leaves its section.
             r.tube = initial if r.stepwise and initial is not None else candidates[0]
-            r.active, r.start_tick = True, state.tick
+            state.begin(name)
             self.running[name] = r
             r.start_state = pair(states[a.system])
             r.initial_tube = r.tube

@@ -13,6 +13,7 @@ attributes and methods.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -153,6 +154,8 @@ class DispatchState:
         windows: the event windows (the plan's STN, or its DC network).
         contingency: ``windows`` when the plan has contingent links, else None.
         activities: the bookkeeping of every activity, by name (plan order).
+        live: the activities running now, in plan order (:meth:`begin`, :meth:`end`): what
+            a tick steers, without a pass over every activity of the plan.
         target: target tick of each finish event whose activities run.
         tick: the current tick ``n`` (``now = n Δ``).
         status: ``running``, ``succeeded`` or ``aborted``.
@@ -191,6 +194,8 @@ class DispatchState:
     qp_times: list[float] = field(default_factory=list)
     tick_times: list[float] = field(default_factory=list)
     plant_time: float = 0.0
+    live: list[str] = field(default_factory=list)
+    order: dict[str, int] = field(default_factory=dict)  # each activity's plan index
 
     @classmethod
     def start(cls, plan: DispatchPlan, config: DispatchConfig, plant_t0: float) -> DispatchState:
@@ -225,7 +230,28 @@ class DispatchState:
             setpoints={s: (math.nan, math.nan) for s in plan.systems},
             driver={s: None for s in plan.systems},
             plant_t0=plant_t0,
+            order={name: k for k, name in enumerate(activities)},
         )
+
+    def begin(self, name: str) -> RunningActivity:
+        """Mark activity ``name`` running from this tick; return its bookkeeping."""
+        r = self.activities[name]
+        r.active, r.start_tick = True, self.tick
+        if name not in self.live:
+            bisect.insort(self.live, name, key=self.order.__getitem__)
+        return r
+
+    def end(self, name: str) -> RunningActivity:
+        """Mark activity ``name`` finished at this tick; return its bookkeeping."""
+        r = self.activities[name]
+        r.active, r.done, r.finish_tick = False, True, self.tick
+        if name in self.live:
+            self.live.remove(name)
+        return r
+
+    def running_activities(self) -> list[tuple[str, RunningActivity]]:
+        """Return the running activities ``(name, bookkeeping)``, in plan order."""
+        return [(name, self.activities[name]) for name in self.live]
 
     @property
     def now(self) -> float:

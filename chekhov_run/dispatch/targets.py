@@ -49,16 +49,13 @@ def hand_over(
     finish first (a fan-out's tube choice may depend on a later event's target).
     """
     for name in plan.finishing[event]:
-        r = state.activities[name]
-        r.active, r.done = False, True
-        r.finish_tick = state.tick
+        r = state.end(name)
         r.end_state = pair(states[r.plan.system])
         if state.driver[r.plan.system] == name:
             state.driver[r.plan.system] = None
     new = plan.starting[event]
     for name in new:
-        r = state.activities[name]
-        r.active, r.start_tick = True, state.tick
+        r = state.begin(name)
         r.start_state = pair(states[r.plan.system])
         state.driver[r.plan.system] = name
         view.set_gains(r.plan.system, r.plan.kp, r.plan.kd)
