@@ -186,7 +186,7 @@ def test_a_runtime_module_imports_only_its_layer_and_below(module: str) -> None:
 
 def test_the_core_is_numpy_maths() -> None:
     allowed = {"numpy", "math", "dataclasses", "collections", "typing", "functools", "__future__"}
-    allowed |= {"qpsolvers", "time", "itertools", "enum", "warnings", "chekhov_run"}
+    allowed |= {"qpsolvers", "time", "itertools", "enum", "warnings", "heapq", "chekhov_run"}
     for name, path in MODULES.items():
         if not name.startswith("chekhov_run.core"):
             continue

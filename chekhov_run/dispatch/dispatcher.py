@@ -50,6 +50,7 @@ plan written relative to a standing pose runs on a plant measured in the world f
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -60,7 +61,7 @@ import numpy as np
 from chekhov_run.core.schedule import EventWindows
 from chekhov_run.dispatch.adaptive import AdaptiveExecutor
 from chekhov_run.dispatch.channels import PlantView
-from chekhov_run.dispatch.config import DispatchConfig
+from chekhov_run.dispatch.config import CLOSED_FORM, DispatchConfig
 from chekhov_run.dispatch.contingency import ContingentWindows
 from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.dispatch.fixed import FixedExecutor, FixedSchedule
@@ -129,11 +130,13 @@ class Dispatcher:
         origin: Mapping[str, float] | None = None,
         schedule: FixedSchedule | None = None,
     ) -> None:
+        started = time.perf_counter()
         self.qcp = qcp
         self.plant = plant
         self.config = config or DispatchConfig()
         self.plan = DispatchPlan.of(qcp, plant.channels, channels, origin)
         self.dispatch_state = DispatchState.start(self.plan, self.config, float(plant.time))
+        self._prepare_start()
         self.view = PlantView(plant, self.plan)
         self.executor: Executor
         if schedule is None:
@@ -145,6 +148,25 @@ class Dispatcher:
             self.executor = FixedExecutor(
                 schedule, self.plan, self.config, self.dispatch_state, self.view
             )
+
+        self.dispatch_state.startup_time = time.perf_counter() - started
+
+    def _prepare_start(self) -> None:
+        """Prepare what the first ticks need, so that none of it runs inside a tick.
+
+        The geometry of the activities starting at the first event and of those starting
+        when they finish (later ones are prepared between ticks, :meth:`DispatchState.prefetch`),
+        and the setpoint QP's backend when one is configured (imported on first use else).
+        """
+        plan, state = self.plan, self.dispatch_state
+        first = plan.starting[self.qcp.events[0]] if self.qcp.events else []
+        for name in first:
+            state.activities[name].prepare()
+        for name in first:
+            for successor in plan.starting[state.activities[name].plan.finish]:
+                state.activities[successor].prepare()
+        if self.config.solver != CLOSED_FORM:
+            import chekhov_run.core.setpoint  # noqa: F401  (qpsolvers: seconds to import)
 
     # -- the plan's tables and the run's state, as attributes ------------------------------
 
@@ -314,12 +336,30 @@ class Dispatcher:
         Returns:
             The report.
         """
-        state, words = self.dispatch_state, self.executor.stop_words
+        state = self.dispatch_state
         if max_time is None:
             max_time = self.executor.max_time
         if max_time is None:
             max_time = self._default_max_time()
         limit = int(math.ceil(max_time / self.dt - 1e-9))
+        # The run's objects allocated so far (the plan, the geometry) leave the collector's
+        # view: a full collection over them, which grows with the plan, would land in a tick
+        # (26 ms on a 100-step walk). Counted as start-up; the objects return at the end.
+        started = time.perf_counter()
+        gc.collect()
+        gc.freeze()
+        state.startup_time += time.perf_counter() - started
+        try:
+            self._loop(before_tick, max_time, limit)
+        finally:
+            gc.unfreeze()
+        return self.report()
+
+    def _loop(
+        self, before_tick: Callable[[Dispatcher], None] | None, max_time: float, limit: int
+    ) -> None:
+        """Tick until the run ends or reaches tick ``limit``; prepare what comes between ticks."""
+        state, words = self.dispatch_state, self.executor.stop_words
         while state.running:
             if before_tick is not None:
                 before_tick(self)
@@ -342,6 +382,11 @@ class Dispatcher:
                 )
                 break
             started = time.perf_counter()
+            if state.prefetch():
+                state.prefetch_time_max = max(
+                    state.prefetch_time_max, time.perf_counter() - started
+                )
+            started = time.perf_counter()
             state.observed.extend(self.plant.advance(self.dt))
             state.plant_time += time.perf_counter() - started
             state.tick += 1
@@ -350,7 +395,6 @@ class Dispatcher:
                 self._plant_stop(words.fell, "")
             elif fault := self.plant.fault:
                 self._plant_stop(words.faulted, fault)
-        return self.report()
 
     def step(self) -> None:
         """Dispatch one tick at ``now``: measure, let the executor act, record the tick.

@@ -220,6 +220,14 @@ class RunReport:
             ticks stay on their grid).
         overrun_max: the largest excess of a tick's work over the budget [s] (0: none).
         tick_budget: the budget [s] (the control period unless configured).
+        tick_time_median: the median wall time of a tick's work [s].
+        startup_time: wall time from the dispatcher's construction to its first tick [s]:
+            the plan's tables, the first activities' geometry, the QP backend (the
+            artifact's loading not included).
+        prefetch_time_max: the longest preparation of an activity's geometry between two
+            ticks [s] (outside the ticks' work; 0: none was needed).
+        peak_rss: the process's peak resident memory at the report [MB] (``ru_maxrss``;
+            the loaded plan and the plant included; NaN where unknown).
         plant_time_total: wall time spent in ``plant.advance`` [s].
         abort: the reason, when ``status == "aborted"``.
         observed: what the plant reported (kind, time [s], subject, detail).
@@ -258,6 +266,10 @@ class RunReport:
     overruns: int = 0
     overrun_max: float = 0.0
     tick_budget: float = math.nan
+    tick_time_median: float = math.nan
+    startup_time: float = math.nan
+    prefetch_time_max: float = 0.0
+    peak_rss: float = math.nan
     observed: tuple[ObservedEvent, ...] = ()
     origin: Mapping[str, float] = field(default_factory=dict)
     resolve: str = "on_exit"

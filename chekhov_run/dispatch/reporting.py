@@ -7,6 +7,7 @@ activities' bookkeeping, its timings); the loop itself is the dispatcher's.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.records import RunReport, RunTrace
 from chekhov_run.dispatch.state import DispatchPlan, DispatchState
 
-__all__ = ["record_tick", "report_of", "trace_of"]
+__all__ = ["peak_rss", "record_tick", "report_of", "trace_of"]
 
 
 def record_tick(
@@ -40,7 +41,20 @@ def record_tick(
         row += [float(x[0]), float(x[1]), u[0], u[1], margin]
         active.append(plan.activity_index[name] if name is not None else -1)
         section.append(where)
-    state.rows.append((state.now, row, elapsed, active, section))
+    state.rows.append((state.now, tuple(row), elapsed, tuple(active), tuple(section)))
+
+
+def peak_rss() -> float:
+    """Return this process's peak resident memory so far [MB] (NaN where unknown).
+
+    ``getrusage(RUSAGE_SELF).ru_maxrss``: kilobytes on Linux, bytes on macOS.
+    """
+    try:
+        import resource
+    except ImportError:  # not a POSIX system
+        return math.nan
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 2**20 if sys.platform == "darwin" else peak / 2**10
 
 
 def trace_of(plan: DispatchPlan, state: DispatchState) -> RunTrace:
@@ -77,6 +91,10 @@ def report_of(
         overruns=int(np.count_nonzero(excess > 0.0)),
         overrun_max=float(max(excess.max(), 0.0)),
         tick_budget=budget,
+        tick_time_median=float(np.median(ticks)),
+        startup_time=state.startup_time,
+        prefetch_time_max=state.prefetch_time_max,
+        peak_rss=peak_rss(),
         plant_time_total=state.plant_time,
         abort=state.abort,
         observed=tuple(state.observed),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import collections
 import math
 import time
 import weakref
@@ -35,16 +36,44 @@ class _Geometry:
     plan_goal: tuple[np.ndarray, np.ndarray]  # H-form of the plan's goal
     steps: StepRows | None  # the per-tick law's rows (stepwise sections only)
 
+    @property
+    def nbytes(self) -> int:
+        """The memory its arrays hold [bytes] (what the cache's budget counts)."""
+        arrays = [self.sections.normals, self.sections.offsets, self.phi, self.gamma]
+        if self.steps is not None:
+            arrays += [v for v in vars(self.steps).values() if isinstance(v, np.ndarray)]
+        return sum(a.nbytes for a in arrays)
 
-# A campaign runs one loaded plan hundreds of times: its sections' H-forms (seconds on the
-# ten-step walk) are computed once per ActivityPlan object and dropped with it.
-_CACHE: weakref.WeakKeyDictionary[ActivityPlan, _Geometry] = weakref.WeakKeyDictionary()
+
+#: The most recently computed geometries kept although no running activity holds them, up
+#: to this many bytes: a campaign runs one loaded plan hundreds of times, and a ten-step
+#: walk's geometry (about 8 MB a step) is computed once; a long plan's stays bounded.
+RECENT_BUDGET = 128 * 2**20  # [bytes]
+
+# Geometry by activity: alive while a RunningActivity holds it, or while among the recent.
+_CACHE: weakref.WeakKeyDictionary[ActivityPlan, weakref.ref[_Geometry]] = (
+    weakref.WeakKeyDictionary()
+)
+_RECENT: collections.deque[_Geometry] = collections.deque()
+_recent_bytes = [0]  # [bytes] held by _RECENT
 
 
 def _geometry(plan: ActivityPlan) -> _Geometry:
-    cached = _CACHE.get(plan)
+    held = _CACHE.get(plan)
+    cached = held() if held is not None else None
     if cached is not None:
         return cached
+    geometry = _derive(plan)
+    _CACHE[plan] = weakref.ref(geometry)
+    _RECENT.append(geometry)
+    _recent_bytes[0] += geometry.nbytes
+    while len(_RECENT) > 1 and _recent_bytes[0] > RECENT_BUDGET:
+        _recent_bytes[0] -= _RECENT.popleft().nbytes
+    return geometry
+
+
+def _derive(plan: ActivityPlan) -> _Geometry:
+    """Compute what the dispatcher needs of ``plan``'s sections and dynamics."""
     vertices, offsets = plan.packed_sections()
     sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
     phi, gamma = transition(plan.kp, plan.kd, plan.durations)
@@ -53,7 +82,7 @@ def _geometry(plan: ActivityPlan) -> _Geometry:
         steps = StepRows(sections.normals, sections.offsets, phi[1], gamma[1])
     goals = [halfplanes(g) for g in plan.tube_goals]
     centres = [np.mean(g, axis=0) for g in plan.tube_goals]
-    geometry = _Geometry(
+    return _Geometry(
         sections,
         phi,
         gamma,
@@ -65,8 +94,6 @@ def _geometry(plan: ActivityPlan) -> _Geometry:
         halfplanes(plan.goal),
         steps,
     )
-    _CACHE[plan] = geometry
-    return geometry
 
 
 class RunningActivity:
@@ -74,16 +101,7 @@ class RunningActivity:
 
     def __init__(self, plan: ActivityPlan) -> None:
         self.plan = plan
-        geometry = _geometry(plan)
-        self.sections = geometry.sections
-        self.phi = geometry.phi  # (K + 1, 2, 2)
-        self.gamma = geometry.gamma  # (K + 1, 2)
-        self.goals = geometry.goals
-        self.plan_goal = geometry.plan_goal
-        self.geometry = geometry
-        # Sections under a setpoint re-chosen every tick: the per-tick law steers them.
-        self.stepwise = geometry.steps is not None
-        self.steps = geometry.steps
+        self._geometry: _Geometry | None = None  # derived when first needed (prepare)
         # The fan-out: which successor durations each tube serves; None: no fan-out.
         self.fanout: timing.FanOut | None = None
         self.active = False
@@ -101,6 +119,66 @@ class RunningActivity:
         self.unreachable = False  # no constant setpoint reached the goal at the last try
         self.start_state = (math.nan, math.nan)
         self.end_state = (math.nan, math.nan)
+
+    # -- the geometry: derived on demand, dropped when the activity is done ---------------
+
+    def prepare(self) -> _Geometry:
+        """Derive the sections' H-forms, Φ, γ and goals now, once, and return them.
+
+        The dispatcher does it before the activity starts, outside the ticks.
+        """
+        if self._geometry is None:
+            self._geometry = _geometry(self.plan)
+        return self._geometry
+
+    @property
+    def prepared(self) -> bool:
+        """Whether the geometry is derived (:meth:`prepare`)."""
+        return self._geometry is not None
+
+    def release(self) -> None:
+        """Drop the geometry (a finished activity's; derived again if asked for)."""
+        self._geometry = None
+
+    @property
+    def geometry(self) -> _Geometry:
+        """What the dispatcher derives from the activity's artifact data."""
+        return self._geometry or self.prepare()
+
+    @property
+    def sections(self) -> Sections:
+        """The sections' H-forms, by (tube, ticks left)."""
+        return self.geometry.sections
+
+    @property
+    def phi(self) -> np.ndarray:
+        """(K + 1, 2, 2) Φ(kΔ)."""
+        return self.geometry.phi
+
+    @property
+    def gamma(self) -> np.ndarray:
+        """(K + 1, 2) γ(kΔ)."""
+        return self.geometry.gamma
+
+    @property
+    def goals(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """H-form of each tube's goal."""
+        return self.geometry.goals
+
+    @property
+    def plan_goal(self) -> tuple[np.ndarray, np.ndarray]:
+        """H-form of the plan's goal."""
+        return self.geometry.plan_goal
+
+    @property
+    def stepwise(self) -> bool:
+        """Sections under a setpoint re-chosen every tick: the per-tick law steers them."""
+        return self.plan.tube_kind == "stepwise" and self.plan.n_steps >= 1
+
+    @property
+    def steps(self) -> StepRows | None:
+        """The per-tick law's rows (stepwise sections only)."""
+        return self.geometry.steps
 
     def steer(
         self,

@@ -14,6 +14,7 @@ attributes and methods.
 from __future__ import annotations
 
 import bisect
+import collections
 import math
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -36,8 +37,9 @@ __all__ = ["DispatchPlan", "DispatchState", "StopWords", "TraceRow", "pair"]
 
 #: One tick of the trace: time [s], (y, y', y_set, yd_set, margin) per system, the tick's
 #: wall time [s], the index of each system's driving activity (-1: none), the (tube, step) of
-#: each margin's section (-1: none).
-TraceRow = tuple[float, list[float], float, list[int], list[tuple[int, int]]]
+#: each margin's section (-1: none). Tuples of numbers: the garbage collector stops tracking
+#: them, so that a long run's trace adds nothing to its collections.
+TraceRow = tuple[float, tuple[float, ...], float, tuple[int, ...], tuple[tuple[int, int], ...]]
 
 
 @dataclass(frozen=True)
@@ -154,6 +156,10 @@ class DispatchState:
         windows: the event windows (the plan's STN, or its DC network).
         contingency: ``windows`` when the plan has contingent links, else None.
         activities: the bookkeeping of every activity, by name (plan order).
+        upcoming: activities to prepare (:meth:`RunningActivity.prepare`) before they
+            start, in the order they are expected: the successors of those that started.
+        startup_time: wall time from the dispatcher's construction to its first tick [s].
+        prefetch_time_max: the longest preparation between two ticks [s].
         live: the activities running now, in plan order (:meth:`begin`, :meth:`end`): what
             a tick steers, without a pass over every activity of the plan.
         target: target tick of each finish event whose activities run.
@@ -194,6 +200,9 @@ class DispatchState:
     qp_times: list[float] = field(default_factory=list)
     tick_times: list[float] = field(default_factory=list)
     plant_time: float = 0.0
+    upcoming: collections.deque[str] = field(default_factory=collections.deque)
+    startup_time: float = 0.0
+    prefetch_time_max: float = 0.0
     live: list[str] = field(default_factory=list)
     order: dict[str, int] = field(default_factory=dict)  # each activity's plan index
 
@@ -247,7 +256,26 @@ class DispatchState:
         r.active, r.done, r.finish_tick = False, True, self.tick
         if name in self.live:
             self.live.remove(name)
+        r.release()  # memory stays bounded by what runs and what comes next
         return r
+
+    def expect(self, names: Sequence[str]) -> None:
+        """Queue activities ``names`` to be prepared before they start (:meth:`prefetch`)."""
+        self.upcoming.extend(n for n in names if not self.activities[n].prepared)
+
+    def prefetch(self, budget: int = 1) -> int:
+        """Prepare up to ``budget`` queued activities not yet prepared; return how many.
+
+        Between ticks, outside the dispatcher's measured work: an activity's geometry
+        (milliseconds for a swing with many tubes) is then ready when its event fires.
+        """
+        done = 0
+        while self.upcoming and done < budget:
+            r = self.activities[self.upcoming.popleft()]
+            if not r.prepared and not r.done:
+                r.prepare()
+                done += 1
+        return done
 
     def running_activities(self) -> list[tuple[str, RunningActivity]]:
         """Return the running activities ``(name, bookkeeping)``, in plan order."""

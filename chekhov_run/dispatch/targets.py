@@ -62,6 +62,8 @@ def hand_over(
     view.set_activities(
         [s for s, d in state.driver.items() if d is not None], plan.starting_systems[event]
     )
+    for name in new:  # what starts when these finish: prepared between the ticks to come
+        state.expect(plan.starting[state.activities[name].plan.finish])
     groups = sorted(
         {state.activities[n].plan.finish for n in new},
         key=lambda e: -state.windows.planning_window(plan.index[e])[1],

@@ -13,7 +13,15 @@ from chekhov_run.dispatch.records import RunReport, RunTrace
 from chekhov_run.io.atomic import atomic_output
 from chekhov_run.io.summary import format_seconds, format_window
 
-__all__ = ["LOG_FORMAT", "LOG_FORMAT_VERSION", "read_log", "summarize", "write_log", "write_report"]
+__all__ = [
+    "LOG_FORMAT",
+    "LOG_FORMAT_VERSION",
+    "read_log",
+    "resources_line",
+    "summarize",
+    "write_log",
+    "write_report",
+]
 
 LOG_FORMAT = "chekhov-run-log"
 LOG_FORMAT_VERSION = 1
@@ -44,8 +52,10 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     ``status``, ``plant``, ``control_period`` [s], ``fell`` (bool), ``fall_time`` and
     ``abort_lead`` [s] (NaN: did not fall, or no abort), ``recovered`` (only after an
     abort), ``overruns``, ``overrun_max`` and ``tick_budget`` [s] (ticks whose dispatcher
-    work exceeded the budget, the largest excess, the budget) and ``report`` (the JSON
-    report);
+    work exceeded the budget, the largest excess, the budget), ``startup_time`` [s] (the
+    dispatcher's construction to its first tick), ``peak_rss`` [MB] (the process's peak
+    resident memory), ``tick_time_mean`` and ``tick_time_max`` [s], and ``report`` (the
+    JSON report);
     datasets ``time`` (n,) [s], ``y``, ``yd``, ``y_set``, ``yd_set`` (n, m) in plan
     coordinates [m], [m/s], ``margin`` (n, m) the section margin [m], ``active`` (n, m)
     (index into ``activities``, −1: none),
@@ -84,6 +94,8 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
             f.attrs["overruns"] = report.overruns
             f.attrs["overrun_max"] = report.overrun_max
             f.attrs["tick_budget"] = report.tick_budget
+            for name in ("startup_time", "peak_rss", "tick_time_mean", "tick_time_max"):
+                f.attrs[name] = getattr(report, name)
             f.attrs["report"] = text
             strings = h5py.string_dtype()
             f.create_dataset("time", data=trace.time)
@@ -165,6 +177,21 @@ def _elide(items: list[Any], limit: int, keep: Any) -> list[Any]:
         elif out and out[-1] is not None:
             out.append(None)
     return out
+
+
+def resources_line(report: RunReport) -> str:
+    """Return the run's costs in one line: start-up, peak memory, ticks and overruns."""
+    prefetch = (
+        f", {report.prefetch_time_max * 1e3:.2f} ms at most preparing between ticks"
+        if report.prefetch_time_max > 0
+        else ""
+    )
+    return (
+        f"resources: start-up {report.startup_time:.3f} s, peak RSS {report.peak_rss:.0f} MB, "
+        f"tick {report.tick_time_mean * 1e6:.0f} us mean / {report.tick_time_max * 1e6:.0f} us "
+        f"max, {report.overruns} overrun(s) of the {report.tick_budget * 1e3:g} ms "
+        f"budget{prefetch}"
+    )
 
 
 def summarize(report: RunReport) -> str:
@@ -253,6 +280,7 @@ def summarize(report: RunReport) -> str:
             f"budget, the worst by {report.overrun_max * 1e3:.2f} ms (counted: the ticks "
             "kept their times)"
         )
+    lines.append(resources_line(report))
     if report.plant_time_total > 0:
         simulated = report.ticks * report.control_period
         wall = report.plant_time_total + report.tick_time_mean * report.ticks
