@@ -12,7 +12,7 @@ LATEST := .venv-latest
 PLANS := $(wildcard plans/*.yaml)
 BUILD := build
 
-.PHONY: test test-fast test-latest lock demo lint bench schemas check-artifacts fuzz gl screens clean
+.PHONY: test test-fast test-latest lock demo lint bench bench-longrun schemas check-artifacts fuzz gl screens clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -71,6 +71,11 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
+
+# Issue 24's table alone: walks of 10, 100 and 1000 steps compiled, loaded and run, each
+# step in a subprocess (LONGRUN_STEPS, LONGRUN_BIPED=1, LONGRUN_TIMEOUT: benchmarks/bench_longrun.py).
+bench-longrun: $(STAMP)
+	$(BIN)/python -m benchmarks longrun
 
 schemas: $(STAMP)
 	$(BIN)/python -m chekhov_compile.plan.schema schemas/qsp.schema.json

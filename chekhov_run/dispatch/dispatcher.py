@@ -336,6 +336,7 @@ class Dispatcher:
         Returns:
             The report.
         """
+        started = time.perf_counter()
         state = self.dispatch_state
         if max_time is None:
             max_time = self.executor.max_time
@@ -345,7 +346,6 @@ class Dispatcher:
         # The run's objects allocated so far (the plan, the geometry) leave the collector's
         # view: a full collection over them, which grows with the plan, would land in a tick
         # (26 ms on a 100-step walk). Counted as start-up; the objects return at the end.
-        started = time.perf_counter()
         gc.collect()
         gc.freeze()
         state.startup_time += time.perf_counter() - started
