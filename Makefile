@@ -11,6 +11,9 @@ LOCK := requirements.lock
 LATEST := .venv-latest
 PLANS := $(wildcard plans/*.yaml)
 BUILD := build
+# Menagerie robots (the Booster T1) come from the shared checkout beside the project unless
+# MENAGERIE_ROOT says otherwise: no download at test time (mujoco-menagerie honours it).
+export MENAGERIE_ROOT ?= $(abspath ../shared/menagerie)
 
 .PHONY: test test-fast test-latest lock demo lint bench schemas check-artifacts fuzz gl screens clean
 
@@ -74,6 +77,7 @@ bench: $(STAMP)
 
 schemas: $(STAMP)
 	$(BIN)/python -m chekhov_compile.plan.schema schemas/qsp.schema.json
+	$(BIN)/python -m chekhov_run.plants.biped.description schemas/robot.schema.json
 
 check-artifacts: $(STAMP)
 	@mkdir -p $(BUILD)

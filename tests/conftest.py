@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,27 @@ from chekhov_run import load
 from chekhov_run.io.artifact import QualitativeControlPlan
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+# Menagerie robots come from the shared checkout beside the project (no network at test
+# time), as `make test` and CI set it; mujoco-menagerie reads MENAGERIE_ROOT.
+os.environ.setdefault(
+    "MENAGERIE_ROOT", str(Path(__file__).resolve().parent.parent.parent / "shared" / "menagerie")
+)
+
+
+def require_menagerie(name: str) -> Path:
+    """Return the Menagerie folder of robot ``name``; skip without it, but fail under CI.
+
+    A test that needs a Menagerie robot must not pass silently on CI because the checkout
+    is missing: under ``CI=true`` its absence is a failure.
+    """
+    folder = Path(os.environ["MENAGERIE_ROOT"]) / name
+    if not folder.is_dir():
+        message = f"Menagerie robot {name!r} not found under MENAGERIE_ROOT={folder.parent}"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(message + " (CI=true: a robot test never skips there)")
+        pytest.skip(message)
+    return folder
 
 
 class CompiledPlans:
@@ -67,3 +89,9 @@ def sway_artifact_path(compiled_plans: CompiledPlans) -> Path:
 @pytest.fixture(scope="session")
 def sway_qcp(compiled_plans: CompiledPlans) -> QualitativeControlPlan:
     return compiled_plans.load("sway")
+
+
+@pytest.fixture(scope="session")
+def menagerie_t1() -> Path:
+    """The Booster T1's Menagerie folder (a failure under ``CI=true`` when it is missing)."""
+    return require_menagerie("booster_t1")
