@@ -33,3 +33,17 @@ class SolverError(ChekhovRunError):
     def __init__(self, message: str, solver: str) -> None:
         super().__init__(message)
         self.solver = solver
+
+
+class RobotDescriptionError(PlantError):
+    """A robot description file is unreadable, invalid, or names what its model lacks."""
+
+    def __init__(self, source: str, issues: list[tuple[str, int | None, str]]) -> None:
+        self.source = source
+        self.issues = issues  # (key, line, message) per problem
+        super().__init__(
+            "\n".join(
+                f"{source}{'' if line is None else f':{line}'}: {key + ': ' if key else ''}{text}"
+                for key, line, text in issues
+            )
+        )

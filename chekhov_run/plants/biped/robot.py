@@ -1,0 +1,256 @@
+"""What a described biped is, derived from its model: soles, masses, legs, CM height, ω.
+
+:func:`derive` measures a compiled model (the one :mod:`~chekhov_run.plants.biped.loading`
+builds from a description) at its stance keyframe and at its reference pose ``qpos0``
+(the legs straight). Nothing here names a robot's part: the names come from the
+description.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from chekhov_run.core.geometry import convex_hull
+from chekhov_run.plants.biped.description import ANKLE, KNEE, RobotDescription
+
+FEET: tuple[str, str] = ("left", "right")
+#: Points of a foot's collision geoms this close to the lowest one [m] belong to the sole.
+SOLE_TOLERANCE = 0.001
+#: Points on the rim of a cylinder sampled for its lowest face.
+_RIM_POINTS = 32
+
+
+@dataclass(frozen=True)
+class LegGeometry:
+    """One leg's lengths, measured with the leg straight (the model's ``qpos0``).
+
+    Attributes:
+        thigh: hip (the first leg joint's anchor) to knee anchor [m].
+        shank: knee anchor to ankle anchor (the first ankle joint's) [m].
+        ankle_height: ankle anchor above the sole plane [m].
+        length: hip anchor above the sole plane, leg straight [m]: the longest the leg
+            can be.
+    """
+
+    thigh: float
+    shank: float
+    ankle_height: float
+    length: float
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A described biped: its compiled model and the quantities derived from it.
+
+    Attributes:
+        description: the validated description.
+        source: the description file.
+        model_file: the MJCF file the model was built from (left as published).
+        model: the compiled model: torque motors on every actuated joint (see
+            :mod:`~chekhov_run.plants.biped.loading`), a floor, the sole sites, the
+            description's time step.
+        actuated_joints: the joints the motors drive, in actuator order.
+        torque_limit: per actuated joint, the motor's limit ``|τ| ≤ τ_max`` [N·m].
+        mass: total mass of the robot [kg] (the base's subtree).
+        sole: per foot, the sole polygon in the foot body's frame [m], shape (k, 3),
+            counter-clockwise seen from above: the convex hull of the lowest points of the
+            foot's collision geoms at the stance keyframe (within :data:`SOLE_TOLERANCE`).
+        legs: per leg, its lengths.
+        cm_height: z_c, the CM above the soles at the stance keyframe [m].
+        omega: ω = √(g / z_c), the linear inverted pendulum's frequency [1/s].
+        hip_width: lateral distance between the two hips' anchors at stance [m].
+        step_width: lateral distance between the two sole centres at stance [m].
+        max_step_length: the farthest one sole can land ahead of the other with both legs
+            straight and the hips at their stance height h above the soles:
+            ``2 √(ℓ² − h²)``, ℓ the shorter leg's ``length`` [m]. A kinematic bound: a
+            gait plans well inside it (the knees stay bent to keep the CM height).
+    """
+
+    description: RobotDescription
+    source: Path
+    model_file: Path
+    model: mujoco.MjModel
+    actuated_joints: tuple[str, ...]
+    torque_limit: dict[str, float]
+    mass: float
+    sole: dict[str, np.ndarray]
+    legs: dict[str, LegGeometry]
+    cm_height: float
+    omega: float
+    hip_width: float
+    step_width: float
+    max_step_length: float
+
+    @property
+    def name(self) -> str:
+        """The robot's name, as its description gives it."""
+        return self.description.name
+
+    def sole_size(self, foot: str) -> tuple[float, float]:
+        """Return the sole's (length along the foot's x, width along its y) [m]."""
+        extent = np.ptp(self.sole[foot][:, :2], axis=0)
+        return float(extent[0]), float(extent[1])
+
+    def sole_centre(self, foot: str) -> np.ndarray:
+        """Return the centre of the sole's bounding box in the foot frame [m], shape (3,)."""
+        vertices = self.sole[foot]
+        return np.array([*(vertices[:, :2].min(0) + vertices[:, :2].max(0)) / 2, vertices[0, 2]])
+
+
+def collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
+    """Return the geoms that collide (contype or conaffinity set) welded to ``body``."""
+    weld = model.body_weldid[body]
+    return [
+        g
+        for g in range(model.ngeom)
+        if model.body_weldid[model.geom_bodyid[g]] == weld
+        and (model.geom_contype[g] or model.geom_conaffinity[g])
+    ]
+
+
+def lowest_points(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarray:
+    """Return points of a geom's surface among which its lowest ones are [m], shape (n, 3).
+
+    World frame, from data with current kinematics. A sphere, capsule or ellipsoid gives
+    its support points in −z; a box its corners; a cylinder its two rims; a mesh its
+    vertices.
+
+    Raises:
+        ValueError: for a plane, height field or SDF geom (no lowest face).
+    """
+    kind = mujoco.mjtGeom(int(model.geom_type[geom]))
+    size = model.geom_size[geom]
+    centre = data.geom_xpos[geom]
+    rot = data.geom_xmat[geom].reshape(3, 3)  # columns: the geom's axes in the world
+    down = np.array([0.0, 0.0, -1.0])
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return (centre + size[0] * down)[None, :]
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        ends = centre + np.outer([-size[1], size[1]], rot[:, 2])
+        return ends + size[0] * down
+    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        local = rot.T @ down  # support point of an ellipsoid: R S² Rᵀ d / |S Rᵀ d|
+        return (centre + rot @ (size**2 * local) / np.linalg.norm(size * local))[None, :]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return centre + (signs * size) @ rot.T
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        angle = np.linspace(0.0, 2.0 * math.pi, _RIM_POINTS, endpoint=False)
+        rim = np.stack([size[0] * np.cos(angle), size[0] * np.sin(angle)], axis=1)  # (n, 2)
+        points = [np.column_stack([rim, np.full(len(rim), z)]) for z in (-size[1], size[1])]
+        return centre + np.vstack(points) @ rot.T
+    if kind == mujoco.mjtGeom.mjGEOM_MESH:
+        mesh = model.geom_dataid[geom]
+        start, count = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
+        return centre + model.mesh_vert[start : start + count].astype(float) @ rot.T
+    raise ValueError(f"a {kind.name.removeprefix('mjGEOM_').lower()} geom has no lowest face")
+
+
+def sole_polygon(
+    model: mujoco.MjModel, data: mujoco.MjData, foot_body: int, tolerance: float = SOLE_TOLERANCE
+) -> np.ndarray:
+    """Return the sole of a foot in its body frame [m], shape (k, 3), counter-clockwise.
+
+    The lowest points (world z within ``tolerance`` of the least) of the foot's
+    collision geoms, in the foot frame ``p_f = Rᵀ (p − x)``; their convex hull in the
+    frame's x–y plane, at their mean height.
+
+    Args:
+        model: the compiled model.
+        data: its data at the stance pose, kinematics current.
+        foot_body: the foot's body id.
+        tolerance: [m].
+
+    Returns:
+        The polygon; fewer than 3 vertices when the lowest points span no area.
+
+    Raises:
+        ValueError: the foot has no collision geom, or one without a lowest face.
+    """
+    geoms = collision_geoms(model, foot_body)
+    if not geoms:
+        raise ValueError("the foot has no collision geom (contype or conaffinity set)")
+    points = np.vstack([lowest_points(model, data, g) for g in geoms])  # (n, 3)
+    low = points[points[:, 2] <= points[:, 2].min() + tolerance]
+    rot = data.xmat[foot_body].reshape(3, 3)
+    local = (low - data.xpos[foot_body]) @ rot  # (n, 3): Rᵀ (p − x) per row
+    hull = convex_hull(local[:, :2])
+    return np.column_stack([hull, np.full(len(hull), local[:, 2].mean())])
+
+
+def _to_world(data: mujoco.MjData, body: int, local: np.ndarray) -> np.ndarray:
+    return data.xpos[body] + local @ data.xmat[body].reshape(3, 3).T
+
+
+def measure_robot(
+    model: mujoco.MjModel,
+    description: RobotDescription,
+    source: Path,
+    model_file: Path,
+    torque_limit: dict[str, float],
+    sole: dict[str, np.ndarray],
+) -> Robot:
+    """Measure a described model: mass, legs, CM height, ω, hip and step widths, step bound.
+
+    Args:
+        model: the compiled model, with the description's stance keyframe.
+        description: names of the base, the feet and the leg joints.
+        source: the description file.
+        model_file: the MJCF file.
+        torque_limit: per actuated joint, in actuator order, its limit [N·m].
+        sole: per foot, its sole polygon in the foot frame (:func:`sole_polygon`).
+
+    Returns:
+        The robot.
+    """
+    d = description
+    base = model.body(d.base).id
+    foot = {f: model.body(getattr(d.feet, f)).id for f in FEET}
+    joints = {f: [model.joint(j).id for j in getattr(d.legs, f)] for f in FEET}
+    data = mujoco.MjData(model)
+
+    # Straight legs: the reference pose.
+    mujoco.mj_forward(model, data)
+    legs = {}
+    for f in FEET:
+        hip, knee, ankle = (data.xanchor[joints[f][i]].copy() for i in (0, KNEE, ANKLE))
+        sole_z = float(_to_world(data, foot[f], sole[f])[:, 2].mean())
+        legs[f] = LegGeometry(
+            thigh=float(np.linalg.norm(knee - hip)),
+            shank=float(np.linalg.norm(ankle - knee)),
+            ankle_height=float(ankle[2] - sole_z),
+            length=float(hip[2] - sole_z),
+        )
+
+    # Standing.
+    mujoco.mj_resetDataKeyframe(model, data, model.key(d.stance).id)
+    mujoco.mj_forward(model, data)
+    soles = {f: _to_world(data, foot[f], sole[f]) for f in FEET}
+    ground = float(np.mean([soles[f][:, 2].mean() for f in FEET]))
+    cm_height = float(data.subtree_com[base][2]) - ground
+    gravity = float(np.linalg.norm(model.opt.gravity))
+    hips = {f: data.xanchor[joints[f][0]].copy() for f in FEET}
+    hip_height = min(float(hips[f][2]) for f in FEET) - ground
+    reach = min(legs[f].length for f in FEET)
+    centres = {f: soles[f].mean(axis=0) for f in FEET}
+    return Robot(
+        description=d,
+        source=source,
+        model_file=model_file,
+        model=model,
+        actuated_joints=tuple(torque_limit),
+        torque_limit=dict(torque_limit),
+        mass=float(model.body_subtreemass[base]),
+        sole={f: sole[f].copy() for f in FEET},
+        legs=legs,
+        cm_height=cm_height,
+        omega=math.sqrt(gravity / cm_height),
+        hip_width=float(abs(hips["left"][1] - hips["right"][1])),
+        step_width=float(abs(centres["left"][1] - centres["right"][1])),
+        max_step_length=2.0 * math.sqrt(max(reach**2 - hip_height**2, 0.0)),
+    )
