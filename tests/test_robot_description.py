@@ -329,3 +329,24 @@ def test_a_duplicate_key_and_a_python_tag_are_refused_at_their_line(tmp_path: Pa
     assert str(_error(path)).startswith(
         f"{path}:1: invalid YAML: could not determine a constructor"
     )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("ci", "outcome"), [("true", "1 error"), ("", "1 skipped")])
+def test_a_t1_test_without_the_menagerie_fails_under_ci_and_skips_elsewhere(
+    tmp_path: Path, ci: str, outcome: str
+) -> None:
+    test = "tests/test_robot_description.py::test_a_missing_menagerie_file_is_named"
+    env = {**os.environ, "CI": ci, "MENAGERIE_ROOT": str(tmp_path / "none")}
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", test],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=ROOT,
+        env=env,
+    )
+    assert outcome in done.stdout, done.stdout
+    assert done.returncode == (1 if ci else 0)
+    if ci:
+        assert "CI=true: a robot test never skips there" in done.stdout

@@ -36,7 +36,14 @@ from chekhov_run.plants.biped.description import (
     MenagerieModel,
     read_description,
 )
-from chekhov_run.plants.biped.robot import FEET, Robot, measure_robot, sole_polygon
+from chekhov_run.plants.biped.model import BipedIndex
+from chekhov_run.plants.biped.robot import (
+    FEET,
+    Robot,
+    collision_geoms,
+    measure_robot,
+    sole_polygon,
+)
 
 #: Name prefix of what the loader adds to a model (floor, sole sites): never a robot's own.
 ADDED = "chekhov/"
@@ -317,6 +324,40 @@ def load_robot(robot: str | Path) -> Robot:
     model = spec.compile()
     torque = {name: min(-lo, hi) for name, (lo, hi) in limits.items()}
     return measure_robot(model, doc.description, doc.path, path, torque, sole)
+
+
+def floor_geom(model: mujoco.MjModel) -> int:
+    """Return the id of the floor: the world body's first plane (the loader adds one)."""
+    planes = np.flatnonzero(
+        (model.geom_bodyid == 0) & (model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE)
+    )
+    return int(planes[0])
+
+
+def biped_index(robot: Robot) -> BipedIndex:
+    """Return the parts the whole-body controller and the sensor use, by id.
+
+    The contact points are the sole polygons' vertex sites; the "corner geoms" (a contact
+    of which with the floor is a foot's) the feet's collision geoms.
+    """
+    m, d = robot.model, robot.description
+    feet = {f: m.body(getattr(d.feet, f)).id for f in FEET}
+    joints = m.actuator_trnid[:, 0]
+    corners = {
+        f: tuple(m.site(corner_site(f, i)).id for i in range(len(robot.sole[f]))) for f in FEET
+    }
+    return BipedIndex(
+        root_body=m.body(d.base).id,
+        foot_body=feet,
+        corner_sites=corners,
+        sole_site={f: m.site(sole_site(f)).id for f in FEET},
+        corner_geoms={f: tuple(collision_geoms(m, feet[f])) for f in FEET},
+        floor_geom=floor_geom(m),
+        actuated_dofs=np.asarray(m.jnt_dofadr[joints], dtype=int),
+        tau_max=np.array([robot.torque_limit[m.joint(j).name] for j in joints]),
+        nominal_qpos=np.array(m.key_qpos[m.key(d.stance).id], dtype=float),
+        mass=robot.mass,
+    )
 
 
 def summary(robot: Robot) -> str:
