@@ -1,4 +1,4 @@
-"""A described robot stands under the project's whole-body QP, driven from its description."""
+"""A described robot on the biped plant: it stands, and its CM follows its channels."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import mujoco
 import pytest
 
 from chekhov_run.plants.biped.loading import load_robot
-from chekhov_run.plants.biped.standing import FALL_DROP, stand
+from chekhov_run.plants.biped.plant import BipedPlant
+from chekhov_run.plants.biped.standing import stand
 from chekhov_run.plants.biped.wbc import WbcConfig
 
 
@@ -20,10 +21,22 @@ def test_a_described_robot_stands_a_moment_under_the_whole_body_qp(
         request.getfixturevalue("menagerie_t1")
     robot = load_robot(name)
     run = stand(robot, 0.3)
-    assert run.fall_time is None and run.qp_failures == 0
+    assert run.fall_time is None and run.qp_failures == 0 and run.fault == ""
     start = run.base_height[0]
     assert abs(run.base_height - start).max() < 0.002  # [m]
     assert run.cm_drift < 0.002  # [m]
+
+
+def test_the_t1s_cm_follows_its_channel_on_the_biped_plant(menagerie_t1: Path) -> None:
+    plant = BipedPlant(robot=load_robot("booster_t1"))
+    assert plant.channels[:2] == ("cm_x", "cm_y") and plant.support == "double"
+    assert plant.mass == pytest.approx(31.614, abs=1e-3)
+    y0 = plant.state("cm_y").y
+    plant.set_setpoints("cm_y", y0 + 0.03)  # [m] 3 cm to the left, the default PD
+    events = plant.advance(1.5)
+    assert [e.kind for e in events if e.kind in ("touchdown", "liftoff")] == []
+    assert plant.state("cm_y").y - y0 == pytest.approx(0.03, abs=0.003)
+    assert not plant.fallen and plant.fault == ""
 
 
 @pytest.mark.slow
@@ -31,14 +44,13 @@ def test_the_t1_stands_ten_seconds_from_home_under_torque_control(menagerie_t1: 
     robot = load_robot("booster_t1")
     run = stand(robot, 10.0)
     assert run.duration == pytest.approx(10.0)
-    assert run.fall_time is None
+    assert run.fall_time is None and run.fault == ""
     assert run.qp_failures == 0
     assert abs(run.base_height - run.base_height[0]).max() < 0.03  # [m]: within a few cm
     assert run.cm_drift < 0.01  # [m]
     assert run.max_torque_ratio < WbcConfig().torque_margin
 
 
-@pytest.mark.slow
 def test_under_its_own_position_servos_the_t1_falls_from_home(menagerie_t1: Path) -> None:
     # The scene as Menagerie publishes it: its position servos, its 2 ms step, the
     # keyframe's servo targets. Measured: the base is 15 cm down at 2.17 s (the issue says
@@ -53,6 +65,6 @@ def test_under_its_own_position_servos_the_t1_falls_from_home(menagerie_t1: Path
     fell = None
     while data.time < 3.0 and fell is None:
         mujoco.mj_step(model, data)
-        if data.qpos[2] < start - FALL_DROP:
+        if data.qpos[2] < start - 0.15:  # [m]
             fell = float(data.time)
     assert fell is not None and 1.0 < fell < 2.5, fell

@@ -21,9 +21,11 @@ lift-off are reported from the contacts with their times.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable, Collection
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -61,6 +63,9 @@ from chekhov_run.plants.biped.support import (
 )
 from chekhov_run.plants.biped.wbc import GRAVITY, WbcCommand, WbcSolution, WholeBodyController
 
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.robot import Robot
+
 CM_CHANNELS = ("cm_x", "cm_y")
 FOOT_CHANNELS = tuple(f"{foot}_foot_{axis}" for foot in FEET for axis in "xyz")
 CHANNELS: tuple[str, ...] = CM_CHANNELS + FOOT_CHANNELS
@@ -73,6 +78,8 @@ _CHANNEL_PARTS: dict[str, tuple[str, int]] = {
 #: A fall: the pelvis origin below this height [m] (standing: 0.861 m), or any contact
 #: with the floor but a sole corner's.
 FALL_HEIGHT = 0.45
+#: A described robot's fall: its base below this fraction of its stance height.
+FALL_FRACTION = 0.5
 #: Physics steps between two readings of the soles' normal force for the mass estimate.
 _WEIGH_EVERY = 5
 
@@ -92,6 +99,10 @@ class BipedPlant:
         model: the compiled scene, when it is not the biped's own MJCF (e.g. with a ball
             added, :mod:`chekhov_run.plants.biped.ball`); it must contain the biped's bodies,
             joints, actuators, sites and the ``stand`` keyframe unchanged.
+        robot: a described robot (:func:`~chekhov_run.plants.biped.loading.load_robot`),
+            simulated on a copy of its model from its own stance keyframe; its contact
+            points are its soles' vertices. None: the home biped (``biped.xml``). Only
+            standing and the CM channels are tried on other robots (docs/robots.md).
 
     Attributes:
         model: the simulated MuJoCo model (perturbed by ``config.model_error``).
@@ -114,11 +125,26 @@ class BipedPlant:
     """
 
     def __init__(
-        self, config: BipedConfig | None = None, model: mujoco.MjModel | None = None
+        self,
+        config: BipedConfig | None = None,
+        model: mujoco.MjModel | None = None,
+        robot: Robot | None = None,
     ) -> None:
         self.config = config or BipedConfig()
-        self.model = model if model is not None else load_model()
-        self.index = BipedIndex.from_model(self.model)  # the nominal model's parts and mass
+        if robot is not None:
+            from chekhov_run.plants.biped.loading import biped_index  # pydantic: only here
+
+            # A copy: model errors perturb the simulated model in place.
+            self.model = copy.deepcopy(robot.model) if model is None else model
+            self.index = biped_index(robot)
+            self._stance_key = robot.description.stance
+            stance_z = float(self.model.key(self._stance_key).qpos[2])
+            self._fall_height = FALL_FRACTION * stance_z  # [m]
+        else:
+            self.model = model if model is not None else load_model()
+            self.index = BipedIndex.from_model(self.model)  # the nominal model's parts, mass
+            self._stance_key = "stand"
+            self._fall_height = FALL_HEIGHT
         #: Called with the plant after every physics step (recorders, viewers); keep cheap.
         self.observers: list[Callable[[BipedPlant], None]] = []
         steps = self.config.control_period / self.model.opt.timestep
@@ -148,7 +174,7 @@ class BipedPlant:
     def reset(self) -> None:
         """Put the robot in the standing keyframe, at rest, in double support."""
         m, d = self.model, self.data
-        mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
+        mujoco.mj_resetDataKeyframe(m, d, m.key(self._stance_key).id)
         if self.config.init_noise > 0.0:
             rng = np.random.default_rng(self.config.seed)
             d.qpos[7:] += rng.normal(0.0, self.config.init_noise, m.nq - 7)
@@ -460,7 +486,7 @@ class BipedPlant:
         down, other = contacts
         if other:
             self.non_foot_contacts += 1
-        if self.fall_time is None and (other or d.qpos[2] < FALL_HEIGHT):
+        if self.fall_time is None and (other or d.qpos[2] < self._fall_height):
             self.fall_time = self.time
         landed, fault = self.footing.observe(down, self.time)
         if fault and not self._fault:

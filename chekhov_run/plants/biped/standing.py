@@ -1,33 +1,19 @@
-"""A described biped standing on both feet under the whole-body QP, without a plan.
+"""A described biped left standing on the biped plant, its base height recorded.
 
-The first step towards one plant for any described biped: the project's
-:class:`~chekhov_run.plants.biped.wbc.WholeBodyController`, unchanged, driven from a
-:class:`~chekhov_run.plants.biped.robot.Robot` (its index built by
-:func:`~chekhov_run.plants.biped.loading.biped_index`), with both soles in stance and the
-CM held over its stance position by a PD law, ``c̈ = kp (c₀ − c) − kd ċ`` [m/s²]. No
-channels, no footing, no dispatcher: :class:`~chekhov_run.plants.biped.plant.BipedPlant`
-still names the home biped's keyframe and fall height (docs/robots.md, "What is tied to
-the home biped").
+The plant (:class:`~chekhov_run.plants.biped.plant.BipedPlant` with ``robot=``) holds its
+CM where it starts with its default CM gains (a stable PD, 16 s⁻², 8 s⁻¹) through the
+project's whole-body QP, both soles in stance. No plan, no dispatcher.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
-from chekhov_run.plants.base import Gains
-from chekhov_run.plants.biped.loading import biped_index
-from chekhov_run.plants.biped.model import Sensor
-from chekhov_run.plants.biped.robot import FEET, Robot
-from chekhov_run.plants.biped.wbc import WbcCommand, WbcConfig, WholeBodyController
-
-#: The CM's PD gains while standing: the home plant's default CM gains (16 s⁻², 8 s⁻¹).
-STAND_GAINS = Gains(16.0, 8.0)
-#: A fall: the base this far below its stance height [m], or a contact with the floor
-#: that is not a foot's.
-FALL_DROP = 0.15
+from chekhov_run.plants.biped.config import BipedConfig
+from chekhov_run.plants.biped.plant import BipedPlant
+from chekhov_run.plants.biped.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -36,10 +22,12 @@ class StandingRun:
 
     Attributes:
         duration: simulated time [s].
-        base_height: the base body's height at each control tick [m], shape (n,).
+        base_height: the base body's height after each physics step [m], shape (n,),
+            the first entry at the stance keyframe.
         cm_drift: largest horizontal distance of the CM from where it started [m].
-        fall_time: when the robot first fell [s] (base :data:`FALL_DROP` below its start,
-            or a non-foot contact with the floor), None if it never did.
+        fall_time: when the plant saw a fall [s] (base below half its stance height, or
+            a contact with the floor but a foot's), None if it never did.
+        fault: the plant's fault at the end (``""``: none).
         qp_failures: control ticks on which the QP failed (last torques held).
         max_torque_ratio: largest ``|τ_i| / τ_max,i`` the QP asked for.
         tick_cost: mean wall-clock cost of building and solving one QP [s].
@@ -49,74 +37,44 @@ class StandingRun:
     base_height: np.ndarray
     cm_drift: float
     fall_time: float | None
+    fault: str
     qp_failures: int
     max_torque_ratio: float
     tick_cost: float
 
 
-def stand(
-    robot: Robot,
-    duration: float,
-    config: WbcConfig | None = None,
-    gains: Gains = STAND_GAINS,
-    control_period: float = 0.001,
-) -> StandingRun:
-    """Start a robot from its stance keyframe and hold it there for ``duration`` [s].
-
-    Each control tick (``control_period`` [s], a multiple of the physics step): measure
-    the CM, ask the QP for ``c̈`` from the PD law above (both soles in stance, the CM
-    height held at its start), apply its torques until the next tick.
+def stand(robot: Robot, duration: float, config: BipedConfig | None = None) -> StandingRun:
+    """Start a robot from its stance keyframe on the biped plant and let it stand.
 
     Args:
-        robot: the loaded robot (torque motors).
+        robot: the loaded robot.
         duration: simulated time [s].
-        config: the controller's settings (default: the home biped's).
-        gains: the CM's PD gains (kp [1/s²], kd [1/s]).
-        control_period: [s].
+        config: the plant's settings (default: the home biped's defaults).
 
     Returns:
         What was measured.
     """
-    model = robot.model
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key(robot.description.stance).id)
-    mujoco.mj_forward(model, data)
-    index = biped_index(robot)
-    sensor = Sensor(model, index)
-    controller = WholeBodyController(model, index, config or WbcConfig())
-    start = sensor.measure(data)
-    target, height = start.com[:2].copy(), float(start.com[2])
-    base0 = float(data.xpos[index.root_body][2])
-    every = max(1, round(control_period / model.opt.timestep))
-    steps = round(duration / model.opt.timestep)
-    heights: list[float] = []
-    drift, ratio, cost = 0.0, 0.0, 0.0
-    fall_time: float | None = None
-    for step in range(steps):
-        mujoco.mj_step1(model, data)
-        if step % every == 0:
-            meas = sensor.measure(data)
-            cm_acc = gains.kp * (target - meas.com[:2]) - gains.kd * meas.com_vel[:2]
-            command = WbcCommand(FEET, cm_acc, height)
-            problem = controller.build(data, command, meas.com, meas.com_vel)
-            solution = controller.solve(problem)
-            data.ctrl[:] = solution.tau
-            ratio = max(ratio, solution.torque_ratio)
-            cost += solution.build_time + solution.solve_time
-            base = float(data.xpos[index.root_body][2])
-            heights.append(base)
-            drift = max(drift, float(np.linalg.norm(meas.com[:2] - target)))
-            fallen = base < base0 - FALL_DROP or meas.other_contacts > 0
-            if fall_time is None and fallen:
-                fall_time = float(data.time)
-        mujoco.mj_step2(model, data)
-    ticks = max(1, len(heights))
+    plant = BipedPlant(config, robot=robot)
+    base = plant.index.root_body
+    start = plant.perception.sense(noise=False).com[:2].copy()
+    heights = [float(plant.data.xpos[base][2])]
+    drift = [0.0]
+
+    def record(p: BipedPlant) -> None:
+        heights.append(float(p.data.xpos[base][2]))
+        com = p.data.subtree_com[base]
+        drift[0] = max(drift[0], float(np.hypot(com[0] - start[0], com[1] - start[1])))
+
+    plant.observers.append(record)
+    plant.advance(duration)
+    times = plant.times
     return StandingRun(
-        duration=float(data.time),
+        duration=plant.time,
         base_height=np.array(heights),
-        cm_drift=drift,
-        fall_time=fall_time,
-        qp_failures=controller.fallbacks,
-        max_torque_ratio=ratio,
-        tick_cost=cost / ticks,
+        cm_drift=drift[0],
+        fall_time=plant.fall_time,
+        fault=plant.fault,
+        qp_failures=plant.controller.fallbacks,
+        max_torque_ratio=plant.max_abs_torque_ratio,
+        tick_cost=(times.build + times.solve) / max(1, times.ticks),
     )
