@@ -350,3 +350,16 @@ def test_a_t1_test_without_the_menagerie_fails_under_ci_and_skips_elsewhere(
     assert done.returncode == (1 if ci else 0)
     if ci:
         assert "CI=true: a robot test never skips there" in done.stdout
+
+
+def test_an_unreadable_or_huge_description_is_one_line(tmp_path: Path) -> None:
+    with pytest.raises(RobotDescriptionError) as caught:
+        read_description(tmp_path / "none.yaml")
+    assert (
+        str(caught.value) == f"{tmp_path / 'none.yaml'}: cannot read it: No such file or directory"
+    )
+    huge = tmp_path / "huge.yaml"
+    huge.write_text("#" * 70_000)
+    with pytest.raises(RobotDescriptionError) as caught:
+        read_description(huge)
+    assert str(caught.value) == f"{huge}: larger than 64000 bytes: not a description"

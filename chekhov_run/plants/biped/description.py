@@ -209,7 +209,8 @@ def read_description(path: str | Path) -> DescriptionFile:
         RobotDescriptionError: the file cannot be read, is not UTF-8 YAML, or is invalid.
     """
     try:
-        raw = Path(path).read_bytes()[: MAX_BYTES + 1]
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_BYTES + 1)
     except OSError as exc:
         reason = exc.strerror or str(exc)
         raise RobotDescriptionError(str(path), [("", None, f"cannot read it: {reason}")]) from None
