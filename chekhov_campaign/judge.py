@@ -80,11 +80,12 @@ def judge(qcp: QualitativeControlPlan, outcome: Outcome) -> tuple[str, str]:
     """
     violations: list[tuple[float, str]] = []
     times = outcome.event_times
+    qcp.prepare_windows(list(times))
     for a_name, ta in times.items():
         i = qcp.event_index(a_name)
         for b_name, tb in times.items():
             j = qcp.event_index(b_name)
-            bound = float(qcp.distance[i, j])
+            bound = qcp.window(a_name, b_name)[1]
             if i != j and tb - ta > bound + TIME_TOLERANCE:
                 violations.append(
                     (

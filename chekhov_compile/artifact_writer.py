@@ -13,6 +13,7 @@ import h5py
 import numpy as np
 
 from chekhov_compile.exceptions import ArtifactWriteError
+from chekhov_compile.flowtubes.controllability import ChainTubes, ShiftedTubes
 from chekhov_compile.provenance import options_json
 from chekhov_compile.stn import seconds_to_ticks
 from chekhov_run.io import layout
@@ -21,7 +22,6 @@ from chekhov_run.io.atomic import atomic_output
 if TYPE_CHECKING:
     from chekhov_compile.compiler import CompiledPlan
     from chekhov_compile.contingent import Contingency
-    from chekhov_compile.flowtubes.tubes import ActivityTubes
 
 COMPILER_NAME = "chekhov qsp-compile 0.1.0"
 
@@ -116,8 +116,9 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     # The one scalar dataset: variable-length text, covered by plan_sha256.
     f.create_dataset(layout.PLAN_SOURCE, data=compiled.plan_text, dtype=h5py.string_dtype())
     _text_dataset(f, layout.EVENTS, list(network.event_names))
-    distance = np.asarray(network.distance_seconds, dtype=np.float64)  # (n, n) [s]
-    _dataset(f, layout.DISTANCE, distance, compress=distance.size > 1024)
+    n = len(network.event_names)
+    from_start = np.array([network.window_seconds(0, i) for i in range(n)]).reshape(n, 2)
+    _dataset(f, layout.FROM_START, from_start, compress=n > 512)
     _dataset(f, layout.LEADERS, np.asarray(network.leaders, dtype=np.int64))
     tps = compiled.ticks_per_second
     _dataset(f, layout.OFFSETS, np.asarray(network.offsets_ticks, dtype=np.float64) / tps)
@@ -129,8 +130,8 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
     _dataset(f, layout.EDGES_WEIGHT, ticks.astype(np.float64) / tps)
     if compiled.contingency is not None:
         _write_contingency(f, compiled.contingency, tps)
-    for i, result in enumerate(compiled.activities):
-        _write_activity(f.create_group(f"{layout.ACTIVITIES}/{i:04d}"), result, compiled)
+    if compiled.activities:
+        _write_activities(f, compiled)
 
 
 def _ticks(seconds: float) -> int:
@@ -181,49 +182,105 @@ def _window(value: tuple[float | None, float | None]) -> np.ndarray:
     return np.array([np.nan if lo is None else lo, np.nan if hi is None else hi])
 
 
-def _write_activity(g: h5py.Group, result: ActivityTubes, compiled: CompiledPlan) -> None:
-    """Write one activity's attributes, windows and tubes (layout: ``chekhov_run.io.layout``)."""
-    activity = result.activity
-    a = g.attrs
-    a[layout.ACT_NAME] = activity.name
-    a[layout.ACT_SYSTEM] = activity.system
-    a[layout.ACT_START] = activity.start
-    a[layout.ACT_FINISH] = activity.finish
-    a[layout.ACT_PREDECESSOR] = result.predecessor or ""
-    a[layout.ACT_SUCCESSOR] = activity.next or ""
-    a[layout.ACT_KP] = result.kp
-    a[layout.ACT_KD] = result.kd
-    a[layout.ACT_Y_SET_LIMITS] = np.array(result.y_set_limits)
-    a[layout.ACT_YD_SET_LIMITS] = np.array(result.yd_set_limits)
-    a[layout.ACT_V_LIMITS] = np.array(result.v_limits)
-    a[layout.ACT_PLAN_WINDOW] = np.array(result.plan_window)
-    a[layout.ACT_DYNAMICS_WINDOW] = _window((result.dynamics.first, result.dynamics.last))
-    a[layout.ACT_KEPT_WINDOW] = np.array(result.kept)
-    a[layout.ACT_CONTROLLABLE_WINDOW] = np.array(
-        compiled.network.window_seconds(result.start_index, result.finish_index)
-    )
-    a[layout.ACT_JOINT_WINDOW] = (
-        np.array([np.nan, np.nan]) if result.joint is None else np.array(result.joint[2:])
-    )
-    a[layout.ACT_NOTE] = result.note or ""
-    a[layout.ACT_AREA_LOSS] = np.array([t.sections.area_loss for t in result.tubes.tubes])
-    _dataset(g, layout.ACT_GOAL, result.goal)
-    if result.init is not None:
-        _dataset(g, layout.ACT_INIT, result.init)
-    _dataset(g, layout.ACT_DURATIONS, result.durations)
-    _dataset(g, layout.ACT_ALLOWED, result.allowed.astype(np.uint8))
+def _ragged_rows(arrays: list[np.ndarray], width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``arrays`` stacked, and the (len + 1,) offsets of each one's rows."""
+    offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
+    np.cumsum([len(a) for a in arrays], out=offsets[1:])
+    shape = (0, width) if width else (0,)
+    values = np.concatenate(arrays) if arrays and offsets[-1] else np.zeros(shape)
+    return values, offsets
 
-    tubes = result.tubes.tubes
+
+def _write_activities(f: h5py.File, compiled: CompiledPlan) -> None:
+    """Write the activity table (``activities/…``) and each distinct tube shape once."""
+    results = compiled.activities
+    network = compiled.network
+    by_name = {r.name: r for r in results}
+    shapes: dict[int, int] = {}  # id(base tubes) -> shape index
+    bases: list[ChainTubes] = []
+    shape_of, shift_of = [], []
+    for r in results:
+        tubes = r.tubes
+        base, shift = (tubes.base, tubes.shift) if isinstance(tubes, ShiftedTubes) else (tubes, 0.0)
+        if id(base) not in shapes:
+            shapes[id(base)] = len(bases)
+            bases.append(base)
+        shape_of.append(shapes[id(base)])
+        shift_of.append(shift)
+
+    def text(name: str, values: list[str]) -> None:
+        _text_dataset(f, name, values)
+
+    def column(name: str, values: list[object] | np.ndarray, dtype: type = np.float64) -> None:
+        _dataset(f, name, np.asarray(values, dtype=dtype), compress=len(results) > 64)
+
+    text(layout.ACT_NAME, [r.activity.name for r in results])
+    text(layout.ACT_SYSTEM, [r.activity.system for r in results])
+    text(layout.ACT_START, [r.activity.start for r in results])
+    text(layout.ACT_FINISH, [r.activity.finish for r in results])
+    text(layout.ACT_PREDECESSOR, [r.predecessor or "" for r in results])
+    text(layout.ACT_SUCCESSOR, [r.activity.next or "" for r in results])
+    text(layout.ACT_NOTE, [r.note or "" for r in results])
+    column(layout.ACT_KP, [r.kp for r in results])
+    column(layout.ACT_KD, [r.kd for r in results])
+    column(layout.ACT_Y_SET_LIMITS, [r.y_set_limits for r in results])
+    column(layout.ACT_YD_SET_LIMITS, [r.yd_set_limits for r in results])
+    column(layout.ACT_V_LIMITS, [r.v_limits for r in results])
+    column(layout.ACT_PLAN_WINDOW, [r.plan_window for r in results])
+    column(
+        layout.ACT_DYNAMICS_WINDOW,
+        [_window((r.dynamics.first, r.dynamics.last)) for r in results],
+    )
+    column(layout.ACT_KEPT_WINDOW, [r.kept for r in results])
+    column(
+        layout.ACT_CONTROLLABLE_WINDOW,
+        [network.window_seconds(r.start_index, r.finish_index) for r in results],
+    )
+    column(
+        layout.ACT_JOINT_WINDOW,
+        [(np.nan, np.nan) if r.joint is None else r.joint[2:] for r in results],
+    )
+    column(
+        layout.ACT_SUCCESSOR_WINDOW,
+        [
+            (np.nan, np.nan)
+            if r.activity.next is None
+            else network.window_seconds(r.finish_index, by_name[r.activity.next].finish_index)
+            for r in results
+        ],
+    )
+    goals, goal_offsets = _ragged_rows([np.asarray(r.goal, dtype=np.float64) for r in results], 2)
+    column(layout.ACT_GOAL_VERTICES, goals)
+    column(layout.ACT_GOAL_OFFSETS, goal_offsets, np.int64)
+    inits = [np.zeros((0, 2)) if r.init is None else np.asarray(r.init) for r in results]
+    init_vertices, init_offsets = _ragged_rows(inits, 2)
+    column(layout.ACT_INIT_VERTICES, init_vertices)
+    column(layout.ACT_INIT_OFFSETS, init_offsets, np.int64)
+    durations, step_offsets = _ragged_rows([np.asarray(r.durations) for r in results], 0)
+    column(layout.ACT_STEP_OFFSETS, step_offsets, np.int64)
+    column(layout.ACT_DURATIONS, durations)
+    allowed, _ = _ragged_rows([np.asarray(r.allowed) for r in results], 0)
+    column(layout.ACT_ALLOWED, allowed.astype(np.uint8), np.uint8)
+    column(layout.ACT_SHAPE, shape_of, np.int64)
+    column(layout.ACT_SHIFT, shift_of)
+    for k, base in enumerate(bases):
+        _write_shape(f.create_group(f"{layout.SHAPES}/{k:04d}"), base)
+
+
+def _write_shape(g: h5py.Group, base: ChainTubes) -> None:
+    """Write one tube shape: every tube's goal, cross sections and fan-out rows."""
+    tubes = base.tubes
+    _dataset(g, layout.SHAPE_AREA_LOSS, np.array([t.sections.area_loss for t in tubes]))
     goal_offsets = np.zeros(len(tubes) + 1, dtype=np.int64)
     np.cumsum([len(t.goal) for t in tubes], out=goal_offsets[1:])
     _dataset(g, layout.TUBE_GOAL_VERTICES, np.concatenate([t.goal for t in tubes]))
     _dataset(g, layout.TUBE_GOAL_OFFSETS, goal_offsets)
     vertices = np.concatenate([t.sections.vertices for t in tubes]).reshape(-1, 2)
     offsets = [np.zeros(1, dtype=np.int64)]
-    base = 0
+    start = 0
     for t in tubes:
-        offsets.append(np.asarray(t.sections.offsets[1:], dtype=np.int64) + base)
-        base += int(t.sections.offsets[-1])
+        offsets.append(np.asarray(t.sections.offsets[1:], dtype=np.int64) + start)
+        start += int(t.sections.offsets[-1])
     big = len(vertices) > 1024
     _dataset(g, layout.TUBE_SECTION_VERTICES, vertices, compress=big)
     _dataset(g, layout.TUBE_SECTION_OFFSETS, np.concatenate(offsets), compress=big)

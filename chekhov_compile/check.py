@@ -58,6 +58,9 @@ class CheckReport:
         samples: number of forward simulations that ended in the goal.
         lp_vertices: stepwise section vertices cross-checked by the LP over setpoint
             sequences (inside reachable, outside not).
+        shifted: activities whose tubes are a stored shape moved by its shift, checked
+            to be that shape's activity translated (same gains, ``yd_set`` limits and
+            durations; ``y_set`` limits moved by the shift; tube goals inside its goal).
         failures: one line per failed check (empty when the artifact passed).
     """
 
@@ -68,6 +71,7 @@ class CheckReport:
     joint_pairs: int = 0
     samples: int = 0
     lp_vertices: int = 0
+    shifted: int = 0
     failures: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
@@ -83,6 +87,11 @@ class CheckReport:
             + (
                 f", {self.lp_vertices} section vertices agree with an LP over setpoint sequences"
                 if self.lp_vertices
+                else ""
+            )
+            + (
+                f", {self.shifted} activities exact translates of a stored tube shape"
+                if self.shifted
                 else ""
             )
         )
@@ -144,6 +153,78 @@ def _check_links(qcp: QualitativeControlPlan, a: ActivityPlan, report: CheckRepo
                 f"activity {a.name}: tube {t} goal is not inside {successor.name}'s tube "
                 f"{s} cross section at {successor.durations[j]:g} s"
             )
+
+
+def _relative(vertices: np.ndarray | None, shift: float) -> bytes | None:
+    """Return a polygon moved by ``(−shift, 0)``, rounded, as a key (None stays None)."""
+    if vertices is None:
+        return None
+    return np.round(vertices - np.array([shift, 0.0]), 12).tobytes()
+
+
+def _link_key(qcp: QualitativeControlPlan, a: ActivityPlan) -> tuple[object, ...]:
+    """What :func:`_check_links` depends on, up to a translation of both activities."""
+    if a.successor is None:
+        return ("link", a.name)
+    s = qcp.activities[a.successor]
+    return ("link", a.shape, s.shape, round(s.shift - a.shift, 12), _relative(s.init, a.shift))
+
+
+def _init_key(a: ActivityPlan) -> tuple[object, ...]:
+    """What :func:`_check_init` depends on, up to a translation."""
+    return ("init", a.shape, _relative(a.init, a.shift), a.allowed.tobytes())
+
+
+def _pairs_key(qcp: QualitativeControlPlan, a: ActivityPlan) -> tuple[object, ...]:
+    """What :func:`_check_pairs` depends on, up to a translation."""
+    if a.init is None or a.successor is None or len(a.serves) == 0:
+        return ("pairs",)
+    s = qcp.activities[a.successor]
+    return (
+        "pairs",
+        a.shape,
+        s.shape,
+        _relative(a.init, a.shift),
+        qcp.window(a.start, a.finish),
+        qcp.window(s.start, s.finish),
+        qcp.window(a.start, s.finish),
+    )
+
+
+def _check_translate(owner: ActivityPlan, a: ActivityPlan, report: CheckReport) -> None:
+    """``a``'s tubes are ``owner``'s moved by ``a.shift − owner.shift``: is ``a`` so too?
+
+    For ``y'' = kp (y_set − y) + kd (yd_set − y')`` a move of the goal and the ``y_set``
+    limits by ``(δ, 0)`` moves every cross section by ``(δ, 0)``
+    (:mod:`chekhov_compile.flowtubes.section_cache`); so the gains, the ``yd_set``
+    limits and the durations must be the owner's and the ``y_set`` limits the owner's
+    plus ``δ``; and each tube goal must lie in ``a``'s own goal region.
+    """
+    report.shifted += 1
+    delta = a.shift - owner.shift
+    scale = 1.0 + max(abs(x) for x in (*owner.y_set_limits, *a.y_set_limits))
+    moved = [abs(x - (y + delta)) for x, y in zip(a.y_set_limits, owner.y_set_limits, strict=True)]
+    same = (
+        a.kp == owner.kp
+        and a.kd == owner.kd
+        and a.yd_set_limits == owner.yd_set_limits
+        and np.array_equal(a.durations, owner.durations)
+        and max(moved) <= CONTAINMENT_TOL * scale
+    )
+    if not same:
+        report.failures.append(
+            f"activity {a.name}: its tubes are {owner.name}'s moved by {delta:g} m, but its "
+            "gains, setpoint limits or durations are not that activity's translated"
+        )
+        return
+    for t, goal in enumerate(a.tube_goals):
+        report.chain_links += 1
+        if not _inside(goal, a.goal):
+            report.failures.append(f"activity {a.name}: tube {t} goal is not inside its goal")
+
+
+def _check_init_of(qcp: QualitativeControlPlan, a: ActivityPlan, report: CheckReport) -> None:
+    _check_init(a, report)
 
 
 def _check_init(a: ActivityPlan, report: CheckReport) -> None:
@@ -397,14 +478,29 @@ def check_artifact(
         if activities
         else []
     )
+    # The checks of an activity's tubes hold for every translate of them: each is done
+    # once per stored shape (and per shape pair, shift difference and window for links),
+    # and every other activity of a shape is checked to be that translate.
+    owners: dict[int, ActivityPlan] = {}
+    done: set[tuple[object, ...]] = set()
+    qcp.prepare_windows([a.start for a in activities if a.init is not None and a.successor])
     for a, count in zip(activities, per_activity, strict=True):
-        _check_polygons(a, report)
-        _check_links(qcp, a, report)
-        _check_init(a, report)
-        _check_pairs(qcp, a, report)
+        owner = owners.setdefault(a.shape, a)
+        if owner is not a:
+            _check_translate(owner, a, report)
+        else:
+            _check_polygons(a, report)
+            if a.tube_kind == "stepwise":
+                _cross_check(a, rng, report)
+        for key, check in (
+            (_link_key(qcp, a), _check_links),
+            (_init_key(a), _check_init_of),
+            (_pairs_key(qcp, a), _check_pairs),
+        ):
+            if key not in done:
+                done.add(key)
+                check(qcp, a, report)
         _sample(a, rng, report, count, solver)
-        if a.tube_kind == "stepwise":
-            _cross_check(a, rng, report)
     if report.failures:
         shown = report.failures[:20]
         more = len(report.failures) - len(shown)

@@ -32,9 +32,11 @@ from chekhov_compile.flowtubes.stepwise import stepwise_batch, stepwise_cross_se
 __all__ = [
     "MAX_FANOUT_SECTIONS",
     "TUBE_KINDS",
+    "ActivityTubeSet",
     "ChainActivity",
     "ChainTubes",
     "DurationWindow",
+    "ShiftedTubes",
     "Tube",
     "activity_sections",
     "activity_sections_many",
@@ -388,6 +390,49 @@ class ChainTubes:
     def n_sections(self) -> int:
         """Total number of cross sections over the tubes."""
         return sum(len(t.sections) for t in self.tubes)
+
+
+@dataclass(frozen=True, eq=False)
+class ShiftedTubes:
+    """An activity's tubes that are another activity's moved by ``(shift, 0)``: held once.
+
+    A walk repeats one step's activities translated forward; their tubes are the first
+    step's, translated exactly (:mod:`.section_cache`). The compiler keeps the one
+    :class:`ChainTubes` and a shift per activity, and the artifact stores it so
+    (``shapes/``), which keeps a long plan's memory and file to the size of its distinct
+    steps.
+
+    Attributes:
+        activity: the activity's name.
+        base: the tubes it is a translate of.
+        shift: ``δ`` [m]: goal, sections and setpoint limits are the base's plus ``(δ, 0)``.
+    """
+
+    activity: str
+    base: ChainTubes
+    shift: float
+
+    @property
+    def tubes(self) -> tuple[Tube, ...]:
+        """The tubes, translated (made on every call: not held)."""
+        move = np.array([self.shift, 0.0])
+        return tuple(
+            Tube(
+                goal=t.goal + move,
+                sections=t.sections.translated(self.shift),
+                successors=t.successors,
+            )
+            for t in self.base.tubes
+        )
+
+    @property
+    def n_sections(self) -> int:
+        """Total number of cross sections over the tubes."""
+        return self.base.n_sections
+
+
+#: An activity's tubes as the compiler holds them: its own, or another's translated.
+ActivityTubeSet = ChainTubes | ShiftedTubes
 
 
 def chain_tubes(

@@ -90,6 +90,27 @@ class CrossSections:
         """Return which sections contain ``x0`` (within distance ``tol``), shape ``(n,)``."""
         return self.margins(x0) >= -tol
 
+    def translated(self, delta: float, n: int | None = None) -> CrossSections:
+        """Return the first ``n`` sections (all by default) moved by ``(delta, 0)``.
+
+        ``vertices + (δ, 0)`` and ``h + N[:, 0] δ``: the H-form of the moved polygon
+        (``N (x − (δ, 0)) ≤ h`` iff ``N x ≤ h + N (δ, 0)``). :mod:`.section_cache` says
+        why a translated goal has exactly the translated sections.
+        """
+        n = len(self) if n is None else n
+        end = int(self.offsets[n])
+        vertices = self.vertices[:end].copy()
+        vertices[:, 0] += delta
+        normals = self.normals[:n]
+        return CrossSections(
+            durations=self.durations[:n].copy(),
+            vertices=vertices,
+            offsets=self.offsets[: n + 1].copy(),
+            normals=normals.copy(),
+            h=self.h[:n] + normals[..., 0] * delta,
+            area_loss=self.area_loss,
+        )
+
 
 def _check_goal(goal: npt.ArrayLike) -> np.ndarray:
     g = np.asarray(goal, dtype=float)

@@ -13,35 +13,31 @@ for the stepwise (viable) sections: the recursion ``S_k = Φ(Δ)⁻¹ (S_{k−1}
 commutes with the translation, and the inward simplification depends on area ratios
 only. Only exact sections without path constraints are reused; everything else is
 computed afresh.
+
+:class:`ChainCache` goes one level up: a whole chain whose activities' goals, setpoint
+limits, start region and duration grids are another chain's moved by one ``δ`` has that
+chain's tubes moved by ``δ`` (every fan-out goal is a clip of translated polygons), the
+same allowed durations and the same fitted windows. The compiler then holds the tubes
+once (:class:`~chekhov_compile.flowtubes.controllability.ShiftedTubes`), which is what
+keeps a thousand-step walk's memory to the size of its distinct steps.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
-from chekhov_compile.flowtubes.controllability import ChainActivity, activity_sections_many
+from chekhov_compile.flowtubes.controllability import (
+    ChainActivity,
+    ChainTubes,
+    activity_sections_many,
+)
 from chekhov_compile.flowtubes.cross_sections import CrossSections
 
 _KEY_DIGITS = 12  # [m, m/s] goals and limits equal to 1e-12 share a tube
-
-
-def _translated(sections: CrossSections, n: int, delta: float) -> CrossSections:
-    """Return the first ``n`` sections moved by ``(delta, 0)``."""
-    end = int(sections.offsets[n])
-    vertices = sections.vertices[:end].copy()
-    vertices[:, 0] += delta
-    normals = sections.normals[:n]
-    return CrossSections(
-        durations=sections.durations[:n].copy(),
-        vertices=vertices,
-        offsets=sections.offsets[: n + 1].copy(),
-        normals=normals.copy(),
-        h=sections.h[:n] + normals[..., 0] * delta,
-        area_loss=sections.area_loss,
-    )
 
 
 @dataclass
@@ -80,7 +76,7 @@ class SectionCache:
             found = None if key is None else self._store.get(key)
             if found is not None and len(found[1]) >= len(act.durations):
                 self.reused += 1
-                out[i] = _translated(found[1], len(act.durations), delta - found[0])
+                out[i] = found[1].translated(delta - found[0], len(act.durations))
             else:
                 missing.append((i, key, delta))
         if missing:
@@ -112,3 +108,100 @@ class SectionCache:
             shape.tobytes(),
         )
         return key, delta
+
+
+@dataclass(frozen=True, eq=False)
+class ChainOutcome:
+    """What one chain's tube work found, in a form that holds for any translate of it.
+
+    Attributes:
+        reference: the ``δ`` [m] of the chain it was computed for (:meth:`ChainCache.key`).
+        tubes: per activity, its tubes.
+        allowed: per activity, (K + 1,) the durations some controllable sequence uses.
+        kept_steps: per activity, the kept window (first, last) in control steps.
+        sum_steps: per activity, the bounds (steps) on its and its successor's summed
+            duration, or None when every pair is controllable together.
+        couplings: per activity, the positions (in the chain) of the neighbours whose
+            pairs cut its window.
+    """
+
+    reference: float
+    tubes: tuple[ChainTubes, ...]
+    allowed: tuple[np.ndarray, ...]
+    kept_steps: tuple[tuple[int, int], ...]
+    sum_steps: tuple[tuple[int, int] | None, ...]
+    couplings: tuple[tuple[int, ...], ...]
+
+
+@dataclass
+class ChainCache:
+    """Chains solved so far in one compile, keyed by their numbers up to a translation.
+
+    Attributes:
+        computed: chains solved afresh.
+        reused: chains served by a translate of a solved one.
+    """
+
+    computed: int = 0
+    reused: int = 0
+    _store: dict[tuple[object, ...], ChainOutcome] = field(default_factory=dict)
+
+    @staticmethod
+    def key(
+        acts: Sequence[ChainActivity], init: np.ndarray | None
+    ) -> tuple[tuple[object, ...] | None, float]:
+        """Return a chain's key (None: not reusable) and its ``δ``.
+
+        ``δ`` is the first vertex's position of the last activity's goal; every goal, the
+        start region and every ``y_set`` limit enter the key relative to it, rounded to
+        ``1e-12``, with the gains, ``yd_set`` limits, duration grids and admissible masks.
+        """
+        if not acts or any(
+            a.method != "exact"
+            or (a.path is not None and len(a.path.rows) > 0)
+            or a.y_set_limits is None
+            or len(a.goal) == 0
+            for a in acts
+        ):
+            return None, 0.0
+        delta = float(np.asarray(acts[-1].goal, dtype=np.float64)[0, 0])
+        move = np.array([delta, 0.0])
+
+        def shape(vertices: np.ndarray | None) -> bytes | None:
+            if vertices is None:
+                return None
+            return np.round(np.asarray(vertices, dtype=np.float64) - move, _KEY_DIGITS).tobytes()
+
+        parts: list[object] = [shape(init)]
+        for a in acts:
+            assert a.y_set_limits is not None
+            parts.append(
+                (
+                    a.kind,
+                    a.kp,
+                    a.kd,
+                    round(a.y_set_limits[0] - delta, _KEY_DIGITS),
+                    round(a.y_set_limits[1] - delta, _KEY_DIGITS),
+                    a.yd_set_limits,
+                    a.explicit_goal,
+                    a.control_period,
+                    len(a.durations),
+                    round(float(a.durations[-1]), _KEY_DIGITS),
+                    np.asarray(a.admissible, dtype=bool).tobytes(),
+                    shape(a.goal),
+                )
+            )
+        return tuple(parts), delta
+
+    def get(self, key: tuple[object, ...] | None) -> ChainOutcome | None:
+        """Return the outcome stored under ``key`` (None: none, or not reusable)."""
+        found = None if key is None else self._store.get(key)
+        if found is not None:
+            self.reused += 1
+        return found
+
+    def put(self, key: tuple[object, ...] | None, outcome: ChainOutcome) -> None:
+        """Store a freshly solved chain's outcome."""
+        self.computed += 1
+        if key is not None:
+            self._store[key] = outcome

@@ -38,9 +38,11 @@ from chekhov_compile.exceptions import (
 from chekhov_compile.flowtubes import polygon
 from chekhov_compile.flowtubes.controllability import (
     TUBE_KINDS,
+    ActivityTubeSet,
     ChainActivity,
     ChainTubes,
     DurationWindow,
+    ShiftedTubes,
     activity_sections,
     chain_tubes,
     controllable_durations,
@@ -48,7 +50,7 @@ from chekhov_compile.flowtubes.controllability import (
     uncontrollable_message,
 )
 from chekhov_compile.flowtubes.cross_sections import PathConstraints
-from chekhov_compile.flowtubes.section_cache import SectionCache
+from chekhov_compile.flowtubes.section_cache import ChainCache, ChainOutcome, SectionCache
 from chekhov_compile.plan import (
     Activity,
     Plan,
@@ -97,7 +99,8 @@ class ActivityTubes:
         allowed: (K + 1,) which durations the dynamics allow (inside the plan window).
         dynamics: the window spanned by ``allowed``, with its gaps.
         kept: (lo, hi) [s] the interval added to the temporal network.
-        tubes: the activity's flow tubes (one per fan-out goal).
+        tubes: the activity's flow tubes (one per fan-out goal), or another activity's
+            translated (:class:`ShiftedTubes`).
         note: what was done when the allowed durations were not one interval.
         joint: when not every pair of durations in this activity's and its successor's
             kept windows is controllable together: ``(successor, finish_index, lo, hi)``,
@@ -120,7 +123,7 @@ class ActivityTubes:
     allowed: np.ndarray
     dynamics: DurationWindow
     kept: tuple[float, float]
-    tubes: ChainTubes
+    tubes: ActivityTubeSet
     note: str | None
     joint: tuple[str, int, float, float] | None = None
 
@@ -281,6 +284,7 @@ def _round(
     kind: str,
     progress: Callable[[int, int], None] | None,
     cache: SectionCache,
+    chains_cache: ChainCache,
 ) -> dict[str, tuple[ActivityTubes, _Grid]]:
     """Compute every chain's tubes and allowed durations in the current network."""
     out: dict[str, tuple[ActivityTubes, _Grid]] = {}
@@ -307,63 +311,24 @@ def _round(
                         allowed=None,
                     )
             acts.append(_chain_activity(plan, activity, grid, goal, method, kind))
-        tubes = chain_tubes(acts, sections=cache.sections_many)
         init = None if chain[0].init is None else region_vertices(chain[0].init)
-        allowed, pairs = _levels(acts, tubes, init)
-        kept_steps = [_longest_run(mask) if np.any(mask) else (-1, -1) for mask in allowed]
-        joints: list[tuple[str, int, float, float] | None] = [None] * len(chain)
-        couplings: list[list[str]] = [[] for _ in chain]  # neighbours that cut a window
-        for position, pair in enumerate(pairs):
-            if pair is None or min(kept_steps[position] + kept_steps[position + 1]) < 0:
-                continue
-            successor = chain[position + 1]
-            try:
-                fit_first, fit_second, sum_steps = _fit_pair(
-                    pair, kept_steps[position], kept_steps[position + 1]
-                )
-            except ValueError:
-                raise UncontrollableActivityError(
-                    f"activity {chain[position].name}: with {successor.name} after it, no "
-                    "pair of their durations is controllable from the chain's start region",
-                    activity=chain[position].name,
-                    requested=(float("nan"), float("nan")),
-                    allowed=None,
-                ) from None
-            for at, fitted in ((position, fit_first), (position + 1, fit_second)):
-                if fitted != kept_steps[at]:
-                    couplings[at].append(chain[2 * position + 1 - at].name)
-                    kept_steps[at] = fitted
-            if sum_steps is not None:
-                step = period_ticks / TICKS_PER_SECOND
-                joints[position] = (
-                    successor.name,
-                    index[successor.finish],
-                    sum_steps[0] * step,
-                    sum_steps[1] * step,
-                )
+        key, delta = chains_cache.key(acts, init)
+        outcome = chains_cache.get(key)
+        if outcome is None:
+            outcome = _solve_chain(acts, init, delta, period_ticks, cache)
+            chains_cache.put(key, outcome)
+        shift = delta - outcome.reference
         for position, (activity, grid) in enumerate(zip(chain, grids, strict=True)):
-            if init is not None and position == 0 and not np.any(allowed[0]):
-                raise _head_failure(acts, tubes, init)
-            mask = allowed[position]
-            if not np.any(mask):
-                raise UncontrollableActivityError(
-                    f"activity {activity.name}: no admissible duration is controllable "
-                    f"in the chain that starts at {chain[0].name}",
-                    activity=activity.name,
-                    requested=(
-                        float(grid.durations[grid.admissible][0]),
-                        float(grid.durations[grid.admissible][-1]),
-                    ),
-                    allowed=None,
-                )
-            first, last = kept_steps[position]
+            mask = outcome.allowed[position]
+            first, last = outcome.kept_steps[position]
             window = duration_window(grid.durations, mask)
+            couplings = [chain[at].name for at in outcome.couplings[position]]
             note = None
-            if couplings[position]:
+            if couplings:
                 note = (
                     f"kept [{grid.durations[first]:g}, {grid.durations[last]:g}] s so that "
                     "every duration left is controllable together with any duration left "
-                    "to " + ", ".join(couplings[position])
+                    "to " + ", ".join(couplings)
                 )
             elif not window.contiguous:
                 left_out = [
@@ -376,6 +341,21 @@ def _round(
                     f"longest run [{grid.durations[first]:g}, {grid.durations[last]:g}] s, "
                     "left out " + ", ".join(f"[{a:g}, {b:g}] s" for a, b in left_out)
                 )
+            joint = None
+            sum_steps = outcome.sum_steps[position]
+            if sum_steps is not None:
+                step = period_ticks / TICKS_PER_SECOND
+                successor = chain[position + 1]
+                joint = (
+                    successor.name,
+                    index[successor.finish],
+                    sum_steps[0] * step,
+                    sum_steps[1] * step,
+                )
+            base = outcome.tubes[position]
+            tubes: ActivityTubeSet = (
+                base if shift == 0.0 else ShiftedTubes(activity.name, base, shift)
+            )
             system = plan.systems[activity.system]
             lower, upper = setpoint_bounds(activity)
             out[activity.name] = (
@@ -398,15 +378,78 @@ def _round(
                     allowed=mask,
                     dynamics=window,
                     kept=(float(grid.durations[first]), float(grid.durations[last])),
-                    tubes=tubes[position],
+                    tubes=tubes,
                     note=note,
-                    joint=joints[position],
+                    joint=joint,
                 ),
                 grid,
             )
     if progress is not None:
         progress(len(chains), len(chains))
     return out
+
+
+def _solve_chain(
+    acts: Sequence[ChainActivity],
+    init: np.ndarray | None,
+    reference: float,
+    period_ticks: int,
+    cache: SectionCache,
+) -> ChainOutcome:
+    """Compute one chain's tubes, the durations they allow and the windows to keep.
+
+    Raises:
+        UncontrollableActivityError: no pair of neighbours' durations is controllable
+            together, the head can meet none of its durations from its start region, or
+            an activity has no controllable admissible duration.
+    """
+    tubes = chain_tubes(acts, sections=cache.sections_many)
+    allowed, pairs = _levels(acts, tubes, init)
+    kept_steps = [_longest_run(mask) if np.any(mask) else (-1, -1) for mask in allowed]
+    sum_steps: list[tuple[int, int] | None] = [None] * len(acts)
+    couplings: list[list[int]] = [[] for _ in acts]  # neighbours that cut a window
+    for position, pair in enumerate(pairs):
+        if pair is None or min(kept_steps[position] + kept_steps[position + 1]) < 0:
+            continue
+        try:
+            fit_first, fit_second, sums = _fit_pair(
+                pair, kept_steps[position], kept_steps[position + 1]
+            )
+        except ValueError:
+            raise UncontrollableActivityError(
+                f"activity {acts[position].name}: with {acts[position + 1].name} after it, "
+                "no pair of their durations is controllable from the chain's start region",
+                activity=acts[position].name,
+                requested=(float("nan"), float("nan")),
+                allowed=None,
+            ) from None
+        for at, fitted in ((position, fit_first), (position + 1, fit_second)):
+            if fitted != kept_steps[at]:
+                couplings[at].append(2 * position + 1 - at)
+                kept_steps[at] = fitted
+        sum_steps[position] = sums
+    for position, act in enumerate(acts):
+        if init is not None and position == 0 and not np.any(allowed[0]):
+            raise _head_failure(acts, tubes, init)
+        if not np.any(allowed[position]):
+            raise UncontrollableActivityError(
+                f"activity {act.name}: no admissible duration is controllable "
+                f"in the chain that starts at {acts[0].name}",
+                activity=act.name,
+                requested=(
+                    float(act.durations[act.admissible][0]),
+                    float(act.durations[act.admissible][-1]),
+                ),
+                allowed=None,
+            )
+    return ChainOutcome(
+        reference=reference,
+        tubes=tuple(tubes),
+        allowed=tuple(allowed),
+        kept_steps=tuple(kept_steps),
+        sum_steps=tuple(sum_steps),
+        couplings=tuple(tuple(c) for c in couplings),
+    )
 
 
 def _levels(
@@ -613,9 +656,12 @@ def compile_tubes(
     previous: np.ndarray | None = None  # the last round's APSP matrix [ticks]
     first_round: dict[str, ActivityTubes] | None = None
     cache = SectionCache()  # tubes shared by translation, within and across rounds
+    chains_cache = ChainCache()  # whole chains shared by translation, likewise
     for round_number in range(MAX_CONTROLLABILITY_ROUNDS):
         report = None if progress is None else functools.partial(progress, round_number)
-        found = _round(plan, current, network, index, period, method, kind, report, cache)
+        found = _round(
+            plan, current, network, index, period, method, kind, report, cache, chains_cache
+        )
         results = [found[a.name][0] for a in plan.activities]
         if first_round is None:
             first_round = {r.name: r for r in results}

@@ -214,9 +214,7 @@ class DispatchState:
                 serve = np.zeros((a.n_tubes, int(a.serves[:, 2].max()) + 1), dtype=bool)
                 serve[a.serves[:, 0], a.serves[:, 2]] = True
                 sf = qcp.activities[str(a.successor)].finish
-                isf, ifin = plan.index[sf], plan.index[a.finish]
-                span = (-float(qcp.distance[isf, ifin]), float(qcp.distance[ifin, isf]))
-                r.fanout = timing.FanOut(serve, sf, span)
+                r.fanout = timing.FanOut(serve, sf, a.successor_window)
         return cls(
             dt=plan.dt,
             windows=windows,

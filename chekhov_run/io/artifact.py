@@ -19,6 +19,7 @@ import numpy as np
 from chekhov_run.core.dcnetwork import DCWindow, event_windows
 from chekhov_run.exceptions import ArtifactError
 from chekhov_run.io import layout
+from chekhov_run.io.activities import ActivityPlan, read_activities
 from chekhov_run.io.vetting import filter_names, vet_file
 
 if TYPE_CHECKING:
@@ -38,8 +39,7 @@ class QualitativeControlPlan:
         plan_text: the source YAML, exactly as compiled.
         plan_sha256: hex sha256 of ``plan_text`` (UTF-8).
         events: event names in index order; ``events[0]`` is the plan's start.
-        distance: (n, n) [s]; ``distance[i, j]`` is the tightest upper bound on t_j − t_i
-            (``+inf`` where unbounded). Its diagonal is 0.
+        from_start: (n, 2) [s]: the tightest bounds (lo, hi) on t_i − t(events[0]).
         leaders: (n,) index of each event's rigid-component leader.
         offsets: (n,) [s] t_i − t_leader(i).
         dispatchable_edges: the minimal dispatchable graph as ``(from, to, weight)``:
@@ -70,7 +70,7 @@ class QualitativeControlPlan:
     plan_text: str
     plan_sha256: str
     events: list[str]
-    distance: np.ndarray
+    from_start: np.ndarray
     leaders: np.ndarray
     offsets: np.ndarray
     dispatchable_edges: list[tuple[str, str, float]]
@@ -81,6 +81,7 @@ class QualitativeControlPlan:
     waits: tuple[Wait, ...] = ()
     dc_events: tuple[str, ...] = ()
     dc_edges: tuple[tuple[str, str, float], ...] = ()
+    _rows: dict[int, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     def event_index(self, name: str) -> int:
         """Return the index of event ``name``.
@@ -99,10 +100,37 @@ class QualitativeControlPlan:
     def window(self, from_event: str, to_event: str) -> tuple[float, float]:
         """Return the tightest bounds (lo, hi) [s] on t(to_event) − t(from_event).
 
-        lo = −D[to, from], hi = D[from, to].
+        lo = −D[to, from], hi = D[from, to], with ``D`` the network's shortest paths: from
+        the plan's start they are stored (:attr:`from_start`); any other pair is two
+        shortest paths of the minimal dispatchable graph, which has the same distances as
+        the whole network (:func:`chekhov_run.core.schedule.shortest_paths`).
         """
         i, j = self.event_index(from_event), self.event_index(to_event)
-        return float(-self.distance[j, i]), float(self.distance[i, j])
+        if i == 0:
+            return float(self.from_start[j, 0]), float(self.from_start[j, 1])
+        if j == 0:
+            return -float(self.from_start[i, 1]), -float(self.from_start[i, 0])
+        forward = self._distances_from(i)
+        backward = self._distances_from(j)
+        return -float(backward[i]), float(forward[j])
+
+    def _distances_from(self, source: int) -> np.ndarray:
+        """Return ``D[source, :]`` [s], computed once per source and kept."""
+        if source not in self._rows:
+            self.prepare_windows([self.events[source]])
+        return self._rows[source]
+
+    def prepare_windows(self, from_events: list[str]) -> None:
+        """Compute the shortest paths from (and, reversed, to) ``from_events`` at once.
+
+        :meth:`window` then answers pairs starting or ending at them without a search:
+        one call for many events costs one pass of the C search per event, not Python's.
+        """
+        sources = sorted({self.event_index(e) for e in from_events} - set(self._rows))
+        if sources:
+            rows = _shortest_paths(self, sources)
+            for source, row in zip(sources, rows, strict=True):
+                self._rows[source] = row
 
     def dc_windows(self) -> dict[str, DCWindow]:
         """Return every event's window before any observation [s from the start], in order.
@@ -180,181 +208,34 @@ class Wait:
         )
 
 
-@dataclass(frozen=True, eq=False)
-class ActivityPlan:
-    """One activity of a compiled plan: its flow tubes and duration windows.
+def _shortest_paths(qcp: QualitativeControlPlan, sources: list[int]) -> np.ndarray:
+    """Return ``D[sources, :]`` [s]: shortest paths of the minimal dispatchable graph.
 
-    Cross section ``k`` of tube ``t`` is the set of states from which the tube's goal can be
-    reached in exactly ``k`` control periods: with setpoints re-chosen every period
-    (``tube_kind`` "stepwise", the viable sections) or with one constant setpoint
-    ("constant", the paper's); tube 0 is the only tube unless the activity fans out over
-    its successor's durations.
-
-    Attributes:
-        name: the activity's name.
-        system: the SISO system it drives.
-        start: its start event.
-        finish: its finish event.
-        predecessor: the activity before it on the same system, or None.
-        successor: the activity after it on the same system, or None.
-        kp: position gain [1/s²].
-        kd: velocity gain [1/s].
-        y_set_limits: (lo, hi) of the position setpoint.
-        yd_set_limits: (lo, hi) of the velocity setpoint.
-        v_limits: (lo, hi) of v = kp·y_set + kd·yd_set.
-        control_period: Δ [s].
-        plan_window: (lo, hi) [s] of t(finish) − t(start) from the plan's own constraints.
-        dynamics_window: (lo, hi) [s] spanned by the durations the dynamics allow
-            (NaN when none is known).
-        kept_window: (lo, hi) [s] the interval added to the temporal network.
-        controllable_window: (lo, hi) [s] of t(finish) − t(start) once the dynamics'
-            constraints are added and the whole network is propagated again.
-        note: what the compiler did when the allowed durations were not one interval, or
-            cut to keep the pairs with its neighbours controllable.
-        joint_window: (lo, hi) [s] the bounds the dynamics put on t(successor's finish) −
-            t(start), this activity and its successor together (NaN: none needed).
-        goal: (k, 2) the plan's goal region, counter-clockwise.
-        init: (k, 2) the start region the controllability used, or None.
-        durations: (K + 1,) [s] remaining durations k·Δ of the cross sections.
-        allowed: (K + 1,) bool, the total durations the dynamics allow.
-        tube_goals: per tube, its goal polygon (k, 2).
-        serves: (p, 3) rows (tube, successor tube, successor step): ending in that tube's
-            goal lets the successor's tube finish after successor step·Δ.
-        tube_kind: "stepwise" or "constant", as the plan's.
-        area_loss: (T,) per tube, the largest share of a section's area the compiler's
-            inward simplification removed (0 for constant sections).
+    The graph has the whole network's distances (dominated edges only were dropped) but
+    negative weights; with the potentials ``p(x) = −D[x, 0]`` (the earliest time of ``x``,
+    finite for every event: none comes before the start) every reduced weight
+    ``w(u, v) + p(u) − p(v)`` is ``≥ 0`` (the triangle inequality ``D[u, 0] ≤ w(u, v) +
+    D[v, 0]``), so Dijkstra's search applies (Johnson 1977). All in integer ticks: exact.
     """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
 
-    name: str
-    system: str
-    start: str
-    finish: str
-    predecessor: str | None
-    successor: str | None
-    kp: float
-    kd: float
-    y_set_limits: tuple[float, float]
-    yd_set_limits: tuple[float, float]
-    v_limits: tuple[float, float]
-    control_period: float
-    plan_window: tuple[float, float]
-    dynamics_window: tuple[float, float]
-    kept_window: tuple[float, float]
-    controllable_window: tuple[float, float]
-    note: str | None
-    joint_window: tuple[float, float]
-    goal: np.ndarray
-    init: np.ndarray | None
-    durations: np.ndarray
-    allowed: np.ndarray
-    tube_goals: list[np.ndarray]
-    serves: np.ndarray
-    _section_vertices: np.ndarray
-    _section_offsets: np.ndarray
-    tube_kind: str = "stepwise"
-    area_loss: np.ndarray = field(default_factory=lambda: np.zeros(0))
-
-    @property
-    def n_tubes(self) -> int:
-        """Number of flow tubes (fan-out goals)."""
-        return len(self.tube_goals)
-
-    @property
-    def n_steps(self) -> int:
-        """K: the longest remaining duration is K·Δ."""
-        return len(self.durations) - 1
-
-    def step(self, remaining: float) -> int:
-        """Return k such that ``remaining`` = k·Δ.
-
-        Raises:
-            ValueError: ``remaining`` is not a multiple of Δ (to 1 µs) or outside [0, K·Δ].
-        """
-        k = int(round(remaining / self.control_period))
-        if abs(k * self.control_period - remaining) > 1e-6 or not 0 <= k <= self.n_steps:
-            raise ValueError(
-                f"activity {self.name}: remaining time {remaining:g} s is not a multiple of "
-                f"the control period {self.control_period:g} s in [0, "
-                f"{self.n_steps * self.control_period:g}] s"
-            )
-        return k
-
-    def tube_for(self, successor_duration: float | None = None) -> int:
-        """Return the tube that serves the successor's duration ``successor_duration`` [s].
-
-        Raises:
-            ValueError: the activity fans out and no duration is given, or the duration
-                is served by no tube (or by several, from different successor tubes).
-        """
-        if self.n_tubes == 1:
-            return 0
-        if successor_duration is None:
-            raise ValueError(
-                f"activity {self.name} has {self.n_tubes} tubes, one per duration of its "
-                f"successor {self.successor}; give successor_duration"
-            )
-        j = int(round(successor_duration / self.control_period))
-        rows = self.serves[self.serves[:, 2] == j] if self.serves.size else self.serves
-        tubes = sorted(set(rows[:, 0].tolist())) if len(rows) else []
-        if abs(j * self.control_period - successor_duration) > 1e-6 or not tubes:
-            served = sorted(set(self.serves[:, 2].tolist()))
-            lo, hi = served[0] * self.control_period, served[-1] * self.control_period
-            raise ValueError(
-                f"activity {self.name}: no tube serves the successor duration "
-                f"{successor_duration:g} s; the successor {self.successor} may take "
-                f"durations in [{lo:g}, {hi:g}] s (multiples of {self.control_period:g} s)"
-            )
-        if len(tubes) > 1:
-            raise ValueError(
-                f"activity {self.name}: successor duration {successor_duration:g} s is "
-                f"served by tubes {tubes}, one per tube of {self.successor}; choose one"
-            )
-        return int(tubes[0])
-
-    def packed_sections(self) -> tuple[np.ndarray, np.ndarray]:
-        """Return every cross section as read-only (vertices (m, 2), offsets (T·(K+1)+1,)).
-
-        Section ``(tube, step)`` is ``vertices[offsets[i]:offsets[i + 1]]`` with
-        ``i = tube·(K + 1) + step``: the layout of the file, for vectorised readers.
-        """
-        vertices, offsets = self._section_vertices.view(), self._section_offsets.view()
-        vertices.flags.writeable = False
-        offsets.flags.writeable = False
-        return vertices, offsets
-
-    def section(self, tube: int, step: int) -> np.ndarray:
-        """Return the cross section of ``tube`` at ``step`` control periods left, (k, 2).
-
-        Raises:
-            IndexError: ``tube`` or ``step`` is out of range.
-        """
-        if not 0 <= tube < self.n_tubes or not 0 <= step <= self.n_steps:
-            raise IndexError(
-                f"activity {self.name}: no section for tube {tube}, step {step}; it has "
-                f"{self.n_tubes} tube(s) and steps 0..{self.n_steps}"
-            )
-        index = tube * (self.n_steps + 1) + step
-        return self._section_vertices[
-            self._section_offsets[index] : self._section_offsets[index + 1]
-        ].copy()
-
-    def cross_section(
-        self, remaining: float, successor_duration: float | None = None
-    ) -> np.ndarray:
-        """Return the cross section for ``remaining`` seconds left, counter-clockwise (k, 2).
-
-        Args:
-            remaining: time left to the finish [s], a multiple of the control period.
-            successor_duration: the successor's duration [s], when the activity fans out.
-
-        Returns:
-            The polygon's vertices (empty (0, 2) when no state can make it).
-        """
-        return self.section(self.tube_for(successor_duration), self.step(remaining))
-
-    def tube_goal(self, successor_duration: float | None = None) -> np.ndarray:
-        """Return the goal polygon of the tube serving ``successor_duration`` (k, 2)."""
-        return self.tube_goals[self.tube_for(successor_duration)].copy()
+    tps = qcp.ticks_per_second
+    n = len(qcp.events)
+    index = {e: i for i, e in enumerate(qcp.events)}
+    u = np.array([index[a] for a, _, _ in qcp.dispatchable_edges], dtype=np.int64)
+    v = np.array([index[b] for _, b, _ in qcp.dispatchable_edges], dtype=np.int64)
+    w = np.round(np.array([x for _, _, x in qcp.dispatchable_edges]) * tps)
+    potential = np.round(qcp.from_start[:, 0] * tps)  # [ticks] = −D[x, 0]
+    reduced = w + potential[u] - potential[v]
+    # Parallel edges would be summed by the sparse matrix: keep the smallest of each pair.
+    order = np.lexsort((reduced, v, u))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = (u[order][1:] != u[order][:-1]) | (v[order][1:] != v[order][:-1])
+    keep = order[first]
+    graph = csr_matrix((reduced[keep], (u[keep], v[keep])), shape=(n, n))
+    rows = np.atleast_2d(dijkstra(graph, directed=True, indices=sources))
+    return (rows - potential[sources][:, None] + potential[None, :]) / tps
 
 
 def load(path: str | Path) -> QualitativeControlPlan:
@@ -418,7 +299,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
     try:
         plan_text = f[layout.PLAN_SOURCE].asstr()[()]
         events = list(f[layout.EVENTS].asstr()[:])
-        distance = np.array(f[layout.DISTANCE], dtype=np.float64)
+        from_start = np.array(f[layout.FROM_START], dtype=np.float64)
         leaders = np.array(f[layout.LEADERS], dtype=np.int64)
         offsets = np.array(f[layout.OFFSETS], dtype=np.float64)
         edges_from = np.array(f[layout.EDGES_FROM], dtype=np.int64)
@@ -438,21 +319,23 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
             f"{ticks_per_second} ticks per second (attributes {layout.ATTR_CONTROL_PERIOD!r}, "
             f"{layout.ATTR_TICKS_PER_SECOND!r}: a finite period in (0, 1] s)"
         )
-    if distance.shape != (n, n) or leaders.shape != (n,) or offsets.shape != (n,):
+    if from_start.shape != (n, 2) or leaders.shape != (n,) or offsets.shape != (n,):
         raise ArtifactError(
-            f"{path}: damaged plan file: {n} events but distance {distance.shape}, "
+            f"{path}: damaged plan file: {n} events but from_start {from_start.shape}, "
             f"leaders {leaders.shape}, offsets {offsets.shape}"
         )
-    # +inf in the distance matrix is meaningful (t_j - t_i unbounded); NaN and -inf are not.
+    # An event may have no latest time (+inf); no NaN, no -inf upper, no +inf lower bound.
     if (
-        np.isnan(distance).any()
-        or np.isneginf(distance).any()
+        np.isnan(from_start).any()
+        or np.isneginf(from_start[:, 1]).any()
+        or np.isposinf(from_start[:, 0]).any()
         or not np.isfinite(offsets).all()
         or not np.isfinite(edges_weight).all()
     ):
         raise ArtifactError(
             f"{path}: damaged plan file: NaN or infinite times in the network "
-            f"({layout.DISTANCE}: NaN or -inf; {layout.OFFSETS}, {layout.EDGES_WEIGHT}: not finite)"
+            f"({layout.FROM_START}: NaN or infinite the wrong way; {layout.OFFSETS}, "
+            f"{layout.EDGES_WEIGHT}: not finite)"
         )
     if n and (leaders.min() < 0 or leaders.max() >= n):
         raise ArtifactError(f"{path}: damaged plan file: a rigid-component leader is missing")
@@ -477,12 +360,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
     contingency = _Contingency()
     if layout.CONTINGENT in f:
         contingency = _read_contingency(path, f, events, ticks_per_second)
-    activities: dict[str, ActivityPlan] = {}
-    if layout.ACTIVITIES in f:
-        group = f[layout.ACTIVITIES]
-        for key in sorted(group):
-            activity = _read_activity(path, group[key], control_period, set(events), tube_kind)
-            activities[activity.name] = activity
+    activities = read_activities(path, f, control_period, events, tube_kind)
     return QualitativeControlPlan(
         path=path,
         format_version=version,
@@ -492,7 +370,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         plan_text=plan_text,
         plan_sha256=plan_sha256,
         events=events,
-        distance=distance,
+        from_start=from_start,
         leaders=leaders,
         offsets=offsets,
         dispatchable_edges=edges,
@@ -657,67 +535,6 @@ def _read_contingency(
     return _Contingency(links, waits, tuple(dc_events), edges)
 
 
-def _check_numbers(
-    path: Path, activity: ActivityPlan, goal_vertices: np.ndarray, section_vertices: np.ndarray
-) -> None:
-    """Refuse an activity's non-finite gains, limits, vertices or windows, naming the field.
-
-    Every number must be finite but: ``plan_window``'s lower bound may be ``-inf`` (a plan
-    constraint's ``min: -.inf``); ``dynamics_window`` and ``joint_window`` may be NaN in
-    both bounds (none known, none needed). No upper bound may be infinite: the compiler
-    refuses an activity without a finite longest duration.
-    """
-
-    def refuse(name: str, value: object) -> ArtifactError:
-        return ArtifactError(
-            f"{path}: damaged plan file: activity {activity.name!r}: {name} is {value}, not finite"
-        )
-
-    scalars = {"kp": activity.kp, "kd": activity.kd}
-    for name, number in scalars.items():
-        if not math.isfinite(number):
-            raise refuse(name, number)
-    pairs = {
-        layout.ACT_Y_SET_LIMITS: activity.y_set_limits,
-        layout.ACT_YD_SET_LIMITS: activity.yd_set_limits,
-        layout.ACT_V_LIMITS: activity.v_limits,
-        layout.ACT_KEPT_WINDOW: activity.kept_window,
-        layout.ACT_CONTROLLABLE_WINDOW: activity.controllable_window,
-    }
-    for name, (lo, hi) in pairs.items():
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            raise refuse(name, f"[{lo}, {hi}]")
-    lo, hi = activity.plan_window
-    if math.isnan(lo) or lo == math.inf or not math.isfinite(hi):
-        raise refuse(layout.ACT_PLAN_WINDOW, f"[{lo}, {hi}]")
-    for name, (lo, hi) in {
-        layout.ACT_DYNAMICS_WINDOW: activity.dynamics_window,
-        layout.ACT_JOINT_WINDOW: activity.joint_window,
-    }.items():
-        if not (math.isnan(lo) and math.isnan(hi)) and not (
-            math.isfinite(lo) and math.isfinite(hi)
-        ):
-            raise refuse(name, f"[{lo}, {hi}] (finite, or NaN for none)")
-    polygons = {
-        layout.ACT_GOAL: activity.goal,
-        layout.ACT_INIT: activity.init,
-        layout.TUBE_GOAL_VERTICES: goal_vertices,
-        layout.TUBE_SECTION_VERTICES: section_vertices,
-    }
-    for name, vertices in polygons.items():
-        if vertices is None:
-            continue
-        if vertices.ndim != 2 or vertices.shape[1] != 2:
-            raise ArtifactError(
-                f"{path}: damaged plan file: activity {activity.name!r}: {name} has shape "
-                f"{vertices.shape}, not (k, 2) vertices"
-            )
-        if not np.isfinite(vertices).all():
-            raise refuse(name, "a vertex array with NaN or infinite values")
-    if not np.isfinite(activity.area_loss).all():
-        raise refuse(layout.ACT_AREA_LOSS, activity.area_loss.tolist())
-
-
 def _pair(value: object) -> tuple[float, float]:
     array = np.asarray(value, dtype=np.float64).reshape(2)
     return float(array[0]), float(array[1])
@@ -725,84 +542,3 @@ def _pair(value: object) -> tuple[float, float]:
 
 def _text(value: object) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
-
-
-def _ragged(vertices: np.ndarray, offsets: np.ndarray) -> list[np.ndarray]:
-    return [vertices[offsets[i] : offsets[i + 1]].copy() for i in range(len(offsets) - 1)]
-
-
-def _read_activity(
-    path: Path, g: h5py.Group, control_period: float, events: set[str], tube_kind: str
-) -> ActivityPlan:
-    try:
-        a = g.attrs
-        name = _text(a[layout.ACT_NAME])
-        durations = np.array(g[layout.ACT_DURATIONS], dtype=np.float64)
-        goal_vertices = np.array(g[layout.TUBE_GOAL_VERTICES], dtype=np.float64)
-        goal_offsets = np.array(g[layout.TUBE_GOAL_OFFSETS], dtype=np.int64)
-        section_vertices = np.array(g[layout.TUBE_SECTION_VERTICES], dtype=np.float64)
-        section_offsets = np.array(g[layout.TUBE_SECTION_OFFSETS], dtype=np.int64)
-        serves = np.array(g[layout.TUBE_SERVES], dtype=np.int64).reshape(-1, 3)
-        predecessor = _text(a[layout.ACT_PREDECESSOR]) or None
-        successor = _text(a[layout.ACT_SUCCESSOR]) or None
-        note = _text(a[layout.ACT_NOTE]) or None
-        activity = ActivityPlan(
-            name=name,
-            system=_text(a[layout.ACT_SYSTEM]),
-            start=_text(a[layout.ACT_START]),
-            finish=_text(a[layout.ACT_FINISH]),
-            predecessor=predecessor,
-            successor=successor,
-            kp=float(a[layout.ACT_KP]),
-            kd=float(a[layout.ACT_KD]),
-            y_set_limits=_pair(a[layout.ACT_Y_SET_LIMITS]),
-            yd_set_limits=_pair(a[layout.ACT_YD_SET_LIMITS]),
-            v_limits=_pair(a[layout.ACT_V_LIMITS]),
-            control_period=control_period,
-            plan_window=_pair(a[layout.ACT_PLAN_WINDOW]),
-            dynamics_window=_pair(a[layout.ACT_DYNAMICS_WINDOW]),
-            kept_window=_pair(a[layout.ACT_KEPT_WINDOW]),
-            controllable_window=_pair(a[layout.ACT_CONTROLLABLE_WINDOW]),
-            note=note,
-            joint_window=_pair(a.get(layout.ACT_JOINT_WINDOW, [np.nan, np.nan])),
-            goal=np.array(g[layout.ACT_GOAL], dtype=np.float64),
-            init=np.array(g[layout.ACT_INIT], dtype=np.float64) if layout.ACT_INIT in g else None,
-            durations=durations,
-            allowed=np.array(g[layout.ACT_ALLOWED], dtype=bool),
-            tube_goals=_ragged(goal_vertices, goal_offsets),
-            serves=serves,
-            _section_vertices=section_vertices,
-            _section_offsets=section_offsets,
-            tube_kind=tube_kind,
-            area_loss=np.array(a[layout.ACT_AREA_LOSS], dtype=np.float64).reshape(-1),
-        )
-    except (KeyError, OSError, ValueError, TypeError) as exc:
-        raise ArtifactError(f"{path}: damaged plan file: activity group {g.name}: {exc}") from exc
-    _check_numbers(path, activity, goal_vertices, section_vertices)
-    n_tubes = len(goal_offsets) - 1
-    expected = n_tubes * len(durations) + 1
-    if (
-        durations.ndim != 1
-        or len(durations) == 0
-        or not np.isfinite(durations).all()
-        or activity.allowed.shape != durations.shape
-        or goal_offsets.ndim != 1
-        or section_offsets.ndim != 1
-        or n_tubes < 1
-        or len(activity.area_loss) != n_tubes
-        or len(section_offsets) != expected
-        or section_offsets[-1] != len(section_vertices)
-        or goal_offsets[-1] != len(goal_vertices)
-        or np.any(np.diff(section_offsets) < 0)
-        or np.any(np.diff(goal_offsets) < 0)
-        or section_offsets[0] != 0
-        or goal_offsets[0] != 0
-        or (len(serves) and (serves.min() < 0 or serves[:, 0].max() >= n_tubes))
-        or activity.start not in events
-        or activity.finish not in events
-        or not math.isclose(durations[-1], activity.n_steps * control_period, abs_tol=1e-9)
-    ):
-        raise ArtifactError(
-            f"{path}: damaged plan file: activity {name!r} has inconsistent tube arrays"
-        )
-    return activity

@@ -7,7 +7,7 @@ place the code spells it. Bump :data:`FORMAT_VERSION` on any change a reader wou
 from __future__ import annotations
 
 FORMAT = "chekhov-qcp"
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 #: HDF5 file-format versions the writer uses (``h5py.File(..., libver=LIBVER)``): version 2
 #: object headers, superblock 3 and chunk indices, whose metadata HDF5 checksums.
 LIBVER = ("v110", "v110")
@@ -37,7 +37,10 @@ PLAN_SOURCE = "plan/source"  # the YAML text, exactly as read
 
 # The temporal network.
 EVENTS = "temporal/events"  # (n,) names in index order; events[0] is the plan's start
-DISTANCE = "temporal/distance"  # (n, n) [s]: D[i, j] = tightest upper bound on t_j - t_i
+# (n, 2) [s]: (lo, hi) of t_i - t_start, the plan start's row and column of the APSP matrix
+# D (lo = -D[i, 0], hi = D[0, i]). Version 4 stored all of D (n x n); any other entry is a
+# shortest path of the dispatchable graph (chekhov_run.io.artifact.QualitativeControlPlan.window).
+FROM_START = "temporal/from_start"
 LEADERS = "temporal/leaders"  # (n,) rigid-component leader of each event
 OFFSETS = "temporal/offsets"  # (n,) [s]: t_i - t_leader(i), fixed inside a rigid component
 EDGES_FROM = "temporal/edges/from"  # (m,) event index
@@ -72,33 +75,45 @@ CONT_EDGES_TO = "temporal/contingent/edges/to"  # (q,) edge target
 CONT_EDGES_WEIGHT = "temporal/contingent/edges/weight"  # (q,) [s]: t_to - t_from <= weight
 CONT_EDGES_WEIGHT_TICKS = "temporal/contingent/edges/weight_ticks"  # (q,) the same, ticks
 
-# Activities: one group each, ``activities/0000``, ``activities/0001``, … in plan order (the
-# name is an attribute, so any activity name is safe).
+# Activities: one table, a row per activity in plan order, a dataset per column (version 4
+# had one group per activity). Ragged columns are a values dataset plus (A + 1,) offsets:
+# activity a's rows are values[offsets[a]:offsets[a + 1]].
 ACTIVITIES = "activities"
-ACT_NAME = "name"
-ACT_SYSTEM = "system"
-ACT_START = "start"  # event name
-ACT_FINISH = "finish"  # event name
-ACT_PREDECESSOR = "predecessor"  # activity name, "" for none
-ACT_SUCCESSOR = "successor"  # activity name, "" for none
-ACT_KP = "kp"  # [1/s²]
-ACT_KD = "kd"  # [1/s]
-ACT_Y_SET_LIMITS = "y_set_limits"  # (2,)
-ACT_YD_SET_LIMITS = "yd_set_limits"  # (2,)
-ACT_V_LIMITS = "v_limits"  # (2,) of v = kp y_set + kd yd_set
-ACT_PLAN_WINDOW = "plan_window"  # (2,) [s] finish - start from the plan's constraints
-ACT_DYNAMICS_WINDOW = "dynamics_window"  # (2,) [s] span of the allowed durations
-ACT_KEPT_WINDOW = "kept_window"  # (2,) [s] the interval added to the network
-ACT_CONTROLLABLE_WINDOW = "controllable_window"  # (2,) [s] after propagating again
-ACT_JOINT_WINDOW = "joint_window"  # (2,) [s] bounds on t(successor's finish) - t(start)
-ACT_NOTE = "note"  # what was done with non-contiguous durations, "" for nothing
-ACT_AREA_LOSS = "area_loss"  # (T,) largest share of a section's area simplification removed
-ACT_GOAL = "goal"  # (k, 2) the plan's goal region, CCW
-ACT_INIT = "init"  # (k, 2) the start region Theorem 1 used (absent when none)
-ACT_DURATIONS = "durations"  # (K + 1,) [s] remaining durations k Δ
-ACT_ALLOWED = "allowed"  # (K + 1,) uint8: the dynamics allow this total duration
-TUBE_GOAL_VERTICES = "tubes/goal_vertices"  # (g, 2) every tube's goal, CCW, ragged
-TUBE_GOAL_OFFSETS = "tubes/goal_offsets"  # (T + 1,)
-TUBE_SECTION_VERTICES = "tubes/section_vertices"  # (m, 2) every cross section, CCW
-TUBE_SECTION_OFFSETS = "tubes/section_offsets"  # (T (K + 1) + 1,): tube t, step k at t(K+1)+k
-TUBE_SERVES = "tubes/serves"  # (p, 3) int64 rows (tube, successor tube, successor step)
+ACT_NAME = "activities/name"  # (A,) text
+ACT_SYSTEM = "activities/system"  # (A,) text
+ACT_START = "activities/start"  # (A,) text: event name
+ACT_FINISH = "activities/finish"  # (A,) text: event name
+ACT_PREDECESSOR = "activities/predecessor"  # (A,) text: activity name, "" for none
+ACT_SUCCESSOR = "activities/successor"  # (A,) text: activity name, "" for none
+ACT_NOTE = "activities/note"  # (A,) text: what was done with the durations, "" for nothing
+ACT_KP = "activities/kp"  # (A,) [1/s²]
+ACT_KD = "activities/kd"  # (A,) [1/s]
+ACT_Y_SET_LIMITS = "activities/y_set_limits"  # (A, 2)
+ACT_YD_SET_LIMITS = "activities/yd_set_limits"  # (A, 2)
+ACT_V_LIMITS = "activities/v_limits"  # (A, 2) of v = kp y_set + kd yd_set
+ACT_PLAN_WINDOW = "activities/plan_window"  # (A, 2) [s] finish - start, the plan's constraints
+ACT_DYNAMICS_WINDOW = "activities/dynamics_window"  # (A, 2) [s] span of the allowed durations
+ACT_KEPT_WINDOW = "activities/kept_window"  # (A, 2) [s] the interval added to the network
+ACT_CONTROLLABLE_WINDOW = "activities/controllable_window"  # (A, 2) [s] after propagating
+ACT_JOINT_WINDOW = "activities/joint_window"  # (A, 2) [s] t(successor's finish) - t(start)
+# (A, 2) [s]: the network's (lo, hi) of t(successor's finish) - t(finish), NaN: no successor
+ACT_SUCCESSOR_WINDOW = "activities/successor_window"
+ACT_GOAL_VERTICES = "activities/goal_vertices"  # (g, 2) the plan's goal regions, CCW
+ACT_GOAL_OFFSETS = "activities/goal_offsets"  # (A + 1,)
+ACT_INIT_VERTICES = "activities/init_vertices"  # (i, 2) the start regions Theorem 1 used
+ACT_INIT_OFFSETS = "activities/init_offsets"  # (A + 1,): an empty range is "none"
+ACT_STEP_OFFSETS = "activities/step_offsets"  # (A + 1,): activity a has K_a + 1 steps
+ACT_DURATIONS = "activities/durations"  # (sum (K + 1),) [s] remaining durations k Δ
+ACT_ALLOWED = "activities/allowed"  # (sum (K + 1),) uint8: the dynamics allow this duration
+# Tubes are stored once per shape (``shapes/0000``, …): an activity's tubes are its shape's
+# moved by (shift, 0) — goals, sections; its setpoint limits are the shape's owner's plus
+# shift (the compiler reuses tubes by exact translation: chekhov_compile.flowtubes.section_cache).
+ACT_SHAPE = "activities/shape"  # (A,) int64 index of its shape
+ACT_SHIFT = "activities/shift"  # (A,) [m] the translation δ along the position axis
+SHAPES = "shapes"
+SHAPE_AREA_LOSS = "area_loss"  # (T,) largest share of a section's area simplification removed
+TUBE_GOAL_VERTICES = "goal_vertices"  # (g, 2) every tube's goal, CCW, ragged
+TUBE_GOAL_OFFSETS = "goal_offsets"  # (T + 1,)
+TUBE_SECTION_VERTICES = "section_vertices"  # (m, 2) every cross section, CCW
+TUBE_SECTION_OFFSETS = "section_offsets"  # (T (K + 1) + 1,): tube t, step k at t(K+1)+k
+TUBE_SERVES = "serves"  # (p, 3) int64 rows (tube, successor tube, successor step)

@@ -70,8 +70,7 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
         dc = f"  DC {_dc_text(window)}" if qcp.contingent else ""
         lines.append(f"  {name:<{width}}  {format_window(*window.requirement)}{dc}{rigid}")
     m = len(qcp.dispatchable_edges)
-    finite = int(np.isfinite(qcp.distance).sum()) - n
-    lines.append(f"dispatchable edges: {m} kept of {finite} finite bounds in the minimal network")
+    lines.append(f"dispatchable edges: {m} (the minimal network)")
     shown = qcp.dispatchable_edges if all_edges else qcp.dispatchable_edges[:MAX_EDGES_SHOWN]
     for a, b, w in shown:
         lines.append(f"  t({b}) - t({a}) <= {format_seconds(w)} s")

@@ -1,0 +1,660 @@
+"""The activities of a plan file: one table, and tube shapes read on first use.
+
+An activity's tubes are one of the file's tube *shapes* moved by ``(shift, 0)``
+(``chekhov_run.io.layout``: the compiler stores each distinct shape once). The table —
+names, events, gains, limits, windows, goals, durations — is read whole at load; the
+shapes through :class:`ShapeStore`, which reads a shape's group when an activity first
+needs it and keeps the most recently used ones (a bounded cache), so that a thousand-step
+walk holds only the tubes of the steps it is in. ``load`` reads and checks every shape
+once (a damaged file is refused before a run starts), keeping what fits the cache.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from chekhov_run.exceptions import ArtifactError
+from chekhov_run.io import layout
+
+if TYPE_CHECKING:
+    import h5py
+
+__all__ = ["ActivityPlan", "ShapeStore", "TubeShape", "Tubes", "read_activities"]
+
+#: Shapes kept in memory (a walk has a few dozen: every one of a long walk's steps is a
+#: translate of a few).
+SHAPE_CAPACITY = 64
+#: Activities whose translated tubes are kept (a ten-step walk has 72 activities).
+TUBE_CAPACITY = 256
+
+
+@dataclass(frozen=True, eq=False)
+class TubeShape:
+    """One stored tube shape, as read: every tube's goal, sections and fan-out rows.
+
+    Attributes:
+        goal_vertices: (g, 2) every tube's goal, one after the other.
+        goal_offsets: (T + 1,) where each goal starts.
+        section_vertices: (m, 2) every cross section, row-major over (tube, step).
+        section_offsets: (T (K + 1) + 1,) where each section starts.
+        serves: (p, 3) rows (tube, successor tube, successor step).
+        area_loss: (T,) per tube.
+    """
+
+    goal_vertices: np.ndarray
+    goal_offsets: np.ndarray
+    section_vertices: np.ndarray
+    section_offsets: np.ndarray
+    serves: np.ndarray
+    area_loss: np.ndarray
+
+    @property
+    def n_tubes(self) -> int:
+        """Number of tubes."""
+        return len(self.goal_offsets) - 1
+
+
+@dataclass(frozen=True, eq=False)
+class Tubes:
+    """One activity's tubes: its shape moved by ``(shift, 0)``, read-only arrays.
+
+    Attributes:
+        goals: per tube, its goal (k, 2).
+        serves: (p, 3) the fan-out rows (translation-free).
+        vertices: (m, 2) every cross section's vertices.
+        offsets: (T (K + 1) + 1,) where each section starts.
+        area_loss: (T,).
+    """
+
+    goals: list[np.ndarray]
+    serves: np.ndarray
+    vertices: np.ndarray
+    offsets: np.ndarray
+    area_loss: np.ndarray
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
+class ShapeStore:
+    """The tube shapes of one plan file, read on first use; the recently used ones kept.
+
+    A shape is read (a partial read: its group only) when an activity needs it and none
+    of the last :data:`SHAPE_CAPACITY` used is it; an activity's translated tubes
+    (``vertices + (shift, 0)``) are kept for the last :data:`TUBE_CAPACITY` activities.
+    A read checks that the file is still the one loaded (size, modification time).
+
+    Args:
+        path: the plan file.
+        n_steps: per shape, its K (every activity of a shape has K + 1 steps).
+    """
+
+    def __init__(self, path: Path, n_steps: dict[int, int]) -> None:
+        self.path = path
+        self._n_steps = n_steps
+        self._n_tubes: dict[int, int] = {}
+        self._identity = _identity(path)
+        self._shapes: OrderedDict[int, TubeShape] = OrderedDict()
+        self._tubes: OrderedDict[tuple[int, float], Tubes] = OrderedDict()
+        self.reads = 0  # shape groups read from the file
+
+    @property
+    def n_shapes(self) -> int:
+        """Number of shapes in the file."""
+        return len(self._n_steps)
+
+    def n_tubes(self, shape: int) -> int:
+        """Number of tubes of ``shape``."""
+        return self._n_tubes[shape]
+
+    def keep(self, index: int, shape: TubeShape) -> None:
+        """Hold ``shape`` (just read) as the most recently used."""
+        self._n_tubes[index] = shape.n_tubes
+        self._shapes[index] = shape
+        self._shapes.move_to_end(index)
+        while len(self._shapes) > SHAPE_CAPACITY:
+            self._shapes.popitem(last=False)
+
+    def shape(self, index: int) -> TubeShape:
+        """Return shape ``index``, reading it from the file unless held."""
+        found = self._shapes.get(index)
+        if found is not None:
+            self._shapes.move_to_end(index)
+            return found
+        if _identity(self.path) != self._identity:
+            raise ArtifactError(
+                f"{self.path}: the plan file changed on disk since it was loaded; load it again"
+            )
+        import h5py
+
+        with h5py.File(self.path, "r") as f:
+            shape = read_shape(self.path, f, index, self._n_steps[index])
+        self.reads += 1
+        self.keep(index, shape)
+        return shape
+
+    def tubes(self, index: int, shift: float) -> Tubes:
+        """Return shape ``index`` moved by ``(shift, 0)``."""
+        key = (index, shift)
+        found = self._tubes.get(key)
+        if found is not None:
+            self._tubes.move_to_end(key)
+            return found
+        shape = self.shape(index)
+        goals = _ragged(shape.goal_vertices, shape.goal_offsets)
+        vertices = shape.section_vertices
+        if shift != 0.0:
+            vertices = vertices.copy()
+            vertices[:, 0] += shift
+            for goal in goals:
+                goal[:, 0] += shift
+        tubes = Tubes(
+            goals=[_frozen(g) for g in goals],
+            serves=shape.serves,
+            vertices=vertices if vertices is shape.section_vertices else _frozen(vertices),
+            offsets=shape.section_offsets,
+            area_loss=shape.area_loss,
+        )
+        self._tubes[key] = tubes
+        while len(self._tubes) > TUBE_CAPACITY:
+            self._tubes.popitem(last=False)
+        return tubes
+
+
+def _identity(path: Path) -> tuple[int, int, int]:
+    status = os.stat(path)
+    return status.st_ino, status.st_size, status.st_mtime_ns
+
+
+def _ragged(vertices: np.ndarray, offsets: np.ndarray) -> list[np.ndarray]:
+    return [vertices[offsets[i] : offsets[i + 1]].copy() for i in range(len(offsets) - 1)]
+
+
+def read_shape(path: Path, f: h5py.File, index: int, n_steps: int) -> TubeShape:
+    """Read and check shape ``index`` of ``f`` (every activity of it has ``n_steps`` + 1 steps).
+
+    Raises:
+        ArtifactError: the shape is missing, damaged or inconsistent (named).
+    """
+    name = f"{layout.SHAPES}/{index:04d}"
+    try:
+        g = f[name]
+        shape = TubeShape(
+            goal_vertices=np.array(g[layout.TUBE_GOAL_VERTICES], dtype=np.float64),
+            goal_offsets=np.array(g[layout.TUBE_GOAL_OFFSETS], dtype=np.int64),
+            section_vertices=np.array(g[layout.TUBE_SECTION_VERTICES], dtype=np.float64),
+            section_offsets=np.array(g[layout.TUBE_SECTION_OFFSETS], dtype=np.int64),
+            serves=np.array(g[layout.TUBE_SERVES], dtype=np.int64).reshape(-1, 3),
+            area_loss=np.array(g[layout.SHAPE_AREA_LOSS], dtype=np.float64).reshape(-1),
+        )
+    except (KeyError, OSError, ValueError, TypeError) as exc:
+        raise ArtifactError(f"{path}: damaged plan file: shape {name}: {exc}") from exc
+    for key, vertices in (
+        (layout.TUBE_GOAL_VERTICES, shape.goal_vertices),
+        (layout.TUBE_SECTION_VERTICES, shape.section_vertices),
+    ):
+        if vertices.ndim != 2 or vertices.shape[1] != 2:
+            raise ArtifactError(
+                f"{path}: damaged plan file: shape {name}: {key} has shape "
+                f"{vertices.shape}, not (k, 2) vertices"
+            )
+        if not np.isfinite(vertices).all():
+            raise ArtifactError(
+                f"{path}: damaged plan file: shape {name}: {key} is a vertex array with "
+                "NaN or infinite values, not finite"
+            )
+    if not np.isfinite(shape.area_loss).all():
+        raise ArtifactError(
+            f"{path}: damaged plan file: shape {name}: {layout.SHAPE_AREA_LOSS} is "
+            f"{shape.area_loss.tolist()}, not finite"
+        )
+    n_tubes = shape.n_tubes
+    go, so, serves = shape.goal_offsets, shape.section_offsets, shape.serves
+    if (
+        go.ndim != 1
+        or so.ndim != 1
+        or n_tubes < 1
+        or len(shape.area_loss) != n_tubes
+        or len(so) != n_tubes * (n_steps + 1) + 1
+        or so[0] != 0
+        or go[0] != 0
+        or so[-1] != len(shape.section_vertices)
+        or go[-1] != len(shape.goal_vertices)
+        or np.any(np.diff(so) < 0)
+        or np.any(np.diff(go) < 0)
+        or (len(serves) and (serves.min() < 0 or serves[:, 0].max() >= n_tubes))
+    ):
+        raise ArtifactError(f"{path}: damaged plan file: shape {name} has inconsistent tube arrays")
+    for array in (
+        shape.goal_vertices,
+        shape.goal_offsets,
+        shape.section_vertices,
+        shape.section_offsets,
+        shape.serves,
+        shape.area_loss,
+    ):
+        _frozen(array)
+    return shape
+
+
+@dataclass(frozen=True, eq=False)
+class ActivityPlan:
+    """One activity of a compiled plan: its flow tubes and duration windows.
+
+    Cross section ``k`` of tube ``t`` is the set of states from which the tube's goal can be
+    reached in exactly ``k`` control periods: with setpoints re-chosen every period
+    (``tube_kind`` "stepwise", the viable sections) or with one constant setpoint
+    ("constant", the paper's); tube 0 is the only tube unless the activity fans out over
+    its successor's durations.
+
+    Attributes:
+        name: the activity's name.
+        system: the SISO system it drives.
+        start: its start event.
+        finish: its finish event.
+        predecessor: the activity before it on the same system, or None.
+        successor: the activity after it on the same system, or None.
+        kp: position gain [1/s²].
+        kd: velocity gain [1/s].
+        y_set_limits: (lo, hi) of the position setpoint.
+        yd_set_limits: (lo, hi) of the velocity setpoint.
+        v_limits: (lo, hi) of v = kp·y_set + kd·yd_set.
+        control_period: Δ [s].
+        plan_window: (lo, hi) [s] of t(finish) − t(start) from the plan's own constraints.
+        dynamics_window: (lo, hi) [s] spanned by the durations the dynamics allow
+            (NaN when none is known).
+        kept_window: (lo, hi) [s] the interval added to the temporal network.
+        controllable_window: (lo, hi) [s] of t(finish) − t(start) once the dynamics'
+            constraints are added and the whole network is propagated again.
+        note: what the compiler did when the allowed durations were not one interval, or
+            cut to keep the pairs with its neighbours controllable.
+        joint_window: (lo, hi) [s] the bounds the dynamics put on t(successor's finish) −
+            t(start), this activity and its successor together (NaN: none needed).
+        goal: (k, 2) the plan's goal region, counter-clockwise.
+        init: (k, 2) the start region the controllability used, or None.
+        durations: (K + 1,) [s] remaining durations k·Δ of the cross sections.
+        allowed: (K + 1,) bool, the total durations the dynamics allow.
+        successor_window: (lo, hi) [s] of t(successor's finish) − t(finish) in the
+            compiled network (NaN without a successor).
+        shape: the index of its tube shape in the file (``shapes/``).
+        shift: δ [m]: its tubes are the shape's moved by ``(δ, 0)``.
+        tube_kind: "stepwise" or "constant", as the plan's.
+
+    Its tubes (:attr:`tube_goals`, :attr:`serves`, :meth:`section`, :attr:`area_loss`)
+    are read from the file's shape on first use and kept in a bounded cache
+    (:class:`ShapeStore`): a long plan holds only the tubes it is using.
+    """
+
+    name: str
+    system: str
+    start: str
+    finish: str
+    predecessor: str | None
+    successor: str | None
+    kp: float
+    kd: float
+    y_set_limits: tuple[float, float]
+    yd_set_limits: tuple[float, float]
+    v_limits: tuple[float, float]
+    control_period: float
+    plan_window: tuple[float, float]
+    dynamics_window: tuple[float, float]
+    kept_window: tuple[float, float]
+    controllable_window: tuple[float, float]
+    note: str | None
+    joint_window: tuple[float, float]
+    goal: np.ndarray
+    init: np.ndarray | None
+    durations: np.ndarray
+    allowed: np.ndarray
+    successor_window: tuple[float, float]
+    shape: int
+    shift: float
+    store: ShapeStore = field(repr=False)
+    tube_kind: str = "stepwise"
+
+    def _tubes(self) -> Tubes:
+        return self.store.tubes(self.shape, self.shift)
+
+    @property
+    def tube_goals(self) -> list[np.ndarray]:
+        """Per tube, its goal polygon (k, 2), counter-clockwise."""
+        return self._tubes().goals
+
+    @property
+    def serves(self) -> np.ndarray:
+        """(p, 3) fan-out rows (tube, successor tube, successor step).
+
+        Ending in that tube's goal lets the successor's tube finish after step·Δ.
+        """
+        return self._tubes().serves
+
+    @property
+    def area_loss(self) -> np.ndarray:
+        """(T,) per tube, the largest share of a section's area simplification removed.
+
+        The compiler's inward simplification of stepwise sections; 0 for constant ones.
+        """
+        return self._tubes().area_loss
+
+    @property
+    def n_tubes(self) -> int:
+        """Number of flow tubes (fan-out goals)."""
+        return self.store.n_tubes(self.shape)
+
+    @property
+    def n_steps(self) -> int:
+        """K: the longest remaining duration is K·Δ."""
+        return len(self.durations) - 1
+
+    def step(self, remaining: float) -> int:
+        """Return k such that ``remaining`` = k·Δ.
+
+        Raises:
+            ValueError: ``remaining`` is not a multiple of Δ (to 1 µs) or outside [0, K·Δ].
+        """
+        k = int(round(remaining / self.control_period))
+        if abs(k * self.control_period - remaining) > 1e-6 or not 0 <= k <= self.n_steps:
+            raise ValueError(
+                f"activity {self.name}: remaining time {remaining:g} s is not a multiple of "
+                f"the control period {self.control_period:g} s in [0, "
+                f"{self.n_steps * self.control_period:g}] s"
+            )
+        return k
+
+    def tube_for(self, successor_duration: float | None = None) -> int:
+        """Return the tube that serves the successor's duration ``successor_duration`` [s].
+
+        Raises:
+            ValueError: the activity fans out and no duration is given, or the duration
+                is served by no tube (or by several, from different successor tubes).
+        """
+        if self.n_tubes == 1:
+            return 0
+        if successor_duration is None:
+            raise ValueError(
+                f"activity {self.name} has {self.n_tubes} tubes, one per duration of its "
+                f"successor {self.successor}; give successor_duration"
+            )
+        j = int(round(successor_duration / self.control_period))
+        rows = self.serves[self.serves[:, 2] == j] if self.serves.size else self.serves
+        tubes = sorted(set(rows[:, 0].tolist())) if len(rows) else []
+        if abs(j * self.control_period - successor_duration) > 1e-6 or not tubes:
+            served = sorted(set(self.serves[:, 2].tolist()))
+            lo, hi = served[0] * self.control_period, served[-1] * self.control_period
+            raise ValueError(
+                f"activity {self.name}: no tube serves the successor duration "
+                f"{successor_duration:g} s; the successor {self.successor} may take "
+                f"durations in [{lo:g}, {hi:g}] s (multiples of {self.control_period:g} s)"
+            )
+        if len(tubes) > 1:
+            raise ValueError(
+                f"activity {self.name}: successor duration {successor_duration:g} s is "
+                f"served by tubes {tubes}, one per tube of {self.successor}; choose one"
+            )
+        return int(tubes[0])
+
+    def packed_sections(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return every cross section as read-only (vertices (m, 2), offsets (T·(K+1)+1,)).
+
+        Section ``(tube, step)`` is ``vertices[offsets[i]:offsets[i + 1]]`` with
+        ``i = tube·(K + 1) + step``: the layout of the file, for vectorised readers.
+        """
+        tubes = self._tubes()
+        return tubes.vertices, tubes.offsets
+
+    def section(self, tube: int, step: int) -> np.ndarray:
+        """Return the cross section of ``tube`` at ``step`` control periods left, (k, 2).
+
+        Raises:
+            IndexError: ``tube`` or ``step`` is out of range.
+        """
+        if not 0 <= tube < self.n_tubes or not 0 <= step <= self.n_steps:
+            raise IndexError(
+                f"activity {self.name}: no section for tube {tube}, step {step}; it has "
+                f"{self.n_tubes} tube(s) and steps 0..{self.n_steps}"
+            )
+        index = tube * (self.n_steps + 1) + step
+        tubes = self._tubes()
+        return tubes.vertices[tubes.offsets[index] : tubes.offsets[index + 1]].copy()
+
+    def cross_section(
+        self, remaining: float, successor_duration: float | None = None
+    ) -> np.ndarray:
+        """Return the cross section for ``remaining`` seconds left, counter-clockwise (k, 2).
+
+        Args:
+            remaining: time left to the finish [s], a multiple of the control period.
+            successor_duration: the successor's duration [s], when the activity fans out.
+
+        Returns:
+            The polygon's vertices (empty (0, 2) when no state can make it).
+        """
+        return self.section(self.tube_for(successor_duration), self.step(remaining))
+
+    def tube_goal(self, successor_duration: float | None = None) -> np.ndarray:
+        """Return the goal polygon of the tube serving ``successor_duration`` (k, 2)."""
+        return self.tube_goals[self.tube_for(successor_duration)].copy()
+
+
+def _check_numbers(path: Path, activity: ActivityPlan) -> None:
+    """Refuse an activity's non-finite gains, limits, vertices or windows, naming the field.
+
+    Every number must be finite but: ``plan_window``'s lower bound may be ``-inf`` (a plan
+    constraint's ``min: -.inf``); ``dynamics_window`` and ``joint_window`` may be NaN in
+    both bounds (none known, none needed). No upper bound may be infinite: the compiler
+    refuses an activity without a finite longest duration.
+    """
+
+    def refuse(name: str, value: object) -> ArtifactError:
+        return ArtifactError(
+            f"{path}: damaged plan file: activity {activity.name!r}: {name} is {value}, not finite"
+        )
+
+    scalars = {"kp": activity.kp, "kd": activity.kd}
+    for name, number in scalars.items():
+        if not math.isfinite(number):
+            raise refuse(name, number)
+    pairs = {
+        layout.ACT_Y_SET_LIMITS: activity.y_set_limits,
+        layout.ACT_YD_SET_LIMITS: activity.yd_set_limits,
+        layout.ACT_V_LIMITS: activity.v_limits,
+        layout.ACT_KEPT_WINDOW: activity.kept_window,
+        layout.ACT_CONTROLLABLE_WINDOW: activity.controllable_window,
+    }
+    for name, (lo, hi) in pairs.items():
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise refuse(name, f"[{lo}, {hi}]")
+    lo, hi = activity.plan_window
+    if math.isnan(lo) or lo == math.inf or not math.isfinite(hi):
+        raise refuse(layout.ACT_PLAN_WINDOW, f"[{lo}, {hi}]")
+    for name, (lo, hi) in {
+        layout.ACT_DYNAMICS_WINDOW: activity.dynamics_window,
+        layout.ACT_JOINT_WINDOW: activity.joint_window,
+    }.items():
+        if not (math.isnan(lo) and math.isnan(hi)) and not (
+            math.isfinite(lo) and math.isfinite(hi)
+        ):
+            raise refuse(name, f"[{lo}, {hi}] (finite, or NaN for none)")
+    polygons = {
+        layout.ACT_GOAL_VERTICES: activity.goal,
+        layout.ACT_INIT_VERTICES: activity.init,
+    }
+    for name, vertices in polygons.items():
+        if vertices is None:
+            continue
+        if vertices.ndim != 2 or vertices.shape[1] != 2:
+            raise ArtifactError(
+                f"{path}: damaged plan file: activity {activity.name!r}: {name} has shape "
+                f"{vertices.shape}, not (k, 2) vertices"
+            )
+        if not np.isfinite(vertices).all():
+            raise refuse(name, "a vertex array with NaN or infinite values")
+
+
+
+
+def _texts(f: h5py.File, name: str) -> list[str]:
+    return [str(v) for v in f[name].asstr()[:]]
+
+
+def _floats(f: h5py.File, name: str, n: int, width: int = 0) -> np.ndarray:
+    array = np.array(f[name], dtype=np.float64)
+    expected = (n, width) if width else (n,)
+    if array.shape != expected:
+        raise ValueError(f"{name} has shape {array.shape}, expected {expected}")
+    return array
+
+
+def _offsets(f: h5py.File, name: str, n: int, total: int) -> np.ndarray:
+    offsets = np.array(f[name], dtype=np.int64)
+    if (
+        offsets.shape != (n + 1,)
+        or offsets[0] != 0
+        or offsets[-1] != total
+        or np.any(np.diff(offsets) < 0)
+    ):
+        raise ValueError(f"{name} are not {n + 1} ascending offsets from 0 to {total}")
+    return offsets
+
+
+def _pairs(array: np.ndarray) -> list[tuple[float, float]]:
+    return [(float(lo), float(hi)) for lo, hi in array.tolist()]
+
+
+def read_activities(
+    path: Path, f: h5py.File, control_period: float, events: list[str], tube_kind: str
+) -> dict[str, ActivityPlan]:
+    """Read the activity table of ``f`` and check every shape once (keeping what fits).
+
+    Raises:
+        ArtifactError: a column or a shape is missing, damaged or inconsistent (named).
+    """
+    if layout.ACTIVITIES not in f:
+        return {}
+    try:
+        names = _texts(f, layout.ACT_NAME)
+        n = len(names)
+        columns = {
+            key: _texts(f, key)
+            for key in (
+                layout.ACT_SYSTEM,
+                layout.ACT_START,
+                layout.ACT_FINISH,
+                layout.ACT_PREDECESSOR,
+                layout.ACT_SUCCESSOR,
+                layout.ACT_NOTE,
+            )
+        }
+        for key, values in columns.items():
+            if len(values) != n:
+                raise ValueError(f"{key} has {len(values)} rows, expected {n}")
+        kp = _floats(f, layout.ACT_KP, n)
+        kd = _floats(f, layout.ACT_KD, n)
+        windows = {
+            key: _floats(f, key, n, 2)
+            for key in (
+                layout.ACT_Y_SET_LIMITS,
+                layout.ACT_YD_SET_LIMITS,
+                layout.ACT_V_LIMITS,
+                layout.ACT_PLAN_WINDOW,
+                layout.ACT_DYNAMICS_WINDOW,
+                layout.ACT_KEPT_WINDOW,
+                layout.ACT_CONTROLLABLE_WINDOW,
+                layout.ACT_JOINT_WINDOW,
+                layout.ACT_SUCCESSOR_WINDOW,
+            )
+        }
+        goal_vertices = np.array(f[layout.ACT_GOAL_VERTICES], dtype=np.float64).reshape(-1, 2)
+        goal_offsets = _offsets(f, layout.ACT_GOAL_OFFSETS, n, len(goal_vertices))
+        init_vertices = np.array(f[layout.ACT_INIT_VERTICES], dtype=np.float64).reshape(-1, 2)
+        init_offsets = _offsets(f, layout.ACT_INIT_OFFSETS, n, len(init_vertices))
+        durations = np.array(f[layout.ACT_DURATIONS], dtype=np.float64).reshape(-1)
+        allowed = np.array(f[layout.ACT_ALLOWED], dtype=bool).reshape(-1)
+        step_offsets = _offsets(f, layout.ACT_STEP_OFFSETS, n, len(durations))
+        if len(allowed) != len(durations):
+            raise ValueError(f"{layout.ACT_ALLOWED} and {layout.ACT_DURATIONS} differ in length")
+        shapes = np.array(f[layout.ACT_SHAPE], dtype=np.int64)
+        shifts = _floats(f, layout.ACT_SHIFT, n)
+        n_shapes = len(f[layout.SHAPES]) if layout.SHAPES in f else 0
+        if shapes.shape != (n,) or (n and (shapes.min() < 0 or shapes.max() >= n_shapes)):
+            raise ValueError(f"{layout.ACT_SHAPE} names a shape the file does not have")
+    except (KeyError, OSError, ValueError, TypeError) as exc:
+        raise ArtifactError(f"{path}: damaged plan file: activity table: {exc}") from exc
+    if not np.isfinite(shifts).all():
+        raise ArtifactError(f"{path}: damaged plan file: {layout.ACT_SHIFT} is not finite")
+    n_steps: dict[int, int] = {}
+    for a in range(n):
+        k = int(step_offsets[a + 1] - step_offsets[a]) - 1
+        if n_steps.setdefault(int(shapes[a]), k) != k:
+            raise ArtifactError(
+                f"{path}: damaged plan file: activity {names[a]!r} has {k + 1} steps, "
+                f"unlike the other activities of its shape {int(shapes[a])}"
+            )
+    # Every shape read and checked once, before any run; the cache keeps the first ones.
+    store = ShapeStore(path, n_steps)
+    for index in range(n_shapes):
+        if index not in n_steps:
+            raise ArtifactError(f"{path}: damaged plan file: shape {index} serves no activity")
+        store.keep(index, read_shape(path, f, index, n_steps[index]))
+    known = set(events)
+    activities: dict[str, ActivityPlan] = {}
+    plan = {key: _pairs(value) for key, value in windows.items()}
+    for a, name in enumerate(names):
+        s0, s1 = int(step_offsets[a]), int(step_offsets[a + 1])
+        i0, i1 = int(init_offsets[a]), int(init_offsets[a + 1])
+        activity = ActivityPlan(
+            name=name,
+            system=columns[layout.ACT_SYSTEM][a],
+            start=columns[layout.ACT_START][a],
+            finish=columns[layout.ACT_FINISH][a],
+            predecessor=columns[layout.ACT_PREDECESSOR][a] or None,
+            successor=columns[layout.ACT_SUCCESSOR][a] or None,
+            kp=float(kp[a]),
+            kd=float(kd[a]),
+            y_set_limits=plan[layout.ACT_Y_SET_LIMITS][a],
+            yd_set_limits=plan[layout.ACT_YD_SET_LIMITS][a],
+            v_limits=plan[layout.ACT_V_LIMITS][a],
+            control_period=control_period,
+            plan_window=plan[layout.ACT_PLAN_WINDOW][a],
+            dynamics_window=plan[layout.ACT_DYNAMICS_WINDOW][a],
+            kept_window=plan[layout.ACT_KEPT_WINDOW][a],
+            controllable_window=plan[layout.ACT_CONTROLLABLE_WINDOW][a],
+            note=columns[layout.ACT_NOTE][a] or None,
+            joint_window=plan[layout.ACT_JOINT_WINDOW][a],
+            goal=_frozen(goal_vertices[goal_offsets[a] : goal_offsets[a + 1]].copy()),
+            init=None if i1 == i0 else _frozen(init_vertices[i0:i1].copy()),
+            durations=_frozen(durations[s0:s1].copy()),
+            allowed=_frozen(allowed[s0:s1].copy()),
+            successor_window=plan[layout.ACT_SUCCESSOR_WINDOW][a],
+            shape=int(shapes[a]),
+            shift=float(shifts[a]),
+            store=store,
+            tube_kind=tube_kind,
+        )
+        _check_numbers(path, activity)
+        d = activity.durations
+        if (
+            len(d) == 0
+            or not np.isfinite(d).all()
+            or activity.start not in known
+            or activity.finish not in known
+            or not math.isclose(d[-1], activity.n_steps * control_period, abs_tol=1e-9)
+            or (activity.successor is not None and activity.successor not in names)
+        ):
+            raise ArtifactError(
+                f"{path}: damaged plan file: activity {name!r} has inconsistent tube arrays"
+            )
+        if name in activities:
+            raise ArtifactError(f"{path}: damaged plan file: two activities named {name!r}")
+        activities[name] = activity
+    return activities
