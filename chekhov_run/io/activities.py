@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import os
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -179,22 +180,34 @@ def _ragged(vertices: np.ndarray, offsets: np.ndarray) -> list[np.ndarray]:
     return [vertices[offsets[i] : offsets[i + 1]].copy() for i in range(len(offsets) - 1)]
 
 
-def read_shape(path: Path, f: h5py.File, index: int, n_steps: int) -> TubeShape:
+def read_shape(
+    path: Path,
+    f: h5py.File,
+    index: int,
+    n_steps: int,
+    verified: Mapping[str, np.ndarray] | None = None,
+) -> TubeShape:
     """Read and check shape ``index`` of ``f`` (every activity of it has ``n_steps`` + 1 steps).
+
+    ``verified`` holds datasets already read (and their checksums verified) by name.
 
     Raises:
         ArtifactError: the shape is missing, damaged or inconsistent (named).
     """
     name = f"{layout.SHAPES}/{index:04d}"
+
+    def data(key: str, dtype: type) -> np.ndarray:
+        found = None if verified is None else verified.get(f"{name}/{key}")
+        return np.array(f[f"{name}/{key}"] if found is None else found, dtype=dtype)
+
     try:
-        g = f[name]
         shape = TubeShape(
-            goal_vertices=np.array(g[layout.TUBE_GOAL_VERTICES], dtype=np.float64),
-            goal_offsets=np.array(g[layout.TUBE_GOAL_OFFSETS], dtype=np.int64),
-            section_vertices=np.array(g[layout.TUBE_SECTION_VERTICES], dtype=np.float64),
-            section_offsets=np.array(g[layout.TUBE_SECTION_OFFSETS], dtype=np.int64),
-            serves=np.array(g[layout.TUBE_SERVES], dtype=np.int64).reshape(-1, 3),
-            area_loss=np.array(g[layout.SHAPE_AREA_LOSS], dtype=np.float64).reshape(-1),
+            goal_vertices=data(layout.TUBE_GOAL_VERTICES, np.float64),
+            goal_offsets=data(layout.TUBE_GOAL_OFFSETS, np.int64),
+            section_vertices=data(layout.TUBE_SECTION_VERTICES, np.float64),
+            section_offsets=data(layout.TUBE_SECTION_OFFSETS, np.int64),
+            serves=data(layout.TUBE_SERVES, np.int64).reshape(-1, 3),
+            area_loss=data(layout.SHAPE_AREA_LOSS, np.float64).reshape(-1),
         )
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: shape {name}: {exc}") from exc
@@ -503,20 +516,35 @@ def _check_numbers(path: Path, activity: ActivityPlan) -> None:
 
 
 
-def _texts(f: h5py.File, name: str) -> list[str]:
-    return [str(v) for v in f[name].asstr()[:]]
+class _Table:
+    """The activity table's columns: from what ``verify_checksums`` read, else the file."""
+
+    def __init__(self, f: h5py.File, verified: Mapping[str, np.ndarray] | None) -> None:
+        self.f, self.verified = f, verified or {}
+
+    def array(self, name: str, dtype: type) -> np.ndarray:
+        found = self.verified.get(name)
+        if found is None:
+            return np.array(self.f[name], dtype=dtype)
+        return np.asarray(found, dtype=dtype)
+
+    def texts(self, name: str) -> list[str]:
+        found = self.verified.get(name)
+        if found is None:
+            return [str(v) for v in self.f[name].asstr()[:]]
+        return [bytes(v).decode() for v in found.tolist()]
 
 
-def _floats(f: h5py.File, name: str, n: int, width: int = 0) -> np.ndarray:
-    array = np.array(f[name], dtype=np.float64)
+def _floats(table: _Table, name: str, n: int, width: int = 0) -> np.ndarray:
+    array = table.array(name, np.float64)
     expected = (n, width) if width else (n,)
     if array.shape != expected:
         raise ValueError(f"{name} has shape {array.shape}, expected {expected}")
     return array
 
 
-def _offsets(f: h5py.File, name: str, n: int, total: int) -> np.ndarray:
-    offsets = np.array(f[name], dtype=np.int64)
+def _offsets(table: _Table, name: str, n: int, total: int) -> np.ndarray:
+    offsets = table.array(name, np.int64)
     if (
         offsets.shape != (n + 1,)
         or offsets[0] != 0
@@ -532,20 +560,28 @@ def _pairs(array: np.ndarray) -> list[tuple[float, float]]:
 
 
 def read_activities(
-    path: Path, f: h5py.File, control_period: float, events: list[str], tube_kind: str
+    path: Path,
+    f: h5py.File,
+    control_period: float,
+    events: list[str],
+    tube_kind: str,
+    verified: Mapping[str, np.ndarray] | None = None,
 ) -> dict[str, ActivityPlan]:
     """Read the activity table of ``f`` and check every shape once (keeping what fits).
+
+    ``verified`` holds the datasets already read (checksums verified) by name.
 
     Raises:
         ArtifactError: a column or a shape is missing, damaged or inconsistent (named).
     """
     if layout.ACTIVITIES not in f:
         return {}
+    table = _Table(f, verified)
     try:
-        names = _texts(f, layout.ACT_NAME)
+        names = table.texts(layout.ACT_NAME)
         n = len(names)
         columns = {
-            key: _texts(f, key)
+            key: table.texts(key)
             for key in (
                 layout.ACT_SYSTEM,
                 layout.ACT_START,
@@ -558,10 +594,10 @@ def read_activities(
         for key, values in columns.items():
             if len(values) != n:
                 raise ValueError(f"{key} has {len(values)} rows, expected {n}")
-        kp = _floats(f, layout.ACT_KP, n)
-        kd = _floats(f, layout.ACT_KD, n)
+        kp = _floats(table, layout.ACT_KP, n)
+        kd = _floats(table, layout.ACT_KD, n)
         windows = {
-            key: _floats(f, key, n, 2)
+            key: _floats(table, key, n, 2)
             for key in (
                 layout.ACT_Y_SET_LIMITS,
                 layout.ACT_YD_SET_LIMITS,
@@ -574,17 +610,17 @@ def read_activities(
                 layout.ACT_SUCCESSOR_WINDOW,
             )
         }
-        goal_vertices = np.array(f[layout.ACT_GOAL_VERTICES], dtype=np.float64).reshape(-1, 2)
-        goal_offsets = _offsets(f, layout.ACT_GOAL_OFFSETS, n, len(goal_vertices))
-        init_vertices = np.array(f[layout.ACT_INIT_VERTICES], dtype=np.float64).reshape(-1, 2)
-        init_offsets = _offsets(f, layout.ACT_INIT_OFFSETS, n, len(init_vertices))
-        durations = np.array(f[layout.ACT_DURATIONS], dtype=np.float64).reshape(-1)
-        allowed = np.array(f[layout.ACT_ALLOWED], dtype=bool).reshape(-1)
-        step_offsets = _offsets(f, layout.ACT_STEP_OFFSETS, n, len(durations))
+        goal_vertices = table.array(layout.ACT_GOAL_VERTICES, np.float64).reshape(-1, 2)
+        goal_offsets = _offsets(table, layout.ACT_GOAL_OFFSETS, n, len(goal_vertices))
+        init_vertices = table.array(layout.ACT_INIT_VERTICES, np.float64).reshape(-1, 2)
+        init_offsets = _offsets(table, layout.ACT_INIT_OFFSETS, n, len(init_vertices))
+        durations = table.array(layout.ACT_DURATIONS, np.float64).reshape(-1)
+        allowed = table.array(layout.ACT_ALLOWED, bool).reshape(-1)
+        step_offsets = _offsets(table, layout.ACT_STEP_OFFSETS, n, len(durations))
         if len(allowed) != len(durations):
             raise ValueError(f"{layout.ACT_ALLOWED} and {layout.ACT_DURATIONS} differ in length")
-        shapes = np.array(f[layout.ACT_SHAPE], dtype=np.int64)
-        shifts = _floats(f, layout.ACT_SHIFT, n)
+        shapes = table.array(layout.ACT_SHAPE, np.int64)
+        shifts = _floats(table, layout.ACT_SHIFT, n)
         n_shapes = len(f[layout.SHAPES]) if layout.SHAPES in f else 0
         if shapes.shape != (n,) or (n and (shapes.min() < 0 or shapes.max() >= n_shapes)):
             raise ValueError(f"{layout.ACT_SHAPE} names a shape the file does not have")
@@ -605,7 +641,7 @@ def read_activities(
     for index in range(n_shapes):
         if index not in n_steps:
             raise ArtifactError(f"{path}: damaged plan file: shape {index} serves no activity")
-        store.keep(index, read_shape(path, f, index, n_steps[index]))
+        store.keep(index, read_shape(path, f, index, n_steps[index], verified))
     known = set(events)
     activities: dict[str, ActivityPlan] = {}
     plan = {key: _pairs(value) for key, value in windows.items()}

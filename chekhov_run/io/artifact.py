@@ -295,7 +295,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
             f"{path}: format version {version} is older than this reader supports "
             f"({layout.FORMAT_VERSION}); recompile the plan with qsp-compile"
         )
-    verify_checksums(path, f)
+    verified = verify_checksums(path, f)
     try:
         plan_text = f[layout.PLAN_SOURCE].asstr()[()]
         events = list(f[layout.EVENTS].asstr()[:])
@@ -360,7 +360,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
     contingency = _Contingency()
     if layout.CONTINGENT in f:
         contingency = _read_contingency(path, f, events, ticks_per_second)
-    activities = read_activities(path, f, control_period, events, tube_kind)
+    activities = read_activities(path, f, control_period, events, tube_kind, verified)
     return QualitativeControlPlan(
         path=path,
         format_version=version,
@@ -384,11 +384,15 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
     )
 
 
-def verify_checksums(path: object, f: h5py.File) -> None:
+def verify_checksums(path: object, f: h5py.File) -> dict[str, np.ndarray]:
     """Read every dataset of ``f`` once, so that HDF5 verifies each chunk's fletcher32 sum.
 
     Every non-empty array dataset of a plan file carries the checksum (the writer puts it
     on each); the metadata is checksummed by HDF5 itself (``layout.LIBVER``).
+
+    Returns:
+        What was read, by dataset name (``activities/kp``; not the scalar plan source
+        nor empty datasets), for the readers: nothing is read twice.
 
     Raises:
         ArtifactError: a dataset without the checksum, or one whose data fails it, named.
@@ -397,6 +401,7 @@ def verify_checksums(path: object, f: h5py.File) -> None:
 
     datasets: list[h5py.Dataset] = []
     f.visititems(lambda _, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset) else None)
+    read: dict[str, np.ndarray] = {}
     for dataset in datasets:
         shape = dataset.shape or ()
         if not shape or 0 in shape:
@@ -406,13 +411,16 @@ def verify_checksums(path: object, f: h5py.File) -> None:
                 f"{path}: damaged plan file: dataset {dataset.name} has no "
                 f"{layout.FILTER_FLETCHER32} checksum"
             )
+        array = np.empty(shape, dtype=dataset.id.dtype)
         try:
-            dataset.id.read(h5py.h5s.ALL, h5py.h5s.ALL, np.empty(shape, dtype=dataset.id.dtype))
+            dataset.id.read(h5py.h5s.ALL, h5py.h5s.ALL, array)
         except OSError as exc:
             raise ArtifactError(
                 f"{path}: damaged plan file: dataset {dataset.name} fails its "
                 f"{layout.FILTER_FLETCHER32} checksum: {_one_line(exc)}"
             ) from exc
+        read[str(dataset.name).lstrip("/")] = array
+    return read
 
 
 @dataclass(frozen=True)

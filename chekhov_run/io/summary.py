@@ -12,8 +12,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
 from chekhov_run.core.dcnetwork import DCWindow
 from chekhov_run.io.artifact import QualitativeControlPlan
 
