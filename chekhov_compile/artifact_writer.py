@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 
 from chekhov_compile.exceptions import ArtifactWriteError
-from chekhov_compile.flowtubes.controllability import ChainTubes, ShiftedTubes
+from chekhov_compile.flowtubes.controllability import ChainTubes, ShiftedTubes, tube_shape
 from chekhov_compile.provenance import options_json
 from chekhov_compile.stn import seconds_to_ticks
 from chekhov_run.io import layout
@@ -200,8 +200,8 @@ def _write_activities(f: h5py.File, compiled: CompiledPlan) -> None:
     bases: list[ChainTubes] = []
     shape_of, shift_of = [], []
     for r in results:
-        tubes = r.tubes
-        base, shift = (tubes.base, tubes.shift) if isinstance(tubes, ShiftedTubes) else (tubes, 0.0)
+        base = tube_shape(r.tubes)
+        shift = r.tubes.shift if isinstance(r.tubes, ShiftedTubes) else 0.0
         if id(base) not in shapes:
             shapes[id(base)] = len(bases)
             bases.append(base)

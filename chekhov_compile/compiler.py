@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from chekhov_compile.contingent import Contingency, check_plan_controllability, plan_links
+from chekhov_compile.flowtubes.controllability import tube_shape
 from chekhov_compile.flowtubes.tubes import (
     ActivityTubes,
     ProgressCallback,
@@ -70,10 +71,12 @@ class CompiledPlan:
         text = f"{n} events, {m} dispatchable edges"
         if self.activities:
             sections = sum(r.tubes.n_sections for r in self.activities)
+            shapes = {id(tube_shape(r.tubes)): tube_shape(r.tubes) for r in self.activities}
+            stored = sum(base.n_sections for base in shapes.values())
             kind = "" if self.tube_kind == "constant" else f"{self.tube_kind} "
             text += (
                 f", {len(self.activities)} activities, {sections} {kind}{self.method} "
-                "cross sections"
+                f"cross sections ({stored} stored: {len(shapes)} tube shapes)"
             )
         if self.contingency is not None:
             links, waits = len(self.contingency.links), len(self.contingency.network.waits)

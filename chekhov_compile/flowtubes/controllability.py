@@ -44,6 +44,7 @@ __all__ = [
     "check_controllable",
     "controllable_durations",
     "controllable_sequences",
+    "tube_shape",
     "duration_window",
     "uncontrollable_message",
 ]
@@ -433,6 +434,11 @@ class ShiftedTubes:
 
 #: An activity's tubes as the compiler holds them: its own, or another's translated.
 ActivityTubeSet = ChainTubes | ShiftedTubes
+
+
+def tube_shape(tubes: ActivityTubeSet) -> ChainTubes:
+    """Return the tubes held in memory (and stored once in the artifact) behind ``tubes``."""
+    return tubes.base if isinstance(tubes, ShiftedTubes) else tubes
 
 
 def chain_tubes(

@@ -514,8 +514,6 @@ def _check_numbers(path: Path, activity: ActivityPlan) -> None:
             raise refuse(name, "a vertex array with NaN or infinite values")
 
 
-
-
 class _Table:
     """The activity table's columns: from what ``verify_checksums`` read, else the file."""
 
