@@ -211,7 +211,7 @@ def _write_activities(f: h5py.File, compiled: CompiledPlan) -> None:
     def text(name: str, values: list[str]) -> None:
         _text_dataset(f, name, values)
 
-    def column(name: str, values: list[object] | np.ndarray, dtype: type = np.float64) -> None:
+    def column(name: str, values: object, dtype: type = np.float64) -> None:
         _dataset(f, name, np.asarray(values, dtype=dtype), compress=len(results) > 64)
 
     text(layout.ACT_NAME, [r.activity.name for r in results])

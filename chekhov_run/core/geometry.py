@@ -136,6 +136,16 @@ class Sections:
         self.normals: np.ndarray = packed_n.reshape(n_t, n_k, rows, 2)
         self.offsets: np.ndarray = packed_h.reshape(n_t, n_k, rows)
 
+    def translated(self, delta: float) -> Sections:
+        """Return these sections moved by ``(δ, 0)``: ``N x ≤ h + N_y δ``, the same normals.
+
+        Padding rows (``0 · x ≤ +inf``) and empty sections (``−inf``) stay as they are.
+        """
+        moved = object.__new__(Sections)
+        moved.normals = self.normals
+        moved.offsets = self.offsets + self.normals[..., 0] * delta
+        return moved
+
     def margins(self, x: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
         """Return (n_tubes, n) margins of ``x`` in the sections of ``steps`` (all: K + 1) [m]."""
         if steps is None:

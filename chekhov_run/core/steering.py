@@ -246,6 +246,17 @@ class StepRows:
         # Per visited section, its pair structure for the deepest input (_pairs_of).
         self._pairs: dict[tuple[int, int], Pairs | None] = {}
 
+    def translated(self, offsets: np.ndarray) -> StepRows:
+        """Return the rows of the sections moved along the position axis, with ``offsets``.
+
+        ``M = N Φ`` and ``a = N γ`` depend on the normals only, which a move keeps: they
+        (and the prepared pair structures) are shared; only ``h`` changes.
+        """
+        moved = object.__new__(StepRows)
+        moved.m, moved.a, moved._pairs = self.m, self.a, self._pairs
+        moved.h = np.clip(offsets, -1e300, 1e300)
+        return moved
+
     def pairs(self, tube: int, step: int) -> Pairs | None:
         """Return a section's pair structure for the deepest input, prepared once and kept."""
         key = (tube, step)

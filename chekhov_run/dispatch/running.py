@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,23 +36,32 @@ class _Geometry:
     steps: StepRows | None  # the per-tick law's rows (stepwise sections only)
 
 
-# A campaign runs one loaded plan hundreds of times: its sections' H-forms (seconds on the
-# ten-step walk) are computed once per ActivityPlan object and dropped with it.
-_CACHE: weakref.WeakKeyDictionary[ActivityPlan, _Geometry] = weakref.WeakKeyDictionary()
+#: Activities whose (translated) geometry is kept: a ten-step walk has 72.
+ACTIVITY_CAPACITY = 256
+_ACTIVITIES: OrderedDict[int, tuple[ActivityPlan, _Geometry]] = OrderedDict()
+#: Tube shapes whose geometry is kept (a walk has a few dozen, :mod:`chekhov_run.io.activities`).
+GEOMETRY_CAPACITY = 64
+# A campaign runs one loaded plan hundreds of times: a shape's H-forms (seconds for the
+# ten-step walk's 44) are computed once per loaded plan; every activity of the shape
+# translates them (a vector addition) instead of computing its own.
+_SHAPES: OrderedDict[tuple[int, int], tuple[object, _Geometry]] = OrderedDict()
 
 
-def _geometry(plan: ActivityPlan) -> _Geometry:
-    cached = _CACHE.get(plan)
-    if cached is not None:
-        return cached
-    vertices, offsets = plan.packed_sections()
-    sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
+def _shape_geometry(plan: ActivityPlan) -> _Geometry:
+    """Return the geometry of ``plan``'s tube shape, untranslated (computed once, kept)."""
+    key = (id(plan.store), plan.shape)
+    found = _SHAPES.get(key)
+    if found is not None and found[0] is plan.store:
+        _SHAPES.move_to_end(key)
+        return found[1]
+    tubes = plan.store.tubes(plan.shape, 0.0)
+    sections = Sections(tubes.vertices, tubes.offsets, (plan.n_tubes, plan.n_steps + 1))
     phi, gamma = transition(plan.kp, plan.kd, plan.durations)
     steps = None
     if plan.tube_kind == "stepwise" and plan.n_steps >= 1:
         steps = StepRows(sections.normals, sections.offsets, phi[1], gamma[1])
-    goals = [halfplanes(g) for g in plan.tube_goals]
-    centres = [np.mean(g, axis=0) for g in plan.tube_goals]
+    goals = [halfplanes(g) for g in tubes.goals]
+    centres = [np.mean(g, axis=0) for g in tubes.goals]
     geometry = _Geometry(
         sections,
         phi,
@@ -61,12 +70,45 @@ def _geometry(plan: ActivityPlan) -> _Geometry:
         centres,
         [margin(n, h, c) for (n, h), c in zip(goals, centres, strict=True)],
         [bool(np.isneginf(h).any()) for _, h in goals],
+        math.nan,
+        (np.zeros((0, 2)), np.zeros(0)),
+        steps,
+    )
+    _SHAPES[key] = (plan.store, geometry)
+    while len(_SHAPES) > GEOMETRY_CAPACITY:
+        _SHAPES.popitem(last=False)
+    return geometry
+
+
+def _geometry(plan: ActivityPlan) -> _Geometry:
+    """Return ``plan``'s geometry: its shape's moved by ``(shift, 0)``.
+
+    A half-plane ``n · x ≤ h`` moved by ``(δ, 0)`` is ``n · x ≤ h + n_y δ``: the normals,
+    Φ and γ are the shape's, the offsets (sections, tube goals) move, and so do the goal
+    centres; the margins of the centres do not.
+    """
+    shape = _shape_geometry(plan)
+    delta = plan.shift
+    move = np.array([delta, 0.0])
+    sections, goals, centres, steps = shape.sections, shape.goals, shape.centres, shape.steps
+    if delta != 0.0:
+        sections = sections.translated(delta)
+        goals = [(n, h + n[:, 0] * delta) for n, h in goals]
+        centres = [c + move for c in centres]
+        if steps is not None:
+            steps = steps.translated(sections.offsets)
+    return _Geometry(
+        sections,
+        shape.phi,
+        shape.gamma,
+        goals,
+        centres,
+        shape.depths,
+        shape.empty,
         _middle_input(plan),
         halfplanes(plan.goal),
         steps,
     )
-    _CACHE[plan] = geometry
-    return geometry
 
 
 class RunningActivity:
@@ -74,16 +116,8 @@ class RunningActivity:
 
     def __init__(self, plan: ActivityPlan) -> None:
         self.plan = plan
-        geometry = _geometry(plan)
-        self.sections = geometry.sections
-        self.phi = geometry.phi  # (K + 1, 2, 2)
-        self.gamma = geometry.gamma  # (K + 1, 2)
-        self.goals = geometry.goals
-        self.plan_goal = geometry.plan_goal
-        self.geometry = geometry
         # Sections under a setpoint re-chosen every tick: the per-tick law steers them.
-        self.stepwise = geometry.steps is not None
-        self.steps = geometry.steps
+        self.stepwise = plan.tube_kind == "stepwise" and plan.n_steps >= 1
         # The fan-out: which successor durations each tube serves; None: no fan-out.
         self.fanout: timing.FanOut | None = None
         self.active = False
@@ -101,6 +135,54 @@ class RunningActivity:
         self.unreachable = False  # no constant setpoint reached the goal at the last try
         self.start_state = (math.nan, math.nan)
         self.end_state = (math.nan, math.nan)
+
+    @property
+    def geometry(self) -> _Geometry:
+        """Its sections' H-forms, Φ, γ and goals, made when first needed.
+
+        Kept for the :data:`ACTIVITY_CAPACITY` activities used last: a long plan holds
+        the steps it is in.
+        """
+        key = id(self.plan)
+        found = _ACTIVITIES.get(key)
+        if found is not None and found[0] is self.plan:
+            _ACTIVITIES.move_to_end(key)
+            return found[1]
+        geometry = _geometry(self.plan)
+        _ACTIVITIES[key] = (self.plan, geometry)
+        while len(_ACTIVITIES) > ACTIVITY_CAPACITY:
+            _ACTIVITIES.popitem(last=False)
+        return geometry
+
+    @property
+    def sections(self) -> Sections:
+        """H-forms of every cross section."""
+        return self.geometry.sections
+
+    @property
+    def phi(self) -> np.ndarray:
+        """(K + 1, 2, 2) Φ(kΔ)."""
+        return self.geometry.phi
+
+    @property
+    def gamma(self) -> np.ndarray:
+        """(K + 1, 2) γ(kΔ)."""
+        return self.geometry.gamma
+
+    @property
+    def goals(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """H-form of each tube's goal."""
+        return self.geometry.goals
+
+    @property
+    def plan_goal(self) -> tuple[np.ndarray, np.ndarray]:
+        """H-form of the plan's goal."""
+        return self.geometry.plan_goal
+
+    @property
+    def steps(self) -> StepRows | None:
+        """The per-tick law's rows (stepwise sections only)."""
+        return self.geometry.steps
 
     def steer(
         self,

@@ -349,7 +349,7 @@ class ActivityPlan:
 
         Ending in that tube's goal lets the successor's tube finish after step·Δ.
         """
-        return self._tubes().serves
+        return self.store.shape(self.shape).serves
 
     @property
     def area_loss(self) -> np.ndarray:
@@ -357,7 +357,7 @@ class ActivityPlan:
 
         The compiler's inward simplification of stepwise sections; 0 for constant ones.
         """
-        return self._tubes().area_loss
+        return self.store.shape(self.shape).area_loss
 
     @property
     def n_tubes(self) -> int:
