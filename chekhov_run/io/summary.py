@@ -76,10 +76,12 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
         lines.append(f"  ... {m - len(shown)} more (--all lists them)")
     lines += _contingency_lines(qcp)
     if qcp.activities:
+        shapes = len({act.shape for act in qcp.activities.values()})
         lines.append(
             f"activities: {len(qcp.activities)}, {qcp.tube_kind} {qcp.tube_method} cross sections "
+            f"in {shapes} stored tube shape{'' if shapes == 1 else 's'} "
             "(durations t(finish) - t(start): the plan's window, what the dynamics allow, "
-            "the window after propagating both)"
+            "the window after propagating both; shape: the stored tubes, moved by the shift)"
         )
         width = max(len(name) for name in qcp.activities)
         for name, act in qcp.activities.items():
@@ -90,7 +92,8 @@ def describe(qcp: QualitativeControlPlan, *, all_edges: bool = False) -> str:
                 f"plan {format_window(*act.plan_window)}, dynamics "
                 f"{format_window(*act.dynamics_window)}, controllable "
                 f"{format_window(*act.controllable_window)}; {act.n_tubes} tube(s), "
-                f"{sections} cross sections"
+                f"{sections} cross sections, shape {act.shape}"
+                + (f" shifted {act.shift:+.6g} m" if act.shift else "")
             )
             if not math.isnan(act.joint_window[0]):
                 lines.append(
@@ -206,6 +209,8 @@ def summary(qcp: QualitativeControlPlan) -> dict[str, Any]:
             "joint_window": None if math.isnan(act.joint_window[0]) else _pair(act.joint_window),
             "tubes": act.n_tubes,
             "cross_sections": act.n_tubes * (act.n_steps + 1),
+            "shape": act.shape,
+            "shift": act.shift,
             "note": act.note or None,
         }
         for name, act in qcp.activities.items()
