@@ -40,6 +40,19 @@ from chekhov_compile.flowtubes.cross_sections import CrossSections
 _KEY_DIGITS = 12  # [m, m/s] goals and limits equal to 1e-12 share a tube
 
 
+def _system_key(act: ChainActivity, delta: float) -> tuple[object, ...]:
+    """The kind, gains and setpoint limits of ``act``, its ``y_set`` limits less ``δ``."""
+    assert act.y_set_limits is not None  # the callers refuse activities without them
+    return (
+        act.kind,
+        act.kp,
+        act.kd,
+        round(act.y_set_limits[0] - delta, _KEY_DIGITS),
+        round(act.y_set_limits[1] - delta, _KEY_DIGITS),
+        act.yd_set_limits,
+    )
+
+
 @dataclass
 class SectionCache:
     """Cross sections computed so far in one compile, keyed by shape up to translation.
@@ -97,16 +110,7 @@ class SectionCache:
         step = float(durations[1] - durations[0]) if len(durations) > 1 else 0.0
         delta = float(g[0, 0])
         shape = np.round(g - np.array([delta, 0.0]), _KEY_DIGITS)
-        key = (
-            act.kind,
-            act.kp,
-            act.kd,
-            round(act.y_set_limits[0] - delta, _KEY_DIGITS),
-            round(act.y_set_limits[1] - delta, _KEY_DIGITS),
-            act.yd_set_limits,
-            round(step, _KEY_DIGITS),
-            shape.tobytes(),
-        )
+        key = (*_system_key(act, delta), round(step, _KEY_DIGITS), shape.tobytes())
         return key, delta
 
 
@@ -174,15 +178,9 @@ class ChainCache:
 
         parts: list[object] = [shape(init)]
         for a in acts:
-            assert a.y_set_limits is not None
             parts.append(
                 (
-                    a.kind,
-                    a.kp,
-                    a.kd,
-                    round(a.y_set_limits[0] - delta, _KEY_DIGITS),
-                    round(a.y_set_limits[1] - delta, _KEY_DIGITS),
-                    a.yd_set_limits,
+                    *_system_key(a, delta),
                     a.explicit_goal,
                     a.control_period,
                     len(a.durations),
