@@ -28,9 +28,10 @@ float64 (exact below 2**53) so that scipy's csgraph routines can compute the APS
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NoReturn
 
@@ -76,19 +77,33 @@ class TemporalNetwork:
             member of its component, the lowest index among simultaneous ones (a leader
             is its own leader; an event in no rigid component leads itself).
         offsets_ticks: ``(n,)`` int64, ``t_i - t_leader(i) >= 0`` [ticks], fixed.
-        dispatchable_edges: the minimal dispatchable graph as ``(i, j, weight)`` meaning
-            ``t_j - t_i <= weight`` [ticks], sorted: the undominated edges between
-            leaders, plus for every non-leader member ``m`` of leader ``l`` the rigid pair
-            ``(l, m, off_m)`` and ``(m, l, -off_m)``.
-        timings: wall-clock time of each compile stage [s].
+        edges: the intersected distance-graph edges the network was compiled from.
+        timings: wall-clock time of each compile stage [s] (``filter`` once
+            :attr:`dispatchable_edges` was asked for).
     """
 
     event_names: tuple[str, ...]
     distance_ticks: np.ndarray
     leaders: np.ndarray
     offsets_ticks: np.ndarray
-    dispatchable_edges: list[tuple[int, int, int]]
-    timings: Mapping[str, float] = field(default_factory=dict)
+    edges: EdgeList
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @functools.cached_property
+    def dispatchable_edges(self) -> list[tuple[int, int, int]]:
+        """The minimal dispatchable graph as ``(i, j, weight)``: ``t_j - t_i <= weight`` [ticks].
+
+        Sorted: the undominated edges between leaders, plus for every non-leader member
+        ``m`` of leader ``l`` the rigid pair ``(l, m, off_m)`` and ``(m, l, -off_m)``.
+        Filtered when first asked for: the compiler's intermediate networks (the plan's
+        own, the rounds of the dynamics' fixpoint) need only their distances.
+        """
+        t0 = time.perf_counter()
+        result = dispatchable_edges(
+            self.distance_ticks, self.edges, self.leaders, self.offsets_ticks
+        )
+        self.timings["filter"] = time.perf_counter() - t0
+        return result
 
     @property
     def num_events(self) -> int:
@@ -157,10 +172,6 @@ def compile_network(
     leaders, offsets = rigid_components(dist)
     timings["rigid"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    dispatchable = dispatchable_edges(dist, edges, leaders, offsets)
-    timings["filter"] = time.perf_counter() - t0
-
     for array in (dist, leaders, offsets):
         array.flags.writeable = False
     return TemporalNetwork(
@@ -168,7 +179,7 @@ def compile_network(
         distance_ticks=dist,
         leaders=leaders,
         offsets_ticks=offsets,
-        dispatchable_edges=dispatchable,
+        edges=edges,
         timings=timings,
     )
 
