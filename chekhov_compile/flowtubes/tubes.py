@@ -654,6 +654,7 @@ def compile_tubes(
     index = {name: i for i, name in enumerate(plan.events)}
     current = network
     previous: np.ndarray | None = None  # the last round's APSP matrix [ticks]
+    previous_bounds: list[tuple[int, int, float, float]] | None = None  # and its dynamics
     first_round: dict[str, ActivityTubes] | None = None
     cache = SectionCache()  # tubes shared by translation, within and across rounds
     chains_cache = ChainCache()  # whole chains shared by translation, likewise
@@ -665,12 +666,14 @@ def compile_tubes(
         results = [found[a.name][0] for a in plan.activities]
         if first_round is None:
             first_round = {r.name: r for r in results}
-        current = compile_network(
-            list(plan.events), [*plan_constraints, *dynamics_constraints(results)]
-        )
+        added = dynamics_constraints(results)
+        bounds = [(c.from_event, c.to_event, c.lo, c.hi) for c in added]
+        if bounds == previous_bounds:
+            break  # the same constraints give the same network: converged
+        current = compile_network(list(plan.events), [*plan_constraints, *added])
         if previous is not None and np.array_equal(previous, current.distance_ticks):
             break
-        previous = current.distance_ticks
+        previous, previous_bounds = current.distance_ticks, bounds
     # The last round's tubes were computed in the network before the last compile; when
     # the loop converged, that network's windows equal the final ones. What the dynamics
     # allow, and what was left out, is what the first round saw inside the plan's window.
