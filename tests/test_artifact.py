@@ -49,8 +49,11 @@ def test_sway_round_trip_matches_hand_computed_windows(constant_sway: Path) -> N
     assert qcp.window("start", "shifted") == pytest.approx((0.7, 1.2))
     assert qcp.window("shifted", "finish") == pytest.approx((0.9, 2.3))
     assert qcp.window("start", "finish") == pytest.approx((1.69, 3.0))
-    assert qcp.distance.shape == (3, 3)
-    assert np.all(np.diag(qcp.distance) == 0.0)
+    # Only the plan start's row of the network is stored; every event is 0 s from itself.
+    assert qcp.from_start.shape == (3, 2)
+    assert tuple(qcp.from_start[2]) == pytest.approx((1.69, 3.0))
+    assert all(qcp.window(e, e) == (0.0, 0.0) for e in qcp.events)
+    assert qcp.window("finish", "start") == pytest.approx((-3.0, -1.69))
     text = (PLANS / "sway.yaml").read_text()
     assert qcp.plan_text == text
     assert qcp.plan_sha256 == hashlib.sha256(text.encode()).hexdigest()
@@ -186,7 +189,7 @@ def test_the_artifact_records_the_tube_kind_and_the_area_loss(
     sway_artifact: Path, constant_sway: Path
 ) -> None:
     stepwise, constant = load(sway_artifact), load(constant_sway)
-    assert stepwise.format_version == layout.FORMAT_VERSION == 4
+    assert stepwise.format_version == layout.FORMAT_VERSION == 5
     assert (stepwise.tube_kind, constant.tube_kind) == ("stepwise", "constant")
     for name, a in stepwise.activities.items():
         c = constant.activities[name]
@@ -233,3 +236,57 @@ def test_written_files_get_the_mode_the_umask_gives(
     write_artifact(artifact, compile_file(PLANS / "sway.yaml"))
     assert stat.S_IMODE(artifact.stat().st_mode) == 0o600
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_activities_of_one_shape_get_its_sections_moved_by_their_shift(
+    compiled_plans: CompiledPlans,
+) -> None:
+    # The ten-step walk repeats its steps: the compiler stores each distinct tube chain
+    # once, and an activity's sections are its shape's moved by (shift, 0).
+    path = compiled_plans.artifact("walk-10-steps")
+    qcp = compiled_plans.load("walk-10-steps")
+    activities = list(qcp.activities.values())
+    with h5py.File(path, "r") as f:
+        stored = {
+            int(name): {key: f[layout.SHAPES][name][key][()] for key in f[layout.SHAPES][name]}
+            for name in f[layout.SHAPES]
+        }
+    users: dict[int, list[str]] = {}
+    for a in activities:
+        users.setdefault(a.shape, []).append(a.name)
+    assert sorted(users) == list(range(len(stored))) and len(stored) < len(activities)
+    assert any(a.shift != 0.0 for a in activities)  # some shapes are used moved
+    assert max(len(names) for names in users.values()) > 2
+    moved_wrong = []
+    for a in activities:
+        shape = stored[a.shape]
+        move = np.array([a.shift, 0.0])
+        vertices, offsets = shape[layout.TUBE_SECTION_VERTICES], shape[layout.TUBE_SECTION_OFFSETS]
+        goals, goal_offsets = shape[layout.TUBE_GOAL_VERTICES], shape[layout.TUBE_GOAL_OFFSETS]
+        assert a.n_tubes == len(goal_offsets) - 1 == len(shape[layout.SHAPE_AREA_LOSS])
+        assert len(offsets) == a.n_tubes * (a.n_steps + 1) + 1
+        np.testing.assert_array_equal(a.area_loss, shape[layout.SHAPE_AREA_LOSS])
+        np.testing.assert_array_equal(a.serves, shape[layout.TUBE_SERVES].reshape(-1, 3))
+        for t in range(a.n_tubes):
+            goal = goals[goal_offsets[t] : goal_offsets[t + 1]] + move
+            np.testing.assert_array_equal(a.tube_goals[t], goal, err_msg=a.name)
+            for k in range(a.n_steps + 1):
+                i = t * (a.n_steps + 1) + k
+                section = vertices[offsets[i] : offsets[i + 1]] + move
+                if not np.array_equal(a.section(t, k), section):
+                    moved_wrong.append((a.name, t, k))
+    assert moved_wrong == []
+
+
+@pytest.mark.parametrize(
+    "plan", ["sway", "walk-2-steps", "walk-10-steps", "contingent-wait", "timing-only"]
+)
+def test_every_window_equals_the_compilers(plan: str, compiled_plans: CompiledPlans) -> None:
+    # The file keeps only the start's row of the network; any other pair is two shortest
+    # paths of the dispatchable graph, exactly the compiler's APSP entries.
+    network = compiled_plans.compiled(plan).network
+    qcp = compiled_plans.load(plan)
+    assert qcp.events == list(network.event_names)
+    for i, a in enumerate(qcp.events):
+        for j, b in enumerate(qcp.events):
+            assert qcp.window(a, b) == network.window_seconds(i, j), (a, b)

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from chekhov_compile.check import check_artifact
 from chekhov_compile.cli import app
 from chekhov_compile.exceptions import ArtifactCheckError
+from chekhov_run import load
 from chekhov_run.io import layout
 
 
@@ -51,7 +52,7 @@ def test_cli_check_exits_0_and_summarises(sway: Path) -> None:
 def test_a_flipped_section_is_reported(sway: Path, tmp_path: Path) -> None:
     path = _copy(sway, tmp_path)
     with h5py.File(path, "a") as f:
-        group = f[f"{layout.ACTIVITIES}/0001"]  # shift_back: one tube
+        group = f[f"{layout.SHAPES}/0001"]  # shift_back's shape: one tube
         offsets = group[layout.TUBE_SECTION_OFFSETS][:]
         vertices = group[layout.TUBE_SECTION_VERTICES][:]
         k = 50
@@ -69,7 +70,7 @@ def test_a_flipped_section_is_reported(sway: Path, tmp_path: Path) -> None:
 def test_an_enlarged_section_fails_the_soundness_sample(sway: Path, tmp_path: Path) -> None:
     path = _copy(sway, tmp_path)
     with h5py.File(path, "a") as f:
-        group = f[f"{layout.ACTIVITIES}/0001"]
+        group = f[f"{layout.SHAPES}/0001"]  # shift_back's shape
         vertices = group[layout.TUBE_SECTION_VERTICES][:]
         centre = vertices.mean(axis=0)
         group[layout.TUBE_SECTION_VERTICES][...] = centre + 3.0 * (vertices - centre)
@@ -83,7 +84,7 @@ def test_an_enlarged_section_fails_the_soundness_sample(sway: Path, tmp_path: Pa
 def test_a_chained_goal_outside_the_successor_is_reported(sway: Path, tmp_path: Path) -> None:
     path = _copy(sway, tmp_path)
     with h5py.File(path, "a") as f:
-        group = f[f"{layout.ACTIVITIES}/0000"]  # shift_left: fans out
+        group = f[f"{layout.SHAPES}/0000"]  # shift_left's shape: fans out
         goals = group[layout.TUBE_GOAL_VERTICES][:]
         group[layout.TUBE_GOAL_VERTICES][...] = goals + np.array([0.0, 0.5])
     result = CliRunner().invoke(app, ["check", str(path), "--samples", "0"])
@@ -100,10 +101,14 @@ def test_pairs_of_durations_the_network_allows_are_checked_together(
     # unsound compiler would.
     path = _copy(constant_sway, tmp_path)
     with h5py.File(path, "a") as f:
-        distance = f[layout.DISTANCE][:]
-        distance[2, 1] = -0.88  # t(finish) - t(shifted) >= 0.88 s
-        distance[2, 0] = -1.58  # t(finish) - t(start) >= 1.58 s
-        f[layout.DISTANCE][...] = distance
+        f[layout.FROM_START][2, 0] = 1.58  # t(finish) - t(start) >= 1.58 s
+        edges = list(
+            zip(f[layout.EDGES_FROM][:].tolist(), f[layout.EDGES_TO][:].tolist(), strict=True)
+        )
+        for (i, j), weight in {(2, 1): -0.88, (2, 0): -1.58}.items():
+            f[layout.EDGES_WEIGHT][edges.index((i, j))] = weight  # t(i) - t(j) >= -weight
+            f[layout.EDGES_WEIGHT_TICKS][edges.index((i, j))] = round(weight * 1e6)
+    assert load(path).window("shifted", "finish") == pytest.approx((0.88, 2.3))
     with pytest.raises(ArtifactCheckError) as info:
         check_artifact(path, samples=0)
     assert (
@@ -124,3 +129,25 @@ def test_cli_check_with_plan_checks_freshness_then_the_artifact(sway: Path, tmp_
     result = CliRunner().invoke(app, ["check", str(sway), "--plan", str(edited)])
     assert result.exit_code == 1 and "simulated" not in result.output  # stopped at freshness
     assert f"{edited}:" in result.output and ".kp is now 1" in result.output
+
+
+@pytest.mark.slow
+def test_a_translate_that_does_not_fit_its_activity_is_reported(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    # The ten-step walk's third swing is the second's tube shape moved by 0.2 m; moved by
+    # 0.25 m instead its tubes no longer belong to its setpoint limits.
+    path = _copy(compiled_plans.artifact("walk-10-steps"), tmp_path)
+    with h5py.File(path, "a") as f:
+        names = f[layout.ACT_NAME].asstr()[:].tolist()
+        row = names.index("swing_3_x")
+        shape = f[layout.ACT_SHAPE][row]
+        assert f[layout.ACT_SHAPE][names.index("swing_2_x")] == shape
+        assert f[layout.ACT_SHIFT][row] == pytest.approx(0.2)
+        f[layout.ACT_SHIFT][row] = 0.25
+    with pytest.raises(ArtifactCheckError) as info:
+        check_artifact(path, samples=0)
+    assert (
+        "activity swing_3_x: its tubes are swing_2_x's moved by 0.25 m, but its gains, "
+        "setpoint limits or durations are not that activity's translated" in str(info.value)
+    )

@@ -59,7 +59,7 @@ def assert_schedule_is_consistent(qcp: QualitativeControlPlan, report: RunReport
     names = list(times)
     for a in names:
         for b in names:
-            bound = qcp.distance[qcp.event_index(a), qcp.event_index(b)]
+            bound = qcp.window(a, b)[1]
             assert times[b] - times[a] <= bound + 1e-9, (a, b, bound)
 
 

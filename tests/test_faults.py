@@ -245,7 +245,7 @@ def test_an_artifact_with_nan_gains_exits_1_with_one_line(
     artifact = tmp_path / "sway.qcp.h5"
     shutil.copy(sway_artifact_path, artifact)
     with h5py.File(artifact, "r+") as f:
-        f["activities/0000"].attrs["kp"] = math.nan
+        f["activities/kp"][0] = math.nan  # shift_left's row
     result = runner.invoke(app, ["run", str(artifact)])
     assert result.exit_code == 1, result.output
     assert result.stdout == ""

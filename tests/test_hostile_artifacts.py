@@ -28,8 +28,9 @@ from chekhov_run.io import layout
 from chekhov_run.io.vetting import MAX_DATASET_BYTES
 
 runner = CliRunner()
-ACT = f"{layout.ACTIVITIES}/0000"
-SECTIONS = f"{ACT}/{layout.TUBE_SECTION_VERTICES}"
+SHAPE = f"{layout.SHAPES}/0000"  # the one activity's tube shape
+SECTIONS = f"{SHAPE}/{layout.TUBE_SECTION_VERTICES}"
+SECTION_OFFSETS = f"{SHAPE}/{layout.TUBE_SECTION_OFFSETS}"
 
 
 @pytest.fixture(scope="module")
@@ -52,11 +53,15 @@ def replace(f: h5py.File, name: str, data: object, **kwargs: object) -> None:
     f.create_dataset(name, data=data, **kwargs)
 
 
-def refuse_everywhere(path: Path, message: str) -> None:
-    """The reader and all four commands refuse ``path`` with one line containing ``message``."""
+def refuse_everywhere(path: Path, message: str | tuple[str, ...]) -> None:
+    """The reader and all four commands refuse ``path`` with one line containing ``message``.
+
+    A tuple: the line contains each of its parts.
+    """
+    parts = (message,) if isinstance(message, str) else message
     with pytest.raises(ArtifactError) as info:
         load(path)
-    assert message in str(info.value) and "\n" not in str(info.value), str(info.value)
+    assert all(p in str(info.value) for p in parts) and "\n" not in str(info.value), str(info.value)
     for app, args in [
         (compile_cli.app, ["check", str(path), "--samples", "5"]),
         (compile_cli.app, ["inspect", str(path)]),
@@ -67,7 +72,8 @@ def refuse_everywhere(path: Path, message: str) -> None:
         assert result.exit_code == 1, (args, result.output, result.exception)
         assert isinstance(result.exception, SystemExit), (args, result.exception)
         assert result.stdout == "", (args, result.stdout)
-        assert len(result.stderr.splitlines()) == 1 and message in result.stderr, (
+        assert len(result.stderr.splitlines()) == 1, (args, result.stderr)
+        assert all(p in result.stderr for p in parts), (
             args,
             result.stderr,
         )
@@ -79,9 +85,9 @@ Edit = Callable[[h5py.File, Path], None]
 def _link_outside(f: h5py.File, tmp: Path) -> None:
     other = tmp.parent / f"{tmp.name}-elsewhere.h5"
     with h5py.File(other, "w") as g:
-        g["distance"] = np.zeros((2, 2))
-    del f[layout.DISTANCE]
-    f[layout.DISTANCE] = h5py.ExternalLink(str(other), "/distance")
+        g["from_start"] = np.zeros((2, 2))
+    del f[layout.FROM_START]
+    f[layout.FROM_START] = h5py.ExternalLink(str(other), "/from_start")
 
 
 def _soft_link(f: h5py.File, name: str, target: str) -> None:
@@ -92,8 +98,8 @@ def _soft_link(f: h5py.File, name: str, target: str) -> None:
 def _external_storage(f: h5py.File, tmp: Path) -> None:
     raw = tmp.parent / f"{tmp.name}-raw.bin"
     raw.write_bytes(np.zeros(4).tobytes())
-    del f[layout.DISTANCE]
-    f.create_dataset(layout.DISTANCE, shape=(2, 2), dtype="f8", external=[(str(raw), 0, 32)])
+    del f[layout.FROM_START]
+    f.create_dataset(layout.FROM_START, shape=(2, 2), dtype="f8", external=[(str(raw), 0, 32)])
 
 
 def _virtual(f: h5py.File, tmp: Path) -> None:
@@ -102,8 +108,8 @@ def _virtual(f: h5py.File, tmp: Path) -> None:
         g["d"] = np.zeros((2, 2))
     vds = h5py.VirtualLayout(shape=(2, 2), dtype="f8")
     vds[:] = h5py.VirtualSource(str(other), "d", shape=(2, 2))
-    del f[layout.DISTANCE]
-    f.create_virtual_dataset(layout.DISTANCE, vds)
+    del f[layout.FROM_START]
+    f.create_virtual_dataset(layout.FROM_START, vds)
 
 
 def _enormous(f: h5py.File, tmp: Path) -> None:
@@ -117,8 +123,22 @@ def _tamper_source(f: h5py.File, tmp: Path) -> None:
     replace(f, layout.PLAN_SOURCE, text.replace("max: 2.0", "max: 9.0"), dtype=h5py.string_dtype())
 
 
-CASES: dict[str, tuple[Edit, str]] = {
-    "external link": (_link_outside, "/temporal/distance is an external link to "),
+def _shape_for_fewer_steps(f: h5py.File, tmp: Path) -> None:
+    # The shape's tube, one step short: consistent in itself, but not with the activity's
+    # 201 steps (activities/step_offsets).
+    offsets = f[SECTION_OFFSETS][:-1]
+    vertices = f[SECTIONS][: offsets[-1]]
+    replace(f, SECTION_OFFSETS, offsets)
+    replace(f, SECTIONS, vertices)
+
+
+def _second_shape(f: h5py.File, tmp: Path) -> None:
+    # A copy of the one shape that no activity uses.
+    f.copy(f[SHAPE], f"{layout.SHAPES}/0001")
+
+
+CASES: dict[str, tuple[Edit, str | tuple[str, ...]]] = {
+    "external link": (_link_outside, "/temporal/from_start is an external link to "),
     "soft link": (
         lambda f, t: _soft_link(f, layout.LEADERS, "/etc/passwd"),
         "refused: /temporal/leaders is a soft link, not data",
@@ -127,44 +147,48 @@ CASES: dict[str, tuple[Edit, str]] = {
         lambda f, t: _soft_link(f, layout.LEADERS, "/" + layout.OFFSETS),
         "refused: /temporal/leaders is a soft link, not data",
     ),
-    "external storage": (_external_storage, "/temporal/distance stores its data in external files"),
-    "virtual dataset": (_virtual, "/temporal/distance is a virtual dataset"),
+    "external storage": (
+        _external_storage, "/temporal/from_start stores its data in external files"
+    ),
+    "virtual dataset": (_virtual, "/temporal/from_start is a virtual dataset"),
     "enormous declared size": (_enormous, "declares shape (1000000000, 2), 15259 MiB"),
     "plan hash": (_tamper_source, "plan source does not match its sha256"),
-    "distance shape": (
-        lambda f, t: replace(f, layout.DISTANCE, np.zeros((2, 3))),
-        "2 events but distance (2, 3)",
+    "from_start shape": (
+        lambda f, t: replace(f, layout.FROM_START, np.zeros((2, 3))),
+        "2 events but from_start (2, 3)",
     ),
     "goal shape": (
-        lambda f, t: replace(f, f"{ACT}/{layout.ACT_GOAL}", np.zeros(8)),
-        "activity 'reach': goal has shape (8,), not (k, 2) vertices",
+        lambda f, t: replace(f, layout.ACT_GOAL_VERTICES, np.zeros(8)),
+        "activities/goal_vertices has shape (8,)",
     ),
     "section columns": (
         lambda f, t: replace(f, SECTIONS, np.zeros((7554, 3))),
-        "activity 'reach': tubes/section_vertices has shape (7554, 3), not (k, 2) vertices",
+        "shape shapes/0000: section_vertices has shape (7554, 3), not (k, 2) vertices",
     ),
     "NaN vertex": (
         lambda f, t: f[SECTIONS].__setitem__((5, 0), np.nan),
-        "activity 'reach': tubes/section_vertices is a vertex array with NaN or infinite",
+        "shape shapes/0000: section_vertices is a vertex array with NaN or infinite",
     ),
     "infinite init": (
-        lambda f, t: f[f"{ACT}/{layout.ACT_INIT}"].__setitem__((0, 1), np.inf),
-        "activity 'reach': init is a vertex array with NaN or infinite values, not finite",
+        lambda f, t: f[layout.ACT_INIT_VERTICES].__setitem__((0, 1), np.inf),
+        "activity 'reach': activities/init_vertices is a vertex array with NaN or infinite "
+        "values, not finite",
     ),
     "infinite goal": (
-        lambda f, t: f[f"{ACT}/{layout.ACT_GOAL}"].__setitem__((2, 0), -np.inf),
-        "activity 'reach': goal is a vertex array with NaN or infinite values, not finite",
+        lambda f, t: f[layout.ACT_GOAL_VERTICES].__setitem__((2, 0), -np.inf),
+        "activity 'reach': activities/goal_vertices is a vertex array with NaN or infinite "
+        "values, not finite",
     ),
     "NaN tube goal": (
-        lambda f, t: f[f"{ACT}/{layout.TUBE_GOAL_VERTICES}"].__setitem__((1, 1), np.nan),
-        "activity 'reach': tubes/goal_vertices is a vertex array with NaN",
+        lambda f, t: f[f"{SHAPE}/{layout.TUBE_GOAL_VERTICES}"].__setitem__((1, 1), np.nan),
+        "shape shapes/0000: goal_vertices is a vertex array with NaN",
     ),
-    "NaN distance": (
-        lambda f, t: f[layout.DISTANCE].__setitem__((0, 1), np.nan),
+    "NaN from_start": (
+        lambda f, t: f[layout.FROM_START].__setitem__((1, 0), np.nan),
         "NaN or infinite times in the network",
     ),
-    "-inf distance": (
-        lambda f, t: f[layout.DISTANCE].__setitem__((1, 0), -np.inf),
+    "-inf latest time": (
+        lambda f, t: f[layout.FROM_START].__setitem__((1, 1), -np.inf),
         "NaN or infinite times in the network",
     ),
     "NaN offset": (
@@ -184,20 +208,38 @@ CASES: dict[str, tuple[Edit, str]] = {
         "control period inf [s]",
     ),
     "durations 2-D": (
-        lambda f, t: replace(f, f"{ACT}/{layout.ACT_DURATIONS}", np.zeros((201, 2))),
-        "activity 'reach' has inconsistent tube arrays",
+        lambda f, t: replace(f, layout.ACT_DURATIONS, np.zeros((201, 2))),
+        "activities/durations has shape (201, 2)",
+    ),
+    "a column one row long": (
+        lambda f, t: replace(f, layout.ACT_KP, [1.0, 2.0]),
+        "activities/kp has shape (2,), expected (1,)",
     ),
     "offsets past the end": (
-        lambda f, t: f[f"{ACT}/{layout.TUBE_SECTION_OFFSETS}"].__setitem__(0, 5),
-        "activity 'reach' has inconsistent tube arrays",
+        lambda f, t: f[SECTION_OFFSETS].__setitem__(0, 5),
+        ("shapes/0000", "section_offsets"),
     ),
-    "text as distance": (
-        lambda f, t: replace(f, layout.DISTANCE, ["a", "b"], dtype=h5py.string_dtype()),
+    "NaN shift": (
+        lambda f, t: f[layout.ACT_SHIFT].__setitem__(0, np.nan),
+        "activities/shift is not finite",
+    ),
+    "shape out of range": (
+        lambda f, t: f[layout.ACT_SHAPE].__setitem__(0, 1),
+        "activities/shape names a shape the file does not have",
+    ),
+    "negative shape": (
+        lambda f, t: f[layout.ACT_SHAPE].__setitem__(0, -1),
+        "activities/shape names a shape the file does not have",
+    ),
+    "sections for other steps": (_shape_for_fewer_steps, ("shapes/0000", "section_offsets")),
+    "a shape no activity uses": (_second_shape, "shape 1 serves no activity"),
+    "text as from_start": (
+        lambda f, t: replace(f, layout.FROM_START, ["a", "b"], dtype=h5py.string_dtype()),
         "damaged",
     ),
     "compound goal": (
-        lambda f, t: replace(f, f"{ACT}/{layout.ACT_GOAL}", np.zeros(4, dtype="f8,f8")),
-        "/activities/0000/goal has an unexpected type",
+        lambda f, t: replace(f, layout.ACT_GOAL_VERTICES, np.zeros(4, dtype="f8,f8")),
+        "/activities/goal_vertices has an unexpected type",
     ),
     "references": (
         lambda f, t: replace(f, layout.EVENTS, [f.ref, f.ref], dtype=h5py.ref_dtype),
@@ -216,34 +258,56 @@ CASES: dict[str, tuple[Edit, str]] = {
 
 
 def _set(name: str, value: object) -> Edit:
-    return lambda f, t: f[ACT].attrs.__setitem__(name, value)
+    """Set the one activity's row of column ``name`` (the shape's, for a shape dataset)."""
+    return lambda f, t: f[name].__setitem__(0, value)
 
 
-# One activity attribute made non-finite: refused at load, naming the activity and field.
+# One activity number made non-finite: refused at load, naming the activity and field.
 NON_FINITE: dict[str, tuple[Edit, str]] = {
-    "NaN kp": (_set(layout.ACT_KP, np.nan), "kp is nan, not finite"),
-    "infinite kp": (_set(layout.ACT_KP, np.inf), "kp is inf, not finite"),
-    "NaN kd": (_set(layout.ACT_KD, np.nan), "kd is nan, not finite"),
-    "-inf kd": (_set(layout.ACT_KD, -np.inf), "kd is -inf, not finite"),
-    "y_set limit": (_set(layout.ACT_Y_SET_LIMITS, [-np.inf, 0.1]), "y_set_limits is [-inf, 0.1]"),
-    "yd_set limit": (_set(layout.ACT_YD_SET_LIMITS, [0.0, np.nan]), "yd_set_limits is [0.0, nan]"),
-    "v limit": (_set(layout.ACT_V_LIMITS, [-2.5, np.inf]), "v_limits is [-2.5, inf]"),
-    "kept window": (_set(layout.ACT_KEPT_WINDOW, [0.5, np.inf]), "kept_window is [0.5, inf]"),
+    "NaN kp": (_set(layout.ACT_KP, np.nan), "activity 'reach': kp is nan, not finite"),
+    "infinite kp": (_set(layout.ACT_KP, np.inf), "activity 'reach': kp is inf, not finite"),
+    "NaN kd": (_set(layout.ACT_KD, np.nan), "activity 'reach': kd is nan, not finite"),
+    "-inf kd": (_set(layout.ACT_KD, -np.inf), "activity 'reach': kd is -inf, not finite"),
+    "y_set limit": (
+        _set(layout.ACT_Y_SET_LIMITS, [-np.inf, 0.1]),
+        "activity 'reach': activities/y_set_limits is [-inf, 0.1]",
+    ),
+    "yd_set limit": (
+        _set(layout.ACT_YD_SET_LIMITS, [0.0, np.nan]),
+        "activity 'reach': activities/yd_set_limits is [0.0, nan]",
+    ),
+    "v limit": (
+        _set(layout.ACT_V_LIMITS, [-2.5, np.inf]),
+        "activity 'reach': activities/v_limits is [-2.5, inf]",
+    ),
+    "kept window": (
+        _set(layout.ACT_KEPT_WINDOW, [0.5, np.inf]),
+        "activity 'reach': activities/kept_window is [0.5, inf]",
+    ),
     "controllable window": (
         _set(layout.ACT_CONTROLLABLE_WINDOW, [np.nan, 2.0]),
-        "controllable_window is [nan, 2.0]",
+        "activity 'reach': activities/controllable_window is [nan, 2.0]",
     ),
-    "plan window upper": (_set(layout.ACT_PLAN_WINDOW, [0.5, np.inf]), "plan_window is [0.5, inf]"),
-    "plan window NaN": (_set(layout.ACT_PLAN_WINDOW, [np.nan, 2.0]), "plan_window is [nan, 2.0]"),
+    "plan window upper": (
+        _set(layout.ACT_PLAN_WINDOW, [0.5, np.inf]),
+        "activity 'reach': activities/plan_window is [0.5, inf]",
+    ),
+    "plan window NaN": (
+        _set(layout.ACT_PLAN_WINDOW, [np.nan, 2.0]),
+        "activity 'reach': activities/plan_window is [nan, 2.0]",
+    ),
     "dynamics window half NaN": (
         _set(layout.ACT_DYNAMICS_WINDOW, [0.5, np.nan]),
-        "dynamics_window is [0.5, nan] (finite, or NaN for none)",
+        "activity 'reach': activities/dynamics_window is [0.5, nan] (finite, or NaN for none)",
     ),
     "joint window inf": (
         _set(layout.ACT_JOINT_WINDOW, [1.0, np.inf]),
-        "joint_window is [1.0, inf] (finite, or NaN for none)",
+        "activity 'reach': activities/joint_window is [1.0, inf] (finite, or NaN for none)",
     ),
-    "area loss": (_set(layout.ACT_AREA_LOSS, [np.nan]), "area_loss is [nan], not finite"),
+    "area loss": (
+        _set(f"{SHAPE}/{layout.SHAPE_AREA_LOSS}", np.nan),
+        "shape shapes/0000: area_loss is [nan], not finite",
+    ),
 }  # fmt: skip
 
 
@@ -255,14 +319,14 @@ def test_a_non_finite_gain_limit_or_bound_is_refused_at_load(
     path = copy_of(good, tmp_path)
     with h5py.File(path, "r+") as f:
         edit(f, path)
-    refuse_everywhere(path, f"{path}: damaged plan file: activity 'reach': {field}")
+    refuse_everywhere(path, f"{path}: damaged plan file: {field}")
 
 
 def test_an_unbounded_plan_minimum_is_kept(good: Path, tmp_path: Path) -> None:
     # A plan constraint may say `min: -.inf`: the plan window's lower bound may be -inf.
     path = copy_of(good, tmp_path)
     with h5py.File(path, "r+") as f:
-        f[ACT].attrs[layout.ACT_PLAN_WINDOW] = [-np.inf, 2.0]
+        f[layout.ACT_PLAN_WINDOW][0] = [-np.inf, 2.0]
     assert load(path).activities["reach"].plan_window == (-np.inf, 2.0)
 
 

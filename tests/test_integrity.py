@@ -43,7 +43,7 @@ for path in sys.argv[1:]:
 print(json.dumps(runs))
 """
 QSP_COMPILE = Path(sys.executable).parent / "qsp-compile"
-SECTIONS = f"/{layout.ACTIVITIES}/0000/{layout.TUBE_SECTION_VERTICES}"
+SECTIONS = f"/{layout.SHAPES}/0000/{layout.TUBE_SECTION_VERTICES}"
 
 
 @pytest.fixture(scope="module")
@@ -110,16 +110,21 @@ def same(a: object, b: object) -> bool:
 
 
 def assert_same_plan(loaded: QualitativeControlPlan, original: QualitativeControlPlan) -> None:
-    """Every field of the plan and of each activity, every array element, is equal."""
+    """Every field of the plan and of each activity, its tubes, every array element, is equal."""
     for f in dataclasses.fields(QualitativeControlPlan):
-        if f.name in ("path", "activities"):
+        if f.name in ("path", "activities") or not f.compare:
             continue
         assert same(getattr(loaded, f.name), getattr(original, f.name)), f.name
     assert list(loaded.activities) == list(original.activities)
     for name, activity in original.activities.items():
         other: ActivityPlan = loaded.activities[name]
         for f in dataclasses.fields(ActivityPlan):
-            assert same(getattr(other, f.name), getattr(activity, f.name)), (name, f.name)
+            if f.name != "store":  # the file's shape cache: its tubes are compared below
+                assert same(getattr(other, f.name), getattr(activity, f.name)), (name, f.name)
+        tubes = ("tube_goals", "serves", "area_loss")
+        for tube in tubes:
+            assert same(getattr(other, tube), getattr(activity, tube)), (name, tube)
+        assert same(other.packed_sections(), activity.packed_sections()), name
 
 
 @pytest.mark.parametrize("plan", ["one-activity", "contingent-wait"])
@@ -153,7 +158,8 @@ def test_every_non_empty_dataset_has_a_fletcher32_checksum(
         SECTIONS,  # gzip-compressed, several chunks
         "/" + layout.EVENTS,  # fixed-length text
         "/" + layout.EDGES_WEIGHT_TICKS,  # stored, but not otherwise read by the loader
-        f"/{layout.ACTIVITIES}/0000/{layout.ACT_ALLOWED}",  # uint8
+        "/" + layout.ACT_ALLOWED,  # uint8
+        "/" + layout.ACT_SHIFT,  # an activity's translation of its shape
     ],
 )
 def test_a_flip_in_a_dataset_names_it(dataset: str, good: Path, tmp_path: Path) -> None:

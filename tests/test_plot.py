@@ -26,6 +26,7 @@ from chekhov_compile.plot import (
 from chekhov_compile.plot.initial import _controllable_steps
 from chekhov_run.core.geometry import halfplanes
 from chekhov_run.core.siso import transition
+from chekhov_run.io.activities import ShapeStore
 from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
 
 
@@ -275,11 +276,17 @@ def test_an_unserved_successor_duration_gives_the_served_range(
 def _emptied(qcp: QualitativeControlPlan, name: str) -> QualitativeControlPlan:
     """Return ``qcp`` with every cross section of activity ``name`` empty."""
     a = qcp.activities[name]
-    empty = dataclasses.replace(
-        a,
-        _section_vertices=np.zeros((0, 2)),
-        _section_offsets=np.zeros_like(a._section_offsets),
+    shape = a.store.shape(a.shape)
+    store = ShapeStore(a.store.path, {a.shape: a.n_steps})
+    store.keep(
+        a.shape,
+        dataclasses.replace(
+            shape,
+            section_vertices=np.zeros((0, 2)),
+            section_offsets=np.zeros_like(shape.section_offsets),
+        ),
     )
+    empty = dataclasses.replace(a, store=store)
     return dataclasses.replace(qcp, activities={**qcp.activities, name: empty})
 
 
