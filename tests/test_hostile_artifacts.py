@@ -161,6 +161,14 @@ CASES: dict[str, tuple[Edit, str | tuple[str, ...]]] = {
         lambda f, t: replace(f, layout.ACT_GOAL_VERTICES, np.zeros(8)),
         "activities/goal_vertices has shape (8,)",
     ),
+    "init shape": (
+        lambda f, t: replace(f, layout.ACT_INIT_VERTICES, np.zeros(8)),
+        "activities/init_vertices has shape (8,)",
+    ),
+    "serves shape": (
+        lambda f, t: replace(f, f"{SHAPE}/{layout.TUBE_SERVES}", np.zeros(6, dtype=np.int64)),
+        ("shapes/0000", "serves has shape (6,)"),
+    ),
     "section columns": (
         lambda f, t: replace(f, SECTIONS, np.zeros((7554, 3))),
         "shape shapes/0000: section_vertices has shape (7554, 3), not (k, 2) vertices",
