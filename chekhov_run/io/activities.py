@@ -206,8 +206,8 @@ def read_shape(
             goal_offsets=data(layout.TUBE_GOAL_OFFSETS, np.int64),
             section_vertices=data(layout.TUBE_SECTION_VERTICES, np.float64),
             section_offsets=data(layout.TUBE_SECTION_OFFSETS, np.int64),
-            serves=data(layout.TUBE_SERVES, np.int64).reshape(-1, 3),
-            area_loss=data(layout.SHAPE_AREA_LOSS, np.float64).reshape(-1),
+            serves=data(layout.TUBE_SERVES, np.int64),
+            area_loss=data(layout.SHAPE_AREA_LOSS, np.float64),
         )
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: shape {name}: {exc}") from exc
@@ -225,6 +225,16 @@ def read_shape(
                 f"{path}: damaged plan file: shape {name}: {key} is a vertex array with "
                 "NaN or infinite values, not finite"
             )
+    if shape.serves.ndim != 2 or shape.serves.shape[1] != 3:
+        raise ArtifactError(
+            f"{path}: damaged plan file: shape {name}: {layout.TUBE_SERVES} has shape "
+            f"{shape.serves.shape}, not (p, 3) rows"
+        )
+    if shape.area_loss.ndim != 1:
+        raise ArtifactError(
+            f"{path}: damaged plan file: shape {name}: {layout.SHAPE_AREA_LOSS} has shape "
+            f"{shape.area_loss.shape}, not one value per tube"
+        )
     if not np.isfinite(shape.area_loss).all():
         raise ArtifactError(
             f"{path}: damaged plan file: shape {name}: {layout.SHAPE_AREA_LOSS} is "
@@ -232,21 +242,30 @@ def read_shape(
         )
     n_tubes = shape.n_tubes
     go, so, serves = shape.goal_offsets, shape.section_offsets, shape.serves
-    if (
-        go.ndim != 1
-        or so.ndim != 1
-        or n_tubes < 1
-        or len(shape.area_loss) != n_tubes
-        or len(so) != n_tubes * (n_steps + 1) + 1
-        or so[0] != 0
-        or go[0] != 0
-        or so[-1] != len(shape.section_vertices)
-        or go[-1] != len(shape.goal_vertices)
-        or np.any(np.diff(so) < 0)
-        or np.any(np.diff(go) < 0)
-        or (len(serves) and (serves.min() < 0 or serves[:, 0].max() >= n_tubes))
-    ):
-        raise ArtifactError(f"{path}: damaged plan file: shape {name} has inconsistent tube arrays")
+
+    def damaged(what: str) -> ArtifactError:
+        return ArtifactError(f"{path}: damaged plan file: shape {name}: {what}")
+
+    if go.ndim != 1 or n_tubes < 1 or go[0] != 0 or go[-1] != len(shape.goal_vertices):
+        raise damaged(f"{layout.TUBE_GOAL_OFFSETS} are not offsets into its goal vertices")
+    if np.any(np.diff(go) < 0):
+        raise damaged(f"{layout.TUBE_GOAL_OFFSETS} are not ascending")
+    if len(shape.area_loss) != n_tubes:
+        raise damaged(
+            f"{layout.SHAPE_AREA_LOSS} has {len(shape.area_loss)} values for {n_tubes} tubes"
+        )
+    if so.ndim != 1 or len(so) != n_tubes * (n_steps + 1) + 1:
+        raise damaged(
+            f"{layout.TUBE_SECTION_OFFSETS} has {so.shape} entries, not the "
+            f"{n_tubes * (n_steps + 1) + 1} of {n_tubes} tube(s) of {n_steps + 1} steps"
+        )
+    if so[0] != 0 or so[-1] != len(shape.section_vertices) or np.any(np.diff(so) < 0):
+        raise damaged(
+            f"{layout.TUBE_SECTION_OFFSETS} are not ascending offsets from 0 to the "
+            f"{len(shape.section_vertices)} section vertices"
+        )
+    if len(serves) and (serves.min() < 0 or serves[:, 0].max() >= n_tubes):
+        raise damaged(f"{layout.TUBE_SERVES} names a tube the shape does not have")
     for array in (
         shape.goal_vertices,
         shape.goal_offsets,
@@ -541,6 +560,13 @@ def _floats(table: _Table, name: str, n: int, width: int = 0) -> np.ndarray:
     return array
 
 
+def _vertices(table: _Table, name: str) -> np.ndarray:
+    array = table.array(name, np.float64)
+    if array.ndim != 2 or array.shape[1] != 2:
+        raise ValueError(f"{name} has shape {array.shape}, not (k, 2) vertices")
+    return array
+
+
 def _offsets(table: _Table, name: str, n: int, total: int) -> np.ndarray:
     offsets = table.array(name, np.int64)
     if (
@@ -608,12 +634,15 @@ def read_activities(
                 layout.ACT_SUCCESSOR_WINDOW,
             )
         }
-        goal_vertices = table.array(layout.ACT_GOAL_VERTICES, np.float64).reshape(-1, 2)
+        goal_vertices = _vertices(table, layout.ACT_GOAL_VERTICES)
         goal_offsets = _offsets(table, layout.ACT_GOAL_OFFSETS, n, len(goal_vertices))
-        init_vertices = table.array(layout.ACT_INIT_VERTICES, np.float64).reshape(-1, 2)
+        init_vertices = _vertices(table, layout.ACT_INIT_VERTICES)
         init_offsets = _offsets(table, layout.ACT_INIT_OFFSETS, n, len(init_vertices))
-        durations = table.array(layout.ACT_DURATIONS, np.float64).reshape(-1)
-        allowed = table.array(layout.ACT_ALLOWED, bool).reshape(-1)
+        durations = table.array(layout.ACT_DURATIONS, np.float64)
+        allowed = table.array(layout.ACT_ALLOWED, bool)
+        for name, column in ((layout.ACT_DURATIONS, durations), (layout.ACT_ALLOWED, allowed)):
+            if column.ndim != 1:
+                raise ValueError(f"{name} has shape {column.shape}, not one value per step")
         step_offsets = _offsets(table, layout.ACT_STEP_OFFSETS, n, len(durations))
         if len(allowed) != len(durations):
             raise ValueError(f"{layout.ACT_ALLOWED} and {layout.ACT_DURATIONS} differ in length")
