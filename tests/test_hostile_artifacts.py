@@ -330,6 +330,21 @@ def test_a_non_finite_gain_limit_or_bound_is_refused_at_load(
     refuse_everywhere(path, f"{path}: damaged plan file: {field}")
 
 
+def test_an_activity_given_a_shape_of_other_steps_is_refused(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    # The ten-step walk's activities share shapes; point one at a shape whose activities
+    # have another number of steps: the shape's sections cannot be its.
+    path = copy_of(compiled_plans.artifact("walk-10-steps"), tmp_path)
+    qcp = compiled_plans.load("walk-10-steps")
+    activities = list(qcp.activities.values())
+    row, a = next((i, a) for i, a in enumerate(activities) if a.shift != 0.0)
+    other = next(b for b in activities[:row] if b.n_steps != a.n_steps)  # read first
+    with h5py.File(path, "r+") as f:
+        f[layout.ACT_SHAPE][row] = other.shape
+    refuse_everywhere(path, f"activity {a.name!r} has {a.n_steps + 1} steps, unlike the other")
+
+
 def test_an_unbounded_plan_minimum_is_kept(good: Path, tmp_path: Path) -> None:
     # A plan constraint may say `min: -.inf`: the plan window's lower bound may be -inf.
     path = copy_of(good, tmp_path)
