@@ -229,7 +229,7 @@ CASES: dict[str, tuple[Edit, str | tuple[str, ...]]] = {
     ),
     "NaN shift": (
         lambda f, t: f[layout.ACT_SHIFT].__setitem__(0, np.nan),
-        "activities/shift is not finite",
+        ("activities/shift is nan, not finite", "activity '"),
     ),
     "shape out of range": (
         lambda f, t: f[layout.ACT_SHAPE].__setitem__(0, 1),

@@ -639,7 +639,10 @@ def read_activities(
         init_vertices = _vertices(table, layout.ACT_INIT_VERTICES)
         init_offsets = _offsets(table, layout.ACT_INIT_OFFSETS, n, len(init_vertices))
         durations = table.array(layout.ACT_DURATIONS, np.float64)
-        allowed = table.array(layout.ACT_ALLOWED, bool)
+        allowed_flags = table.array(layout.ACT_ALLOWED, np.int64)
+        if allowed_flags.size and (allowed_flags.min() < 0 or allowed_flags.max() > 1):
+            raise ValueError(f"{layout.ACT_ALLOWED} holds values other than 0 and 1")
+        allowed = allowed_flags.astype(bool)
         for name, column in ((layout.ACT_DURATIONS, durations), (layout.ACT_ALLOWED, allowed)):
             if column.ndim != 1:
                 raise ValueError(f"{name} has shape {column.shape}, not one value per step")
@@ -649,12 +652,18 @@ def read_activities(
         shapes = table.array(layout.ACT_SHAPE, np.int64)
         shifts = _floats(table, layout.ACT_SHIFT, n)
         n_shapes = len(f[layout.SHAPES]) if layout.SHAPES in f else 0
-        if shapes.shape != (n,) or (n and (shapes.min() < 0 or shapes.max() >= n_shapes)):
+        if shapes.shape != (n,):
+            raise ValueError(f"{layout.ACT_SHAPE} has shape {shapes.shape}, expected ({n},)")
+        if n and (shapes.min() < 0 or shapes.max() >= n_shapes):
             raise ValueError(f"{layout.ACT_SHAPE} names a shape the file does not have")
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: activity table: {exc}") from exc
     if not np.isfinite(shifts).all():
-        raise ArtifactError(f"{path}: damaged plan file: {layout.ACT_SHIFT} is not finite")
+        bad = names[int(np.flatnonzero(~np.isfinite(shifts))[0])]
+        raise ArtifactError(
+            f"{path}: damaged plan file: activity {bad!r}: {layout.ACT_SHIFT} is "
+            f"{shifts[names.index(bad)]}, not finite"
+        )
     n_steps: dict[int, int] = {}
     for a in range(n):
         k = int(step_offsets[a + 1] - step_offsets[a]) - 1
