@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import collections
 import math
 import time
-import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,53 +35,34 @@ class _Geometry:
     plan_goal: tuple[np.ndarray, np.ndarray]  # H-form of the plan's goal
     steps: StepRows | None  # the per-tick law's rows (stepwise sections only)
 
-    @property
-    def nbytes(self) -> int:
-        """The memory its arrays hold [bytes] (what the cache's budget counts)."""
-        arrays = [self.sections.normals, self.sections.offsets, self.phi, self.gamma]
-        if self.steps is not None:
-            arrays += [v for v in vars(self.steps).values() if isinstance(v, np.ndarray)]
-        return sum(a.nbytes for a in arrays)
+
+#: Activities whose (translated) geometry is kept: a ten-step walk has 72.
+ACTIVITY_CAPACITY = 256
+_ACTIVITIES: OrderedDict[int, tuple[ActivityPlan, _Geometry]] = OrderedDict()
+#: Tube shapes whose geometry is kept (a walk has a few dozen, :mod:`chekhov_run.io.activities`).
+GEOMETRY_CAPACITY = 64
+# A campaign runs one loaded plan hundreds of times: a shape's H-forms (seconds for the
+# ten-step walk's 44) are computed once per loaded plan; every activity of the shape
+# translates them (a vector addition) instead of computing its own.
+_SHAPES: OrderedDict[tuple[int, int], tuple[object, _Geometry]] = OrderedDict()
 
 
-#: The most recently computed geometries kept although no running activity holds them, up
-#: to this many bytes: a campaign runs one loaded plan hundreds of times, and a ten-step
-#: walk's geometry (about 8 MB a step) is computed once; a long plan's stays bounded.
-RECENT_BUDGET = 128 * 2**20  # [bytes]
-
-# Geometry by activity: alive while a RunningActivity holds it, or while among the recent.
-_CACHE: weakref.WeakKeyDictionary[ActivityPlan, weakref.ref[_Geometry]] = (
-    weakref.WeakKeyDictionary()
-)
-_RECENT: collections.deque[_Geometry] = collections.deque()
-_recent_bytes = [0]  # [bytes] held by _RECENT
-
-
-def _geometry(plan: ActivityPlan) -> _Geometry:
-    held = _CACHE.get(plan)
-    cached = held() if held is not None else None
-    if cached is not None:
-        return cached
-    geometry = _derive(plan)
-    _CACHE[plan] = weakref.ref(geometry)
-    _RECENT.append(geometry)
-    _recent_bytes[0] += geometry.nbytes
-    while len(_RECENT) > 1 and _recent_bytes[0] > RECENT_BUDGET:
-        _recent_bytes[0] -= _RECENT.popleft().nbytes
-    return geometry
-
-
-def _derive(plan: ActivityPlan) -> _Geometry:
-    """Compute what the dispatcher needs of ``plan``'s sections and dynamics."""
-    vertices, offsets = plan.packed_sections()
-    sections = Sections(vertices, offsets, (plan.n_tubes, plan.n_steps + 1))
+def _shape_geometry(plan: ActivityPlan) -> _Geometry:
+    """Return the geometry of ``plan``'s tube shape, untranslated (computed once, kept)."""
+    key = (id(plan.store), plan.shape)
+    found = _SHAPES.get(key)
+    if found is not None and found[0] is plan.store:
+        _SHAPES.move_to_end(key)
+        return found[1]
+    tubes = plan.store.tubes(plan.shape, 0.0)
+    sections = Sections(tubes.vertices, tubes.offsets, (plan.n_tubes, plan.n_steps + 1))
     phi, gamma = transition(plan.kp, plan.kd, plan.durations)
     steps = None
     if plan.tube_kind == "stepwise" and plan.n_steps >= 1:
         steps = StepRows(sections.normals, sections.offsets, phi[1], gamma[1])
-    goals = [halfplanes(g) for g in plan.tube_goals]
-    centres = [np.mean(g, axis=0) for g in plan.tube_goals]
-    return _Geometry(
+    goals = [halfplanes(g) for g in tubes.goals]
+    centres = [np.mean(g, axis=0) for g in tubes.goals]
+    geometry = _Geometry(
         sections,
         phi,
         gamma,
@@ -90,6 +70,41 @@ def _derive(plan: ActivityPlan) -> _Geometry:
         centres,
         [margin(n, h, c) for (n, h), c in zip(goals, centres, strict=True)],
         [bool(np.isneginf(h).any()) for _, h in goals],
+        math.nan,
+        (np.zeros((0, 2)), np.zeros(0)),
+        steps,
+    )
+    _SHAPES[key] = (plan.store, geometry)
+    while len(_SHAPES) > GEOMETRY_CAPACITY:
+        _SHAPES.popitem(last=False)
+    return geometry
+
+
+def _geometry(plan: ActivityPlan) -> _Geometry:
+    """Return ``plan``'s geometry: its shape's moved by ``(shift, 0)``.
+
+    A half-plane ``n · x ≤ h`` moved by ``(δ, 0)`` is ``n · x ≤ h + n_y δ``: the normals,
+    Φ and γ are the shape's, the offsets (sections, tube goals) move, and so do the goal
+    centres; the margins of the centres do not.
+    """
+    shape = _shape_geometry(plan)
+    delta = plan.shift
+    move = np.array([delta, 0.0])
+    sections, goals, centres, steps = shape.sections, shape.goals, shape.centres, shape.steps
+    if delta != 0.0:
+        sections = sections.translated(delta)
+        goals = [(n, h + n[:, 0] * delta) for n, h in goals]
+        centres = [c + move for c in centres]
+        if steps is not None:
+            steps = steps.translated(sections.offsets)
+    return _Geometry(
+        sections,
+        shape.phi,
+        shape.gamma,
+        goals,
+        centres,
+        shape.depths,
+        shape.empty,
         _middle_input(plan),
         halfplanes(plan.goal),
         steps,
@@ -101,7 +116,9 @@ class RunningActivity:
 
     def __init__(self, plan: ActivityPlan) -> None:
         self.plan = plan
-        self._geometry: _Geometry | None = None  # derived when first needed (prepare)
+        self._geometry: _Geometry | None = None  # held from prepare() to release()
+        # Sections under a setpoint re-chosen every tick: the per-tick law steers them.
+        self.stepwise = plan.tube_kind == "stepwise" and plan.n_steps >= 1
         # The fan-out: which successor durations each tube serves; None: no fan-out.
         self.fanout: timing.FanOut | None = None
         self.active = False
@@ -120,34 +137,53 @@ class RunningActivity:
         self.start_state = (math.nan, math.nan)
         self.end_state = (math.nan, math.nan)
 
-    # -- the geometry: derived on demand, dropped when the activity is done ---------------
-
     def prepare(self) -> _Geometry:
-        """Derive the sections' H-forms, Φ, γ and goals now, once, and return them.
+        """Make the geometry now and hold it until :meth:`release`; return it.
 
-        The dispatcher does it before the activity starts, outside the ticks.
+        The dispatcher does it before the activity starts, outside the ticks (a shape's
+        first H-forms take milliseconds).
         """
         if self._geometry is None:
-            self._geometry = _geometry(self.plan)
+            self._geometry = self._lookup()
         return self._geometry
 
     @property
     def prepared(self) -> bool:
-        """Whether the geometry is derived (:meth:`prepare`)."""
+        """Whether the geometry is held (:meth:`prepare`)."""
         return self._geometry is not None
 
     def release(self) -> None:
-        """Drop the geometry (a finished activity's; derived again if asked for)."""
+        """Let the geometry go (a finished activity's; made again if asked for)."""
         self._geometry = None
 
     @property
     def geometry(self) -> _Geometry:
-        """What the dispatcher derives from the activity's artifact data."""
-        return self._geometry or self.prepare()
+        """Its sections' H-forms, Φ, γ and goals: held once prepared, else looked up.
+
+        Made when first needed (:meth:`_lookup`).
+        """
+        return self._geometry if self._geometry is not None else self._lookup()
+
+    def _lookup(self) -> _Geometry:
+        """The geometry, from the activities' cache or made now.
+
+        Kept for the :data:`ACTIVITY_CAPACITY` activities used last: a long plan holds
+        the steps it is in.
+        """
+        key = id(self.plan)
+        found = _ACTIVITIES.get(key)
+        if found is not None and found[0] is self.plan:
+            _ACTIVITIES.move_to_end(key)
+            return found[1]
+        geometry = _geometry(self.plan)
+        _ACTIVITIES[key] = (self.plan, geometry)
+        while len(_ACTIVITIES) > ACTIVITY_CAPACITY:
+            _ACTIVITIES.popitem(last=False)
+        return geometry
 
     @property
     def sections(self) -> Sections:
-        """The sections' H-forms, by (tube, ticks left)."""
+        """H-forms of every cross section."""
         return self.geometry.sections
 
     @property
@@ -169,11 +205,6 @@ class RunningActivity:
     def plan_goal(self) -> tuple[np.ndarray, np.ndarray]:
         """H-form of the plan's goal."""
         return self.geometry.plan_goal
-
-    @property
-    def stepwise(self) -> bool:
-        """Sections under a setpoint re-chosen every tick: the per-tick law steers them."""
-        return self.plan.tube_kind == "stepwise" and self.plan.n_steps >= 1
 
     @property
     def steps(self) -> StepRows | None:

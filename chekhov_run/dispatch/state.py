@@ -228,7 +228,7 @@ class DispatchState:
                 serve = np.zeros((a.n_tubes, int(a.serves[:, 2].max()) + 1), dtype=bool)
                 serve[a.serves[:, 0], a.serves[:, 2]] = True
                 sf = qcp.activities[str(a.successor)].finish
-                r.fanout = timing.FanOut(serve, sf, qcp.window(a.finish, sf))
+                r.fanout = timing.FanOut(serve, sf, a.successor_window)
         return cls(
             dt=plan.dt,
             windows=windows,
