@@ -183,3 +183,35 @@ def test_the_report_gives_start_up_memory_ticks_and_overruns(
         assert f.attrs["startup_time"] == report.startup_time
         assert f.attrs["peak_rss"] == report.peak_rss
         assert json.loads(str(f.attrs["report"]))["startup_time"] == report.startup_time
+
+
+def test_the_trace_buffer_gives_the_trace_the_rows_give() -> None:
+    from chekhov_run.dispatch.records import RunTrace, TraceBuffer
+
+    rng = np.random.default_rng(4)
+    systems = ("cm_x", "cm_y", "swing_z")
+    rows = []
+    buffer = TraceBuffer(systems)
+    for k in range(50):
+        values = [float(v) for v in rng.normal(size=15)]
+        values[4] = math.nan if k % 7 == 0 else values[4]  # no activity: NaN margin
+        active = [int(v) for v in rng.integers(-1, 9, size=3)]
+        section = [(int(t), int(s)) for t, s in rng.integers(-1, 40, size=(3, 2))]
+        row = (0.01 * k, values, float(rng.random()) * 1e-4, active, section)
+        rows.append(row)
+        buffer.append(*row)
+    assert len(buffer) == 50
+    want = RunTrace.from_rows(rows, systems, ("a", "b"), artifact="x.qcp.h5")
+    got = buffer.trace(("a", "b"), artifact="x.qcp.h5")
+    for name in ("time", "y", "yd", "y_set", "yd_set", "margin", "active", "tick_time"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name), err_msg=name)
+    np.testing.assert_array_equal(got.tube, want.tube)
+    np.testing.assert_array_equal(got.step, want.step)
+    assert (got.systems, got.activities, got.artifact) == (
+        want.systems,
+        want.activities,
+        want.artifact,
+    )
+    assert TraceBuffer(systems).trace(()).y.shape == (0, 3)
+    with pytest.raises(ValueError, match="3 systems"):
+        buffer.append(0.0, [0.0] * 14, 0.0, [0, 0, 0], [(0, 0)] * 3)

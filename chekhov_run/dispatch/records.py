@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
@@ -21,6 +22,7 @@ __all__ = [
     "Retiming",
     "RunReport",
     "RunTrace",
+    "TraceBuffer",
 ]
 
 
@@ -398,6 +400,72 @@ class RunTrace:
             active=np.array([row[3] for row in rows], dtype=np.int64).reshape(n, m),
             activities=activities,
             tick_time=np.array([row[2] for row in rows]),
+            tube=where[:, :, 0],
+            step=where[:, :, 1],
+            artifact=artifact,
+        )
+
+
+class TraceBuffer:
+    """The per-tick trace while a run goes on, in flat typed arrays.
+
+    Per tick ``2 + 5 m`` doubles (time [s], the tick's wall time [s], then (y, y', y_set,
+    yd_set, margin) per system) and ``3 m`` integers (the active activity per system, then
+    the (tube, step) of each margin's section): about ``64 m`` bytes, and no Python object
+    a tick (a tuple of floats would cost ~25 times that and grow the collector's work).
+
+    Args:
+        systems: the m systems, in column order.
+    """
+
+    def __init__(self, systems: Sequence[str]) -> None:
+        self.systems = tuple(systems)
+        self._real = array("d")
+        self._index = array("q")
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def append(
+        self,
+        time: float,
+        values: Sequence[float],
+        elapsed: float,
+        active: Sequence[int],
+        section: Sequence[tuple[int, int]],
+    ) -> None:
+        """Add one tick (the arguments as :meth:`RunTrace.from_rows` takes a row's)."""
+        m = len(self.systems)
+        if len(values) != 5 * m or len(active) != m or len(section) != m:
+            raise ValueError(f"a trace row needs 5, 1 and 2 numbers for each of {m} systems")
+        self._real.append(time)
+        self._real.append(elapsed)
+        self._real.extend(values)
+        self._index.extend(active)
+        for tube, step in section:
+            self._index.append(tube)
+            self._index.append(step)
+        self._n += 1
+
+    def trace(self, activities: tuple[str, ...], artifact: str = "") -> RunTrace:
+        """Return the trace so far (copies: the buffer may go on growing)."""
+        n, m = self._n, len(self.systems)
+        real = np.array(self._real, dtype=np.float64).reshape(n, 2 + 5 * m)
+        index = np.array(self._index, dtype=np.int64).reshape(n, 3 * m)
+        data = real[:, 2:].reshape(n, m, 5)
+        where = index[:, m:].reshape(n, m, 2)
+        return RunTrace(
+            time=real[:, 0].copy(),
+            systems=self.systems,
+            y=data[:, :, 0],
+            yd=data[:, :, 1],
+            y_set=data[:, :, 2],
+            yd_set=data[:, :, 3],
+            margin=data[:, :, 4],
+            active=index[:, :m].copy(),
+            activities=activities,
+            tick_time=real[:, 1].copy(),
             tube=where[:, :, 0],
             step=where[:, :, 1],
             artifact=artifact,

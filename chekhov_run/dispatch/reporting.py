@@ -41,7 +41,7 @@ def record_tick(
         row += [float(x[0]), float(x[1]), u[0], u[1], margin]
         active.append(plan.activity_index[name] if name is not None else -1)
         section.append(where)
-    state.rows.append((state.now, tuple(row), elapsed, tuple(active), tuple(section)))
+    state.rows.append(state.now, row, elapsed, active, section)
 
 
 def peak_rss() -> float:
@@ -59,9 +59,7 @@ def peak_rss() -> float:
 
 def trace_of(plan: DispatchPlan, state: DispatchState) -> RunTrace:
     """Return the run's per-tick trace so far."""
-    return RunTrace.from_rows(
-        state.rows, plan.systems, tuple(plan.qcp.activities), artifact=str(plan.qcp.path)
-    )
+    return state.rows.trace(tuple(plan.qcp.activities), artifact=str(plan.qcp.path))
 
 
 def report_of(

@@ -27,7 +27,7 @@ from chekhov_run.core.schedule import EventWindows
 from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.contingency import ContingentWindows
 from chekhov_run.dispatch.disturbances import StateJump
-from chekhov_run.dispatch.records import AbortReport, EventRecord, Retiming
+from chekhov_run.dispatch.records import AbortReport, EventRecord, Retiming, TraceBuffer
 from chekhov_run.dispatch.running import RunningActivity
 from chekhov_run.exceptions import DispatchError
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -37,9 +37,8 @@ __all__ = ["DispatchPlan", "DispatchState", "StopWords", "TraceRow", "pair"]
 
 #: One tick of the trace: time [s], (y, y', y_set, yd_set, margin) per system, the tick's
 #: wall time [s], the index of each system's driving activity (-1: none), the (tube, step) of
-#: each margin's section (-1: none). Tuples of numbers: the garbage collector stops tracking
-#: them, so that a long run's trace adds nothing to its collections.
-TraceRow = tuple[float, tuple[float, ...], float, tuple[int, ...], tuple[tuple[int, int], ...]]
+#: each margin's section (-1: none). The run keeps them in a :class:`TraceBuffer`.
+TraceRow = tuple[float, list[float], float, list[int], list[tuple[int, int]]]
 
 
 @dataclass(frozen=True)
@@ -174,7 +173,8 @@ class DispatchState:
         setpoints: per system, ``(y_set [m], yd_set [m/s])`` in force, plan coordinates.
         driver: per system, the activity driving it (None: none).
         disturbances: the state jumps applied.
-        rows: the trace so far, one row per tick.
+        rows: the trace so far, one row per tick (flat arrays: nothing a tick for the
+            collector, ~64 bytes a system).
         qp_times: wall time of each setpoint solve [s].
         tick_times: wall time of each tick's dispatch [s].
         plant_time: wall time spent advancing the plant [s].
@@ -196,7 +196,7 @@ class DispatchState:
     observed: list[ObservedEvent] = field(default_factory=list)
     seen: int = 0
     disturbances: list[StateJump] = field(default_factory=list)
-    rows: list[TraceRow] = field(default_factory=list)
+    rows: TraceBuffer = field(default_factory=lambda: TraceBuffer(()))
     qp_times: list[float] = field(default_factory=list)
     tick_times: list[float] = field(default_factory=list)
     plant_time: float = 0.0
@@ -238,6 +238,7 @@ class DispatchState:
             driver={s: None for s in plan.systems},
             plant_t0=plant_t0,
             order={name: k for k, name in enumerate(activities)},
+            rows=TraceBuffer(plan.systems),
         )
 
     def begin(self, name: str) -> RunningActivity:
