@@ -148,7 +148,6 @@ class Dispatcher:
             self.executor = FixedExecutor(
                 schedule, self.plan, self.config, self.dispatch_state, self.view
             )
-
         self.dispatch_state.startup_time = time.perf_counter() - started
 
     def _prepare_start(self) -> None:
