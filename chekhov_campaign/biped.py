@@ -108,9 +108,13 @@ class BipedSpec:
         executors: which of :data:`BIPED_EXECUTORS`.
         model_errors: draw a model error per trial (else the nominal robot).
         on_abort: ``stand`` or ``none``: what runs for 3 s after an abort.
+        robot: the robot (``qcp-run run --robot``: a shipped description's name or a
+            description file), None for the home biped. Hashed by the campaign when given
+            (:meth:`~.biped_campaign.BipedCampaign.plan_key`), so that a campaign on the
+            home biped keeps the hash it always had.
     """
 
-    NOT_HASHED: ClassVar[frozenset[str]] = frozenset({"runs"})
+    NOT_HASHED: ClassVar[frozenset[str]] = frozenset({"runs", "robot"})
 
     impulses: tuple[float, ...]
     runs: int
@@ -118,6 +122,7 @@ class BipedSpec:
     executors: tuple[str, ...] = BIPED_EXECUTORS
     model_errors: bool = True
     on_abort: str = "stand"
+    robot: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "impulses", tuple(float(j) for j in self.impulses))
@@ -252,28 +257,31 @@ class BipedReference:
 
 
 def build_biped(
-    qcp: QualitativeControlPlan, model_error: ModelError | None = None
+    qcp: QualitativeControlPlan, model_error: ModelError | None = None, robot: str | None = None
 ) -> tuple[Plant, dict[str, float]]:
     """Return the biped standing still and its plan origin, with a model error if given.
 
     The nominal robot is :func:`~chekhov_run.wiring.build_plant`'s (no seed: no joint
     noise); with a model error, the same with ``BipedConfig(model_error=...)``.
+    ``robot``: a described robot (``PlantOptions.robot``), None for the home biped.
     """
-    if model_error is None:
+    if model_error is None and robot is None:
         return build_plant("biped", qcp, None)
     from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
+    from chekhov_run.plants.registry import load_described
 
-    plant = BipedPlant(BipedConfig(model_error=model_error))
+    described = None if robot is None else load_described(robot)
+    plant = BipedPlant(BipedConfig(model_error=model_error), robot=described)
     return plant, biped_origin(plant)
 
 
-def reference_of(qcp: QualitativeControlPlan) -> BipedReference:
+def reference_of(qcp: QualitativeControlPlan, robot: str | None = None) -> BipedReference:
     """Run the nominal robot undisturbed with target firing; return its schedule and length.
 
     Raises:
         ValueError: the undisturbed run aborted (no schedule to fix).
     """
-    plant, origin = build_biped(qcp)
+    plant, origin = build_biped(qcp, robot=robot)
     report = Dispatcher(qcp, plant, default_config("biped"), origin=origin).run()
     return BipedReference(qcp.tube_kind, fixed_schedule(qcp, report), report.time)
 
@@ -365,6 +373,7 @@ def run_biped_trial(
     impulses: Sequence[float],
     executors: Sequence[str],
     on_abort: str = "stand",
+    robot: str | None = None,
     traces: TraceKeeping | None = None,
 ) -> list[BipedRunResult]:
     """Run one trial in every bin with every executor on every artifact.
@@ -376,6 +385,7 @@ def run_biped_trial(
         impulses: the bins [N·s].
         executors: which of :data:`BIPED_EXECUTORS`.
         on_abort: ``stand`` or ``none`` (:func:`~chekhov_run.wiring.finish_run`).
+        robot: the described robot (:attr:`BipedSpec.robot`), None for the home biped.
         traces: which runs' traces to keep, and where (:mod:`.traces`; None: none).
 
     Returns:
@@ -387,7 +397,9 @@ def run_biped_trial(
     for impulse in impulses:
         for qcp, reference in zip(artifacts, references, strict=True):
             for executor in executors:
-                run = _run(qcp, reference, trial, float(impulse), when, executor, on_abort, traces)
+                run = _run(
+                    qcp, reference, trial, float(impulse), when, executor, on_abort, robot, traces
+                )
                 out.append(run)
     return out
 
@@ -400,10 +412,11 @@ def _run(
     when: float,
     executor: str,
     on_abort: str,
+    robot: str | None = None,
     traces: TraceKeeping | None = None,
 ) -> BipedRunResult:
     """One executor's run under one push, judged (the CLI's sequence for the dispatchers)."""
-    plant, origin = build_biped(qcp, trial.model_error)
+    plant, origin = build_biped(qcp, trial.model_error, robot)
     from chekhov_run.plants.biped.plant import BipedPlant
 
     assert isinstance(plant, BipedPlant)
@@ -461,11 +474,14 @@ def run_biped_batch(
     impulses: Sequence[float],
     executors: Sequence[str],
     on_abort: str = "stand",
+    robot: str | None = None,
     traces: TraceKeeping | None = None,
 ) -> list[BipedRunResult]:
     """Run a batch of trials one after another (:func:`run_biped_trial` each)."""
     return [
         r
         for t in batch
-        for r in run_biped_trial(artifacts, references, t, impulses, executors, on_abort, traces)
+        for r in run_biped_trial(
+            artifacts, references, t, impulses, executors, on_abort, robot, traces
+        )
     ]

@@ -11,6 +11,7 @@ schedule and the walk's length). One trial per task: a trial takes seconds.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -30,7 +31,7 @@ from chekhov_campaign.biped import (
 )
 from chekhov_campaign.biped_summary import biped_summary, plot_success
 from chekhov_campaign.table import TEXT, Schema, record_of, result_of
-from chekhov_run.exceptions import CampaignError
+from chekhov_run.exceptions import CampaignError, ChekhovRunError
 from chekhov_run.io.artifact import QualitativeControlPlan
 
 __all__ = [
@@ -116,8 +117,17 @@ class BipedCampaign:
         return len(self.spec.impulses) * len(self.artifacts) * len(self.spec.executors)
 
     def plan_key(self) -> dict[str, Any]:
-        """Each artifact's plan hash and tube kind, in the order given."""
-        return {"artifacts": [[q.plan_sha256, q.tube_kind] for q in self.artifacts]}
+        """Each artifact's plan hash and tube kind, in the order given; the robot, if given.
+
+        A described robot (``spec.robot``) is keyed by its name and its description
+        file's sha256 (:func:`robot_key`): a campaign resumed on another robot, or on an
+        edited description, is another campaign. The home biped adds nothing (the hash
+        its campaigns always had).
+        """
+        key: dict[str, Any] = {"artifacts": [[q.plan_sha256, q.tube_kind] for q in self.artifacts]}
+        if self.spec.robot is not None:
+            key["robot"] = robot_key(self.spec.robot)
+        return key
 
     @cached_property
     def _drawn(self) -> list[BipedTrial]:
@@ -143,12 +153,13 @@ class BipedCampaign:
             "undisturbed reference runs: "
             + ", ".join(f"{q.plan_name} ({q.tube_kind})" for q in self.artifacts)
         )
-        references = tuple(_reference(q) for q in self.artifacts)
+        references = tuple(_reference(q, self.spec.robot) for q in self.artifacts)
         return run_biped_batch, (self.artifacts, references)
 
     def task(self, batch: Sequence[BipedTrial]) -> tuple[Any, ...]:
-        """The batch, the impulses, the executors and ``on_abort``."""
-        return list(batch), self.spec.impulses, self.spec.executors, self.spec.on_abort
+        """The batch, the impulses, the executors, ``on_abort`` and the robot."""
+        spec = self.spec
+        return list(batch), spec.impulses, spec.executors, spec.on_abort, spec.robot
 
     def record(self, result: BipedRunResult) -> dict[str, Any]:
         """The run as a row of :data:`BIPED`."""
@@ -169,9 +180,25 @@ class BipedCampaign:
         return path
 
 
-def _reference(qcp: QualitativeControlPlan) -> BipedReference:
+def robot_key(robot: str) -> dict[str, str]:
+    """Return a described robot's part of a campaign's hash: its name and file's sha256.
+
+    Raises:
+        CampaignError: a name no shipped description has, or a file that cannot be read.
+    """
+    from chekhov_run.plants.biped.loading import description_path
+
     try:
-        return reference_of(qcp)
+        path = description_path(robot)
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except (ChekhovRunError, OSError) as exc:
+        raise CampaignError(f"--robot {robot}: {exc}") from None
+    return {"robot": robot, "description_sha256": digest}
+
+
+def _reference(qcp: QualitativeControlPlan, robot: str | None = None) -> BipedReference:
+    try:
+        return reference_of(qcp, robot)
     except ValueError as exc:
         raise CampaignError(
             f"{qcp.plan_name} ({qcp.tube_kind}): the undisturbed walk on the biped does not "

@@ -69,7 +69,7 @@ class CaptureBound:
     forward: float
 
 
-def capture_bound(offset: float = 0.0) -> CaptureBound:
+def capture_bound(offset: float = 0.0, robot: str | None = None) -> CaptureBound:
     """Compute J = m·ω·(d − |ξ − p_c|) from the biped's MJCF (DESIGN.md §8).
 
     The largest impulse a foothold held fixed absorbs with the ZMP kept inside the foot
@@ -82,10 +82,29 @@ def capture_bound(offset: float = 0.0) -> CaptureBound:
 
     Args:
         offset: |ξ − p_c| [m]: 0 with the capture point at the foot centre (the best case).
+        robot: a described robot (``BipedSpec.robot``): the same quantities as its
+            :class:`~chekhov_run.plants.biped.robot.Robot` derives them (mass, CM height,
+            ω, the left sole's extent); None for the home biped.
 
     Returns:
         The bound in both directions.
     """
+    if robot is not None:
+        from chekhov_run.plants.registry import load_described
+
+        described = load_described(robot)
+        length, width = described.sole_size("left")
+        m, w = described.mass, described.omega
+        return CaptureBound(
+            mass=m,
+            cm_height=described.cm_height,
+            omega=w,
+            half_width=width / 2.0,
+            half_length=length / 2.0,
+            offset=offset,
+            lateral=m * w * (width / 2.0 - offset),
+            forward=m * w * (length / 2.0 - offset),
+        )
     import mujoco
 
     from chekhov_run.plants.biped.model import BipedIndex, load_model
@@ -248,8 +267,10 @@ def biped_summary(
         "cells": cells,
         "fifty": fifty,
         "fifty_walked": fifty_walked,
-        "capture_bound": asdict(capture_bound()),
+        "capture_bound": asdict(capture_bound(robot=spec.robot)),
     }
+    if spec.robot is not None:  # the home biped's summaries stay as they were
+        summary["robot"] = spec.robot
     summary["table"] = biped_table(summary)
     return summary
 

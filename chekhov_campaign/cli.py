@@ -91,6 +91,8 @@ OPTION_MODES: dict[str, tuple[str, frozenset[Mode]]] = {
     "model_errors": ("--model-errors", frozenset({Mode.biped, Mode.kick})),
     "on_abort": ("--on-abort", frozenset({Mode.biped, Mode.kick})),
     "outside_runs": ("--outside-runs", frozenset({Mode.kick})),
+    # The ball scene is built on the home biped's model: no described robot kicks yet.
+    "robot": ("--robot", frozenset({Mode.biped})),
 }
 
 
@@ -114,6 +116,8 @@ class CommandLine:
         workers: local processes.
         dask: a Dask scheduler's address, or ``local:N``.
         keep_traces: whose traces to keep: ``failures``, ``all`` or ``none``.
+        robot: the biped's robot, a shipped description's name or a description file
+            (None: the home biped).
     """
 
     artifacts: tuple[Path, ...]
@@ -131,6 +135,7 @@ class CommandLine:
     workers: int = 1
     dask: str | None = None
     keep_traces: str = "failures"
+    robot: str | None = None
 
 
 def mode_of(plant: CampaignPlant, ball: bool) -> Mode:
@@ -185,6 +190,24 @@ def _names(text: str | None, default: Sequence[str]) -> tuple[str, ...]:
     return tuple(default) if text is None else tuple(e.strip() for e in text.split(","))
 
 
+def _robot(robot: str | None) -> str | None:
+    """Check ``--robot`` names a shipped description or a file (read when the plant is built).
+
+    Raises:
+        ValueError: a name no shipped description has.
+    """
+    if robot is None:
+        return None
+    from chekhov_run.exceptions import RobotDescriptionError
+    from chekhov_run.plants.biped.loading import description_path
+
+    try:
+        description_path(robot)
+    except RobotDescriptionError as exc:
+        raise ValueError(f"--robot: {exc}") from None
+    return robot
+
+
 def spec_of(line: CommandLine) -> Spec:
     """Return the campaign's spec from the command line, checked.
 
@@ -223,6 +246,7 @@ def spec_of(line: CommandLine) -> Spec:
                 impulses=_numbers(text, "--impulses", " [N·s]"),
                 runs=line.runs,
                 seed=line.seed,
+                robot=_robot(line.robot),
                 **robot,
             )
         else:
@@ -446,6 +470,15 @@ def campaign_command(
             "chekhov installed, with MuJoCo for the biped's)."
         ),
     ] = None,
+    robot: Annotated[
+        str | None,
+        typer.Option(
+            help="Biped: the robot, a shipped description's name (biped, booster_t1) or a "
+            "robot description file (docs/robots.md), as qcp-run run --robot; part of the "
+            "campaign's hash. Default: the home biped.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run a seeded campaign into a folder: state jumps on the ideal plant, pushes on the biped."""
     given = [name for name in OPTION_MODES if _given(ctx, name)]
@@ -468,6 +501,7 @@ def campaign_command(
             workers=workers,
             dask=dask,
             keep_traces=keep_traces.value,
+            robot=robot,
         )
         spec = spec_of(line)
     except ValueError as exc:

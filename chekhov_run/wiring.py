@@ -122,18 +122,19 @@ PUSH_DURATION = 0.1  # [s] of a biped push
 
 
 def schedule_pushes(plant: Legged, jumps: Sequence[StateJump]) -> None:
-    """Deliver CM velocity jumps on a legged plant as pelvis pushes.
+    """Deliver CM velocity jumps on a legged plant as pushes on its base (the pelvis).
 
     A jump of ``dyd`` [m/s] on ``cm_x``/``cm_y`` at ``time`` becomes a horizontal force
-    ``m·dyd / 0.1 s`` [N] on the pelvis origin (where it is now) for 0.1 s from ``time``:
+    ``m·dyd / 0.1 s`` [N] on the base body's origin (where it is now) for 0.1 s from ``time``:
     the same impulse, spread over 0.1 s (the whole-body controller reacts meanwhile, so
     the CM velocity changes by less than ``dyd``).
     """
-    pelvis = plant.body_position("pelvis")
+    base = plant.base_body
+    point = plant.body_position(base)
     for j in jumps:
         force = [0.0, 0.0, 0.0]
         force["xy".index(j.system[-1])] = plant.mass * j.dyd / PUSH_DURATION
-        plant.push(Push.of(force, pelvis, PUSH_DURATION, start=j.time))
+        plant.push(Push.of(force, point, PUSH_DURATION, body=base, start=j.time))
 
 
 def schedule_biped_pushes(plant: Plant, jumps: Sequence[StateJump]) -> None:

@@ -20,6 +20,7 @@ def test_ideal_plant_is_a_plant_without_feet() -> None:
     assert not isinstance(_plant(), Legged)
     # set_support it has (it records the support modes the foot channels imply).
     assert lacks(IdealPlant, Legged) == [
+        "base_body",
         "body_position",
         "fall_time",
         "lipm_kp",

@@ -44,6 +44,7 @@ def test_legged_adds_feet_pushes_and_falls_to_plant() -> None:
     assert own == {
         "support",
         "mass",
+        "base_body",
         "set_support",
         "lipm_kp",
         "set_least_corner_force",

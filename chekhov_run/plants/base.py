@@ -272,6 +272,11 @@ class Legged(Plant, Protocol):
         """The robot's (nominal) mass [kg]."""
         ...
 
+    @property
+    def base_body(self) -> str:
+        """The name of the floating base's body (where a run's pushes go)."""
+        ...
+
     def set_support(self, support: Support) -> None:
         """Command the support mode (``double``, ``left`` or ``right``)."""
         ...

@@ -17,6 +17,7 @@ means one thing. MuJoCo is imported only when a biped is built.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Literal
@@ -35,6 +36,7 @@ if TYPE_CHECKING:
     from chekhov_run.plants.biped.config import BipedConfig
     from chekhov_run.plants.biped.model_errors import ModelError
     from chekhov_run.plants.biped.plant import BipedPlant
+    from chekhov_run.plants.biped.robot import Robot
 
 __all__ = [
     "KICK_EVENT",
@@ -47,6 +49,7 @@ __all__ = [
     "build_ball_biped",
     "build_biped",
     "build_ideal",
+    "load_described",
     "entry",
     "initial_states",
     "kick_of",
@@ -72,6 +75,9 @@ class PlantOptions:
             (``ahead``).
         model_error: ``biped``, ``ball``: the simulated robot's model error, None for the
             nominal robot.
+        robot: ``biped``: the robot, a shipped description's name (``biped``,
+            ``booster_t1``) or a description file (``docs/robots.md``); None for the home
+            biped as it always was (``biped.xml``, its own index).
     """
 
     arrivals: Mapping[str, float] = field(default_factory=dict)
@@ -80,6 +86,7 @@ class PlantOptions:
     lateral_offset: float = 0.0  # [m]
     approach: Literal["side", "ahead"] = "side"
     model_error: ModelError | None = None
+    robot: str | None = None
 
     def given(self) -> tuple[str, ...]:
         """The names of the options that differ from their defaults."""
@@ -201,11 +208,31 @@ def _biped_config(seed: int | None, model_error: ModelError | None = None) -> Bi
     )
 
 
+@functools.lru_cache(maxsize=4)
+def load_described(robot: str) -> Robot:
+    """Return the described robot ``robot`` (a shipped name or a description file), loaded once.
+
+    A process loads each robot once (a campaign builds a plant per run); the plant copies
+    the model before a model error perturbs it.
+
+    Raises:
+        RobotDescriptionError: a name no shipped description has, or a bad description (at
+            its key and line).
+    """
+    from chekhov_run.plants.biped.loading import load_robot  # pydantic, MjSpec: only here
+
+    return load_robot(robot)
+
+
 def build_biped(
-    qcp: QualitativeControlPlan, seed: int | None, model_error: ModelError | None = None
+    qcp: QualitativeControlPlan,
+    seed: int | None,
+    model_error: ModelError | None = None,
+    robot: str | None = None,
 ) -> tuple[BipedPlant, dict[str, float]]:
     """Return the biped, standing, and the plant position of each system's plan origin [m].
 
+    ``robot``: a described robot (:func:`load_described`), None for the home biped.
     With a seed: joint offsets of 2 mrad standard deviation, seeded. CM channels are
     measured from the midpoint of the standing soles, foot channels from that foot's
     standing position (the walking plans' convention, ``docs/walking.md``:
@@ -224,7 +251,8 @@ def build_biped(
     # MuJoCo is imported only when the biped is asked for.
     from chekhov_run.plants.biped.plant import BipedPlant
 
-    plant = BipedPlant(_biped_config(seed, model_error))
+    described = None if robot is None else load_described(robot)
+    plant = BipedPlant(_biped_config(seed, model_error), robot=described)
     return plant, biped_origin(plant)
 
 
@@ -313,7 +341,7 @@ def _ideal(qcp: QualitativeControlPlan, seed: int | None, options: PlantOptions)
 
 
 def _biped(qcp: QualitativeControlPlan, seed: int | None, options: PlantOptions) -> BuiltPlant:
-    plant, origin = build_biped(qcp, seed, options.model_error)
+    plant, origin = build_biped(qcp, seed, options.model_error, options.robot)
     return BuiltPlant(plant, origin)
 
 
@@ -339,7 +367,7 @@ PLANTS: dict[str, PlantEntry] = {
     e.name: e
     for e in (
         PlantEntry("ideal", "exact SISO channels", "greedy", ("arrivals",), _ideal),
-        PlantEntry("biped", "the MuJoCo biped", "biped", ("model_error",), _biped),
+        PlantEntry("biped", "the MuJoCo biped", "biped", ("model_error", "robot"), _biped),
         PlantEntry(
             "ball",
             "the MuJoCo biped with a ball rolling to a kick plan's kick point",

@@ -245,6 +245,11 @@ class BipedPlant:
         """The nominal model's mass [kg] (what the controller assumes before weighing)."""
         return self.index.mass
 
+    @property
+    def base_body(self) -> str:
+        """The name of the floating base's body (the home biped's ``pelvis``)."""
+        return str(self.model.body(self.index.root_body).name)
+
     def body_position(self, body: str) -> np.ndarray:
         """Return the world position of a body's origin [m], shape (3,) (a copy).
 
