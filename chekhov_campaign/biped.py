@@ -265,13 +265,15 @@ def build_biped(
     noise); with a model error, the same with ``BipedConfig(model_error=...)``.
     ``robot``: a described robot (``PlantOptions.robot``), None for the home biped.
     """
-    if model_error is None and robot is None:
+    if robot is not None:  # the registry's (its walking height from the plan)
+        from chekhov_run.plants.registry import build_biped as build_described
+
+        return build_described(qcp, None, model_error, robot)
+    if model_error is None:
         return build_plant("biped", qcp, None)
     from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
-    from chekhov_run.plants.registry import load_described
 
-    described = None if robot is None else load_described(robot)
-    plant = BipedPlant(BipedConfig(model_error=model_error), robot=described)
+    plant = BipedPlant(BipedConfig(model_error=model_error))
     return plant, biped_origin(plant)
 
 

@@ -474,14 +474,36 @@ def gait_command(
     kick: Annotated[
         bool, typer.Option("--kick", help="Walk, then kick a rolling ball (docs/kick.md).")
     ] = False,
+    robot: Annotated[
+        str | None,
+        typer.Option(
+            help="Size the walk to a robot: a shipped description's name (biped, "
+            "booster_t1) or a robot description file (docs/robots.md): its sole, hip "
+            "width, leg length (step length, swing height) and a CM height its legs can "
+            "step at; every option given still overrides."
+        ),
+    ] = None,
 ) -> None:
     """Write a walking plan generated from gait parameters."""
     from chekhov_compile.gait import GaitParameters, generate_gait
 
     plan_name = name if name is not None else output.name.split(".")[0]
+    sized: dict[str, Any] = {}
+    if robot is not None:
+        if kick:
+            raise _fail(
+                "qsp-compile gait: --robot with --kick: the kick is sized for the home "
+                "biped's kick plate yet",
+                EXIT_USAGE,
+            )
+        sized = _robot_sizes(robot)
     try:
         options = parse_gait_options(list(ctx.args), kick=kick)
-        if kick:
+        if robot is not None:
+            text = generate_gait(
+                GaitParameters(**(sized | options)), plan_name, robot, GaitParameters(**sized)
+            )
+        elif kick:
             import dataclasses
 
             from chekhov_compile.kick import KickParameters, generate_kick
@@ -503,6 +525,26 @@ def gait_command(
     except OSError as exc:
         raise _fail(f"qsp-compile gait: {exc}") from None
     typer.echo(f"wrote {output}")
+
+
+def _robot_sizes(robot: str) -> dict[str, Any]:
+    """Load ``--robot``; return its gait sizes (:func:`~chekhov_compile.gait.robot_gait_defaults`).
+
+    Raises:
+        typer.Exit: an unknown name (usage, 2) or a bad description (1), one line each.
+    """
+    from chekhov_compile.gait import robot_gait_defaults
+    from chekhov_run.exceptions import RobotDescriptionError
+    from chekhov_run.plants.biped.loading import description_path, load_robot
+
+    try:
+        description_path(robot)
+    except RobotDescriptionError as exc:
+        raise _fail(f"qsp-compile gait: --robot: {exc}", EXIT_USAGE) from None
+    try:
+        return robot_gait_defaults(load_robot(robot))
+    except (RobotDescriptionError, ValueError) as exc:
+        raise _fail(f"qsp-compile gait: --robot: {exc}") from None
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any
 
 from pydantic import TypeAdapter, ValidationError
 
@@ -56,9 +57,22 @@ from chekhov_compile.plan import (
 )
 from chekhov_compile.plan.writing import CommentedPlan, Noted, commented_plan
 
-__all__ = ["GaitParameters", "Walk", "gait_command", "gait_plan", "generate_gait"]
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.robot import Robot
+
+__all__ = [
+    "GaitParameters",
+    "Walk",
+    "gait_command",
+    "gait_plan",
+    "generate_gait",
+    "robot_gait_defaults",
+]
 
 GRAVITY = 9.81  # [m/s²]
+#: The home biped's leg (hip anchor above the sole, straight) [m], to which the defaults'
+#: step length, swing height and swing reach were tuned (docs/walking.md#parameters).
+HOME_LEG_LENGTH = 0.86
 
 
 @dataclass(frozen=True)
@@ -267,6 +281,39 @@ def _validate(p: GaitParameters) -> None:
         raise ValueError(
             f"control_period {p.control_period} s is longer than the shortest phase {shortest:g} s"
         )
+
+
+def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
+    """Return the gait parameters sized to a described robot (``qsp-compile gait --robot``).
+
+    Rounded to the millimetre:
+
+    - ``foot_length``, ``foot_width``: the left sole's extent (``Robot.sole_size``);
+    - ``step_width``: the hip width (the feet under the hips);
+    - ``step_length``, ``swing_height``, ``foot_x_reach``: the defaults (0.2, 0.05,
+      0.06 m, tuned on the home biped) scaled by the leg length ℓ / 0.86 m;
+    - ``cm_height``: ``Robot.walking_cm_height(step_length)``, the stance CM height, or
+      lower where the stance leaves the legs too straight for the step (the Booster T1).
+
+    For the home biped these are the defaults. Every other parameter keeps its default
+    (the timing, the margins [m], the tolerances: not scaled, see docs/robots.md).
+
+    Raises:
+        ValueError: the robot's legs cannot reach its scaled step at any height.
+    """
+    default = GaitParameters()
+    scale = robot.leg_length / HOME_LEG_LENGTH
+    length, width = robot.sole_size("left")
+    step = round(default.step_length * scale, 3)
+    return {
+        "foot_length": round(length, 3),
+        "foot_width": round(width, 3),
+        "step_width": round(robot.hip_width, 3),
+        "step_length": step,
+        "swing_height": round(default.swing_height * scale, 3),
+        "foot_x_reach": round(default.foot_x_reach * scale, 3),
+        "cm_height": round(robot.walking_cm_height(step), 3),
+    }
 
 
 def _check_bounds(p: GaitParameters, phase: str) -> None:
@@ -765,7 +812,12 @@ class Walk:
         return [self.single_support_constraint(k), *self.swing_phase_constraints(k), *after]
 
 
-def gait_command(params: GaitParameters, name: str) -> str:
+def gait_command(
+    params: GaitParameters,
+    name: str,
+    robot: str | None = None,
+    default: GaitParameters | None = None,
+) -> str:
     """Return the ``qsp-compile gait`` command line that generates this plan.
 
     Only the parameters that differ from their defaults are given.
@@ -773,12 +825,15 @@ def gait_command(params: GaitParameters, name: str) -> str:
     Args:
         params: the gait parameters.
         name: the plan's name.
+        robot: the ``--robot`` the plan was sized to, None for none.
+        default: the parameters the options change (the robot's sizes), None for
+            :class:`GaitParameters`' defaults.
 
     Returns:
         The command, e.g. ``qsp-compile gait --steps 10 --name walk -o plans/walk.yaml``.
     """
-    default = GaitParameters()
-    options = []
+    default = default or GaitParameters()
+    options = [] if robot is None else [f"--robot {robot}"]
     for f in fields(params):
         value = getattr(params, f.name)
         if value != getattr(default, f.name):
@@ -786,12 +841,19 @@ def gait_command(params: GaitParameters, name: str) -> str:
     return " ".join(["qsp-compile gait", *options, f"--name {name}", f"-o plans/{name}.yaml"])
 
 
-def gait_plan(params: GaitParameters, name: str) -> CommentedPlan:
+def gait_plan(
+    params: GaitParameters,
+    name: str,
+    robot: str | None = None,
+    default: GaitParameters | None = None,
+) -> CommentedPlan:
     """Return the plan of a straight walk (deterministic), with its file's comments.
 
     Args:
         params: the gait parameters (validated on construction).
         name: the plan's name (letters, digits, ``_``, ``-``, ``.``).
+        robot: the robot the parameters were sized to (``--robot``), for the header.
+        default: its sizes (:func:`robot_gait_defaults`), for the header's command.
 
     Returns:
         The validated plan; its comments include a header saying how it was generated.
@@ -811,7 +873,7 @@ def gait_plan(params: GaitParameters, name: str) -> CommentedPlan:
     return commented_plan(
         header=[
             f"Generated by chekhov_compile.gait ({n}-step walk); do not edit, regenerate with:",
-            f"  {gait_command(params, name)}",
+            f"  {gait_command(params, name, robot, default)}",
             "Per step k: double support -> lift_off_k -> single support (swing foot up to",
             "apex_k, then down) -> touchdown_k -> double support. CM systems in LIPM form",
             "(y_set is the ZMP); lift-off regions bound position and capture point y + y'/ω.",
@@ -828,12 +890,19 @@ def gait_plan(params: GaitParameters, name: str) -> CommentedPlan:
     )
 
 
-def generate_gait(params: GaitParameters, name: str) -> str:
+def generate_gait(
+    params: GaitParameters,
+    name: str,
+    robot: str | None = None,
+    default: GaitParameters | None = None,
+) -> str:
     """Return the YAML text of a straight walk: :func:`gait_plan` written once.
 
     Args:
         params: the gait parameters (validated on construction).
         name: the plan's name (letters, digits, ``_``, ``-``, ``.``).
+        robot: the robot the parameters were sized to (``--robot``), for the header.
+        default: its sizes (:func:`robot_gait_defaults`), for the header's command.
 
     Returns:
         The plan, with a header comment saying how it was generated.
@@ -841,4 +910,4 @@ def generate_gait(params: GaitParameters, name: str) -> str:
     Raises:
         ValueError: see :func:`gait_plan`.
     """
-    return gait_plan(params, name).yaml()
+    return gait_plan(params, name, robot, default).yaml()

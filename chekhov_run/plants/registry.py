@@ -50,6 +50,7 @@ __all__ = [
     "build_biped",
     "build_ideal",
     "load_described",
+    "planned_cm_height",
     "entry",
     "initial_states",
     "kick_of",
@@ -199,13 +200,35 @@ def build_ideal(
     return BuiltPlant(IdealPlant(initial_states(qcp, seed), contingent=world), {})
 
 
-def _biped_config(seed: int | None, model_error: ModelError | None = None) -> BipedConfig:
+def _biped_config(
+    seed: int | None, model_error: ModelError | None = None, cm_height: float | None = None
+) -> BipedConfig:
     """The biped's settings of a run: with a seed, joint offsets of 2 mrad std (seeded)."""
     from chekhov_run.plants.biped.config import BipedConfig
 
     return BipedConfig(
-        seed=seed or 0, init_noise=0.0 if seed is None else 0.002, model_error=model_error
+        seed=seed or 0,
+        init_noise=0.0 if seed is None else 0.002,
+        model_error=model_error,
+        cm_height=cm_height,
     )
+
+
+def planned_cm_height(qcp: QualitativeControlPlan, robot: Robot) -> float | None:
+    """Return the CM height a described robot walks a plan at [m], None for its stance's.
+
+    A walking plan's CM channels are the LIPM, ``kp = −g / z`` (``chekhov_compile.gait``):
+    ``z = −g / kp`` of its first ``cm_`` activity with ``kp < 0``, when that is below the
+    robot's stance CM height (``qsp-compile gait --robot`` plans a robot whose straight
+    legs at stance cannot step lower). None when the plan has no such activity or plans
+    at or above the stance (a plan made for another robot: the robot stands as it is).
+    """
+    gains = [a.kp for a in qcp.activities.values() if a.system.startswith("cm_") and a.kp < 0]
+    if not gains:
+        return None
+    gravity = float(np.linalg.norm(robot.model.opt.gravity))
+    height = -gravity / gains[0]
+    return height if height < robot.cm_height else None
 
 
 @functools.lru_cache(maxsize=4)
@@ -252,7 +275,8 @@ def build_biped(
     from chekhov_run.plants.biped.plant import BipedPlant
 
     described = None if robot is None else load_described(robot)
-    plant = BipedPlant(_biped_config(seed, model_error), robot=described)
+    height = None if described is None else planned_cm_height(qcp, described)
+    plant = BipedPlant(_biped_config(seed, model_error, height), robot=described)
     return plant, biped_origin(plant)
 
 

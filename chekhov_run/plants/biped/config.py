@@ -58,6 +58,11 @@ class BipedConfig:
         mass_estimate: time constant τ [s] of the mass estimate from the soles' normal
             forces (:mod:`chekhov_run.plants.biped.mass_estimate`), by which the controller
             scales its model; 0 keeps the model's mass.
+        cm_height: the CM height z_c the plant holds and its LIPM gain ``−g / z_c`` is
+            taken at [m]; None (the default): where the CM starts (the stance keyframe's).
+            A walk planned lower than the stance (``qsp-compile gait --robot``: a robot
+            whose stance leaves its legs too straight to step) sets it, and the plant
+            crouches to it through the CM-height task.
     """
 
     control_period: float = 0.001
@@ -77,8 +82,13 @@ class BipedConfig:
     early_press: float = 4.0
     mass_estimate: float = 0.25
     stance_loss_tolerance: float = 0.02
+    cm_height: float | None = None
 
     def __post_init__(self) -> None:
+        if self.cm_height is not None and not (
+            np.isfinite(self.cm_height) and self.cm_height > 0.0
+        ):
+            raise PlantError(f"cm_height must be a finite height > 0 [m]; got {self.cm_height}")
         if not (np.isfinite(self.swing_ramp) and self.swing_ramp >= 0.0):
             raise PlantError(
                 f"swing_ramp must be a finite duration >= 0 [s]; got {self.swing_ramp}"

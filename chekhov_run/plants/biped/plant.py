@@ -201,7 +201,8 @@ class BipedPlant:
         self.mass_estimator.reset()
         self.controller.mass_scale = 1.0
         self.last_swing_acc: dict[str, np.ndarray] = {}  # [m/s²] per swing sole, as asked
-        self.cm_height = float(self.perception.sense(noise=False).com[2])
+        start_height = float(self.perception.sense(noise=False).com[2])
+        self.cm_height = start_height if cfg.cm_height is None else cfg.cm_height
         meas = self.perception.sense()
         self.perception.keep(meas)
         self._cmd: dict[str, ChannelCommand] = {}

@@ -23,6 +23,10 @@ FEET: tuple[str, str] = ("left", "right")
 SOLE_TOLERANCE = 0.001
 #: Points on the rim of a cylinder sampled for its lowest face.
 _RIM_POINTS = 32
+#: A walk's step is at most this fraction of the straight-leg step bound at its CM height
+#: (:meth:`Robot.walking_cm_height`). A design choice, not a measurement of the robot: the
+#: home biped walks its 0.2 m steps at 0.35 of its 0.569 m bound, and 0.4 leaves it there.
+REACH_FRACTION = 0.4
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,7 @@ class Robot:
             straight and the hips at their stance height h above the soles:
             ``2 √(ℓ² − h²)``, ℓ the shorter leg's ``length`` [m]. A kinematic bound: a
             gait plans well inside it (the knees stay bent to keep the CM height).
+        hip_height: h, the lower hip anchor above the soles at stance [m].
     """
 
     description: RobotDescription
@@ -85,6 +90,32 @@ class Robot:
     hip_width: float
     step_width: float
     max_step_length: float
+    hip_height: float
+
+    @property
+    def leg_length(self) -> float:
+        """ℓ, the shorter leg's ``length`` (hip anchor above the sole, straight) [m]."""
+        return min(leg.length for leg in self.legs.values())
+
+    def walking_cm_height(self, step_length: float) -> float:
+        """Return the CM height a walk of ``step_length`` steps keeps [m].
+
+        The hips go as high as their stance height h₀ and as low as makes the step at most
+        :data:`REACH_FRACTION` of the straight-leg bound there:
+        ``h = min(h₀, √(ℓ² − (s / 2f)²))``, s the step, f the fraction; the CM goes down
+        with them, ``z = z_c − (h₀ − h)`` (the legs' share of the mass is ignored).
+
+        Raises:
+            ValueError: a step the legs cannot reach at any height (``s / 2f ≥ ℓ``).
+        """
+        half = step_length / (2.0 * REACH_FRACTION)  # [m] half the bound the step needs
+        if not 0.0 < half < self.leg_length:
+            raise ValueError(
+                f"a {step_length} m step needs legs longer than {half:.3f} m "
+                f"(this robot's: {self.leg_length:.3f} m)"
+            )
+        hips = min(self.hip_height, math.sqrt(self.leg_length**2 - half**2))
+        return self.cm_height - (self.hip_height - hips)
 
     @property
     def name(self) -> str:
@@ -253,4 +284,5 @@ def measure_robot(
         hip_width=float(abs(hips["left"][1] - hips["right"][1])),
         step_width=float(abs(centres["left"][1] - centres["right"][1])),
         max_step_length=2.0 * math.sqrt(max(reach**2 - hip_height**2, 0.0)),
+        hip_height=hip_height,
     )
