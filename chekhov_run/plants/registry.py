@@ -201,9 +201,16 @@ def build_ideal(
 
 
 def _biped_config(
-    seed: int | None, model_error: ModelError | None = None, cm_height: float | None = None
+    seed: int | None,
+    model_error: ModelError | None = None,
+    cm_height: float | None = None,
+    trunk_lean: float = 0.0,
 ) -> BipedConfig:
-    """The biped's settings of a run: with a seed, joint offsets of 2 mrad std (seeded)."""
+    """The biped's settings of a run: with a seed, joint offsets of 2 mrad std (seeded).
+
+    A described robot adds its walking height (:func:`planned_cm_height`) and its trunk
+    lean (``Robot.trunk_lean``); the home biped's are the defaults.
+    """
     from chekhov_run.plants.biped.config import BipedConfig
 
     return BipedConfig(
@@ -211,6 +218,7 @@ def _biped_config(
         init_noise=0.0 if seed is None else 0.002,
         model_error=model_error,
         cm_height=cm_height,
+        trunk_lean=trunk_lean,
     )
 
 
@@ -275,8 +283,12 @@ def build_biped(
     from chekhov_run.plants.biped.plant import BipedPlant
 
     described = None if robot is None else load_described(robot)
-    height = None if described is None else planned_cm_height(qcp, described)
-    plant = BipedPlant(_biped_config(seed, model_error, height), robot=described)
+    if described is None:
+        config = _biped_config(seed, model_error)
+    else:
+        height = planned_cm_height(qcp, described)
+        config = _biped_config(seed, model_error, height, described.trunk_lean)
+    plant = BipedPlant(config, robot=described)
     return plant, biped_origin(plant)
 
 

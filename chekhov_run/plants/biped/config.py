@@ -63,6 +63,16 @@ class BipedConfig:
             A walk planned lower than the stance (``qsp-compile gait --robot``: a robot
             whose stance leaves its legs too straight to step) sets it, and the plant
             crouches to it through the CM-height task.
+        trunk_lean: θ, how far the base rolls over the stance leg [rad] (0, the home
+            biped's: always upright). The target roll is ``θ s`` towards the foot that
+            carries the robot, ``s = 1`` in single support and in double support the CM's
+            lateral position between the soles, ``s = (c_y − y_mid) / (w / 2)`` clipped to
+            [−1, 1] (the lean builds while the weight shifts, while both hips share the
+            load). A described robot whose hip roll cannot hold its upright trunk on one
+            leg gets it from its model (``Robot.trunk_lean``, via the registry).
+        trunk_lean_lag: the target roll follows that law through a first-order lag of
+            this time constant [s] (0: at once), so that a switch of support does not
+            ask the trunk for a step in roll.
     """
 
     control_period: float = 0.001
@@ -83,8 +93,12 @@ class BipedConfig:
     mass_estimate: float = 0.25
     stance_loss_tolerance: float = 0.02
     cm_height: float | None = None
+    trunk_lean: float = 0.0
+    trunk_lean_lag: float = 0.1
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.trunk_lean) and 0.0 <= self.trunk_lean < 0.5):
+            raise PlantError(f"trunk_lean must be in [0, 0.5) [rad]; got {self.trunk_lean}")
         if self.cm_height is not None and not (
             np.isfinite(self.cm_height) and self.cm_height > 0.0
         ):

@@ -201,6 +201,7 @@ class BipedPlant:
         self.mass_estimator.reset()
         self.controller.mass_scale = 1.0
         self.last_swing_acc: dict[str, np.ndarray] = {}  # [m/s²] per swing sole, as asked
+        self._base_roll = 0.0  # [rad] the trunk lean's target, lagged (BipedConfig.trunk_lean)
         start_height = float(self.perception.sense(noise=False).com[2])
         self.cm_height = start_height if cfg.cm_height is None else cfg.cm_height
         meas = self.perception.sense()
@@ -519,6 +520,27 @@ class BipedPlant:
         tt.rest += t2 - t1
         tt.steps += 1
 
+    def _lean(self, meas: Measurement, stance: tuple[str, ...]) -> float:
+        """The base's target roll [rad]: ``BipedConfig.trunk_lean`` over the loaded foot.
+
+        ``−θ s`` (a roll about x tips the top towards −y): ``s = ±1`` on the left / right
+        foot alone, in double support ``(c_y − y_mid) / (w / 2)`` clipped to [−1, 1].
+        """
+        lean = self.config.trunk_lean
+        if lean == 0.0:
+            return 0.0
+        if len(stance) == 1:
+            target = -lean if stance[0] == "left" else lean
+        else:
+            left, right = meas.sole_pos["left"][1], meas.sole_pos["right"][1]
+            half = 0.5 * (left - right)
+            share = (meas.com[1] - 0.5 * (left + right)) / half if half > 0.0 else 0.0
+            target = -lean * min(1.0, max(-1.0, float(share)))
+        lag = self.config.trunk_lean_lag
+        rate = 1.0 if lag <= 0.0 else min(1.0, self.config.control_period / lag)
+        self._base_roll += rate * (target - self._base_roll)
+        return self._base_roll
+
     def _control(self, contacts: tuple[dict[str, int], int]) -> None:
         """One control tick: SISO laws → ZMP limit → whole-body QP → torques."""
         d = self.data
@@ -529,7 +551,7 @@ class BipedPlant:
         self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
         swing_acc = self._swing_accelerations(meas, stance)
         self.last_swing_acc = swing_acc
-        command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc)
+        command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc, self._lean(meas, stance))
         before = self.controller.fallbacks
         problem = self.controller.build(self.perception.view, command, meas.com, meas.com_vel)
         t0 = time.perf_counter()

@@ -27,6 +27,11 @@ _RIM_POINTS = 32
 #: (:meth:`Robot.walking_cm_height`). A design choice, not a measurement of the robot: the
 #: home biped walks its 0.2 m steps at 0.35 of its 0.569 m bound, and 0.4 leaves it there.
 REACH_FRACTION = 0.4
+#: On one leg with the trunk upright, the stance hip roll holds everything above it; a
+#: robot whose hip roll would need more than this fraction of its limit for that leans
+#: its trunk over the stance leg (:attr:`Robot.trunk_lean`). The rest is the dynamics'
+#: (the swing leg's and the CM law's accelerations). A design choice.
+HIP_ROLL_LOAD = 0.85
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,14 @@ class Robot:
             ``2 √(ℓ² − h²)``, ℓ the shorter leg's ``length`` [m]. A kinematic bound: a
             gait plans well inside it (the knees stay bent to keep the CM height).
         hip_height: h, the lower hip anchor above the soles at stance [m].
+        hip_roll_torque: the larger of the two legs' ``|τ| / τ_max`` of the hip roll joint
+            (the hip joint whose axis is nearest the world's x) holding the robot on that
+            leg alone, statically, in the stance pose: the weight of everything above the
+            joint about its axis, ``|(M g) · ((c − a) × (0, 0, −1))·n| / τ_max``.
+        trunk_lean: θ, the base's roll over the stance leg that brings that ratio to
+            :data:`HIP_ROLL_LOAD` [rad] (0 when it is already below): everything above
+            the joint turned rigidly about its axis, ``M g (l_y cos θ − l_z sin θ) =
+            HIP_ROLL_LOAD τ_max``, ``(l_y, l_z)`` the lever of its CM (lateral, up).
     """
 
     description: RobotDescription
@@ -91,6 +104,8 @@ class Robot:
     step_width: float
     max_step_length: float
     hip_height: float
+    hip_roll_torque: float
+    trunk_lean: float
 
     @property
     def leg_length(self) -> float:
@@ -269,6 +284,9 @@ def measure_robot(
     hip_height = min(float(hips[f][2]) for f in FEET) - ground
     reach = min(legs[f].length for f in FEET)
     centres = {f: soles[f].mean(axis=0) for f in FEET}
+    gravity_force = float(np.linalg.norm(model.opt.gravity))
+    holds = [_hip_roll_hold(model, data, joints[f][:3], torque_limit, gravity_force) for f in FEET]
+    ratio, lean = max(holds)
     return Robot(
         description=d,
         source=source,
@@ -285,4 +303,43 @@ def measure_robot(
         step_width=float(abs(centres["left"][1] - centres["right"][1])),
         max_step_length=2.0 * math.sqrt(max(reach**2 - hip_height**2, 0.0)),
         hip_height=hip_height,
+        hip_roll_torque=ratio,
+        trunk_lean=lean,
     )
+
+
+def _hip_roll_hold(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    hip_joints: list[int],
+    torque_limit: dict[str, float],
+    gravity: float,
+) -> tuple[float, float]:
+    """Return one leg's static hip-roll torque ratio on that leg alone and the lean it needs.
+
+    See :attr:`Robot.hip_roll_torque` and :attr:`Robot.trunk_lean`; ``data`` at stance.
+    """
+    roll = max(hip_joints, key=lambda j: abs(float(data.xaxis[j][0])))
+    below = model.jnt_bodyid[roll]
+    inside = np.zeros(model.nbody, dtype=bool)  # the bodies the joint moves
+    for b in range(1, model.nbody):
+        k = b
+        while k not in (0, below):
+            k = model.body_parentid[k]
+        inside[b] = k == below
+    above = ~inside
+    above[0] = False
+    mass = float(model.body_mass[above].sum())
+    centre = (model.body_mass[above, None] * data.xipos[above]).sum(axis=0) / mass
+    lever = centre - data.xanchor[roll]
+    axis = data.xaxis[roll]
+    torque = abs(float(np.dot(np.cross(lever, [0.0, 0.0, -mass * gravity]), axis)))
+    limit = torque_limit[model.joint(roll).name]
+    ratio = torque / limit
+    if ratio <= HIP_ROLL_LOAD:
+        return ratio, 0.0
+    # M g (l_y cos θ − l_z sin θ) = T: R cos(θ + α) = T / (M g), R = |l|, α = atan2(l_z, l_y).
+    ly, lz = abs(float(lever[1])), float(lever[2])
+    target = HIP_ROLL_LOAD * limit / (mass * gravity)
+    radius = math.hypot(ly, lz)
+    return ratio, max(0.0, math.acos(min(1.0, target / radius)) - math.atan2(lz, ly))

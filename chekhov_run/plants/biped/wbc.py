@@ -61,12 +61,15 @@ class WbcCommand:
         cm_acc: desired CM horizontal acceleration (x, y) [m/s²], shape (2,).
         cm_height: desired CM height [m].
         swing_acc: desired sole linear acceleration per swing foot [m/s²], shape (3,).
+        base_roll: the base's target roll about the world x axis [rad] (0: upright; > 0
+            tips its top towards −y, the right): a trunk leaning over its stance leg.
     """
 
     stance: tuple[str, ...]
     cm_acc: np.ndarray
     cm_height: float
     swing_acc: dict[str, np.ndarray] = field(default_factory=dict)
+    base_roll: float = 0.0
 
 
 class WbcProblem(NamedTuple):
@@ -235,6 +238,19 @@ def rotation_error(quat: npt.ArrayLike) -> np.ndarray:
         The rotation vector.
     """
     return np.array(_rotation_vector(np.asarray(quat, dtype=float).tolist()))
+
+
+def _rolled_error(quat: list[float], roll: float) -> tuple[float, float, float]:
+    """The rotation vector of ``quat`` from a target rolled by ``roll`` about world x [rad].
+
+    ``q_e = q_t* ⊗ q`` with ``q_t = (cos φ/2, sin φ/2, 0, 0)``; its rotation vector is in
+    the target's frame, turned into the world's by ``R_x(φ)``.
+    """
+    c, s = math.cos(roll / 2.0), math.sin(roll / 2.0)
+    w, x, y, z = quat
+    ex, ey, ez = _rotation_vector([c * w + s * x, c * x - s * w, c * y + s * z, c * z - s * y])
+    cr, sr = math.cos(roll), math.sin(roll)
+    return ex, cr * ey - sr * ez, sr * ey + cr * ez
 
 
 def _rotation_vector(quat: list[float]) -> tuple[float, float, float]:
@@ -443,7 +459,10 @@ class WholeBodyController:
         else:
             np.multiply(qvel, self._kd_w, out=qq)
         kp = w.pelvis * g.pelvis[0]
-        ex, ey, ez = _rotation_vector(data.xquat[root].tolist())
+        if command.base_roll == 0.0:
+            ex, ey, ez = _rotation_vector(data.xquat[root].tolist())
+        else:
+            ex, ey, ez = _rolled_error(data.xquat[root].tolist(), command.base_roll)
         qq[3] += kp * ex
         qq[4] += kp * ey
         qq[5] += kp * ez
