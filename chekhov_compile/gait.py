@@ -290,13 +290,16 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
 
     - ``foot_length``, ``foot_width``: the left sole's extent (``Robot.sole_size``);
     - ``step_width``: the hip width (the feet under the hips);
-    - ``step_length``, ``swing_height``, ``foot_x_reach``: the defaults (0.2, 0.05,
-      0.06 m, tuned on the home biped) scaled by the leg length ℓ / 0.86 m;
+    - ``step_length``, ``foot_x_reach``: the defaults (0.2, 0.06 m, tuned on the home
+      biped) scaled by the leg length ℓ / 0.86 m;
     - ``cm_height``: ``Robot.walking_cm_height(step_length)``, the stance CM height, or
       lower where the stance leaves the legs too straight for the step (the Booster T1).
 
     For the home biped these are the defaults. Every other parameter keeps its default
-    (the timing, the margins [m], the tolerances: not scaled, see docs/robots.md).
+    (the timing, the margins [m], the tolerances: not scaled, see docs/robots.md). The
+    swing height too: scaled (3.2 cm on the T1), the dispatcher's target for the apex
+    lands at the end of its window and the walk aborts in its first swing (measured:
+    docs/robots.md); the T1 walks with the default 5 cm.
 
     Raises:
         ValueError: the robot's legs cannot reach its scaled step at any height.
@@ -310,7 +313,6 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
         "foot_width": round(width, 3),
         "step_width": round(robot.hip_width, 3),
         "step_length": step,
-        "swing_height": round(default.swing_height * scale, 3),
         "foot_x_reach": round(default.foot_x_reach * scale, 3),
         "cm_height": round(robot.walking_cm_height(step), 3),
     }

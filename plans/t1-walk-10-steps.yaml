@@ -81,15 +81,15 @@ activities:
     system: right_foot_z
     start: lift_off_1
     finish: apex_1
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_1
   - name: lower_1
     system: right_foot_z
     start: apex_1
     finish: touchdown_1
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 2: left foot swings from x = 0.0 to 0.26 m; right foot in stance.
   - name: single_2_cm_y
@@ -131,15 +131,15 @@ activities:
     system: left_foot_z
     start: lift_off_2
     finish: apex_2
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_2
   - name: lower_2
     system: left_foot_z
     start: apex_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 3: right foot swings from x = 0.13 to 0.39 m; left foot in stance.
   - name: single_3_cm_y
@@ -181,15 +181,15 @@ activities:
     system: right_foot_z
     start: lift_off_3
     finish: apex_3
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_3
   - name: lower_3
     system: right_foot_z
     start: apex_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 4: left foot swings from x = 0.26 to 0.52 m; right foot in stance.
   - name: single_4_cm_y
@@ -231,15 +231,15 @@ activities:
     system: left_foot_z
     start: lift_off_4
     finish: apex_4
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_4
   - name: lower_4
     system: left_foot_z
     start: apex_4
     finish: touchdown_4
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 5: right foot swings from x = 0.39 to 0.65 m; left foot in stance.
   - name: single_5_cm_y
@@ -281,15 +281,15 @@ activities:
     system: right_foot_z
     start: lift_off_5
     finish: apex_5
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_5
   - name: lower_5
     system: right_foot_z
     start: apex_5
     finish: touchdown_5
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 6: left foot swings from x = 0.52 to 0.78 m; right foot in stance.
   - name: single_6_cm_y
@@ -331,15 +331,15 @@ activities:
     system: left_foot_z
     start: lift_off_6
     finish: apex_6
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_6
   - name: lower_6
     system: left_foot_z
     start: apex_6
     finish: touchdown_6
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 7: right foot swings from x = 0.65 to 0.91 m; left foot in stance.
   - name: single_7_cm_y
@@ -381,15 +381,15 @@ activities:
     system: right_foot_z
     start: lift_off_7
     finish: apex_7
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_7
   - name: lower_7
     system: right_foot_z
     start: apex_7
     finish: touchdown_7
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 8: left foot swings from x = 0.78 to 1.04 m; right foot in stance.
   - name: single_8_cm_y
@@ -431,15 +431,15 @@ activities:
     system: left_foot_z
     start: lift_off_8
     finish: apex_8
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_8
   - name: lower_8
     system: left_foot_z
     start: apex_8
     finish: touchdown_8
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 9: right foot swings from x = 0.91 to 1.17 m; left foot in stance.
   - name: single_9_cm_y
@@ -481,15 +481,15 @@ activities:
     system: right_foot_z
     start: lift_off_9
     finish: apex_9
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_9
   - name: lower_9
     system: right_foot_z
     start: apex_9
     finish: touchdown_9
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
   # Step 10: left foot swings from x = 1.04 to 1.3 m; right foot in stance.
   - name: single_10_cm_y
@@ -531,15 +531,15 @@ activities:
     system: left_foot_z
     start: lift_off_10
     finish: apex_10
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.022, 0.042], ydot: [-0.1, 0.1]}
+    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
     next: lower_10
   - name: lower_10
     system: left_foot_z
     start: apex_10
     finish: touchdown_10
-    setpoint_limits: {y: [0.0, 0.042], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
 constraints:
   - {from: start, to: lift_off_1, min: 0.4, max: 1.0}  # initial double support

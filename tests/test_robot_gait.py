@@ -31,7 +31,6 @@ def test_the_home_biped_sized_is_the_default_walk(tmp_path: Path) -> None:
         "foot_width": 0.08,
         "step_width": 0.2,
         "step_length": 0.2,
-        "swing_height": 0.05,
         "foot_x_reach": 0.06,
         "cm_height": 0.735,
     }
@@ -43,7 +42,7 @@ def test_the_t1_walks_lower_than_it_stands_with_its_own_feet(menagerie_t1: Path)
     assert sizes["foot_length"] == 0.223 and sizes["foot_width"] == 0.1
     assert sizes["step_width"] == 0.212  # the hips' width
     assert sizes["step_length"] == pytest.approx(0.13)  # 0.2 m × 0.558 / 0.86
-    assert 0.03 <= sizes["swing_height"] <= 0.04
+    assert "swing_height" not in sizes  # the default 5 cm: docs/robots.md
     # Its stance leaves only 18 cm of straight-leg reach: the walk goes 1.7 cm lower.
     assert robot.max_step_length < 0.19
     assert sizes["cm_height"] == pytest.approx(0.566, abs=0.001)

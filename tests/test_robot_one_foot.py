@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import CompiledPlans
 
 from chekhov_run.plants.biped.config import BipedConfig
 from chekhov_run.plants.biped.loading import load_robot
@@ -62,3 +63,20 @@ def test_upright_the_t1_loses_its_stance_foot(menagerie_t1: Path) -> None:
     run = stand_on_one_foot(load_robot("booster_t1"), lift=0.035, hold=1.0, config=BipedConfig())
     assert run.qp_failures > 0 or run.fall_time is not None
     assert run.stance_motion > 0.005  # [m]
+
+
+@pytest.mark.slow
+def test_the_t1_walks_its_ten_steps(menagerie_t1: Path, compiled_plans: CompiledPlans) -> None:
+    # plans/t1-walk-10-steps.yaml (qsp-compile gait --robot booster_t1), the registry's
+    # T1: its walking height from the plan (0.566 m) and its trunk lean. Measured: every
+    # event fired at 10.37 s, one re-timing, no fall.
+    from chekhov_run.dispatch.config import PRESETS
+    from chekhov_run.dispatch.dispatcher import Dispatcher
+    from chekhov_run.plants.registry import PlantOptions, build
+
+    qcp = compiled_plans.load("t1-walk-10-steps")
+    built = build("biped", qcp, None, PlantOptions(robot="booster_t1"))
+    assert built.plant.cm_height == pytest.approx(0.566, abs=1e-3)  # type: ignore[attr-defined]
+    report = Dispatcher(qcp, built.plant, PRESETS["biped"], origin=built.origin).run()
+    assert report.succeeded, report
+    assert built.plant.fall_time is None  # type: ignore[attr-defined]
