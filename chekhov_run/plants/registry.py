@@ -17,6 +17,7 @@ means one thing. MuJoCo is imported only when a biped is built.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Literal
@@ -35,6 +36,7 @@ if TYPE_CHECKING:
     from chekhov_run.plants.biped.config import BipedConfig
     from chekhov_run.plants.biped.model_errors import ModelError
     from chekhov_run.plants.biped.plant import BipedPlant
+    from chekhov_run.plants.biped.robot import Robot
 
 __all__ = [
     "KICK_EVENT",
@@ -47,6 +49,8 @@ __all__ = [
     "build_ball_biped",
     "build_biped",
     "build_ideal",
+    "load_described",
+    "planned_cm_height",
     "entry",
     "initial_states",
     "kick_of",
@@ -72,6 +76,9 @@ class PlantOptions:
             (``ahead``).
         model_error: ``biped``, ``ball``: the simulated robot's model error, None for the
             nominal robot.
+        robot: ``biped``: the robot, a shipped description's name (``biped``,
+            ``booster_t1``) or a description file (``docs/robots.md``); None for the home
+            biped as it always was (``biped.xml``, its own index).
     """
 
     arrivals: Mapping[str, float] = field(default_factory=dict)
@@ -80,6 +87,7 @@ class PlantOptions:
     lateral_offset: float = 0.0  # [m]
     approach: Literal["side", "ahead"] = "side"
     model_error: ModelError | None = None
+    robot: str | None = None
 
     def given(self) -> tuple[str, ...]:
         """The names of the options that differ from their defaults."""
@@ -192,20 +200,70 @@ def build_ideal(
     return BuiltPlant(IdealPlant(initial_states(qcp, seed), contingent=world), {})
 
 
-def _biped_config(seed: int | None, model_error: ModelError | None = None) -> BipedConfig:
-    """The biped's settings of a run: with a seed, joint offsets of 2 mrad std (seeded)."""
+def _biped_config(
+    seed: int | None,
+    model_error: ModelError | None = None,
+    cm_height: float | None = None,
+    trunk_lean: float = 0.0,
+) -> BipedConfig:
+    """The biped's settings of a run: with a seed, joint offsets of 2 mrad std (seeded).
+
+    A described robot adds its walking height (:func:`planned_cm_height`) and its trunk
+    lean (``Robot.trunk_lean``); the home biped's are the defaults.
+    """
     from chekhov_run.plants.biped.config import BipedConfig
 
     return BipedConfig(
-        seed=seed or 0, init_noise=0.0 if seed is None else 0.002, model_error=model_error
+        seed=seed or 0,
+        init_noise=0.0 if seed is None else 0.002,
+        model_error=model_error,
+        cm_height=cm_height,
+        trunk_lean=trunk_lean,
     )
 
 
+def planned_cm_height(qcp: QualitativeControlPlan, robot: Robot) -> float | None:
+    """Return the CM height a described robot walks a plan at [m], None for its stance's.
+
+    A walking plan's CM channels are the LIPM, ``kp = −g / z`` (``chekhov_compile.gait``):
+    ``z = −g / kp`` of its first ``cm_`` activity with ``kp < 0``, when that is below the
+    robot's stance CM height (``qsp-compile gait --robot`` plans a robot whose straight
+    legs at stance cannot step lower). None when the plan has no such activity or plans
+    at or above the stance (a plan made for another robot: the robot stands as it is).
+    """
+    gains = [a.kp for a in qcp.activities.values() if a.system.startswith("cm_") and a.kp < 0]
+    if not gains:
+        return None
+    gravity = float(np.linalg.norm(robot.model.opt.gravity))
+    height = -gravity / gains[0]
+    return height if height < robot.cm_height else None
+
+
+@functools.lru_cache(maxsize=4)
+def load_described(robot: str) -> Robot:
+    """Return the described robot ``robot`` (a shipped name or a description file), loaded once.
+
+    A process loads each robot once (a campaign builds a plant per run); the plant copies
+    the model before a model error perturbs it.
+
+    Raises:
+        RobotDescriptionError: a name no shipped description has, or a bad description (at
+            its key and line).
+    """
+    from chekhov_run.plants.biped.loading import load_robot  # pydantic, MjSpec: only here
+
+    return load_robot(robot)
+
+
 def build_biped(
-    qcp: QualitativeControlPlan, seed: int | None, model_error: ModelError | None = None
+    qcp: QualitativeControlPlan,
+    seed: int | None,
+    model_error: ModelError | None = None,
+    robot: str | None = None,
 ) -> tuple[BipedPlant, dict[str, float]]:
     """Return the biped, standing, and the plant position of each system's plan origin [m].
 
+    ``robot``: a described robot (:func:`load_described`), None for the home biped.
     With a seed: joint offsets of 2 mrad standard deviation, seeded. CM channels are
     measured from the midpoint of the standing soles, foot channels from that foot's
     standing position (the walking plans' convention, ``docs/walking.md``:
@@ -224,7 +282,13 @@ def build_biped(
     # MuJoCo is imported only when the biped is asked for.
     from chekhov_run.plants.biped.plant import BipedPlant
 
-    plant = BipedPlant(_biped_config(seed, model_error))
+    described = None if robot is None else load_described(robot)
+    if described is None:
+        config = _biped_config(seed, model_error)
+    else:
+        height = planned_cm_height(qcp, described)
+        config = _biped_config(seed, model_error, height, described.trunk_lean)
+    plant = BipedPlant(config, robot=described)
     return plant, biped_origin(plant)
 
 
@@ -313,7 +377,7 @@ def _ideal(qcp: QualitativeControlPlan, seed: int | None, options: PlantOptions)
 
 
 def _biped(qcp: QualitativeControlPlan, seed: int | None, options: PlantOptions) -> BuiltPlant:
-    plant, origin = build_biped(qcp, seed, options.model_error)
+    plant, origin = build_biped(qcp, seed, options.model_error, options.robot)
     return BuiltPlant(plant, origin)
 
 
@@ -339,7 +403,7 @@ PLANTS: dict[str, PlantEntry] = {
     e.name: e
     for e in (
         PlantEntry("ideal", "exact SISO channels", "greedy", ("arrivals",), _ideal),
-        PlantEntry("biped", "the MuJoCo biped", "biped", ("model_error",), _biped),
+        PlantEntry("biped", "the MuJoCo biped", "biped", ("model_error", "robot"), _biped),
         PlantEntry(
             "ball",
             "the MuJoCo biped with a ball rolling to a kick plan's kick point",
