@@ -107,7 +107,7 @@ class BipedSpec:
         seed: the campaign seed.
         executors: which of :data:`BIPED_EXECUTORS`.
         model_errors: draw a model error per trial (else the nominal robot).
-        on_abort: ``stand`` or ``none``: what runs for 3 s after an abort.
+        on_abort: ``step``, ``stand`` or ``none``: what runs for 3 s after an abort.
     """
 
     NOT_HASHED: ClassVar[frozenset[str]] = frozenset({"runs"})
@@ -117,7 +117,7 @@ class BipedSpec:
     seed: int
     executors: tuple[str, ...] = BIPED_EXECUTORS
     model_errors: bool = True
-    on_abort: str = "stand"
+    on_abort: str = "step"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "impulses", tuple(float(j) for j in self.impulses))
@@ -145,7 +145,7 @@ def check_robot_options(seed: int, executors: Sequence[str], on_abort: str, camp
     Args:
         seed: the campaign seed, in [0, 2^63).
         executors: distinct names of :data:`BIPED_EXECUTORS`, at least one.
-        on_abort: ``stand`` or ``none``.
+        on_abort: ``step``, ``stand`` or ``none``.
         campaign: ``biped`` or ``kick``, for the messages.
 
     Raises:
@@ -160,8 +160,8 @@ def check_robot_options(seed: int, executors: Sequence[str], on_abort: str, camp
         )
     if not executors or len(set(executors)) != len(executors):
         raise ValueError(f"executors must be distinct and not none; got {executors}")
-    if on_abort not in ("stand", "none"):
-        raise ValueError(f"on_abort must be stand or none; got {on_abort!r}")
+    if on_abort not in ("step", "stand", "none"):
+        raise ValueError(f"on_abort must be step, stand or none; got {on_abort!r}")
 
 
 @dataclass(frozen=True)
@@ -364,7 +364,7 @@ def run_biped_trial(
     trial: BipedTrial,
     impulses: Sequence[float],
     executors: Sequence[str],
-    on_abort: str = "stand",
+    on_abort: str = "step",
     traces: TraceKeeping | None = None,
 ) -> list[BipedRunResult]:
     """Run one trial in every bin with every executor on every artifact.
@@ -375,7 +375,7 @@ def run_biped_trial(
         trial: the draw.
         impulses: the bins [N·s].
         executors: which of :data:`BIPED_EXECUTORS`.
-        on_abort: ``stand`` or ``none`` (:func:`~chekhov_run.wiring.finish_run`).
+        on_abort: ``step``, ``stand`` or ``none`` (:func:`~chekhov_run.wiring.finish_run`).
         traces: which runs' traces to keep, and where (:mod:`.traces`; None: none).
 
     Returns:
@@ -460,7 +460,7 @@ def run_biped_batch(
     batch: Sequence[BipedTrial],
     impulses: Sequence[float],
     executors: Sequence[str],
-    on_abort: str = "stand",
+    on_abort: str = "step",
     traces: TraceKeeping | None = None,
 ) -> list[BipedRunResult]:
     """Run a batch of trials one after another (:func:`run_biped_trial` each)."""

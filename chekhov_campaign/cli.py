@@ -57,6 +57,7 @@ class JumpKind(StrEnum):
 class OnAbort(StrEnum):
     """What runs for 3 s after an abort on the biped."""
 
+    step = "step"
     stand = "stand"
     none = "none"
 
@@ -215,7 +216,7 @@ def spec_of(line: CommandLine) -> Spec:
         robot: dict[str, Any] = {
             "executors": _names(line.executors, BIPED_EXECUTORS),
             "model_errors": True if line.model_errors is None else line.model_errors,
-            "on_abort": (line.on_abort or OnAbort.stand).value,
+            "on_abort": (line.on_abort or OnAbort.step).value,
         }
         if line.mode is Mode.biped:
             text = "0,2,4,6,8" if line.impulses is None else line.impulses
@@ -395,8 +396,9 @@ def campaign_command(
     on_abort: Annotated[
         OnAbort | None,
         typer.Option(
-            help="Biped: what runs for 3 s after an abort: stand (the capture-point "
-            "recovery) or none (the setpoints held). Default stand.",
+            help="Biped: what runs for 3 s after an abort: step (the capture-point "
+            "recovery with up to two capture steps), stand (the same without steps) or "
+            "none (the setpoints held). Default step.",
             show_default=False,
         ),
     ] = None,

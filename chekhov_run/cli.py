@@ -68,6 +68,7 @@ class FireRule(StrEnum):
 class OnAbortRule(StrEnum):
     """What takes over after an abort (``chekhov_run.plants.biped.recovery``)."""
 
+    step = "step"
     stand = "stand"
     none = "none"
 
@@ -175,11 +176,13 @@ def run_command(
     on_abort: Annotated[
         OnAbortRule,
         typer.Option(
-            help="After an abort the run goes on for 3 s: stand (set the swing foot down, "
-            "bring the CM to rest over the support: a capture-point law) or none (the "
-            "last setpoints held). The report says whether it fell, when, and the lead."
+            help="After an abort the run goes on for 3 s: step (stand, after one or two "
+            "capture steps when the capture point cannot be held over the support), stand "
+            "(set the swing foot down, bring the CM to rest over the support: a "
+            "capture-point law) or none (the last setpoints held). The report says "
+            "whether it fell, when, the lead and the steps."
         ),
-    ] = OnAbortRule.stand,
+    ] = OnAbortRule.step,
     ball_arrival: Annotated[
         float | None,
         typer.Option(

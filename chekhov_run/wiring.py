@@ -148,7 +148,7 @@ def schedule_biped_pushes(plant: Plant, jumps: Sequence[StateJump]) -> None:
 
 
 def finish_run(
-    report: RunReport, plant: Plant, on_abort: OnAbort = "stand", duration: float | None = None
+    report: RunReport, plant: Plant, on_abort: OnAbort = "step", duration: float | None = None
 ) -> RunReport:
     """Run the recovery after an abort and fill the report's fall fields.
 
@@ -160,7 +160,7 @@ def finish_run(
     Args:
         report: the dispatcher's report.
         plant: the plant it drove, as it left it.
-        on_abort: ``stand`` or ``none``.
+        on_abort: ``step``, ``stand`` or ``none``.
         duration: how long the run goes on after an abort [s]; None for 3 s.
 
     Returns:

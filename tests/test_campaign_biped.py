@@ -110,7 +110,9 @@ def test_campaign_hashes_cover_every_option(compiled_plans: CompiledPlans) -> No
         "on_abort": "stand",
     }
     legacy = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()
-    assert campaign_hash(BipedCampaign((qcp,), BipedSpec((0, 4), 2, 7))) == legacy
+    # (stand was the default then; step is now)
+    old = BipedSpec((0, 4), 2, 7, on_abort="stand")
+    assert campaign_hash(BipedCampaign((qcp,), old)) == legacy
 
 
 # --- outcomes and the summary -----------------------------------------------------------

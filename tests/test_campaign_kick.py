@@ -146,7 +146,7 @@ def test_the_hash_ignores_the_counts_and_the_bins_but_not_the_seed() -> None:
             KickSpec(1, 0, 1, executors=("greedy",)),
             r"unknown kick executors \['greedy'\]; available: retiming, no_retiming, fixed",
         ),
-        (KickSpec(1, 0, 1, on_abort="sit"), "on_abort must be stand or none; got 'sit'"),
+        (KickSpec(1, 0, 1, on_abort="sit"), "on_abort must be step, stand or none; got 'sit'"),
         (KickSpec(1, 0, 1, outside_margin=0.0), r"outside_margin must be > 0 \[s\]; got 0.0"),
     ],
 )

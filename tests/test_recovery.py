@@ -74,7 +74,7 @@ def test_stand_on_the_ideal_plant_holds_the_setpoints() -> None:
 def test_an_unknown_policy_is_refused() -> None:
     with pytest.raises(DispatchError) as info:
         recover(IdealPlant({"cm_y": (0.0, 0.0)}), 1.0, "sit")  # type: ignore[arg-type]
-    assert str(info.value) == "unknown --on-abort 'sit'; available: stand, none"
+    assert str(info.value) == "unknown --on-abort 'sit'; available: step, stand, none"
 
 
 def ideal_run(qcp: QualitativeControlPlan, jump: float) -> tuple[RunReport, IdealPlant]:
@@ -126,7 +126,7 @@ def test_an_aborted_ideal_run_goes_on_3_s_and_stands(
     )
 
 
-@pytest.mark.parametrize("policy", ["stand", "none"])
+@pytest.mark.parametrize("policy", ["step", "stand", "none"])
 def test_on_abort_runs_the_chosen_policy_for_3_s_after_the_abort(
     policy: str, constant_plans: CompiledPlans, tmp_path: Path
 ) -> None:
@@ -151,7 +151,7 @@ def test_a_bad_on_abort_exits_2_naming_the_choices(sway_artifact_path: Path) -> 
     result = runner.invoke(app, ["run", str(sway_artifact_path), "--on-abort", "sit"])
     assert result.exit_code == 2, result.output
     text = " ".join(result.output.split())
-    assert "'sit' is not one of 'stand', 'none'" in text, result.output
+    assert "'sit' is not one of 'step', 'stand', 'none'" in text, result.output
 
 
 def test_the_report_of_a_run_has_the_fall_fields(sway_artifact_path: Path, tmp_path: Path) -> None:

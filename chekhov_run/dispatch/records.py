@@ -15,6 +15,7 @@ from chekhov_run.plants.base import ObservedEvent
 __all__ = [
     "AbortReport",
     "ActivityRecord",
+    "CaptureStepReport",
     "EventRecord",
     "PredictionRecord",
     "RecoveryReport",
@@ -165,12 +166,40 @@ class AbortReport:
 
 
 @dataclass(frozen=True)
+class CaptureStepReport:
+    """One capture step the recovery took (``--on-abort step``), world frame.
+
+    Attributes:
+        foot: the swing foot, ``left`` or ``right``.
+        lift_off: when its swing began (single support commanded) [s].
+        touchdown: when its landing confirmed double support [s], None if it did not.
+        duration: the swing's planned time [s].
+        capture_point: ξ = c + ċ/ω when the step was decided, (x, y) [m].
+        predicted: ξ predicted at the landing, (x, y) [m] (its last re-plan).
+        target: where the sole was sent, (x, y) [m] (its last re-plan).
+        landed: where the sole's centre was at the touchdown, (x, y) [m], None if it did
+            not land.
+    """
+
+    foot: str
+    lift_off: float
+    touchdown: float | None
+    duration: float
+    capture_point: tuple[float, float]
+    predicted: tuple[float, float]
+    target: tuple[float, float]
+    landed: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
 class RecoveryReport:
     """What happened after an abort, once the dispatcher had stopped.
 
     Attributes:
-        policy: ``stand`` (put the swing foot down, bring the CM to rest over the
-            support) or ``none`` (the setpoints the dispatcher left are held).
+        policy: ``step`` (``stand``, with up to two capture steps first when the capture
+            point cannot be held over the support), ``stand`` (put the swing foot down,
+            bring the CM to rest over the support) or ``none`` (the setpoints the
+            dispatcher left are held).
         start: when the recovery took over [s].
         duration: how long it ran [s]: the full duration, or until the robot fell.
         fell: the robot fell meanwhile (or had fallen before it started).
@@ -178,6 +207,7 @@ class RecoveryReport:
         support: the support mode in force at the end (``""`` on a plant without feet).
         cm_speed: the horizontal CM speed at the end [m/s] (NaN without CM channels).
         observed: what the plant reported meanwhile.
+        steps: the capture steps taken (``step``), in order; none for the others.
     """
 
     policy: str
@@ -188,6 +218,7 @@ class RecoveryReport:
     support: str
     cm_speed: float
     observed: tuple[ObservedEvent, ...] = ()
+    steps: tuple[CaptureStepReport, ...] = ()
 
     @property
     def recovered(self) -> bool:

@@ -408,6 +408,14 @@ class BipedPlant:
         self.perception.current()
         return self._polygon_of(self.footing.stance(), margin)
 
+    def sole_corners(self, foot: str) -> np.ndarray:
+        """Measured sole corners of ``foot`` (``left``/``right``) in the world [m], (k, 2).
+
+        What a capture step (:mod:`chekhov_run.plants.biped.capture_step`) plans with.
+        """
+        self.perception.current()
+        return self.perception.view.site_xpos[list(self.index.corner_sites[foot]), :2].copy()
+
     def _polygon_of(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
         sites = [s for f in stance for s in self.index.corner_sites[f]]
         return shrink_polygon(convex_hull(self.perception.view.site_xpos[sites, :2]), margin)

@@ -1,12 +1,16 @@
 """The higher authority after an abort: keep the robot upright once the dispatcher stopped.
 
-``stand`` commands double support, sets the swing foot down where it is (its x/y held,
-its height aimed at the floor) and brings the CM to rest over the support with the
-capture-point law ``p = clip(ξ + k (ξ − s), support)``, ``ξ = c + ċ/ω``, written as the
-channels' PD (see :func:`capture_point_gains`): the plant's own ZMP projection onto the
-support polygon *is* the clip. ``none`` holds whatever setpoints the dispatcher left. Both
-go on for a fixed time (3 s) or until the robot falls; ``docs/biped.md`` says why this
-law and what it can catch.
+``step`` (the default) is ``stand`` with up to two capture steps first, when the capture
+point cannot be held over the support
+(:class:`~chekhov_run.plants.biped.capture_step.CaptureStepper`: where the swing foot
+lands by the capture point, when by the swing's reach). ``stand`` commands double
+support, sets the swing foot down where it is (its x/y held, its height aimed at the
+floor) and brings the CM to rest over the support with the capture-point law
+``p = clip(ξ + k (ξ − s), support)``, ``ξ = c + ċ/ω``, written as the channels' PD (see
+:func:`capture_point_gains`): the plant's own ZMP projection onto the support polygon
+*is* the clip. ``none`` holds whatever setpoints the dispatcher left. All go on for a
+fixed time (3 s) or until the robot falls; ``docs/biped.md`` says why this law, what it
+can catch and what a capture step adds.
 
 Only the :class:`~chekhov_run.plants.base.Plant` channels are used, plus, on a plant with
 feet (:class:`~chekhov_run.plants.base.Legged`, the biped), its support mode, LIPM gain and
@@ -22,6 +26,7 @@ from typing import Literal
 from chekhov_run.dispatch.records import RecoveryReport
 from chekhov_run.exceptions import DispatchError
 from chekhov_run.plants.base import Gains, Legged, ObservedEvent, Plant
+from chekhov_run.plants.biped.capture_step import CaptureStepper, StepLimits, Stepping
 from chekhov_run.plants.biped.support import LANDING_DEPTH
 
 __all__ = [
@@ -34,13 +39,17 @@ __all__ = [
     "recover",
 ]
 
-#: What takes over after an abort: the recovery, or nothing (the setpoints are held).
-OnAbort = Literal["stand", "none"]
-ON_ABORT: tuple[OnAbort, ...] = ("stand", "none")
+#: What takes over after an abort: the recovery (stepping or not), or nothing (the
+#: setpoints are held).
+OnAbort = Literal["step", "stand", "none"]
+ON_ABORT: tuple[OnAbort, ...] = ("step", "stand", "none")
 
 RECOVERY_DURATION = 3.0  # [s] the run goes on after an abort
 CAPTURE_GAIN = 1.0  # k of p = ξ + k (ξ − s): ξ converges to s at the rate k·ω [1/s]
 FOOT_GAINS = Gains(400.0, 40.0)  # the swing foot's descent (the plant's default)
+#: A capture step's swing sole: ω_n = 30 1/s, ζ = 1, stiffer than the walk's (20 1/s) so
+#: that it follows a 0.15–0.3 s swing (with 400/40 it lagged ~0.1 s behind its path).
+STEP_FOOT_GAINS = Gains(900.0, 60.0)
 #: [N] the least normal force per sole corner while standing (the walk's is 5 N). With
 #: 5 N on every corner of the trailing foot, the CoP stays ~1.4 cm inside the outer edge of
 #: the other one. A capture point a few mm beyond that, after a lateral abort, then fell: 3
@@ -81,10 +90,11 @@ def capture_point_gains(omega: float, k: float = CAPTURE_GAIN) -> Gains:
 def recover(
     plant: Plant,
     duration: float = RECOVERY_DURATION,
-    policy: OnAbort = "stand",
+    policy: OnAbort = "step",
     *,
     step: float = 0.001,
     landing_depth: float = LANDING_DEPTH,
+    limits: StepLimits | None = None,
 ) -> RecoveryReport:
     """Run ``plant`` for ``duration`` [s] after an abort under ``policy``; stop at a fall.
 
@@ -93,15 +103,20 @@ def recover(
     descent presses it onto the floor and the touchdown is confirmed); the least corner
     force drops to ``STAND_CORNER_FORCE``, so the CoP reaches the support's edges; the CM channels
     follow :func:`capture_point_gains` towards the stance sole's centre, and towards the
-    midpoint of both soles once double support is in force. ``none``, or a plant without
-    feet: the setpoints in force are held.
+    midpoint of both soles once double support is in force. ``step``: the same, and
+    meanwhile a :class:`~chekhov_run.plants.biped.capture_step.CaptureStepper` watches
+    the capture point: when it cannot be held over the support, up to two capture steps
+    (the swing foot is not set down where it is then); on a legged plant that does not
+    give its soles' corners (not :class:`Stepping`) it is ``stand``. ``none``, or a plant
+    without feet: the setpoints in force are held.
 
     Args:
         plant: the plant, as the dispatcher left it.
         duration: how long to run [s].
-        policy: ``stand`` or ``none``.
+        policy: ``step``, ``stand`` or ``none``.
         step: how often the recovery updates its setpoints [s] (the control period).
         landing_depth: how far below the stance sole the swing sole aims [m].
+        limits: the capture steps' bounds (``step``; default :class:`StepLimits`).
 
     Returns:
         What happened.
@@ -117,12 +132,17 @@ def recover(
         )
     start = plant.time
     observed: list[ObservedEvent] = []
-    stand = policy == "stand" and isinstance(plant, Legged)
+    stand = policy in ("step", "stand") and isinstance(plant, Legged)
+    stepper = None
     if stand and not plant.fallen:
         assert isinstance(plant, Legged)
-        _land_swing_foot(plant, landing_depth)
-        plant.set_least_corner_force(STAND_CORNER_FORCE)
         omega = math.sqrt(-plant.lipm_kp())
+        if policy == "step" and isinstance(plant, Stepping):
+            limits = limits or StepLimits()
+            stepper = CaptureStepper(plant, omega, limits, STEP_FOOT_GAINS, landing_depth)
+        if stepper is None or not stepper.begin():
+            _land_swing_foot(plant, landing_depth)
+        plant.set_least_corner_force(STAND_CORNER_FORCE)
         gains = capture_point_gains(omega)
         for ch in ("cm_x", "cm_y"):
             plant.set_gains(ch, gains.kp, gains.kd)
@@ -132,6 +152,8 @@ def recover(
             break
         if stand:
             assert isinstance(plant, Legged)
+            if stepper is not None:
+                stepper.tick()
             _aim_cm(plant)
         observed.extend(plant.advance(step))
     when = fall_time(plant)
@@ -146,6 +168,7 @@ def recover(
         support=plant.support if isinstance(plant, Legged) else "",
         cm_speed=speed,
         observed=tuple(observed),
+        steps=() if stepper is None else stepper.report(),
     )
 
 

@@ -1,0 +1,495 @@
+"""Capture steps: where and when a swing foot lands so that the capture point can be held.
+
+The LIPM ``c̈ = ω² (c − p)`` has the capture point ``ξ = c + ċ/ω`` [m], which moves as
+``ξ' = ω (ξ − p)``: with the CoP ``p`` held still on a stance foot,
+
+    ξ(t) = p + (ξ₀ − p) e^{ω t}.
+
+The robot can stop over a support polygon ``S`` exactly when ξ lies in ``S`` (the CoP can
+then be put beyond ξ and pull it back); outside, it diverges. A **capture step** puts a
+swing sole where ξ will be when it lands, so that the new double support contains it:
+
+    T       = min {T : T_min + |x_land(T) − x_swing| / v_swing ≤ T}   (the swing's reach)
+    ξ_T     = p + (ξ₀ − p) e^{ω T},   p = proj(ξ₀, stance sole)   (the best brake meanwhile)
+    x_land  = clip(ξ_T + b · u, reach)                       (the step-placement law)
+
+``u`` is the unit vector from the stance sole's centre to ξ_T, ``b`` [m] the offset that
+puts ξ_T inside the landing sole, on its stance side; ``clip`` keeps the step within the
+leg's reach (``|Δx| ≤ reach_forward`` from the stance sole's centre, the lateral spacing
+between ``width_min``, feet not crossing, and ``width_max``). ``T`` and ``x_land``
+depend on each other; :func:`plan_step` takes the earliest ``T`` the sole can make (the
+sooner it lands, the less ξ diverges).
+
+The feet's yaw is taken as zero (the straight walks): "lateral" is world ``y``.
+Everything here is pure geometry; :mod:`chekhov_run.plants.biped.recovery` runs it on the
+plant. ``docs/biped.md`` ("Capture steps") gives the bound this implies.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, Protocol, runtime_checkable
+
+import numpy as np
+import numpy.typing as npt
+
+from chekhov_run.core.geometry import convex_hull, halfplanes, margin
+from chekhov_run.dispatch.records import CaptureStepReport
+from chekhov_run.plants.base import Gains, Legged, Plant
+from chekhov_run.plants.biped.support import project_to_polygon, shrink_polygon
+
+__all__ = [
+    "CaptureStepper",
+    "StepLimits",
+    "StepPlan",
+    "Stepping",
+    "capture_margin",
+    "capture_point",
+    "landing_point",
+    "min_jerk",
+    "plan_step",
+    "predict_capture_point",
+    "swing_duration",
+]
+
+#: [s] how long the ``stand`` landing of a swing foot where it is takes (measured: ~70 ms
+#: after the abort), for the decision to step at an abort in single support.
+LAND_TIME = 0.1
+#: The swing's apex at this fraction of its time; the landing re-planned until ``REPLAN``.
+APEX_AT = 0.4
+REPLAN = 0.7
+#: Double support is commanded at this fraction of the swing (the plant's landing
+#: damps the sole from its first contact on), and the descent aims ``SINK`` [m] deeper
+#: than the landing depth, so the sole meets the floor still moving down rather than
+#: creeping onto it (measured: 0.16 s late when it aimed at the floor at rest).
+LAND_AT = 0.75
+SINK = 0.02
+#: [s] the grid of the swing time's search (:func:`plan_step`).
+SEARCH_STEP = 0.01
+#: [m] a step is taken only when its ξ_T lands no further than this outside the support
+#: shrunk by the hold margin (the hold margin's ~1 cm for model errors): a step that does
+#: not catch ξ only spends the time standing has.
+STEP_TOLERANCE = 0.01
+#: [m] two feet's steps whose ξ_T margins differ by less are as good: the quicker is taken.
+TIE = 0.005
+#: Control steps between two checks for a step while ξ is outside the hold region.
+CHECK_EVERY = 10
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """What bounds a capture step: leg reach, swing timing, margins.
+
+    Attributes:
+        reach_forward: ``|x_land − x_stance|`` at most [m] (leg 0.8 m, hip 0.81 m high:
+            ~0.28 m from under the hip; the CM moves towards the step meanwhile).
+        width_min: lateral spacing of the sole centres at least [m]: the soles are 0.08 m
+            wide (corners ±4 cm), so 0.14 keeps 6 cm between them (no crossing).
+        width_max: lateral spacing at most [m] (hips 0.2 m apart, hip roll ±0.6–0.8 rad).
+        offset: ``b``, how far beyond ξ_T the landing sole's centre goes [m].
+        swing_min: the shortest swing, lift and landing [s].
+        swing_speed: the sole's mean horizontal speed over a swing beyond that [m/s].
+        swing_max: the longest swing planned [s].
+        lift: apex of the swing sole above the floor [m].
+        hold_margin: ξ may be held over a support polygon shrunk by this much [m]; beyond,
+            the recovery steps. The plant's ZMP margin (1.5 cm) plus ~1 cm for the model
+            errors' CM offset and sensing.
+        stance_margin: the CoP stays this far inside a stance sole [m] (the plant's
+            single-support ZMP margin), for the prediction of ξ.
+    """
+
+    reach_forward: float = 0.30
+    width_min: float = 0.14
+    width_max: float = 0.38
+    offset: float = 0.02
+    swing_min: float = 0.15
+    swing_speed: float = 2.0
+    swing_max: float = 0.8
+    lift: float = 0.04
+    hold_margin: float = 0.025
+    stance_margin: float = 0.01
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """A planned capture step.
+
+    Attributes:
+        landing: where the swing sole's centre lands, (x, y) [m].
+        duration: the swing's time ``T`` [s].
+        capture_point: ξ_T, where the capture point is predicted at the landing [m].
+        margin: ξ_T's distance inside the new support shrunk by the hold margin [m]
+            (< 0: outside: the step alone does not catch it).
+    """
+
+    landing: np.ndarray
+    duration: float
+    capture_point: np.ndarray
+    margin: float
+
+
+def predict_capture_point(
+    xi: npt.ArrayLike, cop: npt.ArrayLike, omega: float, t: float
+) -> np.ndarray:
+    """Return ``ξ(t) = p + (ξ₀ − p) e^{ω t}`` [m]: ξ after ``t`` [s] at the CoP ``p``."""
+    p = np.asarray(cop, dtype=float)
+    return p + (np.asarray(xi, dtype=float) - p) * math.exp(omega * t)
+
+
+def landing_point(
+    xi: npt.ArrayLike, stance_sole: npt.ArrayLike, side: int, limits: StepLimits
+) -> np.ndarray:
+    """The step-placement law: where the swing sole lands for a capture point ``ξ`` [m].
+
+    ``x_land = clip(ξ + b u, reach)``, ``u = (ξ − s) / |ξ − s|`` from the stance sole's
+    centre ``s``: forward ``|Δx| ≤ reach_forward``, lateral ``side · Δy`` in
+    ``[width_min, width_max]``.
+
+    Args:
+        xi: the capture point at the landing, (x, y) [m].
+        stance_sole: the stance sole's centre, (x, y) [m].
+        side: +1 when the swing foot is the left one (it lands at larger y), −1 the right.
+        limits: reach and offset.
+
+    Returns:
+        The landing point of the swing sole's centre, (x, y) [m].
+    """
+    s = np.asarray(stance_sole, dtype=float)
+    d = np.asarray(xi, dtype=float) - s
+    norm = float(np.hypot(*d))
+    target = d + (limits.offset * d / norm if norm > 1e-9 else 0.0)
+    dx = min(max(float(target[0]), -limits.reach_forward), limits.reach_forward)
+    dy = side * min(max(side * float(target[1]), limits.width_min), limits.width_max)
+    return s + np.array([dx, dy])
+
+
+def swing_duration(distance: float, limits: StepLimits) -> float:
+    """The swing's time for a horizontal ``distance`` [m]: ``T_min + d / v_swing`` [s]."""
+    return limits.swing_min + distance / limits.swing_speed
+
+
+def capture_margin(
+    xi: npt.ArrayLike, stance_corners: npt.ArrayLike, swing_corners: npt.ArrayLike, hold: float
+) -> float:
+    """ξ's distance inside both soles' support shrunk by ``hold`` [m] (< 0 outside)."""
+    hull = convex_hull(np.vstack([stance_corners, swing_corners]))
+    normals, offsets = halfplanes(shrink_polygon(hull, hold))
+    return margin(normals, offsets, xi)
+
+
+def plan_step(
+    xi: npt.ArrayLike,
+    stance_corners: npt.ArrayLike,
+    swing_corners: npt.ArrayLike,
+    side: int,
+    omega: float,
+    limits: StepLimits,
+    *,
+    elapsed: float = 0.0,
+    duration: float | None = None,
+) -> StepPlan:
+    """Plan a capture step from the capture point and both soles' corners.
+
+    The CoP meanwhile is ``p = proj(ξ, stance sole shrunk by stance_margin)``. The swing's
+    time ``T`` is the earliest (in ``SEARCH_STEP`` [s] from ``swing_min`` to ``swing_max``)
+    at which the sole reaches the landing :func:`landing_point` of ξ_T in time,
+    ``swing_duration(|x_land − x_swing|) ≤ T``: the sooner it lands, the less ξ diverges.
+    Re-planned on a running swing (``elapsed`` [s] of a fixed ``duration``), the remaining
+    time is used.
+
+    Args:
+        xi: the capture point now, (x, y) [m].
+        stance_corners: the stance sole's corners, (k, 2) [m].
+        swing_corners: the swing sole's corners where it is, (k, 2) [m] (their mean is
+            the sole's centre).
+        side: +1 for a left swing foot, −1 for a right one.
+        omega: ``√(g / z_c)`` [1/s].
+        limits: the step's bounds.
+        elapsed: time since the swing began [s] (0: not begun).
+        duration: the swing's time once fixed [s] (None: from the reach).
+
+    Returns:
+        The plan.
+    """
+    stance = np.asarray(stance_corners, dtype=float)
+    swing = np.asarray(swing_corners, dtype=float)
+    cop = project_to_polygon(xi, shrink_polygon(convex_hull(stance), limits.stance_margin))
+    stance_sole = stance.mean(axis=0)
+    swing_sole = swing.mean(axis=0)
+
+    def aim(total: float) -> tuple[np.ndarray, np.ndarray]:
+        xi_t = predict_capture_point(xi, cop, omega, max(total - elapsed, 0.0))
+        return xi_t, landing_point(xi_t, stance_sole, side, limits)
+
+    if duration is None:
+        # The earliest landing the sole can reach in time: T_min + d(T)/v ≤ T.
+        total = limits.swing_min
+        while total < limits.swing_max:
+            xi_t, landing = aim(total)
+            if swing_duration(float(np.hypot(*(landing - swing_sole))), limits) <= total:
+                break
+            total += SEARCH_STEP
+    else:
+        total = duration
+    xi_t, landing = aim(total)
+    landed = swing + (landing - swing_sole)
+    room = capture_margin(xi_t, stance, landed, limits.hold_margin)
+    return StepPlan(landing, total, xi_t, room)
+
+
+def min_jerk(s: float) -> tuple[float, float]:
+    """The minimum-jerk profile ``(10s³ − 15s⁴ + 6s⁵, its derivative)`` at ``s`` in [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2
+
+
+@runtime_checkable
+class Stepping(Legged, Protocol):
+    """A legged plant a capture step can be planned on: its soles' corners and support."""
+
+    def sole_corners(self, foot: str) -> np.ndarray:
+        """Measured sole corners of ``foot`` in the world [m], (k, 2)."""
+        ...
+
+    def support_polygon(self, margin: float = 0.0) -> np.ndarray:
+        """The base of support of the stance feet shrunk by ``margin`` [m], (k, 2), CCW."""
+        ...
+
+
+def capture_point(plant: Plant, omega: float) -> np.ndarray:
+    """Return the measured ``ξ = c + ċ/ω`` [m], (x, y)."""
+    x, y = plant.state("cm_x"), plant.state("cm_y")
+    return np.array([x.y + x.yd / omega, y.y + y.yd / omega])
+
+
+def _other(foot: str) -> Literal["left", "right"]:
+    return "right" if foot == "left" else "left"
+
+
+@dataclass
+class _Swing:
+    """A capture step under way (the stepper's own state)."""
+
+    foot: str
+    start_time: float  # [s]
+    duration: float  # [s]
+    start: np.ndarray  # the sole's (x, y) at the start [m]
+    height: float  # the sole above the floor at the start [m]
+    floor: float  # the stance sole's height [m]
+    decided: np.ndarray  # ξ when the step was decided [m]
+    target: np.ndarray  # [m]
+    predicted: np.ndarray  # [m]
+    landing: bool = False  # double support commanded
+
+
+class CaptureStepper:
+    """Take up to ``max_steps`` capture steps on a plant after an abort, then leave it standing.
+
+    Called once per control step before the plant advances (:meth:`tick`); it commands the
+    support mode and the swing foot's channels; the CM channels stay the recovery's
+    (the capture-point law over the stance feet, :mod:`~chekhov_run.plants.biped.recovery`).
+
+    - At the abort in single support (:meth:`begin`): if ξ predicted ``LAND_TIME`` after
+      the abort (the CoP braking on the stance sole meanwhile) lies in the double support
+      with the swing sole set down where it is (shrunk by ``hold_margin``), nothing is
+      taken over (``stand`` lands it). Otherwise the airborne foot makes a capture step.
+    - In double support, every tick: if ξ leaves the support shrunk by ``hold_margin``,
+      the foot whose step keeps ξ_T deepest inside the new support (ties: the quicker)
+      lifts and steps (:func:`plan_step`).
+    - A swing: the sole follows a minimum-jerk path from where it was to the landing
+      (re-planned each tick from the measured ξ until ``REPLAN`` of the swing), rising to
+      ``lift`` at ``APEX_AT`` and descending to ``landing_depth`` below the floor; at the
+      swing's end double support is commanded and the plant's landing confirms it.
+
+    Args:
+        plant: the plant the dispatcher left.
+        omega: ``√(g / z_c)`` [1/s].
+        limits: the step's bounds.
+        foot_gains: PD gains of the swing sole's channels.
+        landing_depth: how far below the stance sole the landing aims [m].
+        max_steps: at most this many steps.
+
+    Attributes:
+        steps: the steps taken so far, as reported.
+    """
+
+    def __init__(
+        self,
+        plant: Stepping,
+        omega: float,
+        limits: StepLimits,
+        foot_gains: Gains,
+        landing_depth: float,
+        max_steps: int = 2,
+    ) -> None:
+        self.plant = plant
+        self.omega = omega
+        self.limits = limits
+        self.foot_gains = foot_gains
+        self.landing_depth = landing_depth
+        self.max_steps = max_steps
+        self.steps: list[CaptureStepReport] = []
+        self._swing: _Swing | None = None
+        self._ticks = 0  # control steps in double support, for CHECK_EVERY
+
+    def begin(self) -> bool:
+        """At the abort: step with the airborne foot if landing it where it is will not hold ξ.
+
+        Returns:
+            Whether a step began (else the caller sets the swing foot down where it is).
+        """
+        plant = self.plant
+        stance = plant.support
+        if stance == "double":
+            return False
+        swing = _other(stance)
+        xi = capture_point(plant, self.omega)
+        stance_corners = plant.sole_corners(stance)
+        sole = shrink_polygon(convex_hull(stance_corners), self.limits.stance_margin)
+        xi_land = predict_capture_point(xi, project_to_polygon(xi, sole), self.omega, LAND_TIME)
+        room = capture_margin(
+            xi_land, stance_corners, plant.sole_corners(swing), self.limits.hold_margin
+        )
+        if room >= 0.0:
+            return False  # setting it down where it is holds ξ: stand
+        plan = self._plan(swing, xi)
+        if plan.margin < max(room, -STEP_TOLERANCE):
+            return False  # the step would not catch ξ, or not better than standing
+        self._start(swing, xi, plan)
+        return True
+
+    def tick(self) -> None:
+        """One control step: watch ξ in double support, or drive the swing under way."""
+        if self._swing is not None:
+            self._drive(self._swing)
+            return
+        plant = self.plant
+        if plant.support != "double" or len(self.steps) >= self.max_steps:
+            return
+        self._ticks += 1
+        if self._ticks % CHECK_EVERY:
+            return
+        xi = capture_point(plant, self.omega)
+        hold = halfplanes(plant.support_polygon(self.limits.hold_margin))
+        if margin(*hold, xi) >= 0.0:
+            return
+        left, right = self._plan("left", xi), self._plan("right", xi)
+        if abs(left.margin - right.margin) > TIE:  # (inf − inf is NaN: no tie either)
+            foot, plan = ("left", left) if left.margin > right.margin else ("right", right)
+        else:  # as good: the quicker
+            foot, plan = ("left", left) if left.duration <= right.duration else ("right", right)
+        # Standing meanwhile: the CoP on the support's edge nearest ξ.
+        cop = project_to_polygon(xi, plant.support_polygon(self.limits.stance_margin))
+        stand = margin(*hold, predict_capture_point(xi, cop, self.omega, plan.duration))
+        if plan.margin >= -STEP_TOLERANCE and plan.margin > stand + TIE:
+            self._start(foot, xi, plan)
+
+    def _plan(self, foot: str, xi: np.ndarray, swing: _Swing | None = None) -> StepPlan:
+        plant = self.plant
+        side = 1 if foot == "left" else -1
+        stance = plant.sole_corners(_other(foot))
+        corners = plant.sole_corners(foot)
+        if swing is None:
+            return plan_step(xi, stance, corners, side, self.omega, self.limits)
+        elapsed = plant.time - swing.start_time
+        return plan_step(
+            xi,
+            stance,
+            corners,
+            side,
+            self.omega,
+            self.limits,
+            elapsed=elapsed,
+            duration=swing.duration,
+        )
+
+    def _start(self, foot: str, xi: np.ndarray, plan: StepPlan) -> None:
+        """Lift ``foot`` (single support on the other) for the step ``plan``."""
+        plant = self.plant
+        stance = _other(foot)
+        plant.set_support(stance)
+        floor = plant.state(f"{stance}_foot_z").y
+        sole = plant.sole_corners(foot).mean(axis=0)
+        self._swing = _Swing(
+            foot=foot,
+            start_time=plant.time,
+            duration=plan.duration,
+            start=sole,
+            height=max(plant.state(f"{foot}_foot_z").y - floor, 0.0),
+            floor=floor,
+            decided=xi,
+            target=plan.landing,
+            predicted=plan.capture_point,
+        )
+        for axis in "xyz":
+            plant.set_gains(f"{foot}_foot_{axis}", self.foot_gains.kp, self.foot_gains.kd)
+        self._drive(self._swing)
+
+    def _drive(self, swing: _Swing) -> None:
+        plant = self.plant
+        foot = swing.foot
+        if swing.landing and plant.support == "double":
+            self._landed(swing)
+            return
+        elapsed = plant.time - swing.start_time
+        s = elapsed / swing.duration
+        if s < REPLAN:
+            plan = self._plan(foot, capture_point(plant, self.omega), swing)
+            swing.target, swing.predicted = plan.landing, plan.capture_point
+        pos, rate = min_jerk(s)
+        move = swing.target - swing.start
+        for i, axis in enumerate("xy"):
+            y_set = float(swing.start[i] + move[i] * pos)
+            yd_set = float(move[i] * rate / swing.duration)
+            plant.set_setpoints(f"{foot}_foot_{axis}", y_set, yd_set)
+        apex = max(self.limits.lift, swing.height)
+        if s < APEX_AT:
+            z0, z1, part, span = swing.height, apex, s / APEX_AT, APEX_AT
+        else:
+            z0, z1 = apex, -self.landing_depth - SINK
+            part, span = (s - APEX_AT) / (1.0 - APEX_AT), 1.0 - APEX_AT
+        pos, rate = min_jerk(part)
+        z_rate = (z1 - z0) * rate / (span * swing.duration)
+        plant.set_setpoints(f"{foot}_foot_z", swing.floor + z0 + (z1 - z0) * pos, z_rate)
+        if s >= LAND_AT and not swing.landing:
+            swing.landing = True  # the plant's landing takes over at the first contact
+            plant.set_support("double")
+
+    def _landed(self, swing: _Swing) -> None:
+        plant = self.plant
+        sole = plant.sole_corners(swing.foot).mean(axis=0)
+        self.steps.append(
+            CaptureStepReport(
+                foot=swing.foot,
+                lift_off=swing.start_time,
+                touchdown=plant.time,
+                duration=swing.duration,
+                capture_point=_pair(swing.decided),
+                predicted=_pair(swing.predicted),
+                target=_pair(swing.target),
+                landed=_pair(sole),
+            )
+        )
+        self._swing = None
+
+    def report(self) -> tuple[CaptureStepReport, ...]:
+        """The steps taken, and a swing under way (not landed) last."""
+        swing = self._swing
+        if swing is None:
+            return tuple(self.steps)
+        open_step = CaptureStepReport(
+            foot=swing.foot,
+            lift_off=swing.start_time,
+            touchdown=None,
+            duration=swing.duration,
+            capture_point=_pair(swing.decided),
+            predicted=_pair(swing.predicted),
+            target=_pair(swing.target),
+            landed=None,
+        )
+        return (*self.steps, open_step)
+
+
+def _pair(v: np.ndarray) -> tuple[float, float]:
+    return float(v[0]), float(v[1])

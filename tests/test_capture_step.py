@@ -1,0 +1,177 @@
+"""Capture steps after an abort (``plants.biped.capture_step``, ``--on-abort step``).
+
+Fast: the step-placement law (where the swing sole lands for a capture point, within the
+leg's reach and without crossing the stance foot), the LIPM prediction of ξ, the swing
+time from the reach, ``step`` on the ideal plant. Slow: a seeded 12 N·s push on the
+ten-step walk (a drawn model error) that ``stand`` loses and ``step`` catches.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import CompiledPlans
+
+from chekhov_campaign.biped import biped_trials, build_biped, heading_jumps
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.records import RunReport
+from chekhov_run.plants.biped.capture_step import (
+    StepLimits,
+    capture_margin,
+    landing_point,
+    min_jerk,
+    plan_step,
+    predict_capture_point,
+    swing_duration,
+)
+from chekhov_run.plants.biped.recovery import OnAbort, recover
+from chekhov_run.plants.ideal import IdealPlant
+from chekhov_run.wiring import default_config, finish_run, schedule_biped_pushes
+
+LIMITS = StepLimits()
+OMEGA = 3.65  # [1/s], the biped's √(g / z_c)
+
+
+def sole(centre: tuple[float, float]) -> np.ndarray:
+    """The biped's sole corners (±10 cm forward, ±4 cm sideways) about ``centre``, CCW."""
+    x, y = centre
+    return np.array(
+        [[x + 0.1, y + 0.04], [x - 0.1, y + 0.04], [x - 0.1, y - 0.04], [x + 0.1, y - 0.04]]
+    )
+
+
+def test_the_sole_lands_beyond_the_capture_point_on_its_side() -> None:
+    # Stance: the right sole at y = −0.1; ξ 0.2 m to its left: the left sole goes there
+    # and the offset b further out, so ξ lies inside it on the stance side.
+    landing = landing_point([0.0, 0.1], [0.0, -0.1], +1, LIMITS)
+    assert landing == pytest.approx([0.0, 0.1 + LIMITS.offset])
+    # Forward and sideways: along the line from the stance sole, b beyond ξ.
+    xi = np.array([0.15, 0.1])
+    d = xi - [0.0, -0.1]
+    expected = xi + LIMITS.offset * d / np.hypot(*d)
+    assert landing_point(xi, [0.0, -0.1], +1, LIMITS) == pytest.approx(expected)
+
+
+def test_the_landing_is_limited_by_the_reach_and_does_not_cross_the_stance_foot() -> None:
+    stance = np.array([0.3, 0.1])  # the left sole; the right one swings (side −1)
+    # ξ far out to the right and ahead: clipped to the widest step and the longest reach.
+    far = landing_point([1.2, -0.8], stance, -1, LIMITS)
+    assert far == pytest.approx(stance + [LIMITS.reach_forward, -LIMITS.width_max])
+    # ξ on the stance foot's own side (left of it): the right sole may not cross it; it
+    # stops width_min to its right.
+    inner = landing_point([0.3, 0.2], stance, -1, LIMITS)
+    assert inner[1] == pytest.approx(stance[1] - LIMITS.width_min)
+    # Backwards: the same reach.
+    back = landing_point([-0.5, -0.1], stance, -1, LIMITS)
+    assert back[0] == pytest.approx(stance[0] - LIMITS.reach_forward)
+
+
+def test_the_prediction_is_the_lipm_with_the_cop_held() -> None:
+    # c̈ = ω² (c − p) integrated finely; ξ = c + ċ/ω follows p + (ξ₀ − p) e^{ωt}.
+    c, cd, p, dt = 0.02, 0.3, 0.04, 1e-5
+    xi0 = c + cd / OMEGA
+    for _ in range(round(0.3 / dt)):
+        cd += OMEGA**2 * (c - p) * dt
+        c += cd * dt
+    predicted = predict_capture_point([xi0, 0.0], [p, 0.0], OMEGA, 0.3)
+    assert predicted[0] == pytest.approx(c + cd / OMEGA, abs=1e-4)
+
+
+def test_a_lateral_capture_step_lands_in_time_and_holds_the_capture_point() -> None:
+    # Right foot in stance, ξ 8 cm out to the left of its centre, heading left: the left
+    # (swing) sole is 0.2 m away. The plan: the earliest T that the sole makes in time.
+    stance, swing = sole((0.0, -0.1)), sole((0.0, 0.1))
+    xi = np.array([0.0, -0.02])
+    plan = plan_step(xi, stance, swing, +1, OMEGA, LIMITS)
+    distance = float(np.hypot(*(plan.landing - [0.0, 0.1])))
+    assert swing_duration(distance, LIMITS) <= plan.duration + 1e-12
+    # ξ diverged from the CoP on the stance sole's left edge (−0.1 + 0.03): by e^{ωT}; the
+    # sole lands b beyond it (here inside its standing place: 6 cm in, 0.18 s).
+    cop = -0.1 + 0.04 - LIMITS.stance_margin
+    t = plan.duration
+    assert plan.capture_point[1] == pytest.approx(cop + (-0.02 - cop) * math.exp(OMEGA * t))
+    assert plan.landing[1] == pytest.approx(plan.capture_point[1] + LIMITS.offset)
+    assert t == pytest.approx(0.18)
+    assert plan.margin > 0.0  # inside the new support with the hold margin
+    landed = swing + (plan.landing - swing.mean(axis=0))
+    assert capture_margin(plan.capture_point, stance, landed, LIMITS.hold_margin) > 0.0
+
+
+def test_a_longer_step_takes_longer_and_beyond_the_reach_does_not_hold() -> None:
+    stance, swing = sole((0.0, -0.1)), sole((-0.2, 0.1))
+    near = plan_step([0.12, 0.0], stance, swing, +1, OMEGA, LIMITS)
+    far = plan_step([0.2, 0.0], stance, swing, +1, OMEGA, LIMITS)
+    assert far.duration > near.duration > LIMITS.swing_min
+    # The earliest: 10 ms sooner the sole would not make it.
+    sooner = near.duration - 0.01
+    xi_sooner = predict_capture_point([0.12, 0.0], [0.09, -0.07], OMEGA, sooner)
+    landing = landing_point(xi_sooner, [0.0, -0.1], +1, LIMITS)
+    assert swing_duration(float(np.hypot(*(landing - [-0.2, 0.1]))), LIMITS) > sooner
+    # ξ 0.6 m ahead: no step within the reach catches it.
+    assert plan_step([0.6, 0.0], stance, swing, +1, OMEGA, LIMITS).margin < 0.0
+
+
+def test_min_jerk_starts_and_ends_at_rest() -> None:
+    assert min_jerk(0.0) == (0.0, 0.0)
+    assert min_jerk(1.0) == pytest.approx((1.0, 0.0))
+    assert min_jerk(0.5) == pytest.approx((0.5, 1.875))
+    assert min_jerk(2.0) == pytest.approx((1.0, 0.0))
+
+
+def test_step_on_the_ideal_plant_holds_the_setpoints_and_takes_no_step() -> None:
+    plant = IdealPlant({"cm_y": (0.01, 0.02)})
+    plant.set_gains("cm_y", 16.0, 8.0)
+    plant.set_setpoints("cm_y", 0.03, 0.0)
+    rec = recover(plant, 1.0, "step")
+    assert rec.policy == "step" and rec.recovered and rec.steps == ()
+    assert rec.support == ""
+
+
+# -- the biped ---------------------------------------------------------------------------
+
+SEED, TRIAL, IMPULSE = 20261216, 13, 12.0  # trial 13 of the campaign seed: 315°, 8.941 s
+PUSH_TIME = 8.941  # [s] push_time(trial, 9.97 s): the reference run's length
+
+
+def pushed(qcp_name: str, plans: CompiledPlans, on_abort: OnAbort) -> RunReport:
+    """Trial 13 of the campaign at 12 N·s, as ``qcp-run campaign --plant biped`` runs it."""
+    qcp = plans.load(qcp_name)
+    trial = biped_trials(TRIAL + 1, SEED)[TRIAL]
+    assert trial.heading == 315.0
+    plant, origin = build_biped(qcp, trial.model_error)
+    jumps = heading_jumps(IMPULSE, trial.heading, PUSH_TIME, plant.index.mass)  # type: ignore[attr-defined]
+    schedule_biped_pushes(plant, jumps)
+    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
+    dispatcher.disturbances.extend(jumps)
+    return finish_run(dispatcher.run(), plant, on_abort)
+
+
+@pytest.mark.slow
+def test_a_12_n_s_push_that_stand_loses_step_catches(compiled_plans: CompiledPlans) -> None:
+    stand = pushed("walk-10-steps", compiled_plans, "stand")
+    step = pushed("walk-10-steps", compiled_plans, "step")
+    for report in (stand, step):
+        # The same clean abort before anything fell: the recovery starts at the abort.
+        assert report.abort is not None and report.recovery is not None
+        assert report.recovery.start == pytest.approx(report.abort.time)
+        assert not report.violations
+    assert stand.abort is not None and step.abort is not None
+    assert stand.abort.time == pytest.approx(step.abort.time)
+    # Measured: stand sets the trailing foot down where it is; the capture point is 8 cm
+    # ahead of the feet and the robot falls 0.8 s after the abort.
+    assert stand.fell and stand.recovery is not None and stand.recovery.steps == ()
+    # step: the right foot steps ~0.3 m forward and 0.17 m out (the lift moves the CoP
+    # onto the left sole, and ξ drifts right meanwhile), and the robot stands.
+    assert not step.fell and step.recovered is True
+    rec = step.recovery
+    assert rec is not None and rec.support == "double" and rec.cm_speed < 0.02
+    assert 1 <= len(rec.steps) <= 2
+    first = rec.steps[0]
+    assert first.foot == "right" and first.lift_off >= step.abort.time
+    assert first.touchdown is not None and first.landed is not None
+    assert first.touchdown - first.lift_off < 0.5
+    assert math.hypot(first.landed[0] - first.target[0], first.landed[1] - first.target[1]) < 0.03
+    data = step.to_dict()["recovery"]["steps"][0]
+    assert data["foot"] == "right" and len(data["landed"]) == 2
