@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from conftest import CompiledPlans
 
-from chekhov_campaign.biped import biped_trials, build_biped, heading_jumps
+from chekhov_campaign.biped import biped_trials, build_biped, classify, heading_jumps
+from chekhov_campaign.judge import outcome_of_report
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.dispatch.records import RunReport
 from chekhov_run.plants.biped.capture_step import (
@@ -152,11 +153,16 @@ def pushed(qcp_name: str, plans: CompiledPlans, on_abort: OnAbort) -> RunReport:
 def test_a_12_n_s_push_that_stand_loses_step_catches(compiled_plans: CompiledPlans) -> None:
     stand = pushed("walk-10-steps", compiled_plans, "stand")
     step = pushed("walk-10-steps", compiled_plans, "step")
+    qcp = compiled_plans.load("walk-10-steps")
+    verdicts = []
     for report in (stand, step):
-        # The same clean abort before anything fell: the recovery starts at the abort.
+        # The same abort before anything fell: the recovery starts at the abort.
         assert report.abort is not None and report.recovery is not None
         assert report.recovery.start == pytest.approx(report.abort.time)
-        assert not report.violations
+        verdict, _ = classify(qcp, outcome_of_report("retiming", report), report.fall_time)
+        verdicts.append(verdict)
+    # Clean aborts (no violation before them, no fall before them); then stand falls.
+    assert verdicts == ["abort, fell", "abort, recovered"]
     assert stand.abort is not None and step.abort is not None
     assert stand.abort.time == pytest.approx(step.abort.time)
     # Measured: stand sets the trailing foot down where it is; the capture point is 8 cm

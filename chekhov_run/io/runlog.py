@@ -195,6 +195,19 @@ def summarize(report: RunReport) -> str:
             f"after the abort (--on-abort {rec.policy}): {rec.duration:.2f} s, {outcome}; "
             f"{rec.support or 'no'} support, CM speed {rec.cm_speed * 1e3:.0f} mm/s at the end"
         )
+        for k, st in enumerate(rec.steps, 1):
+            landed = (
+                "did not land"
+                if st.touchdown is None or st.landed is None
+                else f"landed at {st.touchdown:.3f} s at "
+                f"({st.landed[0]:+.3f}, {st.landed[1]:+.3f}) m"
+            )
+            lines.append(
+                f"  capture step {k}: {st.foot} foot lifted at {st.lift_off:.3f} s for "
+                f"{st.duration:.2f} s, capture point ({st.capture_point[0]:+.3f}, "
+                f"{st.capture_point[1]:+.3f}) m, sent to ({st.target[0]:+.3f}, "
+                f"{st.target[1]:+.3f}) m, {landed}"
+            )
     if report.fall_time is not None:
         lead = ""
         if report.abort_lead is not None:
