@@ -85,7 +85,7 @@ def test_a_lateral_capture_step_lands_in_time_and_holds_the_capture_point() -> N
     # (swing) sole is 0.2 m away. The plan: the earliest T that the sole makes in time.
     stance, swing = sole((0.0, -0.1)), sole((0.0, 0.1))
     xi = np.array([0.0, -0.02])
-    plan = plan_step(xi, stance, swing, +1, OMEGA, LIMITS)
+    plan = plan_step(xi, stance, swing, +1, OMEGA, LIMITS, offset=LIMITS.offset)
     distance = float(np.hypot(*(plan.landing - [0.0, 0.1])))
     assert swing_duration(distance, LIMITS) <= plan.duration + 1e-12
     # ξ diverged from the CoP on the stance sole's left edge (−0.1 + 0.03): by e^{ωT}; the
@@ -102,8 +102,9 @@ def test_a_lateral_capture_step_lands_in_time_and_holds_the_capture_point() -> N
 
 def test_a_longer_step_takes_longer_and_beyond_the_reach_does_not_hold() -> None:
     stance, swing = sole((0.0, -0.1)), sole((-0.2, 0.1))
-    near = plan_step([0.12, 0.0], stance, swing, +1, OMEGA, LIMITS)
-    far = plan_step([0.2, 0.0], stance, swing, +1, OMEGA, LIMITS)
+    b = LIMITS.offset
+    near = plan_step([0.12, 0.0], stance, swing, +1, OMEGA, LIMITS, offset=b)
+    far = plan_step([0.2, 0.0], stance, swing, +1, OMEGA, LIMITS, offset=b)
     assert far.duration > near.duration > LIMITS.swing_min
     # The earliest: 10 ms sooner the sole would not make it.
     sooner = near.duration - 0.01
@@ -112,6 +113,21 @@ def test_a_longer_step_takes_longer_and_beyond_the_reach_does_not_hold() -> None
     assert swing_duration(float(np.hypot(*(landing - [-0.2, 0.1]))), LIMITS) > sooner
     # ξ 0.6 m ahead: no step within the reach catches it.
     assert plan_step([0.6, 0.0], stance, swing, +1, OMEGA, LIMITS).margin < 0.0
+
+
+def test_a_step_ahead_of_the_stance_foot_goes_further_than_the_capture_point() -> None:
+    # ξ 12 cm ahead of the right stance sole's centre, in line with it: the left sole may
+    # not cross to its line (width_min), so the new support's edge runs from the stance
+    # sole's outer front corner to the landing sole's: only a landing well beyond ξ_T puts
+    # ξ_T inside it (the walk's abort at 1.88 s, 10 N·s forward, measured).
+    stance, swing = sole((0.23, -0.1)), sole((0.08, 0.1))
+    xi = [0.35, -0.08]
+    least = plan_step(xi, stance, swing, +1, OMEGA, LIMITS, offset=LIMITS.offset)
+    best = plan_step(xi, stance, swing, +1, OMEGA, LIMITS)
+    assert best.offset in LIMITS.offsets and best.offset > LIMITS.offset
+    assert best.margin > least.margin + 0.005
+    assert best.landing[0] > best.capture_point[0] + 0.04  # ahead of ξ_T
+    assert best.landing[1] == pytest.approx(-0.1 + LIMITS.width_min)  # no crossing
 
 
 def test_min_jerk_starts_and_ends_at_rest() -> None:

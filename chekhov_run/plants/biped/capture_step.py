@@ -53,9 +53,11 @@ __all__ = [
     "swing_duration",
 ]
 
-#: [s] how long the ``stand`` landing of a swing foot where it is takes (measured: ~70 ms
-#: after the abort), for the decision to step at an abort in single support.
-LAND_TIME = 0.1
+#: How long the ``stand`` landing of a swing foot where it is takes, for the decision to
+#: step at an abort in single support: ``LAND_TIME [s] + height / LAND_SPEED [m/s]``
+#: (measured: ~70 ms from a sole just lifted; from 4.5 cm up, ~0.2 s).
+LAND_TIME = 0.07
+LAND_SPEED = 0.25
 #: The swing's apex at this fraction of its time; the landing re-planned until ``REPLAN``.
 APEX_AT = 0.4
 REPLAN = 0.7
@@ -68,9 +70,9 @@ SINK = 0.02
 #: [s] the grid of the swing time's search (:func:`plan_step`).
 SEARCH_STEP = 0.01
 #: [m] a step is taken only when its ξ_T lands no further than this outside the support
-#: shrunk by the hold margin (the hold margin's ~1 cm for model errors): a step that does
+#: shrunk by the hold margin, and deeper than standing's (by ``TIE``): a step that does
 #: not catch ξ only spends the time standing has.
-STEP_TOLERANCE = 0.01
+STEP_TOLERANCE = 0.03
 #: [m] two feet's steps whose ξ_T margins differ by less are as good: the quicker is taken.
 TIE = 0.005
 #: Control steps between two checks for a step while ξ is outside the hold region.
@@ -87,7 +89,11 @@ class StepLimits:
         width_min: lateral spacing of the sole centres at least [m]: the soles are 0.08 m
             wide (corners ±4 cm), so 0.14 keeps 6 cm between them (no crossing).
         width_max: lateral spacing at most [m] (hips 0.2 m apart, hip roll ±0.6–0.8 rad).
-        offset: ``b``, how far beyond ξ_T the landing sole's centre goes [m].
+        offset: ``b``, how far beyond ξ_T the landing sole's centre goes [m], at least.
+        offsets: the larger ``b`` tried besides [m]: a step ahead along the stance foot
+            (its side taken by the no-crossing bound) holds ξ_T only when it goes further
+            than ξ_T (the hull's edge from the stance sole's outer front corner then passes
+            outside ξ_T).
         swing_min: the shortest swing, lift and landing [s].
         swing_speed: the sole's mean horizontal speed over a swing beyond that [m/s].
         swing_max: the longest swing planned [s].
@@ -103,6 +109,7 @@ class StepLimits:
     width_min: float = 0.14
     width_max: float = 0.38
     offset: float = 0.02
+    offsets: tuple[float, ...] = (0.05, 0.08, 0.12)
     swing_min: float = 0.15
     swing_speed: float = 2.0
     swing_max: float = 0.8
@@ -121,12 +128,14 @@ class StepPlan:
         capture_point: ξ_T, where the capture point is predicted at the landing [m].
         margin: ξ_T's distance inside the new support shrunk by the hold margin [m]
             (< 0: outside: the step alone does not catch it).
+        offset: the law's ``b`` it was planned with [m].
     """
 
     landing: np.ndarray
     duration: float
     capture_point: np.ndarray
     margin: float
+    offset: float
 
 
 def predict_capture_point(
@@ -138,7 +147,11 @@ def predict_capture_point(
 
 
 def landing_point(
-    xi: npt.ArrayLike, stance_sole: npt.ArrayLike, side: int, limits: StepLimits
+    xi: npt.ArrayLike,
+    stance_sole: npt.ArrayLike,
+    side: int,
+    limits: StepLimits,
+    offset: float | None = None,
 ) -> np.ndarray:
     """The step-placement law: where the swing sole lands for a capture point ``ξ`` [m].
 
@@ -151,14 +164,16 @@ def landing_point(
         stance_sole: the stance sole's centre, (x, y) [m].
         side: +1 when the swing foot is the left one (it lands at larger y), −1 the right.
         limits: reach and offset.
+        offset: ``b`` [m]; None: ``limits.offset``.
 
     Returns:
         The landing point of the swing sole's centre, (x, y) [m].
     """
+    b = limits.offset if offset is None else offset
     s = np.asarray(stance_sole, dtype=float)
     d = np.asarray(xi, dtype=float) - s
     norm = float(np.hypot(*d))
-    target = d + (limits.offset * d / norm if norm > 1e-9 else 0.0)
+    target = d + (b * d / norm if norm > 1e-9 else 0.0)
     dx = min(max(float(target[0]), -limits.reach_forward), limits.reach_forward)
     dy = side * min(max(side * float(target[1]), limits.width_min), limits.width_max)
     return s + np.array([dx, dy])
@@ -188,6 +203,7 @@ def plan_step(
     *,
     elapsed: float = 0.0,
     duration: float | None = None,
+    offset: float | None = None,
 ) -> StepPlan:
     """Plan a capture step from the capture point and both soles' corners.
 
@@ -195,8 +211,9 @@ def plan_step(
     time ``T`` is the earliest (in ``SEARCH_STEP`` [s] from ``swing_min`` to ``swing_max``)
     at which the sole reaches the landing :func:`landing_point` of ξ_T in time,
     ``swing_duration(|x_land − x_swing|) ≤ T``: the sooner it lands, the less ξ diverges.
-    Re-planned on a running swing (``elapsed`` [s] of a fixed ``duration``), the remaining
-    time is used.
+    Of the offsets ``b`` in ``limits.offsets``, the one whose ξ_T lies deepest in the new
+    support (within ``TIE``: the quicker). Re-planned on a running swing (``elapsed`` [s]
+    of a fixed ``duration``, its ``offset``), the remaining time is used.
 
     Args:
         xi: the capture point now, (x, y) [m].
@@ -208,6 +225,7 @@ def plan_step(
         limits: the step's bounds.
         elapsed: time since the swing began [s] (0: not begun).
         duration: the swing's time once fixed [s] (None: from the reach).
+        offset: the offset once fixed [m] (None: the best of ``limits.offsets``).
 
     Returns:
         The plan.
@@ -218,24 +236,36 @@ def plan_step(
     stance_sole = stance.mean(axis=0)
     swing_sole = swing.mean(axis=0)
 
-    def aim(total: float) -> tuple[np.ndarray, np.ndarray]:
+    def aim(total: float, b: float) -> tuple[np.ndarray, np.ndarray]:
         xi_t = predict_capture_point(xi, cop, omega, max(total - elapsed, 0.0))
-        return xi_t, landing_point(xi_t, stance_sole, side, limits)
+        return xi_t, landing_point(xi_t, stance_sole, side, limits, b)
 
-    if duration is None:
-        # The earliest landing the sole can reach in time: T_min + d(T)/v ≤ T.
-        total = limits.swing_min
-        while total < limits.swing_max:
-            xi_t, landing = aim(total)
-            if swing_duration(float(np.hypot(*(landing - swing_sole))), limits) <= total:
-                break
-            total += SEARCH_STEP
-    else:
-        total = duration
-    xi_t, landing = aim(total)
-    landed = swing + (landing - swing_sole)
-    room = capture_margin(xi_t, stance, landed, limits.hold_margin)
-    return StepPlan(landing, total, xi_t, room)
+    def plan(b: float) -> StepPlan:
+        if duration is None:
+            # The earliest landing the sole can reach in time: T_min + d(T)/v ≤ T.
+            total = limits.swing_min
+            while total < limits.swing_max:
+                xi_t, landing = aim(total, b)
+                if swing_duration(float(np.hypot(*(landing - swing_sole))), limits) <= total:
+                    break
+                total += SEARCH_STEP
+        else:
+            total = duration
+        xi_t, landing = aim(total, b)
+        landed = swing + (landing - swing_sole)
+        room = capture_margin(xi_t, stance, landed, limits.hold_margin)
+        return StepPlan(landing, total, xi_t, room, b)
+
+    if offset is not None:
+        return plan(offset)
+    best = plan(limits.offset)
+    for b in limits.offsets:
+        other = plan(b)
+        if other.margin > best.margin + TIE or (
+            abs(other.margin - best.margin) <= TIE and other.duration < best.duration
+        ):
+            best = other
+    return best
 
 
 def min_jerk(s: float) -> tuple[float, float]:
@@ -254,6 +284,10 @@ class Stepping(Legged, Protocol):
 
     def support_polygon(self, margin: float = 0.0) -> np.ndarray:
         """The base of support of the stance feet shrunk by ``margin`` [m], (k, 2), CCW."""
+        ...
+
+    def set_zmp_margins(self, double: float, single: float) -> None:
+        """Set the ZMP polygon's inward margins [m] in double and single support."""
         ...
 
 
@@ -280,6 +314,7 @@ class _Swing:
     decided: np.ndarray  # ξ when the step was decided [m]
     target: np.ndarray  # [m]
     predicted: np.ndarray  # [m]
+    offset: float  # the law's b [m]
     landing: bool = False  # double support commanded
 
 
@@ -347,14 +382,16 @@ class CaptureStepper:
         xi = capture_point(plant, self.omega)
         stance_corners = plant.sole_corners(stance)
         sole = shrink_polygon(convex_hull(stance_corners), self.limits.stance_margin)
-        xi_land = predict_capture_point(xi, project_to_polygon(xi, sole), self.omega, LAND_TIME)
+        height = plant.state(f"{swing}_foot_z").y - plant.state(f"{stance}_foot_z").y
+        land = LAND_TIME + max(height, 0.0) / LAND_SPEED
+        xi_land = predict_capture_point(xi, project_to_polygon(xi, sole), self.omega, land)
         room = capture_margin(
             xi_land, stance_corners, plant.sole_corners(swing), self.limits.hold_margin
         )
         if room >= 0.0:
             return False  # setting it down where it is holds ξ: stand
         plan = self._plan(swing, xi)
-        if plan.margin < max(room, -STEP_TOLERANCE):
+        if plan.margin < -STEP_TOLERANCE or plan.margin <= room + TIE:
             return False  # the step would not catch ξ, or not better than standing
         self._start(swing, xi, plan)
         return True
@@ -402,6 +439,7 @@ class CaptureStepper:
             self.limits,
             elapsed=elapsed,
             duration=swing.duration,
+            offset=swing.offset,
         )
 
     def _start(self, foot: str, xi: np.ndarray, plan: StepPlan) -> None:
@@ -421,6 +459,7 @@ class CaptureStepper:
             decided=xi,
             target=plan.landing,
             predicted=plan.capture_point,
+            offset=plan.offset,
         )
         for axis in "xyz":
             plant.set_gains(f"{foot}_foot_{axis}", self.foot_gains.kp, self.foot_gains.kd)

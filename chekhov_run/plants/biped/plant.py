@@ -408,6 +408,17 @@ class BipedPlant:
         self.perception.current()
         return self._polygon_of(self.footing.stance(), margin)
 
+    def set_zmp_margins(self, double: float, single: float) -> None:
+        """Set the inward margins [m] of the ZMP polygon in double and single support.
+
+        The recovery's capture steps use more of the soles than the plan's margins
+        (``config.zmp_margin``, ``single_support_zmp_margin``) allow; :meth:`reset` restores
+        those.
+        """
+        if not all(math.isfinite(m) and m >= 0.0 for m in (double, single)):
+            raise PlantError(f"ZMP margins must be finite and >= 0 [m]; got {double}, {single}")
+        self._polygon = ZmpPolygon(self.index.corner_sites, double, single)
+
     def sole_corners(self, foot: str) -> np.ndarray:
         """Measured sole corners of ``foot`` (``left``/``right``) in the world [m], (k, 2).
 

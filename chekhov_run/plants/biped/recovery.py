@@ -50,6 +50,10 @@ FOOT_GAINS = Gains(400.0, 40.0)  # the swing foot's descent (the plant's default
 #: A capture step's swing sole: ω_n = 30 1/s, ζ = 1, stiffer than the walk's (20 1/s) so
 #: that it follows a 0.15–0.3 s swing (with 400/40 it lagged ~0.1 s behind its path).
 STEP_FOOT_GAINS = Gains(900.0, 60.0)
+#: [m] the ZMP polygon's margin under ``step`` (the plan's: 1.5 cm in double support,
+#: 1 cm in single): a capture point a few mm inside a sole's edge, which the plan's margin
+#: left to fall over 1–2 s (lateral aborts at 10 N·s), is held.
+STEP_ZMP_MARGIN = 0.005
 #: [N] the least normal force per sole corner while standing (the walk's is 5 N). With
 #: 5 N on every corner of the trailing foot, the CoP stays ~1.4 cm inside the outer edge of
 #: the other one. A capture point a few mm beyond that, after a lateral abort, then fell: 3
@@ -140,6 +144,7 @@ def recover(
         if policy == "step" and isinstance(plant, Stepping):
             limits = limits or StepLimits()
             stepper = CaptureStepper(plant, omega, limits, STEP_FOOT_GAINS, landing_depth)
+            plant.set_zmp_margins(STEP_ZMP_MARGIN, STEP_ZMP_MARGIN)
         if stepper is None or not stepper.begin():
             _land_swing_foot(plant, landing_depth)
         plant.set_least_corner_force(STAND_CORNER_FORCE)
