@@ -107,7 +107,7 @@ class StepLimits:
 
     reach_forward: float = 0.30
     width_min: float = 0.14
-    width_max: float = 0.38
+    width_max: float = 0.42
     offset: float = 0.02
     offsets: tuple[float, ...] = (0.05, 0.08, 0.12)
     swing_min: float = 0.15
@@ -391,8 +391,8 @@ class CaptureStepper:
         if room >= 0.0:
             return False  # setting it down where it is holds ξ: stand
         plan = self._plan(swing, xi)
-        if plan.margin < -STEP_TOLERANCE or plan.margin <= room + TIE:
-            return False  # the step would not catch ξ, or not better than standing
+        if plan.margin <= room + TIE:
+            return False  # the step does no better than setting it down here
         self._start(swing, xi, plan)
         return True
 
