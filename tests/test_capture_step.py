@@ -3,7 +3,8 @@
 Fast: the step-placement law (where the swing sole lands for a capture point, within the
 leg's reach and without crossing the stance foot), the LIPM prediction of ξ, the swing
 time from the reach, ``step`` on the ideal plant. Slow: a seeded 12 N·s push on the
-ten-step walk (a drawn model error) that ``stand`` loses and ``step`` catches.
+ten-step walk (a drawn model error) that ``stand`` loses and ``step`` catches, and a
+12 N·s lateral push on the nominal robot that one step catches.
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ from conftest import CompiledPlans
 from chekhov_campaign.biped import biped_trials, build_biped, classify, heading_jumps
 from chekhov_campaign.judge import outcome_of_report
 from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.dispatch.records import RunReport
+from chekhov_run.io.runlog import summarize
 from chekhov_run.plants.biped.capture_step import (
     StepLimits,
     capture_margin,
@@ -29,7 +32,7 @@ from chekhov_run.plants.biped.capture_step import (
 )
 from chekhov_run.plants.biped.recovery import OnAbort, recover
 from chekhov_run.plants.ideal import IdealPlant
-from chekhov_run.wiring import default_config, finish_run, schedule_biped_pushes
+from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
 
 LIMITS = StepLimits()
 OMEGA = 3.65  # [1/s], the biped's √(g / z_c)
@@ -197,3 +200,37 @@ def test_a_12_n_s_push_that_stand_loses_step_catches(compiled_plans: CompiledPla
     assert math.hypot(first.landed[0] - first.target[0], first.landed[1] - first.target[1]) < 0.03
     data = step.to_dict()["recovery"]["steps"][0]
     assert data["foot"] == "right" and len(data["landed"]) == 2
+
+
+def lateral_walk(plans: CompiledPlans, on_abort: OnAbort) -> RunReport:
+    """The ten-step walk, nominal robot, 0.3 m/s (12 N·s) to the left at 3.75 s (qcp-run run)."""
+    qcp = plans.load("walk-10-steps")
+    plant, origin = build_plant("biped", qcp, None)
+    push = StateJump("cm_y", 3.75, 0.0, 0.3)
+    schedule_biped_pushes(plant, [push])
+    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
+    return finish_run(dispatcher.run(), plant, on_abort)
+
+
+@pytest.mark.slow
+def test_a_12_n_s_lateral_push_onto_the_swing_side_takes_one_step(
+    compiled_plans: CompiledPlans,
+) -> None:
+    # Step 4: the right foot in stance, the left one swinging; pushed left, ξ runs out
+    # past the right sole towards the swing foot.
+    stand = lateral_walk(compiled_plans, "stand")
+    step = lateral_walk(compiled_plans, "step")
+    assert stand.abort is not None and step.abort is not None
+    assert stand.abort.time == pytest.approx(step.abort.time)
+    assert stand.abort.event == "touchdown_4" and stand.abort.activity == "single_4_cm_y"
+    # Measured: stand sets the left foot down where it is and falls 1.3 s after the abort.
+    assert stand.fell and stand.abort_lead is not None and stand.abort_lead > 0.5
+    # step: the left foot lands ~0.2 m further out (y ≈ +0.31 m), 0.2 s after the abort.
+    assert not step.fell and step.recovered is True
+    rec = step.recovery
+    assert rec is not None and len(rec.steps) == 1 and rec.cm_speed < 0.02
+    (only,) = rec.steps
+    assert only.foot == "left" and only.landed is not None and only.touchdown is not None
+    assert only.lift_off == pytest.approx(step.abort.time)
+    assert only.landed[1] > 0.25 and only.touchdown - only.lift_off < 0.3
+    assert "capture step 1: left foot lifted at" in summarize(step)
