@@ -1,7 +1,7 @@
 """A quick biped campaign: the paper's two-step walk, both tube kinds, a few runs per bin.
 
 What ``qcp-run campaign W2-STEPWISE W2-CONSTANT --plant biped --runs 2 --impulses 0,4
---seed 1`` does (model errors on, ``--on-abort stand``, every executor), twice: on 1 and
+--seed 1`` does (model errors on, ``--on-abort step``, every executor), twice: on 1 and
 on 2 local processes, each into a fresh folder. Prints the table and the throughput of
 each in runs per minute (a run: one executor on one artifact in one bin of one trial),
 measured in the same process one after the other, and whether both wrote the same

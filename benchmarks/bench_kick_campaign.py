@@ -1,7 +1,7 @@
 """A quick kick campaign: the walk-and-kick plan on the biped with the ball, a few trials.
 
 What the kick campaign (``KickCampaign``) does for ``qcp-run campaign build/kick.qcp.h5
---plant biped --ball --runs 2 --outside-runs 1 --seed 1`` (model errors on, ``--on-abort stand``,
+--plant biped --ball --runs 2 --outside-runs 1 --seed 1`` (model errors on, ``--on-abort step``,
 every executor: retiming, no_retiming, fixed), on 2 local processes into a fresh folder.
 Prints the table and the throughput in runs per minute (a run: one executor in one
 trial), the reference run included. ~25 s on this machine (9 runs).

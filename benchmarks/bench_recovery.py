@@ -1,4 +1,4 @@
-"""Falls after an abort on the MuJoCo biped, with ``--on-abort none`` and ``stand``.
+"""Falls after an abort on the MuJoCo biped, with ``--on-abort none``, ``stand`` and ``step``.
 
 The paper's ten-step walk (`plans/walk-10-steps-paper.yaml`) on constant sections, one 0.1 s
 pelvis push per run, each run as ``qcp-run run ART --plant biped --push SYS:T:0:DYD

@@ -349,7 +349,7 @@ def run_kick_trial(
     reference: KickReference,
     trial: KickTrial,
     executors: Sequence[str],
-    on_abort: str = "stand",
+    on_abort: str = "step",
     traces: TraceKeeping | None = None,
 ) -> list[KickRunResult]:
     """Run one trial with every executor (in the order given; traces: :mod:`.traces`)."""
@@ -361,7 +361,7 @@ def run_kick_batch(
     reference: KickReference,
     batch: Sequence[KickTrial],
     executors: Sequence[str],
-    on_abort: str = "stand",
+    on_abort: str = "step",
     traces: TraceKeeping | None = None,
 ) -> list[KickRunResult]:
     """Run a batch of trials one after another (:func:`run_kick_trial` each)."""
@@ -380,7 +380,7 @@ class KickSpec:
         seed: the campaign seed.
         executors: which of :data:`~chekhov_campaign.biped.BIPED_EXECUTORS`.
         model_errors: draw a model error per trial (else the nominal robot).
-        on_abort: ``stand`` or ``none``: what runs for 3 s after an abort.
+        on_abort: ``step``, ``stand`` or ``none``: what runs for 3 s after an abort.
         lateral_offset: the ball path's offset bound [m].
         outside_margin: the outside bands' width [s].
         bins: arrival bins over the window in the summary (not hashed: the summary's only).
@@ -393,7 +393,7 @@ class KickSpec:
     seed: int
     executors: tuple[str, ...] = BIPED_EXECUTORS
     model_errors: bool = True
-    on_abort: str = "stand"
+    on_abort: str = "step"
     lateral_offset: float = LATERAL_OFFSET
     outside_margin: float = OUTSIDE_MARGIN
     bins: int = 5

@@ -110,18 +110,25 @@ def kick_campaign_hash(plan: Any, spec: KickSpec) -> str:
 
 def test_the_hash_ignores_the_counts_and_the_bins_but_not_the_seed() -> None:
     plan = _plan()
-    a = kick_campaign_hash(plan, KickSpec(runs=30, outside_runs=20, seed=1))
-    assert a == kick_campaign_hash(plan, KickSpec(runs=2, outside_runs=0, seed=1, bins=3))
-    assert a != kick_campaign_hash(plan, KickSpec(runs=30, outside_runs=20, seed=2))
+    a = kick_campaign_hash(plan, KickSpec(runs=30, outside_runs=20, seed=1, on_abort="stand"))
+    assert a == kick_campaign_hash(
+        plan, KickSpec(runs=2, outside_runs=0, seed=1, bins=3, on_abort="stand")
+    )
     assert a != kick_campaign_hash(
-        plan, KickSpec(runs=30, outside_runs=20, seed=1, executors=("retiming",))
+        plan, KickSpec(runs=30, outside_runs=20, seed=2, on_abort="stand")
+    )
+    assert a != kick_campaign_hash(
+        plan,
+        KickSpec(runs=30, outside_runs=20, seed=1, executors=("retiming",), on_abort="stand"),
     )
     assert a != kick_campaign_hash(
         plan, KickSpec(runs=30, outside_runs=20, seed=1, on_abort="none")
     )
     assert a != kick_campaign_hash(
-        plan, KickSpec(runs=30, outside_runs=20, seed=1, lateral_offset=0.02)
+        plan, KickSpec(runs=30, outside_runs=20, seed=1, lateral_offset=0.02, on_abort="stand")
     )
+    # (stand was the default when those folders were written; step is now)
+    assert a != kick_campaign_hash(plan, KickSpec(runs=30, outside_runs=20, seed=1))
     # The key the kick campaigns were named by before the one hash rule, written out: the
     # same hash, so their folders still resume.
     key = {
