@@ -441,6 +441,25 @@ class BipedPlant:
         self.perception.current()
         return self._polygon_of(self.footing.stance(), margin)
 
+    def set_zmp_margins(self, double: float, single: float) -> None:
+        """Set the inward margins [m] of the ZMP polygon in double and single support.
+
+        The recovery's capture steps use more of the soles than the plan's margins
+        (``config.zmp_margin``, ``single_support_zmp_margin``) allow; :meth:`reset` restores
+        those.
+        """
+        if not all(math.isfinite(m) and m >= 0.0 for m in (double, single)):
+            raise PlantError(f"ZMP margins must be finite and >= 0 [m]; got {double}, {single}")
+        self._polygon = ZmpPolygon(self.index.corner_sites, double, single)
+
+    def sole_corners(self, foot: str) -> np.ndarray:
+        """Measured sole corners of ``foot`` (``left``/``right``) in the world [m], (k, 2).
+
+        What a capture step (:mod:`chekhov_run.plants.biped.capture_step`) plans with.
+        """
+        self.perception.current()
+        return self.perception.view.site_xpos[list(self.index.corner_sites[foot]), :2].copy()
+
     def _polygon_of(self, stance: tuple[str, ...], margin: float) -> np.ndarray:
         sites = [s for f in stance for s in self.index.corner_sites[f]]
         return shrink_polygon(convex_hull(self.perception.view.site_xpos[sites, :2]), margin)
