@@ -57,6 +57,7 @@ class JumpKind(StrEnum):
 class OnAbort(StrEnum):
     """What runs for 3 s after an abort on the biped."""
 
+    step = "step"
     stand = "stand"
     none = "none"
 
@@ -91,6 +92,8 @@ OPTION_MODES: dict[str, tuple[str, frozenset[Mode]]] = {
     "model_errors": ("--model-errors", frozenset({Mode.biped, Mode.kick})),
     "on_abort": ("--on-abort", frozenset({Mode.biped, Mode.kick})),
     "outside_runs": ("--outside-runs", frozenset({Mode.kick})),
+    # The ball scene is built on the home biped's model: no described robot kicks yet.
+    "robot": ("--robot", frozenset({Mode.biped})),
 }
 
 
@@ -114,6 +117,8 @@ class CommandLine:
         workers: local processes.
         dask: a Dask scheduler's address, or ``local:N``.
         keep_traces: whose traces to keep: ``failures``, ``all`` or ``none``.
+        robot: the biped's robot, a shipped description's name or a description file
+            (None: the home biped).
     """
 
     artifacts: tuple[Path, ...]
@@ -131,6 +136,7 @@ class CommandLine:
     workers: int = 1
     dask: str | None = None
     keep_traces: str = "failures"
+    robot: str | None = None
 
 
 def mode_of(plant: CampaignPlant, ball: bool) -> Mode:
@@ -185,6 +191,24 @@ def _names(text: str | None, default: Sequence[str]) -> tuple[str, ...]:
     return tuple(default) if text is None else tuple(e.strip() for e in text.split(","))
 
 
+def _robot(robot: str | None) -> str | None:
+    """Check ``--robot`` names a shipped description or a file (read when the plant is built).
+
+    Raises:
+        ValueError: a name no shipped description has.
+    """
+    if robot is None:
+        return None
+    from chekhov_run.exceptions import RobotDescriptionError
+    from chekhov_run.plants.biped.loading import description_path
+
+    try:
+        description_path(robot)
+    except RobotDescriptionError as exc:
+        raise ValueError(f"--robot: {exc}") from None
+    return robot
+
+
 def spec_of(line: CommandLine) -> Spec:
     """Return the campaign's spec from the command line, checked.
 
@@ -215,7 +239,7 @@ def spec_of(line: CommandLine) -> Spec:
         robot: dict[str, Any] = {
             "executors": _names(line.executors, BIPED_EXECUTORS),
             "model_errors": True if line.model_errors is None else line.model_errors,
-            "on_abort": (line.on_abort or OnAbort.stand).value,
+            "on_abort": (line.on_abort or OnAbort.step).value,
         }
         if line.mode is Mode.biped:
             text = "0,2,4,6,8" if line.impulses is None else line.impulses
@@ -223,6 +247,7 @@ def spec_of(line: CommandLine) -> Spec:
                 impulses=_numbers(text, "--impulses", " [N·s]"),
                 runs=line.runs,
                 seed=line.seed,
+                robot=_robot(line.robot),
                 **robot,
             )
         else:
@@ -395,8 +420,9 @@ def campaign_command(
     on_abort: Annotated[
         OnAbort | None,
         typer.Option(
-            help="Biped: what runs for 3 s after an abort: stand (the capture-point "
-            "recovery) or none (the setpoints held). Default stand.",
+            help="Biped: what runs for 3 s after an abort: step (the capture-point "
+            "recovery with up to two capture steps), stand (the same without steps) or "
+            "none (the setpoints held). Default step.",
             show_default=False,
         ),
     ] = None,
@@ -446,6 +472,15 @@ def campaign_command(
             "chekhov installed, with MuJoCo for the biped's)."
         ),
     ] = None,
+    robot: Annotated[
+        str | None,
+        typer.Option(
+            help="Biped: the robot, a shipped description's name (biped, booster_t1) or a "
+            "robot description file (docs/robots.md), as qcp-run run --robot; part of the "
+            "campaign's hash. Default: the home biped.",
+            show_default=False,
+        ),
+    ] = None,
 ) -> None:
     """Run a seeded campaign into a folder: state jumps on the ideal plant, pushes on the biped."""
     given = [name for name in OPTION_MODES if _given(ctx, name)]
@@ -468,6 +503,7 @@ def campaign_command(
             workers=workers,
             dask=dask,
             keep_traces=keep_traces.value,
+            robot=robot,
         )
         spec = spec_of(line)
     except ValueError as exc:

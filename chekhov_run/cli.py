@@ -68,6 +68,7 @@ class FireRule(StrEnum):
 class OnAbortRule(StrEnum):
     """What takes over after an abort (``chekhov_run.plants.biped.recovery``)."""
 
+    step = "step"
     stand = "stand"
     none = "none"
 
@@ -175,17 +176,26 @@ def run_command(
     on_abort: Annotated[
         OnAbortRule,
         typer.Option(
-            help="After an abort the run goes on for 3 s: stand (set the swing foot down, "
-            "bring the CM to rest over the support: a capture-point law) or none (the "
-            "last setpoints held). The report says whether it fell, when, and the lead."
+            help="After an abort the run goes on for 3 s: step (stand, after one or two "
+            "capture steps when the capture point cannot be held over the support), stand "
+            "(set the swing foot down, bring the CM to rest over the support: a "
+            "capture-point law) or none (the last setpoints held). The report says "
+            "whether it fell, when, the lead and the steps."
         ),
-    ] = OnAbortRule.stand,
+    ] = OnAbortRule.step,
     ball_arrival: Annotated[
         float | None,
         typer.Option(
             help="Biped only: roll a ball to the plan's kick point (a kick plan, qsp-compile "
             "gait --kick) arriving this many seconds [s] after the start; the plant reports "
             "it as ball_arrives, with its predictions (docs/kick.md)."
+        ),
+    ] = None,
+    robot: Annotated[
+        str | None,
+        typer.Option(
+            help="Biped only: the robot, a shipped description's name (biped, booster_t1) "
+            "or a robot description file (docs/robots.md). Not given: the home biped."
         ),
     ] = None,
     arrive: Annotated[
@@ -220,6 +230,7 @@ def run_command(
         if camera not in ("front", "side"):
             raise DispatchError(f"--camera must be front or side, not {camera!r}")
         jumps = [StateJump.parse(text) for text in push or []]
+        check_robot_option(robot, plant, ball=ball_arrival is not None, video=video is not None)
         if plant is PlantKind.biped and any(
             j.system not in ("cm_x", "cm_y") or j.dy != 0.0 for j in jumps
         ):
@@ -244,7 +255,8 @@ def run_command(
                 + ", ".join(systems)
             )
         name = "ball" if ball_arrival is not None else plant.value
-        built = build(name, qcp, seed, PlantOptions(arrivals=arrivals, ball_arrival=ball_arrival))
+        options = PlantOptions(arrivals=arrivals, ball_arrival=ball_arrival, robot=robot)
+        built = build(name, qcp, seed, options)
         the_plant, ball = built.plant, built.world
         dispatcher = Dispatcher(
             qcp, the_plant, dispatch_config(name, fire, resolve, retime), origin=built.origin
@@ -293,6 +305,27 @@ def run_command(
         typer.echo(describe_ball(ball))
     if not result.succeeded:
         raise typer.Exit(EXIT_ABORTED)
+
+
+def check_robot_option(robot: str | None, plant: PlantKind, ball: bool, video: bool) -> None:
+    """Check ``--robot`` on the command line alone (its description is read with the plant).
+
+    Raises:
+        DispatchError: ``--robot`` off the biped, with the ball or ``--video`` (the ball
+            scene and the cameras are the home biped's), or a name no shipped description
+            has that is not a file either.
+    """
+    if robot is None:
+        return
+    if plant is not PlantKind.biped:
+        raise DispatchError("--robot needs --plant biped")
+    if ball:
+        raise DispatchError("--robot with --ball-arrival: the ball scene is the home biped's yet")
+    if video:
+        raise DispatchError("--robot with --video: the cameras are the home biped's yet")
+    from chekhov_run.plants.biped.loading import description_path
+
+    description_path(robot)
 
 
 @app.command("plot", epilog=EXIT_CODES_HELP)
