@@ -67,7 +67,7 @@ from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.dispatch.fixed import FixedExecutor, FixedSchedule
 from chekhov_run.dispatch.records import AbortReport, EventRecord, Retiming, RunReport, RunTrace
 from chekhov_run.dispatch.reporting import record_tick, report_of, trace_of
-from chekhov_run.dispatch.running import RunningActivity
+from chekhov_run.dispatch.running import RunningActivity, prepare_shapes
 from chekhov_run.dispatch.state import DispatchPlan, DispatchState, StopWords
 from chekhov_run.exceptions import DispatchError, PlantError
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -153,11 +153,15 @@ class Dispatcher:
     def _prepare_start(self) -> None:
         """Prepare what the first ticks need, so that none of it runs inside a tick.
 
-        The geometry of the activities starting at the first event and of those starting
-        when they finish (later ones are prepared between ticks, :meth:`DispatchState.prefetch`),
-        and the setpoint QP's backend when one is configured (imported on first use else).
+        Every tube shape's geometry (:func:`~chekhov_run.dispatch.running.prepare_shapes`:
+        a walk has a few dozen shapes, so that preparing a later activity between ticks
+        is a translation, well under a millisecond); the geometry of the activities
+        starting at the first event and of those starting when they finish (later ones
+        are prepared between ticks, :meth:`DispatchState.prefetch`); and the setpoint QP's
+        backend when one is configured (imported on first use else).
         """
         plan, state = self.plan, self.dispatch_state
+        prepare_shapes(self.qcp.activities.values())
         first = plan.starting[self.qcp.events[0]] if self.qcp.events else []
         for name in first:
             state.activities[name].prepare()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,7 @@ from chekhov_run.dispatch.config import CLOSED_FORM, GOAL_MARGIN, DispatchConfig
 from chekhov_run.dispatch.records import ActivityRecord
 from chekhov_run.io.artifact import ActivityPlan
 
-__all__ = ["RunningActivity"]
+__all__ = ["RunningActivity", "prepare_shapes"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +79,22 @@ def _shape_geometry(plan: ActivityPlan) -> _Geometry:
     while len(_SHAPES) > GEOMETRY_CAPACITY:
         _SHAPES.popitem(last=False)
     return geometry
+
+
+def prepare_shapes(plans: Iterable[ActivityPlan]) -> int:
+    """Derive the geometry of the tube shapes of ``plans``, the first :data:`GEOMETRY_CAPACITY`.
+
+    Before a run: a shape's H-forms cost up to tens of milliseconds (a swing with many
+    tubes), its translation to one activity well under one. Returns the shapes prepared.
+    """
+    first: dict[tuple[int, int], ActivityPlan] = {}
+    for plan in plans:
+        first.setdefault((id(plan.store), plan.shape), plan)
+        if len(first) >= GEOMETRY_CAPACITY:
+            break
+    for plan in first.values():
+        _shape_geometry(plan)
+    return len(first)
 
 
 def _geometry(plan: ActivityPlan) -> _Geometry:
