@@ -10,7 +10,6 @@ are re-exported (``build_plant``, ``default_config``, ``build_ball_plant``, ...)
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -21,6 +20,7 @@ from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.dispatch.records import RunReport
 from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.io.atomic import atomic_output
+from chekhov_run.io.runlog import write_json
 from chekhov_run.plants.base import Legged, Plant, Push
 from chekhov_run.plants.biped.support import LANDING_DEPTH, biped_origin
 from chekhov_run.plants.registry import (
@@ -98,9 +98,8 @@ def write_ball_report(path: str | Path, report: RunReport, world: BallWorld) -> 
     :meth:`chekhov_run.plants.biped.ball.BallReport.to_dict`.
     """
     data = report.to_dict() | world.report().to_dict()
-    text = json.dumps(data, indent=2) + "\n"
     with atomic_output(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        write_json(tmp, data)
 
 
 def describe_ball(world: BallWorld) -> str:
