@@ -59,6 +59,10 @@ __all__ = [
 
 #: The event a kick plan's fast swing finishes at (``chekhov_compile.kick``).
 KICK_EVENT = "kick"
+#: τ [s] of a described robot's CM offset estimate (``BipedConfig.cm_offset_estimate``):
+#: the T1 aborts under an unseen trunk CM offset the home biped walks through
+#: (docs/robots.md, "The CM offset"); the home biped keeps 0, its behaviour unchanged.
+DESCRIBED_CM_OFFSET_ESTIMATE = 1.0
 
 
 @dataclass(frozen=True)
@@ -205,11 +209,13 @@ def _biped_config(
     model_error: ModelError | None = None,
     cm_height: float | None = None,
     trunk_lean: float = 0.0,
+    cm_offset_estimate: float = 0.0,
 ) -> BipedConfig:
     """The biped's settings of a run: with a seed, joint offsets of 2 mrad std (seeded).
 
-    A described robot adds its walking height (:func:`planned_cm_height`) and its trunk
-    lean (``Robot.trunk_lean``); the home biped's are the defaults.
+    A described robot adds its walking height (:func:`planned_cm_height`), its trunk
+    lean (``Robot.trunk_lean``) and the CM offset estimate
+    (:data:`DESCRIBED_CM_OFFSET_ESTIMATE`); the home biped's are the defaults.
     """
     from chekhov_run.plants.biped.config import BipedConfig
 
@@ -219,6 +225,7 @@ def _biped_config(
         model_error=model_error,
         cm_height=cm_height,
         trunk_lean=trunk_lean,
+        cm_offset_estimate=cm_offset_estimate,
     )
 
 
@@ -287,7 +294,9 @@ def build_biped(
         config = _biped_config(seed, model_error)
     else:
         height = planned_cm_height(qcp, described)
-        config = _biped_config(seed, model_error, height, described.trunk_lean)
+        config = _biped_config(
+            seed, model_error, height, described.trunk_lean, DESCRIBED_CM_OFFSET_ESTIMATE
+        )
     plant = BipedPlant(config, robot=described)
     return plant, biped_origin(plant)
 

@@ -58,6 +58,11 @@ class BipedConfig:
         mass_estimate: time constant τ [s] of the mass estimate from the soles' normal
             forces (:mod:`chekhov_run.plants.biped.mass_estimate`), by which the controller
             scales its model; 0 keeps the model's mass.
+        cm_offset_estimate: time constant τ [s] of the estimate of the CM's horizontal
+            offset from the model's, from the soles' centre of pressure
+            (:class:`~chekhov_run.plants.biped.mass_estimate.CmOffsetEstimator`), added to
+            every measured CM; 0 (the home biped's default) switches it off. A described
+            robot gets 1 s from the registry (docs/robots.md: why the T1 needs it).
         cm_height: the CM height z_c the plant holds and its LIPM gain ``−g / z_c`` is
             taken at [m]; None (the default): where the CM starts (the stance keyframe's).
             A walk planned lower than the stance (``qsp-compile gait --robot``: a robot
@@ -91,6 +96,7 @@ class BipedConfig:
     swing_ramp: float = 0.15
     early_press: float = 4.0
     mass_estimate: float = 0.25
+    cm_offset_estimate: float = 0.0
     stance_loss_tolerance: float = 0.02
     cm_height: float | None = None
     trunk_lean: float = 0.0
@@ -114,6 +120,11 @@ class BipedConfig:
         if not (np.isfinite(self.mass_estimate) and self.mass_estimate >= 0.0):
             raise PlantError(
                 f"mass_estimate must be a finite time constant >= 0 [s]; got {self.mass_estimate}"
+            )
+        if not (np.isfinite(self.cm_offset_estimate) and self.cm_offset_estimate >= 0.0):
+            raise PlantError(
+                "cm_offset_estimate must be a finite time constant >= 0 [s]; "
+                f"got {self.cm_offset_estimate}"
             )
         if not (np.isfinite(self.stance_loss_tolerance) and self.stance_loss_tolerance >= 0.0):
             raise PlantError(

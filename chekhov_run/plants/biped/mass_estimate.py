@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from chekhov_run.plants.biped.wbc import GRAVITY
 
 
@@ -93,3 +95,73 @@ class MassEstimator:
         if self.enabled:
             self.mass += (self.period / self.time_constant) * (normal_force / GRAVITY - self.mass)
         return self.scale
+
+
+class CmOffsetEstimator:
+    """Low-pass estimate of the CM's horizontal offset from the model's, from the soles' CoP.
+
+    A CM offset the model does not know (a trunk whose CM sits elsewhere) is a bias
+    ``b = c − ĉ`` between the true CM and the model's estimate ĉ. The floor sees the true
+    one: in the linear inverted pendulum, ``c̈ = (g / z)(c − p)`` with p the soles' centre
+    of pressure and z the CM height above it, so ``c = p + (z / g) c̈`` and
+
+        b̂ ← b̂ + (T / τ) (p + (z / g) c̈ − (ĉ + b̂)),
+
+    with ``c̈`` the finite difference of the measured CM velocity over T (its noise
+    telescopes in the sum: the filter sees ``(z / g)(ċ_k − ċ_{k−n}) / τ``). Started at 0,
+    updated only while a sole carries the robot and nothing else touches the floor; the
+    robot's CM is then ``ĉ + b̂`` (x and y; the height's bias is the CM-height task's).
+
+    Args:
+        time_constant: τ [s]; 0 switches it off (the bias stays 0).
+        period: time between updates T [s].
+        bound: ``|b̂|`` per axis is kept within this [m] (a reading beyond is a fault).
+
+    Attributes:
+        bias: the current estimate b̂ (x, y, 0) [m], shape (3,).
+    """
+
+    def __init__(self, time_constant: float, period: float, bound: float = 0.03) -> None:
+        if not (math.isfinite(time_constant) and time_constant >= 0.0):
+            raise ValueError(
+                f"CM offset estimate time constant must be a finite duration >= 0 [s]; "
+                f"got {time_constant}"
+            )
+        if time_constant and time_constant < period:
+            raise ValueError(
+                f"CM offset estimate time constant {time_constant} s is shorter than its "
+                f"update period {period} s"
+            )
+        self.time_constant = float(time_constant)
+        self.period = float(period)
+        self.bound = float(bound)
+        self.bias = np.zeros(3)
+        self._last_velocity: np.ndarray | None = None
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the estimator runs (τ > 0)."""
+        return self.time_constant > 0.0
+
+    def reset(self) -> None:
+        """Start again from no offset."""
+        self.bias = np.zeros(3)
+        self._last_velocity = None
+
+    def update(self, cop: np.ndarray, com: np.ndarray, com_vel: np.ndarray) -> np.ndarray:
+        """Fold in one reading; return :attr:`bias`.
+
+        Args:
+            cop: the soles' centre of pressure (x, y) [m] (the floor's contacts).
+            com: the corrected CM estimate ``ĉ + b̂`` [m], shape (3,).
+            com_vel: the measured CM velocity [m/s], shape (3,).
+        """
+        last, self._last_velocity = self._last_velocity, np.array(com_vel[:2], dtype=float)
+        if not self.enabled or last is None or not np.all(np.isfinite(cop)):
+            return self.bias
+        acc = (self._last_velocity - last) / self.period
+        lever = float(com[2]) / GRAVITY  # z / g [s²], the floor at z = 0
+        residual = np.asarray(cop[:2]) + lever * acc - np.asarray(com[:2])
+        step = (self.period / self.time_constant) * residual
+        self.bias[:2] = np.clip(self.bias[:2] + step, -self.bound, self.bound)
+        return self.bias

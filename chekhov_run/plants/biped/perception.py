@@ -14,6 +14,7 @@ import dataclasses
 import math
 
 import mujoco
+import numpy as np
 
 from chekhov_run.plants.biped.model import BipedIndex, Measurement, Sensor
 from chekhov_run.plants.biped.model_errors import Sensing
@@ -45,6 +46,9 @@ class Perception:
         self._true_sensor = Sensor(model, index)
         self._meas: Measurement | None = None
         self._meas_time = math.nan  # [s] simulated time of the cached measurement
+        #: [m] added to every measured CM (the CM offset estimate, ``CmOffsetEstimator``);
+        #: None: nothing is added.
+        self.cm_bias: np.ndarray | None = None
 
     @property
     def nominal_model(self) -> mujoco.MjModel:
@@ -77,6 +81,12 @@ class Perception:
             contacts: the step's contact counts (:meth:`Sensor.contacts`), None to count.
             noise: whether to add the CM noise (it draws from the error's generator).
         """
+        meas = self._measure(contacts, noise)
+        if self.cm_bias is None:
+            return meas
+        return dataclasses.replace(meas, com=meas.com + self.cm_bias)
+
+    def _measure(self, contacts: tuple[dict[str, int], int] | None, noise: bool) -> Measurement:
         sensing = self.sensing
         if sensing is None:
             return self.sensor.measure(self.data, contacts)

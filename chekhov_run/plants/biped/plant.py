@@ -43,7 +43,7 @@ from chekhov_run.plants.base import (
 from chekhov_run.plants.biped.config import BipedConfig as BipedConfig
 from chekhov_run.plants.biped.config import TickTimes as TickTimes
 from chekhov_run.plants.biped.footing import Footing
-from chekhov_run.plants.biped.mass_estimate import MassEstimator
+from chekhov_run.plants.biped.mass_estimate import CmOffsetEstimator, MassEstimator
 from chekhov_run.plants.biped.model import (
     FEET,
     BipedIndex,
@@ -167,6 +167,9 @@ class BipedPlant:
         self.mass_estimator = MassEstimator(
             self.index.mass, self.config.mass_estimate, _WEIGH_EVERY * self.model.opt.timestep
         )
+        self.cm_offset_estimator = CmOffsetEstimator(
+            self.config.cm_offset_estimate, self.config.control_period
+        )
         self.reset()
 
     # -- set-up -------------------------------------------------------------------------
@@ -200,6 +203,8 @@ class BipedPlant:
         self.last_cm_acc = np.zeros(2)
         self.mass_estimator.reset()
         self.controller.mass_scale = 1.0
+        self.cm_offset_estimator.reset()
+        self.perception.cm_bias = None
         self.last_swing_acc: dict[str, np.ndarray] = {}  # [m/s²] per swing sole, as asked
         self._base_roll = 0.0  # [rad] the trunk lean's target, lagged (BipedConfig.trunk_lean)
         start_height = float(self.perception.sense(noise=False).com[2])
@@ -565,6 +570,12 @@ class BipedPlant:
         d = self.data
         meas = self.perception.sense(contacts)
         self.perception.keep(meas)
+        down, other = contacts
+        if self.cm_offset_estimator.enabled and not other and (down["left"] or down["right"]):
+            # Where the robot's weight sits, from its soles (the last step's forces).
+            self.perception.cm_bias = self.cm_offset_estimator.update(
+                self.zmp(), meas.com, meas.com_vel
+            ).copy()
         stance = self.footing.stance()
         demand, limited, cm_acc = self._cm_acceleration(meas, stance)
         self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
