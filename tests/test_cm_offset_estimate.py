@@ -34,7 +34,7 @@ def test_the_estimate_converges_to_the_bias_while_the_cm_sways() -> None:
     bias = np.array([0.0025, -0.003])
     est = CmOffsetEstimator(1.0, 0.001)
     for cop, model_com, vel in _swaying_lipm(bias, 6.0, 0.001):
-        est.update(cop, model_com + est.bias, vel)
+        est.update(cop, model_com + est.bias, vel, np.zeros(3), 31.6)
     # 6 τ: within 2 % of a 3 mm bias, though the sway is ten times larger.
     assert np.allclose(est.bias[:2], bias, atol=0.06e-3)
     assert est.bias[2] == 0.0
@@ -46,7 +46,7 @@ def test_without_the_acceleration_term_the_sway_would_leak_in() -> None:
     samples = _swaying_lipm(np.zeros(2), 6.0, 0.001)
     ripple = 0.0
     for cop, model_com, vel in samples:
-        est.update(cop, model_com + est.bias, vel)
+        est.update(cop, model_com + est.bias, vel, np.zeros(3), 31.6)
         ripple = max(ripple, float(np.abs(est.bias[1])))
     assert ripple < 0.2e-3  # the sway's CoP swings ±5 cm; the estimate stays < 0.2 mm
 
@@ -54,10 +54,12 @@ def test_without_the_acceleration_term_the_sway_would_leak_in() -> None:
 def test_off_clipped_and_reset() -> None:
     off = CmOffsetEstimator(0.0, 0.001)
     assert not off.enabled
-    assert np.all(off.update(np.array([0.1, 0.1]), np.zeros(3), np.zeros(3)) == 0.0)
+    assert np.all(
+        off.update(np.array([0.1, 0.1]), np.zeros(3), np.zeros(3), np.zeros(3), 1.0) == 0.0
+    )
     est = CmOffsetEstimator(0.002, 0.001, bound=0.01)
     for _ in range(10):
-        est.update(np.array([0.5, -0.5]), np.array([0.0, 0.0, 0.6]), np.zeros(3))
+        est.update(np.array([0.5, -0.5]), np.array([0.0, 0.0, 0.6]), np.zeros(3), np.zeros(3), 1.0)
     assert np.allclose(est.bias[:2], [0.01, -0.01])
     est.reset()
     assert np.all(est.bias == 0.0)

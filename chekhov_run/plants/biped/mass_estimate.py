@@ -102,13 +102,17 @@ class CmOffsetEstimator:
 
     A CM offset the model does not know (a trunk whose CM sits elsewhere) is a bias
     ``b = c − ĉ`` between the true CM and the model's estimate ĉ. The floor sees the true
-    one: in the linear inverted pendulum, ``c̈ = (g / z)(c − p)`` with p the soles' centre
-    of pressure and z the CM height above it, so ``c = p + (z / g) c̈`` and
+    one: the moment of the floor's force ``m (c̈ + g ẑ)`` at the soles' centre of pressure
+    p about the CM is the rate of the centroidal angular momentum L, so (z the CM height
+    above the floor, ``z̈`` neglected)
 
-        b̂ ← b̂ + (T / τ) (p + (z / g) c̈ − (ĉ + b̂)),
+        c = p + (z / g) c̈ + (L̇_y, −L̇_x) / (m g),
+        b̂ ← b̂ + (T / τ) (p + (z / g) c̈ + (L̇_y, −L̇_x) / (m g) − (ĉ + b̂)),
 
-    with ``c̈`` the finite difference of the measured CM velocity over T (its noise
-    telescopes in the sum: the filter sees ``(z / g)(ċ_k − ċ_{k−n}) / τ``). Started at 0,
+    with ``c̈`` and ``L̇`` the finite differences of the measured CM velocity and angular
+    momentum over T (their noise telescopes in the sum: the filter sees
+    ``(z / g)(ċ_k − ċ_{k−n}) / τ``). Without the L̇ term the swing leg's and the trunk
+    lean's angular momentum leak in (the T1: ±5 mm of ripple at τ = 1 s). Started at 0,
     updated only while a sole carries the robot and nothing else touches the floor; the
     robot's CM is then ``ĉ + b̂`` (x and y; the height's bias is the CM-height task's).
 
@@ -136,7 +140,7 @@ class CmOffsetEstimator:
         self.period = float(period)
         self.bound = float(bound)
         self.bias = np.zeros(3)
-        self._last_velocity: np.ndarray | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def enabled(self) -> bool:
@@ -146,22 +150,34 @@ class CmOffsetEstimator:
     def reset(self) -> None:
         """Start again from no offset."""
         self.bias = np.zeros(3)
-        self._last_velocity = None
+        self._last = None
 
-    def update(self, cop: np.ndarray, com: np.ndarray, com_vel: np.ndarray) -> np.ndarray:
+    def update(
+        self,
+        cop: np.ndarray,
+        com: np.ndarray,
+        com_vel: np.ndarray,
+        angmom: np.ndarray,
+        mass: float,
+    ) -> np.ndarray:
         """Fold in one reading; return :attr:`bias`.
 
         Args:
             cop: the soles' centre of pressure (x, y) [m] (the floor's contacts).
             com: the corrected CM estimate ``ĉ + b̂`` [m], shape (3,).
             com_vel: the measured CM velocity [m/s], shape (3,).
+            angmom: the measured centroidal angular momentum L [kg m²/s], shape (3,).
+            mass: the robot's mass m [kg].
         """
-        last, self._last_velocity = self._last_velocity, np.array(com_vel[:2], dtype=float)
+        last = self._last
+        self._last = (np.array(com_vel[:2], dtype=float), np.array(angmom[:2], dtype=float))
         if not self.enabled or last is None or not np.all(np.isfinite(cop)):
             return self.bias
-        acc = (self._last_velocity - last) / self.period
+        acc = (self._last[0] - last[0]) / self.period
+        ldot = (self._last[1] - last[1]) / self.period
         lever = float(com[2]) / GRAVITY  # z / g [s²], the floor at z = 0
-        residual = np.asarray(cop[:2]) + lever * acc - np.asarray(com[:2])
+        spin = np.array([ldot[1], -ldot[0]]) / (mass * GRAVITY)
+        residual = np.asarray(cop[:2]) + lever * acc + spin - np.asarray(com[:2])
         step = (self.period / self.time_constant) * residual
         self.bias[:2] = np.clip(self.bias[:2] + step, -self.bound, self.bound)
         return self.bias
