@@ -94,3 +94,24 @@ def test_the_t1_walks_under_a_trunk_cm_offset_it_aborted_on(
     assert report.succeeded, report
     bias = plant.cm_offset_estimator.bias  # type: ignore[attr-defined]
     assert abs(bias[1] - (-0.003)) < 0.001  # the trunk's −8 mm is −3 mm of the robot's CM
+
+
+def test_a_swinging_legs_angular_momentum_is_not_taken_for_an_offset() -> None:
+    """The floor's CoP moves by L̇_x / (m g) while a leg swings (p_y = c_y − z c̈_y / g +
+    L̇_x / (m g)): read with the measured L, the estimate stays on the true bias; read
+    without it (L = 0), the same swing leaks millimetres in."""
+    mass, amplitude, w = 31.6, 2.0, 2 * math.pi  # L_x = 2 sin(2π t) kg m²/s
+    period = 0.001
+    bias = np.array([0.0, -0.003])
+    with_l, without_l = CmOffsetEstimator(1.0, period), CmOffsetEstimator(1.0, period)
+    worst_without = 0.0
+    for k, (cop, model_com, vel) in enumerate(_swaying_lipm(bias, 6.0, period)):
+        t = k * period
+        angmom = np.array([amplitude * math.sin(w * t), 0.0, 0.0])
+        shifted = cop + np.array([0.0, amplitude * w * math.cos(w * t) / (mass * GRAVITY)])
+        with_l.update(shifted, model_com + with_l.bias, vel, angmom, mass)
+        without_l.update(shifted, model_com + without_l.bias, vel, np.zeros(3), mass)
+        if t > 3.0:
+            worst_without = max(worst_without, float(abs(without_l.bias[1] - bias[1])))
+    assert np.allclose(with_l.bias[:2], bias, atol=0.1e-3)
+    assert worst_without > 0.5e-3
