@@ -120,12 +120,22 @@ class CmOffsetEstimator:
         time_constant: τ [s]; 0 switches it off (the bias stays 0).
         period: time between updates T [s].
         bound: ``|b̂|`` per axis is kept within this [m] (a reading beyond is a fault).
+        residual_bound: each reading's residual (the bracket above) is clipped to this
+            per axis [m]: a CoP that rocks from one sole's edge to the other's (the T1
+            settling after its last step: 20 cm within 20 ms) is not an offset, and
+            unclipped it moved b̂ by 1 cm in 0.3 s.
 
     Attributes:
         bias: the current estimate b̂ (x, y, 0) [m], shape (3,).
     """
 
-    def __init__(self, time_constant: float, period: float, bound: float = 0.03) -> None:
+    def __init__(
+        self,
+        time_constant: float,
+        period: float,
+        bound: float = 0.03,
+        residual_bound: float = 0.01,
+    ) -> None:
         if not (math.isfinite(time_constant) and time_constant >= 0.0):
             raise ValueError(
                 f"CM offset estimate time constant must be a finite duration >= 0 [s]; "
@@ -139,6 +149,7 @@ class CmOffsetEstimator:
         self.time_constant = float(time_constant)
         self.period = float(period)
         self.bound = float(bound)
+        self.residual_bound = float(residual_bound)
         self.bias = np.zeros(3)
         self._last: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -178,6 +189,7 @@ class CmOffsetEstimator:
         lever = float(com[2]) / GRAVITY  # z / g [s²], the floor at z = 0
         spin = np.array([ldot[1], -ldot[0]]) / (mass * GRAVITY)
         residual = np.asarray(cop[:2]) + lever * acc + spin - np.asarray(com[:2])
+        np.clip(residual, -self.residual_bound, self.residual_bound, out=residual)
         step = (self.period / self.time_constant) * residual
         self.bias[:2] = np.clip(self.bias[:2] + step, -self.bound, self.bound)
         return self.bias
