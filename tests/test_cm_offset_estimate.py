@@ -115,3 +115,19 @@ def test_a_swinging_legs_angular_momentum_is_not_taken_for_an_offset() -> None:
             worst_without = max(worst_without, float(abs(without_l.bias[1] - bias[1])))
     assert np.allclose(with_l.bias[:2], bias, atol=0.1e-3)
     assert worst_without > 0.5e-3
+
+
+def test_a_cop_rocking_from_sole_to_sole_moves_the_estimate_little() -> None:
+    """The CoP jumping ±12 cm every 20 ms for 0.5 s (the T1 settling after its last step):
+    each reading's residual is clipped to 1 cm, so the estimate moves < 1 mm, not 1 cm."""
+    est = CmOffsetEstimator(1.0, 0.001)
+    com = np.array([0.0, 0.0, 0.58])
+    for k in range(500):
+        side = 0.14 if (k // 20) % 2 == 0 else -0.10  # more time on one side's edge
+        est.update(np.array([0.0, side]), com, np.zeros(3), np.zeros(3), 31.6)
+    assert abs(est.bias[1]) < 1e-3
+    unclipped = CmOffsetEstimator(1.0, 0.001, residual_bound=1.0)
+    for k in range(500):
+        side = 0.14 if (k // 20) % 2 == 0 else -0.10
+        unclipped.update(np.array([0.0, side]), com, np.zeros(3), np.zeros(3), 31.6)
+    assert abs(unclipped.bias[1]) > 5e-3
