@@ -102,17 +102,16 @@ class CmOffsetEstimator:
 
     A CM offset the model does not know (a trunk whose CM sits elsewhere) is a bias
     ``b = c − ĉ`` between the true CM and the model's estimate ĉ. The floor sees the true
-    one: the moment of the floor's force ``m (c̈ + g ẑ)`` at the soles' centre of pressure
-    p about the CM is the rate of the centroidal angular momentum L, so (z the CM height
-    above the floor, ``z̈`` neglected)
+    one: in the linear inverted pendulum, ``c̈ = (g / z)(c − p)`` with p the soles' centre
+    of pressure and z the CM height above it, so ``c = p + (z / g) c̈`` and
 
-        c = p + (z / g) c̈ + (L̇_y, −L̇_x) / (m g),
-        b̂ ← b̂ + (T / τ) (p + (z / g) c̈ + (L̇_y, −L̇_x) / (m g) − (ĉ + b̂)),
+        b̂ ← b̂ + (T / τ) (p + (z / g) c̈ − (ĉ + b̂)),
 
-    with ``c̈`` and ``L̇`` the finite differences of the measured CM velocity and angular
-    momentum over T (their noise telescopes in the sum: the filter sees
-    ``(z / g)(ċ_k − ċ_{k−n}) / τ``). Without the L̇ term the swing leg's and the trunk
-    lean's angular momentum leak in (the T1: ±5 mm of ripple at τ = 1 s). Started at 0,
+    with ``c̈`` the finite difference of the measured CM velocity over T (its noise
+    telescopes in the sum: the filter sees ``(z / g)(ċ_k − ċ_{k−n}) / τ``). Left out on
+    purpose, each measured on the T1's campaign (docs/robots.md): the centroidal angular
+    momentum's rate ``(L̇_y, −L̇_x) / (m g)`` and a clip of each residual — with them b̂ is
+    nearer the true trunk offset, but the walk succeeds less often. Started at 0,
     updated only while a sole carries the robot and nothing else touches the floor; the
     robot's CM is then ``ĉ + b̂`` (x and y; the height's bias is the CM-height task's).
 
@@ -120,22 +119,12 @@ class CmOffsetEstimator:
         time_constant: τ [s]; 0 switches it off (the bias stays 0).
         period: time between updates T [s].
         bound: ``|b̂|`` per axis is kept within this [m] (a reading beyond is a fault).
-        residual_bound: each reading's residual (the bracket above) is clipped to this
-            per axis [m]: a CoP that rocks from one sole's edge to the other's (the T1
-            settling after its last step: 20 cm within 20 ms) is not an offset, and
-            unclipped it moved b̂ by 1 cm in 0.3 s.
 
     Attributes:
         bias: the current estimate b̂ (x, y, 0) [m], shape (3,).
     """
 
-    def __init__(
-        self,
-        time_constant: float,
-        period: float,
-        bound: float = 0.03,
-        residual_bound: float = 0.01,
-    ) -> None:
+    def __init__(self, time_constant: float, period: float, bound: float = 0.03) -> None:
         if not (math.isfinite(time_constant) and time_constant >= 0.0):
             raise ValueError(
                 f"CM offset estimate time constant must be a finite duration >= 0 [s]; "
@@ -149,9 +138,8 @@ class CmOffsetEstimator:
         self.time_constant = float(time_constant)
         self.period = float(period)
         self.bound = float(bound)
-        self.residual_bound = float(residual_bound)
         self.bias = np.zeros(3)
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_velocity: np.ndarray | None = None
 
     @property
     def enabled(self) -> bool:
@@ -161,35 +149,22 @@ class CmOffsetEstimator:
     def reset(self) -> None:
         """Start again from no offset."""
         self.bias = np.zeros(3)
-        self._last = None
+        self._last_velocity = None
 
-    def update(
-        self,
-        cop: np.ndarray,
-        com: np.ndarray,
-        com_vel: np.ndarray,
-        angmom: np.ndarray,
-        mass: float,
-    ) -> np.ndarray:
+    def update(self, cop: np.ndarray, com: np.ndarray, com_vel: np.ndarray) -> np.ndarray:
         """Fold in one reading; return :attr:`bias`.
 
         Args:
             cop: the soles' centre of pressure (x, y) [m] (the floor's contacts).
             com: the corrected CM estimate ``ĉ + b̂`` [m], shape (3,).
             com_vel: the measured CM velocity [m/s], shape (3,).
-            angmom: the measured centroidal angular momentum L [kg m²/s], shape (3,).
-            mass: the robot's mass m [kg].
         """
-        last = self._last
-        self._last = (np.array(com_vel[:2], dtype=float), np.array(angmom[:2], dtype=float))
+        last, self._last_velocity = self._last_velocity, np.array(com_vel[:2], dtype=float)
         if not self.enabled or last is None or not np.all(np.isfinite(cop)):
             return self.bias
-        acc = (self._last[0] - last[0]) / self.period
-        ldot = (self._last[1] - last[1]) / self.period
+        acc = (self._last_velocity - last) / self.period
         lever = float(com[2]) / GRAVITY  # z / g [s²], the floor at z = 0
-        spin = np.array([ldot[1], -ldot[0]]) / (mass * GRAVITY)
-        residual = np.asarray(cop[:2]) + lever * acc + spin - np.asarray(com[:2])
-        np.clip(residual, -self.residual_bound, self.residual_bound, out=residual)
+        residual = np.asarray(cop[:2]) + lever * acc - np.asarray(com[:2])
         step = (self.period / self.time_constant) * residual
         self.bias[:2] = np.clip(self.bias[:2] + step, -self.bound, self.bound)
         return self.bias

@@ -570,6 +570,12 @@ class BipedPlant:
         d = self.data
         meas = self.perception.sense(contacts)
         self.perception.keep(meas)
+        down, other = contacts
+        if self.cm_offset_estimator.enabled and not other and (down["left"] or down["right"]):
+            # Where the robot's weight sits, from its soles (the last step's forces).
+            self.perception.cm_bias = self.cm_offset_estimator.update(
+                self.zmp(), meas.com, meas.com_vel
+            ).copy()
         stance = self.footing.stance()
         demand, limited, cm_acc = self._cm_acceleration(meas, stance)
         self.last_zmp_demand, self.last_zmp_command, self.last_cm_acc = demand, limited, cm_acc
@@ -578,17 +584,6 @@ class BipedPlant:
         command = WbcCommand(stance, cm_acc, self.cm_height, swing_acc, self._lean(meas, stance))
         before = self.controller.fallbacks
         problem = self.controller.build(self.perception.view, command, meas.com, meas.com_vel)
-        down, other = contacts
-        if self.cm_offset_estimator.enabled and not other and (down["left"] or down["right"]):
-            # Where the robot's weight sits, from its soles (the last step's forces); the
-            # build brought the measured angular momentum up to date (mj_subtreeVel).
-            self.perception.cm_bias = self.cm_offset_estimator.update(
-                self.zmp(),
-                meas.com,
-                meas.com_vel,
-                self.perception.view.subtree_angmom[self.index.root_body],
-                self.index.mass,
-            ).copy()
         t0 = time.perf_counter()
         sol = self.controller.solve(problem)
         solve_time = time.perf_counter() - t0
