@@ -320,7 +320,7 @@ def check_command(
     except ArtifactCheckError as exc:
         lines = str(exc).splitlines()
         result.problems = [
-            Problem("failed-check", f"{artifact}: {line.strip()}", file=str(artifact))
+            Problem("failed-check", line.strip(), file=str(artifact))
             for line in lines[1:]
         ] or [Problem("failed-check", str(exc), file=str(artifact))]
     except (CompileError, ChekhovRunError) as exc:
