@@ -223,11 +223,7 @@ def _check_translate(owner: ActivityPlan, a: ActivityPlan, report: CheckReport) 
             report.failures.append(f"activity {a.name}: tube {t} goal is not inside its goal")
 
 
-def _check_init_of(qcp: QualitativeControlPlan, a: ActivityPlan, report: CheckReport) -> None:
-    _check_init(a, report)
-
-
-def _check_init(a: ActivityPlan, report: CheckReport) -> None:
+def _check_init(qcp: QualitativeControlPlan, a: ActivityPlan, report: CheckReport) -> None:
     if a.init is None:
         return
     for k in np.flatnonzero(a.allowed):
@@ -494,7 +490,7 @@ def check_artifact(
                 _cross_check(a, rng, report)
         for key, check in (
             (_link_key(qcp, a), _check_links),
-            (_init_key(a), _check_init_of),
+            (_init_key(a), _check_init),
             (_pairs_key(qcp, a), _check_pairs),
         ):
             if key not in done:

@@ -37,9 +37,6 @@ class _Geometry:
     steps: StepRows | None  # the per-tick law's rows (stepwise sections only)
 
 
-#: Activities whose (translated) geometry is kept: a ten-step walk has 72.
-ACTIVITY_CAPACITY = 256
-_ACTIVITIES: OrderedDict[int, tuple[ActivityPlan, _Geometry]] = OrderedDict()
 #: Tube shapes whose geometry is kept (a walk has a few dozen, :mod:`chekhov_run.io.activities`).
 GEOMETRY_CAPACITY = 64
 # A campaign runs one loaded plan hundreds of times: a shape's H-forms (seconds for the
@@ -161,7 +158,7 @@ class RunningActivity:
         first H-forms take milliseconds).
         """
         if self._geometry is None:
-            self._geometry = self._lookup()
+            self._geometry = _geometry(self.plan)
         return self._geometry
 
     @property
@@ -175,28 +172,12 @@ class RunningActivity:
 
     @property
     def geometry(self) -> _Geometry:
-        """Its sections' H-forms, Φ, γ and goals: held once prepared, else looked up.
+        """Its sections' H-forms, Φ, γ and goals: held once prepared, else made now.
 
-        Made when first needed (:meth:`_lookup`).
+        Made from its shape's (kept, :func:`_shape_geometry`) by a translation, well
+        under a millisecond.
         """
-        return self._geometry if self._geometry is not None else self._lookup()
-
-    def _lookup(self) -> _Geometry:
-        """The geometry, from the activities' cache or made now.
-
-        Kept for the :data:`ACTIVITY_CAPACITY` activities used last: a long plan holds
-        the steps it is in.
-        """
-        key = id(self.plan)
-        found = _ACTIVITIES.get(key)
-        if found is not None and found[0] is self.plan:
-            _ACTIVITIES.move_to_end(key)
-            return found[1]
-        geometry = _geometry(self.plan)
-        _ACTIVITIES[key] = (self.plan, geometry)
-        while len(_ACTIVITIES) > ACTIVITY_CAPACITY:
-            _ACTIVITIES.popitem(last=False)
-        return geometry
+        return self._geometry if self._geometry is not None else _geometry(self.plan)
 
     @property
     def sections(self) -> Sections:

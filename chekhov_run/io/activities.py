@@ -11,6 +11,7 @@ once (a damaged file is refused before a run starts), keeping what fits the cach
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from collections import OrderedDict
@@ -66,19 +67,43 @@ class TubeShape:
 class Tubes:
     """One activity's tubes: its shape moved by ``(shift, 0)``, read-only arrays.
 
+    The goals are moved at once (a few small polygons); the section vertices only when
+    first asked for (a copy of the shape's, up to megabytes): the dispatcher reads the
+    shape's H-forms and moves those, and needs the goals alone.
+
     Attributes:
+        shape: the stored shape.
+        shift: δ [m].
         goals: per tube, its goal (k, 2).
-        serves: (p, 3) the fan-out rows (translation-free).
-        vertices: (m, 2) every cross section's vertices.
-        offsets: (T (K + 1) + 1,) where each section starts.
-        area_loss: (T,).
     """
 
+    shape: TubeShape
+    shift: float
     goals: list[np.ndarray]
-    serves: np.ndarray
-    vertices: np.ndarray
-    offsets: np.ndarray
-    area_loss: np.ndarray
+
+    @property
+    def serves(self) -> np.ndarray:
+        """(p, 3) the fan-out rows (translation-free)."""
+        return self.shape.serves
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """(T (K + 1) + 1,) where each section starts."""
+        return self.shape.section_offsets
+
+    @property
+    def area_loss(self) -> np.ndarray:
+        """(T,)."""
+        return self.shape.area_loss
+
+    @functools.cached_property
+    def vertices(self) -> np.ndarray:
+        """(m, 2) every cross section's vertices, moved."""
+        if self.shift == 0.0:
+            return self.shape.section_vertices
+        moved = self.shape.section_vertices.copy()
+        moved[:, 0] += self.shift
+        return _frozen(moved)
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:
@@ -152,19 +177,9 @@ class ShapeStore:
             return found
         shape = self.shape(index)
         goals = _ragged(shape.goal_vertices, shape.goal_offsets)
-        vertices = shape.section_vertices
-        if shift != 0.0:
-            vertices = vertices.copy()
-            vertices[:, 0] += shift
-            for goal in goals:
-                goal[:, 0] += shift
-        tubes = Tubes(
-            goals=[_frozen(g) for g in goals],
-            serves=shape.serves,
-            vertices=vertices if vertices is shape.section_vertices else _frozen(vertices),
-            offsets=shape.section_offsets,
-            area_loss=shape.area_loss,
-        )
+        for goal in goals:
+            goal[:, 0] += shift
+        tubes = Tubes(shape=shape, shift=shift, goals=[_frozen(g) for g in goals])
         self._tubes[key] = tubes
         while len(self._tubes) > TUBE_CAPACITY:
             self._tubes.popitem(last=False)

@@ -29,6 +29,22 @@ import numpy as np
 from chekhov_run.plants.biped.wbc import GRAVITY
 
 
+def _check_time_constant(what: str, time_constant: float, period: float) -> None:
+    """Refuse a low-pass filter's τ [s] that is not finite, negative or shorter than T.
+
+    Raises:
+        ValueError: naming ``what``.
+    """
+    if not (math.isfinite(time_constant) and time_constant >= 0.0):
+        raise ValueError(
+            f"{what} time constant must be a finite duration >= 0 [s]; got {time_constant}"
+        )
+    if time_constant and time_constant < period:
+        raise ValueError(
+            f"{what} time constant {time_constant} s is shorter than its update period {period} s"
+        )
+
+
 class MassEstimator:
     """Low-pass estimate of the robot's total mass from the sole normal forces.
 
@@ -51,16 +67,7 @@ class MassEstimator:
         period: float,
         bounds: tuple[float, float] = (0.8, 1.25),
     ) -> None:
-        if not (math.isfinite(time_constant) and time_constant >= 0.0):
-            raise ValueError(
-                f"mass estimate time constant must be a finite duration >= 0 [s]; "
-                f"got {time_constant}"
-            )
-        if time_constant and time_constant < period:
-            raise ValueError(
-                f"mass estimate time constant {time_constant} s is shorter than its update "
-                f"period {period} s"
-            )
+        _check_time_constant("mass estimate", time_constant, period)
         self.model_mass = float(model_mass)
         self.time_constant = float(time_constant)
         self.period = float(period)
@@ -125,16 +132,7 @@ class CmOffsetEstimator:
     """
 
     def __init__(self, time_constant: float, period: float, bound: float = 0.03) -> None:
-        if not (math.isfinite(time_constant) and time_constant >= 0.0):
-            raise ValueError(
-                f"CM offset estimate time constant must be a finite duration >= 0 [s]; "
-                f"got {time_constant}"
-            )
-        if time_constant and time_constant < period:
-            raise ValueError(
-                f"CM offset estimate time constant {time_constant} s is shorter than its "
-                f"update period {period} s"
-            )
+        _check_time_constant("CM offset estimate", time_constant, period)
         self.time_constant = float(time_constant)
         self.period = float(period)
         self.bound = float(bound)
