@@ -477,10 +477,10 @@ def gait_command(
     robot: Annotated[
         str | None,
         typer.Option(
-            help="Size the walk to a robot: a shipped description's name (biped, "
-            "booster_t1) or a robot description file (docs/robots.md): its sole, hip "
-            "width, leg length (step length, swing height) and a CM height its legs can "
-            "step at; every option given still overrides."
+            help="Size the walk (and with --kick, the walk to the ball) to a robot: a "
+            "shipped description's name (biped, booster_t1) or a robot description file "
+            "(docs/robots.md): its sole, hip width, leg length (step length, swing reach) "
+            "and a CM height its legs can step at; every option given still overrides."
         ),
     ] = None,
 ) -> None:
@@ -488,32 +488,28 @@ def gait_command(
     from chekhov_compile.gait import GaitParameters, generate_gait
 
     plan_name = name if name is not None else output.name.split(".")[0]
-    sized: dict[str, Any] = {}
-    if robot is not None:
-        if kick:
-            raise _fail(
-                "qsp-compile gait: --robot with --kick: the kick is sized for the home "
-                "biped's kick plate yet",
-                EXIT_USAGE,
-            )
-        sized = _robot_sizes(robot)
+    sized = {} if robot is None else _robot_sizes(robot)
     try:
         options = parse_gait_options(list(ctx.args), kick=kick)
-        if robot is not None:
-            text = generate_gait(
-                GaitParameters(**(sized | options)), plan_name, robot, GaitParameters(**sized)
-            )
-        elif kick:
+        if kick:
             import dataclasses
 
             from chekhov_compile.kick import KickParameters, generate_kick
 
             kick_fields = {f.name for f in dataclasses.fields(KickParameters)}
             kick_options = {k: v for k, v in options.items() if k in kick_fields}
-            gait_options = {k: v for k, v in options.items() if k not in kick_fields}
+            gait_options = sized | {k: v for k, v in options.items() if k not in kick_fields}
             gait_options.setdefault("steps", 2)
             text = generate_kick(
-                GaitParameters(**gait_options), KickParameters(**kick_options), plan_name
+                GaitParameters(**gait_options),
+                KickParameters(**kick_options),
+                plan_name,
+                robot,
+                GaitParameters(**sized) if robot is not None else None,
+            )
+        elif robot is not None:
+            text = generate_gait(
+                GaitParameters(**(sized | options)), plan_name, robot, GaitParameters(**sized)
             )
         else:
             text = generate_gait(GaitParameters(**options), plan_name)

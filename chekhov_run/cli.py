@@ -194,8 +194,9 @@ def run_command(
     robot: Annotated[
         str | None,
         typer.Option(
-            help="Biped only: the robot, a shipped description's name (biped, booster_t1) "
-            "or a robot description file (docs/robots.md). Not given: the home biped."
+            help="Biped only (with or without --ball-arrival): the robot, a shipped "
+            "description's name (biped, booster_t1) or a robot description file "
+            "(docs/robots.md). Not given: the home biped."
         ),
     ] = None,
     arrive: Annotated[
@@ -230,7 +231,7 @@ def run_command(
         if camera not in ("front", "side"):
             raise DispatchError(f"--camera must be front or side, not {camera!r}")
         jumps = [StateJump.parse(text) for text in push or []]
-        check_robot_option(robot, plant, ball=ball_arrival is not None, video=video is not None)
+        check_robot_option(robot, plant, video=video is not None)
         if plant is PlantKind.biped and any(
             j.system not in ("cm_x", "cm_y") or j.dy != 0.0 for j in jumps
         ):
@@ -307,20 +308,17 @@ def run_command(
         raise typer.Exit(EXIT_ABORTED)
 
 
-def check_robot_option(robot: str | None, plant: PlantKind, ball: bool, video: bool) -> None:
+def check_robot_option(robot: str | None, plant: PlantKind, video: bool) -> None:
     """Check ``--robot`` on the command line alone (its description is read with the plant).
 
     Raises:
-        DispatchError: ``--robot`` off the biped, with the ball or ``--video`` (the ball
-            scene and the cameras are the home biped's), or a name no shipped description
-            has that is not a file either.
+        DispatchError: ``--robot`` off the biped, with ``--video`` (the cameras are the
+            home biped's), or a name no shipped description has that is not a file either.
     """
     if robot is None:
         return
     if plant is not PlantKind.biped:
         raise DispatchError("--robot needs --plant biped")
-    if ball:
-        raise DispatchError("--robot with --ball-arrival: the ball scene is the home biped's yet")
     if video:
         raise DispatchError("--robot with --video: the cameras are the home biped's yet")
     from chekhov_run.plants.biped.loading import description_path

@@ -53,6 +53,7 @@ __all__ = [
     "planned_cm_height",
     "entry",
     "initial_states",
+    "kick_height_of",
     "kick_of",
     "preset",
 ]
@@ -80,7 +81,7 @@ class PlantOptions:
             (``ahead``).
         model_error: ``biped``, ``ball``: the simulated robot's model error, None for the
             nominal robot.
-        robot: ``biped``: the robot, a shipped description's name (``biped``,
+        robot: ``biped``, ``ball``: the robot, a shipped description's name (``biped``,
             ``booster_t1``) or a description file (``docs/robots.md``); None for the home
             biped as it always was (``biped.xml``, its own index).
     """
@@ -290,15 +291,23 @@ def build_biped(
     from chekhov_run.plants.biped.plant import BipedPlant
 
     described = None if robot is None else load_described(robot)
-    if described is None:
-        config = _biped_config(seed, model_error)
-    else:
-        height = planned_cm_height(qcp, described)
-        config = _biped_config(
-            seed, model_error, height, described.trunk_lean, DESCRIBED_CM_OFFSET_ESTIMATE
-        )
-    plant = BipedPlant(config, robot=described)
+    plant = BipedPlant(_run_config(qcp, seed, model_error, described), robot=described)
     return plant, biped_origin(plant)
+
+
+def _run_config(
+    qcp: QualitativeControlPlan,
+    seed: int | None,
+    model_error: ModelError | None,
+    described: Robot | None,
+) -> BipedConfig:
+    """The biped's settings of a run of ``qcp``: the home biped's, or a described robot's."""
+    if described is None:
+        return _biped_config(seed, model_error)
+    height = planned_cm_height(qcp, described)
+    return _biped_config(
+        seed, model_error, height, described.trunk_lean, DESCRIBED_CM_OFFSET_ESTIMATE
+    )
 
 
 def kick_of(qcp: QualitativeControlPlan) -> tuple[str, float]:
@@ -317,6 +326,24 @@ def kick_of(qcp: QualitativeControlPlan) -> tuple[str, float]:
     raise DispatchError(
         f"plan {qcp.plan_name!r} has no kick: --ball-arrival needs an activity on a "
         f"<foot>_foot_x system finishing at event {KICK_EVENT!r} (qsp-compile gait --kick)"
+    )
+
+
+def kick_height_of(qcp: QualitativeControlPlan, foot: str) -> float:
+    """Return the kicking sole's height above the floor at the kick [m, plan coordinates].
+
+    The goal's centre of the activity on ``<foot>_foot_z`` finishing at :data:`KICK_EVENT`
+    (``carry_K`` in ``plans/walk-and-kick.yaml``: the swing height).
+
+    Raises:
+        DispatchError: the plan has no such activity.
+    """
+    for a in qcp.activities.values():
+        if a.finish == KICK_EVENT and a.system == f"{foot}_foot_z":
+            return float(a.goal[:, 0].min() + a.goal[:, 0].max()) / 2
+    raise DispatchError(
+        f"plan {qcp.plan_name!r} has no height for its kick: --ball-arrival needs an "
+        f"activity on {foot}_foot_z finishing at event {KICK_EVENT!r} (qsp-compile gait --kick)"
     )
 
 
@@ -343,12 +370,15 @@ def build_ball_biped(
     lateral_offset: float = 0.0,
     approach: Literal["side", "ahead"] = "side",
     model_error: ModelError | None = None,
+    robot: str | None = None,
 ) -> BallRun:
     """Return the biped with a ball that reaches the plan's kick point at ``arrival`` [s].
 
-    The biped is :func:`build_biped`'s (with a seed: the same joint offsets); the ball
-    rolls in from the side (``chekhov_run.plants.biped.ball``) to the kick point of the
-    plan's kick (:func:`kick_of`) and is reported as the plan's contingent event
+    The biped is :func:`build_biped`'s (with a seed: the same joint offsets; a described
+    robot with its settings); the ball rolls in from the side
+    (``chekhov_run.plants.biped.ball``) to the kick point of the plan's kick (:func:`kick_of`,
+    the sole :func:`kick_height_of` up: ``ball.kick_point_of``), collides with every
+    collision geom of the robot, and is reported as the plan's contingent event
     ``ball_arrives``, with its predictions.
 
     Args:
@@ -360,24 +390,27 @@ def build_ball_biped(
         approach: the ball rolls in from the robot's right (``side``) or at it (``ahead``).
         model_error: the simulated robot's model error (``BipedConfig.model_error``), None
             for the nominal robot.
+        robot: a described robot (:func:`load_described`), None for the home biped.
 
     Raises:
         DispatchError: the plan has no kick.
-        PlantError: a bad arrival or noise.
+        PlantError: a bad arrival or noise, or a kick that misses the ball at its height.
+        RobotDescriptionError: a bad robot description.
     """
     from chekhov_run.plants.biped.ball import BallBipedPlant, BallConfig, build_scene, kick_point_of
 
     foot, contact = kick_of(qcp)
+    described = None if robot is None else load_described(robot)
     ball = BallConfig(
         arrival=arrival,
-        kick_point=kick_point_of(foot, contact),
+        kick_point=kick_point_of(foot, contact, kick_height_of(qcp, foot), described),
         lateral_offset=lateral_offset,
         observation_noise=observation_noise,
         seed=seed or 0,
         approach=approach,
     )
-    scene = build_scene(ball, kick_foot=foot)
-    plant = BallBipedPlant(scene, _biped_config(seed, model_error))
+    scene = build_scene(ball, kick_foot=foot, robot=described)
+    plant = BallBipedPlant(scene, _run_config(qcp, seed, model_error, described))
     return BallRun(plant, biped_origin(plant), plant.world)
 
 
@@ -401,6 +434,7 @@ def _ball(qcp: QualitativeControlPlan, seed: int | None, options: PlantOptions) 
         lateral_offset=options.lateral_offset,
         approach=options.approach,
         model_error=options.model_error,
+        robot=options.robot,
     )
     return BuiltPlant(run.plant, run.origin, run.world)
 
@@ -417,7 +451,7 @@ PLANTS: dict[str, PlantEntry] = {
             "ball",
             "the MuJoCo biped with a ball rolling to a kick plan's kick point",
             "biped",
-            (*_BALL_OPTIONS, "model_error"),
+            (*_BALL_OPTIONS, "model_error", "robot"),
             _ball,
         ),
     )

@@ -6,15 +6,17 @@ Gaussian noise), fits ``s(t) = s0 − v0 t + a t²/2`` to the distance ``s`` lef
 path (least squares, ``a`` known; a growing window, in sums: O(1) a sample), and predicts
 the crossing time with a worst-case accuracy (3σ of the fit plus the model's error); it
 records the actual crossing (interpolated between physics steps), the ball's contacts
-with the kick plate, and after the last contact the ball's velocity: ``kicked`` when it
-left the foot at ≥ :data:`KICK_MIN_SPEED` within ±:data:`KICK_MAX_ANGLE` of ``+x``.
+with the kicking foot's collision geoms (the home biped's kick plate is one of them), and
+after the last contact the ball's velocity: ``kicked`` when it left the foot at ≥
+:data:`KICK_MIN_SPEED` within ±:data:`KICK_MAX_ANGLE` of ``+x``.
 
 :class:`BallBipedPlant` is the biped on the ball's scene (:mod:`.ball_scene`,
 whose names this module re-exports), reporting the ball as the plan's contingent event.
 
-The biped's sensor counts only the robot's contacts with the world's fixed geoms
-(:class:`~chekhov_run.plants.biped.model.Sensor`), so the ball on the floor or on the
-kick plate is no fall.
+The ball collides with every collision geom of the robot (:mod:`.ball_scene`); the
+biped's sensor counts only the robot's contacts with the world's fixed geoms
+(:class:`~chekhov_run.plants.biped.model.Sensor`), so the ball on the floor or against
+the robot is no fall.
 """
 
 from __future__ import annotations
@@ -31,16 +33,16 @@ from chekhov_run.plants.biped.ball_scene import (
     BALL_MASS,
     BALL_RADIUS,
     DECELERATION,
-    PLATE_SOLREF,
     ROLLING_FRICTION,
     Approach,
     BallConfig,
     Launch,
     Scene,
+    ball_collision_bits,
     build_scene,
     compute_launch,
-    kick_plate_reach,
     kick_point_of,
+    kick_reach,
     measure_deceleration,
 )
 from chekhov_run.plants.biped.plant import BipedConfig, BipedPlant
@@ -51,7 +53,6 @@ __all__ = [
     "DECELERATION",
     "KICK_MAX_ANGLE",
     "KICK_MIN_SPEED",
-    "PLATE_SOLREF",
     "ROLLING_FRICTION",
     "Approach",
     "BallBipedPlant",
@@ -62,10 +63,11 @@ __all__ = [
     "Launch",
     "Scene",
     "attach",
+    "ball_collision_bits",
     "build_scene",
     "compute_launch",
-    "kick_plate_reach",
     "kick_point_of",
+    "kick_reach",
     "measure_deceleration",
 ]
 
@@ -76,7 +78,8 @@ MODEL_ERROR = (0.001, 0.001)  # ([s], [s/s])
 KICK_MIN_SPEED = 1.0
 #: ... within this angle of the walking direction +x [deg].
 KICK_MAX_ANGLE = 30.0
-#: The ball's contacts with the plate are looked for only within this distance [m] of it.
+#: The ball's contacts with the kicking foot are looked for only within this distance [m]
+#: of the foot's origin.
 _NEAR = 0.5
 
 
@@ -103,11 +106,11 @@ class BallReport:
         arrival: when its centre crossed the kick point's plane [s], None if it did not.
         predicted: the last prediction before the arrival [s], None without one.
         prediction_accuracy: that prediction's stated accuracy [s].
-        kicked: it left the kick plate at ≥ 1 m/s within ±30° of +x.
-        ball_speed_after: its horizontal speed 20 ms after it left the plate [m/s], None if
-            the plate never touched it.
+        kicked: it left the kicking foot at ≥ 1 m/s within ±30° of +x.
+        ball_speed_after: its horizontal speed 20 ms after it left the foot [m/s], None if
+            the foot never touched it.
         direction_after: the angle of that velocity from +x [deg], None likewise.
-        contact_time: the first contact with the plate [s], None without one.
+        contact_time: the first contact with the kicking foot [s], None without one.
         launch_distance: the path length it rolled from [m].
     """
 
@@ -183,10 +186,11 @@ class BallWorld:
         self._target = self.scene.config.target
         self._dx, self._dy = (float(c) for c in self._direction)
         self._tx, self._ty = (float(c) for c in self._target)
-        self._plate = self.scene.plate_geom
+        self._foot_body = self.scene.kick_body
+        self._foot_geoms = np.array(self.scene.kick_geoms, dtype=np.intp)
+        self._ball_geom = self.scene.ball_geom
         self._rng = np.random.default_rng(self.scene.config.seed)
         self._sigma = self.scene.config.observation_noise
-        self._pair = tuple(sorted((self.scene.ball_geom, self.scene.plate_geom)))
         self._fit = _Fit()
         self._next_sample = self.settle
         self._s_prev = math.inf
@@ -212,8 +216,8 @@ class BallWorld:
             self._next_sample += self.sample_period
             if self.arrival is None:
                 self._sample(t, np.array([x, y]))
-        plate = data.geom_xpos[self._plate]
-        near = (float(plate[0]) - x) ** 2 + (float(plate[1]) - y) ** 2 < _NEAR**2
+        foot = data.xpos[self._foot_body]
+        near = (float(foot[0]) - x) ** 2 + (float(foot[1]) - y) ** 2 < _NEAR**2
         if near or self._touching or (self._left_at is not None and self._after is None):
             self._watch_contact(data, t)
 
@@ -257,8 +261,10 @@ class BallWorld:
         return BallPrediction(at=now, time=crossing, accuracy=spread + model)
 
     def _watch_contact(self, data: mujoco.MjData, t: float) -> None:
-        geoms = np.sort(data.contact.geom[: data.ncon], axis=1)
-        touching = bool(np.any((geoms[:, 0] == self._pair[0]) & (geoms[:, 1] == self._pair[1])))
+        geoms = data.contact.geom[: data.ncon]  # (ncon, 2)
+        other = np.where(geoms[:, 0] == self._ball_geom, geoms[:, 1], geoms[:, 0])
+        mine = (geoms[:, 0] == self._ball_geom) | (geoms[:, 1] == self._ball_geom)
+        touching = bool(np.any(mine & np.isin(other, self._foot_geoms)))
         if touching and self.contact_time is None:
             self.contact_time = t
         if self._touching and not touching:
@@ -276,7 +282,7 @@ class BallWorld:
 
     @property
     def kicked(self) -> bool:
-        """Whether the ball left the plate at ≥ 1 m/s within ±30° of +x."""
+        """Whether the ball left the kicking foot at ≥ 1 m/s within ±30° of +x."""
         if self._after is None:
             return False
         speed = float(np.hypot(*self._after))
@@ -285,7 +291,7 @@ class BallWorld:
 
     @property
     def ball_speed_after(self) -> float | None:
-        """Horizontal speed 20 ms after the ball left the plate [m/s]; None if never hit."""
+        """Horizontal speed 20 ms after the ball left the foot [m/s]; None if never hit."""
         return None if self._after is None else float(np.hypot(*self._after))
 
     def report(self) -> BallReport:
@@ -338,8 +344,8 @@ def attach(
 class BallBipedPlant(BipedPlant):
     """The biped in the ball's scene, reporting the ball as the plan's contingent event.
 
-    A :class:`~chekhov_run.plants.biped.plant.BipedPlant` on ``scene.model`` with a
-    :class:`BallWorld` attached. Each :meth:`advance` also returns, as
+    A :class:`~chekhov_run.plants.biped.plant.BipedPlant` on ``scene.model`` (the robot
+    the scene was built on, ``scene.robot``) with a :class:`BallWorld` attached. Each :meth:`advance` also returns, as
     :class:`~chekhov_run.plants.base.ObservedEvent`, the ball's arrival (kind
     ``contingent``, subject ``event``, at the interpolated crossing time) and, while it
     is still to come, the latest prediction made meanwhile (kind ``prediction``, made at
@@ -357,7 +363,7 @@ class BallBipedPlant(BipedPlant):
         """Build the plant on the scene and attach the ball world."""
         self.scene = scene
         self.event = event
-        super().__init__(config, model=scene.model)
+        super().__init__(config, model=scene.model, robot=scene.robot)
         self.world = attach(self, scene)
         self._reported = 0  # predictions reported so far
         self._arrival_reported = False
@@ -369,12 +375,12 @@ class BallBipedPlant(BipedPlant):
         if scene is None:
             return  # BipedPlant.__init__'s reset, before the scene is known
         m, d = self.model, self.data
-        # The biped's init noise perturbs every qpos past the pelvis', the ball's too.
+        # The biped's init noise perturbs every qpos past the base's, the ball's too.
         ball = m.joint("ball")
         qa, va = int(ball.qposadr[0]), int(ball.dofadr[0])
-        key = m.key("stand").id
-        d.qpos[qa : qa + 7] = m.key_qpos[key, qa : qa + 7]
-        d.qvel[va : va + 6] = m.key_qvel[key, va : va + 6]
+        launch = scene.launch
+        d.qpos[qa : qa + 7] = [*launch.position, 1.0, 0.0, 0.0, 0.0]
+        d.qvel[va : va + 6] = [*launch.velocity, *launch.spin]
         mujoco.mj_forward(m, d)
         if hasattr(self, "world"):
             self.observers.remove(self.world)

@@ -1,20 +1,25 @@
-"""The ball's scene: a size-5 football added to the biped's MJCF, and its launch.
+"""The ball's scene: a size-5 football added to a biped's MJCF, and its launch.
 
-The scene is the biped's own MJCF (``biped.xml``, unchanged) plus, composed with
-:class:`mujoco.MjSpec`:
+The scene is the robot's own model (the home biped's ``biped.xml``, or a described
+robot's as :func:`~chekhov_run.plants.biped.loading.load_robot` builds it), unchanged, plus,
+composed with :class:`mujoco.MjSpec`, a size-5 football: a sphere of radius
+:data:`BALL_RADIUS` and mass :data:`BALL_MASS` with a shell's inertia (``I = 2/3 m r²``),
+a free joint, and ``condim 6`` contacts whose rolling friction :data:`ROLLING_FRICTION`
+[m] (MuJoCo's rolling-resistance length: the resisting torque is ``μ_r N``) gives a
+constant deceleration of :data:`DECELERATION` on the floor, grass-like turf. For a
+rolling shell the model predicts ``a = μ_r g / (r (1 + 2/3)) = 0.428 m/s²``; the
+simulation gives 3.7 % less (the soft contact), measured by :func:`measure_deceleration`.
 
-- a size-5 football: a sphere of radius :data:`BALL_RADIUS` and mass :data:`BALL_MASS`
-  with a shell's inertia (``I = 2/3 m r²``), a free joint, and ``condim 6`` contacts whose
-  rolling friction :data:`ROLLING_FRICTION` [m] (MuJoCo's rolling-resistance length: the
-  resisting torque is ``μ_r N``) gives a constant deceleration of :data:`DECELERATION`
-  on the floor, grass-like turf. For a rolling shell the model predicts
-  ``a = μ_r g / (r (1 + 2/3)) = 0.428 m/s²``; the simulation gives 3.7 % less (the soft
-  contact), measured by :func:`measure_deceleration`;
-- a kick plate on the kicking foot: a thin massless box across the toe, from 2 cm to
-  16 cm above the sole (the ball's centre is 11 cm up: the corner spheres at the sole
-  would strike it far below its centre and chip it). It collides with the ball only
-  (``contype 0``, ``conaffinity 2``; the ball is ``contype 2``, ``conaffinity 1``: it
-  touches the floor and the plate, the rest of the robot is transparent to it).
+**The ball meets the robot as it is.** Its ``contype`` is the union of every geom's
+``conaffinity`` bits in the robot's model, its ``conaffinity`` the union of their
+``contype`` bits (:func:`ball_collision_bits`): MuJoCo's rule (two geoms collide when
+``contype₁ & conaffinity₂ ≠ 0`` or ``contype₂ & conaffinity₁ ≠ 0``) then makes it collide
+with the floor and with every collision geom of the robot, and nothing is filtered. It
+kicks with whatever its foot is made of: the Booster T1 with its foot box, the home
+biped with the kick plate ``biped.xml`` gives each foot (a massless box across the toe,
+2 to 16 cm above the sole, its own springy contact), which collides like the rest of it.
+Where the ball's centre is when the kicking foot first meets it is
+:func:`kick_reach`, from the foot's collision geoms.
 
 The launch (:func:`compute_launch`) rolls the ball without slip along a straight path,
 from the side (``+y``, towards the right foot's kick point from the right) or from ahead
@@ -23,8 +28,8 @@ point normal to the path) ``arrival`` seconds after the start at ``arrival_speed
 the constant deceleration ``a``, ``v0 = v_arr + a T`` and the distance ``D = v_arr T +
 a T²/2``, then ``D`` corrected by a few secant steps on a ball-only copy of the scene (the
 same floor, options and contact model), so that the real simulation's arrival error stays
-below a millisecond. The launch state is written into the ``stand`` keyframe: the plant's
-``reset()`` puts the ball in motion at ``t = 0``.
+below a millisecond. The launch state is written into every keyframe of the scene (the
+robot's stance among them): the plant's ``reset()`` puts the ball in motion at ``t = 0``.
 
 What observes the ball, and the plant that reports it, are :mod:`chekhov_run.plants.biped.ball`.
 """
@@ -34,28 +39,32 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from importlib import resources
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import mujoco
 import numpy as np
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.biped.model import FEET, load_model
+from chekhov_run.plants.biped.model import FEET, BipedIndex, load_model
+from chekhov_run.plants.biped.robot import collision_geoms
+
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.robot import Robot
 
 __all__ = [
     "BALL_MASS",
     "BALL_RADIUS",
     "DECELERATION",
-    "PLATE_SOLREF",
     "ROLLING_FRICTION",
     "Approach",
     "BallConfig",
     "Launch",
     "Scene",
+    "ball_collision_bits",
     "build_scene",
     "compute_launch",
-    "kick_plate_reach",
     "kick_point_of",
+    "kick_reach",
     "measure_deceleration",
 ]
 
@@ -72,19 +81,7 @@ TORSIONAL_FRICTION = 0.005  # [m]
 #: the arrival speed above that.
 DECELERATION = 0.418
 
-#: The kick plate: half sizes [m] and its span above the sole [m].
-PLATE_HALF_THICKNESS = 0.01
-PLATE_BOTTOM = 0.02
-PLATE_TOP = 0.16
-
-#: The plate's contact with the ball: (time constant [s], damping ratio). On a foot driven
-#: at 1.8 m/s into a resting ball it gives 2.15 m/s (the default (0.02, 1): 1.49 m/s).
-PLATE_SOLREF = (0.005, 0.2)
-
-_PREFIX = {"left": "l", "right": "r"}
 Approach = Literal["side", "ahead"]
-
-
 @dataclass(frozen=True)
 class BallConfig:
     """Where and when the ball comes.
@@ -164,31 +161,64 @@ class Launch:
 
 @dataclass(frozen=True)
 class Scene:
-    """The compiled scene: the biped, the ball and the kick plate.
+    """The compiled scene: the robot and the ball.
 
     Attributes:
-        model: the compiled model (the biped's parts unchanged, the ball's joint last).
+        model: the compiled model (the robot's parts unchanged, at the ids they have in
+            the robot's own model; the ball's body, geom and joint last).
         config: the ball's configuration.
         launch: its launch.
-        kick_foot: the foot carrying the plate.
+        kick_foot: the foot that kicks (``left`` or ``right``).
+        kick_body: body id of that foot.
+        kick_geoms: its collision geoms (what "the ball left the foot" watches).
         ball_geom: geom id of the ball.
-        plate_geom: geom id of the kick plate.
+        robot: the described robot the scene is built on, None for the home biped.
     """
 
     model: mujoco.MjModel
     config: BallConfig
     launch: Launch
     kick_foot: str
+    kick_body: int
+    kick_geoms: tuple[int, ...]
     ball_geom: int
-    plate_geom: int
+    robot: Robot | None = None
 
 
-def _biped_spec() -> mujoco.MjSpec:
-    xml = resources.files("chekhov_run.plants.biped").joinpath("biped.xml").read_text()
-    return mujoco.MjSpec.from_string(xml)
+def _robot_spec(robot: Robot | None) -> mujoco.MjSpec:
+    """The robot's model as a spec: ``biped.xml``, or a described robot's as loaded."""
+    if robot is None:
+        xml = resources.files("chekhov_run.plants.biped").joinpath("biped.xml").read_text()
+        return mujoco.MjSpec.from_string(xml)
+    from chekhov_run.plants.biped.loading import robot_spec  # pydantic: only here
+
+    return robot_spec(robot)
 
 
-def _add_ball(spec: mujoco.MjSpec, position: np.ndarray) -> None:
+def _robot_model(robot: Robot | None) -> tuple[mujoco.MjModel, BipedIndex]:
+    """The robot's own model (no ball) and its parts."""
+    if robot is None:
+        model = load_model()
+        return model, BipedIndex.from_model(model)
+    from chekhov_run.plants.biped.loading import biped_index  # pydantic: only here
+
+    return robot.model, biped_index(robot)
+
+
+def ball_collision_bits(model: mujoco.MjModel) -> tuple[int, int]:
+    """Return the ball's ``(contype, conaffinity)``: it collides with every collision geom.
+
+    ``contype`` is the union (bitwise or) of every geom's ``conaffinity`` in ``model``, and
+    ``conaffinity`` the union of their ``contype``: for any geom with a bit set in either,
+    ``contype_ball & conaffinity_g ≠ 0`` or ``contype_g & conaffinity_ball ≠ 0``. A geom
+    with neither (a visual mesh) stays out of every contact, the ball's too.
+    """
+    contype = int(np.bitwise_or.reduce(model.geom_conaffinity.astype(np.int64)))
+    conaffinity = int(np.bitwise_or.reduce(model.geom_contype.astype(np.int64)))
+    return contype, conaffinity
+
+
+def _add_ball(spec: mujoco.MjSpec, position: np.ndarray, bits: tuple[int, int]) -> None:
     body = spec.worldbody.add_body(name="ball", pos=list(position))
     body.add_freejoint(name="ball")
     geom = body.add_geom(
@@ -198,27 +228,66 @@ def _add_ball(spec: mujoco.MjSpec, position: np.ndarray) -> None:
         mass=BALL_MASS,
         condim=6,
         friction=[SLIDING_FRICTION, TORSIONAL_FRICTION, ROLLING_FRICTION],
-        contype=2,
-        conaffinity=1,
+        contype=bits[0],
+        conaffinity=bits[1],
         rgba=[0.95, 0.95, 0.95, 1.0],
     )
     geom.typeinertia = mujoco.mjtGeomInertia.mjINERTIA_SHELL  # a football is hollow
 
 
-def _ball_only_model() -> mujoco.MjModel:
-    """The floor, the options and the ball, without the robot (for the launch's shooting)."""
-    spec = _biped_spec()
-    spec.delete(spec.body("pelvis"))  # with its joints, actuators go with their joints
-    for key in list(spec.keys):
-        spec.delete(key)
-    _add_ball(spec, np.array([0.0, 0.0, BALL_RADIUS]))
+def _ball_only_model(robot: Robot | None = None) -> mujoco.MjModel:
+    """The robot's floor and options with the ball, the robot taken out (the launch's shooting)."""
+    spec = _robot_spec(robot)
+    bits = ball_collision_bits(spec.compile())
+    for body in list(spec.worldbody.bodies):
+        spec.delete(body)  # with its joints, geoms and sites
+    for kind in ("sensors", "actuators", "tendons", "equalities", "excludes", "pairs", "keys"):
+        for element in list(getattr(spec, kind)):
+            spec.delete(element)  # what named the robot's parts
+    _add_ball(spec, np.array([0.0, 0.0, BALL_RADIUS]), bits)
     return spec.compile()
 
 
-def kick_plate_reach() -> float:
-    """Forward distance from the sole centre to the plate's front face [m] (0.13 m)."""
-    # Foot box front at x = 0.14 m in the foot frame, sole centre at 0.03 m.
-    return 0.14 - 0.03 + 2 * PLATE_HALF_THICKNESS
+def kick_reach(foot: str, height: float, robot: Robot | None = None) -> float:
+    """Return how far ahead of the sole centre the ball's centre is when the foot meets it [m].
+
+    The kicking foot at the robot's stance pose, lifted so that its sole is ``height``
+    [m] above the floor; the ball on the floor (its centre ``c = r − height`` above the
+    sole), straight ahead. Each collision geom of the foot is taken as its bounding box
+    (MuJoCo's ``geom_aabb``), in the x–z plane relative to the sole centre: front ``x₁``,
+    bottom and top ``z₀ ≤ z₁``. The ball first touches it at ``x₁ + r`` when ``z₀ ≤ c ≤
+    z₁`` (a face) and at ``x₁ + √(r² − Δz²)`` when the nearer edge is ``Δz < r`` below or
+    above its centre; the reach is the largest over the geoms. The home biped's plate
+    spans the centre (0.13 + 0.11 m); the Booster T1's 3 cm foot box, its sole 5 cm up,
+    meets it 3 cm below its centre (0.11 + 0.106 m).
+
+    Raises:
+        PlantError: an unknown foot, or a foot that passes over or under the ball.
+    """
+    if foot not in FEET:
+        raise PlantError(f"foot must be left or right; got {foot!r}")
+    model, index = _robot_model(robot)
+    data = mujoco.MjData(model)
+    data.qpos[:] = index.nominal_qpos
+    mujoco.mj_forward(model, data)
+    sole = data.site_xpos[index.sole_site[foot]]
+    centre = BALL_RADIUS - height  # [m] the ball's centre above the sole
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    reach = -math.inf
+    for g in collision_geoms(model, index.foot_body[foot]):
+        box = model.geom_aabb[g]  # (6,): centre, half sizes, in the geom's frame
+        local = box[:3] + signs * box[3:]  # (8, 3)
+        corners = data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T - sole
+        front, low, high = corners[:, 0].max(), corners[:, 2].min(), corners[:, 2].max()
+        gap = max(low - centre, centre - high, 0.0)  # [m] from the ball's centre height
+        if gap < BALL_RADIUS:
+            reach = max(reach, float(front) + math.sqrt(BALL_RADIUS**2 - gap**2))
+    if not math.isfinite(reach):
+        raise PlantError(
+            f"the {foot} foot with its sole {height:g} m up passes the ball (radius "
+            f"{BALL_RADIUS} m) without touching it"
+        )
+    return reach
 
 
 def _rolling_state(
@@ -328,79 +397,70 @@ def measure_deceleration(speeds: tuple[float, float] = (3.0, 0.6)) -> float:
     return -float(np.polyfit(times, measured, 1)[0])
 
 
-def build_scene(config: BallConfig, kick_foot: str = "right") -> Scene:
-    """Compose the biped's MJCF with the ball and a kick plate on ``kick_foot``; launch it.
+def build_scene(config: BallConfig, kick_foot: str = "right", robot: Robot | None = None) -> Scene:
+    """Compose the robot's model with the ball, which ``kick_foot`` kicks; launch it.
 
     Args:
         config: the ball's configuration.
         kick_foot: ``left`` or ``right``.
+        robot: a described robot (``load_robot``), None for the home biped.
 
     Returns:
-        The compiled scene; its ``stand`` keyframe holds the ball's launch state.
+        The compiled scene; every keyframe holds the ball's launch state.
 
     Raises:
         PlantError: an unknown foot.
     """
     if kick_foot not in FEET:
         raise PlantError(f"kick_foot must be left or right; got {kick_foot!r}")
-    launch = compute_launch(config)
-    spec = _biped_spec()
-    foot = spec.body(f"{_PREFIX[kick_foot]}_foot")
-    sole_z = -0.06  # the sole's height in the foot frame [m]
-    foot.add_geom(
-        name="kick_plate",
-        type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[PLATE_HALF_THICKNESS, 0.05, (PLATE_TOP - PLATE_BOTTOM) / 2],
-        pos=[0.14 + PLATE_HALF_THICKNESS, 0.0, sole_z + (PLATE_TOP + PLATE_BOTTOM) / 2],
-        mass=0.0,  # the biped's dynamics unchanged
-        contype=0,
-        conaffinity=2,
-        condim=3,
-        # Its contact with the ball is its own (priority) and springy: a boot on a
-        # football rebounds (restitution ~0.5), MuJoCo's default contact is critically
-        # damped and gives the ball less than the foot's speed.
-        priority=1,
-        solref=list(PLATE_SOLREF),
-        rgba=[0.9, 0.5, 0.1, 1.0],
-    )
-    _add_ball(spec, launch.position)
+    launch = compute_launch(config, _ball_only_model(robot))
+    spec = _robot_spec(robot)
+    _add_ball(spec, launch.position, ball_collision_bits(spec.compile()))
     model = spec.compile()
     ball = model.joint("ball")
     qa, va = int(ball.qposadr[0]), int(ball.dofadr[0])
-    key = model.key("stand").id
-    model.key_qpos[key, qa : qa + 3] = launch.position
-    model.key_qpos[key, qa + 3 : qa + 7] = [1.0, 0.0, 0.0, 0.0]
-    model.key_qvel[key, va : va + 3] = launch.velocity
-    model.key_qvel[key, va + 3 : va + 6] = launch.spin
+    for key in range(model.nkey):
+        model.key_qpos[key, qa : qa + 3] = launch.position
+        model.key_qpos[key, qa + 3 : qa + 7] = [1.0, 0.0, 0.0, 0.0]
+        model.key_qvel[key, va : va + 3] = launch.velocity
+        model.key_qvel[key, va + 3 : va + 6] = launch.spin
+    _, index = _robot_model(robot)  # the robot's ids are the scene's (the ball comes last)
+    foot = index.foot_body[kick_foot]
     return Scene(
         model=model,
         config=config,
         launch=launch,
         kick_foot=kick_foot,
+        kick_body=foot,
+        kick_geoms=tuple(collision_geoms(model, foot)),
         ball_geom=model.geom("ball").id,
-        plate_geom=model.geom("kick_plate").id,
+        robot=robot,
     )
 
 
-def kick_point_of(foot: str, contact: float) -> tuple[float, float]:
+def kick_point_of(
+    foot: str, contact: float, height: float, robot: Robot | None = None
+) -> tuple[float, float]:
     """Return the kick point (x, y) [m] of a kick whose sole reaches ``contact`` [m].
 
     ``contact`` is the sole centre's forward position at the contact, in the plan's
-    coordinates of ``<foot>_foot_x`` (0 where the foot stands at the start); the ball's
-    centre is then :func:`kick_plate_reach` + :data:`BALL_RADIUS` ahead, at the sole's
-    lateral position.
+    coordinates of ``<foot>_foot_x`` (0 where the foot stands at the start), and
+    ``height`` the sole's height above the floor then (``<foot>_foot_z``); the ball's
+    centre is then :func:`kick_reach` ahead, at the sole's lateral position.
+
+    Args:
+        foot: the kicking foot.
+        contact: [m].
+        height: [m].
+        robot: a described robot, None for the home biped.
 
     Raises:
-        PlantError: an unknown foot.
+        PlantError: an unknown foot, or one that misses the ball at that height.
     """
-    if foot not in FEET:
-        raise PlantError(f"foot must be left or right; got {foot!r}")
-    model = load_model()
+    reach = kick_reach(foot, height, robot)
+    model, index = _robot_model(robot)
     data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("stand").id)
+    data.qpos[:] = index.nominal_qpos
     mujoco.mj_forward(model, data)
-    sole = data.site_xpos[model.site(f"{_PREFIX[foot]}_sole").id]
-    return (
-        float(sole[0] + contact + kick_plate_reach() + BALL_RADIUS),
-        float(sole[1]),
-    )
+    sole = data.site_xpos[index.sole_site[foot]]
+    return float(sole[0] + contact + reach), float(sole[1])

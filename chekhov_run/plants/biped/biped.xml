@@ -1,9 +1,9 @@
 <!-- Chekhov biped: a ~40 kg torque-controlled 3-D biped, legs ~0.8 m, 12 actuated joints.
      Our own model: primitives only, no meshes. Frames: x forward, y left, z up.
-     Collision: only the floor and the geoms of the robot with the floor (the robot's own
-     geoms do not collide with each other); the feet touch the ground through four small
+     Collision: the geoms of the robot with the floor and a ball (the robot's own geoms
+     do not collide with each other); the feet touch the ground through four small
      spheres at the sole corners, whose lowest points carry the sites used by the
-     whole-body controller as contact points. -->
+     whole-body controller as contact points, and kick through a plate at the toe. -->
 <mujoco model="chekhov_biped">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.001" integrator="implicitfast" cone="pyramidal" gravity="0 0 -9.81"/>
@@ -24,6 +24,16 @@
     </default>
     <default class="contact_point">
       <site type="sphere" size="0.004" rgba="1 0.3 0.3 1"/>
+    </default>
+    <!-- The kick plate: a massless box across the toe, 2 to 16 cm above the sole (the
+         ball's centre is 11 cm up; the corner spheres would strike it far below its
+         centre and chip it). It collides like the rest of the robot (the floor, the
+         ball). Its contact is its own (priority) and springy: a boot on a football
+         rebounds; driven at 1.8 m/s into a resting ball it gives it 2.15 m/s (MuJoCo's
+         default, critically damped contact: 1.49 m/s). -->
+    <default class="kick_plate">
+      <geom type="box" size="0.01 0.05 0.07" pos="0.15 0 0.03" mass="0" priority="1"
+            solref="0.005 0.2" rgba="0.9 0.5 0.1 1"/>
     </default>
   </default>
 
@@ -72,6 +82,7 @@
                   <geom name="l_c1" class="corner" pos="0.13 -0.04 -0.05"/>
                   <geom name="l_c2" class="corner" pos="-0.07 -0.04 -0.05"/>
                   <geom name="l_c3" class="corner" pos="-0.07 0.04 -0.05"/>
+                  <geom name="l_kick_plate" class="kick_plate"/>
                   <site name="l_c0" class="contact_point" pos="0.13 0.04 -0.06"/>
                   <site name="l_c1" class="contact_point" pos="0.13 -0.04 -0.06"/>
                   <site name="l_c2" class="contact_point" pos="-0.07 -0.04 -0.06"/>
@@ -108,6 +119,7 @@
                   <geom name="r_c1" class="corner" pos="0.13 -0.04 -0.05"/>
                   <geom name="r_c2" class="corner" pos="-0.07 -0.04 -0.05"/>
                   <geom name="r_c3" class="corner" pos="-0.07 0.04 -0.05"/>
+                  <geom name="r_kick_plate" class="kick_plate"/>
                   <site name="r_c0" class="contact_point" pos="0.13 0.04 -0.06"/>
                   <site name="r_c1" class="contact_point" pos="0.13 -0.04 -0.06"/>
                   <site name="r_c2" class="contact_point" pos="-0.07 -0.04 -0.06"/>

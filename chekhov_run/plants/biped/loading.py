@@ -279,6 +279,38 @@ def _rebuild(
         floor.rgba = [0.8, 0.8, 0.8, 1.0]
 
 
+def _actuated_spec(
+    doc: DescriptionFile, path: Path
+) -> tuple[mujoco.MjSpec, dict[str, tuple[float, float]]]:
+    """The model file as an :class:`mujoco.MjSpec`, checked and re-actuated; its motors' ranges.
+
+    Raises:
+        RobotDescriptionError: MuJoCo cannot load the file, or a name or a torque limit
+            the description needs is not in it (at its key and line).
+    """
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        published = spec.compile()
+    except ValueError as exc:
+        reason = " ".join(str(exc).split())  # one line
+        raise doc.error(("model",), f"MuJoCo cannot load {path}: {reason}") from None
+    check_names(doc, published)
+    limits = torque_limits(doc, published)
+    _rebuild(spec, doc, limits)
+    return spec, limits
+
+
+def _add_sole_sites(spec: mujoco.MjSpec, doc: DescriptionFile, sole: dict[str, np.ndarray]) -> None:
+    """A site at each sole vertex and one at each sole's bounding-box centre (foot frame)."""
+    for foot in FEET:
+        body = spec.body(getattr(doc.description.feet, foot))
+        for i, vertex in enumerate(sole[foot]):
+            body.add_site(name=corner_site(foot, i), pos=vertex, size=[0.004, 0, 0], group=5)
+        lo, hi = sole[foot][:, :2].min(axis=0), sole[foot][:, :2].max(axis=0)
+        centre = [*((lo + hi) / 2), sole[foot][0, 2]]
+        body.add_site(name=sole_site(foot), pos=centre, size=[0.005, 0, 0], group=5)
+
+
 def load_robot(robot: str | Path) -> Robot:
     """Load a described biped (a shipped robot's name, or a description file).
 
@@ -293,15 +325,7 @@ def load_robot(robot: str | Path) -> Robot:
     """
     doc = read_description(description_path(robot))
     path = model_path(doc)
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        published = spec.compile()
-    except ValueError as exc:
-        reason = " ".join(str(exc).split())  # one line
-        raise doc.error(("model",), f"MuJoCo cannot load {path}: {reason}") from None
-    check_names(doc, published)
-    limits = torque_limits(doc, published)
-    _rebuild(spec, doc, limits)
+    spec, limits = _actuated_spec(doc, path)
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key(doc.description.stance).id)
@@ -315,15 +339,23 @@ def load_robot(robot: str | Path) -> Robot:
             raise doc.error(("feet", foot), f"{name!r}: {exc}") from None
         if len(sole[foot]) < 3:
             raise doc.error(("feet", foot), f"{name!r}: its lowest points span no area (no sole)")
-        body = spec.body(name)
-        for i, vertex in enumerate(sole[foot]):
-            body.add_site(name=corner_site(foot, i), pos=vertex, size=[0.004, 0, 0], group=5)
-        lo, hi = sole[foot][:, :2].min(axis=0), sole[foot][:, :2].max(axis=0)
-        centre = [*((lo + hi) / 2), sole[foot][0, 2]]
-        body.add_site(name=sole_site(foot), pos=centre, size=[0.005, 0, 0], group=5)
+    _add_sole_sites(spec, doc, sole)
     model = spec.compile()
     torque = {name: min(-lo, hi) for name, (lo, hi) in limits.items()}
     return measure_robot(model, doc.description, doc.path, path, torque, sole)
+
+
+def robot_spec(robot: Robot) -> mujoco.MjSpec:
+    """Return a fresh :class:`mujoco.MjSpec` of a loaded robot's model, to compose a scene with.
+
+    The loader's steps again on the same files (its motors, floor and sole sites): the
+    spec compiles to ``robot.model`` (the same parts at the same ids), and anything added
+    to it after the robot's own bodies (a ball) comes after them.
+    """
+    doc = read_description(robot.source)
+    spec, _ = _actuated_spec(doc, robot.model_file)
+    _add_sole_sites(spec, doc, robot.sole)
+    return spec
 
 
 def floor_geom(model: mujoco.MjModel) -> int:
