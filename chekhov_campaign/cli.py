@@ -92,8 +92,7 @@ OPTION_MODES: dict[str, tuple[str, frozenset[Mode]]] = {
     "model_errors": ("--model-errors", frozenset({Mode.biped, Mode.kick})),
     "on_abort": ("--on-abort", frozenset({Mode.biped, Mode.kick})),
     "outside_runs": ("--outside-runs", frozenset({Mode.kick})),
-    # The ball scene is built on the home biped's model: no described robot kicks yet.
-    "robot": ("--robot", frozenset({Mode.biped})),
+    "robot": ("--robot", frozenset({Mode.biped, Mode.kick})),
 }
 
 
@@ -252,7 +251,13 @@ def spec_of(line: CommandLine) -> Spec:
             )
         else:
             outside = 20 if line.outside_runs is None else line.outside_runs
-            spec = KickSpec(runs=line.runs, outside_runs=outside, seed=line.seed, **robot)
+            spec = KickSpec(
+                runs=line.runs,
+                outside_runs=outside,
+                seed=line.seed,
+                robot=_robot(line.robot),
+                **robot,
+            )
     spec.check()
     if line.workers < 1:
         raise ValueError(f"--workers must be at least 1; got {line.workers}")
@@ -475,9 +480,9 @@ def campaign_command(
     robot: Annotated[
         str | None,
         typer.Option(
-            help="Biped: the robot, a shipped description's name (biped, booster_t1) or a "
-            "robot description file (docs/robots.md), as qcp-run run --robot; part of the "
-            "campaign's hash. Default: the home biped.",
+            help="Biped and kick (--ball): the robot, a shipped description's name (biped, "
+            "booster_t1) or a robot description file (docs/robots.md), as qcp-run run "
+            "--robot; part of the campaign's hash. Default: the home biped.",
             show_default=False,
         ),
     ] = None,

@@ -191,15 +191,17 @@ class KickReference:
     duration: float
 
 
-def kick_reference_of(qcp: QualitativeControlPlan) -> KickReference:
+def kick_reference_of(qcp: QualitativeControlPlan, robot: str | None = None) -> KickReference:
     """Run the nominal robot, ball at the window's middle, target firing; return its schedule.
+
+    ``robot``: a described robot (``PlantOptions.robot``), None for the home biped.
 
     Raises:
         CampaignError: no ball window, or the undisturbed run aborted (nothing to fix).
     """
     lo, hi = arrival_window(qcp)
     nominal = round((lo + hi) / 2, 6)
-    ball = build_ball_plant(qcp, None, nominal)
+    ball = build_ball_plant(qcp, None, nominal, robot=robot)
     report = Dispatcher(qcp, ball.plant, default_config("biped"), origin=ball.origin).run()
     try:
         schedule = fixed_schedule(qcp, report)
@@ -268,6 +270,7 @@ def _run(
     trial: KickTrial,
     executor: str,
     on_abort: str,
+    robot: str | None = None,
     traces: TraceKeeping | None = None,
 ) -> KickRunResult:
     """One executor's run with the trial's ball and robot, judged (its trace kept if wanted)."""
@@ -277,6 +280,7 @@ def _run(
         trial.arrival,
         lateral_offset=trial.lateral_offset,
         model_error=trial.model_error,
+        robot=robot,
     )
     plant, world = ball.plant, ball.world
     retimings = 0
@@ -350,10 +354,14 @@ def run_kick_trial(
     trial: KickTrial,
     executors: Sequence[str],
     on_abort: str = "step",
+    robot: str | None = None,
     traces: TraceKeeping | None = None,
 ) -> list[KickRunResult]:
-    """Run one trial with every executor (in the order given; traces: :mod:`.traces`)."""
-    return [_run(qcp, reference, trial, e, on_abort, traces) for e in executors]
+    """Run one trial with every executor (in the order given; traces: :mod:`.traces`).
+
+    ``robot``: a described robot (:attr:`KickSpec.robot`), None for the home biped.
+    """
+    return [_run(qcp, reference, trial, e, on_abort, robot, traces) for e in executors]
 
 
 def run_kick_batch(
@@ -362,11 +370,14 @@ def run_kick_batch(
     batch: Sequence[KickTrial],
     executors: Sequence[str],
     on_abort: str = "step",
+    robot: str | None = None,
     traces: TraceKeeping | None = None,
 ) -> list[KickRunResult]:
     """Run a batch of trials one after another (:func:`run_kick_trial` each)."""
     return [
-        r for t in batch for r in run_kick_trial(qcp, reference, t, executors, on_abort, traces)
+        r
+        for t in batch
+        for r in run_kick_trial(qcp, reference, t, executors, on_abort, robot, traces)
     ]
 
 
@@ -384,9 +395,13 @@ class KickSpec:
         lateral_offset: the ball path's offset bound [m].
         outside_margin: the outside bands' width [s].
         bins: arrival bins over the window in the summary (not hashed: the summary's only).
+        robot: the robot (``qcp-run run --robot``: a shipped description's name or a
+            description file), None for the home biped. Hashed by the campaign when given
+            (:meth:`~.kick_campaign.KickCampaign.plan_key`), so that a campaign on the
+            home biped keeps the hash it always had.
     """
 
-    NOT_HASHED: ClassVar[frozenset[str]] = frozenset({"runs", "outside_runs", "bins"})
+    NOT_HASHED: ClassVar[frozenset[str]] = frozenset({"runs", "outside_runs", "bins", "robot"})
 
     runs: int
     outside_runs: int
@@ -397,6 +412,7 @@ class KickSpec:
     lateral_offset: float = LATERAL_OFFSET
     outside_margin: float = OUTSIDE_MARGIN
     bins: int = 5
+    robot: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lateral_offset", float(self.lateral_offset))

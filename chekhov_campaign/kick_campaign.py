@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from chekhov_campaign.biped_campaign import robot_key
 from chekhov_campaign.kick import (
     KickRunResult,
     KickSpec,
@@ -92,8 +93,16 @@ class KickCampaign:
         return len(self.spec.executors)
 
     def plan_key(self) -> dict[str, Any]:
-        """The plan's hash and tube kind."""
-        return {"artifact": [self.qcp.plan_sha256, self.qcp.tube_kind]}
+        """The plan's hash and tube kind; the robot, if given.
+
+        A described robot (``spec.robot``) is keyed by its name and its description
+        file's sha256 (:func:`~.biped_campaign.robot_key`); the home biped adds nothing
+        (the hash its kick campaigns always had).
+        """
+        key: dict[str, Any] = {"artifact": [self.qcp.plan_sha256, self.qcp.tube_kind]}
+        if self.spec.robot is not None:
+            key["robot"] = robot_key(self.spec.robot)
+        return key
 
     @cached_property
     def _drawn(self) -> list[KickTrial]:
@@ -135,11 +144,11 @@ class KickCampaign:
             CampaignError: that run aborts (no fixed schedule).
         """
         say(f"undisturbed reference run: {self.qcp.plan_name}, the ball at the window's middle")
-        return run_kick_batch, (self.qcp, kick_reference_of(self.qcp))
+        return run_kick_batch, (self.qcp, kick_reference_of(self.qcp, self.spec.robot))
 
     def task(self, batch: Sequence[KickTrial]) -> tuple[Any, ...]:
-        """The batch, the executors and ``on_abort``."""
-        return list(batch), self.spec.executors, self.spec.on_abort
+        """The batch, the executors, ``on_abort`` and the robot."""
+        return list(batch), self.spec.executors, self.spec.on_abort, self.spec.robot
 
     def record(self, result: KickRunResult) -> dict[str, Any]:
         """The run as a row of :data:`KICK`."""

@@ -160,6 +160,8 @@ def kick_summary(
         "cells": cells,
         "sets": sets,
     }
+    if spec.robot is not None:  # the home biped's summaries stay as they were
+        summary["robot"] = spec.robot
     summary["table"] = kick_table(summary)
     return summary
 

@@ -320,8 +320,7 @@ def check_command(
     except ArtifactCheckError as exc:
         lines = str(exc).splitlines()
         result.problems = [
-            Problem("failed-check", line.strip(), file=str(artifact))
-            for line in lines[1:]
+            Problem("failed-check", line.strip(), file=str(artifact)) for line in lines[1:]
         ] or [Problem("failed-check", str(exc), file=str(artifact))]
     except (CompileError, ChekhovRunError) as exc:
         message = str(exc).removeprefix(f"{artifact}: ")
@@ -488,7 +487,7 @@ def gait_command(
     from chekhov_compile.gait import GaitParameters, generate_gait
 
     plan_name = name if name is not None else output.name.split(".")[0]
-    sized = {} if robot is None else _robot_sizes(robot)
+    sized, kick_sized = ({}, {}) if robot is None else _robot_sizes(robot, kick)
     try:
         options = parse_gait_options(list(ctx.args), kick=kick)
         if kick:
@@ -497,15 +496,16 @@ def gait_command(
             from chekhov_compile.kick import KickParameters, generate_kick
 
             kick_fields = {f.name for f in dataclasses.fields(KickParameters)}
-            kick_options = {k: v for k, v in options.items() if k in kick_fields}
+            kick_options = kick_sized | {k: v for k, v in options.items() if k in kick_fields}
             gait_options = sized | {k: v for k, v in options.items() if k not in kick_fields}
             gait_options.setdefault("steps", 2)
+            defaults = (GaitParameters(**sized), KickParameters(**kick_sized))
             text = generate_kick(
                 GaitParameters(**gait_options),
                 KickParameters(**kick_options),
                 plan_name,
                 robot,
-                GaitParameters(**sized) if robot is not None else None,
+                defaults if robot is not None else None,
             )
         elif robot is not None:
             text = generate_gait(
@@ -523,14 +523,18 @@ def gait_command(
     typer.echo(f"wrote {output}")
 
 
-def _robot_sizes(robot: str) -> dict[str, Any]:
-    """Load ``--robot``; return its gait sizes (:func:`~chekhov_compile.gait.robot_gait_defaults`).
+def _robot_sizes(robot: str, kick: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Load ``--robot``; return its gait sizes and, with ``kick``, its kick's.
+
+    :func:`~chekhov_compile.gait.robot_gait_defaults`,
+    :func:`~chekhov_compile.kick.robot_kick_defaults`.
 
     Raises:
         typer.Exit: an unknown name (usage, 2) or a bad description (1), one line each.
     """
     from chekhov_compile.gait import robot_gait_defaults
-    from chekhov_run.exceptions import RobotDescriptionError
+    from chekhov_compile.kick import robot_kick_defaults
+    from chekhov_run.exceptions import ChekhovRunError, RobotDescriptionError
     from chekhov_run.plants.biped.loading import description_path, load_robot
 
     try:
@@ -538,8 +542,9 @@ def _robot_sizes(robot: str) -> dict[str, Any]:
     except RobotDescriptionError as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}", EXIT_USAGE) from None
     try:
-        return robot_gait_defaults(load_robot(robot))
-    except (RobotDescriptionError, ValueError) as exc:
+        loaded = load_robot(robot)
+        return robot_gait_defaults(loaded), robot_kick_defaults(loaded) if kick else {}
+    except (ChekhovRunError, ValueError) as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}") from None
 
 

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import TYPE_CHECKING, Any
 
 from chekhov_compile.gait import (
     GaitParameters,
@@ -54,6 +55,9 @@ from chekhov_compile.gait import (
 from chekhov_compile.plan import Activity, Constraint, Observation
 from chekhov_compile.plan.writing import CommentedPlan, Noted, commented_plan
 
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.robot import Robot
+
 __all__ = [
     "BALL_EVENT",
     "KICK_EVENT",
@@ -64,6 +68,7 @@ __all__ = [
     "kick_constraints",
     "kick_plan",
     "nominal_kick_time",
+    "robot_kick_defaults",
 ]
 
 #: The event at which the kicking foot reaches the contact position.
@@ -109,6 +114,9 @@ class KickParameters:
             this much vertical speed; in [0, kick_speed); default 0.5. The kick's goal
             reaches down to ``kick_speed − impact_allowance`` and the carried foot's
             vertical velocity goal widens by it.
+        kick_height: the kicking sole's height above the floor from the apex through the
+            kick [m]; default: the gait's swing height (``qsp-compile gait --robot R
+            --kick`` sizes it to the robot's foot: :func:`robot_kick_defaults`).
     """
 
     kick_speed: float = 1.5  # [m/s]
@@ -128,6 +136,7 @@ class KickParameters:
     lead: float = 2.3  # [s]
     accuracy: float = 0.01  # [s]
     impact_allowance: float = 0.5  # [m/s]
+    kick_height: float | None = None  # [m]
 
     def __post_init__(self) -> None:
         """Validate the parameters.
@@ -137,6 +146,8 @@ class KickParameters:
         """
         for f in fields(self):
             value = getattr(self, f.name)
+            if value is None and f.name == "kick_height":
+                continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ValueError(f"{f.name} must be a number, got {value!r}")
             if not math.isfinite(value):
@@ -192,18 +203,19 @@ def kick_command(
     kick: KickParameters,
     name: str,
     robot: str | None = None,
-    sized: GaitParameters | None = None,
+    sized: tuple[GaitParameters, KickParameters] | None = None,
 ) -> str:
     """Return the ``qsp-compile gait --kick`` command that generates this plan.
 
     Only the parameters that differ from their defaults are given (``--steps`` always):
-    with ``robot`` (``--robot``), the gait's defaults are its sizes ``sized``
-    (:func:`~chekhov_compile.gait.robot_gait_defaults`).
+    with ``robot`` (``--robot``), the defaults are its sizes ``sized``
+    (:func:`~chekhov_compile.gait.robot_gait_defaults`, :func:`robot_kick_defaults`).
     """
     options = [f"--steps {gait.steps}"]
     if robot is not None:
         options.insert(0, f"--robot {robot}")
-    for params, default in ((gait, sized or GaitParameters()), (kick, KickParameters())):
+    gait_default, kick_default = sized or (GaitParameters(), KickParameters())
+    for params, default in ((gait, gait_default), (kick, kick_default)):
         for f in fields(params):
             value = getattr(params, f.name)
             if f.name != "steps" and value != getattr(default, f.name):
@@ -233,7 +245,7 @@ def kick_activities(walk: Walk, kick: KickParameters) -> list[Activity]:
     x0, x1 = feet.previous_x(k), feet.x[k]  # where the kicking foot stands, lands [m]
     contact = feet.x[k - 1] + kick.contact_offset  # the sole at the ball [m]
     tp, tv = gait.foot_position_tolerance, gait.foot_velocity_tolerance
-    h, sink = gait.swing_height, gait.landing_velocity
+    h, sink = _kick_height(gait, kick), gait.landing_velocity
     cp, hit = kick.kick_position_tolerance, kick.impact_allowance
     hold = box((x0 - tp, x0 + tp), (-tv, tv))
     up = box((h - tp, h + tp), (-tv, tv))
@@ -298,6 +310,28 @@ def kick_activities(walk: Walk, kick: KickParameters) -> list[Activity]:
             init=up_hit,
         ),
     ]
+
+
+def _kick_height(gait: GaitParameters, kick: KickParameters) -> float:
+    """The kicking sole's height through the kick [m]: ``kick_height``, else the swing height."""
+    return gait.swing_height if kick.kick_height is None else kick.kick_height
+
+
+def robot_kick_defaults(robot: Robot) -> dict[str, Any]:
+    """Return the kick's parameters sized to a described robot (``--robot R --kick``).
+
+    ``kick_height``: the lowest sole height at which a foot's front collision geom spans
+    the ball's centre, so that the foot pushes the ball through its centre, horizontally
+    (``ball.kick_height_for``: ``r − z₁``, z₁ that geom's top above the sole; the larger
+    of the two feet), rounded up to the millimetre; nothing when that is at or below the
+    default swing height (the home biped's plate reaches 16 cm). Every other kick
+    parameter keeps its default.
+    """
+    from chekhov_run.plants.biped.ball_scene import kick_height_for  # MuJoCo: only here
+
+    needed = max(kick_height_for(foot, robot) for foot in ("left", "right"))
+    height = math.ceil(round(needed * 1000.0, 6)) / 1000.0  # [m] up to the millimetre
+    return {"kick_height": height} if height > GaitParameters().swing_height else {}
 
 
 def _kick_note(walk: Walk, kick: KickParameters) -> tuple[str, str]:
@@ -389,7 +423,7 @@ def kick_plan(
     kick: KickParameters,
     name: str,
     robot: str | None = None,
-    sized: GaitParameters | None = None,
+    sized: tuple[GaitParameters, KickParameters] | None = None,
 ) -> CommentedPlan:
     """Return the plan of a walk of ``gait.steps`` steps and a kick, with its file's comments.
 
@@ -405,8 +439,8 @@ def kick_plan(
         gait: the walk's parameters; ``steps`` walking steps come before the kick step.
         kick: the kick's and the ball's parameters.
         name: the plan's name.
-        robot: the robot the gait was sized to (``--robot``), for the header.
-        sized: its sizes as parameters, for the header's command.
+        robot: the robot the plan was sized to (``--robot``), for the header.
+        sized: its sizes as the gait's and the kick's parameters, for the header's command.
 
     Returns:
         The validated plan; its comments include a header saying how it was generated.
@@ -457,7 +491,7 @@ def generate_kick(
     kick: KickParameters,
     name: str,
     robot: str | None = None,
-    sized: GaitParameters | None = None,
+    sized: tuple[GaitParameters, KickParameters] | None = None,
 ) -> str:
     """Return the YAML text of a walk and a kick: :func:`kick_plan` written once.
 
@@ -465,8 +499,9 @@ def generate_kick(
         gait: the walk's parameters; ``steps`` walking steps come before the kick step.
         kick: the kick's and the ball's parameters.
         name: the plan's name.
-        robot: the robot the gait was sized to (``--robot``), for the header.
-        sized: its sizes as parameters (the header's command gives what differs).
+        robot: the robot the plan was sized to (``--robot``), for the header.
+        sized: its sizes as the gait's and the kick's parameters (the header's command
+            gives what differs).
 
     Returns:
         The plan, with a header comment saying how it was generated.

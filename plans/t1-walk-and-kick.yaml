@@ -189,22 +189,22 @@ activities:
     system: right_foot_z
     start: lift_off_3
     finish: apex_3
-    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.0, 0.09], ydot: [0.0, 0.0]}
     init: {y: [-0.005, 0.005], ydot: [-0.1, 0.1]}
-    goal: {y: [0.04, 0.06], ydot: [-0.1, 0.1]}
+    goal: {y: [0.07, 0.09], ydot: [-0.1, 0.1]}
     next: carry_3
   - name: carry_3
     system: right_foot_z
     start: apex_3
     finish: kick
-    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    goal: {y: [0.04, 0.06], ydot: [-0.6, 0.6]}
+    setpoint_limits: {y: [0.0, 0.09], ydot: [0.0, 0.0]}
+    goal: {y: [0.07, 0.09], ydot: [-0.6, 0.6]}
   - name: lower_3
     system: right_foot_z
     start: kick
     finish: touchdown_3
-    setpoint_limits: {y: [0.0, 0.06], ydot: [0.0, 0.0]}
-    init: {y: [0.04, 0.06], ydot: [-0.6, 0.6]}
+    setpoint_limits: {y: [0.0, 0.09], ydot: [0.0, 0.0]}
+    init: {y: [0.07, 0.09], ydot: [-0.6, 0.6]}
     goal: {y: [-0.005, 0.005], ydot: [-0.175, 0.025]}
 constraints:
   - {from: start, to: lift_off_1, min: 0.4, max: 1.0}  # initial double support

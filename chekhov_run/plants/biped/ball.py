@@ -345,11 +345,11 @@ class BallBipedPlant(BipedPlant):
     """The biped in the ball's scene, reporting the ball as the plan's contingent event.
 
     A :class:`~chekhov_run.plants.biped.plant.BipedPlant` on ``scene.model`` (the robot
-    the scene was built on, ``scene.robot``) with a :class:`BallWorld` attached. Each :meth:`advance` also returns, as
-    :class:`~chekhov_run.plants.base.ObservedEvent`, the ball's arrival (kind
-    ``contingent``, subject ``event``, at the interpolated crossing time) and, while it
-    is still to come, the latest prediction made meanwhile (kind ``prediction``, made at
-    the end of the advance, with its predicted time and accuracy).
+    the scene was built on, ``scene.robot``) with a :class:`BallWorld` attached. Each
+    :meth:`advance` also returns, as :class:`~chekhov_run.plants.base.ObservedEvent`, the
+    ball's arrival (kind ``contingent``, subject ``event``, at the interpolated crossing
+    time) and, while it is still to come, the latest prediction made meanwhile (kind
+    ``prediction``, made at the end of the advance, with its predicted time and accuracy).
 
     Args:
         scene: the scene (:func:`build_scene`).

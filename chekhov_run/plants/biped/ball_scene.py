@@ -63,6 +63,7 @@ __all__ = [
     "ball_collision_bits",
     "build_scene",
     "compute_launch",
+    "kick_height_for",
     "kick_point_of",
     "kick_reach",
     "measure_deceleration",
@@ -82,6 +83,8 @@ TORSIONAL_FRICTION = 0.005  # [m]
 DECELERATION = 0.418
 
 Approach = Literal["side", "ahead"]
+
+
 @dataclass(frozen=True)
 class BallConfig:
     """Where and when the ball comes.
@@ -248,21 +251,15 @@ def _ball_only_model(robot: Robot | None = None) -> mujoco.MjModel:
     return spec.compile()
 
 
-def kick_reach(foot: str, height: float, robot: Robot | None = None) -> float:
-    """Return how far ahead of the sole centre the ball's centre is when the foot meets it [m].
+def _foot_profile(foot: str, robot: Robot | None) -> list[tuple[float, float, float]]:
+    """Each collision geom of ``foot`` as ``(x₁, z₀, z₁)`` relative to its sole centre [m].
 
-    The kicking foot at the robot's stance pose, lifted so that its sole is ``height``
-    [m] above the floor; the ball on the floor (its centre ``c = r − height`` above the
-    sole), straight ahead. Each collision geom of the foot is taken as its bounding box
-    (MuJoCo's ``geom_aabb``), in the x–z plane relative to the sole centre: front ``x₁``,
-    bottom and top ``z₀ ≤ z₁``. The ball first touches it at ``x₁ + r`` when ``z₀ ≤ c ≤
-    z₁`` (a face) and at ``x₁ + √(r² − Δz²)`` when the nearer edge is ``Δz < r`` below or
-    above its centre; the reach is the largest over the geoms. The home biped's plate
-    spans the centre (0.13 + 0.11 m); the Booster T1's 3 cm foot box, its sole 5 cm up,
-    meets it 3 cm below its centre (0.11 + 0.106 m).
+    The robot at its stance pose; each geom taken as its bounding box (MuJoCo's
+    ``geom_aabb``, in the geom's frame) in the world: its front ``x₁`` (along +x, the
+    walking direction) and its bottom and top ``z₀ ≤ z₁``, from the sole centre.
 
     Raises:
-        PlantError: an unknown foot, or a foot that passes over or under the ball.
+        PlantError: an unknown foot.
     """
     if foot not in FEET:
         raise PlantError(f"foot must be left or right; got {foot!r}")
@@ -271,23 +268,62 @@ def kick_reach(foot: str, height: float, robot: Robot | None = None) -> float:
     data.qpos[:] = index.nominal_qpos
     mujoco.mj_forward(model, data)
     sole = data.site_xpos[index.sole_site[foot]]
-    centre = BALL_RADIUS - height  # [m] the ball's centre above the sole
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    reach = -math.inf
+    profile = []
     for g in collision_geoms(model, index.foot_body[foot]):
         box = model.geom_aabb[g]  # (6,): centre, half sizes, in the geom's frame
         local = box[:3] + signs * box[3:]  # (8, 3)
         corners = data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T - sole
-        front, low, high = corners[:, 0].max(), corners[:, 2].min(), corners[:, 2].max()
+        profile.append(
+            (float(corners[:, 0].max()), float(corners[:, 2].min()), float(corners[:, 2].max()))
+        )
+    return profile
+
+
+def kick_reach(foot: str, height: float, robot: Robot | None = None) -> float:
+    """Return how far ahead of the sole centre the ball's centre is when the foot meets it [m].
+
+    The kicking foot at the robot's stance pose, lifted so that its sole is ``height``
+    [m] above the floor; the ball on the floor (its centre ``c = r − height`` above the
+    sole), straight ahead. Each collision geom of the foot is taken as its bounding box
+    (:func:`_foot_profile`: front ``x₁``, bottom and top ``z₀ ≤ z₁`` from the sole
+    centre). The ball first touches it at ``x₁ + r`` when ``z₀ ≤ c ≤ z₁`` (a face) and at
+    ``x₁ + √(r² − Δz²)`` when the nearer edge is ``Δz < r`` below or above its centre;
+    the reach is the largest over the geoms. The home biped's plate spans the centre
+    (0.13 + 0.11 m); the Booster T1's 3 cm foot box with its sole 8 cm up too (0.1115 +
+    0.11 m).
+
+    Raises:
+        PlantError: an unknown foot, or a foot that passes over or under the ball.
+    """
+    centre = BALL_RADIUS - height  # [m] the ball's centre above the sole
+    reach = -math.inf
+    for front, low, high in _foot_profile(foot, robot):
         gap = max(low - centre, centre - high, 0.0)  # [m] from the ball's centre height
         if gap < BALL_RADIUS:
-            reach = max(reach, float(front) + math.sqrt(BALL_RADIUS**2 - gap**2))
+            reach = max(reach, front + math.sqrt(BALL_RADIUS**2 - gap**2))
     if not math.isfinite(reach):
         raise PlantError(
             f"the {foot} foot with its sole {height:g} m up passes the ball (radius "
             f"{BALL_RADIUS} m) without touching it"
         )
     return reach
+
+
+def kick_height_for(foot: str, robot: Robot | None = None) -> float:
+    """Return the lowest sole height [m] at which the foot's front spans the ball's centre.
+
+    ``r − z₁`` of the foot's front-most collision geom (:func:`_foot_profile`), ``z₁`` its
+    top above the sole: lifted that high or more (up to ``r − z₀``), the foot meets the
+    ball with a face at the height of its centre and pushes it horizontally. Negative
+    when the foot's front reaches above the centre standing (the home biped's plate:
+    0.11 − 0.16 m); the Booster T1's 3 cm box: 0.08 m.
+
+    Raises:
+        PlantError: an unknown foot.
+    """
+    front = max(_foot_profile(foot, robot))
+    return BALL_RADIUS - front[2]
 
 
 def _rolling_state(
