@@ -1,4 +1,7 @@
-"""The ball in the biped's scene: its rolling, its launch, its prediction, the kick test."""
+"""The ball in the biped's scene: its rolling, its launch, its prediction, the kick test.
+
+The ball meets every collision geom of the robot: ``tests/test_ball_scene.py``.
+"""
 
 from __future__ import annotations
 
@@ -113,7 +116,7 @@ def test_a_ball_struck_by_the_plate_is_kicked() -> None:
     sim = _Sim(scene.model)
     world = BallWorld(scene)
     m, d = sim.model, sim.data
-    plate = scene.model.geom("kick_plate").id
+    plate = scene.model.geom("r_kick_plate").id  # the right foot's, part of biped.xml
     # Park the ball just ahead of the plate, still, and drive the plate into it by moving
     # the whole robot forward (its free joint) at 2 m/s.
     mujoco.mj_forward(m, d)
@@ -166,7 +169,8 @@ def test_the_sensor_counts_the_robots_contacts_with_the_world_and_not_the_balls(
     model = scene.model
     index = BipedIndex.from_model(model)
     pair = Sensor(model, index).pair_kind
-    floor, ball, plate = index.floor_geom, scene.ball_geom, scene.plate_geom
+    floor, ball = index.floor_geom, scene.ball_geom
+    plate = model.geom("r_kick_plate").id
     for k, foot in enumerate(FEET):
         assert all(pair[g, floor] == k == pair[floor, g] for g in index.corner_geoms[foot])
     pelvis = [g for g in range(model.ngeom) if model.geom_bodyid[g] == index.root_body]
@@ -175,6 +179,8 @@ def test_the_sensor_counts_the_robots_contacts_with_the_world_and_not_the_balls(
     assert pair[plate, ball] == pair[ball, plate] == 3  # the kick, no fall
     corner = index.corner_geoms["left"][0]
     assert pair[corner, ball] == 3
+    assert all(pair[g, ball] == pair[ball, g] == 3 for g in pelvis)  # the ball against it
+    assert pair[plate, floor] == 2  # the plate is part of the foot: on the floor, a fall
 
 
 @pytest.mark.slow

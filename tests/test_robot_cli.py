@@ -29,10 +29,14 @@ def test_the_registry_builds_the_described_robot_and_its_base_takes_the_pushes(
     assert home.mass == pytest.approx(40.08, abs=1e-2)  # type: ignore[attr-defined]
 
 
-def test_the_ball_plant_takes_no_robot(sway_qcp: QualitativeControlPlan) -> None:
+def test_the_ball_plant_takes_a_robot_and_still_needs_a_kick(
+    sway_qcp: QualitativeControlPlan,
+) -> None:
     from chekhov_run.exceptions import DispatchError
+    from chekhov_run.plants.registry import entry
 
-    with pytest.raises(DispatchError, match="does not take robot"):
+    assert "robot" in entry("ball").options
+    with pytest.raises(DispatchError, match="plan 'sway' has no kick"):
         build("ball", sway_qcp, None, PlantOptions(ball_arrival=1.0, robot="booster_t1"))
 
 
@@ -43,8 +47,8 @@ def test_the_ball_plant_takes_no_robot(sway_qcp: QualitativeControlPlan) -> None
         (["--plant", "biped", "--robot", "bosster_t1"], EXIT_USAGE, "did you mean 'booster_t1'"),
         (
             ["--plant", "biped", "--robot", "booster_t1", "--ball-arrival", "1"],
-            EXIT_USAGE,
-            "the ball scene is the home biped's",
+            EXIT_BAD_INPUT,
+            "plan 'sway' has no kick",
         ),
     ],
 )
@@ -83,16 +87,35 @@ def test_a_campaigns_robot_is_hashed_and_the_home_biped_keeps_its_hash(
     assert "robot" not in BipedCampaign((sway_qcp,), home).plan_key()
 
 
-def test_the_campaign_refuses_a_robot_for_the_kick_and_an_unknown_name(
+def test_a_kick_campaigns_robot_is_hashed_and_the_home_biped_keeps_its_hash(
+    sway_qcp: QualitativeControlPlan, menagerie_t1: Path
+) -> None:
+    from chekhov_campaign.kick import KickSpec
+    from chekhov_campaign.kick_campaign import KickCampaign
+
+    home = KickSpec(1, 1, 1)
+    hashes = {
+        campaign_hash(KickCampaign(sway_qcp, KickSpec(1, 1, 1, robot=robot)))
+        for robot in (None, "booster_t1", "biped")
+    }
+    assert len(hashes) == 3
+    assert campaign_hash(KickCampaign(sway_qcp, home)) in hashes
+    assert KickCampaign(sway_qcp, home).plan_key() == {
+        "artifact": [sway_qcp.plan_sha256, sway_qcp.tube_kind]
+    }
+
+
+def test_the_campaign_refuses_an_unknown_robot_for_the_pushes_and_the_kick(
     sway_artifact_path: Path, tmp_path: Path
 ) -> None:
     base = ["campaign", str(sway_artifact_path), "--runs", "1", "--seed", "1", "-o", str(tmp_path)]
-    kick = runner.invoke(app, [*base, "--plant", "biped", "--ball", "--robot", "booster_t1"])
-    assert kick.exit_code == EXIT_USAGE, kick.output
-    assert "--robot is for the biped's push campaign" in kick.output
-    unknown = runner.invoke(app, [*base, "--plant", "biped", "--robot", "bster"])
-    assert unknown.exit_code == EXIT_USAGE, unknown.output
-    assert "--robot: bster: no robot named 'bster'" in unknown.output
+    for plant in (["--plant", "biped"], ["--plant", "biped", "--ball"]):
+        unknown = runner.invoke(app, [*base, *plant, "--robot", "bster"])
+        assert unknown.exit_code == EXIT_USAGE, unknown.output
+        assert "--robot: bster: no robot named 'bster'" in unknown.output
+    ideal = runner.invoke(app, [*base, "--plant", "ideal", "--robot", "booster_t1"])
+    assert ideal.exit_code == EXIT_USAGE, ideal.output
+    assert "--robot is for the biped's push campaign (--plant biped) and the kick" in ideal.output
 
 
 @pytest.mark.slow

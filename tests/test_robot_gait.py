@@ -78,7 +78,6 @@ def test_an_option_still_overrides_the_robots_size(menagerie_t1: Path, tmp_path:
     ("args", "code", "message"),
     [
         (["--robot", "bster"], EXIT_USAGE, "no robot named 'bster'"),
-        (["--robot", "booster_t1", "--kick"], EXIT_USAGE, "the kick is sized for the home biped"),
     ],
 )
 def test_a_bad_robot_is_one_line(args: list[str], code: int, message: str, tmp_path: Path) -> None:
@@ -102,3 +101,29 @@ def test_the_plant_takes_a_walks_height_below_the_stance_only(
     walk = compiled_plans.load("t1-walk-10-steps")
     assert planned_cm_height(walk, robot) == pytest.approx(9.81 / 17.33216, abs=1e-6)
     assert planned_cm_height(compiled_plans.load("sway"), robot) is None  # 0.735 m: above
+
+
+def test_the_committed_t1_walk_and_kick_is_the_commands(menagerie_t1: Path, tmp_path: Path) -> None:
+    name = "t1-walk-and-kick"
+    committed = (ROOT / "plans" / f"{name}.yaml").read_text(encoding="utf-8")
+    command = committed.splitlines()[1].removeprefix("#   qsp-compile ").split()
+    assert command[:4] == ["gait", "--kick", "--robot", "booster_t1"]
+    out = tmp_path / f"{name}.yaml"
+    result = runner.invoke(app, [*command[:-1], str(out)])  # -o: here, not plans/
+    assert result.exit_code == 0, result.output
+    assert out.read_text(encoding="utf-8") == committed
+    # Sized to the T1: its soles, steps and height, and a kick 8 cm up (its 3 cm foot box's
+    # face then spans the ball's centre, 11 cm up).
+    assert "ω² = g/z = 17.33216 1/s² at z = 0.566 m" in committed
+    assert "{y: [0.07, 0.09]" in committed  # carry_3's goal: the kick height ± 1 cm
+
+
+def test_the_home_biped_sized_kicks_as_the_default_kick(tmp_path: Path) -> None:
+    out = tmp_path / "kick.yaml"
+    args = ["gait", "--robot", "biped", "--kick", "--steps", "2", "--single-support-zmp-margin"]
+    result = runner.invoke(app, [*args, "0.015", "--name", "walk-and-kick", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    mine = out.read_text(encoding="utf-8").splitlines()
+    committed = (ROOT / "plans" / "walk-and-kick.yaml").read_text(encoding="utf-8").splitlines()
+    assert mine[1] == committed[1].replace("--kick --steps", "--kick --robot biped --steps")
+    assert mine[:1] + mine[2:] == committed[:1] + committed[2:]
