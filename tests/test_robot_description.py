@@ -153,9 +153,12 @@ def test_every_shape_problem_is_reported_at_once(tmp_path: Path) -> None:
 
 
 def test_a_foot_without_collision_geoms_is_named(tmp_path: Path) -> None:
-    # The right foot's corner spheres made non-colliding: the foot box never collided.
-    xml = BIPED_XML.read_text().replace(
-        '<geom name="r_c', '<geom contype="0" conaffinity="0" name="r_c'
+    # The right foot's corner spheres and kick plate made non-colliding: the foot box never
+    # collided.
+    xml = (
+        BIPED_XML.read_text()
+        .replace('<geom name="r_c', '<geom contype="0" conaffinity="0" name="r_c')
+        .replace('<geom name="r_kick', '<geom contype="0" conaffinity="0" name="r_kick')
     )
     path = _write(tmp_path, HOME, xml)
     assert str(_error(path)) == (
