@@ -45,8 +45,7 @@ import mujoco
 import numpy as np
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.biped.model import FEET, BipedIndex, load_model
-from chekhov_run.plants.biped.robot import collision_geoms
+from chekhov_run.plants.biped.model import FEET, BipedIndex, collision_geoms, load_model
 
 if TYPE_CHECKING:
     from chekhov_run.plants.biped.robot import Robot

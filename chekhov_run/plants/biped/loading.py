@@ -36,11 +36,10 @@ from chekhov_run.plants.biped.description import (
     MenagerieModel,
     read_description,
 )
-from chekhov_run.plants.biped.model import BipedIndex
+from chekhov_run.plants.biped.model import BipedIndex, collision_geoms
 from chekhov_run.plants.biped.robot import (
     FEET,
     Robot,
-    collision_geoms,
     measure_robot,
     sole_polygon,
 )

@@ -25,6 +25,17 @@ def load_model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(xml)
 
 
+def collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
+    """Return the geoms that collide (contype or conaffinity set) welded to ``body``."""
+    weld = model.body_weldid[body]
+    return [
+        g
+        for g in range(model.ngeom)
+        if model.body_weldid[model.geom_bodyid[g]] == weld
+        and (model.geom_contype[g] or model.geom_conaffinity[g])
+    ]
+
+
 @dataclass(frozen=True)
 class BipedIndex:
     """Indices of the model's parts the plant and the controller use.

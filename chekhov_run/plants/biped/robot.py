@@ -17,6 +17,7 @@ import numpy as np
 
 from chekhov_run.core.geometry import convex_hull
 from chekhov_run.plants.biped.description import ANKLE, KNEE, RobotDescription
+from chekhov_run.plants.biped.model import collision_geoms
 
 FEET: tuple[str, str] = ("left", "right")
 #: Points of a foot's collision geoms this close to the lowest one [m] belong to the sole.
@@ -146,17 +147,6 @@ class Robot:
         """Return the centre of the sole's bounding box in the foot frame [m], shape (3,)."""
         vertices = self.sole[foot]
         return np.array([*(vertices[:, :2].min(0) + vertices[:, :2].max(0)) / 2, vertices[0, 2]])
-
-
-def collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
-    """Return the geoms that collide (contype or conaffinity set) welded to ``body``."""
-    weld = model.body_weldid[body]
-    return [
-        g
-        for g in range(model.ngeom)
-        if model.body_weldid[model.geom_bodyid[g]] == weld
-        and (model.geom_contype[g] or model.geom_conaffinity[g])
-    ]
 
 
 def lowest_points(model: mujoco.MjModel, data: mujoco.MjData, geom: int) -> np.ndarray:
