@@ -46,11 +46,14 @@ __all__ = [
     "Stepping",
     "capture_margin",
     "capture_point",
+    "cross_gap",
     "landing_point",
     "min_jerk",
     "plan_step",
     "predict_capture_point",
+    "step_distance",
     "swing_duration",
+    "swing_profile",
 ]
 
 #: How long the ``stand`` landing of a swing foot where it is takes, for the decision to
@@ -77,6 +80,11 @@ STEP_TOLERANCE = 0.03
 TIE = 0.005
 #: Control steps between two checks for a step while ξ is outside the hold region.
 CHECK_EVERY = 10
+#: A cross-over's sole moves along x over [0, CROSS_X_END] of its swing and along y over
+#: [CROSS_Y_START, 1] (:func:`swing_profile`): it is past the stance sole's end before
+#: it passes it sideways.
+CROSS_X_END = 0.6
+CROSS_Y_START = 0.3
 
 
 @dataclass(frozen=True)
@@ -103,6 +111,11 @@ class StepLimits:
             errors' CM offset and sensing.
         stance_margin: the CoP stays this far inside a stance sole [m] (the plant's
             single-support ZMP margin), for the prediction of ξ.
+        cross_reach: how far a **cross-over** step may land past the stance sole's centre,
+            to its other side [m] (0: no cross-over). It crosses in front of or behind the
+            stance sole, ``|Δx| ≥ (l_stance + l_swing)/2 + clearance`` (the soles' lengths
+            along x), so that the soles keep ``clearance`` between them.
+        clearance: the least gap between the soles of a cross-over step [m].
     """
 
     reach_forward: float = 0.30
@@ -116,6 +129,8 @@ class StepLimits:
     lift: float = 0.04
     hold_margin: float = 0.025
     stance_margin: float = 0.01
+    cross_reach: float = 0.25
+    clearance: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -129,6 +144,8 @@ class StepPlan:
         margin: ξ_T's distance inside the new support shrunk by the hold margin [m]
             (< 0: outside: the step alone does not catch it).
         offset: the law's ``b`` it was planned with [m].
+        cross: 0 for a step on the swing foot's own side; +1 (−1) for a cross-over in
+            front of (behind) the stance sole.
     """
 
     landing: np.ndarray
@@ -136,6 +153,7 @@ class StepPlan:
     capture_point: np.ndarray
     margin: float
     offset: float
+    cross: int = 0
 
 
 def predict_capture_point(
@@ -152,12 +170,16 @@ def landing_point(
     side: int,
     limits: StepLimits,
     offset: float | None = None,
+    cross: int = 0,
+    cross_gap: float = 0.0,
 ) -> np.ndarray:
     """The step-placement law: where the swing sole lands for a capture point ``ξ`` [m].
 
     ``x_land = clip(ξ + b u, reach)``, ``u = (ξ − s) / |ξ − s|`` from the stance sole's
     centre ``s``: forward ``|Δx| ≤ reach_forward``, lateral ``side · Δy`` in
-    ``[width_min, width_max]``.
+    ``[width_min, width_max]``. A cross-over (``cross`` = ±1) lands in front of (behind)
+    the stance sole, ``cross · Δx`` in ``[cross_gap, reach_forward]``, and may pass it:
+    ``side · Δy`` in ``[−cross_reach, width_max]``.
 
     Args:
         xi: the capture point at the landing, (x, y) [m].
@@ -165,6 +187,9 @@ def landing_point(
         side: +1 when the swing foot is the left one (it lands at larger y), −1 the right.
         limits: reach and offset.
         offset: ``b`` [m]; None: ``limits.offset``.
+        cross: 0, or +1 / −1 for a cross-over in front of / behind the stance sole.
+        cross_gap: a cross-over's least ``|Δx|`` [m] (the soles' half lengths and the
+            clearance).
 
     Returns:
         The landing point of the swing sole's centre, (x, y) [m].
@@ -174,9 +199,37 @@ def landing_point(
     d = np.asarray(xi, dtype=float) - s
     norm = float(np.hypot(*d))
     target = d + (b * d / norm if norm > 1e-9 else 0.0)
-    dx = min(max(float(target[0]), -limits.reach_forward), limits.reach_forward)
-    dy = side * min(max(side * float(target[1]), limits.width_min), limits.width_max)
+    if cross == 0:
+        dx = min(max(float(target[0]), -limits.reach_forward), limits.reach_forward)
+        inner = limits.width_min
+    else:
+        gap = min(cross_gap, limits.reach_forward)
+        dx = cross * min(max(cross * float(target[0]), gap), limits.reach_forward)
+        inner = -limits.cross_reach
+    dy = side * min(max(side * float(target[1]), inner), limits.width_max)
     return s + np.array([dx, dy])
+
+
+def cross_gap(
+    stance_corners: npt.ArrayLike, swing_corners: npt.ArrayLike, clearance: float
+) -> float:
+    """A cross-over's least ``|Δx|`` of the sole centres [m].
+
+    Half of each sole's length along x, plus ``clearance`` (the feet's yaw taken as zero).
+    """
+    stance = np.asarray(stance_corners, dtype=float)
+    swing = np.asarray(swing_corners, dtype=float)
+    return float(np.ptp(stance[:, 0]) + np.ptp(swing[:, 0])) / 2.0 + clearance
+
+
+def step_distance(start: npt.ArrayLike, landing: npt.ArrayLike, cross: int) -> float:
+    """The swing sole's horizontal path from ``start`` to ``landing`` [m].
+
+    Straight, or for a cross-over ``|Δx| + |Δy|`` (its x leads and its y follows,
+    :func:`swing_profile`).
+    """
+    d = np.asarray(landing, dtype=float) - np.asarray(start, dtype=float)
+    return float(abs(d[0]) + abs(d[1])) if cross else float(np.hypot(*d))
 
 
 def swing_duration(distance: float, limits: StepLimits) -> float:
@@ -204,16 +257,19 @@ def plan_step(
     elapsed: float = 0.0,
     duration: float | None = None,
     offset: float | None = None,
+    cross: int | None = None,
 ) -> StepPlan:
     """Plan a capture step from the capture point and both soles' corners.
 
     The CoP meanwhile is ``p = proj(ξ, stance sole shrunk by stance_margin)``. The swing's
     time ``T`` is the earliest (in ``SEARCH_STEP`` [s] from ``swing_min`` to ``swing_max``)
     at which the sole reaches the landing :func:`landing_point` of ξ_T in time,
-    ``swing_duration(|x_land − x_swing|) ≤ T``: the sooner it lands, the less ξ diverges.
-    Of the offsets ``b`` in ``limits.offsets``, the one whose ξ_T lies deepest in the new
-    support (within ``TIE``: the quicker). Re-planned on a running swing (``elapsed`` [s]
-    of a fixed ``duration``, its ``offset``), the remaining time is used.
+    ``swing_duration(step_distance(x_swing, x_land)) ≤ T``: the sooner it lands, the less
+    ξ diverges. Of the offsets ``b`` in ``limits.offsets`` and the kinds (own side, and
+    with ``cross_reach`` > 0 a cross-over in front and behind), the one whose ξ_T lies
+    deepest in the new support (within ``TIE``: the quicker). Re-planned on a running
+    swing (``elapsed`` [s] of a fixed ``duration``, its ``offset`` and ``cross``), the
+    remaining time is used.
 
     Args:
         xi: the capture point now, (x, y) [m].
@@ -226,6 +282,7 @@ def plan_step(
         elapsed: time since the swing began [s] (0: not begun).
         duration: the swing's time once fixed [s] (None: from the reach).
         offset: the offset once fixed [m] (None: the best of ``limits.offsets``).
+        cross: the kind once fixed (0, ±1; None: the best).
 
     Returns:
         The plan.
@@ -235,36 +292,44 @@ def plan_step(
     cop = project_to_polygon(xi, shrink_polygon(convex_hull(stance), limits.stance_margin))
     stance_sole = stance.mean(axis=0)
     swing_sole = swing.mean(axis=0)
+    gap = cross_gap(stance, swing, limits.clearance)
 
-    def aim(total: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    def aim(total: float, b: float, kind: int) -> tuple[np.ndarray, np.ndarray]:
         xi_t = predict_capture_point(xi, cop, omega, max(total - elapsed, 0.0))
-        return xi_t, landing_point(xi_t, stance_sole, side, limits, b)
+        return xi_t, landing_point(xi_t, stance_sole, side, limits, b, kind, gap)
 
-    def plan(b: float) -> StepPlan:
+    def plan(b: float, kind: int) -> StepPlan:
         if duration is None:
             # The earliest landing the sole can reach in time: T_min + d(T)/v ≤ T.
             total = limits.swing_min
             while total < limits.swing_max:
-                xi_t, landing = aim(total, b)
-                if swing_duration(float(np.hypot(*(landing - swing_sole))), limits) <= total:
+                xi_t, landing = aim(total, b, kind)
+                if swing_duration(step_distance(swing_sole, landing, kind), limits) <= total:
                     break
                 total += SEARCH_STEP
         else:
             total = duration
-        xi_t, landing = aim(total, b)
+        xi_t, landing = aim(total, b, kind)
         landed = swing + (landing - swing_sole)
         room = capture_margin(xi_t, stance, landed, limits.hold_margin)
-        return StepPlan(landing, total, xi_t, room, b)
+        return StepPlan(landing, total, xi_t, room, b, kind)
 
-    if offset is not None:
-        return plan(offset)
-    best = plan(limits.offset)
-    for b in limits.offsets:
-        other = plan(b)
-        if other.margin > best.margin + TIE or (
-            abs(other.margin - best.margin) <= TIE and other.duration < best.duration
-        ):
-            best = other
+    offsets = (limits.offset, *limits.offsets) if offset is None else (offset,)
+    if cross is not None:
+        kinds: tuple[int, ...] = (cross,)
+    else:
+        kinds = (0, 1, -1) if limits.cross_reach > 0.0 else (0,)
+    best: StepPlan | None = None
+    for kind in kinds:
+        for b in offsets:
+            other = plan(b, kind)
+            if (
+                best is None
+                or other.margin > best.margin + TIE
+                or (abs(other.margin - best.margin) <= TIE and other.duration < best.duration)
+            ):
+                best = other
+    assert best is not None
     return best
 
 
@@ -272,6 +337,24 @@ def min_jerk(s: float) -> tuple[float, float]:
     """The minimum-jerk profile ``(10s³ − 15s⁴ + 6s⁵, its derivative)`` at ``s`` in [0, 1]."""
     s = min(max(s, 0.0), 1.0)
     return s**3 * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2
+
+
+def swing_profile(s: float, cross: int) -> tuple[np.ndarray, np.ndarray]:
+    """The swing sole's share of its horizontal move at ``s`` = t/T, and its rate d/ds.
+
+    Straight (``cross`` 0): :func:`min_jerk` on both axes. A cross-over: x leads (its
+    move done by ``CROSS_X_END``), y follows (from ``CROSS_Y_START``), so that the sole
+    passes the stance sole once it is in front of (behind) it.
+
+    Returns:
+        ``(share_x, share_y)`` in [0, 1] and their derivatives with respect to ``s``.
+    """
+    if cross == 0:
+        pos, rate = min_jerk(s)
+        return np.array([pos, pos]), np.array([rate, rate])
+    x, x_rate = min_jerk(s / CROSS_X_END)
+    y, y_rate = min_jerk((s - CROSS_Y_START) / (1.0 - CROSS_Y_START))
+    return np.array([x, y]), np.array([x_rate / CROSS_X_END, y_rate / (1.0 - CROSS_Y_START)])
 
 
 @runtime_checkable
@@ -315,6 +398,7 @@ class _Swing:
     target: np.ndarray  # [m]
     predicted: np.ndarray  # [m]
     offset: float  # the law's b [m]
+    cross: int  # 0, or ±1: a cross-over in front of / behind the stance sole
     landing: bool = False  # double support commanded
 
 
@@ -374,6 +458,10 @@ class CaptureStepper:
         Returns:
             Whether a step began (else the caller sets the swing foot down where it is).
         """
+        return self._step_from_single()
+
+    def _step_from_single(self) -> bool:
+        """In single support, no capture step under way: step if landing here will not do."""
         plant = self.plant
         stance = plant.support
         if stance == "double":
@@ -402,10 +490,15 @@ class CaptureStepper:
             self._drive(self._swing)
             return
         plant = self.plant
-        if plant.support != "double" or len(self.steps) >= self.max_steps:
+        if len(self.steps) >= self.max_steps:
             return
         self._ticks += 1
         if self._ticks % CHECK_EVERY:
+            return
+        if plant.support != "double":
+            # The swing foot is being set down where it is (stand's landing); the push
+            # may still act: step with it instead if that no longer holds ξ.
+            self._step_from_single()
             return
         xi = capture_point(plant, self.omega)
         hold = halfplanes(plant.support_polygon(self.limits.hold_margin))
@@ -440,6 +533,7 @@ class CaptureStepper:
             elapsed=elapsed,
             duration=swing.duration,
             offset=swing.offset,
+            cross=swing.cross,
         )
 
     def _start(self, foot: str, xi: np.ndarray, plan: StepPlan) -> None:
@@ -460,6 +554,7 @@ class CaptureStepper:
             target=plan.landing,
             predicted=plan.capture_point,
             offset=plan.offset,
+            cross=plan.cross,
         )
         for axis in "xyz":
             plant.set_gains(f"{foot}_foot_{axis}", self.foot_gains.kp, self.foot_gains.kd)
@@ -476,11 +571,11 @@ class CaptureStepper:
         if s < REPLAN:
             plan = self._plan(foot, capture_point(plant, self.omega), swing)
             swing.target, swing.predicted = plan.landing, plan.capture_point
-        pos, rate = min_jerk(s)
+        share, rate = swing_profile(s, swing.cross)
         move = swing.target - swing.start
         for i, axis in enumerate("xy"):
-            y_set = float(swing.start[i] + move[i] * pos)
-            yd_set = float(move[i] * rate / swing.duration)
+            y_set = float(swing.start[i] + move[i] * share[i])
+            yd_set = float(move[i] * rate[i] / swing.duration)
             plant.set_setpoints(f"{foot}_foot_{axis}", y_set, yd_set)
         apex = max(self.limits.lift, swing.height)
         if s < APEX_AT:

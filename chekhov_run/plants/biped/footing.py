@@ -72,6 +72,9 @@ class Footing:
     def command(self, support: Support, now: float) -> None:
         """Command a support mode at ``now`` [s].
 
+        Commanding the single support in force while its landing (double support) is
+        pending calls the landing off: the swing goes on (a capture step from a landing).
+
         Raises:
             PlantError: for an unknown mode, or a switch between single supports that does
                 not pass through double support.
@@ -79,6 +82,9 @@ class Footing:
         if support not in SUPPORTS:
             raise PlantError(f"unknown support {support!r}; available: {', '.join(SUPPORTS)}")
         if support == self.commanded:
+            return
+        if support != "double" and self.support == support:
+            self.commanded = support  # a landing called off: the swing goes on
             return
         if support != "double" and self.support != "double":
             raise PlantError(
