@@ -47,6 +47,7 @@ __all__ = [
     "capture_margin",
     "capture_point",
     "cross_gap",
+    "cross_y_start",
     "landing_point",
     "min_jerk",
     "plan_step",
@@ -339,12 +340,12 @@ def min_jerk(s: float) -> tuple[float, float]:
     return s**3 * (10.0 - 15.0 * s + 6.0 * s * s), 30.0 * s * s * (1.0 - s) ** 2
 
 
-def swing_profile(s: float, cross: int) -> tuple[np.ndarray, np.ndarray]:
+def swing_profile(s: float, cross: int, y_start: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The swing sole's share of its horizontal move at ``s`` = t/T, and its rate d/ds.
 
     Straight (``cross`` 0): :func:`min_jerk` on both axes. A cross-over: x leads (its
-    move done by ``CROSS_X_END``), y follows (from ``CROSS_Y_START``), so that the sole
-    passes the stance sole once it is in front of (behind) it.
+    move done by ``CROSS_X_END``), y follows from ``y_start`` (:func:`cross_y_start`), so
+    that the sole passes the stance sole once it is in front of (behind) it.
 
     Returns:
         ``(share_x, share_y)`` in [0, 1] and their derivatives with respect to ``s``.
@@ -353,8 +354,25 @@ def swing_profile(s: float, cross: int) -> tuple[np.ndarray, np.ndarray]:
         pos, rate = min_jerk(s)
         return np.array([pos, pos]), np.array([rate, rate])
     x, x_rate = min_jerk(s / CROSS_X_END)
-    y, y_rate = min_jerk((s - CROSS_Y_START) / (1.0 - CROSS_Y_START))
-    return np.array([x, y]), np.array([x_rate / CROSS_X_END, y_rate / (1.0 - CROSS_Y_START)])
+    y, y_rate = min_jerk((s - y_start) / (1.0 - y_start))
+    return np.array([x, y]), np.array([x_rate / CROSS_X_END, y_rate / (1.0 - y_start)])
+
+
+def cross_y_start(
+    start_x: float, target_x: float, stance_x: float, cross: int, gap: float
+) -> float:
+    """When a cross-over's sideways move may begin, as a share of its swing.
+
+    The first ``s`` (in steps of 0.02, at most ``CROSS_Y_START``) at which the sole's x
+    on :func:`swing_profile` lies ``gap`` [m] in front of (``cross`` +1) or behind (−1)
+    the stance sole's centre ``stance_x`` [m]: 0 when it is there already.
+    """
+    for k in range(round(CROSS_Y_START / 0.02)):
+        s = 0.02 * k
+        x = start_x + (target_x - start_x) * min_jerk(s / CROSS_X_END)[0]
+        if cross * (x - stance_x) >= gap:
+            return s
+    return CROSS_Y_START
 
 
 @runtime_checkable
@@ -399,6 +417,7 @@ class _Swing:
     predicted: np.ndarray  # [m]
     offset: float  # the law's b [m]
     cross: int  # 0, or ±1: a cross-over in front of / behind the stance sole
+    y_start: float = 0.0  # a cross-over's sideways move begins at this share of the swing
     landing: bool = False  # double support commanded
 
 
@@ -556,6 +575,16 @@ class CaptureStepper:
             offset=plan.offset,
             cross=plan.cross,
         )
+        if plan.cross:
+            stance_corners = plant.sole_corners(stance)
+            gap = cross_gap(stance_corners, plant.sole_corners(foot), self.limits.clearance)
+            self._swing.y_start = cross_y_start(
+                float(sole[0]),
+                float(plan.landing[0]),
+                float(stance_corners[:, 0].mean()),
+                plan.cross,
+                gap,
+            )
         for axis in "xyz":
             plant.set_gains(f"{foot}_foot_{axis}", self.foot_gains.kp, self.foot_gains.kd)
         self._drive(self._swing)
@@ -571,7 +600,7 @@ class CaptureStepper:
         if s < REPLAN:
             plan = self._plan(foot, capture_point(plant, self.omega), swing)
             swing.target, swing.predicted = plan.landing, plan.capture_point
-        share, rate = swing_profile(s, swing.cross)
+        share, rate = swing_profile(s, swing.cross, swing.y_start)
         move = swing.target - swing.start
         for i, axis in enumerate("xy"):
             y_set = float(swing.start[i] + move[i] * share[i])
