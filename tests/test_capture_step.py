@@ -34,7 +34,7 @@ from chekhov_run.plants.biped.recovery import OnAbort, recover
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
 
-LIMITS = StepLimits()
+LIMITS = StepLimits.of_robot(0.735, 0.08, cross_reach=0.0)  # the home biped, no cross-over
 OMEGA = 3.65  # [1/s], the biped's √(g / z_c)
 
 
@@ -97,7 +97,7 @@ def test_a_lateral_capture_step_lands_in_time_and_holds_the_capture_point() -> N
     t = plan.duration
     assert plan.capture_point[1] == pytest.approx(cop + (-0.02 - cop) * math.exp(OMEGA * t))
     assert plan.landing[1] == pytest.approx(plan.capture_point[1] + LIMITS.offset)
-    assert t == pytest.approx(0.18)
+    assert t == pytest.approx(LIMITS.swing_min + 0.03)  # 0.18 s
     assert plan.margin > 0.0  # inside the new support with the hold margin
     landed = swing + (plan.landing - swing.mean(axis=0))
     assert capture_margin(plan.capture_point, stance, landed, LIMITS.hold_margin) > 0.0

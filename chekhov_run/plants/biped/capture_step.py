@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -39,10 +39,14 @@ from chekhov_run.dispatch.records import CaptureStepReport
 from chekhov_run.plants.base import Gains, Legged, Plant
 from chekhov_run.plants.biped.support import project_to_polygon, shrink_polygon
 
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.config import BipedConfig
+
 __all__ = [
     "CaptureStepper",
     "StepLimits",
     "StepPlan",
+    "StepScale",
     "Stepping",
     "capture_margin",
     "capture_point",
@@ -88,16 +92,56 @@ CROSS_X_END = 0.6
 CROSS_Y_START = 0.3
 
 
+#: Earth's gravity [m/s²], to turn the plant's LIPM gain ``−g / z_c`` into its CM height.
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class StepScale:
+    """A capture step's bounds as multiples of the robot's size: its CM height ``z_c``.
+
+    Dynamic similarity (the Froude scaling of legged locomotion): two robots of the same
+    shape at CM heights ``z_c`` step alike when lengths go as ``z_c``, times as
+    ``1/ω = √(z_c / g)`` and speeds as ``√(g z_c)``. The factors are the home biped's
+    tuned limits divided by its ``z_c`` (0.30 m of forward reach at 0.735 m: 0.41, ...);
+    :meth:`StepLimits.of_robot` applies them to a robot's ``z_c`` and sole width, so no
+    robot's dimensions are written here.
+
+    Attributes:
+        reach_forward: ``|Δx|`` of the landing from the stance sole's centre [z_c].
+        lateral_gap: the least gap between the soles, sideways, of a step on the swing
+            foot's own side [z_c] (``width_min`` = sole width + this).
+        width_max: the widest lateral spacing of the sole centres [z_c].
+        cross_reach: how far a cross-over lands past the stance sole's centre [z_c].
+        offset: ``b`` [z_c]; offsets: the larger ones tried [z_c].
+        swing_min: the shortest swing [1/ω]; swing_max: the longest planned [1/ω].
+        swing_speed: the sole's mean horizontal speed [√(g z_c)].
+        lift: the swing's apex above the floor [z_c].
+    """
+
+    reach_forward: float = 0.41
+    lateral_gap: float = 0.082
+    width_max: float = 0.57
+    cross_reach: float = 0.34
+    offset: float = 0.027
+    offsets: tuple[float, ...] = (0.068, 0.109, 0.163)
+    swing_min: float = 0.55
+    swing_max: float = 2.9
+    swing_speed: float = 0.745
+    lift: float = 0.054
+
+
 @dataclass(frozen=True)
 class StepLimits:
     """What bounds a capture step: leg reach, swing timing, margins.
 
+    Made for a robot by :meth:`of_robot` (its CM height and soles, :class:`StepScale`).
+
     Attributes:
-        reach_forward: ``|x_land − x_stance|`` at most [m] (leg 0.8 m, hip 0.81 m high:
-            ~0.28 m from under the hip; the CM moves towards the step meanwhile).
-        width_min: lateral spacing of the sole centres at least [m]: the soles are 0.08 m
-            wide (corners ±4 cm), so 0.14 keeps 6 cm between them (no crossing).
-        width_max: lateral spacing at most [m] (hips 0.2 m apart, hip roll ±0.6–0.8 rad).
+        reach_forward: ``|x_land − x_stance|`` at most [m].
+        width_min: lateral spacing of the sole centres at least [m] (the sole's width and
+            a gap: no crossing).
+        width_max: lateral spacing at most [m].
         offset: ``b``, how far beyond ξ_T the landing sole's centre goes [m], at least.
         offsets: the larger ``b`` tried besides [m]: a step ahead along the stance foot
             (its side taken by the no-crossing bound) holds ξ_T only when it goes further
@@ -119,19 +163,49 @@ class StepLimits:
         clearance: the least gap between the soles of a cross-over step [m].
     """
 
-    reach_forward: float = 0.30
-    width_min: float = 0.14
-    width_max: float = 0.42
-    offset: float = 0.02
-    offsets: tuple[float, ...] = (0.05, 0.08, 0.12)
-    swing_min: float = 0.15
-    swing_speed: float = 2.0
-    swing_max: float = 0.8
-    lift: float = 0.04
+    reach_forward: float
+    width_min: float
+    width_max: float
+    offset: float
+    offsets: tuple[float, ...]
+    swing_min: float
+    swing_speed: float
+    swing_max: float
+    lift: float
     hold_margin: float = 0.025
     stance_margin: float = 0.01
-    cross_reach: float = 0.25
+    cross_reach: float = 0.0
     clearance: float = 0.02
+
+    @classmethod
+    def of_robot(
+        cls, cm_height: float, sole_width: float, scale: StepScale | None = None, **given: float
+    ) -> StepLimits:
+        """The limits of a robot: :class:`StepScale` times its size.
+
+        Args:
+            cm_height: z_c, the CM's height above the soles [m].
+            sole_width: the stance soles' width [m].
+            scale: the factors (default :class:`StepScale`).
+            given: fields set as they are (e.g. ``cross_reach=0``: no cross-over).
+        """
+        k = scale or StepScale()
+        z = cm_height
+        omega = math.sqrt(GRAVITY / z)
+        fields: dict[str, Any] = {
+            "reach_forward": k.reach_forward * z,
+            "width_min": sole_width + k.lateral_gap * z,
+            "width_max": k.width_max * z,
+            "cross_reach": k.cross_reach * z,
+            "offset": k.offset * z,
+            "offsets": tuple(b * z for b in k.offsets),
+            "swing_min": k.swing_min / omega,
+            "swing_max": k.swing_max / omega,
+            "swing_speed": k.swing_speed * math.sqrt(GRAVITY * z),
+            "lift": k.lift * z,
+        }
+        fields.update(given)
+        return cls(**fields)
 
 
 @dataclass(frozen=True)
@@ -389,6 +463,11 @@ class Stepping(Legged, Protocol):
 
     def set_zmp_margins(self, double: float, single: float) -> None:
         """Set the ZMP polygon's inward margins [m] in double and single support."""
+        ...
+
+    @property
+    def config(self) -> BipedConfig:
+        """The plant's settings (its swing feet's default gains)."""
         ...
 
 

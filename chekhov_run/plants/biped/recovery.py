@@ -23,10 +23,12 @@ from __future__ import annotations
 import math
 from typing import Literal
 
+import numpy as np
+
 from chekhov_run.dispatch.records import RecoveryReport
 from chekhov_run.exceptions import DispatchError
 from chekhov_run.plants.base import Gains, Legged, ObservedEvent, Plant
-from chekhov_run.plants.biped.capture_step import CaptureStepper, StepLimits, Stepping
+from chekhov_run.plants.biped.capture_step import GRAVITY, CaptureStepper, StepLimits, Stepping
 from chekhov_run.plants.biped.support import LANDING_DEPTH
 
 __all__ = [
@@ -37,6 +39,8 @@ __all__ = [
     "capture_point_gains",
     "fall_time",
     "recover",
+    "step_foot_gains",
+    "step_limits",
 ]
 
 #: What takes over after an abort: the recovery (stepping or not), or nothing (the
@@ -46,10 +50,11 @@ ON_ABORT: tuple[OnAbort, ...] = ("step", "stand", "none")
 
 RECOVERY_DURATION = 3.0  # [s] the run goes on after an abort
 CAPTURE_GAIN = 1.0  # k of p = ξ + k (ξ − s): ξ converges to s at the rate k·ω [1/s]
-FOOT_GAINS = Gains(400.0, 40.0)  # the swing foot's descent (the plant's default)
-#: A capture step's swing sole: ω_n = 30 1/s, ζ = 1, stiffer than the walk's (20 1/s) so
-#: that it follows a 0.15–0.3 s swing (with 400/40 it lagged ~0.1 s behind its path).
-STEP_FOOT_GAINS = Gains(900.0, 60.0)
+#: A capture step's swing sole follows a critically damped PD of ``ω_n`` = this × ω (the
+#: LIPM's): ``kp = ω_n²``, ``kd = 2 ω_n``. On the home biped (ω 3.65 1/s) ω_n = 30 1/s,
+#: stiffer than its walk's 20 1/s, so that it follows a 0.15–0.3 s swing (with the walk's
+#: 400/40 it lagged ~0.1 s behind its path); a robot of another size scales with its ω.
+STEP_FOOT_BANDWIDTH = 8.2
 #: [m] the ZMP polygon's margin under ``step`` (the plan's: 1.5 cm in double support,
 #: 1 cm in single): a capture point a few mm inside a sole's edge, which the plan's margin
 #: left to fall over 1–2 s (lateral aborts at 10 N·s), is held.
@@ -91,6 +96,22 @@ def capture_point_gains(omega: float, k: float = CAPTURE_GAIN) -> Gains:
     return Gains(k * omega**2, (1.0 + k) * omega)
 
 
+def step_foot_gains(omega: float) -> Gains:
+    """The swing sole's PD gains for a capture step: ω_n = STEP_FOOT_BANDWIDTH ω, ζ = 1."""
+    natural = STEP_FOOT_BANDWIDTH * omega
+    return Gains(natural**2, 2.0 * natural)
+
+
+def step_limits(plant: Stepping, omega: float) -> StepLimits:
+    """The capture steps' bounds for ``plant``'s robot, from its size (:class:`StepScale`).
+
+    Its CM height ``z_c = g / ω²`` (the plant's LIPM gain) and its narrower sole's width
+    (the measured corners' lateral extent; the feet's yaw taken as zero).
+    """
+    width = min(float(np.ptp(plant.sole_corners(foot)[:, 1])) for foot in FEET)
+    return StepLimits.of_robot(GRAVITY / omega**2, width)
+
+
 def recover(
     plant: Plant,
     duration: float = RECOVERY_DURATION,
@@ -120,7 +141,7 @@ def recover(
         policy: ``step``, ``stand`` or ``none``.
         step: how often the recovery updates its setpoints [s] (the control period).
         landing_depth: how far below the stance sole the swing sole aims [m].
-        limits: the capture steps' bounds (``step``; default :class:`StepLimits`).
+        limits: the capture steps' bounds (``step``; default :func:`step_limits`).
 
     Returns:
         What happened.
@@ -142,8 +163,8 @@ def recover(
         assert isinstance(plant, Legged)
         omega = math.sqrt(-plant.lipm_kp())
         if policy == "step" and isinstance(plant, Stepping):
-            limits = limits or StepLimits()
-            stepper = CaptureStepper(plant, omega, limits, STEP_FOOT_GAINS, landing_depth)
+            limits = limits or step_limits(plant, omega)
+            stepper = CaptureStepper(plant, omega, limits, step_foot_gains(omega), landing_depth)
             plant.set_zmp_margins(STEP_ZMP_MARGIN, STEP_ZMP_MARGIN)
         if stepper is None or not stepper.begin():
             _land_swing_foot(plant, landing_depth)
@@ -188,7 +209,9 @@ def _land_swing_foot(plant: Legged, landing_depth: float) -> None:
     for axis in "xyz":
         ch = f"{swing}_foot_{axis}"
         y = floor if axis == "z" else plant.state(ch).y
-        plant.set_gains(ch, FOOT_GAINS.kp, FOOT_GAINS.kd)
+        if isinstance(plant, Stepping):  # the plant's own swing-foot gains
+            gains = plant.config.foot_gains
+            plant.set_gains(ch, gains.kp, gains.kd)
         plant.set_setpoints(ch, y, 0.0)
 
 
