@@ -23,12 +23,16 @@ from chekhov_run.dispatch.records import RunReport
 from chekhov_run.io.runlog import summarize
 from chekhov_run.plants.biped.capture_step import (
     StepLimits,
+    StepScale,
     capture_margin,
+    cross_gap,
+    cross_y_start,
     landing_point,
     min_jerk,
     plan_step,
     predict_capture_point,
     swing_duration,
+    swing_profile,
 )
 from chekhov_run.plants.biped.recovery import OnAbort, recover
 from chekhov_run.plants.ideal import IdealPlant
@@ -131,6 +135,78 @@ def test_a_step_ahead_of_the_stance_foot_goes_further_than_the_capture_point() -
     assert best.margin > least.margin + 0.005
     assert best.landing[0] > best.capture_point[0] + 0.04  # ahead of ξ_T
     assert best.landing[1] == pytest.approx(-0.1 + LIMITS.width_min)  # no crossing
+
+
+CROSSING = StepLimits.of_robot(0.735, 0.08)  # the home biped with its cross-over steps
+
+
+def test_the_limits_scale_with_the_robot_s_size() -> None:
+    # The home biped (z_c 0.735 m, 8 cm soles): the limits it was tuned with.
+    home = CROSSING
+    assert home.reach_forward == pytest.approx(0.30, abs=0.002)
+    assert home.width_min == pytest.approx(0.14, abs=0.001)
+    assert home.width_max == pytest.approx(0.42, abs=0.002)
+    assert home.swing_min == pytest.approx(0.15, abs=0.001)
+    assert home.swing_speed == pytest.approx(2.0, abs=0.001)
+    assert home.cross_reach == pytest.approx(0.25, abs=0.001)
+    # Twice as tall (Froude): lengths ×2, times ×√2, speeds ×√2; the sole width as given.
+    tall = StepLimits.of_robot(1.47, 0.08)
+    assert tall.reach_forward == pytest.approx(2 * home.reach_forward)
+    assert tall.width_min - 0.08 == pytest.approx(2 * (home.width_min - 0.08))
+    assert tall.swing_min == pytest.approx(math.sqrt(2) * home.swing_min)
+    assert tall.swing_speed == pytest.approx(math.sqrt(2) * home.swing_speed)
+    assert StepLimits.of_robot(0.735, 0.08, StepScale(), cross_reach=0.0) == LIMITS
+
+
+def test_a_push_onto_the_stance_foot_s_outer_side_is_caught_by_a_cross_over() -> None:
+    # Right foot in stance, ξ 4.5 cm right of its centre (past its outer edge, heading
+    # right), 5 cm ahead; the left sole is 0.2 m to its left. Its own side cannot catch
+    # ξ (it may not cross to the stance sole's line); a cross-over in front can. (1.5 cm
+    # beyond the CoP's reach, ξ − p = 1.5 cm, is about its bound: 0.5 cm further out it
+    # lands 0.47 s later, past the cross-over reach.)
+    stance, swing = sole((0.0, -0.1)), sole((0.0, 0.1))
+    xi = np.array([0.05, -0.145])
+    own = plan_step(xi, stance, swing, +1, OMEGA, LIMITS)
+    best = plan_step(xi, stance, swing, +1, OMEGA, CROSSING)
+    assert own.cross == 0 and own.margin < -0.03  # beyond the step's tolerance: no step
+    assert best.cross == 1 and best.margin > 0.0 and best.margin > own.margin + 0.05
+    assert plan_step(xi + [0.0, -0.01], stance, swing, +1, OMEGA, CROSSING).margin < 0.0
+    # It lands past the stance sole's centre, on its outer side, in front of it with the
+    # soles' clearance between them; within the reach.
+    gap = cross_gap(stance, swing, CROSSING.clearance)
+    assert gap == pytest.approx(0.2 + CROSSING.clearance)
+    assert best.landing[1] < -0.1 - 0.04
+    assert gap - 1e-12 <= best.landing[0] <= CROSSING.reach_forward
+    assert best.landing[1] >= -0.1 - CROSSING.cross_reach - 1e-12
+    # Its swing time is the L1 path's (x first, then y).
+    d = best.landing - [0.0, 0.1]
+    assert swing_duration(abs(d[0]) + abs(d[1]), CROSSING) <= best.duration + 1e-12
+
+
+@pytest.mark.parametrize(
+    ("start", "target", "cross"),
+    [
+        ((0.0, 0.1), (0.25, -0.25), 1),
+        ((-0.2, 0.1), (-0.22, -0.3), -1),
+        ((0.1, 0.1), (-0.3, -0.2), -1),
+    ],
+)
+def test_a_cross_over_s_path_never_puts_the_soles_over_each_other(
+    start: tuple[float, float], target: tuple[float, float], cross: int
+) -> None:
+    # The stance sole at (0, −0.1); the swing sole (20 × 8 cm) moves x first, y after
+    # the sole is past the stance sole's end: at no instant do the rectangles overlap.
+    stance_c = np.array([0.0, -0.1])
+    gap = cross_gap(sole((0.0, 0.0)), sole((0.0, 0.0)), CROSSING.clearance)
+    y_start = cross_y_start(start[0], target[0], 0.0, cross, gap)
+    move = np.subtract(target, start)
+    closest = math.inf
+    for s in np.linspace(0.0, 1.0, 501):
+        share, _ = swing_profile(float(s), cross, y_start)
+        centre = np.asarray(start) + move * share
+        apart = np.abs(centre - stance_c) - [0.2, 0.08]  # > 0 on an axis: no overlap
+        closest = min(closest, float(apart.max()))
+    assert closest >= 0.0
 
 
 def test_min_jerk_starts_and_ends_at_rest() -> None:
