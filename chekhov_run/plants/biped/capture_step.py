@@ -679,11 +679,11 @@ class CaptureStepper:
         if s < REPLAN:
             plan = self._plan(foot, capture_point(plant, self.omega), swing)
             swing.target, swing.predicted = plan.landing, plan.capture_point
-        share, rate = swing_profile(s, swing.cross, swing.y_start)
+        share, rates = swing_profile(s, swing.cross, swing.y_start)
         move = swing.target - swing.start
         for i, axis in enumerate("xy"):
             y_set = float(swing.start[i] + move[i] * share[i])
-            yd_set = float(move[i] * rate[i] / swing.duration)
+            yd_set = float(move[i] * rates[i] / swing.duration)
             plant.set_setpoints(f"{foot}_foot_{axis}", y_set, yd_set)
         apex = max(self.limits.lift, swing.height)
         if s < APEX_AT:
