@@ -16,9 +16,12 @@ swing sole where ξ will be when it lands, so that the new double support contai
 ``u`` is the unit vector from the stance sole's centre to ξ_T, ``b`` [m] the offset that
 puts ξ_T inside the landing sole, on its stance side; ``clip`` keeps the step within the
 leg's reach (``|Δx| ≤ reach_forward`` from the stance sole's centre, the lateral spacing
-between ``width_min``, feet not crossing, and ``width_max``). ``T`` and ``x_land``
-depend on each other; :func:`plan_step` takes the earliest ``T`` the sole can make (the
-sooner it lands, the less ξ diverges).
+between ``width_min``, feet not crossing, and ``width_max``), or for a **cross-over** in
+front of or behind the stance sole (``|Δx| ≥`` the soles' half lengths and a clearance)
+down to ``−cross_reach`` past its centre. ``T`` and ``x_land`` depend on each other;
+:func:`plan_step` takes the earliest ``T`` the sole can make (the sooner it lands, the
+less ξ diverges). The bounds are the robot's size times :class:`StepScale` (its CM
+height, its ω, its soles: :meth:`StepLimits.of_robot`).
 
 The feet's yaw is taken as zero (the straight walks): "lateral" is world ``y``.
 Everything here is pure geometry; :mod:`chekhov_run.plants.biped.recovery` runs it on the
