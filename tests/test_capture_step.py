@@ -20,7 +20,9 @@ from chekhov_campaign.judge import outcome_of_report
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.dispatch.disturbances import StateJump
 from chekhov_run.dispatch.records import RunReport
+from chekhov_run.exceptions import PlantError
 from chekhov_run.io.runlog import summarize
+from chekhov_run.plants.base import ObservedEvent
 from chekhov_run.plants.biped.capture_step import (
     StepLimits,
     StepScale,
@@ -34,6 +36,7 @@ from chekhov_run.plants.biped.capture_step import (
     swing_duration,
     swing_profile,
 )
+from chekhov_run.plants.biped.footing import Footing
 from chekhov_run.plants.biped.recovery import OnAbort, recover
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
@@ -207,6 +210,21 @@ def test_a_cross_over_s_path_never_puts_the_soles_over_each_other(
         apart = np.abs(centre - stance_c) - [0.2, 0.08]  # > 0 on an axis: no overlap
         closest = min(closest, float(apart.max()))
     assert closest >= 0.0
+
+
+def test_a_pending_landing_is_called_off_by_commanding_the_support_in_force() -> None:
+    # stand commands double support to land the swing foot; a capture step from the air
+    # commands the single support back before the touchdown: the swing goes on.
+    events: list[ObservedEvent] = []
+    footing = Footing({"left": True, "right": True}, 4, 3, 0.02, events)
+    footing.command("right", 1.0)
+    footing.command("double", 1.2)  # the landing, pending until 3 corners touch
+    assert footing.support == "right" and footing.commanded == "double"
+    footing.command("right", 1.25)
+    assert footing.support == "right" and footing.commanded == "right"
+    assert footing.swing_since == 1.0  # the same swing: no new lift-off
+    with pytest.raises(PlantError, match="directly"):
+        footing.command("left", 1.3)  # the other single support still needs double first
 
 
 def test_min_jerk_starts_and_ends_at_rest() -> None:
