@@ -32,6 +32,7 @@ __all__ = [
     "SectionRows",
     "StepRows",
     "deepest_input",
+    "deepest_on_interval",
     "paper_input",
     "split_input",
 ]
@@ -123,6 +124,18 @@ def _deepest(
     v = min(max(v, lo), hi)
     depth = float(np.min(c - a * v))
     return v, -math.inf if depth <= -1e299 else depth  # an empty section's −1e300 row
+
+
+def deepest_on_interval(
+    a: np.ndarray, c: np.ndarray, lo: float, hi: float
+) -> tuple[float, float]:
+    """Maximise ``f(v) = min_i (c_i − a_i v)`` over ``v ∈ [lo, hi]`` exactly: ``(v*, f(v*))``.
+
+    The concave piecewise-linear maximum of :func:`deepest_input`, on rows given directly
+    (``c`` finite or ``±inf``: padding and empty rows, clipped as there).
+    """
+    c = np.clip(c, -1e300, 1e300)
+    return _deepest(np.asarray(a, dtype=np.float64), c, float(lo), float(hi))
 
 
 def paper_input(

@@ -335,6 +335,15 @@ class ActivityPlan:
         shape: the index of its tube shape in the file (``shapes/``).
         shift: δ [m]: its tubes are the shape's moved by ``(δ, 0)``.
         tube_kind: "stepwise" or "constant", as the plan's.
+        axis: the position axis its system moves along with a landing, 0 (x) or 1 (y);
+            -1: none (it never moves, e.g. a swing height).
+        foothold: its foothold frame, the index of the landing it depends on in
+            ``QualitativeControlPlan.footholds`` (-1: frame 0, none): it runs translated
+            by that landing's offset along its axis.
+        region_of: the landing whose region widened its goal (the single support before
+            it and its swings), -1: none. Its tubes (``shape``) reach the goal ⊕ region.
+        nominal_shape: for ``region_of`` activities the shape of the nominal tube
+            (towards the un-widened goal, moved by ``shift`` too), else -1.
 
     Its tubes (:attr:`tube_goals`, :attr:`serves`, :meth:`section`, :attr:`area_loss`)
     are read from the file's shape on first use and kept in a bounded cache
@@ -368,9 +377,24 @@ class ActivityPlan:
     shift: float
     store: ShapeStore = field(repr=False)
     tube_kind: str = "stepwise"
+    axis: int = -1
+    foothold: int = -1
+    region_of: int = -1
+    nominal_shape: int = -1
 
     def _tubes(self) -> Tubes:
         return self.store.tubes(self.shape, self.shift)
+
+    @property
+    def nominal_tube_goals(self) -> list[np.ndarray]:
+        """Per nominal tube, its goal (k, 2) (the un-widened goal; ``region_of`` only).
+
+        Raises:
+            ValueError: the activity has no nominal tube (``nominal_shape`` is -1).
+        """
+        if self.nominal_shape < 0:
+            raise ValueError(f"activity {self.name} has no nominal tube (its goal is not widened)")
+        return self.store.tubes(self.nominal_shape, self.shift).goals
 
     @property
     def tube_goals(self) -> list[np.ndarray]:
@@ -598,6 +622,52 @@ def _pairs(array: np.ndarray) -> list[tuple[float, float]]:
     return [(float(lo), float(hi)) for lo, hi in array.tolist()]
 
 
+#: The foothold columns of the activity table (format 6), each -1 where it does not apply.
+REGION_COLUMNS = (
+    layout.ACT_AXIS,
+    layout.ACT_FOOTHOLD,
+    layout.ACT_REGION_OF,
+    layout.ACT_NOMINAL_SHAPE,
+)
+
+
+def _region_columns(
+    f: h5py.File, table: _Table, n: int, n_shapes: int
+) -> dict[str, np.ndarray]:
+    """Read the foothold columns: ``axis``, ``foothold``, ``region_of``, ``nominal_shape``.
+
+    A file written before foothold regions has none of them: every value is -1 then.
+    The ranges of ``foothold`` and ``region_of`` (rows of ``footholds/``) are checked by
+    the reader of that table (:func:`chekhov_run.io.footholds.read_footholds`).
+
+    Raises:
+        ValueError: a column of the wrong shape, an axis other than -1, 0, 1, a nominal
+            shape the file does not have, or a widened goal without its nominal tube.
+    """
+    present = [key for key in REGION_COLUMNS if key in f]
+    if not present:
+        return {key: np.full(n, -1, dtype=np.int64) for key in REGION_COLUMNS}
+    columns = {key: table.array(key, np.int64) for key in REGION_COLUMNS}
+    for key, column in columns.items():
+        if column.shape != (n,):
+            raise ValueError(f"{key} has shape {column.shape}, expected ({n},)")
+        if n and column.min() < -1:
+            raise ValueError(f"{key} holds {int(column.min())}, below -1")
+    axis, region_of = columns[layout.ACT_AXIS], columns[layout.ACT_REGION_OF]
+    nominal = columns[layout.ACT_NOMINAL_SHAPE]
+    if n and axis.max() > 1:
+        raise ValueError(f"{layout.ACT_AXIS} holds {int(axis.max())}: an axis is -1, 0 or 1")
+    if n and nominal.max() >= n_shapes:
+        raise ValueError(f"{layout.ACT_NOMINAL_SHAPE} names a shape the file does not have")
+    widened = region_of >= 0
+    if np.any(widened & ((nominal < 0) | (axis < 0))) or np.any(~widened & (nominal >= 0)):
+        raise ValueError(
+            f"{layout.ACT_NOMINAL_SHAPE} must name a shape exactly for the activities "
+            f"with a {layout.ACT_REGION_OF} (and an {layout.ACT_AXIS})"
+        )
+    return columns
+
+
 def read_activities(
     path: Path,
     f: h5py.File,
@@ -671,6 +741,7 @@ def read_activities(
             raise ValueError(f"{layout.ACT_SHAPE} has shape {shapes.shape}, expected ({n},)")
         if n and (shapes.min() < 0 or shapes.max() >= n_shapes):
             raise ValueError(f"{layout.ACT_SHAPE} names a shape the file does not have")
+        regions = _region_columns(f, table, n, n_shapes)
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: activity table: {exc}") from exc
     if not np.isfinite(shifts).all():
@@ -682,11 +753,13 @@ def read_activities(
     n_steps: dict[int, int] = {}
     for a in range(n):
         k = int(step_offsets[a + 1] - step_offsets[a]) - 1
-        if n_steps.setdefault(int(shapes[a]), k) != k:
-            raise ArtifactError(
-                f"{path}: damaged plan file: activity {names[a]!r} has {k + 1} steps, "
-                f"unlike the other activities of its shape {int(shapes[a])}"
-            )
+        nominal = int(regions[layout.ACT_NOMINAL_SHAPE][a])
+        for index in (int(shapes[a]), nominal) if nominal >= 0 else (int(shapes[a]),):
+            if n_steps.setdefault(index, k) != k:
+                raise ArtifactError(
+                    f"{path}: damaged plan file: activity {names[a]!r} has {k + 1} steps, "
+                    f"unlike the other activities of its shape {index}"
+                )
     # Every shape read and checked once, before any run; the cache keeps the first ones.
     store = ShapeStore(path, n_steps)
     for index in range(n_shapes):
@@ -727,6 +800,10 @@ def read_activities(
             shift=float(shifts[a]),
             store=store,
             tube_kind=tube_kind,
+            axis=int(regions[layout.ACT_AXIS][a]),
+            foothold=int(regions[layout.ACT_FOOTHOLD][a]),
+            region_of=int(regions[layout.ACT_REGION_OF][a]),
+            nominal_shape=int(regions[layout.ACT_NOMINAL_SHAPE][a]),
         )
         _check_numbers(path, activity)
         d = activity.durations

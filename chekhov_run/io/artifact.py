@@ -20,6 +20,7 @@ from chekhov_run.core.dcnetwork import DCWindow, event_windows
 from chekhov_run.exceptions import ArtifactError
 from chekhov_run.io import layout
 from chekhov_run.io.activities import ActivityPlan, read_activities
+from chekhov_run.io.footholds import Foothold, read_footholds
 from chekhov_run.io.vetting import filter_names, vet_file
 
 if TYPE_CHECKING:
@@ -60,6 +61,8 @@ class QualitativeControlPlan:
             empty without contingent links.
         dc_edges: that network's ordinary edges ``(from, to, weight)``: t_to − t_from ≤
             weight [s], the requirements and every edge the DC check derived.
+        footholds: the landings whose place the dispatcher chooses in a region, in
+            landing order (empty: every footstep is a point), ``docs/walking.md``.
     """
 
     path: Path
@@ -81,6 +84,7 @@ class QualitativeControlPlan:
     waits: tuple[Wait, ...] = ()
     dc_events: tuple[str, ...] = ()
     dc_edges: tuple[tuple[str, str, float], ...] = ()
+    footholds: tuple[Foothold, ...] = ()
     _rows: dict[int, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     def event_index(self, name: str) -> int:
@@ -361,6 +365,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
     if layout.CONTINGENT in f:
         contingency = _read_contingency(path, f, events, ticks_per_second)
     activities = read_activities(path, f, control_period, events, tube_kind, verified)
+    footholds = read_footholds(path, f, verified, events, activities)
     return QualitativeControlPlan(
         path=path,
         format_version=version,
@@ -381,6 +386,7 @@ def _read(path: Path, f: h5py.File) -> QualitativeControlPlan:
         waits=contingency.waits,
         dc_events=contingency.events,
         dc_edges=contingency.edges,
+        footholds=footholds,
     )
 
 

@@ -117,3 +117,20 @@ TUBE_GOAL_OFFSETS = "goal_offsets"  # (T + 1,)
 TUBE_SECTION_VERTICES = "section_vertices"  # (m, 2) every cross section, CCW
 TUBE_SECTION_OFFSETS = "section_offsets"  # (T (K + 1) + 1,): tube t, step k at t(K+1)+k
 TUBE_SERVES = "serves"  # (p, 3) int64 rows (tube, successor tube, successor step)
+
+# Foothold regions (version 6; docs/walking.md, "Foothold regions"). Per activity:
+ACT_AXIS = "activities/axis"  # (A,) int8: 0 = x, 1 = y, -1 = none (its system's axis)
+ACT_FOOTHOLD = "activities/foothold"  # (A,) int64: its frame, a row of footholds/, -1: none
+# (A,) int64: the landing j (a row of footholds/) whose region widened its goal, -1: none
+ACT_REGION_OF = "activities/region_of"
+# (A,) int64: the shape of its nominal tube (towards the un-widened goal), -1: none
+ACT_NOMINAL_SHAPE = "activities/nominal_shape"
+# The footholds, one row each in landing order (F = 0 for a plan without).
+FOOTHOLDS = "footholds"
+FH_NAME = "footholds/name"  # (F,) text
+FH_LANDING = "footholds/landing"  # (F,) text: the event at which the swing foot is down
+FH_REGION = "footholds/region"  # (F, 2, 2) [m]: [[x_lo, x_hi], [y_lo, y_hi]] as compiled
+FH_REGION_ASKED = "footholds/region_asked"  # (F, 2, 2) [m]: as the plan asked
+FH_NOMINAL = "footholds/nominal"  # (F, 2) [m]: the nominal landing point (x, y)
+FH_SWING = "footholds/swing"  # (F,) text: the swing activities' names joined by ","
+FH_NOTE = "footholds/note"  # (F,) text: what was shrunk and why, "" for nothing
