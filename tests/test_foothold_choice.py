@@ -61,7 +61,9 @@ def test_best_offset_is_the_exact_maximum_of_the_smallest_margin(seed: int) -> N
 
 
 def test_padding_and_empty_rows() -> None:
-    normals, offsets = halfplanes(np.array([[-0.01, -0.1], [0.01, -0.1], [0.01, 0.1], [-0.01, 0.1]]))
+    normals, offsets = halfplanes(
+        np.array([[-0.01, -0.1], [0.01, -0.1], [0.01, 0.1], [-0.01, 0.1]])
+    )
     padded_n = np.vstack([normals, np.zeros((2, 2))])
     padded_h = np.concatenate([offsets, [np.inf, np.inf]])
     a, c = offset_rows(padded_n, padded_h, np.array([0.03, 0.0]))
@@ -82,7 +84,9 @@ def test_a_point_region_keeps_zero() -> None:
 
 def test_hysteresis_keeps_the_offset_while_the_state_is_inside() -> None:
     """Inside the nominal section at the offset in force: no move, even if another is deeper."""
-    normals, offsets = halfplanes(np.array([[-0.02, -0.2], [0.02, -0.2], [0.02, 0.2], [-0.02, 0.2]]))
+    normals, offsets = halfplanes(
+        np.array([[-0.02, -0.2], [0.02, -0.2], [0.02, 0.2], [-0.02, 0.2]])
+    )
     x = np.array([0.015, 0.0])  # 5 mm inside at d = 0, 20 mm at d = 0.015
     a, c = offset_rows(normals, offsets, x)
     kept = choose_offset(a, c, -0.05, 0.05, current=0.0)

@@ -126,9 +126,7 @@ def _deepest(
     return v, -math.inf if depth <= -1e299 else depth  # an empty section's −1e300 row
 
 
-def deepest_on_interval(
-    a: np.ndarray, c: np.ndarray, lo: float, hi: float
-) -> tuple[float, float]:
+def deepest_on_interval(a: np.ndarray, c: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
     """Maximise ``f(v) = min_i (c_i − a_i v)`` over ``v ∈ [lo, hi]`` exactly: ``(v*, f(v*))``.
 
     The concave piecewise-linear maximum of :func:`deepest_input`, on rows given directly

@@ -198,6 +198,10 @@ class AdaptiveExecutor:
         event = state.activities[members[0]].plan.finish
         if not self.view.may_finish(plan.ending_systems[event], plan.starting_systems[event]):
             return False
+        landings = state.landings
+        tubes = {m: state.activities[m].tube for m in members}
+        if landings is not None and not landings.ready(event, members, tubes, states):
+            return False  # no one landing in the region puts every member in its goal
         tolerance = config.tolerance
         for m in members:
             r = state.activities[m]
@@ -222,8 +226,11 @@ class AdaptiveExecutor:
             joint = score_ticks(plan, state, members, states, now, free=True)
         if joint.score[0] < need:
             return False
+        tubes = {m: int(joint.tubes[m][0]) for m in members}
+        if landings is not None and not landings.ready(event, members, tubes, states):
+            return False
         for m in members:
-            state.activities[m].tube = int(joint.tubes[m][0])
+            state.activities[m].tube = tubes[m]
         return True
 
     def _fire(self, i: int, states: dict[str, np.ndarray], *, forced: bool) -> None:
@@ -235,6 +242,11 @@ class AdaptiveExecutor:
         if self.listener is not None:
             self.listener.event_fired(event, state.plant_t0 + state.now)
         state.target.pop(event, None)
+        if state.landings is not None:
+            landing = state.landings.land(event, state.now, states)
+            if landing is not None and not landing.inside:
+                state.stop("", event, None, math.nan, state.landings.violation(landing))
+                return
         hand_over(plan, self.config, state, self.view, event, states)
 
     # -- setpoints and monitoring ---------------------------------------------------------
@@ -286,8 +298,11 @@ class AdaptiveExecutor:
                 f"activity {name}: tube {r.tube} has an empty goal",
             )
             return
+        landing = state.landings.steering.get(name) if state.landings is not None else None
         try:
-            choice = r.steer(states[r.plan.system], left, self.plan.dt, self.config, state.qp_times)
+            choice = r.steer(
+                states[r.plan.system], left, self.plan.dt, self.config, state.qp_times, landing
+            )
         except SolverError as exc:
             self._solver_failed(name, states, left, exc)
             return
@@ -344,6 +359,8 @@ class AdaptiveExecutor:
         for finish, (cause, reason) in retime.items():
             if not schedule(plan, config, state, finish, states, reason=reason, cause=cause):
                 return
+        if state.landings is not None:  # where each swing lands, chosen this tick
+            state.landings.choose(state.live, state.target, now, states)
         for name, r in live:
             left = state.target[r.plan.finish] - now
             if left < 0:

@@ -18,6 +18,7 @@ __all__ = [
     "ActivityRecord",
     "CaptureStepReport",
     "EventRecord",
+    "LandingRecord",
     "PredictionRecord",
     "RecoveryReport",
     "Retiming",
@@ -128,6 +129,11 @@ class ActivityRecord:
         qp_solves: setpoint QPs solved for it.
         start_state: (y, y') at the start.
         end_state: (y, y') at the finish.
+        offset: the landing offset of its foothold frame along its axis [m]: it ran
+            translated by it (0: no frame, or a system without an axis).
+        landing: for an activity whose goal a landing's region widened, the offset of
+            that landing it finished at [m]: its plan goal counts moved by
+            ``offset + landing`` (0 for the others).
     """
 
     name: str
@@ -143,6 +149,43 @@ class ActivityRecord:
     qp_solves: int
     start_state: tuple[float, float]
     end_state: tuple[float, float]
+    offset: float = 0.0
+    landing: float = 0.0
+
+
+@dataclass(frozen=True)
+class LandingRecord:
+    """Where a landing of a foothold region was, relative to its nominal point.
+
+    Offsets are along (x, y) [m], relative to the nominal landing moved by the landings
+    before it (``Δ_{j−1}``): ``docs/walking.md``, "Foothold regions".
+
+    Attributes:
+        foothold: the foothold's name.
+        event: its landing event.
+        time: when the event fired [s].
+        offset: ``δ_j``, the landing the dispatcher chose in the region, along (x, y):
+            the frame of the activities after it moves by it.
+        measured: where the swing foot was at the landing, the same way (it differs from
+            ``offset`` by at most the swing goal's tolerance); NaN on an axis without a
+            swing activity.
+        total: ``Δ_j = Δ_{j−1} + δ_j`` (x, y).
+        region: the region ``((x_lo, x_hi), (y_lo, y_hi))``.
+        tolerance: the swing goal's half-width in position per axis (x, y) [m].
+        inside: ``measured`` lies in the region within ``tolerance`` on every axis.
+        moves: how many times the choice moved during the swing.
+    """
+
+    foothold: str
+    event: str
+    time: float
+    offset: tuple[float, float]
+    measured: tuple[float, float]
+    total: tuple[float, float]
+    region: tuple[tuple[float, float], tuple[float, float]]
+    tolerance: tuple[float, float]
+    inside: bool
+    moves: int = 0
 
 
 @dataclass(frozen=True)
@@ -277,6 +320,8 @@ class RunReport:
         recovery: what happened after the abort (``qcp-run run --on-abort``), None
             without an abort or before the recovery was run.
         predictions: the predictions of contingent events that counted, in order.
+        landings: each landing of a foothold region, in order (empty: the plan has no
+            foothold regions).
     """
 
     plan_name: str
@@ -313,6 +358,7 @@ class RunReport:
     recovered: bool | None = None
     recovery: RecoveryReport | None = None
     predictions: tuple[PredictionRecord, ...] = ()
+    landings: tuple[LandingRecord, ...] = ()
 
     @property
     def succeeded(self) -> bool:

@@ -100,4 +100,5 @@ def report_of(
         resolve=config.resolve,
         disturbances=tuple(state.disturbances),
         predictions=tuple(state.contingency.predictions) if state.contingency is not None else (),
+        landings=tuple(state.landings.records) if state.landings is not None else (),
     )

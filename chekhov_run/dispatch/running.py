@@ -45,15 +45,20 @@ GEOMETRY_CAPACITY = 64
 _SHAPES: OrderedDict[tuple[int, int], tuple[object, _Geometry]] = OrderedDict()
 
 
-def _shape_geometry(plan: ActivityPlan) -> _Geometry:
-    """Return the geometry of ``plan``'s tube shape, untranslated (computed once, kept)."""
-    key = (id(plan.store), plan.shape)
+def _shape_geometry(plan: ActivityPlan, shape: int | None = None) -> _Geometry:
+    """Return the geometry of ``plan``'s tube shape, untranslated (computed once, kept).
+
+    ``shape``: another shape of the same activity (its nominal tubes), default its own.
+    """
+    index = plan.shape if shape is None else shape
+    key = (id(plan.store), index)
     found = _SHAPES.get(key)
     if found is not None and found[0] is plan.store:
         _SHAPES.move_to_end(key)
         return found[1]
-    tubes = plan.store.tubes(plan.shape, 0.0)
-    sections = Sections(tubes.vertices, tubes.offsets, (plan.n_tubes, plan.n_steps + 1))
+    tubes = plan.store.tubes(index, 0.0)
+    n_tubes = plan.store.n_tubes(index)
+    sections = Sections(tubes.vertices, tubes.offsets, (n_tubes, plan.n_steps + 1))
     phi, gamma = transition(plan.kp, plan.kd, plan.durations)
     steps = None
     if plan.tube_kind == "stepwise" and plan.n_steps >= 1:
@@ -87,22 +92,26 @@ def prepare_shapes(plans: Iterable[ActivityPlan]) -> int:
     first: dict[tuple[int, int], ActivityPlan] = {}
     for plan in plans:
         first.setdefault((id(plan.store), plan.shape), plan)
+        if plan.nominal_shape >= 0:
+            first.setdefault((id(plan.store), plan.nominal_shape), plan)
         if len(first) >= GEOMETRY_CAPACITY:
             break
-    for plan in first.values():
-        _shape_geometry(plan)
+    for (_, index), plan in first.items():
+        _shape_geometry(plan, index)
     return len(first)
 
 
-def _geometry(plan: ActivityPlan) -> _Geometry:
-    """Return ``plan``'s geometry: its shape's moved by ``(shift, 0)``.
+def _geometry(plan: ActivityPlan, offset: float = 0.0, nominal: bool = False) -> _Geometry:
+    """Return ``plan``'s geometry: its shape's moved by ``(shift + offset, 0)``.
 
     A half-plane ``n · x ≤ h`` moved by ``(δ, 0)`` is ``n · x ≤ h + n_y δ``: the normals,
     Φ and γ are the shape's, the offsets (sections, tube goals) move, and so do the goal
-    centres; the margins of the centres do not.
+    centres; the margins of the centres do not. ``offset`` [m] is the landing's of the
+    activity's foothold frame (the plan's goal moves by it too); ``nominal``: the
+    activity's nominal tubes (``nominal_shape``) instead of its own.
     """
-    shape = _shape_geometry(plan)
-    delta = plan.shift
+    shape = _shape_geometry(plan, plan.nominal_shape if nominal else None)
+    delta = plan.shift + offset
     move = np.array([delta, 0.0])
     sections, goals, centres, steps = shape.sections, shape.goals, shape.centres, shape.steps
     if delta != 0.0:
@@ -111,6 +120,9 @@ def _geometry(plan: ActivityPlan) -> _Geometry:
         centres = [c + move for c in centres]
         if steps is not None:
             steps = steps.translated(sections.offsets)
+    plan_goal = halfplanes(plan.goal)
+    if offset != 0.0:
+        plan_goal = (plan_goal[0], plan_goal[1] + plan_goal[0][:, 0] * offset)
     return _Geometry(
         sections,
         shape.phi,
@@ -119,8 +131,8 @@ def _geometry(plan: ActivityPlan) -> _Geometry:
         centres,
         shape.depths,
         shape.empty,
-        _middle_input(plan),
-        halfplanes(plan.goal),
+        _middle_input(plan) + plan.kp * offset,
+        plan_goal,
         steps,
     )
 
@@ -150,6 +162,16 @@ class RunningActivity:
         self.unreachable = False  # no constant setpoint reached the goal at the last try
         self.start_state = (math.nan, math.nan)
         self.end_state = (math.nan, math.nan)
+        # Foothold regions: the landing offset of its frame along its axis [m] (0: none),
+        # and the nominal tubes of an activity whose goal a region widened.
+        self.offset = 0.0
+        self._nominal: _Geometry | None = None
+        # The frame the per-tick law steered in last: None (its own tubes) or the landing
+        # offset d [m] its nominal tubes were moved by (a change solves the QP again).
+        self.steered: float | None = None
+        # The landing offset its goal counts at [m] (activities whose goal a region
+        # widened: the dispatcher's choice, :mod:`chekhov_run.dispatch.landings`).
+        self.landing = 0.0
 
     def prepare(self) -> _Geometry:
         """Make the geometry now and hold it until :meth:`release`; return it.
@@ -158,8 +180,27 @@ class RunningActivity:
         first H-forms take milliseconds).
         """
         if self._geometry is None:
-            self._geometry = _geometry(self.plan)
+            self._geometry = _geometry(self.plan, self.offset)
+            if self.plan.nominal_shape >= 0:
+                self._nominal = _geometry(self.plan, self.offset, nominal=True)
         return self._geometry
+
+    def move_to(self, offset: float) -> None:
+        """Run translated by the landing ``offset`` [m] of its foothold frame, along its axis.
+
+        A geometry prepared with another offset is translated again (well under a
+        millisecond); the paper's setpoint is solved again.
+        """
+        if offset == self.offset:
+            return
+        self.offset = float(offset)
+        if self._geometry is not None:
+            self._geometry = None
+            self.prepare()
+        else:
+            self._nominal = None
+        self.v = math.nan
+        self.unreachable = False
 
     @property
     def prepared(self) -> bool:
@@ -169,6 +210,7 @@ class RunningActivity:
     def release(self) -> None:
         """Let the geometry go (a finished activity's; made again if asked for)."""
         self._geometry = None
+        self._nominal = None
 
     @property
     def geometry(self) -> _Geometry:
@@ -177,7 +219,36 @@ class RunningActivity:
         Made from its shape's (kept, :func:`_shape_geometry`) by a translation, well
         under a millisecond.
         """
-        return self._geometry if self._geometry is not None else _geometry(self.plan)
+        if self._geometry is not None:
+            return self._geometry
+        return _geometry(self.plan, self.offset)
+
+    @property
+    def nominal(self) -> _Geometry:
+        """The nominal tubes' geometry (towards the un-widened goal), moved like its own.
+
+        Only for an activity whose goal a landing's region widened (``region_of``).
+        """
+        if self._nominal is None:
+            self._nominal = _geometry(self.plan, self.offset, nominal=True)
+        return self._nominal
+
+    def nominal_tube(self) -> int:
+        """The nominal tube beside the tube in force (the same index, or the last)."""
+        return min(self.tube, self.nominal.sections.normals.shape[0] - 1)
+
+    @property
+    def y_set_limits(self) -> tuple[float, float]:
+        """``(lo, hi)`` of the position setpoint [m], moved by :attr:`offset`."""
+        lo, hi = self.plan.y_set_limits
+        return lo + self.offset, hi + self.offset
+
+    @property
+    def v_limits(self) -> tuple[float, float]:
+        """``(lo, hi)`` of ``v = kp·y_set + kd·yd_set``, moved by ``kp ·`` :attr:`offset`."""
+        lo, hi = self.plan.v_limits
+        shift = self.plan.kp * self.offset
+        return lo + shift, hi + shift
 
     @property
     def sections(self) -> Sections:
@@ -216,6 +287,7 @@ class RunningActivity:
         dt: float,
         config: DispatchConfig,
         solve_times: list[float],
+        landing: float | None = None,
     ) -> tuple[float, tuple[float, float]] | None:
         """The per-tick law of stepwise sections: keep the next state in ``S_{left − 1}``.
 
@@ -229,43 +301,65 @@ class RunningActivity:
         When no constant setpoint reaches the goal from here, none is looked for again
         until the target or the tube changes (the caller resets :attr:`v` and :attr:`unreachable`).
 
+        **Towards a chosen landing** (``landing`` = d [m], an activity whose goal a region
+        widened): the same law in its *nominal* tubes moved by ``(d, 0)``, with the
+        setpoint limits as they are (the stance foot does not move with the landing).
+        The law is translation invariant: the next state from ``x`` with input ``v`` is
+        in ``S + (d, 0)`` iff the one from ``x − (d, 0)`` with ``v − kp·d`` is in ``S``,
+        so it runs on ``x − (d, 0)`` with the input limits moved by ``−kp·d``. The caller
+        steers so only when the state is inside those tubes (else in its own).
+
         Args:
             x: (2,) the state.
             left: ticks to the target, ≥ 1.
             dt: the control period Δ [s].
             config: the dispatcher's options.
             solve_times: where each solve's wall time [s] is appended.
+            landing: the landing offset to steer towards in the nominal tubes, or None.
 
         Returns:
             ``(v, (y_set, yd_set))`` to apply, or None when the input in force stays.
         """
-        assert self.steps is not None
-        tube, step = self.tube, left - 1
-        rows = self.steps.at(tube, step, x)  # the next section's rows, once this tick
+        if landing != self.steered:
+            self.steered = landing
+            self.v = math.nan  # another frame: the paper's setpoint is solved again
+            self.unreachable = False
+        if landing is None:
+            geometry, tube, shift, x_in = self.geometry, self.tube, 0.0, x
+        else:
+            geometry, tube = self.nominal, self.nominal_tube()
+            shift, x_in = self.plan.kp * landing, x - np.array([landing, 0.0])
+        assert geometry.steps is not None
+        step = left - 1
+        rows = geometry.steps.at(tube, step, x_in)  # the next section's rows, once this tick
         tol, keep = config.tolerance, config.keep_margin
-        v = self.v
+        lo, hi = self.v_limits
+        limits = (lo - shift, hi - shift)
+        v = self.v - shift  # inputs below in the frame of x_in (NaN stays NaN)
         admissible = math.isfinite(v) and rows.margin(v) >= -tol
         if (not admissible or config.resolve == "every_tick") and not self.unreachable:
             started = time.perf_counter()
             self.qp_solves += 1
-            choice = self.paper_setpoint(tube, x, left, dt, config)
+            found = self._paper(geometry, tube, x_in, left, dt, config, limits)
             solve_times.append(time.perf_counter() - started)
-            if choice is None:
+            if found is None:
                 self.unreachable = True
             else:
-                v = self.v = choice[0]
+                v = found
+                self.v = v + shift
                 admissible = rows.margin(v) >= -tol
         if not (admissible and (keep <= 0.0 or rows.margin(v) >= keep)):
             # The paper's setpoint is out, or would graze the section: the input in force
             # if it still keeps the margin (no chatter), else the deepest input.
-            held = self.v_applied
+            held = self.v_applied - shift
             if math.isfinite(held) and rows.margin(held) >= max(keep, -tol):
                 return None
-            v, _ = rows.deepest(self.plan.v_limits)
+            v, _ = rows.deepest(limits)
+        v += shift
         if v == self.v_applied:
             return None
         a = self.plan
-        return v, split_input(v, a.kp, a.kd, a.y_set_limits, a.yd_set_limits)
+        return v, split_input(v, a.kp, a.kd, self.y_set_limits, a.yd_set_limits)
 
     def paper_setpoint(
         self, tube: int, x: np.ndarray, left: int, dt: float, config: DispatchConfig
@@ -291,17 +385,20 @@ class RunningActivity:
         Raises:
             SolverError: a qpsolvers backend raised or returned a non-finite point.
         """
-        plan, g = self.plan, self.geometry
+        plan = self.plan
         if config.solver != CLOSED_FORM:
             from chekhov_run.core.setpoint import aim_setpoint  # qpsolvers only when asked for
 
+            goal = plan.tube_goals[tube]
+            if self.offset != 0.0:
+                goal = goal + np.array([self.offset, 0.0])
             choice = aim_setpoint(
                 plan.kp,
                 plan.kd,
                 x,
                 left * dt,
-                plan.tube_goals[tube],
-                plan.y_set_limits,
+                goal,
+                self.y_set_limits,
                 plan.yd_set_limits,
                 aim_margin=config.aim_margin,
                 solver=config.solver,
@@ -312,23 +409,49 @@ class RunningActivity:
                 choice.y_set,
                 choice.yd_set,
             )
-        aim = min(config.aim_margin, 0.5 * max(g.depths[tube], 0.0))
-        v = paper_input(
-            *g.goals[tube],
-            g.centres[tube],
-            self.phi[left],
-            self.gamma[left],
-            x,
-            plan.v_limits,
-            g.middle_input,
-            aims=(aim + GOAL_MARGIN, GOAL_MARGIN) if aim > 0.0 else (GOAL_MARGIN,),
-        )
+        v = self._paper(self.geometry, tube, x, left, dt, config, self.v_limits)
         if v is None:
             return None
-        return v, split_input(v, plan.kp, plan.kd, plan.y_set_limits, plan.yd_set_limits)
+        return v, split_input(v, plan.kp, plan.kd, self.y_set_limits, plan.yd_set_limits)
+
+    def _paper(
+        self,
+        g: _Geometry,
+        tube: int,
+        x: np.ndarray,
+        left: int,
+        dt: float,
+        config: DispatchConfig,
+        v_limits: tuple[float, float],
+    ) -> float | None:
+        """The paper's input ``v`` towards tube ``tube`` of ``g`` (closed form), or None.
+
+        With ``config.solver`` a qpsolvers backend the per-tick law asks
+        :meth:`paper_setpoint` (its own tubes) instead.
+        """
+        if config.solver != CLOSED_FORM and g is self.geometry:
+            choice = self.paper_setpoint(tube, x, left, dt, config)
+            return None if choice is None else choice[0]
+        aim = min(config.aim_margin, 0.5 * max(g.depths[tube], 0.0))
+        return paper_input(
+            *g.goals[tube],
+            g.centres[tube],
+            g.phi[left],
+            g.gamma[left],
+            x,
+            v_limits,
+            g.middle_input - (self.v_limits[0] - v_limits[0]),
+            aims=(aim + GOAL_MARGIN, GOAL_MARGIN) if aim > 0.0 else (GOAL_MARGIN,),
+        )
 
     def plan_goal_margin(self, x: np.ndarray) -> float:
-        """Return the margin of ``x`` in the plan's goal region [m] (−inf: degenerate)."""
+        """Return the margin of ``x`` in the plan's goal region [m] (−inf: degenerate).
+
+        The goal moved by its frame's landing offset and, for an activity whose goal a
+        region widened, by the landing chosen in it (:attr:`landing`).
+        """
+        if self.landing != 0.0:
+            x = x - np.array([self.landing, 0.0])
         return margin(*self.plan_goal, x)
 
     def goal_margin(self, x: np.ndarray) -> float:
@@ -353,6 +476,8 @@ class RunningActivity:
             qp_solves=self.qp_solves,
             start_state=self.start_state,
             end_state=self.end_state,
+            offset=self.offset,
+            landing=self.landing,
         )
 
 

@@ -27,6 +27,7 @@ from chekhov_run.core.schedule import EventWindows
 from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.contingency import ContingentWindows
 from chekhov_run.dispatch.disturbances import StateJump
+from chekhov_run.dispatch.landings import Landings
 from chekhov_run.dispatch.records import AbortReport, EventRecord, Retiming, TraceBuffer
 from chekhov_run.dispatch.running import RunningActivity
 from chekhov_run.exceptions import DispatchError
@@ -178,6 +179,7 @@ class DispatchState:
         qp_times: wall time of each setpoint solve [s].
         tick_times: wall time of each tick's dispatch [s].
         plant_time: wall time spent advancing the plant [s].
+        landings: the landings of a plan with foothold regions (None: it has none).
     """
 
     dt: float
@@ -205,6 +207,7 @@ class DispatchState:
     prefetch_time_max: float = 0.0
     live: list[str] = field(default_factory=list)
     order: dict[str, int] = field(default_factory=dict)  # each activity's plan index
+    landings: Landings | None = None
 
     @classmethod
     def start(cls, plan: DispatchPlan, config: DispatchConfig, plant_t0: float) -> DispatchState:
@@ -239,6 +242,7 @@ class DispatchState:
             plant_t0=plant_t0,
             order={name: k for k, name in enumerate(activities)},
             rows=TraceBuffer(plan.systems),
+            landings=Landings(qcp, activities, config.tolerance) if qcp.footholds else None,
         )
 
     def begin(self, name: str) -> RunningActivity:

@@ -56,6 +56,8 @@ def hand_over(
     new = plan.starting[event]
     for name in new:
         r = state.begin(name)
+        if state.landings is not None:  # its frame's landing has happened: move with it
+            r.move_to(state.landings.frame_offset(name))
         r.start_state = pair(states[r.plan.system])
         state.driver[r.plan.system] = name
         view.set_gains(r.plan.system, r.plan.kp, r.plan.kd)

@@ -631,9 +631,7 @@ REGION_COLUMNS = (
 )
 
 
-def _region_columns(
-    f: h5py.File, table: _Table, n: int, n_shapes: int
-) -> dict[str, np.ndarray]:
+def _region_columns(f: h5py.File, table: _Table, n: int, n_shapes: int) -> dict[str, np.ndarray]:
     """Read the foothold columns: ``axis``, ``foothold``, ``region_of``, ``nominal_shape``.
 
     A file written before foothold regions has none of them: every value is -1 then.

@@ -138,7 +138,10 @@ def read_footholds(
             )
         footholds = tuple(rows)
     for a in activities.values():
-        for column, value in ((layout.ACT_FOOTHOLD, a.foothold), (layout.ACT_REGION_OF, a.region_of)):
+        for column, value in (
+            (layout.ACT_FOOTHOLD, a.foothold),
+            (layout.ACT_REGION_OF, a.region_of),
+        ):
             if value >= len(footholds):
                 raise damaged(
                     f"activity {a.name!r}: {column} is {value}, but the plan has "

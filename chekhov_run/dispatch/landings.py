@@ -1,0 +1,253 @@
+"""Landings in foothold regions: where each step lands, chosen each tick, and the frames.
+
+A plan with foothold regions (``QualitativeControlPlan.footholds``; ``docs/walking.md``,
+"Foothold regions") lets landing ``j`` take any offset ``δ_j`` in its region ``R_j``
+from its nominal point moved by the landings before it, ``Δ_{j−1}``. The dispatcher:
+
+- **chooses** ``δ_j`` each tick of the swing, per axis (x and y independently: the
+  systems are SISO), as the offset ``d ∈ R_j`` that keeps the most margin for the
+  activities whose goal the region widened (the single support's centre of mass and the
+  swing foot, ``region_of == j``) in their *nominal* sections at this tick, the state
+  moved by ``−(d, 0)`` (:func:`chekhov_run.core.footholds.choose_offset`: exact, with
+  hysteresis: the offset in force stays while every one of them is inside there, so an
+  undisturbed walk lands at 0). Each such activity then steers towards its nominal goal
+  moved by ``d`` when its state is inside its nominal section there, else in its own
+  (region) tubes (:meth:`~chekhov_run.dispatch.running.RunningActivity.steer`);
+- **fires** the landing only when every such activity is inside its nominal tube goal
+  moved by one common ``d`` (:meth:`Landings.ready`; the offset moves there if it must):
+  the handover to the activities of frame ``j``, moved by ``δ_j = d``, then starts inside
+  their sections, as Theorem 1 needs;
+- **records** at the landing event ``δ_j``, ``Δ_j = Δ_{j−1} + δ_j``, and where the swing
+  foot measured (:meth:`Landings.land`): the foot must be in the region within its
+  swing goal's tolerance, or the run aborts;
+- **translates** every activity of frame ``j`` by ``Δ_j`` along its axis when it starts
+  (:meth:`Landings.frame_offset`, ``RunningActivity.move_to``).
+
+The frames move by the chosen offset, not the measured one: the swing foot lands within
+its goal's tolerance (±1 cm in the gait) of where it was sent, as it does of a fixed
+footprint, and the plan's double supports allow for that as they do today; moving them by
+the measured landing would move an undisturbed walk's frames by millimetres.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from chekhov_run.core.footholds import best_offset, choose_offset, margin_at, offset_rows
+from chekhov_run.dispatch.records import LandingRecord
+from chekhov_run.dispatch.running import RunningActivity
+from chekhov_run.io.artifact import QualitativeControlPlan
+from chekhov_run.io.footholds import AXES
+
+__all__ = ["Landings"]
+
+Rows = tuple[np.ndarray, np.ndarray]
+
+
+def _stack(rows: Sequence[Rows]) -> Rows:
+    return np.concatenate([a for a, _ in rows]), np.concatenate([c for _, c in rows])
+
+
+class Landings:
+    """The run's landings: the offsets chosen and measured, each frame's translation.
+
+    Args:
+        qcp: the plan (its ``footholds``).
+        activities: the run's activities, by name.
+        tolerance: the dispatcher's containment slack [m].
+    """
+
+    def __init__(
+        self,
+        qcp: QualitativeControlPlan,
+        activities: Mapping[str, RunningActivity],
+        tolerance: float,
+    ) -> None:
+        self.footholds = qcp.footholds
+        self.activities = activities
+        self.tolerance = tolerance
+        self.by_event = {f.landing: j for j, f in enumerate(self.footholds)}
+        n = len(self.footholds)
+        self.total: list[tuple[float, float]] = [(0.0, 0.0)] * n  # Δ_j once landed
+        self.landed = [False] * n
+        self.chosen = [[0.0, 0.0] for _ in range(n)]  # δ_j in force, per axis [m]
+        self.moves = [0] * n
+        self.records: list[LandingRecord] = []
+        # Per activity steering towards a landing: the offset d, or None (its own tubes).
+        self.steering: dict[str, float | None] = {}
+
+    def frame_offset(self, name: str) -> float:
+        """The landing offset activity ``name`` runs translated by, along its axis [m].
+
+        ``Δ_j`` of its frame ``j`` (0 for frame 0, a system without an axis, or a landing
+        that has not happened: validation puts the landing before the activity's start).
+        """
+        plan = self.activities[name].plan
+        if plan.foothold < 0 or plan.axis < 0 or not self.landed[plan.foothold]:
+            return 0.0
+        return self.total[plan.foothold][plan.axis]
+
+    def _set(self, j: int, axis: int, offset: float, names: Sequence[str]) -> None:
+        if offset != self.chosen[j][axis]:
+            self.chosen[j][axis] = offset
+            self.moves[j] += 1
+        for name in names:
+            self.activities[name].landing = offset
+
+    def _groups(self, names: Sequence[str]) -> dict[tuple[int, int], list[str]]:
+        """The activities of ``names`` whose goal an unlanded region widens, by (j, axis)."""
+        groups: dict[tuple[int, int], list[str]] = {}
+        for name in names:
+            plan = self.activities[name].plan
+            j = plan.region_of
+            if j >= 0 and plan.axis >= 0 and not self.landed[j]:
+                groups.setdefault((j, plan.axis), []).append(name)
+        return groups
+
+    def choose(
+        self,
+        live: Sequence[str],
+        target: Mapping[str, int],
+        tick: int,
+        states: Mapping[str, np.ndarray],
+    ) -> None:
+        """Choose each running landing's offset per axis at ``tick``; say how each steers.
+
+        The smallest margin of the states moved by ``−(d, 0)`` in the nominal sections of
+        this tick (``T − t`` left), maximised over the region (hysteresis: the offset in
+        force stays while that margin is ≥ −tolerance). An activity steers towards the
+        chosen landing (:attr:`steering`) while its own state is inside its nominal
+        section there.
+        """
+        self.steering.clear()
+        for (j, axis), names in self._groups(live).items():
+            rows: dict[str, Rows] = {}
+            for name in names:
+                r = self.activities[name]
+                left = target.get(r.plan.finish, -1) - tick
+                if not 0 <= left <= r.plan.n_steps:
+                    continue
+                sections, tube = r.nominal.sections, r.nominal_tube()
+                x = states[r.plan.system]
+                rows[name] = offset_rows(
+                    sections.normals[tube, left], sections.offsets[tube, left], x
+                )
+            if not rows:
+                continue
+            lo, hi = self.footholds[j].region[axis]
+            a, c = _stack(list(rows.values()))
+            choice = choose_offset(a, c, lo, hi, self.chosen[j][axis], -self.tolerance)
+            self._set(j, axis, choice.offset, names)
+            for name, (a_m, c_m) in rows.items():
+                inside = margin_at(a_m, c_m, choice.offset) >= -self.tolerance
+                self.steering[name] = choice.offset if inside else None
+
+    def ready(
+        self,
+        event: str,
+        members: Sequence[str],
+        tubes: Mapping[str, int],
+        states: Mapping[str, np.ndarray],
+    ) -> bool:
+        """Whether landing ``event`` may happen now: one offset puts every member home.
+
+        Every finishing activity whose goal its region widened must be inside its nominal
+        tube goal (of tube ``tubes[name]``) moved by one common offset ``d`` per axis:
+        the one in force, else the best in the region (which then is in force). An
+        event that is no landing is always ready.
+        """
+        j = self.by_event.get(event)
+        if j is None or self.landed[j]:
+            return True
+        moves: list[tuple[int, float, list[str]]] = []
+        for (k, axis), names in self._groups(members).items():
+            if k != j:
+                continue
+            rows = []
+            for name in names:
+                r = self.activities[name]
+                goals = r.nominal.goals
+                normals, offsets = goals[min(tubes.get(name, r.tube), len(goals) - 1)]
+                rows.append(offset_rows(normals, offsets, states[r.plan.system]))
+            a, c = _stack(rows)
+            if margin_at(a, c, self.chosen[j][axis]) >= -self.tolerance:
+                continue
+            lo, hi = self.footholds[j].region[axis]
+            best, margin = best_offset(a, c, lo, hi)
+            if margin < -self.tolerance:
+                return False
+            moves.append((axis, best, names))
+        for axis, best, names in moves:
+            self._set(j, axis, best, names)
+        return True
+
+    def land(
+        self, event: str, time: float, states: Mapping[str, np.ndarray]
+    ) -> LandingRecord | None:
+        """Record landing ``event`` at ``time`` [s]: ``δ_j``, ``Δ_j``, the foot measured.
+
+        Returns:
+            The record (``inside`` False: the swing foot is outside its region by more
+            than its goal's tolerance, a violation), or None when ``event`` is no landing.
+        """
+        j = self.by_event.get(event)
+        if j is None or self.landed[j]:
+            return None
+        foothold = self.footholds[j]
+        base = self.total[j - 1] if j > 0 else (0.0, 0.0)
+        measured = [math.nan, math.nan]
+        tolerance = [0.0, 0.0]
+        for name in foothold.swing:
+            r = self.activities[name]
+            axis = r.plan.axis
+            if axis < 0:
+                continue
+            goal = r.plan.nominal_tube_goals[0] if r.plan.nominal_shape >= 0 else r.plan.goal
+            lo, hi = float(goal[:, 0].min()), float(goal[:, 0].max())
+            measured[axis] = float(states[r.plan.system][0]) - (0.5 * (lo + hi) + r.offset)
+            tolerance[axis] = 0.5 * (hi - lo)
+        inside = all(
+            math.isnan(measured[k])
+            or foothold.region[k][0] - tolerance[k] - self.tolerance
+            <= measured[k]
+            <= foothold.region[k][1] + tolerance[k] + self.tolerance
+            for k in (0, 1)
+        )
+        offset = (self.chosen[j][0], self.chosen[j][1])
+        total = (base[0] + offset[0], base[1] + offset[1])
+        self.total[j] = total
+        self.landed[j] = True
+        record = LandingRecord(
+            foothold=foothold.name,
+            event=event,
+            time=time,
+            offset=offset,
+            measured=(measured[0], measured[1]),
+            total=total,
+            region=foothold.region,
+            tolerance=(tolerance[0], tolerance[1]),
+            inside=inside,
+            moves=self.moves[j],
+        )
+        self.records.append(record)
+        return record
+
+    def violation(self, record: LandingRecord) -> str:
+        """The abort message of a landing outside its region (``record.inside`` False)."""
+        parts = []
+        for k, axis in enumerate(AXES):
+            lo, hi = record.region[k]
+            value, tol = record.measured[k], record.tolerance[k]
+            if not math.isnan(value) and not lo - tol <= value <= hi + tol:
+                parts.append(
+                    f"{value * 100:+.1f} cm in {axis}, outside [{lo * 100:+.1f}, "
+                    f"{hi * 100:+.1f}] cm ± {tol * 100:.1f} cm"
+                )
+        return (
+            f"{record.foothold}: the swing foot landed at {record.event} "
+            + "; ".join(parts)
+            + " from its nominal point"
+        )
