@@ -76,7 +76,10 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
     ``events`` with ``name``, ``time``, ``lb``, ``ub`` [s], ``forced``, ``contingent``
     (the world's events, observed, not fired); group ``predictions`` (plans with
     predicted contingent events) with ``event``, ``time`` (its prediction event),
-    ``noticed``, ``made``, ``predicted``, ``accuracy``, ``actual`` [s] (NaN: not yet).
+    ``noticed``, ``made``, ``predicted``, ``accuracy``, ``actual`` [s] (NaN: not yet);
+    group ``landings`` (plans with foothold regions) with ``foothold``, ``event``,
+    ``time`` [s], ``offset``, ``measured``, ``total``, ``tolerance`` (k, 2) [m] along
+    (x, y) and ``inside`` (:class:`~chekhov_run.dispatch.records.LandingRecord`).
 
     Args:
         path: the ``.h5`` file.
@@ -127,6 +130,17 @@ def write_log(path: str | Path, report: RunReport, trace: RunTrace) -> None:
             g.create_dataset("ub", data=np.array([e.window[1] for e in report.events]))
             g.create_dataset("forced", data=np.array([e.forced for e in report.events]))
             g.create_dataset("contingent", data=np.array([e.contingent for e in report.events]))
+            if report.landings:
+                lg = f.create_group("landings")
+                lg.create_dataset(
+                    "foothold", data=[r.foothold for r in report.landings], dtype=strings
+                )
+                lg.create_dataset("event", data=[r.event for r in report.landings], dtype=strings)
+                lg.create_dataset("time", data=np.array([r.time for r in report.landings]))
+                for field in ("offset", "measured", "total", "tolerance"):
+                    values = [getattr(r, field) for r in report.landings]
+                    lg.create_dataset(field, data=np.array(values, dtype=np.float64))
+                lg.create_dataset("inside", data=np.array([r.inside for r in report.landings]))
             if report.predictions:
                 p = f.create_group("predictions")
                 p.create_dataset("event", data=[r.event for r in report.predictions], dtype=strings)
@@ -204,6 +218,35 @@ def resources_line(report: RunReport) -> str:
     )
 
 
+def landings_line(report: RunReport) -> str:
+    """Return the landings of foothold regions in one line: how many in their regions.
+
+    ``landings: 10 in their regions, largest offset 3.1 cm y at foothold_4`` (the
+    offsets the dispatcher chose; the swing foot landed within its goal's tolerance of
+    them), then any landing outside its region.
+    """
+    inside = [r for r in report.landings if r.inside]
+    largest = max(
+        ((abs(v), axis, r) for r in report.landings for v, axis in zip(r.offset, "xy")),
+        key=lambda item: item[0],
+        default=None,
+    )
+    text = f"landings: {len(inside)} in their regions"
+    if len(inside) != len(report.landings):
+        outside = [r.foothold for r in report.landings if not r.inside]
+        text += f", {len(outside)} outside ({', '.join(outside)})"
+    if largest is not None and largest[0] > 0.0:
+        value, axis, record = largest
+        signed = record.offset["xy".index(axis)]
+        text += f", largest offset {signed * 100:+.1f} cm {axis} at {record.foothold}"
+    elif largest is not None:
+        text += ", every one at its nominal point"
+    moved = sum(r.moves for r in report.landings)
+    if moved:
+        text += f"; the choice moved {moved} time(s)"
+    return text
+
+
 def summarize(report: RunReport) -> str:
     """Return a one-screen summary: outcome, event times against their windows, costs."""
     lines = [
@@ -272,6 +315,8 @@ def summarize(report: RunReport) -> str:
             f"predicted {guess.event} at {guess.predicted:.3f} s ± {guess.accuracy * 1e3:g} ms "
             f"(made at {guess.made:.3f} s, counted from {guess.time:.3f} s); happened {actual}"
         )
+    if report.landings:
+        lines.append(landings_line(report))
     ran = [a for a in report.activities if not math.isnan(a.start_time)]
     if ran:
         lines.append("activities (duration: chosen at start -> actual; tube; QPs):")
