@@ -227,7 +227,11 @@ def landings_line(report: RunReport) -> str:
     """
     inside = [r for r in report.landings if r.inside]
     largest = max(
-        ((abs(v), axis, r) for r in report.landings for v, axis in zip(r.offset, "xy")),
+        (
+            (abs(v), axis, r)
+            for r in report.landings
+            for v, axis in zip(r.offset, "xy", strict=True)
+        ),
         key=lambda item: item[0],
         default=None,
     )
