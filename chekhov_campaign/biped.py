@@ -70,6 +70,7 @@ __all__ = [
     "BipedRunResult",
     "BipedSpec",
     "BipedTrial",
+    "artifact_label",
     "biped_trials",
     "build_biped",
     "check_robot_options",
@@ -246,7 +247,7 @@ class BipedReference:
     """The undisturbed run of the nominal robot on one artifact.
 
     Attributes:
-        tube_kind: the artifact's ``tube_kind``.
+        tube_kind: the artifact's label (:func:`artifact_label`: its ``tube_kind``).
         schedule: the fixed executor's schedule (its event ticks and tubes).
         duration: how long it ran [s].
     """
@@ -254,6 +255,15 @@ class BipedReference:
     tube_kind: str
     schedule: FixedSchedule
     duration: float
+
+
+def artifact_label(qcp: QualitativeControlPlan) -> str:
+    """The artifact's name in a campaign's columns: its tube kind, ``+regions`` with footholds.
+
+    ``stepwise`` for the fixed-foothold walk, ``stepwise+regions`` for the same walk with
+    foothold regions (``qsp-compile gait --foothold-region``): one campaign compares them.
+    """
+    return qcp.tube_kind + ("+regions" if qcp.footholds else "")
 
 
 def build_biped(
@@ -285,7 +295,7 @@ def reference_of(qcp: QualitativeControlPlan, robot: str | None = None) -> Biped
     """
     plant, origin = build_biped(qcp, robot=robot)
     report = Dispatcher(qcp, plant, default_config("biped"), origin=origin).run()
-    return BipedReference(qcp.tube_kind, fixed_schedule(qcp, report), report.time)
+    return BipedReference(artifact_label(qcp), fixed_schedule(qcp, report), report.time)
 
 
 def executor_config(executor: str) -> DispatchConfig:
@@ -311,7 +321,7 @@ class BipedRunResult:
         trial: the trial's index.
         impulse: the bin [N·s].
         executor: ``retiming``, ``no_retiming`` or ``fixed``.
-        tubes: the artifact's tube kind.
+        tubes: the artifact's label (:func:`artifact_label`: its tube kind).
         heading: the push's heading [deg].
         push_time: when the push started [s].
         outcome: one of :data:`BIPED_OUTCOMES`.
@@ -449,12 +459,12 @@ def _run(
         retimings = len(report.retimings)
     verdict, reason = classify(qcp, outcome, fall)
     if traces is not None:  # the table's key: run, impulse, tubes, executor
-        traces.save((trial.index, impulse, qcp.tube_kind, executor), verdict, ran[0], report)
+        traces.save((trial.index, impulse, artifact_label(qcp), executor), verdict, ran[0], report)
     return BipedRunResult(
         trial=trial.index,
         impulse=impulse,
         executor=executor,
-        tubes=qcp.tube_kind,
+        tubes=artifact_label(qcp),
         heading=trial.heading,
         push_time=when,
         outcome=verdict,

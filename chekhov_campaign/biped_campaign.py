@@ -25,6 +25,7 @@ from chekhov_campaign.biped import (
     BipedRunResult,
     BipedSpec,
     BipedTrial,
+    artifact_label,
     biped_trials,
     reference_of,
     run_biped_batch,
@@ -72,18 +73,26 @@ BIPED = Schema(
 def check_artifacts(artifacts: Sequence[QualitativeControlPlan]) -> None:
     """Check that the artifacts compare: one plan, one artifact per tube kind.
 
+    Or one walk with and without foothold regions (``qsp-compile gait
+    --foothold-region``): two plans of the same events, told apart by their labels
+    (:func:`~.biped.artifact_label`, ``stepwise`` and ``stepwise+regions``).
+
     Raises:
-        CampaignError: none, different plans, or two artifacts of one tube kind.
+        CampaignError: none, different plans (but a walk with and without regions), or two
+            artifacts of one label.
     """
     if not artifacts:
         raise CampaignError("a biped campaign needs an artifact")
     plans = {(q.plan_name, q.plan_sha256) for q in artifacts}
-    if len(plans) > 1:
+    regions = {bool(q.footholds) for q in artifacts}
+    same_events = len({tuple(q.events) for q in artifacts}) == 1
+    if len(plans) > 1 and not (regions == {True, False} and same_events):
         names = ", ".join(sorted(f"{n} ({h[:12]})" for n, h in plans))
         raise CampaignError(
-            f"the artifacts must be compiled from one plan to compare tube kinds; got {names}"
+            "the artifacts must be compiled from one plan to compare tube kinds (or be one "
+            f"walk with and without foothold regions, the same events); got {names}"
         )
-    kinds = [q.tube_kind for q in artifacts]
+    kinds = [artifact_label(q) for q in artifacts]
     if len(set(kinds)) != len(kinds):
         raise CampaignError(
             f"one artifact per tube kind (compile with --tubes stepwise / constant); got {kinds}"
@@ -151,7 +160,7 @@ class BipedCampaign:
         """
         say(
             "undisturbed reference runs: "
-            + ", ".join(f"{q.plan_name} ({q.tube_kind})" for q in self.artifacts)
+            + ", ".join(f"{q.plan_name} ({artifact_label(q)})" for q in self.artifacts)
         )
         references = tuple(_reference(q, self.spec.robot) for q in self.artifacts)
         return run_biped_batch, (self.artifacts, references)
@@ -201,6 +210,6 @@ def _reference(qcp: QualitativeControlPlan, robot: str | None = None) -> BipedRe
         return reference_of(qcp, robot)
     except ValueError as exc:
         raise CampaignError(
-            f"{qcp.plan_name} ({qcp.tube_kind}): the undisturbed walk on the biped does not "
+            f"{qcp.plan_name} ({artifact_label(qcp)}): the undisturbed walk on the biped does not "
             f"succeed, so nothing can be compared: {exc}"
         ) from exc

@@ -24,6 +24,7 @@ from chekhov_campaign.biped import (
     SILENT,
     BipedRunResult,
     BipedSpec,
+    artifact_label,
 )
 from chekhov_campaign.runner import json_number, wilson_interval
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -228,7 +229,7 @@ def biped_summary(
         that fired every event without a fall, whatever the checker says of the goals:
         the fixed schedule's physical reach), ``capture_bound`` and the text ``table``.
     """
-    kinds = [q.tube_kind for q in artifacts]
+    kinds = [artifact_label(q) for q in artifacts]
     cells = []
     fifty = []
     fifty_walked = []

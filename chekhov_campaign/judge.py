@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from chekhov_run.core import geometry
 from chekhov_run.core.geometry import halfplanes
@@ -32,6 +32,9 @@ class Outcome:
         retimings: re-timings of the run (0 for the fixed executor).
         infeasible_ticks: ticks at which the fixed executor's QP had no solution (its only
             sign of trouble; it does not act on it). 0 for the dispatchers.
+        goal_offsets: per finished activity of a plan with foothold regions, how far
+            along its position axis its goal had moved with the landings [m]
+            (``ActivityRecord.offset + landing``); absent: 0.
     """
 
     executor: str
@@ -42,6 +45,7 @@ class Outcome:
     end_states: Mapping[str, tuple[float, tuple[float, float]]]
     retimings: int = 0
     infeasible_ticks: int = 0
+    goal_offsets: Mapping[str, float] = field(default_factory=dict)
 
 
 def outcome_of_report(executor: str, report: RunReport) -> Outcome:
@@ -59,6 +63,11 @@ def outcome_of_report(executor: str, report: RunReport) -> Outcome:
             if math.isfinite(a.finish_time)
         },
         retimings=len(report.retimings),
+        goal_offsets={
+            a.name: a.offset + a.landing
+            for a in report.activities
+            if math.isfinite(a.finish_time) and (a.offset or a.landing)
+        },
     )
 
 
@@ -67,7 +76,8 @@ def judge(qcp: QualitativeControlPlan, outcome: Outcome) -> tuple[str, str]:
 
     Violations: a pair of fired events breaking the temporal network
     (``t_j − t_i > distance[i, j]``, which covers every window relative to the start),
-    and a finished activity whose end state lies outside its goal region. A violation at
+    and a finished activity whose end state lies outside its goal region (moved with the
+    landings of a plan with foothold regions, ``Outcome.goal_offsets``). A violation at
     or before the abort time (or with no abort) is a silent failure: the executor let the
     plan break without saying so first.
 
@@ -95,7 +105,8 @@ def judge(qcp: QualitativeControlPlan, outcome: Outcome) -> tuple[str, str]:
                     )
                 )
     for name, (t, state) in outcome.end_states.items():
-        margin = geometry.margin(*halfplanes(qcp.activities[name].goal), state)
+        moved = (state[0] - outcome.goal_offsets.get(name, 0.0), state[1])
+        margin = geometry.margin(*halfplanes(qcp.activities[name].goal), moved)
         if margin < -TOLERANCE:
             violations.append(
                 (t, f"{name} ended at {t:g} s {-margin * 1e3:.3g} mm outside its goal")
