@@ -95,10 +95,10 @@ def read_footholds(
     footholds: tuple[Foothold, ...] = ()
     if layout.FOOTHOLDS in f:
         try:
-            names, landings = texts(layout.FH_NAME), texts(layout.FH_LANDING)
-            swings, notes = texts(layout.FH_SWING), texts(layout.FH_NOTE)
-            region, asked = floats(layout.FH_REGION), floats(layout.FH_REGION_ASKED)
-            nominal = floats(layout.FH_NOMINAL)
+            names, landings = texts(layout.FOOTHOLD_NAME), texts(layout.FOOTHOLD_LANDING)
+            swings, notes = texts(layout.FOOTHOLD_SWING), texts(layout.FOOTHOLD_NOTE)
+            region, asked = floats(layout.FOOTHOLD_REGION), floats(layout.FOOTHOLD_REGION_ASKED)
+            nominal = floats(layout.FOOTHOLD_NOMINAL)
         except (KeyError, OSError, ValueError, TypeError) as exc:
             raise damaged(f"incomplete: {exc}") from exc
         n = len(names)
