@@ -38,7 +38,7 @@ class _Geometry:
 
 
 #: Tube shapes whose geometry is kept (a walk has a few dozen, :mod:`chekhov_run.io.activities`).
-GEOMETRY_CAPACITY = 64
+GEOMETRY_CAPACITY = 128
 # A campaign runs one loaded plan hundreds of times: a shape's H-forms (seconds for the
 # ten-step walk's 44) are computed once per loaded plan; every activity of the shape
 # translates them (a vector addition) instead of computing its own.

@@ -32,7 +32,7 @@ __all__ = ["ActivityPlan", "ShapeStore", "TubeShape", "Tubes", "read_activities"
 
 #: Shapes kept in memory (a walk has a few dozen: every one of a long walk's steps is a
 #: translate of a few).
-SHAPE_CAPACITY = 64
+SHAPE_CAPACITY = 128
 #: Activities whose translated tubes are kept (a ten-step walk has 72 activities).
 TUBE_CAPACITY = 256
 
