@@ -6,6 +6,7 @@ The layout's names live in :mod:`chekhov_run.io.layout`; the reader is :func:`ch
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -14,6 +15,7 @@ import numpy as np
 
 from chekhov_compile.exceptions import ArtifactWriteError
 from chekhov_compile.flowtubes.controllability import ChainTubes, ShiftedTubes, tube_shape
+from chekhov_compile.footholds import Frames
 from chekhov_compile.provenance import options_json
 from chekhov_compile.stn import seconds_to_ticks
 from chekhov_run.io import layout
@@ -22,6 +24,7 @@ from chekhov_run.io.atomic import atomic_output
 if TYPE_CHECKING:
     from chekhov_compile.compiler import CompiledPlan
     from chekhov_compile.contingent import Contingency
+    from chekhov_compile.footholds import CompiledFoothold
 
 COMPILER_NAME = "chekhov qsp-compile 0.1.0"
 
@@ -132,6 +135,22 @@ def _fill(f: h5py.File, compiled: CompiledPlan) -> None:
         _write_contingency(f, compiled.contingency, tps)
     if compiled.activities:
         _write_activities(f, compiled)
+    _write_footholds(f, compiled.footholds)
+
+
+def _write_footholds(f: h5py.File, footholds: Sequence[CompiledFoothold]) -> None:
+    """Write the foothold table (``footholds/…``): F rows, F = 0 for a plan without any."""
+    count = len(footholds)
+    _text_dataset(f, layout.FOOTHOLD_NAME, [h.name for h in footholds])
+    _text_dataset(f, layout.FOOTHOLD_LANDING, [h.landing for h in footholds])
+    regions = np.array([h.region for h in footholds], dtype=np.float64).reshape(count, 2, 2)
+    asked = np.array([h.region_asked for h in footholds], dtype=np.float64).reshape(count, 2, 2)
+    nominal = np.array([h.nominal for h in footholds], dtype=np.float64).reshape(count, 2)
+    _dataset(f, layout.FOOTHOLD_REGION, regions)
+    _dataset(f, layout.FOOTHOLD_REGION_ASKED, asked)
+    _dataset(f, layout.FOOTHOLD_NOMINAL, nominal)
+    _text_dataset(f, layout.FOOTHOLD_SWING, [",".join(h.swing) for h in footholds])
+    _text_dataset(f, layout.FOOTHOLD_NOTE, [h.note for h in footholds])
 
 
 def _ticks(seconds: float) -> int:
@@ -198,15 +217,22 @@ def _write_activities(f: h5py.File, compiled: CompiledPlan) -> None:
     by_name = {r.name: r for r in results}
     shapes: dict[int, int] = {}  # id(base tubes) -> shape index
     bases: list[ChainTubes] = []
-    shape_of, shift_of = [], []
-    for r in results:
-        base = tube_shape(r.tubes)
-        shift = r.tubes.shift if isinstance(r.tubes, ShiftedTubes) else 0.0
+    shape_of, shift_of, nominal_of = [], [], []
+
+    def shape_index(base: ChainTubes) -> int:
         if id(base) not in shapes:
             shapes[id(base)] = len(bases)
             bases.append(base)
-        shape_of.append(shapes[id(base)])
+        return shapes[id(base)]
+
+    for r in results:
+        base = tube_shape(r.tubes)
+        shift = r.tubes.shift if isinstance(r.tubes, ShiftedTubes) else 0.0
+        shape_of.append(shape_index(base))
         shift_of.append(shift)
+    for r in results:  # nominal tubes after every region tube: old plans' shapes unchanged
+        nominal = tube_shape(r.tubes).nominal
+        nominal_of.append(-1 if nominal is None else shape_index(nominal))
 
     def text(name: str, values: list[str]) -> None:
         _text_dataset(f, name, values)
@@ -263,6 +289,16 @@ def _write_activities(f: h5py.File, compiled: CompiledPlan) -> None:
     column(layout.ACT_ALLOWED, allowed.astype(np.uint8), np.uint8)
     column(layout.ACT_SHAPE, shape_of, np.int64)
     column(layout.ACT_SHIFT, shift_of)
+    frames = compiled.frames
+    names = [r.name for r in results]
+    if frames is None:  # a CompiledPlan built by hand: no footholds
+        frames = Frames(
+            {n: -1 for n in names}, {n: -1 for n in names}, {n: -1 for n in names}, frozenset()
+        )
+    column(layout.ACT_AXIS, [frames.axis[n] for n in names], np.int8)
+    column(layout.ACT_FOOTHOLD, [frames.frame[n] for n in names], np.int64)
+    column(layout.ACT_REGION_OF, [frames.region_of[n] for n in names], np.int64)
+    column(layout.ACT_NOMINAL_SHAPE, nominal_of, np.int64)
     for k, base in enumerate(bases):
         _write_shape(f.create_group(f"{layout.SHAPES}/{k:04d}"), base)
 

@@ -320,8 +320,7 @@ def check_command(
     except ArtifactCheckError as exc:
         lines = str(exc).splitlines()
         result.problems = [
-            Problem("failed-check", line.strip(), file=str(artifact))
-            for line in lines[1:]
+            Problem("failed-check", line.strip(), file=str(artifact)) for line in lines[1:]
         ] or [Problem("failed-check", str(exc), file=str(artifact))]
     except (CompileError, ChekhovRunError) as exc:
         message = str(exc).removeprefix(f"{artifact}: ")
@@ -483,12 +482,24 @@ def gait_command(
             "step at; every option given still overrides."
         ),
     ] = None,
+    foothold_region: Annotated[
+        str | None,
+        typer.Option(
+            "--foothold-region",
+            metavar="DX,DY",
+            help="Foothold regions: every landing may be offset by x in [-DX, DX], y in "
+            "[-DY, DY] [m] from its nominal point, relative to the landing before it, "
+            'clipped by leg reach and self-collision (docs/walking.md, "Foothold '
+            'regions"), e.g. 0.08,0.05.',
+        ),
+    ] = None,
 ) -> None:
     """Write a walking plan generated from gait parameters."""
-    from chekhov_compile.gait import GaitParameters, generate_gait
+    from chekhov_compile.gait import HOME_LEG_LENGTH, FootholdRegions, GaitParameters, generate_gait
 
     plan_name = name if name is not None else output.name.split(".")[0]
     sized: dict[str, Any] = {}
+    leg_length = HOME_LEG_LENGTH
     if robot is not None:
         if kick:
             raise _fail(
@@ -496,12 +507,21 @@ def gait_command(
                 "biped's kick plate yet",
                 EXIT_USAGE,
             )
-        sized = _robot_sizes(robot)
+        sized, leg_length = _robot_sizes(robot)
     try:
+        regions = (
+            None if foothold_region is None else FootholdRegions.parse(foothold_region, leg_length)
+        )
+        if regions is not None and kick:
+            raise ValueError("--foothold-region with --kick: the kick plan has fixed footholds")
         options = parse_gait_options(list(ctx.args), kick=kick)
         if robot is not None:
             text = generate_gait(
-                GaitParameters(**(sized | options)), plan_name, robot, GaitParameters(**sized)
+                GaitParameters(**(sized | options)),
+                plan_name,
+                robot,
+                GaitParameters(**sized),
+                regions,
             )
         elif kick:
             import dataclasses
@@ -516,7 +536,7 @@ def gait_command(
                 GaitParameters(**gait_options), KickParameters(**kick_options), plan_name
             )
         else:
-            text = generate_gait(GaitParameters(**options), plan_name)
+            text = generate_gait(GaitParameters(**options), plan_name, regions=regions)
     except ValueError as exc:  # the gait options are the command line
         raise _fail(f"qsp-compile gait: {exc}", EXIT_USAGE) from None
     try:
@@ -527,8 +547,11 @@ def gait_command(
     typer.echo(f"wrote {output}")
 
 
-def _robot_sizes(robot: str) -> dict[str, Any]:
-    """Load ``--robot``; return its gait sizes (:func:`~chekhov_compile.gait.robot_gait_defaults`).
+def _robot_sizes(robot: str) -> tuple[dict[str, Any], float]:
+    """Load ``--robot``; return its gait sizes and its leg length [m].
+
+    The sizes are :func:`~chekhov_compile.gait.robot_gait_defaults`; the leg length
+    bounds the foothold regions' reach.
 
     Raises:
         typer.Exit: an unknown name (usage, 2) or a bad description (1), one line each.
@@ -542,7 +565,8 @@ def _robot_sizes(robot: str) -> dict[str, Any]:
     except RobotDescriptionError as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}", EXIT_USAGE) from None
     try:
-        return robot_gait_defaults(load_robot(robot))
+        described = load_robot(robot)
+        return robot_gait_defaults(described), float(described.leg_length)
     except (RobotDescriptionError, ValueError) as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}") from None
 

@@ -12,7 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from chekhov_compile import footholds as fh
 from chekhov_compile.contingent import Contingency, check_plan_controllability, plan_links
+from chekhov_compile.exceptions import DynamicsError, InconsistentPlanError
 from chekhov_compile.flowtubes.controllability import tube_shape
 from chekhov_compile.flowtubes.tubes import (
     ActivityTubes,
@@ -50,6 +52,9 @@ class CompiledPlan:
             control period) or ``"constant"`` (the paper's, one constant setpoint).
         contingency: the contingent links and the dynamically controllable network with
             its waits; None when the plan has no contingent link.
+        footholds: the foothold regions as compiled (after any shrink), in landing order;
+            empty for a plan without footholds.
+        frames: every activity's axis, frame and widening landing.
     """
 
     plan_name: str
@@ -63,6 +68,8 @@ class CompiledPlan:
     method: str = "exact"
     tube_kind: str = "stepwise"
     contingency: Contingency | None = None
+    footholds: tuple[fh.CompiledFoothold, ...] = ()
+    frames: fh.Frames | None = None
 
     def summary(self) -> str:
         """Return a one-line summary: events, dispatchable edges, activities, sections."""
@@ -84,6 +91,11 @@ class CompiledPlan:
                 f", {links} contingent link{'' if links == 1 else 's'} (dynamically "
                 f"controllable, {waits} wait{'' if waits == 1 else 's'})"
             )
+        if self.footholds:
+            shrunk = [f.note for f in self.footholds if f.note]
+            text += f", {len(self.footholds)} foothold regions (Theorem 1 for every landing)"
+            if shrunk:
+                text += "; " + "; ".join(shrunk)
         return text
 
 
@@ -166,9 +178,17 @@ def compile_document(
     if links and plan.activities:
         # Fail before the flow tubes when the plan's own timing is not controllable.
         check_plan_controllability(plan, links, requirements)
-    activities, network = compile_tubes(
-        plan, constraints, plan_network, method=method, kind=tubes, progress=progress
-    )
+    frames = fh.plan_frames(plan)
+    compiled_footholds: tuple[fh.CompiledFoothold, ...] = ()
+    if plan.footholds:
+        fh.check_order(document, plan_network)
+        activities, network, compiled_footholds = _compile_regions(
+            document, constraints, plan_network, frames, method, tubes, progress
+        )
+    else:
+        activities, network = compile_tubes(
+            plan, constraints, plan_network, method=method, kind=tubes, progress=progress
+        )
     contingency = None
     if links:
         requirements += dynamics_constraints(activities)
@@ -185,7 +205,74 @@ def compile_document(
         method=method,
         tube_kind=tubes,
         contingency=contingency,
+        footholds=compiled_footholds,
+        frames=frames,
     )
+
+
+def _compile_regions(
+    document: PlanDocument,
+    constraints: list[TemporalConstraint],
+    plan_network: TemporalNetwork,
+    frames: fh.Frames,
+    method: str,
+    tubes: str,
+    progress: ProgressCallback | None,
+) -> tuple[list[ActivityTubes], TemporalNetwork, tuple[fh.CompiledFoothold, ...]]:
+    """Compile a plan with foothold regions, halving a region where Theorem 1 fails for it.
+
+    Each round compiles the tubes with the goals widened by the current regions and
+    proves Theorem 1 for every landing (:func:`chekhov_compile.footholds.prove`); a
+    region that fails, or whose widened activity the dynamics or the network refuse, is
+    halved along that axis (at most ``MAX_SHRINK_ROUNDS`` times), and said.
+
+    Raises:
+        DynamicsError, InconsistentPlanError: the plan fails with every region shrunk as
+            far as the rounds go (the last round's error).
+    """
+    plan = document.plan
+    asked = fh.asked_regions(plan)
+    regions = asked.copy()
+    notes = [""] * len(plan.footholds)
+    names = [f.name for f in plan.footholds]
+    for round_number in range(fh.MAX_SHRINK_ROUNDS + 1):
+        try:
+            activities, network = compile_tubes(
+                plan,
+                constraints,
+                plan_network,
+                method=method,
+                kind=tubes,
+                progress=progress,
+                widening=fh.widening(frames, regions),
+            )
+        except (DynamicsError, InconsistentPlanError) as exc:
+            if round_number == fh.MAX_SHRINK_ROUNDS:
+                raise
+            failures = _blame(exc, frames, len(names))
+        else:
+            failures = fh.prove(activities, frames, regions)
+            if not failures:
+                return activities, network, fh.compiled_footholds(plan, frames, regions, notes)
+            if round_number == fh.MAX_SHRINK_ROUNDS:
+                raise DynamicsError(
+                    "Theorem 1 fails for some landing even with the regions shrunk "
+                    f"{fh.MAX_SHRINK_ROUNDS} times: " + "; ".join(f.reason for f in failures)
+                )
+        regions, shrunk = fh.shrink(regions, asked, failures, names)
+        for j, note in shrunk.items():
+            notes[j] = note
+    raise AssertionError("unreachable: the last round returns or raises")
+
+
+def _blame(exc: Exception, frames: fh.Frames, count: int) -> list[fh.Failure]:
+    """Return the regions to shrink for a compile error: the widened activity's, else all."""
+    reason = " ".join(str(exc).split())
+    activity = getattr(exc, "activity", None)
+    j = frames.region_of.get(activity, -1) if isinstance(activity, str) else -1
+    if j >= 0 and isinstance(activity, str):
+        return [fh.Failure(j, frames.axis[activity], reason)]
+    return [fh.Failure(j, axis, reason) for j in range(count) for axis in (0, 1)]
 
 
 def compile_file(

@@ -50,6 +50,8 @@ from chekhov_compile.plan import (
     Activity,
     BoxRegion,
     Constraint,
+    Foothold,
+    FootholdRegion,
     Name,
     PolygonRegion,
     SetpointLimits,
@@ -61,6 +63,7 @@ if TYPE_CHECKING:
     from chekhov_run.plants.biped.robot import Robot
 
 __all__ = [
+    "FootholdRegions",
     "GaitParameters",
     "Walk",
     "gait_command",
@@ -73,6 +76,63 @@ GRAVITY = 9.81  # [m/s²]
 #: The home biped's leg (hip anchor above the sole, straight) [m], to which the defaults'
 #: step length, swing height and swing reach were tuned (docs/walking.md#parameters).
 HOME_LEG_LENGTH = 0.86
+#: The least gap [m] between the two soles' inner edges a lateral landing offset may leave
+#: (self-collision: the swing foot passes the stance foot).
+MIN_SOLE_GAP = 0.02
+
+
+@dataclass(frozen=True)
+class FootholdRegions:
+    """Foothold regions of a walk (``qsp-compile gait --foothold-region DX,DY``).
+
+    Every landing may be offset by x ∈ [−dx, dx], y ∈ [−dy, dy] [m] from its nominal
+    point, relative to where the landing before it was, clipped by the leg's reach and by
+    self-collision (:meth:`Walk.region`).
+
+    Attributes:
+        dx: forward half-width [m], ≥ 0.
+        dy: lateral half-width [m], ≥ 0.
+        leg_length: the leg (hip above the sole, straight) [m], for the reach; default
+            the home biped's.
+    """
+
+    dx: float
+    dy: float
+    leg_length: float = HOME_LEG_LENGTH
+
+    def __post_init__(self) -> None:
+        """Validate the half-widths.
+
+        Raises:
+            ValueError: a half-width is negative or not finite, or both are 0.
+        """
+        for name in ("dx", "dy"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"foothold region {name} must be a finite number ≥ 0 [m]")
+        if self.dx == 0 and self.dy == 0:
+            raise ValueError("foothold region 0,0 is the fixed footholds: leave the option out")
+
+    @classmethod
+    def parse(cls, text: str, leg_length: float = HOME_LEG_LENGTH) -> FootholdRegions:
+        """Read ``DX,DY`` [m] (``--foothold-region 0.08,0.05``).
+
+        Raises:
+            ValueError: not two numbers separated by a comma, or out of range.
+        """
+        parts = text.split(",")
+        try:
+            dx, dy = (float(part) for part in parts)
+        except ValueError:
+            raise ValueError(
+                f"--foothold-region takes DX,DY in metres (e.g. 0.08,0.05), not {text!r}"
+            ) from None
+        return cls(dx, dy, leg_length)
+
+    @property
+    def text(self) -> str:
+        """The option's value, ``DX,DY``, as the header's command writes it."""
+        return f"{self.dx:g},{self.dy:g}"
 
 
 @dataclass(frozen=True)
@@ -530,6 +590,11 @@ def touchdown(k: int) -> str:
     return f"touchdown_{k}"
 
 
+def foothold_name(k: int) -> str:
+    """Return the name of landing ``k``'s foothold (its frame)."""
+    return f"foothold_{k}"
+
+
 # ---------------------------------------------------------------------------------------
 # The walk's plan, part by part
 
@@ -553,17 +618,102 @@ class Walk:
     feet: Footprints
     phases: Mapping[str, list[_Phase]]
     nominal: Mapping[str, _Nominal]
+    regions: FootholdRegions | None = None
 
     @classmethod
-    def of(cls, params: GaitParameters) -> Walk:
-        """Plan the nominal walk of ``params``.
+    def of(cls, params: GaitParameters, regions: FootholdRegions | None = None) -> Walk:
+        """Plan the nominal walk of ``params``, with foothold ``regions`` (None: fixed).
 
         Raises:
             ValueError: the initial double support is too short to launch the walk.
         """
         phases = {axis: _phases(params, axis) for axis in ("x", "y")}
         nominal = {axis: _nominal(params, axis, phases[axis]) for axis in ("x", "y")}
-        return cls(params, _footprints(params), phases, nominal)
+        return cls(params, _footprints(params), phases, nominal, regions)
+
+    # Foothold regions
+
+    def reach(self) -> float:
+        """The farthest two footprints may be apart [m]: ``2 sqrt(ℓ² − z²)``, z the CM height."""
+        assert self.regions is not None
+        leg, z = self.regions.leg_length, self.params.cm_height
+        return 2.0 * math.sqrt(max(leg**2 - z**2, 0.0))
+
+    def region(self, k: int) -> tuple[FootholdRegion, list[str]]:
+        """Return landing ``k``'s offsets [m] after clipping, and what clipped them.
+
+        Forward: the new footprint never behind the stance foot (``x ≥ −step_length``)
+        and within :meth:`reach` of it; lateral: the soles' inner edges at least
+        :data:`MIN_SOLE_GAP` apart (the lateral spacing never below
+        ``foot_width + MIN_SOLE_GAP``).
+        """
+        assert self.regions is not None
+        p = self.params
+        dx, dy = self.regions.dx, self.regions.dy
+        clips: list[str] = []
+        x_lo, x_hi = -dx, dx
+        if x_lo < -p.step_length:
+            x_lo = -p.step_length
+            clips.append(f"x ≥ {number_text(x_lo)} (not behind the stance foot)")
+        lateral = p.step_width + dy
+        longest = math.sqrt(max(self.reach() ** 2 - lateral**2, 0.0)) - p.step_length
+        if x_hi > longest:
+            x_hi = max(longest, 0.0)
+            clips.append(f"x ≤ {number_text(x_hi)} (leg reach)")
+        inward = p.step_width - p.foot_width - MIN_SOLE_GAP  # [m] room towards the stance foot
+        y_lo, y_hi = -dy, dy
+        if dy > inward:
+            if self.feet.swing(k) == "right":  # inwards is +y
+                y_hi = inward
+            else:
+                y_lo = -inward
+            clips.append(f"|y| ≤ {number_text(inward)} inwards (self-collision)")
+        region = FootholdRegion(x=(rounded(x_lo), rounded(x_hi)), y=(rounded(y_lo), rounded(y_hi)))
+        return region, clips
+
+    def offsets(self, k: int, axis: str) -> tuple[float, float]:
+        """Return landing ``k``'s offsets [m] along ``axis``; (0, 0) without regions or k < 1."""
+        if self.regions is None or k < 1:
+            return (0.0, 0.0)
+        return self.region(k)[0].along(axis)
+
+    def _in_frame(self, k: int, activity: Activity) -> Activity:
+        """Return ``activity`` in landing ``k``'s frame (unchanged without regions or k < 1)."""
+        if self.regions is None or k < 1:
+            return activity
+        return activity.model_copy(update={"foothold": foothold_name(k)})
+
+    def footholds(self) -> list[Noted[Foothold]]:
+        """Return the footholds, one per landing ([] without regions)."""
+        if self.regions is None:
+            return []
+        out = []
+        for k in range(1, self.params.steps + 1):
+            region, clips = self.region(k)
+            foothold = Foothold(
+                name=foothold_name(k),
+                landing=touchdown(k),
+                swing=[f"swing_{k}_x", f"swing_{k}_y"],
+                region=region,
+            )
+            out.append(Noted(foothold, "clipped: " + "; ".join(clips) if clips else None))
+        return out
+
+    def double_support_zmp(self, axis: str, k: int) -> tuple[float, float]:
+        """Return the ZMP span [m] of the double support after landing ``k`` on ``axis``.
+
+        With foothold regions the back foot (landed before) is in the frame before, so in
+        landing ``k``'s frame it sits at its nominal point minus landing ``k``'s offset: the
+        span is the nominal one shrunk on the back foot's side by the offset that moves it
+        inwards (``max(0, −lo)`` on the low side, ``max(0, hi)`` on the high side), so that
+        it holds for every landing in the region.
+        """
+        lo, hi = self.phases[axis][2 * (k - 1) + 1].zmp_box
+        o_lo, o_hi = self.offsets(k, axis)
+        back_is_low = axis == "x" or self.feet.swing(k) == "left"
+        if back_is_low:
+            return (lo + max(0.0, -o_lo), hi)
+        return (lo, hi - max(0.0, o_hi))
 
     # Events and systems
 
@@ -583,14 +733,30 @@ class Walk:
         lipm = System(kp=rounded(-w2), kd=0.0)
         forward = System(kp=rounded(p.foot_x_kp), kd=rounded(p.foot_x_kd))
         height = System(kp=rounded(p.foot_kp), kd=rounded(p.foot_kd))
-        systems = {
-            "cm_x": Noted(lipm, "forward CM, LIPM: y_set is the ZMP"),
-            "cm_y": Noted(lipm, "lateral CM, LIPM"),
-            "left_foot_x": Noted(forward, "swing sole, forward"),
-            "left_foot_z": Noted(height, "swing sole, height"),
-            "right_foot_x": Noted(forward),
-            "right_foot_z": Noted(height),
-        }
+        if self.regions is None:
+            systems = {
+                "cm_x": Noted(lipm, "forward CM, LIPM: y_set is the ZMP"),
+                "cm_y": Noted(lipm, "lateral CM, LIPM"),
+                "left_foot_x": Noted(forward, "swing sole, forward"),
+                "left_foot_z": Noted(height, "swing sole, height"),
+                "right_foot_x": Noted(forward),
+                "right_foot_z": Noted(height),
+            }
+        else:
+            forward_x = System(kp=forward.kp, kd=forward.kd, axis="x")
+            forward_y = System(kp=forward.kp, kd=forward.kd, axis="y")
+            systems = {
+                "cm_x": Noted(
+                    System(kp=lipm.kp, kd=lipm.kd, axis="x"), "forward CM, LIPM: y_set is the ZMP"
+                ),
+                "cm_y": Noted(System(kp=lipm.kp, kd=lipm.kd, axis="y"), "lateral CM, LIPM"),
+                "left_foot_x": Noted(forward_x, "swing sole, forward"),
+                "left_foot_y": Noted(forward_y, "swing sole, lateral (the forward gains)"),
+                "left_foot_z": Noted(height, "swing sole, height"),
+                "right_foot_x": Noted(forward_x),
+                "right_foot_y": Noted(forward_y),
+                "right_foot_z": Noted(height),
+            }
         return Noted(
             systems, f"ω² = g/z = {number_text(w2)} 1/s² at z = {number_text(p.cm_height)} m"
         )
@@ -654,28 +820,28 @@ class Walk:
             lo_foot, hi_foot = (
                 (feet.x[k - 1], feet.x[k]) if axis == "x" else (feet.y_right, feet.y_left)
             )
-            capturable = _capturable_region((lo_foot, hi_foot), ds_phase.zmp_box, p.omega)
+            ds_box = self.double_support_zmp(axis, k)
+            capturable = _capturable_region((lo_foot, hi_foot), ds_box, p.omega)
             ds_goal = self._rest(ds_phase.zmp) if last else self._handover(axis, ds + 1)
-            out += [
-                Activity(
-                    name=f"single_{k}_cm_{axis}",
-                    system=f"cm_{axis}",
-                    start=lift_off(k),
-                    finish=touchdown(k),
-                    setpoint_limits=setpoints(ss_phase.zmp_box),
-                    goal=capturable,
-                    init=self._handover(axis, ss),
-                    next=f"double_{k}_cm_{axis}",
-                ),
-                Activity(
-                    name=f"double_{k}_cm_{axis}",
-                    system=f"cm_{axis}",
-                    start=touchdown(k),
-                    finish="stop" if last else lift_off(k + 1),
-                    setpoint_limits=setpoints(ds_phase.zmp_box),
-                    goal=ds_goal,
-                ),
-            ]
+            single = Activity(
+                name=f"single_{k}_cm_{axis}",
+                system=f"cm_{axis}",
+                start=lift_off(k),
+                finish=touchdown(k),
+                setpoint_limits=setpoints(ss_phase.zmp_box),
+                goal=capturable,
+                init=self._handover(axis, ss),
+                next=f"double_{k}_cm_{axis}",
+            )
+            double = Activity(
+                name=f"double_{k}_cm_{axis}",
+                system=f"cm_{axis}",
+                start=touchdown(k),
+                finish="stop" if last else lift_off(k + 1),
+                setpoint_limits=setpoints(ds_box),
+                goal=ds_goal,
+            )
+            out += [self._in_frame(k - 1, single), self._in_frame(k, double)]
         return out
 
     def swing_activities(self, k: int) -> list[Activity]:
@@ -692,16 +858,22 @@ class Walk:
         tp, tv = p.foot_position_tolerance, p.foot_velocity_tolerance
         h, sink = p.swing_height, p.landing_velocity
         z_limits = setpoints((0.0, h + tp))
+        # With foothold regions the swing is in the frame of the landing before it, where
+        # the foot's old footprint sits at its nominal point minus that landing's offset.
+        (ax_lo, ax_hi), (bx_lo, bx_hi) = self.offsets(k, "x"), self.offsets(k - 1, "x")
+        lateral = [] if self.regions is None else [self._lateral_swing(k)]
+        forward = Activity(
+            name=f"swing_{k}_x",
+            system=f"{swing}_foot_x",
+            start=lift_off(k),
+            finish=touchdown(k),
+            setpoint_limits=setpoints((min(x0 - bx_hi, x1 + ax_lo), x1 + ax_hi + p.foot_x_reach)),
+            goal=box((x1 - tp, x1 + tp), (-tv, tv)),
+            init=box((x0 - tp - bx_hi, x0 + tp - bx_lo), (-tv, tv)),
+        )
         return [
-            Activity(
-                name=f"swing_{k}_x",
-                system=f"{swing}_foot_x",
-                start=lift_off(k),
-                finish=touchdown(k),
-                setpoint_limits=setpoints((x0, x1 + p.foot_x_reach)),
-                goal=box((x1 - tp, x1 + tp), (-tv, tv)),
-                init=box((x0 - tp, x0 + tp), (-tv, tv)),
-            ),
+            self._in_frame(k - 1, forward),
+            *lateral,
             Activity(
                 name=f"lift_{k}",
                 system=f"{swing}_foot_z",
@@ -721,6 +893,29 @@ class Walk:
                 goal=box((-tp / 2, tp / 2), (-tv - sink, tv - sink)),
             ),
         ]
+
+    def _lateral_swing(self, k: int) -> Activity:
+        """Return step ``k``'s lateral swing (foothold regions only): the foot held on its line.
+
+        It starts at the foot's lateral footprint widened by the previous landing's region
+        (the frame's shift), ends at the footprint ± the goal tolerance (the compiler
+        widens that goal by this landing's region), and its setpoints cover every start
+        and landing.
+        """
+        p, feet = self.params, self.feet
+        y0 = feet.lateral(feet.swing(k))
+        tp, tv = p.foot_position_tolerance, p.foot_velocity_tolerance
+        (a_lo, a_hi), (b_lo, b_hi) = self.offsets(k, "y"), self.offsets(k - 1, "y")
+        lateral = Activity(
+            name=f"swing_{k}_y",
+            system=f"{feet.swing(k)}_foot_y",
+            start=lift_off(k),
+            finish=touchdown(k),
+            setpoint_limits=setpoints((y0 + min(a_lo, -b_hi), y0 + max(a_hi, -b_lo))),
+            goal=box((y0 - tp, y0 + tp), (-tv, tv)),
+            init=box((y0 - tp - b_hi, y0 + tp - b_lo), (-tv, tv)),
+        )
+        return self._in_frame(k - 1, lateral)
 
     def step_note(self, k: int) -> str:
         """Return the comment above step ``k``'s activities: which foot goes where."""
@@ -819,6 +1014,7 @@ def gait_command(
     name: str,
     robot: str | None = None,
     default: GaitParameters | None = None,
+    regions: FootholdRegions | None = None,
 ) -> str:
     """Return the ``qsp-compile gait`` command line that generates this plan.
 
@@ -830,12 +1026,15 @@ def gait_command(
         robot: the ``--robot`` the plan was sized to, None for none.
         default: the parameters the options change (the robot's sizes), None for
             :class:`GaitParameters`' defaults.
+        regions: the ``--foothold-region``, None for none.
 
     Returns:
         The command, e.g. ``qsp-compile gait --steps 10 --name walk -o plans/walk.yaml``.
     """
     default = default or GaitParameters()
     options = [] if robot is None else [f"--robot {robot}"]
+    if regions is not None:
+        options.append(f"--foothold-region {regions.text}")
     for f in fields(params):
         value = getattr(params, f.name)
         if value != getattr(default, f.name):
@@ -848,6 +1047,7 @@ def gait_plan(
     name: str,
     robot: str | None = None,
     default: GaitParameters | None = None,
+    regions: FootholdRegions | None = None,
 ) -> CommentedPlan:
     """Return the plan of a straight walk (deterministic), with its file's comments.
 
@@ -856,6 +1056,7 @@ def gait_plan(
         name: the plan's name (letters, digits, ``_``, ``-``, ``.``).
         robot: the robot the parameters were sized to (``--robot``), for the header.
         default: its sizes (:func:`robot_gait_defaults`), for the header's command.
+        regions: foothold regions (``--foothold-region``), None for fixed footholds.
 
     Returns:
         The validated plan; its comments include a header saying how it was generated.
@@ -865,7 +1066,7 @@ def gait_plan(
             too short to launch the walk.
     """
     validate_plan_name(name)
-    walk = Walk.of(params)
+    walk = Walk.of(params, regions)
     n = params.steps
     activities = walk.initial_activities()
     constraints = [walk.initial_constraint()]
@@ -875,10 +1076,11 @@ def gait_plan(
     return commented_plan(
         header=[
             f"Generated by chekhov_compile.gait ({n}-step walk); do not edit, regenerate with:",
-            f"  {gait_command(params, name, robot, default)}",
+            f"  {gait_command(params, name, robot, default, regions)}",
             "Per step k: double support -> lift_off_k -> single support (swing foot up to",
             "apex_k, then down) -> touchdown_k -> double support. CM systems in LIPM form",
             "(y_set is the ZMP); lift-off regions bound position and capture point y + y'/ω.",
+            *_regions_header(walk),
         ],
         name=name,
         description=(
@@ -889,7 +1091,30 @@ def gait_plan(
         systems=walk.systems(),
         activities=activities,
         constraints=constraints,
+        footholds=walk.footholds(),
     )
+
+
+def _regions_header(walk: Walk) -> list[str]:
+    """Return the header lines that say what the foothold regions are ([] without them)."""
+    regions = walk.regions
+    if regions is None:
+        return []
+    clipped = sorted({clip for k in range(1, walk.params.steps + 1) for clip in walk.region(k)[1]})
+    return [
+        f"Foothold regions: landing k may be offset by x in [-{regions.dx:g}, {regions.dx:g}],",
+        f"y in [-{regions.dy:g}, {regions.dy:g}] m from its nominal point, relative to where",
+        "the landing before it was; the activities after it are in its frame (foothold:)",
+        "and the compiler widens the goals that end at it (the single support, the swing).",
+        "Clipped by the leg's reach (footprints at most 2 sqrt(l² - z²) = "
+        f"{number_text(walk.reach())} m apart,",
+        f"l = {number_text(regions.leg_length)} m) and self-collision (soles' inner edges at "
+        f"least {MIN_SOLE_GAP:g} m apart):",
+        "  " + ("; ".join(clipped) if clipped else "nothing clipped") + ".",
+        "The double supports' ZMP spans are shrunk on the back foot's side by the offset",
+        "that moves it inwards (they hold for every landing, still an exact translate); a",
+        "swing starts anywhere the previous region leaves its foot (init and y_set widened).",
+    ]
 
 
 def generate_gait(
@@ -897,6 +1122,7 @@ def generate_gait(
     name: str,
     robot: str | None = None,
     default: GaitParameters | None = None,
+    regions: FootholdRegions | None = None,
 ) -> str:
     """Return the YAML text of a straight walk: :func:`gait_plan` written once.
 
@@ -905,6 +1131,7 @@ def generate_gait(
         name: the plan's name (letters, digits, ``_``, ``-``, ``.``).
         robot: the robot the parameters were sized to (``--robot``), for the header.
         default: its sizes (:func:`robot_gait_defaults`), for the header's command.
+        regions: foothold regions (``--foothold-region``), None for fixed footholds.
 
     Returns:
         The plan, with a header comment saying how it was generated.
@@ -912,4 +1139,4 @@ def generate_gait(
     Raises:
         ValueError: see :func:`gait_plan`.
     """
-    return gait_plan(params, name, robot, default).yaml()
+    return gait_plan(params, name, robot, default, regions).yaml()

@@ -23,8 +23,22 @@ from chekhov_compile.plan.models import Plan
 
 
 def plan_data(plan: Plan) -> Any:
-    """Return ``plan`` as plain data (dicts, lists, scalars) under the names users write."""
-    return plan.model_dump(mode="python", by_alias=True)
+    """Return ``plan`` as plain data (dicts, lists, scalars) under the names users write.
+
+    The foothold fields (``footholds``, ``activities[*].foothold``, ``systems.*.axis``)
+    are left out where they are at their defaults, so that a plan without footholds
+    hashes as it did before they existed.
+    """
+    data = plan.model_dump(mode="python", by_alias=True)
+    if not data["footholds"]:
+        del data["footholds"]
+    for activity in data["activities"]:
+        if activity["foothold"] is None:
+            del activity["foothold"]
+    for system in data["systems"].values():
+        if system["axis"] is None:
+            del system["axis"]
+    return data
 
 
 def canonical_plan_json(plan: Plan) -> str:

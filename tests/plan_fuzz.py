@@ -28,7 +28,12 @@ description: The sway plan, every optional field given.
 control_period: 0.01
 events: [start, shifted, finish, ball]
 systems:
-  cm_y: {description: Lateral centre of mass., kp: 20.0, kd: 9.0}
+  cm_y: {description: Lateral centre of mass., kp: 20.0, kd: 9.0, axis: y}
+footholds:
+  - name: foothold_1
+    landing: shifted
+    swing: [shift_left]
+    region: {x: [0.0, 0.0], y: [-0.005, 0.005]}
 activities:
   - name: shift_left
     description: To the left.
@@ -47,6 +52,7 @@ activities:
     finish: finish
     setpoint_limits: {y: [-0.12, 0.12], ydot: [0.0, 0.0]}
     goal: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
+    foothold: foothold_1
 constraints:
   - {from: start, to: shifted, min: 0.5, max: 1.2}
   - {from: start, to: finish, min: 1.5, max: 3.0}

@@ -189,7 +189,7 @@ def test_the_artifact_records_the_tube_kind_and_the_area_loss(
     sway_artifact: Path, constant_sway: Path
 ) -> None:
     stepwise, constant = load(sway_artifact), load(constant_sway)
-    assert stepwise.format_version == layout.FORMAT_VERSION == 5
+    assert stepwise.format_version == layout.FORMAT_VERSION == 6
     assert (stepwise.tube_kind, constant.tube_kind) == ("stepwise", "constant")
     for name, a in stepwise.activities.items():
         c = constant.activities[name]

@@ -75,8 +75,8 @@ def test_a_misspelt_section_is_named_before_the_references_it_breaks() -> None:
         "sway.yaml:3:1: sytems: likely cause of 3 problems: 'sytems' is a misspelt 'systems', "
         "so the plan has no systems",
         "sway.yaml:3:1: sytems: unknown field 'sytems' (did you mean 'systems'?); allowed "
-        "fields are: name, description, control_period, events, systems, activities, "
-        "constraints",
+        "fields are: name, description, control_period, events, systems, footholds, "
+        "activities, constraints",
         "sway.yaml:7:5: activities[0].system: unknown system 'cm_y'; the plan has no systems",
         "sway.yaml:14:5: activities[1].system: unknown system 'cm_y'; the plan has no systems",
     ]

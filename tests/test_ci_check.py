@@ -371,7 +371,7 @@ def test_the_artifact_records_the_normalised_plan_and_its_options(
         # Text attributes are fixed-length UTF-8 (inside the checksummed header): bytes.
         digest = f.attrs[layout.ATTR_PLAN_MODEL_SHA256].decode()
         options = json.loads(f.attrs[layout.ATTR_COMPILE_OPTIONS])
-        assert f.attrs[layout.ATTR_FORMAT_VERSION] == layout.FORMAT_VERSION == 5
+        assert f.attrs[layout.ATTR_FORMAT_VERSION] == layout.FORMAT_VERSION == 6
     assert digest == plan_model_sha256(load_plan(plan).plan)
     assert options == compile_options("exact", "stepwise")
     assert set(options["limits"]) >= {"max_fanout_sections", "stepwise_max_vertices"}

@@ -39,6 +39,8 @@ from chekhov_compile.plan import (
     Activity,
     BoxRegion,
     Constraint,
+    Foothold,
+    FootholdRegion,
     Observation,
     PathConstraint,
     Plan,
@@ -165,7 +167,7 @@ FIELDS = {signature(EVERY_FIELD_TREE, p): p for p in reversed(paths(EVERY_FIELD_
 
 def test_every_field_of_the_format_is_in_the_plan_the_sweep_mutates() -> None:
     models = [Plan, System, Activity, SetpointLimits, BoxRegion, PolygonRegion, PathConstraint]
-    models += [Constraint, Observation]
+    models += [Constraint, Observation, Foothold, FootholdRegion]
     names = {info.alias or name for m in models for name, info in m.model_fields.items()}
     written = {part for field in FIELDS for part in field.replace("[]", "").split(".")}
     assert names <= written, names - written
@@ -272,9 +274,9 @@ def test_line_breaks_and_odd_keys_stay_on_one_line(tmp_path: Path) -> None:
     assert refusal(text, tmp_path) == (
         "p.yaml:1:1: name: missing required field 'name'\n"
         "p.yaml:1:1: ['']: unknown field ''; allowed fields are: name, description, "
-        "control_period, events, systems, activities, constraints\n"
+        "control_period, events, systems, footholds, activities, constraints\n"
         "p.yaml:2:1: ['a\\nb']: unknown field 'a\\nb'; allowed fields are: name, description, "
-        "control_period, events, systems, activities, constraints\n"
+        "control_period, events, systems, footholds, activities, constraints\n"
     )
 
 

@@ -506,7 +506,7 @@ def test_extra_field_is_named_with_a_suggestion() -> None:
     assert error_of(edited("    next: shift_back", "    nxt: shift_back")) == (
         "sway.yaml:14:5: activities[0].nxt: unknown field 'nxt' (did you mean 'next'?); "
         "allowed fields are: name, description, system, start, finish, setpoint_limits, "
-        "init, goal, next, path_constraints"
+        "init, goal, next, path_constraints, foothold"
     )
 
 

@@ -244,6 +244,15 @@ class ChainActivity:
         kind: ``"constant"`` (the default here: the paper's sections, which need no
             control period) or ``"stepwise"`` (the viable sections ``S_k``; the compiler's
             default, see :data:`TUBE_KINDS`).
+        widen: ``(lo, hi)`` [m]: every tube goal (the goal, or its fan-out clips) is
+            widened to ``G ⊕ {(d, 0) : lo ≤ d ≤ hi}`` (a foothold region: the successor
+            runs translated by the landing), and the tubes towards ``G`` itself are kept
+            as :attr:`ChainTubes.nominal`; None (the default): no widening.
+        every_landing: with ``widen``, a swing: the durations it may take are only those
+            from which the nominal goal moved by every ``d`` of ``widen`` is reachable
+            (checked at ``lo`` and ``hi``: the reachable (start, goal) pairs of a linear
+            system under convex input limits form a convex set, so both ends give every
+            ``d`` between them). Default False.
     """
 
     name: str
@@ -261,6 +270,8 @@ class ChainActivity:
     method: str = "exact"
     lp_slices: int = 8
     kind: str = "constant"
+    widen: tuple[float, float] | None = None
+    every_landing: bool = False
 
 
 def _grid_steps(act: ChainActivity, has_path: bool) -> tuple[float, int]:
@@ -382,10 +393,14 @@ class ChainTubes:
     Attributes:
         activity: the activity's name.
         tubes: its tubes.
+        nominal: for an activity whose goals were widened by a foothold region
+            (``ChainActivity.widen``), the tubes towards the un-widened goals, one per
+            tube in the same order with the same successors; None otherwise.
     """
 
     activity: str
     tubes: tuple[Tube, ...]
+    nominal: ChainTubes | None = None
 
     @property
     def n_sections(self) -> int:
@@ -430,6 +445,13 @@ class ShiftedTubes:
     def n_sections(self) -> int:
         """Total number of cross sections over the tubes."""
         return self.base.n_sections
+
+    @property
+    def nominal(self) -> ShiftedTubes | None:
+        """The base's nominal tubes (a widened goal's), moved by the same shift; or None."""
+        if self.base.nominal is None:
+            return None
+        return ShiftedTubes(self.activity, self.base.nominal, self.shift)
 
 
 #: An activity's tubes as the compiler holds them: its own, or another's translated.
@@ -545,14 +567,27 @@ def chain_tubes(
                 needed=needed,
                 budget=budget,
             )
-        used = needed
         compute = activity_sections_many if sections is None else sections
+        nominal = None
+        if act.widen is not None:
+            lo, hi = act.widen
+            needed += len(goals) * len(act.durations)
+            nominal_computed = compute(act, goals)
+            nominal = ChainTubes(
+                activity=act.name,
+                tubes=tuple(
+                    Tube(goal=goal, sections=sec, successors=tuple(pairs))
+                    for goal, sec, pairs in zip(goals, nominal_computed, serves, strict=True)
+                ),
+            )
+            goals = [polygon.sum_with_segment(goal, lo, hi) for goal in goals]
+        used = needed
         computed = compute(act, goals)
         tubes = tuple(
             Tube(goal=goal, sections=sec, successors=tuple(pairs))
             for goal, sec, pairs in zip(goals, computed, serves, strict=True)
         )
-        succ_tubes = ChainTubes(activity=act.name, tubes=tubes)
+        succ_tubes = ChainTubes(activity=act.name, tubes=tubes, nominal=nominal)
         succ = act
         result.append(succ_tubes)
     return result[::-1]

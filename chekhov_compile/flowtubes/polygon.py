@@ -215,6 +215,27 @@ def convex_hull(points: npt.ArrayLike, tol: float = _REL_TOL) -> np.ndarray:
     return simplify(geometry.convex_hull(p), tol)
 
 
+def sum_with_segment(vertices: npt.ArrayLike, lo: float, hi: float) -> np.ndarray:
+    """Return the Minkowski sum ``P ⊕ {(d, 0) : lo ≤ d ≤ hi}`` of a convex polygon, exactly.
+
+    A Minkowski sum of convex polygons is the hull of the sums of their vertices, so this
+    is the hull of ``P + (lo, 0)`` and ``P + (hi, 0)``: a goal widened by a foothold
+    region along the position axis.
+
+    Args:
+        vertices: convex polygon, CCW, shape ``(m, 2)``.
+        lo: the segment's lower end along the position axis [m], ``lo ≤ hi``.
+        hi: its upper end [m].
+
+    Returns:
+        The sum's vertices, CCW and canonically ordered, shape ``(k, 2)``.
+    """
+    v = _as_vertices(vertices)
+    if lo == hi == 0.0:
+        return simplify(v)
+    return convex_hull(np.concatenate([v + np.array([lo, 0.0]), v + np.array([hi, 0.0])]))
+
+
 def contains(vertices: npt.ArrayLike, points: npt.ArrayLike, tol: float = 0.0) -> np.ndarray:
     """Return which points lie in the convex CCW polygon, within distance ``tol``.
 

@@ -182,6 +182,8 @@ class ChainCache:
                 (
                     *_system_key(a, delta),
                     a.explicit_goal,
+                    a.widen,
+                    a.every_landing,
                     a.control_period,
                     len(a.durations),
                     round(float(a.durations[-1]), _KEY_DIGITS),

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,7 +70,14 @@ from chekhov_run.core.siso import input_interval
 MAX_STEPS_PER_ACTIVITY = 100_000  # most control steps one activity's tube may span
 MAX_CONTROLLABILITY_ROUNDS = 10  # network ↔ dynamics fixpoint iterations
 METHODS = ("exact", "lp")  # cross-section methods: exact polygons, or the paper's LP slicing
-__all__ = ["METHODS", "TUBE_KINDS", "ActivityTubes", "compile_tubes", "dynamics_constraints"]
+__all__ = [
+    "METHODS",
+    "TUBE_KINDS",
+    "ActivityTubes",
+    "Widening",
+    "compile_tubes",
+    "dynamics_constraints",
+]
 
 #: Called after each chain of each round with (round, chains done, chains in all).
 ProgressCallback = Callable[[int, int, int], None]
@@ -192,8 +199,27 @@ def _grid(
     return _Grid(ticks / TICKS_PER_SECOND, admissible, (int(lo), int(hi)))
 
 
+@dataclass(frozen=True)
+class Widening:
+    """The goals a plan's foothold regions widen (:mod:`chekhov_compile.footholds`).
+
+    Attributes:
+        offsets: activity name -> ``(lo, hi)`` [m]: its goals become ``G ⊕ [lo, hi] × {0}``.
+        swings: the activities among them that are swings (every landing reachable).
+    """
+
+    offsets: Mapping[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
+    swings: frozenset[str] = frozenset()
+
+
 def _chain_activity(
-    plan: Plan, activity: Activity, grid: _Grid, goal: np.ndarray, method: str, kind: str
+    plan: Plan,
+    activity: Activity,
+    grid: _Grid,
+    goal: np.ndarray,
+    method: str,
+    kind: str,
+    widening: Widening | None = None,
 ) -> ChainActivity:
     system = plan.systems[activity.system]
     lower, upper = setpoint_bounds(activity)
@@ -215,6 +241,8 @@ def _chain_activity(
         control_period=float(plan.control_period),
         method=method,
         kind=kind,
+        widen=None if widening is None else widening.offsets.get(activity.name),
+        every_landing=widening is not None and activity.name in widening.swings,
     )
 
 
@@ -285,6 +313,7 @@ def _round(
     progress: Callable[[int, int], None] | None,
     cache: SectionCache,
     chains_cache: ChainCache,
+    widening: Widening,
 ) -> dict[str, tuple[ActivityTubes, _Grid]]:
     """Compute every chain's tubes and allowed durations in the current network."""
     out: dict[str, tuple[ActivityTubes, _Grid]] = {}
@@ -310,7 +339,7 @@ def _round(
                         requested=(float("nan"), float("nan")),
                         allowed=None,
                     )
-            acts.append(_chain_activity(plan, activity, grid, goal, method, kind))
+            acts.append(_chain_activity(plan, activity, grid, goal, method, kind, widening))
         init = None if chain[0].init is None else region_vertices(chain[0].init)
         key, delta = chains_cache.key(acts, init)
         outcome = chains_cache.get(key)
@@ -405,6 +434,13 @@ def _solve_chain(
     """
     tubes = chain_tubes(acts, sections=cache.sections_many)
     allowed, pairs = _levels(acts, tubes, init)
+    if init is not None and acts[0].every_landing:
+        every = _every_landing(acts[0], tubes[0], init, cache)
+        allowed[0] &= every
+        if pairs:
+            pair = pairs[0]
+            assert pair is not None  # the head's start region is known
+            pair &= every[:, None]
     kept_steps = [_longest_run(mask) if np.any(mask) else (-1, -1) for mask in allowed]
     sum_steps: list[tuple[int, int] | None] = [None] * len(acts)
     couplings: list[list[int]] = [[] for _ in acts]  # neighbours that cut a window
@@ -450,6 +486,27 @@ def _solve_chain(
         sum_steps=tuple(sum_steps),
         couplings=tuple(tuple(c) for c in couplings),
     )
+
+
+def _every_landing(
+    act: ChainActivity, tubes: ChainTubes, init: np.ndarray, cache: SectionCache
+) -> np.ndarray:
+    """Return the durations from which a swing reaches its nominal goal moved by every d.
+
+    For each nominal tube, the goal moved by ``(lo, 0)`` and by ``(hi, 0)`` (the region's
+    ends, same setpoint limits): a duration counts when the whole start region is inside
+    both sections of one tube (convexity gives every d between, see
+    :attr:`ChainActivity.every_landing`).
+    """
+    assert act.widen is not None and tubes.nominal is not None
+    ok = np.zeros(len(act.durations), dtype=bool)
+    for tube in tubes.nominal.tubes:
+        both = np.ones(len(act.durations), dtype=bool)
+        for d in act.widen:
+            moved = tube.goal + np.array([d, 0.0])
+            both &= controllable_durations(init, cache.sections(act, moved))
+        ok |= both
+    return ok
 
 
 def _levels(
@@ -612,6 +669,7 @@ def compile_tubes(
     method: str = "exact",
     kind: str = "stepwise",
     progress: ProgressCallback | None = None,
+    widening: Widening | None = None,
 ) -> tuple[list[ActivityTubes], TemporalNetwork]:
     """Compute every activity's tubes and the network with the dynamics' constraints added.
 
@@ -624,6 +682,7 @@ def compile_tubes(
         kind: ``"stepwise"`` (viable sections under a setpoint re-chosen every control
             period) or ``"constant"`` (the paper's sections under one constant setpoint).
         progress: called with (round, chains done, chains in all) as the work advances.
+        widening: the goals foothold regions widen (default none).
 
     Returns:
         The per-activity results in plan order, and the final network.
@@ -661,7 +720,17 @@ def compile_tubes(
     for round_number in range(MAX_CONTROLLABILITY_ROUNDS):
         report = None if progress is None else functools.partial(progress, round_number)
         found = _round(
-            plan, current, network, index, period, method, kind, report, cache, chains_cache
+            plan,
+            current,
+            network,
+            index,
+            period,
+            method,
+            kind,
+            report,
+            cache,
+            chains_cache,
+            widening or Widening(),
         )
         results = [found[a.name][0] for a in plan.activities]
         if first_round is None:

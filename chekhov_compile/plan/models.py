@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Annotated, Any, Union
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 from pydantic import (
@@ -119,6 +119,13 @@ class System(_Model):
         "kp = −g/z with y_set the ZMP."
     )
     kd: FiniteFloat = Field(description="Velocity gain [1/s]. Any sign.")
+    axis: Literal["x", "y"] | None = Field(
+        default=None,
+        description="The ground axis its position y is along (x forward, y left), for "
+        "foothold regions: an activity of a foothold's frame runs translated by that "
+        "landing's offset along it. Omitted: the system never moves with a landing "
+        "(e.g. a swing foot's height).",
+    )
 
 
 class SetpointLimits(_Model):
@@ -322,6 +329,12 @@ class Activity(_Model):
         description="Linear inequalities in (y, y', y_set, yd_set) that hold at every "
         "control step.",
     )
+    foothold: Name | None = Field(
+        default=None,
+        description="The foothold whose landing this activity's numbers are relative to "
+        "(its frame: written in the nominal frame, run translated by the landings' offsets "
+        "so far along its system's axis). Omitted: none (the plan's start frame).",
+    )
 
     _has_duration = field_validator("finish")(
         _other_event(
@@ -516,6 +529,51 @@ class Constraint(_Model):
             )
 
 
+def _check_offsets(value: tuple[float, float]) -> tuple[float, float]:
+    lo, hi = _check_interval(value)
+    if not lo <= 0.0 <= hi:
+        raise PydanticCustomError(
+            "chekhov_foothold_region",
+            "a foothold region's offsets [{lo}, {hi}] [m] must contain 0 (the nominal landing)",
+            {"lo": show(lo), "hi": show(hi)},
+        )
+    return value
+
+
+#: The offsets [lo, hi] [m] a landing may take along one axis: lo ≤ 0 ≤ hi.
+Offsets = Annotated[tuple[FiniteFloat, FiniteFloat], AfterValidator(_check_offsets)]
+
+
+class FootholdRegion(_Model):
+    """Where a landing may be, as offsets from its nominal point: a box in (x, y) [m]."""
+
+    x: Offsets = Field(description="Forward offsets [lo, hi] [m], lo ≤ 0 ≤ hi.")
+    y: Offsets = Field(description="Lateral offsets [lo, hi] [m] (y left), lo ≤ 0 ≤ hi.")
+
+    def along(self, axis: str) -> tuple[float, float]:
+        """Return the offsets [lo, hi] [m] along ``axis`` (``"x"`` or ``"y"``)."""
+        return self.x if axis == "x" else self.y
+
+
+class Foothold(_Model):
+    """A landing that may be anywhere in a region around its nominal point.
+
+    The offset is relative to where the landing before it actually was (footholds are in
+    landing order); every activity of its frame (``activities[*].foothold``) runs
+    translated by the sum of the offsets so far.
+    """
+
+    name: Name = Field(description="Unique foothold name.")
+    landing: Name = Field(description="The event at which the swing foot is down.")
+    swing: list[Name] = Field(
+        min_length=1,
+        max_length=2,
+        description="The activities whose goal is the landing (the swing foot's "
+        "horizontal channels), each finishing at `landing` on a system with an axis.",
+    )
+    region: FootholdRegion = Field(description="The offsets the landing may take [m].")
+
+
 class Plan(_Model):
     """A qualitative state plan: events, systems, activities and temporal constraints."""
 
@@ -537,6 +595,12 @@ class Plan(_Model):
         default_factory=dict,
         max_length=MAX_SYSTEMS,
         description="SISO systems by name: y'' = kp (y_set − y) + kd (yd_set − y').",
+    )
+    footholds: list[Foothold] = Field(
+        default_factory=list,
+        max_length=MAX_EVENTS,
+        description="Foothold regions, in landing order: landings the executive may move "
+        'within a region (docs/walking.md, "Foothold regions"). Omitted: none.',
     )
     activities: list[Activity] = Field(
         default_factory=list,
@@ -588,6 +652,10 @@ class Plan(_Model):
     def event_index(self) -> dict[str, int]:
         """Return the index of each event in ``events``."""
         return {name: index for index, name in enumerate(self.events)}
+
+    def foothold_index(self) -> dict[str, int]:
+        """Return the index of each foothold in ``footholds``."""
+        return {f.name: index for index, f in enumerate(self.footholds)}
 
     def activity(self, name: str) -> Activity:
         """Return the activity called ``name``.

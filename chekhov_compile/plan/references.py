@@ -310,6 +310,171 @@ def _contingent_problems(data: Mapping[str, Any], names: _Names) -> list[Problem
     return problems
 
 
+def _frames(data: Mapping[str, Any]) -> tuple[list[tuple[int, Mapping[str, Any]]], dict[str, int]]:
+    """Return the footholds that are mappings (index, foothold) and name -> first index."""
+    raw = data.get("footholds", [])
+    if not isinstance(raw, list) or len(raw) > MAX_EVENTS:
+        return [], {}
+    footholds = [(i, f) for i, f in enumerate(raw) if isinstance(f, Mapping)]
+    return footholds, _first_indices([(i, f.get("name")) for i, f in footholds])
+
+
+def _axis(names: _Names, activity: Mapping[str, Any]) -> str | None:
+    """The axis of an activity's system; None when it has none or is unknown."""
+    system = activity.get("system")
+    if names.systems is None or not isinstance(system, str):
+        return None
+    found = names.systems.get(system)
+    axis = found.get("axis") if isinstance(found, Mapping) else None
+    return axis if isinstance(axis, str) else None
+
+
+def _foothold_problems(data: Mapping[str, Any], names: _Names) -> list[Problem]:
+    """Footholds: unique names and landings, known events, swings, frames, chains across them.
+
+    An activity's frame is the index of its ``foothold`` (−1: none). A foothold's swing
+    activities finish at its landing, on systems with an axis, in the frame of the
+    landing before it; an activity with an axis whose successor is in another frame ends
+    at that frame's landing, one frame before it (its goal is widened by that region).
+    """
+    footholds, index = _frames(data)
+    problems: list[Problem] = []
+    by_index = dict(names.activities)
+    frame: dict[int, int] = {}  # activity index -> frame (-1: none)
+    for position, activity in names.activities:
+        named = activity.get("foothold")
+        loc: Loc = ("activities", position, "foothold")
+        if named is None:
+            frame[position] = -1
+        elif isinstance(named, str) and named not in index:
+            problems.append((loc, _unknown("foothold", "footholds", named, index)))
+        elif isinstance(named, str):
+            frame[position] = index[named]
+            system = activity.get("system")
+            if _is_name(system, names.systems) and _axis(names, activity) is None:
+                problems.append(
+                    (
+                        loc,
+                        f"activity '{activity.get('name')}' has a foothold, but its system "
+                        f"'{system}' has no axis (a system without one never moves with a "
+                        "landing): give the system an axis, or drop the foothold",
+                    )
+                )
+    landings: dict[str, int] = {}
+    swung: dict[str, int] = {}
+    for position, foothold in footholds:
+        name = foothold.get("name")
+        if isinstance(name, str) and index[name] != position:
+            problems.append(
+                (
+                    ("footholds", position, "name"),
+                    f"duplicate foothold '{name}' (also footholds[{index[name]}])",
+                )
+            )
+        landing = foothold.get("landing")
+        problems += _event_reference(names, ("footholds", position, "landing"), landing)
+        if isinstance(landing, str):
+            if landing in landings:
+                problems.append(
+                    (
+                        ("footholds", position, "landing"),
+                        f"event '{landing}' is already the landing of "
+                        f"footholds[{landings[landing]}]; each foothold lands at its own event",
+                    )
+                )
+            landings.setdefault(landing, position)
+        swing = foothold.get("swing")
+        if not isinstance(swing, list):
+            continue
+        for at, target in enumerate(swing):
+            loc = ("footholds", position, "swing", at)
+            if not isinstance(target, str):
+                continue
+            if target not in names.records:
+                problems.append((loc, _unknown("activity", "activities", target, names.records)))
+                continue
+            if target in swung:
+                problems.append(
+                    (
+                        loc,
+                        f"activity '{target}' is already a swing of footholds[{swung[target]}]; "
+                        "an activity swings for one landing",
+                    )
+                )
+                continue
+            swung[target] = position
+            member = names.records[target]
+            activity = by_index[member]
+            finish = activity.get("finish")
+            if isinstance(landing, str) and isinstance(finish, str) and finish != landing:
+                problems.append(
+                    (
+                        loc,
+                        f"swing activity '{target}' finishes at '{finish}', not at the "
+                        f"landing event '{landing}': a swing's goal is the landing",
+                    )
+                )
+            elif _is_name(activity.get("system"), names.systems) and _axis(names, activity) is None:
+                problems.append(
+                    (
+                        loc,
+                        f"swing activity '{target}' runs on system '{activity.get('system')}', "
+                        "which has no axis; a swing moves the foot along x or y (give the "
+                        "system `axis: x` or `axis: y`)",
+                    )
+                )
+            elif member in frame and frame[member] != position - 1:
+                wanted = (
+                    "no foothold (the plan's start frame)"
+                    if position == 0
+                    else f"foothold: {_foothold_name(footholds, position - 1)}"
+                )
+                problems.append(
+                    (
+                        loc,
+                        f"swing activity '{target}' must be in the frame of the landing "
+                        f"before this one: {wanted}",
+                    )
+                )
+    landing_of = {p: f.get("landing") for p, f in footholds}
+    for position, activity in names.activities:
+        target = activity.get("next")
+        if not isinstance(target, str) or target not in names.records or position not in frame:
+            continue
+        successor = names.records[target]
+        if successor not in frame or frame[successor] == frame[position]:
+            continue
+        if _axis(names, activity) is None:
+            continue
+        ahead = frame[successor]
+        loc = ("activities", position, "next")
+        finish = activity.get("finish")
+        if ahead != frame[position] + 1:
+            problems.append(
+                (
+                    loc,
+                    f"successor '{target}' is in the frame of footholds[{ahead}], but a chain "
+                    f"may cross one landing only: '{activity.get('name')}' must be in the frame "
+                    "of the landing before it",
+                )
+            )
+        elif ahead >= 0 and isinstance(finish, str) and finish != landing_of.get(ahead):
+            problems.append(
+                (
+                    loc,
+                    f"successor '{target}' is in the frame of footholds[{ahead}], so "
+                    f"'{activity.get('name')}' must finish at its landing "
+                    f"'{landing_of.get(ahead)}', not at '{finish}'",
+                )
+            )
+    return problems
+
+
+def _foothold_name(footholds: list[tuple[int, Mapping[str, Any]]], position: int) -> str:
+    """The name of the foothold at ``position`` (as written), for messages."""
+    return str(dict(footholds).get(position, {}).get("name", f"footholds[{position}]"))
+
+
 def reference_problems(data: Any) -> list[Problem]:
     """Check names and references of plan-shaped data; return (field path, message) pairs.
 
@@ -317,7 +482,7 @@ def reference_problems(data: Any) -> list[Problem]:
     validation reports them. Checks unique event and activity names, that activities and
     constraints name known events and systems, the successor (`next`) rules, and the
     contingent links' (one link per contingent event, never the plan's start, never an
-    activity's finish, no cycles of links).
+    activity's finish, no cycles of links), and the footholds' (:func:`_foothold_problems`).
 
     Args:
         data: a mapping shaped like a plan (from YAML, or ``Plan.model_dump(by_alias=True)``).
@@ -336,4 +501,5 @@ def reference_problems(data: Any) -> list[Problem]:
         *_cycle_problems(names, successor),
         *_constraint_problems(data, names),
         *_contingent_problems(data, names),
+        *_foothold_problems(data, names),
     ]

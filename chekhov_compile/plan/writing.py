@@ -24,7 +24,7 @@ from functools import lru_cache
 from typing import Any, Generic, TypeVar
 
 from chekhov_compile.exceptions import YamlLoadError
-from chekhov_compile.plan.models import Activity, Constraint, Plan, System
+from chekhov_compile.plan.models import Activity, Constraint, Foothold, Plan, System
 from chekhov_compile.plan.text import show
 from chekhov_compile.plan.yaml_source import Loc, load_yaml
 
@@ -99,6 +99,7 @@ def commented_plan(
     systems: Noted[Mapping[str, Noted[System]]],
     activities: Sequence[Noted[Activity]],
     constraints: Sequence[Noted[Constraint]],
+    footholds: Sequence[Noted[Foothold]] = (),
 ) -> CommentedPlan:
     """Assemble a plan and its comments from noted parts.
 
@@ -111,6 +112,8 @@ def commented_plan(
         systems: the systems by name; the note of the whole goes after ``systems:``.
         activities: the activities, in order.
         constraints: the temporal constraints, in order.
+        footholds: the foothold regions, in landing order (default none: the plan has
+            no ``footholds`` field).
 
     Returns:
         The validated plan with the comments the parts carry.
@@ -133,6 +136,7 @@ def commented_plan(
         if line.after is not None:
             after[("events", len(names) - 1)] = line.after
     lists: tuple[tuple[str, Sequence[Noted[object]]], ...] = (
+        ("footholds", footholds),
         ("activities", activities),
         ("constraints", constraints),
     )
@@ -142,6 +146,9 @@ def commented_plan(
                 above[(key, index)] = noted.above
             if noted.after is not None:
                 after[(key, index)] = noted.after
+    optional: dict[str, object] = {}
+    if footholds:
+        optional["footholds"] = [noted.item for noted in footholds]
     plan = Plan(
         name=name,
         description=description,
@@ -150,6 +157,7 @@ def commented_plan(
         systems={key: system.item for key, system in systems.item.items()},
         activities=[noted.item for noted in activities],
         constraints=[noted.item for noted in constraints],
+        **optional,  # type: ignore[arg-type]
     )
     comments = Comments(
         header=tuple(header),
@@ -189,11 +197,11 @@ def plan_yaml(plan: Plan, comments: Comments = Comments()) -> str:
                 )
                 for name, system in value.items()
             ]
-        elif key in ("activities", "constraints") and value:
+        elif key in ("footholds", "activities", "constraints") and value:
             lines.append(_noted(f"{key}:", note))
             for index, item in enumerate(value):
                 lines += [f"{_INDENT}# {line}" for line in comments.above.get((key, index), ())]
-                block = _item_lines(item, block=key == "activities")
+                block = _item_lines(item, block=key != "constraints")
                 block[-1] = _noted(block[-1], comments.after.get((key, index)))
                 lines += block
         else:

@@ -671,6 +671,14 @@ def read_activities(
             raise ValueError(f"{layout.ACT_SHAPE} has shape {shapes.shape}, expected ({n},)")
         if n and (shapes.min() < 0 or shapes.max() >= n_shapes):
             raise ValueError(f"{layout.ACT_SHAPE} names a shape the file does not have")
+        # Format 6: the nominal tubes of goals widened by a foothold region (-1: none).
+        nominal_shapes = table.array(layout.ACT_NOMINAL_SHAPE, np.int64)
+        if nominal_shapes.shape != (n,):
+            raise ValueError(
+                f"{layout.ACT_NOMINAL_SHAPE} has shape {nominal_shapes.shape}, expected ({n},)"
+            )
+        if n and (nominal_shapes.min() < -1 or nominal_shapes.max() >= n_shapes):
+            raise ValueError(f"{layout.ACT_NOMINAL_SHAPE} names a shape the file does not have")
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: activity table: {exc}") from exc
     if not np.isfinite(shifts).all():
@@ -682,11 +690,12 @@ def read_activities(
     n_steps: dict[int, int] = {}
     for a in range(n):
         k = int(step_offsets[a + 1] - step_offsets[a]) - 1
-        if n_steps.setdefault(int(shapes[a]), k) != k:
-            raise ArtifactError(
-                f"{path}: damaged plan file: activity {names[a]!r} has {k + 1} steps, "
-                f"unlike the other activities of its shape {int(shapes[a])}"
-            )
+        for shape in (int(shapes[a]), int(nominal_shapes[a])):
+            if shape >= 0 and n_steps.setdefault(shape, k) != k:
+                raise ArtifactError(
+                    f"{path}: damaged plan file: activity {names[a]!r} has {k + 1} steps, "
+                    f"unlike the other activities of its shape {shape}"
+                )
     # Every shape read and checked once, before any run; the cache keeps the first ones.
     store = ShapeStore(path, n_steps)
     for index in range(n_shapes):

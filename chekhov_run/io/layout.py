@@ -7,7 +7,7 @@ place the code spells it. Bump :data:`FORMAT_VERSION` on any change a reader wou
 from __future__ import annotations
 
 FORMAT = "chekhov-qcp"
-FORMAT_VERSION = 5
+FORMAT_VERSION = 6
 #: HDF5 file-format versions the writer uses (``h5py.File(..., libver=LIBVER)``): version 2
 #: object headers, superblock 3 and chunk indices, whose metadata HDF5 checksums.
 LIBVER = ("v110", "v110")
@@ -110,6 +110,26 @@ ACT_ALLOWED = "activities/allowed"  # (sum (K + 1),) uint8: the dynamics allow t
 # shift (the compiler reuses tubes by exact translation: chekhov_compile.flowtubes.section_cache).
 ACT_SHAPE = "activities/shape"  # (A,) int64 index of its shape
 ACT_SHIFT = "activities/shift"  # (A,) [m] the translation δ along the position axis
+# Foothold regions (version 6; docs/walking.md, "Foothold regions"). Every activity has a
+# row; a plan without footholds has F = 0 and -1 everywhere.
+ACT_AXIS = "activities/axis"  # (A,) int8: its system's axis, 0 = x, 1 = y, -1 = none
+ACT_FOOTHOLD = "activities/foothold"  # (A,) int64: its frame, row of footholds/, -1 = none
+# (A,) int64: j when its goal was widened by landing j's region (the single supports
+# before it and its swings), else -1
+ACT_REGION_OF = "activities/region_of"
+# (A,) int64: for those activities, the shape of the nominal tube (towards the un-widened
+# goal; its shift is the activity's shift), else -1. ``shape`` is the region tube.
+ACT_NOMINAL_SHAPE = "activities/nominal_shape"
+FOOTHOLDS = "footholds"
+FOOTHOLD_NAME = "footholds/name"  # (F,) text
+FOOTHOLD_LANDING = "footholds/landing"  # (F,) text: the landing event's name
+# (F, 2, 2) [m]: [[x_lo, x_hi], [y_lo, y_hi]] offsets of the landing, as compiled (after
+# any shrink); region_asked: as the plan asked
+FOOTHOLD_REGION = "footholds/region"
+FOOTHOLD_REGION_ASKED = "footholds/region_asked"
+FOOTHOLD_NOMINAL = "footholds/nominal"  # (F, 2) [m]: nominal landing (x, y) of the sole centre
+FOOTHOLD_SWING = "footholds/swing"  # (F,) text: its swing activities' names joined by ","
+FOOTHOLD_NOTE = "footholds/note"  # (F,) text: what was shrunk and why, "" for nothing
 SHAPES = "shapes"
 SHAPE_AREA_LOSS = "area_loss"  # (T,) largest share of a section's area simplification removed
 TUBE_GOAL_VERTICES = "goal_vertices"  # (g, 2) every tube's goal, CCW, ragged
