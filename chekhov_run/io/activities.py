@@ -634,17 +634,14 @@ REGION_COLUMNS = (
 def _region_columns(f: h5py.File, table: _Table, n: int, n_shapes: int) -> dict[str, np.ndarray]:
     """Read the foothold columns: ``axis``, ``foothold``, ``region_of``, ``nominal_shape``.
 
-    A file written before foothold regions has none of them: every value is -1 then.
-    The ranges of ``foothold`` and ``region_of`` (rows of ``footholds/``) are checked by
+    Every format-6 file has them (-1 everywhere for a plan without footholds). The ranges of ``foothold`` and ``region_of`` (rows of ``footholds/``) are checked by
     the reader of that table (:func:`chekhov_run.io.footholds.read_footholds`).
 
     Raises:
+        KeyError: a column is missing.
         ValueError: a column of the wrong shape, an axis other than -1, 0, 1, a nominal
             shape the file does not have, or a widened goal without its nominal tube.
     """
-    present = [key for key in REGION_COLUMNS if key in f]
-    if not present:
-        return {key: np.full(n, -1, dtype=np.int64) for key in REGION_COLUMNS}
     columns = {key: table.array(key, np.int64) for key in REGION_COLUMNS}
     for key, column in columns.items():
         if column.shape != (n,):
@@ -739,7 +736,7 @@ def read_activities(
             raise ValueError(f"{layout.ACT_SHAPE} has shape {shapes.shape}, expected ({n},)")
         if n and (shapes.min() < 0 or shapes.max() >= n_shapes):
             raise ValueError(f"{layout.ACT_SHAPE} names a shape the file does not have")
-        regions = _region_columns(f, table, n, n_shapes)
+        regions = _region_columns(table, n, n_shapes)
     except (KeyError, OSError, ValueError, TypeError) as exc:
         raise ArtifactError(f"{path}: damaged plan file: activity table: {exc}") from exc
     if not np.isfinite(shifts).all():
