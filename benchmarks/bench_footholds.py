@@ -50,7 +50,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         loaded = {}
         for label, name in plans.items():
-            path = write_artifact(Path(folder) / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml"))
+            path = write_artifact(
+                Path(folder) / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml")
+            )
             loaded[label] = load(path)
         cases = (("centres", None, []), ("seed 3, cm_y +0.15 m/s at 3.6 s", 3, [JUMP]))
         print(

@@ -85,7 +85,9 @@ def test_the_loader_reads_the_footholds_and_the_frames(regions: QualitativeContr
 
 def test_a_plan_without_footholds_has_none(fixed: QualitativeControlPlan) -> None:
     assert fixed.footholds == ()
-    assert all(a.foothold == a.region_of == a.nominal_shape == -1 for a in fixed.activities.values())
+    assert all(
+        a.foothold == a.region_of == a.nominal_shape == -1 for a in fixed.activities.values()
+    )
 
 
 def test_an_undisturbed_walk_lands_every_step_at_its_nominal_point(
@@ -99,9 +101,7 @@ def test_an_undisturbed_walk_lands_every_step_at_its_nominal_point(
         # The ideal plant follows the lateral swing: the foot lands on its line.
         assert abs(landing.measured[1]) < landing.tolerance[1]
     assert all(a.offset == 0.0 and a.landing == 0.0 for a in undisturbed.activities)
-    assert "landings: 10 in their regions, every one at its nominal point" in summarize(
-        undisturbed
-    )
+    assert "landings: 10 in their regions, every one at its nominal point" in summarize(undisturbed)
     assert judge(regions, outcome_of_report("retiming", undisturbed))[0] == "success"
 
 

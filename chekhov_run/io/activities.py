@@ -631,11 +631,12 @@ REGION_COLUMNS = (
 )
 
 
-def _region_columns(f: h5py.File, table: _Table, n: int, n_shapes: int) -> dict[str, np.ndarray]:
+def _region_columns(table: _Table, n: int, n_shapes: int) -> dict[str, np.ndarray]:
     """Read the foothold columns: ``axis``, ``foothold``, ``region_of``, ``nominal_shape``.
 
-    Every format-6 file has them (-1 everywhere for a plan without footholds). The ranges of ``foothold`` and ``region_of`` (rows of ``footholds/``) are checked by
-    the reader of that table (:func:`chekhov_run.io.footholds.read_footholds`).
+    Every format-6 file has them (-1 everywhere for a plan without footholds). The ranges
+    of ``foothold`` and ``region_of`` (rows of ``footholds/``) are checked by the reader
+    of that table (:func:`chekhov_run.io.footholds.read_footholds`).
 
     Raises:
         KeyError: a column is missing.
