@@ -352,7 +352,10 @@ def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str
     """Return the plan origin of every biped channel in the world frame [m].
 
     ``cm_x``/``cm_y``: the midpoint of the two soles; ``<foot>_foot_<axis>``: that sole's
-    own position, so that a plan sees 0 for a foot where it stands; except the height
+    own position, so that a plan sees 0 for a foot where it stands; except the lateral
+    ``<foot>_foot_y``, measured from the midpoint of the soles as the CM is (the gait's
+    lateral swings of foothold regions, ``qsp-compile gait --foothold-region``, write
+    the footprints ``±step_width / 2`` there; a plan without them never drives it), and the height
     ``<foot>_foot_z``, measured from ``landing_depth`` below the standing sole. A plan's
     touchdown region (±5 mm about 0 in the walks) then means "within 1 mm of the floor or
     pressed into it": a PD descent aiming at the region's centre pushes the sole onto the
@@ -361,7 +364,7 @@ def biped_origin(plant: Plant, landing_depth: float = LANDING_DEPTH) -> dict[str
     """
     origin = {}
     for channel in plant.channels:
-        if channel.startswith("cm_"):
+        if channel.startswith("cm_") or channel.endswith("_foot_y"):
             axis = channel[-1]
             left = plant.state(f"left_foot_{axis}").y
             right = plant.state(f"right_foot_{axis}").y
