@@ -21,7 +21,7 @@ can still reach in the time left.
 :func:`choose_offset` adds the hysteresis the dispatcher needs: the offset in force stays
 while the state keeps a margin at it (an undisturbed walk lands at 0, as the plan without
 regions does); only a state that has left its nominal sections there moves it, to the
-best offset.
+best offset (and, with ``hold=False``, on to the best one each tick after that).
 """
 
 from __future__ import annotations
@@ -86,7 +86,13 @@ class OffsetChoice:
 
 
 def choose_offset(
-    a: np.ndarray, c: np.ndarray, lo: float, hi: float, current: float, keep: float = 0.0
+    a: np.ndarray,
+    c: np.ndarray,
+    lo: float,
+    hi: float,
+    current: float,
+    keep: float = 0.0,
+    hold: bool = True,
 ) -> OffsetChoice:
     """Keep the offset in force while its margin is at least ``keep``, else take the best.
 
@@ -97,13 +103,15 @@ def choose_offset(
         hi: its upper end [m] (≥ 0).
         current: the offset in force [m] (clipped into ``[lo, hi]``).
         keep: the least margin that keeps it [m].
+        hold: keep ``current`` while it has ``keep``; False: the best offset whenever it
+            has a larger margin (tracking the best landing once a push moved it).
 
     Returns:
         The choice; the best offset only when it has a larger margin than ``current``.
     """
     current = min(max(current, lo), hi)
     held = margin_at(a, c, current)
-    if held >= keep:
+    if hold and held >= keep:
         return OffsetChoice(current, held, False)
     best, margin = best_offset(a, c, lo, hi)
     if not margin > held:

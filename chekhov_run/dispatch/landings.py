@@ -9,8 +9,8 @@ from its nominal point moved by the landings before it, ``Δ_{j−1}``. The disp
   activities whose goal the region widened (the single support's centre of mass and the
   swing foot, ``region_of == j``) in their *nominal* sections at this tick, the state
   moved by ``−(d, 0)`` (:func:`chekhov_run.core.footholds.choose_offset`: exact, with
-  hysteresis: the offset in force stays while every one of them is inside there, so an
-  undisturbed walk lands at 0). Each such activity then steers towards its nominal goal
+  hysteresis: 0 stays while every one of them is inside there, so an undisturbed walk
+  lands at 0; once a state has left, the best offset each tick). Each such activity then steers towards its nominal goal
   moved by ``d`` when its state is inside its nominal section there, else in its own
   (region) tubes (:meth:`~chekhov_run.dispatch.running.RunningActivity.steer`);
 - **fires** the landing only when every such activity is inside its nominal tube goal
@@ -139,7 +139,12 @@ class Landings:
                 continue
             lo, hi = self.footholds[j].region[axis]
             a, c = _stack(list(rows.values()))
-            choice = choose_offset(a, c, lo, hi, self.chosen[j][axis], -self.tolerance)
+            # Held at 0 while the state is inside (an undisturbed walk); once a push has
+            # moved it, the best landing each tick (deepest in the nominal sections).
+            moved = self.chosen[j][axis] != 0.0
+            choice = choose_offset(
+                a, c, lo, hi, self.chosen[j][axis], -self.tolerance, hold=not moved
+            )
             self._set(j, axis, choice.offset, names)
             for name, (a_m, c_m) in rows.items():
                 inside = margin_at(a_m, c_m, choice.offset) >= -self.tolerance
