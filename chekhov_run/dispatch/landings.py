@@ -12,7 +12,8 @@ from its nominal point moved by the landings before it, ``Δ_{j−1}``. The disp
   hysteresis: 0 stays while every one of them is inside there, so an undisturbed walk
   lands at 0; once a state has left, the best offset each tick). Each such activity
   then steers towards its nominal goal moved by ``d`` when its state is inside its
-  nominal section there, else in its own (region) tubes (:meth:`~chekhov_run.dispatch.running.RunningActivity.steer`);
+  nominal section there, else in its own (region) tubes
+  (:meth:`~chekhov_run.dispatch.running.RunningActivity.steer`);
 - **fires** the landing only when every such activity is inside its nominal tube goal
   moved by one common ``d`` (:meth:`Landings.ready`; the offset moves there if it must):
   the handover to the activities of frame ``j``, moved by ``δ_j = d``, then starts inside
