@@ -2,8 +2,9 @@
 
 The ten-step walk (``plans/walk-10-steps.yaml``) and the same walk with foothold regions
 (``plans/walk-10-steps-regions.yaml``, ``qsp-compile gait --foothold-region 0.08,0.05``),
-compiled here, dispatched on the ideal plant from the init regions' centres and from a
-seeded start with a lateral state jump during a swing (the landing's choice then moves).
+compiled here, dispatched on the ideal plant from the init regions' centres, undisturbed
+and with a lateral state jump during a swing (the regions walk's landing then moves; the
+fixed-foothold walk aborts there, so its ticks are those up to the abort).
 Per run: the dispatcher's work per 10 ms tick, mean and max (the plant excluded), and
 the regions walk's mean over the plain walk's, measured in the same run (``make bench``,
 or ``python -m benchmarks footholds``).
@@ -27,8 +28,9 @@ from chekhov_run.plants.registry import initial_states
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 REPEATS = 3
-#: The disturbed case: a lateral CM velocity jump during the fourth swing [s, m/s].
-JUMP = StateJump("cm_y", 3.6, 0.0, 0.15)
+#: The disturbed case: a lateral CM velocity jump during the fourth swing [s, m/s]; the
+#: regions walk steps aside and walks on, the fixed-foothold walk aborts there.
+JUMP = StateJump("cm_y", 3.6, 0.0, -0.5)
 
 
 def _run(qcp: QualitativeControlPlan, seed: int | None, jumps: list[StateJump]) -> RunReport:
@@ -37,7 +39,10 @@ def _run(qcp: QualitativeControlPlan, seed: int | None, jumps: list[StateJump]) 
     return dispatcher.run(before_tick=jump_schedule(jumps) if jumps else None)
 
 
-def _measure(qcp: QualitativeControlPlan, seed: int | None, jumps: list[StateJump]) -> tuple:
+def _measure(
+    qcp: QualitativeControlPlan, seed: int | None, jumps: list[StateJump]
+) -> tuple[RunReport, float, float]:
+    """Run ``REPEATS`` times: the run of the least mean, the median mean [s], the max [s]."""
     reports = [_run(qcp, seed, jumps) for _ in range(REPEATS)]
     means = [r.tick_time_mean for r in reports]
     best = reports[means.index(min(means))]
@@ -54,7 +59,7 @@ def main() -> None:
                 Path(folder) / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml")
             )
             loaded[label] = load(path)
-        cases = (("centres", None, []), ("seed 3, cm_y +0.15 m/s at 3.6 s", 3, [JUMP]))
+        cases = (("centres", None, []), ("centres, cm_y -0.5 m/s at 3.6 s", None, [JUMP]))
         print(
             f"{'plan':>17} {'start':>32} {'status':>10} {'landings moved':>15} "
             f"{'tick mean [us]':>15} {'tick max [ms]':>14}"

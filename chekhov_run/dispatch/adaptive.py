@@ -247,6 +247,8 @@ class AdaptiveExecutor:
             if landing is not None and not landing.inside:
                 state.stop("", event, None, math.nan, state.landings.violation(landing))
                 return
+            if landing is not None and any(landing.offset):
+                state.landed(event)  # its frame's activities prepared before: again, later
         hand_over(plan, self.config, state, self.view, event, states)
 
     # -- setpoints and monitoring ---------------------------------------------------------

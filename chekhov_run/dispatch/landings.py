@@ -91,6 +91,13 @@ class Landings:
             return 0.0
         return self.total[plan.foothold][plan.axis]
 
+    def frame_members(self, event: str) -> list[str]:
+        """The activities of the frame of landing ``event`` that move with it (none: no landing)."""
+        j = self.by_event.get(event)
+        if j is None:
+            return []
+        return [n for n, r in self.activities.items() if r.plan.foothold == j and r.plan.axis >= 0]
+
     def _set(self, j: int, axis: int, offset: float, names: Sequence[str]) -> None:
         if offset != self.chosen[j][axis]:
             self.chosen[j][axis] = offset

@@ -274,11 +274,28 @@ class DispatchState:
         """
         done = 0
         while self.upcoming and done < budget:
-            r = self.activities[self.upcoming.popleft()]
+            name = self.upcoming.popleft()
+            r = self.activities[name]
             if not r.prepared and not r.done:
+                if self.landings is not None:  # translated by its frame's landing, if known
+                    r.move_to(self.landings.frame_offset(name))
                 r.prepare()
                 done += 1
         return done
+
+    def landed(self, event: str) -> None:
+        """After the landing ``event``: activities of its frame prepared before it, again.
+
+        Their geometry was translated by the landing offset known then; those that start
+        later are prepared again between the ticks to come (:meth:`prefetch`), so that no
+        tick pays their translation (those starting at ``event`` move at their start).
+        """
+        assert self.landings is not None
+        for name in self.landings.frame_members(event):
+            r = self.activities[name]
+            if r.prepared and not r.active and not r.done:
+                r.release()
+                self.upcoming.append(name)
 
     def running_activities(self) -> list[tuple[str, RunningActivity]]:
         """Return the running activities ``(name, bookkeeping)``, in plan order."""
