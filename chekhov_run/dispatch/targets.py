@@ -58,6 +58,7 @@ def hand_over(
         r = state.begin(name)
         if state.landings is not None:  # its frame's landing has happened: move with it
             r.move_to(state.landings.frame_offset(name))
+            r.prepare()  # held from now on (a re-preparation queued may not have run yet)
         r.start_state = pair(states[r.plan.system])
         state.driver[r.plan.system] = name
         view.set_gains(r.plan.system, r.plan.kp, r.plan.kd)
