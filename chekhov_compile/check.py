@@ -26,6 +26,7 @@ import numpy as np
 
 from chekhov_compile.exceptions import ArtifactCheckError
 from chekhov_compile.flowtubes import polygon
+from chekhov_compile.foothold_check import check_footholds, widened
 from chekhov_run import load
 from chekhov_run.core.geometry import halfplanes
 from chekhov_run.core.setpoint import DEFAULT_SOLVER, choose_setpoint
@@ -61,6 +62,10 @@ class CheckReport:
         shifted: activities whose tubes are a stored shape moved by its shift, checked
             to be that shape's activity translated (same gains, ``yd_set`` limits and
             durations; ``y_set`` limits moved by the shift; tube goals inside its goal).
+        footholds: foothold rows checked against the plan
+            (:mod:`chekhov_compile.foothold_check`).
+        minkowski: region tube goals checked to be their nominal goal ⊕ the region.
+        landings: containments of Theorem 1 for every landing in the regions.
         failures: one line per failed check (empty when the artifact passed).
     """
 
@@ -72,6 +77,9 @@ class CheckReport:
     samples: int = 0
     lp_vertices: int = 0
     shifted: int = 0
+    footholds: int = 0
+    minkowski: int = 0
+    landings: int = 0
     failures: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
@@ -92,6 +100,13 @@ class CheckReport:
             + (
                 f", {self.shifted} activities exact translates of a stored tube shape"
                 if self.shifted
+                else ""
+            )
+            + (
+                f", {self.footholds} foothold regions: {self.minkowski} widened goals the "
+                f"exact Minkowski sum, {self.landings} containments of Theorem 1 for every "
+                "landing"
+                if self.footholds
                 else ""
             )
         )
@@ -191,7 +206,9 @@ def _pairs_key(qcp: QualitativeControlPlan, a: ActivityPlan) -> tuple[object, ..
     )
 
 
-def _check_translate(owner: ActivityPlan, a: ActivityPlan, report: CheckReport) -> None:
+def _check_translate(
+    owner: ActivityPlan, a: ActivityPlan, report: CheckReport, wide: bool = False
+) -> None:
     """``a``'s tubes are ``owner``'s moved by ``a.shift − owner.shift``: is ``a`` so too?
 
     For ``y'' = kp (y_set − y) + kd (yd_set − y')`` a move of the goal and the ``y_set``
@@ -216,6 +233,8 @@ def _check_translate(owner: ActivityPlan, a: ActivityPlan, report: CheckReport) 
             f"activity {a.name}: its tubes are {owner.name}'s moved by {delta:g} m, but its "
             "gains, setpoint limits or durations are not that activity's translated"
         )
+        return
+    if wide:  # a goal widened by a foothold region: its nominal tubes' goals are checked
         return
     for t, goal in enumerate(a.tube_goals):
         report.chain_links += 1
@@ -480,23 +499,28 @@ def check_artifact(
     owners: dict[int, ActivityPlan] = {}
     done: set[tuple[object, ...]] = set()
     qcp.prepare_windows([a.start for a in activities if a.init is not None and a.successor])
+    wide = widened(qcp) if activities else frozenset()
     for a, count in zip(activities, per_activity, strict=True):
         owner = owners.setdefault(a.shape, a)
         if owner is not a:
-            _check_translate(owner, a, report)
+            _check_translate(owner, a, report, a.name in wide)
         else:
             _check_polygons(a, report)
             if a.tube_kind == "stepwise":
                 _cross_check(a, rng, report)
-        for key, check in (
-            (_link_key(qcp, a), _check_links),
-            (_init_key(a), _check_init),
-            (_pairs_key(qcp, a), _check_pairs),
-        ):
+        checks = [(_init_key(a), _check_init), (_pairs_key(qcp, a), _check_pairs)]
+        if a.name not in wide:  # a widened goal's links: check_footholds, in the landing's frame
+            checks.insert(0, (_link_key(qcp, a), _check_links))
+        for key, check in checks:
             if key not in done:
                 done.add(key)
                 check(qcp, a, report)
         _sample(a, rng, report, count, solver)
+    if activities:
+        regions = check_footholds(qcp)
+        report.footholds, report.minkowski = regions.footholds, regions.minkowski
+        report.landings = regions.landings
+        report.failures += regions.failures
     if report.failures:
         shown = report.failures[:20]
         more = len(report.failures) - len(shown)
