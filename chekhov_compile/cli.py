@@ -216,6 +216,7 @@ def inspect_command(
     smallest distance to its section's edge, in the artifact's tube kind and in the other
     one, computed here.
     """
+    from chekhov_compile.foothold_check import describe_footholds
     from chekhov_compile.margins import format_margins, measure_margins
     from chekhov_run import load
     from chekhov_run.io.summary import describe, summary
@@ -226,6 +227,9 @@ def inspect_command(
             typer.echo(json.dumps(summary(qcp), indent=2, allow_nan=False))
             return
         text = describe(qcp, all_edges=all_edges)
+        regions = describe_footholds(qcp)
+        if regions:
+            text += "\n" + regions
     except ChekhovRunError as exc:
         if output_format is InspectFormat.github:
             from chekhov_compile.reporting import Problem
@@ -495,11 +499,11 @@ def gait_command(
     ] = None,
 ) -> None:
     """Write a walking plan generated from gait parameters."""
-    from chekhov_compile.gait import HOME_LEG_LENGTH, FootholdRegions, GaitParameters, generate_gait
+    from chekhov_compile.gait import HOME_MAX_STEP, FootholdRegions, GaitParameters, generate_gait
 
     plan_name = name if name is not None else output.name.split(".")[0]
     sized: dict[str, Any] = {}
-    leg_length = HOME_LEG_LENGTH
+    reach = HOME_MAX_STEP
     if robot is not None:
         if kick:
             raise _fail(
@@ -507,11 +511,9 @@ def gait_command(
                 "biped's kick plate yet",
                 EXIT_USAGE,
             )
-        sized, leg_length = _robot_sizes(robot)
+        sized, reach = _robot_sizes(robot)
     try:
-        regions = (
-            None if foothold_region is None else FootholdRegions.parse(foothold_region, leg_length)
-        )
+        regions = None if foothold_region is None else FootholdRegions.parse(foothold_region, reach)
         if regions is not None and kick:
             raise ValueError("--foothold-region with --kick: the kick plan has fixed footholds")
         options = parse_gait_options(list(ctx.args), kick=kick)
@@ -548,10 +550,10 @@ def gait_command(
 
 
 def _robot_sizes(robot: str) -> tuple[dict[str, Any], float]:
-    """Load ``--robot``; return its gait sizes and its leg length [m].
+    """Load ``--robot``; return its gait sizes and its leg reach [m].
 
-    The sizes are :func:`~chekhov_compile.gait.robot_gait_defaults`; the leg length
-    bounds the foothold regions' reach.
+    The sizes are :func:`~chekhov_compile.gait.robot_gait_defaults`; the reach
+    (``Robot.max_step_length``) bounds the foothold regions.
 
     Raises:
         typer.Exit: an unknown name (usage, 2) or a bad description (1), one line each.
@@ -566,7 +568,7 @@ def _robot_sizes(robot: str) -> tuple[dict[str, Any], float]:
         raise _fail(f"qsp-compile gait: --robot: {exc}", EXIT_USAGE) from None
     try:
         described = load_robot(robot)
-        return robot_gait_defaults(described), float(described.leg_length)
+        return robot_gait_defaults(described), round(float(described.max_step_length), 3)
     except (RobotDescriptionError, ValueError) as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}") from None
 

@@ -342,3 +342,44 @@ def _check_every_landing(
             f"activity {a.name}: from its start region it cannot reach every landing of its "
             f"region in {a.durations[missing[0]]:g} s, a duration the dynamics are said to allow"
         )
+
+
+def describe_footholds(qcp: QualitativeControlPlan) -> str:
+    """Return ``qsp-compile inspect``'s foothold lines ("" for a plan without footholds).
+
+    One line per foothold: its landing, nominal point, region as compiled (and as asked,
+    when shrunk), swings and the activities its region widened, then what was shrunk.
+    """
+    try:
+        columns = _read(qcp.path)
+        with h5py.File(qcp.path, "r") as f:
+            nominal = np.asarray(f[layout.FOOTHOLD_NOMINAL][()], dtype=np.float64)
+            notes = [str(v) for v in f[layout.FOOTHOLD_NOTE].asstr()[()]]
+    except (KeyError, OSError, ValueError, TypeError) as exc:
+        return f"footholds: unreadable ({' '.join(str(exc).split())})"
+    if not columns.names:
+        return ""
+    names = list(qcp.activities)
+    lines = [
+        f"footholds: {len(columns.names)} landing regions (offsets from the nominal landing, "
+        "relative to the landing before; Theorem 1 holds for every landing in them)"
+    ]
+    for j, name in enumerate(columns.names):
+        region, asked = columns.region[j], columns.region_asked[j]
+        text = f"x {_bounds(region[0])}, y {_bounds(region[1])} m"
+        if not np.array_equal(region, asked):
+            text += f" (asked x {_bounds(asked[0])}, y {_bounds(asked[1])})"
+        widened = [n for n, k in zip(names, columns.region_of.tolist(), strict=True) if k == j]
+        frame = sum(1 for k in columns.frame.tolist() if k == j)
+        lines.append(
+            f"  {name}: at {columns.landings[j]}, nominal ({nominal[j, 0]:g}, "
+            f"{nominal[j, 1]:g}) m, region {text}; swing {columns.swing[j]}; widened goals: "
+            f"{', '.join(widened) or 'none'}; {frame} activities in its frame"
+        )
+    lines += [f"  {note}" for note in notes if note]
+    return "\n".join(lines)
+
+
+def _bounds(pair: np.ndarray) -> str:
+    lo, hi = float(pair[0]), float(pair[1])
+    return f"±{hi:g}" if lo == -hi else f"[{lo:g}, {hi:g}]"

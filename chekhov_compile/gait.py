@@ -76,6 +76,9 @@ GRAVITY = 9.81  # [m/s²]
 #: The home biped's leg (hip anchor above the sole, straight) [m], to which the defaults'
 #: step length, swing height and swing reach were tuned (docs/walking.md#parameters).
 HOME_LEG_LENGTH = 0.86
+#: The home biped's leg reach: the farthest one sole lands ahead of the other with both
+#: legs straight at the stance hip height, ``Robot.max_step_length`` of its description [m].
+HOME_MAX_STEP = 0.569
 #: The least gap [m] between the two soles' inner edges a lateral landing offset may leave
 #: (self-collision: the swing foot passes the stance foot).
 MIN_SOLE_GAP = 0.02
@@ -92,13 +95,13 @@ class FootholdRegions:
     Attributes:
         dx: forward half-width [m], ≥ 0.
         dy: lateral half-width [m], ≥ 0.
-        leg_length: the leg (hip above the sole, straight) [m], for the reach; default
-            the home biped's.
+        max_step: the leg's reach, the farthest one sole may land ahead of the other [m]
+            (``Robot.max_step_length``); default the home biped's.
     """
 
     dx: float
     dy: float
-    leg_length: float = HOME_LEG_LENGTH
+    max_step: float = HOME_MAX_STEP
 
     def __post_init__(self) -> None:
         """Validate the half-widths.
@@ -114,7 +117,7 @@ class FootholdRegions:
             raise ValueError("foothold region 0,0 is the fixed footholds: leave the option out")
 
     @classmethod
-    def parse(cls, text: str, leg_length: float = HOME_LEG_LENGTH) -> FootholdRegions:
+    def parse(cls, text: str, max_step: float = HOME_MAX_STEP) -> FootholdRegions:
         """Read ``DX,DY`` [m] (``--foothold-region 0.08,0.05``).
 
         Raises:
@@ -127,7 +130,7 @@ class FootholdRegions:
             raise ValueError(
                 f"--foothold-region takes DX,DY in metres (e.g. 0.08,0.05), not {text!r}"
             ) from None
-        return cls(dx, dy, leg_length)
+        return cls(dx, dy, max_step)
 
     @property
     def text(self) -> str:
@@ -633,19 +636,13 @@ class Walk:
 
     # Foothold regions
 
-    def reach(self) -> float:
-        """The farthest two footprints may be apart [m]: ``2 sqrt(ℓ² − z²)``, z the CM height."""
-        assert self.regions is not None
-        leg, z = self.regions.leg_length, self.params.cm_height
-        return 2.0 * math.sqrt(max(leg**2 - z**2, 0.0))
-
     def region(self, k: int) -> tuple[FootholdRegion, list[str]]:
         """Return landing ``k``'s offsets [m] after clipping, and what clipped them.
 
         Forward: the new footprint never behind the stance foot (``x ≥ −step_length``)
-        and within :meth:`reach` of it; lateral: the soles' inner edges at least
-        :data:`MIN_SOLE_GAP` apart (the lateral spacing never below
-        ``foot_width + MIN_SOLE_GAP``).
+        and within the leg's reach of it (``step_length + x ≤ max_step``); lateral: the
+        soles' inner edges at least :data:`MIN_SOLE_GAP` apart (the lateral spacing never
+        below ``foot_width + MIN_SOLE_GAP``).
         """
         assert self.regions is not None
         p = self.params
@@ -655,8 +652,7 @@ class Walk:
         if x_lo < -p.step_length:
             x_lo = -p.step_length
             clips.append(f"x ≥ {number_text(x_lo)} (not behind the stance foot)")
-        lateral = p.step_width + dy
-        longest = math.sqrt(max(self.reach() ** 2 - lateral**2, 0.0)) - p.step_length
+        longest = self.regions.max_step - p.step_length
         if x_hi > longest:
             x_hi = max(longest, 0.0)
             clips.append(f"x ≤ {number_text(x_hi)} (leg reach)")
@@ -1106,10 +1102,9 @@ def _regions_header(walk: Walk) -> list[str]:
         f"y in [-{regions.dy:g}, {regions.dy:g}] m from its nominal point, relative to where",
         "the landing before it was; the activities after it are in its frame (foothold:)",
         "and the compiler widens the goals that end at it (the single support, the swing).",
-        "Clipped by the leg's reach (footprints at most 2 sqrt(l² - z²) = "
-        f"{number_text(walk.reach())} m apart,",
-        f"l = {number_text(regions.leg_length)} m) and self-collision (soles' inner edges at "
-        f"least {MIN_SOLE_GAP:g} m apart):",
+        "Clipped by the leg's reach (a sole lands at most "
+        f"{number_text(regions.max_step)} m ahead of the other, both legs",
+        f"straight) and self-collision (soles' inner edges at least {MIN_SOLE_GAP:g} m apart):",
         "  " + ("; ".join(clipped) if clipped else "nothing clipped") + ".",
         "The double supports' ZMP spans are shrunk on the back foot's side by the offset",
         "that moves it inwards (they hold for every landing, still an exact translate); a",

@@ -7,8 +7,8 @@
 # y in [-0.05, 0.05] m from its nominal point, relative to where
 # the landing before it was; the activities after it are in its frame (foothold:)
 # and the compiler widens the goals that end at it (the single support, the swing).
-# Clipped by the leg's reach (footprints at most 2 sqrt(l² - z²) = 0.89303 m apart,
-# l = 0.86 m) and self-collision (soles' inner edges at least 0.02 m apart):
+# Clipped by the leg's reach (a sole lands at most 0.569 m ahead of the other, both legs
+# straight) and self-collision (soles' inner edges at least 0.02 m apart):
 #   nothing clipped.
 # The double supports' ZMP spans are shrunk on the back foot's side by the offset
 # that moves it inwards (they hold for every landing, still an exact translate); a
