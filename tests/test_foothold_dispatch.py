@@ -181,3 +181,27 @@ def test_a_campaign_compares_the_walk_with_and_without_regions(
     assert [artifact_label(q) for q in (fixed, regions)] == ["stepwise", "stepwise+regions"]
     with pytest.raises(Exception, match="one plan"):
         check_artifacts([fixed, sway_qcp])
+
+
+@pytest.mark.slow
+def test_on_the_biped_the_regions_walk_lands_at_nominal_and_steps_aside_when_pushed(
+    regions: QualitativeControlPlan,
+) -> None:
+    """Undisturbed: every landing at 0. Pushed right (6 N·s, 270°) early in swing 5: it
+    steps right and walks on, every landing in its region (MuJoCo, ~2 × 12 s simulated)."""
+    from chekhov_campaign.biped import build_biped, heading_jumps
+    from chekhov_run.wiring import default_config, schedule_biped_pushes
+
+    for impulse in (0.0, 6.0):
+        plant, origin = build_biped(regions)
+        jumps = heading_jumps(impulse, 270.0, 4.735, plant.index.mass)  # type: ignore[attr-defined]
+        schedule_biped_pushes(plant, jumps)  # type: ignore[arg-type]
+        report = Dispatcher(regions, plant, default_config("biped"), origin=origin).run()
+        assert report.succeeded, report.abort
+        assert len(report.landings) == 10 and all(r.inside for r in report.landings)
+        moved = [r for r in report.landings if r.offset != (0.0, 0.0)]
+        if impulse == 0.0:
+            assert moved == []
+        else:
+            assert [r.foothold for r in moved] == ["foothold_5"]
+            assert moved[0].offset[1] < -0.01  # to the right, where the push went
