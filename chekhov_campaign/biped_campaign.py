@@ -89,8 +89,8 @@ def check_artifacts(artifacts: Sequence[QualitativeControlPlan]) -> None:
     if len(plans) > 1 and not (regions == {True, False} and same_events):
         names = ", ".join(sorted(f"{n} ({h[:12]})" for n, h in plans))
         raise CampaignError(
-            "the artifacts must be compiled from one plan to compare tube kinds (or be one "
-            f"walk with and without foothold regions, the same events); got {names}"
+            f"the artifacts must be compiled from one plan to compare tube kinds; got {names} "
+            "(or one walk with and without foothold regions: the same events)"
         )
     kinds = [artifact_label(q) for q in artifacts]
     if len(set(kinds)) != len(kinds):
