@@ -500,6 +500,11 @@ def check_artifact(
     done: set[tuple[object, ...]] = set()
     qcp.prepare_windows([a.start for a in activities if a.init is not None and a.successor])
     wide = widened(qcp) if activities else frozenset()
+    if activities:  # first: a damaged frame column explains the failures after it
+        regions = check_footholds(qcp)
+        report.footholds, report.minkowski = regions.footholds, regions.minkowski
+        report.landings = regions.landings
+        report.failures += regions.failures
     for a, count in zip(activities, per_activity, strict=True):
         owner = owners.setdefault(a.shape, a)
         if owner is not a:
@@ -516,11 +521,6 @@ def check_artifact(
                 done.add(key)
                 check(qcp, a, report)
         _sample(a, rng, report, count, solver)
-    if activities:
-        regions = check_footholds(qcp)
-        report.footholds, report.minkowski = regions.footholds, regions.minkowski
-        report.landings = regions.landings
-        report.failures += regions.failures
     if report.failures:
         shown = report.failures[:20]
         more = len(report.failures) - len(shown)

@@ -436,6 +436,19 @@ def _solve_chain(
     allowed, pairs = _levels(acts, tubes, init)
     if init is not None and acts[0].every_landing:
         every = _every_landing(acts[0], tubes[0], init, cache)
+        if np.any(allowed[0]) and not np.any(allowed[0] & every):
+            head = acts[0]
+            assert head.widen is not None
+            requested = _admissible_range(head)
+            raise UncontrollableActivityError(
+                f"activity {head.name}: from its init region no duration in "
+                f"[{requested[0]:g}, {requested[1]:g}] s reaches every landing of its "
+                f"foothold region (its goal moved by {head.widen[0]:g} and by "
+                f"{head.widen[1]:g} m)",
+                activity=head.name,
+                requested=requested,
+                allowed=None,
+            )
         allowed[0] &= every
         if pairs:
             pair = pairs[0]
@@ -486,6 +499,12 @@ def _solve_chain(
         sum_steps=tuple(sum_steps),
         couplings=tuple(tuple(c) for c in couplings),
     )
+
+
+def _admissible_range(act: ChainActivity) -> tuple[float, float]:
+    """The shortest and longest admissible durations [s] of ``act``."""
+    d = np.asarray(act.durations)[np.asarray(act.admissible, dtype=bool)]
+    return (float(d[0]), float(d[-1])) if len(d) else (float("nan"), float("nan"))
 
 
 def _every_landing(

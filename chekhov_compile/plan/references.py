@@ -406,7 +406,8 @@ def _foothold_problems(data: Mapping[str, Any], names: _Names) -> list[Problem]:
             member = names.records[target]
             activity = by_index[member]
             finish = activity.get("finish")
-            if isinstance(landing, str) and isinstance(finish, str) and finish != landing:
+            known = _is_name(landing, names.events)
+            if known and isinstance(finish, str) and finish != landing:
                 problems.append(
                     (
                         loc,
