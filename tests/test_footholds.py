@@ -15,11 +15,14 @@ from chekhov_compile.artifact_writer import write_artifact
 from chekhov_compile.check import check_artifact
 from chekhov_compile.cli import EXIT_USAGE, app
 from chekhov_compile.compiler import CompiledPlan, compile_document
-from chekhov_compile.exceptions import ArtifactCheckError, PlanError
+from chekhov_compile.exceptions import PlanError
 from chekhov_compile.flowtubes import polygon
+from chekhov_compile.foothold_check import check_footholds
 from chekhov_compile.footholds import plan_frames
 from chekhov_compile.gait import FootholdRegions, GaitParameters, gait_command, generate_gait
 from chekhov_compile.plan import parse_plan
+from chekhov_run import load
+from chekhov_run.core.geometry import halfplanes
 from chekhov_run.exceptions import ArtifactError
 from chekhov_run.io import layout
 
@@ -199,16 +202,36 @@ def test_the_widened_goal_is_the_minkowski_sum(compiled: CompiledPlan) -> None:
     assert checked > 40  # 21 fan-out tubes per single support and axis
 
 
+def landings(goal: np.ndarray, state: np.ndarray, lo: float, hi: float, tol: float) -> tuple:
+    """The landings d in [lo, hi] with state − (d, 0) in the convex goal: an interval.
+
+    Each edge ``n · p ≤ h`` of the goal gives ``n_y d ≥ n · state − h − tol`` (n_y the
+    normal's position component), so the interval is exact.
+    """
+    normals, offsets = halfplanes(goal)
+    slack = normals @ state - offsets - tol
+    first, last = lo, hi
+    for (n_y, _), excess in zip(normals, slack, strict=True):
+        if n_y > 0:
+            first = max(first, excess / n_y)
+        elif n_y < 0:
+            last = min(last, excess / n_y)
+        elif excess > 0:
+            return (1.0, 0.0)
+    return (first, last)
+
+
 def test_a_landing_at_a_region_corner_starts_the_successor_in_its_section(
     compiled: CompiledPlan,
 ) -> None:
     """States the single support ends in, moved back by a corner landing, start the successor.
 
-    Sampled: random states of each region goal are each matched with a landing d of the
-    region (a fine grid, the corners included) that brings them into the nominal goal; the
-    successor, translated by d, must then hold the state in its section for the duration
-    the tube serves. At the corners themselves: every vertex of the nominal goal moved by
-    the corner is in the region goal and, moved back, in the successor's section.
+    Sampled: random states of each region goal are each matched with the landings d of
+    the region that bring them into the nominal goal (an interval, computed exactly); the
+    successor, translated by either end of it, must then hold the state in its section for
+    the duration the tube serves. At the corners themselves: every vertex of the nominal
+    goal moved by the corner is in the region goal and, moved back, in the successor's
+    section.
     """
     frames = compiled.frames
     assert frames is not None
@@ -221,7 +244,6 @@ def test_a_landing_at_a_region_corner_starts_the_successor_in_its_section(
             continue
         region = compiled.footholds[j].region[frames.axis[r.name]]
         lo, hi = float(region[0]), float(region[1])
-        grid = np.linspace(lo, hi, 161)
         successor = by_name[r.activity.next].tubes.tubes
         assert r.tubes.nominal is not None
         for wide, narrow in zip(r.tubes.tubes, r.tubes.nominal.tubes, strict=True):
@@ -235,9 +257,10 @@ def test_a_landing_at_a_region_corner_starts_the_successor_in_its_section(
                 assert polygon.contains(section, back, tol=tol).all()
             states = rng.dirichlet(np.ones(len(wide.goal)), size=20) @ wide.goal
             for state in states:
-                fits = [d for d in grid if polygon.contains(narrow.goal, state - [d, 0.0], tol)]
-                assert fits, f"{r.name}: {state} is in no translate of its nominal goal"
-                assert polygon.contains(section, state - [fits[0], 0.0], tol=tol).all()
+                first, last = landings(narrow.goal, state, lo, hi, 0.0)
+                assert first <= last, f"{r.name}: {state} is in no translate of its goal"
+                for d in (first, last):
+                    assert polygon.contains(section, state - [d, 0.0], tol=tol).all()
                 matched += 1
     assert matched > 0
 
@@ -328,8 +351,12 @@ def test_check_fails_on_a_damaged_column(
     with h5py.File(damaged, "r+") as f:
         data = f[dataset][()]
         f[dataset][...] = damage(data)  # type: ignore[operator]
-    with pytest.raises((ArtifactCheckError, ArtifactError), match=re.escape(expected)):
-        check_artifact(damaged, samples=4)
+    if dataset == layout.ACT_NOMINAL_SHAPE:  # the loader itself refuses the file
+        with pytest.raises(ArtifactError, match=re.escape(expected)):
+            load(damaged)
+        return
+    failures = check_footholds(load(damaged)).failures
+    assert any(expected in line for line in failures), failures
 
 
 def test_check_fails_when_a_region_goal_is_not_the_minkowski_sum(
@@ -340,8 +367,8 @@ def test_check_fails_when_a_region_goal_is_not_the_minkowski_sum(
     shutil.copy(artifact, damaged)
     with h5py.File(damaged, "r+") as f:
         f[layout.FOOTHOLD_REGION][0, 0, 1] = 0.04  # x_hi of foothold_1: 0.08 in its tubes
-    with pytest.raises(ArtifactCheckError, match="nominal goal ⊕"):
-        check_artifact(damaged, samples=4)
+    result = runner.invoke(app, ["check", str(damaged), "--samples", "4"])
+    assert result.exit_code != 0 and "nominal goal ⊕" in result.output
 
 
 def test_inspect_shows_the_footholds(artifact: Path) -> None:
