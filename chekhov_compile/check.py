@@ -114,10 +114,7 @@ class CheckReport:
 
 def _inside(vertices: np.ndarray, region: np.ndarray) -> bool:
     """Whether every vertex lies in the convex CCW ``region`` (relative tolerance)."""
-    if len(region) < 3:
-        return False
-    scale = 1.0 + float(np.max(np.abs(np.concatenate([vertices, region]))))
-    return bool(polygon.contains(region, vertices, tol=CONTAINMENT_TOL * scale).all())
+    return polygon.inside(vertices, region, CONTAINMENT_TOL)
 
 
 def _check_polygons(a: ActivityPlan, report: CheckReport) -> None:

@@ -35,7 +35,7 @@ from chekhov_compile.flowtubes.controllability import (
     activity_sections,
     controllable_durations,
 )
-from chekhov_compile.footholds import Frames, asked_regions, plan_frames
+from chekhov_compile.footholds import Frames, asked_regions, plan_frames, same_polygon
 from chekhov_compile.plan import Plan, parse_plan
 from chekhov_run.io import layout
 from chekhov_run.io.artifact import ActivityPlan, QualitativeControlPlan
@@ -94,14 +94,7 @@ def _read(path: Path) -> _Columns:
 
 
 def _inside(vertices: np.ndarray, region: np.ndarray) -> bool:
-    if len(region) < 3:
-        return False
-    scale = 1.0 + float(np.max(np.abs(np.concatenate([vertices, region]))))
-    return bool(polygon.contains(region, vertices, tol=CONTAINMENT_TOL * scale).all())
-
-
-def _same(a: np.ndarray, b: np.ndarray) -> bool:
-    return len(a) >= 3 and len(b) >= 3 and _inside(a, b) and _inside(b, a)
+    return polygon.inside(vertices, region, CONTAINMENT_TOL)
 
 
 def widened(qcp: QualitativeControlPlan) -> frozenset[str]:
@@ -267,7 +260,7 @@ def _check_widened(
             report.failures.append(
                 f"activity {a.name}: nominal tube {t}'s goal is not inside its goal"
             )
-        if not _same(wide, polygon.sum_with_segment(narrow, lo, hi)):
+        if not same_polygon(wide, polygon.sum_with_segment(narrow, lo, hi), CONTAINMENT_TOL):
             report.failures.append(
                 f"activity {a.name}: tube {t}'s goal is not its nominal goal ⊕ "
                 f"[{lo:g}, {hi:g}] m (the foothold region)"

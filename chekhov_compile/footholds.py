@@ -252,7 +252,7 @@ def _activity_failures(
         return ["no nominal tubes beside the region tubes"]
     reasons: list[str] = []
     for t, (wide, narrow) in enumerate(zip(region_tubes, nominal.tubes, strict=True)):
-        if not _same_polygon(wide.goal, polygon.sum_with_segment(narrow.goal, lo, hi)):
+        if not same_polygon(wide.goal, polygon.sum_with_segment(narrow.goal, lo, hi)):
             reasons.append(f"tube {t}'s goal is not its nominal goal ⊕ [{lo:g}, {hi:g}] m")
             break
     if successor is not None:
@@ -292,13 +292,9 @@ def _activity_failures(
     return reasons
 
 
-def _same_polygon(a: np.ndarray, b: np.ndarray) -> bool:
+def same_polygon(a: np.ndarray, b: np.ndarray, rel_tol: float = _REL_TOL) -> bool:
     """Whether two convex polygons are the same set, to rounding (each inside the other)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if len(a) < 3 or len(b) < 3:
-        return len(a) == len(b)
-    eps = _tol(a, b)
-    return bool(np.all(polygon.contains(a, b, eps)) and np.all(polygon.contains(b, a, eps)))
+    return polygon.inside(a, b, rel_tol) and polygon.inside(b, a, rel_tol)
 
 
 def shrink(

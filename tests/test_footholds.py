@@ -148,6 +148,22 @@ def test_gait_cli_writes_the_regions_plan(tmp_path: Path) -> None:
     assert out.read_text(encoding="utf-8") == (PLANS / out.name).read_text(encoding="utf-8")
 
 
+def test_gait_with_a_robot_clips_by_its_reach(menagerie_t1: Path, tmp_path: Path) -> None:
+    """The Booster T1: 13 cm steps, its straight legs reach 18.2 cm ahead: x ≤ 5.2 cm."""
+    out = tmp_path / "t1-regions.yaml"
+    args = ["gait", "--robot", "booster_t1", "--steps", "2", "--foothold-region", "0.08,0.05"]
+    result = runner.invoke(app, [*args, "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    text = out.read_text(encoding="utf-8")
+    assert (
+        "qsp-compile gait --robot booster_t1 --foothold-region 0.08,0.05 --steps 2"
+        in (text.splitlines()[1])
+    )
+    plan = parse_plan(text).plan
+    assert [f.region.x for f in plan.footholds] == [(-0.08, 0.052)] * 2
+    assert "x ≤ 0.052 (leg reach)" in text
+
+
 # --- the compiler ----------------------------------------------------------------------
 
 

@@ -236,6 +236,21 @@ def sum_with_segment(vertices: npt.ArrayLike, lo: float, hi: float) -> np.ndarra
     return convex_hull(np.concatenate([v + np.array([lo, 0.0]), v + np.array([hi, 0.0])]))
 
 
+def inside(vertices: npt.ArrayLike, region: npt.ArrayLike, rel_tol: float) -> bool:
+    """Whether every vertex lies in the convex CCW ``region``, within a relative tolerance.
+
+    Args:
+        vertices: points, shape ``(k, 2)``.
+        region: convex polygon, CCW, shape ``(m, 2)``; fewer than three vertices hold nothing.
+        rel_tol: slack on each edge, times ``1 + max |coordinate|`` of both.
+    """
+    v, r = _as_vertices(vertices), _as_vertices(region)
+    if len(r) < 3:
+        return False
+    scale = 1.0 + float(np.max(np.abs(np.concatenate([v, r]))))
+    return bool(contains(r, v, tol=rel_tol * scale).all())
+
+
 def contains(vertices: npt.ArrayLike, points: npt.ArrayLike, tol: float = 0.0) -> np.ndarray:
     """Return which points lie in the convex CCW polygon, within distance ``tol``.
 

@@ -439,7 +439,8 @@ def _solve_chain(
         if np.any(allowed[0]) and not np.any(allowed[0] & every):
             head = acts[0]
             assert head.widen is not None
-            requested = _admissible_range(head)
+            admissible = head.durations[head.admissible]
+            requested = (float(admissible[0]), float(admissible[-1]))
             raise UncontrollableActivityError(
                 f"activity {head.name}: from its init region no duration in "
                 f"[{requested[0]:g}, {requested[1]:g}] s reaches every landing of its "
@@ -499,12 +500,6 @@ def _solve_chain(
         sum_steps=tuple(sum_steps),
         couplings=tuple(tuple(c) for c in couplings),
     )
-
-
-def _admissible_range(act: ChainActivity) -> tuple[float, float]:
-    """The shortest and longest admissible durations [s] of ``act``."""
-    d = np.asarray(act.durations)[np.asarray(act.admissible, dtype=bool)]
-    return (float(d[0]), float(d[-1])) if len(d) else (float("nan"), float("nan"))
 
 
 def _every_landing(
