@@ -31,6 +31,13 @@ it form one chain, so the compiler refines that goal by the fan-out over the dou
 support's durations. Explicit init regions at every lift-off cut the chains there, which
 keeps the fan-out to one step.
 
+With foothold regions (:class:`FootholdRegions`, ``--foothold-region DX,DY``) every
+landing may be offset within a box of its nominal point, relative to the landing before
+it: the plan then gives each system its axis, each activity its frame (the last landing
+it depends on), a lateral swing per step, swing starts widened by the previous region and
+double-support ZMP spans that hold for every landing; the compiler widens the goals that
+end at a landing (docs/walking.md, "Foothold regions").
+
 The plan is built as a :class:`~chekhov_compile.plan.Plan` model, part by part
 (:class:`Walk`: events, systems, the activities of each phase, the constraints), and
 written once by :func:`chekhov_compile.plan.writing.plan_yaml`. Its numbers are rounded to

@@ -593,3 +593,20 @@ def test_footholds_out_of_landing_order_are_refused() -> None:
         "frames.yaml:11:5: footholds[1].landing: landing 'a' of f2 may come 1 s before 'b', "
         "the landing listed before it (footholds are in landing order)"
     ) in message
+
+
+@pytest.mark.slow
+def test_the_committed_regions_walk_compiles_and_passes_the_checks(tmp_path: Path) -> None:
+    """The ten-step walk with regions: no region shrunk, every window as without regions."""
+    from chekhov_compile.compiler import compile_file
+
+    compiled = compile_file(PLANS / "walk-10-steps-regions.yaml")
+    assert len(compiled.footholds) == 10
+    assert all(f.note == "" for f in compiled.footholds)
+    fixed = {r.name: r.kept for r in compile_file(PLANS / "walk-10-steps.yaml").activities}
+    for r in compiled.activities:
+        if r.name in fixed:
+            assert r.kept == fixed[r.name], r.name
+    path = write_artifact(tmp_path / "walk-10-steps-regions.qcp.h5", compiled)
+    report = check_artifact(path, samples=40)
+    assert report.footholds == 10 and report.landings > 1000
