@@ -114,10 +114,7 @@ class CheckReport:
 
 def _inside(vertices: np.ndarray, region: np.ndarray) -> bool:
     """Whether every vertex lies in the convex CCW ``region`` (relative tolerance)."""
-    if len(region) < 3:
-        return False
-    scale = 1.0 + float(np.max(np.abs(np.concatenate([vertices, region]))))
-    return bool(polygon.contains(region, vertices, tol=CONTAINMENT_TOL * scale).all())
+    return polygon.inside(vertices, region, CONTAINMENT_TOL)
 
 
 def _check_polygons(a: ActivityPlan, report: CheckReport) -> None:
@@ -500,6 +497,11 @@ def check_artifact(
     done: set[tuple[object, ...]] = set()
     qcp.prepare_windows([a.start for a in activities if a.init is not None and a.successor])
     wide = widened(qcp) if activities else frozenset()
+    if activities:  # first: a damaged frame column explains the failures after it
+        regions = check_footholds(qcp)
+        report.footholds, report.minkowski = regions.footholds, regions.minkowski
+        report.landings = regions.landings
+        report.failures += regions.failures
     for a, count in zip(activities, per_activity, strict=True):
         owner = owners.setdefault(a.shape, a)
         if owner is not a:
@@ -516,11 +518,6 @@ def check_artifact(
                 done.add(key)
                 check(qcp, a, report)
         _sample(a, rng, report, count, solver)
-    if activities:
-        regions = check_footholds(qcp)
-        report.footholds, report.minkowski = regions.footholds, regions.minkowski
-        report.landings = regions.landings
-        report.failures += regions.failures
     if report.failures:
         shown = report.failures[:20]
         more = len(report.failures) - len(shown)
