@@ -641,7 +641,8 @@ def _region_columns(table: _Table, n: int, n_shapes: int) -> dict[str, np.ndarra
     Raises:
         KeyError: a column is missing.
         ValueError: a column of the wrong shape, an axis other than -1, 0, 1, a nominal
-            shape the file does not have, or a widened goal without its nominal tube.
+            shape the file does not have, or a widened goal without its nominal tube or
+            axis (whether the columns agree with the plan is ``qsp-compile check``'s).
     """
     columns = {key: table.array(key, np.int64) for key in REGION_COLUMNS}
     for key, column in columns.items():
@@ -656,10 +657,10 @@ def _region_columns(table: _Table, n: int, n_shapes: int) -> dict[str, np.ndarra
     if n and nominal.max() >= n_shapes:
         raise ValueError(f"{layout.ACT_NOMINAL_SHAPE} names a shape the file does not have")
     widened = region_of >= 0
-    if np.any(widened & ((nominal < 0) | (axis < 0))) or np.any(~widened & (nominal >= 0)):
+    if np.any(widened & ((nominal < 0) | (axis < 0))):
         raise ValueError(
-            f"{layout.ACT_NOMINAL_SHAPE} must name a shape exactly for the activities "
-            f"with a {layout.ACT_REGION_OF} (and an {layout.ACT_AXIS})"
+            f"an activity with a {layout.ACT_REGION_OF} needs a {layout.ACT_NOMINAL_SHAPE} "
+            f"and an {layout.ACT_AXIS}"
         )
     return columns
 

@@ -40,7 +40,8 @@ class Foothold:
         region: ``((x_lo, x_hi), (y_lo, y_hi))`` [m]: the offsets δ the landing may take
             from its nominal point (moved by the landings before it), as compiled.
         region_asked: the same, as the plan asked (wider when the compiler shrank it).
-        nominal: ``(x, y)`` [m] the nominal landing point of the sole centre.
+        nominal: ``(x, y)`` [m] the nominal landing point of the sole centre (NaN on an
+            axis no swing of it moves along).
         swing: the swing activities whose goal is the landing.
         note: what the compiler shrank and why ("" for nothing).
     """
@@ -112,7 +113,9 @@ def read_footholds(
         rows = []
         for k in range(n):
             where = f"{names[k]!r} (row {k})"
-            if not (np.isfinite(region[k]).all() and np.isfinite(nominal[k]).all()):
+            # The nominal point may be NaN on an axis no swing moves along (a plan of
+            # one forward swing): the runtime measures landings from the swings' goals.
+            if not np.isfinite(region[k]).all() or np.isinf(nominal[k]).any():
                 raise damaged(f"{where}: its region or nominal point is not finite")
             if np.any(region[k, :, 0] > 0.0) or np.any(region[k, :, 1] < 0.0):
                 raise damaged(f"{where}: its region {region[k].tolist()} does not contain 0")
