@@ -610,3 +610,16 @@ def test_the_committed_regions_walk_compiles_and_passes_the_checks(tmp_path: Pat
     path = write_artifact(tmp_path / "walk-10-steps-regions.qcp.h5", compiled)
     report = check_artifact(path, samples=40)
     assert report.footholds == 10 and report.landings > 1000
+
+
+def test_a_chain_may_cross_one_landing_only() -> None:
+    text = with_regions(FRAMES).replace(
+        "    goal: {y: [0.09, 0.11], ydot: [-0.5, 0.5]}\n  - name: two",
+        "    goal: {y: [0.09, 0.11], ydot: [-0.5, 0.5]}\n    next: two\n  - name: two",
+    )
+    text = text.replace("    init: {y: [0.08, 0.12], ydot: [-0.5, 0.5]}\n", "")
+    crossing = text.replace("    foothold: f1\n", "    foothold: f2\n")
+    assert (
+        "frames.yaml:22:5: activities[0].next: successor 'two' is in the frame of "
+        "footholds[1], but a chain may cross one landing only"
+    ) in frames_error(crossing)
