@@ -480,10 +480,10 @@ def gait_command(
     robot: Annotated[
         str | None,
         typer.Option(
-            help="Size the walk to a robot: a shipped description's name (biped, "
-            "booster_t1) or a robot description file (docs/robots.md): its sole, hip "
-            "width, leg length (step length, swing height) and a CM height its legs can "
-            "step at; every option given still overrides."
+            help="Size the walk (and with --kick, the walk to the ball) to a robot: a "
+            "shipped description's name (biped, booster_t1) or a robot description file "
+            "(docs/robots.md): its sole, hip width, leg length (step length, swing reach) "
+            "and a CM height its legs can step at; every option given still overrides."
         ),
     ] = None,
     foothold_region: Annotated[
@@ -503,39 +503,39 @@ def gait_command(
 
     plan_name = name if name is not None else output.name.split(".")[0]
     sized: dict[str, Any] = {}
+    kick_sized: dict[str, Any] = {}
     reach = HOME_MAX_STEP
     if robot is not None:
-        if kick:
-            raise _fail(
-                "qsp-compile gait: --robot with --kick: the kick is sized for the home "
-                "biped's kick plate yet",
-                EXIT_USAGE,
-            )
-        sized, reach = _robot_sizes(robot)
+        sized, kick_sized, reach = _robot_sizes(robot, kick)
     try:
         regions = None if foothold_region is None else FootholdRegions.parse(foothold_region, reach)
         if regions is not None and kick:
             raise ValueError("--foothold-region with --kick: the kick plan has fixed footholds")
         options = parse_gait_options(list(ctx.args), kick=kick)
-        if robot is not None:
+        if kick:
+            import dataclasses
+
+            from chekhov_compile.kick import KickParameters, generate_kick
+
+            kick_fields = {f.name for f in dataclasses.fields(KickParameters)}
+            kick_options = kick_sized | {k: v for k, v in options.items() if k in kick_fields}
+            gait_options = sized | {k: v for k, v in options.items() if k not in kick_fields}
+            gait_options.setdefault("steps", 2)
+            defaults = (GaitParameters(**sized), KickParameters(**kick_sized))
+            text = generate_kick(
+                GaitParameters(**gait_options),
+                KickParameters(**kick_options),
+                plan_name,
+                robot,
+                defaults if robot is not None else None,
+            )
+        elif robot is not None:
             text = generate_gait(
                 GaitParameters(**(sized | options)),
                 plan_name,
                 robot,
                 GaitParameters(**sized),
                 regions,
-            )
-        elif kick:
-            import dataclasses
-
-            from chekhov_compile.kick import KickParameters, generate_kick
-
-            kick_fields = {f.name for f in dataclasses.fields(KickParameters)}
-            kick_options = {k: v for k, v in options.items() if k in kick_fields}
-            gait_options = {k: v for k, v in options.items() if k not in kick_fields}
-            gait_options.setdefault("steps", 2)
-            text = generate_kick(
-                GaitParameters(**gait_options), KickParameters(**kick_options), plan_name
             )
         else:
             text = generate_gait(GaitParameters(**options), plan_name, regions=regions)
@@ -549,17 +549,19 @@ def gait_command(
     typer.echo(f"wrote {output}")
 
 
-def _robot_sizes(robot: str) -> tuple[dict[str, Any], float]:
-    """Load ``--robot``; return its gait sizes and its leg reach [m].
+def _robot_sizes(robot: str, kick: bool = False) -> tuple[dict[str, Any], dict[str, Any], float]:
+    """Load ``--robot``; return its gait sizes, with ``kick`` its kick's, and its reach [m].
 
-    The sizes are :func:`~chekhov_compile.gait.robot_gait_defaults`; the reach
+    :func:`~chekhov_compile.gait.robot_gait_defaults`,
+    :func:`~chekhov_compile.kick.robot_kick_defaults`; the reach
     (``Robot.max_step_length``) bounds the foothold regions.
 
     Raises:
         typer.Exit: an unknown name (usage, 2) or a bad description (1), one line each.
     """
     from chekhov_compile.gait import robot_gait_defaults
-    from chekhov_run.exceptions import RobotDescriptionError
+    from chekhov_compile.kick import robot_kick_defaults
+    from chekhov_run.exceptions import ChekhovRunError, RobotDescriptionError
     from chekhov_run.plants.biped.loading import description_path, load_robot
 
     try:
@@ -567,9 +569,10 @@ def _robot_sizes(robot: str) -> tuple[dict[str, Any], float]:
     except RobotDescriptionError as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}", EXIT_USAGE) from None
     try:
-        described = load_robot(robot)
-        return robot_gait_defaults(described), round(float(described.max_step_length), 3)
-    except (RobotDescriptionError, ValueError) as exc:
+        loaded = load_robot(robot)
+        reach = round(float(loaded.max_step_length), 3)
+        return robot_gait_defaults(loaded), robot_kick_defaults(loaded) if kick else {}, reach
+    except (ChekhovRunError, ValueError) as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}") from None
 
 

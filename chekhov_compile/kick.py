@@ -23,9 +23,10 @@ early-observation rule of :func:`chekhov_compile.dc.with_prediction`) proves tha
 strategy meets every constraint whatever the ball does inside its window.
 
 The ``kick`` event is where the foot reaches the contact position: the ball's centre is
-then ``plate reach + ball radius`` (0.13 + 0.11 m) ahead of the sole centre, at the sole's
-lateral position (the run's ``--ball-arrival`` puts the kick point there,
-``chekhov_run.wiring``).
+then where the foot's collision geoms, the sole at the swing height, first meet it (the
+home biped's kick plate: 0.13 + 0.11 m ahead of the sole centre; the Booster T1's foot
+box: 0.11 + 0.106 m), at the sole's lateral position (the run's ``--ball-arrival`` puts
+the kick point there: ``chekhov_run.plants.biped.ball.kick_reach``).
 
 :func:`kick_plan` assembles the walk's parts (its events, systems, steps and the kick
 step's CM activities and supports) with the kick's (:func:`kick_activities`,
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import TYPE_CHECKING, Any
 
 from chekhov_compile.gait import (
     GaitParameters,
@@ -53,6 +55,9 @@ from chekhov_compile.gait import (
 from chekhov_compile.plan import Activity, Constraint, Observation
 from chekhov_compile.plan.writing import CommentedPlan, Noted, commented_plan
 
+if TYPE_CHECKING:
+    from chekhov_run.plants.biped.robot import Robot
+
 __all__ = [
     "BALL_EVENT",
     "KICK_EVENT",
@@ -63,6 +68,7 @@ __all__ = [
     "kick_constraints",
     "kick_plan",
     "nominal_kick_time",
+    "robot_kick_defaults",
 ]
 
 #: The event at which the kicking foot reaches the contact position.
@@ -108,6 +114,9 @@ class KickParameters:
             this much vertical speed; in [0, kick_speed); default 0.5. The kick's goal
             reaches down to ``kick_speed − impact_allowance`` and the carried foot's
             vertical velocity goal widens by it.
+        kick_height: the kicking sole's height above the floor from the apex through the
+            kick [m]; default: the gait's swing height (``qsp-compile gait --robot R
+            --kick`` sizes it to the robot's foot: :func:`robot_kick_defaults`).
     """
 
     kick_speed: float = 1.5  # [m/s]
@@ -127,6 +136,7 @@ class KickParameters:
     lead: float = 2.3  # [s]
     accuracy: float = 0.01  # [s]
     impact_allowance: float = 0.5  # [m/s]
+    kick_height: float | None = None  # [m]
 
     def __post_init__(self) -> None:
         """Validate the parameters.
@@ -136,6 +146,8 @@ class KickParameters:
         """
         for f in fields(self):
             value = getattr(self, f.name)
+            if value is None and f.name == "kick_height":
+                continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ValueError(f"{f.name} must be a number, got {value!r}")
             if not math.isfinite(value):
@@ -186,13 +198,24 @@ def nominal_kick_time(gait: GaitParameters, kick: KickParameters) -> float:
     )
 
 
-def kick_command(gait: GaitParameters, kick: KickParameters, name: str) -> str:
+def kick_command(
+    gait: GaitParameters,
+    kick: KickParameters,
+    name: str,
+    robot: str | None = None,
+    sized: tuple[GaitParameters, KickParameters] | None = None,
+) -> str:
     """Return the ``qsp-compile gait --kick`` command that generates this plan.
 
-    Only the parameters that differ from their defaults are given (``--steps`` always).
+    Only the parameters that differ from their defaults are given (``--steps`` always):
+    with ``robot`` (``--robot``), the defaults are its sizes ``sized``
+    (:func:`~chekhov_compile.gait.robot_gait_defaults`, :func:`robot_kick_defaults`).
     """
     options = [f"--steps {gait.steps}"]
-    for params, default in ((gait, GaitParameters()), (kick, KickParameters())):
+    if robot is not None:
+        options.insert(0, f"--robot {robot}")
+    gait_default, kick_default = sized or (GaitParameters(), KickParameters())
+    for params, default in ((gait, gait_default), (kick, kick_default)):
         for f in fields(params):
             value = getattr(params, f.name)
             if f.name != "steps" and value != getattr(default, f.name):
@@ -222,7 +245,7 @@ def kick_activities(walk: Walk, kick: KickParameters) -> list[Activity]:
     x0, x1 = feet.previous_x(k), feet.x[k]  # where the kicking foot stands, lands [m]
     contact = feet.x[k - 1] + kick.contact_offset  # the sole at the ball [m]
     tp, tv = gait.foot_position_tolerance, gait.foot_velocity_tolerance
-    h, sink = gait.swing_height, gait.landing_velocity
+    h, sink = _kick_height(gait, kick), gait.landing_velocity
     cp, hit = kick.kick_position_tolerance, kick.impact_allowance
     hold = box((x0 - tp, x0 + tp), (-tv, tv))
     up = box((h - tp, h + tp), (-tv, tv))
@@ -287,6 +310,28 @@ def kick_activities(walk: Walk, kick: KickParameters) -> list[Activity]:
             init=up_hit,
         ),
     ]
+
+
+def _kick_height(gait: GaitParameters, kick: KickParameters) -> float:
+    """The kicking sole's height through the kick [m]: ``kick_height``, else the swing height."""
+    return gait.swing_height if kick.kick_height is None else kick.kick_height
+
+
+def robot_kick_defaults(robot: Robot) -> dict[str, Any]:
+    """Return the kick's parameters sized to a described robot (``--robot R --kick``).
+
+    ``kick_height``: the lowest sole height at which a foot's front collision geom spans
+    the ball's centre, so that the foot pushes the ball through its centre, horizontally
+    (``ball.kick_height_for``: ``r − z₁``, z₁ that geom's top above the sole; the larger
+    of the two feet), rounded up to the millimetre; nothing when that is at or below the
+    default swing height (the home biped's plate reaches 16 cm). Every other kick
+    parameter keeps its default.
+    """
+    from chekhov_run.plants.biped.ball_scene import kick_height_for  # MuJoCo: only here
+
+    needed = max(kick_height_for(foot, robot) for foot in ("left", "right"))
+    height = math.ceil(round(needed * 1000.0, 6)) / 1000.0  # [m] up to the millimetre
+    return {"kick_height": height} if height > GaitParameters().swing_height else {}
 
 
 def _kick_note(walk: Walk, kick: KickParameters) -> tuple[str, str]:
@@ -373,18 +418,29 @@ def _check_kick(walk: Walk, kick: KickParameters) -> None:
         )
 
 
-def kick_plan(gait: GaitParameters, kick: KickParameters, name: str) -> CommentedPlan:
+def kick_plan(
+    gait: GaitParameters,
+    kick: KickParameters,
+    name: str,
+    robot: str | None = None,
+    sized: tuple[GaitParameters, KickParameters] | None = None,
+) -> CommentedPlan:
     """Return the plan of a walk of ``gait.steps`` steps and a kick, with its file's comments.
 
     The walk of :class:`~chekhov_compile.gait.Walk` with one more step, the kick step: its
     CM activities and its single and final double supports are the walk's; its foot's
     activities and its lift are the kick's (:func:`kick_activities`,
-    :func:`kick_constraints`).
+    :func:`kick_constraints`). A robot's plan (``qsp-compile gait --robot R --kick``) is
+    the same with the gait sized to the robot (:func:`~chekhov_compile.gait.robot_gait_defaults`:
+    sole, step width and length, CM height); where its foot meets the ball is the runtime's,
+    from the foot's collision geoms at the kick's height (``ball.kick_reach``).
 
     Args:
         gait: the walk's parameters; ``steps`` walking steps come before the kick step.
         kick: the kick's and the ball's parameters.
         name: the plan's name.
+        robot: the robot the plan was sized to (``--robot``), for the header.
+        sized: its sizes as the gait's and the kick's parameters, for the header's command.
 
     Returns:
         The validated plan; its comments include a header saying how it was generated.
@@ -413,7 +469,7 @@ def kick_plan(gait: GaitParameters, kick: KickParameters, name: str) -> Commente
         header=[
             f"Generated by chekhov_compile.kick ({n}-step walk and a kick); do not edit, "
             "regenerate with:",
-            f"  {kick_command(gait, kick, name)}",
+            f"  {kick_command(gait, kick, name, robot, sized)}",
             f"The walk of chekhov_compile.gait ({k} steps); its last step kicks the ball, whose",
             "arrival the world picks (a contingent link, predicted ahead): the steps before",
             "stretch or shrink so that the foot meets the ball.",
@@ -430,13 +486,22 @@ def kick_plan(gait: GaitParameters, kick: KickParameters, name: str) -> Commente
     )
 
 
-def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
+def generate_kick(
+    gait: GaitParameters,
+    kick: KickParameters,
+    name: str,
+    robot: str | None = None,
+    sized: tuple[GaitParameters, KickParameters] | None = None,
+) -> str:
     """Return the YAML text of a walk and a kick: :func:`kick_plan` written once.
 
     Args:
         gait: the walk's parameters; ``steps`` walking steps come before the kick step.
         kick: the kick's and the ball's parameters.
         name: the plan's name.
+        robot: the robot the plan was sized to (``--robot``), for the header.
+        sized: its sizes as the gait's and the kick's parameters (the header's command
+            gives what differs).
 
     Returns:
         The plan, with a header comment saying how it was generated.
@@ -444,4 +509,4 @@ def generate_kick(gait: GaitParameters, kick: KickParameters, name: str) -> str:
     Raises:
         ValueError: see :func:`kick_plan`.
     """
-    return kick_plan(gait, kick, name).yaml()
+    return kick_plan(gait, kick, name, robot, sized).yaml()
