@@ -216,6 +216,7 @@ def inspect_command(
     smallest distance to its section's edge, in the artifact's tube kind and in the other
     one, computed here.
     """
+    from chekhov_compile.foothold_check import describe_footholds
     from chekhov_compile.margins import format_margins, measure_margins
     from chekhov_run import load
     from chekhov_run.io.summary import describe, summary
@@ -226,6 +227,9 @@ def inspect_command(
             typer.echo(json.dumps(summary(qcp), indent=2, allow_nan=False))
             return
         text = describe(qcp, all_edges=all_edges)
+        regions = describe_footholds(qcp)
+        if regions:
+            text += "\n" + regions
     except ChekhovRunError as exc:
         if output_format is InspectFormat.github:
             from chekhov_compile.reporting import Problem
@@ -482,13 +486,31 @@ def gait_command(
             "and a CM height its legs can step at; every option given still overrides."
         ),
     ] = None,
+    foothold_region: Annotated[
+        str | None,
+        typer.Option(
+            "--foothold-region",
+            metavar="DX,DY",
+            help="Foothold regions: every landing may be offset by x in [-DX, DX], y in "
+            "[-DY, DY] [m] from its nominal point, relative to the landing before it, "
+            'clipped by leg reach and self-collision (docs/walking.md, "Foothold '
+            'regions"), e.g. 0.08,0.05.',
+        ),
+    ] = None,
 ) -> None:
     """Write a walking plan generated from gait parameters."""
-    from chekhov_compile.gait import GaitParameters, generate_gait
+    from chekhov_compile.gait import HOME_MAX_STEP, FootholdRegions, GaitParameters, generate_gait
 
     plan_name = name if name is not None else output.name.split(".")[0]
-    sized, kick_sized = ({}, {}) if robot is None else _robot_sizes(robot, kick)
+    sized: dict[str, Any] = {}
+    kick_sized: dict[str, Any] = {}
+    reach = HOME_MAX_STEP
+    if robot is not None:
+        sized, kick_sized, reach = _robot_sizes(robot, kick)
     try:
+        regions = None if foothold_region is None else FootholdRegions.parse(foothold_region, reach)
+        if regions is not None and kick:
+            raise ValueError("--foothold-region with --kick: the kick plan has fixed footholds")
         options = parse_gait_options(list(ctx.args), kick=kick)
         if kick:
             import dataclasses
@@ -509,10 +531,14 @@ def gait_command(
             )
         elif robot is not None:
             text = generate_gait(
-                GaitParameters(**(sized | options)), plan_name, robot, GaitParameters(**sized)
+                GaitParameters(**(sized | options)),
+                plan_name,
+                robot,
+                GaitParameters(**sized),
+                regions,
             )
         else:
-            text = generate_gait(GaitParameters(**options), plan_name)
+            text = generate_gait(GaitParameters(**options), plan_name, regions=regions)
     except ValueError as exc:  # the gait options are the command line
         raise _fail(f"qsp-compile gait: {exc}", EXIT_USAGE) from None
     try:
@@ -523,11 +549,12 @@ def gait_command(
     typer.echo(f"wrote {output}")
 
 
-def _robot_sizes(robot: str, kick: bool = False) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Load ``--robot``; return its gait sizes and, with ``kick``, its kick's.
+def _robot_sizes(robot: str, kick: bool = False) -> tuple[dict[str, Any], dict[str, Any], float]:
+    """Load ``--robot``; return its gait sizes, with ``kick`` its kick's, and its reach [m].
 
     :func:`~chekhov_compile.gait.robot_gait_defaults`,
-    :func:`~chekhov_compile.kick.robot_kick_defaults`.
+    :func:`~chekhov_compile.kick.robot_kick_defaults`; the reach
+    (``Robot.max_step_length``) bounds the foothold regions.
 
     Raises:
         typer.Exit: an unknown name (usage, 2) or a bad description (1), one line each.
@@ -543,7 +570,8 @@ def _robot_sizes(robot: str, kick: bool = False) -> tuple[dict[str, Any], dict[s
         raise _fail(f"qsp-compile gait: --robot: {exc}", EXIT_USAGE) from None
     try:
         loaded = load_robot(robot)
-        return robot_gait_defaults(loaded), robot_kick_defaults(loaded) if kick else {}
+        reach = round(float(loaded.max_step_length), 3)
+        return robot_gait_defaults(loaded), robot_kick_defaults(loaded) if kick else {}, reach
     except (ChekhovRunError, ValueError) as exc:
         raise _fail(f"qsp-compile gait: --robot: {exc}") from None
 

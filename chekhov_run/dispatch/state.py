@@ -27,6 +27,7 @@ from chekhov_run.core.schedule import EventWindows
 from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.contingency import ContingentWindows
 from chekhov_run.dispatch.disturbances import StateJump
+from chekhov_run.dispatch.landings import Landings
 from chekhov_run.dispatch.records import AbortReport, EventRecord, Retiming, TraceBuffer
 from chekhov_run.dispatch.running import RunningActivity
 from chekhov_run.exceptions import DispatchError
@@ -178,6 +179,7 @@ class DispatchState:
         qp_times: wall time of each setpoint solve [s].
         tick_times: wall time of each tick's dispatch [s].
         plant_time: wall time spent advancing the plant [s].
+        landings: the landings of a plan with foothold regions (None: it has none).
     """
 
     dt: float
@@ -205,6 +207,7 @@ class DispatchState:
     prefetch_time_max: float = 0.0
     live: list[str] = field(default_factory=list)
     order: dict[str, int] = field(default_factory=dict)  # each activity's plan index
+    landings: Landings | None = None
 
     @classmethod
     def start(cls, plan: DispatchPlan, config: DispatchConfig, plant_t0: float) -> DispatchState:
@@ -239,6 +242,7 @@ class DispatchState:
             plant_t0=plant_t0,
             order={name: k for k, name in enumerate(activities)},
             rows=TraceBuffer(plan.systems),
+            landings=Landings(qcp, activities, config.tolerance) if qcp.footholds else None,
         )
 
     def begin(self, name: str) -> RunningActivity:
@@ -270,11 +274,28 @@ class DispatchState:
         """
         done = 0
         while self.upcoming and done < budget:
-            r = self.activities[self.upcoming.popleft()]
+            name = self.upcoming.popleft()
+            r = self.activities[name]
             if not r.prepared and not r.done:
+                if self.landings is not None:  # translated by its frame's landing, if known
+                    r.move_to(self.landings.frame_offset(name))
                 r.prepare()
                 done += 1
         return done
+
+    def landed(self, event: str) -> None:
+        """After the landing ``event``: activities of its frame prepared before it, again.
+
+        Their geometry was translated by the landing offset known then; those that start
+        later are prepared again between the ticks to come (:meth:`prefetch`), so that no
+        tick pays their translation (those starting at ``event`` move at their start).
+        """
+        assert self.landings is not None
+        for name in self.landings.frame_members(event):
+            r = self.activities[name]
+            if r.prepared and not r.active and not r.done:
+                r.release()
+                self.upcoming.append(name)
 
     def running_activities(self) -> list[tuple[str, RunningActivity]]:
         """Return the running activities ``(name, bookkeeping)``, in plan order."""
