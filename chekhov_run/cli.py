@@ -230,7 +230,6 @@ def run_command(
         if camera not in ("front", "side"):
             raise DispatchError(f"--camera must be front or side, not {camera!r}")
         jumps = [StateJump.parse(text) for text in push or []]
-        check_robot_option(robot, plant, ball=ball_arrival is not None, video=video is not None)
         if plant is PlantKind.biped and any(
             j.system not in ("cm_x", "cm_y") or j.dy != 0.0 for j in jumps
         ):
@@ -241,11 +240,20 @@ def run_command(
     except (ChekhovRunError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(EXIT_USAGE) from None
-    try:
-        if video is not None:
-            from chekhov_run.plants.biped.render import configure_gl
+    if video is not None:  # before anything imports mujoco (a robot's description does)
+        from chekhov_run.plants.biped.render import configure_gl
 
+        try:
             configure_gl()
+        except ChekhovRunError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(EXIT_BAD_INPUT) from None
+    try:
+        check_robot_option(robot, plant, ball=ball_arrival is not None)
+    except (ChekhovRunError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_USAGE) from None
+    try:
         qcp = load(artifact)
         unknown = sorted({j.system for j in jumps} - {a.system for a in qcp.activities.values()})
         if unknown:
@@ -307,13 +315,12 @@ def run_command(
         raise typer.Exit(EXIT_ABORTED)
 
 
-def check_robot_option(robot: str | None, plant: PlantKind, ball: bool, video: bool) -> None:
+def check_robot_option(robot: str | None, plant: PlantKind, ball: bool) -> None:
     """Check ``--robot`` on the command line alone (its description is read with the plant).
 
     Raises:
-        DispatchError: ``--robot`` off the biped, with the ball or ``--video`` (the ball
-            scene and the cameras are the home biped's), or a name no shipped description
-            has that is not a file either.
+        DispatchError: ``--robot`` off the biped, with the ball (the ball scene is the
+            home biped's), or a name no shipped description has that is not a file either.
     """
     if robot is None:
         return
@@ -321,8 +328,6 @@ def check_robot_option(robot: str | None, plant: PlantKind, ball: bool, video: b
         raise DispatchError("--robot needs --plant biped")
     if ball:
         raise DispatchError("--robot with --ball-arrival: the ball scene is the home biped's yet")
-    if video:
-        raise DispatchError("--robot with --video: the cameras are the home biped's yet")
     from chekhov_run.plants.biped.loading import description_path
 
     description_path(robot)

@@ -11,7 +11,8 @@
 3. through :class:`mujoco.MjSpec`: every actuator replaced by a torque motor on its joint
    (and on any leg joint without one), limited by the joint's ``actuatorfrcrange``, else
    the actuator's ``forcerange``, else a motor's own ``ctrlrange`` × gear; the keyframes'
-   controls zeroed; the description's time step; a floor plane when the model has none;
+   controls zeroed; the description's time step; a floor plane when the model has none
+   (checkered, under a gradient sky: for pictures only);
    one site per sole vertex and one at each sole's centre (the controller's contact
    points). The file on disk is never written;
 4. the soles, masses and lengths measured (:func:`~chekhov_run.plants.biped.robot.measure_robot`).
@@ -277,6 +278,27 @@ def _rebuild(
         floor = spec.worldbody.add_geom(name=FLOOR, type=mujoco.mjtGeom.mjGEOM_PLANE)
         floor.size = [0.0, 0.0, 0.05]
         floor.rgba = [0.8, 0.8, 0.8, 1.0]
+        floor.material = _add_looks(spec)
+
+
+def _add_looks(spec: mujoco.MjSpec) -> str:
+    """Pictures only: biped.xml's checkered floor and gradient sky for an added floor.
+
+    Returns:
+        The floor's material (a checker, so that a walk is seen to move in a video).
+    """
+    grid = spec.add_texture(name=f"{ADDED}grid", type=mujoco.mjtTexture.mjTEXTURE_2D)
+    grid.builtin = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+    grid.rgb1, grid.rgb2 = [0.85, 0.85, 0.85], [0.7, 0.7, 0.7]
+    grid.width = grid.height = 256
+    material = spec.add_material(name=f"{ADDED}grid", texrepeat=[8.0, 8.0], reflectance=0.0)
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = grid.name
+    if not any(t.type == mujoco.mjtTexture.mjTEXTURE_SKYBOX for t in spec.textures):
+        sky = spec.add_texture(name=f"{ADDED}sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX)
+        sky.builtin = mujoco.mjtBuiltin.mjBUILTIN_GRADIENT
+        sky.rgb1, sky.rgb2 = [0.65, 0.75, 0.9], [0.25, 0.3, 0.4]
+        sky.width = sky.height = 256
+    return material.name
 
 
 def load_robot(robot: str | Path) -> Robot:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import os
 import subprocess
 import sys
@@ -34,6 +35,8 @@ import numpy as np
 from chekhov_run.exceptions import PlantError
 
 if TYPE_CHECKING:
+    import mujoco
+
     from chekhov_run.plants.biped.plant import BipedPlant
 
 #: Offscreen backends tried, in order.
@@ -112,17 +115,77 @@ def configure_gl() -> str:
     return backend
 
 
+#: The views ``--camera`` names, as the azimuth [deg] a derived camera looks along (MuJoCo's
+#: convention: 90 looks along +y, from the robot's right; 180 along −x, from its front).
+VIEW_AZIMUTH: dict[str, float] = {"side": 90.0, "front": 180.0}
+#: A derived camera's elevation [deg]: a little from above, so that the floor shows.
+VIEW_ELEVATION = -8.0
+#: The share of the half-frame between its centre (the robot's CM) and the soles: 0.75 puts
+#: the home biped's derived camera at its own ``side`` camera's 2.4 m (z_c 0.735 m, fovy 45°).
+VIEW_FILL = 0.75
+
+
+def tracking_camera(model: mujoco.MjModel, data: mujoco.MjData, body: int, view: str) -> object:
+    """A camera that follows ``body``'s subtree CM, for a model without a camera named ``view``.
+
+    It looks at the subtree's CM (MuJoCo's tracking camera: ``subtree_com[body]``) along the
+    view's azimuth (:data:`VIEW_AZIMUTH`), from the distance at which the soles sit
+    :data:`VIEW_FILL` of the half-frame below the centre::
+
+        D = z / (VIEW_FILL · tan(fovy / 2)),
+
+    z [m] the CM's height above the lowest point of the model's floor contacts — the CM
+    height at the state in ``data`` (kinematics current), found from the model alone: no
+    body is named.
+
+    Args:
+        model: the compiled model (its ``vis.global_.fovy`` [deg] is the camera's).
+        data: its state, kinematics current (the run's first frame).
+        body: the tracked body (the plant's base: its subtree is the robot).
+        view: ``side`` or ``front``.
+
+    Returns:
+        A ``mujoco.MjvCamera`` of type tracking.
+    """
+    import mujoco
+
+    if view not in VIEW_AZIMUTH:
+        raise PlantError(f"camera {view!r}: the views are {', '.join(VIEW_AZIMUTH)}")
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    camera.trackbodyid = body
+    height = float(data.subtree_com[body][2]) - _ground_height(model, data, body)
+    half_fov = math.radians(float(model.vis.global_.fovy)) / 2.0
+    camera.distance = max(height, 0.1) / (VIEW_FILL * math.tan(half_fov))
+    camera.azimuth = VIEW_AZIMUTH[view]
+    camera.elevation = VIEW_ELEVATION
+    return camera
+
+
+def _ground_height(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> float:
+    """The height [m] of the highest plane geom below ``body``'s subtree CM (the floor), else 0."""
+    import mujoco
+
+    planes = np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE)
+    heights = [float(data.geom_xpos[g][2]) for g in planes]
+    below = [h for h in heights if h < float(data.subtree_com[body][2])]
+    return max(below, default=0.0)
+
+
 class FrameRecorder:
     """Captures frames of a running plant at a fixed rate, offscreen.
 
     Use as a context manager around the simulation; frames are (height, width, 3) uint8.
+    The camera is the model's own when it has one of that name (the home biped's
+    ``biped.xml`` has ``side`` and ``front``), else one derived from the model that follows
+    the robot (:func:`tracking_camera`: a described robot such as the Booster T1).
 
     Args:
         plant: the biped.
         fps: frames per simulated second.
         width: [px].
         height: [px].
-        camera: a camera of the model (``side`` or ``front``).
+        camera: ``side`` or ``front``.
     """
 
     def __init__(
@@ -139,14 +202,21 @@ class FrameRecorder:
         self.frames: list[np.ndarray] = []
         self._next = plant.time
         self._renderer: object | None = None
+        self._view: object = camera  # the model's camera by name, or a derived MjvCamera
 
     def __enter__(self) -> FrameRecorder:
         import mujoco  # deferred: MUJOCO_GL must be set first (see configure_gl)
 
-        renderer = mujoco.Renderer(self.plant.model, self.height, self.width)
+        model = self.plant.model
+        renderer = mujoco.Renderer(model, self.height, self.width)
         # Shadows cost a second pass per frame and add nothing here.
         renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         self._renderer = renderer
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, self.camera) < 0:
+            self.plant.refresh()
+            self._view = tracking_camera(
+                model, self.plant.data, self.plant.index.root_body, self.camera
+            )
         self.plant.observers.append(self._observe)
         self.capture()
         return self
@@ -171,7 +241,7 @@ class FrameRecorder:
             raise PlantError("FrameRecorder.capture needs the recorder entered (use `with`)")
         self.plant.refresh()
         r = self._renderer
-        r.update_scene(self.plant.data, camera=self.camera)  # type: ignore[attr-defined]
+        r.update_scene(self.plant.data, camera=self._view)  # type: ignore[attr-defined]
         frame = np.array(r.render())  # type: ignore[attr-defined]
         self.frames.append(frame)
         self._next = self.plant.time + self.period
