@@ -15,7 +15,7 @@ BUILD := build
 # MENAGERIE_ROOT says otherwise: no download at test time (mujoco-menagerie honours it).
 export MENAGERIE_ROOT ?= $(abspath ../shared/menagerie)
 
-.PHONY: test test-fast test-latest lock demo lint bench bench-longrun schemas check-artifacts fuzz gl screens clean
+.PHONY: test test-fast test-latest lock demo lint bench bench-longrun schemas check-artifacts fuzz gl gifs screens clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -102,6 +102,16 @@ fuzz: $(STAMP)
 
 gl: $(STAMP)
 	sh tools/install-gl.sh $(BIN)/python
+
+# The README's GIFs of the Booster T1 (tools/make_gif.py: qsp-compile, then qcp-run run
+# --video, every second frame at half size; a few minutes). The kick's when its plan exists.
+gifs: $(STAMP)
+	$(BIN)/python tools/make_gif.py plans/t1-walk-10-steps.yaml --robot booster_t1 \
+	  -o docs/media/t1-walk-10-steps.gif
+	@if test -f plans/t1-walk-and-kick.yaml; then \
+	  $(BIN)/python tools/make_gif.py plans/t1-walk-and-kick.yaml --robot booster_t1 \
+	    -o docs/media/t1-walk-and-kick.gif; \
+	else echo "no plans/t1-walk-and-kick.yaml: no kick GIF"; fi
 
 screens:
 	sh tools/install-screens.sh
