@@ -1,4 +1,4 @@
-"""A plan's run on the MuJoCo biped as a small GIF for the README, reproducibly.
+r"""A plan's run on the MuJoCo biped as a small GIF for the README, reproducibly.
 
 The plan is compiled (``qsp-compile``) and run with ``qcp-run run --plant biped --video``
 (the project's own offscreen renderer: ``chekhov_run.plants.biped.render``), both in child
@@ -8,9 +8,9 @@ imageio already brings). A kick plan (a contingent link ``start ⇒ ball_arrives
 ``qsp-compile gait --kick``) is run with the ball (``--ball-arrival``, by default the middle
 of the link's window). A run that does not succeed writes no GIF (exit 1)::
 
-    python tools/make_gif.py plans/t1-walk-10-steps.yaml --robot booster_t1 \\
+    python tools/make_gif.py plans/t1-walk-10-steps.yaml --robot booster_t1 \
         -o docs/media/t1-walk-10-steps.gif
-    python tools/make_gif.py plans/t1-walk-and-kick.yaml --robot booster_t1 \\
+    python tools/make_gif.py plans/t1-walk-and-kick.yaml --robot booster_t1 \
         -o docs/media/t1-walk-and-kick.gif          # the ball's arrival: mid-window
 
 ``make gifs`` makes the README's GIFs of the T1 this way.
@@ -77,9 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("-o", "--out", type=Path, required=True, help="the GIF to write")
     parser.add_argument("--robot", help="qcp-run run --robot (a name or a description file)")
     parser.add_argument("--camera", default="side", choices=("side", "front"))
-    parser.add_argument(
-        "--ball-arrival", type=float, help="[s] (a kick plan; default: mid-window)"
-    )
+    parser.add_argument("--ball-arrival", type=float, help="[s] (a kick plan; default: mid-window)")
     parser.add_argument("--every", type=int, default=2, help="keep one frame in EVERY")
     parser.add_argument("--scale", type=float, default=0.5, help="size factor of the frames")
     args = parser.parse_args(argv)
