@@ -32,12 +32,23 @@ def _swaying_lipm(bias: np.ndarray, seconds: float, period: float) -> list[tuple
 
 def test_the_estimate_converges_to_the_bias_while_the_cm_sways() -> None:
     bias = np.array([0.0025, -0.003])
-    est = CmOffsetEstimator(1.0, 0.001)
+    est = CmOffsetEstimator(1.0, 0.001, axes=(0, 1))
     for cop, model_com, vel in _swaying_lipm(bias, 6.0, 0.001):
         est.update(cop, model_com + est.bias, vel)
     # 6 τ: within 2 % of a 3 mm bias, though the sway is ten times larger.
     assert np.allclose(est.bias[:2], bias, atol=0.06e-3)
     assert est.bias[2] == 0.0
+
+
+def test_by_default_only_the_lateral_offset_is_estimated() -> None:
+    bias = np.array([0.0025, -0.003])
+    est = CmOffsetEstimator(1.0, 0.001)
+    for cop, model_com, vel in _swaying_lipm(bias, 6.0, 0.001):
+        est.update(cop, model_com + est.bias, vel)
+    assert est.bias[1] == pytest.approx(bias[1], abs=0.06e-3)
+    assert est.bias[0] == 0.0  # the forward reading is left out (docs/robots.md)
+    with pytest.raises(ValueError, match="axes must be 0"):
+        CmOffsetEstimator(1.0, 0.001, axes=(2,))
 
 
 def test_without_the_acceleration_term_the_sway_would_leak_in() -> None:
@@ -55,7 +66,7 @@ def test_off_clipped_and_reset() -> None:
     off = CmOffsetEstimator(0.0, 0.001)
     assert not off.enabled
     assert np.all(off.update(np.array([0.1, 0.1]), np.zeros(3), np.zeros(3)) == 0.0)
-    est = CmOffsetEstimator(0.002, 0.001, bound=0.01)
+    est = CmOffsetEstimator(0.002, 0.001, bound=0.01, axes=(0, 1))
     for _ in range(10):
         est.update(np.array([0.5, -0.5]), np.array([0.0, 0.0, 0.6]), np.zeros(3))
     assert np.allclose(est.bias[:2], [0.01, -0.01])

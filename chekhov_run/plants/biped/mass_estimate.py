@@ -120,22 +120,34 @@ class CmOffsetEstimator:
     momentum's rate ``(L̇_y, −L̇_x) / (m g)`` and a clip of each residual — with them b̂ is
     nearer the true trunk offset, but the walk succeeds less often. Started at 0,
     updated only while a sole carries the robot and nothing else touches the floor; the
-    robot's CM is then ``ĉ + b̂`` (x and y; the height's bias is the CM-height task's).
+    robot's CM is then ``ĉ + b̂`` (the height's bias is the CM-height task's).
+
+    Only the lateral component is estimated by default (``axes=(1,)``; b̂_x stays 0):
+    while the T1 walks, the reading's forward component sits ~3 mm behind the true bias
+    (the swing leg's and the stance ankle's pitch moments the LIPM leaves out), which puts
+    its forward CM ahead of the plan's — the walk's commonest abort with both components
+    estimated (docs/robots.md, "Why the T1 still aborts undisturbed").
 
     Args:
         time_constant: τ [s]; 0 switches it off (the bias stays 0).
         period: time between updates T [s].
         bound: ``|b̂|`` per axis is kept within this [m] (a reading beyond is a fault).
+        axes: the horizontal components estimated, 0 (x, forward) and/or 1 (y, lateral).
 
     Attributes:
         bias: the current estimate b̂ (x, y, 0) [m], shape (3,).
     """
 
-    def __init__(self, time_constant: float, period: float, bound: float = 0.03) -> None:
+    def __init__(
+        self, time_constant: float, period: float, bound: float = 0.03, axes: tuple[int, ...] = (1,)
+    ) -> None:
         _check_time_constant("CM offset estimate", time_constant, period)
+        if not axes or not set(axes) <= {0, 1}:
+            raise ValueError(f"CM offset estimate axes must be 0 (x) and/or 1 (y); got {axes}")
         self.time_constant = float(time_constant)
         self.period = float(period)
         self.bound = float(bound)
+        self.axes = tuple(sorted(set(axes)))
         self.bias = np.zeros(3)
         self._last_velocity: np.ndarray | None = None
 
@@ -164,5 +176,6 @@ class CmOffsetEstimator:
         lever = float(com[2]) / GRAVITY  # z / g [s²], the floor at z = 0
         residual = np.asarray(cop[:2]) + lever * acc - np.asarray(com[:2])
         step = (self.period / self.time_constant) * residual
-        self.bias[:2] = np.clip(self.bias[:2] + step, -self.bound, self.bound)
+        axes = list(self.axes)
+        self.bias[axes] = np.clip(self.bias[axes] + step[axes], -self.bound, self.bound)
         return self.bias
