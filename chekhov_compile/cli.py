@@ -187,6 +187,13 @@ class InspectFormat(StrEnum):
     github = "github"
 
 
+class FootholdSides(StrEnum):
+    """Which offsets of ``qsp-compile gait --foothold-region`` a landing may take."""
+
+    both = "both"
+    away = "away"
+
+
 @app.command("inspect", epilog=EXIT_CODES_HELP)
 def inspect_command(
     artifact: Annotated[Path, typer.Argument(help="A compiled plan (.qcp.h5).")],
@@ -497,6 +504,15 @@ def gait_command(
             'regions"), e.g. 0.08,0.05.',
         ),
     ] = None,
+    foothold_sides: Annotated[
+        FootholdSides,
+        typer.Option(
+            "--foothold-sides",
+            help="With --foothold-region: both (the whole box) or away (only the offsets "
+            "away from the back foot, forward and outwards: the double supports' ZMP "
+            "spans then need no shrinking).",
+        ),
+    ] = FootholdSides.both,
 ) -> None:
     """Write a walking plan generated from gait parameters."""
     from chekhov_compile.gait import HOME_MAX_STEP, FootholdRegions, GaitParameters, generate_gait
@@ -508,7 +524,15 @@ def gait_command(
     if robot is not None:
         sized, kick_sized, reach = _robot_sizes(robot, kick)
     try:
-        regions = None if foothold_region is None else FootholdRegions.parse(foothold_region, reach)
+        if foothold_region is None and foothold_sides is not FootholdSides.both:
+            raise ValueError("--foothold-sides needs --foothold-region DX,DY")
+        regions = (
+            None
+            if foothold_region is None
+            else FootholdRegions.parse(
+                foothold_region, reach, away=foothold_sides is FootholdSides.away
+            )
+        )
         if regions is not None and kick:
             raise ValueError("--foothold-region with --kick: the kick plan has fixed footholds")
         options = parse_gait_options(list(ctx.args), kick=kick)

@@ -99,16 +99,25 @@ class FootholdRegions:
     point, relative to where the landing before it was, clipped by the leg's reach and by
     self-collision (:meth:`Walk.region`).
 
+    With ``away`` (``--foothold-sides away``) only the halves away from the back foot are
+    kept, x ∈ [0, dx] and y outwards in [0, dy]: the back foot then never comes nearer in
+    the landing's frame, so the double supports' ZMP spans need no shrinking
+    (:meth:`Walk.double_support_zmp`) and the walk is nowhere tighter than with fixed
+    footholds; a push towards the stance foot or backwards gets no step (inwards, the
+    soles' gap leaves little room anyway).
+
     Attributes:
         dx: forward half-width [m], ≥ 0.
         dy: lateral half-width [m], ≥ 0.
         max_step: the leg's reach, the farthest one sole may land ahead of the other [m]
             (``Robot.max_step_length``); default the home biped's.
+        away: keep only the offsets that move the landing away from the back foot.
     """
 
     dx: float
     dy: float
     max_step: float = HOME_MAX_STEP
+    away: bool = False
 
     def __post_init__(self) -> None:
         """Validate the half-widths.
@@ -124,7 +133,9 @@ class FootholdRegions:
             raise ValueError("foothold region 0,0 is the fixed footholds: leave the option out")
 
     @classmethod
-    def parse(cls, text: str, max_step: float = HOME_MAX_STEP) -> FootholdRegions:
+    def parse(
+        cls, text: str, max_step: float = HOME_MAX_STEP, away: bool = False
+    ) -> FootholdRegions:
         """Read ``DX,DY`` [m] (``--foothold-region 0.08,0.05``).
 
         Raises:
@@ -137,7 +148,7 @@ class FootholdRegions:
             raise ValueError(
                 f"--foothold-region takes DX,DY in metres (e.g. 0.08,0.05), not {text!r}"
             ) from None
-        return cls(dx, dy, max_step)
+        return cls(dx, dy, max_step, away)
 
     @property
     def text(self) -> str:
@@ -655,7 +666,7 @@ class Walk:
         p = self.params
         dx, dy = self.regions.dx, self.regions.dy
         clips: list[str] = []
-        x_lo, x_hi = -dx, dx
+        x_lo, x_hi = (0.0 if self.regions.away else -dx), dx
         if x_lo < -p.step_length:
             x_lo = -p.step_length
             clips.append(f"x ≥ {number_text(x_lo)} (not behind the stance foot)")
@@ -665,7 +676,12 @@ class Walk:
             clips.append(f"x ≤ {number_text(x_hi)} (leg reach)")
         inward = p.step_width - p.foot_width - MIN_SOLE_GAP  # [m] room towards the stance foot
         y_lo, y_hi = -dy, dy
-        if dy > inward:
+        if self.regions.away:  # outwards only: away from the stance (back) foot
+            if self.feet.swing(k) == "right":  # inwards is +y
+                y_hi = 0.0
+            else:
+                y_lo = 0.0
+        elif dy > inward:
             if self.feet.swing(k) == "right":  # inwards is +y
                 y_hi = inward
             else:
@@ -1038,6 +1054,8 @@ def gait_command(
     options = [] if robot is None else [f"--robot {robot}"]
     if regions is not None:
         options.append(f"--foothold-region {regions.text}")
+        if regions.away:
+            options.append("--foothold-sides away")
     for f in fields(params):
         value = getattr(params, f.name)
         if value != getattr(default, f.name):
@@ -1098,24 +1116,45 @@ def gait_plan(
     )
 
 
+#: The header's last lines on the double supports' ZMP spans, by the regions' sides.
+_SHRUNK_SPANS_NOTE = [
+    "The double supports' ZMP spans are shrunk on the back foot's side by the offset",
+    "that moves it inwards (they hold for every landing, still an exact translate); a",
+    "swing starts anywhere the previous region leaves its foot (init and y_set widened).",
+]
+_AWAY_SPANS_NOTE = [
+    "The double supports' ZMP spans are the fixed footholds' (no offset moves the back",
+    "foot nearer); a swing starts anywhere the previous region leaves its foot (init",
+    "and y_set widened).",
+]
+
+
 def _regions_header(walk: Walk) -> list[str]:
     """Return the header lines that say what the foothold regions are ([] without them)."""
     regions = walk.regions
     if regions is None:
         return []
     clipped = sorted({clip for k in range(1, walk.params.steps + 1) for clip in walk.region(k)[1]})
+    if regions.away:
+        sides = [
+            f"Foothold regions: landing k may be offset by x in [0, {regions.dx:g}] (forward),",
+            f"y in [0, {regions.dy:g}] m outwards (away from the back foot: --foothold-sides",
+            "away) from its nominal point, relative to where",
+        ]
+    else:
+        sides = [
+            f"Foothold regions: landing k may be offset by x in [-{regions.dx:g}, {regions.dx:g}],",
+            f"y in [-{regions.dy:g}, {regions.dy:g}] m from its nominal point, relative to where",
+        ]
     return [
-        f"Foothold regions: landing k may be offset by x in [-{regions.dx:g}, {regions.dx:g}],",
-        f"y in [-{regions.dy:g}, {regions.dy:g}] m from its nominal point, relative to where",
+        *sides,
         "the landing before it was; the activities after it are in its frame (foothold:)",
         "and the compiler widens the goals that end at it (the single support, the swing).",
         "Clipped by the leg's reach (a sole lands at most "
         f"{number_text(regions.max_step)} m ahead of the other, both legs",
         f"straight) and self-collision (soles' inner edges at least {MIN_SOLE_GAP:g} m apart):",
         "  " + ("; ".join(clipped) if clipped else "nothing clipped") + ".",
-        "The double supports' ZMP spans are shrunk on the back foot's side by the offset",
-        "that moves it inwards (they hold for every landing, still an exact translate); a",
-        "swing starts anywhere the previous region leaves its foot (init and y_set widened).",
+        *(_AWAY_SPANS_NOTE if regions.away else _SHRUNK_SPANS_NOTE),
     ]
 
 

@@ -128,6 +128,28 @@ def test_regions_are_clipped_by_reach_and_self_collision() -> None:
     assert "leg reach" in text and "self-collision" in text
 
 
+def test_regions_away_from_the_back_foot_keep_the_fixed_double_supports() -> None:
+    away = FootholdRegions(0.08, 0.05, away=True)
+    plan = parse_plan(generate_gait(GaitParameters(steps=2), "w", regions=away)).plan
+    fixed = parse_plan(generate_gait(GaitParameters(steps=2), "w")).plan
+    first, second = plan.footholds
+    assert first.region.x == (0.0, 0.08) and second.region.x == (0.0, 0.08)
+    assert first.region.y == (-0.05, 0.0)  # the right foot lands outwards: −y
+    assert second.region.y == (0.0, 0.05)
+    for name in ("double_1_cm_y", "double_1_cm_x", "double_2_cm_y", "double_2_cm_x"):
+        assert plan.activity(name).setpoint_limits == fixed.activity(name).setpoint_limits
+
+
+def test_committed_away_regions_plan_is_the_generators_output(tmp_path: Path) -> None:
+    out = tmp_path / "walk-10-steps-regions-away.yaml"
+    args = ["gait", "--steps", "10", "--foothold-region", "0.08,0.05"]
+    result = runner.invoke(app, [*args, "--foothold-sides", "away", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert out.read_text(encoding="utf-8") == (PLANS / out.name).read_text(encoding="utf-8")
+    alone = runner.invoke(app, ["gait", "--foothold-sides", "away", "-o", str(out)])
+    assert alone.exit_code == EXIT_USAGE and "needs --foothold-region" in alone.output
+
+
 @pytest.mark.parametrize(
     ("value", "message"),
     [("0.08", "DX,DY"), ("a,b", "DX,DY"), ("-0.1,0.05", "≥ 0"), ("0,0", "fixed footholds")],
