@@ -346,7 +346,10 @@ def test_a_stance_foot_lifted_off_the_floor_aborts_naming_the_contact(
     )
     assert report.abort.time == 0.54
     assert report.recovery is not None  # the recovery ran; 400 N for 0.3 s throws it over
-    assert report.fell and report.abort_lead is not None and report.abort_lead > 0.5
+    # The abort comes well before the fall: measured 0.38 s since the kick plate is part of
+    # the foot and collides with the floor like the rest of it (issue 20; the toppling
+    # foot's toe plate meets the floor; 0.5 s or more before, when it touched nothing).
+    assert report.fell and report.abort_lead is not None and report.abort_lead > 0.3
 
 
 @pytest.mark.parametrize(("tolerance", "fault"), [(0.02, False), (0.004, True)])

@@ -244,11 +244,12 @@ def test_stand_lands_the_swing_foot_and_catches_12_n_s_but_not_18(
     assert not report.fell and report.recovered is True
     assert report.recovery.cm_speed < 0.01
     # 18 N·s moves the capture point 123 mm: beyond the feet (DESIGN §8); the robot falls,
-    # more than 1 s after the abort.
+    # about 1 s after the abort (measured 0.999 s since the kick plate collides with the
+    # floor like the rest of the foot, issue 20; just over 1 s when it touched nothing).
     beyond = pushed_walk(walk10, HUGE, "stand")
     assert_consistent(beyond)
     assert beyond.fell
-    assert beyond.abort_lead is not None and beyond.abort_lead > 1.0
+    assert beyond.abort_lead is not None and beyond.abort_lead > 0.8
 
 
 def test_stand_lowers_the_least_corner_force_and_a_bad_one_is_refused() -> None:
