@@ -207,7 +207,8 @@ def inspect_command(
             "--format",
             help=(
                 "text: the summary and margins; json: one JSON document "
-                "(schemas/inspect.schema.json: events with both windows, links, activities), "
+                "(schemas/inspect.schema.json: events with both windows, links, activities, "
+                "foothold regions), "
                 "no margins; github: the text, and an artifact that does not load as a "
                 "workflow annotation (::error file=ARTIFACT,...::message) on stdout."
             ),

@@ -320,3 +320,32 @@ def test_a_dc_network_that_leaves_no_time_is_one_line(precede: Path, tmp_path: P
             f"{path}: damaged plan file: temporal/contingent: its dynamically controllable "
             "network leaves some event no time"
         ]
+
+
+def test_the_json_summary_lists_the_foothold_regions(compiled_plans: CompiledPlans) -> None:
+    """A regions walk: every foothold with its region, and the frames of its activities."""
+    document = inspect_json(compiled_plans.artifact("walk-10-steps-regions"))
+    validate(document, SCHEMA, SCHEMA)
+    qcp = compiled_plans.load("walk-10-steps-regions")
+    footholds = document["footholds"]
+    assert [f["name"] for f in footholds] == [f.name for f in qcp.footholds]
+    assert len(footholds) == 10
+    for row, foothold in zip(footholds, qcp.footholds, strict=True):
+        assert row["landing"] == foothold.landing
+        assert row["region"] == {"x": list(foothold.region[0]), "y": list(foothold.region[1])}
+        assert row["region"]["x"][0] <= 0.0 <= row["region"]["x"][1]
+        assert row["swing"] == list(foothold.swing)
+    by_name = {a["name"]: a for a in document["activities"]}
+    for foothold in qcp.footholds:
+        for swing in foothold.swing:
+            assert by_name[swing]["widened_by"] == foothold.name
+    framed = [a for a in document["activities"] if a["foothold"] is not None]
+    assert framed and all(a["foothold"] in {f.name for f in qcp.footholds} for a in framed)
+
+
+def test_the_json_summary_of_a_plan_without_regions_has_no_footholds(
+    compiled_plans: CompiledPlans,
+) -> None:
+    document = inspect_json(compiled_plans.artifact("sway"))
+    assert document["footholds"] == []
+    assert all(a["foothold"] is None and a["widened_by"] is None for a in document["activities"])

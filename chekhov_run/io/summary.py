@@ -150,12 +150,18 @@ def _pair(window: tuple[float, float]) -> list[float | None]:
     return [_bound(window[0]), _bound(window[1])]
 
 
+def _foothold_name(qcp: QualitativeControlPlan, index: int) -> str | None:
+    """The name of foothold ``index`` (a row of ``footholds/``), ``None`` for -1."""
+    return None if index < 0 else qcp.footholds[index].name
+
+
 def summary(qcp: QualitativeControlPlan) -> dict[str, Any]:
     """Return the machine-readable summary (``qsp-compile inspect --format json``).
 
     The document ``schemas/inspect.schema.json`` describes: the plan, its events with their
     requirement and DC windows [s from ``events[0]``, ``null`` where unbounded] and waits,
-    its contingent links, its activities with their duration windows. Keys and order are
+    its contingent links, its activities with their duration windows and foothold frames,
+    its foothold regions [m, offsets from the nominal landing]. Keys and order are
     fixed; the same artifact gives the same document.
     """
     windows = qcp.dc_windows()
@@ -211,9 +217,23 @@ def summary(qcp: QualitativeControlPlan) -> dict[str, Any]:
             "cross_sections": act.n_tubes * (act.n_steps + 1),
             "shape": act.shape,
             "shift": act.shift,
+            "foothold": _foothold_name(qcp, act.foothold),
+            "widened_by": _foothold_name(qcp, act.region_of),
             "note": act.note or None,
         }
         for name, act in qcp.activities.items()
+    ]
+    footholds = [
+        {
+            "name": f.name,
+            "landing": f.landing,
+            "region": {"x": list(f.region[0]), "y": list(f.region[1])},
+            "region_asked": {"x": list(f.region_asked[0]), "y": list(f.region_asked[1])},
+            "nominal": [None if math.isnan(v) else v for v in f.nominal],
+            "swing": list(f.swing),
+            "note": f.note or None,
+        }
+        for f in qcp.footholds
     ]
     return {
         "schema": SUMMARY_SCHEMA,
@@ -226,6 +246,7 @@ def summary(qcp: QualitativeControlPlan) -> dict[str, Any]:
         "dispatchable_edges": len(qcp.dispatchable_edges),
         "contingent_links": links,
         "activities": activities,
+        "footholds": footholds,
         "tube_kind": qcp.tube_kind,
         "tube_method": qcp.tube_method,
     }
