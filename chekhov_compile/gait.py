@@ -176,6 +176,12 @@ class GaitParameters:
             range).
         single_support_zmp_margin: the same on the one stance sole in single support [m];
             default 0.01 (the rest of the margin covers a trunk CM the robot cannot see).
+        stance_reach_behind: how far behind a sole's centre the ZMP may be asked [m], when
+            that is less than the sole (less its margin) reaches: the stance leg's torque
+            limits (``Robot.sole_reach``), in single and double support (the back foot's)
+            and the initial weight shift; 0 (the default): the sole alone bounds it.
+        stance_reach_ahead: the same ahead of a sole's centre [m] (the front foot's in
+            double support); 0 (the default): the sole alone.
         single_support_min: shortest single support (swing) [s]; default 0.45.
         single_support_max: longest single support (swing) [s]; default 0.8.
         double_support_min: shortest double support between two steps [s]; default 0.1.
@@ -230,6 +236,8 @@ class GaitParameters:
     foot_width: float = 0.08  # [m]
     zmp_margin: float = 0.015  # [m]
     single_support_zmp_margin: float = 0.01  # [m]
+    stance_reach_behind: float = 0.0  # [m], 0: the sole's
+    stance_reach_ahead: float = 0.0  # [m], 0: the sole's
     single_support_min: float = 0.45  # [s]
     single_support_max: float = 0.8  # [s]
     double_support_min: float = 0.1  # [s]
@@ -269,6 +277,16 @@ class GaitParameters:
         """Natural frequency of the pendulum ω = sqrt(g / cm_height) [1/s]."""
         return math.sqrt(GRAVITY / self.cm_height)
 
+    def zmp_reach_x(self, margin: float) -> tuple[float, float]:
+        """Return how far (behind, ahead) of a sole's centre the ZMP may be asked [m].
+
+        ``foot_length / 2 − margin`` each way, within :attr:`stance_reach_behind` and
+        :attr:`stance_reach_ahead` where they are set (> 0).
+        """
+        half = self.foot_length / 2 - margin
+        behind, ahead = self.stance_reach_behind, self.stance_reach_ahead
+        return (min(half, behind) if behind > 0 else half, min(half, ahead) if ahead > 0 else half)
+
 
 def _validate(p: GaitParameters) -> None:
     """Raise ``ValueError`` for the first parameter that makes no sense."""
@@ -290,6 +308,8 @@ def _validate(p: GaitParameters) -> None:
             "steps",
             "zmp_margin",
             "single_support_zmp_margin",
+            "stance_reach_behind",
+            "stance_reach_ahead",
             "landing_velocity",
             "foot_x_reach",
         )
@@ -297,7 +317,12 @@ def _validate(p: GaitParameters) -> None:
     for name in positive:
         if getattr(p, name) <= 0:
             raise ValueError(f"{name} must be positive, got {getattr(p, name)}")
-    for name in ("zmp_margin", "single_support_zmp_margin"):
+    for name in (
+        "zmp_margin",
+        "single_support_zmp_margin",
+        "stance_reach_behind",
+        "stance_reach_ahead",
+    ):
         if getattr(p, name) < 0:
             raise ValueError(f"{name} must be zero or positive, got {getattr(p, name)}")
     if not 0 <= p.foot_x_reach <= p.step_length:
@@ -374,7 +399,13 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
     - ``step_length``, ``foot_x_reach``: the defaults (0.2, 0.06 m, tuned on the home
       biped) scaled by the leg length ℓ / 0.86 m;
     - ``cm_height``: ``Robot.walking_cm_height(step_length)``, the stance CM height, or
-      lower where the stance leaves the legs too straight for the step (the Booster T1).
+      lower where the stance leaves the legs too straight for the step (the Booster T1);
+    - ``stance_reach_behind``, ``stance_reach_ahead``: the soles' CoP reach under the
+      legs' torque limits (``Robot.sole_reach``, the lesser foot's), rounded down, each
+      only where it is shorter than the sole's own single-support reach (the T1's ankle
+      pitch: 7.1 cm behind, 5.1 cm ahead of a sole 11.15 cm long each way). Without it
+      the plan asks the T1 to brake with a CoP its ankles cannot hold, the QP delivers
+      less, and the forward CM runs ahead of the plan (docs/robots.md).
 
     For the home biped these are the defaults. Every other parameter keeps its default
     (the timing, the margins [m], the tolerances: not scaled, see docs/robots.md). The
@@ -389,7 +420,7 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
     scale = robot.leg_length / HOME_LEG_LENGTH
     length, width = robot.sole_size("left")
     step = round(default.step_length * scale, 3)
-    return {
+    sizes: dict[str, Any] = {
         "foot_length": round(length, 3),
         "foot_width": round(width, 3),
         "step_width": round(robot.hip_width, 3),
@@ -397,6 +428,12 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
         "foot_x_reach": round(default.foot_x_reach * scale, 3),
         "cm_height": round(robot.walking_cm_height(step), 3),
     }
+    sole = round(length, 3) / 2 - default.single_support_zmp_margin  # [m] the sole's own
+    for i, side in enumerate(("behind", "ahead")):
+        reach = math.floor(1000.0 * min(r[i] for r in robot.sole_reach.values())) / 1000.0
+        if reach < sole:
+            sizes[f"stance_reach_{side}"] = max(reach, 0.001)
+    return sizes
 
 
 def _check_bounds(p: GaitParameters, phase: str) -> None:
@@ -454,9 +491,9 @@ def _phases(p: GaitParameters, axis: str) -> list[_Phase]:
     Order: SS_1, DS_1, SS_2, DS_2, …, SS_N, DS_N (the final double support).
     """
     feet = _footprints(p)
-    half_x = p.foot_length / 2 - p.zmp_margin  # [m] ZMP reach from a sole's centre in DS
+    back_x, ahead_x = p.zmp_reach_x(p.zmp_margin)  # [m] ZMP reach from a sole's centre in DS
     half_y = p.foot_width / 2 - p.zmp_margin  # [m]
-    ss_x = p.foot_length / 2 - p.single_support_zmp_margin  # [m] the same in SS
+    ss_back_x, ss_ahead_x = p.zmp_reach_x(p.single_support_zmp_margin)  # [m] the same in SS
     ss_y = p.foot_width / 2 - p.single_support_zmp_margin  # [m]
     t_ss = (p.single_support_min + p.single_support_max) / 2
     t_ds = (p.double_support_min + p.double_support_max) / 2
@@ -466,10 +503,12 @@ def _phases(p: GaitParameters, axis: str) -> list[_Phase]:
         stance = "left" if feet.swing(k) == "right" else "right"
         if axis == "x":
             s = feet.x[k - 1]  # the stance foot landed at step k - 1 (or stood at 0)
-            out.append(_Phase(s, t_ss, (s - ss_x, s + ss_x)))
+            out.append(_Phase(s, t_ss, (s - ss_back_x, s + ss_ahead_x)))
             lo, hi = feet.x[k - 1], feet.x[k]
             out.append(
-                _Phase((lo + hi) / 2, t_final if k == p.steps else t_ds, (lo - half_x, hi + half_x))
+                _Phase(
+                    (lo + hi) / 2, t_final if k == p.steps else t_ds, (lo - back_x, hi + ahead_x)
+                )
             )
         else:
             s = feet.lateral(stance)
@@ -512,8 +551,12 @@ def _nominal(p: GaitParameters, axis: str, phases: Sequence[_Phase]) -> _Nominal
     # ξ to xi[0] in the nominal time, ξ(T) = p0 (1 − e^{ωT}).
     t0 = (p.initial_double_support_min + p.initial_double_support_max) / 2
     p0 = xi[0] / (1.0 - math.exp(w * t0))
-    half = (p.foot_length if axis == "x" else p.foot_width) / 2 - p.zmp_margin
-    lo, hi = (-half, half) if axis == "x" else (-p.step_width / 2 - half, p.step_width / 2 + half)
+    if axis == "x":
+        behind, ahead = p.zmp_reach_x(p.zmp_margin)
+        lo, hi = -behind, ahead
+    else:
+        half = p.foot_width / 2 - p.zmp_margin
+        lo, hi = -p.step_width / 2 - half, p.step_width / 2 + half
     if not lo <= p0 <= hi:
         raise ValueError(
             f"the initial double support cannot start this walk: its nominal "
@@ -802,10 +845,10 @@ class Walk:
     def initial_activities(self) -> list[Noted[Activity]]:
         """Return the initial double support: from rest over the origin to the first lift-off."""
         p = self.params
-        half_x = p.foot_length / 2 - p.zmp_margin
+        behind_x, ahead_x = p.zmp_reach_x(p.zmp_margin)
         half_y = p.foot_width / 2 - p.zmp_margin
         base = {
-            "x": (-half_x, half_x),
+            "x": (-behind_x, ahead_x),
             "y": (self.feet.y_right - half_y, self.feet.y_left + half_y),
         }
         shifts = [

@@ -38,7 +38,7 @@ activities:
     system: cm_x
     start: start
     finish: lift_off_1
-    setpoint_limits: {y: [-0.0965, 0.0965], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.051], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
     goal: {vertices: [[-0.02662, 0.05731], [0.03338, -0.19248], [0.03338, -0.02595], [-0.02662, 0.22384]]}
   # Step 1: right foot swings from x = 0.0 to 0.13 m; left foot in stance.
@@ -60,15 +60,15 @@ activities:
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [-0.1015, 0.1015], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.051], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.02662, 0.05731], [0.03338, -0.19248], [0.03338, -0.02595], [-0.02662, 0.22384]]}
-    goal: {vertices: [[0.0, -0.40175], [0.13, -0.94296], [0.13, 0.40175], [0.0, 0.94296]]}
+    goal: {vertices: [[0.0, -0.29559], [0.13, -0.8368], [0.13, 0.21232], [0.0, 0.75354]]}
     next: double_1_cm_x
   - name: double_1_cm_x
     system: cm_x
     start: touchdown_1
     finish: lift_off_2
-    setpoint_limits: {y: [-0.0965, 0.2265], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.181], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.05693, 0.25068], [0.11693, 0.00088], [0.11693, 0.16741], [0.05693, 0.4172]]}
   - name: swing_1_x
     system: right_foot_x
@@ -110,15 +110,15 @@ activities:
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.0285, 0.2315], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.059, 0.181], ydot: [0.0, 0.0]}
     init: {vertices: [[0.05693, 0.25068], [0.11693, 0.00088], [0.11693, 0.16741], [0.05693, 0.4172]]}
-    goal: {vertices: [[0.13, -0.40175], [0.26, -0.94296], [0.26, 0.40175], [0.13, 0.94296]]}
+    goal: {vertices: [[0.13, -0.29559], [0.26, -0.8368], [0.26, 0.21232], [0.13, 0.75354]]}
     next: double_2_cm_x
   - name: double_2_cm_x
     system: cm_x
     start: touchdown_2
     finish: lift_off_3
-    setpoint_limits: {y: [0.0335, 0.3565], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.059, 0.311], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.18543, 0.25691], [0.24543, 0.00712], [0.24543, 0.17365], [0.18543, 0.42344]]}
   - name: swing_2_x
     system: left_foot_x
@@ -160,15 +160,15 @@ activities:
     system: cm_x
     start: lift_off_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.1585, 0.3615], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.189, 0.311], ydot: [0.0, 0.0]}
     init: {vertices: [[0.18543, 0.25691], [0.24543, 0.00712], [0.24543, 0.17365], [0.18543, 0.42344]]}
-    goal: {vertices: [[0.26, -0.40175], [0.39, -0.94296], [0.39, 0.40175], [0.26, 0.94296]]}
+    goal: {vertices: [[0.26, -0.29559], [0.39, -0.8368], [0.39, 0.21232], [0.26, 0.75354]]}
     next: double_3_cm_x
   - name: double_3_cm_x
     system: cm_x
     start: touchdown_3
     finish: lift_off_4
-    setpoint_limits: {y: [0.1635, 0.4865], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.189, 0.441], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.31539, 0.25711], [0.37539, 0.00732], [0.37539, 0.17385], [0.31539, 0.42364]]}
   - name: swing_3_x
     system: right_foot_x
@@ -210,15 +210,15 @@ activities:
     system: cm_x
     start: lift_off_4
     finish: touchdown_4
-    setpoint_limits: {y: [0.2885, 0.4915], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.319, 0.441], ydot: [0.0, 0.0]}
     init: {vertices: [[0.31539, 0.25711], [0.37539, 0.00732], [0.37539, 0.17385], [0.31539, 0.42364]]}
-    goal: {vertices: [[0.39, -0.40175], [0.52, -0.94296], [0.52, 0.40175], [0.39, 0.94296]]}
+    goal: {vertices: [[0.39, -0.29559], [0.52, -0.8368], [0.52, 0.21232], [0.39, 0.75354]]}
     next: double_4_cm_x
   - name: double_4_cm_x
     system: cm_x
     start: touchdown_4
     finish: lift_off_5
-    setpoint_limits: {y: [0.2935, 0.6165], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.319, 0.571], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.44538, 0.25712], [0.50538, 0.00733], [0.50538, 0.17385], [0.44538, 0.42364]]}
   - name: swing_4_x
     system: left_foot_x
@@ -260,15 +260,15 @@ activities:
     system: cm_x
     start: lift_off_5
     finish: touchdown_5
-    setpoint_limits: {y: [0.4185, 0.6215], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.449, 0.571], ydot: [0.0, 0.0]}
     init: {vertices: [[0.44538, 0.25712], [0.50538, 0.00733], [0.50538, 0.17385], [0.44538, 0.42364]]}
-    goal: {vertices: [[0.52, -0.40175], [0.65, -0.94296], [0.65, 0.40175], [0.52, 0.94296]]}
+    goal: {vertices: [[0.52, -0.29559], [0.65, -0.8368], [0.65, 0.21232], [0.52, 0.75354]]}
     next: double_5_cm_x
   - name: double_5_cm_x
     system: cm_x
     start: touchdown_5
     finish: lift_off_6
-    setpoint_limits: {y: [0.4235, 0.7465], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.449, 0.701], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.57538, 0.25712], [0.63538, 0.00733], [0.63538, 0.17385], [0.57538, 0.42364]]}
   - name: swing_5_x
     system: right_foot_x
@@ -310,15 +310,15 @@ activities:
     system: cm_x
     start: lift_off_6
     finish: touchdown_6
-    setpoint_limits: {y: [0.5485, 0.7515], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.579, 0.701], ydot: [0.0, 0.0]}
     init: {vertices: [[0.57538, 0.25712], [0.63538, 0.00733], [0.63538, 0.17385], [0.57538, 0.42364]]}
-    goal: {vertices: [[0.65, -0.40175], [0.78, -0.94296], [0.78, 0.40175], [0.65, 0.94296]]}
+    goal: {vertices: [[0.65, -0.29559], [0.78, -0.8368], [0.78, 0.21232], [0.65, 0.75354]]}
     next: double_6_cm_x
   - name: double_6_cm_x
     system: cm_x
     start: touchdown_6
     finish: lift_off_7
-    setpoint_limits: {y: [0.5535, 0.8765], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.579, 0.831], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.70538, 0.25712], [0.76538, 0.00733], [0.76538, 0.17385], [0.70538, 0.42364]]}
   - name: swing_6_x
     system: left_foot_x
@@ -360,15 +360,15 @@ activities:
     system: cm_x
     start: lift_off_7
     finish: touchdown_7
-    setpoint_limits: {y: [0.6785, 0.8815], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.709, 0.831], ydot: [0.0, 0.0]}
     init: {vertices: [[0.70538, 0.25712], [0.76538, 0.00733], [0.76538, 0.17385], [0.70538, 0.42364]]}
-    goal: {vertices: [[0.78, -0.40175], [0.91, -0.94296], [0.91, 0.40175], [0.78, 0.94296]]}
+    goal: {vertices: [[0.78, -0.29559], [0.91, -0.8368], [0.91, 0.21232], [0.78, 0.75354]]}
     next: double_7_cm_x
   - name: double_7_cm_x
     system: cm_x
     start: touchdown_7
     finish: lift_off_8
-    setpoint_limits: {y: [0.6835, 1.0065], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.709, 0.961], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.83538, 0.25711], [0.89538, 0.00732], [0.89538, 0.17385], [0.83538, 0.42364]]}
   - name: swing_7_x
     system: right_foot_x
@@ -410,15 +410,15 @@ activities:
     system: cm_x
     start: lift_off_8
     finish: touchdown_8
-    setpoint_limits: {y: [0.8085, 1.0115], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.839, 0.961], ydot: [0.0, 0.0]}
     init: {vertices: [[0.83538, 0.25711], [0.89538, 0.00732], [0.89538, 0.17385], [0.83538, 0.42364]]}
-    goal: {vertices: [[0.91, -0.40175], [1.04, -0.94296], [1.04, 0.40175], [0.91, 0.94296]]}
+    goal: {vertices: [[0.91, -0.29559], [1.04, -0.8368], [1.04, 0.21232], [0.91, 0.75354]]}
     next: double_8_cm_x
   - name: double_8_cm_x
     system: cm_x
     start: touchdown_8
     finish: lift_off_9
-    setpoint_limits: {y: [0.8135, 1.1365], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.839, 1.091], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.96535, 0.25696], [1.02535, 0.00717], [1.02535, 0.1737], [0.96535, 0.42349]]}
   - name: swing_8_x
     system: left_foot_x
@@ -460,15 +460,15 @@ activities:
     system: cm_x
     start: lift_off_9
     finish: touchdown_9
-    setpoint_limits: {y: [0.9385, 1.1415], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.969, 1.091], ydot: [0.0, 0.0]}
     init: {vertices: [[0.96535, 0.25696], [1.02535, 0.00717], [1.02535, 0.1737], [0.96535, 0.42349]]}
-    goal: {vertices: [[1.04, -0.40175], [1.17, -0.94296], [1.17, 0.40175], [1.04, 0.94296]]}
+    goal: {vertices: [[1.04, -0.29559], [1.17, -0.8368], [1.17, 0.21232], [1.04, 0.75354]]}
     next: double_9_cm_x
   - name: double_9_cm_x
     system: cm_x
     start: touchdown_9
     finish: lift_off_10
-    setpoint_limits: {y: [0.9435, 1.2665], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.969, 1.221], ydot: [0.0, 0.0]}
     goal: {vertices: [[1.09422, 0.25228], [1.15422, 0.00248], [1.15422, 0.16901], [1.09422, 0.4188]]}
   - name: swing_9_x
     system: right_foot_x
@@ -510,15 +510,15 @@ activities:
     system: cm_x
     start: lift_off_10
     finish: touchdown_10
-    setpoint_limits: {y: [1.0685, 1.2715], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.099, 1.221], ydot: [0.0, 0.0]}
     init: {vertices: [[1.09422, 0.25228], [1.15422, 0.00248], [1.15422, 0.16901], [1.09422, 0.4188]]}
-    goal: {vertices: [[1.17, -0.40175], [1.3, -0.94296], [1.3, 0.40175], [1.17, 0.94296]]}
+    goal: {vertices: [[1.17, -0.29559], [1.3, -0.8368], [1.3, 0.21232], [1.17, 0.75354]]}
     next: double_10_cm_x
   - name: double_10_cm_x
     system: cm_x
     start: touchdown_10
     finish: stop
-    setpoint_limits: {y: [1.0735, 1.3965], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.099, 1.351], ydot: [0.0, 0.0]}
     goal: {y: [1.225, 1.245], ydot: [-0.02, 0.02]}
   - name: swing_10_x
     system: left_foot_x

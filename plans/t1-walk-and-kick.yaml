@@ -31,7 +31,7 @@ activities:
     system: cm_x
     start: start
     finish: lift_off_1
-    setpoint_limits: {y: [-0.0965, 0.0965], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.051], ydot: [0.0, 0.0]}
     init: {y: [-0.01, 0.01], ydot: [-0.02, 0.02]}
     goal: {vertices: [[-0.02662, 0.0573], [0.03338, -0.19249], [0.03338, -0.02596], [-0.02662, 0.22383]]}
   # Step 1: right foot swings from x = 0.0 to 0.13 m; left foot in stance.
@@ -53,15 +53,15 @@ activities:
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [-0.1015, 0.1015], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.051], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.02662, 0.0573], [0.03338, -0.19249], [0.03338, -0.02596], [-0.02662, 0.22383]]}
-    goal: {vertices: [[0.0, -0.40175], [0.13, -0.94296], [0.13, 0.40175], [0.0, 0.94296]]}
+    goal: {vertices: [[0.0, -0.29559], [0.13, -0.8368], [0.13, 0.21232], [0.0, 0.75354]]}
     next: double_1_cm_x
   - name: double_1_cm_x
     system: cm_x
     start: touchdown_1
     finish: lift_off_2
-    setpoint_limits: {y: [-0.0965, 0.2265], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.181], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.05689, 0.25052], [0.11689, 0.00073], [0.11689, 0.16726], [0.05689, 0.41705]]}
   - name: swing_1_x
     system: right_foot_x
@@ -103,15 +103,15 @@ activities:
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.0285, 0.2315], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.059, 0.181], ydot: [0.0, 0.0]}
     init: {vertices: [[0.05689, 0.25052], [0.11689, 0.00073], [0.11689, 0.16726], [0.05689, 0.41705]]}
-    goal: {vertices: [[0.13, -0.40175], [0.26, -0.94296], [0.26, 0.40175], [0.13, 0.94296]]}
+    goal: {vertices: [[0.13, -0.29559], [0.26, -0.8368], [0.26, 0.21232], [0.13, 0.75354]]}
     next: double_2_cm_x
   - name: double_2_cm_x
     system: cm_x
     start: touchdown_2
     finish: lift_off_3
-    setpoint_limits: {y: [0.0335, 0.3565], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.059, 0.311], ydot: [0.0, 0.0]}
     goal: {vertices: [[0.18427, 0.25207], [0.24427, 0.00228], [0.24427, 0.1688], [0.18427, 0.4186]]}
   - name: swing_2_x
     system: left_foot_x
@@ -154,15 +154,15 @@ activities:
     system: cm_x
     start: lift_off_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.1585, 0.3615], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.189, 0.311], ydot: [0.0, 0.0]}
     init: {vertices: [[0.18427, 0.25207], [0.24427, 0.00228], [0.24427, 0.1688], [0.18427, 0.4186]]}
-    goal: {vertices: [[0.26, -0.40175], [0.39, -0.94296], [0.39, 0.40175], [0.26, 0.94296]]}
+    goal: {vertices: [[0.26, -0.29559], [0.39, -0.8368], [0.39, 0.21232], [0.26, 0.75354]]}
     next: double_3_cm_x
   - name: double_3_cm_x
     system: cm_x
     start: touchdown_3
     finish: stop
-    setpoint_limits: {y: [0.1635, 0.4865], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.189, 0.441], ydot: [0.0, 0.0]}
     goal: {y: [0.315, 0.335], ydot: [-0.02, 0.02]}
   - name: poise_3_x
     system: right_foot_x

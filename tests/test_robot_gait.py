@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import pytest
+import yaml
 from conftest import CompiledPlans
 from typer.testing import CliRunner
 
@@ -51,6 +53,45 @@ def test_the_t1_walks_lower_than_it_stands_with_its_own_feet(menagerie_t1: Path)
     assert robot.walking_cm_height(0.08) > robot.walking_cm_height(0.13)
     with pytest.raises(ValueError, match="needs legs longer"):
         robot.walking_cm_height(0.5)
+
+
+def test_the_t1s_ankles_bound_its_cop_short_of_its_soles_toes(menagerie_t1: Path) -> None:
+    robot = load_robot("booster_t1")
+    m, data = robot.model, mujoco.MjData(robot.model)
+    mujoco.mj_resetDataKeyframe(m, data, m.key("home").id)
+    mujoco.mj_forward(m, data)
+    # The ankle pitch (20 N·m) binds: |p_x − a_x| W ≤ 0.95 τ_max about its anchor a.
+    ankle = data.xanchor[m.joint("Left_Ankle_Pitch").id]
+    foot = m.body("left_foot_link").id
+    centre = data.xpos[foot] + data.xmat[foot].reshape(3, 3) @ robot.sole_centre("left")
+    lever = 0.95 * 20.0 / (robot.mass * 9.81)  # [m] 6.1 cm
+    behind, ahead = robot.sole_reach["left"]
+    assert ahead == pytest.approx(ankle[0] + lever - centre[0], abs=1e-6)
+    assert behind == pytest.approx(centre[0] - ankle[0] + lever, abs=1e-6)
+    assert robot.sole_reach["right"] == pytest.approx((behind, ahead))
+    half = robot.sole_size("left")[0] / 2
+    assert ahead < half / 2 < behind < half  # 5.1 cm ahead, 7.1 behind, of an 11.15 cm sole
+    # The gait asks no more of them: every single support's ZMP box within the reach.
+    sizes = robot_gait_defaults(robot)
+    assert (sizes["stance_reach_behind"], sizes["stance_reach_ahead"]) == (0.071, 0.051)
+    walk = GaitParameters(**sizes, steps=10)
+    assert walk.zmp_reach_x(walk.single_support_zmp_margin) == (0.071, 0.051)
+    assert walk.zmp_reach_x(0.05) == (0.0615, 0.051)  # the sole, where it is shorter
+    plan = yaml.safe_load((ROOT / "plans" / "t1-walk-10-steps.yaml").read_text(encoding="utf-8"))
+    boxes = {a["name"]: a["setpoint_limits"]["y"] for a in plan["activities"]}
+    for k in range(1, 11):
+        stance = 0.13 * (k - 1)  # the stance sole's centre, plan coordinates
+        assert boxes[f"single_{k}_cm_x"] == pytest.approx([stance - 0.071, stance + 0.051])
+        assert boxes[f"double_{k}_cm_x"] == pytest.approx([stance - 0.071, stance + 0.181])
+
+
+def test_the_home_bipeds_legs_reach_past_its_soles() -> None:
+    robot = load_robot("biped")
+    half = robot.sole_size("left")[0] / 2
+    assert min(min(r) for r in robot.sole_reach.values()) > half  # its walk stays the sole's
+    assert GaitParameters().zmp_reach_x(0.01) == pytest.approx((0.09, 0.09))
+    with pytest.raises(ValueError, match="stance_reach_ahead must be zero or positive"):
+        GaitParameters(stance_reach_ahead=-0.01)
 
 
 def test_the_committed_t1_walk_is_the_generators(menagerie_t1: Path) -> None:

@@ -18,6 +18,7 @@ import numpy as np
 from chekhov_run.core.geometry import convex_hull
 from chekhov_run.plants.biped.description import ANKLE, KNEE, RobotDescription
 from chekhov_run.plants.biped.model import collision_geoms
+from chekhov_run.plants.biped.wbc_config import WbcConfig
 
 FEET: tuple[str, str] = ("left", "right")
 #: Points of a foot's collision geoms this close to the lowest one [m] belong to the sole.
@@ -33,6 +34,9 @@ REACH_FRACTION = 0.4
 #: its trunk over the stance leg (:attr:`Robot.trunk_lean`). The rest is the dynamics'
 #: (the swing leg's and the CM law's accelerations). A design choice.
 HIP_ROLL_LOAD = 0.85
+#: The share of each joint's torque limit a sole's reach (:attr:`Robot.sole_reach`) may
+#: spend holding the robot's weight: the whole-body QP's own (``WbcConfig.torque_margin``).
+REACH_TORQUE_SHARE = WbcConfig().torque_margin
 
 
 @dataclass(frozen=True)
@@ -88,6 +92,14 @@ class Robot:
             :data:`HIP_ROLL_LOAD` [rad] (0 when it is already below): everything above
             the joint turned rigidly about its axis, ``M g (l_y cos θ − l_z sin θ) =
             HIP_ROLL_LOAD τ_max``, ``(l_y, l_z)`` the lever of its CM (lateral, up).
+        sole_reach: per foot, how far behind and ahead of its sole's centre, along the
+            foot's x, the centre of pressure p can be with the robot's weight W = m g on
+            that sole alone and every joint of its leg within :data:`REACH_TORQUE_SHARE`
+            of its limit, statically, at stance: ``|n_j · ((p − a_j) × (0, 0, W))| ≤
+            share · τ_max,j`` for each leg joint j (axis n_j, anchor a_j) [m], (behind,
+            ahead), each ≥ 0 and not clipped to the sole. The Booster T1's ankle pitch
+            (20 N·m, 1 cm behind the sole's centre) lets its CoP reach 5.1 cm ahead of
+            the centre, where the sole reaches 11 cm.
     """
 
     description: RobotDescription
@@ -107,6 +119,7 @@ class Robot:
     hip_height: float
     hip_roll_torque: float
     trunk_lean: float
+    sole_reach: dict[str, tuple[float, float]]
 
     @property
     def leg_length(self) -> float:
@@ -277,6 +290,10 @@ def measure_robot(
     gravity_force = float(np.linalg.norm(model.opt.gravity))
     holds = [_hip_roll_hold(model, data, joints[f][:3], torque_limit, gravity_force) for f in FEET]
     ratio, lean = max(holds)
+    weight = float(model.body_subtreemass[base]) * gravity_force
+    sole_reach = {
+        f: _sole_reach(data, foot[f], sole[f], joints[f], model, torque_limit, weight) for f in FEET
+    }
     return Robot(
         description=d,
         source=source,
@@ -295,7 +312,40 @@ def measure_robot(
         hip_height=hip_height,
         hip_roll_torque=ratio,
         trunk_lean=lean,
+        sole_reach=sole_reach,
     )
+
+
+def _sole_reach(
+    data: mujoco.MjData,
+    foot_body: int,
+    sole: np.ndarray,
+    leg_joints: list[int],
+    model: mujoco.MjModel,
+    torque_limit: dict[str, float],
+    weight: float,
+) -> tuple[float, float]:
+    """Return one sole's (behind, ahead) CoP reach [m]: see :attr:`Robot.sole_reach`.
+
+    Along ``p(s) = p₀ + s x̂`` (p₀ the sole's centre, x̂ the foot's x axis, at stance in
+    ``data``) each joint's torque ``τ_j(s) = n_j · ((p(s) − a_j) × F)`` is linear in s, so
+    each bound is an interval of s; the reach is their intersection.
+    """
+    rot = data.xmat[foot_body].reshape(3, 3)
+    lo, hi = sole[:, :2].min(axis=0), sole[:, :2].max(axis=0)
+    centre = _to_world(data, foot_body, np.array([*(lo + hi) / 2, sole[0, 2]]))
+    force = np.array([0.0, 0.0, weight])
+    behind = ahead = math.inf
+    for j in leg_joints:
+        axis, anchor = data.xaxis[j], data.xanchor[j]
+        at_centre = float(np.dot(axis, np.cross(centre - anchor, force)))
+        slope = float(np.dot(axis, np.cross(rot[:, 0], force)))  # [N·m/m]
+        limit = REACH_TORQUE_SHARE * torque_limit[model.joint(j).name]
+        if abs(slope) < 1e-9:  # the joint's torque does not depend on s
+            continue
+        first, second = sorted(((-limit - at_centre) / slope, (limit - at_centre) / slope))
+        behind, ahead = min(behind, -first), min(ahead, second)
+    return max(behind, 0.0), max(ahead, 0.0)
 
 
 def _hip_roll_hold(
