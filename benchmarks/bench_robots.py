@@ -1,18 +1,30 @@
 """Controller cost per 1 kHz tick on each described robot, the home biped beside the T1.
 
-Each robot stands from its stance keyframe under the whole-body QP
-(:func:`chekhov_run.plants.biped.standing.stand`); the cost is the wall-clock time of
-building and solving one QP [µs], the mean over the run, median of :data:`REPEATS` runs
-taken in turns (the machine is shared and noisy). Issue 20's target on the T1: at most
-150 µs on this project's 2-core machine. ``python -m benchmarks robots``.
+Standing: each robot stands from its stance keyframe under the whole-body QP
+(:func:`chekhov_run.plants.biped.standing.stand`). Walking: each walks its own ten-step
+plan (:data:`WALKS`, compiled here) under the dispatcher, the nominal robot, from the
+first tick to the plan's end; the single supports' QPs have fewer contact forces and
+more swing rows than the standing ones. The cost is the wall-clock time of building and
+solving one QP [µs], the mean over the run, median of :data:`REPEATS` runs taken in
+turns (the machine is shared and noisy). Issue 20's target on the T1: at most 150 µs on
+this project's 2-core machine. ``python -m benchmarks robots``.
 """
 
 from __future__ import annotations
 
 import statistics
+import tempfile
+from pathlib import Path
 
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_document
+from chekhov_compile.plan import parse_plan
+from chekhov_run.dispatch.dispatcher import Dispatcher
+from chekhov_run.io.artifact import QualitativeControlPlan, load
 from chekhov_run.plants.biped.loading import load_robot
 from chekhov_run.plants.biped.standing import stand
+from chekhov_run.plants.registry import build_biped
+from chekhov_run.wiring import default_config
 
 #: Shipped descriptions measured, the home biped first (the reference).
 ROBOTS = ("biped", "booster_t1")
@@ -20,6 +32,25 @@ ROBOTS = ("biped", "booster_t1")
 DURATION = 2.0
 REPEATS = 3
 TARGET = 150.0  # [µs] per tick on the T1 (issue 20)
+#: Each robot's own ten-step walk in ``plans/``.
+WALKS = {"biped": "walk-10-steps", "booster_t1": "t1-walk-10-steps"}
+PLANS = Path(__file__).resolve().parent.parent / "plans"
+
+
+def _compiled(name: str, folder: Path) -> QualitativeControlPlan:
+    text = (PLANS / f"{name}.yaml").read_text(encoding="utf-8")
+    compiled = compile_document(parse_plan(text, f"{name}.yaml"))
+    return load(write_artifact(folder / f"{name}.qcp.h5", compiled))
+
+
+def walk_tick_cost(qcp: QualitativeControlPlan, robot: str) -> float:
+    """Walk ``qcp`` once on ``robot`` (the nominal one); return QP build + solve per tick [s]."""
+    plant, origin = build_biped(qcp, None, None, None if robot == "biped" else robot)
+    report = Dispatcher(qcp, plant, default_config("biped"), origin=origin).run()
+    if report.status != "succeeded":
+        raise RuntimeError(f"{robot} did not walk {qcp.plan_name}: {report.status}")
+    times = plant.times
+    return (times.build + times.solve) / times.ticks
 
 
 def main() -> None:
@@ -30,8 +61,19 @@ def main() -> None:
         for name, robot in robots.items():
             run = stand(robot, DURATION)
             costs[name].append(run.tick_cost * 1e6)
+    _print(f"standing {DURATION:g} s", costs)
+    walking: dict[str, list[float]] = {name: [] for name in ROBOTS}
+    with tempfile.TemporaryDirectory() as folder:
+        plans = {name: _compiled(WALKS[name], Path(folder)) for name in ROBOTS}
+        for _ in range(REPEATS):
+            for name in ROBOTS:
+                walking[name].append(walk_tick_cost(plans[name], name) * 1e6)
+    _print("walking its own ten-step plan", walking)
+
+
+def _print(what: str, costs: dict[str, list[float]]) -> None:
     home = statistics.median(costs[ROBOTS[0]])
-    print(f"QP build + solve per 1 kHz tick, standing {DURATION:g} s, median of {REPEATS}:")
+    print(f"QP build + solve per 1 kHz tick, {what}, median of {REPEATS}:")
     for name in ROBOTS:
         cost = statistics.median(costs[name])
         mark = ""

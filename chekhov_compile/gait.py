@@ -179,9 +179,9 @@ class GaitParameters:
         stance_reach_behind: how far behind a sole's centre the ZMP may be asked [m], when
             that is less than the sole (less its margin) reaches: the stance leg's torque
             limits (``Robot.sole_reach``), in single and double support (the back foot's)
-            and the initial weight shift; 0 (the default): the sole alone bounds it.
+            and the initial weight shift; default 0: the sole alone bounds it.
         stance_reach_ahead: the same ahead of a sole's centre [m] (the front foot's in
-            double support); 0 (the default): the sole alone.
+            double support); default 0: the sole alone.
         single_support_min: shortest single support (swing) [s]; default 0.45.
         single_support_max: longest single support (swing) [s]; default 0.8.
         double_support_min: shortest double support between two steps [s]; default 0.1.
@@ -405,7 +405,7 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
       only where it is shorter than the sole's own single-support reach (the T1's ankle
       pitch: 7.1 cm behind, 5.1 cm ahead of a sole 11.15 cm long each way). Without it
       the plan asks the T1 to brake with a CoP its ankles cannot hold, the QP delivers
-      less, and the forward CM runs ahead of the plan (docs/robots.md).
+      less, and the forward CM runs ahead of the plan (docs/robustness.md, "The T1's ankles").
 
     For the home biped these are the defaults. Every other parameter keeps its default
     (the timing, the margins [m], the tolerances: not scaled, see docs/robots.md). The
