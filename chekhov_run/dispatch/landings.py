@@ -52,6 +52,23 @@ def _stack(rows: Sequence[Rows]) -> Rows:
     return np.concatenate([a for a, _ in rows]), np.concatenate([c for _, c in rows])
 
 
+def _feasible(rows: Rows, lo: float, hi: float, tol: float) -> tuple[float, float] | None:
+    """The offsets ``d ∈ [lo, hi]`` with ``min_i (c_i − a_i d) ≥ −tol``: an interval, or None.
+
+    Each row is a half-line of ``d`` (``a_i d ≤ c_i + tol``); a row with ``a_i = 0`` keeps
+    all or nothing.
+    """
+    a, c = rows
+    bound = c + tol
+    if np.any((a == 0.0) & (bound < 0.0)):
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(a > 0.0, bound / np.where(a > 0.0, a, 1.0), np.inf)
+        down = np.where(a < 0.0, bound / np.where(a < 0.0, a, 1.0), -np.inf)
+    first, last = max(lo, float(np.max(down))), min(hi, float(np.min(up)))
+    return (first, last) if first <= last else None
+
+
 class Landings:
     """The run's landings: the offsets chosen and measured, each frame's translation.
 
@@ -124,15 +141,34 @@ class Landings:
     ) -> None:
         """Choose each running landing's offset per axis at ``tick``; say how each steers.
 
-        The smallest margin of the states moved by ``−(d, 0)`` in the nominal sections of
-        this tick (``T − t`` left), maximised over the region (hysteresis: the offset in
-        force stays while that margin is ≥ −tolerance). An activity steers towards the
-        chosen landing (:attr:`steering`) while its own state is inside its nominal
-        section there.
+        Per landing ``j`` and axis, with ``T − t`` ticks left:
+
+        - **hold 0** while every member's state, moved by nothing, is inside its nominal
+          section of this tick (an undisturbed walk lands at 0, as without regions);
+        - **hold an offset** ``d ≠ 0`` while it stays good: the single support's end state
+          predicted under its input in force, ``x_T = Φ((T − t)Δ) x + γ((T − t)Δ) v``
+          (exact for a held setpoint), lies in its nominal goal moved by ``(d, 0)`` and the
+          swing foot is inside its nominal section moved by ``(d, 0)`` (it can still get
+          there), both within the tolerance;
+        - else **move** to the offset whose moved nominal goal holds ``x_T`` deepest,
+          among the offsets the swing foot can still reach (when none: the smallest
+          margin of all the rows, as with the foot alone, is maximised).
+
+        Why the end state and not the support's section: the nominal section moved by
+        ``(d, 0)`` is the set that reaches the moved goal with the setpoint limits moved
+        by ``d`` too, i.e. with the stance foot's ZMP range moved under a foot that does
+        not move; that overstates what a moved landing saves by up to the whole range.
+        The end state under the input in force uses the real limits. The support steers
+        in its nominal tube only at offset 0 (exact there), else in its own (region)
+        tubes, which hold every landing of the region (Theorem 1); the swing foot steers
+        towards the chosen landing while its state is inside its nominal section there.
         """
         self.steering.clear()
         for (j, axis), names in self._groups(live).items():
-            rows: dict[str, Rows] = {}
+            swings = set(self.footholds[j].swing)
+            foot: dict[str, Rows] = {}  # the swing foot's: can it still get to d
+            here: dict[str, Rows] = {}  # every member's section at this tick
+            end: list[Rows] = []  # the single support's predicted end state in G + d
             for name in names:
                 r = self.activities[name]
                 left = target.get(r.plan.finish, -1) - tick
@@ -140,23 +176,64 @@ class Landings:
                     continue
                 sections, tube = r.nominal.sections, r.nominal_tube()
                 x = states[r.plan.system]
-                rows[name] = offset_rows(
+                here[name] = offset_rows(
                     sections.normals[tube, left], sections.offsets[tube, left], x
                 )
-            if not rows:
+                if name in swings:
+                    foot[name] = here[name]
+                    continue
+                x_end = self._end_state(r, x, left)
+                if x_end is None:
+                    end.append(here[name])  # no input in force yet: its section
+                else:
+                    normals, offsets = r.nominal.goals[tube]
+                    end.append(offset_rows(normals, offsets, x_end))
+            if not here:
                 continue
             lo, hi = self.footholds[j].region[axis]
-            a, c = _stack(list(rows.values()))
-            # Held at 0 while the state is inside (an undisturbed walk); once a push has
-            # moved it, the best landing each tick (deepest in the nominal sections).
-            moved = self.chosen[j][axis] != 0.0
-            choice = choose_offset(
-                a, c, lo, hi, self.chosen[j][axis], -self.tolerance, hold=not moved
-            )
-            self._set(j, axis, choice.offset, names)
-            for name, (a_m, c_m) in rows.items():
-                inside = margin_at(a_m, c_m, choice.offset) >= -self.tolerance
-                self.steering[name] = choice.offset if inside else None
+            offset = self._choice(j, axis, lo, hi, here, foot, end)
+            self._set(j, axis, offset, names)
+            for name, (a_m, c_m) in here.items():
+                inside = margin_at(a_m, c_m, offset) >= -self.tolerance
+                steer = inside and (name in swings or offset == 0.0)
+                self.steering[name] = offset if steer else None
+
+    def _end_state(self, r: RunningActivity, x: np.ndarray, left: int) -> np.ndarray | None:
+        """Where the held input ``v`` takes ``x``: ``Φ(left·Δ) x + γ(left·Δ) v`` (None: no v)."""
+        v = r.v_applied
+        if not math.isfinite(v):
+            return None
+        g = r.geometry
+        return g.phi[left] @ x + g.gamma[left] * v
+
+    def _choice(
+        self,
+        j: int,
+        axis: int,
+        lo: float,
+        hi: float,
+        here: Mapping[str, Rows],
+        foot: Mapping[str, Rows],
+        end: Sequence[Rows],
+    ) -> float:
+        """The offset of landing ``j`` along ``axis`` this tick (:meth:`choose`'s rule)."""
+        tol = self.tolerance
+        current = min(max(self.chosen[j][axis], lo), hi)
+        a_h, c_h = _stack(list(here.values()))
+        if current == 0.0 and margin_at(a_h, c_h, 0.0) >= -tol:
+            return 0.0
+        reach = _feasible(_stack(list(foot.values())), lo, hi, tol) if foot else (lo, hi)
+        if not end:  # no single support on this axis: the members' sections alone
+            return choose_offset(a_h, c_h, lo, hi, current, -tol, hold=False).offset
+        a_e, c_e = _stack(list(end))
+        held = margin_at(a_e, c_e, current)
+        if reach is not None and reach[0] <= current <= reach[1] and held >= -tol:
+            return current
+        if reach is None:  # the foot can reach no landing: the smallest margin of all
+            a_all, c_all = _stack([*foot.values(), (a_e, c_e)])
+            return choose_offset(a_all, c_all, lo, hi, current, -tol, hold=False).offset
+        best, margin = best_offset(a_e, c_e, reach[0], reach[1])
+        return best if margin > held or not reach[0] <= current <= reach[1] else current
 
     def ready(
         self,
