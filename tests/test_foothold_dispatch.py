@@ -33,8 +33,9 @@ from tests.conftest import CompiledPlans
 
 REGIONS = "walk-10-steps-regions"
 FIXED = "walk-10-steps"
-#: A lateral CM velocity jump during the fourth swing that the fixed footholds cannot take.
-PUSH = StateJump("cm_y", 3.6, 0.0, -0.5)
+#: A lateral CM velocity jump during the fourth swing (3.13–3.59 s: the regions walk keeps
+#: the fixed footholds' timing until a landing is needed) that the fixed footholds cannot take.
+PUSH = StateJump("cm_y", 3.3, 0.0, -0.25)
 
 
 @pytest.fixture(scope="module")

@@ -347,6 +347,11 @@ class AdaptiveExecutor:
             if left <= 0:
                 retime.setdefault(finish, (name, "waiting"))
             elif (margin := r.sections.margin(r.tube, left, x)) < -config.tolerance:
+                if state.landings is not None and state.landings.widen(name):
+                    # Out of the fixed footholds' tube: on in the landing region's tubes.
+                    margin = r.sections.margin(r.tube, left, x)
+                    if margin >= -config.tolerance:
+                        continue
                 if not config.retime:
                     state.stop(
                         name,

@@ -192,11 +192,28 @@ class Landings:
                 continue
             lo, hi = self.footholds[j].region[axis]
             offset = self._choice(j, axis, lo, hi, here, foot, end)
+            if offset != 0.0:
+                self.widen(names[0])
             self._set(j, axis, offset, names)
             for name, (a_m, c_m) in here.items():
                 inside = margin_at(a_m, c_m, offset) >= -self.tolerance
                 steer = inside and (name in swings or offset == 0.0)
                 self.steering[name] = offset if steer else None
+
+    def widen(self, name: str) -> bool:
+        """Widen activity ``name``'s landing group into its region tubes; True if it widened.
+
+        The group: the activities on its axis whose goal the same unlanded region widened
+        (the single support's CM and the swing foot), so that one offset serves them all.
+        """
+        plan = self.activities[name].plan
+        j = plan.region_of
+        if j < 0 or plan.axis < 0 or self.landed[j] or self.activities[name].widened:
+            return False
+        for other in self.activities.values():
+            if other.plan.region_of == j and other.plan.axis == plan.axis and other.active:
+                other.widen()
+        return True
 
     def _end_state(self, r: RunningActivity, x: np.ndarray, left: int) -> np.ndarray | None:
         """Where the held input ``v`` takes ``x``: ``Φ(left·Δ) x + γ(left·Δ) v`` (None: no v)."""

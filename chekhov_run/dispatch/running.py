@@ -172,6 +172,9 @@ class RunningActivity:
         # The landing offset its goal counts at [m] (activities whose goal a region
         # widened: the dispatcher's choice, :mod:`chekhov_run.dispatch.landings`).
         self.landing = 0.0
+        # Such an activity runs in its nominal tubes (the fixed footholds') until its
+        # landing is needed (:meth:`widen`), then in its own (region) tubes.
+        self.widened = False
 
     def prepare(self) -> _Geometry:
         """Make the geometry now and hold it until :meth:`release`; return it.
@@ -212,13 +215,33 @@ class RunningActivity:
         self._geometry = None
         self._nominal = None
 
+    def widen(self) -> bool:
+        """Run in its region tubes from now on (True: it ran in its nominal ones until now).
+
+        An activity whose goal a landing's region widened (``nominal_shape`` ≥ 0) starts
+        in its nominal tubes, exactly the fixed-foothold walk's (an undisturbed walk keeps
+        that walk's timing and setpoints); the dispatcher widens it when its state leaves
+        them or its landing moves. The region tubes contain the nominal ones at every
+        tick (their goal contains the nominal goal), so the state stays inside; the
+        paper's setpoint is solved again.
+        """
+        if self.widened or self.plan.nominal_shape < 0:
+            return False
+        self.widened = True
+        self.v = math.nan
+        self.unreachable = False
+        return True
+
     @property
     def geometry(self) -> _Geometry:
         """Its sections' H-forms, Φ, γ and goals: held once prepared, else made now.
 
         Made from its shape's (kept, :func:`_shape_geometry`) by a translation, well
-        under a millisecond.
+        under a millisecond. The nominal tubes' until :meth:`widen` for an activity whose
+        goal a landing's region widened.
         """
+        if self.plan.nominal_shape >= 0 and not self.widened:
+            return self.nominal
         if self._geometry is not None:
             return self._geometry
         return _geometry(self.plan, self.offset)
