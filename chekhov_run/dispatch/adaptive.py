@@ -366,6 +366,8 @@ class AdaptiveExecutor:
         for finish, (cause, reason) in retime.items():
             if not schedule(plan, config, state, finish, states, reason=reason, cause=cause):
                 return
+            if state.landings is not None and not self._before_landing(finish, states):
+                return
         if state.landings is not None:  # where each swing lands, chosen this tick
             state.landings.choose(state.live, state.target, now, states)
         for name, r in live:
@@ -380,6 +382,42 @@ class AdaptiveExecutor:
                 continue
             if not self._hold_or_solve(name, r, states, left):
                 return
+
+    def _before_landing(self, finish: str, states: dict[str, np.ndarray]) -> bool:
+        """Bring forward what must happen before a landing re-timed earlier; False: aborted.
+
+        A landing's target ``T`` may move earlier (a pushed single support in its region
+        tubes); an event still to come that must precede it by at least ``w``
+        (``t_e − t_land ≤ −w``, e.g. the swing's apex before its descent's shortest
+        time) keeps its own target unless it is re-timed too, to no later than ``T − w``:
+        else it fires late and the landing's window no longer holds ``T``.
+        """
+        plan, state = self.plan, self.state
+        if finish not in state.landings.by_event or finish not in state.target:  # type: ignore[union-attr]
+            return True
+        land = state.target[finish]
+        for source, event, weight in plan.qcp.dispatchable_edges:
+            if source != finish or weight >= 0.0 or event not in state.target:
+                continue
+            latest = land + round(weight / plan.dt)
+            if state.target[event] <= latest:
+                continue
+            members = [m for m in plan.finishing[event] if state.activities[m].active]
+            if not members:
+                continue
+            cause = members[0]
+            if not schedule(
+                plan,
+                self.config,
+                state,
+                event,
+                states,
+                reason="landing",
+                cause=cause,
+                latest=latest,
+            ):
+                return False
+        return True
 
     def _hold_or_solve(
         self, name: str, r: RunningActivity, states: dict[str, np.ndarray], left: int

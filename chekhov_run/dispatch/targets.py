@@ -97,12 +97,14 @@ def schedule(
     reason: str,
     cause: str,
     avoid: int | None = None,
+    latest: int | None = None,
 ) -> bool:
     """Choose the target tick of ``finish`` and each finishing activity's tube.
 
     Keeps the current target when every member's state lies in a section for it;
     otherwise :func:`chekhov_run.core.timing.choose_target`. Returns False (after
-    aborting) when no tick of the window works.
+    aborting) when no tick of the window works. ``latest``: no target after this tick
+    (an event that must come before a landing re-timed earlier; None: the window's).
     """
     members = [m for m in plan.finishing[finish] if state.activities[m].active]
     now = state.tick
@@ -113,6 +115,8 @@ def schedule(
     # target is the next one.
     horizon = min(state.activities[m].plan.n_steps for m in members)
     ticks = candidate_ticks(now, window, horizon, dt)
+    if latest is not None:
+        ticks = ticks[ticks <= latest]
     if not len(ticks):
         lb, ub = window
         return state.fail(
