@@ -188,14 +188,15 @@ def test_a_campaign_compares_the_walk_with_and_without_regions(
 def test_on_the_biped_the_regions_walk_lands_at_nominal_and_steps_aside_when_pushed(
     regions: QualitativeControlPlan,
 ) -> None:
-    """Undisturbed: every landing at 0. Pushed right (6 N·s, 270°) early in swing 5: it
-    steps right and walks on, every landing in its region (MuJoCo, ~2 × 12 s simulated)."""
+    """Undisturbed: every landing at 0. Pushed right (6 N·s, 270°) early in swing 5 (4.22–4.91
+    s: the fixed walk's timing, kept until a landing is needed): it steps right and walks
+    on, every landing in its region (MuJoCo, ~2 × 12 s simulated)."""
     from chekhov_campaign.biped import build_biped, heading_jumps
     from chekhov_run.wiring import default_config, schedule_biped_pushes
 
     for impulse in (0.0, 6.0):
         plant, origin = build_biped(regions)
-        jumps = heading_jumps(impulse, 270.0, 4.735, plant.index.mass)  # type: ignore[attr-defined]
+        jumps = heading_jumps(impulse, 270.0, 4.3, plant.index.mass)  # type: ignore[attr-defined]
         schedule_biped_pushes(plant, jumps)  # type: ignore[arg-type]
         report = Dispatcher(regions, plant, default_config("biped"), origin=origin).run()
         assert report.succeeded, report.abort

@@ -263,8 +263,11 @@ class Landings:
 
         Every finishing activity whose goal its region widened must be inside its nominal
         tube goal (of tube ``tubes[name]``) moved by one common offset ``d`` per axis:
-        the one in force, else the best in the region (which then is in force). An
-        event that is no landing is always ready.
+        0 while it serves; for a landing that has moved, the offset where the smallest
+        margin of them all is largest (the swing foot's goal centred as near the foot as
+        the centre of mass allows: the frames then move where the foot is); else the best
+        in the region (which then is in force). An event that is no landing is always
+        ready.
         """
         j = self.by_event.get(event)
         if j is None or self.landed[j]:
@@ -280,12 +283,17 @@ class Landings:
                 normals, offsets = goals[min(tubes.get(name, r.tube), len(goals) - 1)]
                 rows.append(offset_rows(normals, offsets, states[r.plan.system]))
             a, c = _stack(rows)
-            if margin_at(a, c, self.chosen[j][axis]) >= -self.tolerance:
+            held = margin_at(a, c, self.chosen[j][axis])
+            if held >= -self.tolerance and self.chosen[j][axis] == 0.0:
                 continue
             lo, hi = self.footholds[j].region[axis]
             best, margin = best_offset(a, c, lo, hi)
+            if held >= -self.tolerance and not margin > held:
+                continue
             if margin < -self.tolerance:
                 return False
+            # A moved landing lands where every member is deepest in its goal: the swing
+            # foot's goal centred nearest the foot, so the frames move where it is.
             moves.append((axis, best, names))
         for axis, best, names in moves:
             self._set(j, axis, best, names)
