@@ -28,9 +28,10 @@ from chekhov_run.plants.registry import initial_states
 
 PLANS = Path(__file__).resolve().parent.parent / "plans"
 REPEATS = 3
-#: The disturbed case: a lateral CM velocity jump during the fourth swing [s, m/s]; the
+#: The disturbed case: a lateral CM velocity jump during the fourth swing [s, m/s] (3.13–3.59
+#: s, the fixed walk's timing, which the regions walk keeps until a landing is needed); the
 #: regions walk steps aside and walks on, the fixed-foothold walk aborts there.
-JUMP = StateJump("cm_y", 3.6, 0.0, -0.5)
+JUMP = StateJump("cm_y", 3.3, 0.0, -0.25)
 
 
 def _run(qcp: QualitativeControlPlan, seed: int | None, jumps: list[StateJump]) -> RunReport:
@@ -59,7 +60,8 @@ def main() -> None:
                 Path(folder) / f"{name}.qcp.h5", compile_file(PLANS / f"{name}.yaml")
             )
             loaded[label] = load(path)
-        cases = (("centres", None, []), ("centres, cm_y -0.5 m/s at 3.6 s", None, [JUMP]))
+        pushed = f"centres, {JUMP.system} {JUMP.dyd:+g} m/s at {JUMP.time:g} s"
+        cases = (("centres", None, []), (pushed, None, [JUMP]))
         print(
             f"{'plan':>17} {'start':>32} {'status':>10} {'landings moved':>15} "
             f"{'tick mean [us]':>15} {'tick max [ms]':>14}"
