@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from conftest import CompiledPlans
 
-from chekhov_campaign.biped import biped_trials, build_biped, classify, heading_jumps
+from chekhov_campaign.biped import biped_trials, build_biped, classify, heading_jumps, push_time
 from chekhov_campaign.judge import outcome_of_report
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.dispatch.disturbances import StateJump
@@ -24,6 +24,7 @@ from chekhov_run.exceptions import PlantError
 from chekhov_run.io.runlog import summarize
 from chekhov_run.plants.base import ObservedEvent
 from chekhov_run.plants.biped.capture_step import (
+    MAX_STEPS,
     StepLimits,
     StepScale,
     capture_margin,
@@ -246,7 +247,8 @@ def test_step_on_the_ideal_plant_holds_the_setpoints_and_takes_no_step() -> None
 # -- the biped ---------------------------------------------------------------------------
 
 SEED, TRIAL, IMPULSE = 20261216, 13, 12.0  # trial 13 of the campaign seed: 315°, 8.941 s
-PUSH_TIME = 8.941  # [s] push_time(trial, 9.97 s): the reference run's length
+PUSH_SPAN = 9.97  # [s] the reference run's length (the campaign's push times)
+PUSH_TIME = 8.941  # [s] push_time(trial, PUSH_SPAN)
 
 
 def pushed(qcp_name: str, plans: CompiledPlans, on_abort: OnAbort) -> RunReport:
@@ -328,3 +330,44 @@ def test_a_12_n_s_lateral_push_onto_the_swing_side_takes_one_step(
     assert only.lift_off == pytest.approx(step.abort.time)
     assert only.landed[1] > 0.25 and only.touchdown - only.lift_off < 0.3
     assert "capture step 1: left foot lifted at" in summarize(step)
+
+
+def campaign_run(plans: CompiledPlans, trial_index: int, on_abort: OnAbort) -> RunReport:
+    """Trial ``trial_index`` of the campaign seed at 12 N·s, as the campaign runs it."""
+    qcp = plans.load("walk-10-steps")
+    trial = biped_trials(trial_index + 1, SEED)[trial_index]
+    plant, origin = build_biped(qcp, trial.model_error)
+    when = push_time(trial, PUSH_SPAN)
+    jumps = heading_jumps(IMPULSE, trial.heading, when, plant.index.mass)  # type: ignore[attr-defined]
+    schedule_biped_pushes(plant, jumps)
+    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
+    dispatcher.disturbances.extend(jumps)
+    return finish_run(dispatcher.run(), plant, on_abort)
+
+
+@pytest.mark.slow
+def test_a_push_onto_the_loaded_foot_s_outer_side_takes_a_cross_over_and_three_steps(
+    compiled_plans: CompiledPlans,
+) -> None:
+    # Trial 34 (135°: left and back) aborts at lift-off 7, the left foot loaded, the
+    # trailing right one about to lift; ξ runs out past the left sole's outer edge.
+    stand = campaign_run(compiled_plans, 34, "stand")
+    step = campaign_run(compiled_plans, 34, "step")
+    assert stand.abort is not None and step.abort is not None
+    assert stand.abort.time == pytest.approx(step.abort.time)
+    assert stand.abort.event == step.abort.event == "lift_off_7"
+    assert stand.fell and stand.recovery is not None and stand.recovery.steps == ()
+    # Measured: the right foot crosses behind the left one onto its outer side; the new
+    # support's edge passes inside ξ (the landing is 0.22 m behind), so the left foot
+    # steps ahead of it and the right one once more; then it stands.
+    assert not step.fell and step.recovered is True
+    rec = step.recovery
+    assert rec is not None and len(rec.steps) == MAX_STEPS == 3
+    first = rec.steps[0]
+    assert first.foot == "right" and first.cross == -1
+    assert first.landed is not None and first.landed[1] > 0.1 + 0.04  # past the left sole
+    assert [s.foot for s in rec.steps] == ["right", "left", "right"]
+    assert all(s.touchdown is not None for s in rec.steps)
+    assert "capture step 1: right foot lifted at" in summarize(step)
+    assert "crossing behind" in summarize(step)
+    assert step.to_dict()["recovery"]["steps"][0]["cross"] == -1

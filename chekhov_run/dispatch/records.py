@@ -224,6 +224,8 @@ class CaptureStepReport:
         target: where the sole was sent, (x, y) [m] (its last re-plan).
         landed: where the sole's centre was at the touchdown, (x, y) [m], None if it did
             not land.
+        cross: 0 for a step on the swing foot's own side; +1 (−1) for a cross-over in
+            front of (behind) the stance foot.
     """
 
     foot: str
@@ -234,6 +236,7 @@ class CaptureStepReport:
     predicted: tuple[float, float]
     target: tuple[float, float]
     landed: tuple[float, float] | None
+    cross: int = 0
 
 
 @dataclass(frozen=True)

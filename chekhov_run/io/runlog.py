@@ -286,8 +286,9 @@ def summarize(report: RunReport) -> str:
                 else f"landed at {st.touchdown:.3f} s at "
                 f"({st.landed[0]:+.3f}, {st.landed[1]:+.3f}) m"
             )
+            kind = {0: "", 1: ", crossing in front", -1: ", crossing behind"}[st.cross]
             lines.append(
-                f"  capture step {k}: {st.foot} foot lifted at {st.lift_off:.3f} s for "
+                f"  capture step {k}: {st.foot} foot lifted at {st.lift_off:.3f} s{kind} for "
                 f"{st.duration:.2f} s, capture point ({st.capture_point[0]:+.3f}, "
                 f"{st.capture_point[1]:+.3f}) m, sent to ({st.target[0]:+.3f}, "
                 f"{st.target[1]:+.3f}) m, {landed}"

@@ -46,6 +46,7 @@ if TYPE_CHECKING:
     from chekhov_run.plants.biped.config import BipedConfig
 
 __all__ = [
+    "MAX_STEPS",
     "CaptureStepper",
     "StepLimits",
     "StepPlan",
@@ -88,6 +89,12 @@ STEP_TOLERANCE = 0.03
 TIE = 0.005
 #: Control steps between two checks for a step while ξ is outside the hold region.
 CHECK_EVERY = 10
+#: At most this many capture steps after an abort. A push onto the loaded foot's outer
+#: side takes three: the cross-over lands in front of or behind the stance sole, so the
+#: new support's edge passes inside a capture point beside it; the second step (the
+#: loaded foot, now the inner one) is bounded by the forward reach; the third widens the
+#: stance (measured: seed 20261216, docs/biped.md).
+MAX_STEPS = 3
 #: A cross-over's sole moves along x over [0, CROSS_X_END] of its swing and along y over
 #: [CROSS_Y_START, 1] (:func:`swing_profile`): it is past the stance sole's end before
 #: it passes it sideways.
@@ -401,14 +408,17 @@ def plan_step(
     for kind in kinds:
         for b in offsets:
             other = plan(b, kind)
-            if (
-                best is None
-                or other.margin > best.margin + TIE
-                or (abs(other.margin - best.margin) <= TIE and other.duration < best.duration)
-            ):
+            if best is None or _better(other, best):
                 best = other
     assert best is not None
     return best
+
+
+def _better(plan: StepPlan, than: StepPlan) -> bool:
+    """Whether ``plan`` keeps ξ_T deeper than ``than`` (by ``TIE``), or as deep and sooner."""
+    if abs(plan.margin - than.margin) <= TIE:
+        return plan.duration < than.duration
+    return plan.margin > than.margin
 
 
 def min_jerk(s: float) -> tuple[float, float]:
@@ -541,7 +551,7 @@ class CaptureStepper:
         limits: StepLimits,
         foot_gains: Gains,
         landing_depth: float,
-        max_steps: int = 2,
+        max_steps: int = MAX_STEPS,
     ) -> None:
         self.plant = plant
         self.omega = omega
@@ -605,16 +615,21 @@ class CaptureStepper:
         hold = halfplanes(plant.support_polygon(self.limits.hold_margin))
         if margin(*hold, xi) >= 0.0:
             return
-        left, right = self._plan("left", xi), self._plan("right", xi)
-        if abs(left.margin - right.margin) > TIE:  # (inf − inf is NaN: no tie either)
-            foot, plan = ("left", left) if left.margin > right.margin else ("right", right)
-        else:  # as good: the quicker
-            foot, plan = ("left", left) if left.duration <= right.duration else ("right", right)
         # Standing meanwhile: the CoP on the support's edge nearest ξ.
         cop = project_to_polygon(xi, plant.support_polygon(self.limits.stance_margin))
-        stand = margin(*hold, predict_capture_point(xi, cop, self.omega, plan.duration))
-        if plan.margin >= -STEP_TOLERANCE and plan.margin > stand + TIE:
-            self._start(foot, xi, plan)
+        chosen: tuple[str, StepPlan] | None = None
+        for foot in ("left", "right"):
+            plan = self._plan(foot, xi)
+            stand = margin(*hold, predict_capture_point(xi, cop, self.omega, plan.duration))
+            # A step that does not catch ξ is still taken when standing would let ξ leave
+            # the support itself: it lands nearer, and the next step starts from there.
+            lost = stand < -self.limits.hold_margin
+            if not ((plan.margin >= -STEP_TOLERANCE or lost) and plan.margin > stand + TIE):
+                continue  # no better than standing over the same time
+            if chosen is None or _better(plan, chosen[1]):
+                chosen = foot, plan
+        if chosen is not None:
+            self._start(chosen[0], xi, chosen[1])
 
     def _plan(self, foot: str, xi: np.ndarray, swing: _Swing | None = None) -> StepPlan:
         plant = self.plant
@@ -714,6 +729,7 @@ class CaptureStepper:
                 predicted=_pair(swing.predicted),
                 target=_pair(swing.target),
                 landed=_pair(sole),
+                cross=swing.cross,
             )
         )
         self._swing = None
@@ -732,6 +748,7 @@ class CaptureStepper:
             predicted=_pair(swing.predicted),
             target=_pair(swing.target),
             landed=None,
+            cross=swing.cross,
         )
         return (*self.steps, open_step)
 
