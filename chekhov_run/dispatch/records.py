@@ -224,6 +224,8 @@ class CaptureStepReport:
         target: where the sole was sent, (x, y) [m] (its last re-plan).
         landed: where the sole's centre was at the touchdown, (x, y) [m], None if it did
             not land.
+        cross: 0 for a step on the swing foot's own side; +1 (−1) for a cross-over in
+            front of (behind) the stance foot.
     """
 
     foot: str
@@ -234,6 +236,7 @@ class CaptureStepReport:
     predicted: tuple[float, float]
     target: tuple[float, float]
     landed: tuple[float, float] | None
+    cross: int = 0
 
 
 @dataclass(frozen=True)
@@ -241,7 +244,7 @@ class RecoveryReport:
     """What happened after an abort, once the dispatcher had stopped.
 
     Attributes:
-        policy: ``step`` (``stand``, with up to two capture steps first when the capture
+        policy: ``step`` (``stand``, with up to three capture steps first when the capture
             point cannot be held over the support), ``stand`` (put the swing foot down,
             bring the CM to rest over the support) or ``none`` (the setpoints the
             dispatcher left are held).
