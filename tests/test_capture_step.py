@@ -251,23 +251,11 @@ PUSH_SPAN = 9.97  # [s] the reference run's length (the campaign's push times)
 PUSH_TIME = 8.941  # [s] push_time(trial, PUSH_SPAN)
 
 
-def pushed(qcp_name: str, plans: CompiledPlans, on_abort: OnAbort) -> RunReport:
-    """Trial 13 of the campaign at 12 N·s, as ``qcp-run campaign --plant biped`` runs it."""
-    qcp = plans.load(qcp_name)
-    trial = biped_trials(TRIAL + 1, SEED)[TRIAL]
-    assert trial.heading == 315.0
-    plant, origin = build_biped(qcp, trial.model_error)
-    jumps = heading_jumps(IMPULSE, trial.heading, PUSH_TIME, plant.index.mass)  # type: ignore[attr-defined]
-    schedule_biped_pushes(plant, jumps)
-    dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
-    dispatcher.disturbances.extend(jumps)
-    return finish_run(dispatcher.run(), plant, on_abort)
-
-
 @pytest.mark.slow
 def test_a_12_n_s_push_that_stand_loses_step_catches(compiled_plans: CompiledPlans) -> None:
-    stand = pushed("walk-10-steps", compiled_plans, "stand")
-    step = pushed("walk-10-steps", compiled_plans, "step")
+    assert biped_trials(TRIAL + 1, SEED)[TRIAL].heading == 315.0
+    stand = campaign_run(compiled_plans, TRIAL, "stand", when=PUSH_TIME)
+    step = campaign_run(compiled_plans, TRIAL, "step", when=PUSH_TIME)
     qcp = compiled_plans.load("walk-10-steps")
     verdicts = []
     for report in (stand, step):
@@ -332,12 +320,18 @@ def test_a_12_n_s_lateral_push_onto_the_swing_side_takes_one_step(
     assert "capture step 1: left foot lifted at" in summarize(step)
 
 
-def campaign_run(plans: CompiledPlans, trial_index: int, on_abort: OnAbort) -> RunReport:
-    """Trial ``trial_index`` of the campaign seed at 12 N·s, as the campaign runs it."""
+def campaign_run(
+    plans: CompiledPlans, trial_index: int, on_abort: OnAbort, when: float | None = None
+) -> RunReport:
+    """Trial ``trial_index`` of the campaign seed at 12 N·s, as ``qcp-run campaign`` runs it.
+
+    ``when``: the push's time [s]; None: the campaign's, ``push_time(trial, PUSH_SPAN)``.
+    """
     qcp = plans.load("walk-10-steps")
     trial = biped_trials(trial_index + 1, SEED)[trial_index]
     plant, origin = build_biped(qcp, trial.model_error)
-    when = push_time(trial, PUSH_SPAN)
+    if when is None:
+        when = push_time(trial, PUSH_SPAN)
     jumps = heading_jumps(IMPULSE, trial.heading, when, plant.index.mass)  # type: ignore[attr-defined]
     schedule_biped_pushes(plant, jumps)
     dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
