@@ -101,17 +101,10 @@ def widened(qcp: QualitativeControlPlan) -> frozenset[str]:
     """Return the activities whose goals a foothold region widened (``region_of`` ≥ 0).
 
     Their region tubes' goals are checked against the translates of the successor's
-    sections here, not against the sections themselves; unreadable columns: none (the
-    foothold check then fails on them).
+    sections here, not against the sections themselves. Read from the loaded artifact
+    (its loader checked the columns' shapes and ranges).
     """
-    try:
-        region_of = _read(qcp.path).region_of
-    except (KeyError, OSError, ValueError, TypeError):
-        return frozenset()
-    names = list(qcp.activities)
-    if region_of.shape != (len(names),):
-        return frozenset()
-    return frozenset(name for name, j in zip(names, region_of.tolist(), strict=True) if j >= 0)
+    return frozenset(name for name, a in qcp.activities.items() if a.region_of >= 0)
 
 
 def check_footholds(qcp: QualitativeControlPlan) -> FootholdReport:
@@ -342,34 +335,27 @@ def describe_footholds(qcp: QualitativeControlPlan) -> str:
 
     One line per foothold: its landing, nominal point, region as compiled (and as asked,
     when shrunk), swings and the activities its region widened, then what was shrunk.
+    Read from the loaded artifact (``qcp.footholds`` and the activity table).
     """
-    try:
-        columns = _read(qcp.path)
-        with h5py.File(qcp.path, "r") as f:
-            nominal = np.asarray(f[layout.FOOTHOLD_NOMINAL][()], dtype=np.float64)
-            notes = [str(v) for v in f[layout.FOOTHOLD_NOTE].asstr()[()]]
-    except (KeyError, OSError, ValueError, TypeError) as exc:
-        return f"footholds: unreadable ({' '.join(str(exc).split())})"
-    if not columns.names:
+    if not qcp.footholds:
         return ""
-    names = list(qcp.activities)
     lines = [
-        f"footholds: {len(columns.names)} landing regions (offsets from the nominal landing, "
+        f"footholds: {len(qcp.footholds)} landing regions (offsets from the nominal landing, "
         "relative to the landing before; Theorem 1 holds for every landing in them)"
     ]
-    for j, name in enumerate(columns.names):
-        region, asked = columns.region[j], columns.region_asked[j]
+    for j, foothold in enumerate(qcp.footholds):
+        region, asked = np.array(foothold.region), np.array(foothold.region_asked)
         text = f"x {_bounds(region[0])}, y {_bounds(region[1])} m"
         if not np.array_equal(region, asked):
             text += f" (asked x {_bounds(asked[0])}, y {_bounds(asked[1])})"
-        widened = [n for n, k in zip(names, columns.region_of.tolist(), strict=True) if k == j]
-        frame = sum(1 for k in columns.frame.tolist() if k == j)
+        widened = [n for n, a in qcp.activities.items() if a.region_of == j]
+        frame = sum(1 for a in qcp.activities.values() if a.foothold == j)
         lines.append(
-            f"  {name}: at {columns.landings[j]}, nominal ({nominal[j, 0]:g}, "
-            f"{nominal[j, 1]:g}) m, region {text}; swing {columns.swing[j]}; widened goals: "
-            f"{', '.join(widened) or 'none'}; {frame} activities in its frame"
+            f"  {foothold.name}: at {foothold.landing}, nominal ({foothold.nominal[0]:g}, "
+            f"{foothold.nominal[1]:g}) m, region {text}; swing {','.join(foothold.swing)}; "
+            f"widened goals: {', '.join(widened) or 'none'}; {frame} activities in its frame"
         )
-    lines += [f"  {note}" for note in notes if note]
+    lines += [f"  {f.note}" for f in qcp.footholds if f.note]
     return "\n".join(lines)
 
 
