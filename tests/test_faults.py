@@ -366,3 +366,17 @@ def test_a_stance_foot_bouncing_off_for_14_ms_is_a_fault_only_past_the_tolerance
     assert events == [("liftoff", 0.305), ("touchdown", 0.319)]  # measured: off 14 ms
     assert bool(plant.fault) is fault
     assert plant.fall_time is None
+
+
+def test_a_diverged_physics_state_is_a_fault_not_a_fresh_start() -> None:
+    from chekhov_run.plants.biped.plant import BipedPlant
+
+    plant = BipedPlant()
+    plant.advance(0.02)
+    assert plant.fault == ""
+    plant.data.qvel[0] = math.nan  # what a blown-up contact leaves behind
+    plant.advance(0.005)
+    # MuJoCo resets a non-finite state to the model's default pose and goes on; the
+    # plant says so instead of walking on from there.
+    assert plant.fault == "the physics diverged at 0.020 s (MuJoCo reset the state)"
+    assert math.isfinite(plant.data.qvel[0])

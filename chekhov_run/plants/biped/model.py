@@ -276,6 +276,8 @@ def measured_cop(
         mujoco.mj_contactForce(model, data, i, wrench)
         # The contact frame's first row is the normal; on a flat floor it is ±z.
         fz = abs(wrench[0] * con.frame[2])
+        if not (np.isfinite(fz) and np.all(np.isfinite(con.pos[:2]))):
+            continue  # a contact of a diverging step (the plant reports the divergence)
         total += fz
         moment += fz * con.pos[:2]
     if total <= 1e-9:

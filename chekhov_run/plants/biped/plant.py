@@ -82,6 +82,12 @@ FALL_HEIGHT = 0.45
 FALL_FRACTION = 0.5
 #: Physics steps between two readings of the soles' normal force for the mass estimate.
 _WEIGH_EVERY = 5
+#: MuJoCo's warnings that it reset a non-finite state (mj_checkPos / Vel / Acc).
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
 
 
 class BipedPlant:
@@ -479,8 +485,8 @@ class BipedPlant:
         """``""``, or why the plant cannot follow its channels (stays set until :meth:`reset`).
 
         Raised when the whole-body QP has failed on ``config.max_fallback_ticks``
-        consecutive control ticks, or a stance foot lost its contact (a debounced
-        lift-off of a foot the QP counts on).
+        consecutive control ticks, a stance foot lost its contact (a debounced
+        lift-off of a foot the QP counts on), or MuJoCo reset a diverged state.
         """
         return self._fault
 
@@ -509,6 +515,7 @@ class BipedPlant:
 
     def _step(self) -> None:
         m, d = self.model, self.data
+        started = self.time  # [s]; a reset of a diverged state sets d.time back to 0
         t0 = time.perf_counter()
         mujoco.mj_step1(m, d)
         t1 = time.perf_counter()
@@ -529,6 +536,10 @@ class BipedPlant:
         self.pushes.apply(self.time)
         t2 = time.perf_counter()
         mujoco.mj_step2(m, d)
+        if not self._fault and any(d.warning[w].number for w in _DIVERGENCE_WARNINGS):
+            # MuJoCo resets a state whose qpos, qvel or qacc turned non-finite: the episode
+            # from here on is not the robot's motion, so the run must not count as one.
+            self._fault = f"the physics diverged at {started:.3f} s (MuJoCo reset the state)"
         weigh = self.steps % _WEIGH_EVERY == 0 and not other
         if weigh and self.mass_estimator.enabled and (down["left"] or down["right"]):
             # The robot weighs itself on its soles (mj_step2's forces match its contacts).
