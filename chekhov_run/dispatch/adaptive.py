@@ -34,6 +34,7 @@ from chekhov_run.dispatch.config import DispatchConfig
 from chekhov_run.dispatch.intake import take_in
 from chekhov_run.dispatch.records import EventRecord
 from chekhov_run.dispatch.running import RunningActivity
+from chekhov_run.dispatch.stance import Box, coupled_setpoints
 from chekhov_run.dispatch.state import DispatchPlan, DispatchState, StopWords
 from chekhov_run.dispatch.targets import hand_over, schedule, score_ticks
 from chekhov_run.exceptions import SolverError
@@ -78,6 +79,9 @@ class AdaptiveExecutor:
         self.state = state
         self.view = view
         self.listener = listener
+        # Double-support ticks whose ZMP pair was moved into the two soles (plans with
+        # footholds: :meth:`_couple_stance`).
+        self.stance_couplings = 0
 
     def tick(self, states: dict[str, np.ndarray]) -> None:
         """One tick at ``state.now``: observations, events, initialisation, monitoring."""
@@ -382,6 +386,89 @@ class AdaptiveExecutor:
                 continue
             if not self._hold_or_solve(name, r, states, left):
                 return
+        if state.landings is not None:  # the double support's ZMP inside its two soles
+            self._couple_stance(states)
+
+    def _neighbour(self, r: RunningActivity, before: bool) -> RunningActivity | None:
+        """The activity on ``r``'s system that ends where ``r`` starts (or starts where it ends)."""
+        plan = self.plan
+        names = plan.finishing[r.plan.start] if before else plan.starting[r.plan.finish]
+        for name in names:
+            other = self.state.activities[name]
+            if other.plan.system == r.plan.system:
+                return other
+        return None
+
+    def _sole_boxes(self, pair: Sequence[RunningActivity]) -> list[Box] | None:
+        """The two soles' ZMP boxes of a double support on ``(cm_x, cm_y)`` (None: not one).
+
+        The back sole: the single supports' before it, as they ran; the front sole: those
+        after it, moved by their frame's landing. A double support is an activity whose
+        span holds both of its neighbours' on each axis.
+        """
+        landings = self.state.landings
+        back: list[tuple[float, float]] = []
+        front: list[tuple[float, float]] = []
+        for r in pair:
+            before, after = self._neighbour(r, True), self._neighbour(r, False)
+            if before is None or after is None:
+                return None
+            frame = 0.0 if landings is None else landings.frame_offset(after.plan.name)
+            shift = frame - after.offset
+            lo, hi = after.y_set_limits
+            spans = (before.y_set_limits, (lo + shift, hi + shift))
+            own = r.y_set_limits
+            width = own[1] - own[0]
+            if any(not (own[0] <= 0.5 * (a + b) <= own[1] and b - a < width) for a, b in spans):
+                return None
+            back.append(spans[0])
+            front.append(spans[1])
+        return [(back[0], back[1]), (front[0], front[1])]
+
+    def _couple_stance(self, states: dict[str, np.ndarray]) -> None:
+        """Send the double support's two CM setpoints as a ZMP its two soles can realise.
+
+        Plans with footholds only (the dispatcher knows the soles from the landings):
+        when ``(x_set, y_set)`` lies outside the hull of the two soles' ZMP boxes, the
+        setpoint of the channel that keeps the larger margin moves onto the hull
+        (:func:`chekhov_run.dispatch.stance.coupled_setpoints`), instead of the plant's
+        nearest-point projection taking the lateral ZMP away (``docs/robustness.md``).
+        """
+        state = self.state
+        pair: list[RunningActivity] = []
+        for axis in (0, 1):
+            found = [
+                r
+                for _, r in state.running_activities()
+                if r.plan.axis == axis and r.plan.kp < 0.0 and r.plan.kd == 0.0 and r.stepwise
+            ]
+            if len(found) != 1:
+                return
+            pair.append(found[0])
+        boxes = self._sole_boxes(pair)
+        if boxes is None:
+            return
+        lefts = [state.target[r.plan.finish] - state.tick for r in pair]
+        setpoints = [state.setpoints.get(r.plan.system) for r in pair]
+        if min(lefts) < 1 or any(u is None for u in setpoints):
+            return
+        xs = [states[r.plan.system] for r in pair]
+        zmp = (setpoints[0][0], setpoints[1][0])  # type: ignore[index]
+
+        def margin_of(axis: int, y_set: float) -> float:
+            r = pair[axis]
+            v = r.plan.kp * y_set + r.plan.kd * setpoints[axis][1]  # type: ignore[index]
+            return r.next_margin(xs[axis], lefts[axis], v)
+
+        limits = (pair[0].y_set_limits, pair[1].y_set_limits)
+        move = coupled_setpoints(boxes, zmp, limits, margin_of)
+        if move is None:
+            return
+        axis, y_set = move
+        r = pair[axis]
+        yd_set = setpoints[axis][1]  # type: ignore[index]
+        self.stance_couplings += 1
+        self._apply(r, r.plan.kp * y_set + r.plan.kd * yd_set, (y_set, yd_set))
 
     def _before_landing(self, finish: str, states: dict[str, np.ndarray]) -> bool:
         """Bring forward what must happen before a landing re-timed earlier; False: aborted.

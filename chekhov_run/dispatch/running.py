@@ -384,6 +384,23 @@ class RunningActivity:
         a = self.plan
         return v, split_input(v, a.kp, a.kd, self.y_set_limits, a.yd_set_limits)
 
+    def next_margin(self, x: np.ndarray, left: int, v: float) -> float:
+        """The next state's margin in ``S_{left − 1}`` under input ``v``, in the tubes it steers in.
+
+        ``Φ(Δ) x + γ(Δ) v`` against the section the per-tick law keeps it in (its own
+        tubes, or its nominal ones moved by the landing it steered towards last); −inf
+        for an activity without stepwise sections or with no tick left.
+        """
+        if not self.stepwise or left < 1:
+            return -math.inf
+        if self.steered is None:
+            geometry, tube, x_in, shift = self.geometry, self.tube, x, 0.0
+        else:
+            geometry, tube = self.nominal, self.nominal_tube()
+            x_in, shift = x - np.array([self.steered, 0.0]), self.plan.kp * self.steered
+        assert geometry.steps is not None
+        return geometry.steps.at(tube, left - 1, x_in).margin(v - shift)
+
     def paper_setpoint(
         self, tube: int, x: np.ndarray, left: int, dt: float, config: DispatchConfig
     ) -> tuple[float, tuple[float, float]] | None:
