@@ -419,7 +419,7 @@ class AdaptiveExecutor:
             spans = (before.y_set_limits, (lo + shift, hi + shift))
             own = r.y_set_limits
             width = own[1] - own[0]
-            if any(not (own[0] <= 0.5 * (a + b) <= own[1] and b - a < width) for a, b in spans):
+            if any(b - a >= width for a, b in spans):
                 return None
             back.append(spans[0])
             front.append(spans[1])
