@@ -207,3 +207,40 @@ def test_on_the_biped_the_regions_walk_lands_at_nominal_and_steps_aside_when_pus
         else:
             assert [r.foothold for r in moved] == ["foothold_5"]
             assert moved[0].offset[1] < -0.01  # to the right, where the push went
+
+
+@pytest.mark.slow
+def test_on_the_biped_the_double_support_zmp_stays_inside_its_two_soles(
+    compiled_plans: CompiledPlans, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Seed 777's trial 25 at 6 N·s (270°, 5.13 s: during the double support after landing
+    5) on the away regions walk: the forward channel asks for the front toe while the
+    lateral one asks for the back sole's outer edge, a corner outside both soles. Left to
+    the plant's nearest-point projection the lateral ZMP goes ~9 cm inwards and the double
+    support aborts; coupled (``AdaptiveExecutor._couple_stance``) the walk walks on
+    (MuJoCo, ~2 × 10 s simulated)."""
+    from chekhov_campaign.biped import biped_trials, build_biped, heading_jumps, push_time
+    from chekhov_run.dispatch.adaptive import AdaptiveExecutor
+    from chekhov_run.wiring import default_config, schedule_biped_pushes
+
+    away = compiled_plans.load("walk-10-steps-regions-away")
+    trial = biped_trials(48, 777)[25]
+    outcomes = {}
+    for coupled in (True, False):
+        if not coupled:
+            monkeypatch.setattr(AdaptiveExecutor, "_couple_stance", lambda self, states: None)
+        plant, origin = build_biped(away, trial.model_error)
+        jumps = heading_jumps(6.0, trial.heading, push_time(trial, 9.96), plant.index.mass)  # type: ignore[attr-defined]
+        schedule_biped_pushes(plant, jumps)  # type: ignore[arg-type]
+        dispatcher = Dispatcher(away, plant, default_config("biped"), origin=origin)
+        dispatcher.disturbances.extend(jumps)
+        report = dispatcher.run()
+        executor = dispatcher.executor
+        assert isinstance(executor, AdaptiveExecutor)
+        outcomes[coupled] = (report, executor.stance_couplings)
+    report, couplings = outcomes[True]
+    assert report.succeeded, report.abort
+    assert couplings > 0 and all(r.inside for r in report.landings)
+    report, couplings = outcomes[False]
+    assert couplings == 0
+    assert report.abort is not None and report.abort.activity.startswith("double_")
