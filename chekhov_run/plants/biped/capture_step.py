@@ -70,9 +70,14 @@ __all__ = [
 #: (measured: ~70 ms from a sole just lifted; from 4.5 cm up, ~0.2 s).
 LAND_TIME = 0.07
 LAND_SPEED = 0.25
-#: The swing's apex at this fraction of its time; the landing re-planned until ``REPLAN``.
+#: The swing's apex at this fraction of its time; the landing re-planned until ``REPLAN``
+#: (the sole then has 16 % of its move behind it, min-jerk). Later, a moved target jerks
+#: the leg (the setpoint jumps by the move times the share done, 84 % at 0.7), and the
+#: leg's reaction (21 % of the mass thrown sideways) throws ξ further out, which moves the
+#: target further: measured on seed 777, ξ ran 0.1 m out in 0.1 s as the sole swept 0.3 m
+#: sideways, and the cross-overs ended at the full reach (0.7 until 2026-12-24).
 APEX_AT = 0.4
-REPLAN = 0.7
+REPLAN = 0.3
 #: Double support is commanded at this fraction of the swing (the plant's landing
 #: damps the sole from its first contact on), and the descent aims ``SINK`` [m] deeper
 #: than the landing depth, so the sole meets the floor still moving down rather than
@@ -694,10 +699,10 @@ class CaptureStepper:
             return
         elapsed = plant.time - swing.start_time
         s = elapsed / swing.duration
+        share, rates = swing_profile(s, swing.cross, swing.y_start)
         if s < REPLAN:
             plan = self._plan(foot, capture_point(plant, self.omega), swing)
             swing.target, swing.predicted = plan.landing, plan.capture_point
-        share, rates = swing_profile(s, swing.cross, swing.y_start)
         move = swing.target - swing.start
         for i, axis in enumerate("xy"):
             y_set = float(swing.start[i] + move[i] * share[i])
