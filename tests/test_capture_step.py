@@ -24,7 +24,9 @@ from chekhov_run.exceptions import PlantError
 from chekhov_run.io.runlog import summarize
 from chekhov_run.plants.base import ObservedEvent
 from chekhov_run.plants.biped.capture_step import (
+    LAND_AT,
     MAX_STEPS,
+    REPLAN,
     StepLimits,
     StepScale,
     capture_margin,
@@ -365,3 +367,40 @@ def test_a_push_onto_the_loaded_foot_s_outer_side_takes_a_cross_over_and_three_s
     assert "capture step 1: right foot lifted at" in summarize(step)
     assert "crossing behind" in summarize(step)
     assert step.to_dict()["recovery"]["steps"][0]["cross"] == -1
+
+
+@pytest.mark.slow
+def test_the_landing_is_re_planned_only_early_in_the_swing(compiled_plans: CompiledPlans) -> None:
+    # The lateral walk's one step (left foot, own side). Its sole's setpoints are
+    # x₀ + (x_T − x₀) σ(s), σ the minimum-jerk share of s = t/T: affine in σ as long as the
+    # target x_T stays put. After REPLAN of the swing they are (a moved target late in a
+    # swing jerks the leg, whose reaction throws ξ out), and they end on the reported one.
+    qcp = compiled_plans.load("walk-10-steps")
+    plant, origin = build_plant("biped", qcp, None)
+    schedule_biped_pushes(plant, [StateJump("cm_y", 3.75, 0.0, 0.3)])
+    sent: list[tuple[float, float]] = []
+    set_setpoints = plant.set_setpoints
+
+    def spy(channel: str, y: float, yd: float = 0.0) -> None:  # records, then passes on
+        if channel == "left_foot_y":
+            sent.append((plant.time, y))
+        set_setpoints(channel, y, yd)
+
+    plant.set_setpoints = spy  # type: ignore[method-assign]
+    report = finish_run(
+        Dispatcher(qcp, plant, default_config("biped"), origin=origin).run(), plant, "step"
+    )
+    assert report.recovery is not None and not report.fell
+    (only,) = report.recovery.steps
+    late = [
+        (min_jerk(s)[0], y)
+        for t, y in sent
+        if REPLAN + 0.01 <= (s := (t - only.lift_off) / only.duration) <= LAND_AT
+    ]
+    early = [y for t, y in sent if 0.0 <= (t - only.lift_off) / only.duration < REPLAN]
+    assert len(late) > 50 and len(early) > 20
+    share, y = np.array(late).T
+    b, a = np.polyfit(share, y, 1)
+    fit = a + b * share
+    assert np.max(np.abs(fit - y)) < 1e-9  # one fixed target after REPLAN
+    assert a + b == pytest.approx(only.target[1], abs=1e-9)  # the reported one
