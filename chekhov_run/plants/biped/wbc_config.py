@@ -4,6 +4,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+#: ``WbcWeights.cm_x_single`` of a robot whose stance ankle's torque, not its sole's edge,
+#: bounds its centre of pressure (``Robot.ankle_limits_cop``: the Booster T1). There the
+#: plan's braking spends the ankle's whole torque at every lift-off, and the swing leg's
+#: reaction (−10 to −16 N·m of ``L̇_y`` in the first 125 ms of a swing) must come out of
+#: some task: at the default weight the QP takes it out of the CM's forward acceleration
+#: (it delivered −0.3 to −0.7 of −1.1 to −1.5 m/s² asked, the CM running ahead of the
+#: plan); at this weight it takes it out of the trunk's pitch and the CM follows the plan
+#: from 50 ms on. A measured value, not derived: docs/robustness.md, "The T1's lift-off".
+ANKLE_LIMITED_CM_X_SINGLE = 2000.0
+
 
 @dataclass(frozen=True)
 class WbcWeights:
