@@ -18,7 +18,7 @@ from conftest import CompiledPlans
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.plants.biped.loading import load_robot
 from chekhov_run.plants.biped.plant import BipedPlant
-from chekhov_run.plants.biped.wbc_config import ANKLE_LIMITED_CM_X_SINGLE, WbcWeights
+from chekhov_run.plants.biped.wbc_config import ANKLE_LIMITED_CM_SINGLE, WbcWeights
 from chekhov_run.plants.registry import build_biped, preset
 
 #: The lift-off's window after a switch to single support [s].
@@ -30,7 +30,8 @@ def test_the_t1s_ankle_bounds_its_cop_and_its_cm_weighs_more_on_one_foot(
 ) -> None:
     t1 = load_robot("booster_t1")
     assert t1.ankle_limits_cop  # 5.1 cm ahead of an 11.15 cm half-sole
-    assert t1.controller_weights() == WbcWeights(cm_x_single=ANKLE_LIMITED_CM_X_SINGLE)
+    weight = ANKLE_LIMITED_CM_SINGLE
+    assert t1.controller_weights() == WbcWeights(cm_x_single=weight, cm_y_single=weight)
     home = load_robot("biped")
     assert not home.ankle_limits_cop  # its legs reach 21 and 27 cm
     assert home.controller_weights() == WbcWeights()
@@ -41,7 +42,8 @@ def test_a_t1_plant_gets_its_weights_and_the_home_biped_keeps_the_defaults(
 ) -> None:
     qcp = compiled_plans.load("t1-walk-10-steps")
     t1, _ = build_biped(qcp, None, robot="booster_t1")
-    assert t1.controller.config.weights.cm_x_single == ANKLE_LIMITED_CM_X_SINGLE
+    weights = t1.controller.config.weights
+    assert weights.cm_x_single == weights.cm_y_single == ANKLE_LIMITED_CM_SINGLE
     home, _ = build_biped(compiled_plans.load("walk-10-steps"), None)
     assert home.controller.config.weights == WbcWeights()
 

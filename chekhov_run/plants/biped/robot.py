@@ -18,7 +18,7 @@ import numpy as np
 from chekhov_run.core.geometry import convex_hull
 from chekhov_run.plants.biped.description import ANKLE, KNEE, RobotDescription
 from chekhov_run.plants.biped.model import collision_geoms
-from chekhov_run.plants.biped.wbc_config import ANKLE_LIMITED_CM_X_SINGLE, WbcConfig, WbcWeights
+from chekhov_run.plants.biped.wbc_config import ANKLE_LIMITED_CM_SINGLE, WbcConfig, WbcWeights
 
 FEET: tuple[str, str] = ("left", "right")
 #: Points of a foot's collision geoms this close to the lowest one [m] belong to the sole.
@@ -161,13 +161,14 @@ class Robot:
 
         A robot whose ankle bounds its CoP (:attr:`ankle_limits_cop`) weights its CM's
         forward acceleration in single support at
-        :data:`~chekhov_run.plants.biped.wbc_config.ANKLE_LIMITED_CM_X_SINGLE`, so that
+        :data:`~chekhov_run.plants.biped.wbc_config.ANKLE_LIMITED_CM_SINGLE`, so that
         the swing leg's lift-off reaction comes out of the trunk's pitch, not out of the
         braking the plan counts on (that constant says why).
         """
         if not self.ankle_limits_cop:
             return WbcWeights()
-        return WbcWeights(cm_x_single=ANKLE_LIMITED_CM_X_SINGLE)
+        weight = ANKLE_LIMITED_CM_SINGLE
+        return WbcWeights(cm_x_single=weight, cm_y_single=weight)
 
     @property
     def name(self) -> str:
