@@ -157,10 +157,10 @@ class Robot:
         return any(min(self.sole_reach[foot]) < self.sole_size(foot)[0] / 2.0 for foot in FEET)
 
     def controller_weights(self) -> WbcWeights:
-        """The whole-body QP's task weights for this robot: the defaults, except one.
+        """The whole-body QP's task weights for this robot: the defaults, except two.
 
         A robot whose ankle bounds its CoP (:attr:`ankle_limits_cop`) weights its CM's
-        forward acceleration in single support at
+        horizontal acceleration in single support (both axes) at
         :data:`~chekhov_run.plants.biped.wbc_config.ANKLE_LIMITED_CM_SINGLE`, so that
         the swing leg's lift-off reaction comes out of the trunk's pitch, not out of the
         braking the plan counts on (that constant says why).
