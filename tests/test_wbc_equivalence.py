@@ -93,10 +93,9 @@ def reference_tau(
     sum_f = np.hstack((np.zeros((3, nv)), np.tile(np.eye(3), nc) / idx.mass))
     zdd = g.cm_z[0] * (cmd.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
     cm_target = k * np.array([cmd.cm_acc[0], cmd.cm_acc[1], zdd + GRAVITY])
-    single = len(cmd.stance) == 1  # single support: each axis its own weight, when set
-    forward = w.cm_x_single if single and w.cm_x_single is not None else w.cm_xy
-    lateral = w.cm_y_single if single and w.cm_y_single is not None else w.cm_xy
-    tasks.append((np.array([forward, lateral, w.cm_z]), sum_f, cm_target))
+    single = len(cmd.stance) == 1 and w.cm_x_single is not None
+    forward = w.cm_x_single if single else w.cm_xy  # single support: its own, when set
+    tasks.append((np.array([forward, w.cm_xy, w.cm_z]), sum_f, cm_target))
     rot = data.xmat[idx.root_body].reshape(3, 3)
     pelvis = np.zeros((3, nx))
     pelvis[:, 3:6] = rot

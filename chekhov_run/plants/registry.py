@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -301,17 +301,13 @@ def _run_config(
     model_error: ModelError | None,
     described: Robot | None,
 ) -> BipedConfig:
-    """The biped's settings of a run of ``qcp``: the home biped's, or a described robot's.
-
-    A described robot adds its QP task weights (``Robot.controller_weights``).
-    """
+    """The biped's settings of a run of ``qcp``: the home biped's, or a described robot's."""
     if described is None:
         return _biped_config(seed, model_error)
     height = planned_cm_height(qcp, described)
-    config = _biped_config(
+    return _biped_config(
         seed, model_error, height, described.trunk_lean, DESCRIBED_CM_OFFSET_ESTIMATE
     )
-    return replace(config, wbc=replace(config.wbc, weights=described.controller_weights()))
 
 
 def kick_of(qcp: QualitativeControlPlan) -> tuple[str, float]:

@@ -18,7 +18,7 @@ import numpy as np
 from chekhov_run.core.geometry import convex_hull
 from chekhov_run.plants.biped.description import ANKLE, KNEE, RobotDescription
 from chekhov_run.plants.biped.model import collision_geoms
-from chekhov_run.plants.biped.wbc_config import ANKLE_LIMITED_CM_SINGLE, WbcConfig, WbcWeights
+from chekhov_run.plants.biped.wbc_config import WbcConfig
 
 FEET: tuple[str, str] = ("left", "right")
 #: Points of a foot's collision geoms this close to the lowest one [m] belong to the sole.
@@ -145,30 +145,6 @@ class Robot:
             )
         hips = min(self.hip_height, math.sqrt(self.leg_length**2 - half**2))
         return self.cm_height - (self.hip_height - hips)
-
-    @property
-    def ankle_limits_cop(self) -> bool:
-        """Whether a leg's torque stops a sole's CoP short of the sole's own edge.
-
-        True when, on some foot, :attr:`sole_reach` behind or ahead of the sole's centre
-        is shorter than half the sole's length: the Booster T1 (its ankle pitch, 5.1 cm
-        ahead of an 11.15 cm half-sole), not the home biped (its legs reach 21 and 27 cm).
-        """
-        return any(min(self.sole_reach[foot]) < self.sole_size(foot)[0] / 2.0 for foot in FEET)
-
-    def controller_weights(self) -> WbcWeights:
-        """The whole-body QP's task weights for this robot: the defaults, except two.
-
-        A robot whose ankle bounds its CoP (:attr:`ankle_limits_cop`) weights its CM's
-        horizontal acceleration in single support (both axes) at
-        :data:`~chekhov_run.plants.biped.wbc_config.ANKLE_LIMITED_CM_SINGLE`, so that
-        the swing leg's lift-off reaction comes out of the trunk's pitch, not out of the
-        braking the plan counts on (that constant says why).
-        """
-        if not self.ankle_limits_cop:
-            return WbcWeights()
-        weight = ANKLE_LIMITED_CM_SINGLE
-        return WbcWeights(cm_x_single=weight, cm_y_single=weight)
 
     @property
     def name(self) -> str:

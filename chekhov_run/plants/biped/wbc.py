@@ -218,16 +218,12 @@ class _Template:
 def cm_weights(weights: WbcWeights, stance: tuple[str, ...]) -> tuple[float, float]:
     """Return the (x, y) weights of the CM's horizontal acceleration in a support mode.
 
-    ``cm_xy`` on both axes, except in single support forward when ``cm_x_single`` is
-    set and sideways when ``cm_y_single`` is (:class:`WbcWeights` says why).
+    ``cm_xy`` on both axes, except forward in single support when ``cm_x_single`` is
+    set (:class:`WbcWeights` says why).
     """
-    if len(stance) != 1:
-        return weights.cm_xy, weights.cm_xy
-    forward, lateral = weights.cm_x_single, weights.cm_y_single
-    return (
-        weights.cm_xy if forward is None else forward,
-        weights.cm_xy if lateral is None else lateral,
-    )
+    single = weights.cm_x_single
+    forward = single if single is not None and len(stance) == 1 else weights.cm_xy
+    return forward, weights.cm_xy
 
 
 def rotation_error(quat: npt.ArrayLike) -> np.ndarray:

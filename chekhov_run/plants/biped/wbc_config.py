@@ -4,18 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-#: ``WbcWeights.cm_x_single`` and ``cm_y_single`` of a robot whose stance ankle's torque,
-#: not its sole's edge, bounds its centre of pressure (``Robot.ankle_limits_cop``: the
-#: Booster T1). There the plan's braking spends the ankle's whole torque at every lift-off,
-#: and the swing leg's reaction (−7 to −16 N·m of ``L̇_y`` in the first 125 ms of a swing)
-#: must come out of some task: at the default weights the QP takes it out of the CM's
-#: forward acceleration (it delivered −0.3 to −0.7 of −1.1 to −1.5 m/s² asked, the CM
-#: running ahead of the plan); at this weight out of the trunk's pitch, and the CM follows
-#: the plan from 50 ms on. The lateral weight rises with the forward one: raised alone, the
-#: forward weight left the lateral CM the task the QP gave up. A measured value, not
-#: derived: docs/robustness.md, "The T1's lift-off".
-ANKLE_LIMITED_CM_SINGLE = 2000.0
-
 
 @dataclass(frozen=True)
 class WbcWeights:
@@ -30,10 +18,6 @@ class WbcWeights:
             gives the lateral pendulum the friction, at a cost to the forward CM
             tracking; why it is not the default, measured: docs/robustness.md, "What
             limits it today" ("The swing leg's yaw").
-        cm_y_single: the CM's lateral acceleration in single support (None, the default:
-            ``cm_xy``). A robot whose ankle bounds its CoP raises it with ``cm_x_single``
-            (``Robot.controller_weights``): raised alone, the forward weight left the
-            lateral CM the task the QP gives up (docs/robustness.md, "The T1's lift-off").
         cm_z: CM vertical acceleration (height regulation).
         pelvis: pelvis angular acceleration (keep upright).
         swing_pos: swing-sole linear acceleration (the swing channels).
@@ -46,7 +30,6 @@ class WbcWeights:
 
     cm_xy: float = 100.0
     cm_x_single: float | None = None
-    cm_y_single: float | None = None
     cm_z: float = 100.0
     pelvis: float = 30.0
     swing_pos: float = 50.0
