@@ -368,9 +368,12 @@ def test_a_stance_foot_bouncing_off_for_14_ms_is_a_fault_only_past_the_tolerance
     assert plant.fall_time is None
 
 
-def test_a_diverged_physics_state_is_a_fault_not_a_fresh_start() -> None:
+def test_a_diverged_physics_state_is_a_fault_not_a_fresh_start(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     from chekhov_run.plants.biped.plant import BipedPlant
 
+    monkeypatch.chdir(tmp_path)  # MuJoCo's warning goes to MUJOCO_LOG.TXT in the cwd
     plant = BipedPlant()
     plant.advance(0.02)
     assert plant.fault == ""
@@ -380,3 +383,4 @@ def test_a_diverged_physics_state_is_a_fault_not_a_fresh_start() -> None:
     # plant says so instead of walking on from there.
     assert plant.fault == "the physics diverged at 0.020 s (MuJoCo reset the state)"
     assert math.isfinite(plant.data.qvel[0])
+    assert "QVEL" in (tmp_path / "MUJOCO_LOG.TXT").read_text()
