@@ -73,7 +73,7 @@ LAND_SPEED = 0.25
 #: The swing's apex at this fraction of its time; the landing re-planned until ``REPLAN``
 #: (the sole then has 16 % of its move behind it, min-jerk). Later, a moved target jerks
 #: the leg (the setpoint jumps by the move times the share done, 84 % at 0.7), and the
-#: leg's reaction (21 % of the mass thrown sideways) throws ξ further out, which moves the
+#: leg's reaction (23 % of the mass thrown sideways) throws ξ further out, which moves the
 #: target further: measured on seed 777, ξ ran 0.1 m out in 0.1 s as the sole swept 0.3 m
 #: sideways, and the cross-overs ended at the full reach (0.7 until 2026-12-24).
 APEX_AT = 0.4
