@@ -347,11 +347,7 @@ class RunningActivity:
             self.steered = landing
             self.v = math.nan  # another frame: the paper's setpoint is solved again
             self.unreachable = False
-        if landing is None:
-            geometry, tube, shift, x_in = self.geometry, self.tube, 0.0, x
-        else:
-            geometry, tube = self.nominal, self.nominal_tube()
-            shift, x_in = self.plan.kp * landing, x - np.array([landing, 0.0])
+        geometry, tube, shift, x_in = self._frame(landing, x)
         assert geometry.steps is not None
         step = left - 1
         rows = geometry.steps.at(tube, step, x_in)  # the next section's rows, once this tick
@@ -393,13 +389,26 @@ class RunningActivity:
         """
         if not self.stepwise or left < 1:
             return -math.inf
-        if self.steered is None:
-            geometry, tube, x_in, shift = self.geometry, self.tube, x, 0.0
-        else:
-            geometry, tube = self.nominal, self.nominal_tube()
-            x_in, shift = x - np.array([self.steered, 0.0]), self.plan.kp * self.steered
+        geometry, tube, shift, x_in = self._frame(self.steered, x)
         assert geometry.steps is not None
         return geometry.steps.at(tube, left - 1, x_in).margin(v - shift)
+
+    def _frame(
+        self, landing: float | None, x: np.ndarray
+    ) -> tuple[_Geometry, int, float, np.ndarray]:
+        """The tubes the per-tick law steers in: ``(geometry, tube, kp·d, x − (d, 0))``.
+
+        Its own tubes for ``landing`` None (``d = 0``), else its nominal ones moved by
+        ``(d, 0)``, d = ``landing`` [m] (see :meth:`steer`).
+        """
+        if landing is None:
+            return self.geometry, self.tube, 0.0, x
+        return (
+            self.nominal,
+            self.nominal_tube(),
+            self.plan.kp * landing,
+            x - np.array([landing, 0.0]),
+        )
 
     def paper_setpoint(
         self, tube: int, x: np.ndarray, left: int, dt: float, config: DispatchConfig
