@@ -90,6 +90,11 @@ _DIVERGENCE_WARNINGS = (
 )
 
 
+def _diverged(data: mujoco.MjData) -> bool:
+    """Whether MuJoCo has reset ``data`` as diverged since its last reset."""
+    return any(data.warning[w].number for w in _DIVERGENCE_WARNINGS)
+
+
 class BipedPlant:
     """A torque-controlled MuJoCo biped driven through SISO channels.
 
@@ -515,7 +520,7 @@ class BipedPlant:
 
     def _step(self) -> None:
         m, d = self.model, self.data
-        started = self.time  # [s]; a reset of a diverged state sets d.time back to 0
+        started = d.time  # [s]; a reset of a diverged state sets d.time back to 0
         t0 = time.perf_counter()
         mujoco.mj_step1(m, d)
         t1 = time.perf_counter()
@@ -536,9 +541,10 @@ class BipedPlant:
         self.pushes.apply(self.time)
         t2 = time.perf_counter()
         mujoco.mj_step2(m, d)
-        if not self._fault and any(d.warning[w].number for w in _DIVERGENCE_WARNINGS):
-            # MuJoCo resets a state whose qpos, qvel or qacc turned non-finite: the episode
-            # from here on is not the robot's motion, so the run must not count as one.
+        if d.time <= started and not self._fault and _diverged(d):
+            # MuJoCo resets a state whose qpos, qvel or qacc turned non-finite (its time
+            # back to 0, then one step on: the cheap test on this hot path, the warnings
+            # the proof): the episode from here on is not the robot's motion.
             self._fault = f"the physics diverged at {started:.3f} s (MuJoCo reset the state)"
         weigh = self.steps % _WEIGH_EVERY == 0 and not other
         if weigh and self.mass_estimator.enabled and (down["left"] or down["right"]):
