@@ -36,6 +36,7 @@ def test_a_pair_inside_the_soles_is_left_alone() -> None:
         return 0.01
 
     assert coupled_setpoints([BACK, FRONT], (0.6, -0.1), SPANS, margin_of) is None
+    assert calls == []  # inside the hull no margin is weighed (every double-support tick)
 
 
 def test_the_corner_moves_the_channel_that_keeps_more_margin() -> None:

@@ -78,7 +78,7 @@ def coupled_setpoints(
         two moves the one that keeps the smaller of the two channels' margins larger.
     """
     best: tuple[float, int, float] | None = None
-    keep = (margin_of(0, zmp[0]), margin_of(1, zmp[1]))
+    keep: tuple[float, float] | None = None  # the margins as asked, once a move is weighed
     inside = True
     for axis in (0, 1):
         cut = hull_slice(boxes, 1 - axis, zmp[1 - axis])
@@ -92,6 +92,8 @@ def coupled_setpoints(
         if value == zmp[axis]:
             return None  # inside the cut: the plant can realise it
         inside = False
+        if keep is None:
+            keep = (margin_of(0, zmp[0]), margin_of(1, zmp[1]))
         moved = margin_of(axis, value)
         score = min(moved, keep[1 - axis])
         if best is None or score > best[0]:
