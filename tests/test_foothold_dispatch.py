@@ -148,6 +148,11 @@ def test_the_landings_are_in_the_report_the_log_and_the_summary(
     line = [s for s in summarize(pushed).splitlines() if s.startswith("landings:")]
     assert line and "10 in their regions, largest offset" in line[0]
     assert "at foothold_4" in line[0]
+    # The double-support coupling acts on the ideal plant too: counted in all three.
+    assert pushed.stance_couplings > 0
+    assert data["stance_couplings"] == pushed.stance_couplings
+    assert f"; {pushed.stance_couplings} double-support tick(s) coupled" in line[0]
+    assert logged["stance_couplings"] == report.stance_couplings > 0
 
 
 def test_a_landing_outside_its_region_is_a_violation(regions: QualitativeControlPlan) -> None:
@@ -237,10 +242,12 @@ def test_on_the_biped_the_double_support_zmp_stays_inside_its_two_soles(
         report = dispatcher.run()
         executor = dispatcher.executor
         assert isinstance(executor, AdaptiveExecutor)
+        assert report.stance_couplings == executor.stance_couplings
         outcomes[coupled] = (report, executor.stance_couplings)
     report, couplings = outcomes[True]
     assert report.succeeded, report.abort
     assert couplings > 0 and all(r.inside for r in report.landings)
+    assert f"{couplings} double-support tick(s) coupled" in summarize(report)
     report, couplings = outcomes[False]
     assert couplings == 0
     assert report.abort is not None and report.abort.activity.startswith("double_")

@@ -79,9 +79,14 @@ class AdaptiveExecutor:
         self.state = state
         self.view = view
         self.listener = listener
-        # Double-support ticks whose ZMP pair was moved into the two soles (plans with
-        # footholds: :meth:`_couple_stance`).
-        self.stance_couplings = 0
+
+    @property
+    def stance_couplings(self) -> int:
+        """Double-support ticks whose ZMP pair was moved into the two soles.
+
+        :meth:`_couple_stance` counts them in the run's state; the report has them too.
+        """
+        return self.state.stance_couplings
 
     def tick(self, states: dict[str, np.ndarray]) -> None:
         """One tick at ``state.now``: observations, events, initialisation, monitoring."""
@@ -467,7 +472,7 @@ class AdaptiveExecutor:
         axis, y_set = move
         r = pair[axis]
         yd_set = setpoints[axis][1]  # type: ignore[index]
-        self.stance_couplings += 1
+        self.state.stance_couplings += 1
         self._apply(r, r.plan.kp * y_set + r.plan.kd * yd_set, (y_set, yd_set))
 
     def _before_landing(self, finish: str, states: dict[str, np.ndarray]) -> bool:

@@ -325,6 +325,9 @@ class RunReport:
         predictions: the predictions of contingent events that counted, in order.
         landings: each landing of a foothold region, in order (empty: the plan has no
             foothold regions).
+        stance_couplings: double-support ticks whose two CM setpoints the dispatcher
+            moved into the hull of the two soles instead of leaving the pair to the
+            plant's projection (plans with footholds; ``docs/dispatcher.md``).
     """
 
     plan_name: str
@@ -362,6 +365,7 @@ class RunReport:
     recovery: RecoveryReport | None = None
     predictions: tuple[PredictionRecord, ...] = ()
     landings: tuple[LandingRecord, ...] = ()
+    stance_couplings: int = 0
 
     @property
     def succeeded(self) -> bool:

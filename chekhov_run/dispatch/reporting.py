@@ -101,4 +101,5 @@ def report_of(
         disturbances=tuple(state.disturbances),
         predictions=tuple(state.contingency.predictions) if state.contingency is not None else (),
         landings=tuple(state.landings.records) if state.landings is not None else (),
+        stance_couplings=state.stance_couplings,
     )

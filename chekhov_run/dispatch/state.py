@@ -180,6 +180,8 @@ class DispatchState:
         tick_times: wall time of each tick's dispatch [s].
         plant_time: wall time spent advancing the plant [s].
         landings: the landings of a plan with foothold regions (None: it has none).
+        stance_couplings: double-support ticks whose two CM setpoints the dispatcher moved
+            into the hull of the two soles (``AdaptiveExecutor._couple_stance``).
     """
 
     dt: float
@@ -208,6 +210,7 @@ class DispatchState:
     live: list[str] = field(default_factory=list)
     order: dict[str, int] = field(default_factory=dict)  # each activity's plan index
     landings: Landings | None = None
+    stance_couplings: int = 0
 
     @classmethod
     def start(cls, plan: DispatchPlan, config: DispatchConfig, plant_t0: float) -> DispatchState:

@@ -223,7 +223,8 @@ def landings_line(report: RunReport) -> str:
 
     ``landings: 10 in their regions, largest offset 3.1 cm y at foothold_4`` (the
     offsets the dispatcher chose; the swing foot landed within its goal's tolerance of
-    them), then any landing outside its region.
+    them), then any landing outside its region, how often the choice moved and how many
+    double-support ticks the dispatcher coupled into the two soles.
     """
     inside = [r for r in report.landings if r.inside]
     largest = max(
@@ -248,6 +249,8 @@ def landings_line(report: RunReport) -> str:
     moved = sum(r.moves for r in report.landings)
     if moved:
         text += f"; the choice moved {moved} time(s)"
+    if report.stance_couplings:
+        text += f"; {report.stance_couplings} double-support tick(s) coupled into the soles"
     return text
 
 
