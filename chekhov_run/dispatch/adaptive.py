@@ -409,7 +409,10 @@ class AdaptiveExecutor:
 
         The back sole: the single supports' before it, as they ran; the front sole: those
         after it, moved by their frame's landing. A double support is an activity whose
-        span holds both of its neighbours' on each axis.
+        span holds both of its neighbours' on each axis. The final one (to the stop) has
+        no single support after it and stays uncoupled: coupled with its front sole taken
+        from its own span, it lost runs on the biped (``docs/robustness.md``, "The final
+        stop").
         """
         landings = self.state.landings
         back: list[tuple[float, float]] = []
