@@ -182,9 +182,8 @@ class GaitParameters:
             and the initial weight shift; default 0: the sole alone bounds it.
         stance_reach_ahead: the same ahead of a sole's centre [m] (the front foot's in
             double support); default 0: the sole alone.
-        single_support_reach_ahead: how far ahead of the stance sole's centre the ZMP may
-            be asked in single support [m], when that is less than the above: the ankle's
-            reach less what the swing leg's reaction takes of it at lift-off
+        single_support_reach_ahead: the same in single support [m], when less than the
+            above: the stance ankle's reach less what the swing leg's reaction needs of it
             (``robot_gait_defaults``); default 0: as in double support.
         single_support_min: shortest single support (swing) [s]; default 0.45.
         single_support_max: longest single support (swing) [s]; default 0.8.
