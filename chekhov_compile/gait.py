@@ -182,9 +182,6 @@ class GaitParameters:
             and the initial weight shift; default 0: the sole alone bounds it.
         stance_reach_ahead: the same ahead of a sole's centre [m] (the front foot's in
             double support); default 0: the sole alone.
-        single_support_reach_ahead: the same in single support [m], when less than the
-            above: the stance ankle's reach less what the swing leg's reaction needs of it
-            (``robot_gait_defaults``); default 0: as in double support.
         single_support_min: shortest single support (swing) [s]; default 0.45.
         single_support_max: longest single support (swing) [s]; default 0.8.
         double_support_min: shortest double support between two steps [s]; default 0.1.
@@ -241,7 +238,6 @@ class GaitParameters:
     single_support_zmp_margin: float = 0.01  # [m]
     stance_reach_behind: float = 0.0  # [m], 0: the sole's
     stance_reach_ahead: float = 0.0  # [m], 0: the sole's
-    single_support_reach_ahead: float = 0.0  # [m], 0: as stance_reach_ahead
     single_support_min: float = 0.45  # [s]
     single_support_max: float = 0.8  # [s]
     double_support_min: float = 0.1  # [s]
@@ -314,7 +310,6 @@ def _validate(p: GaitParameters) -> None:
             "single_support_zmp_margin",
             "stance_reach_behind",
             "stance_reach_ahead",
-            "single_support_reach_ahead",
             "landing_velocity",
             "foot_x_reach",
         )
@@ -327,7 +322,6 @@ def _validate(p: GaitParameters) -> None:
         "single_support_zmp_margin",
         "stance_reach_behind",
         "stance_reach_ahead",
-        "single_support_reach_ahead",
     ):
         if getattr(p, name) < 0:
             raise ValueError(f"{name} must be zero or positive, got {getattr(p, name)}")
@@ -412,13 +406,6 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
       pitch: 7.1 cm behind, 5.1 cm ahead of a sole 11.15 cm long each way). Without it
       the plan asks the T1 to brake with a CoP its ankles cannot hold, the QP delivers
       less, and the forward CM runs ahead of the plan (docs/robustness.md, "The T1's ankles").
-    - ``single_support_reach_ahead``: the stance sole's reach ahead with the swing leg's
-      mass share of every stance-leg torque kept for the swing leg's reaction
-      (``Robot.swing_sole_reach``), rounded down, where it is shorter than the above (the
-      T1: 3.9 cm; the home biped's reaches past its soles). Without it the plan brakes
-      with the CoP at the ankle's static reach at every lift-off, while lifting and
-      swinging the leg needs 7–16 N·m of the same ankle (docs/robustness.md, "The T1's
-      lift-off").
 
     For the home biped these are the defaults. Every other parameter keeps its default
     (the timing, the margins [m], the tolerances: not scaled, see docs/robots.md). The
@@ -443,18 +430,10 @@ def robot_gait_defaults(robot: Robot) -> dict[str, Any]:
     }
     sole = round(length, 3) / 2 - default.single_support_zmp_margin  # [m] the sole's own
     for i, side in enumerate(("behind", "ahead")):
-        reach = _millimetres_down(min(r[i] for r in robot.sole_reach.values()))
+        reach = math.floor(1000.0 * min(r[i] for r in robot.sole_reach.values())) / 1000.0
         if reach < sole:
             sizes[f"stance_reach_{side}"] = max(reach, 0.001)
-    swing = _millimetres_down(min(r[1] for r in robot.swing_sole_reach.values()))
-    if swing < min(sole, sizes.get("stance_reach_ahead", sole)):
-        sizes["single_support_reach_ahead"] = max(swing, 0.001)
     return sizes
-
-
-def _millimetres_down(x: float) -> float:
-    """Return ``x`` [m] rounded down to the millimetre."""
-    return math.floor(1000.0 * x) / 1000.0
 
 
 def _check_bounds(p: GaitParameters, phase: str) -> None:
@@ -515,8 +494,6 @@ def _phases(p: GaitParameters, axis: str) -> list[_Phase]:
     back_x, ahead_x = p.zmp_reach_x(p.zmp_margin)  # [m] ZMP reach from a sole's centre in DS
     half_y = p.foot_width / 2 - p.zmp_margin  # [m]
     ss_back_x, ss_ahead_x = p.zmp_reach_x(p.single_support_zmp_margin)  # [m] the same in SS
-    if p.single_support_reach_ahead > 0:
-        ss_ahead_x = min(ss_ahead_x, p.single_support_reach_ahead)
     ss_y = p.foot_width / 2 - p.single_support_zmp_margin  # [m]
     t_ss = (p.single_support_min + p.single_support_max) / 2
     t_ds = (p.double_support_min + p.double_support_max) / 2

@@ -60,7 +60,7 @@ activities:
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [-0.071, 0.039], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.051], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.02662, 0.05731], [0.03338, -0.19248], [0.03338, -0.02595], [-0.02662, 0.22384]]}
     goal: {vertices: [[0.0, -0.29559], [0.13, -0.8368], [0.13, 0.21232], [0.0, 0.75354]]}
     next: double_1_cm_x
@@ -110,7 +110,7 @@ activities:
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.059, 0.169], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.059, 0.181], ydot: [0.0, 0.0]}
     init: {vertices: [[0.05693, 0.25068], [0.11693, 0.00088], [0.11693, 0.16741], [0.05693, 0.4172]]}
     goal: {vertices: [[0.13, -0.29559], [0.26, -0.8368], [0.26, 0.21232], [0.13, 0.75354]]}
     next: double_2_cm_x
@@ -160,7 +160,7 @@ activities:
     system: cm_x
     start: lift_off_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.189, 0.299], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.189, 0.311], ydot: [0.0, 0.0]}
     init: {vertices: [[0.18543, 0.25691], [0.24543, 0.00712], [0.24543, 0.17365], [0.18543, 0.42344]]}
     goal: {vertices: [[0.26, -0.29559], [0.39, -0.8368], [0.39, 0.21232], [0.26, 0.75354]]}
     next: double_3_cm_x
@@ -210,7 +210,7 @@ activities:
     system: cm_x
     start: lift_off_4
     finish: touchdown_4
-    setpoint_limits: {y: [0.319, 0.429], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.319, 0.441], ydot: [0.0, 0.0]}
     init: {vertices: [[0.31539, 0.25711], [0.37539, 0.00732], [0.37539, 0.17385], [0.31539, 0.42364]]}
     goal: {vertices: [[0.39, -0.29559], [0.52, -0.8368], [0.52, 0.21232], [0.39, 0.75354]]}
     next: double_4_cm_x
@@ -260,7 +260,7 @@ activities:
     system: cm_x
     start: lift_off_5
     finish: touchdown_5
-    setpoint_limits: {y: [0.449, 0.559], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.449, 0.571], ydot: [0.0, 0.0]}
     init: {vertices: [[0.44538, 0.25712], [0.50538, 0.00733], [0.50538, 0.17385], [0.44538, 0.42364]]}
     goal: {vertices: [[0.52, -0.29559], [0.65, -0.8368], [0.65, 0.21232], [0.52, 0.75354]]}
     next: double_5_cm_x
@@ -310,7 +310,7 @@ activities:
     system: cm_x
     start: lift_off_6
     finish: touchdown_6
-    setpoint_limits: {y: [0.579, 0.689], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.579, 0.701], ydot: [0.0, 0.0]}
     init: {vertices: [[0.57538, 0.25712], [0.63538, 0.00733], [0.63538, 0.17385], [0.57538, 0.42364]]}
     goal: {vertices: [[0.65, -0.29559], [0.78, -0.8368], [0.78, 0.21232], [0.65, 0.75354]]}
     next: double_6_cm_x
@@ -360,7 +360,7 @@ activities:
     system: cm_x
     start: lift_off_7
     finish: touchdown_7
-    setpoint_limits: {y: [0.709, 0.819], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.709, 0.831], ydot: [0.0, 0.0]}
     init: {vertices: [[0.70538, 0.25712], [0.76538, 0.00733], [0.76538, 0.17385], [0.70538, 0.42364]]}
     goal: {vertices: [[0.78, -0.29559], [0.91, -0.8368], [0.91, 0.21232], [0.78, 0.75354]]}
     next: double_7_cm_x
@@ -410,7 +410,7 @@ activities:
     system: cm_x
     start: lift_off_8
     finish: touchdown_8
-    setpoint_limits: {y: [0.839, 0.949], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.839, 0.961], ydot: [0.0, 0.0]}
     init: {vertices: [[0.83538, 0.25711], [0.89538, 0.00732], [0.89538, 0.17385], [0.83538, 0.42364]]}
     goal: {vertices: [[0.91, -0.29559], [1.04, -0.8368], [1.04, 0.21232], [0.91, 0.75354]]}
     next: double_8_cm_x
@@ -460,7 +460,7 @@ activities:
     system: cm_x
     start: lift_off_9
     finish: touchdown_9
-    setpoint_limits: {y: [0.969, 1.079], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.969, 1.091], ydot: [0.0, 0.0]}
     init: {vertices: [[0.96535, 0.25696], [1.02535, 0.00717], [1.02535, 0.1737], [0.96535, 0.42349]]}
     goal: {vertices: [[1.04, -0.29559], [1.17, -0.8368], [1.17, 0.21232], [1.04, 0.75354]]}
     next: double_9_cm_x
@@ -510,7 +510,7 @@ activities:
     system: cm_x
     start: lift_off_10
     finish: touchdown_10
-    setpoint_limits: {y: [1.099, 1.209], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [1.099, 1.221], ydot: [0.0, 0.0]}
     init: {vertices: [[1.09422, 0.25228], [1.15422, 0.00248], [1.15422, 0.16901], [1.09422, 0.4188]]}
     goal: {vertices: [[1.17, -0.29559], [1.3, -0.8368], [1.3, 0.21232], [1.17, 0.75354]]}
     next: double_10_cm_x

@@ -53,7 +53,7 @@ activities:
     system: cm_x
     start: lift_off_1
     finish: touchdown_1
-    setpoint_limits: {y: [-0.071, 0.039], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [-0.071, 0.051], ydot: [0.0, 0.0]}
     init: {vertices: [[-0.02662, 0.0573], [0.03338, -0.19249], [0.03338, -0.02596], [-0.02662, 0.22383]]}
     goal: {vertices: [[0.0, -0.29559], [0.13, -0.8368], [0.13, 0.21232], [0.0, 0.75354]]}
     next: double_1_cm_x
@@ -103,7 +103,7 @@ activities:
     system: cm_x
     start: lift_off_2
     finish: touchdown_2
-    setpoint_limits: {y: [0.059, 0.169], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.059, 0.181], ydot: [0.0, 0.0]}
     init: {vertices: [[0.05689, 0.25052], [0.11689, 0.00073], [0.11689, 0.16726], [0.05689, 0.41705]]}
     goal: {vertices: [[0.13, -0.29559], [0.26, -0.8368], [0.26, 0.21232], [0.13, 0.75354]]}
     next: double_2_cm_x
@@ -154,7 +154,7 @@ activities:
     system: cm_x
     start: lift_off_3
     finish: touchdown_3
-    setpoint_limits: {y: [0.189, 0.299], ydot: [0.0, 0.0]}
+    setpoint_limits: {y: [0.189, 0.311], ydot: [0.0, 0.0]}
     init: {vertices: [[0.18427, 0.25207], [0.24427, 0.00228], [0.24427, 0.1688], [0.18427, 0.4186]]}
     goal: {vertices: [[0.26, -0.29559], [0.39, -0.8368], [0.39, 0.21232], [0.26, 0.75354]]}
     next: double_3_cm_x

@@ -11,7 +11,7 @@ from conftest import CompiledPlans
 from typer.testing import CliRunner
 
 from chekhov_compile.cli import EXIT_BAD_INPUT, EXIT_USAGE, app
-from chekhov_compile.gait import GaitParameters, Walk, generate_gait, robot_gait_defaults
+from chekhov_compile.gait import GaitParameters, generate_gait, robot_gait_defaults
 from chekhov_run.plants.biped.loading import load_robot
 from chekhov_run.plants.registry import planned_cm_height
 
@@ -71,8 +71,7 @@ def test_the_t1s_ankles_bound_its_cop_short_of_its_soles_toes(menagerie_t1: Path
     assert robot.sole_reach["right"] == pytest.approx((behind, ahead))
     half = robot.sole_size("left")[0] / 2
     assert ahead < half / 2 < behind < half  # 5.1 cm ahead, 7.1 behind, of an 11.15 cm sole
-    # The gait asks no more of them: every ZMP box within the reach, and a single
-    # support's ahead within what the swing leg leaves (below).
+    # The gait asks no more of them: every single support's ZMP box within the reach.
     sizes = robot_gait_defaults(robot)
     assert (sizes["stance_reach_behind"], sizes["stance_reach_ahead"]) == (0.071, 0.051)
     walk = GaitParameters(**sizes, steps=10)
@@ -82,58 +81,17 @@ def test_the_t1s_ankles_bound_its_cop_short_of_its_soles_toes(menagerie_t1: Path
     boxes = {a["name"]: a["setpoint_limits"]["y"] for a in plan["activities"]}
     for k in range(1, 11):
         stance = 0.13 * (k - 1)  # the stance sole's centre, plan coordinates
-        assert boxes[f"single_{k}_cm_x"] == pytest.approx([stance - 0.071, stance + 0.039])
+        assert boxes[f"single_{k}_cm_x"] == pytest.approx([stance - 0.071, stance + 0.051])
         assert boxes[f"double_{k}_cm_x"] == pytest.approx([stance - 0.071, stance + 0.181])
-
-
-def test_the_t1s_single_support_keeps_the_swing_legs_share_of_its_ankle(
-    menagerie_t1: Path,
-) -> None:
-    robot = load_robot("booster_t1")
-    m = robot.model
-    # The leg's mass: what its hip pitch moves (6.1 of 31.6 kg).
-    hip = m.jnt_bodyid[m.joint("Right_Hip_Pitch").id]
-    assert robot.leg_mass["right"] == pytest.approx(float(m.body_subtreemass[hip]))
-    assert 6.0 < robot.leg_mass["right"] < 6.2
-    # On the left sole, with the right leg swinging, the ankle pitch keeps that leg's share
-    # of its 20 N·m for the swing: |p_x − a_x| W ≤ 0.95 (1 − m_leg / m) τ_max.
-    data = mujoco.MjData(m)
-    mujoco.mj_resetDataKeyframe(m, data, m.key("home").id)
-    mujoco.mj_forward(m, data)
-    ankle = data.xanchor[m.joint("Left_Ankle_Pitch").id]
-    foot = m.body("left_foot_link").id
-    centre = data.xpos[foot] + data.xmat[foot].reshape(3, 3) @ robot.sole_centre("left")
-    share = 0.95 * (1.0 - robot.leg_mass["right"] / robot.mass)
-    lever = share * 20.0 / (robot.mass * 9.81)  # [m] 4.9 cm
-    behind, ahead = robot.swing_sole_reach["left"]
-    assert ahead == pytest.approx(ankle[0] + lever - centre[0], abs=1e-6)
-    assert robot.sole_reach["left"][1] - ahead == pytest.approx(0.0118, abs=5e-4)
-    # The gait's single supports brake with the CoP no further ahead than that.
-    sizes = robot_gait_defaults(robot)
-    assert sizes["single_support_reach_ahead"] == 0.039
-    phases = Walk.of(GaitParameters(**sizes, steps=10)).phases["x"]
-    assert phases[0].zmp_box == pytest.approx((-0.071, 0.039))  # single support 1
-    assert phases[1].zmp_box == pytest.approx((-0.071, 0.13 + 0.051))  # double support 1
-    assert phases[2].zmp_box == pytest.approx((0.13 - 0.071, 0.13 + 0.039))
 
 
 def test_the_home_bipeds_legs_reach_past_its_soles() -> None:
     robot = load_robot("biped")
     half = robot.sole_size("left")[0] / 2
     assert min(min(r) for r in robot.sole_reach.values()) > half  # its walk stays the sole's
-    # With the other leg swinging too: its single supports stay the sole's (no
-    # single_support_reach_ahead in its sizes, the first test).
-    assert min(min(r) for r in robot.swing_sole_reach.values()) > half
-    assert robot.leg_mass == pytest.approx({"left": 9.34, "right": 9.34})
     assert GaitParameters().zmp_reach_x(0.01) == pytest.approx((0.09, 0.09))
     with pytest.raises(ValueError, match="stance_reach_ahead must be zero or positive"):
         GaitParameters(stance_reach_ahead=-0.01)
-    with pytest.raises(ValueError, match="single_support_reach_ahead must be zero or positive"):
-        GaitParameters(single_support_reach_ahead=-0.01)
-    # Set, it shortens only the single supports' boxes ahead (here: the sole's 9 cm to 4).
-    phases = Walk.of(GaitParameters(steps=2, single_support_reach_ahead=0.04)).phases["x"]
-    boxes = [bound for ph in phases for bound in ph.zmp_box]
-    assert boxes == pytest.approx([-0.09, 0.04, -0.085, 0.285, 0.11, 0.24, 0.115, 0.485])
 
 
 def test_the_committed_t1_walk_is_the_generators(menagerie_t1: Path) -> None:

@@ -100,15 +100,6 @@ class Robot:
             ahead), each ≥ 0 and not clipped to the sole. The Booster T1's ankle pitch
             (20 N·m, 1 cm behind the sole's centre) lets its CoP reach 5.1 cm ahead of
             the centre, where the sole reaches 11 cm.
-        leg_mass: per leg, the mass its joints move [kg]: the subtree of the body of its
-            first (hip) joint.
-        swing_sole_reach: per stance foot, its :attr:`sole_reach` with the other leg in
-            the air: each joint of the stance leg within ``(1 − m_swing / m)`` of
-            :data:`REACH_TORQUE_SHARE` of its limit, the swing leg's mass share of every
-            torque kept for the swing leg's reaction (lifting and swinging it needs a
-            moment about the CM that only the stance sole's CoP can give) [m], (behind,
-            ahead). The Booster T1: 4.0 cm ahead (5.1 static); the home biped's reach
-            past its soles either way.
     """
 
     description: RobotDescription
@@ -129,8 +120,6 @@ class Robot:
     hip_roll_torque: float
     trunk_lean: float
     sole_reach: dict[str, tuple[float, float]]
-    leg_mass: dict[str, float]
-    swing_sole_reach: dict[str, tuple[float, float]]
 
     @property
     def leg_length(self) -> float:
@@ -305,21 +294,6 @@ def measure_robot(
     sole_reach = {
         f: _sole_reach(data, foot[f], sole[f], joints[f], model, torque_limit, weight) for f in FEET
     }
-    mass = float(model.body_subtreemass[base])
-    leg_mass = {f: float(model.body_subtreemass[model.jnt_bodyid[joints[f][0]]]) for f in FEET}
-    swing_sole_reach = {
-        f: _sole_reach(
-            data,
-            foot[f],
-            sole[f],
-            joints[f],
-            model,
-            torque_limit,
-            weight,
-            REACH_TORQUE_SHARE * (1.0 - leg_mass[_other(f)] / mass),
-        )
-        for f in FEET
-    }
     return Robot(
         description=d,
         source=source,
@@ -327,7 +301,7 @@ def measure_robot(
         model=model,
         actuated_joints=tuple(torque_limit),
         torque_limit=dict(torque_limit),
-        mass=mass,
+        mass=float(model.body_subtreemass[base]),
         sole={f: sole[f].copy() for f in FEET},
         legs=legs,
         cm_height=cm_height,
@@ -339,14 +313,7 @@ def measure_robot(
         hip_roll_torque=ratio,
         trunk_lean=lean,
         sole_reach=sole_reach,
-        leg_mass=leg_mass,
-        swing_sole_reach=swing_sole_reach,
     )
-
-
-def _other(foot: str) -> str:
-    """Return the other foot (``left`` ↔ ``right``)."""
-    return FEET[1] if foot == FEET[0] else FEET[0]
 
 
 def _sole_reach(
@@ -357,12 +324,8 @@ def _sole_reach(
     model: mujoco.MjModel,
     torque_limit: dict[str, float],
     weight: float,
-    share: float = REACH_TORQUE_SHARE,
 ) -> tuple[float, float]:
     """Return one sole's (behind, ahead) CoP reach [m]: see :attr:`Robot.sole_reach`.
-
-    ``share``: the fraction of each joint's limit the weight may take
-    (:attr:`Robot.swing_sole_reach` keeps less).
 
     Along ``p(s) = p₀ + s x̂`` (p₀ the sole's centre, x̂ the foot's x axis, at stance in
     ``data``) each joint's torque ``τ_j(s) = n_j · ((p(s) − a_j) × F)`` is linear in s, so
@@ -377,7 +340,7 @@ def _sole_reach(
         axis, anchor = data.xaxis[j], data.xanchor[j]
         at_centre = float(np.dot(axis, np.cross(centre - anchor, force)))
         slope = float(np.dot(axis, np.cross(rot[:, 0], force)))  # [N·m/m]
-        limit = share * torque_limit[model.joint(j).name]
+        limit = REACH_TORQUE_SHARE * torque_limit[model.joint(j).name]
         if abs(slope) < 1e-9:  # the joint's torque does not depend on s
             continue
         first, second = sorted(((-limit - at_centre) / slope, (limit - at_centre) / slope))
