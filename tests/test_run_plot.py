@@ -150,6 +150,36 @@ def test_a_plan_without_channels_draws_its_timeline_with_the_worlds_event(
     assert rows["ball_arrives"].contingent and rows["ball_arrives"].time == pytest.approx(2.0)
 
 
+def test_a_run_that_ends_before_a_channel_is_driven_draws_that_channel_empty(
+    compiled_plans: CompiledPlans, tmp_path: Path
+) -> None:
+    # The two-step walk pushed hard at 0.1 s aborts in its first shift: no swing yet
+    # (a kick whose ball comes outside its window aborts like this before any step).
+    log = tmp_path / "w2.h5"
+    result = runner.invoke(
+        app,
+        [
+            "run",
+            str(compiled_plans.artifact("walk-2-steps")),
+            "--log",
+            str(log),
+            "--push",
+            "cm_y:0.1:0:2.0",
+        ],
+    )
+    assert result.exit_code == 3, result.output
+    run = read_run(log)
+    idle = [s for s in run.trace.systems if not len(phase_data(run, s).time)]
+    assert "left_foot_z" in idle and "cm_y" not in idle
+    page = plot_run(log, tmp_path / "plot")
+    for system in run.trace.systems:
+        assert (page.parent / f"phase_{system}.png").is_file()
+    fig = draw_phase(phase_data(run, "left_foot_z"))
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert any("no activity drove left_foot_z" in t for t in texts)
+    assert fig.axes[0].get_xlim() == (-1.0, 1.0)
+
+
 def test_the_page_links_its_figures_relatively(ideal_log: Path, tmp_path: Path) -> None:
     page = plot_run(ideal_log, tmp_path / "plot")
     sources = re.findall(r'<img src="([^"]+)"', page.read_text())

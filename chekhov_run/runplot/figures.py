@@ -74,6 +74,15 @@ def draw_phase(phase: PhaseData) -> Figure:
     if phase.abort is not None:
         t, state = phase.abort
         ax.plot(*state, "X", color=ABORT_COLOUR, ms=12, label=f"abort at {t:.2f} s")
+    if not len(phase.time):
+        ax.text(
+            0.5,
+            0.5,
+            f"no activity drove {phase.system} in this run\n(it ended before the first one began)",
+            transform=ax.transAxes,
+            ha="center",
+            va="center",
+        )
     lo, hi = phase_view(phase)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
@@ -84,7 +93,8 @@ def draw_phase(phase: PhaseData) -> Figure:
         "(filled: the section of the tick at the dots, coloured by time left; stars: events)",
         fontsize=9,
     )
-    ax.legend(loc="best", fontsize=8)
+    if len(phase.time) or phase.abort is not None:
+        ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
     bar = fig.colorbar(matplotlib.cm.ScalarMappable(norm, cmap), cax=cax)
     bar.set_label("time left to the activity's finish [s]")
@@ -95,7 +105,9 @@ def phase_view(phase: PhaseData, pad: float = 0.25) -> tuple[np.ndarray, np.ndar
     """Return the phase plane's view (lower, upper corner): the trajectory and the goals.
 
     Sections can reach far beyond where the state went; the view is the executed states,
-    the goals and the abort's state, padded by ``pad`` of the span on each side.
+    the goals and the abort's state, padded by ``pad`` of the span on each side; a channel
+    with none of them (no activity drove it before the run ended) gets the unit view,
+    y ∈ [−1, 1] m, y' ∈ [−1, 1] m/s.
     """
     points = [np.column_stack([phase.y, phase.yd])]
     points += [g for g in phase.goals.values() if len(g)]
@@ -103,6 +115,8 @@ def phase_view(phase: PhaseData, pad: float = 0.25) -> tuple[np.ndarray, np.ndar
         points.append(phase.abort[1][None, :])
     every = np.vstack(points)
     every = every[np.all(np.isfinite(every), axis=1)]
+    if not len(every):
+        return np.array([-1.0, -1.0]), np.array([1.0, 1.0])
     lo, hi = every.min(axis=0), every.max(axis=0)
     span = np.maximum(hi - lo, 1e-3)
     return lo - pad * span, hi + pad * span
