@@ -187,6 +187,13 @@ class InspectFormat(StrEnum):
     github = "github"
 
 
+class FinalStep(StrEnum):
+    """How ``qsp-compile gait`` lands the walk's last step (``gait.FINAL_STEPS``)."""
+
+    ahead = "ahead"
+    together = "together"
+
+
 class FootholdSides(StrEnum):
     """Which offsets of ``qsp-compile gait --foothold-region`` a landing may take."""
 
@@ -514,6 +521,16 @@ def gait_command(
             "spans then need no shrinking).",
         ),
     ] = FootholdSides.both,
+    final_step: Annotated[
+        FinalStep,
+        typer.Option(
+            "--final-step",
+            help="How the last step lands: ahead (a step ahead, the feet a step apart at "
+            "the stop) or together (alongside the stance foot: the walk stops with the "
+            "feet side by side, the final double support's ZMP spans a box inside the "
+            'soles\' hull; docs/walking.md, "The final step").',
+        ),
+    ] = FinalStep.ahead,
 ) -> None:
     """Write a walking plan generated from gait parameters."""
     from chekhov_compile.gait import HOME_MAX_STEP, FootholdRegions, GaitParameters, generate_gait
@@ -536,6 +553,8 @@ def gait_command(
         )
         if regions is not None and kick:
             raise ValueError("--foothold-region with --kick: the kick plan has fixed footholds")
+        if final_step is not FinalStep.ahead and kick:
+            raise ValueError("--final-step together with --kick: the kick plan's last step kicks")
         options = parse_gait_options(list(ctx.args), kick=kick)
         if kick:
             import dataclasses
@@ -561,9 +580,12 @@ def gait_command(
                 robot,
                 GaitParameters(**sized),
                 regions,
+                final_step.value,
             )
         else:
-            text = generate_gait(GaitParameters(**options), plan_name, regions=regions)
+            text = generate_gait(
+                GaitParameters(**options), plan_name, regions=regions, final_step=final_step.value
+            )
     except ValueError as exc:  # the gait options are the command line
         raise _fail(f"qsp-compile gait: {exc}", EXIT_USAGE) from None
     try:

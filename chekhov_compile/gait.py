@@ -70,6 +70,7 @@ if TYPE_CHECKING:
     from chekhov_run.plants.biped.robot import Robot
 
 __all__ = [
+    "FINAL_STEPS",
     "FootholdRegions",
     "GaitParameters",
     "Walk",
@@ -89,6 +90,10 @@ HOME_MAX_STEP = 0.569
 #: The least gap [m] between the two soles' inner edges a lateral landing offset may leave
 #: (self-collision: the swing foot passes the stance foot).
 MIN_SOLE_GAP = 0.02
+#: How the walk's last step lands (``qsp-compile gait --final-step``): ``ahead``, a step
+#: ahead of the stance foot like every other (the walk stops with the feet a step apart),
+#: or ``together``, alongside it (same x, ``step_width`` apart: the feet side by side).
+FINAL_STEPS = ("ahead", "together")
 
 
 @dataclass(frozen=True)
@@ -477,20 +482,30 @@ class Footprints:
         return self.x[k - 2] if k >= 2 else 0.0
 
 
-def _footprints(p: GaitParameters) -> Footprints:
+def _footprints(p: GaitParameters, together: bool = False) -> Footprints:
+    """Return the footprints: landing k at ``k · step_length``.
+
+    With ``together`` the last landing is alongside the one before it (``x[N] = x[N − 1]``).
+    """
+    x = [k * p.step_length for k in range(p.steps + 1)]
+    if together:
+        x[-1] = x[-2]
     return Footprints(
-        x=[k * p.step_length for k in range(p.steps + 1)],
+        x=x,
         y_left=p.step_width / 2,
         y_right=-p.step_width / 2,
     )
 
 
-def _phases(p: GaitParameters, axis: str) -> list[_Phase]:
+def _phases(p: GaitParameters, axis: str, together: bool = False) -> list[_Phase]:
     """Return the single- and double-support phases after the initial one, on ``axis``.
 
-    Order: SS_1, DS_1, SS_2, DS_2, …, SS_N, DS_N (the final double support).
+    Order: SS_1, DS_1, SS_2, DS_2, …, SS_N, DS_N (the final double support). With
+    ``together`` (the last landing alongside, :func:`_footprints`) the final double
+    support's forward span is the soles' own, ``x[N−1] − reach_behind`` to
+    ``x[N−1] + reach_ahead``: with the lateral span, a box the two soles' hull contains.
     """
-    feet = _footprints(p)
+    feet = _footprints(p, together)
     back_x, ahead_x = p.zmp_reach_x(p.zmp_margin)  # [m] ZMP reach from a sole's centre in DS
     half_y = p.foot_width / 2 - p.zmp_margin  # [m]
     ss_back_x, ss_ahead_x = p.zmp_reach_x(p.single_support_zmp_margin)  # [m] the same in SS
@@ -683,17 +698,37 @@ class Walk:
     phases: Mapping[str, list[_Phase]]
     nominal: Mapping[str, _Nominal]
     regions: FootholdRegions | None = None
+    final_step: str = "ahead"
 
     @classmethod
-    def of(cls, params: GaitParameters, regions: FootholdRegions | None = None) -> Walk:
+    def of(
+        cls,
+        params: GaitParameters,
+        regions: FootholdRegions | None = None,
+        final_step: str = "ahead",
+    ) -> Walk:
         """Plan the nominal walk of ``params``, with foothold ``regions`` (None: fixed).
 
+        ``final_step`` (one of :data:`FINAL_STEPS`): ``together`` lands the last step
+        alongside the stance foot, so the walk stops with the feet side by side.
+
         Raises:
-            ValueError: the initial double support is too short to launch the walk.
+            ValueError: the initial double support is too short to launch the walk, or
+                ``final_step`` is not one of :data:`FINAL_STEPS`.
         """
-        phases = {axis: _phases(params, axis) for axis in ("x", "y")}
+        if final_step not in FINAL_STEPS:
+            raise ValueError(
+                f"final step {final_step!r}: it must be one of {', '.join(FINAL_STEPS)}"
+            )
+        together = final_step == "together"
+        phases = {axis: _phases(params, axis, together) for axis in ("x", "y")}
         nominal = {axis: _nominal(params, axis, phases[axis]) for axis in ("x", "y")}
-        return cls(params, _footprints(params), phases, nominal, regions)
+        return cls(params, _footprints(params, together), phases, nominal, regions, final_step)
+
+    @property
+    def together(self) -> bool:
+        """Whether the last step lands alongside the stance foot (``--final-step together``)."""
+        return self.final_step == "together"
 
     # Foothold regions
 
@@ -707,6 +742,10 @@ class Walk:
         """
         assert self.regions is not None
         p = self.params
+        if self.together and k == p.steps:
+            # Alongside the stance foot: an offset would undo the side-by-side stop.
+            fixed = FootholdRegion(x=(0.0, 0.0), y=(0.0, 0.0))
+            return fixed, ["the last landing alongside the stance foot (--final-step together)"]
         dx, dy = self.regions.dx, self.regions.dy
         clips: list[str] = []
         x_lo, x_hi = (0.0 if self.regions.away else -dx), dx
@@ -883,6 +922,8 @@ class Walk:
                 (feet.x[k - 1], feet.x[k]) if axis == "x" else (feet.y_right, feet.y_left)
             )
             ds_box = self.double_support_zmp(axis, k)
+            if lo_foot == hi_foot:  # the feet side by side (--final-step together): the soles
+                lo_foot, hi_foot = ds_box
             capturable = _capturable_region((lo_foot, hi_foot), ds_box, p.omega)
             ds_goal = self._rest(ds_phase.zmp) if last else self._handover(axis, ds + 1)
             single = Activity(
@@ -1077,6 +1118,7 @@ def gait_command(
     robot: str | None = None,
     default: GaitParameters | None = None,
     regions: FootholdRegions | None = None,
+    final_step: str = "ahead",
 ) -> str:
     """Return the ``qsp-compile gait`` command line that generates this plan.
 
@@ -1089,6 +1131,8 @@ def gait_command(
         default: the parameters the options change (the robot's sizes), None for
             :class:`GaitParameters`' defaults.
         regions: the ``--foothold-region``, None for none.
+        final_step: the ``--final-step`` (:data:`FINAL_STEPS`), given only when not
+            ``ahead``.
 
     Returns:
         The command, e.g. ``qsp-compile gait --steps 10 --name walk -o plans/walk.yaml``.
@@ -1099,6 +1143,8 @@ def gait_command(
         options.append(f"--foothold-region {regions.text}")
         if regions.away:
             options.append("--foothold-sides away")
+    if final_step != "ahead":
+        options.append(f"--final-step {final_step}")
     for f in fields(params):
         value = getattr(params, f.name)
         if value != getattr(default, f.name):
@@ -1112,6 +1158,7 @@ def gait_plan(
     robot: str | None = None,
     default: GaitParameters | None = None,
     regions: FootholdRegions | None = None,
+    final_step: str = "ahead",
 ) -> CommentedPlan:
     """Return the plan of a straight walk (deterministic), with its file's comments.
 
@@ -1121,16 +1168,18 @@ def gait_plan(
         robot: the robot the parameters were sized to (``--robot``), for the header.
         default: its sizes (:func:`robot_gait_defaults`), for the header's command.
         regions: foothold regions (``--foothold-region``), None for fixed footholds.
+        final_step: how the last step lands (``--final-step``, :data:`FINAL_STEPS`):
+            ``ahead`` (a step ahead) or ``together`` (alongside the stance foot).
 
     Returns:
         The validated plan; its comments include a header saying how it was generated.
 
     Raises:
-        ValueError: ``name`` is not a valid plan name, or the initial double support is
-            too short to launch the walk.
+        ValueError: ``name`` is not a valid plan name, the initial double support is
+            too short to launch the walk, or ``final_step`` is unknown.
     """
     validate_plan_name(name)
-    walk = Walk.of(params, regions)
+    walk = Walk.of(params, regions, final_step)
     n = params.steps
     activities = walk.initial_activities()
     constraints = [walk.initial_constraint()]
@@ -1140,11 +1189,12 @@ def gait_plan(
     return commented_plan(
         header=[
             f"Generated by chekhov_compile.gait ({n}-step walk); do not edit, regenerate with:",
-            f"  {gait_command(params, name, robot, default, regions)}",
+            f"  {gait_command(params, name, robot, default, regions, final_step)}",
             "Per step k: double support -> lift_off_k -> single support (swing foot up to",
             "apex_k, then down) -> touchdown_k -> double support. CM systems in LIPM form",
             "(y_set is the ZMP); lift-off regions bound position and capture point y + y'/ω.",
             *_regions_header(walk),
+            *_final_step_header(walk),
         ],
         name=name,
         description=(
@@ -1170,6 +1220,17 @@ _AWAY_SPANS_NOTE = [
     "foot nearer); a swing starts anywhere the previous region leaves its foot (init",
     "and y_set widened).",
 ]
+
+
+def _final_step_header(walk: Walk) -> list[str]:
+    """Return the header lines on a last step alongside ([] for the default, ``ahead``)."""
+    if not walk.together:
+        return []
+    return [
+        "The last step lands alongside the stance foot (--final-step together): the walk",
+        "stops with the feet side by side, and the final double support's ZMP spans are a",
+        "box inside the two soles' hull, as in the initial double support.",
+    ]
 
 
 def _regions_header(walk: Walk) -> list[str]:
@@ -1207,6 +1268,7 @@ def generate_gait(
     robot: str | None = None,
     default: GaitParameters | None = None,
     regions: FootholdRegions | None = None,
+    final_step: str = "ahead",
 ) -> str:
     """Return the YAML text of a straight walk: :func:`gait_plan` written once.
 
@@ -1216,6 +1278,7 @@ def generate_gait(
         robot: the robot the parameters were sized to (``--robot``), for the header.
         default: its sizes (:func:`robot_gait_defaults`), for the header's command.
         regions: foothold regions (``--foothold-region``), None for fixed footholds.
+        final_step: how the last step lands (``--final-step``, :data:`FINAL_STEPS`).
 
     Returns:
         The plan, with a header comment saying how it was generated.
@@ -1223,4 +1286,4 @@ def generate_gait(
     Raises:
         ValueError: see :func:`gait_plan`.
     """
-    return gait_plan(params, name, robot, default, regions).yaml()
+    return gait_plan(params, name, robot, default, regions, final_step).yaml()
