@@ -528,7 +528,7 @@ def gait_command(
             help="How the last step lands: ahead (a step ahead, the feet a step apart at "
             "the stop) or together (alongside the stance foot: the walk stops with the "
             "feet side by side, the final double support's ZMP spans a box inside the "
-            'soles\' hull; docs/walking.md, "The final step").',
+            "soles' hull; docs/walking.md, 'The final step').",
         ),
     ] = FinalStep.ahead,
 ) -> None:
