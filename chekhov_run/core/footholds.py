@@ -55,7 +55,7 @@ def margin_at(a: np.ndarray, c: np.ndarray, d: float) -> float:
     """Return ``min_i (c_i − a_i d)``: the margin at offset ``d`` [m] (−inf: an empty section)."""
     with np.errstate(invalid="ignore"):  # 0 · inf of a padding row
         values = c - np.where(a == 0.0, 0.0, a * d)
-    return float(np.min(values))
+    return float(values.min())
 
 
 def best_offset(a: np.ndarray, c: np.ndarray, lo: float, hi: float) -> tuple[float, float]:

@@ -94,7 +94,7 @@ def margin(normals: np.ndarray, offsets: np.ndarray, x: npt.ArrayLike) -> float:
     Returns:
         The margin, in the coordinates' units (−inf for a degenerate polygon).
     """
-    return float(np.min(offsets - normals @ np.asarray(x, dtype=np.float64)))
+    return float((offsets - normals @ np.asarray(x, dtype=np.float64)).min())
 
 
 class Sections:
@@ -149,9 +149,9 @@ class Sections:
     def margins(self, x: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
         """Return (n_tubes, n) margins of ``x`` in the sections of ``steps`` (all: K + 1) [m]."""
         if steps is None:
-            return np.min(self.offsets - self.normals @ x, axis=-1)
-        return np.min(self.offsets[:, steps] - self.normals[:, steps] @ x, axis=-1)
+            return (self.offsets - self.normals @ x).min(axis=-1)
+        return (self.offsets[:, steps] - self.normals[:, steps] @ x).min(axis=-1)
 
     def margin(self, tube: int, step: int, x: np.ndarray) -> float:
         """Return the margin of ``x`` in one section [m]."""
-        return float(np.min(self.offsets[tube, step] - self.normals[tube, step] @ x))
+        return float((self.offsets[tube, step] - self.normals[tube, step] @ x).min())

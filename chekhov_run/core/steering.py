@@ -122,7 +122,7 @@ def _deepest(
     else:
         v = 0.5 * (lo + hi)
     v = min(max(v, lo), hi)
-    depth = float(np.min(c - a * v))
+    depth = float((c - a * v).min())
     return v, -math.inf if depth <= -1e299 else depth  # an empty section's −1e300 row
 
 
@@ -293,7 +293,7 @@ class SectionRows:
 
     def margin(self, v: float) -> float:
         """Return the next state's margin in the section with input ``v``."""
-        return float(np.min(self.c - self.rows.a[self.tube, self.step] * v))
+        return float((self.c - self.rows.a[self.tube, self.step] * v).min())
 
     def deepest(self, v_limits: tuple[float, float]) -> tuple[float, float]:
         """Return the input whose next state lies deepest in the section, and that depth."""
