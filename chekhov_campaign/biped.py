@@ -10,7 +10,8 @@ while its walk still runs). Each impulse bin [N·s] applies a 0.1 s pelvis push 
 impulse with the trial's heading and time; bin 0 is the model error alone. Every executor
 of every artifact meets exactly the same disturbances (a paired design).
 
-Executors (:data:`BIPED_EXECUTORS`), each run on each artifact given (one per tube kind):
+Executors (:data:`BIPED_EXECUTORS`), each run on each artifact given (tube kinds or
+variants of one walk, :func:`artifact_labels`):
 
 - ``retiming``: the dispatcher as ``qcp-run run --plant biped`` runs it (target firing,
   re-timing), then :func:`~chekhov_run.wiring.finish_run` (the recovery after an abort).
@@ -71,6 +72,7 @@ __all__ = [
     "BipedSpec",
     "BipedTrial",
     "artifact_label",
+    "artifact_labels",
     "biped_trials",
     "build_biped",
     "check_robot_options",
@@ -247,7 +249,8 @@ class BipedReference:
     """The undisturbed run of the nominal robot on one artifact.
 
     Attributes:
-        tube_kind: the artifact's label (:func:`artifact_label`: its ``tube_kind``).
+        tube_kind: the artifact's label in its campaign (:func:`artifact_labels`: its
+            ``tube_kind``, ``+regions`` with footholds, ``:`` its plan's name if shared).
         schedule: the fixed executor's schedule (its event ticks and tubes).
         duration: how long it ran [s].
     """
@@ -264,6 +267,22 @@ def artifact_label(qcp: QualitativeControlPlan) -> str:
     foothold regions (``qsp-compile gait --foothold-region``): one campaign compares them.
     """
     return qcp.tube_kind + ("+regions" if qcp.footholds else "")
+
+
+def artifact_labels(artifacts: Sequence[QualitativeControlPlan]) -> list[str]:
+    """Each artifact's column in one campaign: :func:`artifact_label`, made unique by plan name.
+
+    A label that two or more artifacts share gets ``:`` and the plan's name on each of them
+    (``stepwise:walk-ahead``, ``stepwise:walk-together``: two variants of one walk); a
+    label met once stays as it is, so a campaign of one plan's tube kinds keeps its
+    columns. The result may still repeat (one plan given twice):
+    :func:`~.biped_campaign.check_artifacts` refuses that.
+    """
+    base = [artifact_label(q) for q in artifacts]
+    return [
+        f"{label}:{q.plan_name}" if base.count(label) > 1 else label
+        for label, q in zip(base, artifacts, strict=True)
+    ]
 
 
 def build_biped(
@@ -287,15 +306,21 @@ def build_biped(
     return plant, biped_origin(plant)
 
 
-def reference_of(qcp: QualitativeControlPlan, robot: str | None = None) -> BipedReference:
+def reference_of(
+    qcp: QualitativeControlPlan, robot: str | None = None, label: str | None = None
+) -> BipedReference:
     """Run the nominal robot undisturbed with target firing; return its schedule and length.
+
+    ``label`` names the artifact's runs in the campaign (:func:`artifact_labels`; None:
+    :func:`artifact_label`).
 
     Raises:
         ValueError: the undisturbed run aborted (no schedule to fix).
     """
     plant, origin = build_biped(qcp, robot=robot)
     report = Dispatcher(qcp, plant, default_config("biped"), origin=origin).run()
-    return BipedReference(artifact_label(qcp), fixed_schedule(qcp, report), report.time)
+    name = artifact_label(qcp) if label is None else label
+    return BipedReference(name, fixed_schedule(qcp, report), report.time)
 
 
 def executor_config(executor: str) -> DispatchConfig:
@@ -321,7 +346,7 @@ class BipedRunResult:
         trial: the trial's index.
         impulse: the bin [N·s].
         executor: ``retiming``, ``no_retiming`` or ``fixed``.
-        tubes: the artifact's label (:func:`artifact_label`: its tube kind).
+        tubes: the artifact's label (:func:`artifact_labels`: its tube kind, ...).
         heading: the push's heading [deg].
         push_time: when the push started [s].
         outcome: one of :data:`BIPED_OUTCOMES`.
@@ -391,7 +416,7 @@ def run_biped_trial(
     """Run one trial in every bin with every executor on every artifact.
 
     Args:
-        artifacts: the plans, one per tube kind.
+        artifacts: the plans (:func:`~.biped_campaign.check_artifacts`).
         references: their undisturbed runs (:func:`reference_of`), in the same order.
         trial: the draw.
         impulses: the bins [N·s].
@@ -459,12 +484,12 @@ def _run(
         retimings = len(report.retimings)
     verdict, reason = classify(qcp, outcome, fall)
     if traces is not None:  # the table's key: run, impulse, tubes, executor
-        traces.save((trial.index, impulse, artifact_label(qcp), executor), verdict, ran[0], report)
+        traces.save((trial.index, impulse, reference.tube_kind, executor), verdict, ran[0], report)
     return BipedRunResult(
         trial=trial.index,
         impulse=impulse,
         executor=executor,
-        tubes=artifact_label(qcp),
+        tubes=reference.tube_kind,
         heading=trial.heading,
         push_time=when,
         outcome=verdict,

@@ -2,11 +2,12 @@
 
 :class:`BipedCampaign` is the :class:`~.campaign.Campaign` of
 ``qcp-run campaign ART... --plant biped``: the trials of :func:`~.biped.biped_trials`,
-each run in every impulse bin with every executor on every artifact (one per tube kind,
-:func:`~.biped.run_biped_batch`), one row of :data:`BIPED` per run, and ``summary.json``
-with ``success.png`` (:mod:`.biped_summary`). Before the first trial, the undisturbed run
-of each artifact is made in this process (:func:`~.biped.reference_of`: the fixed
-schedule and the walk's length). One trial per task: a trial takes seconds.
+each run in every impulse bin with every executor on every artifact (tube kinds of one
+plan, or variants of one walk: :func:`check_artifacts`; :func:`~.biped.run_biped_batch`),
+one row of :data:`BIPED` per run, and ``summary.json`` with ``success.png``
+(:mod:`.biped_summary`). Before the first trial, the undisturbed run of each artifact is
+made in this process (:func:`~.biped.reference_of`: the fixed schedule and the walk's
+length). One trial per task: a trial takes seconds.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from chekhov_campaign.biped import (
     BipedSpec,
     BipedTrial,
     artifact_label,
+    artifact_labels,
     biped_trials,
     reference_of,
     run_biped_batch,
@@ -71,31 +73,33 @@ BIPED = Schema(
 
 
 def check_artifacts(artifacts: Sequence[QualitativeControlPlan]) -> None:
-    """Check that the artifacts compare: one plan, one artifact per tube kind.
+    """Check that the artifacts compare: one walk, each artifact with its own column.
 
-    Or one walk with and without foothold regions (``qsp-compile gait
-    --foothold-region``): two plans of the same events, told apart by their labels
-    (:func:`~.biped.artifact_label`, ``stepwise`` and ``stepwise+regions``).
+    One plan compiled per tube kind (``--tubes stepwise`` / ``constant``), or variants of
+    one walk: plans of the same events (with and without foothold regions, ``qsp-compile
+    gait --foothold-region``; the last step ahead or together, ``--final-step``), told
+    apart by their labels (:func:`~.biped.artifact_labels`: ``stepwise`` and
+    ``stepwise+regions``; two plans of one kind by their names).
 
     Raises:
-        CampaignError: none, different plans (but a walk with and without regions), or two
-            artifacts of one label.
+        CampaignError: none, plans of different events, or two artifacts of one label (one
+            plan's kind twice, or two plans of one kind and one name).
     """
     if not artifacts:
         raise CampaignError("a biped campaign needs an artifact")
     plans = {(q.plan_name, q.plan_sha256) for q in artifacts}
-    regions = {bool(q.footholds) for q in artifacts}
-    same_events = len({tuple(q.events) for q in artifacts}) == 1
-    if len(plans) > 1 and not (regions == {True, False} and same_events):
+    if len(plans) > 1 and len({tuple(q.events) for q in artifacts}) > 1:
         names = ", ".join(sorted(f"{n} ({h[:12]})" for n, h in plans))
         raise CampaignError(
-            f"the artifacts must be compiled from one plan to compare tube kinds; got {names} "
-            "(or one walk with and without foothold regions: the same events)"
+            f"the artifacts must be one plan, or variants of one walk with the same events, "
+            f"to compare; got {names}"
         )
-    kinds = [artifact_label(q) for q in artifacts]
-    if len(set(kinds)) != len(kinds):
+    labels = artifact_labels(artifacts)
+    if len(set(labels)) != len(labels):
         raise CampaignError(
-            f"one artifact per tube kind (compile with --tubes stepwise / constant); got {kinds}"
+            f"two artifacts share a column: {labels} (one plan's tube kind given twice, or two "
+            "plans of one kind with one name: compile one with --tubes stepwise / constant, "
+            "or name the variants apart, qsp-compile gait --name)"
         )
 
 
@@ -104,7 +108,7 @@ class BipedCampaign:
     """Pelvis pushes on the biped: a :class:`~.campaign.Campaign`.
 
     Attributes:
-        artifacts: the plan, one artifact per tube kind (:func:`check_artifacts`).
+        artifacts: the plan per tube kind, or variants of one walk (:func:`check_artifacts`).
         spec: the options.
     """
 
@@ -158,11 +162,14 @@ class BipedCampaign:
         Raises:
             CampaignError: an artifact's undisturbed walk aborts (nothing to compare).
         """
+        labels = artifact_labels(self.artifacts)
         say(
             "undisturbed reference runs: "
-            + ", ".join(f"{q.plan_name} ({artifact_label(q)})" for q in self.artifacts)
+            + ", ".join(f"{q.plan_name} ({k})" for q, k in zip(self.artifacts, labels, strict=True))
         )
-        references = tuple(_reference(q, self.spec.robot) for q in self.artifacts)
+        references = tuple(
+            _reference(q, self.spec.robot, k) for q, k in zip(self.artifacts, labels, strict=True)
+        )
         return run_biped_batch, (self.artifacts, references)
 
     def task(self, batch: Sequence[BipedTrial]) -> tuple[Any, ...]:
@@ -205,11 +212,13 @@ def robot_key(robot: str) -> dict[str, str]:
     return {"robot": robot, "description_sha256": digest}
 
 
-def _reference(qcp: QualitativeControlPlan, robot: str | None = None) -> BipedReference:
+def _reference(
+    qcp: QualitativeControlPlan, robot: str | None = None, label: str | None = None
+) -> BipedReference:
     try:
-        return reference_of(qcp, robot)
+        return reference_of(qcp, robot, label)
     except ValueError as exc:
         raise CampaignError(
-            f"{qcp.plan_name} ({artifact_label(qcp)}): the undisturbed walk on the biped does not "
-            f"succeed, so nothing can be compared: {exc}"
+            f"{qcp.plan_name} ({label or artifact_label(qcp)}): the undisturbed walk on the "
+            f"biped does not succeed, so nothing can be compared: {exc}"
         ) from exc

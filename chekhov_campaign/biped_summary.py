@@ -24,7 +24,7 @@ from chekhov_campaign.biped import (
     SILENT,
     BipedRunResult,
     BipedSpec,
-    artifact_label,
+    artifact_labels,
 )
 from chekhov_campaign.runner import json_number, wilson_interval
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -217,7 +217,7 @@ def biped_summary(
     """Return ``summary.json``'s content for a biped campaign.
 
     Args:
-        artifacts: the plan's artifacts, one per tube kind.
+        artifacts: the campaign's artifacts (:func:`~.biped_campaign.check_artifacts`).
         spec: the campaign's options.
         results: every run.
         campaign: its hash.
@@ -229,7 +229,7 @@ def biped_summary(
         that fired every event without a fall, whatever the checker says of the goals:
         the fixed schedule's physical reach), ``capture_bound`` and the text ``table``.
     """
-    kinds = [artifact_label(q) for q in artifacts]
+    kinds = artifact_labels(artifacts)
     cells = []
     fifty = []
     fifty_walked = []

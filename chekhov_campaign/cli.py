@@ -217,7 +217,7 @@ def spec_of(line: CommandLine) -> Spec:
     if line.mode is not Mode.biped and len(line.artifacts) != 1:
         raise ValueError(
             f"{MODE_NAMES[line.mode]} takes one artifact; got {len(line.artifacts)} "
-            "(several compare tube kinds on --plant biped)"
+            "(several compare tube kinds or variants of one walk on --plant biped)"
         )
     spec: Spec
     if line.mode is Mode.ideal:
@@ -369,9 +369,11 @@ def campaign_command(
     artifacts: Annotated[
         list[Path],
         typer.Argument(
-            help="A compiled plan (.qcp.h5). With --plant biped, one artifact per tube kind "
-            "of one plan to compare them (qsp-compile --tubes stepwise / constant): each "
-            "artifact's tube_kind names its columns.",
+            help="A compiled plan (.qcp.h5). With --plant biped, several to compare them "
+            "under the same draws: one plan per tube kind (qsp-compile --tubes stepwise / "
+            "constant), or variants of one walk (the same events: --foothold-region, "
+            "--final-step). Each artifact's tube_kind names its columns (+regions with "
+            "footholds; :PLAN-NAME when two would share one).",
             metavar="ARTIFACT...",
             show_default=False,
         ),

@@ -17,12 +17,13 @@ from chekhov_campaign.biped import (
     HEADINGS,
     BipedRunResult,
     BipedSpec,
+    artifact_labels,
     biped_trials,
     classify,
     heading_jumps,
     push_time,
 )
-from chekhov_campaign.biped_campaign import BIPED, BipedCampaign
+from chekhov_campaign.biped_campaign import BIPED, BipedCampaign, check_artifacts
 from chekhov_campaign.biped_summary import (
     capture_bound,
     cell_rates,
@@ -33,6 +34,11 @@ from chekhov_campaign.campaign import campaign_hash
 from chekhov_campaign.judge import Outcome
 from chekhov_campaign.store import RUNS_FILE, SUMMARY_FILE
 from chekhov_campaign.table import read_records
+from chekhov_compile.artifact_writer import write_artifact
+from chekhov_compile.compiler import compile_document
+from chekhov_compile.gait import GaitParameters, generate_gait
+from chekhov_compile.plan import parse_plan
+from chekhov_run import load
 from chekhov_run.cli import app
 from chekhov_run.io.artifact import QualitativeControlPlan
 from chekhov_run.plants.biped.model_errors import ModelError
@@ -322,14 +328,40 @@ def test_artifacts_that_do_not_compare_exit_1(
     result = runner.invoke(app, biped_args([walk, sway], tmp_path / "a"))
     assert result.exit_code == 1, result.output
     assert result.output.startswith(
-        "error: the artifacts must be compiled from one plan to compare tube kinds; got "
+        "error: the artifacts must be one plan, or variants of one walk with the same events, "
+        "to compare; got "
     ), result.output
     result = runner.invoke(app, biped_args([walk, walk], tmp_path / "b"))
     assert result.exit_code == 1, result.output
     assert result.output.startswith(
-        "error: one artifact per tube kind (compile with --tubes stepwise / constant); got "
-        "['stepwise', 'stepwise']"
+        "error: two artifacts share a column: ['stepwise:walk-2-steps', 'stepwise:walk-2-steps'] "
+        "(one plan's tube kind given twice"
     ), result.output
+
+
+def _stop_variants(folder: Path, names: tuple[str, str]) -> list[Path]:
+    """The two-step walk stopping ahead and together (``--final-step``), compiled, named."""
+    paths = []
+    for name, final_step in zip(names, ("ahead", "together"), strict=True):
+        text = generate_gait(GaitParameters(steps=2), name, final_step=final_step)
+        paths.append(write_artifact(folder / f"{name}.qcp.h5", compile_document(parse_plan(text))))
+    return paths
+
+
+def test_variants_of_one_walk_compare_in_one_campaign_by_their_names(tmp_path: Path) -> None:
+    ahead, together = (load(p) for p in _stop_variants(tmp_path, ("w-ahead", "w-together")))
+    assert ahead.events == together.events and ahead.plan_sha256 != together.plan_sha256
+    check_artifacts([ahead, together])
+    assert artifact_labels([ahead, together]) == ["stepwise:w-ahead", "stepwise:w-together"]
+    assert artifact_labels([ahead]) == ["stepwise"]  # a label met once keeps its name
+    (tmp_path / "same").mkdir()
+    same = _stop_variants(tmp_path / "same", ("w", "w"))
+    result = runner.invoke(app, biped_args(same, tmp_path / "out"))
+    assert result.exit_code == 1, result.output
+    assert result.output.startswith(
+        "error: two artifacts share a column: ['stepwise:w', 'stepwise:w']"
+    ), result.output
+    assert "qsp-compile gait --name" in result.output
 
 
 def test_a_missing_biped_artifact_exits_1(tmp_path: Path) -> None:
@@ -399,6 +431,25 @@ def test_a_tiny_biped_campaign_writes_records_and_a_summary_that_adds_up(
     one = json.loads((resumed / SUMMARY_FILE).read_text())
     assert one["campaign"] == summary["campaign"] and one["runs"] == 1
     assert all(cell["n"] == 1 for cell in one["cells"])
+
+
+@pytest.mark.slow
+def test_two_variants_of_one_walk_run_side_by_side_under_the_same_pushes(tmp_path: Path) -> None:
+    """The two-step walk stopping ahead and together, one campaign: a column each, paired."""
+    paths = _stop_variants(tmp_path, ("w-ahead", "w-together"))
+    out = tmp_path / "out"
+    extra = ("--impulses", "0,2", "--executors", "retiming")
+    result = runner.invoke(app, biped_args(paths, out, *extra, runs=1))
+    assert result.exit_code == 0, result.output
+    assert "w-ahead (stepwise:w-ahead), w-together (stepwise:w-together)" in result.output
+    summary = json.loads((out / SUMMARY_FILE).read_text())
+    records = read_records(out / RUNS_FILE, summary["campaign"], BIPED)
+    assert sorted((r["tubes"], r["impulse"]) for r in records) == [
+        (t, j) for t in ("stepwise:w-ahead", "stepwise:w-together") for j in (0.0, 2.0)
+    ]
+    assert len({(r["heading"], r["push_time"], r["model_error"]) for r in records}) == 1
+    assert {c["tubes"] for c in summary["cells"]} == {"stepwise:w-ahead", "stepwise:w-together"}
+    assert all(c["n"] == 1 for c in summary["cells"])
 
 
 def test_the_summary_interpolates_per_heading_and_the_fixed_schedules_reach(
