@@ -8,6 +8,7 @@ import pytest
 from chekhov_run.core.footholds import (
     best_offset,
     choose_offset,
+    feasible_offsets,
     margin_at,
     offset_rows,
 )
@@ -58,6 +59,33 @@ def test_best_offset_is_the_exact_maximum_of_the_smallest_margin(seed: int) -> N
     assert best <= grid_best + 1e-5
     if best > grid_best + 1e-9:
         assert abs(d - grid_d) < 1e-4
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_feasible_offsets_are_the_interval_a_grid_finds(seed: int) -> None:
+    """The offsets where the smallest margin is ≥ −tol: the ends a fine grid brackets."""
+    rng = np.random.default_rng(seed)
+    normals, offsets = halfplanes(_polygon(rng, (0.0, 0.0)))
+    a, c = offset_rows(normals, offsets, rng.normal(size=2) * np.array([0.02, 0.05]))
+    lo, hi, tol = -0.08, 0.08, 1e-3
+    grid = np.linspace(lo, hi, 16001)
+    inside = grid[[margin_at(a, c, d) >= -tol for d in grid]]
+    found = feasible_offsets((a, c), lo, hi, tol)
+    if inside.size == 0:
+        assert found is None
+        return
+    assert found is not None
+    step = grid[1] - grid[0]
+    assert found[0] <= inside[0] < found[0] + step and found[1] - step < inside[-1] <= found[1]
+    assert margin_at(a, c, found[0]) >= -tol - 1e-12 and margin_at(a, c, found[1]) >= -tol - 1e-12
+
+
+def test_feasible_offsets_of_a_flat_row() -> None:
+    """A row with ``a = 0`` keeps every offset (``c ≥ −tol``) or none."""
+    a = np.array([0.0, 1.0])
+    assert feasible_offsets((a, np.array([0.0, 0.02])), -0.05, 0.05, 0.0) == (-0.05, 0.02)
+    assert feasible_offsets((a, np.array([-0.01, 0.02])), -0.05, 0.05, 0.0) is None
+    assert feasible_offsets((np.array([1.0]), np.array([-0.1])), -0.05, 0.05, 0.0) is None
 
 
 def test_padding_and_empty_rows() -> None:

@@ -32,7 +32,14 @@ import numpy as np
 
 from chekhov_run.core.steering import deepest_on_interval
 
-__all__ = ["OffsetChoice", "best_offset", "choose_offset", "margin_at", "offset_rows"]
+__all__ = [
+    "OffsetChoice",
+    "best_offset",
+    "choose_offset",
+    "feasible_offsets",
+    "margin_at",
+    "offset_rows",
+]
 
 
 def offset_rows(
@@ -56,6 +63,26 @@ def margin_at(a: np.ndarray, c: np.ndarray, d: float) -> float:
     with np.errstate(invalid="ignore"):  # 0 · inf of a padding row
         values = c - np.where(a == 0.0, 0.0, a * d)
     return float(values.min())
+
+
+def feasible_offsets(
+    rows: tuple[np.ndarray, np.ndarray], lo: float, hi: float, tol: float
+) -> tuple[float, float] | None:
+    """Return the offsets ``d ∈ [lo, hi]`` [m] with ``min_i (c_i − a_i d) ≥ −tol``, or None.
+
+    Each row is a half-line of ``d``, ``a_i d ≤ c_i + tol``: ``d ≤ (c_i + tol) / a_i`` for
+    ``a_i > 0``, ``d ≥ (c_i + tol) / a_i`` for ``a_i < 0``; a row with ``a_i = 0`` keeps
+    all or nothing. Their intersection with ``[lo, hi]`` is one interval (or empty: None).
+    """
+    a, c = rows
+    bound = c + tol
+    if np.any((a == 0.0) & (bound < 0.0)):
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(a > 0.0, bound / np.where(a > 0.0, a, 1.0), np.inf)
+        down = np.where(a < 0.0, bound / np.where(a < 0.0, a, 1.0), -np.inf)
+    first, last = max(lo, float(down.max())), min(hi, float(up.min()))
+    return (first, last) if first <= last else None
 
 
 def best_offset(a: np.ndarray, c: np.ndarray, lo: float, hi: float) -> tuple[float, float]:

@@ -37,7 +37,13 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from chekhov_run.core.footholds import best_offset, choose_offset, margin_at, offset_rows
+from chekhov_run.core.footholds import (
+    best_offset,
+    choose_offset,
+    feasible_offsets,
+    margin_at,
+    offset_rows,
+)
 from chekhov_run.dispatch.records import LandingRecord
 from chekhov_run.dispatch.running import RunningActivity
 from chekhov_run.io.artifact import QualitativeControlPlan
@@ -50,23 +56,6 @@ Rows = tuple[np.ndarray, np.ndarray]
 
 def _stack(rows: Sequence[Rows]) -> Rows:
     return np.concatenate([a for a, _ in rows]), np.concatenate([c for _, c in rows])
-
-
-def _feasible(rows: Rows, lo: float, hi: float, tol: float) -> tuple[float, float] | None:
-    """The offsets ``d ∈ [lo, hi]`` with ``min_i (c_i − a_i d) ≥ −tol``: an interval, or None.
-
-    Each row is a half-line of ``d`` (``a_i d ≤ c_i + tol``); a row with ``a_i = 0`` keeps
-    all or nothing.
-    """
-    a, c = rows
-    bound = c + tol
-    if np.any((a == 0.0) & (bound < 0.0)):
-        return None
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(a > 0.0, bound / np.where(a > 0.0, a, 1.0), np.inf)
-        down = np.where(a < 0.0, bound / np.where(a < 0.0, a, 1.0), -np.inf)
-    first, last = max(lo, float(np.max(down))), min(hi, float(np.min(up)))
-    return (first, last) if first <= last else None
 
 
 class Landings:
@@ -239,7 +228,7 @@ class Landings:
         a_h, c_h = _stack(list(here.values()))
         if current == 0.0 and margin_at(a_h, c_h, 0.0) >= -tol:
             return 0.0
-        reach = _feasible(_stack(list(foot.values())), lo, hi, tol) if foot else (lo, hi)
+        reach = feasible_offsets(_stack(list(foot.values())), lo, hi, tol) if foot else (lo, hi)
         if not end:  # no single support on this axis: the members' sections alone
             return choose_offset(a_h, c_h, lo, hi, current, -tol, hold=False).offset
         a_e, c_e = _stack(list(end))
