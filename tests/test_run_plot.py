@@ -178,6 +178,8 @@ def test_a_run_that_ends_before_a_channel_is_driven_draws_that_channel_empty(
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert any("no activity drove left_foot_z" in t for t in texts)
     assert fig.axes[0].get_xlim() == (-1.0, 1.0)
+    assert not fig.axes[1].get_visible()  # no time-left scale without sections
+    assert draw_phase(phase_data(run, "cm_y")).axes[1].get_visible()
 
 
 def test_the_page_links_its_figures_relatively(ideal_log: Path, tmp_path: Path) -> None:

@@ -96,8 +96,11 @@ def draw_phase(phase: PhaseData) -> Figure:
     if len(phase.time) or phase.abort is not None:
         ax.legend(loc="best", fontsize=8)
     ax.grid(alpha=0.3)
-    bar = fig.colorbar(matplotlib.cm.ScalarMappable(norm, cmap), cax=cax)
-    bar.set_label("time left to the activity's finish [s]")
+    if phase.sections:
+        bar = fig.colorbar(matplotlib.cm.ScalarMappable(norm, cmap), cax=cax)
+        bar.set_label("time left to the activity's finish [s]")
+    else:  # no section drawn: a scale of nothing would read 0 to 1e-9 s
+        cax.set_visible(False)
     return fig
 
 
