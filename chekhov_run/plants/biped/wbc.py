@@ -186,7 +186,7 @@ class _Template:
     """
 
     sites: tuple[int, ...]
-    sites_ix: np.ndarray  # (nc,)
+    sites_ix: slice | np.ndarray  # (nc,) a slice when the site ids are consecutive
     swing: tuple[int, ...]  # rows 6 i of the sole Jacobians of the swing feet
     nc: int
     nx: int
@@ -198,21 +198,29 @@ class _Template:
     lower: np.ndarray  # (m_max,)
     sense: np.ndarray  # (m_max,) DAQP kinds
     P: np.ndarray  # (nx, nx); the q̈-f blocks stay zero
-    P_qq: np.ndarray  # (nv, nv) constant part of the q̈ block
+    P_q: np.ndarray  # (nv, nv) view of the q̈ block of P
+    P_q_diag: np.ndarray  # (nv,) view of its diagonal
+    P_f: np.ndarray  # (3 nc, 3 nc) view of the force block of P
+    qq_diag: np.ndarray  # (nv,) the q̈ block's constant part (diagonal)
     P_ff: np.ndarray  # (3 nc, 3 nc) constant part of the force block
     q: np.ndarray  # (nx,)
+    q_f: np.ndarray  # (3 nc,) view of the force part of q
+    q_f3: np.ndarray  # (nc, 3) the same, per corner
     jc: np.ndarray  # (3 nc, nv) corner Jacobians
     jc_rows: list[np.ndarray]  # (3, nv) views of jc, one per corner
     stance: slice | np.ndarray  # rows of the stance soles in the controller's (24, nv) stack
     stance_rhs: np.ndarray  # (6 n_feet, 24): −k_v on their J q̇, −1 on their J̇ q̇
     cross: np.ndarray  # (9 nc, 3 nc): B (flattened) = cross @ arms (flattened), √w_L in
     arm: np.ndarray  # (nc, 3)
+    arm_flat: np.ndarray  # (3 nc,) view of arm
     B: np.ndarray  # (3, 3 nc) √w_L [p_i − c]× per corner
+    B_flat: np.ndarray  # (9 nc,) view of B
     jw: np.ndarray  # (6, nv) weighted swing-sole Jacobian
     tw: np.ndarray  # (6,) weighted swing-sole target
     views: tuple[np.ndarray, ...]  # C, upper, lower, sense without joint-limit rows
     w_cm: tuple[float, float]  # (x, y) weights of the CM's horizontal acceleration
-    joint_rows: int = 0  # joint-limit rows written on the last tick
+    # Column of each joint-limit row written on the last tick (one nonzero per row).
+    joint_cols: list[int] = field(default_factory=list)
 
 
 def cm_weights(weights: WbcWeights, stance: tuple[str, ...]) -> tuple[float, float]:
@@ -302,15 +310,25 @@ class WholeBodyController:
         adr = self._q_adr
         contiguous_q = adr.size > 0 and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size))
         self._q_ix: slice | np.ndarray = slice(adr[0], adr[0] + adr.size) if contiguous_q else adr
-        # Python floats: twelve comparisons cost less than the numpy calls and reductions.
+        # Python floats: a comparison per joint, and the few rows near a limit written
+        # entry by entry, cost less than numpy calls, fancy indexing and reductions.
+        cfg = self.config
         self._zones = list(
             zip(
-                (self._q_hi - self.config.joint_zone).tolist(),
-                (self._q_lo + self.config.joint_zone).tolist(),
+                (self._q_hi - cfg.joint_zone).tolist(),
+                (self._q_lo + cfg.joint_zone).tolist(),
                 strict=True,
             )
         )  # (hi, lo) per actuated joint [rad]
-        self._pred = np.zeros(len(act))  # (nu,) q + q̇ T [rad]
+        # (q_max − margin, q_min + margin) per actuated joint [rad]: the rows' targets.
+        self._limit_targets = list(
+            zip(
+                (self._q_hi - cfg.joint_margin).tolist(),
+                (self._q_lo + cfg.joint_margin).tolist(),
+                strict=True,
+            )
+        )
+        self._act_cols = act.tolist()  # (nu,) column of each actuated dof in C
         self._abs_tau = np.zeros(len(act))  # (nu,)
         self._inv_tau_max = 1.0 / index.tau_max  # (nu,)
         # The rows of M on the base and actuated dofs, and their bounds: 0 (floating base,
@@ -329,6 +347,7 @@ class WholeBodyController:
         ]
         self._foot_bodies = [index.foot_body[f] for f in FEET]
         self._swing_scale = np.repeat(np.sqrt([w.swing_pos, w.swing_rot]), 3)[:, None]  # (6, 1)
+        self._swing_w = self._swing_scale[:, 0].tolist()  # (6,) the same, Python floats
         self._post = np.zeros(len(act))  # (nu,)
         self._kd_w = np.zeros(nv)  # (nv,) w k_d of the pelvis' and the posture's rows
         self._kd_w[3:6] = w.pelvis * self.config.gains.pelvis[1]
@@ -431,24 +450,26 @@ class WholeBodyController:
         P, q = tpl.P, tpl.q
         qq = q[:nv]
         for r in tpl.swing:
-            jac = K[r : r + 6]
-            jw = np.multiply(jac, self._swing_scale, out=tpl.jw)  # (6, nv): sqrt(w) J
-            pqq = P[:nv, :nv]
-            np.matmul(jw.T, jw, out=pqq)
-            pqq += tpl.P_qq
-            # Target a − J̇ q̇ with a = (asked, −k_p e − k_d ω), weighted: sqrt(w) (…).
-            tw = tpl.tw
-            acc = command.swing_acc.get(FEET[r // 6])
-            tw[:3] = 0.0 if acc is None else acc
-            quat = data.xquat[self._foot_bodies[r // 6]]
-            kp = -g.foot_rot[0]
-            ex, ey, ez = _rotation_vector(quat.tolist())
-            tw[3], tw[4], tw[5] = kp * ex, kp * ey, kp * ez
-            tw[3:] -= g.foot_rot[1] * v[r + 3 : r + 6]
-            tw -= v[12 + r : 18 + r]
-            tw *= self._swing_scale[:, 0]
-            np.matmul(tw, jw, out=qq)
-            np.negative(qq, out=qq)
+            jw = np.multiply(K[r : r + 6], self._swing_scale, out=tpl.jw)  # (6, nv): sqrt(w) J
+            np.matmul(jw.T, jw, out=tpl.P_q)
+            tpl.P_q_diag += tpl.qq_diag  # the constant part is diagonal
+            # Target a − J̇ q̇ with a = (asked, −k_p e − k_d ω), weighted and negated:
+            # −sqrt(w) (…), on Python floats (six entries: numpy calls cost more).
+            foot = r // 6
+            acc = command.swing_acc.get(FEET[foot])
+            ax, ay, az = (0.0, 0.0, 0.0) if acc is None else (float(a) for a in acc)
+            ex, ey, ez = _rotation_vector(data.xquat[self._foot_bodies[foot]].tolist())
+            kp, kd = -g.foot_rot[0], g.foot_rot[1]
+            om, jd, sw = v[r + 3 : r + 6].tolist(), v[12 + r : 18 + r].tolist(), self._swing_w
+            tpl.tw[:] = (
+                -((ax - jd[0]) * sw[0]),
+                -((ay - jd[1]) * sw[1]),
+                -((az - jd[2]) * sw[2]),
+                -((kp * ex - kd * om[0] - jd[3]) * sw[3]),
+                -((kp * ey - kd * om[1] - jd[4]) * sw[4]),
+                -((kp * ez - kd * om[2] - jd[5]) * sw[5]),
+            )
+            np.matmul(tpl.tw, jw, out=qq)
         # Pelvis q = w (k_p e + k_d q̇_ω) (see above); posture towards the keyframe:
         # q = −w (k_p (q_0 − q) − k_d q̇) on the actuated dofs.
         # The k_d terms of both in one product with a weight per dof (0 on the base's
@@ -474,21 +495,20 @@ class WholeBodyController:
         # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i = B f, asked to be −k_L L.
         arm = np.subtract(data.site_xpos[tpl.sites_ix], com, out=tpl.arm)
         B = tpl.B  # (3, 3 nc), scaled by sqrt(w_L)
-        np.matmul(tpl.cross, arm.reshape(-1), out=B.reshape(-1))
-        pff = P[nv:, nv:]
-        np.matmul(B.T, B, out=pff)
+        np.matmul(tpl.cross, tpl.arm_flat, out=tpl.B_flat)
+        pff = np.matmul(B.T, B, out=tpl.P_f)
         pff += tpl.P_ff
         # L about the CM: MuJoCo's subtree angular momentum of the root, the product of
         # mj_angmomMat with q̇ at a fifth of its cost.
         mujoco.mj_subtreeVel(m, data)
-        qf = np.matmul(data.subtree_angmom[root], B, out=q[nv:])
+        qf = np.matmul(data.subtree_angmom[root], B, out=tpl.q_f)
         qf *= g.angmom * math.sqrt(w.angmom) * k_m
         zdd = g.cm_z[0] * (command.cm_height - com[2]) - g.cm_z[1] * com_vel[2]
         cm_t, c = self._cm_t, -k_m / idx.mass
         cm_t[0] = c * tpl.w_cm[0] * command.cm_acc[0]
         cm_t[1] = c * tpl.w_cm[1] * command.cm_acc[1]
         cm_t[2] = c * w.cm_z * (zdd + GRAVITY)
-        qf.reshape(-1, 3)[:] += cm_t
+        tpl.q_f3 += cm_t
         views = tpl.views
         if n_rows != tpl.joint_row:
             views = (C[:n_rows], up[:n_rows], lo[:n_rows], tpl.sense[:n_rows])
@@ -520,35 +540,37 @@ class WholeBodyController:
         cfg = self.config
         T = cfg.joint_horizon
         j0 = tpl.joint_row
-        if tpl.joint_rows:  # clear last tick's rows
-            tpl.C[j0 : j0 + tpl.joint_rows] = 0.0
-            tpl.joint_rows = 0
+        C, bound = tpl.C, tpl.upper
+        for r, col in enumerate(tpl.joint_cols):  # clear last tick's rows (one entry each)
+            C[j0 + r, col] = 0.0
         q, qd = data.qpos[self._q_ix].tolist(), data.qvel[self._act_ix].tolist()
-        upper: list[int] = []
-        lower: list[int] = []
+        upper: list[tuple[int, float]] = []
+        lower: list[tuple[int, float]] = []
         for i, (hi, lo) in enumerate(self._zones):
-            p = qd[i] * T + q[i]  # q + q̇ T, as the rows below compute it
+            p = qd[i] * T + q[i]  # q + q̇ T [rad]
             if p > hi:
-                upper.append(i)
+                upper.append((i, p))
             if p < lo:
-                lower.append(i)
+                lower.append((i, p))
+        cols: list[int] = []
+        tpl.joint_cols = cols
         if not (upper or lower):
             return j0
-        pred = np.multiply(data.qvel[self._act_ix], T, out=self._pred)
-        pred += data.qpos[self._q_ix]
-        k, n_up = len(upper) + len(lower), len(upper)
-        rows = tpl.C[j0 : j0 + k]
-        rows[np.arange(n_up), self._act[upper]] = 1.0
-        rows[n_up + np.arange(len(lower)), self._act[lower]] = -1.0
-        bound = tpl.upper[j0 : j0 + k]
-        bound[:n_up] = np.maximum(
-            2.0 * (self._q_hi[upper] - cfg.joint_margin - pred[upper]) / T**2, -cfg.joint_acc_cap
-        )
-        bound[n_up:] = np.maximum(
-            -2.0 * (self._q_lo[lower] + cfg.joint_margin - pred[lower]) / T**2, -cfg.joint_acc_cap
-        )
-        tpl.joint_rows = k
-        return j0 + k
+        T2, cap, targets, act = T**2, -cfg.joint_acc_cap, self._limit_targets, self._act_cols
+        row = j0
+        for i, p in upper:  # q̈_i ≤ max(2 (q_max − margin − p) / T², −cap)
+            col = act[i]
+            C[row, col] = 1.0
+            bound[row] = max(2.0 * (targets[i][0] - p) / T2, cap)
+            cols.append(col)
+            row += 1
+        for i, p in lower:  # −q̈_i ≤ max(−2 (q_min + margin − p) / T², −cap)
+            col = act[i]
+            C[row, col] = -1.0
+            bound[row] = max(-2.0 * (targets[i][1] - p) / T2, cap)
+            cols.append(col)
+            row += 1
+        return row
 
     def _template(self, stance: tuple[str, ...]) -> _Template:
         """The QP's buffers for a support mode, with what it fixes filled (cached)."""
@@ -594,9 +616,12 @@ class WholeBodyController:
             cross[a, range(nc), b, range(nc), c] = -1.0
             cross[a, range(nc), c, range(nc), b] = 1.0
         jc = np.zeros((3 * nc, nv))
+        q = np.zeros(nx)
+        arm, B = np.zeros((nc, 3)), np.zeros((3, 3 * nc))
+        consecutive = sites == tuple(range(sites[0], sites[0] + nc))
         tpl = _Template(
             sites=sites,
-            sites_ix=np.array(sites, dtype=int),
+            sites_ix=slice(sites[0], sites[0] + nc) if consecutive else np.array(sites, dtype=int),
             swing=tuple(6 * i for i, f in enumerate(FEET) if f not in stance),
             nc=nc,
             nx=nx,
@@ -608,16 +633,23 @@ class WholeBodyController:
             lower=lower,
             sense=sense,
             P=P,
-            P_qq=P[:nv, :nv].copy(),
+            P_q=P[:nv, :nv],
+            P_q_diag=P.reshape(-1)[: nv * (nx + 1) : nx + 1],
+            P_f=P[nv:, nv:],
+            qq_diag=diag,
             P_ff=P_ff,
-            q=np.zeros(nx),
+            q=q,
+            q_f=q[nv:],
+            q_f3=q[nv:].reshape(nc, 3),
             jc=jc,
             jc_rows=[jc[3 * k : 3 * k + 3] for k in range(nc)],
             stance=slice(rows[0], rows[-1] + 1) if contiguous else rows,
             stance_rhs=stance_rhs,
             cross=math.sqrt(w.angmom) * cross.reshape(9 * nc, 3 * nc),
-            arm=np.zeros((nc, 3)),
-            B=np.zeros((3, 3 * nc)),
+            arm=arm,
+            arm_flat=arm.reshape(-1),
+            B=B,
+            B_flat=B.reshape(-1),
             jw=np.zeros((6, nv)),
             tw=np.zeros(6),
             views=(C[:joint_row], upper[:joint_row], lower[:joint_row], sense[:joint_row]),
