@@ -9,6 +9,9 @@ it with DAQP; the controller under test may build and solve it any way it likes.
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import NamedTuple
+
 import daqp
 import mujoco
 import numpy as np
@@ -27,6 +30,27 @@ from chekhov_run.plants.biped.wbc import (
 RTOL = 1e-6
 
 
+class ReferenceQP(NamedTuple):
+    """The QP written out plainly over ``x = (q̈, f)``, block by block.
+
+    ``stance_eq``/``stance_rhs``: the still soles' rows, one (6, nx) block per stance foot;
+    ``base_eq``/``base_rhs``: the floating base's; ``G x ≤ h`` with the rows pyramids,
+    torques, negated torques, joint limits (``joint_rows`` of them, last).
+    """
+
+    P: np.ndarray
+    q: np.ndarray
+    stance_eq: list[np.ndarray]
+    stance_rhs: list[np.ndarray]
+    base_eq: np.ndarray
+    base_rhs: np.ndarray
+    G: np.ndarray
+    h: np.ndarray
+    joint_rows: int
+    tau_rows: np.ndarray
+    h_act: np.ndarray
+
+
 def reference_tau(
     wbc: WholeBodyController,
     data: mujoco.MjData,
@@ -35,6 +59,29 @@ def reference_tau(
     com_vel: np.ndarray,
 ) -> np.ndarray:
     """The QP of the module docstring, written out plainly; its torques, clipped."""
+    ref = reference_qp(wbc, data, cmd, com, com_vel)
+    Aeq = np.vstack((ref.base_eq, *ref.stance_eq))
+    beq = np.concatenate((ref.base_rhs, *ref.stance_rhs))
+    C = np.vstack((Aeq, ref.G))
+    upper = np.concatenate((beq, ref.h))
+    lower = np.concatenate((beq, np.full(len(ref.h), -1e30)))
+    sense = np.concatenate((np.full(len(beq), 5), np.zeros(len(ref.h)))).astype(np.intc)
+    x, _, flag, _ = daqp.solve(ref.P, ref.q, C, upper, lower, sense)
+    assert flag > 0
+    tau = ref.tau_rows @ x + ref.h_act
+    tau_max = wbc.index.tau_max
+    return np.clip(tau, -tau_max, tau_max)
+
+
+def reference_qp(
+    wbc: WholeBodyController,
+    data: mujoco.MjData,
+    cmd: WbcCommand,
+    com: np.ndarray,
+    com_vel: np.ndarray,
+) -> ReferenceQP:
+    """The QP of the module docstring, term by term (base roll 0: upright target)."""
+    assert cmd.base_roll == 0.0
     m, idx, cfg = wbc.model, wbc.index, wbc.config
     w, g = cfg.weights, cfg.gains
     k = wbc.mass_scale
@@ -59,11 +106,9 @@ def reference_tau(
         jac[f], jdq[f] = np.vstack((jp, jr)), np.vstack((dp, dr)) @ qv
 
     # Equalities: floating base M_b q̈ + h_b = J_c,bᵀ f; still stance soles.
-    A = [np.hstack((M[:6], -jc[:, :6].T))]
-    b = [-h[:6]]
-    for f in cmd.stance:
-        A.append(np.hstack((jac[f], np.zeros((6, 3 * nc)))))
-        b.append(-jdq[f] - g.stance_vel * jac[f] @ qv)
+    base_eq, base_rhs = np.hstack((M[:6], -jc[:, :6].T)), -h[:6]
+    stance_eq = [np.hstack((jac[f], np.zeros((6, 3 * nc)))) for f in cmd.stance]
+    stance_rhs = [-jdq[f] - g.stance_vel * jac[f] @ qv for f in cmd.stance]
     # Inequalities G x ≤ h: pyramids, torque limits, joint-limit rows.
     mu = cfg.mu
     pyr = np.array([[1, 1, -mu], [1, -1, -mu], [-1, 1, -mu], [-1, -1, -mu], [0, 0, -1.0]])
@@ -129,15 +174,19 @@ def reference_tau(
         P += Ak.T @ (wk[:, None] * Ak)
         q -= Ak.T @ (wk * bk)
 
-    Aeq, beq, Gin, hin = np.vstack(A), np.concatenate(b), np.vstack(G), np.concatenate(hh)
-    C = np.vstack((Aeq, Gin))
-    upper = np.concatenate((beq, hin))
-    lower = np.concatenate((beq, np.full(len(hin), -1e30)))
-    sense = np.concatenate((np.full(len(beq), 5), np.zeros(len(hin)))).astype(np.intc)
-    x, _, flag, _ = daqp.solve(P, q, C, upper, lower, sense)
-    assert flag > 0
-    tau = tau_rows @ x + h[act]
-    return np.clip(tau, -idx.tau_max, idx.tau_max)
+    return ReferenceQP(
+        P=P,
+        q=q,
+        stance_eq=stance_eq,
+        stance_rhs=stance_rhs,
+        base_eq=base_eq,
+        base_rhs=base_rhs,
+        G=np.vstack(G),
+        h=np.concatenate(hh),
+        joint_rows=len(G) - 3,
+        tau_rows=tau_rows,
+        h_act=h[act],
+    )
 
 
 @pytest.fixture(scope="module")
@@ -198,3 +247,88 @@ def test_torques_equal_the_reference_on_recorded_problems(recorded) -> None:
     assert len(recorded) > 100
     assert any(k != 1.0 for *_, k in recorded)  # the mass estimate scaled the model
     print(f"worst relative torque difference {worst:.2e} over {len(recorded)} problems")
+
+
+def _close(built: np.ndarray, ref: np.ndarray, what: str) -> None:
+    """``built`` equals ``ref`` to 1e-12 of the block's largest entry (at least 1)."""
+    assert built.shape == ref.shape, (what, built.shape, ref.shape)
+    scale = max(1.0, float(np.max(np.abs(ref)))) if ref.size else 1.0
+    err = float(np.max(np.abs(built - ref))) if ref.size else 0.0
+    assert err <= 1e-12 * scale, (what, err, scale)
+
+
+def _joint_rows_sorted(G: np.ndarray, h: np.ndarray, first: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(G, h)`` with the joint-limit rows (from ``first`` on) sorted by (column, sign)."""
+    rows = G[first:]
+    key = [(int(np.argmax(np.abs(r))), float(r[np.argmax(np.abs(r))])) for r in rows]
+    order = first + np.array(sorted(range(len(rows)), key=key.__getitem__), dtype=int)
+    keep = np.r_[0:first, order]
+    return G[keep], h[keep]
+
+
+def test_the_t1s_qp_is_the_plain_assembly_to_1e_12(menagerie_t1: Path) -> None:
+    """On the T1's own model (23 joints, its limits), the controller's matrices and bounds
+    equal the term-by-term assembly within 1e-12: both support modes, a swing sole with and
+    without a target, joint-limit rows at upper and lower limits, then none, then rows at
+    other joints (the rows of the ticks before must be cleared)."""
+    from chekhov_run.plants.biped.loading import load_robot
+
+    plant = BipedPlant(robot=load_robot("booster_t1"))
+    model, index = plant.model, plant.index
+    wbc = WholeBodyController(model, index, plant.controller.config)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(20)
+    act = np.asarray(index.actuated_dofs)
+    joints = model.dof_jntid[act]
+    adr = model.jnt_qposadr[joints]
+    lo, hi = model.jnt_range[joints, 0], model.jnt_range[joints, 1]
+    near = {"upper": [], "lower": []}
+    cases = [
+        (("left", "right"), {}, True),
+        (("left",), {"right": np.array([0.5, -0.2, 1.0])}, True),
+        (("right",), {}, True),
+        (("left", "right"), {}, False),  # no joint near a limit
+        (("left",), {"right": np.array([-0.3, 0.1, -2.0])}, False),
+        (("left", "right"), {}, True),  # other joints in the rows the first case wrote
+        (("left",), {"right": np.array([0.2, 0.0, 0.3])}, True),
+    ]
+    for stance, swing_acc, at_limits in cases:
+        data.qpos[:] = index.nominal_qpos
+        data.qvel[:] = 0.3 * rng.standard_normal(model.nv)
+        if at_limits:  # two joints at their upper limit, two at their lower one
+            pick = rng.choice(len(act), 4, replace=False)
+            data.qpos[adr[pick[:2]]] = hi[pick[:2]] - 0.01
+            data.qpos[adr[pick[2:]]] = lo[pick[2:]] + 0.01
+            data.qvel[act[pick]] = 0.0
+        mujoco.mj_forward(model, data)
+        mujoco.mj_subtreeVel(model, data)
+        com = data.subtree_com[index.root_body].copy()
+        com_vel = data.subtree_linvel[index.root_body].copy()
+        wbc.mass_scale = 1.04
+        cmd = WbcCommand(stance, np.array([0.3, -0.2]), com[2] + 0.01, swing_acc)
+        problem = wbc.build(data, cmd, com, com_vel)
+        ref = reference_qp(wbc, data, cmd, com, com_vel)
+        _close(problem.P, ref.P, "P")
+        _close(problem.q, ref.q, "q")
+        n_stance = 6 * len(stance)
+        _close(problem.A, np.vstack((*ref.stance_eq, ref.base_eq)), "equalities")
+        _close(problem.b, np.concatenate((*ref.stance_rhs, ref.base_rhs)), "their bounds")
+        # G x ≤ h: the controller's rows are torques, negated torques, pyramids, joints;
+        # the reference's pyramids, torques, negated torques, joints. Joint rows (one ±1
+        # each) in any order: sorted by (column, sign).
+        nu, n_pyr = len(act), len(ref.h) - 2 * len(act) - ref.joint_rows
+        built = _joint_rows_sorted(problem.G, problem.h, 2 * nu + n_pyr)
+        order = np.r_[n_pyr : n_pyr + 2 * nu, 0:n_pyr]
+        reference = _joint_rows_sorted(
+            ref.G[np.r_[order, n_pyr + 2 * nu : len(ref.h)]],
+            ref.h[np.r_[order, n_pyr + 2 * nu : len(ref.h)]],
+            2 * nu + n_pyr,
+        )
+        _close(built[0], reference[0], "inequalities")
+        _close(built[1], reference[1], "their bounds")
+        assert (ref.joint_rows > 0) == at_limits
+        assert problem.A.shape[0] == n_stance + 6
+        for side, sign in (("upper", 1.0), ("lower", -1.0)):
+            near[side].append(int(np.sum(problem.G[2 * nu + n_pyr :] == sign)))
+    assert min(near["upper"][:3] + near["upper"][5:]) >= 2
+    assert min(near["lower"][:3] + near["lower"][5:]) >= 2

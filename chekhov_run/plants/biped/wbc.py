@@ -484,16 +484,14 @@ class WholeBodyController:
             ex, ey, ez = _rotation_vector(data.xquat[root].tolist())
         else:
             ex, ey, ez = _rolled_error(data.xquat[root].tolist(), command.base_roll)
-        qq[3] += kp * ex
-        qq[4] += kp * ey
-        qq[5] += kp * ez
+        qq[3:6] += (kp * ex, kp * ey, kp * ez)
         post = np.subtract(data.qpos[self._q_ix], self._nominal_q, out=self._post)
         post *= w.posture * g.posture[0]
         qq[self._act_ix] += post
         # The force block. m c̈ = Σ f + m g ⇒ Σ f / m = k (c̈ − g) for a mass k m: the SISO
         # channels enter here; q_f = −w_i t_i k / m on every corner's component i.
         # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i = B f, asked to be −k_L L.
-        arm = np.subtract(data.site_xpos[tpl.sites_ix], com, out=tpl.arm)
+        np.subtract(data.site_xpos[tpl.sites_ix], com, out=tpl.arm)  # (nc, 3) p_i − c
         B = tpl.B  # (3, 3 nc), scaled by sqrt(w_L)
         np.matmul(tpl.cross, tpl.arm_flat, out=tpl.B_flat)
         pff = np.matmul(B.T, B, out=tpl.P_f)
