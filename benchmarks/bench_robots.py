@@ -8,6 +8,10 @@ more swing rows than the standing ones. The cost is the wall-clock time of build
 solving one QP [µs], the mean over the run, median of :data:`REPEATS` runs taken in
 turns (the machine is shared and noisy). Issue 20's target on the T1: at most 150 µs on
 this project's 2-core machine. ``python -m benchmarks robots``.
+
+Walking also prints the median tick of each run (median of the runs): a tick the host
+preempts costs milliseconds and moves the mean, not the median, so on a loaded host the
+median tick is the steadier number for comparing two versions of the controller.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from chekhov_compile.plan import parse_plan
 from chekhov_run.dispatch.dispatcher import Dispatcher
 from chekhov_run.io.artifact import QualitativeControlPlan, load
 from chekhov_run.plants.biped.loading import load_robot
+from chekhov_run.plants.biped.plant import BipedPlant
 from chekhov_run.plants.biped.standing import stand
 from chekhov_run.plants.registry import build_biped
 from chekhov_run.wiring import default_config
@@ -43,14 +48,28 @@ def _compiled(name: str, folder: Path) -> QualitativeControlPlan:
     return load(write_artifact(folder / f"{name}.qcp.h5", compiled))
 
 
-def walk_tick_cost(qcp: QualitativeControlPlan, robot: str) -> float:
-    """Walk ``qcp`` once on ``robot`` (the nominal one); return QP build + solve per tick [s]."""
+def walk_tick_cost(qcp: QualitativeControlPlan, robot: str) -> tuple[float, float]:
+    """Walk ``qcp`` once on ``robot`` (the nominal one).
+
+    Returns:
+        QP build + solve per tick [s]: the mean over the run and the median tick.
+    """
     plant, origin = build_biped(qcp, None, None, None if robot == "biped" else robot)
+    ticks: list[float] = []
+    last = [0.0]
+
+    def tick_cost(p: BipedPlant) -> None:  # after each physics step: its tick's cost, if any
+        spent = p.times.build + p.times.solve
+        if spent != last[0]:
+            ticks.append(spent - last[0])
+            last[0] = spent
+
+    plant.observers.append(tick_cost)
     report = Dispatcher(qcp, plant, default_config("biped"), origin=origin).run()
     if report.status != "succeeded":
         raise RuntimeError(f"{robot} did not walk {qcp.plan_name}: {report.status}")
     times = plant.times
-    return (times.build + times.solve) / times.ticks
+    return (times.build + times.solve) / times.ticks, statistics.median(ticks)
 
 
 def main() -> None:
@@ -63,21 +82,25 @@ def main() -> None:
             costs[name].append(run.tick_cost * 1e6)
     _print(f"standing {DURATION:g} s", costs)
     walking: dict[str, list[float]] = {name: [] for name in ROBOTS}
+    median_tick: dict[str, list[float]] = {name: [] for name in ROBOTS}
     with tempfile.TemporaryDirectory() as folder:
         plans = {name: _compiled(WALKS[name], Path(folder)) for name in ROBOTS}
         for _ in range(REPEATS):
             for name in ROBOTS:
-                walking[name].append(walk_tick_cost(plans[name], name) * 1e6)
+                mean, median = walk_tick_cost(plans[name], name)
+                walking[name].append(mean * 1e6)
+                median_tick[name].append(median * 1e6)
     _print("walking its own ten-step plan", walking)
+    _print("walking, the median tick of each run", median_tick, target=False)
 
 
-def _print(what: str, costs: dict[str, list[float]]) -> None:
+def _print(what: str, costs: dict[str, list[float]], target: bool = True) -> None:
     home = statistics.median(costs[ROBOTS[0]])
     print(f"QP build + solve per 1 kHz tick, {what}, median of {REPEATS}:")
     for name in ROBOTS:
         cost = statistics.median(costs[name])
         mark = ""
-        if name == "booster_t1":
+        if target and name == "booster_t1":
             mark = f"  (target <= {TARGET:g} us: {'met' if cost <= TARGET else 'missed'})"
         print(f"  {name:<12} {cost:7.1f} us  x{cost / home:.2f} of the home biped{mark}")
 
