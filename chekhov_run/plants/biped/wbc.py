@@ -484,7 +484,9 @@ class WholeBodyController:
             ex, ey, ez = _rotation_vector(data.xquat[root].tolist())
         else:
             ex, ey, ez = _rolled_error(data.xquat[root].tolist(), command.base_roll)
-        qq[3:6] += (kp * ex, kp * ey, kp * ez)
+        qq[3] += kp * ex
+        qq[4] += kp * ey
+        qq[5] += kp * ez
         post = np.subtract(data.qpos[self._q_ix], self._nominal_q, out=self._post)
         post *= w.posture * g.posture[0]
         qq[self._act_ix] += post
