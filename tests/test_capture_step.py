@@ -167,16 +167,20 @@ def test_the_limits_scale_with_the_robot_s_size() -> None:
 def test_a_push_onto_the_stance_foot_s_outer_side_is_caught_by_a_cross_over() -> None:
     # Right foot in stance, ξ 4.5 cm right of its centre (past its outer edge, heading
     # right), 5 cm ahead; the left sole is 0.2 m to its left. Its own side cannot catch
-    # ξ (it may not cross to the stance sole's line); a cross-over in front can. (1.5 cm
-    # beyond the CoP's reach, ξ − p = 1.5 cm, is about its bound: 0.5 cm further out it
-    # lands 0.47 s later, past the cross-over reach.)
+    # ξ (it may not cross to the stance sole's line); a cross-over in front can. (2.5 cm
+    # beyond the CoP's reach, ξ − p = 2.5 cm, is about its bound with the 1.5 cm hold
+    # margin: it lands 0.49 s later at the full cross-over reach; 1.25 cm further out, ξ_T
+    # lies outside the new support.)
     stance, swing = sole((0.0, -0.1)), sole((0.0, 0.1))
     xi = np.array([0.05, -0.145])
     own = plan_step(xi, stance, swing, +1, OMEGA, LIMITS)
     best = plan_step(xi, stance, swing, +1, OMEGA, CROSSING)
     assert own.cross == 0 and own.margin < -0.03  # beyond the step's tolerance: no step
     assert best.cross == 1 and best.margin > 0.0 and best.margin > own.margin + 0.05
-    assert plan_step(xi + [0.0, -0.01], stance, swing, +1, OMEGA, CROSSING).margin < 0.0
+    edge = plan_step(xi + [0.0, -0.01], stance, swing, +1, OMEGA, CROSSING)
+    assert edge.cross == 1 and 0.0 < edge.margin < 0.01
+    assert edge.landing[1] == pytest.approx(-0.1 - CROSSING.cross_reach)  # the full reach
+    assert plan_step(xi + [0.0, -0.0225], stance, swing, +1, OMEGA, CROSSING).margin < 0.0
     # It lands past the stance sole's centre, on its outer side, in front of it with the
     # soles' clearance between them; within the reach.
     gap = cross_gap(stance, swing, CROSSING.clearance)

@@ -95,11 +95,14 @@ TIE = 0.005
 #: Control steps between two checks for a step while ξ is outside the hold region.
 CHECK_EVERY = 10
 #: At most this many capture steps after an abort. A push onto the loaded foot's outer
-#: side takes three: the cross-over lands in front of or behind the stance sole, so the
-#: new support's edge passes inside a capture point beside it; the second step (the
-#: loaded foot, now the inner one) is bounded by the forward reach; the third widens the
-#: stance (measured: seed 20261216, docs/biped.md).
-MAX_STEPS = 3
+#: side takes three or more: the cross-over lands in front of or behind the stance sole,
+#: so the new support's edge passes inside a capture point beside it; the second step
+#: (the loaded foot, now the inner one) is bounded by the forward reach; the third widens
+#: the stance (measured: seed 20261216, docs/biped.md). With three, ξ was still 1–14 cm
+#: outside the support after the third landing in 6 of seed 27182's 11 falls, and the
+#: robot stood there until it fell 0.5–1.5 s later; a fourth (and a fifth) step catches
+#: 3 of them (6 since 2026-12-25; docs/robustness.md, "Capture steps after an abort").
+MAX_STEPS = 6
 #: A cross-over's sole moves along x over [0, CROSS_X_END] of its swing and along y over
 #: [CROSS_Y_START, 1] (:func:`swing_profile`): it is past the stance sole's end before
 #: it passes it sideways.
@@ -167,8 +170,12 @@ class StepLimits:
         swing_max: the longest swing planned [s].
         lift: apex of the swing sole above the floor [m].
         hold_margin: ξ may be held over a support polygon shrunk by this much [m]; beyond,
-            the recovery steps. The plant's ZMP margin (1.5 cm) plus ~1 cm for the model
-            errors' CM offset and sensing.
+            the recovery steps. The ZMP margin the recovery sets while it may step
+            (``recovery.STEP_ZMP_MARGIN``, 5 mm) plus ~1 cm for the model errors' CM
+            offset and sensing: 1.5 cm (2.5 cm until 2026-12-25, from the plan's 1.5 cm
+            ZMP margin, which is not the one in force: ξ 1–2 cm inside a sole's edge,
+            which the CoP can still hold, then set off a cross-over whose swing threw ξ
+            out, seed 27182's trials 44 and 3).
         stance_margin: the CoP stays this far inside a stance sole [m] (the plant's
             single-support ZMP margin), for the prediction of ξ.
         cross_reach: how far a **cross-over** step may land past the stance sole's centre,
@@ -187,7 +194,7 @@ class StepLimits:
     swing_speed: float
     swing_max: float
     lift: float
-    hold_margin: float = 0.025
+    hold_margin: float = 0.015
     stance_margin: float = 0.01
     cross_reach: float = 0.0
     clearance: float = 0.02
