@@ -40,7 +40,7 @@ from chekhov_run.plants.biped.capture_step import (
     swing_profile,
 )
 from chekhov_run.plants.biped.footing import Footing
-from chekhov_run.plants.biped.recovery import OnAbort, recover
+from chekhov_run.plants.biped.recovery import STEP_ZMP_MARGIN, OnAbort, recover
 from chekhov_run.plants.ideal import IdealPlant
 from chekhov_run.wiring import build_plant, default_config, finish_run, schedule_biped_pushes
 
@@ -327,18 +327,24 @@ def test_a_12_n_s_lateral_push_onto_the_swing_side_takes_one_step(
 
 
 def campaign_run(
-    plans: CompiledPlans, trial_index: int, on_abort: OnAbort, when: float | None = None
+    plans: CompiledPlans,
+    trial_index: int,
+    on_abort: OnAbort,
+    when: float | None = None,
+    *,
+    seed: int = SEED,
+    impulse: float = IMPULSE,
 ) -> RunReport:
-    """Trial ``trial_index`` of the campaign seed at 12 N·s, as ``qcp-run campaign`` runs it.
+    """Trial ``trial_index`` of a campaign seed (12 N·s), as ``qcp-run campaign`` runs it.
 
     ``when``: the push's time [s]; None: the campaign's, ``push_time(trial, PUSH_SPAN)``.
     """
     qcp = plans.load("walk-10-steps")
-    trial = biped_trials(trial_index + 1, SEED)[trial_index]
+    trial = biped_trials(trial_index + 1, seed)[trial_index]
     plant, origin = build_biped(qcp, trial.model_error)
     if when is None:
         when = push_time(trial, PUSH_SPAN)
-    jumps = heading_jumps(IMPULSE, trial.heading, when, plant.index.mass)  # type: ignore[attr-defined]
+    jumps = heading_jumps(impulse, trial.heading, when, plant.index.mass)  # type: ignore[attr-defined]
     schedule_biped_pushes(plant, jumps)
     dispatcher = Dispatcher(qcp, plant, default_config("biped"), origin=origin)
     dispatcher.disturbances.extend(jumps)
@@ -346,7 +352,7 @@ def campaign_run(
 
 
 @pytest.mark.slow
-def test_a_push_onto_the_loaded_foot_s_outer_side_takes_a_cross_over_and_three_steps(
+def test_a_push_onto_the_loaded_foot_s_outer_side_takes_a_cross_over_and_more_steps(
     compiled_plans: CompiledPlans,
 ) -> None:
     # Trial 34 (135°: left and back) aborts at lift-off 7, the left foot loaded, the
@@ -359,14 +365,15 @@ def test_a_push_onto_the_loaded_foot_s_outer_side_takes_a_cross_over_and_three_s
     assert stand.fell and stand.recovery is not None and stand.recovery.steps == ()
     # Measured: the right foot crosses behind the left one onto its outer side; the new
     # support's edge passes inside ξ (the landing is 0.22 m behind), so the left foot
-    # steps ahead of it and the right one once more; then it stands.
+    # steps ahead of it and the right one once more; with the 1.5 cm hold margin (since
+    # 2026-12-25) these come at other instants, and three more follow before it stands.
     assert not step.fell and step.recovered is True
     rec = step.recovery
-    assert rec is not None and len(rec.steps) == MAX_STEPS == 3
+    assert rec is not None and 3 <= len(rec.steps) <= MAX_STEPS
     first = rec.steps[0]
     assert first.foot == "right" and first.cross == -1
     assert first.landed is not None and first.landed[1] > 0.1 + 0.04  # past the left sole
-    assert [s.foot for s in rec.steps] == ["right", "left", "right"]
+    assert [s.foot for s in rec.steps][:3] == ["right", "left", "right"]
     assert all(s.touchdown is not None for s in rec.steps)
     assert "capture step 1: right foot lifted at" in summarize(step)
     assert "crossing behind" in summarize(step)
@@ -408,3 +415,43 @@ def test_the_landing_is_re_planned_only_early_in_the_swing(compiled_plans: Compi
     fit = a + b * share
     assert np.max(np.abs(fit - y)) < 1e-9  # one fixed target after REPLAN
     assert a + b == pytest.approx(only.target[1], abs=1e-9)  # the reported one
+
+
+@pytest.mark.slow
+def test_a_fourth_step_catches_what_three_left_outside(compiled_plans: CompiledPlans) -> None:
+    # Seed 27182, trial 0 at 10 N·s (90°: left) aborts at touchdown 6 as the left foot
+    # lands, ξ over its outer half. Measured: the right foot crosses behind, the left one
+    # steps ahead, the right one crosses in front; with at most three steps ξ was still
+    # outside that support and the robot fell 2 s after the abort. A fourth step (the left
+    # foot, on its own side, out to the left) catches it.
+    report = campaign_run(compiled_plans, 0, "step", seed=27182, impulse=10.0)
+    assert report.abort is not None and report.abort.event == "touchdown_6"
+    assert report.recovery is not None
+    assert report.recovery.start == pytest.approx(report.abort.time)
+    rec = report.recovery
+    assert not report.fell and report.recovered is True and rec.support == "double"
+    assert 4 <= len(rec.steps) <= MAX_STEPS
+    assert all(s.touchdown is not None for s in rec.steps)
+    assert [s.cross for s in rec.steps[:3]] == [-1, 1, 1]
+    assert rec.steps[3].foot == "left" and rec.steps[3].cross == 0
+    last = rec.steps[3].landed
+    assert last is not None and last[1] > rec.steps[2].landed[1] + 0.14  # type: ignore[index]
+
+
+@pytest.mark.slow
+def test_a_capture_point_the_cop_can_still_hold_sets_off_no_cross_over_behind(
+    compiled_plans: CompiledPlans,
+) -> None:
+    # Seed 27182, trial 44 at 10 N·s (45°: forward and left) aborts in double support at
+    # lift-off 7, ξ 2 cm inside the loaded left sole's outer edge: inside the CoP's reach
+    # (the recovery's ZMP margin is 5 mm), outside the 2.5 cm hold margin of before. With
+    # that margin the trailing right foot crossed behind at once, the push still acting;
+    # its swing threw ξ 0.12 m out, and the robot fell. With the 1.5 cm margin (the ZMP
+    # margin in force and 1 cm) the step comes 10 ms later and crosses in front.
+    assert LIMITS.hold_margin == pytest.approx(STEP_ZMP_MARGIN + 0.01)
+    report = campaign_run(compiled_plans, 44, "step", seed=27182, impulse=10.0)
+    assert report.abort is not None and report.abort.event == "lift_off_7"
+    rec = report.recovery
+    assert rec is not None and not report.fell and report.recovered is True
+    assert rec.steps and rec.steps[0].foot == "right" and rec.steps[0].cross == 1
+    assert all(s.cross != -1 for s in rec.steps)

@@ -33,6 +33,7 @@ from chekhov_run.plants.biped.support import LANDING_DEPTH
 
 __all__ = [
     "ON_ABORT",
+    "STEP_ZMP_MARGIN",
     "RECOVERY_DURATION",
     "Legged",
     "OnAbort",
