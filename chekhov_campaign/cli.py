@@ -426,7 +426,7 @@ def campaign_command(
         OnAbort | None,
         typer.Option(
             help="Biped: what runs for 3 s after an abort: step (the capture-point "
-            "recovery with up to three capture steps), stand (the same without steps) or "
+            "recovery with up to six capture steps), stand (the same without steps) or "
             "none (the setpoints held). Default step.",
             show_default=False,
         ),

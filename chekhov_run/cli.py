@@ -176,7 +176,7 @@ def run_command(
     on_abort: Annotated[
         OnAbortRule,
         typer.Option(
-            help="After an abort the run goes on for 3 s: step (stand, after one to three "
+            help="After an abort the run goes on for 3 s: step (stand, after one to six "
             "capture steps when the capture point cannot be held over the support), stand "
             "(set the swing foot down, bring the CM to rest over the support: a "
             "capture-point law) or none (the last setpoints held). The report says "

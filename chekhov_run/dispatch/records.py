@@ -244,7 +244,7 @@ class RecoveryReport:
     """What happened after an abort, once the dispatcher had stopped.
 
     Attributes:
-        policy: ``step`` (``stand``, with up to three capture steps first when the capture
+        policy: ``step`` (``stand``, with up to six capture steps first when the capture
             point cannot be held over the support), ``stand`` (put the swing foot down,
             bring the CM to rest over the support) or ``none`` (the setpoints the
             dispatcher left are held).

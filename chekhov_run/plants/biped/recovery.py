@@ -1,6 +1,6 @@
 """The higher authority after an abort: keep the robot upright once the dispatcher stopped.
 
-``step`` (the default) is ``stand`` with up to three capture steps first, when the capture
+``step`` (the default) is ``stand`` with up to six capture steps first, when the capture
 point cannot be held over the support
 (:class:`~chekhov_run.plants.biped.capture_step.CaptureStepper`: where the swing foot
 lands by the capture point, when by the swing's reach). ``stand`` commands double
@@ -131,7 +131,7 @@ def recover(
     follow :func:`capture_point_gains` towards the stance sole's centre, and towards the
     midpoint of both soles once double support is in force. ``step``: the same, and
     meanwhile a :class:`~chekhov_run.plants.biped.capture_step.CaptureStepper` watches
-    the capture point: when it cannot be held over the support, up to three capture steps
+    the capture point: when it cannot be held over the support, up to six capture steps
     (the swing foot is not set down where it is then); on a legged plant that does not
     give its soles' corners (not :class:`Stepping`) it is ``stand``. ``none``, or a plant
     without feet: the setpoints in force are held.
