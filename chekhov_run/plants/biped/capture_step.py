@@ -98,10 +98,11 @@ CHECK_EVERY = 10
 #: side takes three or more: the cross-over lands in front of or behind the stance sole,
 #: so the new support's edge passes inside a capture point beside it; the second step
 #: (the loaded foot, now the inner one) is bounded by the forward reach; the third widens
-#: the stance (measured: seed 20261216, docs/biped.md). With three, ξ was still 1–14 cm
-#: outside the support after the third landing in 6 of seed 27182's 11 falls, and the
-#: robot stood there until it fell 0.5–1.5 s later; a fourth (and a fifth) step catches
-#: 3 of them (6 since 2026-12-25; docs/robustness.md, "Capture steps after an abort").
+#: the stance (measured: seed 20261216, docs/biped.md). With three (until 2026-12-25),
+#: ξ was still 0–14 cm outside the support after the third landing in 6 of seed 27182's
+#: 11 falls, and the robot stood there until it fell 0.7–1.5 s later; a fourth and a
+#: fifth step catch 3 of them (docs/robustness.md, "Up to six steps, a 1.5 cm hold
+#: margin").
 MAX_STEPS = 6
 #: A cross-over's sole moves along x over [0, CROSS_X_END] of its swing and along y over
 #: [CROSS_Y_START, 1] (:func:`swing_profile`): it is past the stance sole's end before
