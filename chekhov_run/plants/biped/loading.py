@@ -396,7 +396,6 @@ def biped_index(robot: Robot) -> BipedIndex:
     m, d = robot.model, robot.description
     feet = {f: m.body(getattr(d.feet, f)).id for f in FEET}
     joints = m.actuator_trnid[:, 0]
-    hips = [getattr(d.legs, f)[0] for f in FEET]  # each leg's first joint
     corners = {
         f: tuple(m.site(corner_site(f, i)).id for i in range(len(robot.sole[f]))) for f in FEET
     }
@@ -411,7 +410,7 @@ def biped_index(robot: Robot) -> BipedIndex:
         tau_max=np.array([robot.torque_limit[m.joint(j).name] for j in joints]),
         nominal_qpos=np.array(m.key_qpos[m.key(d.stance).id], dtype=float),
         mass=robot.mass,
-        waist_actuators=waist_actuators(m, m.body(d.base).id, hips),
+        waist_actuators=waist_actuators(m, m.body(d.base).id, [getattr(d.legs, f)[0] for f in FEET]),
     )
 
 
