@@ -410,33 +410,7 @@ def biped_index(robot: Robot) -> BipedIndex:
         tau_max=np.array([robot.torque_limit[m.joint(j).name] for j in joints]),
         nominal_qpos=np.array(m.key_qpos[m.key(d.stance).id], dtype=float),
         mass=robot.mass,
-        waist_actuators=waist_actuators(m, m.body(d.base).id, [getattr(d.legs, f)[0] for f in FEET]),
     )
-
-
-def waist_actuators(model: mujoco.MjModel, base: int, hips: list[str]) -> tuple[int, ...]:
-    """Return the actuators of the waist: the joints between the base body and the legs.
-
-    The body each leg's first joint moves hangs from a body (the legs' root, the T1's
-    ``Waist``); every joint on the path from that body up to the base (excluded) is a
-    waist joint. The home biped's legs hang from its base: no waist.
-
-    Args:
-        model: the robot's model.
-        base: id of the floating-base body.
-        hips: each leg's first joint's name.
-
-    Returns:
-        Actuator indices, ascending.
-    """
-    joints: set[int] = set()
-    for hip in hips:
-        body = int(model.body_parentid[model.jnt_bodyid[model.joint(hip).id]])
-        while body not in (base, 0):
-            first, count = int(model.body_jntadr[body]), int(model.body_jntnum[body])
-            joints.update(range(first, first + count))
-            body = int(model.body_parentid[body])
-    return tuple(i for i, j in enumerate(model.actuator_trnid[:, 0].tolist()) if j in joints)
 
 
 def summary(robot: Robot) -> str:

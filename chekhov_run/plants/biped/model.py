@@ -51,8 +51,6 @@ class BipedIndex:
         tau_max: torque limit per actuator [N·m], shape (nu,).
         nominal_qpos: the standing keyframe, shape (nq,).
         mass: total mass [kg].
-        waist_actuators: actuators of the joints between the base and the legs' root body
-            (the T1's ``Waist`` yaw; none on the home biped, whose legs hang from its base).
     """
 
     root_body: int
@@ -65,7 +63,6 @@ class BipedIndex:
     tau_max: np.ndarray
     nominal_qpos: np.ndarray
     mass: float
-    waist_actuators: tuple[int, ...] = ()
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> BipedIndex:

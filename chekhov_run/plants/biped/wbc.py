@@ -332,11 +332,7 @@ class WholeBodyController:
         self._post = np.zeros(len(act))  # (nu,)
         self._kd_w = np.zeros(nv)  # (nv,) w k_d of the pelvis' and the posture's rows
         self._kd_w[3:6] = w.pelvis * self.config.gains.pelvis[1]
-        # Posture weight per actuated joint: w.waist on the waist's, w.posture on the rest.
-        self._posture_w = np.full(len(act), w.posture)  # (nu,)
-        self._posture_w[list(index.waist_actuators)] = w.waist
-        self._kd_w[act] = self._posture_w * self.config.gains.posture[1]
-        self._posture_kp = self._posture_w * self.config.gains.posture[0]  # (nu,)
+        self._kd_w[act] = w.posture * self.config.gains.posture[1]
         self._kd_term = np.zeros(nv)  # (nv,)
         self._cm_t = np.zeros(3)  # (3,) CM rows' weighted targets
         self.last_tau = np.zeros(model.nu)  # (nu,)
@@ -471,7 +467,7 @@ class WholeBodyController:
         qq[4] += kp * ey
         qq[5] += kp * ez
         post = np.subtract(data.qpos[self._q_ix], self._nominal_q, out=self._post)
-        post *= self._posture_kp
+        post *= w.posture * g.posture[0]
         qq[self._act_ix] += post
         # The force block. m c̈ = Σ f + m g ⇒ Σ f / m = k (c̈ − g) for a mass k m: the SISO
         # channels enter here; q_f = −w_i t_i k / m on every corner's component i.
@@ -584,7 +580,7 @@ class WholeBodyController:
         P_ff = sum_f.T @ (wcm[:, None] * sum_f) + w.force_reg * np.eye(3 * nc)
         diag = np.full(nv, w.qdd_reg)
         diag[3:6] += w.pelvis
-        diag[self._act] += self._posture_w
+        diag[self._act] += w.posture
         P = np.zeros((nx, nx))
         P[:nv, :nv] = np.diag(diag)
         rows = np.concatenate([np.arange(6) + 6 * FEET.index(f) for f in stance])  # of K

@@ -24,11 +24,6 @@ class WbcWeights:
         swing_rot: swing-sole angular acceleration (keep flat).
         angmom: centroidal angular-momentum rate [N·m] (damping).
         posture: actuated joint accelerations towards the standing pose.
-        waist: the posture weight of a waist's joints (between the base and the legs'
-            root; the home biped has none). At ``posture`` the T1's waist yaw is a free
-            reaction wheel: the QP winds it (and both hip yaws against it) to the hip
-            yaws' range end within one step, and with the stance hip yaw on its limit row
-            it gives up the lateral CM (docs/robots.md, "The waist's twist").
         qdd_reg: regularization of q̈.
         force_reg: regularization of the corner forces [N⁻² scale].
     """
@@ -41,7 +36,6 @@ class WbcWeights:
     swing_rot: float = 50.0
     angmom: float = 0.02
     posture: float = 0.005
-    waist: float = 0.02
     qdd_reg: float = 1e-4
     force_reg: float = 1e-6
 
