@@ -26,7 +26,6 @@ from chekhov_campaign.biped import (
     BipedRunResult,
     BipedSpec,
     BipedTrial,
-    artifact_label,
     artifact_labels,
     biped_trials,
     reference_of,
@@ -212,13 +211,11 @@ def robot_key(robot: str) -> dict[str, str]:
     return {"robot": robot, "description_sha256": digest}
 
 
-def _reference(
-    qcp: QualitativeControlPlan, robot: str | None = None, label: str | None = None
-) -> BipedReference:
+def _reference(qcp: QualitativeControlPlan, robot: str | None, label: str) -> BipedReference:
     try:
         return reference_of(qcp, robot, label)
     except ValueError as exc:
         raise CampaignError(
-            f"{qcp.plan_name} ({label or artifact_label(qcp)}): the undisturbed walk on the "
-            f"biped does not succeed, so nothing can be compared: {exc}"
+            f"{qcp.plan_name} ({label}): the undisturbed walk on the biped does not succeed, "
+            f"so nothing can be compared: {exc}"
         ) from exc
