@@ -198,9 +198,12 @@ def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
 def torque_limits(doc: DescriptionFile, model: mujoco.MjModel) -> dict[str, tuple[float, float]]:
     """Return each joint to drive and its torque range [N·m], in actuator order.
 
-    The joints of the model's actuators first (each once), then any leg joint without one.
-    A joint's range is its ``actuatorfrcrange``, else its actuator's ``forcerange``, else,
-    for a motor, ``ctrlrange × gear``.
+    The joints of the model's actuators first (each once), then every other joint that
+    declares an ``actuatorfrcrange`` (in joint order: a leg's ankle, an arm whose file
+    gives its torque limits only on the joints), then any leg joint still without one.
+    A joint's range is its ``actuatorfrcrange``, else its actuator's ``forcerange`` ×
+    gear (a transmission's force range is the actuator's, the joint feels
+    ``τ = gear · f``), else, for a motor, ``ctrlrange × gear``.
 
     Raises:
         RobotDescriptionError: an actuator that does not drive a joint, or a joint with no
@@ -221,7 +224,7 @@ def torque_limits(doc: DescriptionFile, model: mujoco.MjModel) -> dict[str, tupl
         if model.jnt_actfrclimited[j]:
             lo, hi = model.jnt_actfrcrange[j]
         elif model.actuator_forcelimited[a]:
-            lo, hi = model.actuator_forcerange[a]
+            lo, hi = sorted(model.actuator_forcerange[a] * model.actuator_gear[a, 0])
         elif (
             model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
             and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
@@ -235,6 +238,11 @@ def torque_limits(doc: DescriptionFile, model: mujoco.MjModel) -> dict[str, tupl
                 "actuator a forcerange",
             )
         limits[name] = (float(lo), float(hi))
+    for j in range(model.njnt):
+        name = model.joint(j).name
+        if model.jnt_actfrclimited[j] and name not in limits:
+            lo, hi = model.jnt_actfrcrange[j]
+            limits[name] = (float(lo), float(hi))
     for foot in FEET:
         for i, name in enumerate(getattr(doc.description.legs, foot)):
             j = model.joint(name).id

@@ -23,6 +23,8 @@ from chekhov_run.plants.biped.wbc_config import WbcConfig
 FEET: tuple[str, str] = ("left", "right")
 #: Points of a foot's collision geoms this close to the lowest one [m] belong to the sole.
 SOLE_TOLERANCE = 0.001
+#: Lowest points of a foot's geoms closer than this [m] are one contact point.
+SAME_POINT = 1e-6
 #: Points on the rim of a cylinder sampled for its lowest face.
 _RIM_POINTS = 32
 #: A walk's step is at most this fraction of the straight-leg step bound at its CM height
@@ -225,11 +227,25 @@ def sole_polygon(
     if not geoms:
         raise ValueError("the foot has no collision geom (contype or conaffinity set)")
     points = np.vstack([lowest_points(model, data, g) for g in geoms])  # (n, 3)
-    low = points[points[:, 2] <= points[:, 2].min() + tolerance]
+    low = _distinct(points[points[:, 2] <= points[:, 2].min() + tolerance])
     rot = data.xmat[foot_body].reshape(3, 3)
     local = (low - data.xpos[foot_body]) @ rot  # (n, 3): Rᵀ (p − x) per row
     hull = convex_hull(local[:, :2])
     return np.column_stack([hull, np.full(len(hull), local[:, 2].mean())])
+
+
+def _distinct(points: np.ndarray, within: float = SAME_POINT) -> np.ndarray:
+    """Return ``points`` without those within ``within`` [m] of an earlier one, shape (k, 3).
+
+    Geoms that meet at a corner (a frame of capsules around a sole, each end on its
+    neighbour's) give the corner once per geom, a rounding apart: kept twice, the hull
+    would carry two contact points a femtometre apart.
+    """
+    kept: list[np.ndarray] = []
+    for p in points:
+        if all(float(np.linalg.norm(p - q)) > within for q in kept):
+            kept.append(p)
+    return np.array(kept).reshape(-1, 3)
 
 
 def _to_world(data: mujoco.MjData, body: int, local: np.ndarray) -> np.ndarray:
