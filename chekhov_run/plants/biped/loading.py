@@ -283,9 +283,30 @@ def _rebuild(
     planes = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
     if not planes:
         floor = spec.worldbody.add_geom(name=FLOOR, type=mujoco.mjtGeom.mjGEOM_PLANE)
+        _contact_as_mujoco_defaults(floor)
         floor.size = [0.0, 0.0, 0.05]
         floor.rgba = [0.8, 0.8, 0.8, 1.0]
         floor.material = _add_looks(spec)
+
+
+#: A geom's contact attributes, which an added geom would take from the model's ``<default>``.
+_CONTACT = ("contype", "conaffinity", "condim", "friction", "solref", "solimp", "solmix")
+_CONTACT += ("margin", "gap", "priority")
+
+
+def _contact_as_mujoco_defaults(geom: mujoco.MjsGeom) -> None:
+    """Give an added geom MuJoCo's built-in contact attributes, not the model's defaults.
+
+    ``add_geom`` applies the model's main ``<default>`` class: a robot whose geoms default
+    to ``contype="2" conaffinity="1"`` (collide with the world, never with each other)
+    would get a floor of the same bits, which meets none of them:
+    ``(2 & 1) | (2 & 1) = 0``. The floor is the world's, not the robot's: it is a plane
+    as a file without defaults writes it (contype = conaffinity = 1, condim 3, friction
+    1, solref 0.02 1), which collides with every geom a robot meant to touch the ground.
+    """
+    plain = mujoco.MjSpec().worldbody.add_geom()
+    for attribute in _CONTACT:
+        setattr(geom, attribute, getattr(plain, attribute))
 
 
 def _add_looks(spec: mujoco.MjSpec) -> str:
