@@ -17,7 +17,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
