@@ -17,6 +17,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import mujoco
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -131,6 +132,22 @@ def test_herons_feet_meet_the_loaders_floor() -> None:
     assert len(feet) == 8  # four capsules a foot
     touching = {int(g) for c in data.contact[: data.ncon] for g in (c.geom1, c.geom2)}
     assert feet <= touching
+
+
+def test_herons_trunk_is_its_chest_and_a_trunk_cm_offset_moves_the_chest() -> None:
+    # The model error's CM offset is the trunk's (the heaviest body): Heron's 6 kg chest,
+    # not its 3 kg floating pelvis. The robot's CM moves 6 / 22.6 of the offset.
+    from chekhov_run.plants.biped.model_errors import ModelError
+
+    robot = load_robot(DESCRIPTION)
+    index = biped_index(robot)
+    assert robot.model.body(index.trunk_body).name == "chest"
+    assert index.root_body == robot.model.body("pelvis").id
+    model = robot.model.__copy__()
+    ModelError(cm_offset=(0.01, 0.0, 0.0)).apply(model, index)
+    moved = model.body_ipos - robot.model.body_ipos
+    assert np.flatnonzero(np.abs(moved).sum(axis=1)).tolist() == [index.trunk_body]
+    assert moved[index.trunk_body] == pytest.approx([0.01, 0.0, 0.0])
 
 
 def test_heron_without_its_keyframe_is_refused_at_stance(tmp_path: Path) -> None:

@@ -37,7 +37,7 @@ from chekhov_run.plants.biped.description import (
     MenagerieModel,
     read_description,
 )
-from chekhov_run.plants.biped.model import BipedIndex, collision_geoms
+from chekhov_run.plants.biped.model import BipedIndex, collision_geoms, descends, heaviest_body
 from chekhov_run.plants.biped.robot import (
     FEET,
     Robot,
@@ -134,13 +134,6 @@ def _unknown(what: str, name: str, known: list[str]) -> str:
     return f"the model has no {what} {name!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
 
 
-def _descends(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
-    """Whether ``body`` is ``ancestor`` or below it in the kinematic tree."""
-    while body != ancestor and body != 0:
-        body = int(model.body_parentid[body])
-    return body == ancestor
-
-
 def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
     """Check the description's names against the model, the first problem at its key.
 
@@ -177,12 +170,12 @@ def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
             if model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE:
                 raise doc.error(loc, f"{name!r} is not a hinge joint")
             body = int(model.jnt_bodyid[joint])
-            if not _descends(model, body, above):
+            if not descends(model, body, above):
                 where = "the base" if i == 0 else repr(leg[i - 1])
                 raise doc.error(loc, f"{name!r} is not below {where} (a leg goes hip to ankle)")
             above = body
         name = getattr(d.feet, foot)
-        if not _descends(model, model.body(name).id, above):
+        if not descends(model, model.body(name).id, above):
             raise doc.error(
                 ("feet", foot), f"{name!r} is not below its leg's last joint {leg[-1]!r}"
             )
@@ -439,6 +432,7 @@ def biped_index(robot: Robot) -> BipedIndex:
         tau_max=np.array([robot.torque_limit[m.joint(j).name] for j in joints]),
         nominal_qpos=np.array(m.key_qpos[m.key(d.stance).id], dtype=float),
         mass=robot.mass,
+        trunk_body=heaviest_body(m, m.body(d.base).id),
     )
 
 

@@ -25,6 +25,26 @@ def load_model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(xml)
 
 
+def heaviest_body(model: mujoco.MjModel, root: int) -> int:
+    """Return the heaviest body of ``root``'s subtree (the first of equals): the trunk.
+
+    What a robot's trunk is cannot be read off the tree: the floating base is the
+    Booster T1's trunk (11.7 of 31.6 kg) and the home biped's (21.4 of 40.1 kg), but
+    a robot whose legs hang from a light pelvis carries its torso above it on a waist
+    (Unitree's G1; ``tests/robots/heron``: a 3 kg pelvis under a 6 kg chest). The
+    heaviest body is the torso in all of them.
+    """
+    bodies = [b for b in range(model.nbody) if descends(model, b, root)]
+    return max(bodies, key=lambda b: (float(model.body_mass[b]), -b))
+
+
+def descends(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
+    """Whether ``body`` is ``ancestor`` or below it in the kinematic tree."""
+    while body != ancestor and body != 0:
+        body = int(model.body_parentid[body])
+    return body == ancestor
+
+
 def collision_geoms(model: mujoco.MjModel, body: int) -> list[int]:
     """Return the geoms that collide (contype or conaffinity set) welded to ``body``."""
     weld = model.body_weldid[body]
@@ -51,6 +71,9 @@ class BipedIndex:
         tau_max: torque limit per actuator [N·m], shape (nu,).
         nominal_qpos: the standing keyframe, shape (nq,).
         mass: total mass [kg].
+        trunk_body: id of the trunk, the robot's heaviest body (:func:`heaviest_body`):
+            the pelvis of the home biped and the Booster T1's base ``Trunk``, but a body
+            above the base when a light pelvis carries a heavy torso on a waist.
     """
 
     root_body: int
@@ -63,6 +86,7 @@ class BipedIndex:
     tau_max: np.ndarray
     nominal_qpos: np.ndarray
     mass: float
+    trunk_body: int
 
     @classmethod
     def from_model(cls, model: mujoco.MjModel) -> BipedIndex:
@@ -110,6 +134,7 @@ class BipedIndex:
             tau_max=tau_max,
             nominal_qpos=np.array(model.key_qpos[key], dtype=float),
             mass=float(model.body_subtreemass[root]),
+            trunk_body=root,
         )
 
 

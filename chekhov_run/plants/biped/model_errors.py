@@ -45,8 +45,9 @@ class ModelError:
     Attributes:
         mass_scale: every link's mass is multiplied by this (the issue's range ±10 %).
         inertia_scale: every link's rotational inertia is multiplied by this (±10 %).
-        cm_offset: shift of the pelvis (trunk) body's centre of mass in its own frame [m]
-            (±1 cm per axis); 21.4 of the 40.1 kg, so the robot's CM moves ~0.53× that.
+        cm_offset: shift of the trunk body's centre of mass in its own frame [m] (±1 cm
+            per axis; the trunk: ``BipedIndex.trunk_body``, the heaviest body); the home
+            biped's pelvis is 21.4 of the 40.1 kg, so the robot's CM moves ~0.53× that.
         friction: sliding friction of the sole corner spheres (0.5–1.2), which then take
             precedence over the floor's (geom priority); ``None`` keeps the model's 1.0.
         state_noise: standard deviation σ_p of white Gaussian noise added to each
@@ -146,7 +147,7 @@ class ModelError:
 
         Only the robot's bodies (the pelvis subtree) change, so a scene's other bodies
         (a ball) keep theirs. ``body_mass`` and ``body_inertia`` are scaled,
-        ``body_ipos`` of the pelvis is shifted, and the corner geoms get ``friction``
+        ``body_ipos`` of the trunk is shifted, and the corner geoms get ``friction``
         with a priority above the floor's, so MuJoCo uses theirs for the sole contacts
         (it would otherwise take the larger of the two). Derived constants
         (``body_subtreemass``, ...) are recomputed with ``mj_setConst``.
@@ -159,7 +160,7 @@ class ModelError:
         bodies = [b for b in range(model.nbody) if _in_subtree(model, b, root)]
         model.body_mass[bodies] *= self.mass_scale
         model.body_inertia[bodies] *= self.inertia_scale
-        model.body_ipos[root] += np.asarray(self.cm_offset)
+        model.body_ipos[index.trunk_body] += np.asarray(self.cm_offset)
         if self.friction is not None:
             corners = [g for f in FEET for g in index.corner_geoms[f]]
             model.geom_friction[corners, 0] = self.friction
