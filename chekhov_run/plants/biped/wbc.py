@@ -11,11 +11,12 @@ the world-frame forces at the sole corners of the stance feet (3 per corner),
                 q + q̇ T + q̈ T²/2 inside the joint range   (only for joints near a limit)
 
 with the tasks: CM horizontal acceleration through the total contact force
-``m c̈ = Σ f + m g`` (this is where the SISO laws enter), CM height, pelvis orientation,
-swing-sole position and orientation, centroidal angular-momentum damping
-``L̇ = Σ (p_i − c) × f_i = −k_L L``, and posture. The torques are the actuated rows
-``τ = M_a q̈ + h_a − J_c,aᵀ f``. A failed QP never raises: the controller holds the last
-torques, counts the failure and says why.
+``m c̈ = Σ f + m g`` (this is where the SISO laws enter), CM height, pelvis orientation
+(the floating base's; and the trunk's, when the trunk is another body: see
+:meth:`WholeBodyController._trunk_task`), swing-sole position and orientation,
+centroidal angular-momentum damping ``L̇ = Σ (p_i − c) × f_i = −k_L L``, and posture.
+The torques are the actuated rows ``τ = M_a q̈ + h_a − J_c,aᵀ f``. A failed QP never
+raises: the controller holds the last torques, counts the failure and says why.
 """
 
 from __future__ import annotations
@@ -353,6 +354,10 @@ class WholeBodyController:
         self._kd_w[3:6] = w.pelvis * self.config.gains.pelvis[1]
         self._kd_w[act] = w.posture * self.config.gains.posture[1]
         self._kd_term = np.zeros(nv)  # (nv,)
+        # The trunk's orientation rows, when the trunk is not the base (_trunk_task).
+        self._trunk = None if index.trunk_body == index.root_body else index.trunk_body
+        self._trunk_jac = np.zeros((3, nv))  # (3, nv) its angular Jacobian J_ω
+        self._trunk_jac_dot = np.zeros((3, nv))  # (3, nv) J̇_ω
         self._cm_t = np.zeros(3)  # (3,) CM rows' weighted targets
         self.last_tau = np.zeros(model.nu)  # (nu,)
         self.fallbacks = 0
@@ -374,6 +379,40 @@ class WholeBodyController:
                 [0.0, 0.0, -1.0],
             ]
         )  # (5, 3)
+
+    def _trunk_task(self, data: mujoco.MjData, command: WbcCommand, tpl: _Template) -> None:
+        """Add the trunk's orientation rows to this tick's cost (the trunk is not the base).
+
+        The pelvis task holds the floating base upright. On the home biped and the
+        Booster T1 the base is the trunk (``BipedIndex.trunk_body``, the heaviest body);
+        on a robot whose light pelvis carries a heavy torso on a waist (a G1, Heron in
+        ``tests/robots``) only the posture task's small weight would hold the torso, and
+        the QP throws it about for the CM: Heron's chest pitched 0.75, rolled 0.49 and
+        yawed 0.80 rad (its stops) braking at the final stop. So the trunk gets the
+        pelvis' task, weight and gains, on its world angular acceleration:
+
+            w ‖J_ω q̈ + J̇_ω q̇ − α‖²,  α = −k_p e − k_d J_ω q̇,
+
+        e the trunk's rotation vector from upright (rolled by ``base_roll`` as the
+        base's), J_ω its angular Jacobian: ``P_q̈ += w J_ωᵀ J_ω``, ``q_q̈ −= w J_ωᵀ (α −
+        J̇_ω q̇)``. Without a swing foot the q̈ block is the constant diagonal, rewritten
+        here with the trunk's ``Jᵀ J`` on it.
+        """
+        m, trunk, jac, dot = self.model, self._trunk, self._trunk_jac, self._trunk_jac_dot
+        w, (kp, kd) = self.config.weights.pelvis, self.config.gains.pelvis
+        mujoco.mj_jacBody(m, data, None, jac, trunk)
+        mujoco.mj_jacDot(m, data, None, dot, data.xipos[trunk], trunk)
+        quat = data.xquat[trunk].tolist()
+        roll = command.base_roll
+        e = _rotation_vector(quat) if roll == 0.0 else _rolled_error(quat, roll)
+        alpha = -kp * np.array(e) - kd * (jac @ data.qvel) - dot @ data.qvel  # α − J̇ q̇
+        if tpl.swing:
+            tpl.P_q += w * (jac.T @ jac)
+        else:
+            np.matmul(jac.T, jac, out=tpl.P_q)
+            tpl.P_q *= w
+            tpl.P_q_diag += tpl.qq_diag
+        tpl.q[: m.nv] -= w * (jac.T @ alpha)
 
     def set_fz_min(self, newtons: float) -> None:
         """Set the least normal force per stance corner [N] (``WbcConfig.fz_min``)."""
@@ -490,6 +529,8 @@ class WholeBodyController:
         post = np.subtract(data.qpos[self._q_ix], self._nominal_q, out=self._post)
         post *= w.posture * g.posture[0]
         qq[self._act_ix] += post
+        if self._trunk is not None:
+            self._trunk_task(data, command, tpl)
         # The force block. m c̈ = Σ f + m g ⇒ Σ f / m = k (c̈ − g) for a mass k m: the SISO
         # channels enter here; q_f = −w_i t_i k / m on every corner's component i.
         # Centroidal angular momentum: L̇ = Σ (p_i − c) × f_i = B f, asked to be −k_L L.
