@@ -283,8 +283,8 @@ def _rebuild(
 
 
 #: A geom's contact attributes, which an added geom would take from the model's ``<default>``.
-_CONTACT = ("contype", "conaffinity", "condim", "friction", "solref", "solimp", "solmix")
-_CONTACT += ("margin", "gap", "priority")
+_CONTACT: tuple[str, ...] = ("contype", "conaffinity", "condim", "friction", "solref")
+_CONTACT += ("solimp", "solmix", "margin", "gap", "priority")
 
 
 def _contact_as_mujoco_defaults(geom: mujoco.MjsGeom) -> None:
