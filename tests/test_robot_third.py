@@ -162,6 +162,18 @@ def test_heron_without_its_keyframe_is_refused_at_stance(tmp_path: Path) -> None
     )
 
 
+def test_heron_floating_above_the_floor_at_its_keyframe_is_refused(tmp_path: Path) -> None:
+    text = XML.read_text(encoding="utf-8").replace('qpos="0 0 0.7624 ', 'qpos="0 0 0.7824 ')
+    (tmp_path / "heron.xml").write_text(text, encoding="utf-8")
+    (tmp_path / "heron.yaml").write_text(DESCRIPTION.read_text(encoding="utf-8"), "utf-8")
+    with pytest.raises(RobotDescriptionError) as caught:
+        load_robot(tmp_path / "heron.yaml")
+    assert str(caught.value) == (
+        f"{tmp_path / 'heron.yaml'}:10: stance: at 'ready' the left sole is 20.0 mm above the "
+        "floor (z = 0 m): a stance keyframe stands on it (within 5 mm)"
+    )
+
+
 def test_a_gait_sized_to_heron_from_the_command_line(tmp_path: Path) -> None:
     from chekhov_compile.cli import app
 

@@ -48,6 +48,9 @@ from chekhov_run.plants.biped.robot import (
 #: Name prefix of what the loader adds to a model (floor, sole sites): never a robot's own.
 ADDED = "chekhov/"
 FLOOR = f"{ADDED}floor"
+#: How far a sole may be from the floor at the stance keyframe [m] (the home biped's, the
+#: T1's and Heron's are within 1 mm: their keyframes stand on z = 0).
+ON_FLOOR = 0.005
 
 
 def sole_site(foot: str) -> str:
@@ -354,6 +357,34 @@ def _add_sole_sites(spec: mujoco.MjSpec, doc: DescriptionFile, sole: dict[str, n
         body.add_site(name=sole_site(foot), pos=centre, size=[0.005, 0, 0], group=5)
 
 
+def _check_on_floor(
+    doc: DescriptionFile, model: mujoco.MjModel, data: mujoco.MjData, sole: dict[str, np.ndarray]
+) -> None:
+    """Check that both soles stand on the floor at the stance keyframe (``data``, current).
+
+    The plant starts from the keyframe as it is: soles above the floor drop the robot
+    onto it, soles below it start it inside the floor's contact. Every measured height
+    (z_c, ω, the hips') is above the soles, not the floor.
+
+    Raises:
+        RobotDescriptionError: at ``stance``, a sole's mean height more than
+            :data:`ON_FLOOR` from the floor's.
+    """
+    floor = float(data.geom_xpos[floor_geom(model)][2])
+    for foot in FEET:
+        body = model.body(getattr(doc.description.feet, foot)).id
+        world = data.xpos[body] + sole[foot] @ data.xmat[body].reshape(3, 3).T
+        height = float(world[:, 2].mean()) - floor  # [m]
+        if abs(height) > ON_FLOOR:
+            where = "above" if height > 0 else "below"
+            raise doc.error(
+                ("stance",),
+                f"at {doc.description.stance!r} the {foot} sole is {abs(height) * 1000:.1f} mm "
+                f"{where} the floor (z = {floor:g} m): a stance keyframe stands on it "
+                f"(within {ON_FLOOR * 1000:g} mm)",
+            )
+
+
 def load_robot(robot: str | Path) -> Robot:
     """Load a described biped (a shipped robot's name, or a description file).
 
@@ -382,6 +413,7 @@ def load_robot(robot: str | Path) -> Robot:
             raise doc.error(("feet", foot), f"{name!r}: {exc}") from None
         if len(sole[foot]) < 3:
             raise doc.error(("feet", foot), f"{name!r}: its lowest points span no area (no sole)")
+    _check_on_floor(doc, model, data, sole)
     _add_sole_sites(spec, doc, sole)
     model = spec.compile()
     torque = {name: min(-lo, hi) for name, (lo, hi) in limits.items()}
