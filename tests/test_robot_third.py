@@ -174,6 +174,22 @@ def test_heron_floating_above_the_floor_at_its_keyframe_is_refused(tmp_path: Pat
     )
 
 
+def test_heron_behind_another_free_body_is_refused_at_base(tmp_path: Path) -> None:
+    # The whole-body QP's base rows are dofs 0–5: the robot's free joint comes first.
+    prop = '<body name="prop" pos="1 0 0.1"><freejoint/><geom size="0.05" mass="0.1"/></body>'
+    text = XML.read_text(encoding="utf-8")
+    text = text.replace('    <body name="pelvis"', f'    {prop}\n    <body name="pelvis"', 1)
+    text = text.replace('qpos="0 0 0.7624 ', 'qpos="1 0 0.1 1 0 0 0 0 0 0.7624 ', 1)
+    (tmp_path / "heron.xml").write_text(text, encoding="utf-8")
+    (tmp_path / "heron.yaml").write_text(DESCRIPTION.read_text(encoding="utf-8"), "utf-8")
+    with pytest.raises(RobotDescriptionError) as caught:
+        load_robot(tmp_path / "heron.yaml")
+    assert str(caught.value) == (
+        f"{tmp_path / 'heron.yaml'}:5: base: 'pelvis''s free joint is not the model's first "
+        "joint (its dofs start at 6): the robot comes first in the file"
+    )
+
+
 def test_a_gait_sized_to_heron_from_the_command_line(tmp_path: Path) -> None:
     from chekhov_compile.cli import app
 

@@ -156,6 +156,12 @@ def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
     first = model.body_jntadr[base]
     if model.body_jntnum[base] < 1 or model.jnt_type[first] != mujoco.mjtJoint.mjJNT_FREE:
         raise doc.error(("base",), f"{d.base!r} has no free joint: the base is the floating body")
+    if model.jnt_dofadr[first] != 0:  # the whole-body QP's base rows are dofs 0–5
+        raise doc.error(
+            ("base",),
+            f"{d.base!r}'s free joint is not the model's first joint (its dofs start at "
+            f"{model.jnt_dofadr[first]}): the robot comes first in the file",
+        )
     for foot in FEET:
         name = getattr(d.feet, foot)
         if name not in bodies:
