@@ -5,9 +5,9 @@ turn roll, yaw, pitch; some axes are negative; a light pelvis carries the legs a
 three-joint waist, a heavy chest; its feet touch the floor through four capsules each;
 its actuators are position servos with force ranges (gear 2 on the hip pitches), motors
 with gear and control ranges, and joints with only an ``actuatorfrcrange``; its geoms
-default to ``contype="2"``. The expected values below are read off ``heron.xml`` (its
-masses and lengths by hand, its CM with MuJoCo on the file as published), not from the
-loader.
+default to ``contype="2"``; its heaviest body, the trunk, is the chest, not the base. The
+expected values below are read off ``heron.xml`` (its masses and lengths by hand, its
+CM with MuJoCo on the file as published), not from the loader.
 """
 
 from __future__ import annotations
@@ -230,6 +230,17 @@ def test_heron_walks_its_gaits_ten_steps(tmp_path: Path) -> None:
     qcp = load(tmp_path / "walk.qcp.h5")
     built = build("biped", qcp, None, PlantOptions(robot=str(DESCRIPTION)))
     plant = built.plant
+    model = plant.model  # type: ignore[attr-defined]
+    waist = [model.jnt_qposadr[model.joint(f"waist_{a}").id] for a in ("yaw", "roll", "pitch")]
+    peak = np.zeros(3)  # [rad] the waist's largest |q| per joint
+
+    def watch(p: object) -> None:
+        np.maximum(peak, np.abs(p.data.qpos[waist]), out=peak)  # type: ignore[attr-defined]
+
+    plant.observers.append(watch)  # type: ignore[attr-defined]
     report = Dispatcher(qcp, plant, PRESETS["biped"], origin=built.origin).run()
     assert report.succeeded, report
     assert plant.fall_time is None  # type: ignore[attr-defined]
+    # The chest held upright (the trunk task): measured within 0.022 rad all walk; with
+    # the pelvis held alone it was thrown to (0.80, 0.49, 0.75) rad at the final stop.
+    assert peak.max() < 0.05, peak
