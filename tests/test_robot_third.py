@@ -150,6 +150,18 @@ def test_herons_trunk_is_its_chest_and_a_trunk_cm_offset_moves_the_chest() -> No
     assert moved[index.trunk_body] == pytest.approx([0.01, 0.0, 0.0])
 
 
+@pytest.mark.parametrize("name", ["biped", "booster_t1"])
+def test_the_shipped_robots_trunks_are_their_bases(
+    name: str, request: pytest.FixtureRequest
+) -> None:
+    # So the trunk's CM offset and the trunk task change nothing on them: the pelvis task
+    # already holds their trunk, and the offset moves the body it moved before.
+    if name == "booster_t1":
+        request.getfixturevalue("menagerie_t1")
+    index = biped_index(load_robot(name))
+    assert index.trunk_body == index.root_body
+
+
 def test_heron_without_its_keyframe_is_refused_at_stance(tmp_path: Path) -> None:
     text = XML.read_text(encoding="utf-8")
     start, end = text.index("  <keyframe>"), text.index("</keyframe>") + len("</keyframe>")
