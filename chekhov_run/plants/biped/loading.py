@@ -37,7 +37,7 @@ from chekhov_run.plants.biped.description import (
     MenagerieModel,
     read_description,
 )
-from chekhov_run.plants.biped.model import BipedIndex, collision_geoms
+from chekhov_run.plants.biped.model import BipedIndex, collision_geoms, descends, heaviest_body
 from chekhov_run.plants.biped.robot import (
     FEET,
     Robot,
@@ -48,6 +48,9 @@ from chekhov_run.plants.biped.robot import (
 #: Name prefix of what the loader adds to a model (floor, sole sites): never a robot's own.
 ADDED = "chekhov/"
 FLOOR = f"{ADDED}floor"
+#: How far a sole may be from the floor at the stance keyframe [m] (the home biped's, the
+#: T1's and Heron's are within 1 mm: their keyframes stand on z = 0).
+ON_FLOOR = 0.005
 
 
 def sole_site(foot: str) -> str:
@@ -134,13 +137,6 @@ def _unknown(what: str, name: str, known: list[str]) -> str:
     return f"the model has no {what} {name!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
 
 
-def _descends(model: mujoco.MjModel, body: int, ancestor: int) -> bool:
-    """Whether ``body`` is ``ancestor`` or below it in the kinematic tree."""
-    while body != ancestor and body != 0:
-        body = int(model.body_parentid[body])
-    return body == ancestor
-
-
 def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
     """Check the description's names against the model, the first problem at its key.
 
@@ -160,6 +156,12 @@ def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
     first = model.body_jntadr[base]
     if model.body_jntnum[base] < 1 or model.jnt_type[first] != mujoco.mjtJoint.mjJNT_FREE:
         raise doc.error(("base",), f"{d.base!r} has no free joint: the base is the floating body")
+    if model.jnt_dofadr[first] != 0:  # the whole-body QP's base rows are dofs 0–5
+        raise doc.error(
+            ("base",),
+            f"{d.base!r}'s free joint is not the model's first joint (its dofs start at "
+            f"{model.jnt_dofadr[first]}): the robot comes first in the file",
+        )
     for foot in FEET:
         name = getattr(d.feet, foot)
         if name not in bodies:
@@ -177,12 +179,12 @@ def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
             if model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE:
                 raise doc.error(loc, f"{name!r} is not a hinge joint")
             body = int(model.jnt_bodyid[joint])
-            if not _descends(model, body, above):
+            if not descends(model, body, above):
                 where = "the base" if i == 0 else repr(leg[i - 1])
                 raise doc.error(loc, f"{name!r} is not below {where} (a leg goes hip to ankle)")
             above = body
         name = getattr(d.feet, foot)
-        if not _descends(model, model.body(name).id, above):
+        if not descends(model, model.body(name).id, above):
             raise doc.error(
                 ("feet", foot), f"{name!r} is not below its leg's last joint {leg[-1]!r}"
             )
@@ -198,9 +200,12 @@ def check_names(doc: DescriptionFile, model: mujoco.MjModel) -> None:
 def torque_limits(doc: DescriptionFile, model: mujoco.MjModel) -> dict[str, tuple[float, float]]:
     """Return each joint to drive and its torque range [N·m], in actuator order.
 
-    The joints of the model's actuators first (each once), then any leg joint without one.
-    A joint's range is its ``actuatorfrcrange``, else its actuator's ``forcerange``, else,
-    for a motor, ``ctrlrange × gear``.
+    The joints of the model's actuators first (each once), then every other joint that
+    declares an ``actuatorfrcrange`` (in joint order: a leg's ankle, an arm whose file
+    gives its torque limits only on the joints), then any leg joint still without one.
+    A joint's range is its ``actuatorfrcrange``, else its actuator's ``forcerange`` ×
+    gear (a transmission's force range is the actuator's, the joint feels
+    ``τ = gear · f``), else, for a motor, ``ctrlrange × gear``.
 
     Raises:
         RobotDescriptionError: an actuator that does not drive a joint, or a joint with no
@@ -221,7 +226,7 @@ def torque_limits(doc: DescriptionFile, model: mujoco.MjModel) -> dict[str, tupl
         if model.jnt_actfrclimited[j]:
             lo, hi = model.jnt_actfrcrange[j]
         elif model.actuator_forcelimited[a]:
-            lo, hi = model.actuator_forcerange[a]
+            lo, hi = sorted(model.actuator_forcerange[a] * model.actuator_gear[a, 0])
         elif (
             model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
             and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
@@ -235,6 +240,11 @@ def torque_limits(doc: DescriptionFile, model: mujoco.MjModel) -> dict[str, tupl
                 "actuator a forcerange",
             )
         limits[name] = (float(lo), float(hi))
+    for j in range(model.njnt):
+        name = model.joint(j).name
+        if model.jnt_actfrclimited[j] and name not in limits:
+            lo, hi = model.jnt_actfrcrange[j]
+            limits[name] = (float(lo), float(hi))
     for foot in FEET:
         for i, name in enumerate(getattr(doc.description.legs, foot)):
             j = model.joint(name).id
@@ -275,9 +285,30 @@ def _rebuild(
     planes = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
     if not planes:
         floor = spec.worldbody.add_geom(name=FLOOR, type=mujoco.mjtGeom.mjGEOM_PLANE)
+        _contact_as_mujoco_defaults(floor)
         floor.size = [0.0, 0.0, 0.05]
         floor.rgba = [0.8, 0.8, 0.8, 1.0]
         floor.material = _add_looks(spec)
+
+
+#: A geom's contact attributes, which an added geom would take from the model's ``<default>``.
+_CONTACT: tuple[str, ...] = ("contype", "conaffinity", "condim", "friction", "solref")
+_CONTACT += ("solimp", "solmix", "margin", "gap", "priority")
+
+
+def _contact_as_mujoco_defaults(geom: mujoco.MjsGeom) -> None:
+    """Give an added geom MuJoCo's built-in contact attributes, not the model's defaults.
+
+    ``add_geom`` applies the model's main ``<default>`` class: a robot whose geoms default
+    to ``contype="2" conaffinity="1"`` (collide with the world, never with each other)
+    would get a floor of the same bits, which meets none of them:
+    ``(2 & 1) | (2 & 1) = 0``. The floor is the world's, not the robot's: it is a plane
+    as a file without defaults writes it (contype = conaffinity = 1, condim 3, friction
+    1, solref 0.02 1), which collides with every geom a robot meant to touch the ground.
+    """
+    plain = mujoco.MjSpec().worldbody.add_geom()
+    for attribute in _CONTACT:
+        setattr(geom, attribute, getattr(plain, attribute))
 
 
 def _add_looks(spec: mujoco.MjSpec) -> str:
@@ -332,6 +363,34 @@ def _add_sole_sites(spec: mujoco.MjSpec, doc: DescriptionFile, sole: dict[str, n
         body.add_site(name=sole_site(foot), pos=centre, size=[0.005, 0, 0], group=5)
 
 
+def _check_on_floor(
+    doc: DescriptionFile, model: mujoco.MjModel, data: mujoco.MjData, sole: dict[str, np.ndarray]
+) -> None:
+    """Check that both soles stand on the floor at the stance keyframe (``data``, current).
+
+    The plant starts from the keyframe as it is: soles above the floor drop the robot
+    onto it, soles below it start it inside the floor's contact. Every measured height
+    (z_c, ω, the hips') is above the soles, not the floor.
+
+    Raises:
+        RobotDescriptionError: at ``stance``, a sole's mean height more than
+            :data:`ON_FLOOR` from the floor's.
+    """
+    floor = float(data.geom_xpos[floor_geom(model)][2])
+    for foot in FEET:
+        body = model.body(getattr(doc.description.feet, foot)).id
+        world = data.xpos[body] + sole[foot] @ data.xmat[body].reshape(3, 3).T
+        height = float(world[:, 2].mean()) - floor  # [m]
+        if abs(height) > ON_FLOOR:
+            where = "above" if height > 0 else "below"
+            raise doc.error(
+                ("stance",),
+                f"at {doc.description.stance!r} the {foot} sole is {abs(height) * 1000:.1f} mm "
+                f"{where} the floor (z = {floor:g} m): a stance keyframe stands on it "
+                f"(within {ON_FLOOR * 1000:g} mm)",
+            )
+
+
 def load_robot(robot: str | Path) -> Robot:
     """Load a described biped (a shipped robot's name, or a description file).
 
@@ -360,6 +419,7 @@ def load_robot(robot: str | Path) -> Robot:
             raise doc.error(("feet", foot), f"{name!r}: {exc}") from None
         if len(sole[foot]) < 3:
             raise doc.error(("feet", foot), f"{name!r}: its lowest points span no area (no sole)")
+    _check_on_floor(doc, model, data, sole)
     _add_sole_sites(spec, doc, sole)
     model = spec.compile()
     torque = {name: min(-lo, hi) for name, (lo, hi) in limits.items()}
@@ -410,6 +470,7 @@ def biped_index(robot: Robot) -> BipedIndex:
         tau_max=np.array([robot.torque_limit[m.joint(j).name] for j in joints]),
         nominal_qpos=np.array(m.key_qpos[m.key(d.stance).id], dtype=float),
         mass=robot.mass,
+        trunk_body=heaviest_body(m, m.body(d.base).id),
     )
 
 
