@@ -13,6 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from conftest import CompiledPlans
 
 from chekhov_run.plants.biped.model import BipedIndex, load_model
 from chekhov_run.plants.biped.plant import BipedPlant
@@ -120,3 +121,23 @@ def test_far_from_the_stops_or_on_the_swing_leg_there_is_no_twist_row(t1: BipedP
     assert rows == 0
     _, rows, _ = _left_twist_acc(t1, wbc, _wound(t1, 0.7, 2.0), stance=("right",))
     assert rows == 0  # the left leg swings: its twist is the waist carrying its hip
+
+
+@pytest.mark.slow
+def test_the_t1_walks_a_trial_its_waist_twist_aborted(
+    menagerie_t1: Path, compiled_plans: CompiledPlans
+) -> None:
+    """Campaign seed 424242's run 61 (mass ×1.001, trunk CM offset (−9.4, −8.8, −6.5) mm,
+    friction 0.85), undisturbed: without the twist rows the waist winds the stance hip yaw
+    onto its stop and the walk aborts at 4.07 s, `single_4_cm_y` (docs/robots.md, "The
+    waist's twist"); with them it walks all ten steps."""
+    from chekhov_campaign.biped import biped_trials, build_biped
+    from chekhov_run.dispatch.config import PRESETS
+    from chekhov_run.dispatch.dispatcher import Dispatcher
+
+    qcp = compiled_plans.load("t1-walk-10-steps")
+    trial = biped_trials(62, 424242)[61]
+    assert trial.model_error is not None
+    plant, origin = build_biped(qcp, trial.model_error, "booster_t1")
+    report = Dispatcher(qcp, plant, PRESETS["biped"], origin=origin).run()
+    assert report.succeeded, report.abort

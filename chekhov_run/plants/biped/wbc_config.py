@@ -101,7 +101,7 @@ class WbcConfig:
     joint_margin: float = 0.02
     joint_acc_cap: float = 50.0
     twist_horizon: float = 0.25
-    twist_zone: float = 0.35
-    twist_margin: float = 0.1
+    twist_zone: float = 0.3
+    twist_margin: float = 0.05
     weights: WbcWeights = field(default_factory=WbcWeights)
     gains: WbcGains = field(default_factory=WbcGains)
