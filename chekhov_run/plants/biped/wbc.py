@@ -662,8 +662,8 @@ class WholeBodyController:
         C, bound = tpl.C, tpl.upper
         for r, col in enumerate(tpl.joint_cols):  # clear last tick's rows (one entry each)
             C[j0 + r, col] = 0.0
-        for r, cols in tpl.twist_written:
-            C[r, cols] = 0.0
+        for r, twist_cols in tpl.twist_written:
+            C[r, twist_cols] = 0.0
         q, qd = data.qpos[self._q_ix].tolist(), data.qvel[self._act_ix].tolist()
         upper: list[tuple[int, float]] = []
         lower: list[tuple[int, float]] = []
