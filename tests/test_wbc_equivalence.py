@@ -132,21 +132,6 @@ def reference_qp(
                 row[dof] = sign
                 G.append(row[None])
                 hh.append([max(sign * 2.0 * (bound - pred[i]) / T**2, -cfg.joint_acc_cap)])
-    # Twist rows (a robot with a waist): z = Σ c_j q_j, z + ż T + z̈ T²/2 inside its range.
-    Tt = cfg.twist_horizon
-    for twist in (t for t in wbc.twists if t.leg in cmd.stance):  # a stance leg's only
-        dofs = act[list(twist.joints)]
-        coef = np.array(twist.coefficients)
-        z = coef @ data.qpos[m.jnt_qposadr[m.dof_jntid[dofs]]] + coef @ qv[dofs] * Tt
-        for sign, near, bound in (
-            (1.0, z > twist.upper - cfg.twist_zone, twist.upper - cfg.twist_margin),
-            (-1.0, z < twist.lower + cfg.twist_zone, twist.lower + cfg.twist_margin),
-        ):
-            if near:
-                row = np.zeros(nx)
-                row[dofs] = sign * coef
-                G.append(row[None])
-                hh.append([max(sign * 2.0 * (bound - z) / Tt**2, -cfg.joint_acc_cap)])
 
     # Costs Σ w_k ‖A_k x − b_k‖² as (weights, rows, targets).
     tasks = []
@@ -307,17 +292,7 @@ def test_the_t1s_qp_is_the_plain_assembly_to_1e_12(menagerie_t1: Path) -> None:
         (("left", "right"), {}, True),  # other joints in the rows the first case wrote
         (("left",), {"right": np.array([0.2, 0.0, 0.3])}, True),
     ]
-    # The waist wound against the hip yaws (twist rows, "The waist's twist"): both legs
-    # in double support, the stance leg's alone on one foot, then none.
-    twist_cases = [
-        (("left", "right"), {}, 0.8),
-        (("right",), {"left": np.array([0.1, 0.0, 0.2])}, -0.8),
-        (("left", "right"), {}, 0.0),
-    ]
-    cases += [(stance, swing, False) for stance, swing, _ in twist_cases]
-    winds = [0.0] * (len(cases) - len(twist_cases)) + [w for _, _, w in twist_cases]
-    twist_rows = []
-    for k, ((stance, swing_acc, at_limits), wind) in enumerate(zip(cases, winds, strict=True)):
+    for stance, swing_acc, at_limits in cases:
         data.qpos[:] = index.nominal_qpos
         data.qvel[:] = 0.3 * rng.standard_normal(model.nv)
         if at_limits:  # two joints at their upper limit, two at their lower one
@@ -325,11 +300,6 @@ def test_the_t1s_qp_is_the_plain_assembly_to_1e_12(menagerie_t1: Path) -> None:
             data.qpos[adr[pick[:2]]] = hi[pick[:2]] - 0.01
             data.qpos[adr[pick[2:]]] = lo[pick[2:]] + 0.01
             data.qvel[act[pick]] = 0.0
-        for name, sign in (("Waist", -1.0), ("Left_Hip_Yaw", 1.0), ("Right_Hip_Yaw", 1.0)):
-            if wind:  # twist `wind`, winding on at 2 rad/s
-                joint = model.joint(name)
-                data.qpos[joint.qposadr[0]] = sign * wind
-                data.qvel[joint.dofadr[0]] = sign * 2.0 * np.sign(wind)
         mujoco.mj_forward(model, data)
         mujoco.mj_subtreeVel(model, data)
         com = data.subtree_com[index.root_body].copy()
@@ -356,13 +326,9 @@ def test_the_t1s_qp_is_the_plain_assembly_to_1e_12(menagerie_t1: Path) -> None:
         )
         _close(built[0], reference[0], "inequalities")
         _close(built[1], reference[1], "their bounds")
-        if k < len(cases) - len(twist_cases):
-            assert (ref.joint_rows > 0) == at_limits
-        else:
-            twist_rows.append(int(np.sum(np.count_nonzero(problem.G[2 * nu + n_pyr :], 1) == 2)))
+        assert (ref.joint_rows > 0) == at_limits
         assert problem.A.shape[0] == n_stance + 6
         for side, sign in (("upper", 1.0), ("lower", -1.0)):
             near[side].append(int(np.sum(problem.G[2 * nu + n_pyr :] == sign)))
-    assert min(near["upper"][:3] + near["upper"][5:7]) >= 2
-    assert min(near["lower"][:3] + near["lower"][5:7]) >= 2
-    assert twist_rows == [2, 1, 0]  # both legs on both feet, the stance leg's on one
+    assert min(near["upper"][:3] + near["upper"][5:]) >= 2
+    assert min(near["lower"][:3] + near["lower"][5:]) >= 2

@@ -43,110 +43,13 @@ __all__ = [
     "WbcProblem",
     "WbcSolution",
     "WbcWeights",
-    "Twist",
     "WholeBodyController",
     "rotation_error",
-    "twists",
 ]
 
 GRAVITY = 9.81  # [m/s²]
 _J_ROWS = 6 * len(FEET)  # sole Jacobian rows J in the (J; J̇) stack; J̇ from this row on
 _SPARSE_SOLVERS = frozenset({"clarabel", "osqp", "scs", "ecos", "piqp", "proxqp"})
-_VERTICAL = math.cos(math.radians(30.0))  # a hinge this close to vertical turns a yaw
-
-
-@dataclass(frozen=True)
-class Twist:
-    """A leg's yaw turned against the waist's: the twist a waist can wind onto a hip yaw.
-
-    A robot whose legs hang from a body below its base (the T1's ``Waist``) has joints
-    shared by both legs' chains. With the trunk's yaw held (pelvis task) and each sole's
-    yaw held (stance: still; swing: its orientation task), a waist yaw ``w`` must be
-    undone by the hip yaws: ``a_h h + Σ a_w w = c`` (c, the sole's yaw relative to the
-    trunk, ≈ 0), so the waist turning one way drives both hip yaws the other, to their
-    stops. The twist of a leg is half that counter-rotation,
-
-        z = (Σ_h a_h q_h − Σ_w a_w q_w) / 2   [rad],
-
-    over the leg's own yaw hinges h and the waist's w, ``a`` the sign of a hinge's axis
-    on the world's vertical at the standing keyframe. With c = 0 it is the hip yaw
-    itself (``z = a_h h``), so its limits are the hip yaw's range.
-
-    Attributes:
-        leg: the foot whose chain it is on.
-        joints: actuator index of each hinge in the sum, legs' first.
-        coefficients: ``a_h / 2`` or ``−a_w / 2`` per hinge.
-        lower: the twist's lower limit [rad] (the hip yaws' stops, signed).
-        upper: its upper limit [rad].
-    """
-
-    leg: str
-    joints: tuple[int, ...]
-    coefficients: tuple[float, ...]
-    lower: float
-    upper: float
-
-
-def twists(model: mujoco.MjModel, index: BipedIndex) -> tuple[Twist, ...]:
-    """Return the twists of a robot's legs against its waist (none without a waist).
-
-    The waist is the joints both feet's chains share below the base (:class:`Twist`);
-    the home biped's legs hang from its base, so it has none and gets no twist row. Of
-    a chain's hinges, those whose axis at the standing keyframe is within 30° of the
-    vertical turn a yaw. A leg gets a twist only when it and the waist both have one.
-
-    Args:
-        model: the robot's model.
-        index: its parts (base, feet, actuated dofs, keyframe).
-
-    Returns:
-        One twist per leg with a yaw hinge, in :data:`FEET` order.
-    """
-    data = mujoco.MjData(model)
-    data.qpos[:] = index.nominal_qpos
-    mujoco.mj_kinematics(model, data)
-    actuator_of = {int(model.dof_jntid[d]): i for i, d in enumerate(index.actuated_dofs)}
-
-    def chain(body: int) -> list[int]:  # actuated hinges from a body up to the base
-        joints: list[int] = []
-        while body not in (index.root_body, 0):
-            first, count = int(model.body_jntadr[body]), int(model.body_jntnum[body])
-            joints.extend(j for j in range(first, first + count) if j in actuator_of)
-            body = int(model.body_parentid[body])
-        return joints
-
-    def yaws(joints: list[int]) -> list[tuple[int, float]]:  # (joint, sign on vertical)
-        return [
-            (j, math.copysign(1.0, float(data.xaxis[j][2])))
-            for j in joints
-            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
-            and abs(float(data.xaxis[j][2])) > _VERTICAL
-        ]
-
-    chains = {f: chain(index.foot_body[f]) for f in FEET}
-    shared = set(chains[FEET[0]]).intersection(*(chains[f] for f in FEET[1:]))
-    waist = yaws([j for j in chains[FEET[0]] if j in shared])
-    out = []
-    for foot in FEET:
-        legs = yaws([j for j in chains[foot] if j not in shared])
-        if not (legs and waist):
-            continue
-        lower = sum(
-            float(model.jnt_range[j, 0] if a > 0 else -model.jnt_range[j, 1]) for j, a in legs
-        )
-        upper = sum(
-            float(model.jnt_range[j, 1] if a > 0 else -model.jnt_range[j, 0]) for j, a in legs
-        )
-        out.append(
-            Twist(
-                leg=foot,
-                joints=tuple(actuator_of[j] for j, _ in legs + waist),
-                coefficients=tuple([a / 2.0 for _, a in legs] + [-a / 2.0 for _, a in waist]),
-                lower=lower,
-                upper=upper,
-            )
-        )
-    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -318,13 +221,6 @@ class _Template:
     w_cm: tuple[float, float]  # (x, y) weights of the CM's horizontal acceleration
     # Column of each joint-limit row written on the last tick (one nonzero per row).
     joint_cols: list[int] = field(default_factory=list)
-    # The stance legs' twists (WholeBodyController._twist_rows' entries): a swing leg's
-    # twist gets no row.
-    twist_rows: list[tuple[list[int], list[int], list[float], float, float, float, float]] = field(
-        default_factory=list
-    )
-    # Row and columns of each twist row written on the last tick.
-    twist_written: list[tuple[int, list[int]]] = field(default_factory=list)
 
 
 def cm_weights(weights: WbcWeights, stance: tuple[str, ...]) -> tuple[float, float]:
@@ -433,21 +329,6 @@ class WholeBodyController:
             )
         )
         self._act_cols = act.tolist()  # (nu,) column of each actuated dof in C
-        # The twist rows (a waist's robot only): per twist its actuated joints, their C
-        # columns and coefficients, and the prediction's zones and the rows' targets.
-        self.twists = twists(model, index)
-        self._twist_rows = [
-            (
-                list(t.joints),
-                [self._act_cols[i] for i in t.joints],
-                list(t.coefficients),
-                t.upper - cfg.twist_zone,
-                t.lower + cfg.twist_zone,
-                t.upper - cfg.twist_margin,
-                t.lower + cfg.twist_margin,
-            )
-            for t in self.twists
-        ]
         self._abs_tau = np.zeros(len(act))  # (nu,)
         self._inv_tau_max = 1.0 / index.tau_max  # (nu,)
         # The rows of M on the base and actuated dofs, and their bounds: 0 (floating base,
@@ -662,8 +543,6 @@ class WholeBodyController:
         C, bound = tpl.C, tpl.upper
         for r, col in enumerate(tpl.joint_cols):  # clear last tick's rows (one entry each)
             C[j0 + r, col] = 0.0
-        for r, twist_cols in tpl.twist_written:
-            C[r, twist_cols] = 0.0
         q, qd = data.qpos[self._q_ix].tolist(), data.qvel[self._act_ix].tolist()
         upper: list[tuple[int, float]] = []
         lower: list[tuple[int, float]] = []
@@ -675,9 +554,7 @@ class WholeBodyController:
                 lower.append((i, p))
         cols: list[int] = []
         tpl.joint_cols = cols
-        if tpl.twist_rows:
-            tpl.twist_written = []
-        if not (upper or lower or tpl.twist_rows):
+        if not (upper or lower):
             return j0
         T2, cap, targets, act = T**2, -cfg.joint_acc_cap, self._limit_targets, self._act_cols
         row = j0
@@ -692,36 +569,6 @@ class WholeBodyController:
             C[row, col] = -1.0
             bound[row] = max(-2.0 * (targets[i][1] - p) / T2, cap)
             cols.append(col)
-            row += 1
-        if tpl.twist_rows:
-            row = self._twist_limit_rows(q, qd, tpl, row)
-        return row
-
-    def _twist_limit_rows(self, q: list[float], qd: list[float], tpl: _Template, row: int) -> int:
-        """Write ``z + ż T + z̈ T²/2 ≤ z_max − margin`` (or the lower twin) for a twist near a limit.
-
-        ``z = Σ c_j q_j`` (:class:`Twist`), so the row is ``Σ c_j q̈_j ≤ max(2 (z_max −
-        margin − z − ż T) / T², −cap)``: several columns, with the longer horizon
-        ``twist_horizon`` (the joint rows' cap). From ``row`` on; returns the next row.
-        """
-        cfg = self.config
-        T = cfg.twist_horizon
-        T2, cap = T * T, -cfg.joint_acc_cap
-        C, bound, written = tpl.C, tpl.upper, tpl.twist_written
-        for joints, cols, coef, hi, lo, top, bottom in tpl.twist_rows:
-            p = 0.0
-            for i, c in zip(joints, coef, strict=True):
-                p += c * (q[i] + qd[i] * T)  # z + ż T [rad]
-            if p > hi:  # Σ c_j q̈_j ≤ max(2 (z_max − margin − p) / T², −cap)
-                sign, limit = 1.0, max(2.0 * (top - p) / T2, cap)
-            elif p < lo:  # −Σ c_j q̈_j ≤ max(−2 (z_min + margin − p) / T², −cap)
-                sign, limit = -1.0, max(-2.0 * (bottom - p) / T2, cap)
-            else:
-                continue
-            for col, c in zip(cols, coef, strict=True):
-                C[row, col] = sign * c
-            bound[row] = limit
-            written.append((row, cols))
             row += 1
         return row
 
@@ -738,13 +585,7 @@ class WholeBodyController:
         n_eq = 6 * len(stance) + 6
         fric = n_eq + nu
         joint_row = fric + 5 * nc
-        # Twist rows for the stance legs only: the loaded hip yaw's stop is what makes the
-        # QP give up the lateral CM; the swing leg's twist is the waist carrying its hip
-        # forward, and braking it delays the touchdown (docs/robots.md, "The waist's twist").
-        twist_rows = [
-            r for r, t in zip(self._twist_rows, self.twists, strict=True) if t.leg in stance
-        ]
-        m_max = joint_row + nu + len(twist_rows)  # one limit at a time per joint, twist
+        m_max = joint_row + nu  # a joint is near one limit at a time
         C = np.zeros((m_max, nx))
         for k in range(nc):
             C[fric + 5 * k : fric + 5 * k + 5, nv + 3 * k : nv + 3 * k + 3] = self._pyramid
@@ -813,7 +654,6 @@ class WholeBodyController:
             tw=np.zeros(6),
             views=(C[:joint_row], upper[:joint_row], lower[:joint_row], sense[:joint_row]),
             w_cm=w_cm,
-            twist_rows=twist_rows,
         )
         self._templates[stance] = tpl
         return tpl

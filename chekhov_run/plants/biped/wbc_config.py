@@ -80,14 +80,6 @@ class WbcConfig:
         joint_margin: the row keeps ``q + q̇ T + q̈ T²/2`` this far inside the limit [rad].
         joint_acc_cap: the row never asks for more than this deceleration [rad/s²], so
             that a joint already past its margin cannot make the QP infeasible.
-        twist_horizon: look-ahead T of the twist rows [s] (:class:`Twist`; only a robot
-            with a yaw joint between its base and its legs has them). Longer than
-            ``joint_horizon``: the row brakes the waist's wind-up early and gently
-            instead of stopping the loaded stance hip yaw at its stop.
-        twist_zone: a twist gets a row when its prediction ``z + ż T`` comes this close to
-            its limit [rad of hip yaw].
-        twist_margin: the row keeps ``z + ż T + z̈ T²/2`` this far inside the hip yaw's
-            limit [rad].
         weights: task weights.
         gains: internal task gains.
     """
@@ -100,8 +92,5 @@ class WbcConfig:
     joint_zone: float = 0.15
     joint_margin: float = 0.02
     joint_acc_cap: float = 50.0
-    twist_horizon: float = 0.25
-    twist_zone: float = 0.3
-    twist_margin: float = 0.05
     weights: WbcWeights = field(default_factory=WbcWeights)
     gains: WbcGains = field(default_factory=WbcGains)
