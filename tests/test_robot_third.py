@@ -162,25 +162,26 @@ def test_the_shipped_robots_trunks_are_their_bases(
     assert index.trunk_body == index.root_body
 
 
-def test_heron_without_its_keyframe_is_refused_at_stance(tmp_path: Path) -> None:
-    text = XML.read_text(encoding="utf-8")
-    start, end = text.index("  <keyframe>"), text.index("</keyframe>") + len("</keyframe>")
-    (tmp_path / "heron.xml").write_text(text[:start] + text[end:], encoding="utf-8")
+def _refusal(tmp_path: Path, xml_text: str) -> str:
+    """Load Heron's description beside ``xml_text`` in ``tmp_path``: the error's message."""
+    (tmp_path / "heron.xml").write_text(xml_text, encoding="utf-8")
     (tmp_path / "heron.yaml").write_text(DESCRIPTION.read_text(encoding="utf-8"), "utf-8")
     with pytest.raises(RobotDescriptionError) as caught:
         load_robot(tmp_path / "heron.yaml")
-    assert str(caught.value) == (
+    return str(caught.value)
+
+
+def test_heron_without_its_keyframe_is_refused_at_stance(tmp_path: Path) -> None:
+    text = XML.read_text(encoding="utf-8")
+    start, end = text.index("  <keyframe>"), text.index("</keyframe>") + len("</keyframe>")
+    assert _refusal(tmp_path, text[:start] + text[end:]) == (
         f"{tmp_path / 'heron.yaml'}:10: stance: the model has no keyframe 'ready'; keyframes: none"
     )
 
 
 def test_heron_floating_above_the_floor_at_its_keyframe_is_refused(tmp_path: Path) -> None:
     text = XML.read_text(encoding="utf-8").replace('qpos="0 0 0.7624 ', 'qpos="0 0 0.7824 ')
-    (tmp_path / "heron.xml").write_text(text, encoding="utf-8")
-    (tmp_path / "heron.yaml").write_text(DESCRIPTION.read_text(encoding="utf-8"), "utf-8")
-    with pytest.raises(RobotDescriptionError) as caught:
-        load_robot(tmp_path / "heron.yaml")
-    assert str(caught.value) == (
+    assert _refusal(tmp_path, text) == (
         f"{tmp_path / 'heron.yaml'}:10: stance: at 'ready' the left sole is 20.0 mm above the "
         "floor (z = 0 m): a stance keyframe stands on it (within 5 mm)"
     )
@@ -192,11 +193,7 @@ def test_heron_behind_another_free_body_is_refused_at_base(tmp_path: Path) -> No
     text = XML.read_text(encoding="utf-8")
     text = text.replace('    <body name="pelvis"', f'    {prop}\n    <body name="pelvis"', 1)
     text = text.replace('qpos="0 0 0.7624 ', 'qpos="1 0 0.1 1 0 0 0 0 0 0.7624 ', 1)
-    (tmp_path / "heron.xml").write_text(text, encoding="utf-8")
-    (tmp_path / "heron.yaml").write_text(DESCRIPTION.read_text(encoding="utf-8"), "utf-8")
-    with pytest.raises(RobotDescriptionError) as caught:
-        load_robot(tmp_path / "heron.yaml")
-    assert str(caught.value) == (
+    assert _refusal(tmp_path, text) == (
         f"{tmp_path / 'heron.yaml'}:5: base: 'pelvis''s free joint is not the model's first "
         "joint (its dofs start at 6): the robot comes first in the file"
     )
