@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from chekhov_run.exceptions import PlantError
-from chekhov_run.plants.biped.model import FEET, BipedIndex
+from chekhov_run.plants.biped.model import FEET, BipedIndex, descends
 
 #: Velocity noise per unit of position noise [1/s]: σ_v = 10 s⁻¹ · σ_p.
 VELOCITY_NOISE_RATIO = 10.0
@@ -157,7 +157,7 @@ class ModelError:
             index: its named parts.
         """
         root = index.root_body
-        bodies = [b for b in range(model.nbody) if _in_subtree(model, b, root)]
+        bodies = [b for b in range(model.nbody) if descends(model, b, root)]
         model.body_mass[bodies] *= self.mass_scale
         model.body_inertia[bodies] *= self.inertia_scale
         model.body_ipos[index.trunk_body] += np.asarray(self.cm_offset)
@@ -166,14 +166,6 @@ class ModelError:
             model.geom_friction[corners, 0] = self.friction
             model.geom_priority[corners] = int(model.geom_priority[index.floor_geom]) + 1
         mujoco.mj_setConst(model, mujoco.MjData(model))
-
-
-def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return body == root
 
 
 class Sensing:
