@@ -262,6 +262,11 @@ def _rolled_error(quat: list[float], roll: float) -> tuple[float, float, float]:
     return ex, cr * ey - sr * ez, sr * ey + cr * ez
 
 
+def _upright_error(quat: list[float], roll: float) -> tuple[float, float, float]:
+    """A body's rotation vector from upright, or from upright rolled by ``roll`` [rad]."""
+    return _rotation_vector(quat) if roll == 0.0 else _rolled_error(quat, roll)
+
+
 def _rotation_vector(quat: list[float]) -> tuple[float, float, float]:
     """:func:`rotation_error` on Python floats (the controller's tick needs no array)."""
     w, x, y, z = quat
@@ -402,9 +407,7 @@ class WholeBodyController:
         w, (kp, kd) = self.config.weights.pelvis, self.config.gains.pelvis
         mujoco.mj_jacBody(m, data, None, jac, trunk)
         mujoco.mj_jacDot(m, data, None, dot, data.xipos[trunk], trunk)
-        quat = data.xquat[trunk].tolist()
-        roll = command.base_roll
-        e = _rotation_vector(quat) if roll == 0.0 else _rolled_error(quat, roll)
+        e = _upright_error(data.xquat[trunk].tolist(), command.base_roll)
         alpha = -kp * np.array(e) - kd * (jac @ data.qvel) - dot @ data.qvel  # α − J̇ q̇
         if tpl.swing:
             tpl.P_q += w * (jac.T @ jac)
@@ -519,10 +522,7 @@ class WholeBodyController:
         else:
             np.multiply(qvel, self._kd_w, out=qq)
         kp = w.pelvis * g.pelvis[0]
-        if command.base_roll == 0.0:
-            ex, ey, ez = _rotation_vector(data.xquat[root].tolist())
-        else:
-            ex, ey, ez = _rolled_error(data.xquat[root].tolist(), command.base_roll)
+        ex, ey, ez = _upright_error(data.xquat[root].tolist(), command.base_roll)
         qq[3] += kp * ex
         qq[4] += kp * ey
         qq[5] += kp * ez
